@@ -1,0 +1,70 @@
+//! `tromotion`: inspect and sample glTF characters with the TroMotion core.
+//!
+//! ```text
+//! tromotion info MODEL
+//! tromotion sample MODEL [--clip NAME] [--times 0,0.5,mid,end] [--loop once|repeat] [--vertices N]
+//! ```
+
+use std::process::ExitCode;
+use tromotion_cli::report::{sample_report, SampleRequest};
+use tromotion_cli::times::{SampleLoop, TimeToken};
+use tromotion_core::gltf::{import_file, ImportOptions};
+
+const USAGE: &str = "usage:
+  tromotion info MODEL.glb|MODEL.gltf
+  tromotion sample MODEL [--clip NAME] [--times 0,0.1,mid,end] [--loop once|repeat] [--vertices N]
+
+sample prints JSON in the skel-anim-oracle/1 schema; without --clip it samples the rest pose.";
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match run(&args) {
+        Ok(out) => {
+            print!("{out}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: &[String]) -> Result<String, String> {
+    let (command, rest) = args.split_first().ok_or_else(|| USAGE.to_owned())?;
+    match command.as_str() {
+        "info" => {
+            let [model] = rest else { return Err(format!("info takes one MODEL argument\n{USAGE}")) };
+            let import = import_file(model, &ImportOptions::default()).map_err(|e| format!("{model}: {e}"))?;
+            Ok(tromotion_cli::info::info_text(model, &import))
+        }
+        "sample" => {
+            let (model, options) = rest.split_first().ok_or_else(|| format!("sample needs a MODEL\n{USAGE}"))?;
+            let mut request = SampleRequest { clip: None, times: TimeToken::parse_list("0,0.1,mid,end,end+0.25")?, loop_mode: SampleLoop::Once, vertices: 64 };
+            let mut it = options.iter();
+            while let Some(flag) = it.next() {
+                let mut value = || it.next().cloned().ok_or_else(|| format!("{flag} needs a value"));
+                match flag.as_str() {
+                    "--clip" => request.clip = Some(value()?),
+                    "--times" => request.times = TimeToken::parse_list(&value()?)?,
+                    "--loop" => {
+                        request.loop_mode = match value()?.as_str() {
+                            "once" | "once-clamp" | "clamp" => SampleLoop::Once,
+                            "repeat" => SampleLoop::Repeat,
+                            other => return Err(format!("unknown loop mode '{other}'; valid: once, repeat")),
+                        }
+                    }
+                    "--vertices" => request.vertices = value()?.parse().map_err(|_| "--vertices needs a number".to_owned())?,
+                    other => return Err(format!("unknown option '{other}'\n{USAGE}")),
+                }
+            }
+            let bytes = std::fs::read(model).map_err(|e| format!("cannot read '{model}': {e}"))?;
+            let import = import_file(model, &ImportOptions::default()).map_err(|e| format!("{model}: {e}"))?;
+            let file = std::path::Path::new(model).file_name().map_or(model.clone(), |f| f.to_string_lossy().into_owned());
+            let report = sample_report(&file, &bytes, &import, &request)?;
+            serde_json::to_string_pretty(&report).map(|s| s + "\n").map_err(|e| e.to_string())
+        }
+        "help" | "--help" | "-h" => Ok(format!("{USAGE}\n")),
+        other => Err(format!("unknown command '{other}'\n{USAGE}")),
+    }
+}

@@ -1,0 +1,485 @@
+//! Animation clips: per-joint translation / rotation / scale tracks with glTF
+//! channel semantics.
+//!
+//! [`RawClip`] is the editable form (one `Vec` per track, joints by index);
+//! [`Clip`] is the validated runtime form, with all key times and values packed
+//! into a few flat arrays and the tracks sorted by joint.
+
+mod interpolate;
+mod subclip;
+
+pub use interpolate::Interpolation;
+pub(crate) use interpolate::{sample_quat, sample_vec3};
+
+use crate::math::{generic, GlamBackend, MathBackend};
+use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Which joint property a track animates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum TrackProperty {
+    /// Local translation.
+    Translation,
+    /// Local rotation.
+    Rotation,
+    /// Local scale.
+    Scale,
+}
+
+impl core::fmt::Display for TrackProperty {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            TrackProperty::Translation => "translation",
+            TrackProperty::Rotation => "rotation",
+            TrackProperty::Scale => "scale",
+        })
+    }
+}
+
+/// Why a [`RawClip`] cannot become a [`Clip`], or a clip operation failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ClipError {
+    /// The clip has no tracks and no duration: there is nothing to play. Give it
+    /// at least one track.
+    #[error("clip '{clip}' is empty: it has no tracks and a zero duration")]
+    Empty {
+        /// The clip's name.
+        clip: String,
+    },
+    /// The duration is negative, NaN or infinite.
+    #[error("clip '{clip}' has an invalid duration {duration} s; use a finite value >= 0")]
+    InvalidDuration {
+        /// The clip's name.
+        clip: String,
+        /// The offending duration.
+        duration: f32,
+    },
+    /// A track has no keys. Remove the track or give it at least one key.
+    #[error("clip '{clip}': the {property} track of joint {joint} has no keys")]
+    NoKeys {
+        /// The clip's name.
+        clip: String,
+        /// The joint index.
+        joint: usize,
+        /// The property.
+        property: TrackProperty,
+    },
+    /// The number of values does not match the number of keys (cubic splines
+    /// store three values per key: in-tangent, value, out-tangent).
+    #[error("clip '{clip}': the {property} track of joint {joint} has {values} values for {keys} keys ({interpolation:?} needs {expected})")]
+    ValueCount {
+        /// The clip's name.
+        clip: String,
+        /// The joint index.
+        joint: usize,
+        /// The property.
+        property: TrackProperty,
+        /// The track's interpolation.
+        interpolation: Interpolation,
+        /// Key count.
+        keys: usize,
+        /// Value count.
+        values: usize,
+        /// Value count expected.
+        expected: usize,
+    },
+    /// Key times must be finite, >= 0 and strictly increasing.
+    #[error("clip '{clip}': the {property} track of joint {joint} has key {key} at {time} s, which is not finite, negative or not after the previous key; key times must strictly increase from >= 0")]
+    BadKeyTime {
+        /// The clip's name.
+        clip: String,
+        /// The joint index.
+        joint: usize,
+        /// The property.
+        property: TrackProperty,
+        /// The key index.
+        key: usize,
+        /// The offending time.
+        time: f32,
+    },
+    /// A key value has a NaN or infinite component.
+    #[error("clip '{clip}': the {property} track of joint {joint} has a non-finite value at index {index}")]
+    NonFiniteValue {
+        /// The clip's name.
+        clip: String,
+        /// The joint index.
+        joint: usize,
+        /// The property.
+        property: TrackProperty,
+        /// Index into the track's values.
+        index: usize,
+    },
+    /// A track targets a joint the skeleton does not have.
+    #[error("clip '{clip}': a {property} track targets joint {joint}, but the skeleton has {joint_count} joints (valid: 0..{joint_count})")]
+    JointOutOfRange {
+        /// The clip's name.
+        clip: String,
+        /// The offending joint index.
+        joint: usize,
+        /// The property.
+        property: TrackProperty,
+        /// The skeleton's joint count.
+        joint_count: usize,
+    },
+    /// Two tracks animate the same property of the same joint. Merge them.
+    #[error("clip '{clip}': joint {joint} has two {property} tracks; keep one")]
+    DuplicateTrack {
+        /// The clip's name.
+        clip: String,
+        /// The joint index.
+        joint: usize,
+        /// The property.
+        property: TrackProperty,
+    },
+    /// The duration ends before the track's last key.
+    #[error("clip '{clip}': duration {duration} s is shorter than the last key at {last_key} s; use at least the last key time")]
+    DurationTooShort {
+        /// The clip's name.
+        clip: String,
+        /// The duration given.
+        duration: f32,
+        /// The last key time found.
+        last_key: f32,
+    },
+    /// A sub-clip range is empty, reversed, not finite or outside the clip.
+    #[error("clip '{clip}': sub-clip range {start}..{end} s is invalid; it must satisfy 0 <= start < end <= duration ({duration} s)")]
+    BadRange {
+        /// The clip's name.
+        clip: String,
+        /// Range start (seconds).
+        start: f32,
+        /// Range end (seconds).
+        end: f32,
+        /// The clip duration.
+        duration: f32,
+    },
+    /// A frame rate that is not finite and positive.
+    #[error("invalid frame rate {fps}; use a finite value > 0")]
+    BadFrameRate {
+        /// The offending rate.
+        fps: f32,
+    },
+}
+
+/// One track of a [`RawClip`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RawTrack<V> {
+    /// Target joint index in the skeleton.
+    pub joint: usize,
+    /// Interpolation between keys.
+    pub interpolation: Interpolation,
+    /// Key times in seconds, strictly increasing, >= 0.
+    pub times: Vec<f32>,
+    /// One value per key, or `[in_tangent, value, out_tangent]` per key for
+    /// [`Interpolation::CubicSpline`].
+    pub values: Vec<V>,
+}
+
+/// Editable clip: tracks per property, joints by index.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct RawClip<M: MathBackend = GlamBackend> {
+    /// The clip's name (for glTF, the animation name).
+    pub name: String,
+    /// Length in seconds; at least the last key of every track.
+    pub duration_seconds: f32,
+    /// Translation tracks.
+    #[serde(default)]
+    pub translations: Vec<RawTrack<M::Vec3>>,
+    /// Rotation tracks.
+    #[serde(default)]
+    pub rotations: Vec<RawTrack<M::Quat>>,
+    /// Scale tracks.
+    #[serde(default)]
+    pub scales: Vec<RawTrack<M::Vec3>>,
+}
+
+/// A packed track header of a runtime [`Clip`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TrackHeader {
+    /// Target joint.
+    pub joint: u16,
+    /// Interpolation between keys.
+    pub interpolation: Interpolation,
+    /// First key in [`Clip`]'s time array.
+    pub first_time: u32,
+    /// Number of keys.
+    pub key_count: u32,
+    /// First value in the clip's value array of this track's kind.
+    pub first_value: u32,
+}
+
+impl TrackHeader {
+    #[inline]
+    pub(crate) fn times<'a>(&self, all: &'a [f32]) -> &'a [f32] {
+        &all[self.first_time as usize..(self.first_time + self.key_count) as usize]
+    }
+    #[inline]
+    pub(crate) fn values<'a, V>(&self, all: &'a [V]) -> &'a [V] {
+        let n = self.key_count as usize * self.interpolation.values_per_key();
+        &all[self.first_value as usize..self.first_value as usize + n]
+    }
+}
+
+static NEXT_CLIP_ID: AtomicU64 = AtomicU64::new(1);
+fn next_clip_id() -> u64 {
+    NEXT_CLIP_ID.fetch_add(1, Ordering::Relaxed)
+}
+
+/// Immutable runtime clip for a skeleton with [`Clip::joint_count`] joints.
+///
+/// Serialises as its [`RawClip`] (plus the joint count) and is validated again
+/// when deserialised.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound = "", into = "SerializedClip<M>", try_from = "SerializedClip<M>")]
+pub struct Clip<M: MathBackend = GlamBackend> {
+    pub(crate) id: u64,
+    pub(crate) name: String,
+    pub(crate) duration_seconds: f32,
+    pub(crate) joint_count: u16,
+    pub(crate) times: Vec<f32>,
+    pub(crate) vec3_values: Vec<M::Vec3>,
+    pub(crate) quat_values: Vec<M::Quat>,
+    pub(crate) translations: Vec<TrackHeader>,
+    pub(crate) rotations: Vec<TrackHeader>,
+    pub(crate) scales: Vec<TrackHeader>,
+}
+
+impl<M: MathBackend> PartialEq for Clip<M> {
+    /// Equal content (the per-instance identity used by sampling caches is ignored).
+    fn eq(&self, o: &Self) -> bool {
+        self.name == o.name
+            && self.duration_seconds == o.duration_seconds
+            && self.joint_count == o.joint_count
+            && self.times == o.times
+            && self.vec3_values == o.vec3_values
+            && self.quat_values == o.quat_values
+            && self.translations == o.translations
+            && self.rotations == o.rotations
+            && self.scales == o.scales
+    }
+}
+
+/// Serialised form of a [`Clip`].
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct SerializedClip<M: MathBackend = GlamBackend> {
+    /// Joint count of the skeleton the clip was built for.
+    pub joint_count: usize,
+    /// The clip's tracks.
+    pub clip: RawClip<M>,
+}
+impl<M: MathBackend> From<Clip<M>> for SerializedClip<M> {
+    fn from(c: Clip<M>) -> Self {
+        SerializedClip { joint_count: c.joint_count as usize, clip: c.to_raw() }
+    }
+}
+impl<M: MathBackend> TryFrom<SerializedClip<M>> for Clip<M> {
+    type Error = ClipError;
+    fn try_from(s: SerializedClip<M>) -> Result<Self, ClipError> {
+        s.clip.build(s.joint_count)
+    }
+}
+
+fn check_track<V: Copy>(
+    clip: &str,
+    property: TrackProperty,
+    track: &RawTrack<V>,
+    joint_count: usize,
+    is_finite: impl Fn(V) -> bool,
+) -> Result<f32, ClipError> {
+    let joint = track.joint;
+    if joint >= joint_count {
+        return Err(ClipError::JointOutOfRange { clip: clip.into(), joint, property, joint_count });
+    }
+    if track.times.is_empty() {
+        return Err(ClipError::NoKeys { clip: clip.into(), joint, property });
+    }
+    let expected = track.times.len() * track.interpolation.values_per_key();
+    if track.values.len() != expected {
+        return Err(ClipError::ValueCount {
+            clip: clip.into(),
+            joint,
+            property,
+            interpolation: track.interpolation,
+            keys: track.times.len(),
+            values: track.values.len(),
+            expected,
+        });
+    }
+    let mut previous = -1.0f32;
+    for (key, &time) in track.times.iter().enumerate() {
+        if !time.is_finite() || time < 0.0 || time <= previous {
+            return Err(ClipError::BadKeyTime { clip: clip.into(), joint, property, key, time });
+        }
+        previous = time;
+    }
+    if let Some(index) = track.values.iter().position(|&v| !is_finite(v)) {
+        return Err(ClipError::NonFiniteValue { clip: clip.into(), joint, property, index });
+    }
+    Ok(previous)
+}
+
+impl<M: MathBackend> RawClip<M> {
+    /// An empty clip of the given duration to add tracks to.
+    pub fn new(name: impl Into<String>, duration_seconds: f32) -> Self {
+        Self { name: name.into(), duration_seconds, translations: Vec::new(), rotations: Vec::new(), scales: Vec::new() }
+    }
+
+    /// The largest key time over all tracks (0 for a clip without tracks).
+    pub fn last_key_time(&self) -> f32 {
+        let last = |t: &[f32]| t.last().copied().unwrap_or(0.0);
+        self.translations
+            .iter()
+            .map(|t| last(&t.times))
+            .chain(self.rotations.iter().map(|t| last(&t.times)))
+            .chain(self.scales.iter().map(|t| last(&t.times)))
+            .fold(0.0, f32::max)
+    }
+
+    /// Checks every rule [`Clip`] relies on, for a skeleton of `joint_count` joints.
+    pub fn validate(&self, joint_count: usize) -> Result<(), ClipError> {
+        let clip = self.name.as_str();
+        let d = self.duration_seconds;
+        if !d.is_finite() || d < 0.0 {
+            return Err(ClipError::InvalidDuration { clip: clip.into(), duration: d });
+        }
+        let track_count = self.translations.len() + self.rotations.len() + self.scales.len();
+        if track_count == 0 && d == 0.0 {
+            return Err(ClipError::Empty { clip: clip.into() });
+        }
+        let mut last_key = 0.0f32;
+        let mut seen = vec![0u8; joint_count];
+        let mut check_dupes = |joint: usize, bit: u8, property: TrackProperty| {
+            if seen[joint] & bit != 0 {
+                return Err(ClipError::DuplicateTrack { clip: clip.into(), joint, property });
+            }
+            seen[joint] |= bit;
+            Ok(())
+        };
+        for t in &self.translations {
+            last_key = last_key.max(check_track(clip, TrackProperty::Translation, t, joint_count, generic::vec3_is_finite::<M>)?);
+            check_dupes(t.joint, 1, TrackProperty::Translation)?;
+        }
+        for t in &self.rotations {
+            last_key = last_key.max(check_track(clip, TrackProperty::Rotation, t, joint_count, generic::quat_is_finite::<M>)?);
+            check_dupes(t.joint, 2, TrackProperty::Rotation)?;
+        }
+        for t in &self.scales {
+            last_key = last_key.max(check_track(clip, TrackProperty::Scale, t, joint_count, generic::vec3_is_finite::<M>)?);
+            check_dupes(t.joint, 4, TrackProperty::Scale)?;
+        }
+        if d < last_key {
+            return Err(ClipError::DurationTooShort { clip: clip.into(), duration: d, last_key });
+        }
+        Ok(())
+    }
+
+    /// Validates and packs the clip for a skeleton of `joint_count` joints.
+    pub fn build(&self, joint_count: usize) -> Result<Clip<M>, ClipError> {
+        if joint_count > crate::skeleton::MAX_JOINTS {
+            return Err(ClipError::JointOutOfRange {
+                clip: self.name.clone(),
+                joint: joint_count,
+                property: TrackProperty::Translation,
+                joint_count: crate::skeleton::MAX_JOINTS,
+            });
+        }
+        self.validate(joint_count)?;
+        let mut clip = Clip {
+            id: next_clip_id(),
+            name: self.name.clone(),
+            duration_seconds: self.duration_seconds,
+            joint_count: joint_count as u16,
+            times: Vec::new(),
+            vec3_values: Vec::new(),
+            quat_values: Vec::new(),
+            translations: Vec::with_capacity(self.translations.len()),
+            rotations: Vec::with_capacity(self.rotations.len()),
+            scales: Vec::with_capacity(self.scales.len()),
+        };
+        fn pack<V: Copy>(tracks: &[RawTrack<V>], times: &mut Vec<f32>, values: &mut Vec<V>, out: &mut Vec<TrackHeader>) {
+            let mut order: Vec<&RawTrack<V>> = tracks.iter().collect();
+            order.sort_by_key(|t| t.joint);
+            for t in order {
+                out.push(TrackHeader {
+                    joint: t.joint as u16,
+                    interpolation: t.interpolation,
+                    first_time: times.len() as u32,
+                    key_count: t.times.len() as u32,
+                    first_value: values.len() as u32,
+                });
+                times.extend_from_slice(&t.times);
+                values.extend_from_slice(&t.values);
+            }
+        }
+        pack(&self.translations, &mut clip.times, &mut clip.vec3_values, &mut clip.translations);
+        pack(&self.scales, &mut clip.times, &mut clip.vec3_values, &mut clip.scales);
+        pack(&self.rotations, &mut clip.times, &mut clip.quat_values, &mut clip.rotations);
+        Ok(clip)
+    }
+}
+
+impl<M: MathBackend> Clip<M> {
+    /// The clip's name.
+    #[inline]
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+    /// Length in seconds.
+    #[inline]
+    pub fn duration_seconds(&self) -> f32 {
+        self.duration_seconds
+    }
+    /// Joint count of the skeleton this clip was built for.
+    #[inline]
+    pub fn joint_count(&self) -> usize {
+        self.joint_count as usize
+    }
+    /// Number of tracks (translation + rotation + scale).
+    #[inline]
+    pub fn track_count(&self) -> usize {
+        self.translations.len() + self.rotations.len() + self.scales.len()
+    }
+    /// Translation track headers, sorted by joint.
+    pub fn translation_tracks(&self) -> &[TrackHeader] {
+        &self.translations
+    }
+    /// Rotation track headers, sorted by joint.
+    pub fn rotation_tracks(&self) -> &[TrackHeader] {
+        &self.rotations
+    }
+    /// Scale track headers, sorted by joint.
+    pub fn scale_tracks(&self) -> &[TrackHeader] {
+        &self.scales
+    }
+    /// Bytes of key data held by this clip (times, values and track headers).
+    pub fn memory_bytes(&self) -> usize {
+        use core::mem::size_of;
+        self.times.len() * size_of::<f32>()
+            + self.vec3_values.len() * size_of::<M::Vec3>()
+            + self.quat_values.len() * size_of::<M::Quat>()
+            + self.track_count() * size_of::<TrackHeader>()
+    }
+    /// The editable form of this clip.
+    pub fn to_raw(&self) -> RawClip<M> {
+        fn unpack<V: Copy>(headers: &[TrackHeader], times: &[f32], values: &[V]) -> Vec<RawTrack<V>> {
+            headers
+                .iter()
+                .map(|h| RawTrack {
+                    joint: h.joint as usize,
+                    interpolation: h.interpolation,
+                    times: h.times(times).to_vec(),
+                    values: h.values(values).to_vec(),
+                })
+                .collect()
+        }
+        RawClip {
+            name: self.name.clone(),
+            duration_seconds: self.duration_seconds,
+            translations: unpack(&self.translations, &self.times, &self.vec3_values),
+            rotations: unpack(&self.rotations, &self.times, &self.quat_values),
+            scales: unpack(&self.scales, &self.times, &self.vec3_values),
+        }
+    }
+}

@@ -1,0 +1,105 @@
+//! Animations → clips, one per skeleton an animation animates.
+
+use super::accessor::{read_checked, Buffers};
+use super::hierarchy::NodeTree;
+use super::{ImportError, ImportWarning, ImportedClip, ImportedSkeleton};
+use crate::math::MathBackend;
+use crate::{Interpolation, RawClip, RawTrack};
+use ::gltf::accessor::{DataType, Dimensions};
+use ::gltf::animation::{Interpolation as GltfInterpolation, Property};
+use ::gltf::Document;
+
+struct Channel {
+    node: usize,
+    property: Property,
+    interpolation: Interpolation,
+    times: Vec<f32>,
+    values: Vec<f32>,
+}
+
+pub(crate) fn import_clips<M: MathBackend>(
+    document: &Document,
+    buffers: Buffers,
+    skeletons: &[ImportedSkeleton<M>],
+    nodes: &NodeTree,
+    warnings: &mut Vec<ImportWarning>,
+) -> Result<Vec<ImportedClip<M>>, ImportError> {
+    let mut out = Vec::new();
+    for animation in document.animations() {
+        let a = animation.index();
+        let name = animation.name().map_or_else(|| format!("animation_{a}"), str::to_owned);
+        let channel_err = |channel: usize, reason: String| ImportError::Channel { animation: a, name: name.clone(), channel, reason };
+        let mut channels = Vec::new();
+        let mut duration = 0.0f32;
+        for channel in animation.channels() {
+            let c = channel.index();
+            let sampler = channel.sampler();
+            let times = read_checked(&sampler.input(), buffers, "sampler input", Dimensions::Scalar, &[DataType::F32])?;
+            if times.is_empty() {
+                return Err(channel_err(c, "sampler input has no keys".into()));
+            }
+            if let Some(bad) = times.iter().position(|t| !t.is_finite()) {
+                return Err(channel_err(c, format!("key time {bad} is not finite")));
+            }
+            duration = duration.max(times.iter().copied().fold(0.0, f32::max));
+            let property = channel.target().property();
+            let node = channel.target().node().index();
+            if property == Property::MorphTargetWeights {
+                warnings.push(ImportWarning::MorphWeightsChannel { animation: a, channel: c, node });
+                continue;
+            }
+            if !skeletons.iter().any(|s| s.joint_nodes.contains(&node)) {
+                warnings.push(ImportWarning::ChannelOnNonJointNode { animation: a, channel: c, node, node_name: nodes.names[node].clone() });
+                continue;
+            }
+            let interpolation = match sampler.interpolation() {
+                GltfInterpolation::Step => Interpolation::Step,
+                GltfInterpolation::Linear => Interpolation::Linear,
+                GltfInterpolation::CubicSpline => Interpolation::CubicSpline,
+            };
+            let output = sampler.output();
+            let values = match property {
+                Property::Rotation => read_checked(&output, buffers, "rotation output", Dimensions::Vec4, &[DataType::F32, DataType::I8, DataType::U8, DataType::I16, DataType::U16])?,
+                _ => read_checked(&output, buffers, "translation/scale output", Dimensions::Vec3, &[DataType::F32])?,
+            };
+            let dims = if property == Property::Rotation { 4 } else { 3 };
+            let expected = times.len() * interpolation.values_per_key();
+            if values.len() != expected * dims {
+                return Err(channel_err(c, format!("{} input keys need {expected} output values for {}, found {}", times.len(), interpolation.gltf_name(), values.len() / dims)));
+            }
+            channels.push(Channel { node, property, interpolation, times, values });
+        }
+        for (s, skeleton) in skeletons.iter().enumerate() {
+            let mut raw = RawClip::<M>::new(name.clone(), duration);
+            let mut interpolations = Vec::new();
+            let mut channel_count = 0;
+            for ch in &channels {
+                let Some(joint) = skeleton.joint_nodes.iter().position(|&n| n == ch.node) else { continue };
+                channel_count += 1;
+                if !interpolations.contains(&ch.interpolation) {
+                    interpolations.push(ch.interpolation);
+                }
+                let v3 = || ch.values.chunks_exact(3).map(|v| M::vec3(v[0], v[1], v[2])).collect();
+                match ch.property {
+                    Property::Translation => raw.translations.push(RawTrack { joint, interpolation: ch.interpolation, times: ch.times.clone(), values: v3() }),
+                    Property::Scale => raw.scales.push(RawTrack { joint, interpolation: ch.interpolation, times: ch.times.clone(), values: v3() }),
+                    Property::Rotation => raw.rotations.push(RawTrack {
+                        joint,
+                        interpolation: ch.interpolation,
+                        times: ch.times.clone(),
+                        values: ch.values.chunks_exact(4).map(|v| M::quat(v[0], v[1], v[2], v[3])).collect(),
+                    }),
+                    Property::MorphTargetWeights => {}
+                }
+            }
+            if channel_count == 0 {
+                continue;
+            }
+            let clip = raw
+                .build(skeleton.skeleton.joint_count())
+                .map_err(|source| ImportError::Animation { animation: a, name: name.clone(), source })?;
+            out.push(ImportedClip { name: name.clone(), animation_index: a, skeleton: s, clip, channel_count, interpolations });
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,191 @@
+//! glTF 2.0 import (with the `gltf` crate): skins become skeletons, animations
+//! become clips, skinned primitives become [`SkinnedMesh`]es.
+//!
+//! - A skeleton holds the skin's joints **and their non-joint ancestors** up to
+//!   the scene root (as joints with identity inverse bind matrices), so
+//!   model space is the glTF scene-root space. Joints keep skin order where the
+//!   hierarchy allows it; [`ImportedSkeleton::skin_joints`] maps skin joint
+//!   indices to skeleton joints.
+//! - An animation becomes one clip per skeleton it animates. Channels on nodes
+//!   of no skeleton and morph-weight channels are reported as
+//!   [`ImportWarning`]s. A clip's duration is the animation's last key over all
+//!   its channels.
+//! - Skinned vertices keep their bind-pose (mesh-local) positions; the skinned
+//!   mesh node's own transform is ignored, as the glTF spec requires. JOINTS_0
+//!   indices are remapped to skeleton joints.
+//! - Quaternions are used as stored (not renormalised), as glTF viewers do.
+
+mod accessor;
+mod animation;
+mod error;
+mod hierarchy;
+mod mesh;
+
+pub use error::{ImportError, ImportWarning};
+
+use crate::math::{GlamBackend, MathBackend};
+use crate::{Clip, Interpolation, Skeleton, SkinnedMesh};
+use std::path::{Path, PathBuf};
+
+/// Upper bound on elements read from one accessor (guards against absurd counts).
+pub(crate) const MAX_ACCESSOR_ELEMENTS: usize = 1 << 26;
+
+/// Import limits.
+#[derive(Clone, Debug)]
+pub struct ImportOptions {
+    /// Largest file accepted, in bytes (default 256 MiB).
+    pub max_file_bytes: u64,
+}
+
+impl Default for ImportOptions {
+    fn default() -> Self {
+        Self { max_file_bytes: 256 << 20 }
+    }
+}
+
+/// A skin imported as a skeleton.
+#[derive(Clone, Debug)]
+pub struct ImportedSkeleton<M: MathBackend = GlamBackend> {
+    /// The glTF skin index.
+    pub skin_index: usize,
+    /// The skin's name (or `skin_<index>`).
+    pub name: String,
+    /// The runtime skeleton (skin joints plus their non-joint ancestors).
+    pub skeleton: Skeleton<M>,
+    /// Skeleton joint index of each skin joint, in skin order.
+    pub skin_joints: Vec<u16>,
+    /// glTF node index of each skeleton joint.
+    pub joint_nodes: Vec<usize>,
+}
+
+/// An animation imported for one skeleton.
+#[derive(Clone, Debug)]
+pub struct ImportedClip<M: MathBackend = GlamBackend> {
+    /// The animation's name (or `animation_<index>`).
+    pub name: String,
+    /// The glTF animation index.
+    pub animation_index: usize,
+    /// Index into [`GltfImport::skeletons`].
+    pub skeleton: usize,
+    /// The clip.
+    pub clip: Clip<M>,
+    /// Number of glTF channels imported into this clip.
+    pub channel_count: usize,
+    /// Interpolation modes used by those channels.
+    pub interpolations: Vec<Interpolation>,
+}
+
+/// A skinned primitive.
+#[derive(Clone, Debug)]
+pub struct ImportedMesh<M: MathBackend = GlamBackend> {
+    /// The glTF node carrying the mesh.
+    pub node: usize,
+    /// The node's name.
+    pub node_name: String,
+    /// The glTF mesh index.
+    pub mesh_index: usize,
+    /// The primitive index within the mesh.
+    pub primitive_index: usize,
+    /// Index into [`GltfImport::skeletons`].
+    pub skeleton: usize,
+    /// Bind-pose vertices, JOINTS_0 remapped to skeleton joint indices.
+    pub mesh: SkinnedMesh<M>,
+}
+
+/// Everything imported from one glTF file.
+#[derive(Clone, Debug)]
+pub struct GltfImport<M: MathBackend = GlamBackend> {
+    /// One per glTF skin, in glTF order.
+    pub skeletons: Vec<ImportedSkeleton<M>>,
+    /// One per (animation, skeleton it animates), in animation order.
+    pub clips: Vec<ImportedClip<M>>,
+    /// Skinned primitives, in node then primitive order.
+    pub meshes: Vec<ImportedMesh<M>>,
+    /// What was skipped or changed.
+    pub warnings: Vec<ImportWarning>,
+    /// Every glTF node, by glTF index.
+    pub nodes: Vec<ImportedNode>,
+    /// Root nodes of the default scene (the first scene when none is marked default).
+    pub scene_roots: Vec<usize>,
+}
+
+/// A glTF node, for tools that need the whole scene (not only skeletons).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImportedNode {
+    /// The node name (`node_<index>` when unnamed).
+    pub name: String,
+    /// The parent node.
+    pub parent: Option<usize>,
+    /// Local rest translation.
+    pub translation: [f32; 3],
+    /// Local rest rotation `(x, y, z, w)`.
+    pub rotation: [f32; 4],
+    /// Local rest scale.
+    pub scale: [f32; 3],
+    /// The glTF mesh on this node.
+    pub mesh: Option<usize>,
+    /// The glTF skin used by the mesh.
+    pub skin: Option<usize>,
+}
+
+impl<M: MathBackend> GltfImport<M> {
+    /// The clip named `name` for skeleton `skeleton`.
+    pub fn clip(&self, skeleton: usize, name: &str) -> Option<&ImportedClip<M>> {
+        self.clips.iter().find(|c| c.skeleton == skeleton && c.name == name)
+    }
+}
+
+/// Imports a `.glb` or `.gltf` file; external buffers are read relative to it.
+pub fn import_file<M: MathBackend>(path: impl AsRef<Path>, options: &ImportOptions) -> Result<GltfImport<M>, ImportError> {
+    let path = path.as_ref();
+    let io = |source| ImportError::Io { path: path.to_owned(), source };
+    let size = std::fs::metadata(path).map_err(io)?.len();
+    if size > options.max_file_bytes {
+        return Err(ImportError::TooLarge { path: path.to_owned(), size, limit: options.max_file_bytes });
+    }
+    let bytes = std::fs::read(path).map_err(io)?;
+    import_slice(&bytes, path.parent(), options)
+}
+
+/// Imports glTF or GLB bytes. `base` is the directory external buffer URIs are
+/// relative to (`None`: only GLB-embedded and `data:` buffers are allowed).
+pub fn import_slice<M: MathBackend>(bytes: &[u8], base: Option<&Path>, options: &ImportOptions) -> Result<GltfImport<M>, ImportError> {
+    if bytes.len() as u64 > options.max_file_bytes {
+        return Err(ImportError::TooLarge { path: PathBuf::from("<memory>"), size: bytes.len() as u64, limit: options.max_file_bytes });
+    }
+    let ::gltf::Gltf { document, blob } = ::gltf::Gltf::from_slice(bytes)?;
+    // External buffers must not escape the limit either.
+    for buffer in document.buffers() {
+        if buffer.length() as u64 > options.max_file_bytes {
+            return Err(ImportError::TooLarge { path: PathBuf::from(format!("<buffer {}>", buffer.index())), size: buffer.length() as u64, limit: options.max_file_bytes });
+        }
+    }
+    let buffers = ::gltf::import_buffers(&document, base, blob)?;
+    let mut warnings = Vec::new();
+    let nodes = hierarchy::NodeTree::new(&document)?;
+    let skeletons = hierarchy::import_skeletons::<M>(&document, &buffers, &nodes, &mut warnings)?;
+    let clips = animation::import_clips::<M>(&document, &buffers, &skeletons, &nodes, &mut warnings)?;
+    let meshes = mesh::import_meshes::<M>(&document, &buffers, &skeletons, &nodes, &mut warnings)?;
+    let scene_roots = document
+        .default_scene()
+        .or_else(|| document.scenes().next())
+        .map(|scene| scene.nodes().map(|n| n.index()).collect())
+        .unwrap_or_default();
+    let nodes = document
+        .nodes()
+        .map(|node| {
+            let i = node.index();
+            let (translation, rotation, scale) = nodes.locals[i];
+            ImportedNode {
+                name: nodes.names[i].clone(),
+                parent: nodes.parents[i],
+                translation,
+                rotation,
+                scale,
+                mesh: node.mesh().map(|m| m.index()),
+                skin: node.skin().map(|s| s.index()),
+            }
+        })
+        .collect();
+    Ok(GltfImport { skeletons, clips, meshes, warnings, nodes, scene_roots })
+}

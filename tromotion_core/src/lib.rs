@@ -1,0 +1,69 @@
+//! # tromotion_core
+//!
+//! The engine-independent runtime of TroMotion: skeletons, clips, sampling,
+//! local-to-model, skinning and glTF import. No engine dependency; all math goes
+//! through [`MathBackend`] (glam by default, nalgebra with the `nalgebra` feature).
+//!
+//! ## Conventions (stated once, used everywhere)
+//! - Right-handed coordinates, column vectors (`M * v`), column-major arrays,
+//!   quaternions `(x, y, z, w)`, angles in radians, times in seconds
+//!   (`time_seconds`; a `ratio` is a normalised time in `0..=1`).
+//! - Local transforms are `T * R * S` (glTF). "Model space" is the space of the
+//!   skeleton's roots; for glTF it is the scene-root space.
+//! - Joints are ordered parents before children; arrays indexed by joint follow
+//!   that order.
+//!
+//! ## Data and jobs
+//! Offline, editable data ([`RawSkeleton`], [`RawClip`]) is validated once into
+//! immutable runtime data ([`Skeleton`], [`Clip`]) held in flat joint-indexed
+//! arrays. Per-frame work happens in jobs in the ozz-animation style: a struct
+//! borrowing its inputs and outputs, with `validate()` and `run()`, and scratch
+//! state in a caller-owned context ([`SamplingContext`]). Jobs never allocate.
+//!
+//! ```
+//! use tromotion_core::*;
+//! let mut raw = RawSkeleton::<GlamBackend>::new();
+//! let root = raw.add_joint("root", None, Transform::identity());
+//! raw.add_joint("tip", Some(root), Transform::from_arrays([0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+//! let skeleton = raw.build().unwrap();
+//! let mut clip = RawClip::<GlamBackend>::new("bend", 1.0);
+//! clip.rotations.push(RawTrack {
+//!     joint: root,
+//!     interpolation: Interpolation::Linear,
+//!     times: vec![0.0, 1.0],
+//!     values: vec![glam::Quat::IDENTITY, glam::Quat::from_rotation_z(1.0)],
+//! });
+//! let clip = clip.build(skeleton.joint_count()).unwrap();
+//!
+//! let mut context = SamplingContext::for_clip(&clip);
+//! let mut pose = skeleton.rest_pose().to_vec();
+//! let mut model = vec![glam::Mat4::IDENTITY; skeleton.joint_count()];
+//! SamplingJob { skeleton: &skeleton, clip: &clip, time_seconds: 0.5, loop_mode: LoopMode::Once,
+//!               context: &mut context, output: &mut pose }.run().unwrap();
+//! LocalToModelJob { skeleton: &skeleton, input: &pose, output: &mut model }.run().unwrap();
+//! assert!((model[1].w_axis.x + 0.5f32.sin()).abs() < 1e-5);
+//! ```
+#![warn(missing_docs)]
+
+pub mod clip;
+#[cfg(feature = "gltf")]
+pub mod gltf;
+pub mod local_to_model;
+pub mod math;
+pub mod sampling;
+pub mod skeleton;
+pub mod skinning;
+pub mod transform;
+
+pub use clip::{Clip, ClipError, Interpolation, RawClip, RawTrack, TrackProperty};
+pub use local_to_model::LocalToModelJob;
+pub use math::{GlamBackend, MathBackend};
+#[cfg(feature = "nalgebra")]
+pub use math::NalgebraBackend;
+pub use sampling::{JobError, LoopMode, SamplingContext, SamplingJob};
+pub use skeleton::{RawJoint, RawSkeleton, Skeleton, SkeletonError};
+pub use skinning::{CpuSkinningJob, SkinnedMesh, SkinnedMeshError, SkinningMatricesJob};
+pub use transform::{Pose, Transform};
+
+/// glam, re-exported at the version the default backend uses.
+pub use glam;

@@ -1,0 +1,189 @@
+//! Sampling a clip into a local pose: [`SamplingJob`] with its per-instance
+//! [`SamplingContext`] cursor cache.
+
+use crate::clip::{sample_quat, sample_vec3, Clip};
+use crate::math::{GlamBackend, MathBackend};
+use crate::skeleton::Skeleton;
+use crate::transform::Transform;
+use serde::{Deserialize, Serialize};
+
+/// How a time outside `0..=duration` maps onto the clip.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum LoopMode {
+    /// Clamp to `0..=duration`: after the end the last pose holds.
+    #[default]
+    Once,
+    /// Wrap: `time - duration * floor(time / duration)`; `time == duration`
+    /// gives the first pose (as three.js and most engines do).
+    Repeat,
+}
+
+impl LoopMode {
+    /// Maps `time_seconds` to a clip-local time in `0..=duration_seconds`.
+    #[inline]
+    pub fn clip_time(self, time_seconds: f32, duration_seconds: f32) -> f32 {
+        if duration_seconds <= 0.0 {
+            return 0.0;
+        }
+        match self {
+            LoopMode::Once => time_seconds.clamp(0.0, duration_seconds),
+            LoopMode::Repeat => {
+                let t = time_seconds - duration_seconds * (time_seconds / duration_seconds).floor();
+                // Rounding can land exactly on (or a hair past) the duration.
+                if t >= duration_seconds || t < 0.0 {
+                    0.0
+                } else {
+                    t
+                }
+            }
+        }
+    }
+}
+
+/// Why a job refused to run. Every job checks its inputs in `validate()`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum JobError {
+    /// A buffer's length does not match the skeleton's joint count (or the
+    /// mesh's vertex count). Allocate buffers from the same skeleton / mesh.
+    #[error("{what} has {actual} elements but {expected} are required")]
+    LengthMismatch {
+        /// Which buffer.
+        what: &'static str,
+        /// Its length.
+        actual: usize,
+        /// The required length.
+        expected: usize,
+    },
+    /// The clip was built for a skeleton with a different joint count.
+    #[error("clip '{clip}' was built for {clip_joints} joints but the skeleton has {skeleton_joints}; import the clip for this skeleton")]
+    SkeletonMismatch {
+        /// The clip's name.
+        clip: String,
+        /// Joints the clip expects.
+        clip_joints: usize,
+        /// Joints the skeleton has.
+        skeleton_joints: usize,
+    },
+    /// A time or weight input is NaN or infinite.
+    #[error("{what} is {value}, which is not finite")]
+    NonFinite {
+        /// Which input.
+        what: &'static str,
+        /// The value.
+        value: f32,
+    },
+    /// A joint index in the input is outside the skeleton.
+    #[error("{what}: joint index {joint} is out of range (the skeleton has {joint_count} joints)")]
+    JointOutOfRange {
+        /// Which input.
+        what: &'static str,
+        /// The offending index.
+        joint: usize,
+        /// The skeleton's joint count.
+        joint_count: usize,
+    },
+}
+
+/// Per-instance sampling state: one key cursor per track, so forward playback
+/// finds each track's key in O(1) on average.
+///
+/// A context belongs to one playing clip instance; binding it to another clip
+/// resets it automatically. It allocates only in [`SamplingContext::new`] /
+/// [`SamplingContext::reserve`], never while sampling a clip with at most the
+/// reserved number of tracks.
+#[derive(Clone, Debug, Default)]
+pub struct SamplingContext {
+    clip_id: u64,
+    cursors: Vec<u32>,
+}
+
+impl SamplingContext {
+    /// A context with room for clips of up to `max_tracks` tracks.
+    pub fn new(max_tracks: usize) -> Self {
+        Self { clip_id: 0, cursors: Vec::with_capacity(max_tracks) }
+    }
+    /// A context sized for `clip`.
+    pub fn for_clip<M: MathBackend>(clip: &Clip<M>) -> Self {
+        Self::new(clip.track_count())
+    }
+    /// Makes room for clips of up to `max_tracks` tracks.
+    pub fn reserve(&mut self, max_tracks: usize) {
+        self.cursors.reserve(max_tracks.saturating_sub(self.cursors.len()));
+    }
+    /// Forgets the cached cursors (the next sample searches from the start).
+    pub fn invalidate(&mut self) {
+        self.clip_id = 0;
+    }
+    fn bind<M: MathBackend>(&mut self, clip: &Clip<M>) {
+        if self.clip_id != clip.id || self.cursors.len() != clip.track_count() {
+            self.clip_id = clip.id;
+            self.cursors.clear();
+            self.cursors.resize(clip.track_count(), 0);
+        }
+    }
+}
+
+/// Samples `clip` at a time into a local pose.
+///
+/// Joints the clip does not animate get the skeleton's rest transform; a joint
+/// with only some properties animated keeps the rest values of the others.
+pub struct SamplingJob<'a, M: MathBackend = GlamBackend> {
+    /// The skeleton the clip animates.
+    pub skeleton: &'a Skeleton<M>,
+    /// The clip to sample.
+    pub clip: &'a Clip<M>,
+    /// Playback time in seconds, mapped onto the clip by `loop_mode`.
+    pub time_seconds: f32,
+    /// How times outside the clip map onto it.
+    pub loop_mode: LoopMode,
+    /// Cursor cache of this clip instance.
+    pub context: &'a mut SamplingContext,
+    /// Output local pose, one transform per joint.
+    pub output: &'a mut [Transform<M>],
+}
+
+impl<M: MathBackend> SamplingJob<'_, M> {
+    /// Checks the inputs.
+    pub fn validate(&self) -> Result<(), JobError> {
+        let joints = self.skeleton.joint_count();
+        if self.clip.joint_count() != joints {
+            return Err(JobError::SkeletonMismatch {
+                clip: self.clip.name().to_owned(),
+                clip_joints: self.clip.joint_count(),
+                skeleton_joints: joints,
+            });
+        }
+        if self.output.len() != joints {
+            return Err(JobError::LengthMismatch { what: "sampling output", actual: self.output.len(), expected: joints });
+        }
+        if !self.time_seconds.is_finite() {
+            return Err(JobError::NonFinite { what: "sampling time", value: self.time_seconds });
+        }
+        Ok(())
+    }
+
+    /// Validates, then samples. Allocation-free once the context has room for
+    /// the clip's tracks.
+    pub fn run(self) -> Result<(), JobError> {
+        self.validate()?;
+        let clip = self.clip;
+        let t = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
+        self.context.bind(clip);
+        self.output.copy_from_slice(self.skeleton.rest_pose());
+        let (cursors_t, rest) = self.context.cursors.split_at_mut(clip.translations.len());
+        let (cursors_s, cursors_r) = rest.split_at_mut(clip.scales.len());
+        for (h, cursor) in clip.translations.iter().zip(cursors_t) {
+            self.output[h.joint as usize].translation =
+                sample_vec3::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.vec3_values), t, cursor);
+        }
+        for (h, cursor) in clip.scales.iter().zip(cursors_s) {
+            self.output[h.joint as usize].scale =
+                sample_vec3::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.vec3_values), t, cursor);
+        }
+        for (h, cursor) in clip.rotations.iter().zip(cursors_r) {
+            self.output[h.joint as usize].rotation =
+                sample_quat::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.quat_values), t, cursor);
+        }
+        Ok(())
+    }
+}
