@@ -60,11 +60,17 @@ impl Builder {
         };
         let (component, len, bounds) = match data {
             Data::F32(v) => {
-                v.iter().for_each(|x| self.bin.extend_from_slice(&x.to_le_bytes()));
-                (ComponentType::F32, v.len(), min_max.then(|| bounds(v, comps)))
+                v.iter()
+                    .for_each(|x| self.bin.extend_from_slice(&x.to_le_bytes()));
+                (
+                    ComponentType::F32,
+                    v.len(),
+                    min_max.then(|| bounds(v, comps)),
+                )
             }
             Data::U16(v) => {
-                v.iter().for_each(|x| self.bin.extend_from_slice(&x.to_le_bytes()));
+                v.iter()
+                    .for_each(|x| self.bin.extend_from_slice(&x.to_le_bytes()));
                 (ComponentType::U16, v.len(), None)
             }
             Data::U8(v) => {
@@ -174,8 +180,8 @@ pub fn build(skeleton: &Skeleton, primitives: &[Primitive], clips: &[Clip]) -> (
             .collect();
         n.children = (!children.is_empty()).then_some(children);
         n.translation = (j.translation != [0.0; 3]).then_some(j.translation);
-        n.rotation = (j.rotation != [0.0, 0.0, 0.0, 1.0])
-            .then_some(json::scene::UnitQuaternion(j.rotation));
+        n.rotation =
+            (j.rotation != [0.0, 0.0, 0.0, 1.0]).then_some(json::scene::UnitQuaternion(j.rotation));
         b.root.push(n);
     }
 
@@ -243,7 +249,11 @@ pub fn build(skeleton: &Skeleton, primitives: &[Primitive], clips: &[Clip]) -> (
         let mut samplers = Vec::new();
         for c in &clip.channels {
             let input = b.times(&c.times);
-            let type_ = if c.path.components() == 4 { Type::Vec4 } else { Type::Vec3 };
+            let type_ = if c.path.components() == 4 {
+                Type::Vec4
+            } else {
+                Type::Vec3
+            };
             let output = b.accessor(Data::F32(&c.values), type_, None, false);
             let interpolation = match c.interpolation {
                 Interpolation::Linear => json::animation::Interpolation::Linear,

@@ -47,7 +47,10 @@ mod tests {
         let glb = super::write(b"{}".to_vec(), vec![1, 2, 3, 4, 5]);
         assert_eq!(&glb[0..4], b"glTF");
         assert_eq!(glb.len() % 4, 0);
-        assert_eq!(u32::from_le_bytes(glb[8..12].try_into().unwrap()) as usize, glb.len());
+        assert_eq!(
+            u32::from_le_bytes(glb[8..12].try_into().unwrap()) as usize,
+            glb.len()
+        );
         assert_eq!(&glb[16..20], b"JSON");
         assert_eq!(&glb[20..24], b"{}  ");
         assert_eq!(&glb[28..32], b"BIN\0");

@@ -19,7 +19,10 @@ pub mod mesh;
 pub mod skeleton;
 
 /// Default output path, relative to this crate.
-pub const DEFAULT_OUTPUT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/demo/character.glb");
+pub const DEFAULT_OUTPUT: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../assets/demo/character.glb"
+);
 
 /// Generates the demo character as GLB bytes.
 pub fn generate() -> Vec<u8> {

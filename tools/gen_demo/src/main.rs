@@ -3,9 +3,10 @@
 use std::path::PathBuf;
 
 fn main() {
-    let path = std::env::args_os()
-        .nth(1)
-        .map_or_else(|| PathBuf::from(tromotion_gen_demo::DEFAULT_OUTPUT), PathBuf::from);
+    let path = std::env::args_os().nth(1).map_or_else(
+        || PathBuf::from(tromotion_gen_demo::DEFAULT_OUTPUT),
+        PathBuf::from,
+    );
     let bytes = tromotion_gen_demo::generate();
     if let Some(dir) = path.parent() {
         if let Err(e) = std::fs::create_dir_all(dir) {

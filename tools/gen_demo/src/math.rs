@@ -295,78 +295,40 @@ impl Mat4 {
         Mat4(r)
     }
 
-    /// General inverse by cofactor expansion (panics on singular input).
+    /// General inverse by Gauss-Jordan elimination with partial pivoting
+    /// (panics on singular input).
     pub fn inverse(&self) -> Mat4 {
-        let m = &self.0;
-        let mut inv = [0.0; 16];
-        inv[0] = m[5] * m[10] * m[15] - m[5] * m[11] * m[14] - m[9] * m[6] * m[15]
-            + m[9] * m[7] * m[14]
-            + m[13] * m[6] * m[11]
-            - m[13] * m[7] * m[10];
-        inv[4] = -m[4] * m[10] * m[15] + m[4] * m[11] * m[14] + m[8] * m[6] * m[15]
-            - m[8] * m[7] * m[14]
-            - m[12] * m[6] * m[11]
-            + m[12] * m[7] * m[10];
-        inv[8] = m[4] * m[9] * m[15] - m[4] * m[11] * m[13] - m[8] * m[5] * m[15]
-            + m[8] * m[7] * m[13]
-            + m[12] * m[5] * m[11]
-            - m[12] * m[7] * m[9];
-        inv[12] = -m[4] * m[9] * m[14] + m[4] * m[10] * m[13] + m[8] * m[5] * m[14]
-            - m[8] * m[6] * m[13]
-            - m[12] * m[5] * m[10]
-            + m[12] * m[6] * m[9];
-        inv[1] = -m[1] * m[10] * m[15] + m[1] * m[11] * m[14] + m[9] * m[2] * m[15]
-            - m[9] * m[3] * m[14]
-            - m[13] * m[2] * m[11]
-            + m[13] * m[3] * m[10];
-        inv[5] = m[0] * m[10] * m[15] - m[0] * m[11] * m[14] - m[8] * m[2] * m[15]
-            + m[8] * m[3] * m[14]
-            + m[12] * m[2] * m[11]
-            - m[12] * m[3] * m[10];
-        inv[9] = -m[0] * m[9] * m[15] + m[0] * m[11] * m[13] + m[8] * m[1] * m[15]
-            - m[8] * m[3] * m[13]
-            - m[12] * m[1] * m[11]
-            + m[12] * m[3] * m[9];
-        inv[13] = m[0] * m[9] * m[14] - m[0] * m[10] * m[13] - m[8] * m[1] * m[14]
-            + m[8] * m[2] * m[13]
-            + m[12] * m[1] * m[10]
-            - m[12] * m[2] * m[9];
-        inv[2] = m[1] * m[6] * m[15] - m[1] * m[7] * m[14] - m[5] * m[2] * m[15]
-            + m[5] * m[3] * m[14]
-            + m[13] * m[2] * m[7]
-            - m[13] * m[3] * m[6];
-        inv[6] = -m[0] * m[6] * m[15] + m[0] * m[7] * m[14] + m[4] * m[2] * m[15]
-            - m[4] * m[3] * m[14]
-            - m[12] * m[2] * m[7]
-            + m[12] * m[3] * m[6];
-        inv[10] = m[0] * m[5] * m[15] - m[0] * m[7] * m[13] - m[4] * m[1] * m[15]
-            + m[4] * m[3] * m[13]
-            + m[12] * m[1] * m[7]
-            - m[12] * m[3] * m[5];
-        inv[14] = -m[0] * m[5] * m[14] + m[0] * m[6] * m[13] + m[4] * m[1] * m[14]
-            - m[4] * m[2] * m[13]
-            - m[12] * m[1] * m[6]
-            + m[12] * m[2] * m[5];
-        inv[3] = -m[1] * m[6] * m[11] + m[1] * m[7] * m[10] + m[5] * m[2] * m[11]
-            - m[5] * m[3] * m[10]
-            - m[9] * m[2] * m[7]
-            + m[9] * m[3] * m[6];
-        inv[7] = m[0] * m[6] * m[11] - m[0] * m[7] * m[10] - m[4] * m[2] * m[11]
-            + m[4] * m[3] * m[10]
-            + m[8] * m[2] * m[7]
-            - m[8] * m[3] * m[6];
-        inv[11] = -m[0] * m[5] * m[11] + m[0] * m[7] * m[9] + m[4] * m[1] * m[11]
-            - m[4] * m[3] * m[9]
-            - m[8] * m[1] * m[7]
-            + m[8] * m[3] * m[5];
-        inv[15] = m[0] * m[5] * m[10] - m[0] * m[6] * m[9] - m[4] * m[1] * m[10]
-            + m[4] * m[2] * m[9]
-            + m[8] * m[1] * m[6]
-            - m[8] * m[2] * m[5];
-        let det = m[0] * inv[0] + m[1] * inv[4] + m[2] * inv[8] + m[3] * inv[12];
-        assert!(det.abs() > 1e-12, "singular matrix");
-        let inv_det = 1.0 / det;
-        Mat4(inv.map(|v| v * inv_det))
+        // Work on rows of the augmented matrix [A | I]; a[r][c] = A(row r, col c).
+        let mut a = [[0.0; 8]; 4];
+        for (r, row) in a.iter_mut().enumerate() {
+            for (c, v) in row[..4].iter_mut().enumerate() {
+                *v = self.0[c * 4 + r];
+            }
+            row[4 + r] = 1.0;
+        }
+        for col in 0..4 {
+            let pivot = (col..4)
+                .max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))
+                .expect("non-empty range");
+            assert!(a[pivot][col].abs() > 1e-12, "singular matrix");
+            a.swap(col, pivot);
+            let inv = 1.0 / a[col][col];
+            a[col].iter_mut().for_each(|v| *v *= inv);
+            for r in 0..4 {
+                if r != col {
+                    let f = a[r][col];
+                    let pivot_row = a[col];
+                    a[r].iter_mut().zip(pivot_row).for_each(|(v, p)| *v -= f * p);
+                }
+            }
+        }
+        let mut m = [0.0; 16];
+        for (r, row) in a.iter().enumerate() {
+            for c in 0..4 {
+                m[c * 4 + r] = row[4 + c];
+            }
+        }
+        Mat4(m)
     }
 
     /// Translation column.

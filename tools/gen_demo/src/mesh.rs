@@ -77,7 +77,12 @@ struct Ring {
 }
 
 fn ring(center: Vec3, ru: f64, rv: f64, inf: Influence) -> Ring {
-    Ring { center, ru, rv, inf }
+    Ring {
+        center,
+        ru,
+        rv,
+        inf,
+    }
 }
 
 impl Primitive {
@@ -165,8 +170,14 @@ impl Primitive {
                     let p = center + ext(n + a * sa + b * sb);
                     self.push(p, n, inf);
                 }
-                self.indices
-                    .extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
+                self.indices.extend_from_slice(&[
+                    base,
+                    base + 1,
+                    base + 2,
+                    base,
+                    base + 2,
+                    base + 3,
+                ]);
             }
         }
     }

@@ -261,7 +261,10 @@ impl Skeleton {
 
     /// Inverse bind matrices: exact inverses of the rest world matrices.
     pub fn inverse_bind_matrices(&self) -> Vec<[f32; 16]> {
-        self.rest_world.iter().map(|m| m.inverse().to_f32()).collect()
+        self.rest_world
+            .iter()
+            .map(|m| m.inverse().to_f32())
+            .collect()
     }
 
     /// Rest local translation of joint `j`.

@@ -106,7 +106,10 @@ fn skin_and_rest_pose() {
     let skins: Vec<_> = doc.skins().collect();
     assert_eq!(skins.len(), 1);
     let skin = &skins[0];
-    let names: Vec<_> = skin.joints().map(|j| j.name().unwrap().to_owned()).collect();
+    let names: Vec<_> = skin
+        .joints()
+        .map(|j| j.name().unwrap().to_owned())
+        .collect();
     assert_eq!(names, JOINTS);
     assert_eq!(skin.skeleton().unwrap().name(), Some("root"));
 
@@ -114,7 +117,10 @@ fn skin_and_rest_pose() {
     let joint_nodes: Vec<usize> = skin.joints().map(|j| j.index()).collect();
     for (i, &n) in joint_nodes.iter().enumerate().skip(1) {
         let p = parents[n].expect("joint has a parent");
-        let pi = joint_nodes.iter().position(|&j| j == p).expect("parent is a joint");
+        let pi = joint_nodes
+            .iter()
+            .position(|&j| j == p)
+            .expect("parent is a joint");
         assert!(pi < i, "{} listed before its parent", JOINTS[i]);
     }
     let root = joint_nodes[0];
@@ -173,8 +179,14 @@ fn mesh_attributes_are_valid() {
     for prim in meshes[0].primitives() {
         assert_eq!(prim.mode(), gltf::mesh::Mode::Triangles);
         assert!(prim.material().index().is_some());
-        assert_eq!(prim.get(&Semantic::Joints(0)).unwrap().data_type(), DataType::U8);
-        assert_eq!(prim.get(&Semantic::Weights(0)).unwrap().data_type(), DataType::F32);
+        assert_eq!(
+            prim.get(&Semantic::Joints(0)).unwrap().data_type(),
+            DataType::U8
+        );
+        assert_eq!(
+            prim.get(&Semantic::Weights(0)).unwrap().data_type(),
+            DataType::F32
+        );
         assert_eq!(prim.indices().unwrap().data_type(), DataType::U16);
         let bb = prim.bounding_box();
         let r = prim.reader(|b| Some(&buffers[b.index()]));
@@ -215,7 +227,10 @@ fn mesh_attributes_are_valid() {
 #[test]
 fn animations() {
     let Loaded { doc, buffers } = load();
-    let names: Vec<_> = doc.animations().map(|a| a.name().unwrap().to_owned()).collect();
+    let names: Vec<_> = doc
+        .animations()
+        .map(|a| a.name().unwrap().to_owned())
+        .collect();
     assert_eq!(names, ["Idle", "Walk", "Run", "Jump", "Wave"]);
     let skin = doc.skins().next().unwrap();
     let joint_nodes: BTreeSet<usize> = skin.joints().map(|j| j.index()).collect();
@@ -231,7 +246,13 @@ fn animations() {
             None => return false,
         }
     };
-    let expected = [("Idle", 2.0), ("Walk", 1.0), ("Run", 0.7), ("Jump", 1.2), ("Wave", 2.0)];
+    let expected = [
+        ("Idle", 2.0),
+        ("Walk", 1.0),
+        ("Run", 0.7),
+        ("Jump", 1.2),
+        ("Wave", 2.0),
+    ];
     let mut has_scale = false;
     for (anim, (name, duration)) in doc.animations().zip(expected) {
         let mut kinds = BTreeSet::new();
@@ -251,7 +272,11 @@ fn animations() {
             assert_eq!(times[0], 0.0);
             assert!(times.windows(2).all(|w| w[0] < w[1]), "{name}: times");
             end = end.max(*times.last().unwrap());
-            let per_key = if interp == Interpolation::CubicSpline { 3 } else { 1 };
+            let per_key = if interp == Interpolation::CubicSpline {
+                3
+            } else {
+                1
+            };
             let values: Vec<Vec<f32>> = match r.read_outputs().unwrap() {
                 ReadOutputs::Translations(t) => t.map(|v| v.to_vec()).collect(),
                 ReadOutputs::Scales(s) => {

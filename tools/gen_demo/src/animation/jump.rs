@@ -9,8 +9,8 @@
 //! hips are below their rest height, and tuck up while airborne.
 
 use super::{
-    cubic_rotation, cubic_vec3, hermite, key_times, sample_rotation, towards, Clip,
-    Interpolation, Path,
+    cubic_rotation, cubic_vec3, hermite, key_times, sample_rotation, towards, Clip, Interpolation,
+    Path,
 };
 use crate::math::{deg, sin, Vec3};
 use crate::skeleton::{self as sk, Skeleton, SHIN_LEN, THIGH_LEN};
@@ -63,15 +63,30 @@ pub fn jump(s: &Skeleton) -> Clip {
     let mut channels = Vec::new();
 
     let rest = s.rest_translation(sk::HIPS);
-    let values: Vec<Vec3> = HEIGHT.iter().map(|&h| rest + Vec3::new(0.0, h, 0.0)).collect();
+    let values: Vec<Vec3> = HEIGHT
+        .iter()
+        .map(|&h| rest + Vec3::new(0.0, h, 0.0))
+        .collect();
     let tangents: Vec<Vec3> = VELOCITY.iter().map(|&v| Vec3::new(0.0, v, 0.0)).collect();
-    channels.push(cubic_vec3(sk::HIPS, Path::Translation, &KEY_TIMES, &values, &tangents));
+    channels.push(cubic_vec3(
+        sk::HIPS,
+        Path::Translation,
+        &KEY_TIMES,
+        &values,
+        &tangents,
+    ));
 
     channels.push(sample_rotation(sk::SPINE, lin, &times, false, |t| {
-        s.pose(sk::SPINE, &[(Vec3::X, deg(22.0 * crouch(t) - 6.0 * tuck(t)))])
+        s.pose(
+            sk::SPINE,
+            &[(Vec3::X, deg(22.0 * crouch(t) - 6.0 * tuck(t)))],
+        )
     }));
     channels.push(sample_rotation(sk::CHEST, lin, &times, false, |t| {
-        s.pose(sk::CHEST, &[(Vec3::X, deg(10.0 * crouch(t) - 4.0 * tuck(t)))])
+        s.pose(
+            sk::CHEST,
+            &[(Vec3::X, deg(10.0 * crouch(t) - 4.0 * tuck(t)))],
+        )
     }));
     channels.push(sample_rotation(sk::NECK, lin, &times, false, |t| {
         s.pose(sk::NECK, &[(Vec3::X, -deg(18.0 * crouch(t)))])
@@ -125,7 +140,10 @@ pub fn jump(s: &Skeleton) -> Clip {
         channels.push(cubic_rotation(upper, &KEY_TIMES, &quats));
         let bend = towards(s, fore, Vec3::Z);
         channels.push(sample_rotation(fore, lin, &times, false, |t| {
-            s.pose(fore, &[(bend, deg(12.0 + 25.0 * crouch(t) + 15.0 * tuck(t)))])
+            s.pose(
+                fore,
+                &[(bend, deg(12.0 + 25.0 * crouch(t) + 15.0 * tuck(t)))],
+            )
         }));
     }
 

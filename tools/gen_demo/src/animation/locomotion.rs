@@ -99,15 +99,25 @@ fn gait(s: &Skeleton, g: &Gait) -> Clip {
     let mut channels = Vec::new();
 
     // Root motion: straight line along +Z (not periodic, so no loop copy).
-    channels.push(sample_vec3(sk::ROOT, Path::Translation, &times, false, |t| {
-        Vec3::new(0.0, 0.0, g.speed * t)
-    }));
+    channels.push(sample_vec3(
+        sk::ROOT,
+        Path::Translation,
+        &times,
+        false,
+        |t| Vec3::new(0.0, 0.0, g.speed * t),
+    ));
 
     let hips_rest = s.rest_translation(sk::HIPS);
-    channels.push(sample_vec3(sk::HIPS, Path::Translation, &times, true, |t| {
-        let p = phase(t);
-        hips_rest + Vec3::new(-g.sway * cos(p), g.bob * cos(2.0 * p), 0.0)
-    }));
+    channels.push(sample_vec3(
+        sk::HIPS,
+        Path::Translation,
+        &times,
+        true,
+        |t| {
+            let p = phase(t);
+            hips_rest + Vec3::new(-g.sway * cos(p), g.bob * cos(2.0 * p), 0.0)
+        },
+    ));
     channels.push(sample_rotation(sk::HIPS, lin, &times, true, |t| {
         s.pose(sk::HIPS, &[(Vec3::Y, -deg(g.yaw) * sin(phase(t)))])
     }));
@@ -120,14 +130,20 @@ fn gait(s: &Skeleton, g: &Gait) -> Clip {
         let p = phase(t);
         s.pose(
             sk::CHEST,
-            &[(Vec3::X, deg(g.lean) * 0.5), (Vec3::Y, 2.0 * deg(g.yaw) * sin(p))],
+            &[
+                (Vec3::X, deg(g.lean) * 0.5),
+                (Vec3::Y, 2.0 * deg(g.yaw) * sin(p)),
+            ],
         )
     }));
     channels.push(sample_rotation(sk::NECK, lin, &times, true, |t| {
         let p = phase(t);
         s.pose(
             sk::NECK,
-            &[(Vec3::X, -deg(g.lean) * 0.7), (Vec3::Y, -deg(g.yaw) * sin(p))],
+            &[
+                (Vec3::X, -deg(g.lean) * 0.7),
+                (Vec3::Y, -deg(g.yaw) * sin(p)),
+            ],
         )
     }));
 

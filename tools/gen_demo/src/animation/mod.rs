@@ -101,7 +101,10 @@ fn key_times(duration: f64, intervals: usize) -> Vec<f64> {
 fn to_f32_times(times: &[f64]) -> Vec<f32> {
     let out: Vec<f32> = times.iter().map(|&t| t as f32).collect();
     assert_eq!(out[0], 0.0, "key times must start at 0");
-    assert!(out.windows(2).all(|w| w[0] < w[1]), "key times must increase");
+    assert!(
+        out.windows(2).all(|w| w[0] < w[1]),
+        "key times must increase"
+    );
     out
 }
 
@@ -162,7 +165,13 @@ fn sample_vec3(
 
 /// A cubic-spline VEC3 channel from key values and tangents (units per
 /// second; the same tangent is used on both sides of a key).
-fn cubic_vec3(joint: usize, path: Path, times: &[f64], values: &[Vec3], tangents: &[Vec3]) -> Channel {
+fn cubic_vec3(
+    joint: usize,
+    path: Path,
+    times: &[f64],
+    values: &[Vec3],
+    tangents: &[Vec3],
+) -> Channel {
     assert_eq!(times.len(), values.len());
     assert_eq!(times.len(), tangents.len());
     let mut out = Vec::with_capacity(times.len() * 9);
@@ -196,7 +205,12 @@ fn cubic_rotation(joint: usize, times: &[f64], quats: &[Quat]) -> Channel {
         } else {
             let (a, b) = (q[i - 1], q[i + 1]);
             let dt = times[i + 1] - times[i - 1];
-            Quat::new((b.x - a.x) / dt, (b.y - a.y) / dt, (b.z - a.z) / dt, (b.w - a.w) / dt)
+            Quat::new(
+                (b.x - a.x) / dt,
+                (b.y - a.y) / dt,
+                (b.z - a.z) / dt,
+                (b.w - a.w) / dt,
+            )
         };
         let tangent = [m.x, m.y, m.z, m.w].map(to_f32);
         out.extend_from_slice(&tangent);

@@ -24,9 +24,13 @@ pub fn idle(s: &Skeleton) -> Clip {
     let mut channels = Vec::new();
 
     let hips_rest = s.rest_translation(sk::HIPS);
-    channels.push(sample_vec3(sk::HIPS, Path::Translation, &times, true, |t| {
-        hips_rest + Vec3::new(0.0, -0.006 * breath(t), 0.0)
-    }));
+    channels.push(sample_vec3(
+        sk::HIPS,
+        Path::Translation,
+        &times,
+        true,
+        |t| hips_rest + Vec3::new(0.0, -0.006 * breath(t), 0.0),
+    ));
     channels.push(sample_rotation(sk::SPINE, lin, &times, true, |t| {
         s.pose(sk::SPINE, &[(Vec3::X, -deg(0.8) * breath(t))])
     }));
@@ -59,7 +63,10 @@ pub fn idle(s: &Skeleton) -> Clip {
             let sway = 2.5 * sin(phase(t)) * sign;
             s.pose(
                 upper,
-                &[(down, deg(IDLE_ARM_DOWN - 2.0 * breath(t))), (fwd, deg(sway))],
+                &[
+                    (down, deg(IDLE_ARM_DOWN - 2.0 * breath(t))),
+                    (fwd, deg(sway)),
+                ],
             )
         }));
         let bend = towards(s, fore, Vec3::Z);
@@ -93,7 +100,10 @@ pub fn wave(s: &Skeleton) -> Clip {
         let p = phase(t);
         s.pose(
             sk::HEAD,
-            &[(tilt, deg(6.0 + 3.0 * sin(p))), (Vec3::X, deg(2.0) * sin(2.0 * p))],
+            &[
+                (tilt, deg(6.0 + 3.0 * sin(p))),
+                (Vec3::X, deg(2.0) * sin(2.0 * p)),
+            ],
         )
     }));
     let shrug = towards(s, sk::SHOULDER_R, Vec3::Y);

@@ -1,0 +1,54 @@
+//! Shared helpers for the core's integration tests.
+#![allow(dead_code)]
+
+use tromotion_core::glam::{Quat, Vec3};
+use tromotion_core::*;
+
+/// A chain `root -> j1 -> ... ` of `n` joints, each 1 unit above its parent.
+pub fn chain(n: usize) -> Skeleton {
+    let mut raw = RawSkeleton::new();
+    for i in 0..n {
+        let t = if i == 0 { [0.0; 3] } else { [0.0, 1.0, 0.0] };
+        raw.add_joint(format!("j{i}"), i.checked_sub(1), Transform::from_arrays(t, [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+    }
+    raw.build().unwrap()
+}
+
+/// A clip rotating every joint of a chain about Z, linear, with `keys` keys over `duration`.
+pub fn bend_clip(joints: usize, keys: usize, duration: f32) -> Clip {
+    let mut raw = RawClip::new("bend", duration);
+    for j in 0..joints {
+        let times: Vec<f32> = (0..keys).map(|k| duration * k as f32 / (keys - 1) as f32).collect();
+        let values = times.iter().map(|t| Quat::from_rotation_z((t * 3.0 + j as f32).sin() * 0.5)).collect();
+        raw.rotations.push(RawTrack { joint: j, interpolation: Interpolation::Linear, times: times.clone(), values });
+        let values = times.iter().map(|t| Vec3::new(0.1 * t, 1.0, 0.0)).collect();
+        raw.translations.push(RawTrack { joint: j, interpolation: Interpolation::Linear, times, values });
+    }
+    raw.build(joints).unwrap()
+}
+
+/// Samples with a fresh context (the ground truth for cursor-cache tests).
+pub fn sample_fresh(skeleton: &Skeleton, clip: &Clip, time: f32, loop_mode: LoopMode) -> Vec<Transform> {
+    let mut out = skeleton.rest_pose().to_vec();
+    SamplingJob { skeleton, clip, time_seconds: time, loop_mode, context: &mut SamplingContext::new(0), output: &mut out }.run().unwrap();
+    out
+}
+
+/// Path of the project's generated demo character.
+pub fn demo_character() -> std::path::PathBuf {
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/demo/character.glb")
+}
+
+/// `../shared/assets` when present (prints a notice and returns `None` otherwise).
+pub fn shared_assets() -> Option<std::path::PathBuf> {
+    let dir = std::env::var_os("TROMOTION_SHARED")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"))
+        .join("assets");
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        println!("SKIPPED (shared assets): {} not found", dir.display());
+        None
+    }
+}
