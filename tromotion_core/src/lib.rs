@@ -67,3 +67,8 @@ pub use transform::{Pose, Transform};
 
 /// glam, re-exported at the version the default backend uses.
 pub use glam;
+
+/// The backend guide (`docs/math-backend.md`), compiled so its example is tested.
+#[cfg(doctest)]
+#[doc = include_str!("../../docs/math-backend.md")]
+pub struct MathBackendGuide;

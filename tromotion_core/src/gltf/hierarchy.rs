@@ -23,11 +23,12 @@ impl NodeTree {
         for node in document.nodes() {
             for child in node.children() {
                 let c = child.index();
-                if let Some(first) = parents[c] {
-                    return Err(ImportError::NodeHasTwoParents { node: c, first_parent: first, second_parent: node.index() });
-                }
+                // Checked first: a self-child that also has a parent is a cycle.
                 if c == node.index() {
                     return Err(ImportError::CyclicHierarchy { node: c });
+                }
+                if let Some(first) = parents[c] {
+                    return Err(ImportError::NodeHasTwoParents { node: c, first_parent: first, second_parent: node.index() });
                 }
                 parents[c] = Some(node.index());
             }

@@ -153,6 +153,14 @@ pub fn import_slice<M: MathBackend>(bytes: &[u8], base: Option<&Path>, options: 
     if bytes.len() as u64 > options.max_file_bytes {
         return Err(ImportError::TooLarge { path: PathBuf::from("<memory>"), size: bytes.len() as u64, limit: options.max_file_bytes });
     }
+    // The gltf crate computes `length - 12` unchecked for a GLB header (a panic
+    // in debug builds when the declared length is below the header size).
+    if let Some(header) = bytes.strip_prefix(b"glTF").and_then(|rest| rest.get(4..8)) {
+        let length = u32::from_le_bytes([header[0], header[1], header[2], header[3]]);
+        if length < 12 {
+            return Err(::gltf::Error::Binary(::gltf::binary::Error::Length { length, length_read: bytes.len() }).into());
+        }
+    }
     let ::gltf::Gltf { document, blob } = ::gltf::Gltf::from_slice(bytes)?;
     // External buffers must not escape the limit either.
     for buffer in document.buffers() {

@@ -1,0 +1,4 @@
+//! Shared helpers for glTF integration tests.
+#![allow(dead_code)]
+
+pub mod gltf_builder;
