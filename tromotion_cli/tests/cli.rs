@@ -31,7 +31,7 @@ fn errors_go_to_stderr_with_a_nonzero_exit_code() {
     let bogus = std::env::temp_dir().join("tromotion-cli-bogus.glb");
     std::fs::write(&bogus, b"glTF\x02\x00\x00\x00garbage").unwrap();
     let (ok, _, err) = tromotion(&["info", bogus.to_str().unwrap()]);
-    assert!(!ok && err.contains("invalid glTF"), "{err}");
+    assert!(!ok && err.contains("cannot parse the glTF"), "{err}");
 }
 
 #[test]

@@ -369,3 +369,23 @@ fn channel_on_non_joint_node_warns() {
     assert!(out.warnings[0].to_string().contains("node 3"));
     assert_eq!((out.clips.len(), out.clips[0].channel_count), (1, 2));
 }
+
+#[test]
+fn huge_accessor_without_buffer_view_is_refused_not_allocated() {
+    // A few bytes of JSON must not make the importer zero-fill gigabytes.
+    let err = broken(
+        |g| {
+            let a = &mut g.json["accessors"][acc::POSITION];
+            a.as_object_mut().unwrap().remove("bufferView");
+            a["count"] = json!(60_000_000);
+            // glTF allows a view-less accessor only with sparse values.
+            a["sparse"] = json!({
+                "count": 1,
+                "indices": { "bufferView": acc::JOINTS, "componentType": 5121 },
+                "values": { "bufferView": acc::POSITION },
+            });
+        },
+        &["accessor 0", "zero-filled"],
+    );
+    assert!(matches!(err, ImportError::Accessor { accessor: acc::POSITION, .. }), "{err:?}");
+}

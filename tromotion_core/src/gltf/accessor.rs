@@ -6,6 +6,9 @@ use super::ImportError;
 use ::gltf::accessor::{sparse::IndexType, Accessor, DataType, Dimensions};
 use ::gltf::buffer::View;
 
+/// Largest component count of an accessor without a buffer view (16 Mi floats).
+const MAX_ZERO_FILLED_COMPONENTS: usize = 1 << 24;
+
 /// Buffer bytes by glTF buffer index.
 pub(crate) type Buffers<'a> = &'a [::gltf::buffer::Data];
 
@@ -107,7 +110,14 @@ pub(crate) fn read_f32(accessor: &Accessor, buffers: Buffers) -> Result<Vec<f32>
             }
             read_elements(accessor, bytes, accessor.offset(), stride, count, dims, ty, normalized, &mut out)?;
         }
-        None => out.resize(count * dims, 0.0),
+        None => {
+            // No buffer view: zeros (then sparse values). Nothing backs the count
+            // in the file, so bound it: a few bytes must not claim gigabytes.
+            if count * dims > MAX_ZERO_FILLED_COMPONENTS {
+                return Err(err(accessor, format!("has no buffer view and {count} elements; at most {} components can be zero-filled", MAX_ZERO_FILLED_COMPONENTS)));
+            }
+            out.resize(count * dims, 0.0)
+        }
     }
     if let Some(sparse) = accessor.sparse() {
         let n = sparse.count();

@@ -29,7 +29,7 @@ pub enum ImportError {
     /// The file is not valid glTF 2.0 (truncated or malformed GLB container,
     /// invalid JSON, an index that points nowhere, an unsupported required
     /// extension, a missing or short buffer).
-    #[error("invalid glTF: {0}")]
+    #[error("cannot parse the glTF: {0}")]
     Gltf(#[from] ::gltf::Error),
     /// An accessor cannot be read as required (out of its buffer, wrong type, …).
     #[error("accessor {accessor}: {reason}")]

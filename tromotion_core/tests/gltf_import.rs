@@ -1,0 +1,69 @@
+//! glTF import on real files: embedded vs external buffers, the generated demo
+//! character's structure, warnings for what is not imported.
+
+mod support;
+
+use tromotion_core::gltf::{import_file, GltfImport, ImportOptions, ImportWarning};
+use tromotion_core::*;
+
+fn load(path: &std::path::Path) -> GltfImport {
+    import_file::<GlamBackend>(path, &ImportOptions::default()).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn demo_character_structure() {
+    let import = load(&support::demo_character());
+    assert_eq!(import.skeletons.len(), 1);
+    let s = &import.skeletons[0];
+    assert_eq!(s.skin_joints.len(), 22);
+    // "Character" is the skin's non-joint ancestor, so it is joint 0 of the skeleton.
+    assert_eq!(s.skeleton.joint_names()[0], "Character");
+    assert!(!s.skin_joints.contains(&0));
+    assert_eq!(s.skeleton.joint_index("hips").map(|j| s.skeleton.parent(j)), Some(s.skeleton.joint_index("root")));
+    let names: Vec<&str> = import.clips.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["Idle", "Walk", "Run", "Jump", "Wave"]);
+    let jump = import.clip(0, "Jump").unwrap();
+    assert!(jump.interpolations.contains(&Interpolation::CubicSpline));
+    let wave = import.clip(0, "Wave").unwrap();
+    assert!(wave.interpolations.contains(&Interpolation::Step));
+    assert!(import.warnings.is_empty(), "{:?}", import.warnings);
+    assert_eq!(import.meshes.len(), 2);
+    assert!(import.meshes.iter().all(|m| m.mesh.max_joint() < s.skeleton.joint_count()));
+}
+
+#[test]
+fn embedded_and_external_buffers_import_identically() {
+    let Some(dir) = support::shared_assets() else { return };
+    // SimpleSkin.gltf embeds its buffer as a data: URI; Alien_Scolitex.gltf uses an external .bin.
+    for name in ["SimpleSkin", "Alien_Scolitex"] {
+        let glb = load(&dir.join(format!("{name}.glb")));
+        let gltf = load(&dir.join(format!("{name}.gltf")));
+        assert_eq!(glb.skeletons.len(), gltf.skeletons.len());
+        for (a, b) in glb.skeletons.iter().zip(&gltf.skeletons) {
+            assert_eq!(a.skeleton, b.skeleton, "{name}");
+        }
+        for (a, b) in glb.clips.iter().zip(&gltf.clips) {
+            assert_eq!(a.clip, b.clip, "{name}");
+        }
+        for (a, b) in glb.meshes.iter().zip(&gltf.meshes) {
+            assert_eq!(a.mesh, b.mesh, "{name}");
+        }
+    }
+    // From memory, an external buffer has nowhere to come from: a typed error, not a panic.
+    let bytes = std::fs::read(dir.join("Alien_Scolitex.gltf")).unwrap();
+    let err = tromotion_core::gltf::import_slice::<GlamBackend>(&bytes, None, &ImportOptions::default()).unwrap_err();
+    assert!(matches!(err, tromotion_core::gltf::ImportError::Gltf(_)), "{err}");
+}
+
+#[test]
+fn morph_weight_channels_are_reported_not_applied() {
+    let Some(dir) = support::shared_assets() else { return };
+    let import = load(&dir.join("RobotExpressive.glb"));
+    assert!(import.warnings.iter().any(|w| matches!(w, ImportWarning::MorphWeightsChannel { .. })));
+    // Two skins over the same joints: every animation becomes a clip for each.
+    assert_eq!(import.skeletons.len(), 2);
+    assert_eq!(import.clips.len(), 28);
+    // Clip duration counts every channel, morph weights included (as the reference does).
+    let idle = import.clip(0, "Idle").unwrap();
+    assert!(idle.clip.duration_seconds() > 0.0);
+}
