@@ -45,17 +45,21 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod blend;
 pub mod clip;
 #[cfg(feature = "gltf")]
 pub mod gltf;
 pub mod local_to_model;
+pub mod mask;
 pub mod math;
 pub mod sampling;
 pub mod skeleton;
 pub mod skinning;
 pub mod transform;
 
-pub use clip::{Clip, ClipError, Interpolation, RawClip, RawTrack, TrackProperty};
+pub use blend::{BlendLayer, BlendingJob, DEFAULT_BLEND_THRESHOLD};
+pub use clip::{AdditiveReference, Clip, ClipError, ClipEvent, FloatCurve, Interpolation, RawClip, RawFloatCurve, RawTrack, TrackProperty};
+pub use mask::{JointMask, MaskEntry, MaskError, RawMask};
 pub use local_to_model::LocalToModelJob;
 pub use math::{GlamBackend, MathBackend};
 #[cfg(feature = "nalgebra")]

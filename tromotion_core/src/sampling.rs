@@ -16,6 +16,9 @@ pub enum LoopMode {
     /// Wrap: `time - duration * floor(time / duration)`; `time == duration`
     /// gives the first pose (as three.js and most engines do).
     Repeat,
+    /// Forward then backward: period `2 * duration`, time `duration` is the
+    /// turning point.
+    PingPong,
 }
 
 impl LoopMode {
@@ -35,6 +38,12 @@ impl LoopMode {
                 } else {
                     t
                 }
+            }
+            LoopMode::PingPong => {
+                let period = 2.0 * duration_seconds;
+                let u = time_seconds - period * (time_seconds / period).floor();
+                let t = if u <= duration_seconds { u } else { period - u };
+                t.clamp(0.0, duration_seconds)
             }
         }
     }
@@ -70,6 +79,14 @@ pub enum JobError {
         /// Which input.
         what: &'static str,
         /// The value.
+        value: f32,
+    },
+    /// A weight is negative, NaN or infinite.
+    #[error("{what} has weight {value}; weights must be finite and >= 0")]
+    BadWeight {
+        /// Which input.
+        what: &'static str,
+        /// The offending weight.
         value: f32,
     },
     /// A joint index in the input is outside the skeleton.
@@ -125,8 +142,9 @@ impl SamplingContext {
 
 /// Samples `clip` at a time into a local pose.
 ///
-/// Joints the clip does not animate get the skeleton's rest transform; a joint
-/// with only some properties animated keeps the rest values of the others.
+/// Joints the clip does not animate get the skeleton's rest transform (the
+/// identity for an additive clip); a joint with only some properties animated
+/// keeps those values for the others.
 pub struct SamplingJob<'a, M: MathBackend = GlamBackend> {
     /// The skeleton the clip animates.
     pub skeleton: &'a Skeleton<M>,
@@ -169,7 +187,11 @@ impl<M: MathBackend> SamplingJob<'_, M> {
         let clip = self.clip;
         let t = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
         self.context.bind(clip);
-        self.output.copy_from_slice(self.skeleton.rest_pose());
+        if clip.additive {
+            self.output.fill(Transform::identity());
+        } else {
+            self.output.copy_from_slice(self.skeleton.rest_pose());
+        }
         let (cursors_t, rest) = self.context.cursors.split_at_mut(clip.translations.len());
         let (cursors_s, cursors_r) = rest.split_at_mut(clip.scales.len());
         for (h, cursor) in clip.translations.iter().zip(cursors_t) {

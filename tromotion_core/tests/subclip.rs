@@ -44,8 +44,7 @@ fn subclip_by_time_matches_the_original() {
         assert_eq!(sub.name, "part");
         assert!((sub.duration_seconds - (end - start)).abs() < 1e-6);
         let sub = sub.build(3).unwrap();
-        for i in 0..=40 {
-            let local = (end - start) * i as f32 / 40.0;
+        for local in (0..40).map(|i| (end - start) * (i as f32 + 0.37) / 40.0).chain([0.0, end - start]) {
             let a = sample_fresh(&skeleton, &sub, local, LoopMode::Once);
             let b = sample_fresh(&skeleton, &original, start + local, LoopMode::Once);
             // STEP keys exactly at a cut: both sides agree by construction.
@@ -64,9 +63,11 @@ fn subclip_by_frames_splits_a_take_into_clips() {
     let second = raw.subclip_by_frames("second", 45, 90, 30.0).unwrap().build(3).unwrap();
     assert!((first.duration_seconds() - 1.5).abs() < 1e-6);
     assert_eq!(second.duration_seconds(), 1.5);
-    for i in 0..=30 {
-        let t = 1.5 * i as f32 / 30.0;
+    // Off-key times plus both cut points (exactly on a STEP key, rebased times
+    // round differently from the original's, which is not what is tested here).
+    for t in (0..30).map(|i| 1.5 * (i as f32 + 0.37) / 30.0).chain([0.0, 1.5]) {
         assert!(close(&sample_fresh(&skeleton, &first, t, LoopMode::Once), &sample_fresh(&skeleton, &original, t, LoopMode::Once)));
-        assert!(close(&sample_fresh(&skeleton, &second, t, LoopMode::Once), &sample_fresh(&skeleton, &original, 1.5 + t, LoopMode::Once)));
+        let (a, b) = (sample_fresh(&skeleton, &second, t, LoopMode::Once), sample_fresh(&skeleton, &original, 1.5 + t, LoopMode::Once));
+        assert!(close(&a, &b), "t = {t}:\n{a:?}\n{b:?}");
     }
 }

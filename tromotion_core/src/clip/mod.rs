@@ -5,13 +5,20 @@
 //! [`Clip`] is the validated runtime form, with all key times and values packed
 //! into a few flat arrays and the tracks sorted by joint.
 
+mod additive;
+mod error;
+mod extras;
 mod interpolate;
 mod subclip;
 
+pub use additive::AdditiveReference;
+pub use error::ClipError;
+pub use extras::{ClipEvent, FloatCurve, RawFloatCurve};
 pub use interpolate::Interpolation;
 pub(crate) use interpolate::{sample_quat, sample_vec3};
 
 use crate::math::{generic, GlamBackend, MathBackend};
+use crate::sampling::LoopMode;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -34,131 +41,6 @@ impl core::fmt::Display for TrackProperty {
             TrackProperty::Scale => "scale",
         })
     }
-}
-
-/// Why a [`RawClip`] cannot become a [`Clip`], or a clip operation failed.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ClipError {
-    /// The clip has no tracks and no duration: there is nothing to play. Give it
-    /// at least one track.
-    #[error("clip '{clip}' is empty: it has no tracks and a zero duration")]
-    Empty {
-        /// The clip's name.
-        clip: String,
-    },
-    /// The duration is negative, NaN or infinite.
-    #[error("clip '{clip}' has an invalid duration {duration} s; use a finite value >= 0")]
-    InvalidDuration {
-        /// The clip's name.
-        clip: String,
-        /// The offending duration.
-        duration: f32,
-    },
-    /// A track has no keys. Remove the track or give it at least one key.
-    #[error("clip '{clip}': the {property} track of joint {joint} has no keys")]
-    NoKeys {
-        /// The clip's name.
-        clip: String,
-        /// The joint index.
-        joint: usize,
-        /// The property.
-        property: TrackProperty,
-    },
-    /// The number of values does not match the number of keys (cubic splines
-    /// store three values per key: in-tangent, value, out-tangent).
-    #[error("clip '{clip}': the {property} track of joint {joint} has {values} values for {keys} keys ({interpolation:?} needs {expected})")]
-    ValueCount {
-        /// The clip's name.
-        clip: String,
-        /// The joint index.
-        joint: usize,
-        /// The property.
-        property: TrackProperty,
-        /// The track's interpolation.
-        interpolation: Interpolation,
-        /// Key count.
-        keys: usize,
-        /// Value count.
-        values: usize,
-        /// Value count expected.
-        expected: usize,
-    },
-    /// Key times must be finite, >= 0 and strictly increasing.
-    #[error("clip '{clip}': the {property} track of joint {joint} has key {key} at {time} s, which is not finite, negative or not after the previous key; key times must strictly increase from >= 0")]
-    BadKeyTime {
-        /// The clip's name.
-        clip: String,
-        /// The joint index.
-        joint: usize,
-        /// The property.
-        property: TrackProperty,
-        /// The key index.
-        key: usize,
-        /// The offending time.
-        time: f32,
-    },
-    /// A key value has a NaN or infinite component.
-    #[error("clip '{clip}': the {property} track of joint {joint} has a non-finite value at index {index}")]
-    NonFiniteValue {
-        /// The clip's name.
-        clip: String,
-        /// The joint index.
-        joint: usize,
-        /// The property.
-        property: TrackProperty,
-        /// Index into the track's values.
-        index: usize,
-    },
-    /// A track targets a joint the skeleton does not have.
-    #[error("clip '{clip}': a {property} track targets joint {joint}, but the skeleton has {joint_count} joints (valid: 0..{joint_count})")]
-    JointOutOfRange {
-        /// The clip's name.
-        clip: String,
-        /// The offending joint index.
-        joint: usize,
-        /// The property.
-        property: TrackProperty,
-        /// The skeleton's joint count.
-        joint_count: usize,
-    },
-    /// Two tracks animate the same property of the same joint. Merge them.
-    #[error("clip '{clip}': joint {joint} has two {property} tracks; keep one")]
-    DuplicateTrack {
-        /// The clip's name.
-        clip: String,
-        /// The joint index.
-        joint: usize,
-        /// The property.
-        property: TrackProperty,
-    },
-    /// The duration ends before the track's last key.
-    #[error("clip '{clip}': duration {duration} s is shorter than the last key at {last_key} s; use at least the last key time")]
-    DurationTooShort {
-        /// The clip's name.
-        clip: String,
-        /// The duration given.
-        duration: f32,
-        /// The last key time found.
-        last_key: f32,
-    },
-    /// A sub-clip range is empty, reversed, not finite or outside the clip.
-    #[error("clip '{clip}': sub-clip range {start}..{end} s is invalid; it must satisfy 0 <= start < end <= duration ({duration} s)")]
-    BadRange {
-        /// The clip's name.
-        clip: String,
-        /// Range start (seconds).
-        start: f32,
-        /// Range end (seconds).
-        end: f32,
-        /// The clip duration.
-        duration: f32,
-    },
-    /// A frame rate that is not finite and positive.
-    #[error("invalid frame rate {fps}; use a finite value > 0")]
-    BadFrameRate {
-        /// The offending rate.
-        fps: f32,
-    },
 }
 
 /// One track of a [`RawClip`].
@@ -192,6 +74,19 @@ pub struct RawClip<M: MathBackend = GlamBackend> {
     /// Scale tracks.
     #[serde(default)]
     pub scales: Vec<RawTrack<M::Vec3>>,
+    /// Named events at times on the clip (footsteps, sounds, hit frames).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub events: Vec<ClipEvent>,
+    /// Float curves (user channels such as `foot_plant`), sampled with the pose.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub curves: Vec<RawFloatCurve>,
+    /// True for an additive clip: tracks hold differences from a reference
+    /// pose (see [`RawClip::make_additive`]); joints without tracks are identity.
+    #[serde(default)]
+    pub additive: bool,
+    /// The clip's own loop setting, used unless a player overrides it.
+    #[serde(default)]
+    pub loop_mode: LoopMode,
 }
 
 /// A packed track header of a runtime [`Clip`].
@@ -243,6 +138,10 @@ pub struct Clip<M: MathBackend = GlamBackend> {
     pub(crate) translations: Vec<TrackHeader>,
     pub(crate) rotations: Vec<TrackHeader>,
     pub(crate) scales: Vec<TrackHeader>,
+    pub(crate) events: Vec<ClipEvent>,
+    pub(crate) curves: Vec<FloatCurve>,
+    pub(crate) additive: bool,
+    pub(crate) loop_mode: LoopMode,
 }
 
 impl<M: MathBackend> PartialEq for Clip<M> {
@@ -257,6 +156,10 @@ impl<M: MathBackend> PartialEq for Clip<M> {
             && self.translations == o.translations
             && self.rotations == o.rotations
             && self.scales == o.scales
+            && self.events == o.events
+            && self.curves == o.curves
+            && self.additive == o.additive
+            && self.loop_mode == o.loop_mode
     }
 }
 
@@ -323,7 +226,17 @@ fn check_track<V: Copy>(
 impl<M: MathBackend> RawClip<M> {
     /// An empty clip of the given duration to add tracks to.
     pub fn new(name: impl Into<String>, duration_seconds: f32) -> Self {
-        Self { name: name.into(), duration_seconds, translations: Vec::new(), rotations: Vec::new(), scales: Vec::new() }
+        Self {
+            name: name.into(),
+            duration_seconds,
+            translations: Vec::new(),
+            rotations: Vec::new(),
+            scales: Vec::new(),
+            events: Vec::new(),
+            curves: Vec::new(),
+            additive: false,
+            loop_mode: LoopMode::Once,
+        }
     }
 
     /// The largest key time over all tracks (0 for a clip without tracks).
@@ -344,7 +257,7 @@ impl<M: MathBackend> RawClip<M> {
         if !d.is_finite() || d < 0.0 {
             return Err(ClipError::InvalidDuration { clip: clip.into(), duration: d });
         }
-        let track_count = self.translations.len() + self.rotations.len() + self.scales.len();
+        let track_count = self.translations.len() + self.rotations.len() + self.scales.len() + self.curves.len();
         if track_count == 0 && d == 0.0 {
             return Err(ClipError::Empty { clip: clip.into() });
         }
@@ -369,9 +282,11 @@ impl<M: MathBackend> RawClip<M> {
             last_key = last_key.max(check_track(clip, TrackProperty::Scale, t, joint_count, generic::vec3_is_finite::<M>)?);
             check_dupes(t.joint, 4, TrackProperty::Scale)?;
         }
+        last_key = last_key.max(extras::validate_curves(clip, &self.curves)?);
         if d < last_key {
             return Err(ClipError::DurationTooShort { clip: clip.into(), duration: d, last_key });
         }
+        extras::validate_events(clip, d, &self.events)?;
         Ok(())
     }
 
@@ -397,6 +312,10 @@ impl<M: MathBackend> RawClip<M> {
             translations: Vec::with_capacity(self.translations.len()),
             rotations: Vec::with_capacity(self.rotations.len()),
             scales: Vec::with_capacity(self.scales.len()),
+            events: extras::sorted_events(&self.events),
+            curves: self.curves.iter().map(FloatCurve::from_raw).collect(),
+            additive: self.additive,
+            loop_mode: self.loop_mode,
         };
         fn pack<V: Copy>(tracks: &[RawTrack<V>], times: &mut Vec<f32>, values: &mut Vec<V>, out: &mut Vec<TrackHeader>) {
             let mut order: Vec<&RawTrack<V>> = tracks.iter().collect();
@@ -453,6 +372,30 @@ impl<M: MathBackend> Clip<M> {
     pub fn scale_tracks(&self) -> &[TrackHeader] {
         &self.scales
     }
+    /// Events, sorted by time.
+    #[inline]
+    pub fn events(&self) -> &[ClipEvent] {
+        &self.events
+    }
+    /// Float curves, in definition order.
+    #[inline]
+    pub fn curves(&self) -> &[FloatCurve] {
+        &self.curves
+    }
+    /// Index of the curve called `name` (resolve once, sample by index).
+    pub fn curve_index(&self, name: &str) -> Option<usize> {
+        self.curves.iter().position(|c| c.name() == name)
+    }
+    /// True for an additive clip (tracks are differences from a reference pose).
+    #[inline]
+    pub fn is_additive(&self) -> bool {
+        self.additive
+    }
+    /// The clip's own loop setting.
+    #[inline]
+    pub fn loop_mode(&self) -> LoopMode {
+        self.loop_mode
+    }
     /// Bytes of key data held by this clip (times, values and track headers).
     pub fn memory_bytes(&self) -> usize {
         use core::mem::size_of;
@@ -480,6 +423,10 @@ impl<M: MathBackend> Clip<M> {
             translations: unpack(&self.translations, &self.times, &self.vec3_values),
             rotations: unpack(&self.rotations, &self.times, &self.quat_values),
             scales: unpack(&self.scales, &self.times, &self.vec3_values),
+            events: self.events.clone(),
+            curves: self.curves.iter().map(FloatCurve::to_raw).collect(),
+            additive: self.additive,
+            loop_mode: self.loop_mode,
         }
     }
 }

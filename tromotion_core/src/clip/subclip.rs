@@ -2,7 +2,7 @@
 //! clip into several", e.g. a walk, a turn and a run baked into one take).
 
 use super::interpolate::{hermite_derivative, segment, Interpolation};
-use super::{ClipError, RawClip, RawTrack};
+use super::{ClipError, ClipEvent, RawClip, RawFloatCurve, RawTrack};
 use crate::math::MathBackend;
 
 /// Cuts one track to `start..=end`, re-based so `start` becomes time 0.
@@ -90,12 +90,38 @@ impl<M: MathBackend> RawClip<M> {
                 |a: [f32; 4]| M::quat(a[0], a[1], a[2], a[3]),
             )
         };
+        let curves = self
+            .curves
+            .iter()
+            .map(|c| {
+                let track = RawTrack { joint: 0, interpolation: c.interpolation, times: c.times.clone(), values: c.values.clone() };
+                let cut = cut_track(
+                    &track,
+                    start,
+                    end,
+                    |times, values, t| super::extras::sample_scalar(c.interpolation, times, values, t),
+                    |v: f32| [v],
+                    |a: [f32; 1]| a[0],
+                );
+                RawFloatCurve { name: c.name.clone(), interpolation: c.interpolation, times: cut.times, values: cut.values }
+            })
+            .collect();
+        let events = self
+            .events
+            .iter()
+            .filter(|e| e.time_seconds >= start && e.time_seconds <= end)
+            .map(|e| ClipEvent { time_seconds: e.time_seconds - start, name: e.name.clone() })
+            .collect();
         Ok(RawClip {
             name: name.into(),
             duration_seconds: end - start,
             translations: self.translations.iter().map(v3).collect(),
             rotations: self.rotations.iter().map(q).collect(),
             scales: self.scales.iter().map(v3).collect(),
+            events,
+            curves,
+            additive: self.additive,
+            loop_mode: self.loop_mode,
         })
     }
 

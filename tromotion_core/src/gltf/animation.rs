@@ -33,6 +33,15 @@ pub(crate) fn import_clips<M: MathBackend>(
         let mut duration = 0.0f32;
         for channel in animation.channels() {
             let c = channel.index();
+            // gltf-json does not validate channel targets, and `Target::node()` /
+            // `Target::property()` panic on a bad node index or path: check them here.
+            let target = &document.as_json().animations[a].channels[c].target;
+            if target.node.value() >= nodes.parents.len() {
+                return Err(channel_err(c, format!("target node {} does not exist ({} nodes)", target.node.value(), nodes.parents.len())));
+            }
+            if !matches!(target.path, ::gltf::json::validation::Checked::Valid(_)) {
+                return Err(channel_err(c, "target path is not translation, rotation, scale or weights".into()));
+            }
             let sampler = channel.sampler();
             let times = read_checked(&sampler.input(), buffers, "sampler input", Dimensions::Scalar, &[DataType::F32])?;
             if times.is_empty() {

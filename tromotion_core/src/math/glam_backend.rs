@@ -116,6 +116,14 @@ impl MathBackend for GlamBackend {
         Quat::from_vec4(va * wa + vb * wb)
     }
     #[inline]
+    fn quat_add(a: Quat, b: Quat) -> Quat {
+        a + b
+    }
+    #[inline]
+    fn quat_scale(q: Quat, s: f32) -> Quat {
+        q * s
+    }
+    #[inline]
     fn quat_rotate_vec3(q: Quat, v: Vec3) -> Vec3 {
         q * v
     }

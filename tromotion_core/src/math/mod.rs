@@ -89,6 +89,18 @@ pub trait MathBackend: 'static + Sized + Send + Sync + Copy + Debug + Default + 
     fn quat_nlerp(a: Self::Quat, b: Self::Quat, t: f32) -> Self::Quat;
     /// Spherical linear interpolation along the shorter arc.
     fn quat_slerp(a: Self::Quat, b: Self::Quat, t: f32) -> Self::Quat;
+    /// Component-wise `a + b` (for weighted quaternion sums).
+    #[inline]
+    fn quat_add(a: Self::Quat, b: Self::Quat) -> Self::Quat {
+        let (a, b) = (Self::quat_to_array(a), Self::quat_to_array(b));
+        Self::quat(a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3])
+    }
+    /// Component-wise `q * s`.
+    #[inline]
+    fn quat_scale(q: Self::Quat, s: f32) -> Self::Quat {
+        let q = Self::quat_to_array(q);
+        Self::quat(q[0] * s, q[1] * s, q[2] * s, q[3] * s)
+    }
     /// Rotates a vector by a unit quaternion.
     fn quat_rotate_vec3(q: Self::Quat, v: Self::Vec3) -> Self::Vec3;
 

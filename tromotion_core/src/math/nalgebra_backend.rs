@@ -111,6 +111,14 @@ impl MathBackend for NalgebraBackend {
         Quaternion::from(va * wa + vb * wb)
     }
     #[inline]
+    fn quat_add(a: Quaternion<f32>, b: Quaternion<f32>) -> Quaternion<f32> {
+        a + b
+    }
+    #[inline]
+    fn quat_scale(q: Quaternion<f32>, s: f32) -> Quaternion<f32> {
+        q * s
+    }
+    #[inline]
     fn quat_rotate_vec3(q: Quaternion<f32>, v: Vector3<f32>) -> Vector3<f32> {
         // v' = v + 2w (u × v) + 2 u × (u × v), u = vector part.
         let u = q.imag();
