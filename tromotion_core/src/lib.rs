@@ -46,11 +46,15 @@
 #![warn(missing_docs)]
 
 pub mod blend;
+pub mod blend_space;
 pub mod clip;
 #[cfg(feature = "gltf")]
 pub mod gltf;
+pub mod events;
 pub mod local_to_model;
 pub mod mask;
+pub mod montage;
+pub mod root_motion;
 pub mod math;
 pub mod sampling;
 pub mod skeleton;
@@ -58,9 +62,13 @@ pub mod skinning;
 pub mod transform;
 
 pub use blend::{BlendLayer, BlendingJob, DEFAULT_BLEND_THRESHOLD};
+pub use blend_space::{BlendSample, BlendSpace, BlendSpaceContext, BlendSpaceError, BlendSpaceJob, BlendSpaceKind};
 pub use clip::{AdditiveReference, Clip, ClipError, ClipEvent, FloatCurve, Interpolation, RawClip, RawFloatCurve, RawTrack, TrackProperty};
 pub use mask::{JointMask, MaskEntry, MaskError, RawMask};
+pub use events::{EventBuffer, EventKind, FiredEvent};
 pub use local_to_model::LocalToModelJob;
+pub use montage::{Montage, MontageDefinition, MontageError, MontagePlayer, MontageSection, PlaybackState};
+pub use root_motion::{ClipRootMotion, RootMotion, RootMotionMode};
 pub use math::{GlamBackend, MathBackend};
 #[cfg(feature = "nalgebra")]
 pub use math::NalgebraBackend;

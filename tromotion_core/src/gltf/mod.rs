@@ -161,7 +161,20 @@ pub fn import_slice<M: MathBackend>(bytes: &[u8], base: Option<&Path>, options: 
             return Err(::gltf::Error::Binary(::gltf::binary::Error::Length { length, length_read: bytes.len() }).into());
         }
     }
-    let ::gltf::Gltf { document, blob } = ::gltf::Gltf::from_slice(bytes)?;
+    let ::gltf::Gltf { document, blob } = ::gltf::Gltf::from_slice_without_validation(bytes)?;
+    // gltf-json's validation indexes `accessors` with a primitive's POSITION
+    // index before checking it (a panic when out of range): check it first.
+    let json = document.into_json();
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let position = primitive.attributes.get(&::gltf::json::validation::Checked::Valid(::gltf::json::mesh::Semantic::Positions));
+            if position.is_some_and(|index| index.value() >= json.accessors.len()) {
+                let path = ::gltf::json::Path::new().field("meshes").index(m).field("primitives").index(p).field("attributes").key("POSITION");
+                return Err(::gltf::Error::Validation(vec![(path, ::gltf::json::validation::Error::IndexOutOfBounds)]).into());
+            }
+        }
+    }
+    let document = ::gltf::Document::from_json(json)?;
     // External buffers must not escape the limit either.
     for buffer in document.buffers() {
         if buffer.length() as u64 > options.max_file_bytes {

@@ -1,0 +1,194 @@
+//! The per-character montage instance.
+
+use super::Montage;
+use crate::clip::Clip;
+use crate::events::{EventBuffer, EventKind, FiredEvent};
+use crate::math::{GlamBackend, MathBackend};
+use crate::root_motion::{strip_horizontal, RootMotion, RootMotionMode};
+use crate::sampling::{JobError, LoopMode, SamplingContext, SamplingJob};
+use crate::skeleton::Skeleton;
+use crate::transform::Transform;
+use serde::{Deserialize, Serialize};
+
+/// Playback state of a [`MontagePlayer`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum PlaybackState {
+    /// Not playing; the playhead is at the start.
+    #[default]
+    Stopped,
+    /// Advancing with `update`.
+    Playing,
+    /// Holding the current time; `update` does nothing.
+    Paused,
+}
+
+/// Per-character playback state of a [`Montage`]: a few dozen bytes, no heap.
+///
+/// The playhead is an unbounded `f64` time (it keeps counting across loops),
+/// so frame rate does not change where playback ends up, and loop wraps,
+/// reverse play and huge time steps fall out of one mapping.
+#[derive(Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct MontagePlayer<M: MathBackend = GlamBackend> {
+    state: PlaybackState,
+    playhead: f64,
+    speed: f32,
+    /// Fire events at exactly the playhead on the next update (after play/seek).
+    include_start: bool,
+    /// Fire `started` on the next update.
+    started_pending: bool,
+    /// `ended` fired and the playhead sits at the end (play-once).
+    finished: bool,
+    /// Root motion at the playhead (`None` after a seek: recomputed lazily).
+    #[serde(skip)]
+    motion: Option<RootMotion<M>>,
+}
+
+impl<M: MathBackend> Clone for MontagePlayer<M> {
+    fn clone(&self) -> Self {
+        Self { motion: self.motion, ..*self }
+    }
+}
+impl<M: MathBackend> Copy for MontagePlayer<M> {}
+impl<M: MathBackend> core::fmt::Debug for MontagePlayer<M> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("MontagePlayer").field("state", &self.state).field("playhead", &self.playhead).field("speed", &self.speed).finish_non_exhaustive()
+    }
+}
+impl<M: MathBackend> Default for MontagePlayer<M> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<M: MathBackend> MontagePlayer<M> {
+    /// A stopped player at time 0, speed 1.
+    pub fn new() -> Self {
+        Self { state: PlaybackState::Stopped, playhead: 0.0, speed: 1.0, include_start: false, started_pending: false, finished: false, motion: None }
+    }
+    /// Starts (from stopped: at the start, or at the end when the speed is
+    /// negative) or resumes (from paused).
+    pub fn play(&mut self, montage: &Montage<M>) {
+        if self.state == PlaybackState::Stopped {
+            self.playhead = if self.speed < 0.0 { montage.duration } else { 0.0 };
+            self.include_start = true;
+            self.started_pending = true;
+            self.finished = false;
+            self.motion = None;
+        }
+        self.state = PlaybackState::Playing;
+    }
+    /// Holds the current time.
+    pub fn pause(&mut self) {
+        if self.state == PlaybackState::Playing {
+            self.state = PlaybackState::Paused;
+        }
+    }
+    /// Stops and rewinds to the start.
+    pub fn stop(&mut self) {
+        *self = Self { speed: self.speed, ..Self::new() };
+    }
+    /// Jumps to `time_seconds` on the montage (clamped to its length); events
+    /// exactly at the target fire on the next update, none in between.
+    pub fn seek(&mut self, montage: &Montage<M>, time_seconds: f64) {
+        if time_seconds.is_finite() {
+            self.playhead = time_seconds.clamp(0.0, montage.duration);
+            self.include_start = true;
+            self.finished = false;
+            self.motion = None;
+        }
+    }
+    /// Playback speed multiplier: 1 normal, 0 frozen, negative reverse.
+    /// Non-finite values are ignored.
+    pub fn set_speed(&mut self, speed: f32) {
+        if speed.is_finite() {
+            self.speed = speed;
+        }
+    }
+    /// The speed multiplier.
+    pub fn speed(&self) -> f32 {
+        self.speed
+    }
+    /// The playback state.
+    pub fn state(&self) -> PlaybackState {
+        self.state
+    }
+    /// True once a play-once montage has reached its end (its start in reverse).
+    pub fn is_finished(&self) -> bool {
+        self.finished
+    }
+    /// The unbounded playhead in seconds (keeps counting across loops).
+    pub fn playhead_seconds(&self) -> f64 {
+        self.playhead
+    }
+    /// Montage-local time in `0..=duration`.
+    pub fn time_seconds(&self, montage: &Montage<M>) -> f64 {
+        montage.local_time(self.playhead)
+    }
+    /// Montage-local time as a ratio of the duration (`0..=1`).
+    pub fn ratio(&self, montage: &Montage<M>) -> f64 {
+        if montage.duration > 0.0 { montage.local_time(self.playhead) / montage.duration } else { 0.0 }
+    }
+
+    /// Advances by `dt_seconds × speed`, appends the events crossed to
+    /// `events` and returns the root motion since the last update (identity
+    /// unless the montage extracts root motion). Does nothing unless playing.
+    pub fn update(&mut self, montage: &Montage<M>, skeleton: &Skeleton<M>, clips: &[Clip<M>], dt_seconds: f32, events: &mut EventBuffer) -> RootMotion<M> {
+        if self.state != PlaybackState::Playing || !dt_seconds.is_finite() {
+            return RootMotion::identity();
+        }
+        if self.started_pending {
+            events.push(FiredEvent { kind: EventKind::Started, clip_time_seconds: montage.section_at(montage.local_time(self.playhead)).1, section: 0 });
+            self.started_pending = false;
+        }
+        let extract = montage.definition.root_motion == RootMotionMode::Extract;
+        let before = if extract { Some(self.motion.unwrap_or_else(|| montage.motion_at(skeleton, clips, self.playhead))) } else { None };
+        let p0 = self.playhead;
+        let mut p1 = p0 + dt_seconds as f64 * self.speed as f64;
+        let d = montage.duration;
+        let mut ended = false;
+        if montage.loop_mode == LoopMode::Once {
+            let clamped = p1.clamp(0.0, d);
+            // Ended: reached the end going forward, or the start in reverse.
+            ended = !self.finished && p1 != p0 && ((self.speed > 0.0 && p1 >= d) || (self.speed < 0.0 && p1 <= 0.0));
+            p1 = clamped;
+            self.finished = self.finished && p1 == p0 || ended;
+        }
+        montage.fire_crossed(p0, p1, self.include_start, events);
+        if ended {
+            let (section, clip_time) = montage.section_at(montage.local_time(p1));
+            events.push(FiredEvent { kind: EventKind::Ended, clip_time_seconds: clip_time, section: section as u16 });
+        }
+        self.include_start = false;
+        self.playhead = p1;
+        match before {
+            Some(before) => {
+                let after = montage.motion_at(skeleton, clips, p1);
+                self.motion = Some(after);
+                before.delta_to(&after)
+            }
+            None => RootMotion::identity(),
+        }
+    }
+
+    /// Samples the montage at the playhead into a local pose; with root motion
+    /// `Off` or `Extract` the root's horizontal motion is removed from it.
+    pub fn evaluate(&self, montage: &Montage<M>, skeleton: &Skeleton<M>, clips: &[Clip<M>], context: &mut SamplingContext, output: &mut [Transform<M>]) -> Result<(), JobError> {
+        if montage.joint_count != skeleton.joint_count() {
+            return Err(JobError::LengthMismatch { what: "montage skeleton joints", actual: skeleton.joint_count(), expected: montage.joint_count });
+        }
+        let (section, clip_time) = montage.section_at(montage.local_time(self.playhead));
+        let clip = clips.get(montage.sections[section].clip).ok_or(JobError::LengthMismatch {
+            what: "montage clip list",
+            actual: clips.len(),
+            expected: montage.sections[section].clip + 1,
+        })?;
+        SamplingJob { skeleton, clip, time_seconds: clip_time, loop_mode: LoopMode::Once, context, output: &mut *output }.run()?;
+        if montage.definition.root_motion != RootMotionMode::KeepInPose {
+            if let Some(j) = montage.root_joint {
+                strip_horizontal(&montage.anchor, &mut output[j]);
+            }
+        }
+        Ok(())
+    }
+}

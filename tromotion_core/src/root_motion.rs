@@ -1,0 +1,212 @@
+//! Root motion: the horizontal translation and yaw of a clip's root joint,
+//! extracted from the pose and returned as a delta the game applies to the
+//! character (Y up: horizontal is the XZ plane, yaw is rotation about +Y).
+
+use crate::clip::{sample_quat, sample_vec3, Clip};
+use crate::math::{GlamBackend, MathBackend};
+use crate::skeleton::Skeleton;
+use crate::transform::Transform;
+use serde::{Deserialize, Serialize};
+
+/// What a player does with its root joint's motion.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum RootMotionMode {
+    /// Removed from the pose and discarded: the animation plays in place.
+    Off,
+    /// Left in the pose: the root walks away from the character's origin.
+    #[default]
+    KeepInPose,
+    /// Removed from the pose and returned as a per-update delta, for the game
+    /// to move the character (transform or physics controller).
+    Extract,
+}
+
+/// A horizontal rigid motion: translation in the XZ plane and a yaw rotation.
+/// Composes like a transform: `a.then(b)` is `b` expressed in `a`'s frame.
+#[derive(Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct RootMotion<M: MathBackend = GlamBackend> {
+    /// Translation (y = 0), in the frame of the motion's start.
+    pub translation: M::Vec3,
+    /// Rotation about +Y.
+    pub rotation: M::Quat,
+}
+
+impl<M: MathBackend> Clone for RootMotion<M> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<M: MathBackend> Copy for RootMotion<M> {}
+impl<M: MathBackend> core::fmt::Debug for RootMotion<M> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("RootMotion").field("translation", &self.translation).field("rotation", &self.rotation).finish()
+    }
+}
+impl<M: MathBackend> PartialEq for RootMotion<M> {
+    fn eq(&self, o: &Self) -> bool {
+        self.translation == o.translation && self.rotation == o.rotation
+    }
+}
+impl<M: MathBackend> Default for RootMotion<M> {
+    fn default() -> Self {
+        Self::identity()
+    }
+}
+
+impl<M: MathBackend> RootMotion<M> {
+    /// No motion.
+    #[inline]
+    pub fn identity() -> Self {
+        Self { translation: M::vec3(0.0, 0.0, 0.0), rotation: M::quat_identity() }
+    }
+    /// The horizontal part of a root transform: XZ translation and the twist of
+    /// its rotation about +Y.
+    pub fn from_root(root: &Transform<M>) -> Self {
+        let t = M::vec3_to_array(root.translation);
+        Self { translation: M::vec3(t[0], 0.0, t[2]), rotation: yaw_of::<M>(root.rotation) }
+    }
+    /// `self` followed by `next` (next expressed in self's end frame).
+    #[inline]
+    pub fn then(&self, next: &Self) -> Self {
+        Self {
+            translation: M::vec3_add(self.translation, M::quat_rotate_vec3(self.rotation, next.translation)),
+            rotation: M::quat_normalize(M::quat_mul(self.rotation, next.rotation)),
+        }
+    }
+    /// The inverse motion.
+    #[inline]
+    pub fn inverse(&self) -> Self {
+        let inv = M::quat_conjugate(self.rotation);
+        Self { translation: M::vec3_scale(M::quat_rotate_vec3(inv, self.translation), -1.0), rotation: inv }
+    }
+    /// The motion from `self` to `other`: `self⁻¹ · other`.
+    #[inline]
+    pub fn delta_to(&self, other: &Self) -> Self {
+        self.inverse().then(other)
+    }
+    /// `self` repeated `times` times (negative: the inverse repeated).
+    pub fn repeated(&self, times: i64) -> Self {
+        let step = if times < 0 { self.inverse() } else { *self };
+        // Square-and-multiply: O(log |times|) for huge time steps.
+        let (mut result, mut base, mut n) = (Self::identity(), step, times.unsigned_abs());
+        while n > 0 {
+            if n & 1 == 1 {
+                result = result.then(&base);
+            }
+            base = base.then(&base);
+            n >>= 1;
+        }
+        result
+    }
+    /// Weighted blend of motions (weights need not sum to 1).
+    pub fn blend(motions: impl Iterator<Item = (Self, f32)>) -> Self {
+        let mut t = M::vec3(0.0, 0.0, 0.0);
+        let mut q = M::quat(0.0, 0.0, 0.0, 0.0);
+        let mut sum = 0.0;
+        for (m, w) in motions {
+            if w <= 0.0 {
+                continue;
+            }
+            t = M::vec3_add(t, M::vec3_scale(m.translation, w));
+            let sign = if sum > 0.0 && M::quat_dot(q, m.rotation) < 0.0 { -w } else { w };
+            q = M::quat_add(q, M::quat_scale(m.rotation, sign));
+            sum += w;
+        }
+        if sum <= 0.0 {
+            return Self::identity();
+        }
+        Self { translation: M::vec3_scale(t, 1.0 / sum), rotation: M::quat_normalize(q) }
+    }
+    /// Yaw angle in radians (about +Y).
+    pub fn yaw_radians(&self) -> f32 {
+        let q = M::quat_to_array(self.rotation);
+        2.0 * q[1].atan2(q[3])
+    }
+}
+
+/// The twist of `q` about +Y (swing-twist decomposition).
+#[inline]
+pub(crate) fn yaw_of<M: MathBackend>(q: M::Quat) -> M::Quat {
+    let a = M::quat_to_array(q);
+    if a[1] == 0.0 && a[3] == 0.0 {
+        return M::quat_identity();
+    }
+    M::quat_normalize(M::quat(0.0, a[1], 0.0, a[3]))
+}
+
+/// A clip's root motion, precomputed once per (clip, root joint) at bind time.
+#[derive(Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct ClipRootMotion<M: MathBackend = GlamBackend> {
+    /// The root joint.
+    pub joint: usize,
+    /// Horizontal motion of the root at clip time 0.
+    pub start: RootMotion<M>,
+    /// Horizontal motion of the root at the clip's end.
+    pub end: RootMotion<M>,
+}
+
+impl<M: MathBackend> Clone for ClipRootMotion<M> {
+    fn clone(&self) -> Self {
+        Self { joint: self.joint, start: self.start, end: self.end }
+    }
+}
+impl<M: MathBackend> core::fmt::Debug for ClipRootMotion<M> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("ClipRootMotion").field("joint", &self.joint).field("start", &self.start).field("end", &self.end).finish()
+    }
+}
+
+impl<M: MathBackend> ClipRootMotion<M> {
+    /// Precomputes `clip`'s root motion for `joint` of `skeleton`.
+    pub fn new(skeleton: &Skeleton<M>, clip: &Clip<M>, joint: usize) -> Self {
+        let start = RootMotion::from_root(&sample_joint(skeleton, clip, joint, 0.0));
+        let end = RootMotion::from_root(&sample_joint(skeleton, clip, joint, clip.duration_seconds()));
+        Self { joint, start, end }
+    }
+    /// The motion over one whole pass of the clip.
+    pub fn lap(&self) -> RootMotion<M> {
+        self.start.delta_to(&self.end)
+    }
+    /// The motion from the clip start to clip-local time `t` given the root's
+    /// transform at `t` (from the sampled pose).
+    #[inline]
+    pub fn from_start(&self, root_at_t: &Transform<M>) -> RootMotion<M> {
+        self.start.delta_to(&RootMotion::from_root(root_at_t))
+    }
+    /// Strips the horizontal motion from the root's transform, keeping it at
+    /// the clip start's horizontal position and yaw.
+    pub fn strip(&self, root: &mut Transform<M>) {
+        strip_horizontal(&self.start, root);
+    }
+}
+
+/// Replaces the horizontal position and yaw of a root transform by `anchor`'s
+/// (the vertical position, pitch and roll stay): the root stays in place.
+pub fn strip_horizontal<M: MathBackend>(anchor: &RootMotion<M>, root: &mut Transform<M>) {
+    let now = RootMotion::from_root(root);
+    let t = M::vec3_to_array(root.translation);
+    let s = M::vec3_to_array(anchor.translation);
+    root.translation = M::vec3(s[0], t[1], s[2]);
+    // q' = yaw_anchor · yaw(q)⁻¹ · q
+    let correction = M::quat_mul(anchor.rotation, M::quat_conjugate(now.rotation));
+    root.rotation = M::quat_normalize(M::quat_mul(correction, root.rotation));
+}
+
+/// Samples one joint of `clip` at clip-local time `t` (binary search; used at
+/// bind time and for single-joint queries, not per joint per frame).
+pub fn sample_joint<M: MathBackend>(skeleton: &Skeleton<M>, clip: &Clip<M>, joint: usize, t: f32) -> Transform<M> {
+    let mut out = if clip.is_additive() { Transform::identity() } else { skeleton.rest_pose()[joint] };
+    let find = |h: &[crate::clip::TrackHeader]| h.iter().find(|h| h.joint as usize == joint).copied();
+    if let Some(h) = find(&clip.translations) {
+        out.translation = sample_vec3::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.vec3_values), t, &mut 0);
+    }
+    if let Some(h) = find(&clip.rotations) {
+        out.rotation = sample_quat::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.quat_values), t, &mut 0);
+    }
+    if let Some(h) = find(&clip.scales) {
+        out.scale = sample_vec3::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.vec3_values), t, &mut 0);
+    }
+    out
+}
