@@ -10,18 +10,37 @@ use tromotion_core::gltf::{import_file, ImportOptions};
 use tromotion_core::*;
 
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+/// Allocations of every thread (tests run in parallel threads, so each test
+/// reads its own thread's count below).
+static ALLOCATIONS_ALL: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static THREAD_ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn count() {
+    ALLOCATIONS_ALL.fetch_add(1, Ordering::Relaxed);
+    let _ = THREAD_ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+/// This thread's allocation count.
+struct ThreadCount;
+impl ThreadCount {
+    fn load(&self, _: Ordering) -> usize {
+        THREAD_ALLOCATIONS.with(|c| c.get())
+    }
+}
+static ALLOCATIONS: ThreadCount = ThreadCount;
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -60,4 +79,45 @@ fn per_frame_path_allocates_nothing() {
     assert!(frames > 2000);
     // The loop really computed something.
     assert!(positions.iter().any(|p| *p != Vec3::ZERO));
+}
+
+#[test]
+fn playback_blending_and_blend_spaces_allocate_nothing_per_frame() {
+    let import = import_file::<GlamBackend>(support::demo_character(), &ImportOptions::default()).unwrap();
+    let skeleton = &import.skeletons[0].skeleton;
+    let clips: Vec<Clip> = import.clips.iter().map(|c| c.clip.clone()).collect();
+    let index = |name: &str| import.clips.iter().position(|c| c.name == name).unwrap();
+    let mut definition = MontageDefinition::single(index("Walk"));
+    definition.loop_mode = Some(LoopMode::Repeat);
+    definition.root_motion = RootMotionMode::Extract;
+    let montage = Montage::new(definition, skeleton, &clips).unwrap();
+    let space = BlendSpace::two_d(&[(index("Idle"), [0.0, 0.0]), (index("Walk"), [0.0, 1.4]), (index("Run"), [0.0, 3.5]), (index("Wave"), [1.0, 0.0])]).unwrap();
+    let upper = JointMask::from_subtree(skeleton, "spine").unwrap();
+    let max_tracks = clips.iter().map(|c| c.track_count()).max().unwrap();
+    let mut player = MontagePlayer::new();
+    let mut events = EventBuffer::with_capacity(16);
+    let mut ctx = SamplingContext::new(max_tracks);
+    let mut space_ctx = BlendSpaceContext::new(&space, skeleton, max_tracks);
+    let mut a = skeleton.rest_pose().to_vec();
+    let mut b = skeleton.rest_pose().to_vec();
+    let mut out = skeleton.rest_pose().to_vec();
+    let mut total = RootMotion::identity();
+    player.play(&montage);
+
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for frame in 0..600 {
+        events.clear();
+        let delta = player.update(&montage, skeleton, &clips, 1.0 / 60.0, &mut events);
+        total = total.then(&delta);
+        player.evaluate(&montage, skeleton, &clips, &mut ctx, &mut a).unwrap();
+        let parameter = [(frame as f32 * 0.01).sin(), 1.7 + (frame as f32 * 0.02).cos()];
+        BlendSpaceJob { skeleton, clips: &clips, space: &space, parameter, ratio: frame as f32 / 97.0, context: &mut space_ctx, output: &mut b }.run().unwrap();
+        let layers = [BlendLayer::new(&a, 0.6), BlendLayer::new(&b, 0.4)];
+        let overrides = [BlendLayer::masked(&b, 0.5, upper.weights())];
+        let additives = [BlendLayer::new(&a, 0.1)];
+        BlendingJob { skeleton, layers: &layers, overrides: &overrides, additives: &additives, threshold: DEFAULT_BLEND_THRESHOLD, output: &mut out }.run().unwrap();
+    }
+    let allocations = ALLOCATIONS.load(Ordering::SeqCst) - before;
+    assert_eq!(allocations, 0, "{allocations} allocations over 600 frames");
+    assert!(total.translation.z > 5.0, "10 s of walking moved the root: {:?}", total.translation);
 }
