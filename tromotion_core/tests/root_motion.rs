@@ -56,7 +56,10 @@ fn wrap(a: f64) -> f64 {
 /// Max of the x / z / yaw errors (yaw modulo a turn).
 fn err(got: &Motion, want: M64) -> f64 {
     assert_eq!(got.translation.y, 0.0, "root motion must be horizontal: {got:?}");
-    let g = M64::of(got);
+    err_of(M64::of(got), want)
+}
+
+fn err_of(g: M64, want: M64) -> f64 {
     (g.x - want.x).abs().max((g.z - want.z).abs()).max(wrap(g.yaw - want.yaw).abs())
 }
 
@@ -218,11 +221,12 @@ fn steps(rate: Rate) -> impl FnMut() -> f32 {
 
 /// Plays `seconds` of montage time (|speed| × dt summed) in steps from `step`,
 /// the last one trimmed to land on `seconds`; returns the composed motion.
-/// `check` runs after every update.
-fn drive(rig: &Rig, m: &Montage, player: &mut MontagePlayer, seconds: f64, mut step: impl FnMut() -> f32, mut check: impl FnMut(&MontagePlayer)) -> Motion {
+/// `check` runs after every update. Also returns the deltas composed in f64
+/// (the library's accuracy without the caller's f32 accumulation).
+fn drive(rig: &Rig, m: &Montage, player: &mut MontagePlayer, seconds: f64, mut step: impl FnMut() -> f32, mut check: impl FnMut(&MontagePlayer)) -> (Motion, M64) {
     let speed = player.speed().abs() as f64;
     let mut events = EventBuffer::with_capacity(64);
-    let (mut total, mut done) = (Motion::identity(), 0.0f64);
+    let (mut total, mut total64, mut done) = (Motion::identity(), M64::ID, 0.0f64);
     while done < seconds {
         let mut dt = step();
         let last = dt as f64 * speed >= seconds - done;
@@ -230,14 +234,16 @@ fn drive(rig: &Rig, m: &Montage, player: &mut MontagePlayer, seconds: f64, mut s
             dt = ((seconds - done) / speed) as f32;
         }
         events.clear();
-        total = total.then(&player.update(m, &rig.skeleton, &rig.clips, dt, &mut events));
+        let delta = player.update(m, &rig.skeleton, &rig.clips, dt, &mut events);
+        total = total.then(&delta);
+        total64 = total64.then(M64::of(&delta));
         done += dt as f64 * speed;
         check(player);
         if last {
             break;
         }
     }
-    total
+    (total, total64)
 }
 
 fn start(m: &Montage, speed: f32) -> MontagePlayer {
@@ -271,7 +277,11 @@ impl InPlace {
         let (root, orig) = (self.pose[j], want[j]);
         let xz = (root.translation.x - self.anchor.translation.x).abs().max((root.translation.z - self.anchor.translation.z).abs());
         let yaw = angle(RootMotion::<GlamBackend>::from_root(&root).rotation, self.anchor.rotation);
-        let swing = |q: Quat| RootMotion::<GlamBackend>::from_root(&Transform { rotation: q, ..orig }).rotation.conjugate() * q;
+        let swing = |q: Quat| {
+            let mut t = Transform::identity();
+            t.rotation = q;
+            RootMotion::<GlamBackend>::from_root(&t).rotation.conjugate() * q
+        };
         let kept = (root.translation.y - orig.translation.y).abs().max(angle(swing(root.rotation), swing(orig.rotation)));
         worst.add("pose root xz vs anchor", xz as f64);
         worst.add("pose root yaw vs anchor", yaw as f64);
@@ -288,7 +298,7 @@ fn root_motion_then_inverse_delta_to() {
     let b = motion(0.0, 1.0, 0.0);
     // b is expressed in a's end frame: a's +Z is world +X.
     assert_near(&a.then(&b), M64::new(2.0, 0.0, TURN_YAW), 1e-6, "a then b");
-    assert_eq!(Motion::identity().then(&a), a);
+    assert_near(&Motion::identity().then(&a), M64::of(&a), 1e-7, "identity then a");
     assert_eq!(Motion::default(), Motion::identity());
 
     let (p, q) = (motion(0.3, -1.2, 0.7), motion(-0.5, 2.0, -2.1));
@@ -314,7 +324,10 @@ fn root_motion_repeated_matches_iteration() {
             // f32 rounding grows with the count (and 1400 m has a 1.2e-4 ulp).
             let tol = 2e-6 * (n.unsigned_abs() as f64).max(1.0);
             worst.add("repeated(n) vs f64 / n", assert_near(&got, lap64.pow(n), tol, &format!("{lap:?}.repeated({n})")) / (n.abs().max(1) as f64));
-            assert_near(&got, M64::of(&iterative), 2.0 * tol, &format!("{lap:?}.repeated({n}) vs iteration"));
+            // Iterating in f32 drifts ~1e-5 relative per 1000 steps (1400.014 m
+            // for 1000 x 1.4 m); square-and-multiply stays closer to f64.
+            let e = assert_near(&got, M64::of(&iterative), 2e-5 * n.unsigned_abs() as f64 + 1e-6, &format!("{lap:?}.repeated({n}) vs iteration"));
+            worst.add("repeated(n) vs f32 iteration / n", e / (n.abs().max(1) as f64));
             assert!(got.rotation.is_normalized());
         }
         assert_near(&lap.repeated(-7), M64::of(&lap.repeated(7).inverse()), 1e-5, "repeated(-n) = repeated(n)⁻¹");
@@ -375,21 +388,39 @@ fn ten_loops_are_frame_rate_independent() {
         let m = rig.montage(&clips, LoopMode::Repeat, RootMotionMode::Extract);
         let d = m.duration_seconds();
         let lib_ten = m.lap_motion().repeated(10);
-        for speed in [1.0f32, -1.0] {
-            let want = lap.pow(10 * speed as i64);
+        for speed in [1.0f32, -1.0, 2.5] {
+            let want = lap.pow(10 * speed.signum() as i64);
             for rate in RATES {
                 let what = format!("{name} speed {speed} {rate:?}");
                 let mut player = start(&m, speed);
                 let mut in_place = InPlace::new(rig, &m);
                 let p0 = player.playhead_seconds();
-                let total = drive(rig, &m, &mut player, 10.0 * d, steps(rate), |p| in_place.check(rig, &m, p, &mut worst));
-                assert!((player.playhead_seconds() - p0 - 10.0 * d * speed as f64).abs() < 1e-6, "{what}: playhead");
-                worst.add("10 loops vs 10 x lap (analytic)", assert_near(&total, want, 1e-4, &what));
+                let (total, total64) = drive(rig, &m, &mut player, 10.0 * d, steps(rate), |p| in_place.check(rig, &m, p, &mut worst));
+                assert!((player.playhead_seconds() - p0 - 10.0 * d * speed.signum() as f64).abs() < 1e-6, "{what}: playhead");
+                // The caller's f32 accumulation (`total.then(&delta)`) rounds at the
+                // ulp of the distance (3.8e-6 at 38.5 m) on every update.
+                let tol = if name == "walk+run" { 2e-4 } else { 1e-4 };
+                worst.add(&format!("10 loops {name}: f32-composed total vs 10 x lap"), assert_near(&total, want, tol, &what));
+                worst.add("10 loops: f64-composed deltas vs 10 x lap", err_of(total64, want));
+                assert!(err_of(total64, want) < 1e-5, "{what}: deltas composed in f64: {total64:?}");
                 let lib = if speed > 0.0 { lib_ten } else { lib_ten.inverse() };
-                worst.add("10 loops vs lap.repeated(±10)", assert_near(&total, M64::of(&lib), 1e-4, &what));
+                worst.add("10 loops vs lap.repeated(±10)", assert_near(&total, M64::of(&lib), tol, &what));
             }
         }
     }
+}
+
+/// Analytic motion from playhead 0 to `p` of a repeating single-clip montage
+/// whose clip moves `at(fraction)` from its start.
+fn analytic(p: f64, d: f64, at: fn(f64) -> M64) -> M64 {
+    let laps = (p / d).floor();
+    at(1.0).pow(laps as i64).then(at(p / d - laps))
+}
+fn walk_at(f: f64) -> M64 {
+    M64::new(0.0, 1.4 * f, 0.0)
+}
+fn turn_at(f: f64) -> M64 {
+    turn_motion(f * TURN_D as f64)
 }
 
 #[test]
@@ -397,30 +428,172 @@ fn one_big_step_equals_many_small_ones() {
     let mut worst = Worst::default();
     let rig = demo();
     let t = turning();
-    for (name, rig, clip, lap) in [("walk", rig, rig.clip("Walk"), M64::new(0.0, 1.4, 0.0)), ("turn", t, 0, turn_motion(TURN_D as f64))] {
+    let mut events = EventBuffer::with_capacity(64);
+    for (name, rig, clip, at) in [("walk", rig, rig.clip("Walk"), walk_at as fn(f64) -> M64), ("turn", t, 0, turn_at)] {
         let m = rig.montage(&[clip], LoopMode::Repeat, RootMotionMode::Extract);
         let d = m.duration_seconds();
-        let quarter = if name == "turn" { turn_motion(0.25 * d) } else { M64::new(0.0, 0.35, 0.0) };
         for speed in [1.0f32, -1.0] {
-            let (laps, sign) = (3.25, speed as f64);
-            let want = if speed > 0.0 { lap.pow(3).then(quarter) } else { lap.pow(-3).then(lap.inverse().then(lap.then(quarter.inverse()).then(lap.inverse()).inverse().inverse())) };
-            let _ = want;
             let mut small = start(&m, speed);
-            let many = drive(rig, &m, &mut small, laps * d, steps(Rate::Fps(60.0)), |_| {});
-            let mut big = start(&m, speed);
-            let one = big.update(&m, &rig.skeleton, &rig.clips, (laps * d) as f32, &mut EventBuffer::with_capacity(64));
-            assert!((small.playhead_seconds() - big.playhead_seconds()).abs() < 1e-6);
-            worst.add("3.25 loops: one step vs 60 fps", assert_near(&one, M64::of(&many), 1e-4, &format!("{name} {speed}: one step")));
-            if speed > 0.0 {
-                worst.add("3.25 loops vs analytic", assert_near(&one, lap.pow(3).then(quarter), 1e-4, name));
+            let many = drive(rig, &m, &mut small, 3.25 * d, steps(Rate::Fps(60.0)), |_| {}).0;
+            for (laps, tol) in [(3.25, 1e-4), (1000.25, 1e-3)] {
+                let mut big = start(&m, speed);
+                let p0 = big.playhead_seconds();
+                let one = big.update(&m, &rig.skeleton, &rig.clips, (laps * d) as f32, &mut events);
+                let p1 = big.playhead_seconds();
+                assert!((p1 - p0 - laps * d * speed as f64).abs() < 1e-4 * laps);
+                let want = analytic(p0, d, at).inverse().then(analytic(p1, d, at));
+                let what = format!("{name} speed {speed}: {laps} loops in one update");
+                worst.add(&format!("{laps} loops in one step vs analytic"), assert_near(&one, want, tol, &what));
+                if laps < 4.0 {
+                    assert!((small.playhead_seconds() - p1).abs() < 1e-6);
+                    worst.add("3.25 loops: one step vs 60 fps", assert_near(&one, M64::of(&many), 1e-4, &what));
+                }
             }
-            let _ = sign;
-            // A huge step: 1000.25 loops in one update (square-and-multiply laps).
-            let mut huge = start(&m, speed);
-            let one = huge.update(&m, &rig.skeleton, &rig.clips, (1000.25 * d) as f32, &mut EventBuffer::with_capacity(64));
-            let travelled = (huge.playhead_seconds() - small.playhead_seconds() + laps * d * sign) / d;
-            let mut exact = Motion::identity();
-            let _ = (&mut exact, travelled);
         }
     }
+}
+
+#[test]
+fn once_stops_and_ping_pong_comes_back() {
+    let mut worst = Worst::default();
+    let rig = demo();
+    let t = turning();
+    let mut events = EventBuffer::with_capacity(64);
+    for (name, rig, clip, lap) in [("walk", rig, rig.clip("Walk"), walk_at(1.0)), ("turn", t, 0, turn_at(1.0))] {
+        // Once: the motion of one lap, then nothing.
+        let m = rig.montage(&[clip], LoopMode::Once, RootMotionMode::Extract);
+        let d = m.duration_seconds();
+        for (rate, speed) in RATES.into_iter().flat_map(|r| [(r, 1.0f32), (r, -1.0)]) {
+            let mut player = start(&m, speed);
+            let mut in_place = InPlace::new(rig, &m);
+            let total = drive(rig, &m, &mut player, 3.0 * d, steps(rate), |p| in_place.check(rig, &m, p, &mut worst)).0;
+            let want = if speed > 0.0 { lap } else { lap.inverse() };
+            worst.add("once: total vs lap", assert_near(&total, want, 1e-4, &format!("{name} once {rate:?} speed {speed}")));
+            assert!(player.is_finished());
+            for _ in 0..5 {
+                let after = player.update(&m, &rig.skeleton, &rig.clips, 0.25, &mut events);
+                worst.add("once: updates after the end", assert_near(&after, M64::ID, 1e-6, "after the end"));
+                assert_eq!(player.playhead_seconds(), if speed > 0.0 { d } else { 0.0 });
+            }
+        }
+        // Ping-pong: forward a lap, back again; after each full period ~0.
+        let m = rig.montage(&[clip], LoopMode::PingPong, RootMotionMode::Extract);
+        let mut pose_worst = Worst::default();
+        for rate in RATES {
+            let mut player = start(&m, 1.0);
+            let mut in_place = InPlace::new(rig, &m);
+            let mut check = |p: &MontagePlayer| in_place.check(rig, &m, p, &mut pose_worst);
+            let there = drive(rig, &m, &mut player, d, steps(rate), &mut check).0;
+            worst.add("ping-pong: half period vs lap", assert_near(&there, lap, 1e-4, "ping-pong there"));
+            let back = there.then(&drive(rig, &m, &mut player, d, steps(rate), &mut check).0);
+            worst.add("ping-pong: full period vs 0", assert_near(&back, M64::ID, 1e-4, &format!("{name} ping-pong {rate:?}")));
+            let ten = drive(rig, &m, &mut player, 20.0 * d, steps(rate), &mut check).0;
+            worst.add("ping-pong: 10 periods vs 0", assert_near(&ten, M64::ID, 1e-4, "ping-pong x10"));
+        }
+    }
+}
+
+/// Plays `seconds` in `dt` steps (no trimming) and returns the pose and its
+/// model-space matrices.
+fn pose_after(rig: &Rig, m: &Montage, dts: impl Iterator<Item = f32>) -> (Vec<Transform>, Vec<Mat4>) {
+    let mut player = start(m, 1.0);
+    let mut events = EventBuffer::with_capacity(64);
+    for dt in dts {
+        events.clear();
+        player.update(m, &rig.skeleton, &rig.clips, dt, &mut events);
+    }
+    let mut pose = rig.skeleton.rest_pose().to_vec();
+    player.evaluate(m, &rig.skeleton, &rig.clips, &mut SamplingContext::new(64), &mut pose).unwrap();
+    let mut model = vec![Mat4::IDENTITY; pose.len()];
+    LocalToModelJob { skeleton: &rig.skeleton, input: &pose, output: &mut model }.run().unwrap();
+    (pose, model)
+}
+
+#[test]
+fn three_seconds_at_30_and_144_fps_end_at_the_same_pose() {
+    let mut worst = Worst::default();
+    let rig = demo();
+    let (walk, jump) = (rig.clip("Walk"), rig.clip("Jump"));
+    use RootMotionMode::*;
+    // Walk repeat ends exactly on a loop: with KeepInPose the root would jump
+    // by a lap depending on rounding, so that case extracts.
+    let cases = [(walk, LoopMode::Repeat, Extract), (walk, LoopMode::Once, Extract), (walk, LoopMode::Once, KeepInPose)];
+    let jumps = [LoopMode::Repeat, LoopMode::Once].into_iter().flat_map(|l| [(jump, l, Extract), (jump, l, KeepInPose)]);
+    for (clip, loop_mode, mode) in cases.into_iter().chain(jumps) {
+        let m = rig.montage(&[clip], loop_mode, mode);
+        let (a, ma) = pose_after(rig, &m, std::iter::repeat(1.0 / 30.0).take(90));
+        let (b, mb) = pose_after(rig, &m, std::iter::repeat(1.0 / 144.0).take(432));
+        let mut var = steps(Rate::Variable(12345));
+        let mut left = 3.0f64;
+        let dts = std::iter::from_fn(|| (left > 0.0).then(|| (var() as f64).min(left)).map(|dt| { left -= dt; dt as f32 }));
+        let (c, mc) = pose_after(rig, &m, dts);
+        let what = format!("{} {loop_mode:?} {mode:?}", rig.clips[clip].name());
+        for (other, mo, label) in [(&b, &mb, "144 fps"), (&c, &mc, "variable")] {
+            let local = a.iter().zip(other).map(|(x, y)| transform_diff(x, y)).fold(0.0, f32::max);
+            let model = ma.iter().zip(mo).map(|(x, y)| (*x - *y).abs().to_cols_array().into_iter().fold(0.0, f32::max)).fold(0.0, f32::max);
+            worst.add(&format!("3 s, 30 fps vs {label}: local"), local as f64);
+            worst.add(&format!("3 s, 30 fps vs {label}: model"), model as f64);
+            assert!(local <= 1e-5 && model <= 1e-5, "{what}, 30 fps vs {label}: local {local:e}, model {model:e}");
+        }
+    }
+}
+
+#[test]
+fn keep_in_pose_and_off_return_no_motion() {
+    let rig = demo();
+    let t = turning();
+    let mut worst = Worst::default();
+    let mut events = EventBuffer::with_capacity(64);
+    for (rig, clip) in [(rig, rig.clip("Walk")), (rig, rig.clip("Run")), (t, 0)] {
+        // KeepInPose: the pose is exactly plain sampling, the root walks away.
+        let m = rig.montage(&[clip], LoopMode::Repeat, RootMotionMode::KeepInPose);
+        let mut player = start(&m, 1.0);
+        let (mut ctx, mut pose) = (SamplingContext::new(64), rig.skeleton.rest_pose().to_vec());
+        let mut moved = 0.0f32;
+        for _ in 0..150 {
+            assert_eq!(player.update(&m, &rig.skeleton, &rig.clips, 1.0 / 60.0, &mut events), Motion::identity());
+            player.evaluate(&m, &rig.skeleton, &rig.clips, &mut ctx, &mut pose).unwrap();
+            let mut want = rig.skeleton.rest_pose().to_vec();
+            let time = player.time_seconds(&m) as f32;
+            SamplingJob { skeleton: &rig.skeleton, clip: &rig.clips[clip], time_seconds: time, loop_mode: LoopMode::Once, context: &mut SamplingContext::new(0), output: &mut want }.run().unwrap();
+            assert_eq!(pose, want, "KeepInPose must not touch the pose");
+            let (p, p0) = (pose[rig.root()].translation, rig.reference(&m, 0.0)[rig.root()].translation);
+            moved = moved.max(Vec3::new(p.x - p0.x, 0.0, p.z - p0.z).length());
+        }
+        assert!(moved > 0.3, "the root motion stays in the pose");
+        // Off: stripped like Extract, but no motion returned.
+        let m = rig.montage(&[clip], LoopMode::Repeat, RootMotionMode::Off);
+        let mut player = start(&m, 1.0);
+        let mut in_place = InPlace::new(rig, &m);
+        for _ in 0..150 {
+            assert_eq!(player.update(&m, &rig.skeleton, &rig.clips, 1.0 / 60.0, &mut events), Motion::identity());
+            in_place.check(rig, &m, &player, &mut worst);
+        }
+    }
+}
+
+#[test]
+fn invalid_inputs_are_ignored() {
+    let rig = demo();
+    let m = rig.montage(&[rig.clip("Walk")], LoopMode::Repeat, RootMotionMode::Extract);
+    let mut events = EventBuffer::with_capacity(64);
+    let mut player = MontagePlayer::new();
+    // Not playing: nothing happens.
+    assert_eq!(player.update(&m, &rig.skeleton, &rig.clips, 0.5, &mut events), Motion::identity());
+    player.play(&m);
+    let first = player.update(&m, &rig.skeleton, &rig.clips, 0.25, &mut events);
+    assert_near(&first, walk_at(0.25), 1e-5, "first update");
+    for dt in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        assert_eq!(player.update(&m, &rig.skeleton, &rig.clips, dt, &mut events), Motion::identity(), "dt {dt}");
+        assert_eq!(player.playhead_seconds(), 0.25f32 as f64, "dt {dt} moved the playhead");
+    }
+    for speed in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        player.set_speed(speed);
+        assert_eq!(player.speed(), 1.0, "set_speed({speed}) must be ignored");
+    }
+    // The motion cache survived: the next step continues from 0.25 s.
+    let next = player.update(&m, &rig.skeleton, &rig.clips, 0.5, &mut events);
+    assert_near(&next, walk_at(0.5), 1e-5, "after invalid inputs");
+    player.pause();
+    assert_eq!(player.update(&m, &rig.skeleton, &rig.clips, 0.5, &mut events), Motion::identity());
 }

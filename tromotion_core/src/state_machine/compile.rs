@@ -1,0 +1,471 @@
+//! Resolving a [`StateMachineDefinition`] against a skeleton and its clips:
+//! every name becomes an index, every rule is checked, once.
+
+use super::definition::*;
+use crate::blend_space::{BlendSpace, BlendSpaceError};
+use crate::clip::{AdditiveReference, Clip};
+use crate::mask::{JointMask, MaskError};
+use crate::math::{GlamBackend, MathBackend};
+use crate::montage::{Montage, MontageDefinition, MontageError, MontageSection};
+use crate::root_motion::{ClipRootMotion, RootMotionMode};
+use crate::skeleton::Skeleton;
+use std::collections::HashMap;
+use std::sync::Arc;
+
+/// Why a state machine definition cannot be used. Each names the place in the
+/// definition and, for unknown names, lists the valid choices.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StateMachineError {
+    /// The definition has no layers.
+    #[error("the state machine has no layers; add at least one layer with states")]
+    NoLayers,
+    /// Two things of one kind share a name.
+    #[error("{what} '{name}' is defined twice{context}; names must be unique")]
+    Duplicate {
+        /// "variable", "layer", "state", "mask".
+        what: &'static str,
+        /// The repeated name.
+        name: String,
+        /// Where (e.g. " in layer 'base'").
+        context: String,
+    },
+    /// A name that does not exist.
+    #[error("{context}: unknown {what} '{name}'; valid {what}s: {}", if valid.is_empty() { "(none)".to_owned() } else { valid.join(", ") })]
+    Unknown {
+        /// "state", "variable", "clip", "mask", "joint".
+        what: &'static str,
+        /// The unknown name.
+        name: String,
+        /// The valid names.
+        valid: Vec<String>,
+        /// Where the name was used.
+        context: String,
+    },
+    /// A variable of the wrong type, e.g. a bool compared with a float.
+    #[error("{context}: variable '{name}' is {actual} but is used as {expected}")]
+    TypeMismatch {
+        /// The variable.
+        name: String,
+        /// Its declared type.
+        actual: &'static str,
+        /// The type the use requires.
+        expected: &'static str,
+        /// Where.
+        context: String,
+    },
+    /// A number outside its valid range (negative duration, NaN weight, …).
+    #[error("{context}: {what} is {value}; {rule}")]
+    BadValue {
+        /// Which value.
+        what: &'static str,
+        /// The value.
+        value: f32,
+        /// The rule it breaks.
+        rule: &'static str,
+        /// Where.
+        context: String,
+    },
+    /// A layer has no states.
+    #[error("layer '{layer}' has no states")]
+    EmptyLayer {
+        /// The layer.
+        layer: String,
+    },
+    /// A mask could not be built.
+    #[error("mask '{mask}': {source}")]
+    Mask {
+        /// The mask.
+        mask: String,
+        /// Why.
+        source: MaskError,
+    },
+    /// A blend space is invalid.
+    #[error("{context}: {source}")]
+    BlendSpace {
+        /// Where.
+        context: String,
+        /// Why.
+        source: BlendSpaceError,
+    },
+    /// A clip state's montage is invalid.
+    #[error("{context}: {source}")]
+    Montage {
+        /// Where.
+        context: String,
+        /// Why.
+        source: MontageError,
+    },
+    /// An additive layer's clip could not be made additive.
+    #[error("{context}: {source}")]
+    Clip {
+        /// Where.
+        context: String,
+        /// Why.
+        source: crate::clip::ClipError,
+    },
+}
+
+/// Something legal but probably a mistake.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum StateMachineWarning {
+    /// No transition path leads from the layer's initial state to this state.
+    UnreachableState {
+        /// The layer.
+        layer: String,
+        /// The state.
+        state: String,
+    },
+    /// A transition can never fire because a state has no way out and no
+    /// condition ever changes (reported for `AtEnd` on looping clips).
+    AtEndOnLoopingState {
+        /// The layer.
+        layer: String,
+        /// The state.
+        state: String,
+    },
+}
+
+impl core::fmt::Display for StateMachineWarning {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            StateMachineWarning::UnreachableState { layer, state } => write!(f, "layer '{layer}': state '{state}' is unreachable from the initial state"),
+            StateMachineWarning::AtEndOnLoopingState { layer, state } => {
+                write!(f, "layer '{layer}': a transition from '{state}' waits for AtEnd, which a looping clip reaches only at the end of each loop")
+            }
+        }
+    }
+}
+
+/// A resolved variable.
+#[derive(Clone, Debug)]
+pub(crate) struct VariableRt {
+    pub name: Arc<str>,
+    pub default: VariableValue,
+}
+
+/// What a runtime state plays.
+#[derive(Clone, Debug)]
+pub(crate) enum MotionRt<M: MathBackend> {
+    Clip { montage: Montage<M>, speed: f32, speed_variable: Option<u16> },
+    BlendSpace { space: BlendSpace, x: u16, y: Option<u16>, speed: f32, root_motion: RootMotionMode, motions: Vec<ClipRootMotion<M>> },
+}
+
+#[derive(Clone, Debug)]
+pub(crate) struct StateRt<M: MathBackend> {
+    pub name: Arc<str>,
+    pub motion: MotionRt<M>,
+}
+
+#[derive(Clone, Debug)]
+pub(crate) enum ConditionRt {
+    Float { var: u16, op: Compare, value: f32, tolerance: f32 },
+    Int { var: u16, op: Compare, value: i32 },
+    Bool { var: u16, value: bool },
+    Trigger(u16),
+    ExitTime(f32),
+    AtEnd,
+}
+
+#[derive(Clone, Debug)]
+pub(crate) struct TransitionRt {
+    /// `None`: any state.
+    pub from: Option<u16>,
+    pub to: u16,
+    pub conditions: Vec<ConditionRt>,
+    pub duration: f32,
+    pub curve: FadeCurve,
+    pub offset: f32,
+    pub interruptible: bool,
+    /// `"from->to"`, for transition events.
+    pub label: Arc<str>,
+}
+
+#[derive(Clone, Debug)]
+pub(crate) struct LayerRt<M: MathBackend> {
+    pub name: Arc<str>,
+    pub weight: f32,
+    pub mask: Option<JointMask>,
+    pub blend: LayerBlend,
+    pub initial: u16,
+    pub states: Vec<StateRt<M>>,
+    pub transitions: Vec<TransitionRt>,
+}
+
+/// A validated state machine bound to a skeleton and clip list: immutable,
+/// shared by every character that uses it (wrap it in an `Arc`).
+#[derive(Clone, Debug)]
+pub struct StateMachine<M: MathBackend = GlamBackend> {
+    pub(crate) definition: StateMachineDefinition,
+    pub(crate) variables: Vec<VariableRt>,
+    pub(crate) variable_index: HashMap<String, u16>,
+    pub(crate) layers: Vec<LayerRt<M>>,
+    /// The clips states play (additive layers get additive copies).
+    pub(crate) clips: Vec<Clip<M>>,
+    pub(crate) joint_count: usize,
+    pub(crate) max_tracks: usize,
+    warnings: Vec<StateMachineWarning>,
+}
+
+fn unknown(what: &'static str, name: &str, valid: impl Iterator<Item = String>, context: String) -> StateMachineError {
+    StateMachineError::Unknown { what, name: name.to_owned(), valid: valid.collect(), context }
+}
+
+fn check(what: &'static str, value: f32, ok: bool, rule: &'static str, context: &str) -> Result<(), StateMachineError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(StateMachineError::BadValue { what, value, rule, context: context.to_owned() })
+    }
+}
+
+impl<M: MathBackend> StateMachine<M> {
+    /// Validates `definition` and resolves its names against `skeleton` (masks)
+    /// and `clips` (by [`Clip::name`]: the glTF animation names).
+    pub fn new(definition: StateMachineDefinition, skeleton: &Skeleton<M>, clips: &[Clip<M>]) -> Result<Self, StateMachineError> {
+        if definition.layers.is_empty() {
+            return Err(StateMachineError::NoLayers);
+        }
+        // Variables.
+        let mut variable_index = HashMap::new();
+        let mut variables = Vec::new();
+        for v in &definition.variables {
+            if variable_index.insert(v.name.clone(), variables.len() as u16).is_some() {
+                return Err(StateMachineError::Duplicate { what: "variable", name: v.name.clone(), context: String::new() });
+            }
+            if let VariableValue::Float(x) = v.value {
+                check("default value", x, true, "use a finite number", &format!("variable '{}'", v.name))?;
+            }
+            variables.push(VariableRt { name: Arc::from(v.name.as_str()), default: v.value });
+        }
+        let var_names = || definition.variables.iter().map(|v| v.name.clone());
+        let lookup_var = |name: &str, expected: &'static str, context: &str| -> Result<u16, StateMachineError> {
+            let &i = variable_index.get(name).ok_or_else(|| unknown("variable", name, var_names(), context.to_owned()))?;
+            let actual = definition.variables[i as usize].value.type_name();
+            if actual != expected {
+                return Err(StateMachineError::TypeMismatch { name: name.to_owned(), actual, expected, context: context.to_owned() });
+            }
+            Ok(i)
+        };
+        // Masks.
+        let mut masks = HashMap::new();
+        for (name, raw) in &definition.masks {
+            masks.insert(name.clone(), raw.build(skeleton).map_err(|source| StateMachineError::Mask { mask: name.clone(), source })?);
+        }
+        let clip_names = || clips.iter().map(|c| c.name().to_owned());
+        let mut own_clips: Vec<Clip<M>> = Vec::new();
+        let mut clip_slot: HashMap<(String, bool), usize> = HashMap::new();
+        let mut layers = Vec::new();
+        let mut layer_names: Vec<&str> = Vec::new();
+        let mut warnings = Vec::new();
+        for (li, layer) in definition.layers.iter().enumerate() {
+            let lctx = format!("layer '{}'", layer.name);
+            if layer_names.contains(&layer.name.as_str()) {
+                return Err(StateMachineError::Duplicate { what: "layer", name: layer.name.clone(), context: String::new() });
+            }
+            layer_names.push(&layer.name);
+            if layer.states.is_empty() {
+                return Err(StateMachineError::EmptyLayer { layer: layer.name.clone() });
+            }
+            check("weight", layer.weight, (0.0..=1.0).contains(&layer.weight), "use a value in 0..=1", &lctx)?;
+            let additive = li > 0 && layer.blend == LayerBlend::Additive;
+            let mask = match &layer.mask {
+                Some(m) => Some(masks.get(m).cloned().ok_or_else(|| unknown("mask", m, definition.masks.keys().cloned(), lctx.clone()))?),
+                None => None,
+            };
+            let mut state_index: HashMap<&str, u16> = HashMap::new();
+            for s in &layer.states {
+                if state_index.insert(&s.name, state_index.len() as u16).is_some() {
+                    return Err(StateMachineError::Duplicate { what: "state", name: s.name.clone(), context: format!(" in {lctx}") });
+                }
+            }
+            let state_names = || layer.states.iter().map(|s| s.name.clone());
+            // Resolves a clip name to this machine's clip list (additive copies for additive layers).
+            let mut resolve_clip = |name: &str, context: &str| -> Result<usize, StateMachineError> {
+                if let Some(&slot) = clip_slot.get(&(name.to_owned(), additive)) {
+                    return Ok(slot);
+                }
+                let clip = clips.iter().find(|c| c.name() == name).ok_or_else(|| unknown("clip", name, clip_names(), context.to_owned()))?;
+                let clip = if additive {
+                    let raw = clip.to_raw();
+                    raw.make_additive(skeleton, AdditiveReference::ClipFrame { clip: &raw, time_seconds: 0.0 })
+                        .and_then(|r| r.build(skeleton.joint_count()))
+                        .map_err(|source| StateMachineError::Clip { context: context.to_owned(), source })?
+                } else {
+                    clip.clone()
+                };
+                own_clips.push(clip);
+                clip_slot.insert((name.to_owned(), additive), own_clips.len() - 1);
+                Ok(own_clips.len() - 1)
+            };
+            let mut states = Vec::new();
+            for s in &layer.states {
+                let sctx = format!("{lctx} state '{}'", s.name);
+                let motion = match &s.motion {
+                    Motion::Clip(c) => {
+                        check("speed", c.speed, true, "use a finite number", &sctx)?;
+                        let clip = resolve_clip(&c.clip, &sctx)?;
+                        let speed_variable = match &c.speed_variable {
+                            Some(v) => Some(lookup_var(v, "Float", &sctx)?),
+                            None => None,
+                        };
+                        let def = MontageDefinition { sections: vec![MontageSection::clip(clip)], loop_mode: c.loop_mode, root_motion: c.root_motion, root_joint: None };
+                        let montage = Montage::new(def, skeleton, &own_clips).map_err(|source| StateMachineError::Montage { context: sctx.clone(), source })?;
+                        MotionRt::Clip { montage, speed: c.speed, speed_variable }
+                    }
+                    Motion::BlendSpace1D { variable, samples, speed, root_motion } => {
+                        check("speed", *speed, true, "use a finite number", &sctx)?;
+                        let x = lookup_var(variable, "Float", &sctx)?;
+                        let mut resolved = Vec::new();
+                        for (clip, position) in samples {
+                            resolved.push((resolve_clip(clip, &sctx)?, *position));
+                        }
+                        let space = BlendSpace::one_d(&resolved).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?;
+                        let motions = root_motions(skeleton, &own_clips, &space);
+                        MotionRt::BlendSpace { space, x, y: None, speed: *speed, root_motion: *root_motion, motions }
+                    }
+                    Motion::BlendSpace2D { x, y, samples, speed, root_motion } => {
+                        check("speed", *speed, true, "use a finite number", &sctx)?;
+                        let (x, y) = (lookup_var(x, "Float", &sctx)?, lookup_var(y, "Float", &sctx)?);
+                        let mut resolved = Vec::new();
+                        for (clip, position) in samples {
+                            resolved.push((resolve_clip(clip, &sctx)?, *position));
+                        }
+                        let space = BlendSpace::two_d(&resolved).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?;
+                        let motions = root_motions(skeleton, &own_clips, &space);
+                        MotionRt::BlendSpace { space, x, y: Some(y), speed: *speed, root_motion: *root_motion, motions }
+                    }
+                };
+                states.push(StateRt { name: Arc::from(s.name.as_str()), motion });
+            }
+            let initial = *state_index.get(layer.initial.as_str()).ok_or_else(|| unknown("state", &layer.initial, state_names(), format!("{lctx} initial")))?;
+            let mut transitions = Vec::new();
+            for (ti, t) in layer.transitions.iter().enumerate() {
+                let tctx = format!("{lctx} transition {ti} ({} -> {})", t.from, t.to);
+                let from = if t.from == "*" {
+                    None
+                } else {
+                    Some(*state_index.get(t.from.as_str()).ok_or_else(|| unknown("state", &t.from, state_names().chain(["*".to_owned()]), tctx.clone()))?)
+                };
+                let to = *state_index.get(t.to.as_str()).ok_or_else(|| unknown("state", &t.to, state_names(), tctx.clone()))?;
+                check("duration", t.duration, t.duration >= 0.0, "use seconds >= 0", &tctx)?;
+                check("offset", t.offset, (0.0..=1.0).contains(&t.offset), "use a ratio in 0..=1", &tctx)?;
+                let mut conditions = Vec::new();
+                for c in &t.conditions {
+                    conditions.push(match c {
+                        Condition::Float { var, op, value, tolerance } => {
+                            check("value", *value, true, "use a finite number", &tctx)?;
+                            check("tolerance", *tolerance, *tolerance >= 0.0, "use a value >= 0", &tctx)?;
+                            ConditionRt::Float { var: lookup_var(var, "Float", &tctx)?, op: *op, value: *value, tolerance: *tolerance }
+                        }
+                        Condition::Int { var, op, value } => ConditionRt::Int { var: lookup_var(var, "Int", &tctx)?, op: *op, value: *value },
+                        Condition::Bool { var, value } => ConditionRt::Bool { var: lookup_var(var, "Bool", &tctx)?, value: *value },
+                        Condition::Trigger(var) => ConditionRt::Trigger(lookup_var(var, "Trigger", &tctx)?),
+                        Condition::ExitTime(r) => {
+                            check("exit time", *r, *r >= 0.0, "use a ratio >= 0", &tctx)?;
+                            ConditionRt::ExitTime(*r)
+                        }
+                        Condition::AtEnd => {
+                            if let Some(f) = from {
+                                if let MotionRt::Clip { montage, .. } = &states[f as usize].motion {
+                                    if montage.loop_mode() != crate::sampling::LoopMode::Once {
+                                        warnings.push(StateMachineWarning::AtEndOnLoopingState { layer: layer.name.clone(), state: t.from.clone() });
+                                    }
+                                }
+                            }
+                            ConditionRt::AtEnd
+                        }
+                    });
+                }
+                transitions.push(TransitionRt { from, to, conditions, duration: t.duration, curve: t.curve, offset: t.offset, interruptible: t.interruptible, label: Arc::from(format!("{}->{}", t.from, t.to).as_str()) });
+            }
+            // Reachability from the initial state.
+            let mut reached = vec![false; states.len()];
+            reached[initial as usize] = true;
+            let mut changed = true;
+            while changed {
+                changed = false;
+                for t in &transitions {
+                    let from_reached = t.from.map_or(true, |f| reached[f as usize]);
+                    if from_reached && !reached[t.to as usize] {
+                        reached[t.to as usize] = true;
+                        changed = true;
+                    }
+                }
+            }
+            for (i, r) in reached.iter().enumerate() {
+                if !r {
+                    warnings.push(StateMachineWarning::UnreachableState { layer: layer.name.clone(), state: layer.states[i].name.clone() });
+                }
+            }
+            layers.push(LayerRt { name: Arc::from(layer.name.as_str()), weight: layer.weight, mask, blend: layer.blend, initial, states, transitions });
+        }
+        let max_tracks = own_clips.iter().map(|c| c.track_count()).max().unwrap_or(0);
+        Ok(Self { definition, variables, variable_index, layers, clips: own_clips, joint_count: skeleton.joint_count(), max_tracks, warnings })
+    }
+
+    /// Legal but suspicious things found while validating.
+    pub fn warnings(&self) -> &[StateMachineWarning] {
+        &self.warnings
+    }
+    /// The definition this machine was built from.
+    pub fn definition(&self) -> &StateMachineDefinition {
+        &self.definition
+    }
+    /// The id of variable `name`: resolve once, then set variables by id every frame.
+    pub fn variable_id(&self, name: &str) -> Option<VariableId> {
+        self.variable_index.get(name).map(|&i| VariableId(i))
+    }
+    /// Variable names, by id.
+    pub fn variable_names(&self) -> impl Iterator<Item = &str> {
+        self.variables.iter().map(|v| &*v.name)
+    }
+    /// Number of layers.
+    pub fn layer_count(&self) -> usize {
+        self.layers.len()
+    }
+    /// A layer's name.
+    pub fn layer_name(&self, layer: usize) -> Option<&str> {
+        self.layers.get(layer).map(|l| &*l.name)
+    }
+    /// A state's name.
+    pub fn state_name(&self, layer: usize, state: usize) -> Option<&str> {
+        self.layers.get(layer).and_then(|l| l.states.get(state)).map(|s| &*s.name)
+    }
+    /// Joint count of the skeleton the machine is bound to.
+    pub fn joint_count(&self) -> usize {
+        self.joint_count
+    }
+    /// The clips the machine plays.
+    pub fn clips(&self) -> &[Clip<M>] {
+        &self.clips
+    }
+}
+
+/// A resolved variable handle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct VariableId(pub(crate) u16);
+
+fn root_motions<M: MathBackend>(skeleton: &Skeleton<M>, clips: &[Clip<M>], space: &BlendSpace) -> Vec<ClipRootMotion<M>> {
+    space
+        .samples()
+        .iter()
+        .map(|s| {
+            let clip = &clips[s.clip];
+            // The highest translated joint carries root motion (as for montages).
+            let joint = clip
+                .translation_tracks()
+                .iter()
+                .map(|h| h.joint as usize)
+                .min_by_key(|&j| {
+                    let (mut d, mut k) = (0, j);
+                    while let Some(p) = skeleton.parent(k) {
+                        k = p;
+                        d += 1;
+                    }
+                    (d, j)
+                })
+                .unwrap_or(0);
+            ClipRootMotion::new(skeleton, clip, joint)
+        })
+        .collect()
+}

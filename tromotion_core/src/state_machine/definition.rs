@@ -1,0 +1,283 @@
+//! The serialisable state machine definition: what a RON file holds.
+//! Everything refers to states, variables, masks, clips and joints by name;
+//! [`super::StateMachine::new`] resolves the names once.
+
+use crate::mask::RawMask;
+use crate::root_motion::RootMotionMode;
+use crate::sampling::LoopMode;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// A whole animation state machine: variables, named masks and layers.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StateMachineDefinition {
+    /// Variables game code sets (`speed`, `jump`, …).
+    #[serde(default)]
+    pub variables: Vec<VariableDef>,
+    /// Joint masks by name, used by layers.
+    #[serde(default)]
+    pub masks: BTreeMap<String, RawMask>,
+    /// Layers, bottom first. The first layer is the base; the others are
+    /// blended on top with their weight, mask and blend mode.
+    pub layers: Vec<LayerDef>,
+}
+
+/// A typed variable with its default value.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VariableDef {
+    /// Unique name.
+    pub name: String,
+    /// Type and default value.
+    pub value: VariableValue,
+}
+
+/// A variable's type and value.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum VariableValue {
+    /// A float (speed, direction, …).
+    Float(f32),
+    /// A boolean (is_grounded, …).
+    Bool(bool),
+    /// An integer (weapon kind, stance, …).
+    Int(i32),
+    /// A one-shot flag: set by game code, consumed by the transition that uses it.
+    Trigger,
+}
+
+impl VariableValue {
+    /// The type's name as written in RON (`Float`, `Bool`, `Int`, `Trigger`).
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            VariableValue::Float(_) => "Float",
+            VariableValue::Bool(_) => "Bool",
+            VariableValue::Int(_) => "Int",
+            VariableValue::Trigger => "Trigger",
+        }
+    }
+}
+
+/// How a layer combines with the layers below it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum LayerBlend {
+    /// Replaces the pose below, by `weight × mask`.
+    #[default]
+    Override,
+    /// Adds its clips' motion (relative to each clip's first frame) on top.
+    Additive,
+}
+
+fn one() -> f32 {
+    1.0
+}
+fn is_one(x: &f32) -> bool {
+    *x == 1.0
+}
+
+/// One layer: a state machine over the joints of its mask.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LayerDef {
+    /// Unique layer name.
+    pub name: String,
+    /// Layer weight in `0..=1` (ignored for the base layer).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub weight: f32,
+    /// Name of a mask in `masks` (default: every joint).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mask: Option<String>,
+    /// Override or additive (ignored for the base layer).
+    #[serde(default)]
+    pub blend: LayerBlend,
+    /// The state the layer starts in.
+    pub initial: String,
+    /// The layer's states.
+    pub states: Vec<StateDef>,
+    /// Transitions in priority order: when several can fire, the first listed wins.
+    #[serde(default)]
+    pub transitions: Vec<TransitionDef>,
+}
+
+/// A state: what plays while the layer is in it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StateDef {
+    /// Unique name within the layer.
+    pub name: String,
+    /// The motion.
+    pub motion: Motion,
+}
+
+/// What a state plays.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Motion {
+    /// One clip.
+    Clip(ClipMotion),
+    /// A 1D blend space driven by one float variable.
+    BlendSpace1D {
+        /// The float variable.
+        variable: String,
+        /// `(clip name, position)` pairs.
+        samples: Vec<(String, f32)>,
+        /// Playback speed multiplier.
+        #[serde(default = "one", skip_serializing_if = "is_one")]
+        speed: f32,
+        /// Root-motion handling.
+        #[serde(default)]
+        root_motion: RootMotionMode,
+    },
+    /// A 2D blend space driven by two float variables.
+    BlendSpace2D {
+        /// The float variable for x.
+        x: String,
+        /// The float variable for y.
+        y: String,
+        /// `(clip name, [x, y])` pairs.
+        samples: Vec<(String, [f32; 2])>,
+        /// Playback speed multiplier.
+        #[serde(default = "one", skip_serializing_if = "is_one")]
+        speed: f32,
+        /// Root-motion handling.
+        #[serde(default)]
+        root_motion: RootMotionMode,
+    },
+}
+
+/// A clip state's settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClipMotion {
+    /// The clip, by its glTF animation name.
+    pub clip: String,
+    /// Playback speed (negative: reverse).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub speed: f32,
+    /// A float variable multiplying the speed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_variable: Option<String>,
+    /// Loop mode (default: the clip's own, once for glTF clips).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loop_mode: Option<LoopMode>,
+    /// Root-motion handling.
+    #[serde(default)]
+    pub root_motion: RootMotionMode,
+}
+
+/// Cross-fade weight curve.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum FadeCurve {
+    /// Weight grows linearly.
+    #[default]
+    Linear,
+    /// Smoothstep: eases in and out.
+    Smooth,
+}
+
+impl FadeCurve {
+    /// The curve at progress `t` in `0..=1`.
+    #[inline]
+    pub fn apply(self, t: f32) -> f32 {
+        let t = t.clamp(0.0, 1.0);
+        match self {
+            FadeCurve::Linear => t,
+            FadeCurve::Smooth => t * t * (3.0 - 2.0 * t),
+        }
+    }
+}
+
+fn default_duration() -> f32 {
+    0.2
+}
+fn yes() -> bool {
+    true
+}
+fn is_true(b: &bool) -> bool {
+    *b
+}
+fn is_zero(x: &f32) -> bool {
+    *x == 0.0
+}
+
+/// A transition between states.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TransitionDef {
+    /// Source state name, or `"*"` for any state.
+    pub from: String,
+    /// Destination state name.
+    pub to: String,
+    /// All must hold (AND); empty means "always".
+    #[serde(default)]
+    pub conditions: Vec<Condition>,
+    /// Blend duration in seconds (0: instant).
+    #[serde(default = "default_duration")]
+    pub duration: f32,
+    /// Cross-fade curve.
+    #[serde(default)]
+    pub curve: FadeCurve,
+    /// Where the destination starts, as a ratio of its length.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub offset: f32,
+    /// Whether another transition may interrupt this one while it blends.
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub interruptible: bool,
+}
+
+/// Comparison operators.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Compare {
+    /// `>`
+    Gt,
+    /// `<`
+    Lt,
+    /// `>=`
+    Ge,
+    /// `<=`
+    Le,
+    /// `==` (floats: within the tolerance)
+    Eq,
+    /// `!=` (floats: outside the tolerance)
+    Ne,
+}
+
+fn default_tolerance() -> f32 {
+    1e-4
+}
+fn is_default_tolerance(x: &f32) -> bool {
+    *x == 1e-4
+}
+
+/// One condition of a transition.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Condition {
+    /// Compare a float variable with a value.
+    Float {
+        /// The variable.
+        var: String,
+        /// The operator.
+        op: Compare,
+        /// The value.
+        value: f32,
+        /// Equality tolerance for `Eq` / `Ne`.
+        #[serde(default = "default_tolerance", skip_serializing_if = "is_default_tolerance")]
+        tolerance: f32,
+    },
+    /// Compare an int variable with a value.
+    Int {
+        /// The variable.
+        var: String,
+        /// The operator.
+        op: Compare,
+        /// The value.
+        value: i32,
+    },
+    /// A bool variable has this value.
+    Bool {
+        /// The variable.
+        var: String,
+        /// The required value.
+        value: bool,
+    },
+    /// A trigger is set (it is consumed when the transition fires).
+    Trigger(String),
+    /// The source state has played at least this ratio of its length
+    /// (unbounded: 2.5 means two and a half loops).
+    ExitTime(f32),
+    /// The source state's clip reached its end (play-once) or completed a loop.
+    AtEnd,
+}
