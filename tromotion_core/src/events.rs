@@ -15,16 +15,27 @@ pub enum EventKind {
     Ended,
     /// A looping montage wrapped around (repeat) or turned (ping-pong).
     Looped,
+    /// A state machine layer entered this state.
+    StateEntered(Arc<str>),
+    /// A state machine layer left this state (its fade-out finished).
+    StateExited(Arc<str>),
+    /// A transition (`"from->to"`) started.
+    TransitionStarted(Arc<str>),
+    /// A transition (`"from->to"`) finished blending.
+    TransitionFinished(Arc<str>),
 }
 
 impl EventKind {
-    /// The event's name: the clip event's name, or `started` / `ended` / `looped`.
+    /// The event's name: the clip event's name, `started` / `ended` / `looped`,
+    /// the state's name or the transition's `"from->to"`.
     pub fn name(&self) -> &str {
         match self {
             EventKind::Clip(name) => name,
             EventKind::Started => "started",
             EventKind::Ended => "ended",
             EventKind::Looped => "looped",
+            EventKind::StateEntered(name) | EventKind::StateExited(name) => name,
+            EventKind::TransitionStarted(name) | EventKind::TransitionFinished(name) => name,
         }
     }
 }

@@ -59,6 +59,7 @@ pub mod math;
 pub mod sampling;
 pub mod skeleton;
 pub mod skinning;
+pub mod state_machine;
 pub mod transform;
 
 pub use blend::{BlendLayer, BlendingJob, DEFAULT_BLEND_THRESHOLD};

@@ -7,8 +7,11 @@
 //! immutable form bound to a skeleton and a clip list (shared by every
 //! character); [`MontagePlayer`] is the small per-character instance.
 
+mod clip_events;
 mod player;
 mod timeline;
+
+pub(crate) use clip_events::fire_clip_events_repeating;
 
 pub use player::{MontagePlayer, PlaybackState};
 

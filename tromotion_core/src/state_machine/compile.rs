@@ -146,6 +146,7 @@ pub(crate) struct VariableRt {
 /// What a runtime state plays.
 #[derive(Clone, Debug)]
 pub(crate) enum MotionRt<M: MathBackend> {
+    Empty,
     Clip { montage: Montage<M>, speed: f32, speed_variable: Option<u16> },
     BlendSpace { space: BlendSpace, x: u16, y: Option<u16>, speed: f32, root_motion: RootMotionMode, motions: Vec<ClipRootMotion<M>> },
 }
@@ -225,6 +226,14 @@ impl<M: MathBackend> StateMachine<M> {
         if definition.layers.is_empty() {
             return Err(StateMachineError::NoLayers);
         }
+        if definition.layers.len() > super::evaluate::MAX_LAYERS {
+            return Err(StateMachineError::BadValue {
+                what: "layer count",
+                value: definition.layers.len() as f32,
+                rule: "at most 8 layers are supported",
+                context: "state machine".into(),
+            });
+        }
         // Variables.
         let mut variable_index = HashMap::new();
         let mut variables = Vec::new();
@@ -251,7 +260,6 @@ impl<M: MathBackend> StateMachine<M> {
         for (name, raw) in &definition.masks {
             masks.insert(name.clone(), raw.build(skeleton).map_err(|source| StateMachineError::Mask { mask: name.clone(), source })?);
         }
-        let clip_names = || clips.iter().map(|c| c.name().to_owned());
         let mut own_clips: Vec<Clip<M>> = Vec::new();
         let mut clip_slot: HashMap<(String, bool), usize> = HashMap::new();
         let mut layers = Vec::new();
@@ -279,31 +287,15 @@ impl<M: MathBackend> StateMachine<M> {
                 }
             }
             let state_names = || layer.states.iter().map(|s| s.name.clone());
-            // Resolves a clip name to this machine's clip list (additive copies for additive layers).
-            let mut resolve_clip = |name: &str, context: &str| -> Result<usize, StateMachineError> {
-                if let Some(&slot) = clip_slot.get(&(name.to_owned(), additive)) {
-                    return Ok(slot);
-                }
-                let clip = clips.iter().find(|c| c.name() == name).ok_or_else(|| unknown("clip", name, clip_names(), context.to_owned()))?;
-                let clip = if additive {
-                    let raw = clip.to_raw();
-                    raw.make_additive(skeleton, AdditiveReference::ClipFrame { clip: &raw, time_seconds: 0.0 })
-                        .and_then(|r| r.build(skeleton.joint_count()))
-                        .map_err(|source| StateMachineError::Clip { context: context.to_owned(), source })?
-                } else {
-                    clip.clone()
-                };
-                own_clips.push(clip);
-                clip_slot.insert((name.to_owned(), additive), own_clips.len() - 1);
-                Ok(own_clips.len() - 1)
-            };
+            let mut resolve_clip = |name: &str, context: &str, own_clips: &mut Vec<Clip<M>>| resolve_clip(name, context, additive, skeleton, clips, own_clips, &mut clip_slot);
             let mut states = Vec::new();
             for s in &layer.states {
                 let sctx = format!("{lctx} state '{}'", s.name);
                 let motion = match &s.motion {
+                    Motion::Empty => MotionRt::Empty,
                     Motion::Clip(c) => {
                         check("speed", c.speed, true, "use a finite number", &sctx)?;
-                        let clip = resolve_clip(&c.clip, &sctx)?;
+                        let clip = resolve_clip(&c.clip, &sctx, &mut own_clips)?;
                         let speed_variable = match &c.speed_variable {
                             Some(v) => Some(lookup_var(v, "Float", &sctx)?),
                             None => None,
@@ -317,7 +309,7 @@ impl<M: MathBackend> StateMachine<M> {
                         let x = lookup_var(variable, "Float", &sctx)?;
                         let mut resolved = Vec::new();
                         for (clip, position) in samples {
-                            resolved.push((resolve_clip(clip, &sctx)?, *position));
+                            resolved.push((resolve_clip(clip, &sctx, &mut own_clips)?, *position));
                         }
                         let space = BlendSpace::one_d(&resolved).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?;
                         let motions = root_motions(skeleton, &own_clips, &space);
@@ -328,7 +320,7 @@ impl<M: MathBackend> StateMachine<M> {
                         let (x, y) = (lookup_var(x, "Float", &sctx)?, lookup_var(y, "Float", &sctx)?);
                         let mut resolved = Vec::new();
                         for (clip, position) in samples {
-                            resolved.push((resolve_clip(clip, &sctx)?, *position));
+                            resolved.push((resolve_clip(clip, &sctx, &mut own_clips)?, *position));
                         }
                         let space = BlendSpace::two_d(&resolved).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?;
                         let motions = root_motions(skeleton, &own_clips, &space);
@@ -439,6 +431,34 @@ impl<M: MathBackend> StateMachine<M> {
     pub fn clips(&self) -> &[Clip<M>] {
         &self.clips
     }
+}
+
+/// Resolves a clip name to the machine's own clip list (additive copies, made
+/// relative to their first frame, for additive layers).
+fn resolve_clip<M: MathBackend>(
+    name: &str,
+    context: &str,
+    additive: bool,
+    skeleton: &Skeleton<M>,
+    clips: &[Clip<M>],
+    own_clips: &mut Vec<Clip<M>>,
+    clip_slot: &mut HashMap<(String, bool), usize>,
+) -> Result<usize, StateMachineError> {
+    if let Some(&slot) = clip_slot.get(&(name.to_owned(), additive)) {
+        return Ok(slot);
+    }
+    let clip = clips.iter().find(|c| c.name() == name).ok_or_else(|| unknown("clip", name, clips.iter().map(|c| c.name().to_owned()), context.to_owned()))?;
+    let clip = if additive {
+        let raw = clip.to_raw();
+        raw.make_additive(skeleton, AdditiveReference::ClipFrame { clip: &raw, time_seconds: 0.0 })
+            .and_then(|r| r.build(skeleton.joint_count()))
+            .map_err(|source| StateMachineError::Clip { context: context.to_owned(), source })?
+    } else {
+        clip.clone()
+    };
+    own_clips.push(clip);
+    clip_slot.insert((name.to_owned(), additive), own_clips.len() - 1);
+    Ok(own_clips.len() - 1)
 }
 
 /// A resolved variable handle.

@@ -108,6 +108,9 @@ pub struct StateDef {
 /// What a state plays.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Motion {
+    /// Nothing: the layer contributes no pose while in this state (its weight
+    /// fades to 0), e.g. the "not waving" state of an upper-body layer.
+    Empty,
     /// One clip.
     Clip(ClipMotion),
     /// A 1D blend space driven by one float variable.

@@ -1,0 +1,331 @@
+//! The per-character state machine instance: variables and, per layer, the
+//! active state, the cross-fade in progress and its source.
+
+use super::compile::{MotionRt, StateMachine, VariableId};
+use super::definition::{FadeCurve, VariableValue};
+use crate::math::{GlamBackend, MathBackend};
+use crate::montage::MontagePlayer;
+use serde::{Deserialize, Serialize};
+
+/// A variable's current value.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Value {
+    /// A float.
+    Float(f32),
+    /// A bool.
+    Bool(bool),
+    /// An int.
+    Int(i32),
+    /// A trigger: `true` while set, until a transition consumes it.
+    Trigger(bool),
+}
+
+impl Value {
+    pub(crate) fn from_default(v: VariableValue) -> Self {
+        match v {
+            VariableValue::Float(x) => Value::Float(x),
+            VariableValue::Bool(b) => Value::Bool(b),
+            VariableValue::Int(i) => Value::Int(i),
+            VariableValue::Trigger => Value::Trigger(false),
+        }
+    }
+    fn type_name(&self) -> &'static str {
+        match self {
+            Value::Float(_) => "Float",
+            Value::Bool(_) => "Bool",
+            Value::Int(_) => "Int",
+            Value::Trigger(_) => "Trigger",
+        }
+    }
+}
+
+/// Why a variable could not be set.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum VariableError {
+    /// No variable has that name.
+    #[error("unknown variable '{name}'; valid variables: {}", valid.join(", "))]
+    Unknown {
+        /// The name given.
+        name: String,
+        /// The machine's variables.
+        valid: Vec<String>,
+    },
+    /// The variable has another type.
+    #[error("variable '{name}' is {actual}, not {expected}")]
+    WrongType {
+        /// The variable.
+        name: String,
+        /// Its type.
+        actual: &'static str,
+        /// The type used.
+        expected: &'static str,
+    },
+    /// A float value that is NaN or infinite.
+    #[error("variable '{name}' cannot be set to {value}; use a finite number")]
+    NotFinite {
+        /// The variable.
+        name: String,
+        /// The value.
+        value: f32,
+    },
+    /// The id belongs to another machine.
+    #[error("variable id {0} is out of range for this state machine")]
+    BadId(u16),
+}
+
+/// A state playing in a layer.
+#[derive(Serialize, Deserialize)]
+#[serde(bound = "")]
+pub(crate) struct ActiveState<M: MathBackend> {
+    pub state: u16,
+    /// Clip states: the montage player.
+    pub player: MontagePlayer<M>,
+    /// Blend-space states: the unbounded phase (ratio of the blended cycle).
+    pub ratio: f64,
+    /// Played length as a ratio of the state's length (unbounded).
+    pub normalized: f64,
+}
+
+impl<M: MathBackend> Clone for ActiveState<M> {
+    fn clone(&self) -> Self {
+        Self { state: self.state, player: self.player, ratio: self.ratio, normalized: self.normalized }
+    }
+}
+impl<M: MathBackend> core::fmt::Debug for ActiveState<M> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("ActiveState").field("state", &self.state).field("ratio", &self.ratio).field("normalized", &self.normalized).finish_non_exhaustive()
+    }
+}
+
+impl<M: MathBackend> ActiveState<M> {
+    /// Enters `state` at `offset` (ratio of its length).
+    pub fn enter(machine: &StateMachine<M>, layer: usize, state: u16, offset: f32) -> Self {
+        let mut player = MontagePlayer::new();
+        let mut ratio = 0.0;
+        match &machine.layers[layer].states[state as usize].motion {
+            MotionRt::Clip { montage, speed, .. } => {
+                player.set_speed(if *speed < 0.0 { -1.0 } else { 1.0 });
+                player.play(montage);
+                if offset > 0.0 {
+                    let t = offset as f64 * montage.duration_seconds();
+                    player.seek(montage, if *speed < 0.0 { montage.duration_seconds() - t } else { t });
+                }
+            }
+            MotionRt::BlendSpace { .. } => ratio = offset as f64,
+            MotionRt::Empty => {}
+        }
+        Self { state, player, ratio, normalized: offset as f64 }
+    }
+}
+
+/// Where a cross-fade blends from.
+#[derive(Serialize, Deserialize)]
+#[serde(bound = "")]
+pub(crate) enum Source<M: MathBackend> {
+    /// No cross-fade.
+    None,
+    /// The previous state, still playing.
+    Live(ActiveState<M>),
+    /// The pose at the moment a cross-fade was interrupted, held still.
+    Frozen,
+}
+
+impl<M: MathBackend> Clone for Source<M> {
+    fn clone(&self) -> Self {
+        match self {
+            Source::None => Source::None,
+            Source::Live(s) => Source::Live(s.clone()),
+            Source::Frozen => Source::Frozen,
+        }
+    }
+}
+impl<M: MathBackend> core::fmt::Debug for Source<M> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Source::None => f.write_str("None"),
+            Source::Live(s) => f.debug_tuple("Live").field(s).finish(),
+            Source::Frozen => f.write_str("Frozen"),
+        }
+    }
+}
+
+/// A cross-fade in progress.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Fade {
+    pub transition: u16,
+    pub elapsed: f32,
+    pub duration: f32,
+    pub curve: FadeCurve,
+    pub interruptible: bool,
+}
+
+impl Fade {
+    /// Weight of the destination state.
+    pub fn weight(&self) -> f32 {
+        if self.duration <= 0.0 { 1.0 } else { self.curve.apply(self.elapsed / self.duration) }
+    }
+}
+
+/// One layer's state.
+#[derive(Serialize, Deserialize)]
+#[serde(bound = "")]
+pub(crate) struct LayerState<M: MathBackend> {
+    pub current: ActiveState<M>,
+    pub source: Source<M>,
+    pub fade: Option<Fade>,
+    /// Bumped when a cross-fade is interrupted: the evaluation context then
+    /// captures the layer's last pose as the frozen source.
+    pub freeze_generation: u32,
+    /// The initial state's `entered` event is still to be sent.
+    pub entered_pending: bool,
+}
+
+impl<M: MathBackend> Clone for LayerState<M> {
+    fn clone(&self) -> Self {
+        Self { current: self.current.clone(), source: self.source.clone(), fade: self.fade, freeze_generation: self.freeze_generation, entered_pending: self.entered_pending }
+    }
+}
+impl<M: MathBackend> core::fmt::Debug for LayerState<M> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("LayerState").field("current", &self.current).field("source", &self.source).field("fade", &self.fade).finish_non_exhaustive()
+    }
+}
+
+/// What a layer is doing, for UI and debugging.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LayerStatus {
+    /// The current (destination) state's index.
+    pub state: usize,
+    /// Played length of the current state as a ratio of its length (unbounded).
+    pub normalized_time: f64,
+    /// The transition blending in, if any: `(transition index, progress 0..1)`.
+    pub transition: Option<(usize, f32)>,
+    /// The state being faded out (`None` when frozen or not fading).
+    pub source_state: Option<usize>,
+}
+
+/// Per-character instance of a [`StateMachine`]: variables and per-layer
+/// playback. Allocated once (`new`); `update` and `evaluate` allocate nothing.
+#[derive(Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct StateMachineInstance<M: MathBackend = GlamBackend> {
+    pub(crate) variables: Vec<Value>,
+    pub(crate) layers: Vec<LayerState<M>>,
+}
+
+impl<M: MathBackend> Clone for StateMachineInstance<M> {
+    fn clone(&self) -> Self {
+        Self { variables: self.variables.clone(), layers: self.layers.clone() }
+    }
+}
+impl<M: MathBackend> core::fmt::Debug for StateMachineInstance<M> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("StateMachineInstance").field("variables", &self.variables).field("layers", &self.layers).finish()
+    }
+}
+
+impl<M: MathBackend> StateMachineInstance<M> {
+    /// A new instance: default variables, every layer in its initial state.
+    pub fn new(machine: &StateMachine<M>) -> Self {
+        Self {
+            variables: machine.variables.iter().map(|v| Value::from_default(v.default)).collect(),
+            layers: (0..machine.layers.len())
+                .map(|l| LayerState {
+                    current: ActiveState::enter(machine, l, machine.layers[l].initial, 0.0),
+                    source: Source::None,
+                    fade: None,
+                    freeze_generation: 0,
+                    entered_pending: true,
+                })
+                .collect(),
+        }
+    }
+
+    fn slot(&mut self, machine: &StateMachine<M>, name: &str) -> Result<(usize, &mut Value), VariableError> {
+        let i = *machine.variable_index.get(name).ok_or_else(|| VariableError::Unknown { name: name.into(), valid: machine.variable_names().map(str::to_owned).collect() })?;
+        Ok((i as usize, &mut self.variables[i as usize]))
+    }
+
+    fn set(&mut self, machine: &StateMachine<M>, name: &str, value: Value) -> Result<(), VariableError> {
+        if let Value::Float(x) = value {
+            if !x.is_finite() {
+                return Err(VariableError::NotFinite { name: name.into(), value: x });
+            }
+        }
+        let (_, slot) = self.slot(machine, name)?;
+        if core::mem::discriminant(slot) != core::mem::discriminant(&value) {
+            return Err(VariableError::WrongType { name: name.into(), actual: slot.type_name(), expected: value.type_name() });
+        }
+        *slot = value;
+        Ok(())
+    }
+
+    /// Sets a float variable by name.
+    pub fn set_float(&mut self, machine: &StateMachine<M>, name: &str, value: f32) -> Result<(), VariableError> {
+        self.set(machine, name, Value::Float(value))
+    }
+    /// Sets a bool variable by name.
+    pub fn set_bool(&mut self, machine: &StateMachine<M>, name: &str, value: bool) -> Result<(), VariableError> {
+        self.set(machine, name, Value::Bool(value))
+    }
+    /// Sets an int variable by name.
+    pub fn set_int(&mut self, machine: &StateMachine<M>, name: &str, value: i32) -> Result<(), VariableError> {
+        self.set(machine, name, Value::Int(value))
+    }
+    /// Sets a trigger by name (a transition using it consumes it).
+    pub fn set_trigger(&mut self, machine: &StateMachine<M>, name: &str) -> Result<(), VariableError> {
+        self.set(machine, name, Value::Trigger(true))
+    }
+    /// Clears a trigger by name.
+    pub fn reset_trigger(&mut self, machine: &StateMachine<M>, name: &str) -> Result<(), VariableError> {
+        self.set(machine, name, Value::Trigger(false))
+    }
+    /// Sets a variable by id (no name lookup: the per-frame way). The value's
+    /// type must match the variable's.
+    pub fn set_by_id(&mut self, id: VariableId, value: Value) -> Result<(), VariableError> {
+        let slot = self.variables.get_mut(id.0 as usize).ok_or(VariableError::BadId(id.0))?;
+        if core::mem::discriminant(slot) != core::mem::discriminant(&value) {
+            return Err(VariableError::WrongType { name: format!("#{}", id.0), actual: slot.type_name(), expected: value.type_name() });
+        }
+        if let Value::Float(x) = value {
+            if !x.is_finite() {
+                return Err(VariableError::NotFinite { name: format!("#{}", id.0), value: x });
+            }
+        }
+        *slot = value;
+        Ok(())
+    }
+    /// A variable's value by name.
+    pub fn get(&self, machine: &StateMachine<M>, name: &str) -> Option<Value> {
+        machine.variable_index.get(name).map(|&i| self.variables[i as usize])
+    }
+    /// A variable's value by id.
+    pub fn get_by_id(&self, id: VariableId) -> Option<Value> {
+        self.variables.get(id.0 as usize).copied()
+    }
+    /// Every variable's value, by id.
+    pub fn values(&self) -> &[Value] {
+        &self.variables
+    }
+
+    /// What layer `layer` is doing.
+    pub fn layer_status(&self, layer: usize) -> Option<LayerStatus> {
+        let l = self.layers.get(layer)?;
+        Some(LayerStatus {
+            state: l.current.state as usize,
+            normalized_time: l.current.normalized,
+            transition: l.fade.map(|f| (f.transition as usize, if f.duration > 0.0 { (f.elapsed / f.duration).min(1.0) } else { 1.0 })),
+            source_state: match &l.source {
+                Source::Live(s) => Some(s.state as usize),
+                _ => None,
+            },
+        })
+    }
+
+    pub(crate) fn float(&self, var: u16) -> f32 {
+        match self.variables[var as usize] {
+            Value::Float(x) => x,
+            _ => 0.0,
+        }
+    }
+}

@@ -1,0 +1,29 @@
+//! Animation state machines (the thesis's animation state machine): game code
+//! sets typed variables, the machine decides what plays.
+//!
+//! - [`StateMachineDefinition`]: serialisable data, authored in RON (see
+//!   `docs/state-machines.md`), everything by name.
+//! - [`StateMachine`]: the definition validated and resolved against a skeleton
+//!   and clip list; immutable, shared by every character.
+//! - [`StateMachineInstance`]: per character — variables, per-layer state,
+//!   cross-fades; `update` then `evaluate` each frame, allocation-free.
+//! - [`StateMachineContext`]: the caller-owned scratch poses for `evaluate`.
+//! - [`Snapshot`]: an instance saved by name, restorable into the same or an
+//!   edited machine.
+
+mod compile;
+mod definition;
+mod evaluate;
+mod instance;
+#[cfg(feature = "ron")]
+mod ron_format;
+mod snapshot;
+mod update;
+
+pub use compile::{StateMachine, StateMachineError, StateMachineWarning, VariableId};
+pub use definition::*;
+pub use evaluate::{StateMachineContext, MAX_LAYERS};
+pub use instance::{LayerStatus, StateMachineInstance, Value, VariableError};
+#[cfg(feature = "ron")]
+pub use ron_format::{LoadError, RonError, MAX_RON_BYTES};
+pub use snapshot::{LayerSnapshot, Snapshot, StateSnapshot};

@@ -1,0 +1,197 @@
+//! Advancing an instance: transitions, cross-fades, playback, events and
+//! root motion.
+
+use super::compile::{ConditionRt, MotionRt, StateMachine, TransitionRt};
+use super::definition::Compare;
+use super::instance::{ActiveState, Fade, Source, StateMachineInstance, Value};
+use crate::blend_space::{blend_space_root_motion, blended_duration, MAX_BLEND_SPACE_SAMPLES};
+use crate::events::{EventBuffer, EventKind, FiredEvent};
+use crate::math::MathBackend;
+use crate::root_motion::{RootMotion, RootMotionMode};
+use crate::skeleton::Skeleton;
+
+fn compare<T: PartialOrd>(a: T, op: Compare, b: T) -> bool {
+    match op {
+        Compare::Gt => a > b,
+        Compare::Lt => a < b,
+        Compare::Ge => a >= b,
+        Compare::Le => a <= b,
+        Compare::Eq => a == b,
+        Compare::Ne => a != b,
+    }
+}
+
+fn state_event(kind: EventKind) -> FiredEvent {
+    FiredEvent { kind, clip_time_seconds: 0.0, section: 0 }
+}
+
+impl<M: MathBackend> StateMachineInstance<M> {
+    fn conditions_hold(&self, machine: &StateMachine<M>, layer: usize, active: &ActiveState<M>, t: &TransitionRt) -> bool {
+        t.conditions.iter().all(|c| match *c {
+            ConditionRt::Float { var, op, value, tolerance } => {
+                let x = self.float(var);
+                match op {
+                    Compare::Eq => (x - value).abs() <= tolerance,
+                    Compare::Ne => (x - value).abs() > tolerance,
+                    _ => compare(x, op, value),
+                }
+            }
+            ConditionRt::Int { var, op, value } => matches!(self.variables[var as usize], Value::Int(i) if compare(i, op, value)),
+            ConditionRt::Bool { var, value } => self.variables[var as usize] == Value::Bool(value),
+            ConditionRt::Trigger(var) => self.variables[var as usize] == Value::Trigger(true),
+            ConditionRt::ExitTime(r) => active.normalized >= r as f64,
+            ConditionRt::AtEnd => match &machine.layers[layer].states[active.state as usize].motion {
+                MotionRt::Clip { montage, .. } if montage.loop_mode() == crate::sampling::LoopMode::Once => active.player.is_finished(),
+                _ => active.normalized >= 1.0,
+            },
+        })
+    }
+
+    /// The first transition (priority order) that can fire in `layer` now.
+    fn pick_transition(&self, machine: &StateMachine<M>, layer: usize) -> Option<usize> {
+        let l = &self.layers[layer];
+        if let Some(f) = &l.fade {
+            if !f.interruptible {
+                return None;
+            }
+        }
+        let current = l.current.state;
+        machine.layers[layer].transitions.iter().position(|t| {
+            let applies = match t.from {
+                Some(f) => f == current,
+                None => t.to != current,
+            };
+            applies && self.conditions_hold(machine, layer, &l.current, t)
+        })
+    }
+
+    /// Advances every layer by `dt_seconds`: fires transitions whose conditions
+    /// hold (consuming their triggers), advances the playing states (both sides
+    /// of a cross-fade), and appends clip, state and transition events to
+    /// `events`. Returns the base layer's root motion since the last update.
+    pub fn update(&mut self, machine: &StateMachine<M>, skeleton: &Skeleton<M>, dt_seconds: f32, events: &mut EventBuffer) -> RootMotion<M> {
+        let dt = if dt_seconds.is_finite() { dt_seconds.max(0.0) } else { 0.0 };
+        let mut root = RootMotion::identity();
+        for layer in 0..self.layers.len() {
+            let lrt = &machine.layers[layer];
+            if self.layers[layer].entered_pending {
+                self.layers[layer].entered_pending = false;
+                events.push(state_event(EventKind::StateEntered(lrt.states[self.layers[layer].current.state as usize].name.clone())));
+            }
+            if let Some(ti) = self.pick_transition(machine, layer) {
+                let t = &lrt.transitions[ti];
+                for c in &t.conditions {
+                    if let ConditionRt::Trigger(var) = c {
+                        self.variables[*var as usize] = Value::Trigger(false);
+                    }
+                }
+                let entered = ActiveState::enter(machine, layer, t.to, t.offset);
+                events.push(state_event(EventKind::TransitionStarted(t.label.clone())));
+                events.push(state_event(EventKind::StateEntered(lrt.states[t.to as usize].name.clone())));
+                let l = &mut self.layers[layer];
+                let old = core::mem::replace(&mut l.current, entered);
+                if t.duration <= 0.0 {
+                    if let Source::Live(s) = core::mem::replace(&mut l.source, Source::None) {
+                        events.push(state_event(EventKind::StateExited(lrt.states[s.state as usize].name.clone())));
+                    }
+                    events.push(state_event(EventKind::StateExited(lrt.states[old.state as usize].name.clone())));
+                    events.push(state_event(EventKind::TransitionFinished(t.label.clone())));
+                    l.fade = None;
+                    l.source = Source::None;
+                } else {
+                    if l.fade.is_some() {
+                        // Interrupted mid-fade: blend from the pose as it is now,
+                        // held still, so nothing jumps and nothing freezes.
+                        if let Source::Live(s) = core::mem::replace(&mut l.source, Source::Frozen) {
+                            events.push(state_event(EventKind::StateExited(lrt.states[s.state as usize].name.clone())));
+                        }
+                        events.push(state_event(EventKind::StateExited(lrt.states[old.state as usize].name.clone())));
+                        l.source = Source::Frozen;
+                        l.freeze_generation = l.freeze_generation.wrapping_add(1);
+                    } else {
+                        l.source = Source::Live(old);
+                    }
+                    l.fade = Some(Fade { transition: ti as u16, elapsed: 0.0, duration: t.duration, curve: t.curve, interruptible: t.interruptible });
+                }
+            }
+            // Advance the playing states.
+            let weight = self.layers[layer].fade.map_or(1.0, |f| f.curve.apply((f.elapsed + dt) / f.duration));
+            let current_events = true;
+            let mut current = self.layers[layer].current.clone();
+            let current_motion = self.advance(machine, skeleton, layer, &mut current, dt, current_events, events);
+            self.layers[layer].current = current;
+            let mut motion = current_motion;
+            if let Source::Live(mut s) = core::mem::replace(&mut self.layers[layer].source, Source::None) {
+                // The fading-out state's events fire while it still dominates.
+                let source_motion = self.advance(machine, skeleton, layer, &mut s, dt, weight < 0.5, events);
+                motion = RootMotion::blend([(source_motion, 1.0 - weight), (current_motion, weight)].into_iter());
+                self.layers[layer].source = Source::Live(s);
+            }
+            let l = &mut self.layers[layer];
+            if let Some(f) = &mut l.fade {
+                f.elapsed += dt;
+                if f.elapsed >= f.duration {
+                    let label = lrt.transitions[f.transition as usize].label.clone();
+                    if let Source::Live(s) = core::mem::replace(&mut l.source, Source::None) {
+                        events.push(state_event(EventKind::StateExited(lrt.states[s.state as usize].name.clone())));
+                    }
+                    l.source = Source::None;
+                    l.fade = None;
+                    events.push(state_event(EventKind::TransitionFinished(label)));
+                }
+            }
+            if layer == 0 {
+                root = motion;
+            }
+        }
+        root
+    }
+
+    /// Advances one playing state; returns its root motion (identity unless it
+    /// extracts root motion).
+    #[allow(clippy::too_many_arguments)]
+    fn advance(&self, machine: &StateMachine<M>, skeleton: &Skeleton<M>, layer: usize, active: &mut ActiveState<M>, dt: f32, fire_events: bool, events: &mut EventBuffer) -> RootMotion<M> {
+        let state = &machine.layers[layer].states[active.state as usize];
+        let mut scratch = EventBuffer::default();
+        let sink = if fire_events { events } else { &mut scratch };
+        match &state.motion {
+            MotionRt::Empty => {
+                active.normalized += dt as f64;
+                RootMotion::identity()
+            }
+            MotionRt::Clip { montage, speed, speed_variable } => {
+                let s = speed * speed_variable.map_or(1.0, |v| self.float(v));
+                active.player.set_speed(s);
+                let motion = active.player.update(montage, skeleton, &machine.clips, dt, sink);
+                if montage.duration_seconds() > 0.0 {
+                    active.normalized += (dt * s.abs()) as f64 / montage.duration_seconds();
+                }
+                motion
+            }
+            MotionRt::BlendSpace { space, x, y, speed, root_motion, motions } => {
+                let mut weights = [0.0f32; MAX_BLEND_SPACE_SAMPLES];
+                let weights = &mut weights[..space.samples().len()];
+                space.weights([self.float(*x), y.map_or(0.0, |y| self.float(y))], weights);
+                let duration = blended_duration(space, &machine.clips, weights);
+                if duration <= 0.0 {
+                    return RootMotion::identity();
+                }
+                let step = (dt * speed) as f64 / duration as f64;
+                let (r0, r1) = (active.ratio, active.ratio + step);
+                active.ratio = r1;
+                active.normalized += step.abs();
+                // Clip events of the dominant sample, on its own timeline.
+                if let Some((i, _)) = weights.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)) {
+                    let clip = &machine.clips[space.samples()[i].clip];
+                    let d = clip.duration_seconds() as f64;
+                    crate::montage::fire_clip_events_repeating(clip, r0 * d, r1 * d, sink);
+                }
+                if *root_motion == RootMotionMode::Extract {
+                    blend_space_root_motion(space, skeleton, &machine.clips, motions, weights, r0, r1)
+                } else {
+                    RootMotion::identity()
+                }
+            }
+        }
+    }
+}
