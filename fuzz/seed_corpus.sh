@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Seeds fuzz/corpus/gltf_import/ with the project's demo asset and the
+# third-party sample files in shared/assets. The corpus directory is
+# gitignored: never commit third-party files.
+#
+# Usage (from the workspace root or anywhere): bash fuzz/seed_corpus.sh [ASSET_DIR...]
+# Default ASSET_DIR: ../shared/assets relative to the workspace root
+# (/work/shared/assets on the project machines).
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+corpus="$root/fuzz/corpus/gltf_import"
+mkdir -p "$corpus"
+dirs=("$@")
+if [ ${#dirs[@]} -eq 0 ]; then
+    dirs=("$root/../shared/assets")
+fi
+copied=0
+copy() {
+    # Files may be in the middle of being regenerated: copy only complete, non-empty ones.
+    if [ -s "$1" ]; then
+        install -m 644 "$1" "$corpus/seed_$(basename "$1")"
+        copied=$((copied + 1))
+    else
+        echo "skipping missing or empty $1" >&2
+    fi
+}
+copy "$root/assets/demo/character.glb"
+for dir in "${dirs[@]}"; do
+    for f in "$dir"/*.glb "$dir"/*.gltf; do
+        [ -e "$f" ] || continue
+        copy "$f"
+    done
+done
+echo "seeded $copied files into $corpus"
