@@ -6,5 +6,6 @@
 
 pub mod evaluate;
 pub mod info;
+pub mod machine;
 pub mod report;
 pub mod times;

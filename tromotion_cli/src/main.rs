@@ -13,8 +13,12 @@ use tromotion_core::gltf::{import_file, ImportOptions};
 const USAGE: &str = "usage:
   tromotion info MODEL.glb|MODEL.gltf
   tromotion sample MODEL [--clip NAME] [--times 0,0.1,mid,end] [--loop once|repeat] [--vertices N]
+  tromotion validate MACHINE.ron --model MODEL.glb
+  tromotion simulate MACHINE.ron --model MODEL.glb [--script SCRIPT.ron] [--fps 60] [--seconds 10]
 
-sample prints JSON in the skel-anim-oracle/1 schema; without --clip it samples the rest pose.";
+sample prints JSON in the skel-anim-oracle/1 schema; without --clip it samples the rest pose.
+validate prints every error and warning (exit code 1 on errors).
+simulate prints one JSON object per frame (docs/state-machines.md describes the script).";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -64,7 +68,43 @@ fn run(args: &[String]) -> Result<String, String> {
             let report = sample_report(&file, &bytes, &import, &request)?;
             serde_json::to_string_pretty(&report).map(|s| s + "\n").map_err(|e| e.to_string())
         }
+        "validate" => {
+            let (machine, options) = rest.split_first().ok_or_else(|| format!("validate needs a MACHINE.ron\n{USAGE}"))?;
+            let flags = parse_flags(options, &["--model"])?;
+            let model = flags.get("--model").ok_or_else(|| format!("validate needs --model MODEL.glb\n{USAGE}"))?;
+            tromotion_cli::machine::validate(machine, model)
+        }
+        "simulate" => {
+            let (machine, options) = rest.split_first().ok_or_else(|| format!("simulate needs a MACHINE.ron\n{USAGE}"))?;
+            let flags = parse_flags(options, &["--model", "--script", "--fps", "--seconds"])?;
+            let model = flags.get("--model").ok_or_else(|| format!("simulate needs --model MODEL.glb\n{USAGE}"))?;
+            let number = |name: &str, default: f32| -> Result<f32, String> {
+                flags.get(name).map_or(Ok(default), |v| v.parse().map_err(|_| format!("{name} needs a number, got '{v}'")))
+            };
+            let script = match flags.get("--script") {
+                Some(path) => {
+                    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read '{path}': {e}"))?;
+                    tromotion_cli::machine::parse_script(&text, path)?
+                }
+                None => Vec::new(),
+            };
+            tromotion_cli::machine::simulate(machine, model, &script, number("--fps", 60.0)?, number("--seconds", 10.0)?)
+        }
         "help" | "--help" | "-h" => Ok(format!("{USAGE}\n")),
         other => Err(format!("unknown command '{other}'\n{USAGE}")),
     }
+}
+
+/// `--flag value` pairs, only the allowed flags.
+fn parse_flags(options: &[String], allowed: &[&str]) -> Result<std::collections::HashMap<String, String>, String> {
+    let mut flags = std::collections::HashMap::new();
+    let mut it = options.iter();
+    while let Some(flag) = it.next() {
+        if !allowed.contains(&flag.as_str()) {
+            return Err(format!("unknown option '{flag}'; valid: {}\n{USAGE}", allowed.join(", ")));
+        }
+        let value = it.next().ok_or_else(|| format!("{flag} needs a value"))?;
+        flags.insert(flag.clone(), value.clone());
+    }
+    Ok(flags)
 }

@@ -466,26 +466,21 @@ fn resolve_clip<M: MathBackend>(
 pub struct VariableId(pub(crate) u16);
 
 fn root_motions<M: MathBackend>(skeleton: &Skeleton<M>, clips: &[Clip<M>], space: &BlendSpace) -> Vec<ClipRootMotion<M>> {
-    space
+    // One root-motion joint for the whole space: the highest joint any sample
+    // translates (as for montages), so every sample measures the same joint.
+    let depth = |mut k: usize| {
+        let mut d = 0;
+        while let Some(p) = skeleton.parent(k) {
+            k = p;
+            d += 1;
+        }
+        d
+    };
+    let joint = space
         .samples()
         .iter()
-        .map(|s| {
-            let clip = &clips[s.clip];
-            // The highest translated joint carries root motion (as for montages).
-            let joint = clip
-                .translation_tracks()
-                .iter()
-                .map(|h| h.joint as usize)
-                .min_by_key(|&j| {
-                    let (mut d, mut k) = (0, j);
-                    while let Some(p) = skeleton.parent(k) {
-                        k = p;
-                        d += 1;
-                    }
-                    (d, j)
-                })
-                .unwrap_or(0);
-            ClipRootMotion::new(skeleton, clip, joint)
-        })
-        .collect()
+        .flat_map(|s| clips[s.clip].translation_tracks().iter().map(|h| h.joint as usize))
+        .min_by_key(|&j| (depth(j), j))
+        .unwrap_or(0);
+    space.samples().iter().map(|s| ClipRootMotion::new(skeleton, &clips[s.clip], joint)).collect()
 }
