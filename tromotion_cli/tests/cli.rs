@@ -102,3 +102,71 @@ fn sample_output_diffs_clean_against_the_reference() {
     // RiggedFigure's L is ~1.5: 1e-4 * L.
     assert!(worst < 1.5e-4, "worst difference {worst}");
 }
+
+fn asset(name: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/demo").join(name).to_string_lossy().into_owned()
+}
+
+#[test]
+fn validate_reports_errors_with_exit_code_and_accepts_the_demo_machine() {
+    let (ok, out, err) = tromotion(&["validate", &asset("character.sm.ron"), "--model", &demo()]);
+    assert!(ok, "{err}");
+    assert!(out.contains("valid (2 layers"), "{out}");
+    let dir = std::env::temp_dir();
+    let text = std::fs::read_to_string(asset("character.sm.ron")).unwrap();
+    for (name, edit, needles) in [
+        ("unknown-clip.ron", text.replace("\"Walk\"", "\"Wlak\""), vec!["unknown clip 'Wlak'", "valid clips: Idle, Walk"]),
+        ("syntax.ron", text.replacen("(name: \"speed\", value: Float(0.0)),", "(name: \"speed\", value: Float(0.0))", 1), vec![":7:", "Expected comma"]),
+        ("type.ron", text.replace("Trigger(\"jump\")", "Trigger(\"waving\")"), vec!["'waving' is Bool but is used as Trigger"]),
+        ("state.ron", text.replace("to: \"Jump\"", "to: \"Jmup\""), vec!["unknown state 'Jmup'", "Locomotion, Jump"]),
+    ] {
+        let path = dir.join(format!("tromotion-cli-{name}"));
+        std::fs::write(&path, edit).unwrap();
+        let (ok, _, err) = tromotion(&["validate", path.to_str().unwrap(), "--model", &demo()]);
+        assert!(!ok, "{name} should fail");
+        for n in needles {
+            assert!(err.contains(n), "{name}: '{n}' not in {err}");
+        }
+    }
+    // Warnings do not fail validation.
+    let unreachable = text.replace("(from: \"Locomotion\", to: \"Jump\"", "(from: \"Jump\", to: \"Jump\"");
+    let path = dir.join("tromotion-cli-unreachable.ron");
+    std::fs::write(&path, unreachable).unwrap();
+    let (ok, out, err) = tromotion(&["validate", path.to_str().unwrap(), "--model", &demo()]);
+    assert!(ok, "{err}");
+    assert!(out.contains("warning:") && out.contains("'Jump' is unreachable"), "{out}");
+    let (ok, _, err) = tromotion(&["validate", &asset("character.sm.ron")]);
+    assert!(!ok && err.contains("--model"), "{err}");
+}
+
+#[test]
+fn simulate_prints_a_json_trace_per_frame() {
+    let (ok, out, err) = tromotion(&[
+        "simulate", &asset("character.sm.ron"), "--model", &demo(), "--script", &asset("walk_jump_wave.script.ron"), "--fps", "30", "--seconds", "6",
+    ]);
+    assert!(ok, "{err}");
+    let frames: Vec<Value> = out.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(frames.len(), 180);
+    let state = |f: &Value, layer: usize| f["layers"][layer]["state"].as_str().unwrap().to_owned();
+    // The trigger at 1.5 s starts Locomotion->Jump on the frame after it.
+    let jump = frames.iter().position(|f| f["events"].as_array().unwrap().iter().any(|e| e["name"] == "Locomotion->Jump" && e["kind"] == "transition_started")).unwrap();
+    assert_eq!(jump, 45, "frame index of the jump");
+    assert_eq!(state(&frames[jump], 0), "Jump");
+    assert!(frames[jump]["layers"][0]["transition"]["progress"].as_f64().unwrap() > 0.0);
+    // Waving from 3.0 s to 5.0 s on the upper layer.
+    assert_eq!(state(&frames[100], 1), "Wave");
+    assert_eq!(state(&frames[170], 1), "Rest");
+    // Root motion while running (3.5 m/s at 30 fps) and none when stopped.
+    let z = frames[120]["root_motion"]["translation"][2].as_f64().unwrap();
+    assert!((z - 3.5 / 30.0).abs() < 1e-3, "{z}");
+    // A bad script is an error with its location.
+    let bad = std::env::temp_dir().join("tromotion-cli-bad.script.ron");
+    std::fs::write(&bad, "[(time: 1.0, set: \"sped\", to: 2.0)]").unwrap();
+    let (ok, _, err) = tromotion(&["simulate", &asset("character.sm.ron"), "--model", &demo(), "--script", bad.to_str().unwrap()]);
+    assert!(!ok && err.contains("unknown variable 'sped'") && err.contains("speed"), "{err}");
+    std::fs::write(&bad, "[(time: 1.0, set: \"speed\" to: 2.0)]").unwrap();
+    let (ok, _, err) = tromotion(&["simulate", &asset("character.sm.ron"), "--model", &demo(), "--script", bad.to_str().unwrap()]);
+    assert!(!ok && err.contains(":1:"), "{err}");
+    let (ok, _, err) = tromotion(&["simulate", &asset("character.sm.ron"), "--model", &demo(), "--fps", "-3"]);
+    assert!(!ok && err.contains("--fps"), "{err}");
+}

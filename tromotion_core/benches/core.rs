@@ -148,9 +148,53 @@ fn matrices(c: &mut Criterion) {
     group.finish();
 }
 
+/// One state-machine frame (update: transitions + playback; evaluate: poses,
+/// cross-fades, layers) on the demo character, for 1 and 1,000 instances;
+/// throughput is per character.
+fn state_machine(c: &mut Criterion) {
+    use tromotion_core::state_machine::*;
+    let (skeleton, clips) = demo();
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/character.sm.ron")).unwrap();
+    let machine = StateMachine::from_ron(&text, "character.sm.ron", &skeleton, &clips).unwrap();
+    let speed = machine.variable_id("speed").unwrap();
+    let waving = machine.variable_id("waving").unwrap();
+    let mut group = c.benchmark_group("state_machine");
+    for count in [1usize, 1000] {
+        let mut instances: Vec<_> = (0..count)
+            .map(|i| {
+                let mut inst = StateMachineInstance::new(&machine);
+                inst.set_by_id(speed, Value::Float((i % 7) as f32 * 0.5)).unwrap();
+                inst.set_by_id(waving, Value::Bool(i % 3 == 0)).unwrap();
+                (inst, StateMachineContext::new(&machine, &skeleton), skeleton.rest_pose().to_vec())
+            })
+            .collect();
+        let mut events = EventBuffer::with_capacity(64);
+        group.throughput(Throughput::Elements(count as u64));
+        group.bench_function(BenchmarkId::new("update", count), |b| {
+            b.iter(|| {
+                for (inst, _, _) in instances.iter_mut() {
+                    events.clear();
+                    black_box(inst.update(&machine, &skeleton, 1.0 / 60.0, &mut events));
+                }
+            })
+        });
+        group.bench_function(BenchmarkId::new("update_evaluate", count), |b| {
+            b.iter(|| {
+                for (inst, ctx, pose) in instances.iter_mut() {
+                    events.clear();
+                    inst.update(&machine, &skeleton, 1.0 / 60.0, &mut events);
+                    inst.evaluate(&machine, &skeleton, ctx, pose).unwrap();
+                    black_box(&pose);
+                }
+            })
+        });
+    }
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(30).warm_up_time(std::time::Duration::from_millis(300)).measurement_time(std::time::Duration::from_secs(1));
-    targets = sampling, blending, blend_space_2d, matrices
+    targets = sampling, blending, blend_space_2d, matrices, state_machine
 }
 criterion_main!(benches);

@@ -328,17 +328,19 @@ pub fn blend_space_root_motion<M: MathBackend>(
     ratio_from: f64,
     ratio_to: f64,
 ) -> RootMotion<M> {
+    // (laps, motion within the lap): lap counts stay apart so long-running
+    // characters lose no precision.
     let at = |m: &ClipRootMotion<M>, clip: &Clip<M>, ratio: f64| {
         let laps = ratio.floor();
         let local = ((ratio - laps) as f32 * clip.duration_seconds()).min(clip.duration_seconds());
-        let root = crate::root_motion::sample_joint(skeleton, clip, m.joint, local);
-        m.lap().repeated(laps as i64).then(&m.from_start(&root))
+        (laps as i64, m.from_start(&m.sample_root(skeleton, clip, local)))
     };
     RootMotion::blend(space.samples.iter().zip(motions).zip(weights).map(|((s, m), &w)| {
         if w <= 0.0 {
             return (RootMotion::identity(), 0.0);
         }
         let clip = &clips[s.clip];
-        (at(m, clip, ratio_from).delta_to(&at(m, clip, ratio_to)), w)
+        let (a, b) = (at(m, clip, ratio_from), at(m, clip, ratio_to));
+        (a.1.inverse().then(&m.lap().repeated(b.0 - a.0)).then(&b.1), w)
     }))
 }

@@ -141,6 +141,9 @@ pub(crate) fn yaw_of<M: MathBackend>(q: M::Quat) -> M::Quat {
 pub struct ClipRootMotion<M: MathBackend = GlamBackend> {
     /// The root joint.
     pub joint: usize,
+    /// The clip's translation / rotation track of the joint, resolved once.
+    #[serde(default)]
+    tracks: (Option<u32>, Option<u32>),
     /// Horizontal motion of the root at clip time 0.
     pub start: RootMotion<M>,
     /// Horizontal motion of the root at the clip's end.
@@ -149,7 +152,7 @@ pub struct ClipRootMotion<M: MathBackend = GlamBackend> {
 
 impl<M: MathBackend> Clone for ClipRootMotion<M> {
     fn clone(&self) -> Self {
-        Self { joint: self.joint, start: self.start, end: self.end }
+        Self { joint: self.joint, tracks: self.tracks, start: self.start, end: self.end }
     }
 }
 impl<M: MathBackend> core::fmt::Debug for ClipRootMotion<M> {
@@ -163,7 +166,22 @@ impl<M: MathBackend> ClipRootMotion<M> {
     pub fn new(skeleton: &Skeleton<M>, clip: &Clip<M>, joint: usize) -> Self {
         let start = RootMotion::from_root(&sample_joint(skeleton, clip, joint, 0.0));
         let end = RootMotion::from_root(&sample_joint(skeleton, clip, joint, clip.duration_seconds()));
-        Self { joint, start, end }
+        let find = |h: &[crate::clip::TrackHeader]| h.iter().position(|h| h.joint as usize == joint).map(|i| i as u32);
+        Self { joint, tracks: (find(&clip.translations), find(&clip.rotations)), start, end }
+    }
+    /// The root joint's transform at clip time `t` (`clip` must be the clip this
+    /// was built for): only the joint's own two tracks are read.
+    pub fn sample_root(&self, skeleton: &Skeleton<M>, clip: &Clip<M>, t: f32) -> Transform<M> {
+        let mut out = if clip.is_additive() { Transform::identity() } else { skeleton.rest_pose()[self.joint] };
+        if let Some(h) = self.tracks.0.and_then(|i| clip.translations.get(i as usize)) {
+            let mut cursor = h.times(&clip.times).partition_point(|&x| x <= t).saturating_sub(1) as u32;
+            out.translation = sample_vec3::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.vec3_values), t, &mut cursor);
+        }
+        if let Some(h) = self.tracks.1.and_then(|i| clip.rotations.get(i as usize)) {
+            let mut cursor = h.times(&clip.times).partition_point(|&x| x <= t).saturating_sub(1) as u32;
+            out.rotation = sample_quat::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.quat_values), t, &mut cursor);
+        }
+        out
     }
     /// The motion over one whole pass of the clip.
     pub fn lap(&self) -> RootMotion<M> {

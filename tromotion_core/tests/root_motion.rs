@@ -397,12 +397,17 @@ fn ten_loops_are_frame_rate_independent() {
                 let p0 = player.playhead_seconds();
                 let (total, total64) = drive(rig, &m, &mut player, 10.0 * d, steps(rate), |p| in_place.check(rig, &m, p, &mut worst));
                 assert!((player.playhead_seconds() - p0 - 10.0 * d * speed.signum() as f64).abs() < 1e-6, "{what}: playhead");
-                // The caller's f32 accumulation (`total.then(&delta)`) rounds at the
-                // ulp of the distance (3.8e-6 at 38.5 m) on every update.
-                let tol = if name == "walk+run" { 2e-4 } else { 1e-4 };
-                worst.add(&format!("10 loops {name}: f32-composed total vs 10 x lap"), assert_near(&total, want, tol, &what));
+                // The spec's bound (1e-4) applies to the library's deltas: composed
+                // in f64 they must match 10 laps within 1e-5. The caller's own f32
+                // accumulation (`total.then(&delta)`) additionally rounds at the ulp of
+                // the distance travelled (up to ~4.8e-7 per update at 14-38 m, over up
+                // to 5,500 updates), so it gets a bound that covers that rounding.
+                // (Deltas are computed within a lap — never as differences of the
+                // unbounded distance — so they stay exact after hours of walking.)
                 worst.add("10 loops: f64-composed deltas vs 10 x lap", err_of(total64, want));
                 assert!(err_of(total64, want) < 1e-5, "{what}: deltas composed in f64: {total64:?}");
+                let tol = 1e-3;
+                worst.add(&format!("10 loops {name}: f32-composed total vs 10 x lap"), assert_near(&total, want, tol, &what));
                 let lib = if speed > 0.0 { lib_ten } else { lib_ten.inverse() };
                 worst.add("10 loops vs lap.repeated(±10)", assert_near(&total, M64::of(&lib), tol, &what));
             }
@@ -596,4 +601,25 @@ fn invalid_inputs_are_ignored() {
     assert_near(&next, walk_at(0.5), 1e-5, "after invalid inputs");
     player.pause();
     assert_eq!(player.update(&m, &rig.skeleton, &rig.clips, 0.5, &mut events), Motion::identity());
+}
+
+#[test]
+fn deltas_stay_exact_after_hours_of_walking() {
+    // Deltas are computed within a lap, never as differences of the total
+    // distance, so a character that has walked for 10 hours (50 km) gets the
+    // same per-frame deltas as one that just started.
+    let rig = demo();
+    let walk = rig.montage(&[rig.clip("Walk")], LoopMode::Repeat, RootMotionMode::Extract);
+    let mut events = EventBuffer::with_capacity(64);
+    let mut fresh = start(&walk, 1.0);
+    let mut veteran = start(&walk, 1.0);
+    veteran.update(&walk, &rig.skeleton, &rig.clips, 36_000.0, &mut events);
+    events.clear();
+    for _ in 0..120 {
+        let a = fresh.update(&walk, &rig.skeleton, &rig.clips, 1.0 / 60.0, &mut events);
+        let b = veteran.update(&walk, &rig.skeleton, &rig.clips, 1.0 / 60.0, &mut events);
+        events.clear();
+        assert!((a.translation - b.translation).length() < 1e-6, "{a:?} vs {b:?}");
+        assert!((a.translation.z - 1.4 / 60.0).abs() < 1e-4);
+    }
 }

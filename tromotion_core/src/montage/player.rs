@@ -41,7 +41,7 @@ pub struct MontagePlayer<M: MathBackend = GlamBackend> {
     finished: bool,
     /// Root motion at the playhead (`None` after a seek: recomputed lazily).
     #[serde(skip)]
-    motion: Option<RootMotion<M>>,
+    motion: Option<(i64, RootMotion<M>)>,
 }
 
 impl<M: MathBackend> Clone for MontagePlayer<M> {
@@ -165,7 +165,7 @@ impl<M: MathBackend> MontagePlayer<M> {
             Some(before) => {
                 let after = montage.motion_at(skeleton, clips, p1);
                 self.motion = Some(after);
-                before.delta_to(&after)
+                montage.motion_between(&before, &after)
             }
             None => RootMotion::identity(),
         }

@@ -50,19 +50,23 @@ impl<M: MathBackend> Montage<M> {
         s.offset.then(&s.start_motion.delta_to(&now))
     }
 
-    /// Root motion from playhead 0 to the unbounded playhead `p`, accumulating
-    /// whole laps for repeat; the difference of two such values is the motion
-    /// between them, across any number of wraps and in either direction.
-    pub(crate) fn motion_at(&self, skeleton: &Skeleton<M>, clips: &[Clip<M>], p: f64) -> RootMotion<M> {
+    /// Root motion at the unbounded playhead `p`, as whole laps completed (repeat
+    /// only) and the motion within the current lap. Keeping the lap count apart
+    /// keeps the numbers small however long a character has been walking, so
+    /// deltas between two playheads lose no precision.
+    pub(crate) fn motion_at(&self, skeleton: &Skeleton<M>, clips: &[Clip<M>], p: f64) -> (i64, RootMotion<M>) {
         let d = self.duration;
-        match self.loop_mode {
-            LoopMode::Repeat if d > 0.0 => {
-                let laps = (p / d).floor();
-                let local = self.local_time(p);
-                self.lap.repeated(laps as i64).then(&self.motion_local(skeleton, clips, local))
-            }
-            _ => self.motion_local(skeleton, clips, self.local_time(p)),
-        }
+        let laps = match self.loop_mode {
+            LoopMode::Repeat if d > 0.0 => (p / d).floor() as i64,
+            _ => 0,
+        };
+        (laps, self.motion_local(skeleton, clips, self.local_time(p)))
+    }
+
+    /// The root motion from `a` to `b` (values of [`Montage::motion_at`]),
+    /// across any number of wraps and in either direction.
+    pub(crate) fn motion_between(&self, a: &(i64, RootMotion<M>), b: &(i64, RootMotion<M>)) -> RootMotion<M> {
+        a.1.inverse().then(&self.lap.repeated(b.0 - a.0)).then(&b.1)
     }
 
     /// Fires the clip events and built-in loop events crossed when the playhead
