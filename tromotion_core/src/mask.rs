@@ -38,6 +38,7 @@ pub enum MaskError {
 
 /// One entry of a [`RawMask`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MaskEntry {
     /// The joint's name.
     pub joint: String,
@@ -58,6 +59,7 @@ fn one() -> f32 {
 
 /// A mask by joint names: e.g. "UpperBody" = `spine_01` and below.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RawMask {
     /// Entries applied in order (later ones override earlier ones).
     pub entries: Vec<MaskEntry>,

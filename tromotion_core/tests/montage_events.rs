@@ -39,8 +39,8 @@ fn def(sections: Vec<MontageSection>, loop_mode: Option<LoopMode>) -> MontageDef
     MontageDefinition { sections, loop_mode, root_motion: RootMotionMode::KeepInPose, root_joint: None }
 }
 
-fn section(clip: usize, start: f32, end: Option<f32>) -> MontageSection {
-    MontageSection { clip, start_seconds: start, end_seconds: end }
+fn section(clip: usize, start_seconds: f32, end_seconds: Option<f32>) -> MontageSection {
+    MontageSection { clip, start_seconds, end_seconds }
 }
 
 struct Rig {
@@ -72,10 +72,11 @@ impl Rig {
         self.log.extend_from_slice(self.buf.events());
         self.buf.events().to_vec()
     }
-    /// Steps until the playhead has moved more than `distance` seconds.
+    /// Steps until the playhead has moved more than `distance` seconds (or a
+    /// play-once montage has finished).
     fn run(&mut self, distance: f64, mut dt: impl FnMut() -> f32) {
         let start = self.player.playhead_seconds();
-        while (self.player.playhead_seconds() - start).abs() <= distance {
+        while (self.player.playhead_seconds() - start).abs() <= distance && !self.player.is_finished() {
             self.step(dt());
         }
     }
@@ -109,7 +110,7 @@ fn check_clip_times(events: &[FiredEvent], table: &[(&str, f32, u16)]) {
 }
 
 fn quarter_table(d: f32) -> Vec<(&'static str, f32, u16)> {
-    quarters(d).iter().map(|&(n, t)| (n, t, 0)).collect()
+    quarters(d).map(|(n, t)| (n, t, 0)).to_vec()
 }
 
 fn close(a: &[Transform], b: &[Transform]) -> bool {
@@ -192,23 +193,24 @@ fn clip_rejects_bad_events_and_curves() {
     let good = curve("foot_plant", Interpolation::Linear, &[0.0, 1.0], &[0.0, 1.0]);
     assert!(with_curves(vec![good.clone()]).is_ok());
     let bad = [
+        // Key times: repeated, decreasing, negative, NaN, none.
         vec![curve("c", Interpolation::Linear, &[0.0, 0.5, 0.5], &[0.0; 3])],
         vec![curve("c", Interpolation::Linear, &[0.5, 0.2], &[0.0; 2])],
         vec![curve("c", Interpolation::Linear, &[-0.1, 0.5], &[0.0; 2])],
         vec![curve("c", Interpolation::Step, &[f32::NAN], &[0.0])],
         vec![curve("c", Interpolation::Step, &[], &[])],
+        // Values: wrong count (linear, cubic), NaN. Then an empty and a duplicate name.
         vec![curve("c", Interpolation::Linear, &[0.0, 1.0], &[0.0; 3])],
         vec![curve("c", Interpolation::CubicSpline, &[0.0, 1.0], &[0.0; 2])],
         vec![curve("c", Interpolation::Linear, &[0.0, 1.0], &[0.0, f32::NAN])],
         vec![curve("", Interpolation::Linear, &[0.0], &[0.0])],
-        vec![good.clone(), good.clone()],
     ];
     for curves in bad {
         let e = with_curves(curves.clone()).unwrap_err();
         assert!(matches!(e, ClipError::BadCurve { .. }), "{curves:?}: {e:?}");
     }
     let e = with_curves(vec![good.clone(), good]).unwrap_err();
-    assert!(matches!(&e, ClipError::BadCurve { curve, .. } if curve == "foot_plant"), "{e:?}");
+    assert!(matches!(&e, ClipError::BadCurve { curve, .. } if curve == "foot_plant"), "duplicate: {e:?}");
 }
 
 #[test]
@@ -249,13 +251,8 @@ fn once_forward_fires_each_event_once_then_holds() {
 #[test]
 fn repeat_fires_each_event_once_per_lap_at_any_frame_rate() {
     for d in [1.0f32, 0.7] {
-        let steps: Vec<(&str, Box<dyn FnMut() -> f32>)> = vec![
-            ("30 fps", Box::new(|| 1.0 / 30.0)),
-            ("60 fps", Box::new(|| 1.0 / 60.0)),
-            ("144 fps", Box::new(|| 1.0 / 144.0)),
-            ("jitter", Box::new(jitter(7))),
-        ];
-        for (label, dt) in steps {
+        let steps: [Box<dyn FnMut() -> f32>; 4] = [Box::new(|| 1.0 / 30.0), Box::new(|| 1.0 / 60.0), Box::new(|| 1.0 / 144.0), Box::new(jitter(7))];
+        for (label, dt) in ["30 fps", "60 fps", "144 fps", "jitter"].into_iter().zip(steps) {
             let mut rig = Rig::single(clip_with(d, &quarters(d), LoopMode::Repeat), None);
             rig.play();
             // Stop just past the 5th wrap (a step is shorter than 0.25 d).
@@ -291,19 +288,16 @@ fn steps_of_exactly_one_lap_never_skip_or_double_an_event() {
 
 #[test]
 fn reverse_fires_in_reverse_order_once_per_lap() {
-    // Repeat: from the end, 5 laps down.
-    let mut rig = Rig::single(clip_with(1.0, &quarters(1.0), LoopMode::Repeat), None);
-    rig.player.set_speed(-1.0);
-    rig.play();
-    rig.run(5.0, || 1.0 / 60.0);
-    assert_eq!(names(&rig.log), lap_sequence(5, &BACKWARD, &["e100"]));
-    check_clip_times(&rig.log, &quarter_table(1.0));
-    // The same at a varying step.
-    let mut rig = Rig::single(clip_with(1.0, &quarters(1.0), LoopMode::Repeat), None);
-    rig.player.set_speed(-1.0);
-    rig.play();
-    rig.run(5.0, jitter(3));
-    assert_eq!(names(&rig.log), lap_sequence(5, &BACKWARD, &["e100"]));
+    // Repeat: from the end, 5 laps down (e100 fires at the start and each wrap).
+    let steps: [Box<dyn FnMut() -> f32>; 2] = [Box::new(|| 1.0 / 60.0), Box::new(jitter(3))];
+    for dt in steps {
+        let mut rig = Rig::single(clip_with(1.0, &quarters(1.0), LoopMode::Repeat), None);
+        rig.player.set_speed(-1.0);
+        rig.play();
+        rig.run(5.0, dt);
+        assert_eq!(names(&rig.log), lap_sequence(5, &BACKWARD, &["e100"]));
+        check_clip_times(&rig.log, &quarter_table(1.0));
+    }
 
     // Once: from the end to 0, then Ended.
     let mut rig = Rig::single(clip_with(1.0, &quarters(1.0), LoopMode::Once), None);
@@ -371,16 +365,20 @@ fn ping_pong_fires_each_event_once_per_leg() {
     check_clip_times(&rig.log, &quarter_table(1.0));
     assert!(rig.time() < 0.05);
 
-    // Steps of exactly one leg: every turn lands within rounding.
+    // Steps of exactly one leg, both ways: every turn lands within rounding.
     for d in [0.3f32, 0.7, 1.0] {
-        let mut rig = Rig::single(clip_with(d, &quarters(d), LoopMode::PingPong), None);
-        rig.play();
-        for _ in 0..200 {
-            rig.step(d);
+        for speed in [1.0f32, -1.0] {
+            let mut rig = Rig::single(clip_with(d, &quarters(d), LoopMode::PingPong), None);
+            rig.player.set_speed(speed);
+            rig.play();
+            for _ in 0..200 {
+                rig.step(d);
+            }
+            rig.step(0.1 * d);
+            let (start, end) = if speed > 0.0 { ("e0", "e100") } else { ("e100", "e0") };
+            let got = [start, "e25", "e50", end, "looped"].map(|n| count(&rig.log, n));
+            assert_eq!(got, [101, 200, 200, 100, 200], "{d} s, speed {speed}");
         }
-        rig.step(0.1 * d);
-        let got = ["e0", "e25", "e50", "e100", "looped"].map(|n| count(&rig.log, n));
-        assert_eq!(got, [101, 200, 200, 100, 200], "{d} s");
     }
     // Half-way through the return leg the time runs backwards.
     let mut rig = Rig::single(clip_with(1.0, &quarters(1.0), LoopMode::PingPong), None);
@@ -555,7 +553,7 @@ fn event_buffer_never_grows_past_its_capacity() {
     small.clear();
     assert_eq!((small.len(), small.dropped(), small.is_empty()), (0, 0, true));
     rig.player.update(&rig.montage, &rig.skeleton, &rig.clips, 0.3, &mut small);
-    assert_eq!(names(small.events()), ["e50"]);
+    assert_eq!(names(small.events()), ["e25"], "(7.0, 7.3]");
 }
 
 fn curve_clip() -> RawClip {

@@ -112,7 +112,10 @@ impl<M: MathBackend> Montage<M> {
             }
             _ if d <= 0.0 => {}
             LoopMode::Repeat => {
-                let (k0, k1) = ((p0 / d).floor() as i64, (p1 / d).floor() as i64);
+                // Lap k spans [kd, (k+1)d) forward but (kd, (k+1)d] in reverse, so
+                // a reverse playhead exactly on a wrap belongs to the lap below.
+                let lap = |p: f64| (if forward { (p / d).floor() } else { (p / d).ceil() - 1.0 }) as i64;
+                let (k0, k1) = (lap(p0), lap(p1));
                 if forward {
                     for k in k0.max(k1 - MAX_EVENT_LAPS)..=k1 {
                         looped(k as f64 * d, out);
@@ -132,6 +135,9 @@ impl<M: MathBackend> Montage<M> {
             LoopMode::PingPong => {
                 // Period 2d: the forward leg at 2kd + e, the backward leg at 2kd + 2d - e.
                 let period = 2.0 * d;
+                // An event at a turn (time 0 or d) is touched once there: the
+                // forward leg fires it, the backward leg only the interior ones.
+                let interior = |e: &super::TimelineEvent| e.time > 0.0 && e.time < d;
                 let (k0, k1) = ((p0 / period).floor() as i64, (p1 / period).floor() as i64);
                 // Forward order within period k: turn at base, forward leg (e
                 // ascending), turn at base + d, backward leg (e descending).
@@ -143,11 +149,11 @@ impl<M: MathBackend> Montage<M> {
                             fire(base + e.time, e, out);
                         }
                         looped(base + d, out);
-                        for e in self.events.iter().rev() {
+                        for e in self.events.iter().rev().filter(|e| interior(e)) {
                             fire(base + period - e.time, e, out);
                         }
                     } else {
-                        for e in self.events.iter() {
+                        for e in self.events.iter().filter(|e| interior(e)) {
                             fire(base + period - e.time, e, out);
                         }
                         looped(base + d, out);

@@ -10,20 +10,45 @@ use std::collections::BTreeMap;
 
 /// A whole animation state machine: variables, named masks and layers.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct StateMachineDefinition {
     /// Variables game code sets (`speed`, `jump`, …).
     #[serde(default)]
     pub variables: Vec<VariableDef>,
     /// Joint masks by name, used by layers.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "unique_masks")]
     pub masks: BTreeMap<String, RawMask>,
     /// Layers, bottom first. The first layer is the base; the others are
     /// blended on top with their weight, mask and blend mode.
     pub layers: Vec<LayerDef>,
 }
 
+/// Reads the mask map, rejecting a name given twice (a map would silently
+/// keep the last one).
+fn unique_masks<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<BTreeMap<String, RawMask>, D::Error> {
+    struct Masks;
+    impl<'de> serde::de::Visitor<'de> for Masks {
+        type Value = BTreeMap<String, RawMask>;
+        fn expecting(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+            f.write_str("a map of mask names to masks")
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+            let mut masks = BTreeMap::new();
+            while let Some((name, mask)) = map.next_entry::<String, RawMask>()? {
+                if masks.contains_key(&name) {
+                    return Err(serde::de::Error::custom(format_args!("mask '{name}' is defined twice; names must be unique")));
+                }
+                masks.insert(name, mask);
+            }
+            Ok(masks)
+        }
+    }
+    deserializer.deserialize_map(Masks)
+}
+
 /// A typed variable with its default value.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct VariableDef {
     /// Unique name.
     pub name: String,
@@ -75,6 +100,7 @@ fn is_one(x: &f32) -> bool {
 
 /// One layer: a state machine over the joints of its mask.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LayerDef {
     /// Unique layer name.
     pub name: String,
@@ -98,6 +124,7 @@ pub struct LayerDef {
 
 /// A state: what plays while the layer is in it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct StateDef {
     /// Unique name within the layer.
     pub name: String,
@@ -107,6 +134,7 @@ pub struct StateDef {
 
 /// What a state plays.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum Motion {
     /// Nothing: the layer contributes no pose while in this state (its weight
     /// fades to 0), e.g. the "not waving" state of an upper-body layer.
@@ -145,6 +173,7 @@ pub enum Motion {
 
 /// A clip state's settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ClipMotion {
     /// The clip, by its glTF animation name.
     pub clip: String,
@@ -199,6 +228,7 @@ fn is_zero(x: &f32) -> bool {
 
 /// A transition between states.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TransitionDef {
     /// Source state name, or `"*"` for any state.
     pub from: String,
@@ -247,6 +277,7 @@ fn is_default_tolerance(x: &f32) -> bool {
 
 /// One condition of a transition.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum Condition {
     /// Compare a float variable with a value.
     Float {

@@ -71,11 +71,33 @@ impl<M: MathBackend> StateMachineContext<M> {
     pub fn layer_pose(&self, layer: usize) -> Option<&[Transform<M>]> {
         self.layers.get(layer).map(|l| &*l.out)
     }
-    pub(crate) fn frozen_mut(&mut self, layer: usize) -> Option<&mut Vec<Transform<M>>> {
-        self.layers.get_mut(layer).map(|l| &mut l.frozen)
+    /// Snapshots: the pose an interrupted fade of `layer` blends from and its
+    /// share of the layer weight, for an instance at freeze `generation` (not
+    /// captured yet: the last pose, which the next evaluate captures).
+    pub(crate) fn frozen_source(&self, layer: usize, generation: u32) -> Option<(&[Transform<M>], f32)> {
+        let l = self.layers.get(layer)?;
+        Some(if l.captured_generation == generation { (&*l.frozen, l.frozen_factor) } else { (&*l.out, l.factor) })
     }
-    pub(crate) fn layer_frozen(&self, layer: usize) -> Option<&[Transform<M>]> {
-        self.layers.get(layer).map(|l| &*l.frozen)
+    /// Snapshots: the last evaluated pose of `layer` and its share of the layer weight.
+    pub(crate) fn last_output(&self, layer: usize) -> Option<(&[Transform<M>], f32)> {
+        self.layers.get(layer).map(|l| (&*l.out, l.factor))
+    }
+    /// Snapshots: restores `layer`'s held and last poses; `false` (and no
+    /// change) when a pose does not fit the skeleton.
+    pub(crate) fn restore_layer(&mut self, layer: usize, frozen: Option<(&[Transform<M>], f32)>, last: Option<(&[Transform<M>], f32)>) -> bool {
+        let Some(l) = self.layers.get_mut(layer) else { return false };
+        if frozen.is_some_and(|(p, _)| p.len() != l.frozen.len()) || last.is_some_and(|(p, _)| p.len() != l.out.len()) {
+            return false;
+        }
+        if let Some((pose, factor)) = frozen {
+            l.frozen.copy_from_slice(pose);
+            l.frozen_factor = factor;
+        }
+        if let Some((pose, factor)) = last {
+            l.out.copy_from_slice(pose);
+            l.factor = factor;
+        }
+        true
     }
     pub(crate) fn layer_generation(&self, layer: usize) -> u32 {
         self.layers.get(layer).map_or(0, |l| l.captured_generation)
@@ -93,7 +115,12 @@ fn evaluate_state<M: MathBackend>(
     output: &mut [Transform<M>],
 ) -> Result<(), JobError> {
     match &machine.layers[layer].states[active.state as usize].motion {
-        MotionRt::Empty => Ok(()),
+        // Empty: nothing to show; in the base layer that is the rest pose (other
+        // layers weigh it by 0).
+        MotionRt::Empty => {
+            output.copy_from_slice(skeleton.rest_pose());
+            Ok(())
+        }
         MotionRt::Clip { montage, .. } => active.player.evaluate(montage, skeleton, &machine.clips, sampling, output),
         MotionRt::BlendSpace { space, x, y, root_motion, motions, .. } => {
             let Some(Some(context)) = spaces.get_mut(active.state as usize) else {

@@ -26,4 +26,4 @@ pub use evaluate::{StateMachineContext, MAX_LAYERS};
 pub use instance::{LayerStatus, StateMachineInstance, Value, VariableError};
 #[cfg(feature = "ron")]
 pub use ron_format::{LoadError, RonError, MAX_RON_BYTES};
-pub use snapshot::{LayerSnapshot, Snapshot, StateSnapshot};
+pub use snapshot::{FadeSnapshot, LayerSnapshot, Snapshot, StateSnapshot};

@@ -26,6 +26,24 @@ pub struct StateSnapshot<M: MathBackend = GlamBackend> {
     pub normalized: f64,
 }
 
+/// A cross-fade in progress, by name.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FadeSnapshot {
+    /// The transition's label, `"from->to"`.
+    pub transition: String,
+    /// The transition's index when saved: picks among transitions with the
+    /// same label when it still fits.
+    pub index: usize,
+    /// Seconds blended so far.
+    pub elapsed: f32,
+    /// Total blend seconds.
+    pub duration: f32,
+    /// The blend curve.
+    pub curve: FadeCurve,
+    /// Whether another transition may interrupt it.
+    pub interruptible: bool,
+}
+
 /// One layer, by name.
 #[derive(Serialize, Deserialize)]
 #[serde(bound = "")]
@@ -36,10 +54,21 @@ pub struct LayerSnapshot<M: MathBackend = GlamBackend> {
     pub current: StateSnapshot<M>,
     /// The live cross-fade source, if any.
     pub source: Option<StateSnapshot<M>>,
-    /// The held pose of an interrupted cross-fade, if any.
-    pub frozen_pose: Option<Vec<Transform<M>>>,
-    /// The cross-fade: transition label (`"from->to"`), elapsed and total seconds, curve, interruptible.
-    pub fade: Option<(String, f32, f32, FadeCurve, bool)>,
+    /// The held pose of an interrupted cross-fade and the share of the layer
+    /// weight it carries (below 1 when it was fading to or from an `Empty`
+    /// state), if any.
+    pub frozen_pose: Option<(Vec<Transform<M>>, f32)>,
+    /// While an interruptible cross-fade runs: the layer's last evaluated pose
+    /// and its share of the layer weight, which an interruption on the first
+    /// update after restoring holds.
+    #[serde(default)]
+    pub last_pose: Option<(Vec<Transform<M>>, f32)>,
+    /// The cross-fade, if any.
+    pub fade: Option<FadeSnapshot>,
+    /// The initial state's `entered` event is still to be sent (saved before
+    /// the first update).
+    #[serde(default)]
+    pub entered_pending: bool,
 }
 
 /// A whole instance, by name.
@@ -67,12 +96,21 @@ macro_rules! manual_clone_debug {
     };
 }
 manual_clone_debug!(StateSnapshot { state, player, ratio, normalized });
-manual_clone_debug!(LayerSnapshot { layer, current, source, frozen_pose, fade });
+manual_clone_debug!(LayerSnapshot { layer, current, source, frozen_pose, last_pose, fade, entered_pending });
 manual_clone_debug!(Snapshot { variables, layers });
+
+/// A saved share of a layer's weight, from possibly hand-edited data.
+fn factor(f: f32) -> f32 {
+    if f.is_finite() { f.clamp(0.0, 1.0) } else { 1.0 }
+}
 
 impl<M: MathBackend> StateMachineInstance<M> {
     /// Saves the instance by name. Pass the evaluation context to also save
-    /// the held pose of an interrupted cross-fade.
+    /// the poses cross-fades blend from (an interrupted fade's held pose, and
+    /// the pose a fade interrupted right after restoring would hold). Save
+    /// after `evaluate` to continue exactly; saved between `update` and
+    /// `evaluate`, a fade interrupted on the first update after restoring
+    /// holds the pose of the frame before the save.
     pub fn snapshot(&self, machine: &StateMachine<M>, context: Option<&StateMachineContext<M>>) -> Snapshot<M> {
         let state = |l: usize, s: &ActiveState<M>| StateSnapshot {
             state: machine.layers[l].states[s.state as usize].name.to_string(),
@@ -94,10 +132,22 @@ impl<M: MathBackend> StateMachineInstance<M> {
                         _ => None,
                     },
                     frozen_pose: match (&ls.source, context) {
-                        (Source::Frozen, Some(c)) => c.layer_frozen(l).map(|p| p.to_vec()),
+                        (Source::Frozen, Some(c)) => c.frozen_source(l, ls.freeze_generation).map(|(p, f)| (p.to_vec(), f)),
                         _ => None,
                     },
-                    fade: ls.fade.map(|f| (machine.layers[l].transitions[f.transition as usize].label.to_string(), f.elapsed, f.duration, f.curve, f.interruptible)),
+                    last_pose: match (ls.fade, context) {
+                        (Some(f), Some(c)) if f.interruptible => c.last_output(l).map(|(p, f)| (p.to_vec(), f)),
+                        _ => None,
+                    },
+                    fade: ls.fade.map(|f| FadeSnapshot {
+                        transition: machine.layers[l].transitions[f.transition as usize].label.to_string(),
+                        index: f.transition as usize,
+                        elapsed: f.elapsed,
+                        duration: f.duration,
+                        curve: f.curve,
+                        interruptible: f.interruptible,
+                    }),
+                    entered_pending: ls.entered_pending,
                 })
                 .collect(),
         }
@@ -106,13 +156,14 @@ impl<M: MathBackend> StateMachineInstance<M> {
     /// Rebuilds an instance from a snapshot. Variables, layers, states and
     /// transitions are matched by name; anything that no longer exists (or
     /// changed type) falls back to its default / the layer's initial state.
-    /// Pass the context to restore the held pose of an interrupted cross-fade.
+    /// Pass the context to restore the poses cross-fades blend from (without
+    /// it an interrupted fade is dropped: the layer plays its current state).
     pub fn restore(machine: &StateMachine<M>, snapshot: &Snapshot<M>, mut context: Option<&mut StateMachineContext<M>>) -> Self {
         let mut instance = Self::new(machine);
         for (name, value) in &snapshot.variables {
             if let Some(&i) = machine.variable_index.get(name) {
                 let slot = &mut instance.variables[i as usize];
-                if core::mem::discriminant(slot) == core::mem::discriminant(value) {
+                if core::mem::discriminant(slot) == core::mem::discriminant(value) && !matches!(value, Value::Float(x) if !x.is_finite()) {
                     *slot = *value;
                 }
             }
@@ -123,27 +174,30 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 layer.states.iter().position(|st| *st.name == *s.state).map(|i| ActiveState { state: i as u16, player: s.player, ratio: s.ratio, normalized: s.normalized })
             };
             let Some(current) = find(&saved.current) else { continue };
-            let fade = saved.fade.as_ref().and_then(|(label, elapsed, duration, curve, interruptible)| {
-                let t = layer.transitions.iter().position(|t| *t.label == **label && t.to == current.state)?;
-                Some(Fade { transition: t as u16, elapsed: *elapsed, duration: *duration, curve: *curve, interruptible: *interruptible })
+            let fade = saved.fade.as_ref().and_then(|f| {
+                let fits = |t: &&super::compile::TransitionRt| *t.label == *f.transition && t.to == current.state;
+                let t = layer.transitions.get(f.index).filter(fits).map(|_| f.index).or_else(|| layer.transitions.iter().position(|t| fits(&t)))?;
+                Some(Fade { transition: t as u16, elapsed: f.elapsed, duration: f.duration, curve: f.curve, interruptible: f.interruptible })
             });
             let mut source = Source::None;
             if fade.is_some() {
                 if let Some(s) = saved.source.as_ref().and_then(find) {
                     source = Source::Live(s);
-                } else if let (Some(pose), Some(ctx)) = (&saved.frozen_pose, context.as_deref_mut()) {
-                    if let Some(frozen) = ctx.frozen_mut(l) {
-                        if frozen.len() == pose.len() {
-                            frozen.copy_from_slice(pose);
-                            source = Source::Frozen;
-                        }
+                } else if let (Some((pose, f)), Some(ctx)) = (&saved.frozen_pose, context.as_deref_mut()) {
+                    if ctx.restore_layer(l, Some((pose, factor(*f))), None) {
+                        source = Source::Frozen;
                     }
                 }
             }
             let fade = if matches!(source, Source::None) { None } else { fade };
+            if let (Some(f), Some((pose, f_last)), Some(ctx)) = (fade, &saved.last_pose, context.as_deref_mut()) {
+                if f.interruptible {
+                    ctx.restore_layer(l, None, Some((pose, factor(*f_last))));
+                }
+            }
             // The context already holds the frozen pose: keep generations equal.
             let generation = context.as_deref().map_or(0, |c| c.layer_generation(l));
-            instance.layers[l] = LayerState { current, source, fade, freeze_generation: generation, entered_pending: false };
+            instance.layers[l] = LayerState { current, source, fade, freeze_generation: generation, entered_pending: saved.entered_pending };
         }
         instance
     }

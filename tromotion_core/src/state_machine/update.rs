@@ -121,11 +121,15 @@ impl<M: MathBackend> StateMachineInstance<M> {
             let current_motion = self.advance(machine, skeleton, layer, &mut current, dt, current_events, events);
             self.layers[layer].current = current;
             let mut motion = current_motion;
-            if let Source::Live(mut s) = core::mem::replace(&mut self.layers[layer].source, Source::None) {
-                // The fading-out state's events fire while it still dominates.
-                let source_motion = self.advance(machine, skeleton, layer, &mut s, dt, weight < 0.5, events);
-                motion = RootMotion::blend([(source_motion, 1.0 - weight), (current_motion, weight)].into_iter());
-                self.layers[layer].source = Source::Live(s);
+            match core::mem::replace(&mut self.layers[layer].source, Source::None) {
+                Source::Live(mut s) => {
+                    // The fading-out state's events fire while it still dominates.
+                    let source_motion = self.advance(machine, skeleton, layer, &mut s, dt, weight < 0.5, events);
+                    motion = RootMotion::blend([(source_motion, 1.0 - weight), (current_motion, weight)].into_iter());
+                    self.layers[layer].source = Source::Live(s);
+                }
+                // A frozen source (interrupted fade) must survive: put it back.
+                other => self.layers[layer].source = other,
             }
             let l = &mut self.layers[layer];
             if let Some(f) = &mut l.fade {

@@ -52,3 +52,28 @@ pub fn shared_assets() -> Option<std::path::PathBuf> {
         None
     }
 }
+
+/// The demo character's skeleton and clips (Idle, Walk, Run, Jump, Wave).
+pub fn demo_rig() -> (Skeleton, Vec<Clip>) {
+    let import = gltf::import_file::<GlamBackend>(demo_character(), &gltf::ImportOptions::default()).unwrap();
+    (import.skeletons[0].skeleton.clone(), import.clips.into_iter().map(|c| c.clip).collect())
+}
+
+/// Angle in radians between two rotations; accurate for tiny angles too
+/// (unlike `2·acos(|dot|)`, which cannot resolve below ~1e-3 in f32).
+pub fn rotation_angle(a: Quat, b: Quat) -> f32 {
+    let b = if a.dot(b) < 0.0 { -b } else { b };
+    4.0 * (a - b).length().atan2((a + b).length())
+}
+
+/// Asserts two local poses match: translations and scales within `tolerance`,
+/// rotations within `tolerance` radians.
+pub fn assert_poses_near(actual: &[Transform], expected: &[Transform], tolerance: f32, what: &str) {
+    assert_eq!(actual.len(), expected.len(), "{what}: joint counts differ");
+    for (j, (a, e)) in actual.iter().zip(expected).enumerate() {
+        let ok = (a.translation - e.translation).abs().max_element() <= tolerance
+            && (a.scale - e.scale).abs().max_element() <= tolerance
+            && rotation_angle(a.rotation, e.rotation) <= tolerance;
+        assert!(ok, "{what}: joint {j}: got {a:?}, expected {e:?}");
+    }
+}
