@@ -31,6 +31,14 @@ pub enum ImportError {
     /// extension, a missing or short buffer).
     #[error("cannot parse the glTF: {0}")]
     Gltf(#[from] ::gltf::Error),
+    /// An external buffer could not be read by the caller's resolver.
+    #[error("cannot read external buffer '{uri}': {reason}")]
+    ExternalBuffer {
+        /// The URI as written in the file.
+        uri: String,
+        /// Why.
+        reason: String,
+    },
     /// An accessor cannot be read as required (out of its buffer, wrong type, …).
     #[error("accessor {accessor}: {reason}")]
     Accessor {

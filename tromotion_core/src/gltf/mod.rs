@@ -150,6 +150,26 @@ pub fn import_file<M: MathBackend>(path: impl AsRef<Path>, options: &ImportOptio
 /// Imports glTF or GLB bytes. `base` is the directory external buffer URIs are
 /// relative to (`None`: only GLB-embedded and `data:` buffers are allowed).
 pub fn import_slice<M: MathBackend>(bytes: &[u8], base: Option<&Path>, options: &ImportOptions) -> Result<GltfImport<M>, ImportError> {
+    import_bytes(bytes, base, None, options)
+}
+
+/// Imports glTF or GLB bytes, reading external buffer URIs through `resolve`
+/// (e.g. an engine's asset reader): it gets the URI as written in the file and
+/// returns the bytes or a reason. `data:` URIs and GLB blobs need no resolver.
+pub fn import_slice_with_resolver<M: MathBackend>(
+    bytes: &[u8],
+    resolve: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>,
+    options: &ImportOptions,
+) -> Result<GltfImport<M>, ImportError> {
+    import_bytes(bytes, None, Some(resolve), options)
+}
+
+fn import_bytes<M: MathBackend>(
+    bytes: &[u8],
+    base: Option<&Path>,
+    resolve: Option<&mut dyn FnMut(&str) -> Result<Vec<u8>, String>>,
+    options: &ImportOptions,
+) -> Result<GltfImport<M>, ImportError> {
     if bytes.len() as u64 > options.max_file_bytes {
         return Err(ImportError::TooLarge { path: PathBuf::from("<memory>"), size: bytes.len() as u64, limit: options.max_file_bytes });
     }
@@ -181,7 +201,26 @@ pub fn import_slice<M: MathBackend>(bytes: &[u8], base: Option<&Path>, options: 
             return Err(ImportError::TooLarge { path: PathBuf::from(format!("<buffer {}>", buffer.index())), size: buffer.length() as u64, limit: options.max_file_bytes });
         }
     }
-    let buffers = ::gltf::import_buffers(&document, base, blob)?;
+    let buffers = match resolve {
+        None => ::gltf::import_buffers(&document, base, blob)?,
+        Some(resolve) => {
+            let mut blob = blob;
+            let mut buffers = Vec::new();
+            for buffer in document.buffers() {
+                let data = match buffer.source() {
+                    ::gltf::buffer::Source::Uri(uri) if !uri.starts_with("data:") => {
+                        ::gltf::buffer::Data(resolve(uri).map_err(|reason| ImportError::ExternalBuffer { uri: uri.to_owned(), reason })?)
+                    }
+                    source => ::gltf::buffer::Data::from_source_and_blob(source, None, &mut blob)?,
+                };
+                if data.len() < buffer.length() {
+                    return Err(::gltf::Error::BufferLength { buffer: buffer.index(), expected: buffer.length(), actual: data.len() }.into());
+                }
+                buffers.push(data);
+            }
+            buffers
+        }
+    };
     let mut warnings = Vec::new();
     let nodes = hierarchy::NodeTree::new(&document)?;
     let skeletons = hierarchy::import_skeletons::<M>(&document, &buffers, &nodes, &mut warnings)?;
