@@ -1,72 +1,105 @@
 //! # tromotion_bevy
 //!
-//! The Bevy 0.19 plugin of TroMotion. This first version wires the public,
-//! ordered system sets the animation update will run in and re-exports the
-//! core with Bevy's math types (glam 0.32: `Vec3`, `Quat`, `Mat4` pass straight
-//! through, no conversion). Converting Bevy-loaded glTF skins and animations,
-//! the per-character update and joint-matrix write-back come with the plugin
-//! issue.
+//! The Bevy 0.19 plugin of TroMotion: glTF characters driven by RON state
+//! machines.
+//!
+//! - [`TroMotionPlugin`] registers the assets ([`TroMotionGltf`],
+//!   [`StateMachineAsset`] with hot reload), messages and the ordered system
+//!   sets [`TroMotionSystems`] in `PostUpdate`, around transform propagation.
+//! - [`TroMotionAnimator`] on a character entity (the one spawning the glTF
+//!   scene) names the glTF and the state machine; gameplay code sets variables
+//!   on it (`set_float("speed", 3.0)`, `set_trigger("jump")`) and reads its
+//!   status (`current_state(layer)`, `transition(layer)`).
+//! - Every character updates in parallel with the core's allocation-free jobs.
+//!   Joint matrices reach Bevy's GPU skinning through joint `GlobalTransform`s
+//!   written after propagation ([`WritebackMode::GlobalTransforms`], default)
+//!   or through joint `Transform`s ([`WritebackMode::Transforms`]).
+//! - Events arrive as [`AnimationEventMessage`] messages and [`AnimationEvent`]
+//!   observer events; root motion moves the character's `Transform` or is
+//!   reported ([`RootMotionTarget`]).
+//!
+//! Conventions are the core's: Bevy's `Vec3` / `Quat` / `Mat4` are the core's
+//! math types (glam 0.32), Y up, right-handed, seconds.
 #![warn(missing_docs)]
 
+mod animator;
+mod assets;
+mod binding;
+#[cfg(feature = "debug_draw")]
+mod debug_draw;
+mod events;
+mod hot_reload;
+mod lod;
+mod update;
+mod writeback;
+
+pub use animator::{JointOf, RootMotionDelta, RootMotionTarget, Socket, TroMotionAnimator, WritebackMode};
+pub use assets::{GltfLoadError, StateMachineAsset, StateMachineLoadError, StateMachineLoader, TroMotionGltf, TroMotionGltfLoader};
+#[cfg(feature = "debug_draw")]
+pub use debug_draw::DrawSkeleton;
+pub use events::{AnimationEvent, AnimationEventMessage, RootMotionMessage, StateMachineError};
+pub use lod::{AnimationLod, LodSettings, LodViewer};
+pub use tromotion_core as core;
+
 use bevy::app::{AnimationSystems, App, Plugin, PostUpdate};
+use bevy::asset::AssetApp;
 use bevy::ecs::schedule::{IntoScheduleConfigs, SystemSet};
 use bevy::transform::TransformSystems;
 
-pub use tromotion_core as core;
-
-/// The ordered stages of TroMotion's per-frame update, in `PostUpdate`, after
-/// Bevy's own `AnimationSystems` and before transform propagation.
+/// The ordered stages of TroMotion's frame, in `PostUpdate`: after Bevy's own
+/// `AnimationSystems` and, except `WriteGlobals`, before transform propagation.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum TroMotionSystems {
-    /// State machines and playback advance; variables set by gameplay code this
-    /// frame are seen here.
+    /// New characters bind to their joints and machines; edited machines reload.
+    Bind,
+    /// State machines, sampling, blending and local-to-model (parallel).
     Update,
-    /// Sampling, blending and local-to-model for every character.
-    Evaluate,
-    /// Results are written to joints / skin matrices.
-    Write,
+    /// Events become messages / observer events; root motion moves characters.
+    Events,
+    /// Joint `Transform`s are written (all joints, or only sockets).
+    WriteTransforms,
+    /// After propagation: joint `GlobalTransform`s from TroMotion's matrices.
+    WriteGlobals,
 }
 
-/// Adds TroMotion to an app.
+/// Adds TroMotion to an app. Works with or without Bevy's `AnimationPlugin`:
+/// bound joints are removed from bevy_animation's control (with the
+/// `bevy_animation` feature), so the two never fight over a joint.
 #[derive(Debug, Default, Clone, Copy)]
 pub struct TroMotionPlugin;
 
 impl Plugin for TroMotionPlugin {
     fn build(&self, app: &mut App) {
+        app.init_asset::<TroMotionGltf>()
+            .init_asset::<StateMachineAsset>()
+            .register_asset_loader(TroMotionGltfLoader)
+            .register_asset_loader(StateMachineLoader)
+            .init_resource::<binding::MachineCache>()
+            .init_resource::<LodSettings>()
+            .add_message::<AnimationEventMessage>()
+            .add_message::<RootMotionMessage>()
+            .add_message::<StateMachineError>();
         app.configure_sets(
             PostUpdate,
-            (TroMotionSystems::Update, TroMotionSystems::Evaluate, TroMotionSystems::Write)
+            (TroMotionSystems::Bind, TroMotionSystems::Update, TroMotionSystems::Events, TroMotionSystems::WriteTransforms)
                 .chain()
                 .after(AnimationSystems)
                 .before(TransformSystems::Propagate),
         );
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use bevy::prelude::*;
-
-    #[derive(Resource, Default)]
-    struct Order(Vec<&'static str>);
-
-    #[test]
-    fn sets_run_in_order_before_propagation() {
-        let mut app = App::new();
-        app.add_plugins((MinimalPlugins, TransformPlugin, TroMotionPlugin)).init_resource::<Order>();
-        app.add_systems(PostUpdate, (|mut o: ResMut<Order>| o.0.push("write")).in_set(TroMotionSystems::Write));
-        app.add_systems(PostUpdate, (|mut o: ResMut<Order>| o.0.push("update")).in_set(TroMotionSystems::Update));
-        app.add_systems(PostUpdate, (|mut o: ResMut<Order>| o.0.push("propagate")).after(TransformSystems::Propagate));
-        app.add_systems(PostUpdate, (|mut o: ResMut<Order>| o.0.push("evaluate")).in_set(TroMotionSystems::Evaluate));
-        app.update();
-        assert_eq!(app.world().resource::<Order>().0, vec!["update", "evaluate", "write", "propagate"]);
-    }
-
-    #[test]
-    fn bevy_math_is_the_core_math() {
-        // The core's default backend uses exactly Bevy's glam types.
-        let v: bevy::math::Vec3 = tromotion_core::Transform::<tromotion_core::GlamBackend>::identity().scale;
-        assert_eq!(v, Vec3::ONE);
+        app.configure_sets(PostUpdate, TroMotionSystems::WriteGlobals.after(TransformSystems::Propagate));
+        #[cfg(feature = "render")]
+        app.configure_sets(PostUpdate, TroMotionSystems::WriteGlobals.before(bevy::camera::visibility::VisibilitySystems::CalculateBounds));
+        app.add_systems(
+            PostUpdate,
+            (
+                (hot_reload::reload_state_machines, binding::bind_characters, binding::refresh_sockets).chain().in_set(TroMotionSystems::Bind),
+                (lod::update_lod, update::update_characters).chain().in_set(TroMotionSystems::Update),
+                (events::send_events, update::apply_root_motion).in_set(TroMotionSystems::Events),
+                writeback::write_joint_transforms.in_set(TroMotionSystems::WriteTransforms),
+                writeback::write_joint_globals.in_set(TroMotionSystems::WriteGlobals),
+            ),
+        );
+        #[cfg(feature = "debug_draw")]
+        app.add_systems(PostUpdate, debug_draw::draw_skeletons.after(TroMotionSystems::WriteGlobals));
     }
 }

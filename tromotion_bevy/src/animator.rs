@@ -1,0 +1,256 @@
+//! The per-character component: which glTF and state machine drive it, the
+//! variables API for gameplay code, and a read-only status.
+
+use crate::assets::{StateMachineAsset, TroMotionGltf};
+use bevy::asset::Handle;
+use bevy::ecs::component::Component;
+use bevy::ecs::entity::Entity;
+use bevy::math::Mat4;
+use std::sync::Arc;
+use tromotion_core::state_machine::{StateMachine, StateMachineContext, StateMachineInstance, Value, VariableError, VariableId};
+use tromotion_core::{EventBuffer, RootMotion, Skeleton, Transform as Pose};
+
+/// How the final joint matrices reach Bevy's skinning.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum WritebackMode {
+    /// Fast (default): after transform propagation, joint `GlobalTransform`s
+    /// are written from TroMotion's own model-space matrices (Bevy's skinning
+    /// and skinned-mesh bounds read them). Joint `Transform`s are written only
+    /// for joints with non-joint children ("sockets": a sword on a hand) or a
+    /// [`Socket`] marker, so whatever hangs on them follows.
+    #[default]
+    GlobalTransforms,
+    /// Compatible: every joint's local `Transform` is written before
+    /// propagation, as bevy_animation does; Bevy recomputes the hierarchy.
+    Transforms,
+}
+
+/// Where root motion goes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum RootMotionTarget {
+    /// Moves the character entity's `Transform`.
+    #[default]
+    Transform,
+    /// Only reported (in [`RootMotionDelta`] and a [`crate::RootMotionMessage`]),
+    /// e.g. for a physics character controller.
+    Report,
+}
+
+/// Marks a joint entity whose `Transform` must stay in sync in
+/// [`WritebackMode::GlobalTransforms`] mode (joints with non-joint children
+/// are detected automatically).
+#[derive(Component, Clone, Copy, Debug, Default)]
+pub struct Socket;
+
+/// Put on a joint entity at bind time: which character and joint it is.
+#[derive(Component, Clone, Copy, Debug)]
+pub struct JointOf {
+    /// The character entity.
+    pub character: Entity,
+    /// The skeleton joint index.
+    pub joint: u16,
+}
+
+/// The root motion of the last update, in the character's local frame.
+#[derive(Component, Clone, Copy, Debug, Default)]
+pub struct RootMotionDelta(pub RootMotion);
+
+/// Drives a character from a glTF file's skeleton and a RON state machine.
+///
+/// Spawn it on the entity that also spawns the glTF scene (`WorldAssetRoot`);
+/// once the scene and both assets are loaded the plugin binds the skeleton's
+/// joints to the spawned joint entities by name and path.
+///
+/// ```ignore
+/// commands.spawn((
+///     WorldAssetRoot(asset_server.load(GltfAssetLabel::Scene(0).from_asset("character.glb"))),
+///     TroMotionAnimator::new(asset_server.load("character.glb"), asset_server.load("character.sm.ron")),
+/// ));
+/// // gameplay:
+/// animator.set_float("speed", 3.0);
+/// animator.set_trigger("jump");
+/// ```
+#[derive(Component)]
+pub struct TroMotionAnimator {
+    /// The glTF, as imported by TroMotion (same file as the scene).
+    pub gltf: Handle<TroMotionGltf>,
+    /// The state machine.
+    pub machine: Handle<StateMachineAsset>,
+    /// Which skin of the glTF (default 0).
+    pub skeleton: usize,
+    /// How joint matrices are written back.
+    pub writeback: WritebackMode,
+    /// Where root motion goes.
+    pub root_motion: RootMotionTarget,
+    /// Skip updates entirely (the pose holds).
+    pub paused: bool,
+    /// Playback speed multiplier for this character.
+    pub time_scale: f32,
+    pub(crate) pending: Vec<(String, Pending)>,
+    pub(crate) bound: Option<Box<Bound>>,
+    pub(crate) error: Option<String>,
+}
+
+#[derive(Clone, Debug)]
+pub(crate) enum Pending {
+    Float(f32),
+    Bool(bool),
+    Int(i32),
+    Trigger,
+}
+
+/// Runtime state of a bound character.
+pub(crate) struct Bound {
+    pub machine: Arc<StateMachine>,
+    pub skeleton: Arc<Skeleton>,
+    pub instance: StateMachineInstance,
+    pub context: StateMachineContext,
+    pub pose: Vec<Pose>,
+    pub model: Vec<Mat4>,
+    /// Joint entity per skeleton joint.
+    pub joints: Vec<Entity>,
+    /// Joints whose local `Transform` is written in fast mode.
+    pub sockets: Vec<u16>,
+    pub events: EventBuffer,
+    pub root_delta: RootMotion,
+    /// Accumulated time not yet simulated (level of detail).
+    pub pending_dt: f32,
+    /// Frames until the next update (level of detail).
+    pub countdown: u32,
+    /// True when this frame produced a new pose.
+    pub updated: bool,
+}
+
+impl TroMotionAnimator {
+    /// An animator for `gltf` driven by `machine`.
+    pub fn new(gltf: Handle<TroMotionGltf>, machine: Handle<StateMachineAsset>) -> Self {
+        Self {
+            gltf,
+            machine,
+            skeleton: 0,
+            writeback: WritebackMode::default(),
+            root_motion: RootMotionTarget::default(),
+            paused: false,
+            time_scale: 1.0,
+            pending: Vec::new(),
+            bound: None,
+            error: None,
+        }
+    }
+    /// Uses skin `index` of the glTF.
+    pub fn with_skeleton(mut self, index: usize) -> Self {
+        self.skeleton = index;
+        self
+    }
+    /// Sets the writeback mode.
+    pub fn with_writeback(mut self, mode: WritebackMode) -> Self {
+        self.writeback = mode;
+        self
+    }
+    /// Sets where root motion goes.
+    pub fn with_root_motion(mut self, target: RootMotionTarget) -> Self {
+        self.root_motion = target;
+        self
+    }
+
+    fn set(&mut self, name: &str, value: Pending) -> Result<(), VariableError> {
+        match &mut self.bound {
+            Some(b) => {
+                let m = &b.machine;
+                match value {
+                    Pending::Float(x) => b.instance.set_float(m, name, x),
+                    Pending::Bool(x) => b.instance.set_bool(m, name, x),
+                    Pending::Int(x) => b.instance.set_int(m, name, x),
+                    Pending::Trigger => b.instance.set_trigger(m, name),
+                }
+            }
+            None => {
+                // Not bound yet: applied (and checked) when the character binds.
+                self.pending.retain(|(n, _)| n != name);
+                self.pending.push((name.to_owned(), value));
+                Ok(())
+            }
+        }
+    }
+    /// Sets a float variable (checked once bound; queued before).
+    pub fn set_float(&mut self, name: &str, value: f32) -> Result<(), VariableError> {
+        self.set(name, Pending::Float(value))
+    }
+    /// Sets a bool variable.
+    pub fn set_bool(&mut self, name: &str, value: bool) -> Result<(), VariableError> {
+        self.set(name, Pending::Bool(value))
+    }
+    /// Sets an int variable.
+    pub fn set_int(&mut self, name: &str, value: i32) -> Result<(), VariableError> {
+        self.set(name, Pending::Int(value))
+    }
+    /// Fires a trigger.
+    pub fn set_trigger(&mut self, name: &str) -> Result<(), VariableError> {
+        self.set(name, Pending::Trigger)
+    }
+    /// Resolves a variable name once (after binding) for [`Self::set_by_id`].
+    pub fn variable_id(&self, name: &str) -> Option<VariableId> {
+        self.bound.as_ref().and_then(|b| b.machine.variable_id(name))
+    }
+    /// Sets a variable by id: no name lookup, the per-frame way.
+    pub fn set_by_id(&mut self, id: VariableId, value: Value) -> Result<(), VariableError> {
+        match &mut self.bound {
+            Some(b) => b.instance.set_by_id(id, value),
+            None => Err(VariableError::BadId(u16::MAX)),
+        }
+    }
+    /// A variable's current value.
+    pub fn get(&self, name: &str) -> Option<Value> {
+        self.bound.as_ref().and_then(|b| b.instance.get(&b.machine, name))
+    }
+
+    /// True once bound to its joints and state machine.
+    pub fn is_bound(&self) -> bool {
+        self.bound.is_some()
+    }
+    /// Why binding or the last hot reload failed, if it did.
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
+    /// Number of state machine layers (0 until bound).
+    pub fn layer_count(&self) -> usize {
+        self.bound.as_ref().map_or(0, |b| b.machine.layer_count())
+    }
+    /// The current state's name in `layer`.
+    pub fn current_state(&self, layer: usize) -> Option<&str> {
+        let b = self.bound.as_ref()?;
+        let status = b.instance.layer_status(layer)?;
+        b.machine.state_name(layer, status.state)
+    }
+    /// `(from state, progress 0..1)` of the transition blending in `layer`.
+    pub fn transition(&self, layer: usize) -> Option<(Option<&str>, f32)> {
+        let b = self.bound.as_ref()?;
+        let status = b.instance.layer_status(layer)?;
+        let (_, progress) = status.transition?;
+        Some((status.source_state.and_then(|s| b.machine.state_name(layer, s)), progress))
+    }
+    /// The layer's name.
+    pub fn layer_name(&self, layer: usize) -> Option<&str> {
+        self.bound.as_ref().and_then(|b| b.machine.layer_name(layer))
+    }
+    /// Every variable with its value.
+    pub fn variables(&self) -> Vec<(String, Value)> {
+        self.bound.as_ref().map_or_else(Vec::new, |b| b.machine.variable_names().map(str::to_owned).zip(b.instance.values().iter().copied()).collect())
+    }
+    /// The last evaluated local pose (skeleton joint order).
+    pub fn local_pose(&self) -> Option<&[Pose]> {
+        self.bound.as_ref().map(|b| &*b.pose)
+    }
+    /// The last model-space joint matrices (relative to the character entity).
+    pub fn model_matrices(&self) -> Option<&[Mat4]> {
+        self.bound.as_ref().map(|b| &*b.model)
+    }
+    /// The joint entities, by skeleton joint (after binding).
+    pub fn joint_entities(&self) -> Option<&[Entity]> {
+        self.bound.as_ref().map(|b| &*b.joints)
+    }
+    /// The bound skeleton.
+    pub fn skeleton(&self) -> Option<&Skeleton> {
+        self.bound.as_ref().map(|b| &*b.skeleton)
+    }
+}

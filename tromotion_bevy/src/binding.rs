@@ -1,0 +1,230 @@
+//! Binding characters: once a character's glTF scene, TroMotion import and
+//! state machine are loaded, its skeleton joints are matched to the spawned
+//! joint entities (by name, walking the hierarchy so duplicate names in other
+//! branches cannot be confused) and its state machine is compiled for the
+//! skeleton — once per (machine, glTF, skin), shared by every character.
+
+use crate::animator::{Bound, JointOf, Pending, Socket, TroMotionAnimator};
+use crate::assets::{StateMachineAsset, TroMotionGltf};
+use crate::events::StateMachineError as ErrorMessage;
+use bevy::asset::{AssetId, Assets};
+use bevy::ecs::prelude::*;
+use bevy::log::{error, warn};
+use bevy::math::Mat4;
+use bevy::prelude::{Children, Name};
+use std::collections::{HashMap, VecDeque};
+use std::sync::Arc;
+use tromotion_core::state_machine::{StateMachine, StateMachineContext, StateMachineInstance};
+use tromotion_core::{EventBuffer, LocalToModelJob, RootMotion};
+
+/// Compiled state machines, shared by every character with the same
+/// (machine, glTF, skin).
+#[derive(Resource, Default)]
+pub struct MachineCache {
+    pub(crate) machines: HashMap<(AssetId<StateMachineAsset>, AssetId<TroMotionGltf>, usize), Result<Arc<StateMachine>, String>>,
+}
+
+impl MachineCache {
+    /// Forgets every compiled version of `machine` (it was edited).
+    pub(crate) fn forget(&mut self, machine: AssetId<StateMachineAsset>) {
+        self.machines.retain(|k, _| k.0 != machine);
+    }
+    /// Compiles (or reuses) the machine for a skin.
+    pub(crate) fn get(
+        &mut self,
+        machine_id: AssetId<StateMachineAsset>,
+        machine: &StateMachineAsset,
+        gltf_id: AssetId<TroMotionGltf>,
+        gltf: &TroMotionGltf,
+        skin: usize,
+    ) -> Result<Arc<StateMachine>, String> {
+        // Failures are cached too, so a broken machine is not recompiled every frame.
+        self.machines
+            .entry((machine_id, gltf_id, skin))
+            .or_insert_with(|| {
+                let skeleton = gltf.skeletons.get(skin).ok_or_else(|| format!("the glTF has {} skins; skin {skin} does not exist", gltf.skeletons.len()))?;
+                let compiled = StateMachine::new((*machine.definition).clone(), skeleton, &gltf.clips[skin]).map_err(|e| format!("{}: {e}", machine.path))?;
+                for w in compiled.warnings() {
+                    warn!("{}: {w}", machine.path);
+                }
+                Ok(Arc::new(compiled))
+            })
+            .clone()
+    }
+}
+
+/// Names Bevy gives glTF node `index` (its own name, or `GltfNode{index}`).
+fn bevy_names(import: &tromotion_core::gltf::GltfImport, node: usize) -> [String; 2] {
+    let ours = import.nodes[node].name.clone();
+    let unnamed = format!("node_{node}");
+    if ours == unnamed {
+        [format!("GltfNode{node}"), ours]
+    } else {
+        [ours.clone(), ours]
+    }
+}
+
+/// Finds the joint entities of `skin` below `root`, parents first.
+fn find_joints(
+    root: Entity,
+    gltf: &TroMotionGltf,
+    skin: usize,
+    names: &Query<&Name>,
+    children: &Query<&Children>,
+) -> Result<Vec<Entity>, String> {
+    let imported = &gltf.import.skeletons[skin];
+    let skeleton = &imported.skeleton;
+    let mut found: Vec<Entity> = Vec::with_capacity(skeleton.joint_count());
+    let matches = |e: Entity, wanted: &[String; 2]| names.get(e).is_ok_and(|n| n.as_str() == wanted[0] || n.as_str() == wanted[1]);
+    for j in 0..skeleton.joint_count() {
+        let wanted = bevy_names(&gltf.import, imported.joint_nodes[j]);
+        let entity = match skeleton.parent(j) {
+            Some(p) => children.get(found[p]).ok().and_then(|c| c.iter().find(|&e| matches(e, &wanted))),
+            None => {
+                // Breadth-first below the character: the shallowest match.
+                let mut queue = VecDeque::from([root]);
+                let mut hit = None;
+                while let Some(e) = queue.pop_front() {
+                    if e != root && matches(e, &wanted) {
+                        hit = Some(e);
+                        break;
+                    }
+                    if let Ok(c) = children.get(e) {
+                        queue.extend(c.iter());
+                    }
+                }
+                hit
+            }
+        };
+        match entity {
+            Some(e) => found.push(e),
+            None => return Err(format!("joint '{}' (glTF node {}) has no entity below the character", wanted[0], imported.joint_nodes[j])),
+        }
+    }
+    Ok(found)
+}
+
+/// Binds characters whose assets are loaded and whose scene has spawned.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn bind_characters(
+    mut commands: Commands,
+    mut animators: Query<(Entity, &mut TroMotionAnimator)>,
+    gltfs: Res<Assets<TroMotionGltf>>,
+    machines: Res<Assets<StateMachineAsset>>,
+    mut cache: ResMut<MachineCache>,
+    names: Query<&Name>,
+    children: Query<&Children>,
+    sockets: Query<(), With<Socket>>,
+    mut errors: MessageWriter<ErrorMessage>,
+) {
+    for (entity, mut animator) in &mut animators {
+        if animator.bound.is_some() {
+            continue;
+        }
+        let (Some(gltf), Some(machine_asset)) = (gltfs.get(&animator.gltf), machines.get(&animator.machine)) else { continue };
+        // Wait for the scene to spawn below the character.
+        if children.get(entity).is_err() {
+            continue;
+        }
+        let skin = animator.skeleton;
+        let fail = |animator: &mut TroMotionAnimator, errors: &mut MessageWriter<ErrorMessage>, message: String| {
+            if animator.error.as_deref() != Some(message.as_str()) {
+                error!("character {entity}: {message}");
+                errors.write(ErrorMessage { entity: Some(entity), path: machine_asset.path.clone(), message: message.clone() });
+                animator.error = Some(message);
+            }
+        };
+        if skin >= gltf.skeletons.len() {
+            fail(&mut animator, &mut errors, format!("the glTF has {} skins; skin {skin} does not exist", gltf.skeletons.len()));
+            continue;
+        }
+        let joints = match find_joints(entity, gltf, skin, &names, &children) {
+            Ok(j) => j,
+            Err(e) => {
+                // The scene may still be spawning; keep the reason for `error()`.
+                animator.error = Some(e);
+                continue;
+            }
+        };
+        let machine = match cache.get(animator.machine.id(), machine_asset, animator.gltf.id(), gltf, skin) {
+            Ok(m) => m,
+            Err(e) => {
+                fail(&mut animator, &mut errors, e);
+                continue;
+            }
+        };
+        let skeleton = gltf.skeletons[skin].clone();
+        let mut instance = StateMachineInstance::new(&machine);
+        for (name, value) in std::mem::take(&mut animator.pending) {
+            let r = match value {
+                Pending::Float(x) => instance.set_float(&machine, &name, x),
+                Pending::Bool(x) => instance.set_bool(&machine, &name, x),
+                Pending::Int(x) => instance.set_int(&machine, &name, x),
+                Pending::Trigger => instance.set_trigger(&machine, &name),
+            };
+            if let Err(e) = r {
+                warn!("character {entity}: {e}");
+            }
+        }
+        let pose = skeleton.rest_pose().to_vec();
+        let mut model = vec![Mat4::IDENTITY; skeleton.joint_count()];
+        let _ = LocalToModelJob { skeleton: &skeleton, input: &pose, output: &mut model }.run();
+        let sockets = socket_joints(&skeleton, &joints, &children, &sockets);
+        for (j, &e) in joints.iter().enumerate() {
+            commands.entity(e).insert(JointOf { character: entity, joint: j as u16 });
+            #[cfg(feature = "bevy_animation")]
+            commands.entity(e).remove::<bevy::animation::AnimatedBy>();
+        }
+        animator.bound = Some(Box::new(Bound {
+            context: StateMachineContext::new(&machine, &skeleton),
+            machine,
+            skeleton,
+            instance,
+            pose,
+            model,
+            joints,
+            sockets,
+            events: EventBuffer::with_capacity(64),
+            root_delta: RootMotion::identity(),
+            pending_dt: 0.0,
+            countdown: 0,
+            updated: false,
+        }));
+        animator.error = None;
+    }
+}
+
+/// Joints with non-joint children or a [`Socket`] marker, plus their
+/// ancestors (whose `Transform`s the sockets' propagation needs), parents first.
+pub(crate) fn socket_joints(skeleton: &tromotion_core::Skeleton, joints: &[Entity], children: &Query<&Children>, sockets: &Query<(), With<Socket>>) -> Vec<u16> {
+    let mut keep = vec![false; joints.len()];
+    for (j, &e) in joints.iter().enumerate() {
+        if sockets.contains(e) || children.get(e).is_ok_and(|c| c.iter().any(|child| !joints.contains(&child))) {
+            let mut k = Some(j);
+            while let Some(i) = k {
+                if keep[i] {
+                    break;
+                }
+                keep[i] = true;
+                k = skeleton.parent(i);
+            }
+        }
+    }
+    keep.iter().enumerate().filter(|(_, &k)| k).map(|(j, _)| j as u16).collect()
+}
+
+/// Re-detects sockets when something is parented to (or removed from) a joint.
+pub(crate) fn refresh_sockets(
+    changed: Query<&JointOf, Or<(Changed<Children>, Added<Socket>)>>,
+    mut animators: Query<&mut TroMotionAnimator>,
+    children: Query<&Children>,
+    sockets: Query<(), With<Socket>>,
+) {
+    for joint in &changed {
+        if let Ok(mut animator) = animators.get_mut(joint.character) {
+            if let Some(b) = animator.bound.as_mut() {
+                b.sockets = socket_joints(&b.skeleton, &b.joints, &children, &sockets);
+            }
+        }
+    }
+}

@@ -1,0 +1,66 @@
+//! Hot reload of state machines: an edited file swaps every character to the
+//! new definition, keeping each one's state, times and variables where the
+//! names still exist; a broken edit keeps the last good machine running and
+//! reports why (log + [`StateMachineError`] message).
+
+use crate::animator::TroMotionAnimator;
+use crate::assets::{StateMachineAsset, TroMotionGltf};
+use crate::binding::MachineCache;
+use crate::events::StateMachineError;
+use bevy::asset::{AssetEvent, AssetLoadFailedEvent, Assets};
+use bevy::ecs::prelude::*;
+use bevy::log::{error, info};
+use tromotion_core::state_machine::{StateMachineContext, StateMachineInstance};
+
+/// Rebinds characters to edited machines; reports failed reloads.
+pub(crate) fn reload_state_machines(
+    mut modified: MessageReader<AssetEvent<StateMachineAsset>>,
+    mut failed: MessageReader<AssetLoadFailedEvent<StateMachineAsset>>,
+    machines: Res<Assets<StateMachineAsset>>,
+    gltfs: Res<Assets<TroMotionGltf>>,
+    mut cache: ResMut<MachineCache>,
+    mut animators: Query<(Entity, &mut TroMotionAnimator)>,
+    mut errors: MessageWriter<StateMachineError>,
+) {
+    for event in failed.read() {
+        let message = format!("reload failed, the last good version keeps running: {}", event.error);
+        error!("{}: {message}", event.path);
+        errors.write(StateMachineError { entity: None, path: event.path.to_string(), message });
+    }
+    for event in modified.read() {
+        let AssetEvent::Modified { id } = *event else { continue };
+        let Some(asset) = machines.get(id) else { continue };
+        cache.forget(id);
+        let mut swapped = 0;
+        for (entity, mut animator) in &mut animators {
+            if animator.machine.id() != id {
+                continue;
+            }
+            // Unbound characters (e.g. bound to a broken version) retry binding.
+            animator.error = None;
+            let skin = animator.skeleton;
+            let Some(gltf) = gltfs.get(&animator.gltf) else { continue };
+            let gltf_id = animator.gltf.id();
+            let Some(b) = animator.bound.as_mut() else { continue };
+            match cache.get(id, asset, gltf_id, gltf, skin) {
+                Ok(machine) => {
+                    let snapshot = b.instance.snapshot(&b.machine, Some(&b.context));
+                    let mut context = StateMachineContext::new(&machine, &b.skeleton);
+                    b.instance = StateMachineInstance::restore(&machine, &snapshot, Some(&mut context));
+                    b.context = context;
+                    b.machine = machine;
+                    swapped += 1;
+                }
+                Err(message) => {
+                    let message = format!("reload rejected, the last good version keeps running: {message}");
+                    error!("character {entity}: {message}");
+                    errors.write(StateMachineError { entity: Some(entity), path: asset.path.clone(), message: message.clone() });
+                    animator.error = Some(message);
+                }
+            }
+        }
+        if swapped > 0 {
+            info!("{}: reloaded for {swapped} characters", asset.path);
+        }
+    }
+}

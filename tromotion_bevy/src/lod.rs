@@ -1,0 +1,60 @@
+//! Animation level of detail ("only compute and send what is needed", the
+//! thesis's data selection): far characters update at a reduced rate, very far
+//! or hidden ones pause.
+
+use bevy::ecs::prelude::*;
+use bevy::prelude::{GlobalTransform, Transform};
+
+/// How often a character updates: every `interval` frames (1 = every frame),
+/// with the skipped time accumulated so playback speed is unchanged; `paused`
+/// stops it. Set by [`update_lod`] from [`LodSettings`], or by hand.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AnimationLod {
+    /// Update every this many frames.
+    pub interval: u32,
+    /// Do not update at all.
+    pub paused: bool,
+}
+
+impl Default for AnimationLod {
+    fn default() -> Self {
+        Self { interval: 1, paused: false }
+    }
+}
+
+/// Marks the entity (usually the camera) distances are measured from.
+#[derive(Component, Clone, Copy, Debug, Default)]
+pub struct LodViewer;
+
+/// Distance bands for characters with an [`AnimationLod`]: the first band
+/// whose distance is not exceeded gives the interval; beyond `pause_beyond`
+/// characters pause.
+#[derive(Resource, Clone, Debug)]
+pub struct LodSettings {
+    /// `(max distance, interval)`, ascending by distance.
+    pub bands: Vec<(f32, u32)>,
+    /// Pause characters farther than this.
+    pub pause_beyond: Option<f32>,
+}
+
+impl Default for LodSettings {
+    fn default() -> Self {
+        Self { bands: vec![(15.0, 1), (40.0, 2), (80.0, 4)], pause_beyond: Some(200.0) }
+    }
+}
+
+/// Sets each [`AnimationLod`] from the distance to the [`LodViewer`].
+pub(crate) fn update_lod(settings: Res<LodSettings>, viewer: Query<&GlobalTransform, With<LodViewer>>, mut characters: Query<(&Transform, Option<&GlobalTransform>, &mut AnimationLod)>) {
+    let Ok(viewer) = viewer.single() else { return };
+    let eye = viewer.translation();
+    for (transform, global, mut lod) in &mut characters {
+        let at = global.map_or(transform.translation, |g| g.translation());
+        let d = at.distance(eye);
+        let interval = settings.bands.iter().find(|(max, _)| d <= *max).map_or_else(|| settings.bands.last().map_or(1, |b| b.1), |b| b.1);
+        let paused = settings.pause_beyond.is_some_and(|p| d > p);
+        let new = AnimationLod { interval: interval.max(1), paused };
+        if *lod != new {
+            *lod = new;
+        }
+    }
+}
