@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Seeds fuzz/corpus/gltf_import/ with the project's demo asset and the
-# third-party sample files in shared/assets. The corpus directory is
-# gitignored: never commit third-party files.
+# third-party sample files in shared/assets, and fuzz/corpus/state_machine_ron/
+# with the demo state machine and the hand-written fuzz/seeds/state_machine_ron/.
+# The corpus directories are gitignored: never commit third-party files.
 #
 # Usage (from the workspace root or anywhere): bash fuzz/seed_corpus.sh [ASSET_DIR...]
 # Default ASSET_DIR: ../shared/assets relative to the workspace root
@@ -30,5 +31,16 @@ for dir in "${dirs[@]}"; do
         [ -e "$f" ] || continue
         copy "$f"
     done
+done
+echo "seeded $copied files into $corpus"
+
+# state_machine_ron: the demo machine plus the hand-written variants.
+corpus="$root/fuzz/corpus/state_machine_ron"
+mkdir -p "$corpus"
+copied=0
+copy "$root/assets/demo/character.sm.ron"
+for f in "$root"/fuzz/seeds/state_machine_ron/*.ron; do
+    [ -e "$f" ] || continue
+    copy "$f"
 done
 echo "seeded $copied files into $corpus"

@@ -341,6 +341,7 @@ pub fn blend_space_root_motion<M: MathBackend>(
         }
         let clip = &clips[s.clip];
         let (a, b) = (at(m, clip, ratio_from), at(m, clip, ratio_to));
-        (a.1.inverse().then(&m.lap().repeated(b.0 - a.0)).then(&b.1), w)
+        // Saturating: lap indices saturate at i64::MIN/MAX for huge ratios.
+        (a.1.inverse().then(&m.lap().repeated(b.0.saturating_sub(a.0))).then(&b.1), w)
     }))
 }

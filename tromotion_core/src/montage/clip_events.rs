@@ -16,7 +16,7 @@ pub(crate) fn fire_clip_events_repeating<M: MathBackend>(clip: &Clip<M>, p0: f64
     let (k0, k1) = ((p0 / d).floor() as i64, (p1 / d).floor() as i64);
     let fire = |e: &crate::clip::ClipEvent, out: &mut EventBuffer| out.push(FiredEvent { kind: EventKind::Clip(e.name.clone()), clip_time_seconds: e.time_seconds, section: 0 });
     if p1 > p0 {
-        for k in k0.max(k1 - super::timeline::MAX_EVENT_LAPS)..=k1 {
+        for k in k0.max(k1.saturating_sub(super::timeline::MAX_EVENT_LAPS))..=k1 {
             for e in clip.events() {
                 let u = k as f64 * d + e.time_seconds as f64;
                 if u > p0 && u <= p1 {
@@ -25,7 +25,7 @@ pub(crate) fn fire_clip_events_repeating<M: MathBackend>(clip: &Clip<M>, p0: f64
             }
         }
     } else {
-        for k in (k1.max(k0 - super::timeline::MAX_EVENT_LAPS)..=k0).rev() {
+        for k in (k1.max(k0.saturating_sub(super::timeline::MAX_EVENT_LAPS))..=k0).rev() {
             for e in clip.events().iter().rev() {
                 let u = k as f64 * d + e.time_seconds as f64;
                 if u < p0 && u >= p1 {

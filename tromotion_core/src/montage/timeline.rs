@@ -66,7 +66,8 @@ impl<M: MathBackend> Montage<M> {
     /// The root motion from `a` to `b` (values of [`Montage::motion_at`]),
     /// across any number of wraps and in either direction.
     pub(crate) fn motion_between(&self, a: &(i64, RootMotion<M>), b: &(i64, RootMotion<M>)) -> RootMotion<M> {
-        a.1.inverse().then(&self.lap.repeated(b.0 - a.0)).then(&b.1)
+        // Saturating: lap indices saturate at i64::MIN/MAX for huge playheads.
+        a.1.inverse().then(&self.lap.repeated(b.0.saturating_sub(a.0))).then(&b.1)
     }
 
     /// Fires the clip events and built-in loop events crossed when the playhead
@@ -117,14 +118,14 @@ impl<M: MathBackend> Montage<M> {
                 let lap = |p: f64| (if forward { (p / d).floor() } else { (p / d).ceil() - 1.0 }) as i64;
                 let (k0, k1) = (lap(p0), lap(p1));
                 if forward {
-                    for k in k0.max(k1 - MAX_EVENT_LAPS)..=k1 {
+                    for k in k0.max(k1.saturating_sub(MAX_EVENT_LAPS))..=k1 {
                         looped(k as f64 * d, out);
                         for e in &self.events {
                             fire(k as f64 * d + e.time, e, out);
                         }
                     }
                 } else {
-                    for k in (k1.max(k0 - MAX_EVENT_LAPS)..=k0).rev() {
+                    for k in (k1.max(k0.saturating_sub(MAX_EVENT_LAPS))..=k0).rev() {
                         for e in self.events.iter().rev() {
                             fire(k as f64 * d + e.time, e, out);
                         }
@@ -164,11 +165,11 @@ impl<M: MathBackend> Montage<M> {
                     }
                 };
                 if forward {
-                    for k in k0.max(k1 - MAX_EVENT_LAPS)..=k1 {
+                    for k in k0.max(k1.saturating_sub(MAX_EVENT_LAPS))..=k1 {
                         leg(k, out, true);
                     }
                 } else {
-                    for k in (k1.max(k0 - MAX_EVENT_LAPS)..=k0).rev() {
+                    for k in (k1.max(k0.saturating_sub(MAX_EVENT_LAPS))..=k0).rev() {
                         leg(k, out, false);
                     }
                 }

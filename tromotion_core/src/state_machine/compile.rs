@@ -234,6 +234,17 @@ impl<M: MathBackend> StateMachine<M> {
                 context: "state machine".into(),
             });
         }
+        // Indices are stored as u16: refuse what would not fit.
+        let too_many = definition.variables.len() > u16::MAX as usize
+            || definition.layers.iter().any(|l| l.states.len() > u16::MAX as usize || l.transitions.len() > u16::MAX as usize);
+        if too_many {
+            return Err(StateMachineError::BadValue {
+                what: "variable, state or transition count",
+                value: u16::MAX as f32,
+                rule: "at most 65535 variables, states per layer and transitions per layer are supported",
+                context: "state machine".into(),
+            });
+        }
         // Variables.
         let mut variable_index = HashMap::new();
         let mut variables = Vec::new();
