@@ -29,6 +29,10 @@ impl MachineCache {
     pub(crate) fn forget(&mut self, machine: AssetId<StateMachineAsset>) {
         self.machines.retain(|k, _| k.0 != machine);
     }
+    /// Forgets every machine compiled for `gltf` (it was reloaded).
+    pub(crate) fn forget_gltf(&mut self, gltf: AssetId<TroMotionGltf>) {
+        self.machines.retain(|k, _| k.1 != gltf);
+    }
     /// Compiles (or reuses) the machine for a skin.
     pub(crate) fn get(
         &mut self,
@@ -118,8 +122,14 @@ pub(crate) fn bind_characters(
     mut errors: MessageWriter<ErrorMessage>,
 ) {
     for (entity, mut animator) in &mut animators {
-        if animator.bound.is_some() {
-            continue;
+        if let Some(b) = animator.bound.as_ref() {
+            // The scene was respawned (e.g. its glTF was reloaded): bind again.
+            if b.joints.first().is_some_and(|&j| names.get(j).is_err()) {
+                bevy::log::info!("character {entity}: joint entities are gone; binding again");
+                animator.bound = None;
+            } else {
+                continue;
+            }
         }
         let (Some(gltf), Some(machine_asset)) = (gltfs.get(&animator.gltf), machines.get(&animator.machine)) else { continue };
         // Wait for the scene to spawn below the character.

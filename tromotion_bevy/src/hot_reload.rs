@@ -14,6 +14,7 @@ use tromotion_core::state_machine::{StateMachineContext, StateMachineInstance};
 
 /// Rebinds characters to edited machines; reports failed reloads.
 pub(crate) fn reload_state_machines(
+    mut gltf_events: MessageReader<AssetEvent<TroMotionGltf>>,
     mut modified: MessageReader<AssetEvent<StateMachineAsset>>,
     mut failed: MessageReader<AssetLoadFailedEvent<StateMachineAsset>>,
     machines: Res<Assets<StateMachineAsset>>,
@@ -22,6 +23,16 @@ pub(crate) fn reload_state_machines(
     mut animators: Query<(Entity, &mut TroMotionAnimator)>,
     mut errors: MessageWriter<StateMachineError>,
 ) {
+    // A reloaded glTF: recompile for its new skeletons and rebind its characters.
+    for event in gltf_events.read() {
+        let AssetEvent::Modified { id } = *event else { continue };
+        cache.forget_gltf(id);
+        for (_, mut animator) in &mut animators {
+            if animator.gltf.id() == id {
+                animator.bound = None;
+            }
+        }
+    }
     for event in failed.read() {
         let message = format!("reload failed, the last good version keeps running: {}", event.error);
         error!("{}: {message}", event.path);
