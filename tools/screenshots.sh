@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Renders the demo character without a GPU (Mesa lavapipe software Vulkan,
+# headless render-to-image) and checks the pictures: see examples/screenshot.rs.
+#   tools/screenshots.sh [--out DIR]     (default target/screenshots)
+# Extra arguments go to the example; exits with its status.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# Software Vulkan (lavapipe) + Xvfb; installed once (apt-get, idempotent).
+missing=()
+for pkg in mesa-vulkan-drivers xvfb; do
+    dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
+done
+if ((${#missing[@]})); then
+    echo "installing ${missing[*]}" >&2
+    sudo_cmd=()
+    [[ $(id -u) -eq 0 ]] || sudo_cmd=(sudo)
+    "${sudo_cmd[@]}" apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq "${missing[@]}"
+fi
+
+# wgpu/winit warn without it.
+if [[ -z "${XDG_RUNTIME_DIR:-}" ]]; then
+    export XDG_RUNTIME_DIR="/tmp/xdg-runtime-$(id -u)"
+    mkdir -p "$XDG_RUNTIME_DIR"
+    chmod 700 "$XDG_RUNTIME_DIR"
+fi
+
+args=("$@")
+[[ " ${args[*]-} " == *" --out "* ]] || args=(--out target/screenshots "${args[@]}")
+set +e
+cargo run --features render --example screenshot -- "${args[@]}"
+status=$?
+exit $status
