@@ -34,7 +34,11 @@ pub(crate) fn reload_state_machines(
         }
     }
     for event in failed.read() {
-        let message = format!("reload failed, the last good version keeps running: {}", event.error);
+        // Only the first line: with RUST_BACKTRACE set, the loader's BevyError
+        // appends a captured backtrace to its Display.
+        let reason = event.error.to_string();
+        let reason = reason.lines().next().unwrap_or_default().trim_end();
+        let message = format!("reload failed, the last good version keeps running: {reason}");
         error!("{}: {message}", event.path);
         errors.write(StateMachineError { entity: None, path: event.path.to_string(), message });
     }

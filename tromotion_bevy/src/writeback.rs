@@ -31,10 +31,14 @@ pub(crate) fn write_joint_transforms(animators: Query<&TroMotionAnimator>, mut t
 /// After propagation (fast mode): joint `GlobalTransform`s from TroMotion's
 /// model-space matrices, `character global × model[j]`. Bevy's skin extraction
 /// and skinned-mesh bounds then read exactly these matrices.
-pub(crate) fn write_joint_globals(animators: Query<(&TroMotionAnimator, &GlobalTransform)>, mut globals: Query<&mut GlobalTransform, Without<TroMotionAnimator>>) {
+///
+/// Also on frames without a new pose (LOD skip, paused) when the character's
+/// `GlobalTransform` changed: propagation has then just recomputed the joints
+/// from their stale local `Transform`s (the rest pose), so they are rewritten.
+pub(crate) fn write_joint_globals(animators: Query<(&TroMotionAnimator, Ref<GlobalTransform>)>, mut globals: Query<&mut GlobalTransform, Without<TroMotionAnimator>>) {
     for (animator, character) in &animators {
         let Some(b) = animator.bound.as_ref() else { continue };
-        if animator.writeback != WritebackMode::GlobalTransforms || !b.updated {
+        if animator.writeback != WritebackMode::GlobalTransforms || !(b.updated || character.is_changed()) {
             continue;
         }
         let root = character.to_matrix();

@@ -1,0 +1,262 @@
+//! Shared setup for the plugin's headless `App` tests: the plugin set from
+//! `notes/bevy-0.19.md` ("Headless tests"), character spawning, binding, a
+//! frame recorder and a pure-core reference simulation.
+#![allow(dead_code)]
+
+use bevy::animation::AnimationPlugin;
+use bevy::asset::{AssetPlugin, AssetServer};
+use bevy::gltf::{GltfAssetLabel, GltfPlugin};
+use bevy::image::{CompressedImageFormatSupport, CompressedImageFormats, ImagePlugin};
+use bevy::mesh::MeshPlugin;
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy::transform::TransformPlugin;
+use bevy::world_serialization::{WorldAssetRoot, WorldSerializationPlugin};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+use tromotion_bevy::{StateMachineAsset, TroMotionAnimator, TroMotionGltf, TroMotionPlugin, TroMotionSystems};
+use tromotion_core::gltf::{import_file, ImportOptions};
+use tromotion_core::state_machine::{StateMachine, StateMachineContext, StateMachineInstance};
+use tromotion_core::{EventBuffer, GlamBackend, LocalToModelJob, RootMotion, Skeleton, Transform as Pose};
+
+/// The frame time every test app uses.
+pub const DT: f64 = 1.0 / 60.0;
+/// Matrix / transform tolerance.
+pub const EPS: f32 = 1e-4;
+
+/// The workspace's `assets/` directory (absolute).
+pub fn assets_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets").canonicalize().expect("workspace assets/ directory")
+}
+
+/// A headless app with the TroMotion plugin, assets read from `assets/`.
+pub fn app() -> App {
+    app_with(&assets_dir(), false)
+}
+
+/// A headless app reading assets from `root`, optionally watching it.
+pub fn app_with(root: &Path, watch: bool) -> App {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        AssetPlugin { file_path: root.to_string_lossy().into_owned(), watch_for_changes_override: Some(watch), ..default() },
+        TransformPlugin,
+        ImagePlugin::default(),
+        MeshPlugin,
+        WorldSerializationPlugin,
+        // Required: with bevy's `gltf_animation` feature the glTF loader creates
+        // `AnimationClip` assets (without it the loader panics on its IO thread).
+        AnimationPlugin,
+        GltfPlugin::default(),
+        TroMotionPlugin,
+    ))
+    .insert_resource(CompressedImageFormatSupport(CompressedImageFormats::NONE))
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(DT)));
+    app.add_systems(PostUpdate, record_frames.after(TroMotionSystems::Bind).before(TroMotionSystems::Update));
+    app.finish();
+    app.cleanup();
+    app
+}
+
+/// Spawns a character from `glb` (scene 0) driven by the machine at `machine`;
+/// `configure` adjusts the animator (writeback, root motion, queued variables).
+pub fn spawn_character(app: &mut App, glb: &str, machine: &str, transform: Transform, configure: impl FnOnce(&mut TroMotionAnimator)) -> Entity {
+    let server = app.world().resource::<AssetServer>().clone();
+    let machine: Handle<StateMachineAsset> = server.load(machine.to_owned());
+    spawn_with_machine(app, glb, machine, transform, configure)
+}
+
+/// Like [`spawn_character`] with an already created machine handle.
+pub fn spawn_with_machine(app: &mut App, glb: &str, machine: Handle<StateMachineAsset>, transform: Transform, configure: impl FnOnce(&mut TroMotionAnimator)) -> Entity {
+    let server = app.world().resource::<AssetServer>().clone();
+    let scene = server.load(GltfAssetLabel::Scene(0).from_asset(glb.to_owned()));
+    let gltf: Handle<TroMotionGltf> = server.load(glb.to_owned());
+    let mut animator = TroMotionAnimator::new(gltf, machine);
+    configure(&mut animator);
+    app.world_mut().spawn((WorldAssetRoot(scene), animator, transform, Recorded::default())).id()
+}
+
+/// The demo character with the demo machine.
+pub fn spawn_demo(app: &mut App, transform: Transform, configure: impl FnOnce(&mut TroMotionAnimator)) -> Entity {
+    spawn_character(app, "demo/character.glb", "demo/character.sm.ron", transform, configure)
+}
+
+/// Updates until every character is bound; panics with the animators' errors
+/// after 200 frames.
+pub fn bind(app: &mut App, characters: &[Entity]) {
+    for _ in 0..200 {
+        app.update();
+        if characters.iter().all(|&e| animator(app, e).is_bound()) {
+            return;
+        }
+    }
+    let server = app.world().resource::<AssetServer>();
+    let errors: Vec<String> = characters
+        .iter()
+        .map(|&e| {
+            let a = animator(app, e);
+            let scene = app.world().get::<Children>(e).is_some();
+            format!("{e}: error {:?}, glTF {:?}, machine {:?}, scene spawned {scene}", a.error(), server.load_state(a.gltf.id()), server.load_state(a.machine.id()))
+        })
+        .collect();
+    panic!("characters not bound after 200 frames: {}", errors.join("; "));
+}
+
+/// Runs `n` frames.
+pub fn run(app: &mut App, n: usize) {
+    for _ in 0..n {
+        app.update();
+    }
+}
+
+pub fn animator(app: &App, e: Entity) -> &TroMotionAnimator {
+    app.world().get::<TroMotionAnimator>(e).expect("character has a TroMotionAnimator")
+}
+
+pub fn animator_mut(app: &mut App, e: Entity) -> Mut<'_, TroMotionAnimator> {
+    app.world_mut().get_mut::<TroMotionAnimator>(e).expect("character has a TroMotionAnimator")
+}
+
+pub fn global(app: &App, e: Entity) -> GlobalTransform {
+    *app.world().get::<GlobalTransform>(e).expect("entity has a GlobalTransform")
+}
+
+pub fn local(app: &App, e: Entity) -> Transform {
+    *app.world().get::<Transform>(e).expect("entity has a Transform")
+}
+
+/// The joint entity named `name` of a bound character.
+pub fn joint_entity(app: &App, character: Entity, name: &str) -> Entity {
+    let a = animator(app, character);
+    let j = a.skeleton().expect("bound").joint_index(name).unwrap_or_else(|| panic!("no joint '{name}'"));
+    a.joint_entities().unwrap()[j]
+}
+
+/// Largest element difference of two matrices.
+pub fn mat_diff(a: Mat4, b: Mat4) -> f32 {
+    a.to_cols_array().iter().zip(b.to_cols_array().iter()).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+}
+
+pub fn assert_mat_eq(a: Mat4, b: Mat4, what: &str) {
+    let d = mat_diff(a, b);
+    assert!(d < EPS, "{what}: matrices differ by {d}\n  got  {a:?}\n  want {b:?}");
+}
+
+pub fn pose_matrix(t: &Pose) -> Mat4 {
+    Mat4::from_scale_rotation_translation(t.scale, t.rotation, t.translation)
+}
+
+/// What each bound character's update used, frame by frame (recorded after
+/// binding, before the update): the frame's `Time` delta and the `speed`
+/// variable.
+#[derive(Component, Default, Debug, Clone)]
+pub struct Recorded {
+    pub frames: Vec<RecordedFrame>,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct RecordedFrame {
+    pub dt: f32,
+    pub speed: Option<f32>,
+}
+
+fn record_frames(time: Res<Time>, mut q: Query<(&TroMotionAnimator, &mut Recorded)>) {
+    for (animator, mut rec) in &mut q {
+        if !animator.is_bound() {
+            continue;
+        }
+        let speed = match animator.get("speed") {
+            Some(tromotion_core::state_machine::Value::Float(x)) => Some(x),
+            _ => None,
+        };
+        rec.frames.push(RecordedFrame { dt: time.delta_secs(), speed });
+    }
+}
+
+pub fn recorded(app: &App, e: Entity) -> Vec<RecordedFrame> {
+    app.world().get::<Recorded>(e).unwrap().frames.clone()
+}
+
+/// The demo character and machine run by the core alone: the reference the
+/// plugin must reproduce.
+pub struct CoreSim {
+    pub skeleton: Skeleton,
+    pub machine: StateMachine,
+    pub instance: StateMachineInstance,
+    pub context: StateMachineContext,
+    pub pose: Vec<Pose>,
+    pub model: Vec<Mat4>,
+    pub events: EventBuffer,
+}
+
+impl CoreSim {
+    pub fn new(glb: &Path, machine_ron: &str) -> Self {
+        let import = import_file::<GlamBackend>(glb, &ImportOptions::default()).expect("import");
+        let skeleton = import.skeletons[0].skeleton.clone();
+        let clips: Vec<_> = import.clips.iter().filter(|c| c.skeleton == 0).map(|c| c.clip.clone()).collect();
+        let machine = StateMachine::from_ron(machine_ron, "character.sm.ron", &skeleton, &clips).unwrap_or_else(|e| panic!("{e}"));
+        let instance = StateMachineInstance::new(&machine);
+        let context = StateMachineContext::new(&machine, &skeleton);
+        let pose = skeleton.rest_pose().to_vec();
+        let model = vec![Mat4::IDENTITY; skeleton.joint_count()];
+        Self { skeleton, machine, instance, context, pose, model, events: EventBuffer::with_capacity(64) }
+    }
+
+    pub fn demo() -> Self {
+        let dir = assets_dir().join("demo");
+        let ron = std::fs::read_to_string(dir.join("character.sm.ron")).unwrap();
+        Self::new(&dir.join("character.glb"), &ron)
+    }
+
+    /// One frame as the plugin runs it (variables already set).
+    pub fn step(&mut self, dt: f32) -> RootMotion {
+        self.events.clear();
+        let delta = self.instance.update(&self.machine, &self.skeleton, dt, &mut self.events);
+        self.instance.evaluate(&self.machine, &self.skeleton, &mut self.context, &mut self.pose).unwrap();
+        LocalToModelJob { skeleton: &self.skeleton, input: &self.pose, output: &mut self.model }.run().unwrap();
+        delta
+    }
+
+    /// Replays what the app recorded: per frame, set `speed`, then step.
+    pub fn replay(&mut self, frames: &[RecordedFrame]) {
+        for f in frames {
+            if let Some(s) = f.speed {
+                self.instance.set_float(&self.machine, "speed", s).unwrap();
+            }
+            self.step(f.dt);
+        }
+    }
+}
+
+/// `/work/shared/assets` (next to the workspace), if present.
+pub fn shared_assets() -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/assets");
+    p.is_dir().then(|| p.canonicalize().unwrap())
+}
+
+/// A fresh temporary directory (removed by the caller or left for inspection).
+pub fn temp_dir(tag: &str) -> PathBuf {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos();
+    let p = std::env::temp_dir().join(format!("tromotion_bevy_{tag}_{}_{nanos}", std::process::id()));
+    std::fs::create_dir_all(&p).unwrap();
+    p
+}
+
+/// Collects every message of type `M` into a resource.
+#[derive(Resource)]
+pub struct Collected<M: Clone + Send + Sync + 'static>(pub Vec<M>);
+
+impl<M: Clone + Send + Sync + 'static> Default for Collected<M> {
+    fn default() -> Self {
+        Self(Vec::new())
+    }
+}
+
+pub fn collect<M: Message + Clone>(app: &mut App) {
+    app.init_resource::<Collected<M>>();
+    app.add_systems(Last, |mut reader: MessageReader<M>, mut out: ResMut<Collected<M>>| out.0.extend(reader.read().cloned()));
+}
+
+pub fn collected<M: Message + Clone>(app: &App) -> Vec<M> {
+    app.world().resource::<Collected<M>>().0.clone()
+}

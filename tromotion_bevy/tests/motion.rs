@@ -1,0 +1,209 @@
+//! Root motion, sockets (children of joints in fast mode) and animation LOD.
+
+mod common;
+
+use bevy::prelude::*;
+use common::*;
+use std::f32::consts::FRAC_PI_2;
+use tromotion_bevy::{AnimationLod, RootMotionDelta, RootMotionMessage, RootMotionTarget, Socket, TroMotionAnimator, WritebackMode};
+
+fn walking(a: &mut TroMotionAnimator) {
+    a.set_float("speed", 1.4).unwrap();
+}
+
+/// Every joint's `GlobalTransform` is `character global × model[j]`.
+fn assert_joints_follow(app: &App, c: Entity, what: &str) {
+    let a = animator(app, c);
+    let root = global(app, c).to_matrix();
+    for (j, (&e, m)) in a.joint_entities().unwrap().iter().zip(a.model_matrices().unwrap()).enumerate() {
+        assert_mat_eq(global(app, e).to_matrix(), root * *m, &format!("{what}: joint {j}"));
+    }
+}
+
+// ---------------------------------------------------------------- root motion
+
+#[test]
+fn root_motion_moves_the_character_along_its_forward() {
+    let mut app = app();
+    collect::<RootMotionMessage>(&mut app);
+    let idle = spawn_demo(&mut app, Transform::from_xyz(0.0, 0.0, -5.0), |_| {});
+    let straight = spawn_demo(&mut app, Transform::default(), walking);
+    let turned_start = Transform::from_xyz(5.0, 0.0, 0.0).with_rotation(Quat::from_rotation_y(FRAC_PI_2));
+    let turned = spawn_demo(&mut app, turned_start, walking);
+    let report_start = Transform::from_xyz(-5.0, 0.0, 0.0);
+    let reported = spawn_demo(&mut app, report_start, |a| {
+        walking(a);
+        a.root_motion = RootMotionTarget::Report;
+    });
+    app.world_mut().entity_mut(reported).insert(RootMotionDelta::default());
+    bind(&mut app, &[idle, straight, turned, reported]);
+    let before = [straight, turned].map(|c| local(&app, c).translation);
+    let frames = 120; // 2 s at 60 fps
+    run(&mut app, frames);
+    let seconds = recorded(&app, straight)[1..].iter().map(|f| f.dt).sum::<f32>();
+    assert!((seconds - 2.0).abs() < 1e-3, "{seconds}");
+
+    // Walking at 1.4 m/s along +Z (the character's forward).
+    let moved = local(&app, straight).translation - before[0];
+    assert!((moved.z / seconds - 1.4).abs() < 0.07, "speed {} m/s ({moved})", moved.z / seconds);
+    assert!(moved.x.abs() < 0.02 && moved.y.abs() < 1e-5, "{moved}");
+    assert!(local(&app, straight).rotation.angle_between(Quat::IDENTITY) < 1e-3, "no turning");
+    // Rotated 90° about Y: its forward is +X.
+    let moved_turned = local(&app, turned).translation - before[1];
+    assert!((moved_turned.x - moved.z).abs() < 1e-3 && moved_turned.z.abs() < 0.02, "{moved_turned} vs {moved}");
+    assert!(local(&app, turned).rotation.angle_between(turned_start.rotation) < 1e-3);
+    // Idle has no root motion.
+    assert!(local(&app, idle).translation.distance(Vec3::new(0.0, 0.0, -5.0)) < 1e-4);
+
+    // Report only: the Transform stays, the deltas arrive as messages.
+    assert_eq!(local(&app, reported), report_start);
+    let messages = collected::<RootMotionMessage>(&app);
+    let reported_msgs: Vec<_> = messages.iter().filter(|m| m.entity == reported).collect();
+    // One per updated frame with motion: the bind frame counts unless it was the
+    // app's first update (ManualDuration's first delta is 0).
+    let moving_frames = recorded(&app, reported).iter().filter(|f| f.dt > 0.0).count();
+    assert!(moving_frames == frames || moving_frames == frames + 1);
+    assert_eq!(reported_msgs.len(), moving_frames);
+    let sum: Vec3 = reported_msgs.iter().map(|m| m.delta.translation).sum();
+    let total_straight = local(&app, straight).translation;
+    assert!(sum.distance(total_straight) < 1e-3, "reported {sum} vs applied {total_straight}");
+    let last = reported_msgs.last().unwrap().delta;
+    let component = app.world().get::<RootMotionDelta>(reported).unwrap().0;
+    assert_eq!(component.translation, last.translation);
+    assert!(last.translation.z > 0.0);
+    // Moved characters report too; the idle one sends nothing.
+    assert!(messages.iter().any(|m| m.entity == straight));
+    assert!(!messages.iter().any(|m| m.entity == idle));
+    // Joints follow the moved character in fast mode.
+    assert_joints_follow(&app, turned, "turned walker");
+}
+
+// ---------------------------------------------------------------- sockets
+
+#[test]
+fn children_of_joints_follow_in_fast_mode() {
+    let mut app = app();
+    let c = spawn_demo(&mut app, Transform::from_xyz(0.5, 0.0, 1.0).with_rotation(Quat::from_rotation_y(-0.6)), walking);
+    bind(&mut app, &[c]);
+    assert_eq!(animator(&app, c).writeback, WritebackMode::GlobalTransforms);
+    run(&mut app, 5);
+    let hand = joint_entity(&app, c, "hand.R");
+    let grip = Transform::from_xyz(0.0, 0.12, 0.03).with_rotation(Quat::from_rotation_x(0.4));
+    let tip = Transform::from_xyz(0.0, 0.9, 0.0).with_scale(Vec3::splat(0.5));
+    let sword = app.world_mut().spawn((grip, ChildOf(hand))).id();
+    let sword_tip = app.world_mut().spawn((tip, ChildOf(sword))).id();
+    // A marked joint without children keeps its Transform in sync as well.
+    let head = joint_entity(&app, c, "head");
+    app.world_mut().entity_mut(head).insert(Socket);
+    let (hand_j, head_j) = {
+        let s = animator(&app, c).skeleton().unwrap();
+        (s.joint_index("hand.R").unwrap(), s.joint_index("head").unwrap())
+    };
+    let mut hand_positions = Vec::new();
+    for frame in 0..40 {
+        app.update();
+        if frame == 0 {
+            continue; // the sockets are detected during this frame's update
+        }
+        let hand_global = global(&app, hand);
+        assert_mat_eq(global(&app, sword).to_matrix(), (hand_global * grip).to_matrix(), &format!("frame {frame}: sword"));
+        assert_mat_eq(global(&app, sword_tip).to_matrix(), (hand_global * grip * tip).to_matrix(), &format!("frame {frame}: sword tip"));
+        let a = animator(&app, c);
+        let pose = a.local_pose().unwrap();
+        assert_mat_eq(local(&app, hand).to_matrix(), pose_matrix(&pose[hand_j]), "hand Transform");
+        assert_mat_eq(local(&app, head).to_matrix(), pose_matrix(&pose[head_j]), "head Transform");
+        assert_joints_follow(&app, c, &format!("frame {frame}"));
+        hand_positions.push(hand_global.translation());
+    }
+    assert!(hand_positions.windows(2).any(|w| w[0].distance(w[1]) > 1e-3), "the hand moved");
+}
+
+// ---------------------------------------------------------------- LOD
+
+#[test]
+fn lod_interval_updates_every_third_frame_and_catches_up() {
+    let mut app = app();
+    let full = spawn_demo(&mut app, Transform::default(), walking);
+    let lod = spawn_demo(&mut app, Transform::default(), walking);
+    app.world_mut().entity_mut(lod).insert(AnimationLod { interval: 3, paused: false });
+    bind(&mut app, &[full, lod]);
+    assert_eq!(recorded(&app, full).len(), recorded(&app, lod).len(), "bound on the same frame");
+    assert_eq!(recorded(&app, full).len(), 1);
+    let model = |app: &App, c: Entity| animator(app, c).model_matrices().unwrap().to_vec();
+    let mut last = model(&app, lod);
+    let mut updates = Vec::new();
+    for frame in 1..=30 {
+        app.update();
+        let now = model(&app, lod);
+        updates.push(now.iter().zip(&last).any(|(a, b)| mat_diff(*a, *b) > 1e-6));
+        last = now;
+        if frame % 3 == 0 {
+            for (j, (a, b)) in model(&app, lod).iter().zip(model(&app, full)).enumerate() {
+                assert_mat_eq(*a, b, &format!("frame {frame}: joint {j}"));
+            }
+            let (tl, tf) = (local(&app, lod), local(&app, full));
+            assert!(tl.translation.distance(tf.translation) < EPS, "frame {frame}: {tl:?} vs {tf:?}");
+            assert_joints_follow(&app, lod, &format!("frame {frame}"));
+            for (&a, &b) in animator(&app, lod).joint_entities().unwrap().iter().zip(animator(&app, full).joint_entities().unwrap()) {
+                assert_mat_eq(global(&app, a).to_matrix(), global(&app, b).to_matrix(), "same world pose");
+            }
+        }
+    }
+    let expected: Vec<bool> = (1..=30).map(|f| f % 3 == 0).collect();
+    assert_eq!(updates, expected, "updates on every third frame only");
+}
+
+#[test]
+fn paused_lod_and_paused_animator_hold_the_pose() {
+    let mut app = app();
+    let by_lod = spawn_demo(&mut app, Transform::default(), walking);
+    let by_flag = spawn_demo(&mut app, Transform::from_xyz(2.0, 0.0, 0.0), walking);
+    app.world_mut().entity_mut(by_lod).insert(AnimationLod::default());
+    bind(&mut app, &[by_lod, by_flag]);
+    run(&mut app, 10);
+    app.world_mut().get_mut::<AnimationLod>(by_lod).unwrap().paused = true;
+    animator_mut(&mut app, by_flag).paused = true;
+    let snapshot = |app: &App, c: Entity| (animator(app, c).model_matrices().unwrap().to_vec(), local(app, c), global(app, joint_entity(app, c, "hand.R")));
+    let held = [by_lod, by_flag].map(|c| snapshot(&app, c));
+    run(&mut app, 30);
+    for (c, (model, t, hand)) in [by_lod, by_flag].into_iter().zip(held) {
+        let (model2, t2, hand2) = snapshot(&app, c);
+        assert_eq!(model, model2, "{c}: pose held");
+        assert_eq!(t, t2, "{c}: no root motion while paused");
+        assert_mat_eq(hand.to_matrix(), hand2.to_matrix(), "joint held");
+        assert_joints_follow(&app, c, "paused");
+    }
+    // Resuming continues from the held pose: no catch-up jump.
+    app.world_mut().get_mut::<AnimationLod>(by_lod).unwrap().paused = false;
+    animator_mut(&mut app, by_flag).paused = false;
+    let before = [by_lod, by_flag].map(|c| local(&app, c).translation);
+    app.update();
+    for (c, b) in [by_lod, by_flag].into_iter().zip(before) {
+        let step = local(&app, c).translation.distance(b);
+        assert!(step > 0.0 && step < 0.05, "{c}: one frame of walking, not 30: {step}");
+    }
+}
+
+/// Gameplay moving a character on frames where its animation does not update
+/// (LOD skip, paused): Bevy re-propagates the joints from their (stale) local
+/// `Transform`s, so fast mode must rewrite the joint `GlobalTransform`s anyway.
+#[test]
+fn joints_follow_a_moved_character_between_animation_updates() {
+    let mut app = app();
+    let lod = spawn_demo(&mut app, Transform::default(), walking);
+    app.world_mut().entity_mut(lod).insert(AnimationLod { interval: 4, paused: false });
+    let paused = spawn_demo(&mut app, Transform::from_xyz(3.0, 0.0, 0.0), walking);
+    bind(&mut app, &[lod, paused]);
+    run(&mut app, 6);
+    animator_mut(&mut app, paused).paused = true;
+    for frame in 0..12 {
+        for c in [lod, paused] {
+            let mut t = app.world_mut().get_mut::<Transform>(c).unwrap();
+            t.translation.x += 0.1;
+            t.rotation *= Quat::from_rotation_y(0.05);
+        }
+        app.update();
+        assert_joints_follow(&app, lod, &format!("LOD character, frame {frame}"));
+        assert_joints_follow(&app, paused, &format!("paused character, frame {frame}"));
+    }
+}

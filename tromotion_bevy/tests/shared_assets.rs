@@ -1,0 +1,127 @@
+//! Third-party models from `../shared/assets` (skipped with a notice when the
+//! directory is absent): RobotExpressive and Fox, each with a one-state machine
+//! written here, bind and animate in both writeback modes.
+//!
+//! The headless feature set has no image codecs (no `png`), and Bevy's glTF
+//! loader fails on a file whose textures it cannot decode (Fox has a PNG). So
+//! each model is loaded from a temporary copy with its images and texture
+//! references removed; skeletons, meshes and animations are untouched.
+
+mod common;
+
+use bevy::prelude::*;
+use common::*;
+use std::sync::Arc;
+use tromotion_bevy::core::state_machine::StateMachineDefinition;
+use tromotion_bevy::{StateMachineAsset, WritebackMode};
+
+fn one_clip_machine(clip: &str) -> String {
+    format!(
+        r#"(
+    layers: [(
+        name: "base",
+        initial: "{clip}",
+        states: [(name: "{clip}", motion: Clip((clip: "{clip}", loop_mode: Repeat)))],
+    )],
+)"#
+    )
+}
+
+/// Matrices equal up to `1e-4` relative to their magnitude (Fox is in centimetres).
+fn assert_close(a: Mat4, b: Mat4, what: &str) {
+    let scale = 1.0 + a.to_cols_array().iter().fold(0.0f32, |m, x| m.max(x.abs()));
+    let d = mat_diff(a, b);
+    assert!(d < EPS * scale, "{what}: differ by {d} (scale {scale})\n  got  {a:?}\n  want {b:?}");
+}
+
+fn joint_globals(app: &App, c: Entity) -> Vec<Mat4> {
+    animator(app, c).joint_entities().unwrap().iter().map(|&e| global(app, e).to_matrix()).collect()
+}
+
+/// The GLB without images, textures, samplers and material texture references.
+fn strip_textures(glb: &[u8]) -> Vec<u8> {
+    let u32_at = |at: usize| u32::from_le_bytes(glb[at..at + 4].try_into().unwrap()) as usize;
+    assert_eq!(&glb[0..4], b"glTF", "a GLB file");
+    let json_len = u32_at(12);
+    assert_eq!(&glb[16..20], b"JSON");
+    let mut json: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
+    let rest = &glb[20 + json_len..]; // the BIN chunk, header included
+    fn drop_texture_refs(v: &mut serde_json::Value) {
+        if let Some(map) = v.as_object_mut() {
+            map.retain(|k, _| !k.ends_with("Texture"));
+            map.values_mut().for_each(drop_texture_refs);
+        } else if let Some(list) = v.as_array_mut() {
+            list.iter_mut().for_each(drop_texture_refs);
+        }
+    }
+    let root = json.as_object_mut().unwrap();
+    for key in ["images", "textures", "samplers"] {
+        root.remove(key);
+    }
+    if let Some(materials) = root.get_mut("materials") {
+        drop_texture_refs(materials);
+    }
+    let mut text = serde_json::to_vec(&json).unwrap();
+    while text.len() % 4 != 0 {
+        text.push(b' ');
+    }
+    let mut out = Vec::with_capacity(glb.len());
+    out.extend_from_slice(&glb[0..8]);
+    out.extend_from_slice(&((12 + 8 + text.len() + rest.len()) as u32).to_le_bytes());
+    out.extend_from_slice(&(text.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&text);
+    out.extend_from_slice(rest);
+    out
+}
+
+fn check_model(file: &str, clip: &str) {
+    let Some(shared) = shared_assets() else {
+        println!("skipping {file}: ../shared/assets is not present");
+        return;
+    };
+    let Ok(bytes) = std::fs::read(shared.join(file)) else {
+        println!("skipping: {} is not present", shared.join(file).display());
+        return;
+    };
+    let dir = temp_dir("shared_assets");
+    std::fs::write(dir.join(file), strip_textures(&bytes)).unwrap();
+    let mut app = app_with(&dir, false);
+    let text = one_clip_machine(clip);
+    let definition = StateMachineDefinition::from_ron(&text, "test.sm.ron").unwrap_or_else(|e| panic!("{e}"));
+    let machine = app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset { definition: Arc::new(definition), path: "test.sm.ron".into() });
+    let start = Transform::from_xyz(1.0, 0.0, 2.0).with_rotation(Quat::from_rotation_y(0.3));
+    let fast = spawn_with_machine(&mut app, file, machine.clone(), start, |_| {});
+    let compat = spawn_with_machine(&mut app, file, machine, start, |a| a.writeback = WritebackMode::Transforms);
+    bind(&mut app, &[fast, compat]);
+    let a = animator(&app, fast);
+    println!("{file}: {} joints, state {:?}", a.skeleton().unwrap().joint_count(), a.current_state(0));
+    assert_eq!(a.current_state(0), Some(clip));
+    run(&mut app, 2);
+    let first = joint_globals(&app, fast);
+    run(&mut app, 10);
+    let second = joint_globals(&app, fast);
+    let moved = first.iter().zip(&second).map(|(a, b)| mat_diff(*a, *b)).fold(0.0, f32::max);
+    assert!(moved > 1e-3, "{file}: joints animate (largest change {moved})");
+    // Fast mode writes `character × model[j]`; compatible mode's propagation of
+    // local Transforms reaches the same world matrices.
+    let root = global(&app, fast).to_matrix();
+    for (j, (g, m)) in second.iter().zip(animator(&app, fast).model_matrices().unwrap()).enumerate() {
+        assert_close(*g, root * *m, &format!("{file}: fast joint {j}"));
+    }
+    for (j, (f, c)) in second.iter().zip(joint_globals(&app, compat)).enumerate() {
+        assert_close(*f, c, &format!("{file}: fast vs compatible, joint {j}"));
+    }
+    drop(app);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn robot_expressive_binds_and_animates() {
+    check_model("RobotExpressive.glb", "Walking");
+}
+
+#[test]
+fn fox_binds_and_animates() {
+    check_model("Fox.glb", "Walk");
+}
