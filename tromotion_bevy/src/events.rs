@@ -60,6 +60,16 @@ pub struct StateMachineError {
     pub message: String,
 }
 
+/// A state machine file was edited and every character using it now runs the
+/// new version (their states, times and variables kept where names exist).
+#[derive(Message, Clone, Debug)]
+pub struct StateMachineReloaded {
+    /// The state machine file.
+    pub path: String,
+    /// How many characters switched.
+    pub characters: usize,
+}
+
 /// Turns the events collected during the parallel update into messages and
 /// observer events.
 pub(crate) fn send_events(

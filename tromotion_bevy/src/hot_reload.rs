@@ -6,7 +6,7 @@
 use crate::animator::TroMotionAnimator;
 use crate::assets::{StateMachineAsset, TroMotionGltf};
 use crate::binding::MachineCache;
-use crate::events::StateMachineError;
+use crate::events::{StateMachineError, StateMachineReloaded};
 use bevy::asset::{AssetEvent, AssetLoadFailedEvent, Assets};
 use bevy::ecs::prelude::*;
 use bevy::log::{error, info};
@@ -22,6 +22,7 @@ pub(crate) fn reload_state_machines(
     mut cache: ResMut<MachineCache>,
     mut animators: Query<(Entity, &mut TroMotionAnimator)>,
     mut errors: MessageWriter<StateMachineError>,
+    mut reloaded: MessageWriter<StateMachineReloaded>,
 ) {
     // A reloaded glTF: recompile for its new skeletons and rebind its characters.
     for event in gltf_events.read() {
@@ -46,7 +47,7 @@ pub(crate) fn reload_state_machines(
         let AssetEvent::Modified { id } = *event else { continue };
         let Some(asset) = machines.get(id) else { continue };
         cache.forget(id);
-        let mut swapped = 0;
+        let (mut swapped, mut rejected) = (0, false);
         for (entity, mut animator) in &mut animators {
             if animator.machine.id() != id {
                 continue;
@@ -71,11 +72,15 @@ pub(crate) fn reload_state_machines(
                     error!("character {entity}: {message}");
                     errors.write(StateMachineError { entity: Some(entity), path: asset.path.clone(), message: message.clone() });
                     animator.error = Some(message);
+                    rejected = true;
                 }
             }
         }
         if swapped > 0 {
             info!("{}: reloaded for {swapped} characters", asset.path);
+        }
+        if !rejected {
+            reloaded.write(StateMachineReloaded { path: asset.path.clone(), characters: swapped });
         }
     }
 }

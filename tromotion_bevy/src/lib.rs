@@ -37,7 +37,7 @@ pub use animator::{JointOf, RootMotionDelta, RootMotionTarget, Socket, TroMotion
 pub use assets::{GltfLoadError, StateMachineAsset, StateMachineLoadError, StateMachineLoader, TroMotionGltf, TroMotionGltfLoader};
 #[cfg(feature = "debug_draw")]
 pub use debug_draw::DrawSkeleton;
-pub use events::{AnimationEvent, AnimationEventMessage, RootMotionMessage, StateMachineError};
+pub use events::{AnimationEvent, AnimationEventMessage, RootMotionMessage, StateMachineError, StateMachineReloaded};
 pub use lod::{AnimationLod, LodSettings, LodViewer};
 pub use tromotion_core as core;
 
@@ -78,7 +78,8 @@ impl Plugin for TroMotionPlugin {
             .init_resource::<LodSettings>()
             .add_message::<AnimationEventMessage>()
             .add_message::<RootMotionMessage>()
-            .add_message::<StateMachineError>();
+            .add_message::<StateMachineError>()
+            .add_message::<StateMachineReloaded>();
         app.configure_sets(
             PostUpdate,
             (TroMotionSystems::Bind, TroMotionSystems::Update, TroMotionSystems::Events, TroMotionSystems::WriteTransforms)
@@ -99,7 +100,11 @@ impl Plugin for TroMotionPlugin {
                 writeback::write_joint_globals.in_set(TroMotionSystems::WriteGlobals),
             ),
         );
+        // Only where gizmos exist (a minimal app may leave GizmoPlugin out).
         #[cfg(feature = "debug_draw")]
-        app.add_systems(PostUpdate, debug_draw::draw_skeletons.after(TroMotionSystems::WriteGlobals));
+        app.add_systems(
+            PostUpdate,
+            debug_draw::draw_skeletons.after(TroMotionSystems::WriteGlobals).run_if(bevy::ecs::schedule::common_conditions::resource_exists::<bevy::gizmos::config::GizmoConfigStore>),
+        );
     }
 }

@@ -3,7 +3,6 @@
 //! frame recorder and a pure-core reference simulation.
 #![allow(dead_code)]
 
-use bevy::animation::AnimationPlugin;
 use bevy::asset::{AssetPlugin, AssetServer};
 use bevy::gltf::{GltfAssetLabel, GltfPlugin};
 use bevy::image::{CompressedImageFormatSupport, CompressedImageFormats, ImagePlugin};
@@ -44,9 +43,8 @@ pub fn app_with(root: &Path, watch: bool) -> App {
         ImagePlugin::default(),
         MeshPlugin,
         WorldSerializationPlugin,
-        // Required: with bevy's `gltf_animation` feature the glTF loader creates
-        // `AnimationClip` assets (without it the loader panics on its IO thread).
-        AnimationPlugin,
+        // No AnimationPlugin: TroMotion needs none (Bevy's glTF loader only
+        // wants one with the `bevy_animation` feature, which loads its clips).
         GltfPlugin::default(),
         TroMotionPlugin,
     ))

@@ -1,0 +1,358 @@
+//! Shared by the Bevy examples: asset paths (the facade's `assets/`, or any
+//! file elsewhere through an extra asset source), the headless plugin set, and
+//! — with the `render` feature — the stage, the keyboard controls and the
+//! status text of the demo character.
+#![allow(dead_code)]
+
+use bevy::asset::io::AssetSourceBuilder;
+use bevy::prelude::*;
+use std::path::{Path, PathBuf};
+use tromotion::bevy::TroMotionAnimator;
+use tromotion::state_machine::Value;
+
+/// The asset root: the facade's `assets/` (absolute, so the examples also run
+/// outside `cargo run`).
+pub const ASSET_ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets");
+/// The bundled demo character (Idle, Walk, Run, Jump, Wave).
+pub const DEMO_MODEL: &str = "demo/character.glb";
+/// Its state machine (variables `speed`, `jump`, `waving`).
+pub const DEMO_MACHINE: &str = "demo/character.sm.ron";
+
+/// A file named on the command line, as an asset path.
+#[derive(Clone, Debug)]
+pub struct AssetArg {
+    /// What to pass to the asset server (`demo/character.glb`, `model://x.glb`).
+    pub asset_path: String,
+    /// The file on disk (for messages).
+    pub file: PathBuf,
+    /// An extra asset source `(name, directory)` to register, for files outside `assets/`.
+    source: Option<(&'static str, String)>,
+}
+
+/// Resolves `arg`: relative to `assets/` if the file is there, else relative to
+/// the working directory (or absolute). Files outside `assets/` are reached
+/// through an extra asset source named `source` (rooted at the file's folder,
+/// watched for changes like `assets/`).
+pub fn resolve_asset_arg(arg: &str, source: &'static str) -> Result<AssetArg, String> {
+    let root = Path::new(ASSET_ROOT);
+    let in_assets = root.join(arg);
+    if Path::new(arg).is_relative() && in_assets.is_file() {
+        return Ok(AssetArg { asset_path: arg.replace('\\', "/"), file: in_assets, source: None });
+    }
+    let file = Path::new(arg).canonicalize().map_err(|e| format!("{arg}: {e} (looked in {} and the working directory)", root.display()))?;
+    if let Ok(canonical_root) = root.canonicalize() {
+        if let Ok(inside) = file.strip_prefix(&canonical_root) {
+            return Ok(AssetArg { asset_path: inside.to_string_lossy().replace('\\', "/"), file, source: None });
+        }
+    }
+    let dir = file.parent().ok_or_else(|| format!("{arg}: no parent folder"))?.to_string_lossy().into_owned();
+    let name = file.file_name().ok_or_else(|| format!("{arg}: not a file"))?.to_string_lossy().into_owned();
+    Ok(AssetArg { asset_path: format!("{source}://{name}"), file, source: Some((source, dir)) })
+}
+
+/// Registers the extra asset sources of `args`; call before adding `AssetPlugin`.
+pub fn register_sources(app: &mut App, args: &[&AssetArg]) {
+    for arg in args {
+        if let Some((name, dir)) = &arg.source {
+            app.register_asset_source(*name, AssetSourceBuilder::platform_default(dir, None));
+        }
+    }
+}
+
+/// The model and state machine from the command line's positional arguments
+/// `[MODEL] [MACHINE]` (defaults: the demo character's; a lone `*.ron` is the
+/// machine).
+pub fn model_and_machine(positional: &[String]) -> Result<(AssetArg, AssetArg), String> {
+    let (model, machine) = match positional {
+        [] => (DEMO_MODEL, DEMO_MACHINE),
+        [one] if one.ends_with(".ron") => (DEMO_MODEL, one.as_str()),
+        [one] => (one.as_str(), DEMO_MACHINE),
+        [model, machine] => (model.as_str(), machine.as_str()),
+        _ => return Err(format!("expected at most two paths (MODEL.glb MACHINE.sm.ron), got {}", positional.len())),
+    };
+    Ok((resolve_asset_arg(model, "model")?, resolve_asset_arg(machine, "machine")?))
+}
+
+/// The headless plugin set: no window, no GPU (assets, transforms, glTF scenes).
+/// Drive it with `app.finish(); app.cleanup();` and `app.update()`.
+pub fn add_headless_plugins(app: &mut App, watch_for_changes: bool) {
+    app.add_plugins((
+        MinimalPlugins,
+        bevy::log::LogPlugin::default(),
+        AssetPlugin { file_path: ASSET_ROOT.to_owned(), watch_for_changes_override: Some(watch_for_changes), ..default() },
+        TransformPlugin,
+        bevy::image::ImagePlugin::default(),
+        bevy::mesh::MeshPlugin,
+        bevy::world_serialization::WorldSerializationPlugin,
+        bevy::gltf::GltfPlugin::default(),
+    ));
+    app.insert_resource(bevy::image::CompressedImageFormatSupport(bevy::image::CompressedImageFormats::NONE));
+}
+
+/// Spawns a character: the glTF scene plus its TroMotion animator.
+pub fn character_bundle(asset_server: &AssetServer, model: &str, machine: &str) -> (WorldAssetRoot, TroMotionAnimator) {
+    (
+        WorldAssetRoot(asset_server.load(GltfAssetLabel::Scene(0).from_asset(model.to_owned()))),
+        TroMotionAnimator::new(asset_server.load(model.to_owned()), asset_server.load(machine.to_owned())),
+    )
+}
+
+/// A variable's value for display.
+pub fn format_value(value: &Value) -> String {
+    match value {
+        Value::Float(x) => format!("{x:.2}"),
+        Value::Bool(b) => b.to_string(),
+        Value::Int(i) => i.to_string(),
+        Value::Trigger(set) => if *set { "trigger (set)".to_owned() } else { "trigger".to_owned() },
+    }
+}
+
+/// An animation event for display.
+pub fn describe_event(kind: &tromotion::EventKind) -> String {
+    use tromotion::EventKind::*;
+    match kind {
+        Clip(name) => format!("clip event '{name}'"),
+        Started => "started".to_owned(),
+        Ended => "ended".to_owned(),
+        Looped => "looped".to_owned(),
+        StateEntered(state) => format!("entered {state}"),
+        StateExited(state) => format!("left {state}"),
+        TransitionStarted(t) => format!("transition {t} started"),
+        TransitionFinished(t) => format!("transition {t} finished"),
+    }
+}
+
+/// Each layer's state and transition, and the variables, one item a line.
+pub fn status_lines(animator: &TroMotionAnimator) -> Vec<String> {
+    let mut lines = Vec::new();
+    if !animator.is_bound() {
+        lines.push(match animator.error() {
+            Some(e) => format!("not bound: {e}"),
+            None => "loading…".to_owned(),
+        });
+        return lines;
+    }
+    for layer in 0..animator.layer_count() {
+        let name = animator.layer_name(layer).unwrap_or("?");
+        let state = animator.current_state(layer).unwrap_or("?");
+        let transition = match animator.transition(layer) {
+            Some((from, progress)) => format!("   (from {} {:>3.0}%)", from.unwrap_or("nothing"), progress * 100.0),
+            None => String::new(),
+        };
+        lines.push(format!("layer {layer} '{name}': {state}{transition}"));
+    }
+    let variables: Vec<String> = animator.variables().iter().map(|(n, v)| format!("{n} = {}", format_value(v))).collect();
+    lines.push(format!("variables: {}", variables.join(", ")));
+    lines
+}
+
+/// The per-layer states, for change detection.
+pub fn layer_states(animator: &TroMotionAnimator) -> Vec<String> {
+    (0..animator.layer_count()).map(|l| animator.current_state(l).unwrap_or("?").to_owned()).collect()
+}
+
+/// A deterministic PRNG (SplitMix64): the same seed, the same crowd.
+#[derive(Clone, Copy, Debug)]
+pub struct SplitMix(pub u64);
+
+impl SplitMix {
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in `lo..hi`.
+    pub fn range(&mut self, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * ((self.next_u64() >> 40) as f32 / (1u64 << 24) as f32)
+    }
+}
+
+#[cfg(feature = "render")]
+#[allow(unused_imports)]
+pub use render::*;
+
+#[cfg(feature = "render")]
+mod render {
+    use super::*;
+    use bevy::core_pipeline::tonemapping::Tonemapping;
+    use tromotion::bevy::DrawSkeleton;
+
+    /// The controlled character.
+    #[derive(Component, Debug, Default)]
+    pub struct Player {
+        /// The `speed` variable, following `target_speed` smoothly.
+        pub speed: f32,
+        /// Where the arrow keys steer `speed` (0..3.5).
+        pub target_speed: f32,
+        /// The last variable error (e.g. another machine without `waving`).
+        pub last_error: Option<String>,
+    }
+
+    /// The camera, following the player at a distance fitted to its size.
+    #[derive(Component, Debug, Default)]
+    pub struct FollowCamera {
+        /// The character's height, once measured from its bound skeleton.
+        pub height: Option<f32>,
+    }
+
+    /// The status text.
+    #[derive(Component)]
+    pub struct HudText;
+
+    /// Extra lines the example appends to the status text.
+    #[derive(Resource, Default)]
+    pub struct HudExtra(pub Vec<String>);
+
+    /// Window settings of the examples.
+    pub fn window_plugin(title: &str) -> WindowPlugin {
+        WindowPlugin { primary_window: Some(Window { title: title.to_owned(), resolution: (1280u32, 720u32).into(), ..default() }), ..default() }
+    }
+
+    /// Camera, sun, ambient light, a checkered ground (24 m × 24 m) and the status text.
+    pub fn spawn_stage(commands: &mut Commands, meshes: &mut Assets<Mesh>, materials: &mut Assets<StandardMaterial>, gizmos: &mut GizmoConfigStore) {
+        commands.spawn((
+            Camera3d::default(),
+            // `tonemapping_luts` is off: the default tonemapper would need it.
+            Tonemapping::Reinhard,
+            Transform::from_xyz(2.5, 1.8, 4.5).looking_at(Vec3::new(0.0, 0.9, 0.0), Vec3::Y),
+            FollowCamera::default(),
+            tromotion::bevy::LodViewer,
+        ));
+        commands.spawn((
+            DirectionalLight { illuminance: 9_000.0, shadow_maps_enabled: true, ..default() },
+            Transform::from_rotation(Quat::from_euler(EulerRot::YXZ, 0.6, -0.9, 0.0)),
+        ));
+        commands.insert_resource(GlobalAmbientLight { brightness: 400.0, ..default() });
+        let tile = meshes.add(Plane3d::default().mesh().size(2.0, 2.0));
+        let light = materials.add(StandardMaterial { base_color: Color::srgb(0.55, 0.58, 0.55), perceptual_roughness: 0.9, ..default() });
+        let dark = materials.add(StandardMaterial { base_color: Color::srgb(0.35, 0.38, 0.36), perceptual_roughness: 0.9, ..default() });
+        for x in -6..6 {
+            for z in -6..6 {
+                let material = if (x + z) % 2 == 0 { light.clone() } else { dark.clone() };
+                commands.spawn((Mesh3d(tile.clone()), MeshMaterial3d(material), Transform::from_xyz(x as f32 * 2.0 + 1.0, 0.0, z as f32 * 2.0 + 1.0)));
+            }
+        }
+        commands.spawn((
+            Text::new("loading…"),
+            TextFont { font_size: bevy::text::FontSize::Px(15.0), ..default() },
+            TextColor(Color::WHITE),
+            Node { position_type: PositionType::Absolute, top: px(8), left: px(8), padding: UiRect::all(px(8)), ..default() },
+            BackgroundColor(Color::srgba(0.0, 0.0, 0.0, 0.55)),
+            HudText,
+        ));
+        // Skeleton lines on top of the mesh.
+        gizmos.config_mut::<DefaultGizmoConfigGroup>().0.depth_bias = -1.0;
+    }
+
+    /// Arrow keys / WASD: speed and turning; Space: jump; E: wave; F1: skeleton.
+    pub fn keyboard_control(mut commands: Commands, keys: Res<ButtonInput<KeyCode>>, time: Res<Time>, mut players: Query<(Entity, &mut Player, &mut TroMotionAnimator, &mut Transform, Has<DrawSkeleton>)>) {
+        let dt = time.delta_secs();
+        for (entity, mut player, mut animator, mut transform, drawn) in &mut players {
+            let up = keys.any_pressed([KeyCode::ArrowUp, KeyCode::KeyW]);
+            let down = keys.any_pressed([KeyCode::ArrowDown, KeyCode::KeyS]);
+            // 0 → 3.5 in two seconds of holding the key.
+            player.target_speed = (player.target_speed + 1.75 * dt * (up as i32 - down as i32) as f32).clamp(0.0, 3.5);
+            for (key, preset) in [(KeyCode::Digit0, 0.0), (KeyCode::Digit1, 1.4), (KeyCode::Digit2, 2.4), (KeyCode::Digit3, 3.5)] {
+                if keys.just_pressed(key) {
+                    player.target_speed = preset;
+                }
+            }
+            // Ease towards the target so preset jumps blend smoothly too.
+            let target = player.target_speed;
+            player.speed += (target - player.speed) * (1.0 - (-6.0 * dt).exp());
+            if (player.speed - target).abs() < 1e-3 {
+                player.speed = target;
+            }
+            let turn = keys.any_pressed([KeyCode::ArrowLeft, KeyCode::KeyA]) as i32 - keys.any_pressed([KeyCode::ArrowRight, KeyCode::KeyD]) as i32;
+            transform.rotate_y(turn as f32 * 1.6 * dt);
+
+            let mut results = vec![animator.set_float("speed", player.speed)];
+            if keys.just_pressed(KeyCode::Space) {
+                results.push(animator.set_trigger("jump"));
+            }
+            if keys.just_pressed(KeyCode::KeyE) {
+                let waving = matches!(animator.get("waving"), Some(Value::Bool(true)));
+                results.push(animator.set_bool("waving", !waving));
+            }
+            if let Some(e) = results.into_iter().find_map(Result::err) {
+                player.last_error = Some(e.to_string());
+            }
+            if keys.just_pressed(KeyCode::F1) {
+                if drawn {
+                    commands.entity(entity).remove::<DrawSkeleton>();
+                } else {
+                    commands.entity(entity).insert(DrawSkeleton::default());
+                }
+            }
+        }
+    }
+
+    /// Keeps the player within 10 m of the origin: past that it reappears on the
+    /// opposite side (still heading the same way), the camera moving with it.
+    pub fn wrap_around(mut players: Query<&mut Transform, PlayerOnly>, mut cameras: Query<&mut Transform, With<FollowCamera>>) {
+        for mut transform in &mut players {
+            let flat = Vec3::new(transform.translation.x, 0.0, transform.translation.z);
+            if flat.length() > 10.0 {
+                let jump = -2.0 * flat;
+                transform.translation += jump;
+                for mut camera in &mut cameras {
+                    camera.translation += jump;
+                }
+            }
+        }
+    }
+
+    /// The player, not the camera (their `Transform` queries must be disjoint).
+    type PlayerOnly = (With<Player>, Without<FollowCamera>);
+
+    /// The camera follows the player, framing it by its measured height.
+    pub fn follow_camera(time: Res<Time>, players: Query<(&Transform, &TroMotionAnimator), PlayerOnly>, mut cameras: Query<(&mut Transform, &mut FollowCamera)>) {
+        let Some((player, animator)) = players.iter().next() else { return };
+        for (mut camera, mut follow) in &mut cameras {
+            if follow.height.is_none() {
+                // Joint heights in model space (bind time): a stand-in for the mesh's.
+                if let Some(model) = animator.model_matrices() {
+                    let (lo, hi) = model.iter().fold((f32::MAX, f32::MIN), |(lo, hi), m| (lo.min(m.w_axis.y), hi.max(m.w_axis.y)));
+                    follow.height = Some(((hi - lo) * 1.1).max(0.2) * player.scale.y);
+                }
+            }
+            let h = follow.height.unwrap_or(1.8);
+            let focus = player.translation + Vec3::Y * (0.55 * h);
+            let desired = focus + Vec3::new(1.3, 0.45, 2.6) * h;
+            let k = 1.0 - (-3.0 * time.delta_secs()).exp();
+            camera.translation = camera.translation.lerp(desired, k);
+            camera.look_at(focus, Vec3::Y);
+        }
+    }
+
+    /// Writes the status text: controls, each layer's state, the variables, extras.
+    pub fn update_hud(real: Res<Time<Real>>, mut frame_ms: Local<f32>, extra: Option<Res<HudExtra>>, players: Query<(&Player, &TroMotionAnimator, &Transform, Has<DrawSkeleton>)>, mut texts: Query<&mut Text, With<HudText>>) {
+        let mut lines = vec![
+            "Up/Down or W/S: speed   0-3: presets   Left/Right or A/D: turn".to_owned(),
+            "Space: jump   E: wave   F1: skeleton".to_owned(),
+            String::new(),
+        ];
+        for (player, animator, transform, drawn) in &players {
+            lines.extend(status_lines(animator));
+            let p = transform.translation;
+            lines.push(format!("position ({:.2}, {:.2}, {:.2})   target speed {:.2}   skeleton {}", p.x, p.y, p.z, player.target_speed, if drawn { "on" } else { "off" }));
+            if let Some(e) = &player.last_error {
+                lines.push(format!("variable error: {e}"));
+            }
+        }
+        if let Some(extra) = extra {
+            lines.push(String::new());
+            lines.extend(extra.0.iter().cloned());
+        }
+        // Smoothed over about 30 frames.
+        let ms = real.delta_secs() * 1e3;
+        *frame_ms = if *frame_ms == 0.0 { ms } else { *frame_ms + (ms - *frame_ms) / 30.0 };
+        lines.push(format!("{:.1} ms/frame ({:.0} fps)", *frame_ms, 1e3 / frame_ms.max(1e-3)));
+        for mut text in &mut texts {
+            text.0 = lines.join("\n");
+        }
+    }
+}
