@@ -6,8 +6,8 @@
 //! characters are bound.
 //!
 //! ```text
-//! cargo run --release --example many_characters -- --headless [--count N] [--frames F]
-//! cargo run --release --example many_characters --features render [-- --count N]
+//! cargo run --release --example many_characters -- --headless [--count N] [--frames F] [MODEL.glb MACHINE.sm.ron]
+//! cargo run --release --example many_characters --features render [-- --count N] [MODEL.glb MACHINE.sm.ron]
 //! ```
 //!
 //! Options: `--count N` (1000), `--frames F` measured frames (600), `--warmup W`
@@ -34,11 +34,17 @@ struct Options {
     writeback: WritebackMode,
     lod: bool,
     headless: bool,
+    /// The glTF and state machine (default: the demo character's); a user's
+    /// machine is driven when it has the demo's variables `speed`, `jump`, `waving`.
+    model: AssetArg,
+    machine: AssetArg,
 }
 
 impl Options {
     fn parse() -> Result<Self, String> {
-        let mut o = Options { count: 1000, frames: 600, warmup: 60, writeback: WritebackMode::GlobalTransforms, lod: false, headless: false };
+        let (model, machine) = model_and_machine(&[])?;
+        let mut o = Options { count: 1000, frames: 600, warmup: 60, writeback: WritebackMode::GlobalTransforms, lod: false, headless: false, model, machine };
+        let mut positional = Vec::new();
         let mut args = std::env::args().skip(1);
         while let Some(arg) = args.next() {
             let mut value = |name: &str| args.next().ok_or_else(|| format!("{name} needs a value"));
@@ -56,17 +62,19 @@ impl Options {
                 "--lod" => o.lod = true,
                 "--headless" => o.headless = true,
                 "-h" | "--help" => return Err(String::new()),
-                other => return Err(format!("unknown argument '{other}'")),
+                other if other.starts_with("--") => return Err(format!("unknown argument '{other}'")),
+                other => positional.push(other.to_owned()),
             }
         }
         if o.frames == 0 {
             return Err("--frames must be at least 1".to_owned());
         }
+        (o.model, o.machine) = model_and_machine(&positional)?;
         Ok(o)
     }
 }
 
-const USAGE: &str = "usage: many_characters [--headless] [--count N] [--frames F] [--warmup W] [--writeback globals|transforms] [--lod]";
+const USAGE: &str = "usage: many_characters [--headless] [--count N] [--frames F] [--warmup W] [--writeback globals|transforms] [--lod] [MODEL.glb MACHINE.sm.ron]";
 
 /// Grid spacing in metres.
 const SPACING: f32 = 3.0;
@@ -130,7 +138,7 @@ fn spawn_crowd(mut commands: Commands, asset_server: Res<AssetServer>, options: 
             ids: None,
             rng,
         };
-        let (scene, animator) = character_bundle(&asset_server, DEMO_MODEL, DEMO_MACHINE);
+        let (scene, animator) = character_bundle(&asset_server, &options.model.asset_path, &options.machine.asset_path);
         let mut entity = commands.spawn((scene, animator.with_writeback(options.writeback), Transform::from_translation(home).with_rotation(Quat::from_rotation_y(yaw)), agent));
         if options.lod {
             entity.insert(AnimationLod::default());
@@ -231,6 +239,7 @@ fn report(options: &Options, label: &str, bound: usize, samples: &mut [Duration]
 
 fn run_headless(options: Options) -> AppExit {
     let mut app = App::new();
+    register_sources(&mut app, &[&options.model, &options.machine]);
     add_headless_plugins(&mut app, false);
     app.add_plugins(TroMotionPlugin)
         .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)))
@@ -384,8 +393,9 @@ fn run_windowed(options: Options) -> AppExit {
         primary_window: Some(Window { title: "TroMotion — many characters".to_owned(), resolution: (1280u32, 720u32).into(), present_mode: PresentMode::AutoNoVsync, ..default() }),
         ..default()
     };
-    App::new()
-        .add_plugins(DefaultPlugins.set(AssetPlugin { file_path: ASSET_ROOT.to_owned(), watch_for_changes_override: Some(false), ..default() }).set(window))
+    let mut app = App::new();
+    register_sources(&mut app, &[&options.model, &options.machine]);
+    app.add_plugins(DefaultPlugins.set(AssetPlugin { file_path: ASSET_ROOT.to_owned(), watch_for_changes_override: Some(false), ..default() }).set(window))
         .add_plugins(TroMotionPlugin)
         .insert_resource(options)
         .init_resource::<Measure>()
