@@ -1,0 +1,618 @@
+//! Side-by-side benchmark: N demo characters animated headless by Bevy's own
+//! animation (bevy_animation) and by TroMotion (both writeback modes), plus a
+//! baseline with the same scene and nothing animated.
+//!
+//! ```text
+//! cargo run --release --example bench_bevy --features bevy_animation -- --count 1000 --frames 300
+//! ```
+//!
+//! Without `--mode` the example runs every mode for every count (`--count` may
+//! be repeated or comma separated, default 100,1000), each in a child process
+//! of itself (a fresh app, thread pool and allocator each time), and prints a
+//! Markdown table. `--mode baseline|bevy|tromotion-globals|tromotion-transforms`
+//! runs one mode in this process.
+//!
+//! Measured: the wall time of `app.update()` (mean, median, p95 after warm-up),
+//! and the "anim span": wall time from a marker system before `AnimationSystems`
+//! to one after transform propagation and TroMotion's `WriteGlobals`, both in
+//! `PostUpdate` (animation + TroMotion binding/update/writeback + propagation;
+//! other PostUpdate systems may overlap on the multi-threaded executor).
+//!
+//! The variable schedule is the same in every mode (SplitMix64 seeds per
+//! character): speed = base + 1.2 sin(0.4 t + phase) in 0..3.5, a jump every
+//! 3–9 s, waving toggled every 1.5–6 s, and a steady turn of the character root.
+//! Bevy's side blends Idle/Walk/Run with the 1D blend-space weights of
+//! `character.sm.ron` (samples 0, 1.4, 3.5) as active-animation weights of one
+//! shared `AnimationGraph`, and cross-fades to Jump (0.15 s in, 0.25 s out at its
+//! end, smoothstep) by scaling the weights (see `drive_bevy` for why not
+//! `AnimationTransitions`). It does not play the masked Wave layer.
+
+#[path = "common/mod.rs"]
+mod common;
+
+use bevy::animation::graph::{AnimationGraph, AnimationGraphHandle, AnimationNodeIndex};
+use bevy::animation::{AnimationClip, AnimationPlayer, AnimationPlugin, AnimationTargetId, RepeatAnimation};
+use bevy::app::AnimationSystems;
+use bevy::gltf::Gltf;
+use bevy::prelude::*;
+use bevy::transform::TransformSystems;
+use common::*;
+use std::time::{Duration, Instant};
+use tromotion::bevy::{TroMotionAnimator, TroMotionPlugin, TroMotionSystems, WritebackMode};
+use tromotion::state_machine::{Value, VariableId};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Mode {
+    Baseline,
+    Bevy,
+    TroGlobals,
+    TroTransforms,
+}
+
+impl Mode {
+    const ALL: [Mode; 4] = [Mode::Baseline, Mode::Bevy, Mode::TroGlobals, Mode::TroTransforms];
+    fn name(self) -> &'static str {
+        match self {
+            Mode::Baseline => "baseline",
+            Mode::Bevy => "bevy",
+            Mode::TroGlobals => "tromotion-globals",
+            Mode::TroTransforms => "tromotion-transforms",
+        }
+    }
+    fn label(self) -> &'static str {
+        match self {
+            Mode::Baseline => "baseline (nothing animated)",
+            Mode::Bevy => "bevy_animation",
+            Mode::TroGlobals => "TroMotion GlobalTransforms",
+            Mode::TroTransforms => "TroMotion Transforms",
+        }
+    }
+    fn parse(s: &str) -> Result<Mode, String> {
+        Mode::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| format!("unknown mode '{s}' (baseline, bevy, tromotion-globals, tromotion-transforms)"))
+    }
+}
+
+#[derive(Resource, Clone, Debug)]
+struct Options {
+    counts: Vec<usize>,
+    frames: usize,
+    warmup: usize,
+    mode: Option<Mode>,
+}
+
+impl Options {
+    fn parse() -> Result<Options, String> {
+        let mut o = Options { counts: Vec::new(), frames: 300, warmup: 60, mode: None };
+        let mut args = std::env::args().skip(1);
+        while let Some(arg) = args.next() {
+            let mut value = |name: &str| args.next().ok_or_else(|| format!("{name} needs a value"));
+            match arg.as_str() {
+                "--count" => {
+                    for c in value("--count")?.split(',') {
+                        o.counts.push(c.trim().parse().map_err(|e| format!("--count: {e}"))?);
+                    }
+                }
+                "--frames" => o.frames = value("--frames")?.parse().map_err(|e| format!("--frames: {e}"))?,
+                "--warmup" => o.warmup = value("--warmup")?.parse().map_err(|e| format!("--warmup: {e}"))?,
+                "--mode" => o.mode = Some(Mode::parse(&value("--mode")?)?),
+                "-h" | "--help" => return Err(String::new()),
+                other => return Err(format!("unknown argument '{other}'")),
+            }
+        }
+        if o.counts.is_empty() {
+            o.counts = vec![100, 1000];
+        }
+        if o.frames == 0 {
+            return Err("--frames must be at least 1".to_owned());
+        }
+        Ok(o)
+    }
+}
+
+const USAGE: &str = "usage: bench_bevy [--count N[,N…]]… [--frames F] [--warmup W] [--mode baseline|bevy|tromotion-globals|tromotion-transforms]";
+
+const SPACING: f32 = 3.0;
+/// Blend-space samples of the machine's Locomotion state (Idle, Walk, Run).
+const LOCO_SPEEDS: [f32; 3] = [0.0, 1.4, 3.5];
+/// Jump cross-fade durations (as in character.sm.ron).
+const JUMP_IN: f32 = 0.15;
+const JUMP_OUT: f32 = 0.25;
+
+/// The per-character variable schedule, identical in every mode.
+#[derive(Component)]
+struct Agent {
+    rng: SplitMix,
+    base_speed: f32,
+    phase: f32,
+    turn_rate: f32,
+    next_jump: f32,
+    next_wave_toggle: f32,
+    // This frame's variables (set by `schedule_agents`).
+    speed: f32,
+    jump: bool,
+    waving: bool,
+    waving_changed: bool,
+}
+
+/// TroMotion variable ids, once bound.
+#[derive(Component, Default)]
+struct TroIds(Option<[VariableId; 3]>);
+
+/// On a Bevy `AnimationPlayer` entity: its character root and jump state.
+#[derive(Component)]
+struct BevyDriven {
+    root: Entity,
+    /// Seconds into the current jump (None: not jumping).
+    jump_time: Option<f32>,
+    /// The Wave layer's weight (0..1).
+    wave: f32,
+}
+
+/// The Bevy animation graph shared by every character.
+#[derive(Resource)]
+struct BevyGraph {
+    handle: Handle<AnimationGraph>,
+    /// Idle, Walk, Run, Jump, Wave (masked to the upper body).
+    nodes: [AnimationNodeIndex; 5],
+    jump_duration: f32,
+    /// Set once the lower-body targets are in mask group 0 (Wave excludes it).
+    masked: bool,
+}
+
+#[derive(Resource)]
+struct DemoGltf(Handle<Gltf>);
+
+/// Anim-span timing (PostUpdate markers).
+#[derive(Resource, Default)]
+struct Span {
+    start: Option<Instant>,
+    mid: Option<Instant>,
+    /// Start → after animation (Bevy's, TroMotion's up to `WriteTransforms`).
+    anim: Duration,
+    /// That → after propagation and `WriteGlobals`.
+    propagate: Duration,
+}
+
+fn main() -> std::process::ExitCode {
+    let options = match Options::parse() {
+        Ok(o) => o,
+        Err(e) => {
+            if !e.is_empty() {
+                eprintln!("bench_bevy: {e}");
+            }
+            eprintln!("{USAGE}");
+            return if e.is_empty() { std::process::ExitCode::SUCCESS } else { std::process::ExitCode::FAILURE };
+        }
+    };
+    match options.mode {
+        Some(mode) => {
+            let mut ok = true;
+            for &count in &options.counts {
+                ok &= run_one(&options, mode, count).is_ok();
+            }
+            if ok { std::process::ExitCode::SUCCESS } else { std::process::ExitCode::FAILURE }
+        }
+        None => run_all(&options),
+    }
+}
+
+/// One measurement, parsed back from a child's `RESULT` line.
+#[derive(Clone, Debug)]
+struct Row {
+    mode: Mode,
+    count: usize,
+    stats: [f64; 3],
+    /// Animation mean, median; propagation(+globals) mean, median.
+    span: [f64; 4],
+}
+
+fn run_all(options: &Options) -> std::process::ExitCode {
+    let exe = std::env::current_exe().expect("current exe");
+    let mut rows = Vec::new();
+    for &count in &options.counts {
+        for mode in Mode::ALL {
+            eprintln!("== {} × {count} ==", mode.label());
+            let out = std::process::Command::new(&exe)
+                .args(["--mode", mode.name(), "--count", &count.to_string(), "--frames", &options.frames.to_string(), "--warmup", &options.warmup.to_string()])
+                .stderr(std::process::Stdio::inherit())
+                .output();
+            let out = match out {
+                Ok(o) => o,
+                Err(e) => {
+                    eprintln!("bench_bevy: could not run {}: {e}", exe.display());
+                    return std::process::ExitCode::FAILURE;
+                }
+            };
+            let stdout = String::from_utf8_lossy(&out.stdout);
+            for line in stdout.lines() {
+                eprintln!("  {line}");
+                if let Some(rest) = line.strip_prefix("RESULT ") {
+                    let f: Vec<f64> = rest.split_whitespace().skip(2).filter_map(|x| x.parse().ok()).collect();
+                    if f.len() == 7 {
+                        rows.push(Row { mode, count, stats: [f[0], f[1], f[2]], span: [f[3], f[4], f[5], f[6]] });
+                    }
+                }
+            }
+            if !out.status.success() {
+                eprintln!("bench_bevy: {} × {count} failed ({})", mode.name(), out.status);
+            }
+        }
+    }
+    println!();
+    println!("Wall time per `app.update()` in ms, {} measured frames after {} warm-up frames. Animation = PostUpdate marker before `AnimationSystems` → marker after `AnimationSystems` and TroMotion's `WriteTransforms`; propagation = that → after `TransformSystems::Propagate` and TroMotion's `WriteGlobals` (mean / median). Ratios = mean / bevy_animation's mean.", options.frames, options.warmup);
+    println!();
+    println!("| N | mode | update mean | median | p95 | ratio vs bevy | animation | propagation (+globals) | anim+prop | anim+prop ratio vs bevy |");
+    println!("|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for &count in &options.counts {
+        let bevy = rows.iter().find(|r| r.count == count && r.mode == Mode::Bevy).cloned();
+        for r in rows.iter().filter(|r| r.count == count) {
+            let ratio = |a: f64, b: Option<f64>| b.map_or("–".to_owned(), |b| format!("{:.2}×", a / b));
+            println!(
+                "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {:.3} / {:.3} | {:.3} / {:.3} | {:.3} | {} |",
+                count,
+                r.mode.label(),
+                r.stats[0],
+                r.stats[1],
+                r.stats[2],
+                ratio(r.stats[0], bevy.as_ref().map(|b| b.stats[0])),
+                r.span[0],
+                r.span[1],
+                r.span[2],
+                r.span[3],
+                r.span[0] + r.span[2],
+                ratio(r.span[0] + r.span[2], bevy.as_ref().map(|b| b.span[0] + b.span[2])),
+            );
+        }
+    }
+    std::process::ExitCode::SUCCESS
+}
+
+fn grid_position(i: usize, count: usize) -> Vec3 {
+    let side = (count as f32).sqrt().ceil().max(1.0) as usize;
+    let (x, z) = (i % side, i / side);
+    let centre = (side as f32 - 1.0) * 0.5;
+    Vec3::new((x as f32 - centre) * SPACING, 0.0, (z as f32 - centre) * SPACING)
+}
+
+#[derive(Resource, Clone, Copy)]
+struct Run {
+    mode: Mode,
+    count: usize,
+}
+
+fn spawn_crowd(mut commands: Commands, asset_server: Res<AssetServer>, run: Res<Run>) {
+    let mut seeds = SplitMix(0x7E04_0710);
+    for i in 0..run.count {
+        let mut rng = SplitMix(seeds.next_u64());
+        let home = grid_position(i, run.count);
+        let yaw = rng.range(0.0, std::f32::consts::TAU);
+        let agent = Agent {
+            base_speed: rng.range(0.0, 3.5),
+            phase: rng.range(0.0, std::f32::consts::TAU),
+            turn_rate: rng.range(-0.8, 0.8),
+            next_jump: rng.range(1.0, 8.0),
+            next_wave_toggle: rng.range(0.5, 5.0),
+            speed: 0.0,
+            jump: false,
+            waving: false,
+            waving_changed: false,
+            rng,
+        };
+        let transform = Transform::from_translation(home).with_rotation(Quat::from_rotation_y(yaw));
+        match run.mode {
+            Mode::TroGlobals | Mode::TroTransforms => {
+                let writeback = if run.mode == Mode::TroGlobals { WritebackMode::GlobalTransforms } else { WritebackMode::Transforms };
+                let (scene, animator) = character_bundle(&asset_server, DEMO_MODEL, DEMO_MACHINE);
+                commands.spawn((scene, animator.with_writeback(writeback), transform, agent, TroIds::default()));
+            }
+            Mode::Bevy | Mode::Baseline => {
+                let scene = WorldAssetRoot(asset_server.load(GltfAssetLabel::Scene(0).from_asset(DEMO_MODEL)));
+                commands.spawn((scene, transform, agent));
+            }
+        }
+    }
+}
+
+/// The variable schedule and the steering (every mode, in parallel).
+fn schedule_agents(time: Res<Time>, mut agents: Query<(&mut Agent, &mut Transform)>) {
+    let t = time.elapsed_secs();
+    let dt = time.delta_secs();
+    agents.par_iter_mut().for_each(|(mut agent, mut transform)| {
+        let agent = &mut *agent;
+        agent.speed = (agent.base_speed + 1.2 * (0.4 * t + agent.phase).sin()).clamp(0.0, 3.5);
+        agent.jump = t >= agent.next_jump;
+        if agent.jump {
+            agent.next_jump = t + agent.rng.range(3.0, 9.0);
+        }
+        agent.waving_changed = t >= agent.next_wave_toggle;
+        if agent.waving_changed {
+            agent.waving = !agent.waving;
+            agent.next_wave_toggle = t + agent.rng.range(1.5, 6.0);
+        }
+        transform.rotate_y(agent.turn_rate * dt);
+    });
+}
+
+fn drive_tromotion(mut agents: Query<(&Agent, &mut TroIds, &mut TroMotionAnimator)>) {
+    agents.par_iter_mut().for_each(|(agent, mut ids, mut animator)| {
+        if ids.0.is_none() {
+            ids.0 = (|| Some([animator.variable_id("speed")?, animator.variable_id("jump")?, animator.variable_id("waving")?]))();
+        }
+        let Some([speed, jump, waving]) = ids.0 else { return };
+        let _ = animator.set_by_id(speed, Value::Float(agent.speed));
+        if agent.jump {
+            let _ = animator.set_by_id(jump, Value::Trigger(true));
+        }
+        if agent.waving_changed {
+            let _ = animator.set_by_id(waving, Value::Bool(agent.waving));
+        }
+    });
+}
+
+/// Builds the shared graph once the glTF (and its clips) are loaded.
+fn build_bevy_graph(mut commands: Commands, graph: Option<Res<BevyGraph>>, gltf: Res<DemoGltf>, gltfs: Res<Assets<Gltf>>, clips: Res<Assets<AnimationClip>>, mut graphs: ResMut<Assets<AnimationGraph>>) {
+    if graph.is_some() {
+        return;
+    }
+    let Some(gltf) = gltfs.get(&gltf.0) else { return };
+    let names = ["Idle", "Walk", "Run", "Jump", "Wave"];
+    let Some(handles) = names.iter().map(|n| gltf.named_animations.get(*n).cloned()).collect::<Option<Vec<_>>>() else {
+        panic!("the demo glTF lacks one of {names:?}: has {:?}", gltf.named_animations.keys().collect::<Vec<_>>());
+    };
+    let Some(jump) = clips.get(&handles[3]) else { return };
+    let jump_duration = jump.duration();
+    let mut g = AnimationGraph::new();
+    let root = g.root;
+    let mut nodes: Vec<AnimationNodeIndex> = handles[..4].iter().map(|h| g.add_clip(h.clone(), 1.0, root)).collect();
+    // Wave leaves out mask group 0 (the lower body, filled in by `attach_bevy_players`).
+    nodes.push(g.add_clip_with_mask(handles[4].clone(), 1, 1.0, root));
+    commands.insert_resource(BevyGraph { handle: graphs.add(g), nodes: [nodes[0], nodes[1], nodes[2], nodes[3], nodes[4]], jump_duration, masked: false });
+}
+
+/// Gives each new `AnimationPlayer` the graph, starts the locomotion loops and
+/// links it to its character root.
+fn attach_bevy_players(
+    mut commands: Commands,
+    graph: Option<ResMut<BevyGraph>>,
+    mut graphs: ResMut<Assets<AnimationGraph>>,
+    mut players: Query<(Entity, &mut AnimationPlayer), Without<AnimationGraphHandle>>,
+    parents: Query<&ChildOf>,
+    children: Query<&Children>,
+    targets: Query<(Option<&Name>, &AnimationTargetId)>,
+    agents: Query<(), With<Agent>>,
+) {
+    let Some(mut graph) = graph else { return };
+    for (entity, mut player) in &mut players {
+        let Some(root) = std::iter::once(entity).chain(parents.iter_ancestors(entity)).find(|e| agents.contains(*e)) else { continue };
+        if !graph.masked {
+            // The machine's "UpperBody" mask is the joint "spine" and its
+            // descendants; every other animated node goes to group 0.
+            graph.masked = true;
+            let spine = children.iter_descendants(root).find(|e| targets.get(*e).is_ok_and(|(n, _)| n.is_some_and(|n| n.as_str() == "spine")));
+            let upper: Vec<Entity> = spine.map(|s| std::iter::once(s).chain(children.iter_descendants(s)).collect()).unwrap_or_default();
+            if upper.is_empty() {
+                eprintln!("bench_bevy: no 'spine' joint found; bevy's Wave is not masked");
+            }
+            let handle = graph.handle.clone();
+            if let Some(mut g) = graphs.get_mut(&handle) {
+                let mut lower = 0;
+                for e in children.iter_descendants(root) {
+                    if let Ok((_, id)) = targets.get(e) {
+                        if !upper.contains(&e) {
+                            g.add_target_to_mask_group(*id, 0);
+                            lower += 1;
+                        }
+                    }
+                }
+                println!("bevy: Wave masked to {} upper-body targets ({lower} lower-body targets in mask group 0)", upper.len());
+            }
+        }
+        for &node in &graph.nodes[..3] {
+            player.play(node).repeat().set_weight(0.0);
+        }
+        commands.entity(entity).insert((AnimationGraphHandle(graph.handle.clone()), BevyDriven { root, jump_time: None, wave: 0.0 }));
+    }
+}
+
+fn smooth(x: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
+/// Bevy's side of the schedule: blend-space weights for Idle/Walk/Run, and a
+/// cross-fade to Jump and back.
+///
+/// `AnimationTransitions` fades out one "main" animation, so it cannot fade a
+/// three-clip blend into Jump and back; the cross-fade is done here on the
+/// active-animation weights instead (the same per-frame weight writes its
+/// `advance_transitions` system does).
+fn drive_bevy(time: Res<Time>, graph: Option<Res<BevyGraph>>, agents: Query<&Agent>, mut players: Query<(&mut BevyDriven, &mut AnimationPlayer)>) {
+    let Some(graph) = graph else { return };
+    let dt = time.delta_secs();
+    players.par_iter_mut().for_each(|(mut driven, mut player)| {
+        let Ok(agent) = agents.get(driven.root) else { return };
+        let [idle, walk, run, jump, wave] = graph.nodes;
+        // Wave: fades in over 0.3 s and out over 0.4 s (as in the machine). The
+        // blend is normalised, so weight w/(1-w) gives the masked joints a
+        // w : (1-w) override of the locomotion.
+        let before = driven.wave;
+        driven.wave = if agent.waving { (before + dt / 0.3).min(1.0) } else { (before - dt / 0.4).max(0.0) };
+        if driven.wave > 0.0 {
+            if before == 0.0 {
+                player.play(wave).repeat();
+            }
+            let w = driven.wave.min(0.99);
+            if let Some(active) = player.animation_mut(wave) {
+                active.set_weight(w / (1.0 - w));
+            }
+        } else if before > 0.0 {
+            player.stop(wave);
+        }
+        if agent.jump && driven.jump_time.is_none() {
+            driven.jump_time = Some(0.0);
+            player.start(jump).set_repeat(RepeatAnimation::Never);
+        } else if let Some(t) = driven.jump_time.as_mut() {
+            *t += dt;
+        }
+        let jump_weight = match driven.jump_time {
+            None => 0.0,
+            Some(t) if t < graph.jump_duration => smooth(t / JUMP_IN),
+            Some(t) => 1.0 - smooth((t - graph.jump_duration) / JUMP_OUT),
+        };
+        if driven.jump_time.is_some_and(|t| t >= graph.jump_duration + JUMP_OUT) {
+            driven.jump_time = None;
+            player.stop(jump);
+        } else if let Some(active) = player.animation_mut(jump) {
+            active.set_weight(jump_weight);
+        }
+        // 1D blend space over LOCO_SPEEDS.
+        let s = agent.speed;
+        let mut w = [0.0f32; 3];
+        if s <= LOCO_SPEEDS[1] {
+            let a = (s / LOCO_SPEEDS[1]).clamp(0.0, 1.0);
+            w[0] = 1.0 - a;
+            w[1] = a;
+        } else {
+            let a = ((s - LOCO_SPEEDS[1]) / (LOCO_SPEEDS[2] - LOCO_SPEEDS[1])).clamp(0.0, 1.0);
+            w[1] = 1.0 - a;
+            w[2] = a;
+        }
+        for (node, w) in [idle, walk, run].into_iter().zip(w) {
+            if let Some(active) = player.animation_mut(node) {
+                active.set_weight(w * (1.0 - jump_weight));
+            }
+        }
+    });
+}
+
+fn span_start(mut span: ResMut<Span>) {
+    span.start = Some(Instant::now());
+}
+
+fn span_mid(mut span: ResMut<Span>) {
+    let now = Instant::now();
+    if let Some(start) = span.start.take() {
+        span.anim = now - start;
+        span.mid = Some(now);
+    }
+}
+
+fn span_end(mut span: ResMut<Span>) {
+    if let Some(mid) = span.mid.take() {
+        span.propagate = mid.elapsed();
+    }
+}
+
+fn ready_count(world: &mut World, mode: Mode) -> usize {
+    match mode {
+        Mode::TroGlobals | Mode::TroTransforms => world.query::<&TroMotionAnimator>().iter(world).filter(|a| a.is_bound()).count(),
+        Mode::Bevy => world.query_filtered::<(), (With<AnimationPlayer>, With<AnimationGraphHandle>)>().iter(world).count(),
+        Mode::Baseline => world.query_filtered::<(), With<AnimationPlayer>>().iter(world).count(),
+    }
+}
+
+/// Sanity check that something is animated: how many of the first character's
+/// descendants change their root-relative pose over one more update.
+fn moving_descendants(app: &mut App) -> (usize, usize) {
+    fn relative(world: &mut World) -> Vec<(Entity, Mat4)> {
+        // The character nearest the origin (far ones lose f32 precision).
+        let Some((root, _)) = world.query_filtered::<(Entity, &Transform), With<Agent>>().iter(world).map(|(e, t)| (e, t.translation.length())).min_by(|a, b| a.1.total_cmp(&b.1)) else { return Vec::new() };
+        let mut children = world.query::<&Children>();
+        let mut stack = vec![root];
+        let mut all = Vec::new();
+        while let Some(e) = stack.pop() {
+            if let Ok(c) = children.get(world, e) {
+                stack.extend(c.iter());
+            }
+            all.push(e);
+        }
+        let mut globals = world.query::<&GlobalTransform>();
+        let Ok(root_global) = globals.get(world, root) else { return Vec::new() };
+        let inverse = root_global.to_matrix().inverse();
+        all.into_iter().skip(1).filter_map(|e| globals.get(world, e).ok().map(|g| (e, inverse * g.to_matrix()))).collect()
+    }
+    let before = relative(app.world_mut());
+    app.update();
+    let after = relative(app.world_mut());
+    let moved = before.iter().zip(&after).filter(|((a, m), (b, n))| a == b && !m.abs_diff_eq(*n, 1e-4)).count();
+    (moved, before.len())
+}
+
+fn stats(samples: &[Duration]) -> [f64; 3] {
+    let mut ms: Vec<f64> = samples.iter().map(|d| d.as_secs_f64() * 1e3).collect();
+    ms.sort_by(f64::total_cmp);
+    let n = ms.len();
+    let mean = ms.iter().sum::<f64>() / n as f64;
+    let median = if n % 2 == 1 { ms[n / 2] } else { 0.5 * (ms[n / 2 - 1] + ms[n / 2]) };
+    let p95 = ms[((n as f64 * 0.95).ceil() as usize).clamp(1, n) - 1];
+    [mean, median, p95]
+}
+
+fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
+    let mut app = App::new();
+    add_headless_plugins(&mut app, false);
+    // Required: with `gltf_animation` Bevy's glTF loader produces AnimationClips.
+    app.add_plugins(AnimationPlugin);
+    if matches!(mode, Mode::TroGlobals | Mode::TroTransforms) {
+        app.add_plugins(TroMotionPlugin).add_systems(Update, drive_tromotion.after(schedule_agents));
+    }
+    if mode == Mode::Bevy {
+        let gltf = app.world().resource::<AssetServer>().load::<Gltf>(DEMO_MODEL);
+        app.insert_resource(DemoGltf(gltf)).add_systems(Update, (build_bevy_graph, attach_bevy_players, drive_bevy).chain().after(schedule_agents));
+    }
+    app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)))
+        .insert_resource(Run { mode, count })
+        .init_resource::<Span>()
+        .add_systems(Startup, spawn_crowd)
+        .add_systems(Update, schedule_agents)
+        .add_systems(PostUpdate, span_start.before(AnimationSystems))
+        .add_systems(PostUpdate, span_mid.after(AnimationSystems).after(TroMotionSystems::WriteTransforms).before(TransformSystems::Propagate))
+        .add_systems(PostUpdate, span_end.after(TransformSystems::Propagate).after(TroMotionSystems::WriteGlobals));
+    app.finish();
+    app.cleanup();
+
+    let start = Instant::now();
+    let mut frames = 0usize;
+    loop {
+        app.update();
+        frames += 1;
+        let ready = ready_count(app.world_mut(), mode);
+        if ready >= count {
+            println!("{} × {count}: {ready} ready after {frames} frames ({:.2} s)", mode.name(), start.elapsed().as_secs_f64());
+            break;
+        }
+        if start.elapsed() > Duration::from_secs(300) {
+            eprintln!("{} × {count}: gave up, {ready} of {count} ready after {frames} frames", mode.name());
+            return Err(());
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    for _ in 0..options.warmup {
+        app.update();
+    }
+    let mut samples = Vec::with_capacity(options.frames);
+    let mut anims = Vec::with_capacity(options.frames);
+    let mut props = Vec::with_capacity(options.frames);
+    for _ in 0..options.frames {
+        let t = Instant::now();
+        app.update();
+        samples.push(t.elapsed());
+        let span = app.world().resource::<Span>();
+        anims.push(span.anim);
+        props.push(span.propagate);
+    }
+    let moving = moving_descendants(&mut app);
+    let ready = ready_count(app.world_mut(), mode);
+    let [mean, median, p95] = stats(&samples);
+    let [amean, amedian, ap95] = stats(&anims);
+    let [pmean, pmedian, pp95] = stats(&props);
+    println!("{} × {count} ({ready} ready): update ms mean {mean:.3} median {median:.3} p95 {p95:.3}; animation ms mean {amean:.3} median {amedian:.3} p95 {ap95:.3}; propagation+globals ms mean {pmean:.3} median {pmedian:.3} p95 {pp95:.3}", mode.name());
+    if mode == Mode::Bevy {
+        let w = app.world_mut();
+        let playing: usize = w.query::<&AnimationPlayer>().iter(w).map(|p| p.playing_animations().count()).sum();
+        println!("bevy: {playing} active animations over {count} players");
+    }
+    println!("{}: {} of {} scene entities of the first character moved relative to its root in one frame", mode.name(), moving.0, moving.1);
+    println!("RESULT {} {count} {mean} {median} {p95} {amean} {amedian} {pmean} {pmedian}", mode.name());
+    Ok(())
+}
