@@ -22,10 +22,11 @@
 //!
 //! ```
 //! use tromotion_core::*;
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let mut raw = RawSkeleton::<GlamBackend>::new();
 //! let root = raw.add_joint("root", None, Transform::identity());
 //! raw.add_joint("tip", Some(root), Transform::from_arrays([0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
-//! let skeleton = raw.build().unwrap();
+//! let skeleton = raw.build()?;
 //! let mut clip = RawClip::<GlamBackend>::new("bend", 1.0);
 //! clip.rotations.push(RawTrack {
 //!     joint: root,
@@ -33,15 +34,17 @@
 //!     times: vec![0.0, 1.0],
 //!     values: vec![glam::Quat::IDENTITY, glam::Quat::from_rotation_z(1.0)],
 //! });
-//! let clip = clip.build(skeleton.joint_count()).unwrap();
+//! let clip = clip.build(skeleton.joint_count())?;
 //!
 //! let mut context = SamplingContext::for_clip(&clip);
 //! let mut pose = skeleton.rest_pose().to_vec();
 //! let mut model = vec![glam::Mat4::IDENTITY; skeleton.joint_count()];
 //! SamplingJob { skeleton: &skeleton, clip: &clip, time_seconds: 0.5, loop_mode: LoopMode::Once,
-//!               context: &mut context, output: &mut pose }.run().unwrap();
-//! LocalToModelJob { skeleton: &skeleton, input: &pose, output: &mut model }.run().unwrap();
+//!               context: &mut context, output: &mut pose }.run()?;
+//! LocalToModelJob { skeleton: &skeleton, input: &pose, output: &mut model }.run()?;
 //! assert!((model[1].w_axis.x + 0.5f32.sin()).abs() < 1e-5);
+//! # Ok(())
+//! # }
 //! ```
 #![warn(missing_docs)]
 
