@@ -28,7 +28,7 @@ use bevy::winit::WinitPlugin;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use tromotion::bevy::{RootMotionTarget, TroMotionAnimator, TroMotionPlugin};
+use tromotion::bevy::{AnimationLod, LodSettings, RootMotionTarget, TroMotionAnimator, TroMotionPlugin};
 
 const WIDTH: u32 = 640;
 const HEIGHT: u32 = 480;
@@ -60,6 +60,10 @@ struct Target(Handle<Image>);
 
 #[derive(Component)]
 struct Character;
+
+/// A second character outside the camera's view (for `pause_when_hidden`).
+#[derive(Component)]
+struct Offscreen;
 
 fn main() -> ExitCode {
     let out = match parse_args() {
@@ -335,9 +339,58 @@ fn run(out: &Path) -> Result<bool, String> {
     println!("wave: right hand at {hand:.2} m{}", if wave { "" } else { " (no peak found)" });
     d.capture("wave")?;
 
+    let lod = check_pause_when_hidden(&mut d)?;
+
     println!("rendered {} frames in {:.1} s wall", d.frames, started.elapsed().as_secs_f32());
     let shots = std::mem::take(&mut d.app.world_mut().resource_mut::<Shots>().0);
-    Ok(check(&shots) & stride & apex & wave)
+    Ok(check(&shots) & stride & apex & wave & lod)
+}
+
+/// Level of detail with `pause_when_hidden`: a character no camera sees pauses
+/// (its pose holds), while the visible one keeps animating.
+fn check_pause_when_hidden(d: &mut Driver) -> Result<bool, String> {
+    {
+        let world = d.app.world_mut();
+        world.resource_mut::<LodSettings>().pause_when_hidden = true;
+        let assets = world.resource::<AssetServer>().clone();
+        world.spawn((
+            Offscreen,
+            WorldAssetRoot(assets.load(GltfAssetLabel::Scene(0).from_asset("demo/character.glb"))),
+            TroMotionAnimator::new(assets.load("demo/character.glb"), assets.load("demo/character.sm.ron")).with_root_motion(RootMotionTarget::Report),
+            Transform::from_xyz(200.0, 0.0, 0.0),
+            AnimationLod::default(),
+        ));
+        let mut q = world.query_filtered::<Entity, With<Character>>();
+        let visible = q.single(world).map_err(|e| e.to_string())?;
+        world.entity_mut(visible).insert(AnimationLod::default());
+    }
+    let offscreen = |d: &mut Driver| {
+        let world = d.app.world_mut();
+        let mut q = world.query_filtered::<&mut TroMotionAnimator, With<Offscreen>>();
+        q.single_mut(world).map(|mut a| {
+            let _ = a.set_float("speed", 1.4);
+            a.model_matrices().map(<[Mat4]>::to_vec)
+        })
+    };
+    while offscreen(d).map_err(|e| e.to_string())?.is_none() {
+        d.step()?;
+    }
+    let _ = d.animator().set_float("speed", 1.4);
+    d.advance_for(0.2)?;
+    let (hidden_before, visible_before) = (offscreen(d).map_err(|e| e.to_string())?, d.animator().model_matrices().map(<[Mat4]>::to_vec));
+    d.advance_for(0.5)?;
+    let (hidden_after, visible_after) = (offscreen(d).map_err(|e| e.to_string())?, d.animator().model_matrices().map(<[Mat4]>::to_vec));
+    let moved = |a: &Option<Vec<Mat4>>, b: &Option<Vec<Mat4>>| match (a, b) {
+        (Some(a), Some(b)) => a.iter().zip(b).map(|(x, y)| (x.w_axis - y.w_axis).length()).fold(0.0f32, f32::max),
+        _ => f32::NAN,
+    };
+    let (hidden_moved, visible_moved) = (moved(&hidden_before, &hidden_after), moved(&visible_before, &visible_after));
+    let ok = hidden_moved == 0.0 && visible_moved > 0.01;
+    println!(
+        "check (c): pause_when_hidden: off-screen joints moved {hidden_moved:.4} m (need 0), visible joints moved {visible_moved:.3} m (need > 0.01)  {}",
+        if ok { "ok" } else { "FAILED" }
+    );
+    Ok(ok)
 }
 
 /// Number of differing pixels between two pictures, and the mask.

@@ -111,6 +111,9 @@ pub(crate) struct Bound {
     pub joints: Vec<Entity>,
     /// Joints whose local `Transform` is written in fast mode.
     pub sockets: Vec<u16>,
+    /// The character's skinned mesh entities (for pausing when hidden).
+    #[cfg_attr(not(feature = "render"), allow(dead_code))]
+    pub meshes: Vec<Entity>,
     pub events: EventBuffer,
     pub root_delta: RootMotion,
     /// Accumulated time not yet simulated (level of detail).

@@ -119,6 +119,7 @@ pub(crate) fn bind_characters(
     names: Query<&Name>,
     children: Query<&Children>,
     sockets: Query<(), With<Socket>>,
+    skinned: Query<(), With<bevy::mesh::skinning::SkinnedMesh>>,
     mut errors: MessageWriter<ErrorMessage>,
 ) {
     for (entity, mut animator) in &mut animators {
@@ -180,6 +181,16 @@ pub(crate) fn bind_characters(
         let mut model = vec![Mat4::IDENTITY; skeleton.joint_count()];
         let _ = LocalToModelJob { skeleton: &skeleton, input: &pose, output: &mut model }.run();
         let sockets = socket_joints(&skeleton, &joints, &children, &sockets);
+        let mut meshes = Vec::new();
+        let mut queue = VecDeque::from([entity]);
+        while let Some(e) = queue.pop_front() {
+            if skinned.contains(e) {
+                meshes.push(e);
+            }
+            if let Ok(c) = children.get(e) {
+                queue.extend(c.iter());
+            }
+        }
         for (j, &e) in joints.iter().enumerate() {
             commands.entity(e).insert(JointOf { character: entity, joint: j as u16 });
             #[cfg(feature = "bevy_animation")]
@@ -194,6 +205,7 @@ pub(crate) fn bind_characters(
             model,
             joints,
             sockets,
+            meshes,
             events: EventBuffer::with_capacity(64),
             root_delta: RootMotion::identity(),
             pending_dt: 0.0,

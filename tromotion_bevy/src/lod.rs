@@ -28,30 +28,60 @@ pub struct LodViewer;
 
 /// Distance bands for characters with an [`AnimationLod`]: the first band
 /// whose distance is not exceeded gives the interval; beyond `pause_beyond`
-/// characters pause.
+/// characters pause; with `pause_when_hidden` (and the `render` feature)
+/// characters none of whose skinned meshes any camera saw last frame pause too.
 #[derive(Resource, Clone, Debug)]
 pub struct LodSettings {
     /// `(max distance, interval)`, ascending by distance.
     pub bands: Vec<(f32, u32)>,
     /// Pause characters farther than this.
     pub pause_beyond: Option<f32>,
+    /// Pause characters that are not visible (needs rendering: Bevy's
+    /// `ViewVisibility`; ignored in headless apps).
+    pub pause_when_hidden: bool,
 }
 
 impl Default for LodSettings {
     fn default() -> Self {
-        Self { bands: vec![(15.0, 1), (40.0, 2), (80.0, 4)], pause_beyond: Some(200.0) }
+        Self { bands: vec![(15.0, 1), (40.0, 2), (80.0, 4)], pause_beyond: Some(200.0), pause_when_hidden: false }
     }
 }
 
-/// Sets each [`AnimationLod`] from the distance to the [`LodViewer`].
-pub(crate) fn update_lod(settings: Res<LodSettings>, viewer: Query<&GlobalTransform, With<LodViewer>>, mut characters: Query<(&Transform, Option<&GlobalTransform>, &mut AnimationLod)>) {
-    let Ok(viewer) = viewer.single() else { return };
-    let eye = viewer.translation();
-    for (transform, global, mut lod) in &mut characters {
+/// Whether none of a character's skinned meshes was visible last frame.
+#[cfg(feature = "render")]
+type Visibility<'w, 's> = Query<'w, 's, &'static bevy::camera::visibility::ViewVisibility>;
+#[cfg(not(feature = "render"))]
+type Visibility<'w, 's> = Query<'w, 's, ()>;
+
+fn hidden(animator: &crate::animator::TroMotionAnimator, visibility: &Visibility) -> bool {
+    #[cfg(feature = "render")]
+    {
+        animator.bound.as_ref().is_some_and(|b| !b.meshes.is_empty() && b.meshes.iter().all(|&m| visibility.get(m).is_ok_and(|v| !v.get())))
+    }
+    #[cfg(not(feature = "render"))]
+    {
+        let _ = (animator, visibility);
+        false
+    }
+}
+
+/// Sets each [`AnimationLod`] from the distance to the [`LodViewer`] (and,
+/// with `pause_when_hidden`, from visibility).
+pub(crate) fn update_lod(
+    settings: Res<LodSettings>,
+    viewer: Query<&GlobalTransform, With<LodViewer>>,
+    visibility: Visibility,
+    mut characters: Query<(&Transform, Option<&GlobalTransform>, &crate::animator::TroMotionAnimator, &mut AnimationLod)>,
+) {
+    let eye = viewer.single().ok().map(|v| v.translation());
+    if eye.is_none() && !settings.pause_when_hidden {
+        return;
+    }
+    for (transform, global, animator, mut lod) in &mut characters {
         let at = global.map_or(transform.translation, |g| g.translation());
-        let d = at.distance(eye);
+        let d = eye.map_or(0.0, |eye| at.distance(eye));
         let interval = settings.bands.iter().find(|(max, _)| d <= *max).map_or_else(|| settings.bands.last().map_or(1, |b| b.1), |b| b.1);
-        let paused = settings.pause_beyond.is_some_and(|p| d > p);
+        let paused = settings.pause_beyond.is_some_and(|p| d > p) || (settings.pause_when_hidden && hidden(animator, &visibility));
         let new = AnimationLod { interval: interval.max(1), paused };
         if *lod != new {
             *lod = new;
