@@ -23,7 +23,7 @@ pub enum RootMotionMode {
 
 /// A horizontal rigid motion: translation in the XZ plane and a yaw rotation.
 /// Composes like a transform: `a.then(b)` is `b` expressed in `a`'s frame.
-#[derive(Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(bound = "")]
 pub struct RootMotion<M: MathBackend = GlamBackend> {
     /// Translation (y = 0), in the frame of the motion's start.
@@ -32,22 +32,6 @@ pub struct RootMotion<M: MathBackend = GlamBackend> {
     pub rotation: M::Quat,
 }
 
-impl<M: MathBackend> Clone for RootMotion<M> {
-    fn clone(&self) -> Self {
-        *self
-    }
-}
-impl<M: MathBackend> Copy for RootMotion<M> {}
-impl<M: MathBackend> core::fmt::Debug for RootMotion<M> {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("RootMotion").field("translation", &self.translation).field("rotation", &self.rotation).finish()
-    }
-}
-impl<M: MathBackend> PartialEq for RootMotion<M> {
-    fn eq(&self, o: &Self) -> bool {
-        self.translation == o.translation && self.rotation == o.rotation
-    }
-}
 impl<M: MathBackend> Default for RootMotion<M> {
     fn default() -> Self {
         Self::identity()
@@ -136,7 +120,7 @@ pub(crate) fn yaw_of<M: MathBackend>(q: M::Quat) -> M::Quat {
 }
 
 /// A clip's root motion, precomputed once per (clip, root joint) at bind time.
-#[derive(Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(bound = "")]
 pub struct ClipRootMotion<M: MathBackend = GlamBackend> {
     /// The root joint.
@@ -150,16 +134,6 @@ pub struct ClipRootMotion<M: MathBackend = GlamBackend> {
     pub end: RootMotion<M>,
 }
 
-impl<M: MathBackend> Clone for ClipRootMotion<M> {
-    fn clone(&self) -> Self {
-        Self { joint: self.joint, tracks: self.tracks, start: self.start, end: self.end }
-    }
-}
-impl<M: MathBackend> core::fmt::Debug for ClipRootMotion<M> {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("ClipRootMotion").field("joint", &self.joint).field("start", &self.start).field("end", &self.end).finish()
-    }
-}
 
 impl<M: MathBackend> ClipRootMotion<M> {
     /// Precomputes `clip`'s root motion for `joint` of `skeleton`.

@@ -27,7 +27,7 @@ pub enum PlaybackState {
 /// The playhead is an unbounded `f64` time (it keeps counting across loops),
 /// so frame rate does not change where playback ends up, and loop wraps,
 /// reverse play and huge time steps fall out of one mapping.
-#[derive(Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 #[serde(bound = "")]
 pub struct MontagePlayer<M: MathBackend = GlamBackend> {
     state: PlaybackState,
@@ -44,17 +44,6 @@ pub struct MontagePlayer<M: MathBackend = GlamBackend> {
     motion: Option<(i64, RootMotion<M>)>,
 }
 
-impl<M: MathBackend> Clone for MontagePlayer<M> {
-    fn clone(&self) -> Self {
-        Self { motion: self.motion, ..*self }
-    }
-}
-impl<M: MathBackend> Copy for MontagePlayer<M> {}
-impl<M: MathBackend> core::fmt::Debug for MontagePlayer<M> {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("MontagePlayer").field("state", &self.state).field("playhead", &self.playhead).field("speed", &self.speed).finish_non_exhaustive()
-    }
-}
 impl<M: MathBackend> Default for MontagePlayer<M> {
     fn default() -> Self {
         Self::new()

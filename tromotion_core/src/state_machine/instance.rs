@@ -74,7 +74,7 @@ pub enum VariableError {
 }
 
 /// A state playing in a layer.
-#[derive(Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(bound = "")]
 pub(crate) struct ActiveState<M: MathBackend> {
     pub state: u16,
@@ -86,16 +86,6 @@ pub(crate) struct ActiveState<M: MathBackend> {
     pub normalized: f64,
 }
 
-impl<M: MathBackend> Clone for ActiveState<M> {
-    fn clone(&self) -> Self {
-        Self { state: self.state, player: self.player, ratio: self.ratio, normalized: self.normalized }
-    }
-}
-impl<M: MathBackend> core::fmt::Debug for ActiveState<M> {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("ActiveState").field("state", &self.state).field("ratio", &self.ratio).field("normalized", &self.normalized).finish_non_exhaustive()
-    }
-}
 
 impl<M: MathBackend> ActiveState<M> {
     /// Enters `state` at `offset` (ratio of its length).
@@ -119,7 +109,7 @@ impl<M: MathBackend> ActiveState<M> {
 }
 
 /// Where a cross-fade blends from.
-#[derive(Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(bound = "")]
 pub(crate) enum Source<M: MathBackend> {
     /// No cross-fade.
@@ -130,24 +120,6 @@ pub(crate) enum Source<M: MathBackend> {
     Frozen,
 }
 
-impl<M: MathBackend> Clone for Source<M> {
-    fn clone(&self) -> Self {
-        match self {
-            Source::None => Source::None,
-            Source::Live(s) => Source::Live(s.clone()),
-            Source::Frozen => Source::Frozen,
-        }
-    }
-}
-impl<M: MathBackend> core::fmt::Debug for Source<M> {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            Source::None => f.write_str("None"),
-            Source::Live(s) => f.debug_tuple("Live").field(s).finish(),
-            Source::Frozen => f.write_str("Frozen"),
-        }
-    }
-}
 
 /// A cross-fade in progress.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -167,7 +139,7 @@ impl Fade {
 }
 
 /// One layer's state.
-#[derive(Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(bound = "")]
 pub(crate) struct LayerState<M: MathBackend> {
     pub current: ActiveState<M>,
@@ -180,16 +152,6 @@ pub(crate) struct LayerState<M: MathBackend> {
     pub entered_pending: bool,
 }
 
-impl<M: MathBackend> Clone for LayerState<M> {
-    fn clone(&self) -> Self {
-        Self { current: self.current.clone(), source: self.source.clone(), fade: self.fade, freeze_generation: self.freeze_generation, entered_pending: self.entered_pending }
-    }
-}
-impl<M: MathBackend> core::fmt::Debug for LayerState<M> {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("LayerState").field("current", &self.current).field("source", &self.source).field("fade", &self.fade).finish_non_exhaustive()
-    }
-}
 
 /// What a layer is doing, for UI and debugging.
 #[derive(Clone, Debug, PartialEq)]
@@ -206,23 +168,13 @@ pub struct LayerStatus {
 
 /// Per-character instance of a [`StateMachine`]: variables and per-layer
 /// playback. Allocated once (`new`); `update` and `evaluate` allocate nothing.
-#[derive(Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(bound = "")]
 pub struct StateMachineInstance<M: MathBackend = GlamBackend> {
     pub(crate) variables: Vec<Value>,
     pub(crate) layers: Vec<LayerState<M>>,
 }
 
-impl<M: MathBackend> Clone for StateMachineInstance<M> {
-    fn clone(&self) -> Self {
-        Self { variables: self.variables.clone(), layers: self.layers.clone() }
-    }
-}
-impl<M: MathBackend> core::fmt::Debug for StateMachineInstance<M> {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("StateMachineInstance").field("variables", &self.variables).field("layers", &self.layers).finish()
-    }
-}
 
 impl<M: MathBackend> StateMachineInstance<M> {
     /// A new instance: default variables, every layer in its initial state.

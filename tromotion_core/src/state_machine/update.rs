@@ -116,9 +116,8 @@ impl<M: MathBackend> StateMachineInstance<M> {
             }
             // Advance the playing states.
             let weight = self.layers[layer].fade.map_or(1.0, |f| f.curve.apply((f.elapsed + dt) / f.duration));
-            let current_events = true;
             let mut current = self.layers[layer].current.clone();
-            let current_motion = self.advance(machine, skeleton, layer, &mut current, dt, current_events, events);
+            let current_motion = self.advance(machine, skeleton, layer, &mut current, dt, true, events);
             self.layers[layer].current = current;
             let mut motion = current_motion;
             match core::mem::replace(&mut self.layers[layer].source, Source::None) {
