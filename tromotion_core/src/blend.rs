@@ -105,6 +105,13 @@ impl<M: MathBackend> BlendingJob<'_, M> {
     /// Validates, then blends.
     pub fn run(self) -> Result<(), JobError> {
         self.validate()?;
+        if self.overrides.is_empty() && self.additives.is_empty() && self.layers.iter().all(|l| l.mask.is_none()) {
+            let total: f32 = self.layers.iter().map(|l| l.weight).sum();
+            if total >= self.threshold && total > 0.0 {
+                self.blend_unmasked(total);
+                return Ok(());
+            }
+        }
         let rest = self.skeleton.rest_pose();
         let zero3 = M::vec3(0.0, 0.0, 0.0);
         let zeroq = M::quat(0.0, 0.0, 0.0, 0.0);
@@ -150,6 +157,35 @@ impl<M: MathBackend> BlendingJob<'_, M> {
             self.output[j] = out;
         }
         Ok(())
+    }
+}
+
+impl<M: MathBackend> BlendingJob<'_, M> {
+    /// The common case: unmasked layers only, with enough total weight that
+    /// the rest pose does not take part. The weights are the same for every
+    /// joint, so they are normalised once and the pose is accumulated layer by
+    /// layer in tight loops; the result equals the general path's.
+    fn blend_unmasked(self, total: f32) {
+        let inv = 1.0 / total;
+        let mut active = self.layers.iter().filter(|l| l.weight > 0.0);
+        let first = active.next().expect("total weight > 0");
+        let w = first.weight * inv;
+        for (out, p) in self.output.iter_mut().zip(first.pose) {
+            *out = Transform { translation: M::vec3_scale(p.translation, w), rotation: M::quat_scale(p.rotation, w), scale: M::vec3_scale(p.scale, w) };
+        }
+        for layer in active {
+            let w = layer.weight * inv;
+            for (out, p) in self.output.iter_mut().zip(layer.pose) {
+                out.translation = M::vec3_add(out.translation, M::vec3_scale(p.translation, w));
+                out.scale = M::vec3_add(out.scale, M::vec3_scale(p.scale, w));
+                // Shortest arc against the accumulator.
+                let sign = if M::quat_dot(out.rotation, p.rotation) < 0.0 { -w } else { w };
+                out.rotation = M::quat_add(out.rotation, M::quat_scale(p.rotation, sign));
+            }
+        }
+        for out in self.output.iter_mut() {
+            out.rotation = M::quat_normalize(out.rotation);
+        }
     }
 }
 

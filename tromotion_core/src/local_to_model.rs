@@ -36,13 +36,13 @@ impl<M: MathBackend> LocalToModelJob<'_, M> {
         self.validate()?;
         let parents = self.skeleton.parents();
         for i in 0..parents.len() {
-            let local = self.input[i].to_matrix();
+            let local = &self.input[i];
             let parent = parents[i];
             self.output[i] = if parent == NO_PARENT {
-                local
+                local.to_matrix()
             } else {
                 debug_assert!((parent as usize) < i);
-                M::mat4_mul(&self.output[parent as usize], &local)
+                M::mat4_mul_trs(&self.output[parent as usize], local.translation, local.rotation, local.scale)
             };
         }
         Ok(())

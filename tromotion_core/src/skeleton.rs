@@ -155,15 +155,25 @@ impl<M: MathBackend> RawSkeleton<M> {
             parents: Vec::with_capacity(n),
             rest_pose: Vec::with_capacity(n),
             inverse_bind_matrices: Vec::with_capacity(n),
+            inverse_binds_affine: true,
             name_to_index: HashMap::with_capacity(n),
         };
         for (i, joint) in self.joints.iter().enumerate() {
             skeleton.names.push(joint.name.clone());
             skeleton.parents.push(joint.parent.map_or(NO_PARENT, |p| p as u16));
-            skeleton.rest_pose.push(joint.rest);
-            skeleton.inverse_bind_matrices.push(joint.inverse_bind.unwrap_or_else(M::mat4_identity));
+            let rest = &joint.rest;
+            skeleton.rest_pose.push(Transform {
+                translation: generic::vec3_flush_tiny::<M>(rest.translation),
+                rotation: generic::quat_flush_tiny::<M>(rest.rotation),
+                scale: generic::vec3_flush_tiny::<M>(rest.scale),
+            });
+            skeleton.inverse_bind_matrices.push(generic::mat4_flush_tiny::<M>(&joint.inverse_bind.unwrap_or_else(M::mat4_identity)));
             skeleton.name_to_index.insert(joint.name.clone(), i as u16);
         }
+        skeleton.inverse_binds_affine = skeleton.inverse_bind_matrices.iter().all(|m| {
+            let c = M::mat4_to_cols_array(m);
+            [c[3], c[7], c[11], c[15]] == [0.0, 0.0, 0.0, 1.0]
+        });
         Ok(skeleton)
     }
 }
@@ -181,6 +191,9 @@ pub struct Skeleton<M: MathBackend = GlamBackend> {
     parents: Vec<u16>,
     rest_pose: Vec<Transform<M>>,
     inverse_bind_matrices: Vec<M::Mat4>,
+    /// Every inverse bind matrix has the bottom row `0 0 0 1`, so skinning
+    /// matrices can use the affine product.
+    inverse_binds_affine: bool,
     name_to_index: HashMap<String, u16>,
 }
 
@@ -230,6 +243,13 @@ impl<M: MathBackend> Skeleton<M> {
     #[inline]
     pub fn inverse_bind_matrices(&self) -> &[M::Mat4] {
         &self.inverse_bind_matrices
+    }
+
+    /// True when every inverse bind matrix is affine (bottom row `0 0 0 1`),
+    /// as glTF exporters write them.
+    #[inline]
+    pub fn inverse_binds_affine(&self) -> bool {
+        self.inverse_binds_affine
     }
     /// The index of the joint called `name`. Resolve names once, at load or bind
     /// time, and keep the index.

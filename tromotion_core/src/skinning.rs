@@ -34,8 +34,14 @@ impl<M: MathBackend> SkinningMatricesJob<'_, M> {
     pub fn run(self) -> Result<(), JobError> {
         self.validate()?;
         let ibm = self.skeleton.inverse_bind_matrices();
-        for ((out, model), inv) in self.output.iter_mut().zip(self.local_to_model).zip(ibm) {
-            *out = M::mat4_mul(model, inv);
+        if self.skeleton.inverse_binds_affine() {
+            for ((out, model), inv) in self.output.iter_mut().zip(self.local_to_model).zip(ibm) {
+                *out = M::mat4_mul_affine(model, inv);
+            }
+        } else {
+            for ((out, model), inv) in self.output.iter_mut().zip(self.local_to_model).zip(ibm) {
+                *out = M::mat4_mul(model, inv);
+            }
         }
         Ok(())
     }

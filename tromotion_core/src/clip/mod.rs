@@ -317,7 +317,7 @@ impl<M: MathBackend> RawClip<M> {
             additive: self.additive,
             loop_mode: self.loop_mode,
         };
-        fn pack<V: Copy>(tracks: &[RawTrack<V>], times: &mut Vec<f32>, values: &mut Vec<V>, out: &mut Vec<TrackHeader>) {
+        fn pack<V: Copy>(tracks: &[RawTrack<V>], flush: fn(V) -> V, times: &mut Vec<f32>, values: &mut Vec<V>, out: &mut Vec<TrackHeader>) {
             let mut order: Vec<&RawTrack<V>> = tracks.iter().collect();
             order.sort_by_key(|t| t.joint);
             for t in order {
@@ -329,12 +329,14 @@ impl<M: MathBackend> RawClip<M> {
                     first_value: values.len() as u32,
                 });
                 times.extend_from_slice(&t.times);
-                values.extend_from_slice(&t.values);
+                values.extend(t.values.iter().map(|&v| flush(v)));
             }
         }
-        pack(&self.translations, &mut clip.times, &mut clip.vec3_values, &mut clip.translations);
-        pack(&self.scales, &mut clip.times, &mut clip.vec3_values, &mut clip.scales);
-        pack(&self.rotations, &mut clip.times, &mut clip.quat_values, &mut clip.rotations);
+        // Tiny values become 0 (see `math::generic::FLUSH_TO_ZERO_BELOW`).
+        let (flush3, flushq) = (crate::math::generic::vec3_flush_tiny::<M>, crate::math::generic::quat_flush_tiny::<M>);
+        pack(&self.translations, flush3, &mut clip.times, &mut clip.vec3_values, &mut clip.translations);
+        pack(&self.scales, flush3, &mut clip.times, &mut clip.vec3_values, &mut clip.scales);
+        pack(&self.rotations, flushq, &mut clip.times, &mut clip.quat_values, &mut clip.rotations);
         Ok(clip)
     }
 }

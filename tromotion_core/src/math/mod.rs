@@ -116,6 +116,21 @@ pub trait MathBackend: 'static + Sized + Send + Sync + Copy + Debug + Default + 
     fn mat4_from_trs(translation: Self::Vec3, rotation: Self::Quat, scale: Self::Vec3) -> Self::Mat4;
     /// Matrix product `a * b` (apply `b`, then `a`).
     fn mat4_mul(a: &Self::Mat4, b: &Self::Mat4) -> Self::Mat4;
+    /// `parent * T * R * S` (the local-to-model step for one joint). The
+    /// default builds the local matrix and multiplies; backends can fuse the
+    /// two (glam's does: 13 instead of 16 column multiply-adds, no
+    /// intermediate matrix).
+    #[inline]
+    fn mat4_mul_trs(parent: &Self::Mat4, translation: Self::Vec3, rotation: Self::Quat, scale: Self::Vec3) -> Self::Mat4 {
+        Self::mat4_mul(parent, &Self::mat4_from_trs(translation, rotation, scale))
+    }
+    /// `a * b` for affine matrices (bottom row `0 0 0 1`, such as model-space
+    /// joint matrices and inverse bind matrices). The default is
+    /// [`MathBackend::mat4_mul`].
+    #[inline]
+    fn mat4_mul_affine(a: &Self::Mat4, b: &Self::Mat4) -> Self::Mat4 {
+        Self::mat4_mul(a, b)
+    }
     /// Inverse of an invertible matrix (undefined values for singular input; check
     /// [`MathBackend::mat4_determinant`] first when the input is untrusted).
     fn mat4_inverse(m: &Self::Mat4) -> Self::Mat4;
@@ -151,5 +166,36 @@ pub(crate) mod generic {
     /// True when every element is finite.
     pub fn mat4_is_finite<M: MathBackend>(m: &M::Mat4) -> bool {
         M::mat4_to_cols_array(m).iter().all(|c| c.is_finite())
+    }
+
+    /// Components with a magnitude below this are stored as exactly 0 when
+    /// skeletons and clips are built. Exporters write values such as 1e-17 for
+    /// "zero"; multiplied down a hierarchy they reach the subnormal range,
+    /// where x86 float operations take microcode assists (about 100 cycles
+    /// each), which made local-to-model on RobotExpressive twice as slow.
+    /// 1e-16 is far below f32 precision relative to any unit-scale value.
+    pub const FLUSH_TO_ZERO_BELOW: f32 = 1e-16;
+
+    #[inline]
+    fn flush(c: f32) -> f32 {
+        if c.abs() < FLUSH_TO_ZERO_BELOW {
+            0.0
+        } else {
+            c
+        }
+    }
+    /// `v` with tiny components flushed to 0 (see [`FLUSH_TO_ZERO_BELOW`]).
+    pub fn vec3_flush_tiny<M: MathBackend>(v: M::Vec3) -> M::Vec3 {
+        let a = M::vec3_to_array(v).map(flush);
+        M::vec3(a[0], a[1], a[2])
+    }
+    /// `q` with tiny components flushed to 0 (see [`FLUSH_TO_ZERO_BELOW`]).
+    pub fn quat_flush_tiny<M: MathBackend>(q: M::Quat) -> M::Quat {
+        let a = M::quat_to_array(q).map(flush);
+        M::quat(a[0], a[1], a[2], a[3])
+    }
+    /// `m` with tiny elements flushed to 0 (see [`FLUSH_TO_ZERO_BELOW`]).
+    pub fn mat4_flush_tiny<M: MathBackend>(m: &M::Mat4) -> M::Mat4 {
+        M::mat4_from_cols_array(&M::mat4_to_cols_array(m).map(flush))
     }
 }

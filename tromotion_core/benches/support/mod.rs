@@ -1,0 +1,154 @@
+//! Rigs shared by the benchmarks: the generated demo character, the
+//! `../shared/assets` characters when present, and generated skeletons.
+
+#![allow(dead_code)]
+
+use tromotion_core::glam::{Quat, Vec3};
+use tromotion_core::gltf::{import_file, ImportOptions};
+use tromotion_core::*;
+
+/// A skeleton with its clips (and its first skinned mesh, if any).
+pub struct Rig {
+    /// Short name used as the benchmark id.
+    pub name: String,
+    /// Runtime skeleton.
+    pub skeleton: Skeleton,
+    /// Clips bound to `skeleton`.
+    pub clips: Vec<Clip>,
+    /// The largest skinned mesh of the rig.
+    pub mesh: Option<SkinnedMesh>,
+}
+
+impl Rig {
+    /// The two clips a character frame blends: "Walking"/"Running" (or
+    /// "Walk"/"Run") when the rig has them, else the first two clips.
+    pub fn frame_clips(&self) -> (&Clip, &Clip) {
+        let [a, b] = self.frame_clip_indices();
+        (&self.clips[a], &self.clips[b])
+    }
+
+    /// Indices of [`Rig::frame_clips`] (resolve once, not per frame).
+    pub fn frame_clip_indices(&self) -> [usize; 2] {
+        let find = |names: &[&str]| self.clips.iter().position(|c| names.iter().any(|n| c.name().eq_ignore_ascii_case(n)));
+        [find(&["Walking", "Walk"]).unwrap_or(0), find(&["Running", "Run"]).unwrap_or(1 % self.clips.len())]
+    }
+}
+
+/// A branching skeleton of `n` joints (each joint's parent is `(i - 1) / 3`)
+/// and four 1 s clips with 31 LINEAR keys on every joint's T, R and S.
+pub fn generated(n: usize) -> Rig {
+    let mut raw = RawSkeleton::new();
+    for i in 0..n {
+        raw.add_joint(format!("j{i}"), (i > 0).then(|| (i - 1) / 3), Transform::from_arrays([0.0, 0.1, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+    }
+    let skeleton = raw.build().unwrap();
+    let clips = (0..4)
+        .map(|c| {
+            let mut clip = RawClip::new(format!("c{c}"), 1.0);
+            let times: Vec<f32> = (0..31).map(|k| k as f32 / 30.0).collect();
+            for j in 0..n {
+                let phase = j as f32 * 0.1 + c as f32;
+                clip.translations.push(RawTrack { joint: j, interpolation: Interpolation::Linear, times: times.clone(), values: times.iter().map(|t| Vec3::new(0.0, 0.1, (t * 6.0 + phase).sin() * 0.01)).collect() });
+                clip.rotations.push(RawTrack { joint: j, interpolation: Interpolation::Linear, times: times.clone(), values: times.iter().map(|t| Quat::from_rotation_z((t * 6.0 + phase).sin() * 0.3)).collect() });
+                clip.scales.push(RawTrack { joint: j, interpolation: Interpolation::Linear, times: times.clone(), values: times.iter().map(|t| Vec3::splat(1.0 + 0.01 * (t + phase).sin())).collect() });
+            }
+            clip.build(n).unwrap()
+        })
+        .collect();
+    Rig { name: format!("gen{n}"), skeleton, clips, mesh: None }
+}
+
+fn import(name: &str, path: &str) -> Rig {
+    let import = import_file::<GlamBackend>(path, &ImportOptions::default()).unwrap_or_else(|e| panic!("{path}: {e}"));
+    // The skeleton with the most clips (the animated one).
+    let skel = (0..import.skeletons.len()).max_by_key(|&s| import.clips.iter().filter(|c| c.skeleton == s).count()).unwrap();
+    let clips = import.clips.iter().filter(|c| c.skeleton == skel).map(|c| c.clip.clone()).collect();
+    let mesh = import.meshes.iter().filter(|m| m.skeleton == skel).max_by_key(|m| m.mesh.vertex_count()).map(|m| m.mesh.clone());
+    Rig { name: name.to_owned(), skeleton: import.skeletons[skel].skeleton.clone(), clips, mesh }
+}
+
+/// The generated demo character (always in the repository).
+pub fn demo() -> Rig {
+    import("demo", concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/character.glb"))
+}
+
+/// `../shared/assets` characters, each only if present.
+pub fn shared() -> Vec<Rig> {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/assets");
+    let mut out = Vec::new();
+    for (name, file) in [("RobotExpressive", "RobotExpressive.glb"), ("Fox", "Fox.glb"), ("Alien", "Alien_Scolitex.glb"), ("RiggedFigure", "RiggedFigure.glb")] {
+        let path = format!("{dir}/{file}");
+        if std::path::Path::new(&path).exists() {
+            out.push(import(name, &path));
+        } else {
+            eprintln!("SKIPPED rig {name}: {path} not found (../shared/assets is optional)");
+        }
+    }
+    out
+}
+
+/// RobotExpressive when present, else the demo character.
+pub fn robot_or_demo() -> Rig {
+    shared().into_iter().find(|r| r.name == "RobotExpressive").unwrap_or_else(demo)
+}
+
+/// Demo, shared characters, then generated 64 / 256 / 1024-joint skeletons.
+pub fn rigs() -> Vec<Rig> {
+    let mut out = vec![demo()];
+    out.extend(shared());
+    for n in [64, 256, 1024] {
+        out.push(generated(n));
+    }
+    out
+}
+
+/// Per-character buffers for a whole frame: two sampled poses, their blend,
+/// model-space matrices and skinning matrices.
+pub struct Character {
+    clips: [usize; 2],
+    time_seconds: f32,
+    /// Blend weight of the second clip.
+    pub weight: f32,
+    contexts: [SamplingContext; 2],
+    poses: [Vec<Transform>; 2],
+    blended: Vec<Transform>,
+    model: Vec<tromotion_core::glam::Mat4>,
+    /// Output: skinning matrices.
+    pub skinning: Vec<tromotion_core::glam::Mat4>,
+}
+
+impl Character {
+    /// Buffers sized for `rig`.
+    pub fn new(rig: &Rig) -> Self {
+        let n = rig.skeleton.joint_count();
+        let (a, b) = rig.frame_clips();
+        Self {
+            clips: rig.frame_clip_indices(),
+            time_seconds: 0.0,
+            weight: 0.4,
+            contexts: [SamplingContext::for_clip(a), SamplingContext::for_clip(b)],
+            poses: [rig.skeleton.rest_pose().to_vec(), rig.skeleton.rest_pose().to_vec()],
+            blended: rig.skeleton.rest_pose().to_vec(),
+            model: vec![tromotion_core::glam::Mat4::IDENTITY; n],
+            skinning: vec![tromotion_core::glam::Mat4::IDENTITY; n],
+        }
+    }
+
+    /// Advances by `dt_seconds` and runs sample ×2, blend, local-to-model and
+    /// skinning matrices.
+    pub fn frame(&mut self, rig: &Rig, dt_seconds: f32) {
+        self.time_seconds += dt_seconds;
+        let (a, b) = (&rig.clips[self.clips[0]], &rig.clips[self.clips[1]]);
+        let skeleton = &rig.skeleton;
+        let [ca, cb] = &mut self.contexts;
+        let [pa, pb] = &mut self.poses;
+        // Phase-synchronised: both clips at the same normalised time.
+        let ratio = (self.time_seconds / a.duration_seconds()).fract();
+        SamplingJob { skeleton, clip: a, time_seconds: ratio * a.duration_seconds(), loop_mode: LoopMode::Repeat, context: ca, output: pa }.run().unwrap();
+        SamplingJob { skeleton, clip: b, time_seconds: ratio * b.duration_seconds(), loop_mode: LoopMode::Repeat, context: cb, output: pb }.run().unwrap();
+        let layers = [BlendLayer::new(pa, 1.0 - self.weight), BlendLayer::new(pb, self.weight)];
+        BlendingJob { skeleton, layers: &layers, overrides: &[], additives: &[], threshold: DEFAULT_BLEND_THRESHOLD, output: &mut self.blended }.run().unwrap();
+        LocalToModelJob { skeleton, input: &self.blended, output: &mut self.model }.run().unwrap();
+        SkinningMatricesJob { skeleton, local_to_model: &self.model, output: &mut self.skinning }.run().unwrap();
+    }
+}
