@@ -1,6 +1,8 @@
 //! Side-by-side benchmark: N demo characters animated headless by Bevy's own
-//! animation (bevy_animation) and by TroMotion (both writeback modes), plus a
-//! baseline with the same scene and nothing animated.
+//! animation (bevy_animation) and by TroMotion (each writeback mode: direct
+//! skin matrices, joint GlobalTransforms, joint Transforms), plus a baseline
+//! with the same scene and nothing animated. `--csv FILE` also writes the rows
+//! for `tools/bench_report`.
 //!
 //! ```text
 //! cargo run --release --example bench_bevy --features bevy_animation -- --count 1000 --frames 300
@@ -9,7 +11,7 @@
 //! Without `--mode` the example runs every mode for every count (`--count` may
 //! be repeated or comma separated, default 100,1000), each in a child process
 //! of itself (a fresh app, thread pool and allocator each time), and prints a
-//! Markdown table. `--mode baseline|bevy|tromotion-globals|tromotion-transforms`
+//! Markdown table. `--mode baseline|bevy|tromotion-direct|tromotion-globals|tromotion-transforms`
 //! runs one mode in this process.
 //!
 //! Measured: the wall time of `app.update()` (mean, median, p95 after warm-up),
@@ -45,16 +47,26 @@ use tromotion::state_machine::{Value, VariableId};
 enum Mode {
     Baseline,
     Bevy,
+    TroDirect,
     TroGlobals,
     TroTransforms,
 }
 
 impl Mode {
-    const ALL: [Mode; 4] = [Mode::Baseline, Mode::Bevy, Mode::TroGlobals, Mode::TroTransforms];
+    const ALL: [Mode; 5] = [Mode::Baseline, Mode::Bevy, Mode::TroDirect, Mode::TroGlobals, Mode::TroTransforms];
+    fn tromotion(self) -> Option<WritebackMode> {
+        match self {
+            Mode::TroDirect => Some(WritebackMode::SkinMatrices),
+            Mode::TroGlobals => Some(WritebackMode::GlobalTransforms),
+            Mode::TroTransforms => Some(WritebackMode::Transforms),
+            Mode::Baseline | Mode::Bevy => None,
+        }
+    }
     fn name(self) -> &'static str {
         match self {
             Mode::Baseline => "baseline",
             Mode::Bevy => "bevy",
+            Mode::TroDirect => "tromotion-direct",
             Mode::TroGlobals => "tromotion-globals",
             Mode::TroTransforms => "tromotion-transforms",
         }
@@ -63,12 +75,13 @@ impl Mode {
         match self {
             Mode::Baseline => "baseline (nothing animated)",
             Mode::Bevy => "bevy_animation",
+            Mode::TroDirect => "TroMotion SkinMatrices (direct)",
             Mode::TroGlobals => "TroMotion GlobalTransforms",
             Mode::TroTransforms => "TroMotion Transforms",
         }
     }
     fn parse(s: &str) -> Result<Mode, String> {
-        Mode::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| format!("unknown mode '{s}' (baseline, bevy, tromotion-globals, tromotion-transforms)"))
+        Mode::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| format!("unknown mode '{s}' (baseline, bevy, tromotion-direct, tromotion-globals, tromotion-transforms)"))
     }
 }
 
@@ -78,11 +91,12 @@ struct Options {
     frames: usize,
     warmup: usize,
     mode: Option<Mode>,
+    csv: Option<String>,
 }
 
 impl Options {
     fn parse() -> Result<Options, String> {
-        let mut o = Options { counts: Vec::new(), frames: 300, warmup: 60, mode: None };
+        let mut o = Options { counts: Vec::new(), frames: 300, warmup: 60, mode: None, csv: None };
         let mut args = std::env::args().skip(1);
         while let Some(arg) = args.next() {
             let mut value = |name: &str| args.next().ok_or_else(|| format!("{name} needs a value"));
@@ -95,6 +109,7 @@ impl Options {
                 "--frames" => o.frames = value("--frames")?.parse().map_err(|e| format!("--frames: {e}"))?,
                 "--warmup" => o.warmup = value("--warmup")?.parse().map_err(|e| format!("--warmup: {e}"))?,
                 "--mode" => o.mode = Some(Mode::parse(&value("--mode")?)?),
+                "--csv" => o.csv = Some(value("--csv")?),
                 "-h" | "--help" => return Err(String::new()),
                 other => return Err(format!("unknown argument '{other}'")),
             }
@@ -109,7 +124,7 @@ impl Options {
     }
 }
 
-const USAGE: &str = "usage: bench_bevy [--count N[,N…]]… [--frames F] [--warmup W] [--mode baseline|bevy|tromotion-globals|tromotion-transforms]";
+const USAGE: &str = "usage: bench_bevy [--count N[,N…]]… [--frames F] [--warmup W] [--mode baseline|bevy|tromotion-direct|tromotion-globals|tromotion-transforms] [--csv FILE]";
 
 const SPACING: f32 = 3.0;
 /// Blend-space samples of the machine's Locomotion state (Idle, Walk, Run).
@@ -264,6 +279,20 @@ fn run_all(options: &Options) -> std::process::ExitCode {
             );
         }
     }
+    if let Some(path) = &options.csv {
+        let mut text = String::from("mode,count,frames,mean_ms,median_ms,p95_ms,segment_ms\n");
+        for r in &rows {
+            text += &format!("{},{},{},{:.4},{:.4},{:.4},{:.4}\n", r.mode.name(), r.count, options.frames, r.stats[0], r.stats[1], r.stats[2], r.span[0] + r.span[2]);
+        }
+        if let Some(dir) = std::path::Path::new(path).parent() {
+            let _ = std::fs::create_dir_all(dir);
+        }
+        if let Err(e) = std::fs::write(path, text) {
+            eprintln!("bench_bevy: cannot write {path}: {e}");
+            return std::process::ExitCode::FAILURE;
+        }
+        eprintln!("wrote {path}");
+    }
     std::process::ExitCode::SUCCESS
 }
 
@@ -300,8 +329,8 @@ fn spawn_crowd(mut commands: Commands, asset_server: Res<AssetServer>, run: Res<
         };
         let transform = Transform::from_translation(home).with_rotation(Quat::from_rotation_y(yaw));
         match run.mode {
-            Mode::TroGlobals | Mode::TroTransforms => {
-                let writeback = if run.mode == Mode::TroGlobals { WritebackMode::GlobalTransforms } else { WritebackMode::Transforms };
+            Mode::TroDirect | Mode::TroGlobals | Mode::TroTransforms => {
+                let writeback = run.mode.tromotion().expect("a TroMotion mode");
                 let (scene, animator) = character_bundle(&asset_server, DEMO_MODEL, DEMO_MACHINE);
                 commands.spawn((scene, animator.with_writeback(writeback), transform, agent, TroIds::default()));
             }
@@ -505,7 +534,7 @@ fn span_end(mut span: ResMut<Span>) {
 
 fn ready_count(world: &mut World, mode: Mode) -> usize {
     match mode {
-        Mode::TroGlobals | Mode::TroTransforms => world.query::<&TroMotionAnimator>().iter(world).filter(|a| a.is_bound()).count(),
+        Mode::TroDirect | Mode::TroGlobals | Mode::TroTransforms => world.query::<&TroMotionAnimator>().iter(world).filter(|a| a.is_bound()).count(),
         Mode::Bevy => world.query_filtered::<(), (With<AnimationPlayer>, With<AnimationGraphHandle>)>().iter(world).count(),
         Mode::Baseline => world.query_filtered::<(), With<AnimationPlayer>>().iter(world).count(),
     }
@@ -553,7 +582,7 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
     add_headless_plugins(&mut app, false);
     // Required: with `gltf_animation` Bevy's glTF loader produces AnimationClips.
     app.add_plugins(AnimationPlugin);
-    if matches!(mode, Mode::TroGlobals | Mode::TroTransforms) {
+    if mode.tromotion().is_some() {
         app.add_plugins(TroMotionPlugin).add_systems(Update, drive_tromotion.after(schedule_agents));
     }
     if mode == Mode::Bevy {
@@ -600,6 +629,18 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
         let span = app.world().resource::<Span>();
         anims.push(span.anim);
         props.push(span.propagate);
+    }
+    if mode == Mode::TroDirect {
+        // Joints are parked in this mode; check the skin matrices instead.
+        let skins = |app: &mut App| {
+            let w = app.world_mut();
+            w.query::<&TroMotionAnimator>().iter(w).next().and_then(|a| a.world_skinning_matrices().map(|m| m.to_vec())).unwrap_or_default()
+        };
+        let before = skins(&mut app);
+        app.update();
+        let after = skins(&mut app);
+        let moved = before.iter().zip(&after).filter(|(a, b)| !a.abs_diff_eq(**b, 1e-5)).count();
+        println!("{}: {moved} of {} skin matrices of one character changed in one frame", mode.name(), after.len());
     }
     let moving = moving_descendants(&mut app);
     let ready = ready_count(app.world_mut(), mode);

@@ -23,7 +23,26 @@ pub enum WritebackMode {
     /// Compatible: every joint's local `Transform` is written before
     /// propagation, as bevy_animation does; Bevy recomputes the hierarchy.
     Transforms,
+    /// Fastest: skinning matrices go straight into Bevy's skin uniforms in
+    /// the render world (with the `render` feature), and the skeleton is taken
+    /// out of Bevy's transform propagation: the `Transform` of each top-level
+    /// skeleton node is parked in [`ParkedTransform`] (restored when the mode
+    /// changes), so Bevy neither propagates nor re-extracts the joints.
+    ///
+    /// Sockets (joints with non-joint children, or a [`Socket`] marker) and
+    /// everything below them still get `GlobalTransform`s, written by
+    /// TroMotion. Other joints' `GlobalTransform`s are not updated: read
+    /// joint positions from [`TroMotionAnimator::model_matrices`] instead.
+    /// The skinned meshes get `NoFrustumCulling`, because Bevy computes
+    /// skinned-mesh bounds from joint `GlobalTransform`s.
+    SkinMatrices,
 }
+
+/// The `Transform` of a top-level skeleton node, parked while its character
+/// uses [`WritebackMode::SkinMatrices`] (an entity without `Transform` is
+/// skipped by Bevy's propagation, and so is everything below it).
+#[derive(Component, Clone, Copy, Debug)]
+pub struct ParkedTransform(pub bevy::prelude::Transform);
 
 /// Where root motion goes.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -114,6 +133,18 @@ pub(crate) struct Bound {
     /// The character's skinned mesh entities (for pausing when hidden).
     #[cfg_attr(not(feature = "render"), allow(dead_code))]
     pub meshes: Vec<Entity>,
+    /// Skinned meshes driven by this skeleton, with the skeleton joint of each
+    /// of their skin joints (for [`WritebackMode::SkinMatrices`]).
+    #[cfg_attr(not(feature = "render"), allow(dead_code))]
+    pub skin_meshes: Vec<(Entity, Vec<u16>)>,
+    /// Model-space skinning matrices (`model × inverse bind`), skeleton order
+    /// ([`WritebackMode::SkinMatrices`] only).
+    pub skinning: Vec<Mat4>,
+    /// World-space skinning matrices, skeleton order (SkinMatrices only).
+    #[cfg_attr(not(feature = "render"), allow(dead_code))]
+    pub skin_world: Vec<Mat4>,
+    /// True while the top-level skeleton nodes' `Transform`s are parked.
+    pub parked: bool,
     pub events: EventBuffer,
     pub root_delta: RootMotion,
     /// Accumulated time not yet simulated (level of detail).
@@ -218,6 +249,13 @@ impl TroMotionAnimator {
     /// Number of state machine layers (0 until bound).
     pub fn layer_count(&self) -> usize {
         self.bound.as_ref().map_or(0, |b| b.machine.layer_count())
+    }
+    /// World-space skinning matrices (`character × model × inverse bind`), by
+    /// skeleton joint, in [`WritebackMode::SkinMatrices`] (what goes into
+    /// Bevy's skin uniforms); `None` in the other modes or before binding.
+    pub fn world_skinning_matrices(&self) -> Option<&[Mat4]> {
+        let b = self.bound.as_ref()?;
+        (self.writeback == WritebackMode::SkinMatrices && b.parked).then_some(b.skin_world.as_slice())
     }
     /// The current state's name in `layer`.
     pub fn current_state(&self, layer: usize) -> Option<&str> {

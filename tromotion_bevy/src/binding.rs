@@ -119,7 +119,7 @@ pub(crate) fn bind_characters(
     names: Query<&Name>,
     children: Query<&Children>,
     sockets: Query<(), With<Socket>>,
-    skinned: Query<(), With<bevy::mesh::skinning::SkinnedMesh>>,
+    skinned: Query<&bevy::mesh::skinning::SkinnedMesh>,
     mut errors: MessageWriter<ErrorMessage>,
 ) {
     for (entity, mut animator) in &mut animators {
@@ -182,10 +182,16 @@ pub(crate) fn bind_characters(
         let _ = LocalToModelJob { skeleton: &skeleton, input: &pose, output: &mut model }.run();
         let sockets = socket_joints(&skeleton, &joints, &children, &sockets);
         let mut meshes = Vec::new();
+        let mut skin_meshes = Vec::new();
         let mut queue = VecDeque::from([entity]);
         while let Some(e) = queue.pop_front() {
-            if skinned.contains(e) {
+            if let Ok(mesh) = skinned.get(e) {
                 meshes.push(e);
+                // Ours when every skin joint is one of our joints.
+                let map: Option<Vec<u16>> = mesh.joints.iter().map(|j| joints.iter().position(|x| x == j).map(|i| i as u16)).collect();
+                if let Some(map) = map {
+                    skin_meshes.push((e, map));
+                }
             }
             if let Ok(c) = children.get(e) {
                 queue.extend(c.iter());
@@ -206,6 +212,10 @@ pub(crate) fn bind_characters(
             joints,
             sockets,
             meshes,
+            skin_meshes,
+            skinning: Vec::new(),
+            skin_world: Vec::new(),
+            parked: false,
             events: EventBuffer::with_capacity(64),
             root_delta: RootMotion::identity(),
             pending_dt: 0.0,

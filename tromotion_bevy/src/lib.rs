@@ -13,7 +13,9 @@
 //! - Every character updates in parallel with the core's allocation-free jobs.
 //!   Joint matrices reach Bevy's GPU skinning through joint `GlobalTransform`s
 //!   written after propagation ([`WritebackMode::GlobalTransforms`], default)
-//!   or through joint `Transform`s ([`WritebackMode::Transforms`]).
+//!   or through joint `Transform`s ([`WritebackMode::Transforms`]), or
+//!   straight into Bevy's skin uniforms with the skeleton kept out of
+//!   transform propagation ([`WritebackMode::SkinMatrices`], fastest).
 //! - Events arrive as [`AnimationEventMessage`] messages and [`AnimationEvent`]
 //!   observer events; root motion moves the character's `Transform` or is
 //!   reported ([`RootMotionTarget`]).
@@ -30,10 +32,11 @@ mod debug_draw;
 mod events;
 mod hot_reload;
 mod lod;
+mod skin;
 mod update;
 mod writeback;
 
-pub use animator::{JointOf, RootMotionDelta, RootMotionTarget, Socket, TroMotionAnimator, WritebackMode};
+pub use animator::{JointOf, ParkedTransform, RootMotionDelta, RootMotionTarget, Socket, TroMotionAnimator, WritebackMode};
 pub use assets::{GltfLoadError, StateMachineAsset, StateMachineLoadError, StateMachineLoader, TroMotionGltf, TroMotionGltfLoader};
 #[cfg(feature = "debug_draw")]
 pub use debug_draw::DrawSkeleton;
@@ -93,11 +96,11 @@ impl Plugin for TroMotionPlugin {
         app.add_systems(
             PostUpdate,
             (
-                (hot_reload::reload_state_machines, binding::bind_characters, binding::refresh_sockets).chain().in_set(TroMotionSystems::Bind),
+                (hot_reload::reload_state_machines, binding::bind_characters, binding::refresh_sockets, skin::park_skeletons).chain().in_set(TroMotionSystems::Bind),
                 (lod::update_lod, update::update_characters).chain().in_set(TroMotionSystems::Update),
                 (events::send_events, update::apply_root_motion).in_set(TroMotionSystems::Events),
                 writeback::write_joint_transforms.in_set(TroMotionSystems::WriteTransforms),
-                writeback::write_joint_globals.in_set(TroMotionSystems::WriteGlobals),
+                (writeback::write_joint_globals, skin::world_skinning, skin::write_sockets).in_set(TroMotionSystems::WriteGlobals),
             ),
         );
         // Only where gizmos exist (a minimal app may leave GizmoPlugin out).
@@ -106,5 +109,16 @@ impl Plugin for TroMotionPlugin {
             PostUpdate,
             debug_draw::draw_skeletons.after(TroMotionSystems::WriteGlobals).run_if(bevy::ecs::schedule::common_conditions::resource_exists::<bevy::gizmos::config::GizmoConfigStore>),
         );
+    }
+
+    fn finish(&self, app: &mut App) {
+        // The render world exists only with rendering; there, TroMotion's
+        // skinning matrices overwrite Bevy's after `extract_skins`.
+        #[cfg(feature = "render")]
+        if let Some(render_app) = app.get_sub_app_mut(bevy::render::RenderApp) {
+            render_app.add_systems(bevy::render::ExtractSchedule, skin::copy_skin_matrices.after(bevy::pbr::extract_skins));
+        }
+        #[cfg(not(feature = "render"))]
+        let _ = app;
     }
 }

@@ -2,11 +2,12 @@
 //! state machine, sampling, blending and local-to-model with the core's
 //! allocation-free jobs.
 
-use crate::animator::{RootMotionDelta, TroMotionAnimator};
+use crate::animator::{RootMotionDelta, TroMotionAnimator, WritebackMode};
+use bevy::math::Mat4;
 use crate::lod::AnimationLod;
 use bevy::ecs::prelude::*;
 use bevy::time::Time;
-use tromotion_core::{LocalToModelJob, RootMotion};
+use tromotion_core::{LocalToModelJob, RootMotion, SkinningMatricesJob};
 
 /// Advances and evaluates every bound character (in parallel).
 pub(crate) fn update_characters(time: Res<Time>, mut animators: Query<(&mut TroMotionAnimator, Option<&AnimationLod>)>) {
@@ -14,6 +15,7 @@ pub(crate) fn update_characters(time: Res<Time>, mut animators: Query<(&mut TroM
     animators.par_iter_mut().for_each(|(mut animator, lod)| {
         let scale = animator.time_scale;
         let paused = animator.paused;
+        let writeback = animator.writeback;
         let Some(b) = animator.bound.as_mut() else { return };
         b.updated = false;
         b.root_delta = RootMotion::identity();
@@ -40,6 +42,11 @@ pub(crate) fn update_characters(time: Res<Time>, mut animators: Query<(&mut TroM
             return;
         }
         let _ = LocalToModelJob { skeleton: &b.skeleton, input: &b.pose, output: &mut b.model }.run();
+        if writeback == WritebackMode::SkinMatrices {
+            let n = b.skeleton.joint_count();
+            b.skinning.resize(n, Mat4::IDENTITY);
+            let _ = SkinningMatricesJob { skeleton: &b.skeleton, local_to_model: &b.model, output: &mut b.skinning }.run();
+        }
         b.updated = true;
     });
 }

@@ -1,6 +1,6 @@
 //! Writing TroMotion's results to the joint entities Bevy's skinning reads.
 
-use crate::animator::{TroMotionAnimator, WritebackMode};
+use crate::animator::{JointOf, TroMotionAnimator, WritebackMode};
 use bevy::ecs::prelude::*;
 use bevy::prelude::{GlobalTransform, Transform};
 
@@ -24,6 +24,8 @@ pub(crate) fn write_joint_transforms(animators: Query<&TroMotionAnimator>, mut t
         match animator.writeback {
             WritebackMode::Transforms => (0..b.joints.len()).for_each(&mut write),
             WritebackMode::GlobalTransforms => b.sockets.iter().for_each(|&j| write(j as usize)),
+            // Sockets get their GlobalTransforms after propagation (skin.rs).
+            WritebackMode::SkinMatrices => {}
         }
     }
 }
@@ -35,17 +37,16 @@ pub(crate) fn write_joint_transforms(animators: Query<&TroMotionAnimator>, mut t
 /// Also on frames without a new pose (LOD skip, paused) when the character's
 /// `GlobalTransform` changed: propagation has then just recomputed the joints
 /// from their stale local `Transform`s (the rest pose), so they are rewritten.
-pub(crate) fn write_joint_globals(animators: Query<(&TroMotionAnimator, Ref<GlobalTransform>)>, mut globals: Query<&mut GlobalTransform, Without<TroMotionAnimator>>) {
-    for (animator, character) in &animators {
-        let Some(b) = animator.bound.as_ref() else { continue };
-        if animator.writeback != WritebackMode::GlobalTransforms || !(b.updated || character.is_changed()) {
-            continue;
+/// Joint `GlobalTransform`s = character × model, in parallel over joints
+/// (each joint entity belongs to one character, found through [`JointOf`]).
+pub(crate) fn write_joint_globals(characters: Query<(&TroMotionAnimator, Ref<GlobalTransform>)>, mut joints: Query<(Entity, &JointOf, &mut GlobalTransform), Without<TroMotionAnimator>>) {
+    joints.par_iter_mut().for_each(|(entity, of, mut global)| {
+        let Ok((animator, character)) = characters.get(of.character) else { return };
+        let Some(b) = animator.bound.as_ref() else { return };
+        let j = of.joint as usize;
+        if animator.writeback != WritebackMode::GlobalTransforms || !(b.updated || character.is_changed()) || b.joints.get(j) != Some(&entity) {
+            return;
         }
-        let root = character.to_matrix();
-        for (j, &entity) in b.joints.iter().enumerate() {
-            if let Ok(mut g) = globals.get_mut(entity) {
-                *g = GlobalTransform::from(root * b.model[j]);
-            }
-        }
-    }
+        *global = GlobalTransform::from(character.to_matrix() * b.model[j]);
+    });
 }

@@ -5,7 +5,7 @@ mod common;
 use bevy::prelude::*;
 use common::*;
 use std::f32::consts::FRAC_PI_2;
-use tromotion_bevy::{AnimationLod, RootMotionDelta, RootMotionMessage, RootMotionTarget, Socket, TroMotionAnimator, WritebackMode};
+use tromotion_bevy::{AnimationLod, ParkedTransform, RootMotionDelta, RootMotionMessage, RootMotionTarget, Socket, TroMotionAnimator, WritebackMode};
 
 fn walking(a: &mut TroMotionAnimator) {
     a.set_float("speed", 1.4).unwrap();
@@ -116,6 +116,62 @@ fn children_of_joints_follow_in_fast_mode() {
         hand_positions.push(hand_global.translation());
     }
     assert!(hand_positions.windows(2).any(|w| w[0].distance(w[1]) > 1e-3), "the hand moved");
+}
+
+#[test]
+fn skin_matrices_mode_parks_the_skeleton_and_still_feeds_sockets() {
+    let mut app = app();
+    let c = spawn_demo(&mut app, Transform::from_xyz(0.5, 0.0, 1.0).with_rotation(Quat::from_rotation_y(-0.6)), |a| {
+        walking(a);
+        a.writeback = WritebackMode::SkinMatrices;
+    });
+    bind(&mut app, &[c]);
+    run(&mut app, 3);
+    let hand = joint_entity(&app, c, "hand.R");
+    let foot = joint_entity(&app, c, "foot.L");
+    let grip = Transform::from_xyz(0.0, 0.12, 0.03).with_rotation(Quat::from_rotation_x(0.4));
+    let sword = app.world_mut().spawn((grip, ChildOf(hand))).id();
+    let (skeleton, joints) = {
+        let a = animator(&app, c);
+        (a.skeleton().unwrap().clone(), a.joint_entities().unwrap().to_vec())
+    };
+    let roots: Vec<Entity> = (0..joints.len()).filter(|&j| skeleton.parent(j).is_none()).map(|j| joints[j]).collect();
+    assert!(!roots.is_empty());
+    for &r in &roots {
+        assert!(app.world().get::<Transform>(r).is_none(), "top-level skeleton node keeps no Transform while parked");
+        assert!(app.world().get::<ParkedTransform>(r).is_some());
+    }
+    let foot_before = global(&app, foot);
+    let start = local(&app, c).translation;
+    let hand_j = skeleton.joint_index("hand.R").unwrap();
+    let mut skins = Vec::new();
+    for frame in 0..30 {
+        app.update();
+        let a = animator(&app, c);
+        let root = global(&app, c).to_matrix();
+        let model = a.model_matrices().unwrap();
+        let world = a.world_skinning_matrices().expect("skin matrices in this mode");
+        for j in 0..skeleton.joint_count() {
+            assert_mat_eq(world[j], root * model[j] * skeleton.inverse_bind_matrices()[j], &format!("frame {frame}: skin matrix {j}"));
+        }
+        skins.push(world[hand_j]);
+        if frame > 0 {
+            // The sword hangs on a socket: TroMotion propagates it.
+            assert_mat_eq(global(&app, sword).to_matrix(), root * model[hand_j] * grip.to_matrix(), &format!("frame {frame}: sword"));
+        }
+    }
+    assert!(local(&app, c).translation.distance(start) > 0.3, "the character walked");
+    assert_eq!(global(&app, foot), foot_before, "Bevy no longer propagates ordinary joints");
+    assert!(skins.windows(2).any(|w| mat_diff(w[0], w[1]) > 1e-3), "the skin matrices animate");
+    // Back to the default mode: Transforms return and the joints follow again.
+    animator_mut(&mut app, c).writeback = WritebackMode::GlobalTransforms;
+    run(&mut app, 2);
+    for &r in &roots {
+        assert!(app.world().get::<Transform>(r).is_some());
+        assert!(app.world().get::<ParkedTransform>(r).is_none());
+    }
+    assert!(animator(&app, c).world_skinning_matrices().is_none());
+    assert_joints_follow(&app, c, "after leaving SkinMatrices");
 }
 
 // ---------------------------------------------------------------- LOD
