@@ -7,5 +7,6 @@
 pub mod evaluate;
 pub mod info;
 pub mod machine;
+pub mod memory;
 pub mod report;
 pub mod times;

@@ -3,6 +3,7 @@
 //! ```text
 //! tromotion info MODEL
 //! tromotion sample MODEL [--clip NAME] [--times 0,0.5,mid,end] [--loop once|repeat] [--vertices N]
+//! tromotion memory MODEL [--machine MACHINE.sm.ron]
 //! ```
 
 use std::process::ExitCode;
@@ -15,10 +16,12 @@ const USAGE: &str = "usage:
   tromotion sample MODEL [--clip NAME] [--times 0,0.1,mid,end] [--loop once|repeat] [--vertices N]
   tromotion validate MACHINE.ron --model MODEL.glb
   tromotion simulate MACHINE.ron --model MODEL.glb [--script SCRIPT.ron] [--fps 60] [--seconds 10]
+  tromotion memory MODEL.glb [--machine MACHINE.sm.ron]
 
 sample prints JSON in the skel-anim-oracle/1 schema; without --clip it samples the rest pose.
 validate prints every error and warning (exit code 1 on errors).
-simulate prints one JSON object per frame (docs/state-machines.md describes the script).";
+simulate prints one JSON object per frame (docs/state-machines.md describes the script).
+memory prints Markdown tables: glTF key bytes vs runtime clip bytes, and bytes per character instance.";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -89,6 +92,11 @@ fn run(args: &[String]) -> Result<String, String> {
                 None => Vec::new(),
             };
             tromotion_cli::machine::simulate(machine, model, &script, number("--fps", 60.0)?, number("--seconds", 10.0)?)
+        }
+        "memory" => {
+            let (model, options) = rest.split_first().ok_or_else(|| format!("memory needs a MODEL\n{USAGE}"))?;
+            let flags = parse_flags(options, &["--machine"])?;
+            tromotion_cli::memory::memory_text(model, flags.get("--machine").map(String::as_str))
         }
         "help" | "--help" | "-h" => Ok(format!("{USAGE}\n")),
         other => Err(format!("unknown command '{other}'\n{USAGE}")),

@@ -170,3 +170,31 @@ fn simulate_prints_a_json_trace_per_frame() {
     let (ok, _, err) = tromotion(&["simulate", &asset("character.sm.ron"), "--model", &demo(), "--fps", "-3"]);
     assert!(!ok && err.contains("--fps"), "{err}");
 }
+
+#[test]
+fn memory_prints_a_table_row_per_clip_and_per_instance_parts() {
+    let (ok, out, err) = tromotion(&["memory", &demo(), "--machine", &asset("character.sm.ron")]);
+    assert!(ok, "{err}");
+    // Every number cell of a table row, by the row's first cell.
+    let rows: Vec<Vec<String>> = out.lines().filter(|l| l.starts_with("| ") && !l.starts_with("| Clip") && !l.starts_with("| Part")).map(|l| l.trim_matches('|').split(" | ").map(|c| c.trim().to_owned()).collect()).collect();
+    let row = |name: &str| rows.iter().find(|r| r[0] == name || r[0].starts_with(name)).unwrap_or_else(|| panic!("no row '{name}' in:\n{out}"));
+    let positive = |cell: &str| cell.parse::<f64>().is_ok_and(|x| x > 0.0);
+    for clip in ["Idle", "Walk", "Run", "Jump", "Wave", "**Total**"] {
+        let r = row(clip);
+        assert_eq!(r.len(), 5, "{r:?}");
+        assert!(r[1..].iter().all(|c| positive(c)), "clip {clip}: {r:?}");
+    }
+    for part in ["2 × `SamplingContext`", "Pose buffer", "Model-space", "Skinning", "`StateMachineInstance`", "`StateMachineContext`", "**Total per instance**"] {
+        let r = row(part);
+        assert!(r.len() == 2 && positive(&r[1]), "{part}: {r:?}");
+    }
+    // The skeleton line: "Skeleton 0 of 1 ('CharacterSkin'): 23 joints, N bytes".
+    let skeleton = out.lines().find(|l| l.starts_with("Skeleton 0 of 1")).unwrap_or_else(|| panic!("{out}"));
+    let bytes = skeleton.split("joints, ").nth(1).and_then(|r| r.split(' ').next()).unwrap();
+    assert!(skeleton.contains("23 joints") && positive(bytes), "{skeleton}");
+    // Without a machine there are no state machine rows; unknown flags fail.
+    let (ok, out, _) = tromotion(&["memory", &demo()]);
+    assert!(ok && !out.contains("StateMachine") && out.contains("**Total per instance**"), "{out}");
+    let (ok, _, err) = tromotion(&["memory", &demo(), "--machnie", "x"]);
+    assert!(!ok && err.contains("--machine"), "{err}");
+}

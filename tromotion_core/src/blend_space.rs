@@ -236,6 +236,21 @@ impl<M: MathBackend> BlendSpaceContext<M> {
     pub fn weights(&self) -> &[f32] {
         &self.weights
     }
+    /// Bytes this value occupies, counting `Vec` capacities: the inline
+    /// struct, the weights, one pose buffer and one [`SamplingContext`] per
+    /// sample.
+    pub fn memory_bytes(&self) -> usize {
+        core::mem::size_of::<Self>() + self.heap_bytes()
+    }
+    /// Heap bytes only (for owners that count the inline part themselves).
+    pub(crate) fn heap_bytes(&self) -> usize {
+        use core::mem::size_of;
+        self.weights.capacity() * size_of::<f32>()
+            + self.poses.capacity() * size_of::<Vec<Transform<M>>>()
+            + self.poses.iter().map(|p| p.capacity() * size_of::<Transform<M>>()).sum::<usize>()
+            + self.sampling.capacity() * size_of::<SamplingContext>()
+            + self.sampling.iter().map(SamplingContext::heap_bytes).sum::<usize>()
+    }
 }
 
 /// Blended cycle duration for the given weights: `Σ wᵢ · durationᵢ`.

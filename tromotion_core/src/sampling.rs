@@ -127,6 +127,15 @@ impl SamplingContext {
     pub fn reserve(&mut self, max_tracks: usize) {
         self.cursors.reserve(max_tracks.saturating_sub(self.cursors.len()));
     }
+    /// Bytes this value occupies, counting `Vec` capacities (the inline
+    /// struct plus one `u32` cursor per reserved track).
+    pub fn memory_bytes(&self) -> usize {
+        core::mem::size_of::<Self>() + self.heap_bytes()
+    }
+    /// Heap bytes only (for owners that count the inline part themselves).
+    pub(crate) fn heap_bytes(&self) -> usize {
+        self.cursors.capacity() * core::mem::size_of::<u32>()
+    }
     /// Forgets the cached cursors (the next sample searches from the start).
     pub fn invalidate(&mut self) {
         self.clip_id = 0;

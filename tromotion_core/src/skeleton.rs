@@ -269,6 +269,25 @@ impl<M: MathBackend> Skeleton<M> {
             }
         }
     }
+    /// Bytes this value occupies, counting `Vec` capacities: the inline
+    /// struct, the joint-indexed arrays (names with their string bytes,
+    /// parents, rest pose, inverse bind matrices) and the name lookup table.
+    ///
+    /// The lookup table is approximate: its capacity times the key and value
+    /// sizes, plus the key strings (the hash map's bucket rounding and control
+    /// bytes are not counted).
+    pub fn memory_bytes(&self) -> usize {
+        use core::mem::size_of;
+        let strings = |it: &mut dyn Iterator<Item = &String>| it.map(String::capacity).sum::<usize>();
+        size_of::<Self>()
+            + self.names.capacity() * size_of::<String>()
+            + strings(&mut self.names.iter())
+            + self.parents.capacity() * size_of::<u16>()
+            + self.rest_pose.capacity() * size_of::<Transform<M>>()
+            + self.inverse_bind_matrices.capacity() * size_of::<M::Mat4>()
+            + self.name_to_index.capacity() * (size_of::<String>() + size_of::<u16>())
+            + strings(&mut self.name_to_index.keys())
+    }
     /// The editable form of this skeleton.
     pub fn to_raw(&self) -> RawSkeleton<M> {
         RawSkeleton {

@@ -56,6 +56,10 @@ impl FloatCurve {
     pub fn name(&self) -> &str {
         &self.name
     }
+    /// Heap bytes of the key arrays (capacities; the name is not included).
+    pub(crate) fn heap_bytes(&self) -> usize {
+        (self.times.capacity() + self.values.capacity()) * core::mem::size_of::<f32>()
+    }
     /// The value at clip time `t` (seconds, already mapped into the clip).
     pub fn sample(&self, t: f32) -> f32 {
         sample_scalar(self.interpolation, &self.times, &self.values, t)

@@ -398,13 +398,25 @@ impl<M: MathBackend> Clip<M> {
     pub fn loop_mode(&self) -> LoopMode {
         self.loop_mode
     }
-    /// Bytes of key data held by this clip (times, values and track headers).
+    /// Bytes this value occupies, counting `Vec` capacities: the inline
+    /// struct plus the heap arrays (key times, vec3 and quaternion values,
+    /// track headers, events, float curves and the name).
+    ///
+    /// An event's or curve's name (`Arc<str>`) counts its whole allocation
+    /// (two reference counts plus the string) even when it is shared.
     pub fn memory_bytes(&self) -> usize {
         use core::mem::size_of;
-        self.times.len() * size_of::<f32>()
-            + self.vec3_values.len() * size_of::<M::Vec3>()
-            + self.quat_values.len() * size_of::<M::Quat>()
-            + self.track_count() * size_of::<TrackHeader>()
+        let arc_str = |s: &str| 2 * size_of::<usize>() + s.len();
+        size_of::<Self>()
+            + self.name.capacity()
+            + self.times.capacity() * size_of::<f32>()
+            + self.vec3_values.capacity() * size_of::<M::Vec3>()
+            + self.quat_values.capacity() * size_of::<M::Quat>()
+            + (self.translations.capacity() + self.rotations.capacity() + self.scales.capacity()) * size_of::<TrackHeader>()
+            + self.events.capacity() * size_of::<ClipEvent>()
+            + self.events.iter().map(|e| arc_str(&e.name)).sum::<usize>()
+            + self.curves.capacity() * size_of::<FloatCurve>()
+            + self.curves.iter().map(|c| c.heap_bytes() + arc_str(c.name())).sum::<usize>()
     }
     /// The editable form of this clip.
     pub fn to_raw(&self) -> RawClip<M> {

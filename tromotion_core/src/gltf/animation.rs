@@ -15,6 +15,13 @@ struct Channel {
     interpolation: Interpolation,
     times: Vec<f32>,
     values: Vec<f32>,
+    /// The sampler's input and output accessors: (glTF index, data bytes).
+    accessors: [(usize, usize); 2],
+}
+
+/// Tightly packed data size of an accessor: count × components × component size.
+fn accessor_bytes(accessor: &::gltf::Accessor) -> usize {
+    accessor.count().saturating_mul(accessor.size())
 }
 
 pub(crate) fn import_clips<M: MathBackend>(
@@ -76,15 +83,17 @@ pub(crate) fn import_clips<M: MathBackend>(
             if values.len() != expected * dims {
                 return Err(channel_err(c, format!("{} input keys need {expected} output values for {}, found {}", times.len(), interpolation.gltf_name(), values.len() / dims)));
             }
-            channels.push(Channel { node, property, interpolation, times, values });
+            channels.push(Channel { node, property, interpolation, times, values, accessors: [sampler.input(), output].map(|acc| (acc.index(), accessor_bytes(&acc))) });
         }
         for (s, skeleton) in skeletons.iter().enumerate() {
             let mut raw = RawClip::<M>::new(name.clone(), duration);
             let mut interpolations = Vec::new();
             let mut channel_count = 0;
+            let mut accessors = Vec::new();
             for ch in &channels {
                 let Some(joint) = skeleton.joint_nodes.iter().position(|&n| n == ch.node) else { continue };
                 channel_count += 1;
+                accessors.extend_from_slice(&ch.accessors);
                 if !interpolations.contains(&ch.interpolation) {
                     interpolations.push(ch.interpolation);
                 }
@@ -107,7 +116,11 @@ pub(crate) fn import_clips<M: MathBackend>(
             let clip = raw
                 .build(skeleton.skeleton.joint_count())
                 .map_err(|source| ImportError::Animation { animation: a, name: name.clone(), source })?;
-            out.push(ImportedClip { name: name.clone(), animation_index: a, skeleton: s, clip, channel_count, interpolations });
+            // Each distinct accessor once (samplers often share an input accessor).
+            accessors.sort_unstable();
+            accessors.dedup();
+            let source_accessor_bytes = accessors.iter().map(|&(_, bytes)| bytes).sum();
+            out.push(ImportedClip { name: name.clone(), animation_index: a, skeleton: s, clip, channel_count, interpolations, source_accessor_bytes });
         }
     }
     Ok(out)

@@ -73,6 +73,13 @@ pub struct ImportedClip<M: MathBackend = GlamBackend> {
     pub channel_count: usize,
     /// Interpolation modes used by those channels.
     pub interpolations: Vec<Interpolation>,
+    /// Size in bytes of the glTF key data behind this clip: the sum, over the
+    /// distinct sampler input and output accessors of the channels imported
+    /// into it, of each accessor's tightly packed data size (count ×
+    /// components × component size, not its buffer view's length). An
+    /// accessor shared by several samplers (typically the key times) counts
+    /// once. Compare with [`Clip::memory_bytes`].
+    pub source_accessor_bytes: usize,
 }
 
 /// A skinned primitive.

@@ -94,6 +94,12 @@ impl<M: MathBackend> MontagePlayer<M> {
             self.speed = speed;
         }
     }
+    /// Bytes this value occupies: the player is heap-free, so this is
+    /// `size_of::<MontagePlayer<M>>()` (for the API's symmetry with
+    /// [`SamplingContext::memory_bytes`] and the state machine types).
+    pub fn memory_bytes(&self) -> usize {
+        core::mem::size_of::<Self>()
+    }
     /// The speed multiplier.
     pub fn speed(&self) -> f32 {
         self.speed

@@ -67,6 +67,26 @@ impl<M: MathBackend> StateMachineContext<M> {
                 .collect(),
         }
     }
+    /// Bytes this value occupies, counting `Vec` capacities: per layer the
+    /// four pose buffers (target, source, frozen, output), two
+    /// [`SamplingContext`]s and the [`BlendSpaceContext`] of each blend-space
+    /// state.
+    pub fn memory_bytes(&self) -> usize {
+        use core::mem::size_of;
+        size_of::<Self>()
+            + self.layers.capacity() * size_of::<LayerScratch<M>>()
+            + self
+                .layers
+                .iter()
+                .map(|l| {
+                    (l.target.capacity() + l.source.capacity() + l.frozen.capacity() + l.out.capacity()) * size_of::<Transform<M>>()
+                        + l.target_sampling.heap_bytes()
+                        + l.source_sampling.heap_bytes()
+                        + l.spaces.capacity() * size_of::<Option<BlendSpaceContext<M>>>()
+                        + l.spaces.iter().flatten().map(BlendSpaceContext::heap_bytes).sum::<usize>()
+                })
+                .sum::<usize>()
+    }
     /// The last evaluated pose of `layer` (before layers are combined).
     pub fn layer_pose(&self, layer: usize) -> Option<&[Transform<M>]> {
         self.layers.get(layer).map(|l| &*l.out)

@@ -274,6 +274,14 @@ impl<M: MathBackend> StateMachineInstance<M> {
         })
     }
 
+    /// Bytes this value occupies, counting `Vec` capacities: the inline
+    /// struct, the variable values and the per-layer states (each with its
+    /// current and cross-fade source [`MontagePlayer`]s, which are heap-free).
+    pub fn memory_bytes(&self) -> usize {
+        use core::mem::size_of;
+        size_of::<Self>() + self.variables.capacity() * size_of::<Value>() + self.layers.capacity() * size_of::<LayerState<M>>()
+    }
+
     pub(crate) fn float(&self, var: u16) -> f32 {
         match self.variables[var as usize] {
             Value::Float(x) => x,

@@ -1,0 +1,75 @@
+//! `tromotion memory`: per clip, the glTF key data size against the TroMotion
+//! runtime clip, then the skeleton and what one character instance needs.
+//! Markdown tables; sizes in bytes, counting `Vec` capacities.
+
+use crate::machine::{load_machine, Model};
+use std::fmt::Write;
+use std::mem::size_of;
+use tromotion_core::state_machine::{StateMachineContext, StateMachineInstance};
+use tromotion_core::{SamplingContext, Transform};
+
+/// The report for the model at `model_path`, with a state machine's instance
+/// and context when `machine_path` is given.
+pub fn memory_text(model_path: &str, machine_path: Option<&str>) -> Result<String, String> {
+    let model = Model::load(model_path)?;
+    let skeleton = model.skeleton();
+    let joints = skeleton.joint_count();
+    let cell = |s: &str| s.replace('|', "\\|");
+    let mut s = String::new();
+    let sk = &model.import.skeletons[model.skeleton];
+    let _ = writeln!(s, "# Memory: {model_path}\n");
+    let _ = writeln!(
+        s,
+        "Skeleton {} of {} ('{}'): {joints} joints, {} bytes (`Skeleton::memory_bytes`; its name table is approximate).\n",
+        model.skeleton,
+        model.import.skeletons.len(),
+        sk.name,
+        skeleton.memory_bytes()
+    );
+
+    let _ = writeln!(s, "| Clip | Keys | glTF accessor bytes | TroMotion bytes | Ratio |");
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|");
+    let ratio = |runtime: usize, source: usize| if source == 0 { "-".to_owned() } else { format!("{:.2}", runtime as f64 / source as f64) };
+    let (mut keys_total, mut source_total, mut runtime_total) = (0, 0, 0);
+    let clips = model.import.clips.iter().filter(|c| c.skeleton == model.skeleton);
+    for c in clips.clone() {
+        let clip = &c.clip;
+        let keys: usize = [clip.translation_tracks(), clip.rotation_tracks(), clip.scale_tracks()].iter().flat_map(|t| t.iter()).map(|h| h.key_count as usize).sum();
+        let runtime = clip.memory_bytes();
+        let _ = writeln!(s, "| {} | {keys} | {} | {runtime} | {} |", cell(&c.name), c.source_accessor_bytes, ratio(runtime, c.source_accessor_bytes));
+        keys_total += keys;
+        source_total += c.source_accessor_bytes;
+        runtime_total += runtime;
+    }
+    let _ = writeln!(s, "| **Total** ({} clips) | {keys_total} | {source_total} | {runtime_total} | {} |", clips.count(), ratio(runtime_total, source_total));
+    let others = model.import.clips.iter().filter(|c| c.skeleton != model.skeleton).count();
+    if others > 0 {
+        let _ = writeln!(s, "\n({others} clips of other skeletons not counted.)");
+    }
+
+    let largest = model.clips.iter().max_by_key(|c| c.track_count());
+    let max_tracks = largest.map_or(0, |c| c.track_count());
+    let mut parts = vec![
+        (
+            format!("2 × `SamplingContext` (sized for '{}', {max_tracks} tracks)", cell(largest.map_or("-", |c| c.name()))),
+            2 * SamplingContext::new(max_tracks).memory_bytes(),
+        ),
+        (format!("Pose buffer ({joints} joints × {} B `Transform`)", size_of::<Transform>()), joints * size_of::<Transform>()),
+        (format!("Model-space matrices ({joints} × 64 B)"), joints * 64),
+        (format!("Skinning matrices ({joints} × 64 B)"), joints * 64),
+    ];
+    if let Some(path) = machine_path {
+        let machine = load_machine(path, &model)?;
+        let file = cell(std::path::Path::new(path).file_name().map_or(path.into(), |f| f.to_string_lossy()).as_ref());
+        parts.push((format!("`StateMachineInstance` ({file})"), StateMachineInstance::new(&machine).memory_bytes()));
+        parts.push((format!("`StateMachineContext` ({file}, {} layers)", machine.layer_count()), StateMachineContext::new(&machine, skeleton).memory_bytes()));
+    }
+    let _ = writeln!(s, "\nPer character instance:\n");
+    let _ = writeln!(s, "| Part | Bytes |");
+    let _ = writeln!(s, "|---|---:|");
+    for (name, bytes) in &parts {
+        let _ = writeln!(s, "| {name} | {bytes} |");
+    }
+    let _ = writeln!(s, "| **Total per instance** | {} |", parts.iter().map(|p| p.1).sum::<usize>());
+    Ok(s)
+}
