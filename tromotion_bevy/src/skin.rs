@@ -83,7 +83,12 @@ pub(crate) fn write_sockets(
     locals: Query<&Transform>,
     children: Query<&Children>,
     joints: Query<(), With<JointOf>>,
+    skinned: Query<(), With<bevy::mesh::skinning::SkinnedMesh>>,
 ) {
+    // Skinned meshes ignore their own transform (the skin matrices place
+    // them) and are not frustum-culled in this mode: skip them, and mesh
+    // nodes that only hold them.
+    let mesh_only = |e: Entity| skinned.contains(e) || children.get(e).is_ok_and(|c| !c.is_empty() && c.iter().all(|k| skinned.contains(k)));
     for (animator, character) in &animators {
         let Some(b) = animator.bound.as_ref() else { continue };
         if animator.writeback != WritebackMode::SkinMatrices || !b.parked || !(b.updated || character.is_changed()) {
@@ -98,7 +103,7 @@ pub(crate) fn write_sockets(
             }
             let Ok(kids) = children.get(entity) else { continue };
             for &child in kids {
-                if !joints.contains(child) {
+                if !joints.contains(child) && !mesh_only(child) {
                     propagate(child, world, &mut globals, &locals, &children);
                 }
             }

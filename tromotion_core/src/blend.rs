@@ -105,87 +105,97 @@ impl<M: MathBackend> BlendingJob<'_, M> {
     /// Validates, then blends.
     pub fn run(self) -> Result<(), JobError> {
         self.validate()?;
-        if self.overrides.is_empty() && self.additives.is_empty() && self.layers.iter().all(|l| l.mask.is_none()) {
-            let total: f32 = self.layers.iter().map(|l| l.weight).sum();
-            if total >= self.threshold && total > 0.0 {
-                self.blend_unmasked(total);
-                return Ok(());
-            }
+        // Layer-major: the base blend, then each override and additive layer
+        // in its own tight loop over joints (the order per joint is the same
+        // as a joint-major loop: base, overrides in order, additives in order).
+        let total: f32 = self.layers.iter().map(|l| l.weight).sum();
+        let overrides = self.overrides;
+        let additives = self.additives;
+        let skeleton = self.skeleton;
+        let threshold = self.threshold;
+        let output = self.output;
+        if self.layers.iter().all(|l| l.mask.is_none()) && total >= threshold && total > 0.0 {
+            blend_unmasked(self.layers, total, output);
+        } else {
+            blend_general(skeleton, self.layers, threshold, output);
         }
-        let rest = self.skeleton.rest_pose();
-        let zero3 = M::vec3(0.0, 0.0, 0.0);
-        let zeroq = M::quat(0.0, 0.0, 0.0, 0.0);
-        for j in 0..self.output.len() {
-            let mut sum = 0.0f32;
-            let (mut t, mut s, mut q) = (zero3, zero3, zeroq);
-            for layer in self.layers {
-                let w = layer.joint_weight(j);
+        for layer in overrides.iter().filter(|l| l.weight > 0.0) {
+            for (j, (out, p)) in output.iter_mut().zip(layer.pose).enumerate() {
+                let w = layer.joint_weight(j).min(1.0);
                 if w > 0.0 {
-                    let p = &layer.pose[j];
-                    accumulate::<M>(&mut t, &mut s, &mut q, p, w, sum == 0.0);
-                    sum += w;
-                }
-            }
-            if sum < self.threshold || sum == 0.0 {
-                let w = self.threshold - sum;
-                accumulate::<M>(&mut t, &mut s, &mut q, &rest[j], if w > 0.0 { w } else { 1.0 }, sum == 0.0);
-                sum += if w > 0.0 { w } else { 1.0 };
-            }
-            let inv = 1.0 / sum;
-            let mut out = Transform { translation: M::vec3_scale(t, inv), rotation: M::quat_normalize(q), scale: M::vec3_scale(s, inv) };
-            for layer in self.overrides {
-                let w = layer.joint_weight(j);
-                if w > 0.0 {
-                    let p = &layer.pose[j];
-                    let w = w.min(1.0);
                     out.translation = M::vec3_lerp(out.translation, p.translation, w);
                     out.scale = M::vec3_lerp(out.scale, p.scale, w);
                     out.rotation = M::quat_nlerp(out.rotation, p.rotation, w);
                 }
             }
-            for layer in self.additives {
+        }
+        for layer in additives.iter().filter(|l| l.weight > 0.0) {
+            let one = M::vec3(1.0, 1.0, 1.0);
+            for (j, (out, d)) in output.iter_mut().zip(layer.pose).enumerate() {
                 let w = layer.joint_weight(j);
                 if w > 0.0 {
-                    let d = &layer.pose[j];
                     out.translation = M::vec3_add(out.translation, M::vec3_scale(d.translation, w));
-                    let one = M::vec3(1.0, 1.0, 1.0);
                     out.scale = M::vec3_mul(out.scale, M::vec3_lerp(one, d.scale, w));
                     let delta = if w == 1.0 { d.rotation } else { M::quat_nlerp(M::quat_identity(), d.rotation, w) };
                     out.rotation = M::quat_normalize(M::quat_mul(out.rotation, delta));
                 }
             }
-            self.output[j] = out;
         }
         Ok(())
     }
 }
 
-impl<M: MathBackend> BlendingJob<'_, M> {
-    /// The common case: unmasked layers only, with enough total weight that
-    /// the rest pose does not take part. The weights are the same for every
-    /// joint, so they are normalised once and the pose is accumulated layer by
-    /// layer in tight loops; the result equals the general path's.
-    fn blend_unmasked(self, total: f32) {
-        let inv = 1.0 / total;
-        let mut active = self.layers.iter().filter(|l| l.weight > 0.0);
-        let first = active.next().expect("total weight > 0");
-        let w = first.weight * inv;
-        for (out, p) in self.output.iter_mut().zip(first.pose) {
-            *out = Transform { translation: M::vec3_scale(p.translation, w), rotation: M::quat_scale(p.rotation, w), scale: M::vec3_scale(p.scale, w) };
-        }
-        for layer in active {
-            let w = layer.weight * inv;
-            for (out, p) in self.output.iter_mut().zip(layer.pose) {
-                out.translation = M::vec3_add(out.translation, M::vec3_scale(p.translation, w));
-                out.scale = M::vec3_add(out.scale, M::vec3_scale(p.scale, w));
-                // Shortest arc against the accumulator.
-                let sign = if M::quat_dot(out.rotation, p.rotation) < 0.0 { -w } else { w };
-                out.rotation = M::quat_add(out.rotation, M::quat_scale(p.rotation, sign));
+/// Masked layers, or too little weight (the rest pose fills up to the
+/// threshold): per joint.
+fn blend_general<M: MathBackend>(skeleton: &Skeleton<M>, layers: &[BlendLayer<'_, M>], threshold: f32, output: &mut [Transform<M>]) {
+    let rest = skeleton.rest_pose();
+    let zero3 = M::vec3(0.0, 0.0, 0.0);
+    let zeroq = M::quat(0.0, 0.0, 0.0, 0.0);
+    for (j, out) in output.iter_mut().enumerate() {
+        let mut sum = 0.0f32;
+        let (mut t, mut s, mut q) = (zero3, zero3, zeroq);
+        for layer in layers {
+            let w = layer.joint_weight(j);
+            if w > 0.0 {
+                accumulate::<M>(&mut t, &mut s, &mut q, &layer.pose[j], w, sum == 0.0);
+                sum += w;
             }
         }
-        for out in self.output.iter_mut() {
-            out.rotation = M::quat_normalize(out.rotation);
+        if sum < threshold || sum == 0.0 {
+            let w = threshold - sum;
+            let w = if w > 0.0 { w } else { 1.0 };
+            accumulate::<M>(&mut t, &mut s, &mut q, &rest[j], w, sum == 0.0);
+            sum += w;
         }
+        let inv = 1.0 / sum;
+        *out = Transform { translation: M::vec3_scale(t, inv), rotation: M::quat_normalize(q), scale: M::vec3_scale(s, inv) };
+    }
+}
+
+/// The common case: unmasked layers only, with enough total weight that the
+/// rest pose does not take part. The weights are the same for every joint, so
+/// they are normalised once and the pose is accumulated layer by layer in
+/// tight loops; the result equals the per-joint path's.
+fn blend_unmasked<M: MathBackend>(layers: &[BlendLayer<'_, M>], total: f32, output: &mut [Transform<M>]) {
+    let inv = 1.0 / total;
+    let mut active = layers.iter().filter(|l| l.weight > 0.0);
+    let first = active.next().expect("total weight > 0");
+    let w = first.weight * inv;
+    for (out, p) in output.iter_mut().zip(first.pose) {
+        *out = Transform { translation: M::vec3_scale(p.translation, w), rotation: M::quat_scale(p.rotation, w), scale: M::vec3_scale(p.scale, w) };
+    }
+    for layer in active {
+        let w = layer.weight * inv;
+        for (out, p) in output.iter_mut().zip(layer.pose) {
+            out.translation = M::vec3_add(out.translation, M::vec3_scale(p.translation, w));
+            out.scale = M::vec3_add(out.scale, M::vec3_scale(p.scale, w));
+            // Shortest arc against the accumulator.
+            let sign = if M::quat_dot(out.rotation, p.rotation) < 0.0 { -w } else { w };
+            out.rotation = M::quat_add(out.rotation, M::quat_scale(p.rotation, sign));
+        }
+    }
+    for out in output.iter_mut() {
+        out.rotation = M::quat_normalize(out.rotation);
     }
 }
 

@@ -306,9 +306,10 @@ impl<M: MathBackend> RawClip<M> {
             name: self.name.clone(),
             duration_seconds: self.duration_seconds,
             joint_count: joint_count as u16,
-            times: Vec::new(),
-            vec3_values: Vec::new(),
-            quat_values: Vec::new(),
+            // Exact capacities: runtime clips carry no unused space.
+            times: Vec::with_capacity(self.translations.iter().chain(&self.scales).map(|t| t.times.len()).sum::<usize>() + self.rotations.iter().map(|t| t.times.len()).sum::<usize>()),
+            vec3_values: Vec::with_capacity(self.translations.iter().chain(&self.scales).map(|t| t.values.len()).sum()),
+            quat_values: Vec::with_capacity(self.rotations.iter().map(|t| t.values.len()).sum()),
             translations: Vec::with_capacity(self.translations.len()),
             rotations: Vec::with_capacity(self.rotations.len()),
             scales: Vec::with_capacity(self.scales.len()),

@@ -180,6 +180,12 @@ impl<M: MathBackend> StateMachineInstance<M> {
             let states = &machine.layers[layer].states;
             let is_empty = |s: &ActiveState<M>| matches!(states[s.state as usize].motion, MotionRt::Empty);
             let target_factor = if is_empty(&state.current) { 0.0 } else { 1.0 };
+            if layer > 0 && target_factor == 0.0 && state.fade.is_none() {
+                // An idle upper layer (Empty, no fade) weighs 0: nothing to
+                // sample or copy (its last pose stays for a later fade-in).
+                scratch.factor = 0.0;
+                continue;
+            }
             evaluate_state(machine, self, skeleton, layer, &state.current, &mut scratch.target_sampling, &mut scratch.spaces, &mut scratch.target)?;
             let (source_factor, source_pose) = match (&state.source, state.fade) {
                 (Source::Live(source), Some(_)) => {
