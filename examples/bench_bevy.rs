@@ -514,6 +514,29 @@ fn drive_bevy(time: Res<Time>, graph: Option<Res<BevyGraph>>, agents: Query<&Age
     });
 }
 
+/// TroMotion stage marks (Bind, Update, Events, WriteTransforms ends), for
+/// the per-stage breakdown the TroMotion modes print.
+#[derive(Resource, Default)]
+struct Stages {
+    marks: [Option<Instant>; 5],
+    sums: [Duration; 4],
+    frames: u32,
+}
+
+fn mark<const I: usize>(mut stages: ResMut<Stages>) {
+    stages.marks[I] = Some(Instant::now());
+    if I == 4 {
+        let marks = stages.marks;
+        if let [Some(a), Some(b), Some(c), Some(d), Some(e)] = marks {
+            for (i, (x, y)) in [(a, b), (b, c), (c, d), (d, e)].into_iter().enumerate() {
+                stages.sums[i] += y.saturating_duration_since(x);
+            }
+            stages.frames += 1;
+        }
+        stages.marks = [None; 5];
+    }
+}
+
 fn span_start(mut span: ResMut<Span>) {
     span.start = Some(Instant::now());
 }
@@ -583,7 +606,16 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
     // Required: with `gltf_animation` Bevy's glTF loader produces AnimationClips.
     app.add_plugins(AnimationPlugin);
     if mode.tromotion().is_some() {
-        app.add_plugins(TroMotionPlugin).add_systems(Update, drive_tromotion.after(schedule_agents));
+        app.add_plugins(TroMotionPlugin).add_systems(Update, drive_tromotion.after(schedule_agents)).init_resource::<Stages>().add_systems(
+            PostUpdate,
+            (
+                mark::<0>.after(AnimationSystems).before(TroMotionSystems::Bind),
+                mark::<1>.after(TroMotionSystems::Bind).before(TroMotionSystems::Update),
+                mark::<2>.after(TroMotionSystems::Update).before(TroMotionSystems::Events),
+                mark::<3>.after(TroMotionSystems::Events).before(TroMotionSystems::WriteTransforms),
+                mark::<4>.after(TroMotionSystems::WriteTransforms).before(TransformSystems::Propagate),
+            ),
+        );
     }
     if mode == Mode::Bevy {
         let gltf = app.world().resource::<AssetServer>().load::<Gltf>(DEMO_MODEL);
@@ -641,6 +673,10 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
         let after = skins(&mut app);
         let moved = before.iter().zip(&after).filter(|(a, b)| !a.abs_diff_eq(**b, 1e-5)).count();
         println!("{}: {moved} of {} skin matrices of one character changed in one frame", mode.name(), after.len());
+    }
+    if let Some(stages) = app.world().get_resource::<Stages>() {
+        let ms = |d: Duration| d.as_secs_f64() * 1e3 / stages.frames.max(1) as f64;
+        println!("{}: TroMotion stages, mean ms per frame: Bind {:.3}, Update {:.3}, Events {:.3}, WriteTransforms {:.3}", mode.name(), ms(stages.sums[0]), ms(stages.sums[1]), ms(stages.sums[2]), ms(stages.sums[3]));
     }
     let moving = moving_descendants(&mut app);
     let ready = ready_count(app.world_mut(), mode);

@@ -112,7 +112,7 @@ fn find_joints(
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn bind_characters(
     mut commands: Commands,
-    mut animators: Query<(Entity, &mut TroMotionAnimator)>,
+    mut animators: Query<(Entity, &mut TroMotionAnimator, Option<Ref<Children>>)>,
     gltfs: Res<Assets<TroMotionGltf>>,
     machines: Res<Assets<StateMachineAsset>>,
     mut cache: ResMut<MachineCache>,
@@ -122,7 +122,12 @@ pub(crate) fn bind_characters(
     skinned: Query<&bevy::mesh::skinning::SkinnedMesh>,
     mut errors: MessageWriter<ErrorMessage>,
 ) {
-    for (entity, mut animator) in &mut animators {
+    for (entity, mut animator, own_children) in &mut animators {
+        // A bound character is only looked at when its children changed (its
+        // scene respawned): no per-frame work for the bound crowd.
+        if animator.bound.is_some() && !own_children.as_ref().is_some_and(|c| c.is_changed()) {
+            continue;
+        }
         if let Some(b) = animator.bound.as_ref() {
             // The scene was respawned (e.g. its glTF was reloaded): bind again.
             if b.joints.first().is_some_and(|&j| names.get(j).is_err()) {

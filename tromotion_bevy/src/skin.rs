@@ -22,10 +22,11 @@ use bevy::prelude::{Children, GlobalTransform, Transform};
 pub(crate) fn park_skeletons(mut commands: Commands, mut animators: Query<&mut TroMotionAnimator>, transforms: Query<&Transform>, parked: Query<&ParkedTransform>) {
     for mut animator in &mut animators {
         let want = animator.writeback == WritebackMode::SkinMatrices;
-        let Some(b) = animator.bound.as_mut() else { continue };
-        if b.parked == want {
+        // Read first: taking `&mut` would mark every animator changed.
+        if animator.bound.as_ref().is_none_or(|b| b.parked == want) {
             continue;
         }
+        let Some(b) = animator.bound.as_mut() else { continue };
         for (j, &entity) in b.joints.iter().enumerate() {
             if b.skeleton.parent(j).is_some() {
                 continue;

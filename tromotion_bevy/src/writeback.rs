@@ -37,16 +37,25 @@ pub(crate) fn write_joint_transforms(animators: Query<&TroMotionAnimator>, mut t
 /// Also on frames without a new pose (LOD skip, paused) when the character's
 /// `GlobalTransform` changed: propagation has then just recomputed the joints
 /// from their stale local `Transform`s (the rest pose), so they are rewritten.
-/// Joint `GlobalTransform`s = character × model, in parallel over joints
-/// (each joint entity belongs to one character, found through [`JointOf`]).
-pub(crate) fn write_joint_globals(characters: Query<(&TroMotionAnimator, Ref<GlobalTransform>)>, mut joints: Query<(Entity, &JointOf, &mut GlobalTransform), Without<TroMotionAnimator>>) {
-    joints.par_iter_mut().for_each(|(entity, of, mut global)| {
-        let Ok((animator, character)) = characters.get(of.character) else { return };
+/// Joint `GlobalTransform`s = character × model, in parallel over characters
+/// (each task walks its own joints in order: sequential reads of the
+/// character's matrices).
+pub(crate) fn write_joint_globals(characters: Query<(Entity, &TroMotionAnimator, Ref<GlobalTransform>)>, joints: Query<(&JointOf, &mut GlobalTransform), Without<TroMotionAnimator>>) {
+    characters.par_iter().for_each(|(entity, animator, character)| {
         let Some(b) = animator.bound.as_ref() else { return };
-        let j = of.joint as usize;
-        if animator.writeback != WritebackMode::GlobalTransforms || !(b.updated || character.is_changed()) || b.joints.get(j) != Some(&entity) {
+        if animator.writeback != WritebackMode::GlobalTransforms || !(b.updated || character.is_changed()) {
             return;
         }
-        *global = GlobalTransform::from(character.to_matrix() * b.model[j]);
+        let root = character.to_matrix();
+        for (j, &joint) in b.joints.iter().enumerate() {
+            // SAFETY: an entity has one `JointOf`, naming one character and
+            // joint; only the task of that character gets past the check
+            // below, so no two tasks hold the same entity's GlobalTransform.
+            let Ok((of, mut global)) = (unsafe { joints.get_unchecked(joint) }) else { continue };
+            if of.character != entity || of.joint as usize != j {
+                continue;
+            }
+            *global = GlobalTransform::from(root * b.model[j]);
+        }
     });
 }

@@ -343,6 +343,58 @@ pub fn blend_space_root_motion<M: MathBackend>(
     ratio_from: f64,
     ratio_to: f64,
 ) -> RootMotion<M> {
+    blend_space_root_motion_cached(space, skeleton, clips, motions, weights, ratio_from, ratio_to, &mut RootMotionCache::default())
+}
+
+/// Samples kept by a [`RootMotionCache`].
+const ROOT_CACHE_SLOTS: usize = 4;
+
+/// The root samples of the last [`blend_space_root_motion_cached`] call at
+/// its `ratio_to`: in steady playback the next call starts there, so each
+/// weighted clip's root is sampled once per frame instead of twice. A pure
+/// cache (results are bit-identical with or without it); it compares equal
+/// to any other cache.
+#[derive(Clone, Copy, Debug)]
+pub struct RootMotionCache<M: MathBackend = GlamBackend> {
+    ratio: f64,
+    samples: [u8; ROOT_CACHE_SLOTS],
+    count: u8,
+    at: [(i64, RootMotion<M>); ROOT_CACHE_SLOTS],
+}
+
+impl<M: MathBackend> Default for RootMotionCache<M> {
+    fn default() -> Self {
+        Self { ratio: f64::NAN, samples: [0; ROOT_CACHE_SLOTS], count: 0, at: [(0, RootMotion::identity()); ROOT_CACHE_SLOTS] }
+    }
+}
+
+impl<M: MathBackend> PartialEq for RootMotionCache<M> {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl<M: MathBackend> RootMotionCache<M> {
+    fn get(&self, ratio: f64, sample: usize) -> Option<(i64, RootMotion<M>)> {
+        if self.ratio.to_bits() != ratio.to_bits() {
+            return None;
+        }
+        self.samples[..self.count as usize].iter().position(|&s| s as usize == sample).map(|i| self.at[i])
+    }
+}
+
+/// [`blend_space_root_motion`] with a per-instance [`RootMotionCache`].
+#[allow(clippy::too_many_arguments)]
+pub fn blend_space_root_motion_cached<M: MathBackend>(
+    space: &BlendSpace,
+    skeleton: &Skeleton<M>,
+    clips: &[Clip<M>],
+    motions: &[ClipRootMotion<M>],
+    weights: &[f32],
+    ratio_from: f64,
+    ratio_to: f64,
+    cache: &mut RootMotionCache<M>,
+) -> RootMotion<M> {
     // (laps, motion within the lap): lap counts stay apart so long-running
     // characters lose no precision.
     let at = |m: &ClipRootMotion<M>, clip: &Clip<M>, ratio: f64| {
@@ -350,13 +402,23 @@ pub fn blend_space_root_motion<M: MathBackend>(
         let local = ((ratio - laps) as f32 * clip.duration_seconds()).min(clip.duration_seconds());
         (laps as i64, m.from_start(&m.sample_root(skeleton, clip, local)))
     };
-    RootMotion::blend(space.samples.iter().zip(motions).zip(weights).map(|((s, m), &w)| {
+    let previous = *cache;
+    let mut next = RootMotionCache { ratio: ratio_to, ..RootMotionCache::default() };
+    let blended = RootMotion::blend(space.samples.iter().zip(motions).zip(weights).enumerate().map(|(i, ((s, m), &w))| {
         if w <= 0.0 {
             return (RootMotion::identity(), 0.0);
         }
         let clip = &clips[s.clip];
-        let (a, b) = (at(m, clip, ratio_from), at(m, clip, ratio_to));
+        let a = previous.get(ratio_from, i).unwrap_or_else(|| at(m, clip, ratio_from));
+        let b = at(m, clip, ratio_to);
+        if (next.count as usize) < ROOT_CACHE_SLOTS && i <= u8::MAX as usize {
+            next.samples[next.count as usize] = i as u8;
+            next.at[next.count as usize] = b;
+            next.count += 1;
+        }
         // Saturating: lap indices saturate at i64::MIN/MAX for huge ratios.
         (a.1.inverse().then(&m.lap().repeated(b.0.saturating_sub(a.0))).then(&b.1), w)
-    }))
+    }));
+    *cache = next;
+    blended
 }

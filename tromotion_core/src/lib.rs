@@ -54,6 +54,7 @@ pub mod clip;
 #[cfg(feature = "gltf")]
 pub mod gltf;
 pub mod events;
+pub mod ik;
 pub mod local_to_model;
 pub mod mask;
 pub mod montage;
@@ -70,6 +71,10 @@ pub use blend_space::{BlendSample, BlendSpace, BlendSpaceContext, BlendSpaceErro
 pub use clip::{AdditiveReference, Clip, ClipError, ClipEvent, FloatCurve, Interpolation, RawClip, RawFloatCurve, RawTrack, TrackProperty};
 pub use mask::{JointMask, MaskEntry, MaskError, RawMask};
 pub use events::{EventBuffer, EventKind, FiredEvent};
+pub use ik::{
+    apply_correction, apply_two_bone, hinge_axis_from_pose, update_model_subtree, AimChainJob, AimChainSettings, AimIkJob, AimSettings, IkError,
+    TwoBoneIkJob, TwoBoneIkSettings,
+};
 pub use local_to_model::LocalToModelJob;
 pub use montage::{Montage, MontageDefinition, MontageError, MontagePlayer, MontageSection, PlaybackState};
 pub use root_motion::{ClipRootMotion, RootMotion, RootMotionMode};

@@ -623,3 +623,33 @@ fn deltas_stay_exact_after_hours_of_walking() {
         assert!((a.translation.z - 1.4 / 60.0).abs() < 1e-4);
     }
 }
+
+/// The per-instance root-motion cache of blend spaces is a pure cache: with
+/// it, every frame's delta is bit-identical to the uncached computation, over
+/// steady playback, weight changes (samples entering and leaving) and jumps.
+#[test]
+fn blend_space_root_motion_cache_is_bit_identical() {
+    use tromotion_core::blend_space::{blend_space_root_motion, blend_space_root_motion_cached, RootMotionCache};
+    let rig = demo();
+    let names = ["Idle", "Walk", "Run"];
+    let clip_index = |n: &str| rig.clips.iter().position(|c| c.name() == n).unwrap();
+    let space = BlendSpace::one_d(&[(clip_index(names[0]), 0.0), (clip_index(names[1]), 1.4), (clip_index(names[2]), 3.5)]).unwrap();
+    let root = (0..rig.skeleton.joint_count()).find(|&j| rig.skeleton.parent(j).is_none()).unwrap();
+    let motions: Vec<ClipRootMotion> = space.samples().iter().map(|s| ClipRootMotion::new(&rig.skeleton, &rig.clips[s.clip], rig.skeleton.joint_index("hips").unwrap_or(root + 1))).collect();
+    let mut cache = RootMotionCache::default();
+    let (mut ratio, mut weights, mut hits) = (0.0f64, [0.0f32; 3], 0);
+    for frame in 0..2000 {
+        let speed = 1.75 + 1.75 * (frame as f32 * 0.01).sin();
+        space.weights([speed, 0.0], &mut weights);
+        let step = if frame % 500 == 499 { 3.7 } else { 0.013 };
+        let next = if frame % 700 == 699 { ratio + 0.5 } else { ratio + step };
+        let from = if frame % 700 == 699 { ratio - 0.25 } else { ratio };
+        let plain = blend_space_root_motion(&space, &rig.skeleton, &rig.clips, &motions, &weights, from, next);
+        let cached = blend_space_root_motion_cached(&space, &rig.skeleton, &rig.clips, &motions, &weights, from, next, &mut cache);
+        assert_eq!(plain.translation.to_array().map(f32::to_bits), cached.translation.to_array().map(f32::to_bits), "frame {frame}");
+        assert_eq!(plain.rotation.to_array().map(f32::to_bits), cached.rotation.to_array().map(f32::to_bits), "frame {frame}");
+        hits += usize::from(from == ratio);
+        ratio = next;
+    }
+    assert!(hits > 1900);
+}

@@ -84,6 +84,9 @@ pub(crate) struct ActiveState<M: MathBackend> {
     pub ratio: f64,
     /// Played length as a ratio of the state's length (unbounded).
     pub normalized: f64,
+    /// Blend-space states: root samples at the last ratio (a pure cache).
+    #[serde(skip)]
+    pub root_cache: crate::blend_space::RootMotionCache<M>,
 }
 
 
@@ -104,7 +107,7 @@ impl<M: MathBackend> ActiveState<M> {
             MotionRt::BlendSpace { .. } => ratio = offset as f64,
             MotionRt::Empty => {}
         }
-        Self { state, player, ratio, normalized: offset as f64 }
+        Self { state, player, ratio, normalized: offset as f64, root_cache: Default::default() }
     }
 }
 

@@ -4,7 +4,7 @@
 use super::compile::{ConditionRt, MotionRt, StateMachine, TransitionRt};
 use super::definition::Compare;
 use super::instance::{ActiveState, Fade, Source, StateMachineInstance, Value};
-use crate::blend_space::{blend_space_root_motion, blended_duration, MAX_BLEND_SPACE_SAMPLES};
+use crate::blend_space::{blend_space_root_motion_cached, blended_duration, MAX_BLEND_SPACE_SAMPLES};
 use crate::events::{EventBuffer, EventKind, FiredEvent};
 use crate::math::MathBackend;
 use crate::root_motion::{RootMotion, RootMotionMode};
@@ -190,7 +190,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
                     crate::montage::fire_clip_events_repeating(clip, r0 * d, r1 * d, sink);
                 }
                 if *root_motion == RootMotionMode::Extract {
-                    blend_space_root_motion(space, skeleton, &machine.clips, motions, weights, r0, r1)
+                    blend_space_root_motion_cached(space, skeleton, &machine.clips, motions, weights, r0, r1, &mut active.root_cache)
                 } else {
                     RootMotion::identity()
                 }
