@@ -177,16 +177,23 @@ fn blend_general<M: MathBackend>(skeleton: &Skeleton<M>, layers: &[BlendLayer<'_
 /// they are normalised once and the pose is accumulated layer by layer in
 /// tight loops; the result equals the per-joint path's.
 fn blend_unmasked<M: MathBackend>(layers: &[BlendLayer<'_, M>], total: f32, output: &mut [Transform<M>]) {
+    blend_weighted(layers.iter().map(|l| (l.pose, l.weight)), total, output);
+}
+
+/// [`blend_unmasked`] over `(pose, weight)` pairs (weights finite and >= 0,
+/// summing to `total` > 0; zero weights are skipped). Used by blend spaces
+/// without building a layer array.
+pub(crate) fn blend_weighted<'p, M: MathBackend + 'p>(layers: impl Iterator<Item = (&'p [Transform<M>], f32)>, total: f32, output: &mut [Transform<M>]) {
     let inv = 1.0 / total;
-    let mut active = layers.iter().filter(|l| l.weight > 0.0);
-    let first = active.next().expect("total weight > 0");
-    let w = first.weight * inv;
-    for (out, p) in output.iter_mut().zip(first.pose) {
+    let mut active = layers.filter(|l| l.1 > 0.0);
+    let Some((first_pose, first_weight)) = active.next() else { return };
+    let w = first_weight * inv;
+    for (out, p) in output.iter_mut().zip(first_pose) {
         *out = Transform { translation: M::vec3_scale(p.translation, w), rotation: M::quat_scale(p.rotation, w), scale: M::vec3_scale(p.scale, w) };
     }
-    for layer in active {
-        let w = layer.weight * inv;
-        for (out, p) in output.iter_mut().zip(layer.pose) {
+    for (pose, weight) in active {
+        let w = weight * inv;
+        for (out, p) in output.iter_mut().zip(pose) {
             out.translation = M::vec3_add(out.translation, M::vec3_scale(p.translation, w));
             out.scale = M::vec3_add(out.scale, M::vec3_scale(p.scale, w));
             // Shortest arc against the accumulator.

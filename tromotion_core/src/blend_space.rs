@@ -6,7 +6,7 @@
 //! cycle length is the weighted sum of the clip durations, so the playback
 //! rate changes smoothly between a 1.0 s walk and a 0.7 s run.
 
-use crate::blend::{BlendLayer, BlendingJob, DEFAULT_BLEND_THRESHOLD};
+use crate::blend::DEFAULT_BLEND_THRESHOLD;
 use crate::clip::Clip;
 use crate::math::{GlamBackend, MathBackend};
 use crate::root_motion::{ClipRootMotion, RootMotion};
@@ -314,19 +314,17 @@ impl<M: MathBackend> BlendSpaceJob<'_, M> {
                 .run()?;
             }
         }
-        let mut layers: [BlendLayer<'_, M>; MAX_BLEND_SPACE_SAMPLES] = core::array::from_fn(|_| BlendLayer { pose: &[], weight: 0.0, mask: None });
-        let mut count = 0;
-        for (pose, &w) in ctx.poses.iter().zip(&ctx.weights) {
-            if w > 0.0 {
-                layers[count] = BlendLayer::new(pose, w);
-                count += 1;
-            }
-        }
-        if count == 1 {
+        let weighted = || ctx.poses.iter().zip(&ctx.weights).filter(|(_, &w)| w > 0.0);
+        let total: f32 = weighted().map(|(_, &w)| w).sum();
+        if weighted().count() == 1 {
             // A single sample: copy (exact, and cheaper than blending).
-            self.output.copy_from_slice(layers[0].pose);
+            if let Some((pose, _)) = weighted().next() {
+                self.output.copy_from_slice(pose);
+            }
+        } else if total >= DEFAULT_BLEND_THRESHOLD {
+            crate::blend::blend_weighted(weighted().map(|(p, &w)| (p.as_slice(), w)), total, self.output);
         } else {
-            BlendingJob { skeleton: self.skeleton, layers: &layers[..count], overrides: &[], additives: &[], threshold: DEFAULT_BLEND_THRESHOLD, output: self.output }.run()?;
+            self.output.copy_from_slice(self.skeleton.rest_pose());
         }
         Ok(blended_duration(self.space, self.clips, &ctx.weights))
     }
