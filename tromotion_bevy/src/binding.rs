@@ -11,7 +11,8 @@ use bevy::asset::{AssetId, Assets};
 use bevy::ecs::prelude::*;
 use bevy::log::{error, warn};
 use bevy::math::Mat4;
-use bevy::prelude::{Children, Name};
+use bevy::ecs::lifecycle::{Add, Discard, Insert};
+use bevy::prelude::{ChildOf, Children, Name};
 use std::collections::{HashMap, VecDeque};
 use std::sync::Arc;
 use tromotion_core::state_machine::{StateMachine, StateMachineContext, StateMachineInstance};
@@ -250,15 +251,44 @@ pub(crate) fn socket_joints(skeleton: &tromotion_core::Skeleton, joints: &[Entit
     keep.iter().enumerate().filter(|(_, &k)| k).map(|(j, _)| j as u16).collect()
 }
 
-/// Re-detects sockets when something is parented to (or removed from) a joint.
-pub(crate) fn refresh_sockets(
-    changed: Query<&JointOf, Or<(Changed<Children>, Added<Socket>)>>,
-    mut animators: Query<&mut TroMotionAnimator>,
-    children: Query<&Children>,
-    sockets: Query<(), With<Socket>>,
-) {
-    for joint in &changed {
-        if let Ok(mut animator) = animators.get_mut(joint.character) {
+/// Characters whose sockets must be re-detected: something was parented to
+/// or removed from one of their joints, or a joint got a [`Socket`] marker.
+/// Filled by observers, so there is no per-frame scan of joint entities.
+#[derive(Resource, Default)]
+pub(crate) struct SocketRefresh(Vec<Entity>);
+
+fn joint_parent_changed(child: Entity, parents: &Query<&ChildOf>, joints: &Query<&JointOf>, refresh: &mut SocketRefresh) {
+    if let Some(j) = parents.get(child).ok().and_then(|c| joints.get(c.parent()).ok()) {
+        refresh.0.push(j.character);
+    }
+}
+
+/// A child was parented to an entity (maybe a joint).
+pub(crate) fn child_attached(event: On<Insert, ChildOf>, parents: Query<&ChildOf>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
+    joint_parent_changed(event.entity, &parents, &joints, &mut refresh);
+}
+
+/// A child is leaving its parent (maybe a joint); it still has its `ChildOf`.
+pub(crate) fn child_detached(event: On<Discard, ChildOf>, parents: Query<&ChildOf>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
+    joint_parent_changed(event.entity, &parents, &joints, &mut refresh);
+}
+
+/// A joint was marked as a socket.
+pub(crate) fn socket_marked(event: On<Add, Socket>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
+    if let Ok(j) = joints.get(event.entity) {
+        refresh.0.push(j.character);
+    }
+}
+
+/// Re-detects the sockets of the characters the observers flagged.
+pub(crate) fn refresh_sockets(mut refresh: ResMut<SocketRefresh>, mut animators: Query<&mut TroMotionAnimator>, children: Query<&Children>, sockets: Query<(), With<Socket>>) {
+    if refresh.0.is_empty() {
+        return;
+    }
+    refresh.0.sort_unstable();
+    refresh.0.dedup();
+    for character in refresh.0.drain(..) {
+        if let Ok(mut animator) = animators.get_mut(character) {
             if let Some(b) = animator.bound.as_mut() {
                 b.sockets = socket_joints(&b.skeleton, &b.joints, &children, &sockets);
             }

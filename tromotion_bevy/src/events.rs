@@ -79,10 +79,11 @@ pub(crate) fn send_events(
     mut root_motion: MessageWriter<RootMotionMessage>,
 ) {
     for (entity, mut animator) in &mut animators {
-        let Some(b) = animator.bound.as_mut() else { continue };
-        if !b.updated {
+        // Read first: `&mut` access would mark every animator changed.
+        if animator.bound.as_ref().is_none_or(|b| !b.updated || (b.events.is_empty() && b.root_delta == RootMotion::identity())) {
             continue;
         }
+        let Some(b) = animator.bound.as_mut() else { continue };
         for e in b.events.events() {
             messages.write(AnimationEventMessage { entity, kind: e.kind.clone(), clip_time_seconds: e.clip_time_seconds });
             commands.trigger(AnimationEvent { entity, kind: e.kind.clone(), clip_time_seconds: e.clip_time_seconds });
