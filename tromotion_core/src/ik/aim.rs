@@ -1,7 +1,7 @@
 //! Aim / look-at: [`AimIkJob`] for one joint, [`AimChainJob`] spread over
 //! several.
 
-use super::math::{angle, axis_angle, from_to, invertible, len2, normalize, quat_ok, reject, scale_and_limit, signed_angle_about, zero};
+use super::math::{angle, axis_angle, from_to, invertible, len2, normalize, origin, quat_ok, reject, scale_and_limit, signed_angle_about, zero};
 use super::{check_angle_limit, check_finite, check_unit_range, IkError};
 use crate::math::{generic, GlamBackend, MathBackend};
 
@@ -86,7 +86,7 @@ impl<M: MathBackend> AimIkJob<'_, M> {
         if self.weight > 0.0 && invertible::<M>(self.joint) {
             let inv = M::mat4_inverse(self.joint);
             let (forward, up) = (normalize::<M>(self.forward), normalize::<M>(self.up));
-            if let Some(full) = aim_local::<M>(&inv, self.target, forward, up, self.offset, self.pole_vector, self.twist_angle) {
+            if let Some(full) = aim_local::<M>(self.joint, &inv, self.target, forward, up, self.offset, self.pole_vector, self.twist_angle) {
                 let (q, _) = scale_and_limit::<M>(full, self.weight, self.max_angle);
                 if quat_ok::<M>(q) {
                     result = (q, angle::<M>(full) <= self.max_angle + 1e-6);
@@ -214,7 +214,7 @@ impl<M: MathBackend> AimChainJob<'_, M> {
             let forward = normalize::<M>(M::mat4_transform_vector(&to_last, self.forward));
             let up = normalize::<M>(M::mat4_transform_vector(&to_last, self.up));
             let offset = M::mat4_transform_point(&to_last, self.offset);
-            let Some(full) = aim_local::<M>(&inv, self.target, forward, up, offset, self.pole_vector, self.twist_angle) else {
+            let Some(full) = aim_local::<M>(&joint, &inv, self.target, forward, up, offset, self.pole_vector, self.twist_angle) else {
                 continue;
             };
             let (q, _) = scale_and_limit::<M>(full, share, limit);
@@ -255,10 +255,14 @@ fn validate_aim<M: MathBackend>(target: M::Vec3, forward: M::Vec3, up: M::Vec3, 
 
 /// The full (weight 1, unlimited) local correction aiming unit `forward`
 /// from `offset` at `target`, with unit `up` turned towards `pole` (`target`
-/// and `pole` model space, `inv_joint` the joint's inverse model matrix).
+/// and `pole` model space; `joint` the joint's model matrix, `inv_joint` its
+/// inverse).
 /// `None` when the target is on the joint or inside the offset's sphere.
-pub(super) fn aim_local<M: MathBackend>(inv_joint: &M::Mat4, target: M::Vec3, forward: M::Vec3, up: M::Vec3, offset: M::Vec3, pole: M::Vec3, twist: f32) -> Option<M::Quat> {
-    let to_target = M::mat4_transform_point(inv_joint, target);
+#[allow(clippy::too_many_arguments)]
+pub(super) fn aim_local<M: MathBackend>(joint: &M::Mat4, inv_joint: &M::Mat4, target: M::Vec3, forward: M::Vec3, up: M::Vec3, offset: M::Vec3, pole: M::Vec3, twist: f32) -> Option<M::Quat> {
+    // The difference in model space first: a target exactly on the joint
+    // gives exactly zero.
+    let to_target = M::mat4_transform_vector(inv_joint, M::vec3_sub(target, origin::<M>(joint)));
     let r2 = len2::<M>(to_target);
     let o2 = len2::<M>(offset);
     if !(r2 > 0.0) || !r2.is_finite() || o2 > r2 {

@@ -76,30 +76,29 @@ pub(crate) fn axis_angle<M: MathBackend>(axis: M::Vec3, angle: f32) -> M::Quat {
 }
 
 /// The shortest rotation taking the direction of `from` onto the direction of
-/// `to`; identity when either is zero; 180 degrees about some perpendicular
+/// `to`; identity when either is zero; half a turn about some perpendicular
 /// axis when they are opposite.
 pub(crate) fn from_to<M: MathBackend>(from: M::Vec3, to: M::Vec3) -> M::Quat {
     let (f, t) = (normalize::<M>(from), normalize::<M>(to));
     if len2::<M>(f) == 0.0 || len2::<M>(t) == 0.0 {
         return M::quat_identity();
     }
-    let w = 1.0 + M::vec3_dot(f, t);
-    if w < 1e-6 {
-        // (Nearly) opposite: the half-way vector is ill-defined; turn half a
-        // revolution about an axis perpendicular to both.
-        let mut axis = M::vec3_cross(f, t);
-        if len2::<M>(axis) < 1e-12 {
-            axis = any_perpendicular::<M>(f);
-        }
-        let axis = normalize::<M>(axis);
-        let [x, y, z] = M::vec3_to_array(axis);
-        // cos(half angle) = sqrt(w / 2), sin(half angle) = sqrt(1 - w / 2).
-        let c = (0.5 * w.max(0.0)).sqrt();
-        let s = (1.0 - c * c).sqrt();
-        return M::quat(x * s, y * s, z * s, c);
+    let cross = M::vec3_cross(f, t);
+    let dot = M::vec3_dot(f, t);
+    if dot >= 0.0 {
+        // (cross, 1 + dot) is the doubled half-angle quaternion; no
+        // cancellation on this side.
+        let [x, y, z] = M::vec3_to_array(cross);
+        return M::quat_normalize(M::quat(x, y, z, 1.0 + dot));
     }
-    let [x, y, z] = M::vec3_to_array(M::vec3_cross(f, t));
-    M::quat_normalize(M::quat(x, y, z, w))
+    // Beyond a quarter turn `1 + dot` cancels; take the angle from atan2 and
+    // the axis from the cross product (or any perpendicular when opposite).
+    // Rounding leaves a tiny cross product pointing anywhere: keep only its
+    // part perpendicular to `from`, which is what a half turn needs.
+    let sin = len::<M>(cross);
+    let across = reject::<M>(cross, f);
+    let axis = if len2::<M>(across) > 1e-30 { normalize::<M>(across) } else { any_perpendicular::<M>(f) };
+    axis_angle::<M>(axis, sin.atan2(dot))
 }
 
 /// `q` with `w >= 0` (the same rotation, on the shorter arc from identity).

@@ -26,7 +26,7 @@
 //! (legs after a pelvis offset, a hand after a spine aim) run them in
 //! hierarchy order and refresh the model matrices in between:
 //! [`update_model_subtree`] recomputes only a joint's subtree (much cheaper
-//! than a whole [`LocalToModelJob`]); [`apply_two_bone`] does the multiply and
+//! than a whole [`LocalToModelJob`](crate::LocalToModelJob)); [`apply_two_bone`] does the multiply and
 //! the refresh for a two-bone chain in one call. Corrections are local, so
 //! they can also be blended like any other local pose.
 //!
@@ -61,6 +61,9 @@
 //!
 //! Configuration for a post-process stage (RON or code) lives in
 //! [`TwoBoneIkSettings`], [`AimSettings`] and [`AimChainSettings`].
+
+// `!(x > y)` on purpose throughout: true for NaN, so NaN falls to the safe branch.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod aim;
 mod apply;

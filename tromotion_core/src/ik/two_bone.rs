@@ -135,9 +135,13 @@ impl<M: MathBackend> TwoBoneIkJob<'_, M> {
         let inv_start = M::mat4_inverse(self.start_joint);
         // Everything in the start joint's space ("ss"): its origin is the
         // start joint, and rotations found there are its local corrections.
-        let mid_ss = M::mat4_transform_point(&inv_start, origin::<M>(self.mid_joint));
-        let end_ss = M::mat4_transform_point(&inv_start, origin::<M>(self.end_joint));
-        let target_ss = M::mat4_transform_point(&inv_start, self.target);
+        // Differences taken in model space first, so a target exactly on the
+        // start joint gives exactly zero.
+        let start_pos = origin::<M>(self.start_joint);
+        let to_start_space = |p: M::Vec3| M::mat4_transform_vector(&inv_start, M::vec3_sub(p, start_pos));
+        let mid_ss = to_start_space(origin::<M>(self.mid_joint));
+        let end_ss = to_start_space(origin::<M>(self.end_joint));
+        let target_ss = to_start_space(self.target);
         let pole_ss = M::mat4_transform_vector(&inv_start, self.pole_vector);
         let mid_axis = normalize::<M>(self.mid_axis);
         let hinge = normalize::<M>(M::mat4_transform_vector(&inv_start, M::mat4_transform_vector(self.mid_joint, mid_axis)));
@@ -158,19 +162,27 @@ impl<M: MathBackend> TwoBoneIkJob<'_, M> {
         };
 
         // Mid joint: the hinge angle `theta` that makes |upper + R(theta) lower|
-        // equal `reach`. With the lower bone split along and across the hinge,
-        // upper · R(theta) lower = an * bn + rho * cos(theta - phi0).
+        // equal `reach`. With both bones split along the hinge (h = an + bn)
+        // and across it (lengths ua, ub; the lower one at angle phi0 from the
+        // upper one about the hinge), the distance squared is
+        // h² + ua² + ub² + 2 ua ub cos(theta + phi0'), between
+        // min² = h² + (ua - ub)² and max² = h² + (ua + ub)². The half-angle
+        // form below stays accurate near both ends (acos of a cosine does not
+        // near a folded chain).
         let an = M::vec3_dot(upper, hinge);
         let bn = M::vec3_dot(lower, hinge);
+        let upper_across = M::vec3_sub(upper, M::vec3_scale(hinge, an));
         let lower_across = M::vec3_sub(lower, M::vec3_scale(hinge, bn));
-        let p = M::vec3_dot(upper, lower_across);
-        let q = M::vec3_dot(upper, M::vec3_cross(hinge, lower_across));
-        let rho = (p * p + q * q).sqrt();
-        let theta = if rho > 1e-6 * l1 * l2 && rho > 0.0 {
-            let c = 0.5 * (reach * reach - l1 * l1 - l2 * l2) - an * bn;
-            // The + branch keeps the bend on the flexing side of the hinge
-            // (cross(hinge, upper) · lower >= 0).
-            wrap_angle(q.atan2(p) + (c / rho).clamp(-1.0, 1.0).acos())
+        let (ua, ub) = (len::<M>(upper_across), len::<M>(lower_across));
+        let theta = if ua * ub > 1e-6 * l1 * l2 && ua * ub > 0.0 {
+            let p = M::vec3_dot(upper, lower_across);
+            let q = M::vec3_dot(upper, M::vec3_cross(hinge, lower_across));
+            let h2 = (an + bn) * (an + bn);
+            let to_min = (reach * reach - h2 - (ua - ub) * (ua - ub)).max(0.0);
+            let to_max = (h2 + (ua + ub) * (ua + ub) - reach * reach).max(0.0);
+            // theta - atan2(q, p) in 0..=PI keeps the bend on the flexing side
+            // of the hinge (cross(hinge, upper) · lower >= 0).
+            wrap_angle(q.atan2(p) + 2.0 * to_max.sqrt().atan2(to_min.sqrt()))
         } else {
             0.0 // a bone along the hinge (or of zero length): bending does nothing
         };
