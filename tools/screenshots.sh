@@ -27,8 +27,12 @@ if [[ -z "${XDG_RUNTIME_DIR:-}" ]]; then
 fi
 
 args=("$@")
-[[ " ${args[*]-} " == *" --out "* ]] || args=(--out target/screenshots "${args[@]}")
-set +e
-cargo run --features render --example screenshot -- "${args[@]}"
-status=$?
+if ((${#args[@]})); then
+    cargo run --features render --example screenshot -- "${args[@]}"
+    exit $?
+fi
+# Default: the default writeback mode, then the direct skin-uniform path.
+status=0
+cargo run --features render --example screenshot -- --out target/screenshots || status=$?
+cargo run --features render --example screenshot -- --out target/screenshots/skin-matrices --writeback skin-matrices || status=$?
 exit $status
