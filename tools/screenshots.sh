@@ -35,4 +35,11 @@ fi
 status=0
 cargo run --features render --example screenshot -- --out target/screenshots || status=$?
 cargo run --features render --example screenshot -- --out target/screenshots/skin-matrices --writeback skin-matrices || status=$?
+for shot in idle walk jump wave; do
+    if cmp -s "target/screenshots/$shot.png" "target/screenshots/skin-matrices/$shot.png"; then
+        echo "$shot: SkinMatrices picture identical to the default mode's"
+    else
+        echo "$shot: SkinMatrices picture differs from the default mode's (see target/screenshots/skin-matrices)"
+    fi
+done
 exit $status
