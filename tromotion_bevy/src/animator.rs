@@ -105,9 +105,23 @@ pub struct TroMotionAnimator {
     pub paused: bool,
     /// Playback speed multiplier for this character.
     pub time_scale: f32,
+    /// Play clips authored for another character: the state machine is
+    /// written for the source glTF's skeleton and clips, which are retargeted
+    /// onto this character's skeleton (humanoid name matching, rotations
+    /// relative to each rest pose, hips translation scaled by hip height).
+    pub retarget_from: Option<RetargetSource>,
     pub(crate) pending: Vec<(String, Pending)>,
     pub(crate) bound: Option<Box<Bound>>,
     pub(crate) error: Option<String>,
+}
+
+/// The character whose clips (and state machine) a retargeted character plays.
+#[derive(Clone, Debug)]
+pub struct RetargetSource {
+    /// The glTF the clips come from.
+    pub gltf: Handle<TroMotionGltf>,
+    /// Which of its skins the clips are animated on.
+    pub skeleton: usize,
 }
 
 #[derive(Clone, Debug)]
@@ -166,6 +180,7 @@ impl TroMotionAnimator {
             root_motion: RootMotionTarget::default(),
             paused: false,
             time_scale: 1.0,
+            retarget_from: None,
             pending: Vec::new(),
             bound: None,
             error: None,
@@ -174,6 +189,13 @@ impl TroMotionAnimator {
     /// Uses skin `index` of the glTF.
     pub fn with_skeleton(mut self, index: usize) -> Self {
         self.skeleton = index;
+        self
+    }
+    /// Plays the clips of skin `skin` of `source` (and a state machine written
+    /// for it) on this character, retargeted (see
+    /// [`TroMotionAnimator::retarget_from`]).
+    pub fn with_retarget_from(mut self, source: Handle<TroMotionGltf>, skin: usize) -> Self {
+        self.retarget_from = Some(RetargetSource { gltf: source, skeleton: skin });
         self
     }
     /// Sets the writeback mode.

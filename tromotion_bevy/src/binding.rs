@@ -18,11 +18,14 @@ use std::sync::Arc;
 use tromotion_core::state_machine::{StateMachine, StateMachineContext, StateMachineInstance};
 use tromotion_core::{EventBuffer, LocalToModelJob, RootMotion};
 
+/// (machine, glTF, skin, retarget source glTF and skin).
+pub(crate) type MachineKey = (AssetId<StateMachineAsset>, AssetId<TroMotionGltf>, usize, Option<(AssetId<TroMotionGltf>, usize)>);
+
 /// Compiled state machines, shared by every character with the same
-/// (machine, glTF, skin).
+/// (machine, glTF, skin, retarget source).
 #[derive(Resource, Default)]
 pub struct MachineCache {
-    pub(crate) machines: HashMap<(AssetId<StateMachineAsset>, AssetId<TroMotionGltf>, usize), Result<Arc<StateMachine>, String>>,
+    pub(crate) machines: HashMap<MachineKey, Result<Arc<StateMachine>, String>>,
 }
 
 impl MachineCache {
@@ -32,7 +35,7 @@ impl MachineCache {
     }
     /// Forgets every machine compiled for `gltf` (it was reloaded).
     pub(crate) fn forget_gltf(&mut self, gltf: AssetId<TroMotionGltf>) {
-        self.machines.retain(|k, _| k.1 != gltf);
+        self.machines.retain(|k, _| k.1 != gltf && k.3.is_none_or(|s| s.0 != gltf));
     }
     /// Compiles (or reuses) the machine for a skin.
     pub(crate) fn get(
@@ -42,13 +45,21 @@ impl MachineCache {
         gltf_id: AssetId<TroMotionGltf>,
         gltf: &TroMotionGltf,
         skin: usize,
+        source: Option<(AssetId<TroMotionGltf>, &TroMotionGltf, usize)>,
     ) -> Result<Arc<StateMachine>, String> {
         // Failures are cached too, so a broken machine is not recompiled every frame.
         self.machines
-            .entry((machine_id, gltf_id, skin))
+            .entry((machine_id, gltf_id, skin, source.map(|(id, _, s)| (id, s))))
             .or_insert_with(|| {
                 let skeleton = gltf.skeletons.get(skin).ok_or_else(|| format!("the glTF has {} skins; skin {skin} does not exist", gltf.skeletons.len()))?;
-                let compiled = StateMachine::new((*machine.definition).clone(), skeleton, &gltf.clips[skin]).map_err(|e| format!("{}: {e}", machine.path))?;
+                let compiled = match source {
+                    None => StateMachine::new((*machine.definition).clone(), skeleton, &gltf.clips[skin]),
+                    Some((_, source, source_skin)) => {
+                        let (definition, clips) = retargeted(machine, source, source_skin, skeleton)?;
+                        StateMachine::new(definition, skeleton, &clips)
+                    }
+                }
+                .map_err(|e| format!("{}: {e}", machine.path))?;
                 for w in compiled.warnings() {
                     warn!("{}: {w}", machine.path);
                 }
@@ -59,6 +70,29 @@ impl MachineCache {
 }
 
 /// Names Bevy gives glTF node `index` (its own name, or `GltfNode{index}`).
+/// The machine's definition (masks renamed) and the source's clips baked
+/// onto `target`, for a character playing another character's animation.
+fn retargeted(machine: &StateMachineAsset, source: &TroMotionGltf, source_skin: usize, target: &tromotion_core::Skeleton) -> Result<(tromotion_core::state_machine::StateMachineDefinition, Vec<tromotion_core::Clip>), String> {
+    use tromotion_core::retarget::{retarget_clip, translate_masks, RawRetargetMap};
+    let from = source.skeletons.get(source_skin).ok_or_else(|| format!("retarget source: the glTF has {} skins; skin {source_skin} does not exist", source.skeletons.len()))?;
+    // Humanoid bones by canonical name, everything else by identical name.
+    let (mut raw, report) = RawRetargetMap::humanoid(from, target);
+    raw.match_names = true;
+    let map = raw.build(from, target).map_err(|e| format!("retargeting: {e}"))?;
+    if !report.unmatched_target.is_empty() {
+        bevy::log::info!("retargeting: {} target joints keep their rest pose: {}", report.unmatched_target.len(), report.unmatched_target.join(", "));
+    }
+    let clips = source.clips[source_skin]
+        .iter()
+        .map(|clip| {
+            let baked = retarget_clip(&map, from, target, clip).map_err(|e| format!("retargeting clip '{}': {e}", clip.name()))?;
+            baked.build(target.joint_count()).map_err(|e| format!("retargeting clip '{}': {e}", clip.name()))
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    let definition = translate_masks(&machine.definition, &map).map_err(|e| format!("retargeting: {e}"))?;
+    Ok((definition, clips))
+}
+
 fn bevy_names(import: &tromotion_core::gltf::GltfImport, node: usize) -> [String; 2] {
     let ours = import.nodes[node].name.clone();
     let unnamed = format!("node_{node}");
@@ -139,6 +173,13 @@ pub(crate) fn bind_characters(
             }
         }
         let (Some(gltf), Some(machine_asset)) = (gltfs.get(&animator.gltf), machines.get(&animator.machine)) else { continue };
+        let source = match &animator.retarget_from {
+            None => None,
+            Some(r) => match gltfs.get(&r.gltf) {
+                Some(g) => Some((r.gltf.id(), g, r.skeleton)),
+                None => continue, // wait for the source glTF
+            },
+        };
         // Wait for the scene to spawn below the character.
         if children.get(entity).is_err() {
             continue;
@@ -163,7 +204,7 @@ pub(crate) fn bind_characters(
                 continue;
             }
         };
-        let machine = match cache.get(animator.machine.id(), machine_asset, animator.gltf.id(), gltf, skin) {
+        let machine = match cache.get(animator.machine.id(), machine_asset, animator.gltf.id(), gltf, skin, source) {
             Ok(m) => m,
             Err(e) => {
                 fail(&mut animator, &mut errors, e);

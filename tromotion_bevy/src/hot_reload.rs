@@ -57,8 +57,15 @@ pub(crate) fn reload_state_machines(
             let skin = animator.skeleton;
             let Some(gltf) = gltfs.get(&animator.gltf) else { continue };
             let gltf_id = animator.gltf.id();
+            let source = match &animator.retarget_from {
+                None => None,
+                Some(r) => match gltfs.get(&r.gltf) {
+                    Some(g) => Some((r.gltf.id(), g, r.skeleton)),
+                    None => continue,
+                },
+            };
             let Some(b) = animator.bound.as_mut() else { continue };
-            match cache.get(id, asset, gltf_id, gltf, skin) {
+            match cache.get(id, asset, gltf_id, gltf, skin, source) {
                 Ok(machine) => {
                     let snapshot = b.instance.snapshot(&b.machine, Some(&b.context));
                     let mut context = StateMachineContext::new(&machine, &b.skeleton);

@@ -36,7 +36,7 @@ mod skin;
 mod update;
 mod writeback;
 
-pub use animator::{JointOf, ParkedTransform, RootMotionDelta, RootMotionTarget, Socket, TroMotionAnimator, WritebackMode};
+pub use animator::{JointOf, ParkedTransform, RetargetSource, RootMotionDelta, RootMotionTarget, Socket, TroMotionAnimator, WritebackMode};
 pub use assets::{GltfLoadError, StateMachineAsset, StateMachineLoadError, StateMachineLoader, TroMotionGltf, TroMotionGltfLoader};
 #[cfg(feature = "debug_draw")]
 pub use debug_draw::DrawSkeleton;

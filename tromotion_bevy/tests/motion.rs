@@ -263,3 +263,27 @@ fn joints_follow_a_moved_character_between_animation_updates() {
         assert_joints_follow(&app, paused, &format!("paused character, frame {frame}"));
     }
 }
+
+// ---------------------------------------------------------------- retargeting
+
+/// A character retargeted from its own glTF (the identity retarget) moves
+/// exactly like the same character without retargeting.
+#[test]
+fn identity_retarget_matches_the_plain_character() {
+    let mut app = app();
+    let source: Handle<tromotion_bevy::TroMotionGltf> = app.world().resource::<AssetServer>().load("demo/character.glb");
+    let plain = spawn_demo(&mut app, Transform::default(), walking);
+    let retargeted = spawn_demo(&mut app, Transform::default(), |a| {
+        walking(a);
+        a.retarget_from = Some(tromotion_bevy::RetargetSource { gltf: source.clone(), skeleton: 0 });
+    });
+    bind(&mut app, &[plain, retargeted]);
+    for frame in 0..40 {
+        app.update();
+        let (a, b) = (animator(&app, plain).model_matrices().unwrap(), animator(&app, retargeted).model_matrices().unwrap());
+        for (j, (x, y)) in a.iter().zip(b).enumerate() {
+            assert!(mat_diff(*x, *y) < 1e-5, "frame {frame}, joint {j}: {x:?} vs {y:?}");
+        }
+    }
+    assert!(local(&app, retargeted).translation.distance(local(&app, plain).translation) < 1e-4);
+}
