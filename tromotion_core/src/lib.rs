@@ -58,6 +58,7 @@ pub mod ik;
 pub mod local_to_model;
 pub mod mask;
 pub mod montage;
+pub mod retarget;
 pub mod root_motion;
 pub mod math;
 pub mod sampling;
@@ -77,6 +78,7 @@ pub use ik::{
 };
 pub use local_to_model::LocalToModelJob;
 pub use montage::{Montage, MontageDefinition, MontageError, MontagePlayer, MontageSection, PlaybackState};
+pub use retarget::{retarget_clip, RawRetargetMap, RetargetError, RetargetJob, RetargetMap};
 pub use root_motion::{ClipRootMotion, RootMotion, RootMotionMode};
 pub use math::{GlamBackend, MathBackend};
 #[cfg(feature = "nalgebra")]

@@ -81,7 +81,32 @@
 //! local translation when `a` is its parent; the source model-space position
 //! at the top of the chain) and `scale` is a rest frame's uniform model scale.
 //! An idle source (at rest) leaves the target hips at the target's rest height;
-//! root motion and hip bob are scaled by `k`. Scales take the target's rest scale.
+//! root motion and hip bob are scaled by `k`.
+//!
+//! ## Scales
+//!
+//! Unmapped joints keep their rest scale. A mapped joint takes the source's
+//! scale relative to rest: per axis (`s_B = s_A · rest_B / rest_A`) when the
+//! two joint frames agree (`C(j)` is the identity), else only its uniform
+//! part (the cube root of the volume ratio), since axes of different frames
+//! do not correspond.
+//!
+//! ## Rigs with different rest poses
+//!
+//! Transferring rotations relative to rest reproduces A's motion *away from
+//! A's rest pose*. When the rest poses themselves differ (knees bent forward
+//! in one rig and backward in the other, A-pose against T-pose), B keeps that
+//! difference and its feet do not meet the ground where A's do.
+//! [`RawRetargetMap::align_bone_directions`] first turns each target bone
+//! with a single mapped child to point like the source's rest bone, and
+//! transfers rotations relative to that aligned pose instead
+//! ([`RetargetMap::reference_rotation`] is `R_B` or the aligned rotation in
+//! every formula above).
+//!
+//! The root and hips are *target* joints; the hips default to the joint the
+//! upper legs hang from ([`classify_humanoid`]), the translated chain's
+//! displacement comes from their source joints, and the hip scale `k` is
+//! measured on the reference pose.
 
 mod bake;
 mod build;

@@ -48,6 +48,16 @@ pub struct RawRetargetMap {
     /// leg height / source leg height, measured on the rest poses).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hip_scale: Option<f32>,
+    /// Align the bones first (for rigs whose rest poses differ, e.g. knees
+    /// bent one way in A and the other in B, A-pose against T-pose): each
+    /// mapped target joint with exactly one mapped child is turned, at build
+    /// time, by the shortest arc that makes it point at that child as the
+    /// source's rest bone does, parents first. Rotations are then transferred
+    /// relative to that aligned pose ([`RetargetMap::reference_rotation`]),
+    /// so B's bones follow A's bone *directions* rather than A's rotations
+    /// away from rest. Default off: relative to B's own rest pose.
+    #[serde(default, skip_serializing_if = "core::ops::Not::not")]
+    pub align_bone_directions: bool,
 }
 
 impl RawRetargetMap {
@@ -84,6 +94,11 @@ impl RawRetargetMap {
     /// Sets the displacement scale of the root-to-hips chain.
     pub fn with_hip_scale(mut self, scale: f32) -> Self {
         self.hip_scale = Some(scale);
+        self
+    }
+    /// Enables [`RawRetargetMap::align_bone_directions`].
+    pub fn with_bone_alignment(mut self) -> Self {
+        self.align_bone_directions = true;
         self
     }
     /// Humanoid name matching (see [`super::humanoid`]): the canonical
@@ -160,7 +175,7 @@ impl RawRetargetMap {
         };
         let root = named(&self.root, "root")?;
         let hips = named(&self.hips, "hips")?;
-        super::build::build_map(source, target, sources, root, hips, self.hip_scale)
+        super::build::build_map(source, target, sources, root, hips, self.hip_scale, self.align_bone_directions)
     }
 }
 

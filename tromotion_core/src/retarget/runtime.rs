@@ -37,14 +37,43 @@ pub(crate) enum RotationRule {
     Path,
 }
 
-/// Per target joint: the source joint and its rotation rule.
+/// How a target joint's scale is computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum ScaleRule {
+    /// The target's rest scale (unmapped joints, zero source rest scale).
+    Rest,
+    /// The source scale as is (same rest scale, same joint frame).
+    Copy,
+    /// Per axis: `s_A · ratio` with `ratio = rest_B / rest_A` (same joint frame).
+    PerAxis,
+    /// Different joint frames: the uniform part, `ratio · cbrt(|s_A.x · s_A.y · s_A.z|)`
+    /// with `ratio = rest_B / cbrt(|rest_A volume|)`.
+    Uniform,
+}
+
+/// Per target joint: the rotation and scale rules.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct JointRule<M: MathBackend> {
     pub rule: RotationRule,
+    pub scale_rule: ScaleRule,
     pub pre: M::Quat,
     pub post: M::Quat,
+    pub scale_ratio: M::Vec3,
     pub up: PathRange,
     pub down: PathRange,
+}
+
+/// The target scale of a joint following a source scale `s`.
+#[inline]
+pub(crate) fn map_scale<M: MathBackend>(rule: &JointRule<M>, s: M::Vec3) -> M::Vec3 {
+    match rule.scale_rule {
+        ScaleRule::Copy => s,
+        ScaleRule::Uniform => {
+            let [x, y, z] = M::vec3_to_array(s);
+            M::vec3_scale(rule.scale_ratio, (x * y * z).abs().cbrt())
+        }
+        _ => M::vec3_mul(s, rule.scale_ratio),
+    }
 }
 
 /// How a translated (root-to-hips chain) joint's translation is computed.
@@ -82,6 +111,9 @@ pub struct RetargetMap<M: MathBackend = GlamBackend> {
     pub(crate) sources: Vec<u16>,
     pub(crate) joints: Vec<JointRule<M>>,
     pub(crate) target_rest: Vec<Transform<M>>,
+    /// Model-space reference rotation per target joint (`E`: the rest
+    /// rotation, or the bone-aligned one).
+    pub(crate) reference: Vec<M::Quat>,
     pub(crate) displacements: Vec<Displacement<M>>,
     pub(crate) paths: Vec<u16>,
     pub(crate) root: u16,
@@ -147,6 +179,14 @@ impl<M: MathBackend> RetargetMap<M> {
     pub fn parent_correction(&self, target: usize) -> Option<M::Quat> {
         self.source_joint(target).map(|_| self.joints[target].pre)
     }
+    /// The model-space rotation of target joint `target` that corresponds to
+    /// the source's rest pose: its rest rotation, or with
+    /// [`super::RawRetargetMap::align_bone_directions`] the rest rotation
+    /// turned so the bone points like the source's. Retargeted rotations
+    /// satisfy `Q_B(j) · reference(j)⁻¹ = Q_A(s(j)) · R_A(s(j))⁻¹`.
+    pub fn reference_rotation(&self, target: usize) -> M::Quat {
+        self.reference[target]
+    }
     /// The target joint name that follows the source joint `source_name` (the
     /// first in target order when several do), for translating joint names in
     /// masks, montages and game code. `None` when no target joint follows it.
@@ -170,6 +210,7 @@ impl<M: MathBackend> RetargetMap<M> {
             + self.sources.capacity() * 2
             + self.joints.capacity() * size_of::<JointRule<M>>()
             + self.target_rest.capacity() * size_of::<Transform<M>>()
+            + self.reference.capacity() * size_of::<M::Quat>()
             + self.displacements.capacity() * size_of::<Displacement<M>>()
             + self.paths.capacity() * 2
             + self.by_source.capacity() * (size_of::<String>() + 2)
@@ -287,7 +328,11 @@ impl<M: MathBackend> RetargetJob<'_, M> {
                 RotationRule::Direct => M::quat_mul(M::quat_mul(rule.pre, src[map.sources[j] as usize].rotation), rule.post),
                 RotationRule::Path => M::quat_mul(M::quat_mul(rule.pre, relative_rotation::<M>(src, paths, rule.up, rule.down)), rule.post),
             };
-            *out = Transform { translation: rest.translation, rotation, scale: rest.scale };
+            let scale = match rule.scale_rule {
+                ScaleRule::Rest => rest.scale,
+                _ => map_scale::<M>(rule, src[map.sources[j] as usize].scale),
+            };
+            *out = Transform { translation: rest.translation, rotation, scale };
         }
         for d in &map.displacements {
             let t = match d.rule {
