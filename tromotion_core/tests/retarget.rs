@@ -12,6 +12,23 @@ use tromotion_core::retarget::*;
 use tromotion_core::state_machine::*;
 use tromotion_core::*;
 
+/// Counts this thread's allocations (tests run on parallel threads).
+struct Counting;
+thread_local! {
+    static ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+unsafe impl std::alloc::GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { std::alloc::System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        unsafe { std::alloc::System.dealloc(ptr, layout) }
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
 fn retarget(map: &RetargetMap, target: &Skeleton, source_pose: &[Transform]) -> Vec<Transform> {
     let mut out = target.rest_pose().to_vec();
     RetargetJob { map, source_pose, output: &mut out }.run().unwrap();
@@ -147,6 +164,29 @@ impl Lcg {
     fn vec(&mut self, size: f32) -> Vec3 {
         Vec3::new(self.unit() - 0.5, self.unit() - 0.5, self.unit() - 0.5) * 2.0 * size
     }
+}
+
+#[test]
+fn retarget_job_allocates_nothing_and_is_backend_generic() {
+    let (skeleton, clips) = demo_rig();
+    let other = variant(&skeleton, &renamer("ue"), 1.3, None);
+    let map = humanoid(&skeleton, &other).0.with_bone_alignment().build(&skeleton, &other).unwrap();
+    let source = sample_fresh(&skeleton, &clips[1], 0.3, LoopMode::Once);
+    let mut out = other.rest_pose().to_vec();
+    let before = ALLOCATIONS.with(|c| c.get());
+    for _ in 0..100 {
+        RetargetJob { map: &map, source_pose: &source, output: &mut out }.run().unwrap();
+    }
+    assert_eq!(ALLOCATIONS.with(|c| c.get()), before, "RetargetJob allocated");
+    // The same identity retarget through the nalgebra backend is exact too.
+    let import = import_file::<NalgebraBackend>(support::demo_character(), &ImportOptions::default()).unwrap();
+    let (skeleton, walk) = (&import.skeletons[0].skeleton, &import.clips[1].clip);
+    let map = RawRetargetMap::by_name().build(skeleton, skeleton).unwrap();
+    let mut pose = skeleton.rest_pose().to_vec();
+    SamplingJob { skeleton, clip: walk, time_seconds: 0.37, loop_mode: LoopMode::Once, context: &mut SamplingContext::new(0), output: &mut pose }.run().unwrap();
+    let mut out = pose.clone();
+    RetargetJob { map: &map, source_pose: &pose, output: &mut out }.run().unwrap();
+    assert_eq!(out, pose);
 }
 
 #[test]
