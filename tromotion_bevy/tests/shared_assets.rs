@@ -125,3 +125,50 @@ fn robot_expressive_binds_and_animates() {
 fn fox_binds_and_animates() {
     check_model("Fox.glb", "Walk");
 }
+
+/// The demo character's clips and state machine (authored for the demo
+/// skeleton) drive RobotExpressive through retargeting: it binds, enters the
+/// demo machine's locomotion state and its joints animate and stay finite.
+#[test]
+fn demo_machine_drives_robot_expressive_by_retargeting() {
+    let Some(shared) = shared_assets() else {
+        println!("SKIPPED demo_machine_drives_robot_expressive_by_retargeting: ../shared/assets is not present");
+        return;
+    };
+    let Ok(bytes) = std::fs::read(shared.join("RobotExpressive.glb")) else {
+        println!("SKIPPED: RobotExpressive.glb is not present");
+        return;
+    };
+    let dir = temp_dir("retarget_robot");
+    std::fs::write(dir.join("RobotExpressive.glb"), strip_textures(&bytes)).unwrap();
+    std::fs::create_dir_all(dir.join("demo")).unwrap();
+    for f in ["character.glb", "character.sm.ron"] {
+        std::fs::copy(assets_dir().join("demo").join(f), dir.join("demo").join(f)).unwrap();
+    }
+    let mut app = app_with(&dir, false);
+    let source: Handle<tromotion_bevy::TroMotionGltf> = app.world().resource::<AssetServer>().load("demo/character.glb");
+    let start = Transform::from_xyz(0.0, 0.0, 0.0);
+    let robot = spawn_character(&mut app, "RobotExpressive.glb", "demo/character.sm.ron", start, |a| {
+        a.retarget_from = Some(tromotion_bevy::RetargetSource { gltf: source.clone(), skeleton: 0 });
+        a.set_float("speed", 1.4).unwrap();
+    });
+    bind(&mut app, &[robot]);
+    assert_eq!(animator(&app, robot).current_state(0), Some("Locomotion"));
+    run(&mut app, 5);
+    let model = |app: &App| animator(app, robot).model_matrices().unwrap().to_vec();
+    let first = model(&app);
+    // Half a walk cycle (the 1.4 m/s walk loops every second).
+    run(&mut app, 30);
+    let second = model(&app);
+    assert!(second.iter().all(|m| m.is_finite()), "finite joints");
+    let moved = first.iter().zip(&second).map(|(a, b)| mat_diff(*a, *b)).fold(0.0, f32::max);
+    let walked = local(&app, robot).translation.distance(start.translation);
+    println!("RobotExpressive retargeted: largest joint change {moved:.3}, walked {walked:.2} m in 35 frames");
+    assert!(moved > 1e-2, "the robot's joints animate");
+    // Not asserted: root motion is extracted from the root joint's *local*
+    // translation, and RobotExpressive's armature above its hips is rotated
+    // and scaled ×100, so the retargeted walk's root motion lands on the wrong
+    // axes (issue 7 follow-up: extract root motion in model space).
+    drop(app);
+    let _ = std::fs::remove_dir_all(&dir);
+}
