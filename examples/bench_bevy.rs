@@ -92,11 +92,12 @@ struct Options {
     warmup: usize,
     mode: Option<Mode>,
     csv: Option<String>,
+    repeat: usize,
 }
 
 impl Options {
     fn parse() -> Result<Options, String> {
-        let mut o = Options { counts: Vec::new(), frames: 300, warmup: 60, mode: None, csv: None };
+        let mut o = Options { counts: Vec::new(), frames: 300, warmup: 60, mode: None, csv: None, repeat: 1 };
         let mut args = std::env::args().skip(1);
         while let Some(arg) = args.next() {
             let mut value = |name: &str| args.next().ok_or_else(|| format!("{name} needs a value"));
@@ -110,6 +111,7 @@ impl Options {
                 "--warmup" => o.warmup = value("--warmup")?.parse().map_err(|e| format!("--warmup: {e}"))?,
                 "--mode" => o.mode = Some(Mode::parse(&value("--mode")?)?),
                 "--csv" => o.csv = Some(value("--csv")?),
+                "--repeat" => o.repeat = value("--repeat")?.parse().map_err(|e| format!("--repeat: {e}"))?,
                 "-h" | "--help" => return Err(String::new()),
                 other => return Err(format!("unknown argument '{other}'")),
             }
@@ -117,14 +119,17 @@ impl Options {
         if o.counts.is_empty() {
             o.counts = vec![100, 1000];
         }
-        if o.frames == 0 {
+        if o.repeat == 0 {
+        return Err("--repeat must be at least 1".to_owned());
+    }
+    if o.frames == 0 {
             return Err("--frames must be at least 1".to_owned());
         }
         Ok(o)
     }
 }
 
-const USAGE: &str = "usage: bench_bevy [--count N[,N…]]… [--frames F] [--warmup W] [--mode baseline|bevy|tromotion-direct|tromotion-globals|tromotion-transforms] [--csv FILE]";
+const USAGE: &str = "usage: bench_bevy [--count N[,N…]]… [--frames F] [--warmup W] [--mode baseline|bevy|tromotion-direct|tromotion-globals|tromotion-transforms] [--csv FILE] [--repeat R]";
 
 const SPACING: f32 = 3.0;
 /// Blend-space samples of the machine's Locomotion state (Idle, Walk, Run).
@@ -221,12 +226,39 @@ struct Row {
     span: [f64; 4],
 }
 
+/// One row per (mode, count): the per-column median over the rounds.
+fn median_rows(rows: &[Row]) -> Vec<Row> {
+    let mut out: Vec<Row> = Vec::new();
+    for r in rows {
+        if out.iter().any(|o| o.mode == r.mode && o.count == r.count) {
+            continue;
+        }
+        let same: Vec<&Row> = rows.iter().filter(|o| o.mode == r.mode && o.count == r.count).collect();
+        let median = |f: &dyn Fn(&Row) -> f64| {
+            let mut v: Vec<f64> = same.iter().map(|r| f(r)).collect();
+            v.sort_by(f64::total_cmp);
+            let n = v.len();
+            if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+        };
+        out.push(Row {
+            mode: r.mode,
+            count: r.count,
+            stats: [median(&|r| r.stats[0]), median(&|r| r.stats[1]), median(&|r| r.stats[2])],
+            span: [median(&|r| r.span[0]), median(&|r| r.span[1]), median(&|r| r.span[2]), median(&|r| r.span[3])],
+        });
+    }
+    out
+}
+
 fn run_all(options: &Options) -> std::process::ExitCode {
     let exe = std::env::current_exe().expect("current exe");
     let mut rows = Vec::new();
+    // Rounds interleave every mode and count, so slow phases of a noisy
+    // machine hit all of them; each cell is then the median over rounds.
+    for round in 0..options.repeat {
     for &count in &options.counts {
         for mode in Mode::ALL {
-            eprintln!("== {} × {count} ==", mode.label());
+            eprintln!("== {} × {count} (round {} of {}) ==", mode.label(), round + 1, options.repeat);
             let out = std::process::Command::new(&exe)
                 .args(["--mode", mode.name(), "--count", &count.to_string(), "--frames", &options.frames.to_string(), "--warmup", &options.warmup.to_string()])
                 .stderr(std::process::Stdio::inherit())
@@ -253,8 +285,10 @@ fn run_all(options: &Options) -> std::process::ExitCode {
             }
         }
     }
+    }
+    let rows = median_rows(&rows);
     println!();
-    println!("Wall time per `app.update()` in ms, {} measured frames after {} warm-up frames. Animation = PostUpdate marker before `AnimationSystems` → marker after `AnimationSystems` and TroMotion's `WriteTransforms`; propagation = that → after `TransformSystems::Propagate` and TroMotion's `WriteGlobals` (mean / median). Ratios = mean / bevy_animation's mean.", options.frames, options.warmup);
+    println!("Wall time per `app.update()` in ms, {} measured frames after {} warm-up frames. Animation = PostUpdate marker before `AnimationSystems` → marker after `AnimationSystems` and TroMotion's `WriteTransforms`; propagation = that → after `TransformSystems::Propagate` and TroMotion's `WriteGlobals` (mean / median). Ratios = mean / bevy_animation's mean. Each cell is the median over {} interleaved rounds.", options.frames, options.warmup, options.repeat);
     println!();
     println!("| N | mode | update mean | median | p95 | ratio vs bevy | animation | propagation (+globals) | anim+prop | anim+prop ratio vs bevy |");
     println!("|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|");

@@ -30,7 +30,7 @@ fi
 
 if [[ "$what" == all || "$what" == bevy ]]; then
   cargo build --release --example bench_bevy --features bevy_animation
-  target/release/examples/bench_bevy --count 100,1000,5000 --frames 300 --warmup 60 \
+  target/release/examples/bench_bevy --count 100,1000,5000 --frames 300 --warmup 60 --repeat 3 \
     --csv bench-results/bevy.csv > bench-results/bevy.md 2> bench-results/bevy.log
   cat bench-results/bevy.md
 fi
