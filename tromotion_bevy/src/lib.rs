@@ -16,6 +16,11 @@
 //!   or through joint `Transform`s ([`WritebackMode::Transforms`]), or
 //!   straight into Bevy's skin uniforms with the skeleton kept out of
 //!   transform propagation ([`WritebackMode::SkinMatrices`], fastest).
+//! - IK after the animation ([`TroMotionIk`]): foot placement on a
+//!   [`GroundQuery`] ([`TroMotionGround`], [`FlatGround`],
+//!   [`HeightfieldGround`]), look-at ([`LookAtTarget`]) and two-bone chains,
+//!   from a hot-reloaded `.ik.ron` rig ([`IkRigAsset`]) or one built in code
+//!   (see `docs/ik.md`).
 //! - Events arrive as [`AnimationEventMessage`] messages and [`AnimationEvent`]
 //!   observer events; root motion moves the character's `Transform` or is
 //!   reported ([`RootMotionTarget`]).
@@ -31,6 +36,7 @@ mod binding;
 mod debug_draw;
 mod events;
 mod hot_reload;
+mod ik;
 mod lod;
 mod skin;
 mod update;
@@ -40,6 +46,7 @@ pub use animator::{JointOf, ParkedTransform, RetargetSource, RootMotionDelta, Ro
 pub use assets::{GltfLoadError, StateMachineAsset, StateMachineLoadError, StateMachineLoader, TroMotionGltf, TroMotionGltfLoader};
 #[cfg(feature = "debug_draw")]
 pub use debug_draw::DrawSkeleton;
+pub use ik::{FlatGround, FootStatus, GroundQuery, HeightfieldGround, IkRigAsset, IkRigLoadError, IkRigLoader, IkRigSource, LookAt, LookAtTarget, TroMotionGround, TroMotionIk};
 pub use events::{AnimationEvent, AnimationEventMessage, RootMotionMessage, StateMachineError, StateMachineReloaded};
 pub use lod::{AnimationLod, LodSettings, LodViewer};
 pub use tromotion_core as core;
@@ -55,7 +62,8 @@ use bevy::transform::TransformSystems;
 pub enum TroMotionSystems {
     /// New characters bind to their joints and machines; edited machines reload.
     Bind,
-    /// State machines, sampling, blending and local-to-model (parallel).
+    /// State machines, sampling, blending, local-to-model and the IK
+    /// post-process (parallel).
     Update,
     /// Events become messages / observer events; root motion moves characters.
     Events,
@@ -75,8 +83,11 @@ impl Plugin for TroMotionPlugin {
     fn build(&self, app: &mut App) {
         app.init_asset::<TroMotionGltf>()
             .init_asset::<StateMachineAsset>()
+            .init_asset::<IkRigAsset>()
             .register_asset_loader(TroMotionGltfLoader)
             .register_asset_loader(StateMachineLoader)
+            .register_asset_loader(IkRigLoader)
+            .init_resource::<ik::IkRigCache>()
             .init_resource::<binding::MachineCache>()
             .init_resource::<binding::SocketRefresh>()
             .add_observer(binding::child_attached)
@@ -101,7 +112,8 @@ impl Plugin for TroMotionPlugin {
             PostUpdate,
             (
                 (hot_reload::reload_state_machines, binding::bind_characters, binding::refresh_sockets, skin::park_skeletons).chain().in_set(TroMotionSystems::Bind),
-                (lod::update_lod, update::update_characters).chain().in_set(TroMotionSystems::Update),
+                ik::bind_ik.in_set(TroMotionSystems::Bind).after(binding::bind_characters),
+                (lod::update_lod, ik::prepare_ik, update::update_characters).chain().in_set(TroMotionSystems::Update),
                 (events::send_events, update::apply_root_motion).in_set(TroMotionSystems::Events),
                 writeback::write_joint_transforms.in_set(TroMotionSystems::WriteTransforms),
                 (writeback::write_joint_globals, skin::world_skinning, skin::write_sockets).in_set(TroMotionSystems::WriteGlobals),

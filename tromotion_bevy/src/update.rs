@@ -1,6 +1,6 @@
 //! The per-frame update of every character, in parallel across entities:
-//! state machine, sampling, blending and local-to-model with the core's
-//! allocation-free jobs.
+//! state machine, sampling, blending, local-to-model and the IK post-process
+//! ([`crate::ik`]) with the core's allocation-free jobs.
 
 use crate::animator::{RootMotionDelta, TroMotionAnimator, WritebackMode};
 use bevy::math::Mat4;
@@ -10,9 +10,11 @@ use bevy::time::Time;
 use tromotion_core::{LocalToModelJob, RootMotion, SkinningMatricesJob};
 
 /// Advances and evaluates every bound character (in parallel).
-pub(crate) fn update_characters(time: Res<Time>, mut animators: Query<(&mut TroMotionAnimator, Option<&AnimationLod>)>) {
+pub(crate) fn update_characters(time: Res<Time>, ground: Option<Res<crate::ik::TroMotionGround>>, mut animators: Query<(&mut TroMotionAnimator, Option<&AnimationLod>, Option<&mut crate::ik::TroMotionIk>)>) {
     let dt = time.delta_secs();
-    animators.par_iter_mut().for_each(|(mut animator, lod)| {
+    let ground = ground.as_deref();
+    animators.par_iter_mut().for_each(|(mut animator, lod, ik)| {
+        let root_motion = animator.root_motion;
         let scale = animator.time_scale;
         let paused = animator.paused;
         let writeback = animator.writeback;
@@ -42,6 +44,10 @@ pub(crate) fn update_characters(time: Res<Time>, mut animators: Query<(&mut TroM
             return;
         }
         let _ = LocalToModelJob { skeleton: &b.skeleton, input: &b.pose, output: &mut b.model }.run();
+        // IK post-process: corrects the pose and the model matrices in place.
+        if let Some(mut ik) = ik {
+            crate::ik::post_process(&mut ik, b, root_motion, ground);
+        }
         if writeback == WritebackMode::SkinMatrices {
             let n = b.skeleton.joint_count();
             b.skinning.resize(n, Mat4::IDENTITY);

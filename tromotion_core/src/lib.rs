@@ -76,6 +76,7 @@ pub use ik::{
     apply_correction, apply_two_bone, hinge_axis_from_pose, update_model_subtree, AimChainJob, AimChainSettings, AimIkJob, AimSettings, IkError,
     TwoBoneIkJob, TwoBoneIkSettings,
 };
+pub use ik::rig::{IkChainId, IkRig, IkRigError, IkRigJob, IkTargets, RawIkRig};
 pub use local_to_model::LocalToModelJob;
 pub use montage::{Montage, MontageDefinition, MontageError, MontagePlayer, MontageSection, PlaybackState};
 pub use retarget::{retarget_clip, RawRetargetMap, RetargetError, RetargetJob, RetargetMap};

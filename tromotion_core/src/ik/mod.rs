@@ -60,7 +60,10 @@
 //! ```
 //!
 //! Configuration for a post-process stage (RON or code) lives in
-//! [`TwoBoneIkSettings`], [`AimSettings`] and [`AimChainSettings`].
+//! [`TwoBoneIkSettings`], [`AimSettings`] and [`AimChainSettings`]; the
+//! stage itself — named chains plus foot placement, bound once to a
+//! skeleton and run after the animation — is [`rig`] ([`rig::RawIkRig`],
+//! [`rig::IkRig`], [`rig::IkTargets`], [`rig::IkRigJob`]).
 
 // `!(x > y)` on purpose throughout: true for NaN, so NaN falls to the safe branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -68,6 +71,7 @@
 mod aim;
 mod apply;
 pub(crate) mod math;
+pub mod rig;
 mod settings;
 mod two_bone;
 

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 /// The per-chain constants of a [`TwoBoneIkJob`](super::TwoBoneIkJob)
 /// (the per-frame target and pole come from the game).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound = "", default)]
+#[serde(bound = "", default, deny_unknown_fields)]
 pub struct TwoBoneIkSettings<M: MathBackend = GlamBackend> {
     /// See [`TwoBoneIkJob::soften`](super::TwoBoneIkJob::soften). Default 1
     /// (no softening).
@@ -58,7 +58,7 @@ impl<M: MathBackend> TwoBoneIkSettings<M> {
 /// The per-joint constants of an [`AimIkJob`](super::AimIkJob) (also the
 /// shared part of an [`AimChainSettings`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound = "", default)]
+#[serde(bound = "", default, deny_unknown_fields)]
 pub struct AimSettings<M: MathBackend = GlamBackend> {
     /// Joint-local axis to point at the target. Default `+Z` (glTF's
     /// forward); rigs differ, check the head joint's axes.
@@ -111,7 +111,7 @@ impl<M: MathBackend> AimSettings<M> {
 /// last joint plus per-joint shares and limits (`aim.max_angle` is not used
 /// by the chain; `max_angles` is).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(bound = "", default)]
+#[serde(bound = "", default, deny_unknown_fields)]
 pub struct AimChainSettings<M: MathBackend = GlamBackend> {
     /// Forward, up, offset (in the last joint's space), twist and weight.
     pub aim: AimSettings<M>,
