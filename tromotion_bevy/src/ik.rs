@@ -240,6 +240,10 @@ pub(crate) struct IkBound {
     world_targets: Vec<Option<(Vec3, f32)>>,
     feet: [FootStatus; 2],
     last_error: Option<String>,
+    /// The rig's contact curves resolved against `curves_for` (the machine
+    /// they were bound for; rebound when the machine is reloaded).
+    curves: [Option<tromotion_core::state_machine::CurveBinding>; 2],
+    curves_for: usize,
 }
 
 /// Inputs gathered before the parallel update.
@@ -334,7 +338,7 @@ impl TroMotionIk {
                 }
             }
         }
-        self.bound = Some(IkBound { targets: IkTargets::new(&rig), ids, world_targets, rig, skeleton, feet: [FootStatus::default(); 2], last_error: None });
+        self.bound = Some(IkBound { targets: IkTargets::new(&rig), ids, world_targets, rig, skeleton, feet: [FootStatus::default(); 2], last_error: None, curves: [None, None], curves_for: 0 });
     }
 }
 
@@ -533,6 +537,19 @@ pub(crate) fn post_process(ik: &mut TroMotionIk, b: &mut Bound, root_motion: Roo
     }
     if let Some(foot) = rig.foot_placement() {
         targets.set_foot_weight(weight(*foot_weight));
+        // Contact curves of the playing clips (base layer), resolved once per
+        // machine; 1 (planted) where no playing clip has the curve.
+        if let Some((left, right)) = foot.contact_curves() {
+            let machine = Arc::as_ptr(&b.machine) as usize;
+            if state.curves_for != machine {
+                state.curves = [b.machine.bind_curve(left), b.machine.bind_curve(right)];
+                state.curves_for = machine;
+            }
+            for (f, side) in [Foot::Left, Foot::Right].into_iter().enumerate() {
+                let contact = state.curves[f].as_ref().and_then(|c| b.instance.curve_value(&b.machine, 0, c)).unwrap_or(1.0);
+                targets.set_contact(side, weight(contact));
+            }
+        }
         let query = own_ground.as_deref().or(ground.map(|g| &*g.0));
         for (f, side) in [Foot::Left, Foot::Right].into_iter().enumerate() {
             let ankle = b.model[foot.ankles()[f]].w_axis.truncate();

@@ -270,3 +270,52 @@ fn file_edits_with_syntax_errors_keep_the_last_good_rig() {
     drop(app);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Contact curves in the clips gate foot placement: a walk whose left-foot
+/// curve is 0 (never planted) and right-foot curve 1 leaves the left ankle
+/// where the animation puts it and plants the right one on raised ground.
+#[test]
+fn contact_curves_gate_foot_placement() {
+    use tromotion_bevy::core::gltf::{import_file, ImportOptions};
+    use tromotion_bevy::core::{Interpolation, RawFloatCurve};
+    let mut app = app();
+    // The demo glTF with contact curves added to every clip (glTF has no
+    // float-curve channels; games author them or compute them).
+    let mut import = import_file::<tromotion_bevy::core::GlamBackend>(assets_dir().join("demo/character.glb"), &ImportOptions::default()).unwrap();
+    let joints = import.skeletons[0].skeleton.joint_count();
+    for c in &mut import.clips {
+        let mut raw = c.clip.to_raw();
+        let d = raw.duration_seconds.max(1e-3);
+        for (name, value) in [("contact.L", 0.0), ("contact.R", 1.0)] {
+            raw.curves.push(RawFloatCurve { name: name.into(), interpolation: Interpolation::Step, times: vec![0.0, d], values: vec![value, value] });
+        }
+        c.clip = raw.build(joints).unwrap();
+    }
+    let gltf = app.world_mut().resource_mut::<Assets<tromotion_bevy::TroMotionGltf>>().add(tromotion_bevy::TroMotionGltf::new(import));
+    let text = DEMO_RIG.replace("// contact_curves:", "contact_curves:");
+    let raw = RawIkRig::from_ron(&text, "character.ik.ron").unwrap();
+    let with = spawn_demo(&mut app, Transform::default(), |a| {
+        walking(a);
+        a.gltf = gltf.clone();
+    });
+    let twin = spawn_demo(&mut app, Transform::from_xyz(2.0, 0.0, 0.0), |a| {
+        walking(a);
+        a.gltf = gltf.clone();
+    });
+    app.world_mut().entity_mut(with).insert(TroMotionIk::from_raw(raw).with_ground(FlatGround { height: 0.1 }));
+    bind(&mut app, &[with, twin]);
+    bind_ik(&mut app, &[with]);
+    let (mut left_worst, mut right_lifted) = (0.0f32, 0);
+    for _ in 0..60 {
+        app.update();
+        let (l, tl) = (joint_pos(&app, with, "foot.L"), joint_pos(&app, twin, "foot.L"));
+        left_worst = left_worst.max((l.y - tl.y).abs());
+        let (r, tr) = (joint_pos(&app, with, "foot.R"), joint_pos(&app, twin, "foot.R"));
+        if tr.y >= FOOT_HEIGHT && (r.y - tr.y - 0.1).abs() < 1e-3 {
+            right_lifted += 1;
+        }
+    }
+    println!("contact curves: left (contact 0) differs from the twin by at most {left_worst:.2e} m; right (contact 1) lifted by 0.1 m in {right_lifted} of 60 frames");
+    assert!(left_worst < 1e-4, "contact 0: the left foot keeps its animated height ({left_worst})");
+    assert!(right_lifted > 10, "contact 1: the right foot is placed on the raised ground ({right_lifted})");
+}

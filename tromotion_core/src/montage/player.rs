@@ -166,6 +166,13 @@ impl<M: MathBackend> MontagePlayer<M> {
         }
     }
 
+    /// The clip (index into the montage's clip list) and the clip-local time
+    /// at the playhead.
+    pub fn clip_at_playhead(&self, montage: &Montage<M>) -> (usize, f32) {
+        let (section, clip_time) = montage.section_at(montage.local_time(self.playhead));
+        (montage.sections[section].clip, clip_time)
+    }
+
     /// Samples the montage at the playhead into a local pose; with root motion
     /// `Off` or `Extract` the root's horizontal motion is removed from it.
     pub fn evaluate(&self, montage: &Montage<M>, skeleton: &Skeleton<M>, clips: &[Clip<M>], context: &mut SamplingContext, output: &mut [Transform<M>]) -> Result<(), JobError> {

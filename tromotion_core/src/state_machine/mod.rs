@@ -12,6 +12,7 @@
 //!   edited machine.
 
 mod compile;
+mod curves;
 mod definition;
 mod evaluate;
 mod instance;
@@ -21,6 +22,7 @@ mod snapshot;
 mod update;
 
 pub use compile::{StateMachine, StateMachineError, StateMachineWarning, VariableId};
+pub use curves::CurveBinding;
 pub use definition::*;
 pub use evaluate::{StateMachineContext, MAX_LAYERS};
 pub use instance::{LayerStatus, StateMachineInstance, Value, VariableError};
