@@ -165,10 +165,9 @@ fn demo_machine_drives_robot_expressive_by_retargeting() {
     let walked = local(&app, robot).translation.distance(start.translation);
     println!("RobotExpressive retargeted: largest joint change {moved:.3}, walked {walked:.2} m in 35 frames");
     assert!(moved > 1e-2, "the robot's joints animate");
-    // Not asserted: root motion is extracted from the root joint's *local*
-    // translation, and RobotExpressive's armature above its hips is rotated
-    // and scaled ×100, so the retargeted walk's root motion lands on the wrong
-    // axes (issue 7 follow-up: extract root motion in model space).
+    // Root motion is measured in model space (RobotExpressive's armature
+    // above the hips is rotated and scaled ×100): the robot walks forward.
+    assert!(walked > 0.3, "root motion moves the robot (walked {walked} m)");
     drop(app);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -119,6 +119,99 @@ pub(crate) fn yaw_of<M: MathBackend>(q: M::Quat) -> M::Quat {
     M::quat_normalize(M::quat(0.0, a[1], 0.0, a[3]))
 }
 
+/// The model-space frame of a root joint's parent in the rest pose, so root
+/// motion is measured in model space (Y up) even when the nodes above the
+/// root joint are rotated or scaled (a Z-up armature exported ×100, as in
+/// RobotExpressive). Identity for the usual rig, and then every conversion
+/// is skipped (results are bit-identical to working on the local transform).
+/// Assumes those ancestors are not animated and uniformly scaled.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct RootFrame<M: MathBackend = GlamBackend> {
+    translation: M::Vec3,
+    rotation: M::Quat,
+    scale: f32,
+    identity: bool,
+}
+
+impl<M: MathBackend> Default for RootFrame<M> {
+    fn default() -> Self {
+        Self { translation: M::vec3(0.0, 0.0, 0.0), rotation: M::quat_identity(), scale: 1.0, identity: true }
+    }
+}
+
+impl<M: MathBackend> RootFrame<M> {
+    /// The rest-pose model frame of `joint`'s parent.
+    pub fn of(skeleton: &Skeleton<M>, joint: usize) -> Self {
+        let mut chain = Vec::new();
+        let mut j = skeleton.parent(joint);
+        while let Some(a) = j {
+            chain.push(a);
+            j = skeleton.parent(a);
+        }
+        let rest = skeleton.rest_pose();
+        let is_identity = |t: &Transform<M>| M::vec3_to_array(t.translation) == [0.0; 3] && M::quat_to_array(t.rotation) == [0.0, 0.0, 0.0, 1.0] && M::vec3_to_array(t.scale) == [1.0; 3];
+        if chain.iter().all(|&a| is_identity(&rest[a])) {
+            return Self::default();
+        }
+        let mut frame = Self { identity: false, ..Self::default() };
+        for &a in chain.iter().rev() {
+            let r = &rest[a];
+            let s = M::vec3_to_array(r.scale);
+            frame.translation = M::vec3_add(frame.translation, M::quat_rotate_vec3(frame.rotation, M::vec3_scale(r.translation, frame.scale)));
+            frame.rotation = M::quat_normalize(M::quat_mul(frame.rotation, r.rotation));
+            frame.scale *= (s[0] + s[1] + s[2]) / 3.0;
+        }
+        frame
+    }
+    /// True when the frame is the identity (conversions are skipped).
+    pub fn is_identity(&self) -> bool {
+        self.identity
+    }
+    /// A local transform of the root joint in model space.
+    #[inline]
+    pub fn to_model(&self, local: &Transform<M>) -> Transform<M> {
+        if self.identity {
+            return *local;
+        }
+        Transform {
+            translation: M::vec3_add(self.translation, M::quat_rotate_vec3(self.rotation, M::vec3_scale(local.translation, self.scale))),
+            rotation: M::quat_mul(self.rotation, local.rotation),
+            scale: M::vec3_scale(local.scale, self.scale),
+        }
+    }
+    /// The inverse of [`RootFrame::to_model`].
+    #[inline]
+    pub fn to_local(&self, model: &Transform<M>) -> Transform<M> {
+        if self.identity {
+            return *model;
+        }
+        let inv = M::quat_conjugate(self.rotation);
+        let k = if self.scale != 0.0 { 1.0 / self.scale } else { 0.0 };
+        Transform {
+            translation: M::vec3_scale(M::quat_rotate_vec3(inv, M::vec3_sub(model.translation, self.translation)), k),
+            rotation: M::quat_mul(inv, model.rotation),
+            scale: M::vec3_scale(model.scale, k),
+        }
+    }
+    /// Root motion of a local root transform, measured in model space.
+    #[inline]
+    pub fn motion_of(&self, local: &Transform<M>) -> RootMotion<M> {
+        RootMotion::from_root(&self.to_model(local))
+    }
+    /// [`strip_horizontal`] in model space, on a local root transform.
+    #[inline]
+    pub fn strip(&self, anchor: &RootMotion<M>, local: &mut Transform<M>) {
+        if self.identity {
+            strip_horizontal(anchor, local);
+        } else {
+            let mut model = self.to_model(local);
+            strip_horizontal(anchor, &mut model);
+            *local = self.to_local(&model);
+        }
+    }
+}
+
 /// A clip's root motion, precomputed once per (clip, root joint) at bind time.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(bound = "")]
@@ -132,16 +225,20 @@ pub struct ClipRootMotion<M: MathBackend = GlamBackend> {
     pub start: RootMotion<M>,
     /// Horizontal motion of the root at the clip's end.
     pub end: RootMotion<M>,
+    /// Model frame of the root's parent (root motion is measured in model space).
+    #[serde(default)]
+    pub frame: RootFrame<M>,
 }
 
 
 impl<M: MathBackend> ClipRootMotion<M> {
     /// Precomputes `clip`'s root motion for `joint` of `skeleton`.
     pub fn new(skeleton: &Skeleton<M>, clip: &Clip<M>, joint: usize) -> Self {
-        let start = RootMotion::from_root(&sample_joint(skeleton, clip, joint, 0.0));
-        let end = RootMotion::from_root(&sample_joint(skeleton, clip, joint, clip.duration_seconds()));
+        let frame = RootFrame::of(skeleton, joint);
+        let start = frame.motion_of(&sample_joint(skeleton, clip, joint, 0.0));
+        let end = frame.motion_of(&sample_joint(skeleton, clip, joint, clip.duration_seconds()));
         let find = |h: &[crate::clip::TrackHeader]| h.iter().position(|h| h.joint as usize == joint).map(|i| i as u32);
-        Self { joint, tracks: (find(&clip.translations), find(&clip.rotations)), start, end }
+        Self { joint, tracks: (find(&clip.translations), find(&clip.rotations)), start, end, frame }
     }
     /// The root joint's transform at clip time `t` (`clip` must be the clip this
     /// was built for): only the joint's own two tracks are read.
@@ -165,12 +262,12 @@ impl<M: MathBackend> ClipRootMotion<M> {
     /// transform at `t` (from the sampled pose).
     #[inline]
     pub fn from_start(&self, root_at_t: &Transform<M>) -> RootMotion<M> {
-        self.start.delta_to(&RootMotion::from_root(root_at_t))
+        self.start.delta_to(&self.frame.motion_of(root_at_t))
     }
     /// Strips the horizontal motion from the root's transform, keeping it at
     /// the clip start's horizontal position and yaw.
     pub fn strip(&self, root: &mut Transform<M>) {
-        strip_horizontal(&self.start, root);
+        self.frame.strip(&self.start, root);
     }
 }
 

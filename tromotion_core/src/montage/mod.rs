@@ -154,6 +154,8 @@ pub struct Montage<M: MathBackend = GlamBackend> {
     pub(crate) lap: RootMotion<M>,
     /// Where the root is held when root motion is stripped from the pose.
     pub(crate) anchor: RootMotion<M>,
+    /// Model frame of the root joint's parent (root motion in model space).
+    pub(crate) root_frame: crate::root_motion::RootFrame<M>,
     pub(crate) joint_count: usize,
 }
 
@@ -180,8 +182,9 @@ impl<M: MathBackend> Montage<M> {
             Some(name) => Some(skeleton.joint_index(name).ok_or_else(|| MontageError::UnknownRootJoint { name: name.clone(), valid: skeleton.joint_names().to_vec() })?),
             None => default_root_joint(skeleton, clips, &definition),
         };
+        let root_frame = root_joint.map_or_else(Default::default, |j| crate::root_motion::RootFrame::of(skeleton, j));
         let motion_at = |clip: &Clip<M>, t: f32| match root_joint {
-            Some(j) => RootMotion::from_root(&sample_joint(skeleton, clip, j, t)),
+            Some(j) => root_frame.motion_of(&sample_joint(skeleton, clip, j, t)),
             None => RootMotion::identity(),
         };
         let mut sections = Vec::with_capacity(definition.sections.len());
@@ -204,7 +207,7 @@ impl<M: MathBackend> Montage<M> {
         events.sort_by(|a, b| a.time.total_cmp(&b.time));
         let loop_mode = definition.loop_mode.unwrap_or(clips[definition.sections[0].clip].loop_mode());
         let anchor = sections[0].start_motion;
-        Ok(Self { definition, sections, duration: timeline, loop_mode, root_joint, events, lap: offset, anchor, joint_count: skeleton.joint_count() })
+        Ok(Self { definition, sections, duration: timeline, loop_mode, root_joint, events, lap: offset, anchor, root_frame, joint_count: skeleton.joint_count() })
     }
     /// Total length in seconds (sum of the sections).
     pub fn duration_seconds(&self) -> f64 {

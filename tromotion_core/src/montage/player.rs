@@ -4,7 +4,7 @@ use super::Montage;
 use crate::clip::Clip;
 use crate::events::{EventBuffer, EventKind, FiredEvent};
 use crate::math::{GlamBackend, MathBackend};
-use crate::root_motion::{strip_horizontal, RootMotion, RootMotionMode};
+use crate::root_motion::{RootMotion, RootMotionMode};
 use crate::sampling::{JobError, LoopMode, SamplingContext, SamplingJob};
 use crate::skeleton::Skeleton;
 use crate::transform::Transform;
@@ -188,7 +188,7 @@ impl<M: MathBackend> MontagePlayer<M> {
         SamplingJob { skeleton, clip, time_seconds: clip_time, loop_mode: LoopMode::Once, context, output: &mut *output }.run()?;
         if montage.definition.root_motion != RootMotionMode::KeepInPose {
             if let Some(j) = montage.root_joint {
-                strip_horizontal(&montage.anchor, &mut output[j]);
+                montage.root_frame.strip(&montage.anchor, &mut output[j]);
             }
         }
         Ok(())

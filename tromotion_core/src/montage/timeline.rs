@@ -46,7 +46,7 @@ impl<M: MathBackend> Montage<M> {
         let Some(joint) = self.root_joint else { return RootMotion::identity() };
         let (i, clip_time) = self.section_at(m);
         let s = &self.sections[i];
-        let now = RootMotion::from_root(&sample_joint(skeleton, &clips[s.clip], joint, clip_time));
+        let now = self.root_frame.motion_of(&sample_joint(skeleton, &clips[s.clip], joint, clip_time));
         s.offset.then(&s.start_motion.delta_to(&now))
     }
 

@@ -7,7 +7,7 @@ use super::instance::{ActiveState, Source, StateMachineInstance};
 use crate::blend::{BlendLayer, BlendingJob, DEFAULT_BLEND_THRESHOLD};
 use crate::blend_space::{BlendSpaceContext, BlendSpaceJob};
 use crate::math::{GlamBackend, MathBackend};
-use crate::root_motion::{strip_horizontal, RootMotionMode};
+use crate::root_motion::RootMotionMode;
 use crate::sampling::{JobError, SamplingContext};
 use crate::skeleton::Skeleton;
 use crate::transform::Transform;
@@ -151,7 +151,7 @@ fn evaluate_state<M: MathBackend>(
             BlendSpaceJob { skeleton, clips: &machine.clips, space, parameter, ratio, context, output: &mut *output }.run()?;
             if *root_motion != RootMotionMode::KeepInPose {
                 if let Some(m) = motions.first() {
-                    strip_horizontal(&m.start, &mut output[m.joint]);
+                    m.strip(&mut output[m.joint]);
                 }
             }
             Ok(())
