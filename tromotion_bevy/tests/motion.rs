@@ -287,3 +287,58 @@ fn identity_retarget_matches_the_plain_character() {
     }
     assert!(local(&app, retargeted).translation.distance(local(&app, plain).translation) < 1e-4);
 }
+
+/// The generated robot (`assets/demo/robot.glb`: Unreal-style joint names,
+/// three spine bones, bones along ±X, legs 29 % longer, no clips of its own)
+/// plays the demo's machine and clips through `with_retarget_from`: it binds,
+/// walks (its root motion the demo's scaled by the hip scale, along +Z),
+/// jumps and returns to "Locomotion", its joints moving and finite.
+#[test]
+fn the_generated_robot_plays_the_demo_machine_through_retargeting() {
+    let mut app = app();
+    let server = app.world().resource::<AssetServer>().clone();
+    let demo_gltf: Handle<tromotion_bevy::TroMotionGltf> = server.load("demo/character.glb");
+    let robot_animator = TroMotionAnimator::new(server.load("demo/robot.glb"), server.load("demo/character.sm.ron")).with_retarget_from(demo_gltf, 0);
+    let scene = server.load(bevy::gltf::GltfAssetLabel::Scene(0).from_asset("demo/robot.glb"));
+    let start = Transform::from_xyz(1.5, 0.0, 0.0);
+    let robot = app.world_mut().spawn((bevy::world_serialization::WorldAssetRoot(scene), robot_animator, start, Recorded::default())).id();
+    let demo = spawn_demo(&mut app, Transform::default(), |_| {});
+    bind(&mut app, &[robot, demo]);
+    assert_eq!(animator(&app, robot).error(), None);
+    assert_eq!(animator(&app, robot).skeleton().unwrap().joint_names()[1], "root");
+    assert_eq!(animator(&app, robot).current_state(0), Some("Locomotion"));
+    for c in [robot, demo] {
+        walking(&mut animator_mut(&mut app, c));
+    }
+    let mut frames = Vec::new();
+    for frame in 0..=35 {
+        app.update();
+        let model = animator(&app, robot).model_matrices().unwrap().to_vec();
+        assert!(model.iter().all(|m| m.is_finite()), "frame {frame}: non-finite joint matrix");
+        frames.push(model);
+    }
+    assert_eq!(animator(&app, robot).current_state(0), Some("Locomotion"));
+    let skeleton = animator(&app, robot).skeleton().unwrap().clone();
+    let moving: Vec<&str> = (0..skeleton.joint_count()).filter(|&j| mat_diff(frames[5][j], frames[35][j]) > 1e-2).map(|j| skeleton.joint_names()[j].as_str()).collect();
+    for joint in ["pelvis", "thigh_l", "calf_r", "foot_l", "upperarm_l", "lowerarm_r", "spine_03"] {
+        assert!(moving.contains(&joint), "{joint} does not animate; moving: {moving:?}");
+    }
+    // `spine_02` (no demo counterpart) keeps its rest pose.
+    let spine_02 = skeleton.joint_index("spine_02").unwrap();
+    assert_eq!(animator(&app, robot).local_pose().unwrap()[spine_02].rotation, skeleton.rest_pose()[spine_02].rotation);
+    // Root motion: along +Z, the demo's distance times the hip scale (legs
+    // 1.135 m vs 0.890 m from the upper legs to the balls of the feet).
+    let (moved, moved_demo) = (local(&app, robot).translation - start.translation, local(&app, demo).translation);
+    let ratio = moved.z / moved_demo.z;
+    println!("robot walked {moved} in 36 frames, the demo {moved_demo}: ratio {ratio:.4}");
+    assert!(moved.z > 0.5 && (ratio - 1.135 / 0.890).abs() < 0.01, "{moved} vs {moved_demo}");
+    assert!(moved.x.abs() < 0.02 && moved.y.abs() < 1e-5, "{moved}");
+    assert_joints_follow(&app, robot, "walking robot");
+    // Jump and back to locomotion.
+    animator_mut(&mut app, robot).set_trigger("jump").unwrap();
+    run(&mut app, 20);
+    assert_eq!(animator(&app, robot).current_state(0), Some("Jump"));
+    run(&mut app, 120);
+    assert_eq!(animator(&app, robot).current_state(0), Some("Locomotion"));
+    assert!(animator(&app, robot).model_matrices().unwrap().iter().all(|m| m.is_finite()));
+}

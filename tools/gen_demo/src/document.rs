@@ -1,10 +1,12 @@
 //! Assembles the glTF JSON document and its single binary buffer.
 //!
-//! Node layout: node 0 is the scene root `Character` (identity), nodes
-//! `1..=22` are the joints in skin order (`root` first), node 23 is the
-//! skinned mesh node `CharacterMesh`. Its translation `(0, 0.01, 0)` is
-//! deliberately non-identity: glTF says a skinned mesh node's transform is
-//! ignored, and importers are expected to honour that.
+//! Node layout: node 0 is the scene root (`Character`, identity), nodes
+//! `1..=N` are the joints in skin order (`root` first), node `N + 1` is the
+//! skinned mesh node (`CharacterMesh`). The demo's mesh node has the
+//! translation `(0, 0.01, 0)`, deliberately non-identity: glTF says a
+//! skinned mesh node's transform is ignored, and importers are expected to
+//! honour that. [`Model`] names these parts and lists the materials, so the
+//! same builder writes every generated character.
 //!
 //! Every accessor gets its own buffer view, 4-byte aligned; animation time
 //! arrays are shared between channels when identical.
@@ -130,13 +132,41 @@ fn bounds(v: &[f32], comps: usize) -> (json::Value, json::Value) {
     (json::Value::from(lo), json::Value::from(hi))
 }
 
-fn material(name: &str, rgb: [f32; 3], roughness: f32) -> json::Material {
+/// A PBR material: name, base colour, metallic and roughness factors.
+#[derive(Clone, Copy, Debug)]
+pub struct Material {
+    /// Material name.
+    pub name: &'static str,
+    /// Linear base colour (opaque).
+    pub rgb: [f32; 3],
+    /// Metallic factor.
+    pub metallic: f32,
+    /// Roughness factor.
+    pub roughness: f32,
+}
+
+/// What distinguishes one generated character's document from another's.
+#[derive(Clone, Copy, Debug)]
+pub struct Model<'a> {
+    /// Name of the scene root node (and of the mesh).
+    pub name: &'static str,
+    /// Name of the skinned mesh node.
+    pub mesh_node: &'static str,
+    /// Name of the skin.
+    pub skin: &'static str,
+    /// The mesh node's (ignored) translation, if any.
+    pub mesh_node_translation: Option<[f32; 3]>,
+    /// Materials, indexed by [`Primitive::material`].
+    pub materials: &'a [Material],
+}
+
+fn material(m: &Material) -> json::Material {
     json::Material {
-        name: Some(name.to_owned()),
+        name: Some(m.name.to_owned()),
         pbr_metallic_roughness: PbrMetallicRoughness {
-            base_color_factor: PbrBaseColorFactor([rgb[0], rgb[1], rgb[2], 1.0]),
-            metallic_factor: StrengthFactor(0.0),
-            roughness_factor: StrengthFactor(roughness),
+            base_color_factor: PbrBaseColorFactor([m.rgb[0], m.rgb[1], m.rgb[2], 1.0]),
+            metallic_factor: StrengthFactor(m.metallic),
+            roughness_factor: StrengthFactor(m.roughness),
             ..Default::default()
         },
         ..Default::default()
@@ -155,7 +185,12 @@ fn joint_node(i: u32) -> Index<json::Node> {
 }
 
 /// Builds the JSON document and the binary buffer contents.
-pub fn build(skeleton: &Skeleton, primitives: &[Primitive], clips: &[Clip]) -> (Root, Vec<u8>) {
+pub fn build(
+    model: &Model<'_>,
+    skeleton: &Skeleton,
+    primitives: &[Primitive],
+    clips: &[Clip],
+) -> (Root, Vec<u8>) {
     let mut b = Builder {
         root: Root::default(),
         bin: Vec::new(),
@@ -169,7 +204,7 @@ pub fn build(skeleton: &Skeleton, primitives: &[Primitive], clips: &[Clip]) -> (
     // Nodes: scene root, joints, mesh node.
     let joint_count = skeleton.joints.len() as u32;
     let mesh_node = FIRST_JOINT_NODE + joint_count;
-    let mut character = node("Character");
+    let mut character = node(model.name);
     character.children = Some(vec![joint_node(0), Index::new(mesh_node)]);
     b.root.push(character);
     for (i, j) in skeleton.joints.iter().enumerate() {
@@ -193,13 +228,14 @@ pub fn build(skeleton: &Skeleton, primitives: &[Primitive], clips: &[Clip]) -> (
         extras: Default::default(),
         inverse_bind_matrices: Some(ibm),
         joints: (0..joint_count).map(joint_node).collect(),
-        name: Some("CharacterSkin".to_owned()),
+        name: Some(model.skin.to_owned()),
         skeleton: Some(joint_node(0)),
     });
 
     // Materials and mesh.
-    b.root.push(material("Body", [0.20, 0.42, 0.75], 0.8));
-    b.root.push(material("Skin", [0.93, 0.74, 0.60], 0.6));
+    for m in model.materials {
+        b.root.push(material(m));
+    }
     let mut prims = Vec::new();
     for p in primitives {
         use json::mesh::Semantic;
@@ -233,14 +269,14 @@ pub fn build(skeleton: &Skeleton, primitives: &[Primitive], clips: &[Clip]) -> (
     let mesh = b.root.push(json::Mesh {
         extensions: None,
         extras: Default::default(),
-        name: Some("Character".to_owned()),
+        name: Some(model.name.to_owned()),
         primitives: prims,
         weights: None,
     });
-    let mut mesh_n = node("CharacterMesh");
+    let mut mesh_n = node(model.mesh_node);
     mesh_n.mesh = Some(mesh);
     mesh_n.skin = Some(skin);
-    mesh_n.translation = Some([0.0, 0.01, 0.0]);
+    mesh_n.translation = model.mesh_node_translation;
     assert_eq!(b.root.push(mesh_n).value() as u32, mesh_node);
 
     // Animations.

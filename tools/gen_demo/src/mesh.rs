@@ -51,7 +51,7 @@ pub struct Influence {
 }
 
 /// Bound 100 % to joint `j`.
-fn one(j: usize) -> Influence {
+pub(crate) fn one(j: usize) -> Influence {
     Influence {
         joints: [j as u8, 0, 0, 0],
         weights: [1.0, 0.0, 0.0, 0.0],
@@ -59,7 +59,7 @@ fn one(j: usize) -> Influence {
 }
 
 /// `wa` to joint `a`, the rest (`1 - wa`, exact for dyadic `wa`) to `b`.
-fn mix(a: usize, wa: f32, b: usize) -> Influence {
+pub(crate) fn mix(a: usize, wa: f32, b: usize) -> Influence {
     Influence {
         joints: [a as u8, b as u8, 0, 0],
         weights: [wa, 1.0 - wa, 0.0, 0.0],
@@ -67,7 +67,7 @@ fn mix(a: usize, wa: f32, b: usize) -> Influence {
 }
 
 /// One cross-section of a tube.
-struct Ring {
+pub(crate) struct Ring {
     center: Vec3,
     /// Radius along the tube's reference direction.
     ru: f64,
@@ -76,7 +76,7 @@ struct Ring {
     inf: Influence,
 }
 
-fn ring(center: Vec3, ru: f64, rv: f64, inf: Influence) -> Ring {
+pub(crate) fn ring(center: Vec3, ru: f64, rv: f64, inf: Influence) -> Ring {
     Ring {
         center,
         ru,
@@ -99,7 +99,7 @@ impl Primitive {
 
     /// Appends a closed tube through `rings`; `reference` fixes the rings'
     /// orientation (it must not be parallel to the tube).
-    fn tube(&mut self, reference: Vec3, rings: &[Ring]) {
+    pub(crate) fn tube(&mut self, reference: Vec3, rings: &[Ring]) {
         let n = rings.len();
         assert!(n >= 2);
         let angles: Vec<(f64, f64)> = (0..SIDES)
@@ -157,7 +157,7 @@ impl Primitive {
     }
 
     /// Appends an axis-aligned box with flat normals.
-    fn cuboid(&mut self, center: Vec3, half: Vec3, inf: Influence) {
+    pub(crate) fn cuboid(&mut self, center: Vec3, half: Vec3, inf: Influence) {
         let axes = [Vec3::X, Vec3::Y, Vec3::Z];
         for (ai, &n) in axes.iter().enumerate() {
             let (a, b) = (axes[(ai + 1) % 3], axes[(ai + 2) % 3]);
@@ -184,7 +184,7 @@ impl Primitive {
 }
 
 /// Mirrors ring centres for the right side and remaps joints.
-fn mirrored(rings: &[Ring], map: &[(usize, usize)]) -> Vec<Ring> {
+pub(crate) fn mirrored(rings: &[Ring], map: &[(usize, usize)]) -> Vec<Ring> {
     let remap = |j: u8| {
         map.iter()
             .find(|&&(l, _)| l == j as usize)
@@ -352,13 +352,12 @@ pub fn build() -> Vec<Primitive> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    #[test]
-    fn triangles_face_outward() {
-        // Every triangle's geometric normal should agree with its vertex normals.
-        for prim in build() {
+    /// Every triangle's geometric normal agrees with its vertex normals.
+    pub(crate) fn assert_outward(primitives: &[Primitive]) {
+        for prim in primitives {
             for tri in prim.indices.chunks(3) {
                 let p: Vec<Vec3> = tri
                     .iter()
@@ -371,5 +370,10 @@ mod tests {
                 assert!(n.dot(vn) > 0.0, "inward triangle {tri:?}");
             }
         }
+    }
+
+    #[test]
+    fn triangles_face_outward() {
+        assert_outward(&build());
     }
 }

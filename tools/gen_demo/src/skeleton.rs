@@ -144,15 +144,28 @@ pub fn toe_head_l() -> Vec3 {
     Vec3::new(0.10, 0.03, 0.12)
 }
 
-/// World-space design of one joint: parent, head position, bone direction.
-struct Design {
-    parent: Option<usize>,
-    head: Vec3,
-    dir: Vec3,
+/// World-space design of one joint: parent, head position, bone direction
+/// and the local axis that points along the bone.
+#[derive(Clone, Copy, Debug)]
+pub struct Design {
+    /// Parent joint index (`None` for the root).
+    pub parent: Option<usize>,
+    /// World-space rest position of the joint (the bone's head).
+    pub head: Vec3,
+    /// World-space rest direction of the bone.
+    pub dir: Vec3,
+    /// The joint's local axis that the rest rotation turns onto `dir`.
+    pub axis: Vec3,
 }
 
+/// The demo's designs: every bone along its local +Y.
 fn designs() -> Vec<Design> {
-    let d = |parent: Option<usize>, head: Vec3, dir: Vec3| Design { parent, head, dir };
+    let d = |parent: Option<usize>, head: Vec3, dir: Vec3| Design {
+        parent,
+        head,
+        dir,
+        axis: Vec3::Y,
+    };
     let up = Vec3::Y;
     let down = -Vec3::Y;
     let arm = arm_dir_l();
@@ -219,12 +232,19 @@ pub struct Skeleton {
 impl Skeleton {
     /// Builds the demo skeleton.
     pub fn new() -> Self {
-        let designs = designs();
+        Skeleton::from_designs(&JOINT_NAMES, &designs())
+    }
+
+    /// Builds a skeleton from world-space joint designs (parents before
+    /// children): each joint's rest world rotation is the shortest arc from
+    /// its `axis` to its bone `dir`.
+    pub fn from_designs(names: &[&'static str], designs: &[Design]) -> Self {
+        assert_eq!(names.len(), designs.len());
         let world_rot: Vec<Quat> = designs
             .iter()
-            .map(|d| Quat::from_rotation_arc(Vec3::Y, d.dir))
+            .map(|d| Quat::from_rotation_arc(d.axis, d.dir))
             .collect();
-        let mut joints = Vec::with_capacity(JOINT_COUNT);
+        let mut joints = Vec::with_capacity(designs.len());
         for (i, d) in designs.iter().enumerate() {
             let (t, r) = match d.parent {
                 None => (d.head, world_rot[i]),
@@ -234,14 +254,14 @@ impl Skeleton {
                 }
             };
             joints.push(Joint {
-                name: JOINT_NAMES[i],
+                name: names[i],
                 parent: d.parent,
                 translation: t.to_f32(),
                 rotation: r.to_f32(),
             });
         }
-        let mut rest_world: Vec<Mat4> = Vec::with_capacity(JOINT_COUNT);
-        let mut rest_world_rot: Vec<Quat> = Vec::with_capacity(JOINT_COUNT);
+        let mut rest_world: Vec<Mat4> = Vec::with_capacity(joints.len());
+        let mut rest_world_rot: Vec<Quat> = Vec::with_capacity(joints.len());
         for j in &joints {
             let q = Quat::from_f32(j.rotation);
             let local = Mat4::from_translation_rotation(Vec3::from_f32(j.translation), q);
@@ -305,17 +325,22 @@ impl Default for Skeleton {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    /// Every joint sits at its designed head with its axis along its bone.
+    pub(crate) fn assert_matches_design(s: &Skeleton, designs: &[Design]) {
+        for (j, d) in designs.iter().enumerate() {
+            let name = s.joints[j].name;
+            let p = s.rest_world[j].translation();
+            assert!((p - d.head).length() < 1e-6, "{name}");
+            let along = s.rest_world_rot[j].rotate(d.axis);
+            assert!((along - d.dir).length() < 1e-6, "{name}");
+        }
+    }
 
     #[test]
     fn rest_world_matches_design() {
-        let s = Skeleton::new();
-        for (j, d) in designs().iter().enumerate() {
-            let p = s.rest_world[j].translation();
-            assert!((p - d.head).length() < 1e-6, "{}", JOINT_NAMES[j]);
-            let y = s.rest_world_rot[j].rotate(Vec3::Y);
-            assert!((y - d.dir).length() < 1e-6, "{}", JOINT_NAMES[j]);
-        }
+        assert_matches_design(&Skeleton::new(), &designs());
     }
 }

@@ -1,11 +1,12 @@
-//! Checks the committed demo character against the generator and validates
-//! it through the `gltf` importer.
+//! Checks the committed demo character and robot against the generator and
+//! validates them through the `gltf` importer.
 
 use gltf::accessor::DataType;
 use gltf::animation::util::ReadOutputs;
 use gltf::animation::{Interpolation, Property};
 use gltf::mesh::Semantic;
 use std::collections::BTreeSet;
+use tromotion_gen_demo::robot::JOINT_NAMES as ROBOT_JOINTS;
 
 const JOINTS: [&str; 22] = [
     "root",
@@ -38,8 +39,11 @@ struct Loaded {
 }
 
 fn load() -> Loaded {
-    let bytes = tromotion_gen_demo::generate();
-    let (doc, buffers, _images) = gltf::import_slice(&bytes).expect("import_slice");
+    load_bytes(&tromotion_gen_demo::generate())
+}
+
+fn load_bytes(bytes: &[u8]) -> Loaded {
+    let (doc, buffers, _images) = gltf::import_slice(bytes).expect("import_slice");
     Loaded { doc, buffers }
 }
 
@@ -80,24 +84,31 @@ fn world(doc: &gltf::Document, parents: &[Option<usize>], node: usize) -> M4 {
 }
 
 #[test]
-fn committed_file_is_up_to_date() {
-    let committed = std::fs::read(tromotion_gen_demo::DEFAULT_OUTPUT).unwrap_or_default();
-    let generated = tromotion_gen_demo::generate();
-    assert!(
-        committed == generated,
-        "assets/demo/character.glb is missing or out of date \
-         (committed {} bytes, generated {} bytes); run `cargo run -p tromotion_gen_demo`",
-        committed.len(),
-        generated.len()
-    );
+fn committed_files_are_up_to_date() {
+    for (name, generate) in tromotion_gen_demo::FILES {
+        let path = std::path::Path::new(tromotion_gen_demo::DEFAULT_DIR).join(name);
+        let committed = std::fs::read(path).unwrap_or_default();
+        let generated = generate();
+        assert!(
+            committed == generated,
+            "assets/demo/{name} is missing or out of date \
+             (committed {} bytes, generated {} bytes); run `cargo run -p tromotion_gen_demo`",
+            committed.len(),
+            generated.len()
+        );
+    }
+    assert!(tromotion_gen_demo::DEFAULT_OUTPUT.ends_with("/character.glb"));
+    assert!(tromotion_gen_demo::ROBOT_OUTPUT.ends_with("/robot.glb"));
 }
 
 #[test]
 fn generation_is_deterministic_and_small() {
-    let a = tromotion_gen_demo::generate();
-    assert_eq!(a, tromotion_gen_demo::generate());
-    assert!(a.len() < 300 * 1024, "{} bytes", a.len());
-    assert_eq!(a.len() % 4, 0);
+    for (name, generate) in tromotion_gen_demo::FILES {
+        let a = generate();
+        assert_eq!(a, generate(), "{name}");
+        assert!(a.len() < 300 * 1024, "{name}: {} bytes", a.len());
+        assert_eq!(a.len() % 4, 0, "{name}");
+    }
 }
 
 #[test]
@@ -171,7 +182,13 @@ fn w_translation(m: &M4) -> [f64; 3] {
 
 #[test]
 fn mesh_attributes_are_valid() {
-    let Loaded { doc, buffers } = load();
+    check_mesh(&load(), 22, 1.8, 0.05);
+}
+
+/// Validates the single skinned mesh: attributes, weights, joint indices
+/// below `joint_count`, feet on the ground and the top at `height` ± `tolerance`.
+fn check_mesh(loaded: &Loaded, joint_count: u16, height: f32, tolerance: f32) {
+    let Loaded { doc, buffers } = loaded;
     let meshes: Vec<_> = doc.meshes().collect();
     assert_eq!(meshes.len(), 1);
     let mut vertices = 0;
@@ -215,13 +232,13 @@ fn mesh_attributes_are_valid() {
             let sum: f32 = w.iter().sum();
             assert!((sum - 1.0).abs() < 1e-6, "weights {w:?}");
             assert!(w.iter().all(|&x| x >= 0.0));
-            assert!(j.iter().all(|&x| x < 22), "joints {j:?}");
+            assert!(j.iter().all(|&x| x < joint_count), "joints {j:?}");
         }
         vertices += pos.len();
     }
     assert!(vertices > 200, "{vertices} vertices");
     assert!(lo[1].abs() < 0.01, "feet on the ground: min y {}", lo[1]);
-    assert!((hi[1] - 1.8).abs() < 0.05, "height {}", hi[1]);
+    assert!((hi[1] - height).abs() < tolerance, "height {}", hi[1]);
 }
 
 #[test]
@@ -321,4 +338,84 @@ fn animations() {
         }
     }
     assert!(has_scale, "no scale channel");
+}
+
+/// The robot: its own names, proportions and materials, identity root and
+/// scene root, consistent inverse bind matrices, a valid mesh, no clips.
+#[test]
+fn robot_skin_mesh_and_no_animations() {
+    let loaded = load_bytes(&tromotion_gen_demo::generate_robot());
+    let Loaded { doc, buffers } = &loaded;
+    assert_eq!(doc.animations().count(), 0);
+    let skin = doc.skins().next().unwrap();
+    assert_eq!(doc.skins().count(), 1);
+    let names: Vec<_> = skin
+        .joints()
+        .map(|j| j.name().unwrap().to_owned())
+        .collect();
+    assert_eq!(names, ROBOT_JOINTS);
+    for name in [
+        "root",
+        "pelvis",
+        "spine_02",
+        "neck_01",
+        "clavicle_r",
+        "lowerarm_l",
+        "calf_l",
+        "ball_r",
+    ] {
+        assert!(names.iter().any(|n| n == name), "{name}");
+    }
+    let parents = parents(doc);
+    let joint_nodes: Vec<usize> = skin.joints().map(|j| j.index()).collect();
+    let identity = ([0.0; 3], [0.0, 0.0, 0.0, 1.0], [1.0; 3]);
+    let root = doc.nodes().nth(joint_nodes[0]).unwrap();
+    assert_eq!(root.transform().decomposed(), identity, "root");
+    let scene_root = doc.nodes().nth(parents[joint_nodes[0]].unwrap()).unwrap();
+    assert_eq!(
+        (scene_root.name(), scene_root.transform().decomposed()),
+        (Some("Robot"), identity)
+    );
+    let ibms: Vec<_> = skin
+        .reader(|b| Some(&buffers[b.index()]))
+        .read_inverse_bind_matrices()
+        .unwrap()
+        .collect();
+    let mut heads = Vec::new();
+    for (i, (&n, ibm)) in joint_nodes.iter().zip(&ibms).enumerate() {
+        let w = world(doc, &parents, n);
+        let p = mul(&mat(*ibm), &w);
+        for (c, column) in p.iter().enumerate() {
+            for (r, x) in column.iter().enumerate() {
+                assert!(
+                    (x - if c == r { 1.0 } else { 0.0 }).abs() < 1e-5,
+                    "{}: {p:?}",
+                    ROBOT_JOINTS[i]
+                );
+            }
+        }
+        heads.push(w_translation(&w));
+    }
+    let at = |name: &str| heads[ROBOT_JOINTS.iter().position(|n| *n == name).unwrap()];
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-6;
+    assert!(
+        close(at("thigh_l")[1] - at("calf_l")[1], 0.55)
+            && close(at("calf_l")[1] - at("foot_l")[1], 0.53)
+    );
+    assert!(close(at("neck_01")[1] - at("pelvis")[1], 0.40) && close(at("upperarm_l")[0], 0.27));
+    // Bones along local +X (-X on the right): the spine carries a 90° rest rotation.
+    let pelvis = doc.nodes().find(|n| n.name() == Some("pelvis")).unwrap();
+    let q = pelvis.transform().decomposed().1;
+    assert!(
+        (q[2] - std::f32::consts::FRAC_1_SQRT_2).abs() < 1e-6
+            && (q[3] - std::f32::consts::FRAC_1_SQRT_2).abs() < 1e-6,
+        "{q:?}"
+    );
+    let materials: Vec<_> = doc
+        .materials()
+        .map(|m| m.name().unwrap().to_owned())
+        .collect();
+    assert_eq!(materials, ["Plating", "Frame", "Visor"]);
+    assert_eq!(doc.meshes().next().unwrap().primitives().count(), 3);
+    check_mesh(&loaded, 23, 1.90, 1e-5);
 }
