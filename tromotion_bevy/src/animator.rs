@@ -122,6 +122,11 @@ pub struct RetargetSource {
     pub gltf: Handle<TroMotionGltf>,
     /// Which of its skins the clips are animated on.
     pub skeleton: usize,
+    /// Align the bones first (see `RawRetargetMap::align_bone_directions`):
+    /// for rigs whose rest poses differ (knees bent the other way, A-pose
+    /// against T-pose), the target's bones then follow the source's bone
+    /// directions. Off: rotations relative to each rest pose.
+    pub align_bone_directions: bool,
 }
 
 #[derive(Clone, Debug)]
@@ -195,7 +200,7 @@ impl TroMotionAnimator {
     /// for it) on this character, retargeted (see
     /// [`TroMotionAnimator::retarget_from`]).
     pub fn with_retarget_from(mut self, source: Handle<TroMotionGltf>, skin: usize) -> Self {
-        self.retarget_from = Some(RetargetSource { gltf: source, skeleton: skin });
+        self.retarget_from = Some(RetargetSource { gltf: source, skeleton: skin, align_bone_directions: false });
         self
     }
     /// Sets the writeback mode.

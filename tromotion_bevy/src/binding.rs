@@ -19,7 +19,7 @@ use tromotion_core::state_machine::{StateMachine, StateMachineContext, StateMach
 use tromotion_core::{EventBuffer, LocalToModelJob, RootMotion};
 
 /// (machine, glTF, skin, retarget source glTF and skin).
-pub(crate) type MachineKey = (AssetId<StateMachineAsset>, AssetId<TroMotionGltf>, usize, Option<(AssetId<TroMotionGltf>, usize)>);
+pub(crate) type MachineKey = (AssetId<StateMachineAsset>, AssetId<TroMotionGltf>, usize, Option<(AssetId<TroMotionGltf>, usize, bool)>);
 
 /// Compiled state machines, shared by every character with the same
 /// (machine, glTF, skin, retarget source).
@@ -45,17 +45,17 @@ impl MachineCache {
         gltf_id: AssetId<TroMotionGltf>,
         gltf: &TroMotionGltf,
         skin: usize,
-        source: Option<(AssetId<TroMotionGltf>, &TroMotionGltf, usize)>,
+        source: Option<(AssetId<TroMotionGltf>, &TroMotionGltf, usize, bool)>,
     ) -> Result<Arc<StateMachine>, String> {
         // Failures are cached too, so a broken machine is not recompiled every frame.
         self.machines
-            .entry((machine_id, gltf_id, skin, source.map(|(id, _, s)| (id, s))))
+            .entry((machine_id, gltf_id, skin, source.map(|(id, _, s, align)| (id, s, align))))
             .or_insert_with(|| {
                 let skeleton = gltf.skeletons.get(skin).ok_or_else(|| format!("the glTF has {} skins; skin {skin} does not exist", gltf.skeletons.len()))?;
                 let compiled = match source {
                     None => StateMachine::new((*machine.definition).clone(), skeleton, &gltf.clips[skin]),
-                    Some((_, source, source_skin)) => {
-                        let (definition, clips) = retargeted(machine, source, source_skin, skeleton)?;
+                    Some((_, source, source_skin, align)) => {
+                        let (definition, clips) = retargeted(machine, source, source_skin, align, skeleton)?;
                         StateMachine::new(definition, skeleton, &clips)
                     }
                 }
@@ -72,12 +72,13 @@ impl MachineCache {
 /// Names Bevy gives glTF node `index` (its own name, or `GltfNode{index}`).
 /// The machine's definition (masks renamed) and the source's clips baked
 /// onto `target`, for a character playing another character's animation.
-fn retargeted(machine: &StateMachineAsset, source: &TroMotionGltf, source_skin: usize, target: &tromotion_core::Skeleton) -> Result<(tromotion_core::state_machine::StateMachineDefinition, Vec<tromotion_core::Clip>), String> {
+fn retargeted(machine: &StateMachineAsset, source: &TroMotionGltf, source_skin: usize, align: bool, target: &tromotion_core::Skeleton) -> Result<(tromotion_core::state_machine::StateMachineDefinition, Vec<tromotion_core::Clip>), String> {
     use tromotion_core::retarget::{retarget_clip, translate_masks, RawRetargetMap};
     let from = source.skeletons.get(source_skin).ok_or_else(|| format!("retarget source: the glTF has {} skins; skin {source_skin} does not exist", source.skeletons.len()))?;
     // Humanoid bones by canonical name, everything else by identical name.
     let (mut raw, report) = RawRetargetMap::humanoid(from, target);
     raw.match_names = true;
+    raw.align_bone_directions = align;
     let map = raw.build(from, target).map_err(|e| format!("retargeting: {e}"))?;
     if !report.unmatched_target.is_empty() {
         bevy::log::info!("retargeting: {} target joints keep their rest pose: {}", report.unmatched_target.len(), report.unmatched_target.join(", "));
@@ -176,7 +177,7 @@ pub(crate) fn bind_characters(
         let source = match &animator.retarget_from {
             None => None,
             Some(r) => match gltfs.get(&r.gltf) {
-                Some(g) => Some((r.gltf.id(), g, r.skeleton)),
+                Some(g) => Some((r.gltf.id(), g, r.skeleton, r.align_bone_directions)),
                 None => continue, // wait for the source glTF
             },
         };

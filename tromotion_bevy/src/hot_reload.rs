@@ -60,7 +60,7 @@ pub(crate) fn reload_state_machines(
             let source = match &animator.retarget_from {
                 None => None,
                 Some(r) => match gltfs.get(&r.gltf) {
-                    Some(g) => Some((r.gltf.id(), g, r.skeleton)),
+                    Some(g) => Some((r.gltf.id(), g, r.skeleton, r.align_bone_directions)),
                     None => continue,
                 },
             };

@@ -275,7 +275,7 @@ fn identity_retarget_matches_the_plain_character() {
     let plain = spawn_demo(&mut app, Transform::default(), walking);
     let retargeted = spawn_demo(&mut app, Transform::default(), |a| {
         walking(a);
-        a.retarget_from = Some(tromotion_bevy::RetargetSource { gltf: source.clone(), skeleton: 0 });
+        a.retarget_from = Some(tromotion_bevy::RetargetSource { gltf: source.clone(), skeleton: 0, align_bone_directions: false });
     });
     bind(&mut app, &[plain, retargeted]);
     for frame in 0..40 {

@@ -149,7 +149,7 @@ fn demo_machine_drives_robot_expressive_by_retargeting() {
     let source: Handle<tromotion_bevy::TroMotionGltf> = app.world().resource::<AssetServer>().load("demo/character.glb");
     let start = Transform::from_xyz(0.0, 0.0, 0.0);
     let robot = spawn_character(&mut app, "RobotExpressive.glb", "demo/character.sm.ron", start, |a| {
-        a.retarget_from = Some(tromotion_bevy::RetargetSource { gltf: source.clone(), skeleton: 0 });
+        a.retarget_from = Some(tromotion_bevy::RetargetSource { gltf: source.clone(), skeleton: 0, align_bone_directions: true });
         a.set_float("speed", 1.4).unwrap();
     });
     bind(&mut app, &[robot]);
