@@ -137,6 +137,17 @@ pub(crate) enum Pending {
     Trigger,
 }
 
+/// A skinned mesh driven by a bound skeleton (for [`WritebackMode::SkinMatrices`]).
+#[cfg_attr(not(feature = "render"), allow(dead_code))]
+pub(crate) struct SkinMesh {
+    pub entity: Entity,
+    /// The skeleton joint of each of the mesh's skin joints.
+    pub joints: Vec<u16>,
+    /// The mesh's own inverse bind matrices when they differ from the
+    /// skeleton's (another skin over the same joints, e.g. clothing).
+    pub inverse_binds: Option<Vec<Mat4>>,
+}
+
 /// Runtime state of a bound character.
 pub(crate) struct Bound {
     pub machine: Arc<StateMachine>,
@@ -155,13 +166,16 @@ pub(crate) struct Bound {
     /// Skinned meshes driven by this skeleton, with the skeleton joint of each
     /// of their skin joints (for [`WritebackMode::SkinMatrices`]).
     #[cfg_attr(not(feature = "render"), allow(dead_code))]
-    pub skin_meshes: Vec<(Entity, Vec<u16>)>,
+    pub skin_meshes: Vec<SkinMesh>,
     /// Model-space skinning matrices (`model × inverse bind`), skeleton order
     /// ([`WritebackMode::SkinMatrices`] only).
     pub skinning: Vec<Mat4>,
     /// World-space skinning matrices, skeleton order (SkinMatrices only).
     #[cfg_attr(not(feature = "render"), allow(dead_code))]
     pub skin_world: Vec<Mat4>,
+    /// The character's world matrix the skin matrices were made with.
+    #[cfg_attr(not(feature = "render"), allow(dead_code))]
+    pub skin_root: Mat4,
     /// True while the top-level skeleton nodes' `Transform`s are parked.
     pub parked: bool,
     pub events: EventBuffer,
@@ -172,6 +186,9 @@ pub(crate) struct Bound {
     pub countdown: u32,
     /// True when this frame produced a new pose.
     pub updated: bool,
+    /// Write the joints this frame even without a new pose (set at bind and
+    /// when the writeback mode changes; cleared after `WriteGlobals`).
+    pub force_write: bool,
 }
 
 impl TroMotionAnimator {

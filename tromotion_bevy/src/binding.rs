@@ -11,7 +11,7 @@ use bevy::asset::{AssetId, Assets};
 use bevy::ecs::prelude::*;
 use bevy::log::{error, warn};
 use bevy::math::Mat4;
-use bevy::ecs::lifecycle::{Add, Discard, Insert};
+use bevy::ecs::lifecycle::{Add, Discard, Insert, Remove};
 use bevy::prelude::{ChildOf, Children, Name};
 use std::collections::{HashMap, VecDeque};
 use std::sync::Arc;
@@ -156,6 +156,8 @@ pub(crate) fn bind_characters(
     children: Query<&Children>,
     sockets: Query<(), With<Socket>>,
     skinned: Query<&bevy::mesh::skinning::SkinnedMesh>,
+    parked: Query<(), With<crate::animator::ParkedTransform>>,
+    bindposes: Res<Assets<bevy::mesh::skinning::SkinnedMeshInverseBindposes>>,
     mut errors: MessageWriter<ErrorMessage>,
 ) {
     for (entity, mut animator, own_children) in &mut animators {
@@ -238,7 +240,14 @@ pub(crate) fn bind_characters(
                 // Ours when every skin joint is one of our joints.
                 let map: Option<Vec<u16>> = mesh.joints.iter().map(|j| joints.iter().position(|x| x == j).map(|i| i as u16)).collect();
                 if let Some(map) = map {
-                    skin_meshes.push((e, map));
+                    // Bevy skins with the mesh's own inverse binds: keep them
+                    // when they are not the skeleton's.
+                    let ours = skeleton.inverse_bind_matrices();
+                    let inverse_binds = bindposes.get(&mesh.inverse_bindposes).and_then(|own| {
+                        let differs = own.len() != map.len() || own.iter().zip(&map).any(|(m, &j)| !m.abs_diff_eq(ours[j as usize], 1e-5));
+                        differs.then(|| (0..map.len()).map(|k| own.get(k).copied().unwrap_or(Mat4::IDENTITY)).collect())
+                    });
+                    skin_meshes.push(crate::animator::SkinMesh { entity: e, joints: map, inverse_binds });
                 }
             }
             if let Ok(c) = children.get(e) {
@@ -250,6 +259,8 @@ pub(crate) fn bind_characters(
             #[cfg(feature = "bevy_animation")]
             commands.entity(e).remove::<bevy::animation::AnimatedBy>();
         }
+        // Parked already when rebinding the same entities (a reload).
+        let already_parked = joints.iter().enumerate().any(|(j, &e)| skeleton.parent(j).is_none() && parked.contains(e));
         animator.bound = Some(Box::new(Bound {
             context: StateMachineContext::new(&machine, &skeleton),
             machine,
@@ -263,12 +274,14 @@ pub(crate) fn bind_characters(
             skin_meshes,
             skinning: Vec::new(),
             skin_world: Vec::new(),
-            parked: false,
+            skin_root: Mat4::IDENTITY,
+            parked: already_parked,
             events: EventBuffer::with_capacity(64),
             root_delta: RootMotion::identity(),
             pending_dt: 0.0,
             countdown: 0,
             updated: false,
+            force_write: true,
         }));
         animator.error = None;
     }
@@ -317,6 +330,13 @@ pub(crate) fn child_detached(event: On<Discard, ChildOf>, parents: Query<&ChildO
 
 /// A joint was marked as a socket.
 pub(crate) fn socket_marked(event: On<Add, Socket>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
+    if let Ok(j) = joints.get(event.entity) {
+        refresh.0.push(j.character);
+    }
+}
+
+/// A joint's socket marker was removed.
+pub(crate) fn socket_unmarked(event: On<Remove, Socket>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
     if let Ok(j) = joints.get(event.entity) {
         refresh.0.push(j.character);
     }

@@ -29,7 +29,7 @@ pub(crate) fn reload_state_machines(
         let AssetEvent::Modified { id } = *event else { continue };
         cache.forget_gltf(id);
         for (_, mut animator) in &mut animators {
-            if animator.gltf.id() == id {
+            if animator.gltf.id() == id || animator.retarget_from.as_ref().is_some_and(|r| r.gltf.id() == id) {
                 animator.bound = None;
             }
         }

@@ -93,6 +93,8 @@ impl Plugin for TroMotionPlugin {
             .add_observer(binding::child_attached)
             .add_observer(binding::child_detached)
             .add_observer(binding::socket_marked)
+            .add_observer(binding::socket_unmarked)
+            .add_observer(skin::unpark_on_removal)
             .init_resource::<LodSettings>()
             .add_message::<AnimationEventMessage>()
             .add_message::<RootMotionMessage>()
@@ -115,8 +117,9 @@ impl Plugin for TroMotionPlugin {
                 ik::bind_ik.in_set(TroMotionSystems::Bind).after(binding::bind_characters),
                 (lod::update_lod, ik::prepare_ik, update::update_characters).chain().in_set(TroMotionSystems::Update),
                 (events::send_events, update::apply_root_motion).in_set(TroMotionSystems::Events),
-                writeback::write_joint_transforms.in_set(TroMotionSystems::WriteTransforms),
-                (writeback::write_joint_globals, skin::world_skinning, skin::write_sockets).in_set(TroMotionSystems::WriteGlobals),
+                // Sockets flagged during Update (a prop attached by gameplay) count this frame.
+                (binding::refresh_sockets, writeback::write_joint_transforms).chain().in_set(TroMotionSystems::WriteTransforms),
+                (skin::write_sockets, (writeback::write_joint_globals, skin::world_skinning), skin::clear_force_write).chain().in_set(TroMotionSystems::WriteGlobals),
             ),
         );
         // Only where gizmos exist (a minimal app may leave GizmoPlugin out).

@@ -40,11 +40,11 @@ pub(crate) fn park_skeletons(mut commands: Commands, mut animators: Query<&mut T
             }
         }
         #[cfg(feature = "render")]
-        for &(mesh, _) in &b.skin_meshes {
+        for mesh in &b.skin_meshes {
             if want {
-                commands.entity(mesh).insert(bevy::camera::visibility::NoFrustumCulling);
+                commands.entity(mesh.entity).insert(bevy::camera::visibility::NoFrustumCulling);
             } else {
-                commands.entity(mesh).remove::<bevy::camera::visibility::NoFrustumCulling>();
+                commands.entity(mesh.entity).remove::<bevy::camera::visibility::NoFrustumCulling>();
             }
         }
         b.parked = want;
@@ -54,8 +54,9 @@ pub(crate) fn park_skeletons(mut commands: Commands, mut animators: Query<&mut T
             b.skinning.resize(n, bevy::math::Mat4::IDENTITY);
             b.skin_world.resize(n, bevy::math::Mat4::IDENTITY);
             let _ = tromotion_core::SkinningMatricesJob { skeleton: &b.skeleton, local_to_model: &b.model, output: &mut b.skinning }.run();
-            b.updated = true;
         }
+        // Write this frame whatever the update does (paused, LOD).
+        b.force_write = true;
     }
 }
 
@@ -66,10 +67,11 @@ pub(crate) fn world_skinning(mut animators: Query<(&mut TroMotionAnimator, Ref<G
             return;
         }
         let Some(b) = animator.bound.as_mut() else { return };
-        if !(b.updated || character.is_changed()) || b.skinning.len() != b.skin_world.len() {
+        if !(b.updated || b.force_write || character.is_changed()) || b.skinning.len() != b.skin_world.len() {
             return;
         }
         let root = character.to_matrix();
+        b.skin_root = root;
         for (world, skin) in b.skin_world.iter_mut().zip(&b.skinning) {
             *world = root * *skin;
         }
@@ -83,7 +85,7 @@ pub(crate) fn write_sockets(
     mut globals: Query<&mut GlobalTransform, Without<TroMotionAnimator>>,
     locals: Query<&Transform>,
     children: Query<&Children>,
-    joints: Query<(), With<JointOf>>,
+    joints: Query<(), Or<(With<JointOf>, With<TroMotionAnimator>)>>,
     skinned: Query<(), With<bevy::mesh::skinning::SkinnedMesh>>,
 ) {
     // Skinned meshes ignore their own transform (the skin matrices place
@@ -92,7 +94,7 @@ pub(crate) fn write_sockets(
     let mesh_only = |e: Entity| skinned.contains(e) || children.get(e).is_ok_and(|c| !c.is_empty() && c.iter().all(|k| skinned.contains(k)));
     for (animator, character) in &animators {
         let Some(b) = animator.bound.as_ref() else { continue };
-        if animator.writeback != WritebackMode::SkinMatrices || !b.parked || !(b.updated || character.is_changed()) {
+        if animator.writeback != WritebackMode::SkinMatrices || !b.parked || !(b.updated || b.force_write || character.is_changed()) {
             continue;
         }
         let root = character.to_matrix();
@@ -105,14 +107,16 @@ pub(crate) fn write_sockets(
             let Ok(kids) = children.get(entity) else { continue };
             for &child in kids {
                 if !joints.contains(child) && !mesh_only(child) {
-                    propagate(child, world, &mut globals, &locals, &children);
+                    propagate(child, world, &mut globals, &locals, &children, &joints);
                 }
             }
         }
     }
 }
 
-fn propagate(entity: Entity, parent: GlobalTransform, globals: &mut Query<&mut GlobalTransform, Without<TroMotionAnimator>>, locals: &Query<&Transform>, children: &Query<&Children>) {
+/// Stops at joints and at other characters (a character riding on a socket
+/// is not supported in this mode: its own root is not moved).
+fn propagate(entity: Entity, parent: GlobalTransform, globals: &mut Query<&mut GlobalTransform, Without<TroMotionAnimator>>, locals: &Query<&Transform>, children: &Query<&Children>, stop: &Query<(), Or<(With<JointOf>, With<TroMotionAnimator>)>>) {
     let Ok(local) = locals.get(entity) else { return };
     let world = parent.mul_transform(*local);
     if let Ok(mut g) = globals.get_mut(entity) {
@@ -120,7 +124,9 @@ fn propagate(entity: Entity, parent: GlobalTransform, globals: &mut Query<&mut G
     }
     if let Ok(kids) = children.get(entity) {
         for &child in kids {
-            propagate(child, world, globals, locals, children);
+            if !stop.contains(child) {
+                propagate(child, world, globals, locals, children, stop);
+            }
         }
     }
 }
@@ -135,13 +141,48 @@ pub(crate) fn copy_skin_matrices(mut uniforms: ResMut<bevy::pbr::SkinUniforms>, 
         if animator.writeback != WritebackMode::SkinMatrices || !b.parked || b.skin_world.is_empty() {
             continue;
         }
-        for (mesh, map) in &b.skin_meshes {
-            let Some(offset) = uniforms.skin_index(MainEntity::from(*mesh)) else { continue };
+        for mesh in &b.skin_meshes {
+            let Some(offset) = uniforms.skin_index(MainEntity::from(mesh.entity)) else { continue };
             let offset = offset as usize;
-            let Some(rows) = uniforms.current_staging_buffer.get_mut(offset..offset + map.len()) else { continue };
-            for (row, &j) in rows.iter_mut().zip(map) {
-                *row = b.skin_world[j as usize];
+            let Some(rows) = uniforms.current_staging_buffer.get_mut(offset..offset + mesh.joints.len()) else { continue };
+            match &mesh.inverse_binds {
+                // The usual case: the skeleton's own inverse binds.
+                None => rows.iter_mut().zip(&mesh.joints).for_each(|(row, &j)| *row = b.skin_world[j as usize]),
+                Some(inverse) => rows.iter_mut().zip(&mesh.joints).zip(inverse).for_each(|((row, &j), ibm)| *row = b.skin_root * b.model[j as usize] * *ibm),
             }
         }
+    }
+}
+
+/// Clears [`Bound::force_write`](crate::animator::Bound) after this frame's
+/// writes.
+pub(crate) fn clear_force_write(mut animators: Query<&mut TroMotionAnimator>) {
+    for mut animator in &mut animators {
+        // Read first: `&mut` access would mark every animator changed.
+        if animator.bound.as_ref().is_some_and(|b| b.force_write) {
+            if let Some(b) = animator.bound.as_mut() {
+                b.force_write = false;
+            }
+        }
+    }
+}
+
+/// A character losing its animator (component removed or despawned) gets
+/// its parked `Transform`s back, so its skeleton rejoins propagation.
+pub(crate) fn unpark_on_removal(event: On<Remove, TroMotionAnimator>, animators: Query<&TroMotionAnimator>, parked: Query<&ParkedTransform>, mut commands: Commands) {
+    let Ok(animator) = animators.get(event.entity) else { return };
+    let Some(b) = animator.bound.as_ref() else { return };
+    if !b.parked {
+        return;
+    }
+    for &joint in &b.joints {
+        if let Ok(&ParkedTransform(t)) = parked.get(joint) {
+            // `try_*`: on a despawn the joints go too.
+            commands.entity(joint).try_insert(t).try_remove::<ParkedTransform>();
+        }
+    }
+    #[cfg(feature = "render")]
+    for mesh in &b.skin_meshes {
+        commands.entity(mesh.entity).try_remove::<bevy::camera::visibility::NoFrustumCulling>();
     }
 }

@@ -13,7 +13,7 @@ fn to_bevy(t: &tromotion_core::Transform) -> Transform {
 pub(crate) fn write_joint_transforms(animators: Query<&TroMotionAnimator>, mut transforms: Query<&mut Transform>) {
     for animator in &animators {
         let Some(b) = animator.bound.as_ref() else { continue };
-        if !b.updated {
+        if !(b.updated || b.force_write) {
             continue;
         }
         let mut write = |j: usize| {
@@ -40,21 +40,23 @@ pub(crate) fn write_joint_transforms(animators: Query<&TroMotionAnimator>, mut t
 /// Joint `GlobalTransform`s = character × model, in parallel over characters
 /// (each task walks its own joints in order: sequential reads of the
 /// character's matrices).
-pub(crate) fn write_joint_globals(characters: Query<(Entity, &TroMotionAnimator, Ref<GlobalTransform>)>, joints: Query<(&JointOf, &mut GlobalTransform), Without<TroMotionAnimator>>) {
+pub(crate) fn write_joint_globals(characters: Query<(Entity, &TroMotionAnimator, Ref<GlobalTransform>)>, owners: Query<&JointOf>, joints: Query<&mut GlobalTransform, (With<JointOf>, Without<TroMotionAnimator>)>) {
     characters.par_iter().for_each(|(entity, animator, character)| {
         let Some(b) = animator.bound.as_ref() else { return };
-        if animator.writeback != WritebackMode::GlobalTransforms || !(b.updated || character.is_changed()) {
+        if animator.writeback != WritebackMode::GlobalTransforms || !(b.updated || b.force_write || character.is_changed()) {
             return;
         }
         let root = character.to_matrix();
         for (j, &joint) in b.joints.iter().enumerate() {
-            // SAFETY: an entity has one `JointOf`, naming one character and
-            // joint; only the task of that character gets past the check
-            // below, so no two tasks hold the same entity's GlobalTransform.
-            let Ok((of, mut global)) = (unsafe { joints.get_unchecked(joint) }) else { continue };
-            if of.character != entity || of.joint as usize != j {
+            // An entity has one `JointOf` naming one character and joint: only
+            // that character's task passes this (read-only) check.
+            if owners.get(joint).ok().is_none_or(|of| of.character != entity || of.joint as usize != j) {
                 continue;
             }
+            // SAFETY: the check above admits exactly one (character, joint)
+            // pair per entity, so no two tasks take this entity's
+            // GlobalTransform mutably, and nothing else in this system reads it.
+            let Ok(mut global) = (unsafe { joints.get_unchecked(joint) }) else { continue };
             *global = GlobalTransform::from(root * b.model[j]);
         }
     });

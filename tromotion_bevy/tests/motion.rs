@@ -342,3 +342,32 @@ fn the_generated_robot_plays_the_demo_machine_through_retargeting() {
     assert_eq!(animator(&app, robot).current_state(0), Some("Locomotion"));
     assert!(animator(&app, robot).model_matrices().unwrap().iter().all(|m| m.is_finite()));
 }
+
+/// SkinMatrices mode writes its skin matrices on the bind frame even when the
+/// character never updates (paused), and removing the animator gives the
+/// skeleton its `Transform`s back.
+#[test]
+fn skin_matrices_mode_writes_when_paused_and_unparks_on_removal() {
+    let mut app = app();
+    let c = spawn_demo(&mut app, Transform::from_xyz(3.0, 0.0, -1.0), |a| {
+        a.writeback = WritebackMode::SkinMatrices;
+        a.paused = true;
+    });
+    bind(&mut app, &[c]);
+    run(&mut app, 2);
+    let a = animator(&app, c);
+    let (skeleton, model) = (a.skeleton().unwrap().clone(), a.model_matrices().unwrap().to_vec());
+    let root = global(&app, c).to_matrix();
+    let world = a.world_skinning_matrices().expect("parked").to_vec();
+    for j in 0..skeleton.joint_count() {
+        assert_mat_eq(world[j], root * model[j] * skeleton.inverse_bind_matrices()[j], &format!("paused: skin matrix {j}"));
+    }
+    let tops: Vec<Entity> = a.joint_entities().unwrap().iter().enumerate().filter(|(j, _)| skeleton.parent(*j).is_none()).map(|(_, &e)| e).collect();
+    assert!(tops.iter().all(|&e| app.world().get::<ParkedTransform>(e).is_some()));
+    app.world_mut().entity_mut(c).remove::<TroMotionAnimator>();
+    run(&mut app, 1);
+    for &e in &tops {
+        assert!(app.world().get::<Transform>(e).is_some(), "Transform restored");
+        assert!(app.world().get::<ParkedTransform>(e).is_none());
+    }
+}
