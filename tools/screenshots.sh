@@ -39,7 +39,8 @@ for shot in idle walk jump wave; do
     if cmp -s "target/screenshots/$shot.png" "target/screenshots/skin-matrices/$shot.png"; then
         echo "$shot: SkinMatrices picture identical to the default mode's"
     else
-        echo "$shot: SkinMatrices picture differs from the default mode's (see target/screenshots/skin-matrices)"
+        echo "FAIL: $shot: SkinMatrices picture differs from the default mode's (see target/screenshots/skin-matrices)"
+        status=1
     fi
 done
 exit $status

@@ -243,7 +243,7 @@ pub(crate) struct IkBound {
     /// The rig's contact curves resolved against `curves_for` (the machine
     /// they were bound for; rebound when the machine is reloaded).
     curves: [Option<tromotion_core::state_machine::CurveBinding>; 2],
-    curves_for: usize,
+    curves_for: Option<Arc<tromotion_core::state_machine::StateMachine>>,
 }
 
 /// Inputs gathered before the parallel update.
@@ -338,7 +338,7 @@ impl TroMotionIk {
                 }
             }
         }
-        self.bound = Some(IkBound { targets: IkTargets::new(&rig), ids, world_targets, rig, skeleton, feet: [FootStatus::default(); 2], last_error: None, curves: [None, None], curves_for: 0 });
+        self.bound = Some(IkBound { targets: IkTargets::new(&rig), ids, world_targets, rig, skeleton, feet: [FootStatus::default(); 2], last_error: None, curves: [None, None], curves_for: None });
     }
 }
 
@@ -540,10 +540,11 @@ pub(crate) fn post_process(ik: &mut TroMotionIk, b: &mut Bound, root_motion: Roo
         // Contact curves of the playing clips (base layer), resolved once per
         // machine; 1 (planted) where no playing clip has the curve.
         if let Some((left, right)) = foot.contact_curves() {
-            let machine = Arc::as_ptr(&b.machine) as usize;
-            if state.curves_for != machine {
+            // Rebound only when the machine changes (a hot reload): holding
+            // the Arc makes the identity check exact.
+            if !state.curves_for.as_ref().is_some_and(|m| Arc::ptr_eq(m, &b.machine)) {
                 state.curves = [b.machine.bind_curve(left), b.machine.bind_curve(right)];
-                state.curves_for = machine;
+                state.curves_for = Some(b.machine.clone());
             }
             for (f, side) in [Foot::Left, Foot::Right].into_iter().enumerate() {
                 let contact = state.curves[f].as_ref().and_then(|c| b.instance.curve_value(&b.machine, 0, c)).unwrap_or(1.0);

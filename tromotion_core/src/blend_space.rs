@@ -290,6 +290,13 @@ impl<M: MathBackend> BlendSpaceJob<'_, M> {
         if !self.ratio.is_finite() {
             return Err(JobError::NonFinite { what: "blend space ratio", value: self.ratio });
         }
+        let joints = self.skeleton.joint_count();
+        if self.output.len() != joints {
+            return Err(JobError::LengthMismatch { what: "blend space output", actual: self.output.len(), expected: joints });
+        }
+        if let Some(p) = self.context.poses.iter().find(|p| p.len() != joints) {
+            return Err(JobError::LengthMismatch { what: "blend space context pose", actual: p.len(), expected: joints });
+        }
         Ok(())
     }
 

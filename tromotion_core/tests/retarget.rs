@@ -388,7 +388,7 @@ fn walk_metrics(a: &Skeleton, clip: &Clip, b: &Skeleton, map: &RetargetMap, feet
         for (j, mb_j) in mb.iter().enumerate() {
             if let Some(s) = map.source_joint(j) {
                 let delta_a = rotation(&ma[s]) * rotation(&rest_a[s]).inverse();
-                let delta_b = rotation(mb_j) * map.reference_rotation(j).inverse();
+                let delta_b = rotation(mb_j) * map.reference_rotation(j).unwrap().inverse();
                 worst_rotation = worst_rotation.max(rotation_angle(delta_a, delta_b));
             }
         }

@@ -10,11 +10,13 @@ use crate::transform::Transform;
 /// and its descendants are stale afterwards: refresh them with
 /// [`update_model_subtree`] (or a [`LocalToModelJob`](crate::LocalToModelJob)).
 ///
-/// Panics when `joint` is out of range (like indexing).
+/// Does nothing when `joint` is out of range (the jobs that produce
+/// corrections validate their joints).
 #[inline]
 pub fn apply_correction<M: MathBackend>(pose: &mut [Transform<M>], joint: usize, correction: M::Quat) {
-    let local = &mut pose[joint];
-    local.rotation = M::quat_normalize(M::quat_mul(local.rotation, correction));
+    if let Some(local) = pose.get_mut(joint) {
+        local.rotation = M::quat_normalize(M::quat_mul(local.rotation, correction));
+    }
 }
 
 /// Applies a [`TwoBoneIkJob`](super::TwoBoneIkJob)'s corrections to the local

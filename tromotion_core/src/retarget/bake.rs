@@ -68,7 +68,8 @@ pub fn retarget_clip_with<M: MathBackend>(
         return Err(RetargetError::AdditiveClip { clip: clip.name().to_owned() });
     }
     if let Some(fps) = options.fps {
-        if !(fps.is_finite() && fps > 0.0) {
+        // Capped: a huge rate would allocate fps × duration keys per track.
+        if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
             return Err(RetargetError::BadFrameRate { fps });
         }
     }

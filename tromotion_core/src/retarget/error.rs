@@ -126,8 +126,8 @@ pub enum RetargetError {
         /// The clip.
         clip: String,
     },
-    /// The bake frame rate is not a finite positive number.
-    #[error("bake frame rate {fps} is invalid; use a finite value > 0, or None to keep the source key times")]
+    /// The bake frame rate is not a finite number in `(0, 1000]`.
+    #[error("bake frame rate {fps} is invalid; use a finite value in (0, 1000], or None to keep the source key times")]
     BadFrameRate {
         /// The value given.
         fps: f32,

@@ -184,8 +184,8 @@ impl<M: MathBackend> RetargetMap<M> {
     /// [`super::RawRetargetMap::align_bone_directions`] the rest rotation
     /// turned so the bone points like the source's. Retargeted rotations
     /// satisfy `Q_B(j) · reference(j)⁻¹ = Q_A(s(j)) · R_A(s(j))⁻¹`.
-    pub fn reference_rotation(&self, target: usize) -> M::Quat {
-        self.reference[target]
+    pub fn reference_rotation(&self, target: usize) -> Option<M::Quat> {
+        self.reference.get(target).copied()
     }
     /// The target joint name that follows the source joint `source_name` (the
     /// first in target order when several do), for translating joint names in
