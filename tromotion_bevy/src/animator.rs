@@ -27,7 +27,10 @@ pub enum WritebackMode {
     /// the render world (with the `render` feature), and the skeleton is taken
     /// out of Bevy's transform propagation: the `Transform` of each top-level
     /// skeleton node is parked in [`ParkedTransform`] (restored when the mode
-    /// changes), so Bevy neither propagates nor re-extracts the joints.
+    /// changes or the animator is removed), so Bevy neither propagates nor
+    /// re-extracts the joints (except sockets, below). `pause_when_hidden`
+    /// has no effect in this mode (the meshes are never frustum-culled), and a
+    /// character riding on another character's socket is not moved.
     ///
     /// Sockets (joints with non-joint children, or a [`Socket`] marker) and
     /// everything below them still get `GlobalTransform`s, written by

@@ -21,6 +21,9 @@
 //!   [`HeightfieldGround`]), look-at ([`LookAtTarget`]) and two-bone chains,
 //!   from a hot-reloaded `.ik.ron` rig ([`IkRigAsset`]) or one built in code
 //!   (see `docs/ik.md`).
+//! - Retargeting: [`TroMotionAnimator::with_retarget_from`] plays a state
+//!   machine and clips authored for another character (humanoid and
+//!   same-name joint matching, clips baked onto this skeleton).
 //! - Events arrive as [`AnimationEventMessage`] messages and [`AnimationEvent`]
 //!   observer events; root motion moves the character's `Transform` or is
 //!   reported ([`RootMotionTarget`]).
@@ -60,7 +63,9 @@ use bevy::transform::TransformSystems;
 /// `AnimationSystems` and, except `WriteGlobals`, before transform propagation.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum TroMotionSystems {
-    /// New characters bind to their joints and machines; edited machines reload.
+    /// New characters bind to their joints and machines; edited machines
+    /// reload; skeletons are parked or restored for
+    /// [`WritebackMode::SkinMatrices`].
     Bind,
     /// State machines, sampling, blending, local-to-model and the IK
     /// post-process (parallel).
@@ -69,7 +74,9 @@ pub enum TroMotionSystems {
     Events,
     /// Joint `Transform`s are written (all joints, or only sockets).
     WriteTransforms,
-    /// After propagation: joint `GlobalTransform`s from TroMotion's matrices.
+    /// After propagation: joint `GlobalTransform`s from TroMotion's matrices
+    /// (default mode), or world-space skinning matrices and socket
+    /// `GlobalTransform`s (SkinMatrices mode).
     WriteGlobals,
 }
 

@@ -7,7 +7,7 @@ use bevy::prelude::{GlobalTransform, Transform};
 
 /// How often a character updates: every `interval` frames (1 = every frame),
 /// with the skipped time accumulated so playback speed is unchanged; `paused`
-/// stops it. Set by [`update_lod`] from [`LodSettings`], or by hand.
+/// stops it. Set each frame from [`LodSettings`] (when a `LodViewer` exists), or by hand.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct AnimationLod {
     /// Update every this many frames.
@@ -37,7 +37,9 @@ pub struct LodSettings {
     /// Pause characters farther than this.
     pub pause_beyond: Option<f32>,
     /// Pause characters that are not visible (needs rendering: Bevy's
-    /// `ViewVisibility`; ignored in headless apps).
+    /// `ViewVisibility`; ignored in headless apps, and without effect on
+    /// characters in `WritebackMode::SkinMatrices`, whose meshes are never
+    /// frustum-culled).
     pub pause_when_hidden: bool,
 }
 

@@ -175,7 +175,7 @@ fn blend_general<M: MathBackend>(skeleton: &Skeleton<M>, layers: &[BlendLayer<'_
 /// The common case: unmasked layers only, with enough total weight that the
 /// rest pose does not take part. The weights are the same for every joint, so
 /// they are normalised once and the pose is accumulated layer by layer in
-/// tight loops; the result equals the per-joint path's.
+/// tight loops; the result equals the per-joint path's up to float rounding.
 fn blend_unmasked<M: MathBackend>(layers: &[BlendLayer<'_, M>], total: f32, output: &mut [Transform<M>]) {
     blend_weighted(layers.iter().map(|l| (l.pose, l.weight)), total, output);
 }

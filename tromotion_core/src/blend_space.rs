@@ -356,7 +356,8 @@ const ROOT_CACHE_SLOTS: usize = 4;
 
 /// The root samples of the last [`blend_space_root_motion_cached`] call at
 /// its `ratio_to`: in steady playback the next call starts there, so each
-/// weighted clip's root is sampled once per frame instead of twice. A pure
+/// weighted clip's root (up to four of them) is sampled once per frame
+/// instead of twice. A pure
 /// cache (results are bit-identical with or without it); it compares equal
 /// to any other cache.
 #[derive(Clone, Copy, Debug)]

@@ -1,7 +1,9 @@
 //! # tromotion_core
 //!
 //! The engine-independent runtime of TroMotion: skeletons, clips, sampling,
-//! local-to-model, skinning and glTF import. No engine dependency; all math goes
+//! blending, blend spaces, montages, state machines, local-to-model,
+//! skinning, inverse kinematics ([`ik`]), retargeting ([`retarget`]) and glTF
+//! import. No engine dependency; all math goes
 //! through [`MathBackend`] (glam by default, nalgebra with the `nalgebra` feature).
 //!
 //! ## Conventions (stated once, used everywhere)

@@ -2,7 +2,7 @@
 
 use super::{Interpolation, TrackProperty};
 
-/// Why a [`RawClip`] cannot become a [`Clip`], or a clip operation failed.
+/// Why a [`RawClip`](super::RawClip) cannot become a [`Clip`](super::Clip), or a clip operation failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ClipError {
     /// The clip has no tracks and no duration: there is nothing to play. Give it

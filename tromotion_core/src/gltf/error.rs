@@ -19,7 +19,7 @@ pub enum ImportError {
     /// limit if the file is genuine.
     #[error("'{path}' is {size} bytes, larger than the {limit}-byte limit (raise ImportOptions::max_file_bytes if the file is genuine)")]
     TooLarge {
-        /// The file (or "<memory>").
+        /// The file (or `<memory>`).
         path: PathBuf,
         /// Its size.
         size: u64,
