@@ -239,7 +239,8 @@ pub(crate) struct IkBound {
     ids: Vec<IkChainId>,
     world_targets: Vec<Option<(Vec3, f32)>>,
     feet: [FootStatus; 2],
-    last_error: Option<String>,
+    /// The last stage error (logged once; compared without formatting).
+    last_error: Option<tromotion_core::ik::IkError>,
     /// The rig's contact curves resolved against `curves_for` (the machine
     /// they were bound for; rebound when the machine is reloaded).
     curves: [Option<tromotion_core::state_machine::CurveBinding>; 2],
@@ -573,10 +574,9 @@ pub(crate) fn post_process(ik: &mut TroMotionIk, b: &mut Bound, root_motion: Roo
     match result {
         Ok(()) => state.last_error = None,
         Err(e) => {
-            let message = e.to_string();
-            if state.last_error.as_deref() != Some(message.as_str()) {
-                error!("IK stage failed: {message}");
-                state.last_error = Some(message);
+            if state.last_error.as_ref() != Some(&e) {
+                error!("IK stage failed: {e}");
+                state.last_error = Some(e);
             }
         }
     }
