@@ -215,7 +215,12 @@ pub(crate) fn build_map<M: MathBackend>(
         for (j, joint) in raw.joints.iter_mut().enumerate() {
             joint.rest.rotation = target.parent(j).map_or(reference[j], |p| M::quat_mul(M::quat_conjugate(reference[p]), reference[j]));
         }
-        RestFrames::new(&raw.build().expect("a valid skeleton with other rotations"))
+        // Only rotations changed, so this builds; should it not (non-finite
+        // reference rotations from degenerate bones), measure on the rest pose.
+        match raw.build() {
+            Ok(aligned) => RestFrames::new(&aligned),
+            Err(_) => RestFrames::new(target),
+        }
     } else {
         RestFrames::new(target)
     };
