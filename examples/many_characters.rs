@@ -76,8 +76,6 @@ impl Options {
 
 const USAGE: &str = "usage: many_characters [--headless] [--count N] [--frames F] [--warmup W] [--writeback globals|transforms] [--lod] [MODEL.glb MACHINE.sm.ron]";
 
-/// Grid spacing in metres.
-const SPACING: f32 = 3.0;
 /// How far a character may wander from its grid cell before it turns back.
 const LEASH: f32 = 1.2;
 
@@ -112,13 +110,6 @@ fn main() -> AppExit {
     } else {
         run_windowed(options)
     }
-}
-
-fn grid_position(i: usize, count: usize) -> Vec3 {
-    let side = (count as f32).sqrt().ceil().max(1.0) as usize;
-    let (x, z) = (i % side, i / side);
-    let centre = (side as f32 - 1.0) * 0.5;
-    Vec3::new((x as f32 - centre) * SPACING, 0.0, (z as f32 - centre) * SPACING)
 }
 
 fn spawn_crowd(mut commands: Commands, asset_server: Res<AssetServer>, options: Res<Options>) {
@@ -216,17 +207,11 @@ fn crowd_summary(world: &mut World) -> String {
 
 /// Frame-time statistics in milliseconds.
 fn report(options: &Options, label: &str, bound: usize, samples: &mut [Duration]) {
-    let mut ms: Vec<f64> = samples.iter().map(|d| d.as_secs_f64() * 1e3).collect();
-    ms.sort_by(f64::total_cmp);
-    let n = ms.len();
-    if n == 0 {
+    let Some([mean, median, p95, max]) = frame_stats(samples) else {
         println!("no frames measured");
         return;
-    }
-    let mean = ms.iter().sum::<f64>() / n as f64;
-    let median = if n % 2 == 1 { ms[n / 2] } else { 0.5 * (ms[n / 2 - 1] + ms[n / 2]) };
-    let p95 = ms[((n as f64 * 0.95).ceil() as usize).clamp(1, n) - 1];
-    let max = ms[n - 1];
+    };
+    let n = samples.len();
     println!(
         "{label}: {} characters ({bound} bound), writeback {:?}{}, {n} frames after {} warm-up frames",
         options.count,
@@ -326,7 +311,7 @@ fn run_windowed(options: Options) -> AppExit {
             Transform::from_rotation(Quat::from_euler(EulerRot::YXZ, 0.6, -0.9, 0.0)),
         ));
         commands.insert_resource(GlobalAmbientLight { brightness: 500.0, ..default() });
-        let size = 2.0 * far + 4.0 * SPACING;
+        let size = 2.0 * far + 4.0 * CROWD_SPACING;
         commands.spawn((
             Mesh3d(meshes.add(Plane3d::default().mesh().size(size, size))),
             MeshMaterial3d(materials.add(StandardMaterial { base_color: Color::srgb(0.45, 0.48, 0.45), perceptual_roughness: 0.9, ..default() })),

@@ -134,7 +134,6 @@ impl Options {
 
 const USAGE: &str = "usage: bench_bevy [--count N[,N…]]… [--frames F] [--warmup W] [--mode baseline|bevy|tromotion-direct|tromotion-globals|tromotion-transforms] [--csv FILE] [--repeat R]";
 
-const SPACING: f32 = 3.0;
 /// Blend-space samples of the machine's Locomotion state (Idle, Walk, Run).
 pub(crate) const LOCO_SPEEDS: [f32; 3] = [0.0, 1.4, 3.5];
 /// Jump cross-fade durations (as in character.sm.ron).
@@ -313,13 +312,6 @@ fn run_all(options: &Options) -> std::process::ExitCode {
     std::process::ExitCode::SUCCESS
 }
 
-fn grid_position(i: usize, count: usize) -> Vec3 {
-    let side = (count as f32).sqrt().ceil().max(1.0) as usize;
-    let (x, z) = (i % side, i / side);
-    let centre = (side as f32 - 1.0) * 0.5;
-    Vec3::new((x as f32 - centre) * SPACING, 0.0, (z as f32 - centre) * SPACING)
-}
-
 #[derive(Resource, Clone, Copy)]
 struct Run {
     mode: Mode,
@@ -472,12 +464,7 @@ fn moving_descendants(app: &mut App) -> (usize, usize) {
 }
 
 fn stats(samples: &[Duration]) -> [f64; 3] {
-    let mut ms: Vec<f64> = samples.iter().map(|d| d.as_secs_f64() * 1e3).collect();
-    ms.sort_by(f64::total_cmp);
-    let n = ms.len();
-    let mean = ms.iter().sum::<f64>() / n as f64;
-    let median = if n % 2 == 1 { ms[n / 2] } else { 0.5 * (ms[n / 2 - 1] + ms[n / 2]) };
-    let p95 = ms[((n as f64 * 0.95).ceil() as usize).clamp(1, n) - 1];
+    let [mean, median, p95, _] = frame_stats(samples).unwrap_or([0.0; 4]);
     [mean, median, p95]
 }
 

@@ -10,6 +10,32 @@ use std::path::{Path, PathBuf};
 use tromotion::bevy::TroMotionAnimator;
 use tromotion::state_machine::Value;
 
+/// Distance between neighbouring characters of a crowd grid, metres.
+pub const CROWD_SPACING: f32 = 3.0;
+
+/// The `i`-th of `count` characters on a square grid centred on the origin.
+pub fn grid_position(i: usize, count: usize) -> Vec3 {
+    let side = (count as f32).sqrt().ceil().max(1.0) as usize;
+    let (x, z) = (i % side, i / side);
+    let centre = (side as f32 - 1.0) * 0.5;
+    Vec3::new((x as f32 - centre) * CROWD_SPACING, 0.0, (z as f32 - centre) * CROWD_SPACING)
+}
+
+/// Frame-time statistics in milliseconds: `[mean, median, p95, max]`
+/// (`None` without samples).
+pub fn frame_stats(samples: &[std::time::Duration]) -> Option<[f64; 4]> {
+    let mut ms: Vec<f64> = samples.iter().map(|d| d.as_secs_f64() * 1e3).collect();
+    ms.sort_by(f64::total_cmp);
+    let n = ms.len();
+    if n == 0 {
+        return None;
+    }
+    let mean = ms.iter().sum::<f64>() / n as f64;
+    let median = if n % 2 == 1 { ms[n / 2] } else { 0.5 * (ms[n / 2 - 1] + ms[n / 2]) };
+    let p95 = ms[((n as f64 * 0.95).ceil() as usize).clamp(1, n) - 1];
+    Some([mean, median, p95, ms[n - 1]])
+}
+
 /// The asset root: the facade's `assets/` (absolute, so the examples also run
 /// outside `cargo run`).
 pub const ASSET_ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets");

@@ -245,10 +245,14 @@ pub(crate) fn build_map<M: MathBackend>(
         (Some(r), None) => (r, humanoid_hips.filter(|&h| target.is_descendant_of(h, r)).unwrap_or(r)),
         (None, None) => match humanoid_hips {
             Some(h) => (highest_mapped_above(h), h),
-            None => ((0..n).filter(|&j| mapped(j)).min_by_key(|&j| (fb.depth[j], j)).expect("resolve rejects empty maps"), usize::MAX),
+            // No hips: the highest mapped joint is root and hips (`resolve`
+            // rejects maps without any mapped joint).
+            None => {
+                let top = (0..n).filter(|&j| mapped(j)).min_by_key(|&j| (fb.depth[j], j)).ok_or(RetargetError::EmptyMap { source_joints: source.joint_count(), target_joints: n })?;
+                (top, top)
+            }
         },
     };
-    let hips = if hips == usize::MAX { root } else { hips };
     if !target.is_descendant_of(hips, root) {
         return Err(RetargetError::HipsNotBelowRoot { hips: name(hips), root: name(root) });
     }
