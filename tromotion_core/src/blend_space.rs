@@ -423,7 +423,11 @@ pub fn blend_space_root_motion_cached<M: MathBackend>(
             next.count += 1;
         }
         // Saturating: lap indices saturate at i64::MIN/MAX for huge ratios.
-        (a.1.inverse().then(&m.lap().repeated(b.0.saturating_sub(a.0))).then(&b.1), w)
+        // Within one lap (the usual frame) the lap motion repeats 0 times:
+        // the identity, without computing it.
+        let laps = b.0.saturating_sub(a.0);
+        let lap = if laps == 0 { RootMotion::identity() } else { m.lap().repeated(laps) };
+        (a.1.inverse().then(&lap).then(&b.1), w)
     }));
     *cache = next;
     blended

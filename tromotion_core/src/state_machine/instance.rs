@@ -3,6 +3,7 @@
 
 use super::compile::{MotionRt, StateMachine, VariableId};
 use super::definition::{FadeCurve, VariableValue};
+use crate::blend_space::RootMotionCache;
 use crate::math::{GlamBackend, MathBackend};
 use crate::montage::MontagePlayer;
 use serde::{Deserialize, Serialize};
@@ -84,9 +85,6 @@ pub(crate) struct ActiveState<M: MathBackend> {
     pub ratio: f64,
     /// Played length as a ratio of the state's length (unbounded).
     pub normalized: f64,
-    /// Blend-space states: root samples at the last ratio (a pure cache).
-    #[serde(skip)]
-    pub root_cache: crate::blend_space::RootMotionCache<M>,
 }
 
 
@@ -107,7 +105,7 @@ impl<M: MathBackend> ActiveState<M> {
             MotionRt::BlendSpace { .. } => ratio = offset as f64,
             MotionRt::Empty => {}
         }
-        Self { state, player, ratio, normalized: offset as f64, root_cache: Default::default() }
+        Self { state, player, ratio, normalized: offset as f64 }
     }
 }
 
@@ -176,6 +174,11 @@ pub struct LayerStatus {
 pub struct StateMachineInstance<M: MathBackend = GlamBackend> {
     pub(crate) variables: Vec<Value>,
     pub(crate) layers: Vec<LayerState<M>>,
+    /// Root samples of the base layer's current blend-space state at its last
+    /// ratio (a pure cache, reset when the base layer changes state; only the
+    /// base layer's root motion is returned).
+    #[serde(skip)]
+    pub(crate) root_cache: RootMotionCache<M>,
 }
 
 
@@ -193,6 +196,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
                     entered_pending: true,
                 })
                 .collect(),
+            root_cache: RootMotionCache::default(),
         }
     }
 
@@ -278,17 +282,24 @@ impl<M: MathBackend> StateMachineInstance<M> {
     }
 
     /// Bytes this value occupies, counting `Vec` capacities: the inline
-    /// struct, the variable values and the per-layer states (each with its
-    /// current and cross-fade source [`MontagePlayer`]s, which are heap-free).
+    /// struct (with the base layer's root-motion cache), the variable values
+    /// and the per-layer states (each with its current and cross-fade source
+    /// [`MontagePlayer`]s, which are heap-free).
     pub fn memory_bytes(&self) -> usize {
         use core::mem::size_of;
         size_of::<Self>() + self.variables.capacity() * size_of::<Value>() + self.layers.capacity() * size_of::<LayerState<M>>()
     }
 
     pub(crate) fn float(&self, var: u16) -> f32 {
-        match self.variables[var as usize] {
-            Value::Float(x) => x,
-            _ => 0.0,
-        }
+        float(&self.variables, var)
+    }
+}
+
+/// Variable `var` of `variables` as a float (0 when it is not a float).
+#[inline]
+pub(crate) fn float(variables: &[Value], var: u16) -> f32 {
+    match variables.get(var as usize) {
+        Some(Value::Float(x)) => *x,
+        _ => 0.0,
     }
 }

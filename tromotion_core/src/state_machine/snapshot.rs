@@ -171,7 +171,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
         for (l, layer) in machine.layers.iter().enumerate() {
             let Some(saved) = snapshot.layers.iter().find(|s| *s.layer == *layer.name) else { continue };
             let find = |s: &StateSnapshot<M>| {
-                layer.states.iter().position(|st| *st.name == *s.state).map(|i| ActiveState { state: i as u16, player: s.player, ratio: s.ratio, normalized: s.normalized, root_cache: Default::default() })
+                layer.states.iter().position(|st| *st.name == *s.state).map(|i| ActiveState { state: i as u16, player: s.player, ratio: s.ratio, normalized: s.normalized })
             };
             let Some(current) = find(&saved.current) else { continue };
             let fade = saved.fade.as_ref().and_then(|f| {

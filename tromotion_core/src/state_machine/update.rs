@@ -3,8 +3,8 @@
 
 use super::compile::{ConditionRt, MotionRt, StateMachine, TransitionRt};
 use super::definition::Compare;
-use super::instance::{ActiveState, Fade, Source, StateMachineInstance, Value};
-use crate::blend_space::{blend_space_root_motion_cached, blended_duration, MAX_BLEND_SPACE_SAMPLES};
+use super::instance::{float, ActiveState, Fade, Source, StateMachineInstance, Value};
+use crate::blend_space::{blend_space_root_motion_cached, blended_duration, RootMotionCache, MAX_BLEND_SPACE_SAMPLES};
 use crate::events::{EventBuffer, EventKind, FiredEvent};
 use crate::math::MathBackend;
 use crate::root_motion::{RootMotion, RootMotionMode};
@@ -86,6 +86,10 @@ impl<M: MathBackend> StateMachineInstance<M> {
                     }
                 }
                 let entered = ActiveState::enter(machine, layer, t.to, t.offset);
+                if layer == 0 {
+                    // The cache belongs to the base layer's current state.
+                    self.root_cache = RootMotionCache::default();
+                }
                 events.push(state_event(EventKind::TransitionStarted(t.label.clone())));
                 events.push(state_event(EventKind::StateEntered(lrt.states[t.to as usize].name.clone())));
                 let l = &mut self.layers[layer];
@@ -114,23 +118,20 @@ impl<M: MathBackend> StateMachineInstance<M> {
                     l.fade = Some(Fade { transition: ti as u16, elapsed: 0.0, duration: t.duration, curve: t.curve, interruptible: t.interruptible });
                 }
             }
-            // Advance the playing states.
+            // Advance the playing states. Only the base layer's root motion is
+            // returned: upper layers' blend spaces skip computing theirs.
             let weight = self.layers[layer].fade.map_or(1.0, |f| f.curve.apply((f.elapsed + dt) / f.duration));
-            let mut current = self.layers[layer].current.clone();
-            let current_motion = self.advance(machine, skeleton, layer, &mut current, dt, true, events);
-            self.layers[layer].current = current;
-            let mut motion = current_motion;
-            match core::mem::replace(&mut self.layers[layer].source, Source::None) {
-                Source::Live(mut s) => {
-                    // The fading-out state's events fire while it still dominates.
-                    let source_motion = self.advance(machine, skeleton, layer, &mut s, dt, weight < 0.5, events);
-                    motion = RootMotion::blend([(source_motion, 1.0 - weight), (current_motion, weight)].into_iter());
-                    self.layers[layer].source = Source::Live(s);
-                }
-                // A frozen source (interrupted fade) must survive: put it back.
-                other => self.layers[layer].source = other,
-            }
+            let variables = &self.variables;
             let l = &mut self.layers[layer];
+            let base = layer == 0;
+            let current_motion = advance(variables, machine, skeleton, layer, &mut l.current, dt, true, base.then_some(&mut self.root_cache), events);
+            let mut motion = current_motion;
+            if let Source::Live(s) = &mut l.source {
+                // The fading-out state's events fire while it still dominates.
+                let mut uncached = RootMotionCache::default();
+                let source_motion = advance(variables, machine, skeleton, layer, s, dt, weight < 0.5, base.then_some(&mut uncached), events);
+                motion = RootMotion::blend([(source_motion, 1.0 - weight), (current_motion, weight)].into_iter());
+            }
             if let Some(f) = &mut l.fade {
                 f.elapsed += dt;
                 if f.elapsed >= f.duration {
@@ -149,51 +150,60 @@ impl<M: MathBackend> StateMachineInstance<M> {
         }
         root
     }
+}
 
-    /// Advances one playing state; returns its root motion (identity unless it
-    /// extracts root motion).
-    #[allow(clippy::too_many_arguments)]
-    fn advance(&self, machine: &StateMachine<M>, skeleton: &Skeleton<M>, layer: usize, active: &mut ActiveState<M>, dt: f32, fire_events: bool, events: &mut EventBuffer) -> RootMotion<M> {
-        let state = &machine.layers[layer].states[active.state as usize];
-        let mut scratch = EventBuffer::default();
-        let sink = if fire_events { events } else { &mut scratch };
-        match &state.motion {
-            MotionRt::Empty => {
-                active.normalized += dt as f64;
-                RootMotion::identity()
+/// Advances one playing state; returns its root motion (identity unless it
+/// extracts root motion; blend spaces compute it only when given a cache).
+#[allow(clippy::too_many_arguments)]
+fn advance<M: MathBackend>(
+    variables: &[Value],
+    machine: &StateMachine<M>,
+    skeleton: &Skeleton<M>,
+    layer: usize,
+    active: &mut ActiveState<M>,
+    dt: f32,
+    fire_events: bool,
+    root_cache: Option<&mut RootMotionCache<M>>,
+    events: &mut EventBuffer,
+) -> RootMotion<M> {
+    let Some(state) = machine.layers.get(layer).and_then(|l| l.states.get(active.state as usize)) else { return RootMotion::identity() };
+    let mut scratch = EventBuffer::default();
+    let sink = if fire_events { events } else { &mut scratch };
+    match &state.motion {
+        MotionRt::Empty => {
+            active.normalized += dt as f64;
+            RootMotion::identity()
+        }
+        MotionRt::Clip { montage, speed, speed_variable } => {
+            let s = speed * speed_variable.map_or(1.0, |v| float(variables, v));
+            active.player.set_speed(s);
+            let motion = active.player.update(montage, skeleton, &machine.clips, dt, sink);
+            if montage.duration_seconds() > 0.0 {
+                active.normalized += (dt * s.abs()) as f64 / montage.duration_seconds();
             }
-            MotionRt::Clip { montage, speed, speed_variable } => {
-                let s = speed * speed_variable.map_or(1.0, |v| self.float(v));
-                active.player.set_speed(s);
-                let motion = active.player.update(montage, skeleton, &machine.clips, dt, sink);
-                if montage.duration_seconds() > 0.0 {
-                    active.normalized += (dt * s.abs()) as f64 / montage.duration_seconds();
-                }
-                motion
+            motion
+        }
+        MotionRt::BlendSpace { space, x, y, speed, root_motion, motions } => {
+            let mut weights = [0.0f32; MAX_BLEND_SPACE_SAMPLES];
+            let weights = &mut weights[..space.samples().len()];
+            space.weights([float(variables, *x), y.map_or(0.0, |y| float(variables, y))], weights);
+            let duration = blended_duration(space, &machine.clips, weights);
+            if duration <= 0.0 {
+                return RootMotion::identity();
             }
-            MotionRt::BlendSpace { space, x, y, speed, root_motion, motions } => {
-                let mut weights = [0.0f32; MAX_BLEND_SPACE_SAMPLES];
-                let weights = &mut weights[..space.samples().len()];
-                space.weights([self.float(*x), y.map_or(0.0, |y| self.float(y))], weights);
-                let duration = blended_duration(space, &machine.clips, weights);
-                if duration <= 0.0 {
-                    return RootMotion::identity();
-                }
-                let step = (dt * speed) as f64 / duration as f64;
-                let (r0, r1) = (active.ratio, active.ratio + step);
-                active.ratio = r1;
-                active.normalized += step.abs();
-                // Clip events of the dominant sample, on its own timeline.
-                if let Some((i, _)) = weights.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)) {
-                    let clip = &machine.clips[space.samples()[i].clip];
-                    let d = clip.duration_seconds() as f64;
-                    crate::montage::fire_clip_events_repeating(clip, r0 * d, r1 * d, sink);
-                }
-                if *root_motion == RootMotionMode::Extract {
-                    blend_space_root_motion_cached(space, skeleton, &machine.clips, motions, weights, r0, r1, &mut active.root_cache)
-                } else {
-                    RootMotion::identity()
-                }
+            let step = (dt * speed) as f64 / duration as f64;
+            let (r0, r1) = (active.ratio, active.ratio + step);
+            active.ratio = r1;
+            active.normalized += step.abs();
+            // Clip events of the dominant sample, on its own timeline.
+            if let Some((i, _)) = weights.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)) {
+                let clip = &machine.clips[space.samples()[i].clip];
+                let d = clip.duration_seconds() as f64;
+                crate::montage::fire_clip_events_repeating(clip, r0 * d, r1 * d, sink);
+            }
+            match root_cache {
+                Some(cache) if *root_motion == RootMotionMode::Extract => blend_space_root_motion_cached(space, skeleton, &machine.clips, motions, weights, r0, r1, cache),
+                _ => RootMotion::identity(),
             }
         }
     }
