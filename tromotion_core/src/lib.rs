@@ -50,6 +50,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod accumulate;
 pub mod blend;
 pub mod blend_space;
 pub mod clip;
@@ -69,6 +70,7 @@ pub mod skinning;
 pub mod state_machine;
 pub mod transform;
 
+pub use accumulate::{reset_accumulator, AccumulateMode, NormalizeAccumulatorJob, SamplingAccumulateJob};
 pub use blend::{BlendLayer, BlendingJob, DEFAULT_BLEND_THRESHOLD};
 pub use blend_space::{BlendSample, BlendSpace, BlendSpaceContext, BlendSpaceError, BlendSpaceJob, BlendSpaceKind};
 pub use clip::{AdditiveReference, Clip, ClipError, ClipEvent, FloatCurve, Interpolation, RawClip, RawFloatCurve, RawTrack, TrackProperty};

@@ -140,6 +140,12 @@ impl SamplingContext {
     pub fn invalidate(&mut self) {
         self.clip_id = 0;
     }
+    /// Binds the context to `clip` and returns its cursors, one per track in
+    /// the order translations, scales, rotations (for the accumulate jobs).
+    pub(crate) fn cursors_for<M: MathBackend>(&mut self, clip: &Clip<M>) -> &mut [u32] {
+        self.bind(clip);
+        &mut self.cursors
+    }
     fn bind<M: MathBackend>(&mut self, clip: &Clip<M>) {
         if self.clip_id != clip.id || self.cursors.len() != clip.track_count() {
             self.clip_id = clip.id;

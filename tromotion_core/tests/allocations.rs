@@ -102,6 +102,7 @@ fn playback_blending_and_blend_spaces_allocate_nothing_per_frame() {
     let mut b = skeleton.rest_pose().to_vec();
     let mut out = skeleton.rest_pose().to_vec();
     let mut total = RootMotion::identity();
+    let (mut acc, mut sums, mut acc_ctx) = (skeleton.rest_pose().to_vec(), vec![0.0; skeleton.joint_count()], SamplingContext::new(max_tracks));
     player.play(&montage);
 
     let before = ALLOCATIONS.load(Ordering::SeqCst);
@@ -116,6 +117,13 @@ fn playback_blending_and_blend_spaces_allocate_nothing_per_frame() {
         let overrides = [BlendLayer::masked(&b, 0.5, upper.weights())];
         let additives = [BlendLayer::new(&a, 0.1)];
         BlendingJob { skeleton, layers: &layers, overrides: &overrides, additives: &additives, threshold: DEFAULT_BLEND_THRESHOLD, output: &mut out }.run().unwrap();
+        // The same kind of blend by accumulation.
+        reset_accumulator(&mut acc, &mut sums);
+        for (clip, weight, mode) in [(&clips[index("Walk")], 0.6, AccumulateMode::Blend), (&clips[index("Run")], 0.4, AccumulateMode::Blend)] {
+            SamplingAccumulateJob { skeleton, clip, time_seconds: frame as f32 / 60.0, loop_mode: LoopMode::Repeat, weight, joint_weights: Some(upper.weights()), mode, context: &mut acc_ctx, accumulator: &mut acc, weight_sums: &mut sums }.run().unwrap();
+        }
+        NormalizeAccumulatorJob { skeleton, weight_sums: &sums, threshold: DEFAULT_BLEND_THRESHOLD, accumulator: &mut acc }.run().unwrap();
+        SamplingAccumulateJob { skeleton, clip: &clips[index("Wave")], time_seconds: 0.5, loop_mode: LoopMode::Repeat, weight: 0.3, joint_weights: None, mode: AccumulateMode::Additive, context: &mut acc_ctx, accumulator: &mut acc, weight_sums: &mut sums }.run().unwrap();
     }
     let allocations = ALLOCATIONS.load(Ordering::SeqCst) - before;
     assert_eq!(allocations, 0, "{allocations} allocations over 600 frames");

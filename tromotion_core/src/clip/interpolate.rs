@@ -44,7 +44,7 @@ const MAX_LINEAR_STEPS: usize = 4;
 ///
 /// Forward playback moves the cursor by at most a key or two per frame, so this
 /// is O(1) on average; seeks and reverse play fall back to a binary search.
-#[inline]
+#[inline(always)]
 pub(crate) fn find_key(times: &[f32], t: f32, cursor: &mut u32) -> usize {
     let n = times.len();
     debug_assert!(n > 0);
@@ -86,7 +86,7 @@ pub(crate) struct Segment {
     pub inside: bool,
 }
 
-#[inline]
+#[inline(always)]
 pub(crate) fn segment(times: &[f32], t: f32, cursor: &mut u32) -> Segment {
     let k = find_key(times, t, cursor);
     if t <= times[0] || k + 1 >= times.len() {
