@@ -61,9 +61,16 @@ fn state_machine_instance_and_context_memory() {
     let context = StateMachineContext::new(&machine, &skeleton);
     // Two layers, each with at least one montage player.
     assert!(instance.memory_bytes() > size_of::<StateMachineInstance>() + 2 * size_of::<MontagePlayer>());
-    // Per layer four pose buffers; the base layer's blend space adds three more.
+    // No pose buffers (layers accumulate straight into the output): a 2-byte
+    // key cursor per track of each clip the states sample, a weight per
+    // joint and the few values held poses store.
     let pose = skeleton.joint_count() * size_of::<Transform>();
-    assert!(context.memory_bytes() > (2 * 4 + 3) * pose, "{} <= {}", context.memory_bytes(), 11 * pose);
+    let tracks: usize = ["Idle", "Walk", "Run", "Jump", "Wave"].iter().map(|n| clips.iter().find(|c| c.name() == *n).unwrap().track_count()).sum();
+    let floor = tracks * size_of::<u16>() + skeleton.joint_count() * size_of::<f32>();
+    assert!(context.memory_bytes() >= floor, "{} < {floor}", context.memory_bytes());
+    assert!(context.memory_bytes() < pose, "{} >= one pose ({pose})", context.memory_bytes());
+    // The state machine's share of a character stays under 1.9 KB.
+    assert!(context.memory_bytes() + instance.memory_bytes() <= 1900, "{} + {}", context.memory_bytes(), instance.memory_bytes());
     // A machine with a third layer needs more.
     let three = text.replacen("layers: [", "layers: [\n(name: \"extra\", initial: \"E\", states: [(name: \"E\", motion: Empty)]),", 1);
     let bigger = StateMachine::from_ron(&three, "three.sm.ron", &skeleton, &clips).unwrap();

@@ -430,7 +430,8 @@ fn an_interruptible_fade_is_interrupted_and_continues_from_the_frozen_pose() {
     r.set_bool("b", true);
     r.steps(4);
     assert!((r.pose[0].translation.x - 5.0).abs() < TOL, "LA -> B at 50 %");
-    let held = r.ctx.layer_pose(0).unwrap().to_vec();
+    // One layer at weight 1: the evaluated pose is the layer's pose.
+    let held = r.pose.clone();
     r.set_bool("c", true);
     for k in 1..=8 {
         r.step();

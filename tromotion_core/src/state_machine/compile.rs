@@ -2,6 +2,7 @@
 //! every name becomes an index, every rule is checked, once.
 
 use super::definition::*;
+use super::held::HeldLayout;
 use crate::blend_space::{BlendSpace, BlendSpaceError};
 use crate::clip::{AdditiveReference, Clip};
 use crate::mask::{JointMask, MaskError};
@@ -9,6 +10,7 @@ use crate::math::{GlamBackend, MathBackend};
 use crate::montage::{Montage, MontageDefinition, MontageError, MontageSection};
 use crate::root_motion::{ClipRootMotion, RootMotionMode};
 use crate::skeleton::Skeleton;
+use crate::transform::Transform;
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -155,6 +157,9 @@ pub(crate) enum MotionRt<M: MathBackend> {
 pub(crate) struct StateRt<M: MathBackend> {
     pub name: Arc<str>,
     pub motion: MotionRt<M>,
+    /// Where the key cursors of each clip the state samples (montage section
+    /// or blend-space sample) start in a context's cursor array.
+    pub slots: Vec<usize>,
 }
 
 #[derive(Clone, Debug)]
@@ -190,6 +195,8 @@ pub(crate) struct LayerRt<M: MathBackend> {
     pub initial: u16,
     pub states: Vec<StateRt<M>>,
     pub transitions: Vec<TransitionRt>,
+    /// The values a held (interrupted-fade) pose of this layer stores.
+    pub held: HeldLayout,
 }
 
 /// A validated state machine bound to a skeleton and clip list: immutable,
@@ -203,7 +210,16 @@ pub struct StateMachine<M: MathBackend = GlamBackend> {
     /// The clips states play (additive layers get additive copies).
     pub(crate) clips: Vec<Clip<M>>,
     pub(crate) joint_count: usize,
-    pub(crate) max_tracks: usize,
+    /// The skeleton's rest pose (rebuilding held poses for snapshots).
+    pub(crate) rest_pose: Vec<Transform<M>>,
+    /// Per clip: which properties of each joint it animates (see
+    /// [`crate::accumulate::track_bits`]).
+    pub(crate) clip_bits: Vec<Vec<u8>>,
+    /// Key cursors of every clip every state samples (see [`StateRt::slots`]).
+    pub(crate) cursor_count: usize,
+    /// Vector and quaternion slots of every layer's held pose.
+    pub(crate) held_vec3: usize,
+    pub(crate) held_quat: usize,
     warnings: Vec<StateMachineWarning>,
 }
 
@@ -338,7 +354,7 @@ impl<M: MathBackend> StateMachine<M> {
                         MotionRt::BlendSpace { space, x, y: Some(y), speed: *speed, root_motion: *root_motion, motions }
                     }
                 };
-                states.push(StateRt { name: Arc::from(s.name.as_str()), motion });
+                states.push(StateRt { name: Arc::from(s.name.as_str()), motion, slots: Vec::new() });
             }
             let initial = *state_index.get(layer.initial.as_str()).ok_or_else(|| unknown("state", &layer.initial, state_names(), format!("{lctx} initial")))?;
             let mut transitions = Vec::new();
@@ -400,10 +416,23 @@ impl<M: MathBackend> StateMachine<M> {
                     warnings.push(StateMachineWarning::UnreachableState { layer: layer.name.clone(), state: layer.states[i].name.clone() });
                 }
             }
-            layers.push(LayerRt { name: Arc::from(layer.name.as_str()), weight: layer.weight, mask, blend: layer.blend, initial, states, transitions });
+            layers.push(LayerRt { name: Arc::from(layer.name.as_str()), weight: layer.weight, mask, blend: layer.blend, initial, states, transitions, held: HeldLayout::default() });
         }
-        let max_tracks = own_clips.iter().map(|c| c.track_count()).max().unwrap_or(0);
-        Ok(Self { definition, variables, variable_index, layers, clips: own_clips, joint_count: skeleton.joint_count(), max_tracks, warnings })
+        let (cursor_count, held_vec3, held_quat) = lay_out_scratch(&mut layers, skeleton.joint_count(), &own_clips);
+        Ok(Self {
+            definition,
+            variables,
+            variable_index,
+            layers,
+            joint_count: skeleton.joint_count(),
+            rest_pose: skeleton.rest_pose().to_vec(),
+            clip_bits: own_clips.iter().map(|c| crate::accumulate::track_bits(c, skeleton.joint_count())).collect(),
+            cursor_count,
+            held_vec3,
+            held_quat,
+            clips: own_clips,
+            warnings,
+        })
     }
 
     /// Legal but suspicious things found while validating.
@@ -470,6 +499,51 @@ fn resolve_clip<M: MathBackend>(
     own_clips.push(clip);
     clip_slot.insert((name.to_owned(), additive), own_clips.len() - 1);
     Ok(own_clips.len() - 1)
+}
+
+/// Places every state's key cursors and every layer's held pose in a
+/// context's arrays; returns the cursor, vector and quaternion counts.
+fn lay_out_scratch<M: MathBackend>(layers: &mut [LayerRt<M>], joint_count: usize, clips: &[Clip<M>]) -> (usize, usize, usize) {
+    let (mut cursors, mut vec3, mut quat) = (0, 0, 0);
+    for (li, layer) in layers.iter_mut().enumerate() {
+        let (mut layer_clips, mut roots) = (Vec::new(), Vec::new());
+        for state in &mut layer.states {
+            let state_clips: Vec<usize> = match &state.motion {
+                MotionRt::Empty => Vec::new(),
+                MotionRt::Clip { montage, .. } => {
+                    if montage.definition.root_motion != RootMotionMode::KeepInPose {
+                        roots.extend(montage.root_joint);
+                    }
+                    montage.sections.iter().map(|s| s.clip).collect()
+                }
+                MotionRt::BlendSpace { space, root_motion, motions, .. } => {
+                    if *root_motion != RootMotionMode::KeepInPose {
+                        roots.extend(motions.first().map(|m| m.joint));
+                    }
+                    space.samples().iter().map(|s| s.clip).collect()
+                }
+            };
+            state.slots = state_clips
+                .iter()
+                .map(|&c| {
+                    let start = cursors;
+                    cursors += clips.get(c).map_or(0, Clip::track_count);
+                    start
+                })
+                .collect();
+            layer_clips.extend(state_clips);
+        }
+        // The base layer's mask is not applied (it is the whole pose).
+        let mask = if li > 0 { layer.mask.as_ref().map(|m| m.weights()) } else { None };
+        let additive = li > 0 && layer.blend == LayerBlend::Additive;
+        let mut held = HeldLayout::new(joint_count, layer_clips.iter().filter_map(|&c| clips.get(c)), &roots, mask, additive);
+        held.vec3_start = vec3;
+        held.quat_start = quat;
+        vec3 += held.vec3_len();
+        quat += held.quat_len();
+        layer.held = held;
+    }
+    (cursors, vec3, quat)
 }
 
 /// A resolved variable handle.

@@ -7,7 +7,8 @@
 //!   and clip list; immutable, shared by every character.
 //! - [`StateMachineInstance`]: per character — variables, per-layer state,
 //!   cross-fades; `update` then `evaluate` each frame, allocation-free.
-//! - [`StateMachineContext`]: the caller-owned scratch poses for `evaluate`.
+//! - [`StateMachineContext`]: the caller-owned scratch for `evaluate` (key
+//!   cursors, per-joint weights, held poses of interrupted cross-fades).
 //! - [`Snapshot`]: an instance saved by name, restorable into the same or an
 //!   edited machine.
 
@@ -15,6 +16,7 @@ mod compile;
 mod curves;
 mod definition;
 mod evaluate;
+mod held;
 mod instance;
 #[cfg(feature = "ron")]
 mod ron_format;

@@ -132,11 +132,11 @@ impl<M: MathBackend> StateMachineInstance<M> {
                         _ => None,
                     },
                     frozen_pose: match (&ls.source, context) {
-                        (Source::Frozen, Some(c)) => c.frozen_source(l, ls.freeze_generation).map(|(p, f)| (p.to_vec(), f)),
+                        (Source::Frozen, Some(c)) => c.frozen_source(machine, l, ls.freeze_generation),
                         _ => None,
                     },
                     last_pose: match (ls.fade, context) {
-                        (Some(f), Some(c)) if f.interruptible => c.last_output(l).map(|(p, f)| (p.to_vec(), f)),
+                        (Some(f), Some(c)) if f.interruptible => c.last_output(machine, l),
                         _ => None,
                     },
                     fade: ls.fade.map(|f| FadeSnapshot {
@@ -184,20 +184,28 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 if let Some(s) = saved.source.as_ref().and_then(find) {
                     source = Source::Live(s);
                 } else if let (Some((pose, f)), Some(ctx)) = (&saved.frozen_pose, context.as_deref_mut()) {
-                    if ctx.restore_layer(l, Some((pose, factor(*f))), None) {
+                    if ctx.restore_held(machine, l, pose, factor(*f)) {
                         source = Source::Frozen;
                     }
                 }
             }
             let fade = if matches!(source, Source::None) { None } else { fade };
-            if let (Some(f), Some((pose, f_last)), Some(ctx)) = (fade, &saved.last_pose, context.as_deref_mut()) {
-                if f.interruptible {
-                    ctx.restore_layer(l, None, Some((pose, factor(*f_last))));
-                }
-            }
+            let frozen = matches!(source, Source::Frozen);
             // The context already holds the frozen pose: keep generations equal.
             let generation = context.as_deref().map_or(0, |c| c.layer_generation(l));
             instance.layers[l] = LayerState { current, source, fade, freeze_generation: generation, entered_pending: saved.entered_pending };
+            if let (Some(f), Some((pose, f_last)), Some(ctx)) = (fade, &saved.last_pose, context.as_deref_mut()) {
+                if f.interruptible {
+                    if frozen {
+                        // The held-pose buffer holds the frozen source: the
+                        // last pose is rebuilt from the restored state (the
+                        // same pose when saved after an evaluate).
+                        ctx.restore_last_from(machine, &instance, l);
+                    } else {
+                        ctx.restore_last(machine, l, pose, factor(*f_last));
+                    }
+                }
+            }
         }
         instance
     }
