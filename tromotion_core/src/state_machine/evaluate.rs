@@ -481,8 +481,13 @@ fn hold<M: MathBackend>(
 }
 
 impl<M: MathBackend> StateMachineInstance<M> {
-    /// Computes the local pose: every layer's states accumulated straight
-    /// into `output` (see the [module docs](self)). Allocation-free.
+    /// Computes the local pose: every layer's states (both sides of a
+    /// cross-fade, every weighted blend-space sample) sampled straight into
+    /// `output` with their weights folded in, combined per joint as
+    /// [`crate::BlendingJob`] combines layers (base, overrides lerped over it
+    /// by weight × mask, additives on top) with rotations normalised once at
+    /// the end, as ozz-animation does. `context` holds the key cursors and
+    /// the held poses of interrupted cross-fades. Allocation-free.
     pub fn evaluate(&self, machine: &StateMachine<M>, skeleton: &Skeleton<M>, context: &mut StateMachineContext<M>, output: &mut [Transform<M>]) -> Result<(), JobError> {
         if skeleton.joint_count() != machine.joint_count || output.len() != machine.joint_count {
             return Err(JobError::LengthMismatch { what: "state machine output", actual: output.len().min(skeleton.joint_count()), expected: machine.joint_count });

@@ -46,7 +46,7 @@ impl HeldLayout {
         for &r in roots {
             mark(r, 7);
         }
-        let visible = |j: usize| mask.map_or(true, |m| m.get(j).is_some_and(|&w| w > 0.0));
+        let visible = |j: usize| mask.is_none_or(|m| m.get(j).is_some_and(|&w| w > 0.0));
         let joints = |bit: u8| (0..joint_count).filter(|&j| used[j] & bit != 0 && visible(j)).map(|j| j as u16).collect::<Vec<u16>>();
         Self { translations: joints(1), rotations: joints(2), scales: joints(4), vec3_start: 0, quat_start: 0, additive }
     }
