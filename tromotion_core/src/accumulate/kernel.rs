@@ -230,12 +230,22 @@ pub(crate) fn normalize_accumulated<M: MathBackend>(rest: &[Transform<M>], sums:
             let fill = threshold - sum;
             add_weighted(out, &mut sum, r, fill);
         }
-        if sum != 1.0 {
+        // One division for both the sum and the rotation's length.
+        let len_sq = M::quat_dot(out.rotation, out.rotation);
+        let len = if len_sq > 0.0 && len_sq.is_finite() { len_sq.sqrt() } else { 0.0 };
+        if sum == 1.0 {
+            out.rotation = if len > 0.0 { M::quat_scale(out.rotation, 1.0 / len) } else { M::quat_identity() };
+        } else if len > 0.0 {
+            let r = 1.0 / (sum * len);
+            out.translation = M::vec3_scale(out.translation, r * len);
+            out.scale = M::vec3_scale(out.scale, r * len);
+            out.rotation = M::quat_scale(out.rotation, r * sum);
+        } else {
             let inv = 1.0 / sum;
             out.translation = M::vec3_scale(out.translation, inv);
             out.scale = M::vec3_scale(out.scale, inv);
+            out.rotation = M::quat_identity();
         }
-        out.rotation = M::quat_normalize(out.rotation);
     }
 }
 
@@ -365,6 +375,9 @@ impl<M: MathBackend, const MODE: u8> Acc<'_, M, MODE> {
     }
 }
 
+/// Tracks sampled before their values are accumulated (stack buffers).
+const CHUNK: usize = 16;
+
 /// `acc += q × w` on `acc`'s hemisphere.
 #[inline(always)]
 fn add_rotation<M: MathBackend>(acc: &mut M::Quat, q: M::Quat, w: f32) {
@@ -437,45 +450,87 @@ pub(crate) fn accumulate_clip<M: MathBackend, C: Cursor, W: JointWeight, B: Trac
             }
         }
     }
-    // The tracks.
     let mut captured = capture.and_then(|j| rest.get(j)).map(default);
-    for (h, c) in clip.translations.iter().zip(cursors_t) {
-        let j = h.joint as usize;
-        if capture == Some(j) {
-            if let Some(x) = captured.as_mut() {
-                x.translation = vec3_at(h, clip, time, c);
+    if MODE == WRITE {
+        // The tracks, each value stored as it is sampled.
+        for (h, c) in clip.translations.iter().zip(cursors_t) {
+            let j = h.joint as usize;
+            if capture == Some(j) {
+                if let Some(x) = captured.as_mut() {
+                    x.translation = vec3_at(h, clip, time, c);
+                }
+            } else if weight * joints.at(j) > 0.0 {
+                target.put_translation(j, weight * joints.at(j), vec3_at(h, clip, time, c));
             }
-            continue;
         }
-        let w = weight * joints.at(j);
-        if w > 0.0 {
-            target.put_translation(j, w, vec3_at(h, clip, time, c));
+        for (h, c) in clip.scales.iter().zip(cursors_s) {
+            let j = h.joint as usize;
+            if capture == Some(j) {
+                if let Some(x) = captured.as_mut() {
+                    x.scale = vec3_at(h, clip, time, c);
+                }
+            } else if weight * joints.at(j) > 0.0 {
+                target.put_scale(j, weight * joints.at(j), vec3_at(h, clip, time, c));
+            }
+        }
+        for (h, c) in clip.rotations.iter().zip(cursors_r) {
+            let j = h.joint as usize;
+            if capture == Some(j) {
+                if let Some(x) = captured.as_mut() {
+                    x.rotation = quat_at(h, clip, time, c);
+                }
+            } else if weight * joints.at(j) > 0.0 {
+                target.put_rotation(j, weight * joints.at(j), quat_at(h, clip, time, c));
+            }
+        }
+        return Ok(captured);
+    }
+    // The tracks, sampled a chunk at a time before their values are put:
+    // the accumulation (a dot product on the accumulator for rotations)
+    // then does not wait on each sample in turn.
+    let wanted = |joint: usize| capture == Some(joint) || weight * joints.at(joint) > 0.0;
+    let mut vec3s = [M::vec3(0.0, 0.0, 0.0); CHUNK];
+    for (kind, headers, cursors) in [(1u8, &clip.translations, cursors_t), (4, &clip.scales, cursors_s)] {
+        for (hs, cs) in headers.chunks(CHUNK).zip(cursors.chunks_mut(CHUNK)) {
+            for ((h, c), v) in hs.iter().zip(cs).zip(vec3s.iter_mut()) {
+                if wanted(h.joint as usize) {
+                    *v = vec3_at(h, clip, time, c);
+                }
+            }
+            for (h, &v) in hs.iter().zip(vec3s.iter()) {
+                let j = h.joint as usize;
+                if capture == Some(j) {
+                    if let Some(x) = captured.as_mut() {
+                        if kind == 1 { x.translation = v } else { x.scale = v }
+                    }
+                    continue;
+                }
+                let w = weight * joints.at(j);
+                if w > 0.0 {
+                    if kind == 1 { target.put_translation(j, w, v) } else { target.put_scale(j, w, v) }
+                }
+            }
         }
     }
-    for (h, c) in clip.scales.iter().zip(cursors_s) {
-        let j = h.joint as usize;
-        if capture == Some(j) {
-            if let Some(x) = captured.as_mut() {
-                x.scale = vec3_at(h, clip, time, c);
+    let mut quats = [M::quat_identity(); CHUNK];
+    for (hs, cs) in clip.rotations.chunks(CHUNK).zip(cursors_r.chunks_mut(CHUNK)) {
+        for ((h, c), q) in hs.iter().zip(cs).zip(quats.iter_mut()) {
+            if wanted(h.joint as usize) {
+                *q = quat_at(h, clip, time, c);
             }
-            continue;
         }
-        let w = weight * joints.at(j);
-        if w > 0.0 {
-            target.put_scale(j, w, vec3_at(h, clip, time, c));
-        }
-    }
-    for (h, c) in clip.rotations.iter().zip(cursors_r) {
-        let j = h.joint as usize;
-        if capture == Some(j) {
-            if let Some(x) = captured.as_mut() {
-                x.rotation = quat_at(h, clip, time, c);
+        for (h, &q) in hs.iter().zip(quats.iter()) {
+            let j = h.joint as usize;
+            if capture == Some(j) {
+                if let Some(x) = captured.as_mut() {
+                    x.rotation = q;
+                }
+                continue;
             }
-            continue;
-        }
-        let w = weight * joints.at(j);
-        if w > 0.0 {
-            target.put_rotation(j, w, quat_at(h, clip, time, c));
+            let w = weight * joints.at(j);
+            if w > 0.0 {
+                target.put_rotation(j, w, q);
+            }
         }
     }
     Ok(captured)

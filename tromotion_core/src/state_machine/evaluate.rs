@@ -228,6 +228,23 @@ impl<M: MathBackend> StateMachineContext<M> {
     }
 }
 
+/// A layer's joint weights, 0 where a later override layer replaces the
+/// joint entirely (its weight × mask reaches 1): nothing of it would show.
+#[derive(Clone, Copy, Debug)]
+struct Visible<'a, W> {
+    inner: W,
+    /// Later override layers: `(layer, weight × factor, mask)`.
+    above: &'a [(usize, f32, Option<&'a [f32]>)],
+}
+
+impl<W: JointWeight> JointWeight for Visible<'_, W> {
+    #[inline(always)]
+    fn at(self, joint: usize) -> f32 {
+        let replaced = self.above.iter().any(|&(_, a, mask)| a * mask.map_or(1.0, |m| m.get(joint).copied().unwrap_or(0.0)) >= 1.0);
+        if replaced { 0.0 } else { self.inner.at(joint) }
+    }
+}
+
 /// A state index the machine's layer does not have (an instance or record of
 /// another machine).
 fn bad_state<M: MathBackend>(machine: &StateMachine<M>, layer: usize, state: u16) -> JobError {
@@ -511,23 +528,31 @@ impl<M: MathBackend> StateMachineInstance<M> {
             scratch.last = describe(machine, self, l, scratch.held_factor);
         }
         let held = (&**held_vec3, &**held_quat);
-        // The base layer (written, not added: no clearing pass), then
-        // overrides lerped over it by weight × mask.
-        let mut target = Acc::<M, BLEND> { pose: &mut *output, sums: &mut *weights, lerp: 0.0 };
-        put_layer::<M, _, WRITE, BLEND>(machine, rest, 0, &layers[0].last, 1.0, AllJoints, cursors, held, &mut target)?;
+        // The override layers that weigh something: `(layer, weight × factor, mask)`.
+        let mut overrides: [(usize, f32, Option<&[f32]>); MAX_LAYERS] = [(0, 0.0, None); MAX_LAYERS];
+        let mut count = 0;
         for (l, lrt) in machine.layers.iter().enumerate().skip(1).filter(|(_, lrt)| lrt.blend == LayerBlend::Override) {
-            let eval = &layers[l].last;
-            let a = lrt.weight * eval.factor;
-            if a <= 0.0 || eval.count == 0 {
-                continue;
+            let a = lrt.weight * layers[l].last.factor;
+            if a > 0.0 && layers[l].last.count > 0 && count < MAX_LAYERS {
+                overrides[count] = (l, a, lrt.mask.as_ref().map(|m| m.weights()));
+                count += 1;
             }
-            let (joints, scale) = match &lrt.mask {
-                Some(mask) => (JointWeights::Clamped(mask.weights(), a), 1.0),
+        }
+        let overrides = &overrides[..count];
+        // The base layer (written, not added: no clearing pass; joints an
+        // override replaces entirely are not sampled), then overrides lerped
+        // over it by weight × mask.
+        let mut target = Acc::<M, BLEND> { pose: &mut *output, sums: &mut *weights, lerp: 0.0 };
+        put_layer::<M, _, WRITE, BLEND>(machine, rest, 0, &layers[0].last, 1.0, Visible { inner: AllJoints, above: overrides }, cursors, held, &mut target)?;
+        for (k, &(l, a, mask)) in overrides.iter().enumerate() {
+            let (joints, scale) = match mask {
+                Some(mask) => (JointWeights::Clamped(mask, a), 1.0),
                 None => (JointWeights::All, a.min(1.0)),
             };
             // The first pose lerps each joint's sums by `1 - a` as it goes.
             target.lerp = scale;
-            with_joint_weight!(joints, |w| put_layer::<M, _, LERP, BLEND>(machine, rest, l, eval, scale, w, cursors, held, &mut target))?;
+            let above = &overrides[k + 1..];
+            with_joint_weight!(joints, |w| put_layer::<M, _, LERP, BLEND>(machine, rest, l, &layers[l].last, scale, Visible { inner: w, above }, cursors, held, &mut target))?;
         }
         normalize_accumulated(rest, weights, DEFAULT_BLEND_THRESHOLD, output);
         // Additive layers on top, weight × mask.
