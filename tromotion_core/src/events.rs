@@ -86,6 +86,10 @@ impl EventBuffer {
     pub fn dropped(&self) -> usize {
         self.dropped
     }
+    /// Most events one update holds.
+    pub fn capacity(&self) -> usize {
+        self.events.capacity()
+    }
     /// Number of events held.
     pub fn len(&self) -> usize {
         self.events.len()

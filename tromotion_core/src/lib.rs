@@ -52,10 +52,12 @@
 
 pub mod blend;
 pub mod blend_space;
+pub mod character;
 pub mod clip;
 #[cfg(feature = "gltf")]
 pub mod gltf;
 pub mod events;
+pub mod ground;
 pub mod ik;
 pub mod local_to_model;
 pub mod mask;
@@ -72,6 +74,8 @@ pub mod transform;
 pub use blend::{BlendLayer, BlendingJob, DEFAULT_BLEND_THRESHOLD};
 pub use blend_space::{BlendSample, BlendSpace, BlendSpaceContext, BlendSpaceError, BlendSpaceJob, BlendSpaceKind};
 pub use clip::{AdditiveReference, Clip, ClipError, ClipEvent, FloatCurve, Interpolation, RawClip, RawFloatCurve, RawTrack, TrackProperty};
+pub use character::{CharacterDriver, CharacterError, CharacterIk, CharacterRuntime, Frame, FrameInput, Placement};
+pub use ground::{FlatGround, GroundQuery, HeightfieldGround};
 pub use mask::{JointMask, MaskEntry, MaskError, RawMask};
 pub use events::{EventBuffer, EventKind, FiredEvent};
 pub use ik::{

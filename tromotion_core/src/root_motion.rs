@@ -50,6 +50,15 @@ impl<M: MathBackend> RootMotion<M> {
         let t = M::vec3_to_array(root.translation);
         Self { translation: M::vec3(t[0], 0.0, t[2]), rotation: yaw_of::<M>(root.rotation) }
     }
+    /// Moves `local` (a character's transform relative to its parent) by
+    /// this motion, given in the character's own frame: the translation is
+    /// rotated and scaled into the parent's frame, the yaw is appended. The one
+    /// place root motion is applied (engines and the IK stage use it).
+    pub fn apply_to(&self, local: &mut Transform<M>) {
+        let moved = M::quat_rotate_vec3(local.rotation, M::vec3_mul(local.scale, self.translation));
+        local.translation = M::vec3_add(local.translation, moved);
+        local.rotation = M::quat_normalize(M::quat_mul(local.rotation, self.rotation));
+    }
     /// `self` followed by `next` (next expressed in self's end frame).
     #[inline]
     pub fn then(&self, next: &Self) -> Self {

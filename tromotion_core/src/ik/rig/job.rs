@@ -55,6 +55,10 @@ impl<M: MathBackend> IkTargets<M> {
         let chains = (0..rig.chain_count()).map(|i| ChainTarget { target: zero, weight: if rig.is_leg(i) { 1.0 } else { 0.0 } }).collect();
         Self { chains, ground: [None; 2], contact: [1.0; 2], foot_weight: 1.0 }
     }
+    /// Heap bytes (the per-chain targets).
+    pub fn memory_bytes(&self) -> usize {
+        self.chains.capacity() * core::mem::size_of::<ChainTarget<M>>()
+    }
     /// Number of chains.
     pub fn chain_count(&self) -> usize {
         self.chains.len()

@@ -1,0 +1,81 @@
+//! What decides a character's pose: a state machine (variables, layers,
+//! transitions) or a single montage player.
+
+use crate::clip::Clip;
+use crate::events::EventBuffer;
+use crate::math::{GlamBackend, MathBackend};
+use crate::montage::{Montage, MontagePlayer};
+use crate::root_motion::RootMotion;
+use crate::sampling::{JobError, SamplingContext};
+use crate::skeleton::Skeleton;
+use crate::state_machine::{StateMachine, StateMachineContext, StateMachineInstance};
+use crate::transform::Transform;
+use std::sync::Arc;
+
+/// The motion source of a [`super::CharacterRuntime`], with its
+/// per-character state and scratch.
+pub enum CharacterDriver<M: MathBackend = GlamBackend> {
+    /// A state machine shared by many characters, this character's instance
+    /// (variables, per-layer playback) and evaluation scratch.
+    StateMachine {
+        /// The compiled machine.
+        machine: Arc<StateMachine<M>>,
+        /// This character's variables and playback.
+        instance: StateMachineInstance<M>,
+        /// Evaluation scratch.
+        context: StateMachineContext<M>,
+    },
+    /// One montage (sections, loops, events) over a clip list.
+    Montage {
+        /// The montage.
+        montage: Arc<Montage<M>>,
+        /// The clips it plays.
+        clips: Arc<[Clip<M>]>,
+        /// Playback state (play it with [`MontagePlayer::play`]).
+        player: MontagePlayer<M>,
+        /// Sampling scratch.
+        sampling: SamplingContext,
+    },
+}
+
+impl<M: MathBackend> CharacterDriver<M> {
+    /// A state machine in its initial state, with scratch for `skeleton`.
+    pub fn state_machine(machine: Arc<StateMachine<M>>, skeleton: &Skeleton<M>) -> Self {
+        Self::StateMachine { instance: StateMachineInstance::new(&machine), context: StateMachineContext::new(&machine, skeleton), machine }
+    }
+    /// A montage player, already playing from the start.
+    pub fn montage(montage: Arc<Montage<M>>, clips: Arc<[Clip<M>]>) -> Self {
+        let tracks = clips.iter().map(Clip::track_count).max().unwrap_or(0);
+        let mut player = MontagePlayer::new();
+        player.play(&montage);
+        Self::Montage { montage, clips, player, sampling: SamplingContext::new(tracks) }
+    }
+    /// Advances time: transitions, clip times, events; returns the root motion.
+    pub(crate) fn update(&mut self, skeleton: &Skeleton<M>, dt_seconds: f32, events: &mut EventBuffer) -> RootMotion<M> {
+        match self {
+            Self::StateMachine { machine, instance, .. } => instance.update(machine, skeleton, dt_seconds, events),
+            Self::Montage { montage, clips, player, .. } => player.update(montage, skeleton, clips, dt_seconds, events),
+        }
+    }
+    /// The local pose at the current time.
+    pub(crate) fn evaluate(&mut self, skeleton: &Skeleton<M>, output: &mut [Transform<M>]) -> Result<(), JobError> {
+        match self {
+            Self::StateMachine { machine, instance, context } => instance.evaluate(machine, skeleton, context, output),
+            Self::Montage { montage, clips, player, sampling } => player.evaluate(montage, skeleton, clips, sampling, output),
+        }
+    }
+    /// The machine and instance, for a state machine driver.
+    pub fn machine(&self) -> Option<(&StateMachine<M>, &StateMachineInstance<M>)> {
+        match self {
+            Self::StateMachine { machine, instance, .. } => Some((machine, instance)),
+            Self::Montage { .. } => None,
+        }
+    }
+    /// Bytes of per-character state and scratch (shared data not counted).
+    pub fn memory_bytes(&self) -> usize {
+        match self {
+            Self::StateMachine { instance, context, .. } => instance.memory_bytes() + context.memory_bytes(),
+            Self::Montage { player, sampling, .. } => player.memory_bytes() + sampling.memory_bytes(),
+        }
+    }
+}

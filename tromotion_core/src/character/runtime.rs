@@ -1,0 +1,310 @@
+//! [`CharacterRuntime`]: everything one playing character needs per frame,
+//! and [`CharacterRuntime::run_frame`], the per-frame path of the whole
+//! library — state machine (or montage) update, evaluation into the local
+//! pose, local-to-model, the IK post-process, skinning matrices — in one
+//! function, top to bottom. Engines (the Bevy plugin), the CLI's `simulate`,
+//! the benchmarks and the examples all run characters through it.
+
+use super::driver::CharacterDriver;
+use super::ik_stage::CharacterIk;
+use crate::events::{EventBuffer, FiredEvent};
+use crate::ground::GroundQuery;
+use crate::local_to_model::LocalToModelJob;
+use crate::math::{GlamBackend, MathBackend};
+use crate::root_motion::RootMotion;
+use crate::sampling::JobError;
+use crate::skeleton::Skeleton;
+use crate::skinning::SkinningMatricesJob;
+use crate::state_machine::{StateMachine, StateMachineInstance};
+use crate::transform::Transform;
+use std::sync::Arc;
+
+/// Events one frame can hold before further ones are counted as dropped
+/// ([`EventBuffer::dropped`]).
+pub const EVENT_CAPACITY: usize = 16;
+
+/// Where the character stands this frame, for the stages that work in world
+/// space (IK targets and ground): the parent's world matrix and the
+/// character's own local transform *before* this frame's root motion.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement<M: MathBackend = GlamBackend> {
+    /// World matrix of the character's parent (identity without a parent).
+    pub parent_to_world: M::Mat4,
+    /// The character's transform relative to its parent.
+    pub local: Transform<M>,
+    /// True when this frame's root motion will move `local` (so the IK sees
+    /// the character where it will be drawn); false when root motion is only
+    /// reported (e.g. to a physics controller).
+    pub moved_by_root_motion: bool,
+}
+
+impl<M: MathBackend> Placement<M> {
+    /// A character at `local` with no parent, moved by its root motion.
+    pub fn at(local: Transform<M>) -> Self {
+        Self { parent_to_world: M::mat4_identity(), local, moved_by_root_motion: true }
+    }
+}
+
+/// The inputs of one frame.
+#[derive(Clone, Copy)]
+pub struct FrameInput<'a, M: MathBackend = GlamBackend> {
+    /// Game time since the last frame, in seconds, after the character's
+    /// time scale. Negative or non-finite times count as 0.
+    pub delta_seconds: f32,
+    /// Level of detail: the pose is recomputed every `update_interval`
+    /// frames (1 or 0: every frame); skipped frames accumulate their time, so
+    /// playback speed does not change.
+    pub update_interval: u32,
+    /// Where the character stands (world-space IK inputs). `None`: model
+    /// space is world space.
+    pub placement: Option<Placement<M>>,
+    /// The ground for foot placement (`None`: feet stay as animated).
+    pub ground: Option<&'a dyn GroundQuery<M>>,
+}
+
+impl<M: MathBackend> FrameInput<'_, M> {
+    /// A frame of `delta_seconds`, updated, with no placement and no ground.
+    pub fn new(delta_seconds: f32) -> Self {
+        Self { delta_seconds, update_interval: 1, placement: None, ground: None }
+    }
+}
+
+/// What a frame produced, for the engine.
+pub struct Frame<'a, M: MathBackend = GlamBackend> {
+    /// False when level of detail skipped this frame (the buffers hold the
+    /// last pose, no events, no root motion).
+    pub updated: bool,
+    /// This frame's root motion in the character's frame (identity when skipped).
+    pub root_motion: RootMotion<M>,
+    /// Events fired this frame, in order.
+    pub events: &'a [FiredEvent],
+    /// The local pose (skeleton joint order).
+    pub local_pose: &'a [Transform<M>],
+    /// Model-space joint matrices.
+    pub local_to_model: &'a [M::Mat4],
+    /// Model-space skinning matrices (`local_to_model × inverse bind`), empty
+    /// unless [`CharacterRuntime::set_skinning_matrices`] is on.
+    pub skinning: &'a [M::Mat4],
+    /// True when the IK stage failed with an error it had not reported
+    /// before ([`CharacterIk::last_error`]); the pose is then as animated.
+    pub new_ik_error: bool,
+}
+
+/// Why a frame could not run. Only buffers resized from outside or a driver
+/// built for another skeleton cause it: build the runtime with
+/// [`CharacterRuntime::new`] and replace drivers with
+/// [`CharacterRuntime::set_driver`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CharacterError {
+    /// Evaluation or a matrix job refused its buffers.
+    #[error("character frame: {0}")]
+    Job(#[from] JobError),
+}
+
+/// One playing character: skeleton, motion source, pose and matrix buffers,
+/// IK post-process, events and root motion. Allocated once
+/// ([`CharacterRuntime::new`]); [`CharacterRuntime::run_frame`] allocates
+/// nothing and looks nothing up by name.
+pub struct CharacterRuntime<M: MathBackend = GlamBackend> {
+    skeleton: Arc<Skeleton<M>>,
+    driver: CharacterDriver<M>,
+    ik: Option<CharacterIk<M>>,
+    pose: Vec<Transform<M>>,
+    local_to_model: Vec<M::Mat4>,
+    skinning: Vec<M::Mat4>,
+    skinning_enabled: bool,
+    events: EventBuffer,
+    root_motion: RootMotion<M>,
+    pending_seconds: f32,
+    countdown: u32,
+}
+
+impl<M: MathBackend> CharacterRuntime<M> {
+    /// A character on `skeleton` driven by `driver`, in the rest pose.
+    pub fn new(skeleton: Arc<Skeleton<M>>, driver: CharacterDriver<M>) -> Self {
+        let n = skeleton.joint_count();
+        let pose = skeleton.rest_pose().to_vec();
+        let mut local_to_model = vec![M::mat4_identity(); n];
+        let _ = LocalToModelJob { skeleton: &skeleton, input: &pose, output: &mut local_to_model }.run();
+        Self {
+            skeleton,
+            driver,
+            ik: None,
+            pose,
+            local_to_model,
+            skinning: Vec::new(),
+            skinning_enabled: false,
+            events: EventBuffer::with_capacity(EVENT_CAPACITY),
+            root_motion: RootMotion::identity(),
+            pending_seconds: 0.0,
+            countdown: 0,
+        }
+    }
+    /// A character driven by `machine` from its initial state.
+    pub fn with_state_machine(skeleton: Arc<Skeleton<M>>, machine: Arc<StateMachine<M>>) -> Self {
+        let driver = CharacterDriver::state_machine(machine, &skeleton);
+        Self::new(skeleton, driver)
+    }
+
+    /// Runs one frame: the per-frame path. See [`FrameInput`] and [`Frame`].
+    pub fn run_frame(&mut self, input: &FrameInput<'_, M>) -> Result<Frame<'_, M>, CharacterError> {
+        self.events.clear();
+        self.root_motion = RootMotion::identity();
+
+        // 1. Clock: level of detail accumulates time and runs every `interval` frames.
+        if input.delta_seconds.is_finite() {
+            self.pending_seconds += input.delta_seconds.max(0.0);
+        }
+        if self.countdown > 0 {
+            self.countdown -= 1;
+            return Ok(self.frame(false, false));
+        }
+        self.countdown = input.update_interval.max(1) - 1;
+        let dt_seconds = core::mem::take(&mut self.pending_seconds);
+
+        // 2. Update: transitions, clip times, events and root motion.
+        self.root_motion = self.driver.update(&self.skeleton, dt_seconds, &mut self.events);
+
+        // 3. Evaluate: sampling, blend spaces, cross-fades and layers into the local pose.
+        self.driver.evaluate(&self.skeleton, &mut self.pose)?;
+
+        // 4. Local to model.
+        LocalToModelJob { skeleton: &self.skeleton, input: &self.pose, output: &mut self.local_to_model }.run()?;
+
+        // 5. IK post-process, in the space the character is drawn in this
+        //    frame (root motion applied as the engine will apply it).
+        let mut new_ik_error = false;
+        if let Some(ik) = &mut self.ik {
+            let model_to_world = match &input.placement {
+                Some(p) => {
+                    let mut local = p.local;
+                    if p.moved_by_root_motion {
+                        self.root_motion.apply_to(&mut local);
+                    }
+                    M::mat4_mul(&p.parent_to_world, &local.to_matrix())
+                }
+                None => M::mat4_identity(),
+            };
+            new_ik_error = ik.run(&self.skeleton, &model_to_world, self.driver.machine(), input.ground, &mut self.pose, &mut self.local_to_model);
+        }
+
+        // 6. Skinning matrices (model space × inverse bind), when the engine takes them.
+        if self.skinning_enabled {
+            SkinningMatricesJob { skeleton: &self.skeleton, local_to_model: &self.local_to_model, output: &mut self.skinning }.run()?;
+        }
+        Ok(self.frame(true, new_ik_error))
+    }
+
+    fn frame(&self, updated: bool, new_ik_error: bool) -> Frame<'_, M> {
+        Frame {
+            updated,
+            root_motion: self.root_motion,
+            events: self.events.events(),
+            local_pose: &self.pose,
+            local_to_model: &self.local_to_model,
+            skinning: if self.skinning_enabled { &self.skinning } else { &[] },
+            new_ik_error,
+        }
+    }
+
+    /// Computes skinning matrices every frame (on) or not (off, the default;
+    /// an engine that skins from joint transforms does not need them). Turning
+    /// it on fills them from the current pose at once.
+    pub fn set_skinning_matrices(&mut self, on: bool) {
+        if on && !self.skinning_enabled {
+            self.skinning.resize(self.skeleton.joint_count(), M::mat4_identity());
+            let _ = SkinningMatricesJob { skeleton: &self.skeleton, local_to_model: &self.local_to_model, output: &mut self.skinning }.run();
+        }
+        self.skinning_enabled = on;
+    }
+    /// Adds (or replaces, or removes) the IK post-process. Its contact
+    /// curves are bound to the current state machine.
+    pub fn set_ik(&mut self, ik: Option<CharacterIk<M>>) {
+        self.ik = ik;
+        let machine = self.driver.machine().map(|(m, _)| m);
+        if let Some(ik) = &mut self.ik {
+            ik.bind_curves(machine);
+        }
+    }
+    /// Replaces the motion source (e.g. a hot-reloaded machine, with the
+    /// instance restored from a snapshot). The pose is kept until the next
+    /// frame; the IK's contact curves are rebound.
+    pub fn set_driver(&mut self, driver: CharacterDriver<M>) {
+        self.driver = driver;
+        let machine = self.driver.machine().map(|(m, _)| m);
+        if let Some(ik) = &mut self.ik {
+            ik.bind_curves(machine);
+        }
+    }
+
+    /// The skeleton.
+    pub fn skeleton(&self) -> &Arc<Skeleton<M>> {
+        &self.skeleton
+    }
+    /// The motion source.
+    pub fn driver(&self) -> &CharacterDriver<M> {
+        &self.driver
+    }
+    /// The motion source, to play montages or restore snapshots.
+    pub fn driver_mut(&mut self) -> &mut CharacterDriver<M> {
+        &mut self.driver
+    }
+    /// The state machine and this character's instance (state machine driver only).
+    pub fn state_machine(&self) -> Option<(&Arc<StateMachine<M>>, &StateMachineInstance<M>)> {
+        match &self.driver {
+            CharacterDriver::StateMachine { machine, instance, .. } => Some((machine, instance)),
+            CharacterDriver::Montage { .. } => None,
+        }
+    }
+    /// The state machine and a mutable instance, to set variables.
+    pub fn state_machine_mut(&mut self) -> Option<(&Arc<StateMachine<M>>, &mut StateMachineInstance<M>)> {
+        match &mut self.driver {
+            CharacterDriver::StateMachine { machine, instance, .. } => Some((machine, instance)),
+            CharacterDriver::Montage { .. } => None,
+        }
+    }
+    /// The IK post-process.
+    pub fn ik(&self) -> Option<&CharacterIk<M>> {
+        self.ik.as_ref()
+    }
+    /// The IK post-process, to set targets.
+    pub fn ik_mut(&mut self) -> Option<&mut CharacterIk<M>> {
+        self.ik.as_mut()
+    }
+    /// The last local pose.
+    pub fn local_pose(&self) -> &[Transform<M>] {
+        &self.pose
+    }
+    /// The last model-space joint matrices.
+    pub fn local_to_model(&self) -> &[M::Mat4] {
+        &self.local_to_model
+    }
+    /// The last model-space skinning matrices (empty unless turned on).
+    pub fn skinning_matrices(&self) -> &[M::Mat4] {
+        if self.skinning_enabled {
+            &self.skinning
+        } else {
+            &[]
+        }
+    }
+    /// The last frame's events.
+    pub fn events(&self) -> &EventBuffer {
+        &self.events
+    }
+    /// The last frame's root motion.
+    pub fn root_motion(&self) -> RootMotion<M> {
+        self.root_motion
+    }
+    /// Bytes owned by this character, counting `Vec` capacities: pose,
+    /// matrices, events, the driver's instance and scratch, the IK inputs.
+    /// Shared data (skeleton, machine, clips, rig) is not counted.
+    pub fn memory_bytes(&self) -> usize {
+        use core::mem::size_of;
+        size_of::<Self>()
+            + self.pose.capacity() * size_of::<Transform<M>>()
+            + (self.local_to_model.capacity() + self.skinning.capacity()) * size_of::<M::Mat4>()
+            + self.events.capacity() * size_of::<FiredEvent>()
+            + self.driver.memory_bytes()
+            + self.ik.as_ref().map_or(0, CharacterIk::memory_bytes)
+    }
+}
