@@ -6,8 +6,10 @@ use serde::Deserialize;
 use serde_json::{json, Value as Json};
 use std::fmt::Write;
 use tromotion_core::gltf::{import_file, GltfImport, ImportOptions};
-use tromotion_core::state_machine::{StateMachine, Value};
-use tromotion_core::{Clip, EventBuffer, EventKind, Skeleton};
+use std::sync::Arc;
+use tromotion_core::character::{CharacterRuntime, FrameInput};
+use tromotion_core::state_machine::{StateMachine, StateMachineInstance, Value};
+use tromotion_core::{Clip, EventKind, Skeleton};
 
 /// A model's skeleton and clips, ready to bind a machine to.
 pub struct Model {
@@ -100,7 +102,7 @@ pub fn parse_script(text: &str, file: &str) -> Result<Vec<ScriptEntry>, String> 
     Ok(entries)
 }
 
-fn apply(machine: &StateMachine, instance: &mut tromotion_core::state_machine::StateMachineInstance, entry: &ScriptEntry) -> Result<(), String> {
+fn apply(machine: &StateMachine, instance: &mut StateMachineInstance, entry: &ScriptEntry) -> Result<(), String> {
     let current = instance.get(machine, &entry.set).ok_or_else(|| {
         format!("script sets unknown variable '{}'; valid variables: {}", entry.set, machine.variable_names().collect::<Vec<_>>().join(", "))
     })?;
@@ -139,11 +141,7 @@ pub fn simulate(machine_path: &str, model_path: &str, script: &[ScriptEntry], fp
     }
     let model = Model::load(model_path)?;
     let machine = load_machine(machine_path, &model)?;
-    let skeleton = model.skeleton();
-    let mut instance = tromotion_core::state_machine::StateMachineInstance::new(&machine);
-    let mut context = tromotion_core::state_machine::StateMachineContext::new(&machine, skeleton);
-    let mut pose = skeleton.rest_pose().to_vec();
-    let mut events = EventBuffer::with_capacity(256);
+    let mut character = CharacterRuntime::with_state_machine(Arc::new(model.skeleton().clone()), Arc::new(machine));
     let dt = 1.0 / fps;
     let frames = (seconds * fps).round() as usize;
     let mut next = 0;
@@ -152,12 +150,14 @@ pub fn simulate(machine_path: &str, model_path: &str, script: &[ScriptEntry], fp
         let time = frame as f32 * dt;
         // Changes scheduled up to this frame's start apply before its update.
         while next < script.len() && script[next].time <= time - dt + 1e-6 {
-            apply(&machine, &mut instance, &script[next])?;
+            if let Some((machine, instance)) = character.state_machine_mut() {
+                apply(machine, instance, &script[next])?;
+            }
             next += 1;
         }
-        events.clear();
-        let root = instance.update(&machine, skeleton, dt, &mut events);
-        instance.evaluate(&machine, skeleton, &mut context, &mut pose).map_err(|e| e.to_string())?;
+        let root = character.run_frame(&FrameInput::new(dt)).map_err(|e| e.to_string())?.root_motion;
+        let Some((machine, instance)) = character.state_machine() else { break };
+        let events = character.events();
         let layers: Vec<Json> = (0..machine.layer_count())
             .filter_map(|l| {
                 let s = instance.layer_status(l)?;

@@ -10,44 +10,34 @@ mod support;
 
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use rayon::prelude::*;
-use tromotion_core::glam::Mat4;
 use tromotion_core::state_machine::*;
 use tromotion_core::*;
 
-struct Crowd {
-    instance: StateMachineInstance,
-    context: StateMachineContext,
-    events: EventBuffer,
-    pose: Vec<Transform>,
-    model: Vec<Mat4>,
-    skinning: Vec<Mat4>,
-}
-
-fn frame(c: &mut Crowd, machine: &StateMachine, skeleton: &Skeleton) {
-    c.events.clear();
-    c.instance.update(machine, skeleton, 1.0 / 60.0, &mut c.events);
-    c.instance.evaluate(machine, skeleton, &mut c.context, &mut c.pose).unwrap();
-    LocalToModelJob { skeleton, input: &c.pose, output: &mut c.model }.run().unwrap();
-    SkinningMatricesJob { skeleton, local_to_model: &c.model, output: &mut c.skinning }.run().unwrap();
+/// One character's frame: the library's per-frame path.
+fn frame(c: &mut CharacterRuntime) {
+    c.run_frame(&FrameInput::new(1.0 / 60.0)).unwrap();
 }
 
 fn crowd(c: &mut Criterion) {
     let rig = support::demo();
     let (skeleton, clips) = (&rig.skeleton, &rig.clips);
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/character.sm.ron")).unwrap();
-    let machine = StateMachine::from_ron(&text, "character.sm.ron", skeleton, clips).unwrap();
+    let machine = std::sync::Arc::new(StateMachine::from_ron(&text, "character.sm.ron", skeleton, clips).unwrap());
+    let skeleton = &std::sync::Arc::new(skeleton.clone());
     let speed = machine.variable_id("speed").unwrap();
     let waving = machine.variable_id("waving").unwrap();
     let n = skeleton.joint_count();
     for (group_name, parallel) in [("crowd_single_thread", false), ("crowd_all_cores", true)] {
         let mut group = c.benchmark_group(group_name);
         for count in [1usize, 100, 1_000, 10_000] {
-            let mut crowd: Vec<Crowd> = (0..count)
+            let mut crowd: Vec<CharacterRuntime> = (0..count)
                 .map(|i| {
-                    let mut instance = StateMachineInstance::new(&machine);
+                    let mut c = CharacterRuntime::with_state_machine(skeleton.clone(), machine.clone());
+                    c.set_skinning_matrices(true);
+                    let (_, instance) = c.state_machine_mut().unwrap();
                     instance.set_by_id(speed, Value::Float((i % 7) as f32 * 0.5)).unwrap();
                     instance.set_by_id(waving, Value::Bool(i % 3 == 0)).unwrap();
-                    Crowd { instance, context: StateMachineContext::new(&machine, skeleton), events: EventBuffer::with_capacity(16), pose: skeleton.rest_pose().to_vec(), model: vec![Mat4::IDENTITY; n], skinning: vec![Mat4::IDENTITY; n] }
+                    c
                 })
                 .collect();
             group.throughput(Throughput::Elements((count * n) as u64));
@@ -57,9 +47,9 @@ fn crowd(c: &mut Criterion) {
             group.bench_function(BenchmarkId::from_parameter(count), |b| {
                 b.iter(|| {
                     if parallel {
-                        crowd.par_chunks_mut(32).for_each(|chunk| chunk.iter_mut().for_each(|c| frame(c, &machine, skeleton)));
+                        crowd.par_chunks_mut(32).for_each(|chunk| chunk.iter_mut().for_each(frame));
                     } else {
-                        crowd.iter_mut().for_each(|c| frame(c, &machine, skeleton));
+                        crowd.iter_mut().for_each(frame);
                     }
                     black_box(&crowd);
                 })

@@ -183,7 +183,8 @@ fn matrices(c: &mut Criterion) {
 }
 
 /// A whole character frame, as ozz's benchmarks count it: sample two clips,
-/// blend them, local-to-model, skinning matrices.
+/// blend them, local-to-model, skinning matrices (through
+/// `CharacterRuntime::run_frame`, see `support::Character`).
 fn character_frame(c: &mut Criterion) {
     let mut group = c.benchmark_group("character_frame");
     for rig in rigs() {
@@ -192,8 +193,8 @@ fn character_frame(c: &mut Criterion) {
         let mut character = support::Character::new(&rig);
         group.bench_function(BenchmarkId::from_parameter(&rig.name), |b| {
             b.iter(|| {
-                character.frame(&rig, 1.0 / 60.0);
-                black_box(&character.skinning);
+                character.frame(1.0 / 60.0);
+                black_box(character.skinning());
             })
         });
     }

@@ -102,53 +102,37 @@ pub fn rigs() -> Vec<Rig> {
     out
 }
 
-/// Per-character buffers for a whole frame: two sampled poses, their blend,
-/// model-space matrices and skinning matrices.
+/// A whole character frame as ozz's benchmarks count it — sample two clips
+/// at the same normalised time, blend them (weight 0.4 on the second),
+/// local-to-model, skinning matrices — run through the library's own
+/// per-frame path: a [`CharacterRuntime`] whose machine has one 1D blend
+/// space over the rig's two frame clips.
 pub struct Character {
-    clips: [usize; 2],
-    time_seconds: f32,
-    /// Blend weight of the second clip.
-    pub weight: f32,
-    contexts: [SamplingContext; 2],
-    poses: [Vec<Transform>; 2],
-    blended: Vec<Transform>,
-    model: Vec<tromotion_core::glam::Mat4>,
-    /// Output: skinning matrices.
-    pub skinning: Vec<tromotion_core::glam::Mat4>,
+    runtime: CharacterRuntime,
 }
 
 impl Character {
-    /// Buffers sized for `rig`.
+    /// The runtime for `rig`, skinning matrices on.
     pub fn new(rig: &Rig) -> Self {
-        let n = rig.skeleton.joint_count();
         let (a, b) = rig.frame_clips();
-        Self {
-            clips: rig.frame_clip_indices(),
-            time_seconds: 0.0,
-            weight: 0.4,
-            contexts: [SamplingContext::for_clip(a), SamplingContext::for_clip(b)],
-            poses: [rig.skeleton.rest_pose().to_vec(), rig.skeleton.rest_pose().to_vec()],
-            blended: rig.skeleton.rest_pose().to_vec(),
-            model: vec![tromotion_core::glam::Mat4::IDENTITY; n],
-            skinning: vec![tromotion_core::glam::Mat4::IDENTITY; n],
-        }
+        let text = format!(
+            r#"(variables: [(name: "weight", value: Float(0.4))], layers: [(name: "base", initial: "Blend", states: [(name: "Blend", motion: BlendSpace1D(variable: "weight", samples: [("{}", 0.0), ("{}", 1.0)], root_motion: KeepInPose))])])"#,
+            a.name(),
+            b.name()
+        );
+        let machine = tromotion_core::state_machine::StateMachine::from_ron(&text, "frame.sm.ron", &rig.skeleton, &rig.clips).unwrap();
+        let mut runtime = CharacterRuntime::with_state_machine(std::sync::Arc::new(rig.skeleton.clone()), std::sync::Arc::new(machine));
+        runtime.set_skinning_matrices(true);
+        Self { runtime }
     }
 
-    /// Advances by `dt_seconds` and runs sample ×2, blend, local-to-model and
-    /// skinning matrices.
-    pub fn frame(&mut self, rig: &Rig, dt_seconds: f32) {
-        self.time_seconds += dt_seconds;
-        let (a, b) = (&rig.clips[self.clips[0]], &rig.clips[self.clips[1]]);
-        let skeleton = &rig.skeleton;
-        let [ca, cb] = &mut self.contexts;
-        let [pa, pb] = &mut self.poses;
-        // Phase-synchronised: both clips at the same normalised time.
-        let ratio = (self.time_seconds / a.duration_seconds()).fract();
-        SamplingJob { skeleton, clip: a, time_seconds: ratio * a.duration_seconds(), loop_mode: LoopMode::Repeat, context: ca, output: pa }.run().unwrap();
-        SamplingJob { skeleton, clip: b, time_seconds: ratio * b.duration_seconds(), loop_mode: LoopMode::Repeat, context: cb, output: pb }.run().unwrap();
-        let layers = [BlendLayer::new(pa, 1.0 - self.weight), BlendLayer::new(pb, self.weight)];
-        BlendingJob { skeleton, layers: &layers, overrides: &[], additives: &[], threshold: DEFAULT_BLEND_THRESHOLD, output: &mut self.blended }.run().unwrap();
-        LocalToModelJob { skeleton, input: &self.blended, output: &mut self.model }.run().unwrap();
-        SkinningMatricesJob { skeleton, local_to_model: &self.model, output: &mut self.skinning }.run().unwrap();
+    /// Advances by `dt_seconds` and runs the frame.
+    pub fn frame(&mut self, dt_seconds: f32) {
+        self.runtime.run_frame(&FrameInput::new(dt_seconds)).unwrap();
+    }
+
+    /// The skinning matrices of the last frame.
+    pub fn skinning(&self) -> &[tromotion_core::glam::Mat4] {
+        self.runtime.skinning_matrices()
     }
 }
