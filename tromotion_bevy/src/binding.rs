@@ -4,9 +4,10 @@
 //! branches cannot be confused) and its state machine is compiled for the
 //! skeleton — once per (machine, glTF, skin), shared by every character.
 
-use crate::animator::{Bound, JointOf, Pending, Socket, TroMotionAnimator};
+use crate::animator::{JointOf, Pending, Socket, TroMotionAnimator};
 use crate::assets::{StateMachineAsset, TroMotionGltf};
-use crate::events::StateMachineError as ErrorMessage;
+use crate::events::StateMachineErrorMessage as ErrorMessage;
+use crate::runtime::{SkinMesh, TroMotionRuntime};
 use bevy::asset::{AssetId, Assets};
 use bevy::ecs::prelude::*;
 use bevy::log::{error, warn};
@@ -15,8 +16,8 @@ use bevy::ecs::lifecycle::{Add, Discard, Insert, Remove};
 use bevy::prelude::{ChildOf, Children, Name};
 use std::collections::{HashMap, VecDeque};
 use std::sync::Arc;
-use tromotion_core::state_machine::{StateMachine, StateMachineContext, StateMachineInstance};
-use tromotion_core::{EventBuffer, LocalToModelJob, RootMotion};
+use tromotion_core::character::CharacterRuntime;
+use tromotion_core::state_machine::StateMachine;
 
 /// (machine, glTF, skin, retarget source glTF and skin).
 pub(crate) type MachineKey = (AssetId<StateMachineAsset>, AssetId<TroMotionGltf>, usize, Option<(AssetId<TroMotionGltf>, usize, bool)>);
@@ -55,8 +56,12 @@ impl MachineCache {
                 let compiled = match source {
                     None => StateMachine::new((*machine.definition).clone(), skeleton, &gltf.clips[skin]),
                     Some((_, source, source_skin, align)) => {
-                        let (definition, clips) = retargeted(machine, source, source_skin, align, skeleton)?;
-                        StateMachine::new(definition, skeleton, &clips)
+                        let from = source.skeletons.get(source_skin).ok_or_else(|| format!("retarget source: the glTF has {} skins; skin {source_skin} does not exist", source.skeletons.len()))?;
+                        let retargeted = tromotion_core::retarget::retarget_machine(&machine.definition, from, &source.clips[source_skin], skeleton, align).map_err(|e| e.to_string())?;
+                        if !retargeted.report.unmatched_target.is_empty() {
+                            bevy::log::info!("retargeting: {} target joints keep their rest pose: {}", retargeted.report.unmatched_target.len(), retargeted.report.unmatched_target.join(", "));
+                        }
+                        StateMachine::new(retargeted.definition, skeleton, &retargeted.clips)
                     }
                 }
                 .map_err(|e| format!("{}: {e}", machine.path))?;
@@ -70,30 +75,6 @@ impl MachineCache {
 }
 
 /// Names Bevy gives glTF node `index` (its own name, or `GltfNode{index}`).
-/// The machine's definition (masks renamed) and the source's clips baked
-/// onto `target`, for a character playing another character's animation.
-fn retargeted(machine: &StateMachineAsset, source: &TroMotionGltf, source_skin: usize, align: bool, target: &tromotion_core::Skeleton) -> Result<(tromotion_core::state_machine::StateMachineDefinition, Vec<tromotion_core::Clip>), String> {
-    use tromotion_core::retarget::{retarget_clip, translate_masks, RawRetargetMap};
-    let from = source.skeletons.get(source_skin).ok_or_else(|| format!("retarget source: the glTF has {} skins; skin {source_skin} does not exist", source.skeletons.len()))?;
-    // Humanoid bones by canonical name, everything else by identical name.
-    let (mut raw, report) = RawRetargetMap::humanoid(from, target);
-    raw.match_names = true;
-    raw.align_bone_directions = align;
-    let map = raw.build(from, target).map_err(|e| format!("retargeting: {e}"))?;
-    if !report.unmatched_target.is_empty() {
-        bevy::log::info!("retargeting: {} target joints keep their rest pose: {}", report.unmatched_target.len(), report.unmatched_target.join(", "));
-    }
-    let clips = source.clips[source_skin]
-        .iter()
-        .map(|clip| {
-            let baked = retarget_clip(&map, from, target, clip).map_err(|e| format!("retargeting clip '{}': {e}", clip.name()))?;
-            baked.build(target.joint_count()).map_err(|e| format!("retargeting clip '{}': {e}", clip.name()))
-        })
-        .collect::<Result<Vec<_>, String>>()?;
-    let definition = translate_masks(&machine.definition, &map).map_err(|e| format!("retargeting: {e}"))?;
-    Ok((definition, clips))
-}
-
 fn bevy_names(import: &tromotion_core::gltf::GltfImport, node: usize) -> [String; 2] {
     let ours = import.nodes[node].name.clone();
     let unnamed = format!("node_{node}");
@@ -144,11 +125,15 @@ fn find_joints(
     Ok(found)
 }
 
-/// Binds characters whose assets are loaded and whose scene has spawned.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn bind_characters(
+/// Binds characters whose assets are loaded and whose scene has spawned,
+/// and rebinds characters whose scene respawned. A bound character costs
+/// nothing here: only characters without a runtime, or whose children
+/// changed, are visited.
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+pub fn bind_characters(
     mut commands: Commands,
-    mut animators: Query<(Entity, &mut TroMotionAnimator, Option<Ref<Children>>)>,
+    mut unbound: Query<(Entity, &mut TroMotionAnimator), Without<TroMotionRuntime>>,
+    respawned: Query<(Entity, &TroMotionRuntime), Changed<Children>>,
     gltfs: Res<Assets<TroMotionGltf>>,
     machines: Res<Assets<StateMachineAsset>>,
     mut cache: ResMut<MachineCache>,
@@ -156,25 +141,17 @@ pub(crate) fn bind_characters(
     children: Query<&Children>,
     sockets: Query<(), With<Socket>>,
     skinned: Query<&bevy::mesh::skinning::SkinnedMesh>,
-    parked: Query<(), With<crate::animator::ParkedTransform>>,
     bindposes: Res<Assets<bevy::mesh::skinning::SkinnedMeshInverseBindposes>>,
     mut errors: MessageWriter<ErrorMessage>,
 ) {
-    for (entity, mut animator, own_children) in &mut animators {
-        // A bound character is only looked at when its children changed (its
-        // scene respawned): no per-frame work for the bound crowd.
-        if animator.bound.is_some() && !own_children.as_ref().is_some_and(|c| c.is_changed()) {
-            continue;
+    // The scene was respawned (e.g. its glTF was reloaded): bind again.
+    for (entity, runtime) in &respawned {
+        if runtime.joints.first().is_some_and(|&j| names.get(j).is_err()) {
+            bevy::log::info!("character {entity}: joint entities are gone; binding again");
+            commands.entity(entity).remove::<TroMotionRuntime>();
         }
-        if let Some(b) = animator.bound.as_ref() {
-            // The scene was respawned (e.g. its glTF was reloaded): bind again.
-            if b.joints.first().is_some_and(|&j| names.get(j).is_err()) {
-                bevy::log::info!("character {entity}: joint entities are gone; binding again");
-                animator.bound = None;
-            } else {
-                continue;
-            }
-        }
+    }
+    for (entity, mut animator) in &mut unbound {
         let (Some(gltf), Some(machine_asset)) = (gltfs.get(&animator.gltf), machines.get(&animator.machine)) else { continue };
         let source = match &animator.retarget_from {
             None => None,
@@ -188,7 +165,7 @@ pub(crate) fn bind_characters(
             continue;
         }
         let skin = animator.skeleton;
-        let fail = |animator: &mut TroMotionAnimator, errors: &mut MessageWriter<ErrorMessage>, message: String| {
+        let fail = |animator: &mut Mut<TroMotionAnimator>, errors: &mut MessageWriter<ErrorMessage>, message: String| {
             if animator.error.as_deref() != Some(message.as_str()) {
                 error!("character {entity}: {message}");
                 errors.write(ErrorMessage { entity: Some(entity), path: machine_asset.path.clone(), message: message.clone() });
@@ -203,7 +180,9 @@ pub(crate) fn bind_characters(
             Ok(j) => j,
             Err(e) => {
                 // The scene may still be spawning; keep the reason for `error()`.
-                animator.error = Some(e);
+                if animator.error.as_deref() != Some(e.as_str()) {
+                    animator.error = Some(e);
+                }
                 continue;
             }
         };
@@ -215,40 +194,36 @@ pub(crate) fn bind_characters(
             }
         };
         let skeleton = gltf.skeletons[skin].clone();
-        let mut instance = StateMachineInstance::new(&machine);
-        for (name, value) in std::mem::take(&mut animator.pending) {
-            let r = match value {
-                Pending::Float(x) => instance.set_float(&machine, &name, x),
-                Pending::Bool(x) => instance.set_bool(&machine, &name, x),
-                Pending::Int(x) => instance.set_int(&machine, &name, x),
-                Pending::Trigger => instance.set_trigger(&machine, &name),
-            };
-            if let Err(e) = r {
-                warn!("character {entity}: {e}");
+        let mut character = CharacterRuntime::with_state_machine(skeleton.clone(), machine.clone());
+        // Changes queued before binding, checked now.
+        if let Some((machine, instance)) = character.state_machine_mut() {
+            for change in std::mem::take(&mut animator.pending) {
+                let result = match change {
+                    Pending::Named(name, value) => machine.check_value(&name, value).and_then(|id| instance.set_by_id(id, value)),
+                    Pending::Id(id, value) => instance.set_by_id(id, value),
+                };
+                if let Err(e) = result {
+                    warn!("character {entity}: {e}");
+                }
             }
         }
-        let pose = skeleton.rest_pose().to_vec();
-        let mut model = vec![Mat4::IDENTITY; skeleton.joint_count()];
-        let _ = LocalToModelJob { skeleton: &skeleton, input: &pose, output: &mut model }.run();
-        let sockets = socket_joints(&skeleton, &joints, &children, &sockets);
+        let (socket, socket_list) = socket_joints(&skeleton, &joints, &children, &sockets);
         let mut meshes = Vec::new();
-        let mut skin_meshes = Vec::new();
         let mut queue = VecDeque::from([entity]);
         while let Some(e) = queue.pop_front() {
             if let Ok(mesh) = skinned.get(e) {
-                meshes.push(e);
                 // Ours when every skin joint is one of our joints.
                 let map: Option<Vec<u16>> = mesh.joints.iter().map(|j| joints.iter().position(|x| x == j).map(|i| i as u16)).collect();
-                if let Some(map) = map {
-                    // Bevy skins with the mesh's own inverse binds: keep them
-                    // when they are not the skeleton's.
-                    let ours = skeleton.inverse_bind_matrices();
-                    let inverse_binds = bindposes.get(&mesh.inverse_bindposes).and_then(|own| {
-                        let differs = own.len() != map.len() || own.iter().zip(&map).any(|(m, &j)| !m.abs_diff_eq(ours[j as usize], 1e-5));
+                // Bevy skins with the mesh's own inverse binds: keep them
+                // when they are not the skeleton's.
+                let ours = skeleton.inverse_bind_matrices();
+                let inverse_binds = map.as_ref().and_then(|map| {
+                    bindposes.get(&mesh.inverse_bindposes).and_then(|own| {
+                        let differs = own.len() != map.len() || own.iter().zip(map).any(|(m, &j)| !m.abs_diff_eq(ours[j as usize], 1e-5));
                         differs.then(|| (0..map.len()).map(|k| own.get(k).copied().unwrap_or(Mat4::IDENTITY)).collect())
-                    });
-                    skin_meshes.push(crate::animator::SkinMesh { entity: e, joints: map, inverse_binds });
-                }
+                    })
+                });
+                meshes.push(SkinMesh { entity: e, joints: map, inverse_binds, dynamic_bounds: false });
             }
             if let Ok(c) = children.get(e) {
                 queue.extend(c.iter());
@@ -259,37 +234,17 @@ pub(crate) fn bind_characters(
             #[cfg(feature = "bevy_animation")]
             commands.entity(e).remove::<bevy::animation::AnimatedBy>();
         }
-        // Parked already when rebinding the same entities (a reload).
-        let already_parked = joints.iter().enumerate().any(|(j, &e)| skeleton.parent(j).is_none() && parked.contains(e));
-        animator.bound = Some(Box::new(Bound {
-            context: StateMachineContext::new(&machine, &skeleton),
-            machine,
-            skeleton,
-            instance,
-            pose,
-            model,
-            joints,
-            sockets,
-            meshes,
-            skin_meshes,
-            skinning: Vec::new(),
-            skin_world: Vec::new(),
-            skin_root: Mat4::IDENTITY,
-            parked: already_parked,
-            events: EventBuffer::with_capacity(64),
-            root_delta: RootMotion::identity(),
-            pending_dt: 0.0,
-            countdown: 0,
-            updated: false,
-            force_write: true,
-        }));
-        animator.error = None;
+        animator.compiled = Some(machine);
+        if animator.error.is_some() {
+            animator.error = None;
+        }
+        commands.entity(entity).insert(TroMotionRuntime { character, joints, socket, sockets: socket_list, meshes, updated: false, socket_generation: 0, shape: None });
     }
 }
 
 /// Joints with non-joint children or a [`Socket`] marker, plus their
 /// ancestors (whose `Transform`s the sockets' propagation needs), parents first.
-pub(crate) fn socket_joints(skeleton: &tromotion_core::Skeleton, joints: &[Entity], children: &Query<&Children>, sockets: &Query<(), With<Socket>>) -> Vec<u16> {
+pub(crate) fn socket_joints(skeleton: &tromotion_core::Skeleton, joints: &[Entity], children: &Query<&Children>, sockets: &Query<(), With<Socket>>) -> (Vec<bool>, Vec<u16>) {
     let mut keep = vec![false; joints.len()];
     for (j, &e) in joints.iter().enumerate() {
         if sockets.contains(e) || children.get(e).is_ok_and(|c| c.iter().any(|child| !joints.contains(&child))) {
@@ -303,14 +258,15 @@ pub(crate) fn socket_joints(skeleton: &tromotion_core::Skeleton, joints: &[Entit
             }
         }
     }
-    keep.iter().enumerate().filter(|(_, &k)| k).map(|(j, _)| j as u16).collect()
+    let list = keep.iter().enumerate().filter(|(_, &k)| k).map(|(j, _)| j as u16).collect();
+    (keep, list)
 }
 
 /// Characters whose sockets must be re-detected: something was parented to
 /// or removed from one of their joints, or a joint got a [`Socket`] marker.
 /// Filled by observers, so there is no per-frame scan of joint entities.
 #[derive(Resource, Default)]
-pub(crate) struct SocketRefresh(Vec<Entity>);
+pub struct SocketRefresh(Vec<Entity>);
 
 fn joint_parent_changed(child: Entity, parents: &Query<&ChildOf>, joints: &Query<&JointOf>, refresh: &mut SocketRefresh) {
     if let Some(j) = parents.get(child).ok().and_then(|c| joints.get(c.parent()).ok()) {
@@ -319,41 +275,51 @@ fn joint_parent_changed(child: Entity, parents: &Query<&ChildOf>, joints: &Query
 }
 
 /// A child was parented to an entity (maybe a joint).
-pub(crate) fn child_attached(event: On<Insert, ChildOf>, parents: Query<&ChildOf>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
+pub fn child_attached(event: On<Insert, ChildOf>, parents: Query<&ChildOf>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
     joint_parent_changed(event.entity, &parents, &joints, &mut refresh);
 }
 
 /// A child is leaving its parent (maybe a joint); it still has its `ChildOf`.
-pub(crate) fn child_detached(event: On<Discard, ChildOf>, parents: Query<&ChildOf>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
+pub fn child_detached(event: On<Discard, ChildOf>, parents: Query<&ChildOf>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
     joint_parent_changed(event.entity, &parents, &joints, &mut refresh);
 }
 
 /// A joint was marked as a socket.
-pub(crate) fn socket_marked(event: On<Add, Socket>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
+pub fn socket_marked(event: On<Add, Socket>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
     if let Ok(j) = joints.get(event.entity) {
         refresh.0.push(j.character);
     }
 }
 
 /// A joint's socket marker was removed.
-pub(crate) fn socket_unmarked(event: On<Remove, Socket>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
+pub fn socket_unmarked(event: On<Remove, Socket>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
     if let Ok(j) = joints.get(event.entity) {
         refresh.0.push(j.character);
     }
 }
 
 /// Re-detects the sockets of the characters the observers flagged.
-pub(crate) fn refresh_sockets(mut refresh: ResMut<SocketRefresh>, mut animators: Query<&mut TroMotionAnimator>, children: Query<&Children>, sockets: Query<(), With<Socket>>) {
+pub fn refresh_sockets(mut refresh: ResMut<SocketRefresh>, mut runtimes: Query<&mut TroMotionRuntime>, children: Query<&Children>, sockets: Query<(), With<Socket>>) {
     if refresh.0.is_empty() {
         return;
     }
     refresh.0.sort_unstable();
     refresh.0.dedup();
     for character in refresh.0.drain(..) {
-        if let Ok(mut animator) = animators.get_mut(character) {
-            if let Some(b) = animator.bound.as_mut() {
-                b.sockets = socket_joints(&b.skeleton, &b.joints, &children, &sockets);
+        if let Ok(mut runtime) = runtimes.get_mut(character) {
+            let (socket, list) = socket_joints(runtime.character.skeleton(), &runtime.joints, &children, &sockets);
+            if runtime.sockets != list {
+                runtime.socket = socket;
+                runtime.sockets = list;
+                runtime.socket_generation = runtime.socket_generation.wrapping_add(1);
             }
         }
+    }
+}
+
+/// An animator removed from a character takes its runtime with it.
+pub fn unbind_on_removal(event: On<Remove, TroMotionAnimator>, runtimes: Query<(), With<TroMotionRuntime>>, mut commands: Commands) {
+    if runtimes.contains(event.entity) {
+        commands.entity(event.entity).try_remove::<TroMotionRuntime>();
     }
 }

@@ -1,6 +1,6 @@
 //! Debug drawing of skeletons with gizmos (feature `debug_draw`).
 
-use crate::animator::TroMotionAnimator;
+use crate::runtime::TroMotionRuntime;
 use bevy::color::Color;
 use bevy::ecs::prelude::*;
 use bevy::gizmos::gizmos::Gizmos;
@@ -19,9 +19,9 @@ impl Default for DrawSkeleton {
     }
 }
 
-pub(crate) fn draw_skeletons(mut gizmos: Gizmos, characters: Query<(&TroMotionAnimator, &GlobalTransform, &DrawSkeleton)>) {
-    for (animator, global, style) in &characters {
-        let (Some(skeleton), Some(model)) = (animator.skeleton(), animator.model_matrices()) else { continue };
+pub fn draw_skeletons(mut gizmos: Gizmos, characters: Query<(&TroMotionRuntime, &GlobalTransform, &DrawSkeleton)>) {
+    for (runtime, global, style) in &characters {
+        let (skeleton, model) = (runtime.skeleton(), runtime.model_matrices());
         let root = global.to_matrix();
         for j in 0..skeleton.joint_count() {
             let at = (root * model[j]).w_axis.truncate();

@@ -1,7 +1,7 @@
 //! Animation events, state machine events and errors as Bevy messages and
 //! observer events.
 
-use crate::animator::TroMotionAnimator;
+use crate::runtime::TroMotionRuntime;
 use bevy::ecs::prelude::*;
 use tromotion_core::{EventKind, RootMotion};
 
@@ -51,7 +51,7 @@ pub struct RootMotionMessage {
 /// A state machine that could not be bound or reloaded; the last good one
 /// keeps running.
 #[derive(Message, Clone, Debug)]
-pub struct StateMachineError {
+pub struct StateMachineErrorMessage {
     /// The character, when the error is specific to one.
     pub entity: Option<Entity>,
     /// The state machine file.
@@ -71,27 +71,19 @@ pub struct StateMachineReloaded {
 }
 
 /// Turns the events collected during the parallel update into messages and
-/// observer events.
-pub(crate) fn send_events(
-    mut commands: Commands,
-    mut animators: Query<(Entity, &mut TroMotionAnimator)>,
-    mut messages: MessageWriter<AnimationEventMessage>,
-    mut root_motion: MessageWriter<RootMotionMessage>,
-) {
-    for (entity, mut animator) in &mut animators {
-        // Read first: `&mut` access would mark every animator changed.
-        if animator.bound.as_ref().is_none_or(|b| !b.updated || (b.events.is_empty() && b.root_delta == RootMotion::identity())) {
+/// observer events, and reports root motion.
+pub fn send_events(mut commands: Commands, runtimes: Query<(Entity, &TroMotionRuntime)>, mut messages: MessageWriter<AnimationEventMessage>, mut root_motion: MessageWriter<RootMotionMessage>) {
+    for (entity, runtime) in &runtimes {
+        if !runtime.updated {
             continue;
         }
-        let Some(b) = animator.bound.as_mut() else { continue };
-        for e in b.events.events() {
+        for e in runtime.character.events().events() {
             messages.write(AnimationEventMessage { entity, kind: e.kind.clone(), clip_time_seconds: e.clip_time_seconds });
             commands.trigger(AnimationEvent { entity, kind: e.kind.clone(), clip_time_seconds: e.clip_time_seconds });
         }
-        if b.root_delta != RootMotion::identity() {
-            root_motion.write(RootMotionMessage { entity, delta: b.root_delta });
+        let delta = runtime.character.root_motion();
+        if delta != RootMotion::identity() {
+            root_motion.write(RootMotionMessage { entity, delta });
         }
-        b.events.clear();
     }
 }
-

@@ -1,36 +1,43 @@
 //! Hot reload of state machines: an edited file swaps every character to the
 //! new definition, keeping each one's state, times and variables where the
 //! names still exist; a broken edit keeps the last good machine running and
-//! reports why (log + [`StateMachineError`] message).
+//! reports why (log + [`StateMachineErrorMessage`] message).
 
 use crate::animator::TroMotionAnimator;
 use crate::assets::{StateMachineAsset, TroMotionGltf};
 use crate::binding::MachineCache;
-use crate::events::{StateMachineError, StateMachineReloaded};
+use crate::events::{StateMachineErrorMessage, StateMachineReloaded};
 use bevy::asset::{AssetEvent, AssetLoadFailedEvent, Assets};
 use bevy::ecs::prelude::*;
 use bevy::log::{error, info};
+use crate::runtime::TroMotionRuntime;
+use tromotion_core::character::CharacterDriver;
 use tromotion_core::state_machine::{StateMachineContext, StateMachineInstance};
 
 /// Rebinds characters to edited machines; reports failed reloads.
-pub(crate) fn reload_state_machines(
+#[allow(clippy::too_many_arguments)]
+pub fn reload_state_machines(
+    mut commands: Commands,
     mut gltf_events: MessageReader<AssetEvent<TroMotionGltf>>,
     mut modified: MessageReader<AssetEvent<StateMachineAsset>>,
     mut failed: MessageReader<AssetLoadFailedEvent<StateMachineAsset>>,
     machines: Res<Assets<StateMachineAsset>>,
     gltfs: Res<Assets<TroMotionGltf>>,
     mut cache: ResMut<MachineCache>,
-    mut animators: Query<(Entity, &mut TroMotionAnimator)>,
-    mut errors: MessageWriter<StateMachineError>,
+    mut animators: Query<(Entity, &mut TroMotionAnimator, Option<&mut TroMotionRuntime>)>,
+    mut errors: MessageWriter<StateMachineErrorMessage>,
     mut reloaded: MessageWriter<StateMachineReloaded>,
 ) {
     // A reloaded glTF: recompile for its new skeletons and rebind its characters.
     for event in gltf_events.read() {
         let AssetEvent::Modified { id } = *event else { continue };
         cache.forget_gltf(id);
-        for (_, mut animator) in &mut animators {
+        for (entity, mut animator, runtime) in &mut animators {
             if animator.gltf.id() == id || animator.retarget_from.as_ref().is_some_and(|r| r.gltf.id() == id) {
-                animator.bound = None;
+                animator.compiled = None;
+                if runtime.is_some() {
+                    commands.entity(entity).remove::<TroMotionRuntime>();
+                }
             }
         }
     }
@@ -41,19 +48,21 @@ pub(crate) fn reload_state_machines(
         let reason = reason.lines().next().unwrap_or_default().trim_end();
         let message = format!("reload failed, the last good version keeps running: {reason}");
         error!("{}: {message}", event.path);
-        errors.write(StateMachineError { entity: None, path: event.path.to_string(), message });
+        errors.write(StateMachineErrorMessage { entity: None, path: event.path.to_string(), message });
     }
     for event in modified.read() {
         let AssetEvent::Modified { id } = *event else { continue };
         let Some(asset) = machines.get(id) else { continue };
         cache.forget(id);
         let (mut swapped, mut rejected) = (0, false);
-        for (entity, mut animator) in &mut animators {
+        for (entity, mut animator, runtime) in &mut animators {
             if animator.machine.id() != id {
                 continue;
             }
             // Unbound characters (e.g. bound to a broken version) retry binding.
-            animator.error = None;
+            if animator.error.is_some() {
+                animator.error = None;
+            }
             let skin = animator.skeleton;
             let Some(gltf) = gltfs.get(&animator.gltf) else { continue };
             let gltf_id = animator.gltf.id();
@@ -64,20 +73,22 @@ pub(crate) fn reload_state_machines(
                     None => continue,
                 },
             };
-            let Some(b) = animator.bound.as_mut() else { continue };
+            let Some(mut runtime) = runtime else { continue };
             match cache.get(id, asset, gltf_id, gltf, skin, source) {
                 Ok(machine) => {
-                    let snapshot = b.instance.snapshot(&b.machine, Some(&b.context));
-                    let mut context = StateMachineContext::new(&machine, &b.skeleton);
-                    b.instance = StateMachineInstance::restore(&machine, &snapshot, Some(&mut context));
-                    b.context = context;
-                    b.machine = machine;
+                    let character = &mut runtime.character;
+                    let CharacterDriver::StateMachine { machine: old, instance, context } = character.driver() else { continue };
+                    let snapshot = instance.snapshot(old, Some(context));
+                    let mut context = StateMachineContext::new(&machine, character.skeleton());
+                    let instance = StateMachineInstance::restore(&machine, &snapshot, Some(&mut context));
+                    character.set_driver(CharacterDriver::StateMachine { machine: machine.clone(), instance, context });
+                    animator.compiled = Some(machine);
                     swapped += 1;
                 }
                 Err(message) => {
                     let message = format!("reload rejected, the last good version keeps running: {message}");
                     error!("character {entity}: {message}");
-                    errors.write(StateMachineError { entity: Some(entity), path: asset.path.clone(), message: message.clone() });
+                    errors.write(StateMachineErrorMessage { entity: Some(entity), path: asset.path.clone(), message: message.clone() });
                     animator.error = Some(message);
                     rejected = true;
                 }

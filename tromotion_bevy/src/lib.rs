@@ -7,15 +7,20 @@
 //!   [`StateMachineAsset`] with hot reload), messages and the ordered system
 //!   sets [`TroMotionSystems`] in `PostUpdate`, around transform propagation.
 //! - [`TroMotionAnimator`] on a character entity (the one spawning the glTF
-//!   scene) names the glTF and the state machine; gameplay code sets variables
-//!   on it (`set_float("speed", 3.0)`, `set_trigger("jump")`) and reads its
-//!   status (`current_state(layer)`, `transition(layer)`).
-//! - Every character updates in parallel with the core's allocation-free jobs.
-//!   Joint matrices reach Bevy's GPU skinning through joint `GlobalTransform`s
-//!   written after propagation ([`WritebackMode::GlobalTransforms`], default)
-//!   or through joint `Transform`s ([`WritebackMode::Transforms`]), or
-//!   straight into Bevy's skin uniforms with the skeleton kept out of
-//!   transform propagation ([`WritebackMode::SkinMatrices`], fastest).
+//!   scene) names the glTF and the state machine and holds the settings;
+//!   gameplay code sets variables on it (`set_float("speed", 3.0)`,
+//!   `set_trigger("jump")`). When the character binds, the plugin inserts a
+//!   [`TroMotionRuntime`] beside it (the bevy_rapier shape: a user component
+//!   for settings and commands, a runtime component the plugin owns): read
+//!   the state there (`current_state(layer)`, `transition(layer)`, matrices).
+//! - Every character runs the core's per-frame path
+//!   ([`CharacterRuntime::run_frame`](tromotion_core::character::CharacterRuntime::run_frame))
+//!   in parallel. Joint matrices reach Bevy's GPU skinning straight through
+//!   its skin uniforms with the skeleton kept out of transform propagation
+//!   ([`WritebackMode::SkinMatrices`], default, fastest), through joint
+//!   `GlobalTransform`s written after propagation
+//!   ([`WritebackMode::GlobalTransforms`]) or through joint `Transform`s
+//!   ([`WritebackMode::Transforms`], as bevy_animation).
 //! - IK after the animation ([`TroMotionIk`]): foot placement on a
 //!   [`GroundQuery`] ([`TroMotionGround`], [`FlatGround`],
 //!   [`HeightfieldGround`]), look-at ([`LookAtTarget`]) and two-bone chains,
@@ -28,9 +33,28 @@
 //!   observer events; root motion moves the character's `Transform` or is
 //!   reported ([`RootMotionTarget`]).
 //!
+//! ## Where the data comes from
+//! - Skeletons, clips and skinned-mesh data: the core's glTF importer, run
+//!   by [`TroMotionGltfLoader`] on the same file Bevy's glTF loader reads
+//!   (Bevy's `AnimationClip` curves cannot be read back as keys, and its
+//!   skins carry no rest pose or joint names in glTF order; the reference
+//!   test checks the core's import).
+//! - Joint entities: Bevy's spawned scene, matched by node name and path at
+//!   bind time.
+//! - Skin uniforms and skinned-mesh bounds: Bevy's (`SkinnedMesh`,
+//!   `Mesh::skinned_mesh_bounds`), overwritten with TroMotion's matrices.
+//!
+//! ## Threads
+//! The update runs on Bevy's compute task pool. On a 2-core machine Bevy's
+//! default pool sizes give the compute pool a single thread; a game that
+//! wants every core for animation sets
+//! `TaskPoolPlugin { task_pool_options: TaskPoolOptions { compute: TaskPoolThreadAssignmentPolicy { min_threads: n, max_threads: n, percent: 1.0, .. }, .. } }`
+//! (the benchmarks use all cores for both sides alike).
+//!
 //! Conventions are the core's: Bevy's `Vec3` / `Quat` / `Mat4` are the core's
 //! math types (glam 0.32), Y up, right-handed, seconds.
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 mod animator;
 mod assets;
@@ -41,41 +65,58 @@ mod events;
 mod hot_reload;
 mod ik;
 mod lod;
-mod skin;
+mod root_motion;
+mod runtime;
 mod update;
-mod writeback;
+pub mod writeback;
 
 pub use animator::{JointOf, ParkedTransform, RetargetSource, RootMotionDelta, RootMotionTarget, Socket, TroMotionAnimator, WritebackMode};
 pub use assets::{GltfLoadError, StateMachineAsset, StateMachineLoadError, StateMachineLoader, TroMotionGltf, TroMotionGltfLoader};
+pub use binding::{bind_characters, child_attached, child_detached, refresh_sockets, socket_marked, socket_unmarked, unbind_on_removal, MachineCache, SocketRefresh};
 #[cfg(feature = "debug_draw")]
-pub use debug_draw::DrawSkeleton;
-pub use ik::{FlatGround, FootStatus, GroundQuery, HeightfieldGround, IkRigAsset, IkRigLoadError, IkRigLoader, IkRigSource, LookAt, LookAtTarget, TroMotionGround, TroMotionIk};
-pub use events::{AnimationEvent, AnimationEventMessage, RootMotionMessage, StateMachineError, StateMachineReloaded};
-pub use lod::{AnimationLod, LodSettings, LodViewer};
+pub use debug_draw::{draw_skeletons, DrawSkeleton};
+pub use events::{send_events, AnimationEvent, AnimationEventMessage, RootMotionMessage, StateMachineErrorMessage, StateMachineReloaded};
+pub use hot_reload::reload_state_machines;
+pub use ik::{bind_ik, ik_targets, FlatGround, FootStatus, GroundQuery, HeightfieldGround, IkRigAsset, IkRigCache, IkRigLoadError, IkRigLoader, IkRigSource, LookAt, LookAtTarget, TroMotionGround, TroMotionIk};
+pub use lod::{update_lod, AnimationLod, LodSettings, LodViewer};
+pub use root_motion::apply_root_motion;
+pub use runtime::TroMotionRuntime;
 pub use tromotion_core as core;
+pub use update::update_characters;
+pub use writeback::{TroMotionSkin, WriteJointGlobal, WriteJointTransform};
 
 use bevy::app::{AnimationSystems, App, Plugin, PostUpdate};
 use bevy::asset::AssetApp;
-use bevy::ecs::schedule::{IntoScheduleConfigs, SystemSet};
+use bevy::ecs::schedule::{InternedScheduleLabel, IntoScheduleConfigs, ScheduleLabel, SystemSet};
 use bevy::transform::TransformSystems;
 
-/// The ordered stages of TroMotion's frame, in `PostUpdate`: after Bevy's own
-/// `AnimationSystems` and, except `WriteGlobals`, before transform propagation.
+/// Everything a Bevy app using TroMotion usually needs:
+/// `use tromotion_bevy::prelude::*;`.
+pub mod prelude {
+    pub use crate::{
+        AnimationEvent, AnimationEventMessage, AnimationLod, FlatGround, GroundQuery, HeightfieldGround, LodSettings, LodViewer, LookAtTarget, RootMotionDelta, RootMotionMessage, RootMotionTarget, Socket, StateMachineAsset,
+        StateMachineErrorMessage, StateMachineReloaded, TroMotionAnimator, TroMotionGltf, TroMotionGround, TroMotionIk, TroMotionPlugin, TroMotionRuntime, TroMotionSystems, WritebackMode,
+    };
+}
+
+/// The ordered stages of TroMotion's frame, in the plugin's schedule
+/// (`PostUpdate` by default): after Bevy's own `AnimationSystems` and, except
+/// `WriteGlobals`, before transform propagation.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum TroMotionSystems {
     /// New characters bind to their joints and machines; edited machines
-    /// reload; skeletons are parked or restored for
-    /// [`WritebackMode::SkinMatrices`].
+    /// reload; joints are set up for their writeback mode. Nothing runs
+    /// per character once every character is bound.
     Bind,
-    /// State machines, sampling, blending, local-to-model and the IK
-    /// post-process (parallel).
+    /// The per-frame path of every character (parallel): variables, state
+    /// machine, sampling, blending, local-to-model, IK, skinning matrices.
     Update,
     /// Events become messages / observer events; root motion moves characters.
     Events,
     /// Joint `Transform`s are written (all joints, or only sockets).
     WriteTransforms,
-    /// After propagation: joint `GlobalTransform`s from TroMotion's matrices
-    /// (default mode), or world-space skinning matrices and socket
+    /// After propagation: joint `GlobalTransform`s (GlobalTransforms mode),
+    /// or world-space skinning matrices, skinned-mesh bounds and socket
     /// `GlobalTransform`s (SkinMatrices mode).
     WriteGlobals,
 }
@@ -83,58 +124,75 @@ pub enum TroMotionSystems {
 /// Adds TroMotion to an app. Works with or without Bevy's `AnimationPlugin`:
 /// bound joints are removed from bevy_animation's control (with the
 /// `bevy_animation` feature), so the two never fight over a joint.
-#[derive(Debug, Default, Clone, Copy)]
-pub struct TroMotionPlugin;
+///
+/// `TroMotionPlugin::default()` runs in `PostUpdate`, where Bevy propagates
+/// transforms; [`TroMotionPlugin::in_schedule`] picks another schedule
+/// (`WriteGlobals` must still run after the app's transform propagation).
+#[derive(Debug, Clone, Copy)]
+pub struct TroMotionPlugin {
+    /// The schedule TroMotion's systems run in.
+    pub schedule: InternedScheduleLabel,
+}
+
+impl Default for TroMotionPlugin {
+    fn default() -> Self {
+        Self { schedule: PostUpdate.intern() }
+    }
+}
+
+impl TroMotionPlugin {
+    /// TroMotion's systems in `schedule`.
+    pub fn in_schedule(schedule: impl ScheduleLabel) -> Self {
+        Self { schedule: schedule.intern() }
+    }
+}
 
 impl Plugin for TroMotionPlugin {
     fn build(&self, app: &mut App) {
+        let schedule = self.schedule;
         app.init_asset::<TroMotionGltf>()
             .init_asset::<StateMachineAsset>()
             .init_asset::<IkRigAsset>()
             .register_asset_loader(TroMotionGltfLoader)
             .register_asset_loader(StateMachineLoader)
             .register_asset_loader(IkRigLoader)
-            .init_resource::<ik::IkRigCache>()
-            .init_resource::<binding::MachineCache>()
-            .init_resource::<binding::SocketRefresh>()
-            .add_observer(binding::child_attached)
-            .add_observer(binding::child_detached)
-            .add_observer(binding::socket_marked)
-            .add_observer(binding::socket_unmarked)
-            .add_observer(skin::unpark_on_removal)
+            .init_resource::<IkRigCache>()
+            .init_resource::<MachineCache>()
+            .init_resource::<SocketRefresh>()
+            .add_observer(child_attached)
+            .add_observer(child_detached)
+            .add_observer(socket_marked)
+            .add_observer(socket_unmarked)
+            .add_observer(unbind_on_removal)
+            .add_observer(writeback::restore_on_removal)
             .init_resource::<LodSettings>()
             .add_message::<AnimationEventMessage>()
             .add_message::<RootMotionMessage>()
-            .add_message::<StateMachineError>()
+            .add_message::<StateMachineErrorMessage>()
             .add_message::<StateMachineReloaded>();
         app.configure_sets(
-            PostUpdate,
+            schedule,
             (TroMotionSystems::Bind, TroMotionSystems::Update, TroMotionSystems::Events, TroMotionSystems::WriteTransforms)
                 .chain()
                 .after(AnimationSystems)
                 .before(TransformSystems::Propagate),
         );
-        app.configure_sets(PostUpdate, TroMotionSystems::WriteGlobals.after(TransformSystems::Propagate));
-        #[cfg(feature = "render")]
-        app.configure_sets(PostUpdate, TroMotionSystems::WriteGlobals.before(bevy::camera::visibility::VisibilitySystems::CalculateBounds));
+        app.configure_sets(schedule, TroMotionSystems::WriteGlobals.after(TransformSystems::Propagate).after(TroMotionSystems::WriteTransforms));
+        app.configure_sets(schedule, TroMotionSystems::WriteGlobals.before(bevy::camera::visibility::VisibilitySystems::CalculateBounds));
         app.add_systems(
-            PostUpdate,
+            schedule,
             (
-                (hot_reload::reload_state_machines, binding::bind_characters, binding::refresh_sockets, skin::park_skeletons).chain().in_set(TroMotionSystems::Bind),
-                ik::bind_ik.in_set(TroMotionSystems::Bind).after(binding::bind_characters),
-                (lod::update_lod, ik::prepare_ik, update::update_characters).chain().in_set(TroMotionSystems::Update),
-                (events::send_events, update::apply_root_motion).in_set(TroMotionSystems::Events),
+                (reload_state_machines, bind_characters, refresh_sockets, bind_ik, writeback::sync_writeback).chain().in_set(TroMotionSystems::Bind),
+                (update_lod, update_characters).chain().in_set(TroMotionSystems::Update),
+                (send_events, apply_root_motion).in_set(TroMotionSystems::Events),
                 // Sockets flagged during Update (a prop attached by gameplay) count this frame.
-                (binding::refresh_sockets, writeback::write_joint_transforms).chain().in_set(TroMotionSystems::WriteTransforms),
-                (skin::write_sockets, (writeback::write_joint_globals, skin::world_skinning), skin::clear_force_write).chain().in_set(TroMotionSystems::WriteGlobals),
+                (refresh_sockets, writeback::write_joint_transforms).chain().in_set(TroMotionSystems::WriteTransforms),
+                (writeback::write_sockets, writeback::write_joint_globals, (writeback::world_skinning, writeback::update_skinned_bounds).chain()).in_set(TroMotionSystems::WriteGlobals),
             ),
         );
         // Only where gizmos exist (a minimal app may leave GizmoPlugin out).
         #[cfg(feature = "debug_draw")]
-        app.add_systems(
-            PostUpdate,
-            debug_draw::draw_skeletons.after(TroMotionSystems::WriteGlobals).run_if(bevy::ecs::schedule::common_conditions::resource_exists::<bevy::gizmos::config::GizmoConfigStore>),
-        );
+        app.add_systems(schedule, draw_skeletons.after(TroMotionSystems::WriteGlobals).run_if(bevy::ecs::schedule::common_conditions::resource_exists::<bevy::gizmos::config::GizmoConfigStore>));
     }
 
     fn finish(&self, app: &mut App) {
@@ -142,7 +200,7 @@ impl Plugin for TroMotionPlugin {
         // skinning matrices overwrite Bevy's after `extract_skins`.
         #[cfg(feature = "render")]
         if let Some(render_app) = app.get_sub_app_mut(bevy::render::RenderApp) {
-            render_app.add_systems(bevy::render::ExtractSchedule, skin::copy_skin_matrices.after(bevy::pbr::extract_skins));
+            render_app.add_systems(bevy::render::ExtractSchedule, writeback::copy_skin_matrices.after(bevy::pbr::extract_skins));
         }
         #[cfg(not(feature = "render"))]
         let _ = app;

@@ -37,9 +37,7 @@ pub struct LodSettings {
     /// Pause characters farther than this.
     pub pause_beyond: Option<f32>,
     /// Pause characters that are not visible (needs rendering: Bevy's
-    /// `ViewVisibility`; ignored in headless apps, and without effect on
-    /// characters in `WritebackMode::SkinMatrices`, whose meshes are never
-    /// frustum-culled).
+    /// `ViewVisibility`; ignored in headless apps).
     pub pause_when_hidden: bool,
 }
 
@@ -55,38 +53,36 @@ type Visibility<'w, 's> = Query<'w, 's, &'static bevy::camera::visibility::ViewV
 #[cfg(not(feature = "render"))]
 type Visibility<'w, 's> = Query<'w, 's, ()>;
 
-fn hidden(animator: &crate::animator::TroMotionAnimator, visibility: &Visibility) -> bool {
+fn hidden(runtime: Option<&crate::runtime::TroMotionRuntime>, visibility: &Visibility) -> bool {
     #[cfg(feature = "render")]
     {
-        animator.bound.as_ref().is_some_and(|b| !b.meshes.is_empty() && b.meshes.iter().all(|&m| visibility.get(m).is_ok_and(|v| !v.get())))
+        runtime.is_some_and(|r| !r.meshes.is_empty() && r.meshes.iter().all(|m| visibility.get(m.entity).is_ok_and(|v| !v.get())))
     }
     #[cfg(not(feature = "render"))]
     {
-        let _ = (animator, visibility);
+        let _ = (runtime, visibility);
         false
     }
 }
 
 /// Sets each [`AnimationLod`] from the distance to the [`LodViewer`] (and,
 /// with `pause_when_hidden`, from visibility).
-pub(crate) fn update_lod(
+pub fn update_lod(
     settings: Res<LodSettings>,
     viewer: Query<&GlobalTransform, With<LodViewer>>,
     visibility: Visibility,
-    mut characters: Query<(&Transform, Option<&GlobalTransform>, &crate::animator::TroMotionAnimator, &mut AnimationLod)>,
+    mut characters: Query<(&Transform, Option<&GlobalTransform>, Option<&crate::runtime::TroMotionRuntime>, &mut AnimationLod)>,
 ) {
     let eye = viewer.single().ok().map(|v| v.translation());
     if eye.is_none() && !settings.pause_when_hidden {
         return;
     }
-    for (transform, global, animator, mut lod) in &mut characters {
+    for (transform, global, runtime, mut lod) in &mut characters {
         let at = global.map_or(transform.translation, |g| g.translation());
         let d = eye.map_or(0.0, |eye| at.distance(eye));
         let interval = settings.bands.iter().find(|(max, _)| d <= *max).map_or_else(|| settings.bands.last().map_or(1, |b| b.1), |b| b.1);
-        let paused = settings.pause_beyond.is_some_and(|p| d > p) || (settings.pause_when_hidden && hidden(animator, &visibility));
+        let paused = settings.pause_beyond.is_some_and(|p| d > p) || (settings.pause_when_hidden && hidden(runtime, &visibility));
         let new = AnimationLod { interval: interval.max(1), paused };
-        if *lod != new {
-            *lod = new;
-        }
+        lod.set_if_neq(new);
     }
 }

@@ -1,79 +1,110 @@
 //! The per-frame update of every character, in parallel across entities:
-//! state machine, sampling, blending, local-to-model and the IK post-process
-//! ([`crate::ik`]) with the core's allocation-free jobs.
+//! queued variable changes, then the core's
+//! [`CharacterRuntime::run_frame`](tromotion_core::character::CharacterRuntime::run_frame)
+//! (state machine, sampling, blending, local-to-model, IK, skinning
+//! matrices). Only characters whose pose changed are marked changed.
 
-use crate::animator::{RootMotionDelta, TroMotionAnimator, WritebackMode};
-use bevy::math::Mat4;
+use crate::animator::{Pending, RootMotionTarget, TroMotionAnimator};
+use crate::ik::{LookAt, LookAtTarget, TroMotionGround, TroMotionIk};
 use crate::lod::AnimationLod;
+use crate::runtime::TroMotionRuntime;
 use bevy::ecs::prelude::*;
+use bevy::log::{error, warn};
+use bevy::prelude::{ChildOf, GlobalTransform, Transform};
 use bevy::time::Time;
-use tromotion_core::{LocalToModelJob, RootMotion, SkinningMatricesJob};
+use tromotion_core::character::{FrameInput, Placement};
+use tromotion_core::Transform as JointPose;
 
-/// Advances and evaluates every bound character (in parallel).
-pub(crate) fn update_characters(time: Res<Time>, ground: Option<Res<crate::ik::TroMotionGround>>, mut animators: Query<(&mut TroMotionAnimator, Option<&AnimationLod>, Option<&mut crate::ik::TroMotionIk>)>) {
-    let dt = time.delta_secs();
-    let ground = ground.as_deref();
-    animators.par_iter_mut().for_each(|(mut animator, lod, ik)| {
-        let root_motion = animator.root_motion;
-        let scale = animator.time_scale;
-        let paused = animator.paused;
-        let writeback = animator.writeback;
-        let Some(b) = animator.bound.as_mut() else { return };
-        b.updated = false;
-        b.root_delta = RootMotion::identity();
-        if paused || !scale.is_finite() {
-            return;
-        }
-        // Level of detail: accumulate time and update every `interval` frames.
-        b.pending_dt += dt * scale.max(0.0);
-        let interval = lod.map_or(1, |l| l.interval.max(1));
-        if lod.is_some_and(|l| l.paused) {
-            b.pending_dt = 0.0;
-            return;
-        }
-        if b.countdown > 0 {
-            b.countdown -= 1;
-            return;
-        }
-        b.countdown = interval - 1;
-        let step = std::mem::take(&mut b.pending_dt);
-        b.events.clear();
-        b.root_delta = b.instance.update(&b.machine, &b.skeleton, step, &mut b.events);
-        if let Err(e) = b.instance.evaluate(&b.machine, &b.skeleton, &mut b.context, &mut b.pose) {
-            bevy::log::error!("state machine evaluation failed: {e}");
-            return;
-        }
-        let _ = LocalToModelJob { skeleton: &b.skeleton, input: &b.pose, output: &mut b.model }.run();
-        // IK post-process: corrects the pose and the model matrices in place.
-        if let Some(mut ik) = ik {
-            crate::ik::post_process(&mut ik, b, root_motion, ground);
-        }
-        if writeback == WritebackMode::SkinMatrices {
-            let n = b.skeleton.joint_count();
-            b.skinning.resize(n, Mat4::IDENTITY);
-            let _ = SkinningMatricesJob { skeleton: &b.skeleton, local_to_model: &b.model, output: &mut b.skinning }.run();
-        }
-        b.updated = true;
-    });
+/// The character entity's transform, in the core's type.
+fn to_core(t: &Transform) -> JointPose {
+    JointPose { translation: t.translation, rotation: t.rotation, scale: t.scale }
 }
 
-/// Moves characters by their root motion (or only reports it).
-pub(crate) fn apply_root_motion(mut animators: Query<(&TroMotionAnimator, &mut bevy::prelude::Transform, Option<&mut RootMotionDelta>)>) {
-    for (animator, mut transform, report) in &mut animators {
-        let Some(b) = animator.bound.as_ref() else { continue };
-        if !b.updated {
-            continue;
+/// Advances and evaluates every bound character (in parallel).
+#[allow(clippy::type_complexity)]
+pub fn update_characters(
+    time: Res<Time>,
+    ground: Option<Res<TroMotionGround>>,
+    mut characters: Query<(
+        &mut TroMotionAnimator,
+        &mut TroMotionRuntime,
+        Option<&AnimationLod>,
+        Option<Ref<TroMotionIk>>,
+        Option<&LookAtTarget>,
+        Option<&Transform>,
+        Option<&ChildOf>,
+    )>,
+    globals: Query<&GlobalTransform>,
+) {
+    let dt = time.delta_secs();
+    let shared_ground = ground.as_deref();
+    characters.par_iter_mut().for_each(|(mut animator, mut runtime, lod, ik, look, transform, parent)| {
+        // Queued variable changes, in order (draining the queue is the
+        // plugin's bookkeeping, not a change of the user's settings).
+        if !animator.pending.is_empty() {
+            let pending = &mut animator.bypass_change_detection().pending;
+            if let Some((machine, instance)) = runtime.bypass_change_detection().character.state_machine_mut() {
+                for change in pending.drain(..) {
+                    let result = match change {
+                        Pending::Id(id, value) => instance.set_by_id(id, value),
+                        Pending::Named(name, value) => machine.check_value(&name, value).and_then(|id| instance.set_by_id(id, value)),
+                    };
+                    if let Err(e) = result {
+                        warn!("{e}");
+                    }
+                }
+            }
         }
-        let delta = b.root_delta;
-        if let Some(mut r) = report {
-            r.0 = delta;
+        let scale = animator.time_scale;
+        if animator.paused || !scale.is_finite() || lod.is_some_and(|l| l.paused) {
+            if runtime.updated {
+                runtime.bypass_change_detection().updated = false;
+            }
+            return;
         }
-        if delta == RootMotion::identity() || animator.root_motion != crate::animator::RootMotionTarget::Transform {
-            continue;
+        // IK inputs the user changed; the look-at point every frame.
+        let ik_settings = ik.as_ref().filter(|ik| ik.is_changed() || runtime.is_added());
+        let look_at = look.and_then(|l| {
+            let point = match l.target {
+                LookAt::Point(p) => Some(p),
+                LookAt::Entity(e) => globals.get(e).ok().map(GlobalTransform::translation),
+            };
+            point.map(|p| (p, l.weight))
+        });
+        let ground: Option<&dyn tromotion_core::GroundQuery> = match ik.as_deref().and_then(|ik| ik.ground.as_deref()) {
+            Some(own) => Some(own),
+            None => shared_ground.map(|g| &*g.0),
+        };
+        let placement = transform.map(|t| Placement {
+            parent_to_world: parent.and_then(|p| globals.get(p.parent()).ok()).map_or(bevy::math::Mat4::IDENTITY, GlobalTransform::to_matrix),
+            local: to_core(t),
+            moved_by_root_motion: animator.root_motion == RootMotionTarget::Transform,
+        });
+
+        // Only a new pose is a change.
+        let rt = runtime.bypass_change_detection();
+        if let Some(core_ik) = rt.character.ik_mut() {
+            if let Some(settings) = ik_settings {
+                settings.apply_to(core_ik);
+            }
+            core_ik.set_look_at(look_at);
         }
-        // The delta is in the character's frame: rotate it into the parent's.
-        let moved = transform.rotation * (transform.scale * delta.translation);
-        transform.translation += moved;
-        transform.rotation = (transform.rotation * delta.rotation).normalize();
-    }
+        let input = FrameInput { delta_seconds: dt * scale.max(0.0), update_interval: lod.map_or(1, |l| l.interval), placement, ground };
+        let (updated, new_ik_error) = match rt.character.run_frame(&input) {
+            Ok(frame) => (frame.updated, frame.new_ik_error),
+            Err(e) => {
+                error!("{e}");
+                (false, false)
+            }
+        };
+        if new_ik_error {
+            if let Some(e) = rt.character.ik().and_then(|ik| ik.last_error()) {
+                error!("IK stage failed: {e}");
+            }
+        }
+        rt.updated = updated;
+        if updated {
+            runtime.set_changed();
+        }
+    });
 }

@@ -29,7 +29,7 @@ impl Value {
             VariableValue::Trigger => Value::Trigger(false),
         }
     }
-    fn type_name(&self) -> &'static str {
+    pub(crate) fn type_name(&self) -> &'static str {
         match self {
             Value::Float(_) => "Float",
             Value::Bool(_) => "Bool",

@@ -20,6 +20,7 @@ mod instance;
 mod ron_format;
 mod snapshot;
 mod update;
+mod variables;
 
 pub use compile::{StateMachine, StateMachineError, StateMachineWarning, VariableId};
 pub use curves::CurveBinding;

@@ -1,0 +1,155 @@
+//! Writeback: how TroMotion's matrices reach Bevy's skinning, one file per
+//! [`WritebackMode`], each writing only what changed (`set_if_neq`), in
+//! parallel over joints where joints are written, without `unsafe`.
+//!
+//! - [`sync_writeback`] (Bind stage) puts each character's joints in the
+//!   shape its mode needs when the mode (or the set of sockets) changes:
+//!   marker components on the joints each mode writes ([`WriteJointTransform`],
+//!   [`WriteJointGlobal`]), the skeleton parked outside propagation and a
+//!   [`TroMotionSkin`] for [`WritebackMode::SkinMatrices`].
+//! - `transforms.rs`: joint `Transform`s before propagation (every joint in
+//!   `Transforms` mode, sockets in `GlobalTransforms` mode).
+//! - `global_transforms.rs`: joint `GlobalTransform`s after propagation.
+//! - `skin_matrices.rs`: world-space skinning matrices, skinned-mesh bounds,
+//!   sockets' `GlobalTransform`s, and (with `render`) the copy into Bevy's
+//!   skin uniforms.
+//!
+//! A character's joints are written on frames where its pose changed, it was
+//! (re)bound, its settings changed, or its own `GlobalTransform` moved.
+
+mod global_transforms;
+mod skin_matrices;
+mod transforms;
+
+pub use global_transforms::write_joint_globals;
+pub use skin_matrices::{skinned_aabb, update_skinned_bounds, world_skinning, write_skin_rows, write_sockets, TroMotionBounds, TroMotionSkin};
+#[cfg(feature = "render")]
+pub use skin_matrices::copy_skin_matrices;
+pub use transforms::write_joint_transforms;
+
+use crate::animator::{ParkedTransform, TroMotionAnimator, WritebackMode};
+use crate::runtime::TroMotionRuntime;
+use bevy::camera::primitives::Aabb;
+use bevy::camera::visibility::DynamicSkinnedMeshBounds;
+use bevy::ecs::prelude::*;
+use bevy::prelude::Transform;
+
+/// Marks a joint whose `Transform` TroMotion writes before propagation.
+#[derive(Component, Clone, Copy, Debug, Default)]
+pub struct WriteJointTransform;
+
+/// Marks a joint whose `GlobalTransform` TroMotion writes after propagation.
+#[derive(Component, Clone, Copy, Debug, Default)]
+pub struct WriteJointGlobal;
+
+/// What the joints of a character are set up for (kept in the runtime).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct WritebackShape {
+    pub mode: WritebackMode,
+    pub sockets: u32,
+}
+
+/// True when a character's joints must be written this frame.
+pub(crate) fn must_write(animator: &Ref<TroMotionAnimator>, runtime: &Ref<TroMotionRuntime>, character_moved: bool) -> bool {
+    runtime.updated || runtime.is_added() || animator.is_changed() || character_moved
+}
+
+/// Sets up each character's joints for its writeback mode when the mode
+/// or its sockets changed: marker components, parking, [`TroMotionSkin`].
+/// Reads every runtime, writes nothing for characters already in shape.
+pub fn sync_writeback(
+    mut commands: Commands,
+    mut characters: Query<(Entity, &TroMotionAnimator, &mut TroMotionRuntime)>,
+    transforms: Query<&Transform>,
+    parked: Query<&ParkedTransform>,
+    dynamic_bounds: Query<(), With<DynamicSkinnedMeshBounds>>,
+    has_aabb: Query<(), With<Aabb>>,
+) {
+    for (entity, animator, mut runtime) in &mut characters {
+        let want = WritebackShape { mode: animator.writeback, sockets: runtime.socket_generation };
+        if runtime.shape == Some(want) {
+            continue;
+        }
+        let rt = runtime.bypass_change_detection();
+        let park = want.mode == WritebackMode::SkinMatrices;
+        for (j, &joint) in rt.joints.iter().enumerate() {
+            let mut e = commands.entity(joint);
+            let transform = match want.mode {
+                WritebackMode::Transforms => true,
+                WritebackMode::GlobalTransforms => rt.socket[j],
+                WritebackMode::SkinMatrices => false,
+            };
+            if transform {
+                e.insert(WriteJointTransform);
+            } else {
+                e.remove::<WriteJointTransform>();
+            }
+            if want.mode == WritebackMode::GlobalTransforms {
+                e.insert(WriteJointGlobal);
+            } else {
+                e.remove::<WriteJointGlobal>();
+            }
+            // Top-level skeleton nodes: parked in SkinMatrices mode (Bevy's
+            // propagation skips an entity without `Transform` and its subtree).
+            if rt.character.skeleton().parent(j).is_some() {
+                continue;
+            }
+            if park {
+                if let Ok(&t) = transforms.get(joint) {
+                    e.insert(ParkedTransform(t)).remove::<Transform>();
+                }
+            } else if let Ok(&ParkedTransform(t)) = parked.get(joint) {
+                e.insert(t).remove::<ParkedTransform>();
+            }
+        }
+        // Skinned-mesh bounds: TroMotion's (from the skinning matrices) in
+        // SkinMatrices mode, Bevy's (from joint GlobalTransforms) otherwise.
+        for (i, mesh) in rt.meshes.iter_mut().enumerate() {
+            let mut e = commands.entity(mesh.entity);
+            if park && mesh.joints.is_some() {
+                if dynamic_bounds.contains(mesh.entity) {
+                    mesh.dynamic_bounds = true;
+                    e.remove::<DynamicSkinnedMeshBounds>();
+                }
+                if !has_aabb.contains(mesh.entity) {
+                    e.insert(Aabb::default());
+                }
+                e.insert(TroMotionBounds { character: entity, mesh: i as u16 });
+            } else {
+                if mesh.dynamic_bounds {
+                    mesh.dynamic_bounds = false;
+                    e.insert(DynamicSkinnedMeshBounds);
+                }
+                e.remove::<TroMotionBounds>();
+            }
+        }
+        rt.character.set_skinning_matrices(park);
+        if park {
+            commands.entity(entity).insert(TroMotionSkin::default());
+        } else {
+            commands.entity(entity).remove::<TroMotionSkin>();
+        }
+        rt.shape = Some(want);
+    }
+}
+
+/// A character losing its runtime (animator removed, despawned, or
+/// rebinding) gets its parked `Transform`s and Bevy's skinned-mesh bounds
+/// back, so its skeleton rejoins propagation.
+pub fn restore_on_removal(event: On<Remove, TroMotionRuntime>, runtimes: Query<&TroMotionRuntime>, parked: Query<&ParkedTransform>, mut commands: Commands) {
+    let Ok(runtime) = runtimes.get(event.entity) else { return };
+    for &joint in &runtime.joints {
+        // `try_*`: on a despawn the joints go too.
+        if let Ok(&ParkedTransform(t)) = parked.get(joint) {
+            commands.entity(joint).try_insert(t).try_remove::<ParkedTransform>();
+        }
+        commands.entity(joint).try_remove::<(WriteJointTransform, WriteJointGlobal)>();
+    }
+    for mesh in &runtime.meshes {
+        if mesh.dynamic_bounds {
+            commands.entity(mesh.entity).try_insert(DynamicSkinnedMeshBounds);
+        }
+        commands.entity(mesh.entity).try_remove::<TroMotionBounds>();
+    }
+    commands.entity(event.entity).try_remove::<TroMotionSkin>();
+}
