@@ -10,7 +10,7 @@ use common::*;
 use std::sync::Arc;
 use tromotion_bevy::core::state_machine::{StateMachineDefinition, Value, VariableError};
 use tromotion_bevy::core::EventKind;
-use tromotion_bevy::{AnimationEvent, AnimationEventMessage, StateMachineAsset, StateMachineError, TroMotionSystems, WritebackMode};
+use tromotion_bevy::{AnimationEvent, AnimationEventMessage, StateMachineAsset, StateMachineErrorMessage, TroMotionSystems, WritebackMode};
 
 const DEMO_MACHINE: &str = include_str!("../../assets/demo/character.sm.ron");
 
@@ -24,14 +24,14 @@ fn add_machine(app: &mut App, text: &str, path: &str) -> Handle<StateMachineAsse
 #[test]
 fn missing_skin_is_reported_once_and_never_binds() {
     let mut app = app();
-    collect::<StateMachineError>(&mut app);
+    collect::<StateMachineErrorMessage>(&mut app);
     let c = spawn_demo(&mut app, Transform::default(), |a| a.skeleton = 3);
     run(&mut app, 60);
     let a = animator(&app, c);
     assert!(!a.is_bound());
     let error = a.error().expect("an error");
     assert!(error.contains("skin 3 does not exist"), "{error}");
-    let messages = collected::<StateMachineError>(&app);
+    let messages = collected::<StateMachineErrorMessage>(&app);
     assert_eq!(messages.len(), 1, "reported once, not every frame: {messages:?}");
     assert_eq!(messages[0].entity, Some(c));
     assert!(messages[0].message.contains("skin 3"), "{:?}", messages[0]);
@@ -40,7 +40,7 @@ fn missing_skin_is_reported_once_and_never_binds() {
 #[test]
 fn machine_with_unknown_clip_is_reported_with_valid_names() {
     let mut app = app();
-    collect::<StateMachineError>(&mut app);
+    collect::<StateMachineErrorMessage>(&mut app);
     let bad = DEMO_MACHINE.replace("(\"Walk\", 1.4)", "(\"Wlak\", 1.4)");
     let machine = add_machine(&mut app, &bad, "bad.sm.ron");
     let c = spawn_with_machine(&mut app, "demo/character.glb", machine, Transform::default(), |_| {});
@@ -49,7 +49,7 @@ fn machine_with_unknown_clip_is_reported_with_valid_names() {
     assert!(!a.is_bound());
     let error = a.error().expect("an error").to_owned();
     assert!(error.contains("Wlak") && error.contains("Walk") && error.contains("Idle"), "{error}");
-    let messages = collected::<StateMachineError>(&app);
+    let messages = collected::<StateMachineErrorMessage>(&app);
     assert_eq!(messages.len(), 1, "{messages:?}");
     assert_eq!(messages[0].path, "bad.sm.ron");
     assert!(messages[0].message.contains("Wlak"));
@@ -73,7 +73,7 @@ fn integrate(start: Transform, deltas: &[tromotion_bevy::core::RootMotion]) -> T
 fn joint_transforms_match_the_core() {
     let mut app = app();
     let start = Transform::from_xyz(1.0, 0.0, -2.0).with_rotation(Quat::from_rotation_y(0.7));
-    let fast = spawn_demo(&mut app, start, |_| {});
+    let fast = spawn_demo(&mut app, start, |a| a.writeback = WritebackMode::GlobalTransforms);
     let compat = spawn_demo(&mut app, start, |a| a.writeback = WritebackMode::Transforms);
     bind(&mut app, &[fast, compat]);
     for frame in 0..100 {
@@ -97,13 +97,13 @@ fn joint_transforms_match_the_core() {
         let mut sim = CoreSim::demo();
         let mut deltas = Vec::new();
         for f in &frames {
-            sim.instance.set_float(&sim.machine, "speed", f.speed.unwrap()).unwrap();
+            sim.set_float("speed", f.speed.unwrap());
             deltas.push(sim.step(f.dt));
         }
-        let a = animator(&app, c);
-        let joints = a.joint_entities().unwrap().to_vec();
-        assert_eq!(joints.len(), sim.skeleton.joint_count());
-        for (j, (got, want)) in a.model_matrices().unwrap().iter().zip(&sim.model).enumerate() {
+        let a = runtime(&app, c);
+        let joints = a.joint_entities().to_vec();
+        assert_eq!(joints.len(), sim.skeleton().joint_count());
+        for (j, (got, want)) in a.model_matrices().iter().zip(sim.model()).enumerate() {
             assert_mat_eq(*got, *want, &format!("model matrix {j}"));
         }
         // Root motion moved the character exactly as the core's deltas say.
@@ -112,11 +112,11 @@ fn joint_transforms_match_the_core() {
         assert!(actual.translation.distance(expected.translation) < 1e-3, "{actual:?} vs {expected:?}");
         assert!(actual.translation.distance(start.translation) > 1.0, "the character walked");
         let root = global(&app, c).to_matrix();
-        let names = sim.skeleton.joint_names().to_vec();
+        let names = sim.skeleton().joint_names().to_vec();
         for (j, &e) in joints.iter().enumerate() {
-            assert_mat_eq(global(&app, e).to_matrix(), root * sim.model[j], &format!("{c} GlobalTransform of joint {}", names[j]));
+            assert_mat_eq(global(&app, e).to_matrix(), root * sim.model()[j], &format!("{c} GlobalTransform of joint {}", names[j]));
             if c == compat {
-                assert_mat_eq(local(&app, e).to_matrix(), pose_matrix(&sim.pose[j]), &format!("Transform of joint {}", names[j]));
+                assert_mat_eq(local(&app, e).to_matrix(), pose_matrix(&sim.pose()[j]), &format!("Transform of joint {}", names[j]));
             }
         }
     }
@@ -134,13 +134,13 @@ fn invalid_variables_are_rejected_once_bound() {
         a.set_float("speed", 2.0).unwrap();
         a.set_bool("waving", true).unwrap();
         assert!(a.variable_id("speed").is_none(), "nothing resolved before binding");
-        assert!(a.get("speed").is_none());
+        assert!(!a.is_bound());
     });
     bind(&mut app, &[c]);
-    let mut a = animator_mut(&mut app, c);
     // Queued values were applied at bind (the last one wins).
-    assert_eq!(a.get("speed"), Some(Value::Float(2.0)));
-    assert_eq!(a.get("waving"), Some(Value::Bool(true)));
+    assert_eq!(runtime(&app, c).get("speed"), Some(Value::Float(2.0)));
+    assert_eq!(runtime(&app, c).get("waving"), Some(Value::Bool(true)));
+    let mut a = animator_mut(&mut app, c);
     match a.set_float("sped", 1.0) {
         Err(e @ VariableError::Unknown { .. }) => {
             let text = e.to_string();
@@ -151,10 +151,14 @@ fn invalid_variables_are_rejected_once_bound() {
     assert!(matches!(a.set_float("waving", 1.0), Err(VariableError::WrongType { .. })));
     assert!(matches!(a.set_float("speed", f32::NAN), Err(VariableError::NotFinite { .. })));
     assert!(a.set_trigger("speed").is_err());
-    assert_eq!(a.get("speed"), Some(Value::Float(2.0)), "failed sets change nothing");
-    // By id, the per-frame way.
+    app.update();
+    assert_eq!(runtime(&app, c).get("speed"), Some(Value::Float(2.0)), "failed sets change nothing");
+    // By id, the per-frame way (applied at the next update).
+    let mut a = animator_mut(&mut app, c);
     let id = a.variable_id("speed").unwrap();
     a.set_by_id(id, Value::Float(0.5)).unwrap();
+    app.update();
+    let a = runtime(&app, c);
     assert_eq!(a.get("speed"), Some(Value::Float(0.5)));
     let names: Vec<String> = a.variables().into_iter().map(|(n, _)| n).collect();
     assert_eq!(names, ["speed", "jump", "waving"]);
@@ -191,7 +195,7 @@ fn trigger_from_a_gameplay_system_changes_the_state() {
     let mut log: Vec<(u32, String, Option<(Option<String>, f32)>)> = Vec::new();
     for _ in 0..200 {
         app.update();
-        let a = animator(&app, c);
+        let a = runtime(&app, c);
         let frame = app.world().resource::<JumpScript>().frames_bound;
         log.push((frame, a.current_state(0).unwrap().to_owned(), a.transition(0).map(|(f, p)| (f.map(str::to_owned), p))));
     }
@@ -216,7 +220,7 @@ fn trigger_from_a_gameplay_system_changes_the_state() {
     assert!((80..=110).contains(frame), "back at frame {frame}");
     assert_eq!(transition.as_ref().and_then(|t| t.0.as_deref()), Some("Jump"));
     assert_eq!(log.last().unwrap().1, "Locomotion");
-    assert_eq!(animator(&app, c).get("jump"), Some(Value::Trigger(false)), "the transition consumed the trigger");
+    assert_eq!(runtime(&app, c).get("jump"), Some(Value::Trigger(false)), "the transition consumed the trigger");
 }
 
 // ---------------------------------------------------------------- events
@@ -257,12 +261,12 @@ fn events_arrive_once_through_messages_and_observers() {
     let mut sim = CoreSim::demo();
     let mut expected = Vec::new();
     for (i, f) in recorded(&app, c).iter().enumerate() {
-        sim.instance.set_float(&sim.machine, "speed", f.speed.unwrap()).unwrap();
+        sim.set_float("speed", f.speed.unwrap());
         if i == jump_frame {
-            sim.instance.set_trigger(&sim.machine, "jump").unwrap();
+            sim.set_trigger("jump");
         }
         sim.step(f.dt);
-        expected.extend(sim.events.events().iter().map(|e| e.kind.clone()));
+        expected.extend(sim.character.events().events().iter().map(|e| e.kind.clone()));
     }
     assert_eq!(messages, expected);
     // Messages of the other character carry its entity.
@@ -281,15 +285,15 @@ fn characters_share_skeleton_and_compiled_machine() {
     let separate = add_machine(&mut app, DEMO_MACHINE, "copy.sm.ron");
     let c = spawn_with_machine(&mut app, "demo/character.glb", separate, Transform::from_xyz(4.0, 0.0, 0.0), |_| {});
     bind(&mut app, &[a, b, c]);
-    let (aa, ab, ac) = (animator(&app, a), animator(&app, b), animator(&app, c));
-    assert!(std::ptr::eq(aa.skeleton().unwrap(), ab.skeleton().unwrap()), "one skeleton for the glTF");
-    assert!(std::ptr::eq(aa.skeleton().unwrap(), ac.skeleton().unwrap()));
+    let (aa, ab, ac) = (runtime(&app, a), runtime(&app, b), runtime(&app, c));
+    assert!(std::ptr::eq(aa.skeleton(), ab.skeleton()), "one skeleton for the glTF");
+    assert!(std::ptr::eq(aa.skeleton(), ac.skeleton()));
     // The compiled machine owns its names: equal addresses mean one `Arc<StateMachine>`.
-    let name_ptr = |x: &tromotion_bevy::TroMotionAnimator| x.layer_name(0).unwrap().as_ptr();
+    let name_ptr = |x: &tromotion_bevy::TroMotionRuntime| x.layer_name(0).unwrap().as_ptr();
     assert_eq!(name_ptr(aa), name_ptr(ab), "one compiled machine for (machine, glTF, skin)");
     assert_ne!(name_ptr(aa), name_ptr(ac), "another machine asset compiles separately");
     // Each character still has its own scene instance and joints.
-    let (ja, jb) = (aa.joint_entities().unwrap(), ab.joint_entities().unwrap());
+    let (ja, jb) = (aa.joint_entities(), ab.joint_entities());
     assert!(ja.iter().all(|e| !jb.contains(e)));
     assert_eq!(ja.len(), jb.len());
 }

@@ -13,10 +13,12 @@ use bevy::transform::TransformPlugin;
 use bevy::world_serialization::{WorldAssetRoot, WorldSerializationPlugin};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
-use tromotion_bevy::{StateMachineAsset, TroMotionAnimator, TroMotionGltf, TroMotionPlugin, TroMotionSystems};
+use std::sync::Arc;
+use tromotion_bevy::{StateMachineAsset, TroMotionAnimator, TroMotionGltf, TroMotionPlugin, TroMotionRuntime, TroMotionSystems};
 use tromotion_core::gltf::{import_file, ImportOptions};
-use tromotion_core::state_machine::{StateMachine, StateMachineContext, StateMachineInstance};
-use tromotion_core::{EventBuffer, GlamBackend, LocalToModelJob, RootMotion, Skeleton, Transform as Pose};
+use tromotion_core::character::{CharacterRuntime, FrameInput};
+use tromotion_core::state_machine::{StateMachine, StateMachineInstance};
+use tromotion_core::{GlamBackend, RootMotion, Skeleton, Transform as Pose};
 
 /// The frame time every test app uses.
 pub const DT: f64 = 1.0 / 60.0;
@@ -46,11 +48,11 @@ pub fn app_with(root: &Path, watch: bool) -> App {
         // No AnimationPlugin: TroMotion needs none (Bevy's glTF loader only
         // wants one with the `bevy_animation` feature, which loads its clips).
         GltfPlugin::default(),
-        TroMotionPlugin,
+        TroMotionPlugin::default(),
     ))
     .insert_resource(CompressedImageFormatSupport(CompressedImageFormats::NONE))
     .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(DT)));
-    app.add_systems(PostUpdate, record_frames.after(TroMotionSystems::Bind).before(TroMotionSystems::Update));
+    app.add_systems(PostUpdate, record_frames.after(TroMotionSystems::Update).before(TroMotionSystems::Events));
     app.finish();
     app.cleanup();
     app
@@ -111,6 +113,11 @@ pub fn animator(app: &App, e: Entity) -> &TroMotionAnimator {
     app.world().get::<TroMotionAnimator>(e).expect("character has a TroMotionAnimator")
 }
 
+/// The runtime of a bound character.
+pub fn runtime(app: &App, e: Entity) -> &TroMotionRuntime {
+    app.world().get::<TroMotionRuntime>(e).expect("character is bound (has a TroMotionRuntime)")
+}
+
 pub fn animator_mut(app: &mut App, e: Entity) -> Mut<'_, TroMotionAnimator> {
     app.world_mut().get_mut::<TroMotionAnimator>(e).expect("character has a TroMotionAnimator")
 }
@@ -125,9 +132,9 @@ pub fn local(app: &App, e: Entity) -> Transform {
 
 /// The joint entity named `name` of a bound character.
 pub fn joint_entity(app: &App, character: Entity, name: &str) -> Entity {
-    let a = animator(app, character);
-    let j = a.skeleton().expect("bound").joint_index(name).unwrap_or_else(|| panic!("no joint '{name}'"));
-    a.joint_entities().unwrap()[j]
+    let r = runtime(app, character);
+    let j = r.skeleton().joint_index(name).unwrap_or_else(|| panic!("no joint '{name}'"));
+    r.joint_entities()[j]
 }
 
 /// Largest element difference of two matrices.
@@ -144,9 +151,8 @@ pub fn pose_matrix(t: &Pose) -> Mat4 {
     Mat4::from_scale_rotation_translation(t.scale, t.rotation, t.translation)
 }
 
-/// What each bound character's update used, frame by frame (recorded after
-/// binding, before the update): the frame's `Time` delta and the `speed`
-/// variable.
+/// What each bound character's update used, frame by frame (recorded right
+/// after the update): the frame's `Time` delta and the `speed` variable.
 #[derive(Component, Default, Debug, Clone)]
 pub struct Recorded {
     pub frames: Vec<RecordedFrame>,
@@ -158,12 +164,9 @@ pub struct RecordedFrame {
     pub speed: Option<f32>,
 }
 
-fn record_frames(time: Res<Time>, mut q: Query<(&TroMotionAnimator, &mut Recorded)>) {
-    for (animator, mut rec) in &mut q {
-        if !animator.is_bound() {
-            continue;
-        }
-        let speed = match animator.get("speed") {
+fn record_frames(time: Res<Time>, mut q: Query<(&TroMotionRuntime, &mut Recorded)>) {
+    for (runtime, mut rec) in &mut q {
+        let speed = match runtime.get("speed") {
             Some(tromotion_core::state_machine::Value::Float(x)) => Some(x),
             _ => None,
         };
@@ -175,16 +178,11 @@ pub fn recorded(app: &App, e: Entity) -> Vec<RecordedFrame> {
     app.world().get::<Recorded>(e).unwrap().frames.clone()
 }
 
-/// The demo character and machine run by the core alone: the reference the
-/// plugin must reproduce.
+/// The demo character and machine run by the core alone (the core's
+/// per-frame path, `CharacterRuntime::run_frame`): the reference the plugin
+/// must reproduce.
 pub struct CoreSim {
-    pub skeleton: Skeleton,
-    pub machine: StateMachine,
-    pub instance: StateMachineInstance,
-    pub context: StateMachineContext,
-    pub pose: Vec<Pose>,
-    pub model: Vec<Mat4>,
-    pub events: EventBuffer,
+    pub character: CharacterRuntime,
 }
 
 impl CoreSim {
@@ -193,11 +191,7 @@ impl CoreSim {
         let skeleton = import.skeletons[0].skeleton.clone();
         let clips: Vec<_> = import.clips.iter().filter(|c| c.skeleton == 0).map(|c| c.clip.clone()).collect();
         let machine = StateMachine::from_ron(machine_ron, "character.sm.ron", &skeleton, &clips).unwrap_or_else(|e| panic!("{e}"));
-        let instance = StateMachineInstance::new(&machine);
-        let context = StateMachineContext::new(&machine, &skeleton);
-        let pose = skeleton.rest_pose().to_vec();
-        let model = vec![Mat4::IDENTITY; skeleton.joint_count()];
-        Self { skeleton, machine, instance, context, pose, model, events: EventBuffer::with_capacity(64) }
+        Self { character: CharacterRuntime::with_state_machine(Arc::new(skeleton), Arc::new(machine)) }
     }
 
     pub fn demo() -> Self {
@@ -206,20 +200,40 @@ impl CoreSim {
         Self::new(&dir.join("character.glb"), &ron)
     }
 
+    pub fn skeleton(&self) -> &Skeleton {
+        self.character.skeleton()
+    }
+    pub fn machine(&self) -> &StateMachine {
+        self.character.state_machine().unwrap().0
+    }
+    pub fn instance(&self) -> &StateMachineInstance {
+        self.character.state_machine().unwrap().1
+    }
+    pub fn pose(&self) -> &[Pose] {
+        self.character.local_pose()
+    }
+    pub fn model(&self) -> &[Mat4] {
+        self.character.local_to_model()
+    }
+    pub fn set_float(&mut self, name: &str, value: f32) {
+        let (machine, instance) = self.character.state_machine_mut().unwrap();
+        instance.set_float(machine, name, value).unwrap();
+    }
+    pub fn set_trigger(&mut self, name: &str) {
+        let (machine, instance) = self.character.state_machine_mut().unwrap();
+        instance.set_trigger(machine, name).unwrap();
+    }
+
     /// One frame as the plugin runs it (variables already set).
     pub fn step(&mut self, dt: f32) -> RootMotion {
-        self.events.clear();
-        let delta = self.instance.update(&self.machine, &self.skeleton, dt, &mut self.events);
-        self.instance.evaluate(&self.machine, &self.skeleton, &mut self.context, &mut self.pose).unwrap();
-        LocalToModelJob { skeleton: &self.skeleton, input: &self.pose, output: &mut self.model }.run().unwrap();
-        delta
+        self.character.run_frame(&FrameInput::new(dt)).unwrap().root_motion
     }
 
     /// Replays what the app recorded: per frame, set `speed`, then step.
     pub fn replay(&mut self, frames: &[RecordedFrame]) {
         for f in frames {
             if let Some(s) = f.speed {
-                self.instance.set_float(&self.machine, "speed", s).unwrap();
+                self.set_float("speed", s);
             }
             self.step(f.dt);
         }
