@@ -15,7 +15,7 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tromotion_bevy::core::state_machine::{StateMachineDefinition, Value};
-use tromotion_bevy::{StateMachineAsset, StateMachineError};
+use tromotion_bevy::{StateMachineAsset, StateMachineErrorMessage};
 
 const DEMO_MACHINE: &str = include_str!("../../assets/demo/character.sm.ron");
 
@@ -47,7 +47,7 @@ fn definition(text: &str) -> Arc<StateMachineDefinition> {
 }
 
 fn assert_same_pose(app: &App, a: Entity, b: Entity, what: &str) {
-    let (pa, pb) = (animator(app, a).model_matrices().unwrap(), animator(app, b).model_matrices().unwrap());
+    let (pa, pb) = (runtime(app, a).model_matrices(), runtime(app, b).model_matrices());
     for (j, (x, y)) in pa.iter().zip(pb).enumerate() {
         assert_mat_eq(*x, *y, &format!("{what}: joint {j}"));
     }
@@ -75,7 +75,7 @@ fn jump_both(app: &mut App, reloaded: Entity, twin: Entity) {
         animator_mut(app, c).set_trigger("jump").unwrap();
     }
     run(app, 6);
-    let (r, t) = (animator(app, reloaded), animator(app, twin));
+    let (r, t) = (runtime(app, reloaded), runtime(app, twin));
     assert_eq!(r.current_state(0), Some("Leap"));
     assert_eq!(t.current_state(0), Some("Jump"));
     let (pr, pt) = (r.transition(0).unwrap().1, t.transition(0).unwrap().1);
@@ -97,7 +97,7 @@ fn file_edits_reload_or_are_rejected() {
     copy_demo(&dir);
     let machine_file = dir.join("demo/character.sm.ron");
     let mut app = app_with(&dir, true);
-    collect::<StateMachineError>(&mut app);
+    collect::<StateMachineErrorMessage>(&mut app);
     // Load both machines first so both characters bind on the same frame.
     let server = app.world().resource::<AssetServer>().clone();
     let machine: Handle<StateMachineAsset> = server.load("demo/character.sm.ron");
@@ -114,24 +114,24 @@ fn file_edits_reload_or_are_rejected() {
 
     // (a) A valid edit swaps the definition; state, time and variables survive.
     std::fs::write(&machine_file, edited_machine()).unwrap();
-    let frames = wait_until(&mut app, "the edited machine", |app| animator(app, c).get("crouch").is_some());
+    let frames = wait_until(&mut app, "the edited machine", |app| runtime(app, c).get("crouch").is_some());
     println!("valid edit seen after {frames} frames");
-    let a = animator(&app, c);
+    let a = runtime(&app, c);
     assert_eq!(a.current_state(0), Some("Locomotion"));
     assert_eq!(a.get("speed"), Some(Value::Float(1.4)));
     assert_eq!(a.get("crouch"), Some(Value::Bool(false)));
-    assert!(a.error().is_none(), "{:?}", a.error());
+    assert!(animator(&app, c).error().is_none(), "{:?}", animator(&app, c).error());
     assert_same_pose(&app, c, twin, "right after the reload");
     run(&mut app, 10);
     assert_same_pose(&app, c, twin, "10 frames after the reload");
-    assert!(animator(&app, twin).get("crouch").is_none(), "the twin's machine is another asset");
+    assert!(runtime(&app, twin).get("crouch").is_none(), "the twin's machine is another asset");
 
     // (b) A syntax error: reported, the last good machine keeps running.
-    let errors_before = collected::<StateMachineError>(&app).len();
+    let errors_before = collected::<StateMachineErrorMessage>(&app).len();
     std::fs::write(&machine_file, broken_machine()).unwrap();
-    let before = animator(&app, c).model_matrices().unwrap().to_vec();
-    wait_until(&mut app, "the syntax error report", |app| collected::<StateMachineError>(app).len() > errors_before);
-    let errors = collected::<StateMachineError>(&app);
+    let before = runtime(&app, c).model_matrices().to_vec();
+    wait_until(&mut app, "the syntax error report", |app| collected::<StateMachineErrorMessage>(app).len() > errors_before);
+    let errors = collected::<StateMachineErrorMessage>(&app);
     let report = &errors[errors_before];
     println!("syntax error report: {report:?}");
     assert!(report.path.contains("character.sm.ron"), "{report:?}");
@@ -139,17 +139,17 @@ fn file_edits_reload_or_are_rejected() {
     assert!(report.message.contains("character.sm.ron:7:9"), "line and column of the error: {report:?}");
     assert!(!report.message.contains('\n'), "one line, no backtrace: {report:?}");
     run(&mut app, 5);
-    let a = animator(&app, c);
-    assert!(a.is_bound());
+    assert!(animator(&app, c).is_bound());
+    let a = runtime(&app, c);
     assert!(a.get("crouch").is_some(), "still the edited (last good) machine");
-    assert_ne!(a.model_matrices().unwrap(), &before[..], "the pose advances");
+    assert_ne!(a.model_matrices(), &before[..], "the pose advances");
     assert_same_pose(&app, c, twin, "after the syntax error");
 
     // (c) Parses but names an unknown clip: rejected, the clip is named.
-    let errors_before = collected::<StateMachineError>(&app).len();
+    let errors_before = collected::<StateMachineErrorMessage>(&app).len();
     std::fs::write(&machine_file, unknown_clip_machine()).unwrap();
-    wait_until(&mut app, "the unknown clip report", |app| collected::<StateMachineError>(app).len() > errors_before);
-    let errors = collected::<StateMachineError>(&app);
+    wait_until(&mut app, "the unknown clip report", |app| collected::<StateMachineErrorMessage>(app).len() > errors_before);
+    let errors = collected::<StateMachineErrorMessage>(&app);
     let report = &errors[errors_before];
     println!("unknown clip report: {report:?}");
     assert_eq!(report.entity, Some(c));
@@ -158,7 +158,7 @@ fn file_edits_reload_or_are_rejected() {
     assert!(animator(&app, twin).error().is_none());
     run(&mut app, 5);
     assert_same_pose(&app, c, twin, "after the rejected edit");
-    assert_eq!(collected::<StateMachineError>(&app).len(), errors_before + 1, "reported once");
+    assert_eq!(collected::<StateMachineErrorMessage>(&app).len(), errors_before + 1, "reported once");
 
     // The reloaded character still runs the last good (edited) definition.
     jump_both(&mut app, c, twin);
@@ -169,7 +169,7 @@ fn file_edits_reload_or_are_rejected() {
 #[test]
 fn replaced_assets_reload_or_are_rejected() {
     let mut app = app();
-    collect::<StateMachineError>(&mut app);
+    collect::<StateMachineErrorMessage>(&mut app);
     let add = |app: &mut App, text: &str, path: &str| {
         app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset { definition: definition(text), path: path.into() })
     };
@@ -189,45 +189,45 @@ fn replaced_assets_reload_or_are_rejected() {
     // Rejected first: an unknown clip. Reported once, nothing changes.
     replace(&mut app, &unknown_clip_machine());
     run(&mut app, 3);
-    let errors = collected::<StateMachineError>(&app);
+    let errors = collected::<StateMachineErrorMessage>(&app);
     assert_eq!(errors.len(), 1, "{errors:?}");
     assert_eq!(errors[0].entity, Some(c));
     assert!(errors[0].message.contains("Wlak") && errors[0].message.contains("Walk"), "{errors:?}");
-    assert!(animator(&app, c).get("crouch").is_none(), "the old machine still runs");
+    assert!(runtime(&app, c).get("crouch").is_none(), "the old machine still runs");
     assert_same_pose(&app, c, twin, "after the rejected replacement");
 
     // A valid replacement swaps within a frame or two and keeps everything.
     replace(&mut app, &edited_machine());
-    let frames = wait_until(&mut app, "the replaced machine", |app| animator(app, c).get("crouch").is_some());
+    let frames = wait_until(&mut app, "the replaced machine", |app| runtime(app, c).get("crouch").is_some());
     assert!(frames <= 2, "{frames} frames");
-    let a = animator(&app, c);
-    assert!(a.error().is_none(), "a good reload clears the error: {:?}", a.error());
+    let e = animator(&app, c).error();
+    assert!(e.is_none(), "a good reload clears the error: {e:?}");
+    let a = runtime(&app, c);
     assert_eq!(a.current_state(0), Some("Locomotion"));
     assert_eq!(a.get("speed"), Some(Value::Float(1.4)));
     for _ in 0..10 {
         app.update();
         assert_same_pose(&app, c, twin, "after the replacement");
     }
-    assert_eq!(collected::<StateMachineError>(&app).len(), 1);
+    assert_eq!(collected::<StateMachineErrorMessage>(&app).len(), 1);
     jump_both(&mut app, c, twin);
 }
 
 #[test]
 fn fixing_a_machine_binds_characters_that_failed() {
     let mut app = app();
-    collect::<StateMachineError>(&mut app);
+    collect::<StateMachineErrorMessage>(&mut app);
     let machine = app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset { definition: definition(&unknown_clip_machine()), path: "broken.sm.ron".into() });
     let c = spawn_with_machine(&mut app, "demo/character.glb", machine.clone(), Transform::default(), |_| {});
     run(&mut app, 60);
     assert!(!animator(&app, c).is_bound());
     assert!(animator(&app, c).error().is_some_and(|e| e.contains("Wlak")));
-    assert_eq!(collected::<StateMachineError>(&app).len(), 1);
+    assert_eq!(collected::<StateMachineErrorMessage>(&app).len(), 1);
     app.world_mut()
         .resource_mut::<Assets<StateMachineAsset>>()
         .insert(machine.id(), StateMachineAsset { definition: definition(&edited_machine()), path: "broken.sm.ron".into() })
         .unwrap();
     bind(&mut app, &[c]);
-    let a = animator(&app, c);
-    assert!(a.error().is_none());
-    assert_eq!(a.get("crouch"), Some(Value::Bool(false)));
+    assert!(animator(&app, c).error().is_none());
+    assert_eq!(runtime(&app, c).get("crouch"), Some(Value::Bool(false)));
 }

@@ -24,8 +24,12 @@ fn ik(app: &App, e: Entity) -> &TroMotionIk {
     app.world().get::<TroMotionIk>(e).expect("character has TroMotionIk")
 }
 
+/// A joint's world position: the character's `GlobalTransform` × the
+/// joint's model matrix (the same in every writeback mode).
 fn joint_pos(app: &App, c: Entity, name: &str) -> Vec3 {
-    global(app, joint_entity(app, c, name)).translation()
+    let r = runtime(app, c);
+    let j = r.skeleton().joint_index(name).unwrap_or_else(|| panic!("no joint '{name}'"));
+    global(app, c).transform_point(r.model_matrices()[j].w_axis.truncate())
 }
 
 fn load_rig(app: &mut App, path: &str) -> Handle<IkRigAsset> {
@@ -79,7 +83,7 @@ fn raised_flat_ground_lifts_the_walking_feet() {
         // The body does not go down on raised ground.
         assert!((joint_pos(&app, with, "hips").y - joint_pos(&app, twin, "hips").y).abs() < 1e-4);
     }
-    let feet = ik(&app, with).feet().unwrap();
+    let feet = feet(&app, with).unwrap();
     println!("flat ground +0.1 m, walking {frames} frames: worst ankle height error {worst:.2e} m ({lifted} of {} ankle samples above foot height); last ground {:?}", 2 * frames, feet[0].ground);
     assert!(worst < 1e-3, "{worst}");
     assert_eq!(feet[0].ground, Some(0.1));
@@ -87,7 +91,7 @@ fn raised_flat_ground_lifts_the_walking_feet() {
     // Foot placement off: the same pose as the twin.
     app.world_mut().get_mut::<TroMotionIk>(with).unwrap().foot_weight = 0.0;
     run(&mut app, 2);
-    let (a, b) = (animator(&app, with).local_pose().unwrap().to_vec(), animator(&app, twin).local_pose().unwrap().to_vec());
+    let (a, b) = (runtime(&app, with).local_pose().to_vec(), runtime(&app, twin).local_pose().to_vec());
     assert_eq!(a, b, "foot weight 0 leaves the animated pose");
 }
 
@@ -113,7 +117,7 @@ fn feet_follow_a_sloped_heightfield() {
     let (mut worst, mut sum, mut n, mut side) = (0.0f32, 0.0f32, 0, 0.0f32);
     for _ in 0..90 {
         app.update();
-        let feet = ik(&app, c).feet().unwrap();
+        let feet = feet(&app, c).unwrap();
         for (f, name) in ["foot.L", "foot.R"].into_iter().enumerate() {
             let p = joint_pos(&app, c, name);
             let ground = field.height(p.x, p.z).unwrap();
@@ -134,7 +138,8 @@ fn feet_follow_a_sloped_heightfield() {
 
 /// The angle between the head's forward (from the eyes) and the line to `target`.
 fn look_angle(app: &App, c: Entity, target: Vec3) -> f32 {
-    let head = global(app, joint_entity(app, c, "head")).to_matrix();
+    let r = runtime(app, c);
+    let head = global(app, c).to_matrix() * r.model_matrices()[r.skeleton().joint_index("head").unwrap()];
     let eyes = head.transform_point3(Vec3::new(0.0, 0.08, 0.09));
     head.transform_vector3(Vec3::Z).angle_between(target - eyes)
 }
@@ -166,12 +171,12 @@ fn look_at_turns_the_head_towards_a_side_target() {
     // Weight 0 and removal: back to the animation.
     app.world_mut().entity_mut(c).insert(LookAtTarget::point(target).with_weight(0.0));
     run(&mut app, 2);
-    assert_eq!(animator(&app, c).local_pose().unwrap(), animator(&app, twin).local_pose().unwrap());
+    assert_eq!(runtime(&app, c).local_pose(), runtime(&app, twin).local_pose());
     app.world_mut().entity_mut(c).insert(LookAtTarget::point(target));
     run(&mut app, 2);
     app.world_mut().entity_mut(c).remove::<LookAtTarget>();
     run(&mut app, 2);
-    assert_eq!(animator(&app, c).local_pose().unwrap(), animator(&app, twin).local_pose().unwrap());
+    assert_eq!(runtime(&app, c).local_pose(), runtime(&app, twin).local_pose());
 }
 
 #[test]
@@ -224,7 +229,7 @@ fn replaced_rigs_reload_or_keep_the_last_good_one() {
     println!("rejected edit: {e}");
     assert!(e.contains("knee.L") && e.contains("last good"), "{e}");
     assert!(ik(&app, c).rig().is_some_and(|r| r.chain_id("leg.L").is_some()));
-    assert!(ik(&app, c).feet().unwrap()[0].ground == Some(0.1));
+    assert!(feet(&app, c).unwrap()[0].ground == Some(0.1));
     // Valid: the foot height changes, the error clears.
     replace(&mut app, &DEMO_RIG.replace("foot_height: 0.08", "foot_height: 0.12"));
     run(&mut app, 3);
@@ -257,7 +262,7 @@ fn file_edits_with_syntax_errors_keep_the_last_good_rig() {
     println!("syntax error on reload: {e}");
     assert!(e.contains("keeps running") && e.contains("character.ik.ron:") && !e.contains('\n'), "{e}");
     run(&mut app, 3);
-    assert!(ik(&app, c).is_bound() && ik(&app, c).feet().unwrap()[1].ground == Some(0.1));
+    assert!(ik(&app, c).is_bound() && feet(&app, c).unwrap()[1].ground == Some(0.1));
     // Fixed: reloaded, the error clears.
     std::fs::write(demo.join("character.ik.ron"), DEMO_RIG.replace("max_step_up: 0.35", "max_step_up: 0.3")).unwrap();
     let start = Instant::now();

@@ -7,15 +7,17 @@ use common::*;
 use std::f32::consts::FRAC_PI_2;
 use tromotion_bevy::{AnimationLod, ParkedTransform, RootMotionDelta, RootMotionMessage, RootMotionTarget, Socket, TroMotionAnimator, WritebackMode};
 
+/// Walking, with joint `GlobalTransform`s written (the tests below check them).
 fn walking(a: &mut TroMotionAnimator) {
     a.set_float("speed", 1.4).unwrap();
+    a.writeback = WritebackMode::GlobalTransforms;
 }
 
 /// Every joint's `GlobalTransform` is `character global × model[j]`.
 fn assert_joints_follow(app: &App, c: Entity, what: &str) {
-    let a = animator(app, c);
+    let a = runtime(app, c);
     let root = global(app, c).to_matrix();
-    for (j, (&e, m)) in a.joint_entities().unwrap().iter().zip(a.model_matrices().unwrap()).enumerate() {
+    for (j, (&e, m)) in a.joint_entities().iter().zip(a.model_matrices()).enumerate() {
         assert_mat_eq(global(app, e).to_matrix(), root * *m, &format!("{what}: joint {j}"));
     }
 }
@@ -86,6 +88,7 @@ fn children_of_joints_follow_in_fast_mode() {
     let c = spawn_demo(&mut app, Transform::from_xyz(0.5, 0.0, 1.0).with_rotation(Quat::from_rotation_y(-0.6)), walking);
     bind(&mut app, &[c]);
     assert_eq!(animator(&app, c).writeback, WritebackMode::GlobalTransforms);
+    assert_eq!(WritebackMode::default(), WritebackMode::SkinMatrices, "the default is the direct skin-uniform path");
     run(&mut app, 5);
     let hand = joint_entity(&app, c, "hand.R");
     let grip = Transform::from_xyz(0.0, 0.12, 0.03).with_rotation(Quat::from_rotation_x(0.4));
@@ -96,7 +99,7 @@ fn children_of_joints_follow_in_fast_mode() {
     let head = joint_entity(&app, c, "head");
     app.world_mut().entity_mut(head).insert(Socket);
     let (hand_j, head_j) = {
-        let s = animator(&app, c).skeleton().unwrap();
+        let s = runtime(&app, c).skeleton();
         (s.joint_index("hand.R").unwrap(), s.joint_index("head").unwrap())
     };
     let mut hand_positions = Vec::new();
@@ -108,8 +111,8 @@ fn children_of_joints_follow_in_fast_mode() {
         let hand_global = global(&app, hand);
         assert_mat_eq(global(&app, sword).to_matrix(), (hand_global * grip).to_matrix(), &format!("frame {frame}: sword"));
         assert_mat_eq(global(&app, sword_tip).to_matrix(), (hand_global * grip * tip).to_matrix(), &format!("frame {frame}: sword tip"));
-        let a = animator(&app, c);
-        let pose = a.local_pose().unwrap();
+        let a = runtime(&app, c);
+        let pose = a.local_pose();
         assert_mat_eq(local(&app, hand).to_matrix(), pose_matrix(&pose[hand_j]), "hand Transform");
         assert_mat_eq(local(&app, head).to_matrix(), pose_matrix(&pose[head_j]), "head Transform");
         assert_joints_follow(&app, c, &format!("frame {frame}"));
@@ -132,8 +135,8 @@ fn skin_matrices_mode_parks_the_skeleton_and_still_feeds_sockets() {
     let grip = Transform::from_xyz(0.0, 0.12, 0.03).with_rotation(Quat::from_rotation_x(0.4));
     let sword = app.world_mut().spawn((grip, ChildOf(hand))).id();
     let (skeleton, joints) = {
-        let a = animator(&app, c);
-        (a.skeleton().unwrap().clone(), a.joint_entities().unwrap().to_vec())
+        let a = runtime(&app, c);
+        (a.skeleton().clone(), a.joint_entities().to_vec())
     };
     let roots: Vec<Entity> = (0..joints.len()).filter(|&j| skeleton.parent(j).is_none()).map(|j| joints[j]).collect();
     assert!(!roots.is_empty());
@@ -147,10 +150,10 @@ fn skin_matrices_mode_parks_the_skeleton_and_still_feeds_sockets() {
     let mut skins = Vec::new();
     for frame in 0..30 {
         app.update();
-        let a = animator(&app, c);
+        let a = runtime(&app, c);
         let root = global(&app, c).to_matrix();
-        let model = a.model_matrices().unwrap();
-        let world = a.world_skinning_matrices().expect("skin matrices in this mode");
+        let model = a.model_matrices();
+        let world = world_skinning(&app, c).expect("skin matrices in this mode");
         for j in 0..skeleton.joint_count() {
             assert_mat_eq(world[j], root * model[j] * skeleton.inverse_bind_matrices()[j], &format!("frame {frame}: skin matrix {j}"));
         }
@@ -170,7 +173,7 @@ fn skin_matrices_mode_parks_the_skeleton_and_still_feeds_sockets() {
         assert!(app.world().get::<Transform>(r).is_some());
         assert!(app.world().get::<ParkedTransform>(r).is_none());
     }
-    assert!(animator(&app, c).world_skinning_matrices().is_none());
+    assert!(world_skinning(&app, c).is_none());
     assert_joints_follow(&app, c, "after leaving SkinMatrices");
 }
 
@@ -185,7 +188,7 @@ fn lod_interval_updates_every_third_frame_and_catches_up() {
     bind(&mut app, &[full, lod]);
     assert_eq!(recorded(&app, full).len(), recorded(&app, lod).len(), "bound on the same frame");
     assert_eq!(recorded(&app, full).len(), 1);
-    let model = |app: &App, c: Entity| animator(app, c).model_matrices().unwrap().to_vec();
+    let model = |app: &App, c: Entity| runtime(app, c).model_matrices().to_vec();
     let mut last = model(&app, lod);
     let mut updates = Vec::new();
     for frame in 1..=30 {
@@ -200,7 +203,7 @@ fn lod_interval_updates_every_third_frame_and_catches_up() {
             let (tl, tf) = (local(&app, lod), local(&app, full));
             assert!(tl.translation.distance(tf.translation) < EPS, "frame {frame}: {tl:?} vs {tf:?}");
             assert_joints_follow(&app, lod, &format!("frame {frame}"));
-            for (&a, &b) in animator(&app, lod).joint_entities().unwrap().iter().zip(animator(&app, full).joint_entities().unwrap()) {
+            for (&a, &b) in runtime(&app, lod).joint_entities().iter().zip(runtime(&app, full).joint_entities()) {
                 assert_mat_eq(global(&app, a).to_matrix(), global(&app, b).to_matrix(), "same world pose");
             }
         }
@@ -219,7 +222,7 @@ fn paused_lod_and_paused_animator_hold_the_pose() {
     run(&mut app, 10);
     app.world_mut().get_mut::<AnimationLod>(by_lod).unwrap().paused = true;
     animator_mut(&mut app, by_flag).paused = true;
-    let snapshot = |app: &App, c: Entity| (animator(app, c).model_matrices().unwrap().to_vec(), local(app, c), global(app, joint_entity(app, c, "hand.R")));
+    let snapshot = |app: &App, c: Entity| (runtime(app, c).model_matrices().to_vec(), local(app, c), global(app, joint_entity(app, c, "hand.R")));
     let held = [by_lod, by_flag].map(|c| snapshot(&app, c));
     run(&mut app, 30);
     for (c, (model, t, hand)) in [by_lod, by_flag].into_iter().zip(held) {
@@ -280,7 +283,7 @@ fn identity_retarget_matches_the_plain_character() {
     bind(&mut app, &[plain, retargeted]);
     for frame in 0..40 {
         app.update();
-        let (a, b) = (animator(&app, plain).model_matrices().unwrap(), animator(&app, retargeted).model_matrices().unwrap());
+        let (a, b) = (runtime(&app, plain).model_matrices(), runtime(&app, retargeted).model_matrices());
         for (j, (x, y)) in a.iter().zip(b).enumerate() {
             assert!(mat_diff(*x, *y) < 1e-5, "frame {frame}, joint {j}: {x:?} vs {y:?}");
         }
@@ -305,27 +308,27 @@ fn the_generated_robot_plays_the_demo_machine_through_retargeting() {
     let demo = spawn_demo(&mut app, Transform::default(), |_| {});
     bind(&mut app, &[robot, demo]);
     assert_eq!(animator(&app, robot).error(), None);
-    assert_eq!(animator(&app, robot).skeleton().unwrap().joint_names()[1], "root");
-    assert_eq!(animator(&app, robot).current_state(0), Some("Locomotion"));
+    assert_eq!(runtime(&app, robot).skeleton().joint_names()[1], "root");
+    assert_eq!(runtime(&app, robot).current_state(0), Some("Locomotion"));
     for c in [robot, demo] {
         walking(&mut animator_mut(&mut app, c));
     }
     let mut frames = Vec::new();
     for frame in 0..=35 {
         app.update();
-        let model = animator(&app, robot).model_matrices().unwrap().to_vec();
+        let model = runtime(&app, robot).model_matrices().to_vec();
         assert!(model.iter().all(|m| m.is_finite()), "frame {frame}: non-finite joint matrix");
         frames.push(model);
     }
-    assert_eq!(animator(&app, robot).current_state(0), Some("Locomotion"));
-    let skeleton = animator(&app, robot).skeleton().unwrap().clone();
+    assert_eq!(runtime(&app, robot).current_state(0), Some("Locomotion"));
+    let skeleton = runtime(&app, robot).skeleton().clone();
     let moving: Vec<&str> = (0..skeleton.joint_count()).filter(|&j| mat_diff(frames[5][j], frames[35][j]) > 1e-2).map(|j| skeleton.joint_names()[j].as_str()).collect();
     for joint in ["pelvis", "thigh_l", "calf_r", "foot_l", "upperarm_l", "lowerarm_r", "spine_03"] {
         assert!(moving.contains(&joint), "{joint} does not animate; moving: {moving:?}");
     }
     // `spine_02` (no demo counterpart) keeps its rest pose.
     let spine_02 = skeleton.joint_index("spine_02").unwrap();
-    assert_eq!(animator(&app, robot).local_pose().unwrap()[spine_02].rotation, skeleton.rest_pose()[spine_02].rotation);
+    assert_eq!(runtime(&app, robot).local_pose()[spine_02].rotation, skeleton.rest_pose()[spine_02].rotation);
     // Root motion: along +Z, the demo's distance times the hip scale (legs
     // 1.135 m vs 0.890 m from the upper legs to the balls of the feet).
     let (moved, moved_demo) = (local(&app, robot).translation - start.translation, local(&app, demo).translation);
@@ -337,10 +340,10 @@ fn the_generated_robot_plays_the_demo_machine_through_retargeting() {
     // Jump and back to locomotion.
     animator_mut(&mut app, robot).set_trigger("jump").unwrap();
     run(&mut app, 20);
-    assert_eq!(animator(&app, robot).current_state(0), Some("Jump"));
+    assert_eq!(runtime(&app, robot).current_state(0), Some("Jump"));
     run(&mut app, 120);
-    assert_eq!(animator(&app, robot).current_state(0), Some("Locomotion"));
-    assert!(animator(&app, robot).model_matrices().unwrap().iter().all(|m| m.is_finite()));
+    assert_eq!(runtime(&app, robot).current_state(0), Some("Locomotion"));
+    assert!(runtime(&app, robot).model_matrices().iter().all(|m| m.is_finite()));
 }
 
 /// SkinMatrices mode writes its skin matrices on the bind frame even when the
@@ -355,14 +358,14 @@ fn skin_matrices_mode_writes_when_paused_and_unparks_on_removal() {
     });
     bind(&mut app, &[c]);
     run(&mut app, 2);
-    let a = animator(&app, c);
-    let (skeleton, model) = (a.skeleton().unwrap().clone(), a.model_matrices().unwrap().to_vec());
+    let a = runtime(&app, c);
+    let (skeleton, model) = (a.skeleton().clone(), a.model_matrices().to_vec());
     let root = global(&app, c).to_matrix();
-    let world = a.world_skinning_matrices().expect("parked").to_vec();
+    let world = world_skinning(&app, c).expect("parked").to_vec();
     for j in 0..skeleton.joint_count() {
         assert_mat_eq(world[j], root * model[j] * skeleton.inverse_bind_matrices()[j], &format!("paused: skin matrix {j}"));
     }
-    let tops: Vec<Entity> = a.joint_entities().unwrap().iter().enumerate().filter(|(j, _)| skeleton.parent(*j).is_none()).map(|(_, &e)| e).collect();
+    let tops: Vec<Entity> = a.joint_entities().iter().enumerate().filter(|(j, _)| skeleton.parent(*j).is_none()).map(|(_, &e)| e).collect();
     assert!(tops.iter().all(|&e| app.world().get::<ParkedTransform>(e).is_some()));
     app.world_mut().entity_mut(c).remove::<TroMotionAnimator>();
     run(&mut app, 1);

@@ -35,7 +35,7 @@ fn assert_close(a: Mat4, b: Mat4, what: &str) {
 }
 
 fn joint_globals(app: &App, c: Entity) -> Vec<Mat4> {
-    animator(app, c).joint_entities().unwrap().iter().map(|&e| global(app, e).to_matrix()).collect()
+    runtime(app, c).joint_entities().iter().map(|&e| global(app, e).to_matrix()).collect()
 }
 
 /// The GLB without images, textures, samplers and material texture references.
@@ -91,11 +91,11 @@ fn check_model(file: &str, clip: &str) {
     let definition = StateMachineDefinition::from_ron(&text, "test.sm.ron").unwrap_or_else(|e| panic!("{e}"));
     let machine = app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset { definition: Arc::new(definition), path: "test.sm.ron".into() });
     let start = Transform::from_xyz(1.0, 0.0, 2.0).with_rotation(Quat::from_rotation_y(0.3));
-    let fast = spawn_with_machine(&mut app, file, machine.clone(), start, |_| {});
+    let fast = spawn_with_machine(&mut app, file, machine.clone(), start, |a| a.writeback = WritebackMode::GlobalTransforms);
     let compat = spawn_with_machine(&mut app, file, machine, start, |a| a.writeback = WritebackMode::Transforms);
     bind(&mut app, &[fast, compat]);
-    let a = animator(&app, fast);
-    println!("{file}: {} joints, state {:?}", a.skeleton().unwrap().joint_count(), a.current_state(0));
+    let a = runtime(&app, fast);
+    println!("{file}: {} joints, state {:?}", a.skeleton().joint_count(), a.current_state(0));
     assert_eq!(a.current_state(0), Some(clip));
     run(&mut app, 2);
     let first = joint_globals(&app, fast);
@@ -106,7 +106,7 @@ fn check_model(file: &str, clip: &str) {
     // Fast mode writes `character × model[j]`; compatible mode's propagation of
     // local Transforms reaches the same world matrices.
     let root = global(&app, fast).to_matrix();
-    for (j, (g, m)) in second.iter().zip(animator(&app, fast).model_matrices().unwrap()).enumerate() {
+    for (j, (g, m)) in second.iter().zip(runtime(&app, fast).model_matrices()).enumerate() {
         assert_close(*g, root * *m, &format!("{file}: fast joint {j}"));
     }
     for (j, (f, c)) in second.iter().zip(joint_globals(&app, compat)).enumerate() {
@@ -153,9 +153,9 @@ fn demo_machine_drives_robot_expressive_by_retargeting() {
         a.set_float("speed", 1.4).unwrap();
     });
     bind(&mut app, &[robot]);
-    assert_eq!(animator(&app, robot).current_state(0), Some("Locomotion"));
+    assert_eq!(runtime(&app, robot).current_state(0), Some("Locomotion"));
     run(&mut app, 5);
-    let model = |app: &App| animator(app, robot).model_matrices().unwrap().to_vec();
+    let model = |app: &App| runtime(app, robot).model_matrices().to_vec();
     let first = model(&app);
     // Half a walk cycle (the 1.4 m/s walk loops every second).
     run(&mut app, 30);

@@ -57,7 +57,8 @@ pub struct HeightfieldGround {
 impl HeightfieldGround {
     /// A heightfield sampling `height(x, z)` (x and z in the ground's space,
     /// height relative to `origin[1]`) at every grid point.
-    pub fn from_fn(origin: [f32; 3], cell_size: f32, width: usize, depth: usize, height: impl Fn(f32, f32) -> f32) -> Self {
+    pub fn from_fn(origin: impl Into<[f32; 3]>, cell_size: f32, width: usize, depth: usize, height: impl Fn(f32, f32) -> f32) -> Self {
+        let origin = origin.into();
         let heights = (0..depth).flat_map(|j| (0..width).map(move |i| (i, j))).map(|(i, j)| height(origin[0] + i as f32 * cell_size, origin[2] + j as f32 * cell_size)).collect();
         Self { origin, cell_size, width, depth, heights }
     }

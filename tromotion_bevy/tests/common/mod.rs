@@ -118,6 +118,16 @@ pub fn runtime(app: &App, e: Entity) -> &TroMotionRuntime {
     app.world().get::<TroMotionRuntime>(e).expect("character is bound (has a TroMotionRuntime)")
 }
 
+/// World-space skinning matrices of a character in SkinMatrices mode.
+pub fn world_skinning(app: &App, e: Entity) -> Option<&[Mat4]> {
+    app.world().get::<tromotion_bevy::TroMotionSkin>(e).map(|s| s.world_skinning_matrices()).filter(|w| !w.is_empty())
+}
+
+/// Foot placement's feet in the last update.
+pub fn feet(app: &App, e: Entity) -> Option<[tromotion_bevy::FootStatus; 2]> {
+    runtime(app, e).character().ik().and_then(|ik| ik.feet())
+}
+
 pub fn animator_mut(app: &mut App, e: Entity) -> Mut<'_, TroMotionAnimator> {
     app.world_mut().get_mut::<TroMotionAnimator>(e).expect("character has a TroMotionAnimator")
 }

@@ -111,11 +111,13 @@ impl<M: MathBackend> CharacterIk<M> {
             *slot = Some((world, weight));
         }
     }
-    /// Turns a chain's target off (weight 0).
+    /// Turns a chain's target off (weight 0), if it had one (a chain never
+    /// given a target, such as foot placement's legs, is left as it is).
     pub fn clear_target(&mut self, id: IkChainId) {
         if let Some(slot) = self.world_targets.get_mut(id.index()) {
-            *slot = None;
-            self.targets.set_weight(id, 0.0);
+            if slot.take().is_some() {
+                self.targets.set_weight(id, 0.0);
+            }
         }
     }
     /// The world-space point the rig's look-at chain aims at, with a weight
