@@ -50,7 +50,7 @@ fn main() -> AppExit {
     let mut app = App::new();
     register_sources(&mut app, &[&model, &machine]);
     app.add_plugins(DefaultPlugins.set(AssetPlugin { file_path: ASSET_ROOT.to_owned(), ..default() }).set(window_plugin("TroMotion — character")))
-        .add_plugins(TroMotionPlugin)
+        .add_plugins(TroMotionPlugin::default())
         .insert_resource(Paths { model: model.asset_path, machine: machine.asset_path })
         .init_resource::<HudExtra>()
         .init_resource::<RecentEvents>()

@@ -36,7 +36,7 @@ use bevy::prelude::*;
 use common::*;
 use std::f32::consts::{PI, TAU};
 use std::time::{Duration, Instant};
-use tromotion::bevy::{GroundQuery, HeightfieldGround, IkRigAsset, LookAtTarget, TroMotionAnimator, TroMotionGltf, TroMotionGround, TroMotionIk, TroMotionPlugin};
+use tromotion::bevy::{HeightfieldGround, IkRigAsset, LookAtTarget, TroMotionAnimator, TroMotionGltf, TroMotionGround, TroMotionIk, TroMotionPlugin, TroMotionRuntime};
 
 /// The demo character's IK rig.
 const RIG: &str = "demo/character.ik.ron";
@@ -152,12 +152,12 @@ impl Measured {
         *self = Measured::new(self.label, self.eyes, self.forward);
     }
 
-    fn summary(&self, animator: &TroMotionAnimator) -> String {
+    fn summary(&self, animator: Option<&TroMotionRuntime>) -> String {
         let frames = self.total.frames.max(1) as f32;
         format!(
             "{}: state {}, hips model height {:.3}..{:.3} m, joints moved {:.2} mm per frame on average, walked {:.2} m with x in {:.2}..{:.2} m",
             self.label,
-            animator.current_state(0).unwrap_or("?"),
+            animator.and_then(|a| a.current_state(0)).unwrap_or("?"),
             self.hips_range.0,
             self.hips_range.1,
             1e3 * self.joint_motion / frames,
@@ -238,14 +238,17 @@ fn move_orb(time: Res<Time>, mut orbs: Query<&mut Transform, With<Orb>>, mut loo
 /// Measures, after the frame's joints are written, each ankle's height above
 /// the ground under it against what the IK aimed for, and how the character
 /// moves.
-fn measure(ground: Res<TroMotionGround>, mut characters: Query<(&TroMotionAnimator, &TroMotionIk, &Transform, &mut Measured)>, orbs: Query<&Transform, With<Orb>>, globals: Query<&GlobalTransform>) {
-    for (animator, ik, transform, mut m) in &mut characters {
-        let (Some(feet), Some(joints), Some(skeleton), Some(model)) = (ik.feet(), animator.joint_entities(), animator.skeleton(), animator.model_matrices()) else { continue };
+/// Joint positions are `character GlobalTransform × model matrix` (the same
+/// in every writeback mode).
+fn measure(ground: Res<TroMotionGround>, mut characters: Query<(&TroMotionRuntime, &TroMotionIk, &Transform, &GlobalTransform, &mut Measured)>, orbs: Query<&Transform, With<Orb>>) {
+    for (runtime, ik, transform, character, mut m) in &mut characters {
+        let Some(feet) = runtime.character().ik().and_then(|ik| ik.feet()) else { continue };
+        let (skeleton, model) = (runtime.skeleton(), runtime.model_matrices());
+        let root = character.to_matrix();
         let Some(placement) = ik.rig().and_then(|r| r.foot_placement()) else { continue };
         let mut frame = Errors { frames: 1, ..default() };
         for (f, &ankle) in placement.ankles().iter().enumerate() {
-            let Ok(global) = globals.get(joints[ankle]) else { continue };
-            let p = global.translation();
+            let p = root.transform_point3(model[ankle].w_axis.truncate());
             let a = feet[f].animated_ankle;
             let (Some((g, _)), Some((ga, _))) = (ground.0.ground(p.x, p.z), ground.0.ground(a.x, a.z)) else { continue };
             let ik_error = (p.y - g - feet[f].wanted_clearance).abs();
@@ -257,11 +260,9 @@ fn measure(ground: Res<TroMotionGround>, mut characters: Query<(&TroMotionAnimat
             frame.samples += 1;
         }
         if let (Some(head), Ok(orb)) = (skeleton.joint_index("head"), orbs.single()) {
-            if let Ok(h) = globals.get(joints[head]) {
-                let matrix = h.to_matrix();
-                let eyes = matrix.transform_point3(m.eyes);
-                frame.look_sum = matrix.transform_vector3(m.forward).angle_between(orb.translation - eyes);
-            }
+            let matrix = root * model[head];
+            let eyes = matrix.transform_point3(m.eyes);
+            frame.look_sum = matrix.transform_vector3(m.forward).angle_between(orb.translation - eyes);
         }
         let hips = model[placement.pelvis()].w_axis.y;
         m.hips_range = (m.hips_range.0.min(hips), m.hips_range.1.max(hips));
@@ -299,7 +300,7 @@ fn is_ready(world: &mut World) -> (bool, Option<String>) {
 }
 
 fn base_app(app: &mut App) {
-    app.add_plugins(TroMotionPlugin)
+    app.add_plugins(TroMotionPlugin::default())
         .insert_resource(TroMotionGround::new(heightfield()))
         .add_systems(Startup, spawn_characters)
         .add_systems(Update, (walk, move_orb))
@@ -343,7 +344,7 @@ fn run_headless(frames: usize) -> AppExit {
         }
     }
     let mut failed = false;
-    let mut query = app.world_mut().query::<(&Measured, &TroMotionAnimator)>();
+    let mut query = app.world_mut().query::<(&Measured, Option<&TroMotionRuntime>)>();
     for (m, animator) in query.iter(app.world()) {
         println!("total {} ({} frames, {} ankle samples): {}", m.label, m.total.frames, m.total.samples, m.total.describe());
         println!("{}", m.summary(animator));
@@ -408,8 +409,8 @@ fn terrain_mesh(field: &HeightfieldGround) -> Mesh {
     let mut normals = Vec::with_capacity(w * d);
     for j in 0..d {
         for i in 0..w {
-            let (x, z) = (field.origin.x + i as f32 * field.cell_size, field.origin.z + j as f32 * field.cell_size);
-            let (h, n) = field.ground(x, z).unwrap_or((0.0, Vec3::Y));
+            let (x, z) = (field.origin[0] + i as f32 * field.cell_size, field.origin[2] + j as f32 * field.cell_size);
+            let (h, n) = field.sample(x, z).map(|(h, n)| (h, Vec3::from(n))).unwrap_or((0.0, Vec3::Y));
             positions.push([x, h, z]);
             normals.push(n.to_array());
         }
@@ -467,15 +468,15 @@ fn run_windowed() -> AppExit {
         }
     }
 
-    fn hud(characters: Query<(&TroMotionIk, &TroMotionAnimator, &Measured)>, mut texts: Query<&mut Text, With<HudText>>) {
+    fn hud(characters: Query<(&TroMotionIk, &TroMotionAnimator, Option<&TroMotionRuntime>, &Measured)>, mut texts: Query<&mut Text, With<HudText>>) {
         let mut lines = vec!["Foot IK on a heightfield, look-at on the orb; the robot replays the demo's clips by retargeting (edit assets/demo/*.ik.ron to retune)".to_owned()];
-        for (ik, animator, m) in &characters {
+        for (ik, animator, runtime, m) in &characters {
             for e in [ik.error(), animator.error()].into_iter().flatten() {
                 lines.push(format!("{}: {e}", m.label));
             }
             lines.push(if m.last_line.is_empty() { format!("{}: measuring…", m.label) } else { m.last_line.clone() });
             lines.push(format!("since start: {}", m.total.describe()));
-            lines.push(m.summary(animator));
+            lines.push(m.summary(runtime));
         }
         for mut text in &mut texts {
             text.0 = lines.join("\n");

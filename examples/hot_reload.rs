@@ -24,7 +24,7 @@ mod common;
 use bevy::prelude::*;
 use common::*;
 use std::time::{Duration, Instant};
-use tromotion::bevy::{StateMachineAsset, StateMachineError, TroMotionAnimator, TroMotionPlugin};
+use tromotion::bevy::{StateMachineAsset, StateMachineErrorMessage, TroMotionAnimator, TroMotionPlugin, TroMotionRuntime};
 use tromotion::state_machine::Value;
 
 #[derive(Clone, Debug)]
@@ -109,11 +109,11 @@ fn watch_reloads(
     time: Res<Time>,
     mut status: ResMut<ReloadStatus>,
     mut modified: MessageReader<AssetEvent<StateMachineAsset>>,
-    mut errors: MessageReader<StateMachineError>,
-    characters: Query<&TroMotionAnimator, With<Watched>>,
+    mut errors: MessageReader<StateMachineErrorMessage>,
+    characters: Query<(&TroMotionAnimator, Option<&TroMotionRuntime>), With<Watched>>,
 ) {
     let t = time.elapsed_secs();
-    let Ok(animator) = characters.single() else { return };
+    let Ok((animator, runtime)) = characters.single() else { return };
     let id = animator.machine.id();
     for event in modified.read() {
         if event.is_modified(id) {
@@ -146,9 +146,10 @@ fn watch_reloads(
             return;
         }
         status.pending = None;
-        let verdict = match animator.error() {
-            Some(e) => Err(e.to_owned()),
-            None => {
+        let verdict = match (animator.error(), runtime) {
+            (Some(e), _) => Err(e.to_owned()),
+            (None, None) => Err("not bound".to_owned()),
+            (None, Some(animator)) => {
                 let layers: Vec<String> = (0..animator.layer_count()).map(|l| format!("{} ({})", animator.layer_name(l).unwrap_or("?"), animator.current_state(l).unwrap_or("?"))).collect();
                 let variables: Vec<String> = animator.variables().into_iter().map(|(n, _)| n).collect();
                 Ok(format!("layers {}; variables {}", layers.join(", "), variables.join(", ")))
@@ -173,10 +174,10 @@ fn without_backtrace(message: &str) -> String {
 
 fn run_headless(options: Options) -> AppExit {
     /// Drives the variables without a keyboard.
-    fn autopilot(time: Res<Time>, mut characters: Query<&mut TroMotionAnimator, With<Watched>>, mut next: Local<(f32, f32)>) {
+    fn autopilot(time: Res<Time>, mut characters: Query<(&mut TroMotionAnimator, Option<&TroMotionRuntime>), With<Watched>>, mut next: Local<(f32, f32)>) {
         let t = time.elapsed_secs();
         let (next_jump, next_wave) = &mut *next;
-        for mut animator in &mut characters {
+        for (mut animator, runtime) in &mut characters {
             // Variables a user's machine lacks are simply not driven.
             let _ = animator.set_float("speed", 1.75 - 1.75 * (0.5 * t).cos());
             if t >= *next_jump + 4.0 {
@@ -185,16 +186,16 @@ fn run_headless(options: Options) -> AppExit {
             }
             if t >= *next_wave + 3.0 {
                 *next_wave = t;
-                let waving = matches!(animator.get("waving"), Some(Value::Bool(true)));
+                let waving = matches!(runtime.and_then(|r| r.get("waving")), Some(Value::Bool(true)));
                 let _ = animator.set_bool("waving", !waving);
             }
         }
     }
 
     /// Prints every state change of every layer.
-    fn print_states(time: Res<Time>, characters: Query<&TroMotionAnimator, With<Watched>>, mut last: Local<Vec<String>>, mut reported_error: Local<Option<String>>) {
-        for animator in &characters {
-            if !animator.is_bound() {
+    fn print_states(time: Res<Time>, characters: Query<(&TroMotionAnimator, Option<&TroMotionRuntime>), With<Watched>>, mut last: Local<Vec<String>>, mut reported_error: Local<Option<String>>) {
+        for (animator, runtime) in &characters {
+            let Some(runtime) = runtime else {
                 if animator.error() != reported_error.as_deref() {
                     *reported_error = animator.error().map(str::to_owned);
                     if let Some(e) = &*reported_error {
@@ -202,14 +203,14 @@ fn run_headless(options: Options) -> AppExit {
                     }
                 }
                 continue;
-            }
-            let now = layer_states(animator);
+            };
+            let now = layer_states(runtime);
             if now != *last {
                 let changes: Vec<String> = now
                     .iter()
                     .enumerate()
                     .filter(|(l, s)| last.get(*l) != Some(s))
-                    .map(|(l, s)| format!("{}: {} -> {s}", animator.layer_name(l).unwrap_or("?"), last.get(l).map_or("(start)", String::as_str)))
+                    .map(|(l, s)| format!("{}: {} -> {s}", runtime.layer_name(l).unwrap_or("?"), last.get(l).map_or("(start)", String::as_str)))
                     .collect();
                 println!("{:>7.2} s  {}", time.elapsed_secs(), changes.join("   "));
                 *last = now;
@@ -222,7 +223,7 @@ fn run_headless(options: Options) -> AppExit {
     let mut app = App::new();
     register_sources(&mut app, &[&options.model, &options.machine]);
     add_headless_plugins(&mut app, true);
-    app.add_plugins(TroMotionPlugin)
+    app.add_plugins(TroMotionPlugin::default())
         .insert_resource(ReloadStatus { file: options.machine.file.display().to_string(), asset_path: options.machine.asset_path.clone(), print: true, ..default() })
         .add_systems(Update, (autopilot, watch_reloads, print_states).chain());
     app.finish();
@@ -292,7 +293,7 @@ fn run_windowed(options: Options) -> AppExit {
             .set(AssetPlugin { file_path: ASSET_ROOT.to_owned(), watch_for_changes_override: Some(true), ..default() })
             .set(window_plugin("TroMotion — hot reload")),
     )
-    .add_plugins(TroMotionPlugin)
+    .add_plugins(TroMotionPlugin::default())
     .insert_resource(ReloadStatus { file: options.machine.file.display().to_string(), asset_path: options.machine.asset_path.clone(), ..default() })
     .init_resource::<HudExtra>()
     .insert_resource(Args(options))

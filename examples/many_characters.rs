@@ -22,7 +22,7 @@ mod common;
 use bevy::prelude::*;
 use common::*;
 use std::time::{Duration, Instant};
-use tromotion::bevy::{AnimationLod, LodViewer, TroMotionAnimator, TroMotionPlugin, WritebackMode};
+use tromotion::bevy::{AnimationLod, LodViewer, TroMotionAnimator, TroMotionPlugin, TroMotionRuntime, WritebackMode};
 use tromotion::state_machine::{Value, VariableId};
 
 /// Command-line options.
@@ -188,7 +188,7 @@ fn bound_count(world: &mut World) -> (usize, usize, Option<String>) {
 /// What the crowd is doing: characters per state of each layer, and how far
 /// root motion took them from their grid cells.
 fn crowd_summary(world: &mut World) -> String {
-    let mut query = world.query::<(&TroMotionAnimator, &Agent, &Transform)>();
+    let mut query = world.query::<(&TroMotionRuntime, &Agent, &Transform)>();
     let mut states: Vec<(String, std::collections::BTreeMap<String, usize>)> = Vec::new();
     let (mut moved, mut n) = (0.0f32, 0usize);
     for (animator, agent, transform) in query.iter(world) {
@@ -226,7 +226,7 @@ fn run_headless(options: Options) -> AppExit {
     let mut app = App::new();
     register_sources(&mut app, &[&options.model, &options.machine]);
     add_headless_plugins(&mut app, false);
-    app.add_plugins(TroMotionPlugin)
+    app.add_plugins(TroMotionPlugin::default())
         .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)))
         .insert_resource(options.clone())
         .add_systems(Startup, spawn_crowd)
@@ -381,7 +381,7 @@ fn run_windowed(options: Options) -> AppExit {
     let mut app = App::new();
     register_sources(&mut app, &[&options.model, &options.machine]);
     app.add_plugins(DefaultPlugins.set(AssetPlugin { file_path: ASSET_ROOT.to_owned(), watch_for_changes_override: Some(false), ..default() }).set(window))
-        .add_plugins(TroMotionPlugin)
+        .add_plugins(TroMotionPlugin::default())
         .insert_resource(options)
         .init_resource::<Measure>()
         .add_systems(Startup, (setup, spawn_crowd))

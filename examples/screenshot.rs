@@ -126,7 +126,7 @@ fn build_app() -> App {
             // the state the main world had in that update.
             .disable::<PipelinedRenderingPlugin>(),
     )
-    .add_plugins(TroMotionPlugin)
+    .add_plugins(TroMotionPlugin::default())
     .insert_resource(ClearColor(CLEAR))
     .insert_resource(GlobalAmbientLight { color: Color::WHITE, brightness: 250.0, ..default() })
     .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f32(DT)))

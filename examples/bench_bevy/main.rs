@@ -474,7 +474,7 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
     // Required: with `gltf_animation` Bevy's glTF loader produces AnimationClips.
     app.add_plugins(AnimationPlugin);
     if mode.tromotion().is_some() {
-        app.add_plugins(TroMotionPlugin).add_systems(Update, drive_tromotion.after(schedule_agents)).init_resource::<Stages>().add_systems(
+        app.add_plugins(TroMotionPlugin::default()).add_systems(Update, drive_tromotion.after(schedule_agents)).init_resource::<Stages>().add_systems(
             PostUpdate,
             (
                 mark::<0>.after(AnimationSystems).before(TroMotionSystems::Bind),
@@ -534,7 +534,7 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
         // Joints are parked in this mode; check the skin matrices instead.
         let skins = |app: &mut App| {
             let w = app.world_mut();
-            w.query::<&TroMotionAnimator>().iter(w).next().and_then(|a| a.world_skinning_matrices().map(|m| m.to_vec())).unwrap_or_default()
+            w.query::<&tromotion::bevy::TroMotionSkin>().iter(w).next().map(|s| s.world_skinning_matrices().to_vec()).unwrap_or_default()
         };
         let before = skins(&mut app);
         app.update();

@@ -7,7 +7,7 @@
 use bevy::asset::io::AssetSourceBuilder;
 use bevy::prelude::*;
 use std::path::{Path, PathBuf};
-use tromotion::bevy::TroMotionAnimator;
+use tromotion::bevy::{TroMotionAnimator, TroMotionRuntime};
 use tromotion::state_machine::Value;
 
 /// Distance between neighbouring characters of a crowd grid, metres.
@@ -149,15 +149,19 @@ pub fn describe_event(kind: &tromotion::EventKind) -> String {
 }
 
 /// Each layer's state and transition, and the variables, one item a line.
-pub fn status_lines(animator: &TroMotionAnimator) -> Vec<String> {
+pub fn status_lines(animator: &TroMotionAnimator, runtime: Option<&TroMotionRuntime>) -> Vec<String> {
     let mut lines = Vec::new();
-    if !animator.is_bound() {
+    let Some(runtime) = runtime else {
         lines.push(match animator.error() {
             Some(e) => format!("not bound: {e}"),
             None => "loading…".to_owned(),
         });
         return lines;
+    };
+    if let Some(e) = animator.error() {
+        lines.push(format!("error: {e}"));
     }
+    let animator = runtime;
     for layer in 0..animator.layer_count() {
         let name = animator.layer_name(layer).unwrap_or("?");
         let state = animator.current_state(layer).unwrap_or("?");
@@ -173,8 +177,8 @@ pub fn status_lines(animator: &TroMotionAnimator) -> Vec<String> {
 }
 
 /// The per-layer states, for change detection.
-pub fn layer_states(animator: &TroMotionAnimator) -> Vec<String> {
-    (0..animator.layer_count()).map(|l| animator.current_state(l).unwrap_or("?").to_owned()).collect()
+pub fn layer_states(runtime: &TroMotionRuntime) -> Vec<String> {
+    (0..runtime.layer_count()).map(|l| runtime.current_state(l).unwrap_or("?").to_owned()).collect()
 }
 
 /// A deterministic PRNG (SplitMix64): the same seed, the same crowd.
@@ -274,9 +278,9 @@ mod render {
     }
 
     /// Arrow keys / WASD: speed and turning; Space: jump; E: wave; F1: skeleton.
-    pub fn keyboard_control(mut commands: Commands, keys: Res<ButtonInput<KeyCode>>, time: Res<Time>, mut players: Query<(Entity, &mut Player, &mut TroMotionAnimator, &mut Transform, Has<DrawSkeleton>)>) {
+    pub fn keyboard_control(mut commands: Commands, keys: Res<ButtonInput<KeyCode>>, time: Res<Time>, mut players: Query<(Entity, &mut Player, &mut TroMotionAnimator, Option<&TroMotionRuntime>, &mut Transform, Has<DrawSkeleton>)>) {
         let dt = time.delta_secs();
-        for (entity, mut player, mut animator, mut transform, drawn) in &mut players {
+        for (entity, mut player, mut animator, runtime, mut transform, drawn) in &mut players {
             let up = keys.any_pressed([KeyCode::ArrowUp, KeyCode::KeyW]);
             let down = keys.any_pressed([KeyCode::ArrowDown, KeyCode::KeyS]);
             // 0 → 3.5 in two seconds of holding the key.
@@ -300,7 +304,7 @@ mod render {
                 results.push(animator.set_trigger("jump"));
             }
             if keys.just_pressed(KeyCode::KeyE) {
-                let waving = matches!(animator.get("waving"), Some(Value::Bool(true)));
+                let waving = matches!(runtime.and_then(|r| r.get("waving")), Some(Value::Bool(true)));
                 results.push(animator.set_bool("waving", !waving));
             }
             if let Some(e) = results.into_iter().find_map(Result::err) {
@@ -335,12 +339,12 @@ mod render {
     type PlayerOnly = (With<Player>, Without<FollowCamera>);
 
     /// The camera follows the player, framing it by its measured height.
-    pub fn follow_camera(time: Res<Time>, players: Query<(&Transform, &TroMotionAnimator), PlayerOnly>, mut cameras: Query<(&mut Transform, &mut FollowCamera)>) {
-        let Some((player, animator)) = players.iter().next() else { return };
+    pub fn follow_camera(time: Res<Time>, players: Query<(&Transform, Option<&TroMotionRuntime>), PlayerOnly>, mut cameras: Query<(&mut Transform, &mut FollowCamera)>) {
+        let Some((player, runtime)) = players.iter().next() else { return };
         for (mut camera, mut follow) in &mut cameras {
             if follow.height.is_none() {
                 // Joint heights in model space (bind time): a stand-in for the mesh's.
-                if let Some(model) = animator.model_matrices() {
+                if let Some(model) = runtime.map(TroMotionRuntime::model_matrices) {
                     let (lo, hi) = model.iter().fold((f32::MAX, f32::MIN), |(lo, hi), m| (lo.min(m.w_axis.y), hi.max(m.w_axis.y)));
                     follow.height = Some(((hi - lo) * 1.1).max(0.2) * player.scale.y);
                 }
@@ -355,14 +359,14 @@ mod render {
     }
 
     /// Writes the status text: controls, each layer's state, the variables, extras.
-    pub fn update_hud(real: Res<Time<Real>>, mut frame_ms: Local<f32>, extra: Option<Res<HudExtra>>, players: Query<(&Player, &TroMotionAnimator, &Transform, Has<DrawSkeleton>)>, mut texts: Query<&mut Text, With<HudText>>) {
+    pub fn update_hud(real: Res<Time<Real>>, mut frame_ms: Local<f32>, extra: Option<Res<HudExtra>>, players: Query<(&Player, &TroMotionAnimator, Option<&TroMotionRuntime>, &Transform, Has<DrawSkeleton>)>, mut texts: Query<&mut Text, With<HudText>>) {
         let mut lines = vec![
             "Up/Down or W/S: speed   0-3: presets   Left/Right or A/D: turn".to_owned(),
             "Space: jump   E: wave   F1: skeleton".to_owned(),
             String::new(),
         ];
-        for (player, animator, transform, drawn) in &players {
-            lines.extend(status_lines(animator));
+        for (player, animator, runtime, transform, drawn) in &players {
+            lines.extend(status_lines(animator, runtime));
             let p = transform.translation;
             lines.push(format!("position ({:.2}, {:.2}, {:.2})   target speed {:.2}   skeleton {}", p.x, p.y, p.z, player.target_speed, if drawn { "on" } else { "off" }));
             if let Some(e) = &player.last_error {
