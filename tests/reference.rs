@@ -7,9 +7,8 @@
 use serde_json::Value;
 use std::collections::HashMap;
 use std::path::PathBuf;
-use tromotion_cli::evaluate::SceneEvaluator;
 use tromotion_core::glam::Mat4;
-use tromotion_core::gltf::{import_file, GltfImport, ImportOptions};
+use tromotion_core::gltf::{import_file, GltfImport, ImportOptions, SceneEvaluator};
 
 fn shared_dir() -> Option<PathBuf> {
     let dir = std::env::var_os("TROMOTION_SHARED")
@@ -59,10 +58,20 @@ fn mat_err(ours: &Mat4, reference: &Value, l: f32) -> (f32, f32) {
     (rot, tr)
 }
 
+/// Without `../shared`: a printed notice, or under `CI=true` (CI always has
+/// `../shared` beside the checkout) a failure, so a broken reference check
+/// cannot pass silently.
+fn missing_shared(what: &str) {
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("CI=true but {what} is missing: CI must run with ../shared beside the checkout");
+    }
+    println!("SKIPPED: {what} not found (../shared is optional outside CI)");
+}
+
 #[test]
 fn matches_independent_reference() {
     let Some(shared) = shared_dir() else {
-        println!("SKIPPED: ../shared/reference not found (set TROMOTION_SHARED to its parent directory to run this test)");
+        missing_shared("../shared/reference (set TROMOTION_SHARED to its parent directory)");
         return;
     };
     let index: Value = serde_json::from_str(&std::fs::read_to_string(shared.join("reference/index.json")).unwrap()).unwrap();

@@ -77,11 +77,11 @@ fn strip_textures(glb: &[u8]) -> Vec<u8> {
 
 fn check_model(file: &str, clip: &str) {
     let Some(shared) = shared_assets() else {
-        println!("skipping {file}: ../shared/assets is not present");
+        missing_shared(&format!("../shared/assets (for {file})"));
         return;
     };
     let Ok(bytes) = std::fs::read(shared.join(file)) else {
-        println!("skipping: {} is not present", shared.join(file).display());
+        missing_shared(&shared.join(file).display().to_string());
         return;
     };
     let dir = temp_dir("shared_assets");
@@ -132,11 +132,11 @@ fn fox_binds_and_animates() {
 #[test]
 fn demo_machine_drives_robot_expressive_by_retargeting() {
     let Some(shared) = shared_assets() else {
-        println!("SKIPPED demo_machine_drives_robot_expressive_by_retargeting: ../shared/assets is not present");
+        missing_shared("../shared/assets (for demo_machine_drives_robot_expressive_by_retargeting)");
         return;
     };
     let Ok(bytes) = std::fs::read(shared.join("RobotExpressive.glb")) else {
-        println!("SKIPPED: RobotExpressive.glb is not present");
+        missing_shared("../shared/assets/RobotExpressive.glb");
         return;
     };
     let dir = temp_dir("retarget_robot");

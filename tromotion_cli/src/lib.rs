@@ -1,10 +1,9 @@
-//! The library behind the `tromotion` command-line tool: scene evaluation
-//! (sample a clip, compute joint world / skinning matrices and skinned
-//! vertices) and the reports the tool prints. Engine-free: it uses only
-//! `tromotion_core`.
+//! The library behind the `tromotion` command-line tool: the reports it
+//! prints (info, sample, validate, simulate, memory). Engine-free: it uses
+//! only `tromotion_core` (scene evaluation is the core's
+//! `tromotion_core::gltf::SceneEvaluator`).
 #![warn(missing_docs)]
 
-pub mod evaluate;
 pub mod info;
 pub mod machine;
 pub mod memory;

@@ -2,7 +2,7 @@
 //! (`skel-anim-oracle/1`), so TroMotion can be diffed against another
 //! implementation.
 
-use crate::evaluate::SceneEvaluator;
+use tromotion_core::gltf::SceneEvaluator;
 use crate::times::{SampleLoop, TimeToken};
 use serde_json::{json, Value};
 use sha2::{Digest, Sha256};

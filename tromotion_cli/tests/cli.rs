@@ -65,13 +65,23 @@ fn sample_prints_the_reference_schema() {
     assert!((z - 0.7).abs() < 1e-4, "{z}");
 }
 
+/// Without `../shared`: a printed notice, or under `CI=true` (CI always has
+/// `../shared` beside the checkout) a failure, so a broken reference check
+/// cannot pass silently.
+fn missing_shared(what: &str) {
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("CI=true but {what} is missing: CI must run with ../shared beside the checkout");
+    }
+    println!("SKIPPED: {what} not found (../shared is optional outside CI)");
+}
+
 /// Diffing TroMotion against the independent reference with the tool itself.
 #[test]
 fn sample_output_diffs_clean_against_the_reference() {
     let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared");
     let reference_path = shared.join("reference/RiggedFigure__animation_0__repeat.json");
     if !reference_path.exists() {
-        println!("SKIPPED: {} not found", reference_path.display());
+        missing_shared(&reference_path.display().to_string());
         return;
     }
     let reference: Value = serde_json::from_str(&std::fs::read_to_string(&reference_path).unwrap()).unwrap();

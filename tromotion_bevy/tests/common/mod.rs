@@ -250,6 +250,16 @@ impl CoreSim {
     }
 }
 
+/// Without `../shared`: a printed notice, or under `CI=true` (CI always has
+/// `../shared` beside the checkout) a failure, so a broken reference check
+/// cannot pass silently.
+pub fn missing_shared(what: &str) {
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("CI=true but {what} is missing: CI must run with ../shared beside the checkout");
+    }
+    println!("SKIPPED: {what} not found (../shared is optional outside CI)");
+}
+
 /// `/work/shared/assets` (next to the workspace), if present.
 pub fn shared_assets() -> Option<PathBuf> {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/assets");

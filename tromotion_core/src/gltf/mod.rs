@@ -20,8 +20,10 @@ mod animation;
 mod error;
 mod hierarchy;
 mod mesh;
+mod scene;
 
 pub use error::{ImportError, ImportWarning};
+pub use scene::{Evaluation, SceneEvaluator, SkinMatrices};
 
 use crate::math::{GlamBackend, MathBackend};
 use crate::{Clip, Interpolation, Skeleton, SkinnedMesh};

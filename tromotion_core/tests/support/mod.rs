@@ -39,6 +39,16 @@ pub fn demo_character() -> std::path::PathBuf {
     std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/demo/character.glb")
 }
 
+/// Without `../shared`: a printed notice, or under `CI=true` (CI always has
+/// `../shared` beside the checkout) a failure, so a broken reference check
+/// cannot pass silently.
+pub fn missing_shared(what: &str) {
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("CI=true but {what} is missing: CI must run with ../shared beside the checkout");
+    }
+    println!("SKIPPED: {what} not found (../shared is optional outside CI)");
+}
+
 /// `../shared/assets` when present (prints a notice and returns `None` otherwise).
 pub fn shared_assets() -> Option<std::path::PathBuf> {
     let dir = std::env::var_os("TROMOTION_SHARED")
@@ -48,7 +58,7 @@ pub fn shared_assets() -> Option<std::path::PathBuf> {
     if dir.is_dir() {
         Some(dir)
     } else {
-        println!("SKIPPED (shared assets): {} not found", dir.display());
+        missing_shared(&dir.display().to_string());
         None
     }
 }

@@ -1,61 +1,65 @@
 //! Evaluates a whole imported glTF scene at a clip time: every skeleton's pose
 //! (sampled where the clip animates it, rest pose otherwise), joint world and
 //! skinning matrices in skin order, every node's world matrix and the skinned
-//! vertices of every skinned primitive.
+//! vertices of every skinned primitive. The reference test compares this
+//! against the independent implementation in `../shared/reference/`.
 
-use tromotion_core::glam::{Mat4, Vec3};
-use tromotion_core::gltf::GltfImport;
-use tromotion_core::{CpuSkinningJob, JobError, LocalToModelJob, LoopMode, SamplingContext, SamplingJob, SkinningMatricesJob, Transform};
+use super::{GltfImport, ImportedSkeleton};
+use crate::local_to_model::LocalToModelJob;
+use crate::math::{GlamBackend, MathBackend};
+use crate::sampling::{JobError, LoopMode, SamplingContext, SamplingJob};
+use crate::skinning::{CpuSkinningJob, SkinningMatricesJob};
+use crate::transform::Transform;
 
 /// One skin's matrices, in skin joint order.
-#[derive(Clone, Debug, Default)]
-pub struct SkinMatrices {
+#[derive(Clone, Debug)]
+pub struct SkinMatrices<M: MathBackend = GlamBackend> {
     /// World (scene-root space) matrix of each skin joint.
-    pub joint_world: Vec<Mat4>,
+    pub joint_world: Vec<M::Mat4>,
     /// `joint_world * inverse_bind` of each skin joint.
-    pub skinning: Vec<Mat4>,
+    pub skinning: Vec<M::Mat4>,
 }
 
 /// The scene at one clip time.
-#[derive(Clone, Debug, Default)]
-pub struct Evaluation {
+#[derive(Clone, Debug)]
+pub struct Evaluation<M: MathBackend = GlamBackend> {
     /// Per glTF skin (same order as `GltfImport::skeletons`).
-    pub skins: Vec<SkinMatrices>,
+    pub skins: Vec<SkinMatrices<M>>,
     /// World matrix of every glTF node.
-    pub node_world: Vec<Mat4>,
+    pub node_world: Vec<M::Mat4>,
     /// Skinned positions of every `GltfImport::meshes` entry, scene-root space.
-    pub positions: Vec<Vec<Vec3>>,
+    pub positions: Vec<Vec<M::Vec3>>,
     /// Skinned normals of every mesh entry (empty when the mesh has none).
-    pub normals: Vec<Vec<Vec3>>,
+    pub normals: Vec<Vec<M::Vec3>>,
 }
 
 /// Buffers for evaluating one imported scene repeatedly.
-pub struct SceneEvaluator<'a> {
-    import: &'a GltfImport,
+pub struct SceneEvaluator<'a, M: MathBackend = GlamBackend> {
+    import: &'a GltfImport<M>,
     contexts: Vec<SamplingContext>,
-    poses: Vec<Vec<Transform>>,
-    models: Vec<Vec<Mat4>>,
-    skinning: Vec<Vec<Mat4>>,
+    poses: Vec<Vec<Transform<M>>>,
+    models: Vec<Vec<M::Mat4>>,
+    skinning: Vec<Vec<M::Mat4>>,
 }
 
-impl<'a> SceneEvaluator<'a> {
+impl<'a, M: MathBackend> SceneEvaluator<'a, M> {
     /// Allocates buffers for every skeleton of `import`.
-    pub fn new(import: &'a GltfImport) -> Self {
-        let n = |s: &tromotion_core::gltf::ImportedSkeleton| s.skeleton.joint_count();
+    pub fn new(import: &'a GltfImport<M>) -> Self {
+        let n = |s: &ImportedSkeleton<M>| s.skeleton.joint_count();
         Self {
             import,
             contexts: import.skeletons.iter().map(|_| SamplingContext::new(0)).collect(),
             poses: import.skeletons.iter().map(|s| s.skeleton.rest_pose().to_vec()).collect(),
-            models: import.skeletons.iter().map(|s| vec![Mat4::IDENTITY; n(s)]).collect(),
-            skinning: import.skeletons.iter().map(|s| vec![Mat4::IDENTITY; n(s)]).collect(),
+            models: import.skeletons.iter().map(|s| vec![M::mat4_identity(); n(s)]).collect(),
+            skinning: import.skeletons.iter().map(|s| vec![M::mat4_identity(); n(s)]).collect(),
         }
     }
 
     /// Evaluates the scene with clip `clip` (by name; `None` = rest pose) at
     /// clip-local time `clip_time` seconds.
-    pub fn evaluate(&mut self, clip: Option<&str>, clip_time: f32) -> Result<Evaluation, JobError> {
+    pub fn evaluate(&mut self, clip: Option<&str>, clip_time: f32) -> Result<Evaluation<M>, JobError> {
         let import = self.import;
-        let mut out = Evaluation::default();
+        let mut out = Evaluation { skins: Vec::new(), node_world: Vec::new(), positions: Vec::new(), normals: Vec::new() };
         for (s, imported) in import.skeletons.iter().enumerate() {
             let skeleton = &imported.skeleton;
             match clip.and_then(|name| import.clip(s, name)) {
@@ -80,8 +84,9 @@ impl<'a> SceneEvaluator<'a> {
         out.node_world = self.node_worlds();
         for mesh in &import.meshes {
             let n = mesh.mesh.vertex_count();
-            let mut positions = vec![Vec3::ZERO; n];
-            let mut normals = vec![Vec3::ZERO; if mesh.mesh.normals().is_some() { n } else { 0 }];
+            let zero = M::vec3(0.0, 0.0, 0.0);
+            let mut positions = vec![zero; n];
+            let mut normals = vec![zero; if mesh.mesh.normals().is_some() { n } else { 0 }];
             CpuSkinningJob {
                 skinning_matrices: &self.skinning[mesh.skeleton],
                 mesh: &mesh.mesh,
@@ -97,18 +102,15 @@ impl<'a> SceneEvaluator<'a> {
 
     /// World matrix of every node: animated locals for skeleton joints (the
     /// first skeleton containing the node), rest locals elsewhere.
-    fn node_worlds(&self) -> Vec<Mat4> {
+    fn node_worlds(&self) -> Vec<M::Mat4> {
         let nodes = &self.import.nodes;
-        let mut local: Vec<Mat4> = nodes
-            .iter()
-            .map(|n| Transform::<tromotion_core::GlamBackend>::from_arrays(n.translation, n.rotation, n.scale).to_matrix())
-            .collect();
+        let mut local: Vec<M::Mat4> = nodes.iter().map(|n| Transform::<M>::from_arrays(n.translation, n.rotation, n.scale).to_matrix()).collect();
         for (s, imported) in self.import.skeletons.iter().enumerate().rev() {
             for (j, &node) in imported.joint_nodes.iter().enumerate() {
                 local[node] = self.poses[s][j].to_matrix();
             }
         }
-        let mut world: Vec<Option<Mat4>> = vec![None; nodes.len()];
+        let mut world: Vec<Option<M::Mat4>> = vec![None; nodes.len()];
         for start in 0..nodes.len() {
             // Walk up to the first node with a known world matrix, then down.
             let mut chain = vec![start];
@@ -122,10 +124,10 @@ impl<'a> SceneEvaluator<'a> {
                 if world[node].is_some() {
                     continue;
                 }
-                let parent = nodes[node].parent.and_then(|p| world[p]).unwrap_or(Mat4::IDENTITY);
-                world[node] = Some(parent * local[node]);
+                let parent = nodes[node].parent.and_then(|p| world[p]).unwrap_or_else(M::mat4_identity);
+                world[node] = Some(M::mat4_mul(&parent, &local[node]));
             }
         }
-        world.into_iter().map(|w| w.unwrap_or(Mat4::IDENTITY)).collect()
+        world.into_iter().map(|w| w.unwrap_or_else(M::mat4_identity)).collect()
     }
 }
