@@ -11,10 +11,22 @@
 //! ```
 //!
 //! Options: `--count N` (1000), `--frames F` measured frames (600), `--warmup W`
-//! frames after every character is bound (60), `--writeback globals|transforms`
-//! ([`WritebackMode`], default `globals`), `--lod` (distance level of detail
-//! from the camera / viewer), `--headless` (no window, no GPU: runs without the
-//! `render` feature, at a fixed 1/60 s time step).
+//! frames after every character is bound (60), `--writeback
+//! skin-matrices|globals|transforms` ([`WritebackMode`], default the plugin's,
+//! `skin-matrices`), `--lod` (distance level of detail from the camera /
+//! viewer), `--headless` (no window, no GPU: runs without the `render`
+//! feature, at a fixed 1/60 s time step), `--seed S` (the crowd's PRNG seed).
+//!
+//! `--soak SECONDS` (headless): simulates that much game time at 60 fps and
+//! checks, every frame, that no model matrix or character transform is NaN
+//! or infinite; tracks each character's root motion summed in f64 against
+//! its `Transform`; and reports the peak resident set after the first minute
+//! and at the end, and a hash of every character's final transform and
+//! matrices (run twice with the same seed: the hashes must be equal).
+//!
+//! ```text
+//! cargo run --release --example many_characters -- --soak 3600 --count 1000
+//! ```
 
 #[path = "common/mod.rs"]
 mod common;
@@ -34,6 +46,9 @@ struct Options {
     writeback: WritebackMode,
     lod: bool,
     headless: bool,
+    /// Game seconds to soak for (headless).
+    soak: Option<f64>,
+    seed: u64,
     /// The glTF and state machine (default: the demo character's); a user's
     /// machine is driven when it has the demo's variables `speed`, `jump`, `waving`.
     model: AssetArg,
@@ -43,7 +58,7 @@ struct Options {
 impl Options {
     fn parse() -> Result<Self, String> {
         let (model, machine) = model_and_machine(&[])?;
-        let mut o = Options { count: 1000, frames: 600, warmup: 60, writeback: WritebackMode::GlobalTransforms, lod: false, headless: false, model, machine };
+        let mut o = Options { count: 1000, frames: 600, warmup: 60, writeback: WritebackMode::default(), lod: false, headless: false, soak: None, seed: 0x7E04_0710, model, machine };
         let mut positional = Vec::new();
         let mut args = std::env::args().skip(1);
         while let Some(arg) = args.next() {
@@ -54,13 +69,23 @@ impl Options {
                 "--warmup" => o.warmup = value("--warmup")?.parse().map_err(|e| format!("--warmup: {e}"))?,
                 "--writeback" => {
                     o.writeback = match value("--writeback")?.as_str() {
+                        "skin-matrices" | "direct" => WritebackMode::SkinMatrices,
                         "globals" | "global" | "global-transforms" => WritebackMode::GlobalTransforms,
                         "transforms" | "transform" => WritebackMode::Transforms,
-                        other => return Err(format!("--writeback: '{other}' is neither 'globals' nor 'transforms'")),
+                        other => return Err(format!("--writeback: '{other}' is not one of skin-matrices, globals, transforms")),
                     }
                 }
                 "--lod" => o.lod = true,
                 "--headless" => o.headless = true,
+                "--soak" => {
+                    let seconds: f64 = value("--soak")?.parse().map_err(|e| format!("--soak: {e}"))?;
+                    if !(seconds.is_finite() && seconds > 0.0 && seconds <= 86_400.0) {
+                        return Err(format!("--soak {seconds}: use game seconds in (0, 86400]"));
+                    }
+                    o.soak = Some(seconds);
+                    o.headless = true;
+                }
+                "--seed" => o.seed = value("--seed")?.parse().map_err(|e| format!("--seed: {e}"))?,
                 "-h" | "--help" => return Err(String::new()),
                 other if other.starts_with("--") => return Err(format!("unknown argument '{other}'")),
                 other => positional.push(other.to_owned()),
@@ -74,7 +99,7 @@ impl Options {
     }
 }
 
-const USAGE: &str = "usage: many_characters [--headless] [--count N] [--frames F] [--warmup W] [--writeback globals|transforms] [--lod] [MODEL.glb MACHINE.sm.ron]";
+const USAGE: &str = "usage: many_characters [--headless] [--count N] [--frames F] [--warmup W] [--writeback skin-matrices|globals|transforms] [--lod] [--seed S] [--soak SECONDS] [MODEL.glb MACHINE.sm.ron]";
 
 /// How far a character may wander from its grid cell before it turns back.
 const LEASH: f32 = 1.2;
@@ -82,6 +107,8 @@ const LEASH: f32 = 1.2;
 /// One crowd member's behaviour.
 #[derive(Component)]
 struct Agent {
+    /// Spawn order (for reports that must not depend on entity order).
+    index: usize,
     rng: SplitMix,
     home: Vec3,
     base_speed: f32,
@@ -113,12 +140,13 @@ fn main() -> AppExit {
 }
 
 fn spawn_crowd(mut commands: Commands, asset_server: Res<AssetServer>, options: Res<Options>) {
-    let mut seeds = SplitMix(0x7E04_0710);
+    let mut seeds = SplitMix(options.seed);
     for i in 0..options.count {
         let mut rng = SplitMix(seeds.next_u64());
         let home = grid_position(i, options.count);
         let yaw = rng.range(0.0, std::f32::consts::TAU);
         let agent = Agent {
+            index: i,
             home,
             base_speed: rng.range(0.0, 3.5),
             phase: rng.range(0.0, std::f32::consts::TAU),
@@ -223,39 +251,17 @@ fn report(options: &Options, label: &str, bound: usize, samples: &mut [Duration]
 }
 
 fn run_headless(options: Options) -> AppExit {
-    let mut app = App::new();
-    register_sources(&mut app, &[&options.model, &options.machine]);
-    add_headless_plugins(&mut app, false);
-    app.add_plugins(TroMotionPlugin::default())
-        .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)))
-        .insert_resource(options.clone())
-        .add_systems(Startup, spawn_crowd)
-        .add_systems(Update, drive_crowd);
+    if options.soak.is_some() {
+        return soak::run(options);
+    }
+    let mut app = match headless_app(&options) {
+        Ok(app) => app,
+        Err(exit) => return exit,
+    };
     if options.lod {
         // The viewer at a camera-like spot, as in the windowed mode.
         let far = grid_position(0, options.count).length();
         app.world_mut().spawn((Transform::from_xyz(0.0, 0.6 * far + 10.0, far + 12.0), LodViewer));
-    }
-    app.finish();
-    app.cleanup();
-
-    // Load and bind (the glTF loads asynchronously; scenes spawn, then bind).
-    let start = Instant::now();
-    let mut frames = 0usize;
-    loop {
-        app.update();
-        frames += 1;
-        let (bound, total, error) = bound_count(app.world_mut());
-        if bound == total && total == options.count {
-            println!("{bound} characters bound after {frames} frames ({:.2} s)", start.elapsed().as_secs_f64());
-            break;
-        }
-        if start.elapsed() > Duration::from_secs(300) {
-            eprintln!("gave up waiting: {bound} of {total} characters bound after {frames} frames; {}", error.unwrap_or_else(|| "no error reported".to_owned()));
-            return AppExit::error();
-        }
-        // Let the loader threads work.
-        std::thread::sleep(Duration::from_millis(1));
     }
     for _ in 0..options.warmup {
         app.update();
@@ -270,6 +276,182 @@ fn run_headless(options: Options) -> AppExit {
     report(&options, "headless", bound, &mut samples);
     println!("{}", crowd_summary(app.world_mut()));
     AppExit::Success
+}
+
+/// Builds the headless crowd app and waits until every character is bound.
+fn headless_app(options: &Options) -> Result<App, AppExit> {
+    let mut app = App::new();
+    register_sources(&mut app, &[&options.model, &options.machine]);
+    add_headless_plugins(&mut app, false);
+    app.add_plugins(TroMotionPlugin::default())
+        .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)))
+        .insert_resource(options.clone())
+        .add_systems(Startup, spawn_crowd)
+        .add_systems(Update, drive_crowd);
+    app.finish();
+    app.cleanup();
+    let start = Instant::now();
+    let mut frames = 0usize;
+    loop {
+        app.update();
+        frames += 1;
+        let (bound, total, error) = bound_count(app.world_mut());
+        if bound == total && total == options.count {
+            println!("{bound} characters bound after {frames} frames ({:.2} s)", start.elapsed().as_secs_f64());
+            return Ok(app);
+        }
+        if start.elapsed() > Duration::from_secs(300) {
+            eprintln!("gave up waiting: {bound} of {total} characters bound after {frames} frames; {}", error.unwrap_or_else(|| "no error reported".to_owned()));
+            return Err(AppExit::error());
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+/// `--soak`: an hour (or any time) of game time with every check on.
+mod soak {
+    use super::*;
+    use tromotion::bevy::TroMotionSystems;
+
+    /// Per character: the root motion summed in f64.
+    #[derive(Component, Default)]
+    struct Track {
+        position: [f64; 3],
+        walked: f64,
+    }
+
+    #[derive(Resource, Default)]
+    struct Checks {
+        frames: u64,
+        non_finite: u64,
+        first_bad: Option<String>,
+    }
+
+    /// Before the root motion is applied: the f64 sum of the same deltas,
+    /// rotated by the character's rotation at that moment.
+    fn track(mut characters: Query<(&TroMotionRuntime, &Transform, &mut Track)>) {
+        for (runtime, transform, mut track) in &mut characters {
+            if !runtime.updated() {
+                continue;
+            }
+            let d = runtime.character().root_motion().translation;
+            let q = transform.rotation.as_dquat();
+            let s = transform.scale.as_dvec3();
+            let moved = q * (s * d.as_dvec3());
+            for (p, m) in track.position.iter_mut().zip(moved.to_array()) {
+                *p += m;
+            }
+            track.walked += moved.length();
+        }
+    }
+
+    /// After the frame's writes: no NaN or infinity anywhere.
+    fn check(mut checks: ResMut<Checks>, characters: Query<(&Agent, &TroMotionRuntime, &Transform, &GlobalTransform)>) {
+        checks.frames += 1;
+        for (agent, runtime, transform, global) in &characters {
+            let finite = runtime.model_matrices().iter().all(|m| m.is_finite()) && runtime.local_pose().iter().all(|p| p.is_finite()) && transform.is_finite() && global.to_matrix().is_finite();
+            if !finite {
+                checks.non_finite += 1;
+                if checks.first_bad.is_none() {
+                    checks.first_bad = Some(format!("character {} at frame {}", agent.index, checks.frames));
+                }
+            }
+        }
+    }
+
+    /// `(resident, peak resident)` in KiB, from /proc (Linux).
+    fn memory_kib() -> (u64, u64) {
+        let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+        let field = |name: &str| status.lines().find(|l| l.starts_with(name)).and_then(|l| l.split_whitespace().nth(1)).and_then(|v| v.parse().ok()).unwrap_or(0);
+        (field("VmRSS:"), field("VmHWM:"))
+    }
+
+    pub fn run(options: Options) -> AppExit {
+        let seconds = options.soak.unwrap_or(0.0);
+        let mut app = match headless_app(&options) {
+            Ok(app) => app,
+            Err(exit) => return exit,
+        };
+        app.init_resource::<Checks>()
+            .add_systems(PostUpdate, track.after(TroMotionSystems::Update).before(TroMotionSystems::Events))
+            .add_systems(PostUpdate, check.after(TroMotionSystems::WriteGlobals).after(bevy::transform::TransformSystems::Propagate));
+        let world = app.world_mut();
+        let starts: Vec<(Entity, Vec3)> = world.query::<(Entity, &Transform, &Agent)>().iter(world).map(|(e, t, _)| (e, t.translation)).collect();
+        for (e, at) in starts {
+            world.entity_mut(e).insert(Track { position: at.as_dvec3().to_array(), walked: 0.0 });
+        }
+        let frames = (seconds * 60.0).round() as u64;
+        let started = Instant::now();
+        let mut after_minute = None;
+        for frame in 1..=frames {
+            app.update();
+            if frame == 3600.min(frames) {
+                after_minute = Some(memory_kib());
+            }
+            if frame % 36_000 == 0 {
+                let (rss, peak) = memory_kib();
+                println!("{:>6.0} s game time ({:.0} s wall): resident {} MiB, peak {} MiB", frame as f64 / 60.0, started.elapsed().as_secs_f64(), rss / 1024, peak / 1024);
+            }
+        }
+        let wall = started.elapsed().as_secs_f64();
+        let (rss_end, peak_end) = memory_kib();
+        let (rss_minute, peak_minute) = after_minute.unwrap_or((0, 0));
+        let world = app.world_mut();
+        let checks = world.resource::<Checks>();
+        let (checked, non_finite, first_bad) = (checks.frames, checks.non_finite, checks.first_bad.clone());
+        // Drift of the f32 Transform against the f64 sum, per km walked.
+        let mut rows: Vec<(usize, u64, f64, f64)> = Vec::new();
+        let mut hash = 0xcbf2_9ce4_8422_2325u64;
+        let mut eat = |bits: u32| {
+            for b in bits.to_le_bytes() {
+                hash = (hash ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        };
+        let mut all: Vec<(usize, Transform, Vec<Mat4>, f64, f64)> = world
+            .query::<(&Agent, &Transform, &TroMotionRuntime, &Track)>()
+            .iter(world)
+            .map(|(a, t, r, k)| {
+                let drift = (t.translation.as_dvec3() - bevy::math::DVec3::from_array(k.position)).length();
+                (a.index, *t, r.model_matrices().to_vec(), drift, k.walked)
+            })
+            .collect();
+        all.sort_by_key(|c| c.0);
+        for (index, t, model, drift, walked) in &all {
+            for x in t.translation.to_array().into_iter().chain(t.rotation.to_array()) {
+                eat(x.to_bits());
+            }
+            for m in model {
+                for x in m.to_cols_array() {
+                    eat(x.to_bits());
+                }
+            }
+            rows.push((*index, 0, *drift, *walked));
+        }
+        let walked_km: f64 = rows.iter().map(|r| r.3).sum::<f64>() / 1000.0;
+        let worst = rows.iter().filter(|r| r.3 > 10.0).map(|r| (r.2 / (r.3 / 1000.0), r.0, r.2, r.3)).fold((0.0f64, 0usize, 0.0f64, 0.0f64), |a, b| if b.0 > a.0 { b } else { a });
+        let mean_drift: f64 = rows.iter().map(|r| r.2).sum::<f64>() / rows.len().max(1) as f64;
+        println!("soak: {seconds} s of game time ({frames} frames at 60 fps), {} characters, writeback {:?}, seed {}, {wall:.0} s wall ({:.2} ms/frame)", options.count, options.writeback, options.seed, 1e3 * wall / frames.max(1) as f64);
+        println!("non-finite values: {non_finite} (checked {checked} frames){}", first_bad.map_or(String::new(), |b| format!("; first: {b}")));
+        println!(
+            "memory: resident {:.1} MiB after the first minute, {:.1} MiB at the end; peak {:.1} MiB after the first minute, {:.1} MiB at the end ({:+.2} %)",
+            rss_minute as f64 / 1024.0,
+            rss_end as f64 / 1024.0,
+            peak_minute as f64 / 1024.0,
+            peak_end as f64 / 1024.0,
+            100.0 * (peak_end as f64 - peak_minute as f64) / (peak_minute.max(1) as f64)
+        );
+        println!(
+            "root motion: {walked_km:.1} km walked in all; Transform vs f64 sum: mean {mean_drift:.2e} m per character, worst {:.2e} m per km (character {}, {:.2e} m over {:.2} km)",
+            worst.0, worst.1, worst.2, worst.3 / 1000.0
+        );
+        println!("final state hash: {hash:016x}");
+        let memory_flat = peak_end as f64 <= peak_minute as f64 * 1.01;
+        if non_finite > 0 || !memory_flat {
+            eprintln!("soak FAILED: {}", if non_finite > 0 { "non-finite values" } else { "memory grew more than 1 %" });
+            return AppExit::error();
+        }
+        AppExit::Success
+    }
 }
 
 #[cfg(not(feature = "render"))]

@@ -30,7 +30,7 @@ use bevy::winit::WinitPlugin;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use tromotion::bevy::{AnimationLod, LodSettings, RootMotionTarget, TroMotionAnimator, TroMotionPlugin, WritebackMode};
+use tromotion::bevy::{AnimationLod, LodSettings, RootMotionTarget, TroMotionAnimator, TroMotionPlugin, TroMotionRuntime, WritebackMode};
 
 const WIDTH: u32 = 640;
 const HEIGHT: u32 = 480;
@@ -199,6 +199,13 @@ impl Driver {
         q.single_mut(world).expect("one character")
     }
 
+    /// The character's model matrices (`None` until bound).
+    fn model_matrices(&mut self) -> Option<Vec<Mat4>> {
+        let world = self.app.world_mut();
+        let mut q = world.query_filtered::<&TroMotionRuntime, With<Character>>();
+        q.single(world).ok().map(|r| r.model_matrices().to_vec())
+    }
+
     /// Advances the animation one step.
     fn advance(&mut self) -> Result<(), String> {
         self.step()?;
@@ -216,9 +223,10 @@ impl Driver {
 
     /// A joint's position in the character's frame.
     fn joint_position(&mut self, name: &str) -> Vec3 {
-        let animator = self.animator();
-        let (Some(skeleton), Some(model)) = (animator.skeleton(), animator.model_matrices()) else { return Vec3::ZERO };
-        skeleton.joint_index(name).map_or(Vec3::ZERO, |j| model[j].w_axis.truncate())
+        let world = self.app.world_mut();
+        let mut q = world.query_filtered::<&TroMotionRuntime, With<Character>>();
+        let Ok(runtime) = q.single(world) else { return Vec3::ZERO };
+        runtime.skeleton().joint_index(name).map_or(Vec3::ZERO, |j| runtime.model_matrices()[j].w_axis.truncate())
     }
 
     /// Advances until `metric` passes a local maximum (after `min_time`
@@ -351,13 +359,9 @@ fn run(out: &Path, mode: WritebackMode) -> Result<bool, String> {
     println!("wave: right hand at {hand:.2} m{}", if wave { "" } else { " (no peak found)" });
     d.capture("wave")?;
 
-    let lod = if mode == WritebackMode::SkinMatrices {
-        // Skinned meshes are not frustum-culled in this mode, so nothing is hidden.
-        println!("check (c): pause_when_hidden skipped in SkinMatrices mode (its meshes are never frustum-culled)");
-        true
-    } else {
-        check_pause_when_hidden(&mut d)?
-    };
+    // In every mode: SkinMatrices mode computes the skinned meshes' bounds
+    // from the skinning matrices, so frustum culling works there too.
+    let lod = check_pause_when_hidden(&mut d, mode)?;
 
     println!("rendered {} frames in {:.1} s wall", d.frames, started.elapsed().as_secs_f32());
     let shots = std::mem::take(&mut d.app.world_mut().resource_mut::<Shots>().0);
@@ -366,7 +370,7 @@ fn run(out: &Path, mode: WritebackMode) -> Result<bool, String> {
 
 /// Level of detail with `pause_when_hidden`: a character no camera sees pauses
 /// (its pose holds), while the visible one keeps animating.
-fn check_pause_when_hidden(d: &mut Driver) -> Result<bool, String> {
+fn check_pause_when_hidden(d: &mut Driver, mode: WritebackMode) -> Result<bool, String> {
     {
         let world = d.app.world_mut();
         world.resource_mut::<LodSettings>().pause_when_hidden = true;
@@ -374,7 +378,7 @@ fn check_pause_when_hidden(d: &mut Driver) -> Result<bool, String> {
         world.spawn((
             Offscreen,
             WorldAssetRoot(assets.load(GltfAssetLabel::Scene(0).from_asset("demo/character.glb"))),
-            TroMotionAnimator::new(assets.load("demo/character.glb"), assets.load("demo/character.sm.ron")).with_root_motion(RootMotionTarget::Report),
+            TroMotionAnimator::new(assets.load("demo/character.glb"), assets.load("demo/character.sm.ron")).with_root_motion(RootMotionTarget::Report).with_writeback(mode),
             Transform::from_xyz(200.0, 0.0, 0.0),
             AnimationLod::default(),
         ));
@@ -384,10 +388,10 @@ fn check_pause_when_hidden(d: &mut Driver) -> Result<bool, String> {
     }
     let offscreen = |d: &mut Driver| {
         let world = d.app.world_mut();
-        let mut q = world.query_filtered::<&mut TroMotionAnimator, With<Offscreen>>();
-        q.single_mut(world).map(|mut a| {
+        let mut q = world.query_filtered::<(&mut TroMotionAnimator, Option<&TroMotionRuntime>), With<Offscreen>>();
+        q.single_mut(world).map(|(mut a, r)| {
             let _ = a.set_float("speed", 1.4);
-            a.model_matrices().map(<[Mat4]>::to_vec)
+            r.map(|r| r.model_matrices().to_vec())
         })
     };
     while offscreen(d).map_err(|e| e.to_string())?.is_none() {
@@ -395,9 +399,9 @@ fn check_pause_when_hidden(d: &mut Driver) -> Result<bool, String> {
     }
     let _ = d.animator().set_float("speed", 1.4);
     d.advance_for(0.2)?;
-    let (hidden_before, visible_before) = (offscreen(d).map_err(|e| e.to_string())?, d.animator().model_matrices().map(<[Mat4]>::to_vec));
+    let (hidden_before, visible_before) = (offscreen(d).map_err(|e| e.to_string())?, d.model_matrices());
     d.advance_for(0.5)?;
-    let (hidden_after, visible_after) = (offscreen(d).map_err(|e| e.to_string())?, d.animator().model_matrices().map(<[Mat4]>::to_vec));
+    let (hidden_after, visible_after) = (offscreen(d).map_err(|e| e.to_string())?, d.model_matrices());
     let moved = |a: &Option<Vec<Mat4>>, b: &Option<Vec<Mat4>>| match (a, b) {
         (Some(a), Some(b)) => a.iter().zip(b).map(|(x, y)| (x.w_axis - y.w_axis).length()).fold(0.0f32, f32::max),
         _ => f32::NAN,

@@ -31,15 +31,16 @@ if ((${#args[@]})); then
     cargo run --features render --example screenshot -- "${args[@]}"
     exit $?
 fi
-# Default: the default writeback mode, then the direct skin-uniform path.
+# Default: the default writeback mode (direct skin uniforms), then joint
+# GlobalTransforms (Bevy's own skin extraction): the pictures must be equal.
 status=0
 cargo run --features render --example screenshot -- --out target/screenshots || status=$?
-cargo run --features render --example screenshot -- --out target/screenshots/skin-matrices --writeback skin-matrices || status=$?
+cargo run --features render --example screenshot -- --out target/screenshots/globals --writeback globals || status=$?
 for shot in idle walk jump wave; do
-    if cmp -s "target/screenshots/$shot.png" "target/screenshots/skin-matrices/$shot.png"; then
-        echo "$shot: SkinMatrices picture identical to the default mode's"
+    if cmp -s "target/screenshots/$shot.png" "target/screenshots/globals/$shot.png"; then
+        echo "$shot: GlobalTransforms picture identical to the default (SkinMatrices) mode's"
     else
-        echo "FAIL: $shot: SkinMatrices picture differs from the default mode's (see target/screenshots/skin-matrices)"
+        echo "FAIL: $shot: GlobalTransforms picture differs from the default (SkinMatrices) mode's (see target/screenshots/globals)"
         status=1
     fi
 done

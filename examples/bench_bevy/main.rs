@@ -11,7 +11,7 @@
 //! Without `--mode` the example runs every mode for every count (`--count` may
 //! be repeated or comma separated, default 100,1000), each in a child process
 //! of itself (a fresh app, thread pool and allocator each time), and prints a
-//! Markdown table. `--mode baseline|bevy|tromotion-direct|tromotion-globals|tromotion-transforms`
+//! Markdown table. `--mode baseline|bevy|tromotion-direct|tromotion-direct-solo|tromotion-globals|tromotion-transforms`
 //! runs one mode in this process.
 //!
 //! Measured: the wall time of `app.update()` (mean, median, p95 after warm-up),
@@ -27,7 +27,16 @@
 //! `character.sm.ron` (samples 0, 1.4, 3.5) as active-animation weights of one
 //! shared `AnimationGraph`, and cross-fades to Jump (0.15 s in, 0.25 s out at its
 //! end, smoothstep) by scaling the weights (see `drive_bevy` for why not
-//! `AnimationTransitions`). It does not play the masked Wave layer.
+//! `AnimationTransitions`), and plays Wave masked to the upper body (mask
+//! group 0 = the lower body, faded as the machine's `upper` layer).
+//!
+//! Both sides get Bevy's compute task pool with every core
+//! ([`all_cores_task_pools`]; Bevy's default leaves one compute thread on a
+//! 2-core machine). The `bevy_animation` feature that this example needs
+//! puts bevy_animation's (idle) systems into every app; the row
+//! "TroMotion SkinMatrices, no bevy_animation systems" switches them off
+//! (`AnimationSystems` under a never-true run condition) to show TroMotion's
+//! cost alone.
 
 #[path = "../common/mod.rs"]
 mod common;
@@ -51,15 +60,16 @@ enum Mode {
     Baseline,
     Bevy,
     TroDirect,
+    TroDirectSolo,
     TroGlobals,
     TroTransforms,
 }
 
 impl Mode {
-    const ALL: [Mode; 5] = [Mode::Baseline, Mode::Bevy, Mode::TroDirect, Mode::TroGlobals, Mode::TroTransforms];
+    const ALL: [Mode; 6] = [Mode::Baseline, Mode::Bevy, Mode::TroDirect, Mode::TroDirectSolo, Mode::TroGlobals, Mode::TroTransforms];
     fn tromotion(self) -> Option<WritebackMode> {
         match self {
-            Mode::TroDirect => Some(WritebackMode::SkinMatrices),
+            Mode::TroDirect | Mode::TroDirectSolo => Some(WritebackMode::SkinMatrices),
             Mode::TroGlobals => Some(WritebackMode::GlobalTransforms),
             Mode::TroTransforms => Some(WritebackMode::Transforms),
             Mode::Baseline | Mode::Bevy => None,
@@ -70,6 +80,7 @@ impl Mode {
             Mode::Baseline => "baseline",
             Mode::Bevy => "bevy",
             Mode::TroDirect => "tromotion-direct",
+            Mode::TroDirectSolo => "tromotion-direct-solo",
             Mode::TroGlobals => "tromotion-globals",
             Mode::TroTransforms => "tromotion-transforms",
         }
@@ -78,13 +89,14 @@ impl Mode {
         match self {
             Mode::Baseline => "baseline (nothing animated)",
             Mode::Bevy => "bevy_animation",
-            Mode::TroDirect => "TroMotion SkinMatrices (direct)",
+            Mode::TroDirect => "TroMotion SkinMatrices (direct, default)",
+            Mode::TroDirectSolo => "TroMotion SkinMatrices, no bevy_animation systems",
             Mode::TroGlobals => "TroMotion GlobalTransforms",
             Mode::TroTransforms => "TroMotion Transforms",
         }
     }
     fn parse(s: &str) -> Result<Mode, String> {
-        Mode::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| format!("unknown mode '{s}' (baseline, bevy, tromotion-direct, tromotion-globals, tromotion-transforms)"))
+        Mode::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| format!("unknown mode '{s}' (baseline, bevy, tromotion-direct, tromotion-direct-solo, tromotion-globals, tromotion-transforms)"))
     }
 }
 
@@ -132,7 +144,7 @@ impl Options {
     }
 }
 
-const USAGE: &str = "usage: bench_bevy [--count N[,N…]]… [--frames F] [--warmup W] [--mode baseline|bevy|tromotion-direct|tromotion-globals|tromotion-transforms] [--csv FILE] [--repeat R]";
+const USAGE: &str = "usage: bench_bevy [--count N[,N…]]… [--frames F] [--warmup W] [--mode baseline|bevy|tromotion-direct|tromotion-direct-solo|tromotion-globals|tromotion-transforms] [--csv FILE] [--repeat R]";
 
 /// Blend-space samples of the machine's Locomotion state (Idle, Walk, Run).
 pub(crate) const LOCO_SPEEDS: [f32; 3] = [0.0, 1.4, 3.5];
@@ -338,7 +350,7 @@ fn spawn_crowd(mut commands: Commands, asset_server: Res<AssetServer>, run: Res<
         };
         let transform = Transform::from_translation(home).with_rotation(Quat::from_rotation_y(yaw));
         match run.mode {
-            Mode::TroDirect | Mode::TroGlobals | Mode::TroTransforms => {
+            Mode::TroDirect | Mode::TroDirectSolo | Mode::TroGlobals | Mode::TroTransforms => {
                 let writeback = run.mode.tromotion().expect("a TroMotion mode");
                 let (scene, animator) = character_bundle(&asset_server, DEMO_MODEL, DEMO_MACHINE);
                 commands.spawn((scene, animator.with_writeback(writeback), transform, agent, TroIds::default()));
@@ -430,7 +442,7 @@ fn span_end(mut span: ResMut<Span>) {
 
 fn ready_count(world: &mut World, mode: Mode) -> usize {
     match mode {
-        Mode::TroDirect | Mode::TroGlobals | Mode::TroTransforms => world.query::<&TroMotionAnimator>().iter(world).filter(|a| a.is_bound()).count(),
+        Mode::TroDirect | Mode::TroDirectSolo | Mode::TroGlobals | Mode::TroTransforms => world.query::<&TroMotionAnimator>().iter(world).filter(|a| a.is_bound()).count(),
         Mode::Bevy => world.query_filtered::<(), (With<AnimationPlayer>, With<AnimationGraphHandle>)>().iter(world).count(),
         Mode::Baseline => world.query_filtered::<(), With<AnimationPlayer>>().iter(world).count(),
     }
@@ -473,6 +485,9 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
     add_headless_plugins(&mut app, false);
     // Required: with `gltf_animation` Bevy's glTF loader produces AnimationClips.
     app.add_plugins(AnimationPlugin);
+    if mode == Mode::TroDirectSolo {
+        app.configure_sets(PostUpdate, AnimationSystems.run_if(|| false));
+    }
     if mode.tromotion().is_some() {
         app.add_plugins(TroMotionPlugin::default()).add_systems(Update, drive_tromotion.after(schedule_agents)).init_resource::<Stages>().add_systems(
             PostUpdate,
@@ -530,7 +545,7 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
         anims.push(span.anim);
         props.push(span.propagate);
     }
-    if mode == Mode::TroDirect {
+    if mode.tromotion() == Some(WritebackMode::SkinMatrices) {
         // Joints are parked in this mode; check the skin matrices instead.
         let skins = |app: &mut App| {
             let w = app.world_mut();

@@ -103,7 +103,7 @@ pub fn model_and_machine(positional: &[String]) -> Result<(AssetArg, AssetArg), 
 /// Drive it with `app.finish(); app.cleanup();` and `app.update()`.
 pub fn add_headless_plugins(app: &mut App, watch_for_changes: bool) {
     app.add_plugins((
-        MinimalPlugins,
+        MinimalPlugins.set(TaskPoolPlugin { task_pool_options: all_cores_task_pools() }),
         bevy::log::LogPlugin::default(),
         AssetPlugin { file_path: ASSET_ROOT.to_owned(), watch_for_changes_override: Some(watch_for_changes), ..default() },
         TransformPlugin,
@@ -113,6 +113,22 @@ pub fn add_headless_plugins(app: &mut App, watch_for_changes: bool) {
         bevy::gltf::GltfPlugin::default(),
     ));
     app.insert_resource(bevy::image::CompressedImageFormatSupport(bevy::image::CompressedImageFormats::NONE));
+}
+
+/// Bevy's task pools with every core in the compute pool (where systems and
+/// `par_iter` run). Bevy's default gives IO and async compute a quarter of
+/// the cores each, at least one thread: on a 2-core machine that leaves the
+/// compute pool a single thread, and a "parallel" animation update runs on
+/// one core. A game that wants every core for its frame sets this (the
+/// benchmarks do, for every side alike); IO and async-compute threads still
+/// exist and sleep while idle.
+pub fn all_cores_task_pools() -> TaskPoolOptions {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut options = TaskPoolOptions::default();
+    options.compute.min_threads = cores;
+    options.compute.max_threads = cores;
+    options.min_total_threads = cores;
+    options
 }
 
 /// Spawns a character: the glTF scene plus its TroMotion animator.

@@ -19,6 +19,7 @@ impl Default for DrawSkeleton {
     }
 }
 
+/// Draws the skeleton of every character with a [`DrawSkeleton`].
 pub fn draw_skeletons(mut gizmos: Gizmos, characters: Query<(&TroMotionRuntime, &GlobalTransform, &DrawSkeleton)>) {
     for (runtime, global, style) in &characters {
         let (skeleton, model) = (runtime.skeleton(), runtime.model_matrices());

@@ -5,8 +5,9 @@
 use crate::machine::{load_machine, Model};
 use std::fmt::Write;
 use std::mem::size_of;
-use tromotion_core::state_machine::{StateMachineContext, StateMachineInstance};
-use tromotion_core::{SamplingContext, Transform};
+use std::sync::Arc;
+use tromotion_core::character::{CharacterDriver, CharacterRuntime};
+use tromotion_core::{FiredEvent, SamplingContext, Transform};
 
 /// The report for the model at `model_path`, with a state machine's instance
 /// and context when `machine_path` is given.
@@ -47,24 +48,52 @@ pub fn memory_text(model_path: &str, machine_path: Option<&str>) -> Result<Strin
         let _ = writeln!(s, "\n({others} clips of other skeletons not counted.)");
     }
 
-    let largest = model.clips.iter().max_by_key(|c| c.track_count());
-    let max_tracks = largest.map_or(0, |c| c.track_count());
-    let mut parts = vec![
-        (
-            format!("2 × `SamplingContext` (sized for '{}', {max_tracks} tracks)", cell(largest.map_or("-", |c| c.name()))),
-            2 * SamplingContext::new(max_tracks).memory_bytes(),
-        ),
-        (format!("Pose buffer ({joints} joints × {} B `Transform`)", size_of::<Transform>()), joints * size_of::<Transform>()),
-        (format!("Model-space matrices ({joints} × 64 B)"), joints * 64),
-        (format!("Skinning matrices ({joints} × 64 B)"), joints * 64),
-    ];
-    if let Some(path) = machine_path {
-        let machine = load_machine(path, &model)?;
-        let file = cell(std::path::Path::new(path).file_name().map_or(path.into(), |f| f.to_string_lossy()).as_ref());
-        parts.push((format!("`StateMachineInstance` ({file})"), StateMachineInstance::new(&machine).memory_bytes()));
-        parts.push((format!("`StateMachineContext` ({file}, {} layers)", machine.layer_count()), StateMachineContext::new(&machine, skeleton).memory_bytes()));
-    }
-    let _ = writeln!(s, "\nPer character instance:\n");
+    let matrices = |what: &str| (format!("{what} ({joints} × {} B)", size_of::<tromotion_core::glam::Mat4>()), joints * size_of::<tromotion_core::glam::Mat4>());
+    let pose = (format!("Pose buffer ({joints} joints × {} B `Transform`)", size_of::<Transform>()), joints * size_of::<Transform>());
+    let parts = match machine_path {
+        // Jobs only: two sampled poses' contexts, a pose, model and skinning matrices.
+        None => {
+            let largest = model.clips.iter().max_by_key(|c| c.track_count());
+            let max_tracks = largest.map_or(0, |c| c.track_count());
+            vec![
+                (
+                    format!("2 × `SamplingContext` (sized for '{}', {max_tracks} tracks)", cell(largest.map_or("-", |c| c.name()))),
+                    2 * SamplingContext::new(max_tracks).memory_bytes(),
+                ),
+                pose,
+                matrices("Model-space matrices"),
+                matrices("Skinning matrices"),
+            ]
+        }
+        // A `CharacterRuntime` driven by the machine, skinning matrices on
+        // (the Bevy plugin's default writeback): exactly what it owns.
+        Some(path) => {
+            let machine = Arc::new(load_machine(path, &model)?);
+            let file = cell(std::path::Path::new(path).file_name().map_or(path.into(), |f| f.to_string_lossy()).as_ref());
+            let mut character = CharacterRuntime::with_state_machine(Arc::new(skeleton.clone()), machine.clone());
+            character.set_skinning_matrices(true);
+            let CharacterDriver::StateMachine { instance, context, .. } = character.driver() else { return Err("not a state machine driver".into()) };
+            let events = character.events().capacity();
+            let parts = vec![
+                pose,
+                matrices("Model-space matrices"),
+                matrices("Skinning matrices"),
+                (format!("Event buffer ({events} × {} B)", size_of::<FiredEvent>()), events * size_of::<FiredEvent>()),
+                (format!("`StateMachineInstance` ({file})"), instance.memory_bytes()),
+                (format!("`StateMachineContext` ({file}, {} layers)", machine.layer_count()), context.memory_bytes()),
+                (
+                    "`CharacterRuntime` itself (buffer headers, driver enum, clock)".to_owned(),
+                    size_of::<CharacterRuntime>() - size_of::<tromotion_core::state_machine::StateMachineInstance>() - size_of::<tromotion_core::state_machine::StateMachineContext>(),
+                ),
+            ];
+            let total: usize = parts.iter().map(|p| p.1).sum();
+            if total != character.memory_bytes() {
+                return Err(format!("internal: parts sum to {total} B but CharacterRuntime::memory_bytes is {}", character.memory_bytes()));
+            }
+            parts
+        }
+    };
+    let _ = writeln!(s, "\nPer character instance{}:\n", if machine_path.is_some() { " (`CharacterRuntime`, skinning matrices on)" } else { " (jobs only)" });
     let _ = writeln!(s, "| Part | Bytes |");
     let _ = writeln!(s, "|---|---:|");
     for (name, bytes) in &parts {

@@ -194,9 +194,19 @@ fn memory_prints_a_table_row_per_clip_and_per_instance_parts() {
         assert_eq!(r.len(), 5, "{r:?}");
         assert!(r[1..].iter().all(|c| positive(c)), "clip {clip}: {r:?}");
     }
-    for part in ["2 × `SamplingContext`", "Pose buffer", "Model-space", "Skinning", "`StateMachineInstance`", "`StateMachineContext`", "**Total per instance**"] {
+    // With a machine: what a `CharacterRuntime` owns (the sampling contexts
+    // are inside the machine's context), summing to the total.
+    for part in ["Pose buffer", "Model-space", "Skinning", "Event buffer", "`StateMachineInstance`", "`StateMachineContext`", "`CharacterRuntime` itself", "**Total per instance**"] {
         let r = row(part);
         assert!(r.len() == 2 && positive(&r[1]), "{part}: {r:?}");
+    }
+    let parts: f64 = ["Pose buffer", "Model-space", "Skinning", "Event buffer", "`StateMachineInstance`", "`StateMachineContext`", "`CharacterRuntime` itself"].iter().map(|p| row(p)[1].parse::<f64>().unwrap()).sum();
+    assert_eq!(parts, row("**Total per instance**")[1].parse::<f64>().unwrap());
+    // Jobs only (no machine): two sampling contexts and the buffers.
+    let (ok, out, err) = tromotion(&["memory", &demo()]);
+    assert!(ok, "{err}");
+    for part in ["| 2 × `SamplingContext`", "| Pose buffer", "| Model-space", "| Skinning", "| **Total per instance**"] {
+        assert!(out.lines().any(|l| l.starts_with(part)), "no row '{part}' in:\n{out}");
     }
     // The skeleton line: "Skeleton 0 of 1 ('CharacterSkin'): 23 joints, N bytes".
     let skeleton = out.lines().find(|l| l.starts_with("Skeleton 0 of 1")).unwrap_or_else(|| panic!("{out}"));

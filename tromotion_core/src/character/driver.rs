@@ -71,11 +71,13 @@ impl<M: MathBackend> CharacterDriver<M> {
             Self::Montage { .. } => None,
         }
     }
-    /// Bytes of per-character state and scratch (shared data not counted).
-    pub fn memory_bytes(&self) -> usize {
+    /// Heap bytes of per-character state and scratch, the inline part not
+    /// counted (its owner counts it; shared data is not counted).
+    pub fn heap_bytes(&self) -> usize {
+        use core::mem::size_of;
         match self {
-            Self::StateMachine { instance, context, .. } => instance.memory_bytes() + context.memory_bytes(),
-            Self::Montage { player, sampling, .. } => player.memory_bytes() + sampling.memory_bytes(),
+            Self::StateMachine { instance, context, .. } => (instance.memory_bytes() - size_of::<StateMachineInstance<M>>()) + (context.memory_bytes() - size_of::<StateMachineContext<M>>()),
+            Self::Montage { player, sampling, .. } => (player.memory_bytes() - size_of::<MontagePlayer<M>>()) + (sampling.memory_bytes() - size_of::<SamplingContext>()),
         }
     }
 }

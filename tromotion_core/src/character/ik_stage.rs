@@ -133,9 +133,10 @@ impl<M: MathBackend> CharacterIk<M> {
     pub fn feet(&self) -> Option<[FootStatus<M>; 2]> {
         self.rig.foot_placement().map(|_| self.feet)
     }
-    /// Bytes owned by this stage (the shared rig not counted).
-    pub fn memory_bytes(&self) -> usize {
-        core::mem::size_of::<Self>() + self.targets.memory_bytes() + self.world_targets.capacity() * core::mem::size_of::<Option<(M::Vec3, f32)>>()
+    /// Heap bytes owned by this stage (the inline part and the shared rig
+    /// not counted).
+    pub fn heap_bytes(&self) -> usize {
+        self.targets.memory_bytes() + self.world_targets.capacity() * core::mem::size_of::<Option<(M::Vec3, f32)>>()
     }
     /// The error of the last frame's stage, if it failed (the pose is then
     /// left as animated for that frame).

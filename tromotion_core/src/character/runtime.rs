@@ -108,7 +108,8 @@ pub enum CharacterError {
 pub struct CharacterRuntime<M: MathBackend = GlamBackend> {
     skeleton: Arc<Skeleton<M>>,
     driver: CharacterDriver<M>,
-    ik: Option<CharacterIk<M>>,
+    /// Boxed: most characters have none, and it is large.
+    ik: Option<Box<CharacterIk<M>>>,
     pose: Vec<Transform<M>>,
     local_to_model: Vec<M::Mat4>,
     skinning: Vec<M::Mat4>,
@@ -220,7 +221,7 @@ impl<M: MathBackend> CharacterRuntime<M> {
     /// Adds (or replaces, or removes) the IK post-process. Its contact
     /// curves are bound to the current state machine.
     pub fn set_ik(&mut self, ik: Option<CharacterIk<M>>) {
-        self.ik = ik;
+        self.ik = ik.map(Box::new);
         let machine = self.driver.machine().map(|(m, _)| m);
         if let Some(ik) = &mut self.ik {
             ik.bind_curves(machine);
@@ -265,11 +266,11 @@ impl<M: MathBackend> CharacterRuntime<M> {
     }
     /// The IK post-process.
     pub fn ik(&self) -> Option<&CharacterIk<M>> {
-        self.ik.as_ref()
+        self.ik.as_deref()
     }
     /// The IK post-process, to set targets.
     pub fn ik_mut(&mut self) -> Option<&mut CharacterIk<M>> {
-        self.ik.as_mut()
+        self.ik.as_deref_mut()
     }
     /// The last local pose.
     pub fn local_pose(&self) -> &[Transform<M>] {
@@ -304,7 +305,7 @@ impl<M: MathBackend> CharacterRuntime<M> {
             + self.pose.capacity() * size_of::<Transform<M>>()
             + (self.local_to_model.capacity() + self.skinning.capacity()) * size_of::<M::Mat4>()
             + self.events.capacity() * size_of::<FiredEvent>()
-            + self.driver.memory_bytes()
-            + self.ik.as_ref().map_or(0, CharacterIk::memory_bytes)
+            + self.driver.heap_bytes()
+            + self.ik.as_ref().map_or(0, |ik| core::mem::size_of::<CharacterIk<M>>() + ik.heap_bytes())
     }
 }
