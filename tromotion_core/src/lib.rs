@@ -50,6 +50,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod additive;
 pub mod blend;
 pub mod blend_space;
 pub mod character;
@@ -59,11 +60,15 @@ pub mod gltf;
 pub mod events;
 pub mod ground;
 pub mod ik;
+pub mod job_error;
 pub mod local_to_model;
+pub mod loop_mode;
 pub mod mask;
 pub mod montage;
 pub mod retarget;
 pub mod root_motion;
+#[cfg(feature = "ron")]
+pub mod ron_file;
 pub mod math;
 pub mod sampling;
 pub mod skeleton;
@@ -73,7 +78,8 @@ pub mod transform;
 
 pub use blend::{BlendLayer, BlendingJob, DEFAULT_BLEND_THRESHOLD};
 pub use blend_space::{BlendSample, BlendSpace, BlendSpaceContext, BlendSpaceError, BlendSpaceJob, BlendSpaceKind};
-pub use clip::{AdditiveReference, Clip, ClipError, ClipEvent, FloatCurve, Interpolation, RawClip, RawFloatCurve, RawTrack, TrackProperty};
+pub use additive::AdditiveReference;
+pub use clip::{Clip, ClipError, ClipEvent, FloatCurve, Interpolation, RawClip, RawFloatCurve, RawTrack, TrackProperty};
 pub use character::{CharacterDriver, CharacterError, CharacterIk, CharacterRuntime, Frame, FrameInput, Placement};
 pub use ground::{FlatGround, GroundQuery, HeightfieldGround};
 pub use mask::{JointMask, MaskEntry, MaskError, RawMask};

@@ -5,20 +5,18 @@
 //! [`Clip`] is the validated runtime form, with all key times and values packed
 //! into a few flat arrays and the tracks sorted by joint.
 
-mod additive;
 mod error;
 mod extras;
 mod interpolate;
 mod subclip;
 
-pub use additive::AdditiveReference;
 pub use error::ClipError;
 pub use extras::{ClipEvent, FloatCurve, RawFloatCurve};
 pub use interpolate::Interpolation;
 pub(crate) use interpolate::{sample_quat, sample_vec3};
 
 use crate::math::{generic, GlamBackend, MathBackend};
-use crate::sampling::LoopMode;
+use crate::loop_mode::LoopMode;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicU64, Ordering};
 

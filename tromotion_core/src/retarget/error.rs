@@ -1,6 +1,6 @@
 //! Retargeting errors.
 
-use crate::sampling::JobError;
+use crate::job_error::JobError;
 
 fn names(list: &[String]) -> String {
     if list.is_empty() {

@@ -111,15 +111,8 @@ impl RawRetargetMap {
     /// Parses RON text (`file` names the source in errors). `Some` may be
     /// omitted around the optional fields.
     #[cfg(feature = "ron")]
-    pub fn from_ron(text: &str, file: &str) -> Result<Self, crate::state_machine::RonError> {
-        use crate::state_machine::{RonError, MAX_RON_BYTES};
-        if text.len() > MAX_RON_BYTES {
-            return Err(RonError::TooLarge { file: file.into(), size: text.len() });
-        }
-        ron::Options::default()
-            .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
-            .from_str(text)
-            .map_err(|e| RonError::Syntax { file: file.into(), line: e.span.start.line, column: e.span.start.col, message: e.code.to_string() })
+    pub fn from_ron(text: &str, file: &str) -> Result<Self, crate::ron_file::RonError> {
+        crate::ron_file::parse(text, file)
     }
 
     /// Resolves the names: the source joint of each target joint.

@@ -1,7 +1,7 @@
 //! The runtime map ([`RetargetMap`]) and the per-frame [`RetargetJob`].
 
 use crate::math::{GlamBackend, MathBackend};
-use crate::sampling::JobError;
+use crate::job_error::JobError;
 use crate::transform::Transform;
 use std::collections::HashMap;
 

@@ -3,7 +3,8 @@
 
 use super::definition::*;
 use crate::blend_space::{BlendSpace, BlendSpaceError};
-use crate::clip::{AdditiveReference, Clip};
+use crate::additive::AdditiveReference;
+use crate::clip::Clip;
 use crate::mask::{JointMask, MaskError};
 use crate::math::{GlamBackend, MathBackend};
 use crate::montage::{Montage, MontageDefinition, MontageError, MontageSection};

@@ -4,7 +4,7 @@
 
 use crate::mask::RawMask;
 use crate::root_motion::RootMotionMode;
-use crate::sampling::LoopMode;
+use crate::loop_mode::LoopMode;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 

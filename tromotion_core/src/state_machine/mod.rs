@@ -28,5 +28,7 @@ pub use definition::*;
 pub use evaluate::{StateMachineContext, MAX_LAYERS};
 pub use instance::{LayerStatus, StateMachineInstance, Value, VariableError};
 #[cfg(feature = "ron")]
-pub use ron_format::{LoadError, RonError, MAX_RON_BYTES};
+pub use crate::ron_file::{RonError, MAX_RON_BYTES};
+#[cfg(feature = "ron")]
+pub use ron_format::LoadError;
 pub use snapshot::{FadeSnapshot, LayerSnapshot, Snapshot, StateSnapshot};

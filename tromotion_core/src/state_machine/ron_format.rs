@@ -6,35 +6,8 @@ use super::definition::StateMachineDefinition;
 use crate::clip::Clip;
 use crate::math::MathBackend;
 use crate::skeleton::Skeleton;
+use crate::ron_file::{options, parse, RonError};
 use ron::extensions::Extensions;
-
-/// Largest RON file accepted (1 MiB): a hand-written machine is a few KiB.
-pub const MAX_RON_BYTES: usize = 1 << 20;
-
-/// A RON file that could not be read as a state machine definition.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum RonError {
-    /// Not valid RON, or not the schema (unknown field, wrong type, …).
-    #[error("{file}:{line}:{column}: {message}")]
-    Syntax {
-        /// The file (or `<memory>`).
-        file: String,
-        /// 1-based line.
-        line: usize,
-        /// 1-based column.
-        column: usize,
-        /// What the parser expected.
-        message: String,
-    },
-    /// The file exceeds [`MAX_RON_BYTES`].
-    #[error("{file}: {size} bytes is larger than the {MAX_RON_BYTES}-byte limit for state machine files")]
-    TooLarge {
-        /// The file.
-        file: String,
-        /// Its size.
-        size: usize,
-    },
-}
 
 /// Why a RON state machine could not be loaded.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -52,17 +25,11 @@ pub enum LoadError {
     },
 }
 
-fn options() -> ron::Options {
-    ron::Options::default().with_default_extension(Extensions::IMPLICIT_SOME)
-}
 
 impl StateMachineDefinition {
     /// Parses RON text. `file` names the source in errors.
     pub fn from_ron(text: &str, file: &str) -> Result<Self, RonError> {
-        if text.len() > MAX_RON_BYTES {
-            return Err(RonError::TooLarge { file: file.into(), size: text.len() });
-        }
-        options().from_str(text).map_err(|e| RonError::Syntax { file: file.into(), line: e.span.start.line, column: e.span.start.col, message: e.code.to_string() })
+        parse(text, file)
     }
 
     /// Writes the definition as pretty RON that [`StateMachineDefinition::from_ron`]

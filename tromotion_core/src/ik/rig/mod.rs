@@ -214,25 +214,17 @@ impl<M: MathBackend> Default for RawIkRig<M> {
 impl<M: MathBackend> RawIkRig<M> {
     /// Parses RON text (`file` names the source in errors, which carry
     /// `file:line:column`).
-    pub fn from_ron(text: &str, file: &str) -> Result<Self, crate::state_machine::RonError> {
-        use crate::state_machine::{RonError, MAX_RON_BYTES};
-        if text.len() > MAX_RON_BYTES {
-            return Err(RonError::TooLarge { file: file.into(), size: text.len() });
-        }
-        ron_options().from_str(text).map_err(|e| RonError::Syntax { file: file.into(), line: e.span.start.line, column: e.span.start.col, message: e.code.to_string() })
+    pub fn from_ron(text: &str, file: &str) -> Result<Self, crate::ron_file::RonError> {
+        crate::ron_file::parse(text, file)
     }
 
     /// Pretty RON that [`RawIkRig::from_ron`] reads back identically.
     pub fn to_ron(&self) -> String {
         let config = ron::ser::PrettyConfig::new().struct_names(false).extensions(ron::extensions::Extensions::IMPLICIT_SOME).indentor("    ".to_owned());
-        ron_options().to_string_pretty(self, config).unwrap_or_else(|e| format!("// serialisation failed: {e}\n"))
+        crate::ron_file::options().to_string_pretty(self, config).unwrap_or_else(|e| format!("// serialisation failed: {e}\n"))
     }
 }
 
-#[cfg(feature = "ron")]
-fn ron_options() -> ron::Options {
-    ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
-}
 
 /// Why a [`RawIkRig`] does not fit a skeleton.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

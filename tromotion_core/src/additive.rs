@@ -1,7 +1,7 @@
 //! Additive clips: a clip minus a reference pose, played on top of another
 //! animation with a weight (e.g. a breathing or recoil layer).
 
-use super::{ClipError, RawClip, RawTrack};
+use crate::clip::{ClipError, RawClip, RawTrack};
 use crate::math::MathBackend;
 use crate::sampling::{LoopMode, SamplingContext, SamplingJob};
 use crate::skeleton::Skeleton;
