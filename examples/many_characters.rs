@@ -283,6 +283,10 @@ fn headless_app(options: &Options) -> Result<App, AppExit> {
     let mut app = App::new();
     register_sources(&mut app, &[&options.model, &options.machine]);
     add_headless_plugins(&mut app, false);
+    // Built together with bench_bevy (`--features bevy_animation`), Bevy's glTF
+    // loader makes AnimationClips, which need bevy_animation's asset types.
+    #[cfg(feature = "bevy_animation")]
+    app.add_plugins(bevy::animation::AnimationPlugin);
     app.add_plugins(TroMotionPlugin::default())
         .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)))
         .insert_resource(options.clone())

@@ -141,6 +141,7 @@ pub fn bind_characters(
     children: Query<&Children>,
     sockets: Query<(), With<Socket>>,
     skinned: Query<&bevy::mesh::skinning::SkinnedMesh>,
+    skinned_marker: Query<(), With<bevy::mesh::skinning::SkinnedMesh>>,
     bindposes: Res<Assets<bevy::mesh::skinning::SkinnedMeshInverseBindposes>>,
     mut errors: MessageWriter<ErrorMessage>,
 ) {
@@ -207,7 +208,7 @@ pub fn bind_characters(
                 }
             }
         }
-        let (socket, socket_list) = socket_joints(&skeleton, &joints, &children, &sockets);
+        let (socket, socket_list) = socket_joints(&skeleton, &joints, &children, &sockets, &skinned_marker);
         let mut meshes = Vec::new();
         let mut queue = VecDeque::from([entity]);
         while let Some(e) = queue.pop_front() {
@@ -242,12 +243,26 @@ pub fn bind_characters(
     }
 }
 
-/// Joints with non-joint children or a [`Socket`] marker, plus their
-/// ancestors (whose `Transform`s the sockets' propagation needs), parents first.
-pub(crate) fn socket_joints(skeleton: &tromotion_core::Skeleton, joints: &[Entity], children: &Query<&Children>, sockets: &Query<(), With<Socket>>) -> (Vec<bool>, Vec<u16>) {
+/// Skinned meshes and nodes that hold only skinned meshes: they ignore their
+/// own transform (the skin matrices place them), so a joint above them needs
+/// no socket treatment.
+pub(crate) fn mesh_only(e: Entity, children: &Query<&Children>, skinned: &Query<(), With<bevy::mesh::skinning::SkinnedMesh>>) -> bool {
+    skinned.contains(e) || children.get(e).is_ok_and(|c| !c.is_empty() && c.iter().all(|k| skinned.contains(k)))
+}
+
+/// Joints with non-joint children (other than skinned meshes, see
+/// [`mesh_only`]) or a [`Socket`] marker, plus their ancestors (whose
+/// `Transform`s the sockets' propagation needs), parents first.
+pub(crate) fn socket_joints(
+    skeleton: &tromotion_core::Skeleton,
+    joints: &[Entity],
+    children: &Query<&Children>,
+    sockets: &Query<(), With<Socket>>,
+    skinned: &Query<(), With<bevy::mesh::skinning::SkinnedMesh>>,
+) -> (Vec<bool>, Vec<u16>) {
     let mut keep = vec![false; joints.len()];
     for (j, &e) in joints.iter().enumerate() {
-        if sockets.contains(e) || children.get(e).is_ok_and(|c| c.iter().any(|child| !joints.contains(&child))) {
+        if sockets.contains(e) || children.get(e).is_ok_and(|c| c.iter().any(|child| !joints.contains(&child) && !mesh_only(child, children, skinned))) {
             let mut k = Some(j);
             while let Some(i) = k {
                 if keep[i] {
@@ -267,6 +282,20 @@ pub(crate) fn socket_joints(skeleton: &tromotion_core::Skeleton, joints: &[Entit
 /// Filled by observers, so there is no per-frame scan of joint entities.
 #[derive(Resource, Default)]
 pub struct SocketRefresh(Vec<Entity>);
+
+impl SocketRefresh {
+    /// Run condition: some character's sockets must be re-detected.
+    pub fn pending(refresh: Res<SocketRefresh>) -> bool {
+        !refresh.0.is_empty()
+    }
+}
+
+/// Run condition of [`bind_characters`]: a character waits for binding, or
+/// a bound character's children changed (its scene may have respawned).
+#[allow(clippy::type_complexity)]
+pub fn binding_needed(unbound: Query<(), (With<TroMotionAnimator>, Without<TroMotionRuntime>)>, respawned: Query<(), (With<TroMotionRuntime>, Changed<Children>)>) -> bool {
+    !unbound.is_empty() || !respawned.is_empty()
+}
 
 fn joint_parent_changed(child: Entity, parents: &Query<&ChildOf>, joints: &Query<&JointOf>, refresh: &mut SocketRefresh) {
     if let Some(j) = parents.get(child).ok().and_then(|c| joints.get(c.parent()).ok()) {
@@ -299,7 +328,13 @@ pub fn socket_unmarked(event: On<Remove, Socket>, joints: Query<&JointOf>, mut r
 }
 
 /// Re-detects the sockets of the characters the observers flagged.
-pub fn refresh_sockets(mut refresh: ResMut<SocketRefresh>, mut runtimes: Query<&mut TroMotionRuntime>, children: Query<&Children>, sockets: Query<(), With<Socket>>) {
+pub fn refresh_sockets(
+    mut refresh: ResMut<SocketRefresh>,
+    mut runtimes: Query<&mut TroMotionRuntime>,
+    children: Query<&Children>,
+    sockets: Query<(), With<Socket>>,
+    skinned: Query<(), With<bevy::mesh::skinning::SkinnedMesh>>,
+) {
     if refresh.0.is_empty() {
         return;
     }
@@ -307,7 +342,7 @@ pub fn refresh_sockets(mut refresh: ResMut<SocketRefresh>, mut runtimes: Query<&
     refresh.0.dedup();
     for character in refresh.0.drain(..) {
         if let Ok(mut runtime) = runtimes.get_mut(character) {
-            let (socket, list) = socket_joints(runtime.character.skeleton(), &runtime.joints, &children, &sockets);
+            let (socket, list) = socket_joints(runtime.character.skeleton(), &runtime.joints, &children, &sockets, &skinned);
             if runtime.sockets != list {
                 runtime.socket = socket;
                 runtime.sockets = list;

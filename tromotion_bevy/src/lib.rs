@@ -86,7 +86,9 @@ pub use update::update_characters;
 pub use writeback::{TroMotionSkin, WriteJointGlobal, WriteJointTransform};
 
 use bevy::app::{AnimationSystems, App, Plugin, PostUpdate};
-use bevy::asset::AssetApp;
+use bevy::asset::{AssetApp, AssetEvent, AssetLoadFailedEvent};
+use bevy::ecs::schedule::common_conditions::{any_with_component, on_message};
+use bevy::ecs::schedule::SystemCondition;
 use bevy::ecs::schedule::{InternedScheduleLabel, IntoScheduleConfigs, ScheduleLabel, SystemSet};
 use bevy::transform::TransformSystems;
 
@@ -182,12 +184,27 @@ impl Plugin for TroMotionPlugin {
         app.add_systems(
             schedule,
             (
-                (reload_state_machines, bind_characters, refresh_sockets, bind_ik, writeback::sync_writeback).chain().in_set(TroMotionSystems::Bind),
-                (update_lod, update_characters).chain().in_set(TroMotionSystems::Update),
+                // Run conditions keep the bound crowd from paying for idle
+                // systems (each system that runs costs a task wake-up).
+                (
+                    reload_state_machines.run_if(on_message::<AssetEvent<StateMachineAsset>>.or_eager(on_message::<AssetEvent<TroMotionGltf>>).or_eager(on_message::<AssetLoadFailedEvent<StateMachineAsset>>)),
+                    bind_characters.run_if(binding::binding_needed),
+                    refresh_sockets.run_if(SocketRefresh::pending),
+                    bind_ik.run_if(any_with_component::<TroMotionIk>),
+                    writeback::sync_writeback,
+                )
+                    .chain()
+                    .in_set(TroMotionSystems::Bind),
+                (update_lod.run_if(any_with_component::<AnimationLod>), update_characters).chain().in_set(TroMotionSystems::Update),
                 (send_events, apply_root_motion).in_set(TroMotionSystems::Events),
                 // Sockets flagged during Update (a prop attached by gameplay) count this frame.
-                (refresh_sockets, writeback::write_joint_transforms).chain().in_set(TroMotionSystems::WriteTransforms),
-                (writeback::write_sockets, writeback::write_joint_globals, (writeback::world_skinning, writeback::update_skinned_bounds).chain()).in_set(TroMotionSystems::WriteGlobals),
+                (refresh_sockets.run_if(SocketRefresh::pending), writeback::write_joint_transforms.run_if(any_with_component::<WriteJointTransform>)).chain().in_set(TroMotionSystems::WriteTransforms),
+                (
+                    writeback::write_sockets.run_if(any_with_component::<TroMotionSkin>),
+                    writeback::write_joint_globals.run_if(any_with_component::<WriteJointGlobal>),
+                    (writeback::world_skinning, writeback::update_skinned_bounds).chain().run_if(any_with_component::<TroMotionSkin>),
+                )
+                    .in_set(TroMotionSystems::WriteGlobals),
             ),
         );
         // Only where gizmos exist (a minimal app may leave GizmoPlugin out).

@@ -64,7 +64,7 @@ pub fn update_characters(
         }
         // IK inputs the user changed; the look-at point every frame.
         let ik_settings = ik.as_ref().filter(|ik| ik.is_changed() || runtime.is_added());
-        let look_at = look.and_then(|l| {
+        let look_at = look.filter(|_| runtime.character.ik().is_some()).and_then(|l| {
             let point = match l.target {
                 LookAt::Point(p) => Some(p),
                 LookAt::Entity(e) => globals.get(e).ok().map(GlobalTransform::translation),
@@ -75,7 +75,8 @@ pub fn update_characters(
             Some(own) => Some(own),
             None => shared_ground.map(|g| &*g.0),
         };
-        let placement = transform.map(|t| Placement {
+        // Only the IK stage works in world space.
+        let placement = transform.filter(|_| runtime.character.ik().is_some()).map(|t| Placement {
             parent_to_world: parent.and_then(|p| globals.get(p.parent()).ok()).map_or(bevy::math::Mat4::IDENTITY, GlobalTransform::to_matrix),
             local: to_core(t),
             moved_by_root_motion: animator.root_motion == RootMotionTarget::Transform,

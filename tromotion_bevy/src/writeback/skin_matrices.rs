@@ -159,7 +159,7 @@ pub fn write_sockets(
 ) {
     // Skinned meshes ignore their own transform (the skin matrices place
     // them): skip them, and mesh nodes that only hold them.
-    let mesh_only = |e: Entity| skinned.contains(e) || children.get(e).is_ok_and(|c| !c.is_empty() && c.iter().all(|k| skinned.contains(k)));
+    let mesh_only = |e: Entity| crate::binding::mesh_only(e, &children, &skinned);
     for (animator, runtime, character) in &characters {
         if runtime.sockets.is_empty() || !must_write(&animator, &runtime, character.is_changed()) {
             continue;
