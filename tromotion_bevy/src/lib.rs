@@ -193,7 +193,11 @@ impl Plugin for TroMotionPlugin {
                     bind_ik.run_if(any_with_component::<TroMotionIk>),
                     writeback::sync_writeback,
                 )
-                    .chain()
+                    // One sync point after the stage instead of one after
+                    // every system with `Commands` (each is a barrier for the
+                    // whole executor): what one system inserts (a runtime, joint
+                    // markers) reaches the next systems of the stage a frame later.
+                    .chain_ignore_deferred()
                     .in_set(TroMotionSystems::Bind),
                 (update_lod.run_if(any_with_component::<AnimationLod>), update_characters).chain().in_set(TroMotionSystems::Update),
                 (send_events, apply_root_motion).in_set(TroMotionSystems::Events),
