@@ -315,3 +315,6 @@ pub enum Condition {
     /// The source state's clip reached its end (play-once) or completed a loop.
     AtEnd,
 }
+
+/// Most layers a state machine may have.
+pub const MAX_LAYERS: usize = 8;
