@@ -8,7 +8,7 @@ use libfuzzer_sys::fuzz_target;
 use tromotion_core::glam::{Mat4, Vec3};
 use tromotion_core::gltf::{import_slice, GltfImport, ImportOptions, ImportedSkeleton};
 use tromotion_core::{
-    CpuSkinningJob, GlamBackend, LocalToModelJob, LoopMode, SamplingContext, SamplingJob, SkinningMatricesJob, Transform,
+    CpuSkinningJob, GlamBackend, LocalToModelJob, LoopMode, SamplingContext, SamplingJob, SkinningMatricesJob, JointTransform,
 };
 
 /// 16 MiB: larger inputs are rejected by the importer before parsing.
@@ -30,7 +30,7 @@ fn input_time(data: &[u8]) -> f32 {
 }
 
 /// Skinning matrices of `skeleton` for `pose`, or `None` when a job refused.
-fn skinning_matrices(imported: &ImportedSkeleton, pose: &[Transform]) -> Option<Vec<Mat4>> {
+fn skinning_matrices(imported: &ImportedSkeleton, pose: &[JointTransform]) -> Option<Vec<Mat4>> {
     let skeleton = &imported.skeleton;
     let mut model = vec![Mat4::IDENTITY; skeleton.joint_count()];
     LocalToModelJob { skeleton, input: pose, output: &mut model }.run().ok()?;

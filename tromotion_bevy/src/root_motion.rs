@@ -7,7 +7,7 @@ use crate::animator::{RootMotionDelta, RootMotionTarget, TroMotionAnimator};
 use crate::runtime::TroMotionRuntime;
 use bevy::ecs::prelude::*;
 use bevy::prelude::Transform;
-use tromotion_core::{RootMotion, Transform as JointPose};
+use tromotion_core::{RootMotion, JointTransform as JointPose};
 
 /// Moves characters by this frame's root motion (or only reports it in
 /// [`RootMotionDelta`]). Writes only what changed.

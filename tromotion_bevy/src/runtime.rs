@@ -10,7 +10,7 @@ use bevy::math::Mat4;
 use std::sync::Arc;
 use tromotion_core::character::CharacterRuntime;
 use tromotion_core::state_machine::{StateMachine, StateMachineInstance, Value};
-use tromotion_core::{Skeleton, Transform as JointPose};
+use tromotion_core::{Skeleton, JointTransform as JointPose};
 
 /// A bound character's runtime (inserted by the plugin beside the
 /// [`crate::TroMotionAnimator`]). `Changed<TroMotionRuntime>` is true on the

@@ -13,7 +13,7 @@ use bevy::log::{error, warn};
 use bevy::prelude::{ChildOf, GlobalTransform, Transform};
 use bevy::time::Time;
 use tromotion_core::character::{FrameInput, Placement};
-use tromotion_core::Transform as JointPose;
+use tromotion_core::JointTransform as JointPose;
 
 /// The character entity's transform, in the core's type.
 fn to_core(t: &Transform) -> JointPose {

@@ -7,7 +7,7 @@ use std::fmt::Write;
 use std::mem::size_of;
 use std::sync::Arc;
 use tromotion_core::character::{CharacterDriver, CharacterRuntime};
-use tromotion_core::{FiredEvent, SamplingContext, Transform};
+use tromotion_core::{FiredEvent, SamplingContext, JointTransform};
 
 /// The report for the model at `model_path`, with a state machine's instance
 /// and context when `machine_path` is given.
@@ -49,7 +49,7 @@ pub fn memory_text(model_path: &str, machine_path: Option<&str>) -> Result<Strin
     }
 
     let matrices = |what: &str| (format!("{what} ({joints} × {} B)", size_of::<tromotion_core::glam::Mat4>()), joints * size_of::<tromotion_core::glam::Mat4>());
-    let pose = (format!("Pose buffer ({joints} joints × {} B `Transform`)", size_of::<Transform>()), joints * size_of::<Transform>());
+    let pose = (format!("Pose buffer ({joints} joints × {} B `JointTransform`)", size_of::<JointTransform>()), joints * size_of::<JointTransform>());
     let parts = match machine_path {
         // Jobs only: two sampled poses' contexts, a pose, model and skinning matrices.
         None => {

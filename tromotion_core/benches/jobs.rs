@@ -21,7 +21,7 @@ impl Lcg {
     }
 }
 
-fn sample_pose(rig: &Rig, clip: &Clip, time_seconds: f32) -> Vec<Transform> {
+fn sample_pose(rig: &Rig, clip: &Clip, time_seconds: f32) -> Vec<JointTransform> {
     let mut pose = rig.skeleton.rest_pose().to_vec();
     SamplingJob { skeleton: &rig.skeleton, clip, time_seconds, loop_mode: LoopMode::Repeat, context: &mut SamplingContext::new(0), output: &mut pose }.run().unwrap();
     pose
@@ -56,7 +56,7 @@ fn blending(c: &mut Criterion) {
         let mut group = c.benchmark_group(format!("blend_{layers_n}"));
         for rig in rigs() {
             group.throughput(Throughput::Elements(rig.skeleton.joint_count() as u64));
-            let poses: Vec<Vec<Transform>> = (0..layers_n).map(|i| sample_pose(&rig, &rig.clips[i % rig.clips.len()], 0.3 + 0.1 * i as f32)).collect();
+            let poses: Vec<Vec<JointTransform>> = (0..layers_n).map(|i| sample_pose(&rig, &rig.clips[i % rig.clips.len()], 0.3 + 0.1 * i as f32)).collect();
             let mut out = rig.skeleton.rest_pose().to_vec();
             group.bench_function(BenchmarkId::from_parameter(&rig.name), |b| {
                 b.iter(|| {

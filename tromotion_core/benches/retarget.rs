@@ -20,10 +20,10 @@ struct Case {
     name: String,
     target: Skeleton,
     map: RetargetMap,
-    pose: Vec<Transform>,
+    pose: Vec<JointTransform>,
 }
 
-fn sampled(rig: &Rig) -> Vec<Transform> {
+fn sampled(rig: &Rig) -> Vec<JointTransform> {
     let clip = rig.frame_clips().0;
     let mut pose = rig.skeleton.rest_pose().to_vec();
     SamplingJob { skeleton: &rig.skeleton, clip, time_seconds: 0.3, loop_mode: LoopMode::Repeat, context: &mut SamplingContext::new(0), output: &mut pose }.run().unwrap();

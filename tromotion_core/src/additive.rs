@@ -5,7 +5,7 @@ use crate::clip::{ClipError, RawClip, RawTrack};
 use crate::math::MathBackend;
 use crate::sampling::{LoopMode, SamplingContext, SamplingJob};
 use crate::skeleton::Skeleton;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 
 /// The pose an additive clip is measured against.
 pub enum AdditiveReference<'a, M: MathBackend> {
@@ -19,7 +19,7 @@ pub enum AdditiveReference<'a, M: MathBackend> {
         time_seconds: f32,
     },
     /// An explicit local pose, one transform per joint.
-    Pose(&'a [Transform<M>]),
+    Pose(&'a [JointTransform<M>]),
 }
 
 impl<M: MathBackend> RawClip<M> {
@@ -32,7 +32,7 @@ impl<M: MathBackend> RawClip<M> {
         let n = skeleton.joint_count();
         self.validate(n)?;
         let owned;
-        let reference: &[Transform<M>] = match reference {
+        let reference: &[JointTransform<M>] = match reference {
             AdditiveReference::RestPose => skeleton.rest_pose(),
             AdditiveReference::Pose(p) => p,
             AdditiveReference::ClipFrame { clip, time_seconds } => {

@@ -4,12 +4,12 @@
 use crate::math::{GlamBackend, MathBackend};
 use crate::sampling::JobError;
 use crate::skeleton::Skeleton;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 
 /// One input of a [`BlendingJob`].
 pub struct BlendLayer<'a, M: MathBackend = GlamBackend> {
     /// The layer's local pose (one transform per joint).
-    pub pose: &'a [Transform<M>],
+    pub pose: &'a [JointTransform<M>],
     /// Layer weight, finite and >= 0.
     pub weight: f32,
     /// Optional per-joint weights (e.g. [`crate::JointMask::weights`]),
@@ -20,12 +20,12 @@ pub struct BlendLayer<'a, M: MathBackend = GlamBackend> {
 impl<'a, M: MathBackend> BlendLayer<'a, M> {
     /// A layer without a mask.
     #[inline]
-    pub fn new(pose: &'a [Transform<M>], weight: f32) -> Self {
+    pub fn new(pose: &'a [JointTransform<M>], weight: f32) -> Self {
         Self { pose, weight, mask: None }
     }
     /// A layer with a per-joint mask.
     #[inline]
-    pub fn masked(pose: &'a [Transform<M>], weight: f32, mask: &'a [f32]) -> Self {
+    pub fn masked(pose: &'a [JointTransform<M>], weight: f32, mask: &'a [f32]) -> Self {
         Self { pose, weight, mask: Some(mask) }
     }
     #[inline]
@@ -64,7 +64,7 @@ pub struct BlendingJob<'a, M: MathBackend = GlamBackend> {
     /// See [`DEFAULT_BLEND_THRESHOLD`].
     pub threshold: f32,
     /// Output local pose.
-    pub output: &'a mut [Transform<M>],
+    pub output: &'a mut [JointTransform<M>],
 }
 
 fn check_layers<M: MathBackend>(layers: &[BlendLayer<M>], n: usize, what: &'static str) -> Result<(), JobError> {
@@ -147,7 +147,7 @@ impl<M: MathBackend> BlendingJob<'_, M> {
 
 /// Masked layers, or too little weight (the rest pose fills up to the
 /// threshold): per joint.
-fn blend_general<M: MathBackend>(skeleton: &Skeleton<M>, layers: &[BlendLayer<'_, M>], threshold: f32, output: &mut [Transform<M>]) {
+fn blend_general<M: MathBackend>(skeleton: &Skeleton<M>, layers: &[BlendLayer<'_, M>], threshold: f32, output: &mut [JointTransform<M>]) {
     let rest = skeleton.rest_pose();
     let zero3 = M::vec3(0.0, 0.0, 0.0);
     let zeroq = M::quat(0.0, 0.0, 0.0, 0.0);
@@ -168,7 +168,7 @@ fn blend_general<M: MathBackend>(skeleton: &Skeleton<M>, layers: &[BlendLayer<'_
             sum += w;
         }
         let inv = 1.0 / sum;
-        *out = Transform { translation: M::vec3_scale(t, inv), rotation: M::quat_normalize(q), scale: M::vec3_scale(s, inv) };
+        *out = JointTransform { translation: M::vec3_scale(t, inv), rotation: M::quat_normalize(q), scale: M::vec3_scale(s, inv) };
     }
 }
 
@@ -176,20 +176,20 @@ fn blend_general<M: MathBackend>(skeleton: &Skeleton<M>, layers: &[BlendLayer<'_
 /// rest pose does not take part. The weights are the same for every joint, so
 /// they are normalised once and the pose is accumulated layer by layer in
 /// tight loops; the result equals the per-joint path's up to float rounding.
-fn blend_unmasked<M: MathBackend>(layers: &[BlendLayer<'_, M>], total: f32, output: &mut [Transform<M>]) {
+fn blend_unmasked<M: MathBackend>(layers: &[BlendLayer<'_, M>], total: f32, output: &mut [JointTransform<M>]) {
     blend_weighted(layers.iter().map(|l| (l.pose, l.weight)), total, output);
 }
 
 /// [`blend_unmasked`] over `(pose, weight)` pairs (weights finite and >= 0,
 /// summing to `total` > 0; zero weights are skipped). Used by blend spaces
 /// without building a layer array.
-pub(crate) fn blend_weighted<'p, M: MathBackend + 'p>(layers: impl Iterator<Item = (&'p [Transform<M>], f32)>, total: f32, output: &mut [Transform<M>]) {
+pub(crate) fn blend_weighted<'p, M: MathBackend + 'p>(layers: impl Iterator<Item = (&'p [JointTransform<M>], f32)>, total: f32, output: &mut [JointTransform<M>]) {
     let inv = 1.0 / total;
     let mut active = layers.filter(|l| l.1 > 0.0);
     let Some((first_pose, first_weight)) = active.next() else { return };
     let w = first_weight * inv;
     for (out, p) in output.iter_mut().zip(first_pose) {
-        *out = Transform { translation: M::vec3_scale(p.translation, w), rotation: M::quat_scale(p.rotation, w), scale: M::vec3_scale(p.scale, w) };
+        *out = JointTransform { translation: M::vec3_scale(p.translation, w), rotation: M::quat_scale(p.rotation, w), scale: M::vec3_scale(p.scale, w) };
     }
     for (pose, weight) in active {
         let w = weight * inv;
@@ -207,7 +207,7 @@ pub(crate) fn blend_weighted<'p, M: MathBackend + 'p>(layers: impl Iterator<Item
 }
 
 #[inline]
-fn accumulate<M: MathBackend>(t: &mut M::Vec3, s: &mut M::Vec3, q: &mut M::Quat, p: &Transform<M>, w: f32, first: bool) {
+fn accumulate<M: MathBackend>(t: &mut M::Vec3, s: &mut M::Vec3, q: &mut M::Quat, p: &JointTransform<M>, w: f32, first: bool) {
     *t = M::vec3_add(*t, M::vec3_scale(p.translation, w));
     *s = M::vec3_add(*s, M::vec3_scale(p.scale, w));
     // Shortest arc: flip the incoming rotation onto the accumulator's hemisphere.

@@ -12,7 +12,7 @@ use crate::math::{GlamBackend, MathBackend};
 use crate::root_motion::{ClipRootMotion, RootMotion};
 use crate::sampling::{JobError, LoopMode, SamplingContext, SamplingJob};
 use crate::skeleton::Skeleton;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 use serde::{Deserialize, Serialize};
 
 /// Most samples a blend space may hold.
@@ -218,7 +218,7 @@ fn dist2(a: [f32; 2], b: [f32; 2]) -> f32 {
 #[derive(Clone, Debug)]
 pub struct BlendSpaceContext<M: MathBackend = GlamBackend> {
     weights: Vec<f32>,
-    poses: Vec<Vec<Transform<M>>>,
+    poses: Vec<Vec<JointTransform<M>>>,
     sampling: Vec<SamplingContext>,
 }
 
@@ -246,8 +246,8 @@ impl<M: MathBackend> BlendSpaceContext<M> {
     pub(crate) fn heap_bytes(&self) -> usize {
         use core::mem::size_of;
         self.weights.capacity() * size_of::<f32>()
-            + self.poses.capacity() * size_of::<Vec<Transform<M>>>()
-            + self.poses.iter().map(|p| p.capacity() * size_of::<Transform<M>>()).sum::<usize>()
+            + self.poses.capacity() * size_of::<Vec<JointTransform<M>>>()
+            + self.poses.iter().map(|p| p.capacity() * size_of::<JointTransform<M>>()).sum::<usize>()
             + self.sampling.capacity() * size_of::<SamplingContext>()
             + self.sampling.iter().map(SamplingContext::heap_bytes).sum::<usize>()
     }
@@ -274,7 +274,7 @@ pub struct BlendSpaceJob<'a, M: MathBackend = GlamBackend> {
     /// Scratch of this instance.
     pub context: &'a mut BlendSpaceContext<M>,
     /// Output local pose.
-    pub output: &'a mut [Transform<M>],
+    pub output: &'a mut [JointTransform<M>],
 }
 
 impl<M: MathBackend> BlendSpaceJob<'_, M> {

@@ -26,8 +26,8 @@
 //! use tromotion_core::*;
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let mut raw = RawSkeleton::<GlamBackend>::new();
-//! let root = raw.add_joint("root", None, Transform::identity());
-//! raw.add_joint("tip", Some(root), Transform::from_arrays([0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+//! let root = raw.add_joint("root", None, JointTransform::identity());
+//! raw.add_joint("tip", Some(root), JointTransform::from_arrays([0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
 //! let skeleton = raw.build()?;
 //! let mut clip = RawClip::<GlamBackend>::new("bend", 1.0);
 //! clip.rotations.push(RawTrack {
@@ -100,8 +100,8 @@ pub use math::{GlamBackend, MathBackend};
 pub use math::NalgebraBackend;
 pub use sampling::{JobError, LoopMode, SamplingContext, SamplingJob};
 pub use skeleton::{RawJoint, RawSkeleton, Skeleton, SkeletonError};
-pub use skinning::{CpuSkinningJob, SkinnedMesh, SkinnedMeshError, SkinningMatricesJob};
-pub use transform::{Pose, Transform};
+pub use skinning::{CpuSkinningJob, SkinnedVertices, SkinnedVerticesError, SkinningMatricesJob};
+pub use transform::{Pose, JointTransform};
 
 /// glam, re-exported at the version the default backend uses.
 pub use glam;

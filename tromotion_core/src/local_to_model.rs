@@ -3,7 +3,7 @@
 use crate::math::{GlamBackend, MathBackend};
 use crate::sampling::JobError;
 use crate::skeleton::{Skeleton, NO_PARENT};
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 
 /// Computes model-space joint matrices: `local_to_model[i] =
 /// local_to_model[parent(i)] * local(i)` (roots: `local(i)`), one forward pass
@@ -13,7 +13,7 @@ pub struct LocalToModelJob<'a, M: MathBackend = GlamBackend> {
     /// The hierarchy.
     pub skeleton: &'a Skeleton<M>,
     /// Local pose, one transform per joint.
-    pub input: &'a [Transform<M>],
+    pub input: &'a [JointTransform<M>],
     /// Output model-space matrices, one per joint.
     pub output: &'a mut [M::Mat4],
 }

@@ -5,7 +5,7 @@
 use crate::clip::{sample_quat, sample_vec3, Clip};
 use crate::math::{GlamBackend, MathBackend};
 use crate::skeleton::Skeleton;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 use serde::{Deserialize, Serialize};
 
 /// What a player does with its root joint's motion.
@@ -46,7 +46,7 @@ impl<M: MathBackend> RootMotion<M> {
     }
     /// The horizontal part of a root transform: XZ translation and the twist of
     /// its rotation about +Y.
-    pub fn from_root(root: &Transform<M>) -> Self {
+    pub fn from_root(root: &JointTransform<M>) -> Self {
         let t = M::vec3_to_array(root.translation);
         Self { translation: M::vec3(t[0], 0.0, t[2]), rotation: yaw_of::<M>(root.rotation) }
     }
@@ -54,7 +54,7 @@ impl<M: MathBackend> RootMotion<M> {
     /// this motion, given in the character's own frame: the translation is
     /// rotated and scaled into the parent's frame, the yaw is appended. The one
     /// place root motion is applied (engines and the IK stage use it).
-    pub fn apply_to(&self, local: &mut Transform<M>) {
+    pub fn apply_to(&self, local: &mut JointTransform<M>) {
         let moved = M::quat_rotate_vec3(local.rotation, M::vec3_mul(local.scale, self.translation));
         local.translation = M::vec3_add(local.translation, moved);
         local.rotation = M::quat_normalize(M::quat_mul(local.rotation, self.rotation));
@@ -159,7 +159,7 @@ impl<M: MathBackend> RootFrame<M> {
             j = skeleton.parent(a);
         }
         let rest = skeleton.rest_pose();
-        let is_identity = |t: &Transform<M>| M::vec3_to_array(t.translation) == [0.0; 3] && M::quat_to_array(t.rotation) == [0.0, 0.0, 0.0, 1.0] && M::vec3_to_array(t.scale) == [1.0; 3];
+        let is_identity = |t: &JointTransform<M>| M::vec3_to_array(t.translation) == [0.0; 3] && M::quat_to_array(t.rotation) == [0.0, 0.0, 0.0, 1.0] && M::vec3_to_array(t.scale) == [1.0; 3];
         if chain.iter().all(|&a| is_identity(&rest[a])) {
             return Self::default();
         }
@@ -179,11 +179,11 @@ impl<M: MathBackend> RootFrame<M> {
     }
     /// A local transform of the root joint in model space.
     #[inline]
-    pub fn to_model(&self, local: &Transform<M>) -> Transform<M> {
+    pub fn to_model(&self, local: &JointTransform<M>) -> JointTransform<M> {
         if self.identity {
             return *local;
         }
-        Transform {
+        JointTransform {
             translation: M::vec3_add(self.translation, M::quat_rotate_vec3(self.rotation, M::vec3_scale(local.translation, self.scale))),
             rotation: M::quat_mul(self.rotation, local.rotation),
             scale: M::vec3_scale(local.scale, self.scale),
@@ -191,13 +191,13 @@ impl<M: MathBackend> RootFrame<M> {
     }
     /// The inverse of [`RootFrame::to_model`].
     #[inline]
-    pub fn to_local(&self, model: &Transform<M>) -> Transform<M> {
+    pub fn to_local(&self, model: &JointTransform<M>) -> JointTransform<M> {
         if self.identity {
             return *model;
         }
         let inv = M::quat_conjugate(self.rotation);
         let k = if self.scale != 0.0 { 1.0 / self.scale } else { 0.0 };
-        Transform {
+        JointTransform {
             translation: M::vec3_scale(M::quat_rotate_vec3(inv, M::vec3_sub(model.translation, self.translation)), k),
             rotation: M::quat_mul(inv, model.rotation),
             scale: M::vec3_scale(model.scale, k),
@@ -205,12 +205,12 @@ impl<M: MathBackend> RootFrame<M> {
     }
     /// Root motion of a local root transform, measured in model space.
     #[inline]
-    pub fn motion_of(&self, local: &Transform<M>) -> RootMotion<M> {
+    pub fn motion_of(&self, local: &JointTransform<M>) -> RootMotion<M> {
         RootMotion::from_root(&self.to_model(local))
     }
     /// [`strip_horizontal`] in model space, on a local root transform.
     #[inline]
-    pub fn strip(&self, anchor: &RootMotion<M>, local: &mut Transform<M>) {
+    pub fn strip(&self, anchor: &RootMotion<M>, local: &mut JointTransform<M>) {
         if self.identity {
             strip_horizontal(anchor, local);
         } else {
@@ -251,8 +251,8 @@ impl<M: MathBackend> ClipRootMotion<M> {
     }
     /// The root joint's transform at clip time `t` (`clip` must be the clip this
     /// was built for): only the joint's own two tracks are read.
-    pub fn sample_root(&self, skeleton: &Skeleton<M>, clip: &Clip<M>, t: f32) -> Transform<M> {
-        let mut out = if clip.is_additive() { Transform::identity() } else { skeleton.rest_pose()[self.joint] };
+    pub fn sample_root(&self, skeleton: &Skeleton<M>, clip: &Clip<M>, t: f32) -> JointTransform<M> {
+        let mut out = if clip.is_additive() { JointTransform::identity() } else { skeleton.rest_pose()[self.joint] };
         if let Some(h) = self.tracks.0.and_then(|i| clip.translations.get(i as usize)) {
             let mut cursor = h.times(&clip.times).partition_point(|&x| x <= t).saturating_sub(1) as u32;
             out.translation = sample_vec3::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.vec3_values), t, &mut cursor);
@@ -270,19 +270,19 @@ impl<M: MathBackend> ClipRootMotion<M> {
     /// The motion from the clip start to clip-local time `t` given the root's
     /// transform at `t` (from the sampled pose).
     #[inline]
-    pub fn from_start(&self, root_at_t: &Transform<M>) -> RootMotion<M> {
+    pub fn from_start(&self, root_at_t: &JointTransform<M>) -> RootMotion<M> {
         self.start.delta_to(&self.frame.motion_of(root_at_t))
     }
     /// Strips the horizontal motion from the root's transform, keeping it at
     /// the clip start's horizontal position and yaw.
-    pub fn strip(&self, root: &mut Transform<M>) {
+    pub fn strip(&self, root: &mut JointTransform<M>) {
         self.frame.strip(&self.start, root);
     }
 }
 
 /// Replaces the horizontal position and yaw of a root transform by `anchor`'s
 /// (the vertical position, pitch and roll stay): the root stays in place.
-pub fn strip_horizontal<M: MathBackend>(anchor: &RootMotion<M>, root: &mut Transform<M>) {
+pub fn strip_horizontal<M: MathBackend>(anchor: &RootMotion<M>, root: &mut JointTransform<M>) {
     let now = RootMotion::from_root(root);
     let t = M::vec3_to_array(root.translation);
     let s = M::vec3_to_array(anchor.translation);
@@ -294,8 +294,8 @@ pub fn strip_horizontal<M: MathBackend>(anchor: &RootMotion<M>, root: &mut Trans
 
 /// Samples one joint of `clip` at clip-local time `t` (binary search; used at
 /// bind time and for single-joint queries, not per joint per frame).
-pub fn sample_joint<M: MathBackend>(skeleton: &Skeleton<M>, clip: &Clip<M>, joint: usize, t: f32) -> Transform<M> {
-    let mut out = if clip.is_additive() { Transform::identity() } else { skeleton.rest_pose()[joint] };
+pub fn sample_joint<M: MathBackend>(skeleton: &Skeleton<M>, clip: &Clip<M>, joint: usize, t: f32) -> JointTransform<M> {
+    let mut out = if clip.is_additive() { JointTransform::identity() } else { skeleton.rest_pose()[joint] };
     let find = |h: &[crate::clip::TrackHeader]| h.iter().find(|h| h.joint as usize == joint).copied();
     if let Some(h) = find(&clip.translations) {
         out.translation = sample_vec3::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.vec3_values), t, &mut 0);

@@ -4,7 +4,7 @@
 use crate::clip::{sample_quat, sample_vec3, Clip};
 use crate::math::{GlamBackend, MathBackend};
 use crate::skeleton::Skeleton;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 
 pub use crate::job_error::JobError;
 pub use crate::loop_mode::LoopMode;
@@ -80,7 +80,7 @@ pub struct SamplingJob<'a, M: MathBackend = GlamBackend> {
     /// Cursor cache of this clip instance.
     pub context: &'a mut SamplingContext,
     /// Output local pose, one transform per joint.
-    pub output: &'a mut [Transform<M>],
+    pub output: &'a mut [JointTransform<M>],
 }
 
 impl<M: MathBackend> SamplingJob<'_, M> {
@@ -111,7 +111,7 @@ impl<M: MathBackend> SamplingJob<'_, M> {
         let t = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
         self.context.bind(clip);
         if clip.additive {
-            self.output.fill(Transform::identity());
+            self.output.fill(JointTransform::identity());
         } else {
             self.output.copy_from_slice(self.skeleton.rest_pose());
         }

@@ -6,7 +6,7 @@
 //! forward pass over the arrays visits every parent before its children.
 
 use crate::math::{generic, GlamBackend, MathBackend};
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
@@ -75,7 +75,7 @@ pub struct RawJoint<M: MathBackend = GlamBackend> {
     /// `None` for a root. Several roots are allowed.
     pub parent: Option<usize>,
     /// Local rest (bind-time) transform relative to the parent.
-    pub rest: Transform<M>,
+    pub rest: JointTransform<M>,
     /// Inverse bind matrix: model space to this joint's bind space. Identity
     /// when `None` (glTF's rule for skins without `inverseBindMatrices`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -103,7 +103,7 @@ impl<M: MathBackend> RawSkeleton<M> {
     }
 
     /// Appends a joint and returns its index.
-    pub fn add_joint(&mut self, name: impl Into<String>, parent: Option<usize>, rest: Transform<M>) -> usize {
+    pub fn add_joint(&mut self, name: impl Into<String>, parent: Option<usize>, rest: JointTransform<M>) -> usize {
         self.joints.push(RawJoint { name: name.into(), parent, rest, inverse_bind: None });
         self.joints.len() - 1
     }
@@ -162,7 +162,7 @@ impl<M: MathBackend> RawSkeleton<M> {
             skeleton.names.push(joint.name.clone());
             skeleton.parents.push(joint.parent.map_or(NO_PARENT, |p| p as u16));
             let rest = &joint.rest;
-            skeleton.rest_pose.push(Transform {
+            skeleton.rest_pose.push(JointTransform {
                 translation: generic::vec3_flush_tiny::<M>(rest.translation),
                 rotation: generic::quat_flush_tiny::<M>(rest.rotation),
                 scale: generic::vec3_flush_tiny::<M>(rest.scale),
@@ -189,7 +189,7 @@ pub const NO_PARENT: u16 = u16::MAX;
 pub struct Skeleton<M: MathBackend = GlamBackend> {
     names: Vec<String>,
     parents: Vec<u16>,
-    rest_pose: Vec<Transform<M>>,
+    rest_pose: Vec<JointTransform<M>>,
     inverse_bind_matrices: Vec<M::Mat4>,
     /// Every inverse bind matrix has the bottom row `0 0 0 1`, so skinning
     /// matrices can use the affine product.
@@ -236,7 +236,7 @@ impl<M: MathBackend> Skeleton<M> {
     }
     /// The local rest pose, by joint index.
     #[inline]
-    pub fn rest_pose(&self) -> &[Transform<M>] {
+    pub fn rest_pose(&self) -> &[JointTransform<M>] {
         &self.rest_pose
     }
     /// Inverse bind matrices (model space to joint bind space), by joint index.
@@ -283,7 +283,7 @@ impl<M: MathBackend> Skeleton<M> {
             + self.names.capacity() * size_of::<String>()
             + strings(&mut self.names.iter())
             + self.parents.capacity() * size_of::<u16>()
-            + self.rest_pose.capacity() * size_of::<Transform<M>>()
+            + self.rest_pose.capacity() * size_of::<JointTransform<M>>()
             + self.inverse_bind_matrices.capacity() * size_of::<M::Mat4>()
             + self.name_to_index.capacity() * (size_of::<String>() + size_of::<u16>())
             + strings(&mut self.name_to_index.keys())

@@ -47,9 +47,9 @@ impl<M: MathBackend> SkinningMatricesJob<'_, M> {
     }
 }
 
-/// Why [`SkinnedMesh::new`] rejected its data.
+/// Why [`SkinnedVertices::new`] rejected its data.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum SkinnedMeshError {
+pub enum SkinnedVerticesError {
     /// Attribute arrays have different lengths; every attribute needs one entry per vertex.
     #[error("{what} has {actual} entries but there are {expected} vertices")]
     LengthMismatch {
@@ -82,7 +82,7 @@ pub enum SkinnedMeshError {
 /// Weights are renormalised to sum to 1 on construction.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(bound = "")]
-pub struct SkinnedMesh<M: MathBackend = GlamBackend> {
+pub struct SkinnedVertices<M: MathBackend = GlamBackend> {
     positions: Vec<M::Vec3>,
     normals: Option<Vec<M::Vec3>>,
     joints: Vec<[u16; 4]>,
@@ -90,26 +90,26 @@ pub struct SkinnedMesh<M: MathBackend = GlamBackend> {
     max_joint: u16,
 }
 
-impl<M: MathBackend> SkinnedMesh<M> {
+impl<M: MathBackend> SkinnedVertices<M> {
     /// Validates the attributes and renormalises the weights.
-    pub fn new(positions: Vec<M::Vec3>, normals: Option<Vec<M::Vec3>>, joints: Vec<[u16; 4]>, mut weights: Vec<[f32; 4]>) -> Result<Self, SkinnedMeshError> {
+    pub fn new(positions: Vec<M::Vec3>, normals: Option<Vec<M::Vec3>>, joints: Vec<[u16; 4]>, mut weights: Vec<[f32; 4]>) -> Result<Self, SkinnedVerticesError> {
         let n = positions.len();
-        let check = |what, actual| if actual != n { Err(SkinnedMeshError::LengthMismatch { what, actual, expected: n }) } else { Ok(()) };
+        let check = |what, actual| if actual != n { Err(SkinnedVerticesError::LengthMismatch { what, actual, expected: n }) } else { Ok(()) };
         check("JOINTS_0", joints.len())?;
         check("WEIGHTS_0", weights.len())?;
         if let Some(normals) = &normals {
             check("NORMAL", normals.len())?;
             if let Some(vertex) = normals.iter().position(|&v| !generic::vec3_is_finite::<M>(v)) {
-                return Err(SkinnedMeshError::NonFinite { vertex, what: "normal" });
+                return Err(SkinnedVerticesError::NonFinite { vertex, what: "normal" });
             }
         }
         if let Some(vertex) = positions.iter().position(|&v| !generic::vec3_is_finite::<M>(v)) {
-            return Err(SkinnedMeshError::NonFinite { vertex, what: "position" });
+            return Err(SkinnedVerticesError::NonFinite { vertex, what: "position" });
         }
         for (vertex, w) in weights.iter_mut().enumerate() {
             let sum: f32 = w.iter().sum();
             if w.iter().any(|x| !x.is_finite() || *x < 0.0) || !(sum > 0.0) || !sum.is_finite() {
-                return Err(SkinnedMeshError::BadWeights { vertex, weights: *w });
+                return Err(SkinnedVerticesError::BadWeights { vertex, weights: *w });
             }
             for x in w.iter_mut() {
                 *x /= sum;
@@ -158,7 +158,7 @@ pub struct CpuSkinningJob<'a, M: MathBackend = GlamBackend> {
     /// Skinning matrices from [`SkinningMatricesJob`].
     pub skinning_matrices: &'a [M::Mat4],
     /// The bind-pose mesh.
-    pub mesh: &'a SkinnedMesh<M>,
+    pub mesh: &'a SkinnedVertices<M>,
     /// Output positions, one per vertex.
     pub out_positions: &'a mut [M::Vec3],
     /// Output normals (one per vertex), or `None` to skip them.

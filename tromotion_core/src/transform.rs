@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 /// translate (`T * R * S`, the glTF node convention).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(bound = "")]
-pub struct Transform<M: MathBackend = GlamBackend> {
+pub struct JointTransform<M: MathBackend = GlamBackend> {
     /// Translation in the parent's space.
     pub translation: M::Vec3,
     /// Rotation relative to the parent.
@@ -16,13 +16,13 @@ pub struct Transform<M: MathBackend = GlamBackend> {
     pub scale: M::Vec3,
 }
 
-impl<M: MathBackend> Default for Transform<M> {
+impl<M: MathBackend> Default for JointTransform<M> {
     fn default() -> Self {
         Self::identity()
     }
 }
 
-impl<M: MathBackend> Transform<M> {
+impl<M: MathBackend> JointTransform<M> {
     /// No translation, no rotation, unit scale.
     #[inline]
     pub fn identity() -> Self {
@@ -56,5 +56,5 @@ impl<M: MathBackend> Transform<M> {
     }
 }
 
-/// A local-space pose: one [`Transform`] per joint, in skeleton joint order.
-pub type Pose<M = GlamBackend> = Vec<Transform<M>>;
+/// A local-space pose: one [`JointTransform`] per joint, in skeleton joint order.
+pub type Pose<M = GlamBackend> = Vec<JointTransform<M>>;

@@ -14,9 +14,9 @@ fn clip<'c>(clips: &'c [Clip], name: &str) -> &'c Clip {
 }
 
 /// Accumulates `(clip, time, weight, mask)` in Blend mode and normalises.
-fn accumulated(skeleton: &Skeleton, sources: &[(&Clip, f32, f32, Option<&[f32]>)]) -> Vec<Transform> {
+fn accumulated(skeleton: &Skeleton, sources: &[(&Clip, f32, f32, Option<&[f32]>)]) -> Vec<JointTransform> {
     let n = skeleton.joint_count();
-    let mut pose = vec![Transform::identity(); n];
+    let mut pose = vec![JointTransform::identity(); n];
     let mut sums = vec![7.0; n];
     reset_accumulator(&mut pose, &mut sums);
     for &(clip, time, weight, mask) in sources {
@@ -29,8 +29,8 @@ fn accumulated(skeleton: &Skeleton, sources: &[(&Clip, f32, f32, Option<&[f32]>)
 }
 
 /// The same blend through per-clip poses and `BlendingJob`.
-fn blended(skeleton: &Skeleton, sources: &[(&Clip, f32, f32, Option<&[f32]>)]) -> Vec<Transform> {
-    let poses: Vec<Vec<Transform>> = sources.iter().map(|&(c, t, _, _)| sample_fresh(skeleton, c, t, LoopMode::Repeat)).collect();
+fn blended(skeleton: &Skeleton, sources: &[(&Clip, f32, f32, Option<&[f32]>)]) -> Vec<JointTransform> {
+    let poses: Vec<Vec<JointTransform>> = sources.iter().map(|&(c, t, _, _)| sample_fresh(skeleton, c, t, LoopMode::Repeat)).collect();
     let layers: Vec<BlendLayer> = sources.iter().zip(&poses).map(|(&(_, _, weight, mask), pose)| BlendLayer { pose, weight, mask }).collect();
     let mut out = skeleton.rest_pose().to_vec();
     BlendingJob { skeleton, layers: &layers, overrides: &[], additives: &[], threshold: DEFAULT_BLEND_THRESHOLD, output: &mut out }.run().unwrap();
@@ -101,7 +101,7 @@ fn the_context_caches_cursors_like_sampling_does() {
     // One context for the whole run: forward, backward, seeking, and a
     // switch to another clip (which rebinds it).
     let mut context = SamplingContext::new(0);
-    let (mut pose, mut sums) = (vec![Transform::identity(); n], vec![0.0; n]);
+    let (mut pose, mut sums) = (vec![JointTransform::identity(); n], vec![0.0; n]);
     for (c, frame) in (0..90).map(|f| (walk, f)).chain((0..90).rev().map(|f| (walk, f))).chain([7, 80, 3].map(|f| (run, f))) {
         let t = frame as f32 / 60.0;
         reset_accumulator(&mut pose, &mut sums);
@@ -118,9 +118,9 @@ fn invalid_input_is_refused_with_typed_errors() {
     let walk = clip(&clips, "Walk");
     let n = sk.joint_count();
     let other = support::chain(3);
-    let (mut pose, mut sums, mut short) = (vec![Transform::identity(); n], vec![0.0; n], vec![0.0; n - 1]);
+    let (mut pose, mut sums, mut short) = (vec![JointTransform::identity(); n], vec![0.0; n], vec![0.0; n - 1]);
     let mut context = SamplingContext::for_clip(walk);
-    let mut run = |skeleton: &Skeleton, time: f32, weight: f32, mask: Option<&[f32]>, pose: &mut [Transform], sums: &mut [f32]| {
+    let mut run = |skeleton: &Skeleton, time: f32, weight: f32, mask: Option<&[f32]>, pose: &mut [JointTransform], sums: &mut [f32]| {
         SamplingAccumulateJob { skeleton, clip: walk, time_seconds: time, loop_mode: LoopMode::Once, weight, joint_weights: mask, mode: AccumulateMode::Blend, context: &mut context, accumulator: pose, weight_sums: sums }.run()
     };
     assert!(matches!(run(&other, 0.0, 1.0, None, &mut pose[..3], &mut sums[..3]), Err(JobError::SkeletonMismatch { .. })));
@@ -134,8 +134,8 @@ fn invalid_input_is_refused_with_typed_errors() {
     bad[4] = -0.5;
     assert!(matches!(run(&sk, 0.0, 1.0, Some(&bad), &mut pose, &mut sums), Err(JobError::BadWeight { value, .. }) if value == -0.5));
     // Refused input leaves the accumulator untouched.
-    assert!(pose.iter().all(|p| *p == Transform::identity()) && sums.iter().all(|&s| s == 0.0));
-    let normalize = |sums: &[f32], threshold: f32, pose: &mut [Transform]| NormalizeAccumulatorJob { skeleton: &sk, weight_sums: sums, threshold, accumulator: pose }.run();
+    assert!(pose.iter().all(|p| *p == JointTransform::identity()) && sums.iter().all(|&s| s == 0.0));
+    let normalize = |sums: &[f32], threshold: f32, pose: &mut [JointTransform]| NormalizeAccumulatorJob { skeleton: &sk, weight_sums: sums, threshold, accumulator: pose }.run();
     assert!(matches!(normalize(&short, 1e-4, &mut pose), Err(JobError::LengthMismatch { .. })));
     assert!(matches!(normalize(&sums, f32::NAN, &mut pose), Err(JobError::BadWeight { .. })));
     sums[2] = f32::NAN;

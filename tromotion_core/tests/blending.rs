@@ -8,14 +8,14 @@ use tromotion_core::gltf::{import_file, ImportOptions};
 use tromotion_core::glam::{Quat, Vec3};
 use tromotion_core::*;
 
-fn close(a: &[Transform], b: &[Transform], eps: f32) -> bool {
+fn close(a: &[JointTransform], b: &[JointTransform], eps: f32) -> bool {
     a.iter().zip(b).all(|(a, b)| {
         (a.translation - b.translation).length() <= eps && a.rotation.dot(b.rotation).abs() >= 1.0 - eps && (a.scale - b.scale).length() <= eps
     })
 }
 
-fn blend(skeleton: &Skeleton, layers: &[BlendLayer], overrides: &[BlendLayer], additives: &[BlendLayer]) -> Result<Vec<Transform>, JobError> {
-    let mut out = vec![Transform::identity(); skeleton.joint_count()];
+fn blend(skeleton: &Skeleton, layers: &[BlendLayer], overrides: &[BlendLayer], additives: &[BlendLayer]) -> Result<Vec<JointTransform>, JobError> {
+    let mut out = vec![JointTransform::identity(); skeleton.joint_count()];
     BlendingJob { skeleton, layers, overrides, additives, threshold: DEFAULT_BLEND_THRESHOLD, output: &mut out }.run()?;
     Ok(out)
 }
@@ -34,7 +34,7 @@ fn blending_rejects_invalid_input() {
     assert!(matches!(blend(&s, &[BlendLayer::masked(&p, 1.0, &bad_mask)], &[], &[]), Err(JobError::BadWeight { what: "blend layer mask", .. })));
     let short_mask = [1.0];
     assert!(matches!(blend(&s, &[BlendLayer::masked(&p, 1.0, &short_mask)], &[], &[]), Err(JobError::LengthMismatch { .. })));
-    let mut out = vec![Transform::identity(); 3];
+    let mut out = vec![JointTransform::identity(); 3];
     let job = BlendingJob { skeleton: &s, layers: &[], overrides: &[], additives: &[], threshold: -1.0, output: &mut out };
     assert!(matches!(job.run(), Err(JobError::BadWeight { what: "blend threshold", .. })));
 }
@@ -64,18 +64,18 @@ fn a_clip_blended_with_itself_at_any_weights_is_the_clip() {
 #[test]
 fn two_way_blend_is_weighted_and_takes_the_shortest_arc() {
     let mut raw = RawSkeleton::new();
-    raw.add_joint("j", None, Transform::identity());
+    raw.add_joint("j", None, JointTransform::identity());
     let s = raw.build().unwrap();
-    let a = vec![Transform { translation: Vec3::ZERO, rotation: Quat::from_rotation_y(0.0), scale: Vec3::ONE }];
+    let a = vec![JointTransform { translation: Vec3::ZERO, rotation: Quat::from_rotation_y(0.0), scale: Vec3::ONE }];
     // -q: the same rotation on the far hemisphere must still blend the short way.
-    let b = vec![Transform { translation: Vec3::new(4.0, 0.0, 0.0), rotation: -Quat::from_rotation_y(1.0), scale: Vec3::splat(3.0) }];
+    let b = vec![JointTransform { translation: Vec3::new(4.0, 0.0, 0.0), rotation: -Quat::from_rotation_y(1.0), scale: Vec3::splat(3.0) }];
     let out = blend(&s, &[BlendLayer::new(&a, 3.0), BlendLayer::new(&b, 1.0)], &[], &[]).unwrap();
     assert!((out[0].translation - Vec3::new(1.0, 0.0, 0.0)).length() < 1e-6);
     assert!((out[0].scale - Vec3::splat(1.5)).length() < 1e-6);
     let angle = out[0].rotation.to_axis_angle().1;
     assert!(angle > 0.2 && angle < 0.3, "nlerp towards 1 rad with weight 1/4: {angle}");
     // Four-way blend of translations: the weighted mean.
-    let poses: Vec<Vec<Transform>> = (0..4).map(|i| vec![Transform::from_arrays([i as f32, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3])]).collect();
+    let poses: Vec<Vec<JointTransform>> = (0..4).map(|i| vec![JointTransform::from_arrays([i as f32, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3])]).collect();
     let layers: Vec<BlendLayer> = poses.iter().map(|p| BlendLayer::new(p, 1.0)).collect();
     assert!((blend(&s, &layers, &[], &[]).unwrap()[0].translation.x - 1.5).abs() < 1e-6);
 }
@@ -144,7 +144,7 @@ fn layer_stack_base_override_and_additive() {
     let from_rest = idle_raw.make_additive(s, AdditiveReference::RestPose).unwrap().build(s.joint_count()).unwrap();
     let delta = sample_fresh(s, &from_rest, 0.5, LoopMode::Once);
     let toe = s.joint_index("toe.L").unwrap();
-    assert_eq!(delta[toe], Transform::identity());
+    assert_eq!(delta[toe], JointTransform::identity());
     let on_rest = blend(s, &[], &[], &[BlendLayer::new(&delta, 1.0)]).unwrap();
     assert!(close(&on_rest, &sample_fresh(s, &idle, 0.5, LoopMode::Once), 1e-5));
 }

@@ -11,7 +11,7 @@ use common::gltf_builder::{acc, pack_glb, TestGltf, JOINT_NAMES};
 use serde_json::json;
 use std::path::Path;
 use tromotion_core::gltf::{import_file, import_slice, GltfImport, ImportError, ImportOptions, ImportWarning};
-use tromotion_core::{ClipError, GlamBackend, SkinnedMeshError, TrackProperty};
+use tromotion_core::{ClipError, GlamBackend, SkinnedVerticesError, TrackProperty};
 
 fn import(bytes: &[u8]) -> Result<GltfImport, ImportError> {
     import_slice::<GlamBackend>(bytes, None, &ImportOptions::default())
@@ -292,7 +292,7 @@ fn negative_weight() {
     // Vertex 2 weights [0.5, -0.5, 0, 0].
     let err = broken(|g| g.set_f32(acc::WEIGHTS, 9, -0.5), &["mesh 0 primitive 0", "vertex 2"]);
     assert!(
-        matches!(err, ImportError::Mesh { mesh: 0, primitive: 0, source: SkinnedMeshError::BadWeights { vertex: 2, .. } }),
+        matches!(err, ImportError::Mesh { mesh: 0, primitive: 0, source: SkinnedVerticesError::BadWeights { vertex: 2, .. } }),
         "{err:?}"
     );
 }

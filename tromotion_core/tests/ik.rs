@@ -33,14 +33,14 @@ impl Rng {
     }
 }
 
-fn t(p: [f32; 3]) -> Transform {
-    Transform::from_arrays(p, [0.0, 0.0, 0.0, 1.0], [1.0; 3])
+fn t(p: [f32; 3]) -> JointTransform {
+    JointTransform::from_arrays(p, [0.0, 0.0, 0.0, 1.0], [1.0; 3])
 }
 
 /// The test leg under an optional parent: hip at the origin (of the parent),
 /// knee at (0, -0.45, 0.02), ankle at (0, -0.9, 0), toe in front of the ankle.
 /// Returns the skeleton and the [hip, knee, ankle] indices.
-fn leg(parent: Option<Transform>) -> (Skeleton, [usize; 3]) {
+fn leg(parent: Option<JointTransform>) -> (Skeleton, [usize; 3]) {
     let mut raw = RawSkeleton::new();
     let root = parent.map(|p| raw.add_joint("root", None, p));
     let hip = raw.add_joint("hip", root, t([0.0; 3]));
@@ -51,7 +51,7 @@ fn leg(parent: Option<Transform>) -> (Skeleton, [usize; 3]) {
     (raw.build().unwrap(), [hip, knee, ankle])
 }
 
-fn model_of(skeleton: &Skeleton, pose: &[Transform]) -> Vec<Mat4> {
+fn model_of(skeleton: &Skeleton, pose: &[JointTransform]) -> Vec<Mat4> {
     let mut model = vec![Mat4::IDENTITY; skeleton.joint_count()];
     LocalToModelJob { skeleton, input: pose, output: &mut model }.run().unwrap();
     model
@@ -92,7 +92,7 @@ fn rest_leg() -> (Skeleton, [usize; 3], Vec<Mat4>, Vec3) {
 }
 
 /// A leg pose: random hip rotation, knee bent about its hinge by `bend`.
-fn leg_pose(skeleton: &Skeleton, j: [usize; 3], hip: Quat, bend: f32) -> Vec<Transform> {
+fn leg_pose(skeleton: &Skeleton, j: [usize; 3], hip: Quat, bend: f32) -> Vec<JointTransform> {
     let mut pose = skeleton.rest_pose().to_vec();
     pose[j[0]].rotation = hip;
     pose[j[1]].rotation = Quat::from_rotation_x(bend);
@@ -105,7 +105,7 @@ fn leg_pose(skeleton: &Skeleton, j: [usize; 3], hip: Quat, bend: f32) -> Vec<Tra
 fn two_bone_reaches_keeps_lengths_and_bends_towards_the_pole() {
     let mut rng = Rng(0x1234_5678);
     let mut worst = (0.0f32, 0.0f32, 0usize);
-    let parents = [None, Some(Transform::from_arrays([0.2, 1.0, -0.1], Quat::from_rotation_y(0.7).to_array(), [1.7; 3]))];
+    let parents = [None, Some(JointTransform::from_arrays([0.2, 1.0, -0.1], Quat::from_rotation_y(0.7).to_array(), [1.7; 3]))];
     for parent in parents {
         let (skeleton, j) = leg(parent);
         let rest_model = model_of(&skeleton, skeleton.rest_pose());

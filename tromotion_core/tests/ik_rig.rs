@@ -33,7 +33,7 @@ fn shipped_rig() -> RawIkRig {
     RawIkRig::from_ron(&text, "character.ik.ron").unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn model_of(skeleton: &Skeleton, pose: &[Transform]) -> Vec<Mat4> {
+fn model_of(skeleton: &Skeleton, pose: &[JointTransform]) -> Vec<Mat4> {
     let mut model = vec![Mat4::IDENTITY; skeleton.joint_count()];
     LocalToModelJob { skeleton, input: pose, output: &mut model }.run().unwrap();
     model
@@ -44,7 +44,7 @@ fn pos(m: &Mat4) -> Vec3 {
 }
 
 /// The Walk clip sampled at `t` (root motion included in the root joint).
-fn walk_pose(d: &Demo, t: f32) -> Vec<Transform> {
+fn walk_pose(d: &Demo, t: f32) -> Vec<JointTransform> {
     let clip = d.clips.iter().find(|c| c.name() == "Walk").expect("Walk clip");
     let mut context = SamplingContext::for_clip(clip);
     let mut pose = d.skeleton.rest_pose().to_vec();
@@ -54,7 +54,7 @@ fn walk_pose(d: &Demo, t: f32) -> Vec<Transform> {
 
 /// Runs the rig on `pose` with both feet on flat ground at `left` / `right`
 /// (normal up) and returns the corrected pose and model matrices.
-fn place(d: &Demo, rig: &IkRig, pose: &[Transform], left: f32, right: f32) -> (Vec<Transform>, Vec<Mat4>) {
+fn place(d: &Demo, rig: &IkRig, pose: &[JointTransform], left: f32, right: f32) -> (Vec<JointTransform>, Vec<Mat4>) {
     let mut targets = IkTargets::new(rig);
     targets.set_ground(Foot::Left, left, Vec3::Y);
     targets.set_ground(Foot::Right, right, Vec3::Y);

@@ -6,8 +6,8 @@ use support::*;
 use tromotion_core::glam::{Mat4, Quat, Vec3};
 use tromotion_core::*;
 
-fn t(x: f32, y: f32, z: f32) -> Transform {
-    Transform::from_arrays([x, y, z], [0.0, 0.0, 0.0, 1.0], [1.0; 3])
+fn t(x: f32, y: f32, z: f32) -> JointTransform {
+    JointTransform::from_arrays([x, y, z], [0.0, 0.0, 0.0, 1.0], [1.0; 3])
 }
 
 // ---------------------------------------------------------------- skeleton
@@ -117,19 +117,19 @@ fn sampling_rejects_invalid_input() {
     let skeleton = chain(3);
     let clip = bend_clip(3, 4, 1.0);
     let mut ctx = SamplingContext::new(0);
-    let mut short = vec![Transform::identity(); 2];
+    let mut short = vec![JointTransform::identity(); 2];
     let job = SamplingJob { skeleton: &skeleton, clip: &clip, time_seconds: 0.0, loop_mode: LoopMode::Once, context: &mut ctx, output: &mut short };
     assert!(matches!(job.run(), Err(JobError::LengthMismatch { actual: 2, expected: 3, .. })));
-    let mut out = vec![Transform::identity(); 3];
+    let mut out = vec![JointTransform::identity(); 3];
     let job = SamplingJob { skeleton: &skeleton, clip: &clip, time_seconds: f32::NAN, loop_mode: LoopMode::Once, context: &mut ctx, output: &mut out };
     assert!(matches!(job.run(), Err(JobError::NonFinite { .. })));
     let other = chain(4);
-    let mut out4 = vec![Transform::identity(); 4];
+    let mut out4 = vec![JointTransform::identity(); 4];
     let job = SamplingJob { skeleton: &other, clip: &clip, time_seconds: 0.0, loop_mode: LoopMode::Once, context: &mut ctx, output: &mut out4 };
     assert!(matches!(job.run(), Err(JobError::SkeletonMismatch { clip_joints: 3, skeleton_joints: 4, .. })));
 }
 
-fn sample_one(clip: &RawClip, time: f32) -> Transform {
+fn sample_one(clip: &RawClip, time: f32) -> JointTransform {
     let mut raw = RawSkeleton::new();
     raw.add_joint("a", None, t(7.0, 7.0, 7.0));
     raw.add_joint("b", Some(0), t(0.0, 0.0, 0.0));
@@ -236,8 +236,8 @@ fn local_to_model_rejects_invalid_input() {
 #[test]
 fn local_to_model_respects_non_uniform_scale() {
     let mut raw = RawSkeleton::<GlamBackend>::new();
-    let root = raw.add_joint("root", None, Transform::from_arrays([1.0, 0.0, 0.0], Quat::from_rotation_z(0.3).to_array(), [2.0, 1.0, 1.0]));
-    raw.add_joint("child", Some(root), Transform::from_arrays([0.0, 1.0, 0.0], Quat::from_rotation_z(0.5).to_array(), [1.0, 3.0, 1.0]));
+    let root = raw.add_joint("root", None, JointTransform::from_arrays([1.0, 0.0, 0.0], Quat::from_rotation_z(0.3).to_array(), [2.0, 1.0, 1.0]));
+    raw.add_joint("child", Some(root), JointTransform::from_arrays([0.0, 1.0, 0.0], Quat::from_rotation_z(0.5).to_array(), [1.0, 3.0, 1.0]));
     let s = raw.build().unwrap();
     let mut out = vec![Mat4::IDENTITY; 2];
     LocalToModelJob { skeleton: &s, input: s.rest_pose(), output: &mut out }.run().unwrap();
@@ -257,14 +257,14 @@ fn skinning_matrices_and_cpu_skinning() {
     assert_eq!(skin, model, "identity inverse bind matrices");
 
     // Invalid meshes.
-    assert!(matches!(SkinnedMesh::<GlamBackend>::new(vec![Vec3::ZERO], None, vec![], vec![]), Err(SkinnedMeshError::LengthMismatch { .. })));
-    assert!(matches!(SkinnedMesh::<GlamBackend>::new(vec![Vec3::ZERO], None, vec![[0; 4]], vec![[-1.0, 2.0, 0.0, 0.0]]), Err(SkinnedMeshError::BadWeights { vertex: 0, .. })));
-    assert!(matches!(SkinnedMesh::<GlamBackend>::new(vec![Vec3::ZERO], None, vec![[0; 4]], vec![[f32::NAN, 0.0, 0.0, 0.0]]), Err(SkinnedMeshError::BadWeights { .. })));
-    assert!(matches!(SkinnedMesh::<GlamBackend>::new(vec![Vec3::ZERO], None, vec![[0; 4]], vec![[0.0; 4]]), Err(SkinnedMeshError::BadWeights { .. })));
-    assert!(matches!(SkinnedMesh::<GlamBackend>::new(vec![Vec3::NAN], None, vec![[0; 4]], vec![[1.0, 0.0, 0.0, 0.0]]), Err(SkinnedMeshError::NonFinite { what: "position", .. })));
+    assert!(matches!(SkinnedVertices::<GlamBackend>::new(vec![Vec3::ZERO], None, vec![], vec![]), Err(SkinnedVerticesError::LengthMismatch { .. })));
+    assert!(matches!(SkinnedVertices::<GlamBackend>::new(vec![Vec3::ZERO], None, vec![[0; 4]], vec![[-1.0, 2.0, 0.0, 0.0]]), Err(SkinnedVerticesError::BadWeights { vertex: 0, .. })));
+    assert!(matches!(SkinnedVertices::<GlamBackend>::new(vec![Vec3::ZERO], None, vec![[0; 4]], vec![[f32::NAN, 0.0, 0.0, 0.0]]), Err(SkinnedVerticesError::BadWeights { .. })));
+    assert!(matches!(SkinnedVertices::<GlamBackend>::new(vec![Vec3::ZERO], None, vec![[0; 4]], vec![[0.0; 4]]), Err(SkinnedVerticesError::BadWeights { .. })));
+    assert!(matches!(SkinnedVertices::<GlamBackend>::new(vec![Vec3::NAN], None, vec![[0; 4]], vec![[1.0, 0.0, 0.0, 0.0]]), Err(SkinnedVerticesError::NonFinite { what: "position", .. })));
 
     // Weights are renormalised: (2, 2) -> (0.5, 0.5).
-    let mesh = SkinnedMesh::<GlamBackend>::new(vec![Vec3::Y], Some(vec![Vec3::Y]), vec![[0, 1, 0, 0]], vec![[2.0, 2.0, 0.0, 0.0]]).unwrap();
+    let mesh = SkinnedVertices::<GlamBackend>::new(vec![Vec3::Y], Some(vec![Vec3::Y]), vec![[0, 1, 0, 0]], vec![[2.0, 2.0, 0.0, 0.0]]).unwrap();
     assert_eq!(mesh.weights()[0], [0.5, 0.5, 0.0, 0.0]);
     let mut pos = vec![Vec3::ZERO; 1];
     let mut nrm = vec![Vec3::ZERO; 1];

@@ -37,7 +37,7 @@ fn skeleton_and_context_memory_grows_with_joints_and_tracks() {
     let (a, b) = (chain(3), chain(30));
     assert!(a.memory_bytes() < b.memory_bytes());
     // Joint arrays alone: rest pose + inverse binds + parents.
-    let arrays = 30 * (size_of::<Transform>() + size_of::<Mat4>() + size_of::<u16>());
+    let arrays = 30 * (size_of::<JointTransform>() + size_of::<Mat4>() + size_of::<u16>());
     assert!(b.memory_bytes() > size_of::<Skeleton>() + arrays);
     assert_eq!(SamplingContext::new(0).memory_bytes(), size_of::<SamplingContext>());
     assert!(SamplingContext::new(100).memory_bytes() >= size_of::<SamplingContext>() + 400);
@@ -48,7 +48,7 @@ fn skeleton_and_context_memory_grows_with_joints_and_tracks() {
     let small = BlendSpaceContext::new(&space, &a, 4);
     let large = BlendSpaceContext::new(&space, &b, 4);
     assert!(small.memory_bytes() < large.memory_bytes());
-    assert!(large.memory_bytes() >= 2 * 30 * size_of::<Transform>());
+    assert!(large.memory_bytes() >= 2 * 30 * size_of::<JointTransform>());
 }
 
 #[test]
@@ -64,7 +64,7 @@ fn state_machine_instance_and_context_memory() {
     // No pose buffers (layers accumulate straight into the output): a 2-byte
     // key cursor per track of each clip the states sample, a weight per
     // joint and the few values held poses store.
-    let pose = skeleton.joint_count() * size_of::<Transform>();
+    let pose = skeleton.joint_count() * size_of::<JointTransform>();
     let tracks: usize = ["Idle", "Walk", "Run", "Jump", "Wave"].iter().map(|n| clips.iter().find(|c| c.name() == *n).unwrap().track_count()).sum();
     let floor = tracks * size_of::<u16>() + skeleton.joint_count() * size_of::<f32>();
     assert!(context.memory_bytes() >= floor, "{} < {floor}", context.memory_bytes());

@@ -83,7 +83,7 @@ impl Rig {
     fn time(&self) -> f64 {
         self.player.time_seconds(&self.montage)
     }
-    fn pose(&self) -> Vec<Transform> {
+    fn pose(&self) -> Vec<JointTransform> {
         let mut out = self.skeleton.rest_pose().to_vec();
         let mut ctx = SamplingContext::new(16);
         self.player.evaluate(&self.montage, &self.skeleton, &self.clips, &mut ctx, &mut out).unwrap();
@@ -113,7 +113,7 @@ fn quarter_table(d: f32) -> Vec<(&'static str, f32, u16)> {
     quarters(d).map(|(n, t)| (n, t, 0)).to_vec()
 }
 
-fn close(a: &[Transform], b: &[Transform]) -> bool {
+fn close(a: &[JointTransform], b: &[JointTransform]) -> bool {
     a.iter().zip(b).all(|(a, b)| (a.translation - b.translation).length() < 1e-4 && a.rotation.dot(b.rotation).abs() > 1.0 - 1e-5)
 }
 

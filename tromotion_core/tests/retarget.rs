@@ -29,20 +29,20 @@ unsafe impl std::alloc::GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn retarget(map: &RetargetMap, target: &Skeleton, source_pose: &[Transform]) -> Vec<Transform> {
+fn retarget(map: &RetargetMap, target: &Skeleton, source_pose: &[JointTransform]) -> Vec<JointTransform> {
     let mut out = target.rest_pose().to_vec();
     RetargetJob { map, source_pose, output: &mut out }.run().unwrap();
     out
 }
 
-fn model(skeleton: &Skeleton, pose: &[Transform]) -> Vec<Mat4> {
+fn model(skeleton: &Skeleton, pose: &[JointTransform]) -> Vec<Mat4> {
     let mut out = vec![Mat4::IDENTITY; skeleton.joint_count()];
     LocalToModelJob { skeleton, input: pose, output: &mut out }.run().unwrap();
     out
 }
 
 /// Model rotations as products of local rotations (the retargeting convention).
-fn model_rotations(skeleton: &Skeleton, pose: &[Transform]) -> Vec<Quat> {
+fn model_rotations(skeleton: &Skeleton, pose: &[JointTransform]) -> Vec<Quat> {
     let mut out: Vec<Quat> = Vec::with_capacity(pose.len());
     for (j, t) in pose.iter().enumerate() {
         out.push(skeleton.parent(j).map_or(t.rotation, |p| out[p] * t.rotation).normalize());
@@ -50,7 +50,7 @@ fn model_rotations(skeleton: &Skeleton, pose: &[Transform]) -> Vec<Quat> {
     out
 }
 
-fn bits(t: &Transform) -> Vec<u32> {
+fn bits(t: &JointTransform) -> Vec<u32> {
     t.translation.to_array().iter().chain(&t.rotation.to_array()).chain(&t.scale.to_array()).map(|c| c.to_bits()).collect()
 }
 
@@ -68,7 +68,7 @@ fn variant(skeleton: &Skeleton, rename: &dyn Fn(&str) -> Option<String>, scale: 
         j.inverse_bind = None;
     }
     if let Some(name) = extra {
-        raw.add_joint(name, Some(raw.joints.len() - 1), Transform::from_arrays([0.0, 0.1, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+        raw.add_joint(name, Some(raw.joints.len() - 1), JointTransform::from_arrays([0.0, 0.1, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
     }
     raw.build().unwrap()
 }
@@ -146,7 +146,7 @@ fn from_model(names: &[&str], parents: &[Option<usize>], frames: &[Quat], positi
             None => (positions[j], frames[j]),
             Some(p) => (frames[p].inverse() * (positions[j] - positions[p]), frames[p].inverse() * frames[j]),
         };
-        raw.add_joint(*name, parents[j], Transform { translation: t, rotation: r.normalize(), scale: Vec3::ONE });
+        raw.add_joint(*name, parents[j], JointTransform { translation: t, rotation: r.normalize(), scale: Vec3::ONE });
     }
     raw.build().unwrap()
 }
@@ -503,7 +503,7 @@ fn errors_name_the_joint_and_the_choices() {
     let parsed = RawRetargetMap::from_ron(ron, "map.ron").unwrap();
     assert_eq!(parsed, RawRetargetMap::by_name().with_pair("hips", "hips").with_hips("hips").with_hip_scale(1.0));
     let map = parsed.build(&skeleton, &skeleton).unwrap();
-    let mut short = vec![Transform::identity(); 3];
+    let mut short = vec![JointTransform::identity(); 3];
     assert!(RetargetJob { map: &map, source_pose: skeleton.rest_pose(), output: &mut short }.run().is_err());
     let other_clip = support::bend_clip(3, 4, 1.0);
     assert!(matches!(retarget_clip(&map, &skeleton, &skeleton, &other_clip), Err(RetargetError::ClipMismatch { .. })));
@@ -545,7 +545,7 @@ fn state_machine_drives_a_retargeted_rig() {
         }
         travelled += instance.update(&machine, &other, 1.0 / 60.0, &mut events).translation;
         instance.evaluate(&machine, &other, &mut context, &mut pose).unwrap();
-        assert!(pose.iter().all(Transform::is_finite), "frame {frame}");
+        assert!(pose.iter().all(JointTransform::is_finite), "frame {frame}");
     }
     println!("retargeted state machine: root motion over 100 frames {travelled}");
     assert!(travelled.length() > 0.3, "the walk's root motion reaches the retargeted rig: {travelled}");

@@ -19,7 +19,7 @@ fn robot() -> Skeleton {
     import.skeletons[0].skeleton.clone()
 }
 
-fn model(skeleton: &Skeleton, pose: &[Transform]) -> Vec<Mat4> {
+fn model(skeleton: &Skeleton, pose: &[JointTransform]) -> Vec<Mat4> {
     let mut out = vec![Mat4::IDENTITY; skeleton.joint_count()];
     LocalToModelJob { skeleton, input: pose, output: &mut out }.run().unwrap();
     out
@@ -106,7 +106,7 @@ fn walk_onto_the_robot_keeps_the_feet_planted() {
         let source = sample_fresh(&demo, walk, t, LoopMode::Once);
         let mut out = robot.rest_pose().to_vec();
         RetargetJob { map: &map, source_pose: &source, output: &mut out }.run().unwrap();
-        assert!(out.iter().all(Transform::is_finite), "t={t}: non-finite pose");
+        assert!(out.iter().all(JointTransform::is_finite), "t={t}: non-finite pose");
         let (ma, mb) = (model(&demo, &source), model(&robot, &out));
         assert!(mb.iter().all(|m| m.is_finite()), "t={t}: non-finite model matrix");
         for (j, m) in mb.iter().enumerate() {

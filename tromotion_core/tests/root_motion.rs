@@ -79,7 +79,7 @@ fn angle(a: Quat, b: Quat) -> f32 {
     2.0 * r.xyz().length().atan2(r.w.abs())
 }
 
-fn transform_diff(a: &Transform, b: &Transform) -> f32 {
+fn transform_diff(a: &JointTransform, b: &JointTransform) -> f32 {
     let t = (a.translation - b.translation).abs().max_element();
     let s = (a.scale - b.scale).abs().max_element();
     t.max(s).max(angle(a.rotation, b.rotation))
@@ -137,8 +137,8 @@ fn turning() -> &'static Rig {
     static TURN: OnceLock<Rig> = OnceLock::new();
     TURN.get_or_init(|| {
         let mut raw = RawSkeleton::new();
-        let root = raw.add_joint("root", None, Transform::identity());
-        raw.add_joint("hips", Some(root), Transform::from_arrays([0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+        let root = raw.add_joint("root", None, JointTransform::identity());
+        raw.add_joint("hips", Some(root), JointTransform::from_arrays([0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
         let skeleton = raw.build().unwrap();
         let times: Vec<f32> = (0..=32).map(|k| TURN_D * k as f32 / 32.0).collect();
         let phase = |t: f32| std::f32::consts::TAU * t / TURN_D;
@@ -178,7 +178,7 @@ impl Rig {
         Montage::new(def, &self.skeleton, &self.clips).unwrap()
     }
     /// Plain sampling of the montage's section at montage-local time `local`.
-    fn reference(&self, m: &Montage, local: f64) -> Vec<Transform> {
+    fn reference(&self, m: &Montage, local: f64) -> Vec<JointTransform> {
         let sections = &m.definition().sections;
         let mut start = 0.0f64;
         for (i, s) in sections.iter().enumerate() {
@@ -258,7 +258,7 @@ fn start(m: &Montage, speed: f32) -> MontagePlayer {
 /// root pitch / roll, every other joint — equals plain sampling.
 struct InPlace {
     ctx: SamplingContext,
-    pose: Vec<Transform>,
+    pose: Vec<JointTransform>,
     anchor: Motion,
 }
 
@@ -278,7 +278,7 @@ impl InPlace {
         let xz = (root.translation.x - self.anchor.translation.x).abs().max((root.translation.z - self.anchor.translation.z).abs());
         let yaw = angle(RootMotion::<GlamBackend>::from_root(&root).rotation, self.anchor.rotation);
         let swing = |q: Quat| {
-            let mut t = Transform::identity();
+            let mut t = JointTransform::identity();
             t.rotation = q;
             RootMotion::<GlamBackend>::from_root(&t).rotation.conjugate() * q
         };
@@ -345,7 +345,7 @@ fn yaw_extraction_keeps_only_the_yaw() {
         (Quat::from_rotation_y(3.0) * Quat::from_rotation_z(0.4), 3.0),
         (Quat::from_rotation_x(0.9), 0.0),
     ] {
-        let m = RootMotion::<GlamBackend>::from_root(&Transform { translation: t, rotation: q, scale: Vec3::ONE });
+        let m = RootMotion::<GlamBackend>::from_root(&JointTransform { translation: t, rotation: q, scale: Vec3::ONE });
         assert_eq!(m.translation, Vec3::new(1.0, 0.0, 3.0), "vertical translation dropped");
         assert_eq!((m.rotation.x, m.rotation.z), (0.0, 0.0), "pure yaw: {:?}", m.rotation);
         assert!(angle(m.rotation, Quat::from_rotation_y(yaw)) < 1e-6, "{q:?}: {:?} is not yaw {yaw}", m.rotation);
@@ -500,7 +500,7 @@ fn once_stops_and_ping_pong_comes_back() {
 
 /// Plays `seconds` in `dt` steps (no trimming) and returns the pose and its
 /// model-space matrices.
-fn pose_after(rig: &Rig, m: &Montage, dts: impl Iterator<Item = f32>) -> (Vec<Transform>, Vec<Mat4>) {
+fn pose_after(rig: &Rig, m: &Montage, dts: impl Iterator<Item = f32>) -> (Vec<JointTransform>, Vec<Mat4>) {
     let mut player = start(m, 1.0);
     let mut events = EventBuffer::with_capacity(64);
     for dt in dts {

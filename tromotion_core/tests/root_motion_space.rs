@@ -69,12 +69,12 @@ fn blend_space_root_motion_cache_is_bit_identical() {
 /// model space.
 #[test]
 fn root_motion_is_measured_in_model_space() {
-    let armature = Transform::<GlamBackend> { translation: Vec3::ZERO, rotation: Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2), scale: Vec3::splat(100.0) };
+    let armature = JointTransform::<GlamBackend> { translation: Vec3::ZERO, rotation: Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2), scale: Vec3::splat(100.0) };
     // Model (0, 0.9, z) = armature × local (0, -z / 100, 0.009).
-    let build = |parent: Option<Transform>| {
+    let build = |parent: Option<JointTransform>| {
         let mut raw = RawSkeleton::<GlamBackend>::new();
         let hips_parent = parent.map(|p| raw.add_joint("Armature", None, p));
-        raw.add_joint("hips", hips_parent, Transform::identity());
+        raw.add_joint("hips", hips_parent, JointTransform::identity());
         let skeleton = raw.build().unwrap();
         let hips = skeleton.joint_index("hips").unwrap();
         let times: Vec<f32> = (0..=10).map(|k| k as f32 / 10.0).collect();

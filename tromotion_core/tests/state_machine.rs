@@ -70,7 +70,7 @@ struct Run<'r> {
     m: StateMachine,
     i: StateMachineInstance,
     ctx: StateMachineContext,
-    pose: Vec<Transform>,
+    pose: Vec<JointTransform>,
     ev: EventBuffer,
 }
 
@@ -134,13 +134,13 @@ impl Run<'_> {
     }
 }
 
-fn sample(rig: &Rig, clip: &str, t: f32) -> Vec<Transform> {
+fn sample(rig: &Rig, clip: &str, t: f32) -> Vec<JointTransform> {
     let clip = rig.clips.iter().find(|c| c.name() == clip).unwrap();
     support::sample_fresh(&rig.skeleton, clip, t, LoopMode::Repeat)
 }
 
 /// The reference cross-fade: `a` at weight `1 - w` blended with `b` at `w`.
-fn fade(rig: &Rig, a: &[Transform], b: &[Transform], w: f32) -> Vec<Transform> {
+fn fade(rig: &Rig, a: &[JointTransform], b: &[JointTransform], w: f32) -> Vec<JointTransform> {
     let mut out = rig.skeleton.rest_pose().to_vec();
     let layers = [BlendLayer::new(a, 1.0 - w), BlendLayer::new(b, w)];
     BlendingJob { skeleton: &rig.skeleton, layers: &layers, overrides: &[], additives: &[], threshold: DEFAULT_BLEND_THRESHOLD, output: &mut out }.run().unwrap();
@@ -199,8 +199,8 @@ fn update_ignores_bad_time_steps_and_evaluate_rejects_mismatched_buffers() {
         r.step_by(dt);
         assert_eq!(r.status().normalized_time, 0.0, "dt {dt} must not advance");
     }
-    assert!(r.pose.iter().all(Transform::is_finite));
-    let mut short = vec![Transform::identity(); 1];
+    assert!(r.pose.iter().all(JointTransform::is_finite));
+    let mut short = vec![JointTransform::identity(); 1];
     assert!(r.i.evaluate(&r.m, &rig.skeleton, &mut r.ctx, &mut short).is_err());
     let other = support::chain(3);
     let mut long = other.rest_pose().to_vec();

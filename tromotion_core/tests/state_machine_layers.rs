@@ -17,7 +17,7 @@ fn load(text: &str, skeleton: &Skeleton, clips: &[Clip]) -> StateMachine {
 
 /// Updates `frames` times by `dt` with variables set by `set` before each,
 /// then returns the evaluated pose.
-fn play(m: &StateMachine, skeleton: &Skeleton, frames: usize, dt: f32, set: impl Fn(&mut StateMachineInstance)) -> Vec<Transform> {
+fn play(m: &StateMachine, skeleton: &Skeleton, frames: usize, dt: f32, set: impl Fn(&mut StateMachineInstance)) -> Vec<JointTransform> {
     let mut i = StateMachineInstance::new(m);
     let mut ctx = StateMachineContext::new(m, skeleton);
     let mut pose = skeleton.rest_pose().to_vec();
@@ -53,7 +53,7 @@ fn layered(weight: f32, blend: &str, initial: &str, transitions: &str) -> String
 
 /// `base` with `layer` applied on top the way the machine should: `(pose, weight)`
 /// through the spine mask, as an override or an additive layer.
-fn reference(skeleton: &Skeleton, base: &[Transform], layer: &[Transform], weight: f32, additive: bool) -> Vec<Transform> {
+fn reference(skeleton: &Skeleton, base: &[JointTransform], layer: &[JointTransform], weight: f32, additive: bool) -> Vec<JointTransform> {
     let mask = RawMask::subtrees(&["spine"]).build(skeleton).unwrap();
     let top = [BlendLayer::masked(layer, weight, mask.weights())];
     let (overrides, additives): (&[_], &[_]) = if additive { (&[], &top) } else { (&top, &[]) };
@@ -181,7 +181,7 @@ fn toggle(curve: &str, period: usize) {
     let mut pose = sk.rest_pose().to_vec();
     i.evaluate(&m, &sk, &mut ctx, &mut pose).unwrap();
     let (mut fast, mut still) = (false, 0);
-    let mut step = |i: &mut StateMachineInstance, ctx: &mut StateMachineContext, pose: &mut Vec<Transform>, frame: usize| {
+    let mut step = |i: &mut StateMachineInstance, ctx: &mut StateMachineContext, pose: &mut Vec<JointTransform>, frame: usize| {
         let before = pose.clone();
         events.clear();
         i.update(&m, &sk, dt, &mut events);

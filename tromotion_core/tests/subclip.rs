@@ -18,7 +18,7 @@ fn mixed_clip() -> RawClip {
     raw
 }
 
-fn close(a: &[Transform], b: &[Transform]) -> bool {
+fn close(a: &[JointTransform], b: &[JointTransform]) -> bool {
     a.iter().zip(b).all(|(a, b)| {
         (a.translation - b.translation).length() < 1e-4 && a.rotation.dot(b.rotation).abs() > 1.0 - 1e-6 && (a.scale - b.scale).length() < 1e-5
     })

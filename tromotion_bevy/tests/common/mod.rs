@@ -18,7 +18,7 @@ use tromotion_bevy::{StateMachineAsset, TroMotionAnimator, TroMotionGltf, TroMot
 use tromotion_core::gltf::{import_file, ImportOptions};
 use tromotion_core::character::{CharacterRuntime, FrameInput};
 use tromotion_core::state_machine::{StateMachine, StateMachineInstance};
-use tromotion_core::{GlamBackend, RootMotion, Skeleton, Transform as Pose};
+use tromotion_core::{GlamBackend, RootMotion, Skeleton, JointTransform as Pose};
 
 /// The frame time every test app uses.
 pub const DT: f64 = 1.0 / 60.0;

@@ -16,7 +16,7 @@ pub struct Rig {
     /// Clips bound to `skeleton`.
     pub clips: Vec<Clip>,
     /// The largest skinned mesh of the rig.
-    pub mesh: Option<SkinnedMesh>,
+    pub mesh: Option<SkinnedVertices>,
 }
 
 impl Rig {
@@ -39,7 +39,7 @@ impl Rig {
 pub fn generated(n: usize) -> Rig {
     let mut raw = RawSkeleton::new();
     for i in 0..n {
-        raw.add_joint(format!("j{i}"), (i > 0).then(|| (i - 1) / 3), Transform::from_arrays([0.0, 0.1, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+        raw.add_joint(format!("j{i}"), (i > 0).then(|| (i - 1) / 3), JointTransform::from_arrays([0.0, 0.1, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
     }
     let skeleton = raw.build().unwrap();
     let clips = (0..4)

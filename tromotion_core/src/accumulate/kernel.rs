@@ -5,7 +5,7 @@
 use crate::clip::{sample_quat, sample_vec3, Clip, TrackHeader};
 use crate::math::MathBackend;
 use crate::sampling::JobError;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 
 /// A key cursor: `u32` in [`crate::SamplingContext`], `u16` in the compact
 /// state machine contexts.
@@ -122,7 +122,7 @@ pub(crate) const LERP: u8 = 3;
 
 /// An accumulator pose and its per-joint weight sums, written in mode `MODE`.
 pub(crate) struct Acc<'a, M: MathBackend, const MODE: u8> {
-    pub pose: &'a mut [Transform<M>],
+    pub pose: &'a mut [JointTransform<M>],
     /// Per-joint weight sums (unused in `ADDITIVE` mode).
     pub sums: &'a mut [f32],
     /// `LERP` mode: the override weight before the joint weight (else unused).
@@ -132,11 +132,11 @@ pub(crate) struct Acc<'a, M: MathBackend, const MODE: u8> {
 impl<M: MathBackend, const MODE: u8> Acc<'_, M, MODE> {
     /// Puts `x` at `joint` with weight `w`.
     #[inline(always)]
-    pub(crate) fn put(&mut self, joint: usize, w: f32, x: &Transform<M>) {
+    pub(crate) fn put(&mut self, joint: usize, w: f32, x: &JointTransform<M>) {
         match MODE {
             WRITE => {
                 if let (Some(out), Some(sum)) = (self.pose.get_mut(joint), self.sums.get_mut(joint)) {
-                    *out = Transform { translation: M::vec3_scale(x.translation, w), rotation: M::quat_scale(x.rotation, w), scale: M::vec3_scale(x.scale, w) };
+                    *out = JointTransform { translation: M::vec3_scale(x.translation, w), rotation: M::quat_scale(x.rotation, w), scale: M::vec3_scale(x.scale, w) };
                     *sum = w;
                 }
             }
@@ -193,13 +193,13 @@ impl<M: MathBackend, const MODE: u8> Acc<'_, M, MODE> {
 
 /// A transform of zeros: the empty accumulator.
 #[inline]
-pub(crate) fn zero<M: MathBackend>() -> Transform<M> {
-    Transform { translation: M::vec3(0.0, 0.0, 0.0), rotation: M::quat(0.0, 0.0, 0.0, 0.0), scale: M::vec3(0.0, 0.0, 0.0) }
+pub(crate) fn zero<M: MathBackend>() -> JointTransform<M> {
+    JointTransform { translation: M::vec3(0.0, 0.0, 0.0), rotation: M::quat(0.0, 0.0, 0.0, 0.0), scale: M::vec3(0.0, 0.0, 0.0) }
 }
 
 /// `out += x × w` with the rotation flipped onto `out`'s hemisphere; `sum += w`.
 #[inline(always)]
-pub(crate) fn add_weighted<M: MathBackend>(out: &mut Transform<M>, sum: &mut f32, x: &Transform<M>, w: f32) {
+pub(crate) fn add_weighted<M: MathBackend>(out: &mut JointTransform<M>, sum: &mut f32, x: &JointTransform<M>, w: f32) {
     out.translation = M::vec3_add(out.translation, M::vec3_scale(x.translation, w));
     out.scale = M::vec3_add(out.scale, M::vec3_scale(x.scale, w));
     let sign = if M::quat_dot(out.rotation, x.rotation) < 0.0 { -w } else { w };
@@ -209,7 +209,7 @@ pub(crate) fn add_weighted<M: MathBackend>(out: &mut Transform<M>, sum: &mut f32
 
 /// `out = out ∘ delta^w` ([`crate::BlendingJob`]'s additive layer, per joint).
 #[inline(always)]
-pub(crate) fn apply_additive<M: MathBackend>(out: &mut Transform<M>, delta: &Transform<M>, w: f32) {
+pub(crate) fn apply_additive<M: MathBackend>(out: &mut JointTransform<M>, delta: &JointTransform<M>, w: f32) {
     out.translation = M::vec3_add(out.translation, M::vec3_scale(delta.translation, w));
     out.scale = M::vec3_mul(out.scale, M::vec3_lerp(M::vec3(1.0, 1.0, 1.0), delta.scale, w));
     let d = if w == 1.0 { delta.rotation } else { M::quat_nlerp(M::quat_identity(), delta.rotation, w) };
@@ -218,7 +218,7 @@ pub(crate) fn apply_additive<M: MathBackend>(out: &mut Transform<M>, delta: &Tra
 
 /// Divides by the weight sums (the rest pose fills up to `threshold`) and
 /// normalises the rotations.
-pub(crate) fn normalize_accumulated<M: MathBackend>(rest: &[Transform<M>], sums: &[f32], threshold: f32, pose: &mut [Transform<M>]) {
+pub(crate) fn normalize_accumulated<M: MathBackend>(rest: &[JointTransform<M>], sums: &[f32], threshold: f32, pose: &mut [JointTransform<M>]) {
     for ((out, &sum), r) in pose.iter_mut().zip(sums).zip(rest) {
         let mut sum = sum;
         if sum == 0.0 {
@@ -305,7 +305,7 @@ impl<M: MathBackend, const MODE: u8> Acc<'_, M, MODE> {
     /// Puts the properties of `x` not in `bits` (those the tracks do not
     /// cover) at `joint` with weight `w` (the weight is counted here).
     #[inline(always)]
-    fn put_untracked(&mut self, joint: usize, w: f32, x: &Transform<M>, bits: u8) {
+    fn put_untracked(&mut self, joint: usize, w: f32, x: &JointTransform<M>, bits: u8) {
         match MODE {
             WRITE => self.put(joint, w, x),
             BLEND | LERP => {
@@ -393,7 +393,7 @@ fn apply_rotation<M: MathBackend>(out: &mut M::Quat, q: M::Quat, w: f32) {
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub(crate) fn accumulate_clip<M: MathBackend, C: Cursor, W: JointWeight, B: TrackBits, const MODE: u8>(
-    rest: &[Transform<M>],
+    rest: &[JointTransform<M>],
     clip: &Clip<M>,
     mut bits: B,
     time: f32,
@@ -402,7 +402,7 @@ pub(crate) fn accumulate_clip<M: MathBackend, C: Cursor, W: JointWeight, B: Trac
     joints: W,
     capture: Option<usize>,
     target: &mut Acc<'_, M, MODE>,
-) -> Result<Option<Transform<M>>, JobError> {
+) -> Result<Option<JointTransform<M>>, JobError> {
     let (nt, ns) = (clip.translations.len(), clip.scales.len());
     let tracks = clip.track_count();
     let available = cursors.len();
@@ -410,7 +410,7 @@ pub(crate) fn accumulate_clip<M: MathBackend, C: Cursor, W: JointWeight, B: Trac
     let (cursors_t, others) = cursors.split_at_mut(nt);
     let (cursors_s, cursors_r) = others.split_at_mut(ns);
     let additive = clip.additive;
-    let default = |r: &Transform<M>| if additive { Transform::identity() } else { *r };
+    let default = |r: &JointTransform<M>| if additive { JointTransform::identity() } else { *r };
     // What the tracks do not cover.
     match MODE {
         WRITE => {

@@ -22,7 +22,7 @@
 //! use tromotion_core::*;
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let mut raw = RawSkeleton::<GlamBackend>::new();
-//! raw.add_joint("root", None, Transform::identity());
+//! raw.add_joint("root", None, JointTransform::identity());
 //! let skeleton = raw.build()?;
 //! let slide = |name: &str, x: f32| {
 //!     let mut clip = RawClip::<GlamBackend>::new(name, 1.0);
@@ -54,7 +54,7 @@ use crate::clip::Clip;
 use crate::math::{GlamBackend, MathBackend};
 use crate::sampling::{JobError, LoopMode, SamplingContext};
 use crate::skeleton::Skeleton;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 
 /// How a [`SamplingAccumulateJob`] combines its clip with the accumulator.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -73,7 +73,7 @@ pub enum AccumulateMode {
 
 /// Clears an accumulator and its per-joint weight sums (to zeros) before the
 /// first [`SamplingAccumulateJob`] of a blend.
-pub fn reset_accumulator<M: MathBackend>(accumulator: &mut [Transform<M>], weight_sums: &mut [f32]) {
+pub fn reset_accumulator<M: MathBackend>(accumulator: &mut [JointTransform<M>], weight_sums: &mut [f32]) {
     accumulator.fill(zero());
     weight_sums.fill(0.0);
 }
@@ -114,7 +114,7 @@ pub struct SamplingAccumulateJob<'a, M: MathBackend = GlamBackend> {
     /// The accumulator: weighted sums in [`AccumulateMode::Blend`] (start
     /// from [`reset_accumulator`]), a finished pose in
     /// [`AccumulateMode::Additive`].
-    pub accumulator: &'a mut [Transform<M>],
+    pub accumulator: &'a mut [JointTransform<M>],
     /// Per-joint weight sums (one per joint; untouched in
     /// [`AccumulateMode::Additive`]).
     pub weight_sums: &'a mut [f32],
@@ -182,7 +182,7 @@ pub struct NormalizeAccumulatorJob<'a, M: MathBackend = GlamBackend> {
     /// See [`crate::DEFAULT_BLEND_THRESHOLD`].
     pub threshold: f32,
     /// The accumulated sums in, the pose out.
-    pub accumulator: &'a mut [Transform<M>],
+    pub accumulator: &'a mut [JointTransform<M>],
 }
 
 impl<M: MathBackend> NormalizeAccumulatorJob<'_, M> {

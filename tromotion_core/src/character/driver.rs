@@ -9,7 +9,7 @@ use crate::root_motion::RootMotion;
 use crate::sampling::{JobError, SamplingContext};
 use crate::skeleton::Skeleton;
 use crate::state_machine::{StateMachine, StateMachineContext, StateMachineInstance};
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 use std::sync::Arc;
 
 /// The motion source of a [`super::CharacterRuntime`], with its
@@ -58,7 +58,7 @@ impl<M: MathBackend> CharacterDriver<M> {
         }
     }
     /// The local pose at the current time.
-    pub(crate) fn evaluate(&mut self, skeleton: &Skeleton<M>, output: &mut [Transform<M>]) -> Result<(), JobError> {
+    pub(crate) fn evaluate(&mut self, skeleton: &Skeleton<M>, output: &mut [JointTransform<M>]) -> Result<(), JobError> {
         match self {
             Self::StateMachine { machine, instance, context } => instance.evaluate(machine, skeleton, context, output),
             Self::Montage { montage, clips, player, sampling } => player.evaluate(montage, skeleton, clips, sampling, output),

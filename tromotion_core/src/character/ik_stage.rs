@@ -9,7 +9,7 @@ use crate::ik::IkError;
 use crate::math::{GlamBackend, MathBackend};
 use crate::skeleton::Skeleton;
 use crate::state_machine::{CurveBinding, StateMachine, StateMachineInstance};
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 use std::sync::Arc;
 
 /// What the IK aimed for and did to one foot in the last frame, for
@@ -155,7 +155,7 @@ impl<M: MathBackend> CharacterIk<M> {
         model_to_world: &M::Mat4,
         machine: Option<(&StateMachine<M>, &StateMachineInstance<M>)>,
         ground: Option<&dyn GroundQuery<M>>,
-        pose: &mut [Transform<M>],
+        pose: &mut [JointTransform<M>],
         model: &mut [M::Mat4],
     ) -> bool {
         let inverse = M::mat4_inverse(model_to_world);

@@ -9,7 +9,7 @@
 //! # use tromotion_core::state_machine::*;
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let mut raw = RawSkeleton::<GlamBackend>::new();
-//! raw.add_joint("root", None, Transform::identity());
+//! raw.add_joint("root", None, JointTransform::identity());
 //! let skeleton = Arc::new(raw.build()?);
 //! let clip = RawClip::<GlamBackend>::new("still", 1.0).build(1)?;
 //! let machine = StateMachine::from_ron(r#"(layers: [(name: "base", initial: "A", states: [(name: "A", motion: Clip((clip: "still")))])])"#,

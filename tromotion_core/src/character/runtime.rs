@@ -16,7 +16,7 @@ use crate::sampling::JobError;
 use crate::skeleton::Skeleton;
 use crate::skinning::SkinningMatricesJob;
 use crate::state_machine::{StateMachine, StateMachineInstance};
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 use std::sync::Arc;
 
 /// Events one frame can hold before further ones are counted as dropped
@@ -31,7 +31,7 @@ pub struct Placement<M: MathBackend = GlamBackend> {
     /// World matrix of the character's parent (identity without a parent).
     pub parent_to_world: M::Mat4,
     /// The character's transform relative to its parent.
-    pub local: Transform<M>,
+    pub local: JointTransform<M>,
     /// True when this frame's root motion will move `local` (so the IK sees
     /// the character where it will be drawn); false when root motion is only
     /// reported (e.g. to a physics controller).
@@ -40,7 +40,7 @@ pub struct Placement<M: MathBackend = GlamBackend> {
 
 impl<M: MathBackend> Placement<M> {
     /// A character at `local` with no parent, moved by its root motion.
-    pub fn at(local: Transform<M>) -> Self {
+    pub fn at(local: JointTransform<M>) -> Self {
         Self { parent_to_world: M::mat4_identity(), local, moved_by_root_motion: true }
     }
 }
@@ -79,7 +79,7 @@ pub struct Frame<'a, M: MathBackend = GlamBackend> {
     /// Events fired this frame, in order.
     pub events: &'a [FiredEvent],
     /// The local pose (skeleton joint order).
-    pub local_pose: &'a [Transform<M>],
+    pub local_pose: &'a [JointTransform<M>],
     /// Model-space joint matrices.
     pub local_to_model: &'a [M::Mat4],
     /// Model-space skinning matrices (`local_to_model × inverse bind`), empty
@@ -110,7 +110,7 @@ pub struct CharacterRuntime<M: MathBackend = GlamBackend> {
     driver: CharacterDriver<M>,
     /// Boxed: most characters have none, and it is large.
     ik: Option<Box<CharacterIk<M>>>,
-    pose: Vec<Transform<M>>,
+    pose: Vec<JointTransform<M>>,
     local_to_model: Vec<M::Mat4>,
     skinning: Vec<M::Mat4>,
     skinning_enabled: bool,
@@ -273,7 +273,7 @@ impl<M: MathBackend> CharacterRuntime<M> {
         self.ik.as_deref_mut()
     }
     /// The last local pose.
-    pub fn local_pose(&self) -> &[Transform<M>] {
+    pub fn local_pose(&self) -> &[JointTransform<M>] {
         &self.pose
     }
     /// The last model-space joint matrices.
@@ -302,7 +302,7 @@ impl<M: MathBackend> CharacterRuntime<M> {
     pub fn memory_bytes(&self) -> usize {
         use core::mem::size_of;
         size_of::<Self>()
-            + self.pose.capacity() * size_of::<Transform<M>>()
+            + self.pose.capacity() * size_of::<JointTransform<M>>()
             + (self.local_to_model.capacity() + self.skinning.capacity()) * size_of::<M::Mat4>()
             + self.events.capacity() * size_of::<FiredEvent>()
             + self.driver.heap_bytes()

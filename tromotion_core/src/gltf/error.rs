@@ -1,6 +1,6 @@
 //! Import errors and warnings.
 
-use crate::{ClipError, SkeletonError, SkinnedMeshError};
+use crate::{ClipError, SkeletonError, SkinnedVerticesError};
 use std::path::PathBuf;
 
 /// Why a glTF file could not be imported. Every variant names the offending
@@ -133,7 +133,7 @@ pub enum ImportError {
         /// The primitive index.
         primitive: usize,
         /// The validation error.
-        source: SkinnedMeshError,
+        source: SkinnedVerticesError,
     },
 }
 

@@ -3,7 +3,7 @@
 use super::accessor::{read_checked, Buffers};
 use super::{ImportError, ImportWarning, ImportedSkeleton};
 use crate::math::MathBackend;
-use crate::{RawJoint, RawSkeleton, Transform};
+use crate::{RawJoint, RawSkeleton, JointTransform};
 use ::gltf::accessor::{DataType, Dimensions};
 use ::gltf::Document;
 use std::collections::HashMap;
@@ -115,7 +115,7 @@ pub(crate) fn import_skeletons<M: MathBackend>(
             raw.joints.push(RawJoint {
                 name,
                 parent: nodes.parents[node].and_then(|p| index_of.get(&p).copied()),
-                rest: Transform::from_arrays(t, r, sc),
+                rest: JointTransform::from_arrays(t, r, sc),
                 inverse_bind: Some(M::mat4_from_cols_array(ibm_of.get(&node).unwrap_or(&IDENTITY))),
             });
         }

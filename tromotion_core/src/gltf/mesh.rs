@@ -1,10 +1,10 @@
-//! Skinned primitives → [`SkinnedMesh`](crate::SkinnedMesh).
+//! Skinned primitives → [`SkinnedVertices`](crate::SkinnedVertices).
 
 use super::accessor::{read_checked, Buffers};
 use super::hierarchy::NodeTree;
 use super::{ImportError, ImportWarning, ImportedMesh, ImportedSkeleton};
 use crate::math::MathBackend;
-use crate::SkinnedMesh;
+use crate::SkinnedVertices;
 use ::gltf::accessor::{DataType, Dimensions};
 use ::gltf::mesh::Semantic;
 use ::gltf::Document;
@@ -78,7 +78,7 @@ pub(crate) fn import_meshes<M: MathBackend>(
                 warnings.push(ImportWarning::ZeroWeights { mesh: m, primitive: p, vertices: zero_weight_vertices });
             }
             let v3 = |flat: Vec<f32>| flat.chunks_exact(3).map(|v| M::vec3(v[0], v[1], v[2])).collect::<Vec<_>>();
-            let skinned = SkinnedMesh::new(v3(positions), normals.map(v3), joints4, weights4)
+            let skinned = SkinnedVertices::new(v3(positions), normals.map(v3), joints4, weights4)
                 .map_err(|source| ImportError::Mesh { mesh: m, primitive: p, source })?;
             out.push(ImportedMesh { node: node.index(), node_name: nodes.names[node.index()].clone(), mesh_index: m, primitive_index: p, skeleton, mesh: skinned });
         }

@@ -1,5 +1,5 @@
 //! glTF 2.0 import (with the `gltf` crate): skins become skeletons, animations
-//! become clips, skinned primitives become [`SkinnedMesh`]es.
+//! become clips, skinned primitives become [`SkinnedVertices`]es.
 //!
 //! - A skeleton holds the skin's joints **and their non-joint ancestors** up to
 //!   the scene root (as joints with identity inverse bind matrices), so
@@ -26,7 +26,7 @@ pub use error::{ImportError, ImportWarning};
 pub use scene::{Evaluation, SceneEvaluator, SkinMatrices};
 
 use crate::math::{GlamBackend, MathBackend};
-use crate::{Clip, Interpolation, Skeleton, SkinnedMesh};
+use crate::{Clip, Interpolation, Skeleton, SkinnedVertices};
 use std::path::{Path, PathBuf};
 
 /// Upper bound on elements read from one accessor (guards against absurd counts).
@@ -98,7 +98,7 @@ pub struct ImportedMesh<M: MathBackend = GlamBackend> {
     /// Index into [`GltfImport::skeletons`].
     pub skeleton: usize,
     /// Bind-pose vertices, JOINTS_0 remapped to skeleton joint indices.
-    pub mesh: SkinnedMesh<M>,
+    pub mesh: SkinnedVertices<M>,
 }
 
 /// Everything imported from one glTF file.

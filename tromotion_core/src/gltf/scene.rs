@@ -9,7 +9,7 @@ use crate::local_to_model::LocalToModelJob;
 use crate::math::{GlamBackend, MathBackend};
 use crate::sampling::{JobError, LoopMode, SamplingContext, SamplingJob};
 use crate::skinning::{CpuSkinningJob, SkinningMatricesJob};
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 
 /// One skin's matrices, in skin joint order.
 #[derive(Clone, Debug)]
@@ -37,7 +37,7 @@ pub struct Evaluation<M: MathBackend = GlamBackend> {
 pub struct SceneEvaluator<'a, M: MathBackend = GlamBackend> {
     import: &'a GltfImport<M>,
     contexts: Vec<SamplingContext>,
-    poses: Vec<Vec<Transform<M>>>,
+    poses: Vec<Vec<JointTransform<M>>>,
     models: Vec<Vec<M::Mat4>>,
     skinning: Vec<Vec<M::Mat4>>,
 }
@@ -104,7 +104,7 @@ impl<'a, M: MathBackend> SceneEvaluator<'a, M> {
     /// first skeleton containing the node), rest locals elsewhere.
     fn node_worlds(&self) -> Vec<M::Mat4> {
         let nodes = &self.import.nodes;
-        let mut local: Vec<M::Mat4> = nodes.iter().map(|n| Transform::<M>::from_arrays(n.translation, n.rotation, n.scale).to_matrix()).collect();
+        let mut local: Vec<M::Mat4> = nodes.iter().map(|n| JointTransform::<M>::from_arrays(n.translation, n.rotation, n.scale).to_matrix()).collect();
         for (s, imported) in self.import.skeletons.iter().enumerate().rev() {
             for (j, &node) in imported.joint_nodes.iter().enumerate() {
                 local[node] = self.poses[s][j].to_matrix();

@@ -3,7 +3,7 @@
 use super::IkError;
 use crate::math::MathBackend;
 use crate::skeleton::{Skeleton, NO_PARENT};
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 
 /// Multiplies a local-space correction onto a joint's local rotation:
 /// `rotation = normalize(rotation * correction)`. Model matrices of the joint
@@ -13,7 +13,7 @@ use crate::transform::Transform;
 /// Does nothing when `joint` is out of range (the jobs that produce
 /// corrections validate their joints).
 #[inline]
-pub fn apply_correction<M: MathBackend>(pose: &mut [Transform<M>], joint: usize, correction: M::Quat) {
+pub fn apply_correction<M: MathBackend>(pose: &mut [JointTransform<M>], joint: usize, correction: M::Quat) {
     if let Some(local) = pose.get_mut(joint) {
         local.rotation = M::quat_normalize(M::quat_mul(local.rotation, correction));
     }
@@ -30,7 +30,7 @@ pub fn apply_correction<M: MathBackend>(pose: &mut [Transform<M>], joint: usize,
 /// range or the joints are not one chain (mid below start, end below mid).
 pub fn apply_two_bone<M: MathBackend>(
     skeleton: &Skeleton<M>,
-    pose: &mut [Transform<M>],
+    pose: &mut [JointTransform<M>],
     model: &mut [M::Mat4],
     joints: [usize; 3],
     start_correction: M::Quat,
@@ -60,7 +60,7 @@ pub fn apply_two_bone<M: MathBackend>(
 /// [`LocalToModelJob`](crate::LocalToModelJob), so the results are
 /// identical; the cost is the subtree's joints plus an ancestor walk for the
 /// joints after `root`, which stops at the first index below `root`.
-pub fn update_model_subtree<M: MathBackend>(skeleton: &Skeleton<M>, pose: &[Transform<M>], model: &mut [M::Mat4], root: usize) -> Result<(), IkError> {
+pub fn update_model_subtree<M: MathBackend>(skeleton: &Skeleton<M>, pose: &[JointTransform<M>], model: &mut [M::Mat4], root: usize) -> Result<(), IkError> {
     check_buffers(skeleton, pose.len(), model.len())?;
     if root >= skeleton.joint_count() {
         return Err(IkError::JointOutOfRange { joint: root, joint_count: skeleton.joint_count() });
@@ -81,7 +81,7 @@ fn check_buffers<M: MathBackend>(skeleton: &Skeleton<M>, pose: usize, model: usi
 }
 
 #[inline]
-fn local_to_model<M: MathBackend>(parents: &[u16], pose: &[Transform<M>], model: &mut [M::Mat4], joint: usize) {
+fn local_to_model<M: MathBackend>(parents: &[u16], pose: &[JointTransform<M>], model: &mut [M::Mat4], joint: usize) {
     let local = &pose[joint];
     let parent = parents[joint];
     model[joint] = if parent == NO_PARENT {
@@ -91,7 +91,7 @@ fn local_to_model<M: MathBackend>(parents: &[u16], pose: &[Transform<M>], model:
     };
 }
 
-fn update_subtree_unchecked<M: MathBackend>(parents: &[u16], pose: &[Transform<M>], model: &mut [M::Mat4], root: usize) {
+fn update_subtree_unchecked<M: MathBackend>(parents: &[u16], pose: &[JointTransform<M>], model: &mut [M::Mat4], root: usize) {
     local_to_model(parents, pose, model, root);
     // Parents come first, so descendants of `root` have larger indices and
     // their ancestor lines reach `root` before dropping below it.

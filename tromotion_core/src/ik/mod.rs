@@ -35,9 +35,9 @@
 //! use tromotion_core::glam::{Mat4, Quat, Vec3};
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let mut raw = RawSkeleton::<GlamBackend>::new();
-//! let hip = raw.add_joint("hip", None, Transform::identity());
-//! let knee = raw.add_joint("knee", Some(hip), Transform::from_arrays([0.0, -0.45, 0.02], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
-//! let ankle = raw.add_joint("ankle", Some(knee), Transform::from_arrays([0.0, -0.45, -0.02], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+//! let hip = raw.add_joint("hip", None, JointTransform::identity());
+//! let knee = raw.add_joint("knee", Some(hip), JointTransform::from_arrays([0.0, -0.45, 0.02], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+//! let ankle = raw.add_joint("ankle", Some(knee), JointTransform::from_arrays([0.0, -0.45, -0.02], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
 //! let skeleton = raw.build()?;
 //! let mut pose = skeleton.rest_pose().to_vec();
 //! let mut model = vec![Mat4::IDENTITY; skeleton.joint_count()];

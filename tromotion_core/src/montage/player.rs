@@ -7,7 +7,7 @@ use crate::math::{GlamBackend, MathBackend};
 use crate::root_motion::{RootMotion, RootMotionMode};
 use crate::sampling::{JobError, LoopMode, SamplingContext, SamplingJob};
 use crate::skeleton::Skeleton;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 use serde::{Deserialize, Serialize};
 
 /// Playback state of a [`MontagePlayer`].
@@ -175,7 +175,7 @@ impl<M: MathBackend> MontagePlayer<M> {
 
     /// Samples the montage at the playhead into a local pose; with root motion
     /// `Off` or `Extract` the root's horizontal motion is removed from it.
-    pub fn evaluate(&self, montage: &Montage<M>, skeleton: &Skeleton<M>, clips: &[Clip<M>], context: &mut SamplingContext, output: &mut [Transform<M>]) -> Result<(), JobError> {
+    pub fn evaluate(&self, montage: &Montage<M>, skeleton: &Skeleton<M>, clips: &[Clip<M>], context: &mut SamplingContext, output: &mut [JointTransform<M>]) -> Result<(), JobError> {
         if montage.joint_count != skeleton.joint_count() {
             return Err(JobError::LengthMismatch { what: "montage skeleton joints", actual: skeleton.joint_count(), expected: montage.joint_count });
         }

@@ -9,7 +9,7 @@ use crate::math::MathBackend;
 use crate::sampling::{LoopMode, SamplingContext, SamplingJob};
 use crate::skeleton::Skeleton;
 use crate::state_machine::StateMachineDefinition;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 
 /// How [`retarget_clip_with`] bakes.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -36,7 +36,7 @@ pub fn retarget_clip<M: MathBackend>(map: &RetargetMap<M>, source: &Skeleton<M>,
 /// How one target track is produced.
 enum Plan {
     /// Map the key values of this source track (an index into the raw clip's tracks).
-    Transform(usize),
+    JointTransform(usize),
     /// Sample the retargeted pose at these times.
     Resample(Vec<f32>),
 }
@@ -104,7 +104,7 @@ pub fn retarget_clip_with<M: MathBackend>(
         let feeding: Vec<usize> = rule.up.of(paths).iter().chain(rule.down.of(paths)).filter_map(|&k| r_of[k as usize]).collect();
         let plan = match (&grid, feeding.as_slice()) {
             (_, []) => continue,
-            (None, &[track]) => Plan::Transform(track),
+            (None, &[track]) => Plan::JointTransform(track),
             (None, _) => Plan::Resample(union_times(feeding.iter().map(|&i| raw.rotations[i].times.as_slice()))),
             (Some(grid), _) => Plan::Resample(grid.clone()),
         };
@@ -117,7 +117,7 @@ pub fn retarget_clip_with<M: MathBackend>(
         let plan = match (&grid, rule.scale_rule) {
             (_, ScaleRule::Rest) => continue,
             (None, ScaleRule::Uniform) => Plan::Resample(raw.scales[track].times.clone()),
-            (None, _) => Plan::Transform(track),
+            (None, _) => Plan::JointTransform(track),
             (Some(grid), _) => Plan::Resample(grid.clone()),
         };
         scale_plans.push((j, plan));
@@ -136,7 +136,7 @@ pub fn retarget_clip_with<M: MathBackend>(
             .collect();
         let plan = match (&grid, feeding_t.as_slice(), feeding_rs.is_empty()) {
             (_, [], true) => continue,
-            (None, &[track], true) => Plan::Transform(track),
+            (None, &[track], true) => Plan::JointTransform(track),
             (None, _, _) => Plan::Resample(union_times(feeding_t.iter().map(|&i| raw.translations[i].times.as_slice()).chain(feeding_rs))),
             (Some(grid), _, _) => Plan::Resample(grid.clone()),
         };
@@ -146,9 +146,9 @@ pub fn retarget_clip_with<M: MathBackend>(
     // Sample the retargeted pose once per distinct resample time.
     let resample_times = union_times(rotation_plans.iter().chain(&translation_plans).chain(&scale_plans).filter_map(|(_, p)| match p {
         Plan::Resample(times) => Some(times.as_slice()),
-        Plan::Transform(_) => None,
+        Plan::JointTransform(_) => None,
     }));
-    let mut poses: Vec<Vec<Transform<M>>> = Vec::with_capacity(resample_times.len());
+    let mut poses: Vec<Vec<JointTransform<M>>> = Vec::with_capacity(resample_times.len());
     let mut context = SamplingContext::for_clip(clip);
     let mut source_pose = source.rest_pose().to_vec();
     for &t in &resample_times {
@@ -158,7 +158,7 @@ pub fn retarget_clip_with<M: MathBackend>(
         poses.push(pose);
     }
     let pose_at = |t: f32| &poses[resample_times.partition_point(|&x| x < t)];
-    let resampled = |joint: usize, times: Vec<f32>, value: &dyn Fn(&Transform<M>) -> M::Quat| RawTrack { joint, interpolation: Interpolation::Linear, values: times.iter().map(|&t| value(&pose_at(t)[joint])).collect(), times };
+    let resampled = |joint: usize, times: Vec<f32>, value: &dyn Fn(&JointTransform<M>) -> M::Quat| RawTrack { joint, interpolation: Interpolation::Linear, values: times.iter().map(|&t| value(&pose_at(t)[joint])).collect(), times };
 
     let mut out = RawClip::new(raw.name.clone(), raw.duration_seconds);
     out.events = raw.events.clone();
@@ -169,7 +169,7 @@ pub fn retarget_clip_with<M: MathBackend>(
         let rule = &map.joints[j];
         out.rotations.push(match plan {
             Plan::Resample(times) => resampled(j, times, &|t| t.rotation),
-            Plan::Transform(i) => {
+            Plan::JointTransform(i) => {
                 let track = &raw.rotations[i];
                 let k = track.joint;
                 // Linear in the key value, so tangents map the same way.
@@ -195,7 +195,7 @@ pub fn retarget_clip_with<M: MathBackend>(
                 RawTrack { joint: j, interpolation: Interpolation::Linear, times, values }
             }
             // Copy or per-axis: linear, tangents included.
-            Plan::Transform(i) => {
+            Plan::JointTransform(i) => {
                 let track = &raw.scales[i];
                 RawTrack { joint: j, interpolation: track.interpolation, times: track.times.clone(), values: track.values.iter().map(|&v| map_scale::<M>(rule, v)).collect() }
             }
@@ -209,7 +209,7 @@ pub fn retarget_clip_with<M: MathBackend>(
                 let values = times.iter().map(|&t| pose_at(t)[joint].translation).collect();
                 RawTrack { joint, interpolation: Interpolation::Linear, times, values }
             }
-            Plan::Transform(i) => {
+            Plan::JointTransform(i) => {
                 let track = &raw.translations[i];
                 let k = track.joint;
                 // Affine in the key value: tangents take the linear part only.

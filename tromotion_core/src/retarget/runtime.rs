@@ -2,7 +2,7 @@
 
 use crate::math::{GlamBackend, MathBackend};
 use crate::job_error::JobError;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 use std::collections::HashMap;
 
 /// Marks an unmapped target joint in [`RetargetMap::source_joints`].
@@ -110,7 +110,7 @@ pub struct RetargetMap<M: MathBackend = GlamBackend> {
     pub(crate) target_names: Vec<String>,
     pub(crate) sources: Vec<u16>,
     pub(crate) joints: Vec<JointRule<M>>,
-    pub(crate) target_rest: Vec<Transform<M>>,
+    pub(crate) target_rest: Vec<JointTransform<M>>,
     /// Model-space reference rotation per target joint (`E`: the rest
     /// rotation, or the bone-aligned one).
     pub(crate) reference: Vec<M::Quat>,
@@ -209,7 +209,7 @@ impl<M: MathBackend> RetargetMap<M> {
             + strings(&self.target_names)
             + self.sources.capacity() * 2
             + self.joints.capacity() * size_of::<JointRule<M>>()
-            + self.target_rest.capacity() * size_of::<Transform<M>>()
+            + self.target_rest.capacity() * size_of::<JointTransform<M>>()
             + self.reference.capacity() * size_of::<M::Quat>()
             + self.displacements.capacity() * size_of::<Displacement<M>>()
             + self.paths.capacity() * 2
@@ -220,7 +220,7 @@ impl<M: MathBackend> RetargetMap<M> {
 
 /// Product of the source local rotations along a path (top first).
 #[inline]
-fn chain_rotation<M: MathBackend>(pose: &[Transform<M>], path: &[u16]) -> M::Quat {
+fn chain_rotation<M: MathBackend>(pose: &[JointTransform<M>], path: &[u16]) -> M::Quat {
     let mut q = M::quat_identity();
     for (i, &k) in path.iter().enumerate() {
         let r = pose[k as usize].rotation;
@@ -231,7 +231,7 @@ fn chain_rotation<M: MathBackend>(pose: &[Transform<M>], path: &[u16]) -> M::Qua
 
 /// The matrix of the source local transforms along a path (top first).
 #[inline]
-fn chain_matrix<M: MathBackend>(pose: &[Transform<M>], path: &[u16]) -> M::Mat4 {
+fn chain_matrix<M: MathBackend>(pose: &[JointTransform<M>], path: &[u16]) -> M::Mat4 {
     let mut m = M::mat4_identity();
     for &k in path {
         let t = &pose[k as usize];
@@ -242,7 +242,7 @@ fn chain_matrix<M: MathBackend>(pose: &[Transform<M>], path: &[u16]) -> M::Mat4 
 
 /// The rotation of the path's last joint relative to the up path's last joint.
 #[inline]
-pub(crate) fn relative_rotation<M: MathBackend>(pose: &[Transform<M>], paths: &[u16], up: PathRange, down: PathRange) -> M::Quat {
+pub(crate) fn relative_rotation<M: MathBackend>(pose: &[JointTransform<M>], paths: &[u16], up: PathRange, down: PathRange) -> M::Quat {
     let down = chain_rotation::<M>(pose, down.of(paths));
     if up.len == 0 {
         down
@@ -254,7 +254,7 @@ pub(crate) fn relative_rotation<M: MathBackend>(pose: &[Transform<M>], paths: &[
 /// The position of the down path's last joint in the frame of the up path's
 /// last joint (the path's common top when the up path is empty).
 #[inline]
-pub(crate) fn relative_position<M: MathBackend>(pose: &[Transform<M>], paths: &[u16], up: PathRange, down: PathRange) -> M::Vec3 {
+pub(crate) fn relative_position<M: MathBackend>(pose: &[JointTransform<M>], paths: &[u16], up: PathRange, down: PathRange) -> M::Vec3 {
     let p = match down.of(paths).split_last() {
         Some((&last, above)) => M::mat4_transform_point(&chain_matrix::<M>(pose, above), pose[last as usize].translation),
         // The source joint is an ancestor of the up path's end: its own origin.
@@ -275,12 +275,12 @@ pub(crate) fn relative_position<M: MathBackend>(pose: &[Transform<M>], paths: &[
 /// use tromotion_core::{retarget::{RawRetargetMap, RetargetJob}, *};
 /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
 /// let mut a = RawSkeleton::<GlamBackend>::new();
-/// let root = a.add_joint("root", None, Transform::identity());
-/// a.add_joint("tip", Some(root), Transform::from_arrays([0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+/// let root = a.add_joint("root", None, JointTransform::identity());
+/// a.add_joint("tip", Some(root), JointTransform::from_arrays([0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
 /// let a = a.build()?;
 /// let mut b = RawSkeleton::<GlamBackend>::new();
-/// let root = b.add_joint("Root", None, Transform::identity());
-/// b.add_joint("Tip", Some(root), Transform::from_arrays([0.0, 2.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+/// let root = b.add_joint("Root", None, JointTransform::identity());
+/// b.add_joint("Tip", Some(root), JointTransform::from_arrays([0.0, 2.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
 /// let b = b.build()?;
 /// let map = RawRetargetMap::new().with_pair("root", "Root").with_pair("tip", "Tip").with_hip_scale(2.0).build(&a, &b)?;
 ///
@@ -297,9 +297,9 @@ pub struct RetargetJob<'a, M: MathBackend = GlamBackend> {
     /// The map (built for the source and target skeletons).
     pub map: &'a RetargetMap<M>,
     /// The source local pose, one transform per source joint.
-    pub source_pose: &'a [Transform<M>],
+    pub source_pose: &'a [JointTransform<M>],
     /// The target local pose, one transform per target joint.
-    pub output: &'a mut [Transform<M>],
+    pub output: &'a mut [JointTransform<M>],
 }
 
 impl<M: MathBackend> RetargetJob<'_, M> {
@@ -332,7 +332,7 @@ impl<M: MathBackend> RetargetJob<'_, M> {
                 ScaleRule::Rest => rest.scale,
                 _ => map_scale::<M>(rule, src[map.sources[j] as usize].scale),
             };
-            *out = Transform { translation: rest.translation, rotation, scale };
+            *out = JointTransform { translation: rest.translation, rotation, scale };
         }
         for d in &map.displacements {
             let t = match d.rule {

@@ -11,7 +11,7 @@ use crate::math::{GlamBackend, MathBackend};
 use crate::montage::{Montage, MontageDefinition, MontageError, MontageSection};
 use crate::root_motion::{ClipRootMotion, RootMotionMode};
 use crate::skeleton::Skeleton;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -212,7 +212,7 @@ pub struct StateMachine<M: MathBackend = GlamBackend> {
     pub(crate) clips: Vec<Clip<M>>,
     pub(crate) joint_count: usize,
     /// The skeleton's rest pose (rebuilding held poses for snapshots).
-    pub(crate) rest_pose: Vec<Transform<M>>,
+    pub(crate) rest_pose: Vec<JointTransform<M>>,
     /// Per clip: which properties of each joint it animates (see
     /// [`crate::accumulate::track_bits`]).
     pub(crate) clip_bits: Vec<Vec<u8>>,

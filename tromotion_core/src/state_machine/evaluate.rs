@@ -36,7 +36,7 @@ use crate::math::{GlamBackend, MathBackend};
 use crate::root_motion::RootMotionMode;
 use crate::sampling::{JobError, LoopMode};
 use crate::skeleton::Skeleton;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 
 
 /// One pose a layer blends, as evaluated: what a held pose is rebuilt from.
@@ -134,7 +134,7 @@ impl<M: MathBackend> StateMachineContext<M> {
     /// Layers are accumulated straight into the output pose, so no per-layer
     /// pose is kept: always `None` (kept for compatibility; the combined
     /// pose is `evaluate`'s output).
-    pub fn layer_pose(&self, layer: usize) -> Option<&[Transform<M>]> {
+    pub fn layer_pose(&self, layer: usize) -> Option<&[JointTransform<M>]> {
         let _ = layer;
         None
     }
@@ -158,7 +158,7 @@ impl<M: MathBackend> StateMachineContext<M> {
 
     /// `layer`'s last evaluated pose and its share of the layer weight,
     /// rebuilt into a new pose (snapshots).
-    fn rebuild_last(&self, machine: &StateMachine<M>, layer: usize) -> Option<(Vec<Transform<M>>, f32)> {
+    fn rebuild_last(&self, machine: &StateMachine<M>, layer: usize) -> Option<(Vec<JointTransform<M>>, f32)> {
         let scratch = self.layers.get(layer)?;
         self.check(machine).ok()?;
         let rest = &machine.rest_pose;
@@ -178,7 +178,7 @@ impl<M: MathBackend> StateMachineContext<M> {
     /// Snapshots: the pose an interrupted fade of `layer` blends from and its
     /// share of the layer weight, for an instance at freeze `generation` (not
     /// captured yet: the last pose, which the next evaluate captures).
-    pub(crate) fn frozen_source(&self, machine: &StateMachine<M>, layer: usize, generation: u32) -> Option<(Vec<Transform<M>>, f32)> {
+    pub(crate) fn frozen_source(&self, machine: &StateMachine<M>, layer: usize, generation: u32) -> Option<(Vec<JointTransform<M>>, f32)> {
         let scratch = self.layers.get(layer)?;
         if scratch.captured_generation != generation {
             return self.rebuild_last(machine, layer);
@@ -188,12 +188,12 @@ impl<M: MathBackend> StateMachineContext<M> {
         Some((held.expand(&machine.rest_pose, &self.held_vec3, &self.held_quat), scratch.held_factor))
     }
     /// Snapshots: the last evaluated pose of `layer` and its share of the layer weight.
-    pub(crate) fn last_output(&self, machine: &StateMachine<M>, layer: usize) -> Option<(Vec<Transform<M>>, f32)> {
+    pub(crate) fn last_output(&self, machine: &StateMachine<M>, layer: usize) -> Option<(Vec<JointTransform<M>>, f32)> {
         self.rebuild_last(machine, layer)
     }
     /// Snapshots: restores `layer`'s held pose (an interrupted fade's
     /// source); `false` (and no change) when it does not fit the skeleton.
-    pub(crate) fn restore_held(&mut self, machine: &StateMachine<M>, layer: usize, pose: &[Transform<M>], factor: f32) -> bool {
+    pub(crate) fn restore_held(&mut self, machine: &StateMachine<M>, layer: usize, pose: &[JointTransform<M>], factor: f32) -> bool {
         if pose.len() != machine.joint_count || self.check(machine).is_err() {
             return false;
         }
@@ -205,7 +205,7 @@ impl<M: MathBackend> StateMachineContext<M> {
     /// Snapshots: restores `layer`'s last evaluated pose (which an
     /// interruption on the next update holds) into the held-pose buffer;
     /// `false` when it does not fit the skeleton.
-    pub(crate) fn restore_last(&mut self, machine: &StateMachine<M>, layer: usize, pose: &[Transform<M>], factor: f32) -> bool {
+    pub(crate) fn restore_last(&mut self, machine: &StateMachine<M>, layer: usize, pose: &[JointTransform<M>], factor: f32) -> bool {
         if !self.restore_held(machine, layer, pose, factor) {
             return false;
         }
@@ -293,7 +293,7 @@ fn describe<M: MathBackend>(machine: &StateMachine<M>, instance: &StateMachineIn
 #[allow(clippy::too_many_arguments)]
 fn put_layer<M: MathBackend, W: JointWeight, const FIRST: u8, const MODE: u8>(
     machine: &StateMachine<M>,
-    rest: &[Transform<M>],
+    rest: &[JointTransform<M>],
     layer: usize,
     eval: &LayerEval,
     scale: f32,
@@ -337,7 +337,7 @@ fn slot<'c>(cursors: &'c mut [u16], start: Option<&usize>) -> Result<&'c mut [u1
 /// Puts one more transform at `joint` after a source's joints: added in
 /// `WRITE` / `LERP` mode (the source cleared or lerped it), else put in `MODE`.
 #[inline]
-fn put_after<M: MathBackend, const MODE: u8>(target: &mut Acc<'_, M, MODE>, joint: usize, w: f32, x: &Transform<M>) {
+fn put_after<M: MathBackend, const MODE: u8>(target: &mut Acc<'_, M, MODE>, joint: usize, w: f32, x: &JointTransform<M>) {
     if w > 0.0 {
         if then_blend(MODE) {
             target.with_mode::<BLEND>().put(joint, w, x);
@@ -352,7 +352,7 @@ fn put_after<M: MathBackend, const MODE: u8>(target: &mut Acc<'_, M, MODE>, join
 #[allow(clippy::too_many_arguments)]
 fn put_leaf<M: MathBackend, W: JointWeight, const MODE: u8>(
     machine: &StateMachine<M>,
-    rest: &[Transform<M>],
+    rest: &[JointTransform<M>],
     layer: usize,
     leaf: Leaf,
     weight: f32,
@@ -457,13 +457,13 @@ fn put_leaf<M: MathBackend, W: JointWeight, const MODE: u8>(
 #[allow(clippy::too_many_arguments)]
 fn hold<M: MathBackend>(
     machine: &StateMachine<M>,
-    rest: &[Transform<M>],
+    rest: &[JointTransform<M>],
     layer: usize,
     last: &LayerEval,
     cursors: &mut [u16],
     held_vec3: &mut [M::Vec3],
     held_quat: &mut [M::Quat],
-    scratch: &mut [Transform<M>],
+    scratch: &mut [JointTransform<M>],
     weights: &mut [f32],
 ) -> Result<(), JobError> {
     let Some(l) = machine.layers.get(layer) else { return Ok(()) };
@@ -486,7 +486,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
     /// by weight × mask, additives on top) with rotations normalised once at
     /// the end, as ozz-animation does. `context` holds the key cursors and
     /// the held poses of interrupted cross-fades. Allocation-free.
-    pub fn evaluate(&self, machine: &StateMachine<M>, skeleton: &Skeleton<M>, context: &mut StateMachineContext<M>, output: &mut [Transform<M>]) -> Result<(), JobError> {
+    pub fn evaluate(&self, machine: &StateMachine<M>, skeleton: &Skeleton<M>, context: &mut StateMachineContext<M>, output: &mut [JointTransform<M>]) -> Result<(), JobError> {
         if skeleton.joint_count() != machine.joint_count || output.len() != machine.joint_count {
             return Err(JobError::LengthMismatch { what: "state machine output", actual: output.len().min(skeleton.joint_count()), expected: machine.joint_count });
         }

@@ -8,7 +8,7 @@
 use crate::accumulate::{Acc, JointWeight, WRITE};
 use crate::clip::Clip;
 use crate::math::MathBackend;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 
 /// Which values of a layer's held pose are stored, and where.
 #[derive(Clone, Debug, Default)]
@@ -60,12 +60,12 @@ impl HeldLayout {
     }
 
     #[inline]
-    fn default_at<M: MathBackend>(&self, rest: &Transform<M>) -> Transform<M> {
-        if self.additive { Transform::identity() } else { *rest }
+    fn default_at<M: MathBackend>(&self, rest: &JointTransform<M>) -> JointTransform<M> {
+        if self.additive { JointTransform::identity() } else { *rest }
     }
 
     /// Stores the layout's values of `pose` (a full pose) into the slots.
-    pub fn gather<M: MathBackend>(&self, pose: &[Transform<M>], vec3: &mut [M::Vec3], quat: &mut [M::Quat]) {
+    pub fn gather<M: MathBackend>(&self, pose: &[JointTransform<M>], vec3: &mut [M::Vec3], quat: &mut [M::Quat]) {
         let nt = self.translations.len();
         for (i, &j) in self.translations.iter().enumerate() {
             if let (Some(p), Some(slot)) = (pose.get(j as usize), vec3.get_mut(self.vec3_start + i)) {
@@ -86,7 +86,7 @@ impl HeldLayout {
 
     /// Calls `f` for every joint with its held transform.
     #[inline]
-    fn for_each<M: MathBackend>(&self, rest: &[Transform<M>], vec3: &[M::Vec3], quat: &[M::Quat], mut active: impl FnMut(usize) -> bool, mut f: impl FnMut(usize, &Transform<M>)) {
+    fn for_each<M: MathBackend>(&self, rest: &[JointTransform<M>], vec3: &[M::Vec3], quat: &[M::Quat], mut active: impl FnMut(usize) -> bool, mut f: impl FnMut(usize, &JointTransform<M>)) {
         let nt = self.translations.len();
         let (mut it, mut is, mut ir) = (0usize, 0usize, 0usize);
         for (j, r) in rest.iter().enumerate() {
@@ -113,7 +113,7 @@ impl HeldLayout {
     }
 
     /// The held pose as a full pose (for snapshots).
-    pub fn expand<M: MathBackend>(&self, rest: &[Transform<M>], vec3: &[M::Vec3], quat: &[M::Quat]) -> Vec<Transform<M>> {
+    pub fn expand<M: MathBackend>(&self, rest: &[JointTransform<M>], vec3: &[M::Vec3], quat: &[M::Quat]) -> Vec<JointTransform<M>> {
         let mut out = rest.to_vec();
         self.for_each(rest, vec3, quat, |_| true, |j, x| out[j] = *x);
         out
@@ -121,7 +121,7 @@ impl HeldLayout {
 
     /// Puts the held pose into `target`, joint `j` with weight
     /// `weight × joints.at(j)`.
-    pub fn accumulate<M: MathBackend, W: JointWeight, const MODE: u8>(&self, rest: &[Transform<M>], vec3: &[M::Vec3], quat: &[M::Quat], weight: f32, joints: W, target: &mut Acc<'_, M, MODE>) {
+    pub fn accumulate<M: MathBackend, W: JointWeight, const MODE: u8>(&self, rest: &[JointTransform<M>], vec3: &[M::Vec3], quat: &[M::Quat], weight: f32, joints: W, target: &mut Acc<'_, M, MODE>) {
         let w = |j: usize| weight * joints.at(j);
         self.for_each(rest, vec3, quat, |j| MODE == WRITE || w(j) > 0.0, |j, x| {
             target.begin_joint(j, joints.at(j));

@@ -9,7 +9,7 @@ use super::evaluate::StateMachineContext;
 use super::instance::{ActiveState, Fade, LayerState, Source, StateMachineInstance, Value};
 use crate::math::{GlamBackend, MathBackend};
 use crate::montage::MontagePlayer;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 use serde::{Deserialize, Serialize};
 
 /// A playing state, by name.
@@ -57,12 +57,12 @@ pub struct LayerSnapshot<M: MathBackend = GlamBackend> {
     /// The held pose of an interrupted cross-fade and the share of the layer
     /// weight it carries (below 1 when it was fading to or from an `Empty`
     /// state), if any.
-    pub frozen_pose: Option<(Vec<Transform<M>>, f32)>,
+    pub frozen_pose: Option<(Vec<JointTransform<M>>, f32)>,
     /// While an interruptible cross-fade runs: the layer's last evaluated pose
     /// and its share of the layer weight, which an interruption on the first
     /// update after restoring holds.
     #[serde(default)]
-    pub last_pose: Option<(Vec<Transform<M>>, f32)>,
+    pub last_pose: Option<(Vec<JointTransform<M>>, f32)>,
     /// The cross-fade, if any.
     pub fade: Option<FadeSnapshot>,
     /// The initial state's `entered` event is still to be sent (saved before

@@ -172,7 +172,7 @@ fn a_definition_using_every_feature_round_trips_and_compiles() {
         events.clear();
         instance.update(&machine, &rig.skeleton, 1.0 / 60.0, &mut events);
         instance.evaluate(&machine, &rig.skeleton, &mut context, &mut pose).unwrap();
-        assert!(pose.iter().all(Transform::is_finite), "frame {frame}");
+        assert!(pose.iter().all(JointTransform::is_finite), "frame {frame}");
         for layer in 0..machine.layer_count() {
             let status = instance.layer_status(layer).unwrap();
             visited.insert(format!("{}/{}", machine.layer_name(layer).unwrap(), machine.state_name(layer, status.state).unwrap()));

@@ -16,7 +16,7 @@ type Script = [(usize, &'static str, Value)];
 struct Frame {
     events: Vec<FiredEvent>,
     root: RootMotion,
-    pose: Vec<Transform>,
+    pose: Vec<JointTransform>,
     status: Vec<LayerStatus>,
 }
 
@@ -24,7 +24,7 @@ struct Frame {
 struct Run {
     instance: StateMachineInstance,
     context: StateMachineContext,
-    pose: Vec<Transform>,
+    pose: Vec<JointTransform>,
     events: EventBuffer,
 }
 
@@ -258,7 +258,7 @@ fn restoring_into_an_edited_machine_keeps_what_still_exists() {
     let later = script(&[]);
     for frame in 36..136 {
         let f = run.step(&edited, frame, &later);
-        assert!(f.pose.iter().all(Transform::is_finite), "frame {frame}");
+        assert!(f.pose.iter().all(JointTransform::is_finite), "frame {frame}");
     }
 }
 
@@ -296,6 +296,6 @@ fn restoring_when_states_layers_or_transitions_changed_falls_back_without_panick
     let mut run = Run::new(StateMachineInstance::restore(&other, &snapshot, Some(&mut context)), context);
     assert_eq!(run.instance.get(&other, "speed"), Some(Float(1.4)), "a variable both have");
     for frame in 0..100 {
-        assert!(run.step(&other, frame, &script(&[])).pose.iter().all(Transform::is_finite));
+        assert!(run.step(&other, frame, &script(&[])).pose.iter().all(JointTransform::is_finite));
     }
 }

@@ -9,7 +9,7 @@ pub fn chain(n: usize) -> Skeleton {
     let mut raw = RawSkeleton::new();
     for i in 0..n {
         let t = if i == 0 { [0.0; 3] } else { [0.0, 1.0, 0.0] };
-        raw.add_joint(format!("j{i}"), i.checked_sub(1), Transform::from_arrays(t, [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+        raw.add_joint(format!("j{i}"), i.checked_sub(1), JointTransform::from_arrays(t, [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
     }
     raw.build().unwrap()
 }
@@ -28,7 +28,7 @@ pub fn bend_clip(joints: usize, keys: usize, duration: f32) -> Clip {
 }
 
 /// Samples with a fresh context (the ground truth for cursor-cache tests).
-pub fn sample_fresh(skeleton: &Skeleton, clip: &Clip, time: f32, loop_mode: LoopMode) -> Vec<Transform> {
+pub fn sample_fresh(skeleton: &Skeleton, clip: &Clip, time: f32, loop_mode: LoopMode) -> Vec<JointTransform> {
     let mut out = skeleton.rest_pose().to_vec();
     SamplingJob { skeleton, clip, time_seconds: time, loop_mode, context: &mut SamplingContext::new(0), output: &mut out }.run().unwrap();
     out
@@ -78,7 +78,7 @@ pub fn rotation_angle(a: Quat, b: Quat) -> f32 {
 
 /// Asserts two local poses match: translations and scales within `tolerance`,
 /// rotations within `tolerance` radians.
-pub fn assert_poses_near(actual: &[Transform], expected: &[Transform], tolerance: f32, what: &str) {
+pub fn assert_poses_near(actual: &[JointTransform], expected: &[JointTransform], tolerance: f32, what: &str) {
     assert_eq!(actual.len(), expected.len(), "{what}: joint counts differ");
     for (j, (a, e)) in actual.iter().zip(expected).enumerate() {
         let ok = (a.translation - e.translation).abs().max_element() <= tolerance

@@ -6,7 +6,7 @@ use crate::ik::math::{axis_angle, from_to, invertible, len2, normalize, origin, 
 use crate::ik::{apply_correction, check_unit_range, update_model_subtree, AimChainJob, IkError, TwoBoneIkJob};
 use crate::math::{generic, GlamBackend, MathBackend};
 use crate::skeleton::Skeleton;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 
 /// One of foot placement's feet.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -155,7 +155,7 @@ pub struct IkRigJob<'a, M: MathBackend = GlamBackend> {
     /// This character's inputs, created for `rig`.
     pub targets: &'a IkTargets<M>,
     /// The local pose, corrected in place.
-    pub pose: &'a mut [Transform<M>],
+    pub pose: &'a mut [JointTransform<M>],
     /// The model matrices of `pose` on entry; updated in place.
     pub model: &'a mut [M::Mat4],
 }
@@ -228,7 +228,7 @@ fn y<M: MathBackend>(v: M::Vec3) -> f32 {
 }
 
 /// Solves a two-bone chain onto `target` and applies it.
-fn two_bone<M: MathBackend>(c: &TwoBoneChain<M>, skeleton: &Skeleton<M>, pose: &mut [Transform<M>], model: &mut [M::Mat4], target: M::Vec3, weight: f32) -> Result<(), IkError> {
+fn two_bone<M: MathBackend>(c: &TwoBoneChain<M>, skeleton: &Skeleton<M>, pose: &mut [JointTransform<M>], model: &mut [M::Mat4], target: M::Vec3, weight: f32) -> Result<(), IkError> {
     let [s, m, e] = c.joints;
     let (mut start, mut mid, mut reached) = (M::quat_identity(), M::quat_identity(), false);
     TwoBoneIkJob::<M> {
@@ -252,7 +252,7 @@ fn two_bone<M: MathBackend>(c: &TwoBoneChain<M>, skeleton: &Skeleton<M>, pose: &
 }
 
 /// Solves an aim chain at `target` and applies it.
-fn aim<M: MathBackend>(c: &AimChain<M>, skeleton: &Skeleton<M>, pose: &mut [Transform<M>], model: &mut [M::Mat4], target: M::Vec3, weight: f32) -> Result<(), IkError> {
+fn aim<M: MathBackend>(c: &AimChain<M>, skeleton: &Skeleton<M>, pose: &mut [JointTransform<M>], model: &mut [M::Mat4], target: M::Vec3, weight: f32) -> Result<(), IkError> {
     let n = c.joints.len();
     let mut joints = [M::mat4_identity(); MAX_AIM_JOINTS];
     let mut corrections = [M::quat_identity(); MAX_AIM_JOINTS];
@@ -303,7 +303,7 @@ fn orient<M: MathBackend>(now: &M::Mat4, wanted: &M::Mat4, tilt: M::Quat) -> M::
 }
 
 /// Foot placement: pelvis drop, leg IK, foot orientation.
-fn place_feet<M: MathBackend>(rig: &IkRig<M>, foot: &FootPlacement, skeleton: &Skeleton<M>, targets: &IkTargets<M>, pose: &mut [Transform<M>], model: &mut [M::Mat4]) -> Result<(), IkError> {
+fn place_feet<M: MathBackend>(rig: &IkRig<M>, foot: &FootPlacement, skeleton: &Skeleton<M>, targets: &IkTargets<M>, pose: &mut [JointTransform<M>], model: &mut [M::Mat4]) -> Result<(), IkError> {
     if !(targets.foot_weight > 0.0) {
         return Ok(());
     }

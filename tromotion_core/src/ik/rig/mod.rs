@@ -16,9 +16,9 @@
 //! use tromotion_core::glam::{Mat4, Vec3};
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let mut raw = RawSkeleton::<GlamBackend>::new();
-//! let hip = raw.add_joint("hip", None, Transform::from_arrays([0.0, 0.9, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
-//! let knee = raw.add_joint("knee", Some(hip), Transform::from_arrays([0.0, -0.45, 0.02], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
-//! raw.add_joint("ankle", Some(knee), Transform::from_arrays([0.0, -0.45, -0.02], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+//! let hip = raw.add_joint("hip", None, JointTransform::from_arrays([0.0, 0.9, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+//! let knee = raw.add_joint("knee", Some(hip), JointTransform::from_arrays([0.0, -0.45, 0.02], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+//! raw.add_joint("ankle", Some(knee), JointTransform::from_arrays([0.0, -0.45, -0.02], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
 //! let skeleton = raw.build()?;
 //! // Once, at load: parse, then resolve every name against the skeleton.
 //! let rig = RawIkRig::<GlamBackend>::from_ron(
