@@ -107,11 +107,12 @@ pub mod prelude {
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum TroMotionSystems {
     /// New characters bind to their joints and machines; edited machines
-    /// reload; joints are set up for their writeback mode. Nothing runs
-    /// per character once every character is bound.
+    /// reload. Nothing runs per character once every character is bound
+    /// (run conditions).
     Bind,
     /// The per-frame path of every character (parallel): variables, state
-    /// machine, sampling, blending, local-to-model, IK, skinning matrices.
+    /// machine, sampling, blending, local-to-model, IK, skinning matrices;
+    /// joints set up for a new writeback mode.
     Update,
     /// Events become messages / observer events; root motion moves characters.
     Events,
@@ -191,7 +192,6 @@ impl Plugin for TroMotionPlugin {
                     bind_characters.run_if(binding::binding_needed),
                     refresh_sockets.run_if(SocketRefresh::pending),
                     bind_ik.run_if(any_with_component::<TroMotionIk>),
-                    writeback::sync_writeback,
                 )
                     // One sync point after the stage instead of one after
                     // every system with `Commands` (each is a barrier for the

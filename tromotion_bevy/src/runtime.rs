@@ -32,7 +32,7 @@ pub struct TroMotionRuntime {
     pub(crate) updated: bool,
     /// Incremented whenever `sockets` changes.
     pub(crate) socket_generation: u32,
-    /// What the joints are set up for ([`crate::writeback::sync_writeback`]).
+    /// What the joints are set up for (`crate::writeback::reshape`).
     pub(crate) shape: Option<crate::writeback::WritebackShape>,
 }
 

@@ -2,12 +2,15 @@
 //! queued variable changes, then the core's
 //! [`CharacterRuntime::run_frame`](tromotion_core::character::CharacterRuntime::run_frame)
 //! (state machine, sampling, blending, local-to-model, IK, skinning
-//! matrices). Only characters whose pose changed are marked changed.
+//! matrices). Only characters whose pose changed are marked changed. A
+//! character whose writeback mode changed (or that just bound) first gets
+//! its joints set up for it ([`crate::writeback::reshape`]).
 
 use crate::animator::{Pending, RootMotionTarget, TroMotionAnimator};
 use crate::ik::{LookAt, LookAtTarget, TroMotionGround, TroMotionIk};
 use crate::lod::AnimationLod;
 use crate::runtime::TroMotionRuntime;
+use crate::writeback::{needs_reshape, reshape, WritebackQueries};
 use bevy::ecs::prelude::*;
 use bevy::log::{error, warn};
 use bevy::prelude::{ChildOf, GlobalTransform, Transform};
@@ -21,11 +24,12 @@ fn to_core(t: &Transform) -> JointPose {
 }
 
 /// Advances and evaluates every bound character (in parallel).
-#[allow(clippy::type_complexity)]
+#[allow(clippy::type_complexity, clippy::too_many_arguments)]
 pub fn update_characters(
     time: Res<Time>,
     ground: Option<Res<TroMotionGround>>,
     mut characters: Query<(
+        Entity,
         &mut TroMotionAnimator,
         &mut TroMotionRuntime,
         Option<&AnimationLod>,
@@ -35,10 +39,16 @@ pub fn update_characters(
         Option<&ChildOf>,
     )>,
     globals: Query<&GlobalTransform>,
+    commands: ParallelCommands,
+    shape: WritebackQueries,
 ) {
     let dt = time.delta_secs();
     let shared_ground = ground.as_deref();
-    characters.par_iter_mut().for_each(|(mut animator, mut runtime, lod, ik, look, transform, parent)| {
+    characters.par_iter_mut().for_each(|(entity, mut animator, mut runtime, lod, ik, look, transform, parent)| {
+        // A new character or a new writeback mode: set its joints up (rare).
+        if needs_reshape(&runtime, animator.writeback) {
+            commands.command_scope(|mut commands| reshape(&mut commands, entity, animator.writeback, runtime.bypass_change_detection(), &shape));
+        }
         // Queued variable changes, in order (draining the queue is the
         // plugin's bookkeeping, not a change of the user's settings).
         if !animator.pending.is_empty() {

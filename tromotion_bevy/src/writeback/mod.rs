@@ -2,8 +2,9 @@
 //! [`WritebackMode`], each writing only what changed (`set_if_neq`), in
 //! parallel over joints where joints are written, without `unsafe`.
 //!
-//! - [`sync_writeback`] (Bind stage) puts each character's joints in the
-//!   shape its mode needs when the mode (or the set of sockets) changes:
+//! - [`reshape`] (from the parallel update, only when a character's mode or
+//!   its set of sockets changed) puts the character's joints in the shape
+//!   its mode needs:
 //!   marker components on the joints each mode writes ([`WriteJointTransform`],
 //!   [`WriteJointGlobal`]), the skeleton parked outside propagation and a
 //!   [`TroMotionSkin`] for [`WritebackMode::SkinMatrices`].
@@ -32,6 +33,7 @@ use crate::runtime::TroMotionRuntime;
 use bevy::camera::primitives::Aabb;
 use bevy::camera::visibility::DynamicSkinnedMeshBounds;
 use bevy::ecs::prelude::*;
+use bevy::ecs::system::SystemParam;
 use bevy::prelude::Transform;
 
 /// Marks a joint whose `Transform` TroMotion writes before propagation.
@@ -54,83 +56,88 @@ pub(crate) fn must_write(animator: &Ref<TroMotionAnimator>, runtime: &Ref<TroMot
     runtime.updated || runtime.is_added() || animator.is_changed() || character_moved
 }
 
-/// Sets up each character's joints for its writeback mode when the mode
-/// or its sockets changed: marker components, parking, [`TroMotionSkin`].
-/// Reads every runtime, writes nothing for characters already in shape.
-pub fn sync_writeback(
-    mut commands: Commands,
-    mut characters: Query<(Entity, &TroMotionAnimator, &mut TroMotionRuntime)>,
-    transforms: Query<&Transform>,
-    parked: Query<&ParkedTransform>,
-    dynamic_bounds: Query<(), With<DynamicSkinnedMeshBounds>>,
-    has_aabb: Query<(), With<Aabb>>,
-) {
-    for (entity, animator, mut runtime) in &mut characters {
-        let want = WritebackShape { mode: animator.writeback, sockets: runtime.socket_generation };
-        if runtime.shape == Some(want) {
+/// What [`reshape`] reads to set a character's joints up for its mode.
+#[derive(SystemParam)]
+pub struct WritebackQueries<'w, 's> {
+    transforms: Query<'w, 's, &'static Transform>,
+    parked: Query<'w, 's, &'static ParkedTransform>,
+    dynamic_bounds: Query<'w, 's, (), With<DynamicSkinnedMeshBounds>>,
+    has_aabb: Query<'w, 's, (), With<Aabb>>,
+}
+
+/// True when the character's joints are not set up for `mode` (or its
+/// sockets changed since): [`reshape`] is due.
+pub(crate) fn needs_reshape(runtime: &TroMotionRuntime, mode: WritebackMode) -> bool {
+    runtime.shape != Some(WritebackShape { mode, sockets: runtime.socket_generation })
+}
+
+/// Sets up a character's joints for its writeback mode (called from the
+/// parallel update when [`needs_reshape`]): marker components on the joints
+/// each mode writes, the skeleton parked outside propagation, Bevy's or
+/// TroMotion's skinned-mesh bounds, a [`TroMotionSkin`], skinning matrices
+/// on or off in the core runtime. Structural changes go through `commands`
+/// and take effect after the update stage, in the same frame.
+pub(crate) fn reshape(commands: &mut Commands, entity: Entity, mode: WritebackMode, rt: &mut TroMotionRuntime, q: &WritebackQueries) {
+    let want = WritebackShape { mode, sockets: rt.socket_generation };
+    let park = want.mode == WritebackMode::SkinMatrices;
+    for (j, &joint) in rt.joints.iter().enumerate() {
+        let mut e = commands.entity(joint);
+        let transform = match want.mode {
+            WritebackMode::Transforms => true,
+            WritebackMode::GlobalTransforms => rt.socket[j],
+            WritebackMode::SkinMatrices => false,
+        };
+        if transform {
+            e.insert(WriteJointTransform);
+        } else {
+            e.remove::<WriteJointTransform>();
+        }
+        if want.mode == WritebackMode::GlobalTransforms {
+            e.insert(WriteJointGlobal);
+        } else {
+            e.remove::<WriteJointGlobal>();
+        }
+        // Top-level skeleton nodes: parked in SkinMatrices mode (Bevy's
+        // propagation skips an entity without `Transform` and its subtree).
+        if rt.character.skeleton().parent(j).is_some() {
             continue;
         }
-        let rt = runtime.bypass_change_detection();
-        let park = want.mode == WritebackMode::SkinMatrices;
-        for (j, &joint) in rt.joints.iter().enumerate() {
-            let mut e = commands.entity(joint);
-            let transform = match want.mode {
-                WritebackMode::Transforms => true,
-                WritebackMode::GlobalTransforms => rt.socket[j],
-                WritebackMode::SkinMatrices => false,
-            };
-            if transform {
-                e.insert(WriteJointTransform);
-            } else {
-                e.remove::<WriteJointTransform>();
-            }
-            if want.mode == WritebackMode::GlobalTransforms {
-                e.insert(WriteJointGlobal);
-            } else {
-                e.remove::<WriteJointGlobal>();
-            }
-            // Top-level skeleton nodes: parked in SkinMatrices mode (Bevy's
-            // propagation skips an entity without `Transform` and its subtree).
-            if rt.character.skeleton().parent(j).is_some() {
-                continue;
-            }
-            if park {
-                if let Ok(&t) = transforms.get(joint) {
-                    e.insert(ParkedTransform(t)).remove::<Transform>();
-                }
-            } else if let Ok(&ParkedTransform(t)) = parked.get(joint) {
-                e.insert(t).remove::<ParkedTransform>();
-            }
-        }
-        // Skinned-mesh bounds: TroMotion's (from the skinning matrices) in
-        // SkinMatrices mode, Bevy's (from joint GlobalTransforms) otherwise.
-        for (i, mesh) in rt.meshes.iter_mut().enumerate() {
-            let mut e = commands.entity(mesh.entity);
-            if park && mesh.joints.is_some() {
-                if dynamic_bounds.contains(mesh.entity) {
-                    mesh.dynamic_bounds = true;
-                    e.remove::<DynamicSkinnedMeshBounds>();
-                }
-                if !has_aabb.contains(mesh.entity) {
-                    e.insert(Aabb::default());
-                }
-                e.insert(TroMotionBounds { character: entity, mesh: i as u16 });
-            } else {
-                if mesh.dynamic_bounds {
-                    mesh.dynamic_bounds = false;
-                    e.insert(DynamicSkinnedMeshBounds);
-                }
-                e.remove::<TroMotionBounds>();
-            }
-        }
-        rt.character.set_skinning_matrices(park);
         if park {
-            commands.entity(entity).insert(TroMotionSkin::default());
-        } else {
-            commands.entity(entity).remove::<TroMotionSkin>();
+            if let Ok(&t) = q.transforms.get(joint) {
+                e.insert(ParkedTransform(t)).remove::<Transform>();
+            }
+        } else if let Ok(&ParkedTransform(t)) = q.parked.get(joint) {
+            e.insert(t).remove::<ParkedTransform>();
         }
-        rt.shape = Some(want);
     }
+    // Skinned-mesh bounds: TroMotion's (from the skinning matrices) in
+    // SkinMatrices mode, Bevy's (from joint GlobalTransforms) otherwise.
+    for (i, mesh) in rt.meshes.iter_mut().enumerate() {
+        let mut e = commands.entity(mesh.entity);
+        if park && mesh.joints.is_some() {
+            if q.dynamic_bounds.contains(mesh.entity) {
+                mesh.dynamic_bounds = true;
+                e.remove::<DynamicSkinnedMeshBounds>();
+            }
+            if !q.has_aabb.contains(mesh.entity) {
+                e.insert(Aabb::default());
+            }
+            e.insert(TroMotionBounds { character: entity, mesh: i as u16 });
+        } else {
+            if mesh.dynamic_bounds {
+                mesh.dynamic_bounds = false;
+                e.insert(DynamicSkinnedMeshBounds);
+            }
+            e.remove::<TroMotionBounds>();
+        }
+    }
+    rt.character.set_skinning_matrices(park);
+    if park {
+        commands.entity(entity).insert(TroMotionSkin::default());
+    } else {
+        commands.entity(entity).remove::<TroMotionSkin>();
+    }
+    rt.shape = Some(want);
 }
 
 /// A character losing its runtime (animator removed, despawned, or

@@ -1,6 +1,6 @@
 //! [`WritebackMode::SkinMatrices`](crate::WritebackMode::SkinMatrices):
 //! skinning matrices straight into Bevy's skin uniforms, with the skeleton
-//! parked outside transform propagation (see [`super::sync_writeback`]).
+//! parked outside transform propagation (see `super::reshape`).
 //!
 //! - [`world_skinning`] (after propagation) multiplies the character's
 //!   `GlobalTransform` into the model-space skinning matrices of the
