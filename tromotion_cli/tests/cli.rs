@@ -65,13 +65,23 @@ fn sample_prints_the_reference_schema() {
     assert!((z - 0.7).abs() < 1e-4, "{z}");
 }
 
+/// Without `../shared`: a printed notice, or under `CI=true` (CI always has
+/// `../shared` beside the checkout) a failure, so a broken reference check
+/// cannot pass silently.
+fn missing_shared(what: &str) {
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("CI=true but {what} is missing: CI must run with ../shared beside the checkout");
+    }
+    println!("SKIPPED: {what} not found (../shared is optional outside CI)");
+}
+
 /// Diffing TroMotion against the independent reference with the tool itself.
 #[test]
 fn sample_output_diffs_clean_against_the_reference() {
     let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared");
     let reference_path = shared.join("reference/RiggedFigure__animation_0__repeat.json");
     if !reference_path.exists() {
-        println!("SKIPPED: {} not found", reference_path.display());
+        missing_shared(&reference_path.display().to_string());
         return;
     }
     let reference: Value = serde_json::from_str(&std::fs::read_to_string(&reference_path).unwrap()).unwrap();
@@ -184,9 +194,19 @@ fn memory_prints_a_table_row_per_clip_and_per_instance_parts() {
         assert_eq!(r.len(), 5, "{r:?}");
         assert!(r[1..].iter().all(|c| positive(c)), "clip {clip}: {r:?}");
     }
-    for part in ["2 × `SamplingContext`", "Pose buffer", "Model-space", "Skinning", "`StateMachineInstance`", "`StateMachineContext`", "**Total per instance**"] {
+    // With a machine: what a `CharacterRuntime` owns (the sampling contexts
+    // are inside the machine's context), summing to the total.
+    for part in ["Pose buffer", "Model-space", "Skinning", "Event buffer", "`StateMachineInstance`", "`StateMachineContext`", "`CharacterRuntime` itself", "**Total per instance**"] {
         let r = row(part);
         assert!(r.len() == 2 && positive(&r[1]), "{part}: {r:?}");
+    }
+    let parts: f64 = ["Pose buffer", "Model-space", "Skinning", "Event buffer", "`StateMachineInstance`", "`StateMachineContext`", "`CharacterRuntime` itself"].iter().map(|p| row(p)[1].parse::<f64>().unwrap()).sum();
+    assert_eq!(parts, row("**Total per instance**")[1].parse::<f64>().unwrap());
+    // Jobs only (no machine): two sampling contexts and the buffers.
+    let (ok, out, err) = tromotion(&["memory", &demo()]);
+    assert!(ok, "{err}");
+    for part in ["| 2 × `SamplingContext`", "| Pose buffer", "| Model-space", "| Skinning", "| **Total per instance**"] {
+        assert!(out.lines().any(|l| l.starts_with(part)), "no row '{part}' in:\n{out}");
     }
     // The skeleton line: "Skeleton 0 of 1 ('CharacterSkin'): 23 joints, N bytes".
     let skeleton = out.lines().find(|l| l.starts_with("Skeleton 0 of 1")).unwrap_or_else(|| panic!("{out}"));

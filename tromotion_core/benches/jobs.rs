@@ -21,7 +21,7 @@ impl Lcg {
     }
 }
 
-fn sample_pose(rig: &Rig, clip: &Clip, time_seconds: f32) -> Vec<Transform> {
+fn sample_pose(rig: &Rig, clip: &Clip, time_seconds: f32) -> Vec<JointTransform> {
     let mut pose = rig.skeleton.rest_pose().to_vec();
     SamplingJob { skeleton: &rig.skeleton, clip, time_seconds, loop_mode: LoopMode::Repeat, context: &mut SamplingContext::new(0), output: &mut pose }.run().unwrap();
     pose
@@ -56,7 +56,7 @@ fn blending(c: &mut Criterion) {
         let mut group = c.benchmark_group(format!("blend_{layers_n}"));
         for rig in rigs() {
             group.throughput(Throughput::Elements(rig.skeleton.joint_count() as u64));
-            let poses: Vec<Vec<Transform>> = (0..layers_n).map(|i| sample_pose(&rig, &rig.clips[i % rig.clips.len()], 0.3 + 0.1 * i as f32)).collect();
+            let poses: Vec<Vec<JointTransform>> = (0..layers_n).map(|i| sample_pose(&rig, &rig.clips[i % rig.clips.len()], 0.3 + 0.1 * i as f32)).collect();
             let mut out = rig.skeleton.rest_pose().to_vec();
             group.bench_function(BenchmarkId::from_parameter(&rig.name), |b| {
                 b.iter(|| {
@@ -183,7 +183,8 @@ fn matrices(c: &mut Criterion) {
 }
 
 /// A whole character frame, as ozz's benchmarks count it: sample two clips,
-/// blend them, local-to-model, skinning matrices.
+/// blend them, local-to-model, skinning matrices (through
+/// `CharacterRuntime::run_frame`, see `support::Character`).
 fn character_frame(c: &mut Criterion) {
     let mut group = c.benchmark_group("character_frame");
     for rig in rigs() {
@@ -192,8 +193,8 @@ fn character_frame(c: &mut Criterion) {
         let mut character = support::Character::new(&rig);
         group.bench_function(BenchmarkId::from_parameter(&rig.name), |b| {
             b.iter(|| {
-                character.frame(&rig, 1.0 / 60.0);
-                black_box(&character.skinning);
+                character.frame(1.0 / 60.0);
+                black_box(character.skinning());
             })
         });
     }

@@ -26,8 +26,8 @@
 //! use tromotion_core::*;
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let mut raw = RawSkeleton::<GlamBackend>::new();
-//! let root = raw.add_joint("root", None, Transform::identity());
-//! raw.add_joint("tip", Some(root), Transform::from_arrays([0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+//! let root = raw.add_joint("root", None, JointTransform::identity());
+//! raw.add_joint("tip", Some(root), JointTransform::from_arrays([0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
 //! let skeleton = raw.build()?;
 //! let mut clip = RawClip::<GlamBackend>::new("bend", 1.0);
 //! clip.rotations.push(RawTrack {
@@ -51,18 +51,25 @@
 #![warn(missing_docs)]
 
 pub mod accumulate;
+pub mod additive;
 pub mod blend;
 pub mod blend_space;
+pub mod character;
 pub mod clip;
 #[cfg(feature = "gltf")]
 pub mod gltf;
 pub mod events;
+pub mod ground;
 pub mod ik;
+pub mod job_error;
 pub mod local_to_model;
+pub mod loop_mode;
 pub mod mask;
 pub mod montage;
 pub mod retarget;
 pub mod root_motion;
+#[cfg(feature = "ron")]
+pub mod ron_file;
 pub mod math;
 pub mod sampling;
 pub mod skeleton;
@@ -73,7 +80,10 @@ pub mod transform;
 pub use accumulate::{reset_accumulator, AccumulateMode, NormalizeAccumulatorJob, SamplingAccumulateJob};
 pub use blend::{BlendLayer, BlendingJob, DEFAULT_BLEND_THRESHOLD};
 pub use blend_space::{BlendSample, BlendSpace, BlendSpaceContext, BlendSpaceError, BlendSpaceJob, BlendSpaceKind};
-pub use clip::{AdditiveReference, Clip, ClipError, ClipEvent, FloatCurve, Interpolation, RawClip, RawFloatCurve, RawTrack, TrackProperty};
+pub use additive::AdditiveReference;
+pub use clip::{Clip, ClipError, ClipEvent, FloatCurve, Interpolation, RawClip, RawFloatCurve, RawTrack, TrackProperty};
+pub use character::{CharacterDriver, CharacterError, CharacterIk, CharacterRuntime, Frame, FrameInput, Placement};
+pub use ground::{FlatGround, GroundQuery, HeightfieldGround};
 pub use mask::{JointMask, MaskEntry, MaskError, RawMask};
 pub use events::{EventBuffer, EventKind, FiredEvent};
 pub use ik::{
@@ -90,8 +100,8 @@ pub use math::{GlamBackend, MathBackend};
 pub use math::NalgebraBackend;
 pub use sampling::{JobError, LoopMode, SamplingContext, SamplingJob};
 pub use skeleton::{RawJoint, RawSkeleton, Skeleton, SkeletonError};
-pub use skinning::{CpuSkinningJob, SkinnedMesh, SkinnedMeshError, SkinningMatricesJob};
-pub use transform::{Pose, Transform};
+pub use skinning::{CpuSkinningJob, SkinnedVertices, SkinnedVerticesError, SkinningMatricesJob};
+pub use transform::{Pose, JointTransform};
 
 /// glam, re-exported at the version the default backend uses.
 pub use glam;

@@ -4,102 +4,10 @@
 use crate::clip::{sample_quat, sample_vec3, Clip};
 use crate::math::{GlamBackend, MathBackend};
 use crate::skeleton::Skeleton;
-use crate::transform::Transform;
-use serde::{Deserialize, Serialize};
+use crate::transform::JointTransform;
 
-/// How a time outside `0..=duration` maps onto the clip.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum LoopMode {
-    /// Clamp to `0..=duration`: after the end the last pose holds.
-    #[default]
-    Once,
-    /// Wrap: `time - duration * floor(time / duration)`; `time == duration`
-    /// gives the first pose (as three.js and most engines do).
-    Repeat,
-    /// Forward then backward: period `2 * duration`, time `duration` is the
-    /// turning point.
-    PingPong,
-}
-
-impl LoopMode {
-    /// Maps `time_seconds` to a clip-local time in `0..=duration_seconds`.
-    #[inline]
-    pub fn clip_time(self, time_seconds: f32, duration_seconds: f32) -> f32 {
-        if duration_seconds <= 0.0 {
-            return 0.0;
-        }
-        match self {
-            LoopMode::Once => time_seconds.clamp(0.0, duration_seconds),
-            LoopMode::Repeat => {
-                let t = time_seconds - duration_seconds * (time_seconds / duration_seconds).floor();
-                // Rounding can land exactly on (or a hair past) the duration.
-                if t >= duration_seconds || t < 0.0 {
-                    0.0
-                } else {
-                    t
-                }
-            }
-            LoopMode::PingPong => {
-                let period = 2.0 * duration_seconds;
-                let u = time_seconds - period * (time_seconds / period).floor();
-                let t = if u <= duration_seconds { u } else { period - u };
-                t.clamp(0.0, duration_seconds)
-            }
-        }
-    }
-}
-
-/// Why a job refused to run. Every job checks its inputs in `validate()`.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum JobError {
-    /// A buffer's length does not match the skeleton's joint count (or the
-    /// mesh's vertex count). Allocate buffers from the same skeleton / mesh.
-    #[error("{what} has {actual} elements but {expected} are required")]
-    LengthMismatch {
-        /// Which buffer.
-        what: &'static str,
-        /// Its length.
-        actual: usize,
-        /// The required length.
-        expected: usize,
-    },
-    /// The clip was built for a skeleton with a different joint count.
-    #[error("clip '{clip}' was built for {clip_joints} joints but the skeleton has {skeleton_joints}; import the clip for this skeleton")]
-    SkeletonMismatch {
-        /// The clip's name.
-        clip: String,
-        /// Joints the clip expects.
-        clip_joints: usize,
-        /// Joints the skeleton has.
-        skeleton_joints: usize,
-    },
-    /// A time or weight input is NaN or infinite.
-    #[error("{what} is {value}, which is not finite")]
-    NonFinite {
-        /// Which input.
-        what: &'static str,
-        /// The value.
-        value: f32,
-    },
-    /// A weight is negative, NaN or infinite.
-    #[error("{what} has weight {value}; weights must be finite and >= 0")]
-    BadWeight {
-        /// Which input.
-        what: &'static str,
-        /// The offending weight.
-        value: f32,
-    },
-    /// A joint index in the input is outside the skeleton.
-    #[error("{what}: joint index {joint} is out of range (the skeleton has {joint_count} joints)")]
-    JointOutOfRange {
-        /// Which input.
-        what: &'static str,
-        /// The offending index.
-        joint: usize,
-        /// The skeleton's joint count.
-        joint_count: usize,
-    },
-}
+pub use crate::job_error::JobError;
+pub use crate::loop_mode::LoopMode;
 
 /// Per-instance sampling state: one key cursor per track, so forward playback
 /// finds each track's key in O(1) on average.
@@ -172,7 +80,7 @@ pub struct SamplingJob<'a, M: MathBackend = GlamBackend> {
     /// Cursor cache of this clip instance.
     pub context: &'a mut SamplingContext,
     /// Output local pose, one transform per joint.
-    pub output: &'a mut [Transform<M>],
+    pub output: &'a mut [JointTransform<M>],
 }
 
 impl<M: MathBackend> SamplingJob<'_, M> {
@@ -203,7 +111,7 @@ impl<M: MathBackend> SamplingJob<'_, M> {
         let t = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
         self.context.bind(clip);
         if clip.additive {
-            self.output.fill(Transform::identity());
+            self.output.fill(JointTransform::identity());
         } else {
             self.output.copy_from_slice(self.skeleton.rest_pose());
         }

@@ -4,13 +4,14 @@
 use super::definition::*;
 use super::held::HeldLayout;
 use crate::blend_space::{BlendSpace, BlendSpaceError};
-use crate::clip::{AdditiveReference, Clip};
+use crate::additive::AdditiveReference;
+use crate::clip::Clip;
 use crate::mask::{JointMask, MaskError};
 use crate::math::{GlamBackend, MathBackend};
 use crate::montage::{Montage, MontageDefinition, MontageError, MontageSection};
 use crate::root_motion::{ClipRootMotion, RootMotionMode};
 use crate::skeleton::Skeleton;
-use crate::transform::Transform;
+use crate::transform::JointTransform;
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -211,7 +212,7 @@ pub struct StateMachine<M: MathBackend = GlamBackend> {
     pub(crate) clips: Vec<Clip<M>>,
     pub(crate) joint_count: usize,
     /// The skeleton's rest pose (rebuilding held poses for snapshots).
-    pub(crate) rest_pose: Vec<Transform<M>>,
+    pub(crate) rest_pose: Vec<JointTransform<M>>,
     /// Per clip: which properties of each joint it animates (see
     /// [`crate::accumulate::track_bits`]).
     pub(crate) clip_bits: Vec<Vec<u8>>,
@@ -242,7 +243,7 @@ impl<M: MathBackend> StateMachine<M> {
         if definition.layers.is_empty() {
             return Err(StateMachineError::NoLayers);
         }
-        if definition.layers.len() > super::evaluate::MAX_LAYERS {
+        if definition.layers.len() > MAX_LAYERS {
             return Err(StateMachineError::BadValue {
                 what: "layer count",
                 value: definition.layers.len() as f32,

@@ -4,7 +4,7 @@
 
 use crate::mask::RawMask;
 use crate::root_motion::RootMotionMode;
-use crate::sampling::LoopMode;
+use crate::loop_mode::LoopMode;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -315,3 +315,6 @@ pub enum Condition {
     /// The source state's clip reached its end (play-once) or completed a loop.
     AtEnd,
 }
+
+/// Most layers a state machine may have.
+pub const MAX_LAYERS: usize = 8;

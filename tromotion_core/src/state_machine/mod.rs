@@ -22,12 +22,15 @@ mod instance;
 mod ron_format;
 mod snapshot;
 mod update;
+mod variables;
 
 pub use compile::{StateMachine, StateMachineError, StateMachineWarning, VariableId};
 pub use curves::CurveBinding;
 pub use definition::*;
-pub use evaluate::{StateMachineContext, MAX_LAYERS};
+pub use evaluate::StateMachineContext;
 pub use instance::{LayerStatus, StateMachineInstance, Value, VariableError};
 #[cfg(feature = "ron")]
-pub use ron_format::{LoadError, RonError, MAX_RON_BYTES};
+pub use crate::ron_file::{RonError, MAX_RON_BYTES};
+#[cfg(feature = "ron")]
+pub use ron_format::LoadError;
 pub use snapshot::{FadeSnapshot, LayerSnapshot, Snapshot, StateSnapshot};

@@ -9,7 +9,7 @@ pub fn chain(n: usize) -> Skeleton {
     let mut raw = RawSkeleton::new();
     for i in 0..n {
         let t = if i == 0 { [0.0; 3] } else { [0.0, 1.0, 0.0] };
-        raw.add_joint(format!("j{i}"), i.checked_sub(1), Transform::from_arrays(t, [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+        raw.add_joint(format!("j{i}"), i.checked_sub(1), JointTransform::from_arrays(t, [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
     }
     raw.build().unwrap()
 }
@@ -28,7 +28,7 @@ pub fn bend_clip(joints: usize, keys: usize, duration: f32) -> Clip {
 }
 
 /// Samples with a fresh context (the ground truth for cursor-cache tests).
-pub fn sample_fresh(skeleton: &Skeleton, clip: &Clip, time: f32, loop_mode: LoopMode) -> Vec<Transform> {
+pub fn sample_fresh(skeleton: &Skeleton, clip: &Clip, time: f32, loop_mode: LoopMode) -> Vec<JointTransform> {
     let mut out = skeleton.rest_pose().to_vec();
     SamplingJob { skeleton, clip, time_seconds: time, loop_mode, context: &mut SamplingContext::new(0), output: &mut out }.run().unwrap();
     out
@@ -37,6 +37,16 @@ pub fn sample_fresh(skeleton: &Skeleton, clip: &Clip, time: f32, loop_mode: Loop
 /// Path of the project's generated demo character.
 pub fn demo_character() -> std::path::PathBuf {
     std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/demo/character.glb")
+}
+
+/// Without `../shared`: a printed notice, or under `CI=true` (CI always has
+/// `../shared` beside the checkout) a failure, so a broken reference check
+/// cannot pass silently.
+pub fn missing_shared(what: &str) {
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("CI=true but {what} is missing: CI must run with ../shared beside the checkout");
+    }
+    println!("SKIPPED: {what} not found (../shared is optional outside CI)");
 }
 
 /// `../shared/assets` when present (prints a notice and returns `None` otherwise).
@@ -48,7 +58,7 @@ pub fn shared_assets() -> Option<std::path::PathBuf> {
     if dir.is_dir() {
         Some(dir)
     } else {
-        println!("SKIPPED (shared assets): {} not found", dir.display());
+        missing_shared(&dir.display().to_string());
         None
     }
 }
@@ -68,7 +78,7 @@ pub fn rotation_angle(a: Quat, b: Quat) -> f32 {
 
 /// Asserts two local poses match: translations and scales within `tolerance`,
 /// rotations within `tolerance` radians.
-pub fn assert_poses_near(actual: &[Transform], expected: &[Transform], tolerance: f32, what: &str) {
+pub fn assert_poses_near(actual: &[JointTransform], expected: &[JointTransform], tolerance: f32, what: &str) {
     assert_eq!(actual.len(), expected.len(), "{what}: joint counts differ");
     for (j, (a, e)) in actual.iter().zip(expected).enumerate() {
         let ok = (a.translation - e.translation).abs().max_element() <= tolerance
