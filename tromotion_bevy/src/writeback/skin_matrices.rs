@@ -65,8 +65,11 @@ pub fn world_skinning(mut characters: Query<(Ref<TroMotionAnimator>, Ref<TroMoti
         let root = character.to_matrix();
         let skin = &mut *skin;
         skin.root = root;
-        skin.world.clear();
-        skin.world.extend(model_skinning.iter().map(|m| root * *m));
+        // Sized once; then a plain loop (no per-element length checks).
+        skin.world.resize(model_skinning.len(), Mat4::IDENTITY);
+        for (world, m) in skin.world.iter_mut().zip(model_skinning) {
+            *world = root * *m;
+        }
     });
 }
 
