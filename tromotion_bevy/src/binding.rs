@@ -239,7 +239,7 @@ pub fn bind_characters(
         if animator.error.is_some() {
             animator.error = None;
         }
-        commands.entity(entity).insert(TroMotionRuntime { character, joints, socket, sockets: socket_list, meshes, updated: false, socket_generation: 0, shape: None });
+        commands.entity(entity).insert(TroMotionRuntime { character, joints, socket, sockets: socket_list, meshes, updated: false, socket_generation: 0, shape: None, root_position: None });
     }
 }
 

@@ -32,6 +32,9 @@ pub struct TroMotionRuntime {
     pub(crate) updated: bool,
     /// Incremented whenever `sockets` changes.
     pub(crate) socket_generation: u32,
+    /// Root motion summed in f64 and the translation last written from it
+    /// (`crate::root_motion`).
+    pub(crate) root_position: Option<(bevy::math::DVec3, bevy::math::Vec3)>,
     /// What the joints are set up for (`crate::writeback::reshape`).
     pub(crate) shape: Option<crate::writeback::WritebackShape>,
 }
