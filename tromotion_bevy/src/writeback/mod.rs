@@ -1,6 +1,6 @@
 //! Writeback: how TroMotion's matrices reach Bevy's skinning, one file per
 //! [`WritebackMode`], each writing only what changed (`set_if_neq`), in
-//! parallel over joints where joints are written, without `unsafe`.
+//! parallel over joints where joints are written, in safe Rust.
 //!
 //! - [`reshape`] (from the parallel update, only when a character's mode or
 //!   its set of sockets changed) puts the character's joints in the shape
