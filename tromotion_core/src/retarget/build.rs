@@ -87,12 +87,13 @@ fn reference_rotations<M: MathBackend>(
     align: bool,
 ) -> Vec<M::Quat> {
     let n = target.joint_count();
-    let mut aim: Vec<Option<usize>> = vec![None; n];
+    // Per joint: its mapped child and that child's source joint.
+    let mut aim: Vec<Option<(usize, usize)>> = vec![None; n];
     let mut children = vec![0u32; n];
     for c in 0..n {
-        if let (Some(_), Some(j)) = (sources[c], mapped_parent[c]) {
+        if let (Some(sc), Some(j)) = (sources[c], mapped_parent[c]) {
             children[j] += 1;
-            aim[j] = Some(c);
+            aim[j] = Some((c, sc as usize));
         }
     }
     let mut reference: Vec<M::Quat> = Vec::with_capacity(n);
@@ -101,10 +102,10 @@ fn reference_rotations<M: MathBackend>(
             None => M::quat_normalize(target.rest_pose()[j].rotation),
             Some(p) => M::quat_normalize(M::quat_mul(reference[p], target.rest_pose()[j].rotation)),
         };
-        if let (true, Some(s), Some(c), 1) = (align, sources[j], aim[j], children[j]) {
+        if let (true, Some(s), Some((c, sc)), 1) = (align, sources[j], aim[j], children[j]) {
             let local = M::quat_rotate_vec3(M::quat_conjugate(fb.rotation[j]), M::vec3_sub(fb.position(c), fb.position(j)));
             let from = M::vec3_normalize_or_zero(M::quat_rotate_vec3(e, local));
-            let to = M::vec3_normalize_or_zero(M::vec3_sub(fa.position(sources[c].expect("mapped") as usize), fa.position(s as usize)));
+            let to = M::vec3_normalize_or_zero(M::vec3_sub(fa.position(sc), fa.position(s as usize)));
             let nonzero = |v: M::Vec3| M::vec3_dot(v, v) > 0.5;
             // Bones already within 1e-6 rad keep their rest rotation exactly.
             let cross = M::vec3_cross(from, to);
@@ -272,7 +273,8 @@ pub(crate) fn build_map<M: MathBackend>(
             joints.push(JointRule { rule: RotationRule::Rest, scale_rule: ScaleRule::Rest, pre, post, scale_ratio, up: PathRange::default(), down: PathRange::default() });
             continue;
         };
-        let a = mapped_parent[j].map(|m| sources[m].expect("mapped") as usize);
+        // The source joint of the nearest mapped ancestor (mapped, so `Some`).
+        let a = mapped_parent[j].and_then(|m| sources[m]).map(usize::from);
         let sp = source_paths(source, &fa, a, s, &mut paths);
         let pre = snap::<M>(M::quat_mul(M::quat_conjugate(reference_of(target.parent(j))), fa.rotation_of(a)));
         let post = snap::<M>(M::quat_mul(M::quat_conjugate(fa.rotation[s]), reference[j]));
@@ -290,8 +292,8 @@ pub(crate) fn build_map<M: MathBackend>(
     let mut chain = Vec::new();
     let mut j = Some(hips);
     while let Some(x) = j {
-        if mapped(x) {
-            chain.push(x);
+        if let Some(s) = sources[x] {
+            chain.push((x, s as usize));
         }
         if x == root {
             break;
@@ -302,8 +304,7 @@ pub(crate) fn build_map<M: MathBackend>(
     let source_rest = source.rest_pose();
     let displacements = chain
         .into_iter()
-        .map(|j| {
-            let s = sources[j].expect("mapped") as usize;
+        .map(|(j, s)| {
             let sp = &chain_paths[&j];
             let p = target.parent(j);
             let mut scale = k * fa.scale_of(sp.a) / fb.scale_of(p);
@@ -386,13 +387,16 @@ fn measure_hip_scale<M: MathBackend>(
     if feet.is_empty() {
         feet = (0..sources.len()).filter(|&j| sources[j].is_some()).collect();
     }
-    let height = |frames: &RestFrames<M>, of: &dyn Fn(usize) -> usize| {
-        let top = legs.iter().map(|&j| frames.height(of(j))).sum::<f32>() / legs.len() as f32;
-        let bottom = feet.iter().map(|&j| frames.height(of(j))).fold(f32::INFINITY, f32::min);
+    let height = |frames: &RestFrames<M>, legs: &[usize], feet: &[usize]| {
+        let top = legs.iter().map(|&j| frames.height(j)).sum::<f32>() / legs.len() as f32;
+        let bottom = feet.iter().map(|&j| frames.height(j)).fold(f32::INFINITY, f32::min);
         top - bottom
     };
-    let target_height = height(fb, &|j| j);
-    let source_height = height(fa, &|j| sources[j].expect("mapped") as usize);
+    // The same joints' sources (all mapped; an empty list gives a NaN
+    // height, reported below rather than a panic).
+    let of_source = |joints: &[usize]| -> Vec<usize> { joints.iter().filter_map(|&j| sources[j]).map(usize::from).collect() };
+    let target_height = height(fb, &legs, &feet);
+    let source_height = height(fa, &of_source(&legs), &of_source(&feet));
     if !(source_height > 1e-6 && target_height > 1e-6 && source_height.is_finite() && target_height.is_finite()) {
         return Err(RetargetError::DegenerateHipHeight { source_height, target_height });
     }
