@@ -26,7 +26,9 @@ fn length_scale(import: &GltfImport) -> f32 {
     import
         .nodes
         .iter()
-        .map(|n| (n.translation[0].powi(2) + n.translation[1].powi(2) + n.translation[2].powi(2)).sqrt())
+        .map(|n| {
+            (n.translation[0].powi(2) + n.translation[1].powi(2) + n.translation[2].powi(2)).sqrt()
+        })
         .fold(1.0, f32::max)
 }
 
@@ -44,7 +46,12 @@ struct Failure(String);
 /// returns (max rotation/scale error, max translation error / L).
 fn mat_err(ours: &Mat4, reference: &Value, l: f32) -> (f32, f32) {
     let ours = ours.to_cols_array();
-    let r: Vec<f32> = reference.as_array().expect("matrix").iter().map(f).collect();
+    let r: Vec<f32> = reference
+        .as_array()
+        .expect("matrix")
+        .iter()
+        .map(f)
+        .collect();
     let mut rot = 0.0f32;
     let mut tr = 0.0f32;
     for i in 0..16 {
@@ -74,7 +81,10 @@ fn matches_independent_reference() {
         missing_shared("../shared/reference (set TROMOTION_SHARED to its parent directory)");
         return;
     };
-    let index: Value = serde_json::from_str(&std::fs::read_to_string(shared.join("reference/index.json")).unwrap()).unwrap();
+    let index: Value = serde_json::from_str(
+        &std::fs::read_to_string(shared.join("reference/index.json")).unwrap(),
+    )
+    .unwrap();
     let mut imports: HashMap<String, GltfImport> = HashMap::new();
     let mut failures: Vec<Failure> = Vec::new();
     let mut rows = Vec::new();
@@ -82,9 +92,13 @@ fn matches_independent_reference() {
     for entry in index["files"].as_array().unwrap() {
         let file = entry["file"].as_str().unwrap();
         let model = entry["model"].as_str().unwrap();
-        let reference: Value = serde_json::from_str(&std::fs::read_to_string(shared.join("reference").join(file)).unwrap()).unwrap();
+        let reference: Value = serde_json::from_str(
+            &std::fs::read_to_string(shared.join("reference").join(file)).unwrap(),
+        )
+        .unwrap();
         let import = imports.entry(model.to_owned()).or_insert_with(|| {
-            import_file(shared.join("assets").join(model), &ImportOptions::default()).unwrap_or_else(|e| panic!("{model}: {e}"))
+            import_file(shared.join("assets").join(model), &ImportOptions::default())
+                .unwrap_or_else(|e| panic!("{model}: {e}"))
         });
         files += 1;
         let l = length_scale(import);
@@ -95,8 +109,17 @@ fn matches_independent_reference() {
         // Static data first: skins, joint order, inverse bind matrices.
         for (s, rs) in reference["skins"].as_array().unwrap().iter().enumerate() {
             let ours = &import.skeletons[s];
-            let joints: Vec<usize> = rs["joints"].as_array().unwrap().iter().map(|j| j.as_u64().unwrap() as usize).collect();
-            let our_joints: Vec<usize> = ours.skin_joints.iter().map(|&j| ours.joint_nodes[j as usize]).collect();
+            let joints: Vec<usize> = rs["joints"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|j| j.as_u64().unwrap() as usize)
+                .collect();
+            let our_joints: Vec<usize> = ours
+                .skin_joints
+                .iter()
+                .map(|&j| ours.joint_nodes[j as usize])
+                .collect();
             if joints != our_joints {
                 failures.push(Failure(format!("{file}: skin {s} joint nodes differ")));
             }
@@ -108,8 +131,19 @@ fn matches_independent_reference() {
             let eval = evaluator.evaluate(clip, clip_time).unwrap();
             for rs in sample["skins"].as_array().unwrap() {
                 let s = rs["index"].as_u64().unwrap() as usize;
-                let skin = import.skeletons.iter().position(|k| k.skin_index == s).unwrap();
-                for (what, ours, theirs) in [("jointWorld", &eval.skins[skin].joint_world, &rs["jointWorld"]), ("skinning", &eval.skins[skin].skinning, &rs["skinning"])] {
+                let skin = import
+                    .skeletons
+                    .iter()
+                    .position(|k| k.skin_index == s)
+                    .unwrap();
+                for (what, ours, theirs) in [
+                    (
+                        "jointWorld",
+                        &eval.skins[skin].joint_world,
+                        &rs["jointWorld"],
+                    ),
+                    ("skinning", &eval.skins[skin].skinning, &rs["skinning"]),
+                ] {
                     for (j, m) in theirs.as_array().unwrap().iter().enumerate() {
                         let (rot, tr) = mat_err(&ours[j], m, l);
                         max.rotation = max.rotation.max(rot);
@@ -120,11 +154,22 @@ fn matches_independent_reference() {
                     }
                 }
             }
-            for (k, rm) in sample["skinnedMeshes"].as_array().unwrap().iter().enumerate() {
+            for (k, rm) in sample["skinnedMeshes"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .enumerate()
+            {
                 let node = rm["node"].as_u64().unwrap() as usize;
                 let prim = rm["primitive"].as_u64().unwrap() as usize;
-                let Some(m) = import.meshes.iter().position(|m| m.node == node && m.primitive_index == prim) else {
-                    failures.push(Failure(format!("{file}: skinned mesh #{k} (node {node} primitive {prim}) not imported")));
+                let Some(m) = import
+                    .meshes
+                    .iter()
+                    .position(|m| m.node == node && m.primitive_index == prim)
+                else {
+                    failures.push(Failure(format!(
+                        "{file}: skinned mesh #{k} (node {node} primitive {prim}) not imported"
+                    )));
                     continue;
                 };
                 for (v, p) in rm["positions"].as_array().unwrap().iter().enumerate() {
@@ -146,11 +191,23 @@ fn matches_independent_reference() {
                 }
             }
         }
-        rows.push((model.to_owned(), clip.unwrap_or("(rest)").to_owned(), reference["clip"]["loop"].as_str().unwrap_or("-").to_owned(), samples.len(), max));
+        rows.push((
+            model.to_owned(),
+            clip.unwrap_or("(rest)").to_owned(),
+            reference["clip"]["loop"].as_str().unwrap_or("-").to_owned(),
+            samples.len(),
+            max,
+        ));
     }
-    println!("\n{:<22} {:<14} {:<10} {:>3} {:>11} {:>11} {:>11} {:>11}", "asset", "clip", "loop", "n", "rot/scale", "transl/L", "vertex/L", "nodes");
+    println!(
+        "\n{:<22} {:<14} {:<10} {:>3} {:>11} {:>11} {:>11} {:>11}",
+        "asset", "clip", "loop", "n", "rot/scale", "transl/L", "vertex/L", "nodes"
+    );
     for (asset, clip, lp, n, m) in &rows {
-        println!("{asset:<22} {clip:<14} {lp:<10} {n:>3} {:>11.2e} {:>11.2e} {:>11.2e} {:>11.2e}", m.rotation, m.translation, m.position, m.node);
+        println!(
+            "{asset:<22} {clip:<14} {lp:<10} {n:>3} {:>11.2e} {:>11.2e} {:>11.2e} {:>11.2e}",
+            m.rotation, m.translation, m.position, m.node
+        );
     }
     println!("{files} reference files checked (tolerance 1e-4, translations and positions relative to L)");
     if !failures.is_empty() {

@@ -41,16 +41,30 @@ fn run(args: &[String]) -> Result<String, String> {
     let (command, rest) = args.split_first().ok_or_else(|| USAGE.to_owned())?;
     match command.as_str() {
         "info" => {
-            let [model] = rest else { return Err(format!("info takes one MODEL argument\n{USAGE}")) };
-            let import = import_file(model, &ImportOptions::default()).map_err(|e| format!("{model}: {e}"))?;
+            let [model] = rest else {
+                return Err(format!("info takes one MODEL argument\n{USAGE}"));
+            };
+            let import = import_file(model, &ImportOptions::default())
+                .map_err(|e| format!("{model}: {e}"))?;
             Ok(tromotion_cli::info::info_text(model, &import))
         }
         "sample" => {
-            let (model, options) = rest.split_first().ok_or_else(|| format!("sample needs a MODEL\n{USAGE}"))?;
-            let mut request = SampleRequest { clip: None, times: TimeToken::parse_list("0,0.1,mid,end,end+0.25")?, loop_mode: SampleLoop::Once, vertices: 64 };
+            let (model, options) = rest
+                .split_first()
+                .ok_or_else(|| format!("sample needs a MODEL\n{USAGE}"))?;
+            let mut request = SampleRequest {
+                clip: None,
+                times: TimeToken::parse_list("0,0.1,mid,end,end+0.25")?,
+                loop_mode: SampleLoop::Once,
+                vertices: 64,
+            };
             let mut it = options.iter();
             while let Some(flag) = it.next() {
-                let mut value = || it.next().cloned().ok_or_else(|| format!("{flag} needs a value"));
+                let mut value = || {
+                    it.next()
+                        .cloned()
+                        .ok_or_else(|| format!("{flag} needs a value"))
+                };
                 match flag.as_str() {
                     "--clip" => request.clip = Some(value()?),
                     "--times" => request.times = TimeToken::parse_list(&value()?)?,
@@ -58,43 +72,76 @@ fn run(args: &[String]) -> Result<String, String> {
                         request.loop_mode = match value()?.as_str() {
                             "once" | "once-clamp" | "clamp" => SampleLoop::Once,
                             "repeat" => SampleLoop::Repeat,
-                            other => return Err(format!("unknown loop mode '{other}'; valid: once, repeat")),
+                            other => {
+                                return Err(format!(
+                                    "unknown loop mode '{other}'; valid: once, repeat"
+                                ))
+                            }
                         }
                     }
-                    "--vertices" => request.vertices = value()?.parse().map_err(|_| "--vertices needs a number".to_owned())?,
+                    "--vertices" => {
+                        request.vertices = value()?
+                            .parse()
+                            .map_err(|_| "--vertices needs a number".to_owned())?
+                    }
                     other => return Err(format!("unknown option '{other}'\n{USAGE}")),
                 }
             }
             let bytes = std::fs::read(model).map_err(|e| format!("cannot read '{model}': {e}"))?;
-            let import = import_file(model, &ImportOptions::default()).map_err(|e| format!("{model}: {e}"))?;
-            let file = std::path::Path::new(model).file_name().map_or(model.clone(), |f| f.to_string_lossy().into_owned());
+            let import = import_file(model, &ImportOptions::default())
+                .map_err(|e| format!("{model}: {e}"))?;
+            let file = std::path::Path::new(model)
+                .file_name()
+                .map_or(model.clone(), |f| f.to_string_lossy().into_owned());
             let report = sample_report(&file, &bytes, &import, &request)?;
-            serde_json::to_string_pretty(&report).map(|s| s + "\n").map_err(|e| e.to_string())
+            serde_json::to_string_pretty(&report)
+                .map(|s| s + "\n")
+                .map_err(|e| e.to_string())
         }
         "validate" => {
-            let (machine, options) = rest.split_first().ok_or_else(|| format!("validate needs a MACHINE.ron\n{USAGE}"))?;
+            let (machine, options) = rest
+                .split_first()
+                .ok_or_else(|| format!("validate needs a MACHINE.ron\n{USAGE}"))?;
             let flags = parse_flags(options, &["--model"])?;
-            let model = flags.get("--model").ok_or_else(|| format!("validate needs --model MODEL.glb\n{USAGE}"))?;
+            let model = flags
+                .get("--model")
+                .ok_or_else(|| format!("validate needs --model MODEL.glb\n{USAGE}"))?;
             tromotion_cli::machine::validate(machine, model)
         }
         "simulate" => {
-            let (machine, options) = rest.split_first().ok_or_else(|| format!("simulate needs a MACHINE.ron\n{USAGE}"))?;
+            let (machine, options) = rest
+                .split_first()
+                .ok_or_else(|| format!("simulate needs a MACHINE.ron\n{USAGE}"))?;
             let flags = parse_flags(options, &["--model", "--script", "--fps", "--seconds"])?;
-            let model = flags.get("--model").ok_or_else(|| format!("simulate needs --model MODEL.glb\n{USAGE}"))?;
+            let model = flags
+                .get("--model")
+                .ok_or_else(|| format!("simulate needs --model MODEL.glb\n{USAGE}"))?;
             let number = |name: &str, default: f32| -> Result<f32, String> {
-                flags.get(name).map_or(Ok(default), |v| v.parse().map_err(|_| format!("{name} needs a number, got '{v}'")))
+                flags.get(name).map_or(Ok(default), |v| {
+                    v.parse()
+                        .map_err(|_| format!("{name} needs a number, got '{v}'"))
+                })
             };
             let script = match flags.get("--script") {
                 Some(path) => {
-                    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read '{path}': {e}"))?;
+                    let text = std::fs::read_to_string(path)
+                        .map_err(|e| format!("cannot read '{path}': {e}"))?;
                     tromotion_cli::machine::parse_script(&text, path)?
                 }
                 None => Vec::new(),
             };
-            tromotion_cli::machine::simulate(machine, model, &script, number("--fps", 60.0)?, number("--seconds", 10.0)?)
+            tromotion_cli::machine::simulate(
+                machine,
+                model,
+                &script,
+                number("--fps", 60.0)?,
+                number("--seconds", 10.0)?,
+            )
         }
         "memory" => {
-            let (model, options) = rest.split_first().ok_or_else(|| format!("memory needs a MODEL\n{USAGE}"))?;
+            let (model, options) = rest
+                .split_first()
+                .ok_or_else(|| format!("memory needs a MODEL\n{USAGE}"))?;
             let flags = parse_flags(options, &["--machine"])?;
             tromotion_cli::memory::memory_text(model, flags.get("--machine").map(String::as_str))
         }
@@ -104,12 +151,18 @@ fn run(args: &[String]) -> Result<String, String> {
 }
 
 /// `--flag value` pairs, only the allowed flags.
-fn parse_flags(options: &[String], allowed: &[&str]) -> Result<std::collections::HashMap<String, String>, String> {
+fn parse_flags(
+    options: &[String],
+    allowed: &[&str],
+) -> Result<std::collections::HashMap<String, String>, String> {
     let mut flags = std::collections::HashMap::new();
     let mut it = options.iter();
     while let Some(flag) = it.next() {
         if !allowed.contains(&flag.as_str()) {
-            return Err(format!("unknown option '{flag}'; valid: {}\n{USAGE}", allowed.join(", ")));
+            return Err(format!(
+                "unknown option '{flag}'; valid: {}\n{USAGE}",
+                allowed.join(", ")
+            ));
         }
         let value = it.next().ok_or_else(|| format!("{flag} needs a value"))?;
         flags.insert(flag.clone(), value.clone());

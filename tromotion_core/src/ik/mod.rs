@@ -162,7 +162,12 @@ pub(crate) fn check_unit_range(what: &'static str, value: f32) -> Result<(), IkE
     if (0.0..=1.0).contains(&value) {
         Ok(())
     } else {
-        Err(IkError::OutOfRange { what, value, min: 0.0, max: 1.0 })
+        Err(IkError::OutOfRange {
+            what,
+            value,
+            min: 0.0,
+            max: 1.0,
+        })
     }
 }
 
@@ -174,6 +179,11 @@ pub(crate) fn check_angle_limit(what: &'static str, value: f32) -> Result<(), Ik
     if value >= 0.0 {
         Ok(())
     } else {
-        Err(IkError::OutOfRange { what, value, min: 0.0, max: f32::INFINITY })
+        Err(IkError::OutOfRange {
+            what,
+            value,
+            min: 0.0,
+            max: f32::INFINITY,
+        })
     }
 }

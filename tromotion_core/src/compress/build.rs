@@ -1,0 +1,882 @@
+//! [`compress_clip`]: builds a [`CompressedClip`] from a [`Clip`] within an
+//! object-space error bound (see the [module docs](super)).
+
+use super::metric::{exact_frames, test_times, ErrorMeasurement, Measurer, ShellFrame};
+use super::sampling::dequantize;
+use super::{
+    AnimatedTrack, CompressedClip, ConstantTrack, Segment, SegmentTrack, BIT_RATES, DATA_PADDING,
+    FRAMES_PER_SEGMENT, RAW_BITS,
+};
+use crate::clip::{sample_quat, sample_vec3, Clip, TrackProperty};
+use crate::job_error::JobError;
+use crate::local_to_model::LocalToModelJob;
+use crate::math::MathBackend;
+use crate::skeleton::Skeleton;
+
+/// How precisely [`compress_clip`] keeps a clip.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CompressionSettings {
+    /// The largest displacement allowed for any virtual point, in model
+    /// units taken as metres. Default `1e-4` (0.01 cm, ACL's default).
+    pub precision_m: f32,
+    /// Distance of each joint's virtual points from the joint. Default
+    /// `0.03` (3 cm, ACL's default).
+    pub shell_distance_m: f32,
+    /// Frame rate for clips whose keys lie on no grid of at most
+    /// `max_rate_hz`. Default 30.
+    pub fallback_rate_hz: f32,
+    /// The highest frame rate the compressor may choose (it doubles the rate
+    /// while linear frames miss the bound, up to this). Default 240.
+    pub max_rate_hz: f32,
+}
+
+impl Default for CompressionSettings {
+    fn default() -> Self {
+        Self {
+            precision_m: 1e-4,
+            shell_distance_m: 0.03,
+            fallback_rate_hz: 30.0,
+            max_rate_hz: 240.0,
+        }
+    }
+}
+
+/// Why [`compress_clip`] refused its inputs.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CompressError {
+    /// The clip was built for a skeleton with another joint count.
+    #[error("clip '{clip}' was built for {clip_joints} joints but the skeleton has {skeleton_joints}; compress it with the skeleton it was imported for")]
+    SkeletonMismatch {
+        /// The clip's name.
+        clip: String,
+        /// Joints the clip expects.
+        clip_joints: usize,
+        /// Joints the skeleton has.
+        skeleton_joints: usize,
+    },
+    /// A setting is not finite or not positive (or the fallback rate exceeds
+    /// the maximum rate).
+    #[error("compression setting {what} = {value} is invalid: it must be finite and > 0 (and fallback_rate_hz <= max_rate_hz <= 10000)")]
+    BadSettings {
+        /// Which setting.
+        what: &'static str,
+        /// Its value.
+        value: f32,
+    },
+    /// Sampling the source failed (a non-finite pose value).
+    #[error("sampling the source clip failed: {0}")]
+    Job(#[from] JobError),
+}
+
+/// What [`compress_clip`] did and what it measured.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CompressionReport {
+    /// The clip's name.
+    pub clip: String,
+    /// Frame rate chosen.
+    pub sample_rate_hz: f32,
+    /// Frames stored.
+    pub frame_count: usize,
+    /// Tracks stored with frames.
+    pub animated_tracks: usize,
+    /// Tracks stored as one value.
+    pub constant_tracks: usize,
+    /// Tracks equal to the rest pose (identity for additive clips), not stored.
+    pub dropped_tracks: usize,
+    /// `Clip::memory_bytes` of the source.
+    pub source_bytes: usize,
+    /// `CompressedClip::memory_bytes` of the result.
+    pub compressed_bytes: usize,
+    /// The measured worst virtual-point displacement.
+    pub error: ErrorMeasurement,
+    /// True when `error.max_error_m <= precision_m`.
+    pub precision_met: bool,
+    /// Mean bits per stored component over all segments.
+    pub mean_bits: f32,
+}
+
+/// One animated track while compressing: its table entry and exact frames.
+struct Track {
+    entry: AnimatedTrack,
+    /// Components per frame (`x, y, z`, and `w >= 0` for rotations).
+    frames: Vec<[f32; 4]>,
+}
+
+/// Everything [`assemble`] packs into a clip.
+struct Plan {
+    rate: f32,
+    frame_count: usize,
+    constants: Vec<ConstantTrack>,
+    tracks: Vec<Track>,
+    rotation_count: usize,
+    translation_count: usize,
+    /// Segment-major, one per segment × track.
+    segment_tracks: Vec<SegmentTrack>,
+}
+
+fn segment_count(frames: usize) -> usize {
+    frames.div_ceil(FRAMES_PER_SEGMENT)
+}
+
+fn frame_count_for(duration: f32, rate: f32) -> usize {
+    if duration <= 0.0 {
+        1
+    } else {
+        ((duration * rate - 1e-3).ceil() as usize).max(1) + 1
+    }
+}
+
+fn frame_time(i: usize, frames: usize, rate: f32, duration: f32) -> f32 {
+    if i + 1 >= frames {
+        duration
+    } else {
+        i as f32 / rate
+    }
+}
+
+/// The smallest integer rate (1..=max) whose grid holds every key time.
+fn key_grid_rate<M: MathBackend>(clip: &Clip<M>, max_rate: f32) -> Option<f32> {
+    (1..=max_rate as u32).map(|r| r as f32).find(|&r| {
+        clip.times.iter().all(|&t| {
+            let x = t as f64 * r as f64;
+            (x - x.round()).abs() <= 2e-3
+        })
+    })
+}
+
+/// The exact frames of every track of `clip` at `rate`, w-positive rotations.
+fn exact_tracks<M: MathBackend>(clip: &Clip<M>, rate: f32, frames: usize) -> Vec<Track> {
+    let d = clip.duration_seconds;
+    let times: Vec<f32> = (0..frames)
+        .map(|i| frame_time(i, frames, rate, d))
+        .collect();
+    let mut out = Vec::new();
+    let entry = |joint: u16, property, step| AnimatedTrack {
+        joint,
+        property,
+        step,
+        min: [0.0; 3],
+        extent: [0.0; 3],
+    };
+    for h in &clip.rotations {
+        let mut cursor = 0;
+        let f = times
+            .iter()
+            .map(|&t| {
+                let q = M::quat_to_array(sample_quat::<M>(
+                    h.interpolation,
+                    h.times(&clip.times),
+                    h.values(&clip.quat_values),
+                    t,
+                    &mut cursor,
+                ));
+                let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+                let s = if q[3] < 0.0 { -1.0 / n } else { 1.0 / n };
+                [q[0] * s, q[1] * s, q[2] * s, q[3] * s]
+            })
+            .collect();
+        out.push(Track {
+            entry: entry(
+                h.joint,
+                TrackProperty::Rotation,
+                h.interpolation == crate::Interpolation::Step,
+            ),
+            frames: f,
+        });
+    }
+    for (headers, property) in [
+        (&clip.translations, TrackProperty::Translation),
+        (&clip.scales, TrackProperty::Scale),
+    ] {
+        for h in headers {
+            let mut cursor = 0;
+            let f = times
+                .iter()
+                .map(|&t| {
+                    let v = M::vec3_to_array(sample_vec3::<M>(
+                        h.interpolation,
+                        h.times(&clip.times),
+                        h.values(&clip.vec3_values),
+                        t,
+                        &mut cursor,
+                    ));
+                    [v[0], v[1], v[2], 0.0]
+                })
+                .collect();
+            out.push(Track {
+                entry: entry(
+                    h.joint,
+                    property,
+                    h.interpolation == crate::Interpolation::Step,
+                ),
+                frames: f,
+            });
+        }
+    }
+    out
+}
+
+/// Per-joint distances used by the bit-rate estimates: `reach` (shell plus
+/// the farthest descendant, model space) and the parent's largest scale.
+struct Lever {
+    reach: Vec<f32>,
+    parent_scale: Vec<f32>,
+}
+
+impl Lever {
+    fn of<M: MathBackend>(skeleton: &Skeleton<M>, shell: f32) -> Result<Self, JobError> {
+        let n = skeleton.joint_count();
+        let mut model = vec![M::mat4_identity(); n];
+        LocalToModelJob {
+            skeleton,
+            input: skeleton.rest_pose(),
+            output: &mut model,
+        }
+        .run()?;
+        let m: Vec<[f32; 16]> = model.iter().map(M::mat4_to_cols_array).collect();
+        let mut reach = vec![shell; n];
+        let mut parent_scale = vec![1.0; n];
+        for j in (0..n).rev() {
+            if let Some(p) = skeleton.parent(j) {
+                let d = ((m[j][12] - m[p][12]).powi(2)
+                    + (m[j][13] - m[p][13]).powi(2)
+                    + (m[j][14] - m[p][14]).powi(2))
+                .sqrt();
+                reach[p] = reach[p].max(reach[j] + d);
+                let col = |c: usize| {
+                    (m[p][4 * c].powi(2) + m[p][4 * c + 1].powi(2) + m[p][4 * c + 2].powi(2)).sqrt()
+                };
+                parent_scale[j] = col(0).max(col(1)).max(col(2));
+            }
+        }
+        Ok(Self {
+            reach,
+            parent_scale,
+        })
+    }
+
+    /// Shell displacement caused by a component error of `error` on `track`.
+    fn displacement(&self, track: &AnimatedTrack, error: f32) -> f32 {
+        let j = track.joint as usize;
+        let e = error * 3f32.sqrt();
+        match track.property {
+            TrackProperty::Rotation => 2.0 * e * self.reach[j],
+            TrackProperty::Translation => e * self.parent_scale[j],
+            TrackProperty::Scale => e * self.reach[j],
+        }
+    }
+
+    /// The estimated shell displacement of `track` stored as `st`.
+    fn estimate(&self, track: &AnimatedTrack, st: SegmentTrack) -> f32 {
+        if st.bits == RAW_BITS {
+            return 0.0;
+        }
+        let levels = if st.bits == 0 {
+            1.0
+        } else {
+            ((1u32 << st.bits) - 1) as f32
+        };
+        let step = (0..3)
+            .map(|c| track.extent[c] * st.range_extent[c] as f32 / 255.0 / levels)
+            .fold(0.0, f32::max);
+        self.displacement(track, 0.5 * step)
+    }
+}
+
+fn quantize(track: &AnimatedTrack, st: SegmentTrack, c: usize, v: f32) -> u32 {
+    if st.bits == 0 || track.extent[c] == 0.0 || st.range_extent[c] == 0 {
+        return 0;
+    }
+    let max_q = (1u32 << st.bits) - 1;
+    let u = (v - track.min[c]) / track.extent[c] * 255.0;
+    let x = (u - st.range_min[c] as f32) / st.range_extent[c] as f32 * max_q as f32;
+    let q = x.round().clamp(0.0, max_q as f32) as u32;
+    // Keep whichever neighbour decodes closest (float rounding).
+    [q.saturating_sub(1), q, (q + 1).min(max_q)]
+        .into_iter()
+        .min_by(|&a, &b| {
+            (dequantize(track, st, c, a) - v)
+                .abs()
+                .total_cmp(&(dequantize(track, st, c, b) - v).abs())
+        })
+        .unwrap_or(q)
+}
+
+/// Little-endian bit packer.
+struct BitWriter {
+    bytes: Vec<u8>,
+    bit: u64,
+}
+
+impl BitWriter {
+    fn push(&mut self, value: u32, bits: u32) {
+        for b in 0..bits {
+            let byte = (self.bit >> 3) as usize;
+            if byte >= self.bytes.len() {
+                self.bytes.push(0);
+            }
+            if (value >> b) & 1 != 0 {
+                self.bytes[byte] |= 1 << (self.bit & 7);
+            }
+            self.bit += 1;
+        }
+    }
+}
+
+/// Packs a plan into a clip.
+fn assemble<M: MathBackend>(source: &Clip<M>, plan: &Plan) -> CompressedClip {
+    let n = plan.tracks.len();
+    let mut writer = BitWriter {
+        bytes: Vec::new(),
+        bit: 0,
+    };
+    let mut segments = Vec::with_capacity(segment_count(plan.frame_count));
+    for s in 0..segment_count(plan.frame_count) {
+        let sts = &plan.segment_tracks[s * n..(s + 1) * n];
+        let frame_bits: u32 = sts
+            .iter()
+            .zip(&plan.tracks)
+            .map(|(st, t)| st.components(t.entry.property) * st.bits as u32)
+            .sum();
+        segments.push(Segment {
+            bit_offset: writer.bit,
+            frame_bits,
+        });
+        for f in s * FRAMES_PER_SEGMENT..((s + 1) * FRAMES_PER_SEGMENT).min(plan.frame_count) {
+            for (st, t) in sts.iter().zip(&plan.tracks) {
+                let v = t.frames[f];
+                if st.bits == RAW_BITS {
+                    for &x in v.iter().take(st.components(t.entry.property) as usize) {
+                        writer.push(x.to_bits(), 32);
+                    }
+                } else if st.bits > 0 {
+                    for (c, &x) in v.iter().take(3).enumerate() {
+                        writer.push(quantize(&t.entry, *st, c, x), st.bits as u32);
+                    }
+                }
+            }
+        }
+    }
+    let mut data = writer.bytes;
+    data.resize(data.len() + DATA_PADDING, 0);
+    data.shrink_to_fit();
+    CompressedClip {
+        name: source.name.clone(),
+        duration_seconds: source.duration_seconds,
+        joint_count: source.joint_count,
+        sample_rate_hz: plan.rate,
+        frame_count: plan.frame_count as u32,
+        additive: source.additive,
+        loop_mode: source.loop_mode,
+        constants: plan.constants.clone(),
+        tracks: plan.tracks.iter().map(|t| t.entry).collect(),
+        rotation_count: plan.rotation_count as u16,
+        translation_count: plan.translation_count as u16,
+        segments,
+        segment_tracks: plan.segment_tracks.clone(),
+        data,
+        events: source.events.clone(),
+        curves: source.curves.clone(),
+    }
+}
+
+/// Sets each track's clip range and each segment's 8-bit ranges.
+fn set_ranges(plan: &mut Plan) {
+    let n = plan.tracks.len();
+    let segments = segment_count(plan.frame_count);
+    plan.segment_tracks = vec![SegmentTrack::default(); segments * n];
+    for (k, t) in plan.tracks.iter_mut().enumerate() {
+        for c in 0..3 {
+            let (lo, hi) = t
+                .frames
+                .iter()
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(v[c]), hi.max(v[c]))
+                });
+            t.entry.min[c] = lo;
+            t.entry.extent[c] = (hi - lo).max(0.0);
+        }
+        for s in 0..segments {
+            let st = &mut plan.segment_tracks[s * n + k];
+            for c in 0..3 {
+                if t.entry.extent[c] == 0.0 {
+                    continue;
+                }
+                let frames = &t.frames
+                    [s * FRAMES_PER_SEGMENT..((s + 1) * FRAMES_PER_SEGMENT).min(plan.frame_count)];
+                let u = |v: f32| (v - t.entry.min[c]) / t.entry.extent[c] * 255.0;
+                let (lo, hi) = frames
+                    .iter()
+                    .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+                        (lo.min(u(v[c])), hi.max(u(v[c])))
+                    });
+                let lo = lo.floor().clamp(0.0, 255.0);
+                let hi = hi.ceil().clamp(lo, 255.0);
+                st.range_min[c] = lo as u8;
+                st.range_extent[c] = (hi - lo) as u8;
+            }
+        }
+    }
+}
+
+fn next_rate(bits: u8) -> u8 {
+    BIT_RATES
+        .iter()
+        .copied()
+        .find(|&b| b > bits)
+        .unwrap_or(RAW_BITS)
+}
+
+fn previous_rate(bits: u8) -> Option<u8> {
+    BIT_RATES.iter().rev().copied().find(|&b| b < bits)
+}
+
+/// The exact frames and test times of one candidate rate.
+struct Checks {
+    times: Vec<f32>,
+    exact: Vec<Vec<ShellFrame>>,
+    /// Test-time indices per segment (by the segment of the earlier frame).
+    by_segment: Vec<Vec<usize>>,
+    /// Per test time: the segment of the later frame when it differs.
+    later_segment: Vec<Option<usize>>,
+}
+
+impl Checks {
+    fn new<M: MathBackend>(
+        source: &Clip<M>,
+        skeleton: &Skeleton<M>,
+        rate: f32,
+        frames: usize,
+    ) -> Result<Self, JobError> {
+        let d = source.duration_seconds;
+        let times = test_times(source, (0..frames).map(|i| frame_time(i, frames, rate, d)));
+        let exact = exact_frames(source, skeleton, &times)?;
+        let probe = CompressedClip {
+            sample_rate_hz: rate,
+            frame_count: frames as u32,
+            duration_seconds: d,
+            ..empty_clip()
+        };
+        let mut by_segment = vec![Vec::new(); segment_count(frames)];
+        let mut later_segment = Vec::with_capacity(times.len());
+        for (i, &t) in times.iter().enumerate() {
+            let (f0, f1, _) = probe.frames_at(t);
+            let (s0, s1) = (f0 / FRAMES_PER_SEGMENT, f1 / FRAMES_PER_SEGMENT);
+            by_segment[s0].push(i);
+            later_segment.push((s1 != s0).then_some(s1));
+        }
+        Ok(Self {
+            times,
+            exact,
+            by_segment,
+            later_segment,
+        })
+    }
+}
+
+fn empty_clip() -> CompressedClip {
+    CompressedClip {
+        name: String::new(),
+        duration_seconds: 0.0,
+        joint_count: 0,
+        sample_rate_hz: 1.0,
+        frame_count: 1,
+        additive: false,
+        loop_mode: crate::LoopMode::Once,
+        constants: Vec::new(),
+        tracks: Vec::new(),
+        rotation_count: 0,
+        translation_count: 0,
+        segments: Vec::new(),
+        segment_tracks: Vec::new(),
+        data: Vec::new(),
+        events: Vec::new(),
+        curves: Vec::new(),
+    }
+}
+
+fn order(p: TrackProperty) -> u8 {
+    match p {
+        TrackProperty::Rotation => 0,
+        TrackProperty::Translation => 1,
+        TrackProperty::Scale => 2,
+    }
+}
+
+/// Compresses `clip` (built for `skeleton`) within `settings`' error bound.
+///
+/// Steps: choose the frame rate (the key grid, a lower rate if it meets half
+/// the bound with raw frames, a doubled one while it does not); store
+/// constant tracks once and drop those equal to the rest pose; give every
+/// track in every segment the lowest bit rate its estimated error allows;
+/// raise rates on the joints (and their ancestors) whose measured shell
+/// error exceeds the bound; then lower each track's rate while the bound
+/// holds. Returns the clip and a report with the measured worst error
+/// (`precision_met` is false only if even raw frames miss the bound, e.g. a
+/// clip faster than `max_rate_hz` can follow).
+pub fn compress_clip<M: MathBackend>(
+    clip: &Clip<M>,
+    skeleton: &Skeleton<M>,
+    settings: &CompressionSettings,
+) -> Result<(CompressedClip, CompressionReport), CompressError> {
+    if clip.joint_count() != skeleton.joint_count() {
+        return Err(CompressError::SkeletonMismatch {
+            clip: clip.name.clone(),
+            clip_joints: clip.joint_count(),
+            skeleton_joints: skeleton.joint_count(),
+        });
+    }
+    let s = settings;
+    for (what, value) in [
+        ("precision_m", s.precision_m),
+        ("shell_distance_m", s.shell_distance_m),
+        ("fallback_rate_hz", s.fallback_rate_hz),
+        ("max_rate_hz", s.max_rate_hz),
+    ] {
+        if !value.is_finite() || value <= 0.0 {
+            return Err(CompressError::BadSettings { what, value });
+        }
+    }
+    if s.max_rate_hz > 10_000.0 {
+        return Err(CompressError::BadSettings {
+            what: "max_rate_hz",
+            value: s.max_rate_hz,
+        });
+    }
+    if s.fallback_rate_hz > s.max_rate_hz {
+        return Err(CompressError::BadSettings {
+            what: "fallback_rate_hz",
+            value: s.fallback_rate_hz,
+        });
+    }
+    let precision = s.precision_m;
+    let shell = s.shell_distance_m;
+    let duration = clip.duration_seconds;
+    let lever = Lever::of(skeleton, shell)?;
+    let mut measurer = Measurer::new(skeleton);
+    let joints = skeleton.joint_count();
+
+    // 1. The frame rate: raw frames must meet half the bound.
+    let raw_plan = |rate: f32| -> Plan {
+        let frames = frame_count_for(duration, rate);
+        let tracks = exact_tracks(clip, rate, frames);
+        let rotation_count = clip.rotations.len();
+        let translation_count = clip.translations.len();
+        let mut plan = Plan {
+            rate,
+            frame_count: frames,
+            constants: Vec::new(),
+            tracks,
+            rotation_count,
+            translation_count,
+            segment_tracks: Vec::new(),
+        };
+        set_ranges(&mut plan);
+        for st in &mut plan.segment_tracks {
+            st.bits = RAW_BITS;
+        }
+        plan
+    };
+    let mut raw_error = |rate: f32| -> Result<f32, JobError> {
+        let plan = raw_plan(rate);
+        let checks = Checks::new(clip, skeleton, rate, plan.frame_count)?;
+        let compressed = assemble(clip, &plan);
+        let mut per_joint = vec![0.0; joints];
+        Ok(measurer
+            .measure(
+                skeleton,
+                &compressed,
+                &checks.times,
+                &checks.exact,
+                0..checks.times.len(),
+                shell,
+                &mut per_joint,
+            )?
+            .max_error_m)
+    };
+    let animated = clip.track_count() > 0 && duration > 0.0;
+    let rate = if !animated {
+        s.fallback_rate_hz
+    } else {
+        let grid = key_grid_rate(clip, s.max_rate_hz);
+        let start = grid.unwrap_or(s.fallback_rate_hz);
+        let mut lower: Vec<f32> = [
+            10.0,
+            12.0,
+            15.0,
+            20.0,
+            24.0,
+            25.0,
+            30.0,
+            48.0,
+            50.0,
+            60.0,
+            120.0,
+            start / 2.0,
+            start / 3.0,
+            start / 4.0,
+        ]
+        .into_iter()
+        .filter(|&r| r >= 5.0 && r < start && r.fract() == 0.0)
+        .collect();
+        lower.sort_by(f32::total_cmp);
+        lower.dedup();
+        let mut chosen = None;
+        for r in lower {
+            if raw_error(r)? <= 0.5 * precision {
+                chosen = Some(r);
+                break;
+            }
+        }
+        match chosen {
+            Some(r) => r,
+            None => {
+                let mut r = start;
+                while r * 2.0 <= s.max_rate_hz && raw_error(r)? > 0.5 * precision {
+                    r *= 2.0;
+                }
+                r
+            }
+        }
+    };
+
+    // 2. Constant and rest-pose tracks.
+    let mut plan = raw_plan(rate);
+    let rest = skeleton.rest_pose();
+    let tolerance = precision / 20.0;
+    let mut kept = Vec::new();
+    let mut dropped = 0;
+    for t in std::mem::take(&mut plan.tracks) {
+        let first = t.frames[0];
+        let deviation = |a: [f32; 4], b: [f32; 4]| -> f32 {
+            if t.entry.property == TrackProperty::Rotation {
+                let dot: f32 = (0..4).map(|c| a[c] * b[c]).sum();
+                let s = if dot < 0.0 { -1.0 } else { 1.0 };
+                let d = (0..4)
+                    .map(|c| (a[c] - s * b[c]).powi(2))
+                    .sum::<f32>()
+                    .sqrt();
+                2.0 * d * lever.reach[t.entry.joint as usize]
+            } else {
+                let d = (0..3).map(|c| (a[c] - b[c]).powi(2)).sum::<f32>().sqrt();
+                if t.entry.property == TrackProperty::Translation {
+                    d * lever.parent_scale[t.entry.joint as usize]
+                } else {
+                    d * lever.reach[t.entry.joint as usize]
+                }
+            }
+        };
+        if t.frames.iter().all(|&f| deviation(f, first) <= tolerance) {
+            let j = t.entry.joint as usize;
+            let default = match (t.entry.property, clip.additive) {
+                (TrackProperty::Rotation, true) => [0.0, 0.0, 0.0, 1.0],
+                (_, true) if t.entry.property == TrackProperty::Translation => [0.0; 4],
+                (_, true) => [1.0, 1.0, 1.0, 0.0],
+                (TrackProperty::Rotation, false) => M::quat_to_array(rest[j].rotation),
+                (TrackProperty::Translation, false) => {
+                    let v = M::vec3_to_array(rest[j].translation);
+                    [v[0], v[1], v[2], 0.0]
+                }
+                (TrackProperty::Scale, false) => {
+                    let v = M::vec3_to_array(rest[j].scale);
+                    [v[0], v[1], v[2], 0.0]
+                }
+            };
+            if deviation(first, default) <= tolerance {
+                dropped += 1;
+            } else {
+                plan.constants.push(ConstantTrack {
+                    joint: t.entry.joint,
+                    property: t.entry.property,
+                    value: first,
+                });
+            }
+        } else {
+            kept.push(t);
+        }
+    }
+    kept.sort_by_key(|t| (order(t.entry.property), t.entry.joint));
+    plan.rotation_count = kept
+        .iter()
+        .filter(|t| t.entry.property == TrackProperty::Rotation)
+        .count();
+    plan.translation_count = kept
+        .iter()
+        .filter(|t| t.entry.property == TrackProperty::Translation)
+        .count();
+    plan.tracks = kept;
+    set_ranges(&mut plan);
+    let n = plan.tracks.len();
+    let segments = segment_count(plan.frame_count);
+
+    // 3. Initial bit rates from the estimates.
+    for s in 0..segments {
+        for k in 0..n {
+            let st = &mut plan.segment_tracks[s * n + k];
+            st.bits = 0;
+            while st.bits != RAW_BITS
+                && lever.estimate(&plan.tracks[k].entry, *st) > 0.5 * precision
+            {
+                st.bits = next_rate(st.bits);
+            }
+        }
+    }
+
+    // Tracks on each joint, for raising a violating joint's chain.
+    let mut tracks_of_joint: Vec<Vec<usize>> = vec![Vec::new(); joints];
+    for (k, t) in plan.tracks.iter().enumerate() {
+        tracks_of_joint[t.entry.joint as usize].push(k);
+    }
+    let chain_tracks = |j: usize| -> Vec<usize> {
+        let mut out = Vec::new();
+        let mut joint = Some(j);
+        while let Some(x) = joint {
+            out.extend_from_slice(&tracks_of_joint[x]);
+            joint = skeleton.parent(x);
+        }
+        out
+    };
+    // Raises, in segment `s`, the chain track of each violating joint with the largest estimate.
+    let raise = |plan: &mut Plan, s: usize, per_joint: &[f32]| -> bool {
+        let mut raised = vec![false; n];
+        let mut any = false;
+        for (j, &e) in per_joint.iter().enumerate() {
+            if e <= precision {
+                continue;
+            }
+            let best = chain_tracks(j)
+                .into_iter()
+                .filter(|&k| plan.segment_tracks[s * n + k].bits != RAW_BITS)
+                .max_by(|&a, &b| {
+                    let ea = lever.estimate(&plan.tracks[a].entry, plan.segment_tracks[s * n + a]);
+                    let eb = lever.estimate(&plan.tracks[b].entry, plan.segment_tracks[s * n + b]);
+                    ea.total_cmp(&eb)
+                });
+            if let Some(k) = best {
+                if !raised[k] {
+                    raised[k] = true;
+                    let st = &mut plan.segment_tracks[s * n + k];
+                    st.bits = next_rate(st.bits);
+                    any = true;
+                }
+            }
+        }
+        any
+    };
+
+    let checks = Checks::new(clip, skeleton, rate, plan.frame_count)?;
+    let mut per_joint = vec![0.0f32; joints];
+    if n > 0 {
+        // 4. Per segment: raise until the bound holds, then lower track by track.
+        for s in 0..segments {
+            let which = &checks.by_segment[s];
+            let mut measure = |plan: &Plan, per_joint: &mut [f32]| -> Result<f32, JobError> {
+                per_joint.fill(0.0);
+                let compressed = assemble(clip, plan);
+                Ok(measurer
+                    .measure(
+                        skeleton,
+                        &compressed,
+                        &checks.times,
+                        &checks.exact,
+                        which.iter().copied(),
+                        shell,
+                        per_joint,
+                    )?
+                    .max_error_m)
+            };
+            for _ in 0..n * BIT_RATES.len() {
+                if measure(&plan, &mut per_joint)? <= precision || !raise(&mut plan, s, &per_joint)
+                {
+                    break;
+                }
+            }
+            if measure(&plan, &mut per_joint)? > precision {
+                continue;
+            }
+            let mut by_bits: Vec<usize> = (0..n).collect();
+            by_bits.sort_by_key(|&k| std::cmp::Reverse(plan.segment_tracks[s * n + k].bits));
+            for k in by_bits {
+                while let Some(lower) = previous_rate(plan.segment_tracks[s * n + k].bits) {
+                    let before = plan.segment_tracks[s * n + k].bits;
+                    plan.segment_tracks[s * n + k].bits = lower;
+                    if measure(&plan, &mut per_joint)? > precision {
+                        plan.segment_tracks[s * n + k].bits = before;
+                        break;
+                    }
+                }
+            }
+        }
+        // 5. Whole clip: intervals that cross segments.
+        for _ in 0..64 {
+            let compressed = assemble(clip, &plan);
+            let mut any = false;
+            for s in 0..segments {
+                per_joint.fill(0.0);
+                let worst = measurer.measure(
+                    skeleton,
+                    &compressed,
+                    &checks.times,
+                    &checks.exact,
+                    checks.by_segment[s].iter().copied(),
+                    shell,
+                    &mut per_joint,
+                )?;
+                if worst.max_error_m > precision {
+                    any |= raise(&mut plan, s, &per_joint);
+                    let later: Vec<usize> = checks.by_segment[s]
+                        .iter()
+                        .filter_map(|&i| checks.later_segment[i])
+                        .collect();
+                    if let Some(&l) = later.first() {
+                        any |= raise(&mut plan, l, &per_joint);
+                    }
+                }
+            }
+            if !any {
+                break;
+            }
+        }
+    }
+    let compressed = assemble(clip, &plan);
+    debug_assert!(compressed.check_structure().is_ok());
+    per_joint.fill(0.0);
+    let error = measurer.measure(
+        skeleton,
+        &compressed,
+        &checks.times,
+        &checks.exact,
+        0..checks.times.len(),
+        shell,
+        &mut per_joint,
+    )?;
+    let (bits, components) = plan
+        .segment_tracks
+        .iter()
+        .enumerate()
+        .map(|(i, st)| {
+            (
+                st.bits as u64 * st.components(plan.tracks[i % n.max(1)].entry.property) as u64,
+                st.components(plan.tracks[i % n.max(1)].entry.property) as u64,
+            )
+        })
+        .fold((0u64, 0u64), |(b, c), (x, y)| (b + x, c + y));
+    let report = CompressionReport {
+        clip: clip.name.clone(),
+        sample_rate_hz: rate,
+        frame_count: plan.frame_count,
+        animated_tracks: n,
+        constant_tracks: plan.constants.len(),
+        dropped_tracks: dropped,
+        source_bytes: clip.memory_bytes(),
+        compressed_bytes: compressed.memory_bytes(),
+        error,
+        precision_met: error.max_error_m <= precision,
+        mean_bits: if components == 0 {
+            0.0
+        } else {
+            bits as f32 / components as f32
+        },
+    };
+    Ok((compressed, report))
+}

@@ -1,0 +1,405 @@
+//! Compressed clips: a [`Clip`] stored in a fraction of its bytes with a
+//! measured error bound in object space, sampled four tracks at a time.
+//!
+//! # Representation (how a clip is stored)
+//! - **Uniform frames.** Every animated track is sampled at one rate for the
+//!   whole clip ([`CompressedClip::sample_rate_hz`]): the clip's own key grid
+//!   when every key lies on one (glTF exports usually do: 24, 30, 60 Hz), a
+//!   lower rate when that still meets the error bound (a 60 Hz resample of
+//!   24 Hz motion goes back to 24 Hz), a higher one when linear frames cannot
+//!   follow the source (cubic splines, off-grid keys). A time maps to its two
+//!   frames by one multiplication, so forward play, reverse play and seeks
+//!   all cost O(1) with no cursor cache at all.
+//! - **Interpolation.** `LINEAR` tracks interpolate frames linearly
+//!   (rotations by normalised lerp on the shortest arc); `STEP` tracks hold
+//!   the frame at or before the time; `CUBICSPLINE` tracks are evaluated
+//!   exactly at each frame time and stored as linear frames, at a rate the
+//!   error bound accepts.
+//! - **Tracks that cost nothing.** A track whose value never moves a shell
+//!   point by more than a twentieth of the precision is constant: stored once
+//!   at full precision, or not at all when it equals the rest pose (the
+//!   identity for an additive clip).
+//! - **Range reduction and variable bit rates.** Each animated track keeps its
+//!   clip-wide range per component; each segment of
+//!   [`FRAMES_PER_SEGMENT`] frames narrows it to 8-bit bounds inside that
+//!   range and stores every component at a bit rate chosen for this track in
+//!   this segment, from [`BIT_RATES`] (0 = the segment's midpoint, 32 = raw
+//!   `f32`). Rotations are stored as `x, y, z` with `w >= 0` (the sign
+//!   convention: `q` and `-q` are one rotation) and `w` rebuilt; at 32 bits
+//!   all four components are stored.
+//! - **Layout.** Within a segment the frames follow one another, and each
+//!   frame holds its tracks in sampling order (rotations, translations,
+//!   scales, each by joint): a sample reads two short runs of bits.
+//!
+//! # Error bound
+//! The error is measured as ACL does, in object space: for each joint, six
+//! virtual points at `shell_distance_m` along its ±x, ±y, ±z axes, taken
+//! through the hierarchy (so an error near the root counts with everything it
+//! moves), compared between the exact clip ([`crate::SamplingJob`]) and the
+//! compressed one ([`CompressedSamplingJob`]) at every frame, every midpoint
+//! between frames and at and just before every source key. The compressor
+//! raises bit rates until every point is within `precision_m`, then lowers
+//! each track's rate while that stays true; the report gives the measured
+//! maximum. Defaults: 0.01 cm at a 3 cm shell (ACL's defaults). Distances
+//! are in the model's units, taken as metres.
+//!
+//! # What converts where
+//! Sub-clips ([`crate::RawClip`] / `Clip::sub_clip`), additive clips, root
+//! motion extraction and retarget baking work on [`Clip`]: build them first,
+//! then compress the result. Events and float curves are carried over
+//! unchanged (they are small and sampled by time); the additive flag and the
+//! clip's loop mode too.
+
+mod build;
+mod file;
+mod metric;
+mod sampling;
+
+pub use build::{compress_clip, CompressError, CompressionReport, CompressionSettings};
+pub use file::{CompressedClipFileError, FORMAT_VERSION, MAX_COMPRESSED_FILE_BYTES};
+pub use metric::{measure_error, ErrorMeasurement};
+pub use sampling::CompressedSamplingJob;
+
+use crate::clip::{ClipEvent, FloatCurve, TrackProperty};
+use crate::loop_mode::LoopMode;
+
+#[cfg(doc)]
+use crate::clip::Clip;
+
+/// Frames per segment (ACL's default: a segment's bits fit a few cache lines).
+pub const FRAMES_PER_SEGMENT: usize = 16;
+
+/// The bit rates a component may be stored at, lowest first: 0 (the
+/// segment's midpoint), 3 to 16, 19, 23, and 32 (raw `f32`, no range).
+pub const BIT_RATES: [u8; 18] = [
+    0, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 19, 23, 32,
+];
+
+/// The raw rate: components stored as `f32` bits, no range.
+pub(crate) const RAW_BITS: u8 = 32;
+
+/// Bytes read past the last packed bit by the sampler's 8-byte loads.
+pub(crate) const DATA_PADDING: usize = 8;
+
+/// A track stored once: its value holds for the whole clip.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct ConstantTrack {
+    pub joint: u16,
+    pub property: TrackProperty,
+    /// `x, y, z` (and `w` for rotations).
+    pub value: [f32; 4],
+}
+
+/// An animated track: which joint property, and its clip-wide range.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct AnimatedTrack {
+    pub joint: u16,
+    pub property: TrackProperty,
+    /// Holds the frame at or before the time (glTF `STEP`).
+    pub step: bool,
+    /// Per component: the smallest value over the clip.
+    pub min: [f32; 3],
+    /// Per component: largest minus smallest (0 for a component that does not move).
+    pub extent: [f32; 3],
+}
+
+/// One segment of [`FRAMES_PER_SEGMENT`] frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Segment {
+    /// Bit offset of the segment's first frame in the packed data.
+    pub bit_offset: u64,
+    /// Bits per frame (every track's components × bit rate).
+    pub frame_bits: u32,
+}
+
+/// One track in one segment: its bit rate and its 8-bit range within the
+/// track's clip range.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub(crate) struct SegmentTrack {
+    pub bits: u8,
+    /// Per component: the range start, in 1/255ths of the clip range.
+    pub range_min: [u8; 3],
+    /// Per component: the range length, in 1/255ths of the clip range.
+    pub range_extent: [u8; 3],
+}
+
+impl SegmentTrack {
+    /// Components stored per frame for a track of `property`.
+    #[inline(always)]
+    pub(crate) fn components(self, property: TrackProperty) -> u32 {
+        if self.bits == RAW_BITS && property == TrackProperty::Rotation {
+            4
+        } else {
+            3
+        }
+    }
+}
+
+/// An immutable compressed clip for a skeleton of
+/// [`CompressedClip::joint_count`] joints, built by [`compress_clip`] or read
+/// by [`CompressedClip::from_bytes`]. Sample it with
+/// [`CompressedSamplingJob`]; it writes the same pose [`crate::SamplingJob`]
+/// does, so blending, local-to-model and skinning take it unchanged.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CompressedClip {
+    pub(crate) name: String,
+    pub(crate) duration_seconds: f32,
+    pub(crate) joint_count: u16,
+    pub(crate) sample_rate_hz: f32,
+    pub(crate) frame_count: u32,
+    pub(crate) additive: bool,
+    pub(crate) loop_mode: LoopMode,
+    pub(crate) constants: Vec<ConstantTrack>,
+    /// Sampling order: rotations, then translations, then scales, each by joint.
+    pub(crate) tracks: Vec<AnimatedTrack>,
+    pub(crate) rotation_count: u16,
+    pub(crate) translation_count: u16,
+    pub(crate) segments: Vec<Segment>,
+    /// `segments.len() × tracks.len()`, segment-major.
+    pub(crate) segment_tracks: Vec<SegmentTrack>,
+    /// Packed frames plus [`DATA_PADDING`] zero bytes.
+    pub(crate) data: Vec<u8>,
+    pub(crate) events: Vec<ClipEvent>,
+    pub(crate) curves: Vec<FloatCurve>,
+}
+
+impl CompressedClip {
+    /// The clip's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+    /// Length in seconds.
+    pub fn duration_seconds(&self) -> f32 {
+        self.duration_seconds
+    }
+    /// Joint count of the skeleton this clip was built for.
+    pub fn joint_count(&self) -> usize {
+        self.joint_count as usize
+    }
+    /// Frames per second of the stored frames.
+    pub fn sample_rate_hz(&self) -> f32 {
+        self.sample_rate_hz
+    }
+    /// Number of stored frames (the last one at the clip's end).
+    pub fn frame_count(&self) -> usize {
+        self.frame_count as usize
+    }
+    /// Tracks stored with keys.
+    pub fn animated_track_count(&self) -> usize {
+        self.tracks.len()
+    }
+    /// Tracks stored as one value.
+    pub fn constant_track_count(&self) -> usize {
+        self.constants.len()
+    }
+    /// Events, sorted by time.
+    pub fn events(&self) -> &[ClipEvent] {
+        &self.events
+    }
+    /// Float curves, in definition order.
+    pub fn curves(&self) -> &[FloatCurve] {
+        &self.curves
+    }
+    /// Index of the curve called `name` (resolve once, sample by index).
+    pub fn curve_index(&self, name: &str) -> Option<usize> {
+        self.curves.iter().position(|c| c.name() == name)
+    }
+    /// True for an additive clip.
+    pub fn is_additive(&self) -> bool {
+        self.additive
+    }
+    /// The clip's own loop setting.
+    pub fn loop_mode(&self) -> LoopMode {
+        self.loop_mode
+    }
+    /// The bit rate of every animated track in every segment, segment-major
+    /// (for reports and plots).
+    pub fn bit_rates(&self) -> impl Iterator<Item = u8> + '_ {
+        self.segment_tracks.iter().map(|s| s.bits)
+    }
+
+    /// Bytes this value occupies, counting `Vec` capacities: the inline
+    /// struct, the track tables, the segment tables, the packed frames,
+    /// events and curves (names counted whole, as [`Clip::memory_bytes`]).
+    pub fn memory_bytes(&self) -> usize {
+        use core::mem::size_of;
+        let arc_str = |s: &str| 2 * size_of::<usize>() + s.len();
+        size_of::<Self>()
+            + self.name.capacity()
+            + self.constants.capacity() * size_of::<ConstantTrack>()
+            + self.tracks.capacity() * size_of::<AnimatedTrack>()
+            + self.segments.capacity() * size_of::<Segment>()
+            + self.segment_tracks.capacity() * size_of::<SegmentTrack>()
+            + self.data.capacity()
+            + self.events.capacity() * size_of::<ClipEvent>()
+            + self.events.iter().map(|e| arc_str(&e.name)).sum::<usize>()
+            + self.curves.capacity() * size_of::<FloatCurve>()
+            + self
+                .curves
+                .iter()
+                .map(|c| c.heap_bytes() + arc_str(c.name()))
+                .sum::<usize>()
+    }
+
+    /// Time in seconds of frame `i` (the last frame sits at the clip's end).
+    #[inline]
+    pub(crate) fn frame_time(&self, i: usize) -> f32 {
+        if i + 1 >= self.frame_count as usize {
+            self.duration_seconds
+        } else {
+            i as f32 / self.sample_rate_hz
+        }
+    }
+
+    /// The two frames around clip time `t` and the position between them.
+    #[inline]
+    pub(crate) fn frames_at(&self, t: f32) -> (usize, usize, f32) {
+        let n = self.frame_count as usize;
+        if n < 2 {
+            return (0, 0, 0.0);
+        }
+        let i = ((t * self.sample_rate_hz).max(0.0) as usize).min(n - 2);
+        let (t0, t1) = (self.frame_time(i), self.frame_time(i + 1));
+        let span = t1 - t0;
+        let alpha = if span > 0.0 {
+            ((t - t0) / span).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (i, i + 1, alpha)
+    }
+
+    /// Checks every rule the sampler relies on (used after building and
+    /// after reading a file): indices in range, bit rates valid, the packed
+    /// data long enough for every segment's frames.
+    pub(crate) fn check_structure(&self) -> Result<(), String> {
+        let joints = self.joint_count as usize;
+        if !(self.duration_seconds.is_finite() && self.duration_seconds >= 0.0) {
+            return Err(format!(
+                "duration {} s is not finite and >= 0",
+                self.duration_seconds
+            ));
+        }
+        if !(self.sample_rate_hz.is_finite()
+            && self.sample_rate_hz > 0.0
+            && self.sample_rate_hz <= 10_000.0)
+        {
+            return Err(format!(
+                "sample rate {} Hz is outside 0..=10000",
+                self.sample_rate_hz
+            ));
+        }
+        if self.frame_count == 0 {
+            return Err("no frames".into());
+        }
+        let expected_frames =
+            (self.duration_seconds as f64 * self.sample_rate_hz as f64).ceil() + 2.0;
+        if self.frame_count as f64 > expected_frames {
+            return Err(format!(
+                "{} frames for {} s at {} Hz",
+                self.frame_count, self.duration_seconds, self.sample_rate_hz
+            ));
+        }
+        for c in &self.constants {
+            if c.joint as usize >= joints {
+                return Err(format!("constant track on joint {} of {joints}", c.joint));
+            }
+            if c.value.iter().any(|v| !v.is_finite()) {
+                return Err(format!(
+                    "constant {} of joint {} is not finite",
+                    c.property, c.joint
+                ));
+            }
+        }
+        let order = |p: TrackProperty| match p {
+            TrackProperty::Rotation => 0,
+            TrackProperty::Translation => 1,
+            TrackProperty::Scale => 2,
+        };
+        let rotations = self
+            .tracks
+            .iter()
+            .take_while(|t| t.property == TrackProperty::Rotation)
+            .count();
+        let translations = self.tracks[rotations..]
+            .iter()
+            .take_while(|t| t.property == TrackProperty::Translation)
+            .count();
+        if rotations != self.rotation_count as usize
+            || translations != self.translation_count as usize
+        {
+            return Err("track counts do not match the track table".into());
+        }
+        for (k, t) in self.tracks.iter().enumerate() {
+            if t.joint as usize >= joints {
+                return Err(format!("track {k} on joint {} of {joints}", t.joint));
+            }
+            if k > 0 && order(self.tracks[k - 1].property) > order(t.property) {
+                return Err(format!("track {k} is out of sampling order"));
+            }
+            if t.min.iter().chain(&t.extent).any(|v| !v.is_finite())
+                || t.extent.iter().any(|&e| e < 0.0)
+            {
+                return Err(format!("track {k} has a non-finite or negative range"));
+            }
+        }
+        let segment_count = self.frame_count.div_ceil(FRAMES_PER_SEGMENT as u32) as usize;
+        if self.segments.len() != segment_count {
+            return Err(format!(
+                "{} segments for {} frames",
+                self.segments.len(),
+                self.frame_count
+            ));
+        }
+        if self.segment_tracks.len() != segment_count * self.tracks.len() {
+            return Err("segment track table has the wrong length".into());
+        }
+        let data_bits = (self.data.len().saturating_sub(DATA_PADDING) as u64) * 8;
+        for (s, segment) in self.segments.iter().enumerate() {
+            let mut frame_bits = 0u64;
+            for (t, st) in self.segments_tracks(s).iter().zip(&self.tracks) {
+                if !BIT_RATES.contains(&t.bits) {
+                    return Err(format!(
+                        "segment {s}: bit rate {} is not one of {BIT_RATES:?}",
+                        t.bits
+                    ));
+                }
+                if t.range_min
+                    .iter()
+                    .zip(&t.range_extent)
+                    .any(|(&m, &e)| m as u32 + e as u32 > 255)
+                {
+                    return Err(format!("segment {s}: a range leaves the clip range"));
+                }
+                frame_bits += t.components(st.property) as u64 * t.bits as u64;
+            }
+            if frame_bits != segment.frame_bits as u64 {
+                return Err(format!(
+                    "segment {s}: {} bits per frame recorded, {frame_bits} by its tracks",
+                    segment.frame_bits
+                ));
+            }
+            let frames =
+                (self.frame_count as usize - s * FRAMES_PER_SEGMENT).min(FRAMES_PER_SEGMENT) as u64;
+            let end = segment
+                .bit_offset
+                .checked_add(frames * frame_bits)
+                .ok_or("segment offset overflows")?;
+            if end > data_bits {
+                return Err(format!(
+                    "segment {s} needs bits up to {end} but the data holds {data_bits}"
+                ));
+            }
+        }
+        if self.data.len() < DATA_PADDING {
+            return Err("the packed data lacks its padding".into());
+        }
+        Ok(())
+    }
+
+    #[inline(always)]
+    pub(crate) fn segments_tracks(&self, segment: usize) -> &[SegmentTrack] {
+        let n = self.tracks.len();
+        &self.segment_tracks[segment * n..(segment + 1) * n]
+    }
+}
