@@ -46,77 +46,31 @@ fn main() -> AppExit {
             return AppExit::error();
         }
     };
-    println!(
-        "model {}  machine {}",
-        model.file.display(),
-        machine.file.display()
-    );
+    println!("model {}  machine {}", model.file.display(), machine.file.display());
     let mut app = App::new();
     register_sources(&mut app, &[&model, &machine]);
-    app.add_plugins(
-        DefaultPlugins
-            .set(AssetPlugin {
-                file_path: ASSET_ROOT.to_owned(),
-                ..default()
-            })
-            .set(window_plugin("TroMotion — character")),
-    )
-    .add_plugins(TroMotionPlugin::default())
-    .insert_resource(Paths {
-        model: model.asset_path,
-        machine: machine.asset_path,
-    })
-    .init_resource::<HudExtra>()
-    .init_resource::<RecentEvents>()
-    .add_systems(Startup, setup)
-    .add_systems(
-        Update,
-        (
-            keyboard_control,
-            wrap_around,
-            follow_camera,
-            collect_events,
-            update_hud,
-        )
-            .chain(),
-    )
-    .run()
+    app.add_plugins(DefaultPlugins.set(AssetPlugin { file_path: ASSET_ROOT.to_owned(), ..default() }).set(window_plugin("TroMotion — character")))
+        .add_plugins(TroMotionPlugin::default())
+        .insert_resource(Paths { model: model.asset_path, machine: machine.asset_path })
+        .init_resource::<HudExtra>()
+        .init_resource::<RecentEvents>()
+        .add_systems(Startup, setup)
+        .add_systems(Update, (keyboard_control, wrap_around, follow_camera, collect_events, update_hud).chain())
+        .run()
 }
 
-fn setup(
-    mut commands: Commands,
-    asset_server: Res<AssetServer>,
-    paths: Res<Paths>,
-    mut meshes: ResMut<Assets<Mesh>>,
-    mut materials: ResMut<Assets<StandardMaterial>>,
-    mut gizmos: ResMut<GizmoConfigStore>,
-) {
+fn setup(mut commands: Commands, asset_server: Res<AssetServer>, paths: Res<Paths>, mut meshes: ResMut<Assets<Mesh>>, mut materials: ResMut<Assets<StandardMaterial>>, mut gizmos: ResMut<GizmoConfigStore>) {
     spawn_stage(&mut commands, &mut meshes, &mut materials, &mut gizmos);
-    commands.spawn((
-        character_bundle(&asset_server, &paths.model, &paths.machine),
-        Transform::default(),
-        Player::default(),
-    ));
+    commands.spawn((character_bundle(&asset_server, &paths.model, &paths.machine), Transform::default(), Player::default()));
 }
 
 /// Keeps the last few events (states entered, transitions, clip events) for the text.
-fn collect_events(
-    mut events: MessageReader<AnimationEventMessage>,
-    time: Res<Time>,
-    mut recent: ResMut<RecentEvents>,
-    mut extra: ResMut<HudExtra>,
-) {
+fn collect_events(mut events: MessageReader<AnimationEventMessage>, time: Res<Time>, mut recent: ResMut<RecentEvents>, mut extra: ResMut<HudExtra>) {
     for event in events.read() {
-        recent.0.push_back(format!(
-            "{:>7.2} s  {}",
-            time.elapsed_secs(),
-            describe_event(&event.kind)
-        ));
+        recent.0.push_back(format!("{:>7.2} s  {}", time.elapsed_secs(), describe_event(&event.kind)));
         if recent.0.len() > 6 {
             recent.0.pop_front();
         }
     }
-    extra.0 = std::iter::once("recent events:".to_owned())
-        .chain(recent.0.iter().cloned())
-        .collect();
+    extra.0 = std::iter::once("recent events:".to_owned()).chain(recent.0.iter().cloned()).collect();
 }

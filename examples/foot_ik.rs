@@ -36,10 +36,7 @@ use bevy::prelude::*;
 use common::*;
 use std::f32::consts::{PI, TAU};
 use std::time::{Duration, Instant};
-use tromotion::bevy::{
-    HeightfieldGround, IkRigAsset, LookAtTarget, TroMotionAnimator, TroMotionGltf, TroMotionGround,
-    TroMotionIk, TroMotionPlugin, TroMotionRuntime,
-};
+use tromotion::bevy::{HeightfieldGround, IkRigAsset, LookAtTarget, TroMotionAnimator, TroMotionGltf, TroMotionGround, TroMotionIk, TroMotionPlugin, TroMotionRuntime};
 
 /// The demo character's IK rig.
 const RIG: &str = "demo/character.ik.ron";
@@ -57,9 +54,7 @@ const MAX_ERROR: f32 = 0.005;
 
 /// The uneven ground: a few sine bumps, slopes up to about 0.3.
 fn terrain(x: f32, z: f32) -> f32 {
-    0.10 * (0.9 * x + 0.4).sin() * (0.6 * z).cos()
-        + 0.07 * (1.3 * z + 0.8 * x).sin()
-        + 0.03 * (2.9 * z).sin()
+    0.10 * (0.9 * x + 0.4).sin() * (0.6 * z).cos() + 0.07 * (1.3 * z + 0.8 * x).sin() + 0.03 * (2.9 * z).sin()
 }
 
 fn heightfield() -> HeightfieldGround {
@@ -80,11 +75,7 @@ struct Walker {
 
 impl Walker {
     fn on_lane(lane_x: f32) -> Self {
-        Walker {
-            lane_x,
-            yaw_goal: 0.0,
-            turn: 0.0,
-        }
+        Walker { lane_x, yaw_goal: 0.0, turn: 0.0 }
     }
 }
 
@@ -153,20 +144,7 @@ struct Measured {
 
 impl Measured {
     fn new(label: &'static str, eyes: Vec3, forward: Vec3) -> Self {
-        Measured {
-            label,
-            eyes,
-            forward,
-            window: default(),
-            total: default(),
-            last_line: String::new(),
-            hips_range: (f32::MAX, f32::MIN),
-            previous: Vec::new(),
-            joint_motion: 0.0,
-            last_position: None,
-            walked: 0.0,
-            lane: (f32::MAX, f32::MIN),
-        }
+        Measured { label, eyes, forward, window: default(), total: default(), last_line: String::new(), hips_range: (f32::MAX, f32::MIN), previous: Vec::new(), joint_motion: 0.0, last_position: None, walked: 0.0, lane: (f32::MAX, f32::MIN) }
     }
 
     /// Starts the totals afresh (after binding).
@@ -194,19 +172,9 @@ fn spawn_characters(mut commands: Commands, asset_server: Res<AssetServer>) {
     let demo_start = Vec3::new(0.0, terrain(0.0, -PATH_HALF_LENGTH), -PATH_HALF_LENGTH);
     let (scene, animator) = character_bundle(&asset_server, DEMO_MODEL, DEMO_MACHINE);
     let rig: Handle<IkRigAsset> = asset_server.load(RIG);
-    let demo = (
-        scene,
-        animator,
-        TroMotionIk::new(rig),
-        Transform::from_translation(demo_start),
-        Walker::on_lane(-0.45),
-    );
+    let demo = (scene, animator, TroMotionIk::new(rig), Transform::from_translation(demo_start), Walker::on_lane(-0.45));
     let demo_eyes = Measured::new("demo character", Vec3::new(0.0, 0.08, 0.09), Vec3::Z);
-    let mut character = commands.spawn((
-        demo,
-        demo_eyes,
-        LookAtTarget::point(Vec3::new(1.5, 1.5, 0.0)),
-    ));
+    let mut character = commands.spawn((demo, demo_eyes, LookAtTarget::point(Vec3::new(1.5, 1.5, 0.0))));
     #[cfg(feature = "render")]
     character.insert(Player::default());
     #[cfg(not(feature = "render"))]
@@ -216,38 +184,22 @@ fn spawn_characters(mut commands: Commands, asset_server: Res<AssetServer>) {
     let (scene, animator) = character_bundle(&asset_server, ROBOT_MODEL, DEMO_MACHINE);
     let rig: Handle<IkRigAsset> = asset_server.load(ROBOT_RIG);
     let robot_start = Vec3::new(-1.6, terrain(-1.6, -PATH_HALF_LENGTH), -PATH_HALF_LENGTH);
-    let robot = (
-        scene,
-        animator.with_retarget_from(demo_gltf, 0),
-        TroMotionIk::new(rig),
-        Transform::from_translation(robot_start),
-        Walker::on_lane(-2.15),
-    );
+    let robot = (scene, animator.with_retarget_from(demo_gltf, 0), TroMotionIk::new(rig), Transform::from_translation(robot_start), Walker::on_lane(-2.15));
     // Its head's frame: +X up (along the bone), +Z forward.
     let robot_eyes = Measured::new("robot (retargeted)", Vec3::new(0.13, 0.0, 0.12), Vec3::Z);
-    commands.spawn((
-        robot,
-        robot_eyes,
-        LookAtTarget::point(Vec3::new(1.5, 1.5, 0.0)),
-    ));
+    commands.spawn((robot, robot_eyes, LookAtTarget::point(Vec3::new(1.5, 1.5, 0.0))));
     commands.spawn((Orb, Transform::from_xyz(1.5, 1.5, 0.0)));
 }
 
 /// Walks, turns at the path's ends towards the lane, and stands on the
 /// ground (a stand-in for a character controller: the feet are the IK's
 /// business).
-fn walk(
-    time: Res<Time>,
-    mut walkers: Query<(&mut Walker, &mut TroMotionAnimator, &mut Transform)>,
-) {
+fn walk(time: Res<Time>, mut walkers: Query<(&mut Walker, &mut TroMotionAnimator, &mut Transform)>) {
     let dt = time.delta_secs();
     for (mut walker, mut animator, mut transform) in &mut walkers {
         let p = transform.translation;
         let forward = transform.rotation * Vec3::Z;
-        if walker.turn == 0.0
-            && ((p.z > PATH_HALF_LENGTH && forward.z > 0.0)
-                || (p.z < -PATH_HALF_LENGTH && forward.z < 0.0))
-        {
+        if walker.turn == 0.0 && ((p.z > PATH_HALF_LENGTH && forward.z > 0.0) || (p.z < -PATH_HALF_LENGTH && forward.z < 0.0)) {
             // Turning by +a from +z (or by -a from -z) heads towards +x.
             let towards = if walker.lane_x >= p.x { 1.0 } else { -1.0 };
             walker.turn = towards * forward.z.signum();
@@ -265,28 +217,16 @@ fn walk(
             }
         }
         // Slower while turning.
-        let speed = if walker.turn != 0.0 {
-            0.5 * SPEED
-        } else {
-            SPEED
-        };
+        let speed = if walker.turn != 0.0 { 0.5 * SPEED } else { SPEED };
         let _ = animator.set_float("speed", speed);
         transform.translation.y = terrain(p.x, p.z);
     }
 }
 
 /// Moves the orb beside the path and points the characters' look-at at it.
-fn move_orb(
-    time: Res<Time>,
-    mut orbs: Query<&mut Transform, With<Orb>>,
-    mut lookers: Query<&mut LookAtTarget>,
-) {
+fn move_orb(time: Res<Time>, mut orbs: Query<&mut Transform, With<Orb>>, mut lookers: Query<&mut LookAtTarget>) {
     let t = time.elapsed_secs();
-    let p = Vec3::new(
-        1.4 + 0.5 * (0.5 * t).sin(),
-        1.35 + 0.25 * (1.3 * t).sin(),
-        3.0 * (0.25 * t).sin(),
-    );
+    let p = Vec3::new(1.4 + 0.5 * (0.5 * t).sin(), 1.35 + 0.25 * (1.3 * t).sin(), 3.0 * (0.25 * t).sin());
     for mut orb in &mut orbs {
         orb.translation = p;
     }
@@ -300,38 +240,17 @@ fn move_orb(
 /// moves.
 /// Joint positions are `character GlobalTransform × model matrix` (the same
 /// in every writeback mode).
-fn measure(
-    ground: Res<TroMotionGround>,
-    mut characters: Query<(
-        &TroMotionRuntime,
-        &TroMotionIk,
-        &Transform,
-        &GlobalTransform,
-        &mut Measured,
-    )>,
-    orbs: Query<&Transform, With<Orb>>,
-) {
+fn measure(ground: Res<TroMotionGround>, mut characters: Query<(&TroMotionRuntime, &TroMotionIk, &Transform, &GlobalTransform, &mut Measured)>, orbs: Query<&Transform, With<Orb>>) {
     for (runtime, ik, transform, character, mut m) in &mut characters {
-        let Some(feet) = runtime.character().ik().and_then(|ik| ik.feet()) else {
-            continue;
-        };
+        let Some(feet) = runtime.character().ik().and_then(|ik| ik.feet()) else { continue };
         let (skeleton, model) = (runtime.skeleton(), runtime.model_matrices());
         let root = character.to_matrix();
-        let Some(placement) = ik.rig().and_then(|r| r.foot_placement()) else {
-            continue;
-        };
-        let mut frame = Errors {
-            frames: 1,
-            ..default()
-        };
+        let Some(placement) = ik.rig().and_then(|r| r.foot_placement()) else { continue };
+        let mut frame = Errors { frames: 1, ..default() };
         for (f, &ankle) in placement.ankles().iter().enumerate() {
             let p = root.transform_point3(model[ankle].w_axis.truncate());
             let a = feet[f].animated_ankle;
-            let (Some((g, _)), Some((ga, _))) =
-                (ground.0.ground(p.x, p.z), ground.0.ground(a.x, a.z))
-            else {
-                continue;
-            };
+            let (Some((g, _)), Some((ga, _))) = (ground.0.ground(p.x, p.z), ground.0.ground(a.x, a.z)) else { continue };
             let ik_error = (p.y - g - feet[f].wanted_clearance).abs();
             let anim_error = (a.y - ga - feet[f].wanted_clearance).abs();
             frame.ik_sum += ik_error;
@@ -343,41 +262,25 @@ fn measure(
         if let (Some(head), Ok(orb)) = (skeleton.joint_index("head"), orbs.single()) {
             let matrix = root * model[head];
             let eyes = matrix.transform_point3(m.eyes);
-            frame.look_sum = matrix
-                .transform_vector3(m.forward)
-                .angle_between(orb.translation - eyes);
+            frame.look_sum = matrix.transform_vector3(m.forward).angle_between(orb.translation - eyes);
         }
         let hips = model[placement.pelvis()].w_axis.y;
         m.hips_range = (m.hips_range.0.min(hips), m.hips_range.1.max(hips));
         let positions: Vec<Vec3> = model.iter().map(|x| x.w_axis.truncate()).collect();
         if m.previous.len() == positions.len() {
-            m.joint_motion += positions
-                .iter()
-                .zip(&m.previous)
-                .map(|(a, b)| a.distance(*b))
-                .sum::<f32>()
-                / positions.len() as f32;
+            m.joint_motion += positions.iter().zip(&m.previous).map(|(a, b)| a.distance(*b)).sum::<f32>() / positions.len() as f32;
         }
         m.previous = positions;
         if let Some(last) = m.last_position {
             m.walked += last.distance(transform.translation);
         }
         m.last_position = Some(transform.translation);
-        m.lane = (
-            m.lane.0.min(transform.translation.x),
-            m.lane.1.max(transform.translation.x),
-        );
+        m.lane = (m.lane.0.min(transform.translation.x), m.lane.1.max(transform.translation.x));
         m.window.add(&frame);
         m.total.add(&frame);
         if m.window.frames == 60 {
             let end = m.total.frames as f32 / 60.0;
-            m.last_line = format!(
-                "{:>4.1}-{:>4.1} s {}: {}",
-                end - 1.0,
-                end,
-                m.label,
-                m.window.describe()
-            );
+            m.last_line = format!("{:>4.1}-{:>4.1} s {}: {}", end - 1.0, end, m.label, m.window.describe());
             m.window = Errors::default();
         }
     }
@@ -408,9 +311,7 @@ fn run_headless(frames: usize) -> AppExit {
     let mut app = App::new();
     add_headless_plugins(&mut app, false);
     base_app(&mut app);
-    app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
-        Duration::from_secs_f64(1.0 / 60.0),
-    ));
+    app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)));
     app.finish();
     app.cleanup();
     let start = Instant::now();
@@ -421,10 +322,7 @@ fn run_headless(frames: usize) -> AppExit {
             break;
         }
         if start.elapsed() > Duration::from_secs(120) {
-            eprintln!(
-                "foot_ik: the characters did not bind: {}",
-                error.unwrap_or_else(|| "no error reported".to_owned())
-            );
+            eprintln!("foot_ik: the characters did not bind: {}", error.unwrap_or_else(|| "no error reported".to_owned()));
             return AppExit::error();
         }
         std::thread::sleep(Duration::from_millis(1));
@@ -446,32 +344,16 @@ fn run_headless(frames: usize) -> AppExit {
         }
     }
     let mut failed = false;
-    let mut query = app
-        .world_mut()
-        .query::<(&Measured, Option<&TroMotionRuntime>)>();
+    let mut query = app.world_mut().query::<(&Measured, Option<&TroMotionRuntime>)>();
     for (m, animator) in query.iter(app.world()) {
-        println!(
-            "total {} ({} frames, {} ankle samples): {}",
-            m.label,
-            m.total.frames,
-            m.total.samples,
-            m.total.describe()
-        );
+        println!("total {} ({} frames, {} ankle samples): {}", m.label, m.total.frames, m.total.samples, m.total.describe());
         println!("{}", m.summary(animator));
         if m.total.ik_max > MAX_ERROR || m.total.samples == 0 {
-            eprintln!(
-                "foot_ik: {}: worst ankle error {:.2} mm exceeds {:.1} mm",
-                m.label,
-                1e3 * m.total.ik_max,
-                1e3 * MAX_ERROR
-            );
+            eprintln!("foot_ik: {}: worst ankle error {:.2} mm exceeds {:.1} mm", m.label, 1e3 * m.total.ik_max, 1e3 * MAX_ERROR);
             failed = true;
         }
         let frames = m.total.frames.max(1) as f32;
-        if m.hips_range.1 - m.hips_range.0 < 0.005
-            || m.joint_motion / frames < 1e-3
-            || m.walked < 1.0
-        {
+        if m.hips_range.1 - m.hips_range.0 < 0.005 || m.joint_motion / frames < 1e-3 || m.walked < 1.0 {
             eprintln!("foot_ik: {} does not animate", m.label);
             failed = true;
         }
@@ -497,9 +379,7 @@ fn main() -> AppExit {
                 }
             },
             other => {
-                eprintln!(
-                    "foot_ik: unknown argument '{other}'\nusage: foot_ik [--headless] [--frames N]"
-                );
+                eprintln!("foot_ik: unknown argument '{other}'\nusage: foot_ik [--headless] [--frames N]");
                 return AppExit::error();
             }
         }
@@ -529,14 +409,8 @@ fn terrain_mesh(field: &HeightfieldGround) -> Mesh {
     let mut normals = Vec::with_capacity(w * d);
     for j in 0..d {
         for i in 0..w {
-            let (x, z) = (
-                field.origin[0] + i as f32 * field.cell_size,
-                field.origin[2] + j as f32 * field.cell_size,
-            );
-            let (h, n) = field
-                .sample(x, z)
-                .map(|(h, n)| (h, Vec3::from(n)))
-                .unwrap_or((0.0, Vec3::Y));
+            let (x, z) = (field.origin[0] + i as f32 * field.cell_size, field.origin[2] + j as f32 * field.cell_size);
+            let (h, n) = field.sample(x, z).map(|(h, n)| (h, Vec3::from(n))).unwrap_or((0.0, Vec3::Y));
             positions.push([x, h, z]);
             normals.push(n.to_array());
         }
@@ -550,24 +424,17 @@ fn terrain_mesh(field: &HeightfieldGround) -> Mesh {
             indices.extend_from_slice(&[a, c, b, b, c, e]);
         }
     }
-    Mesh::new(
-        PrimitiveTopology::TriangleList,
-        bevy::asset::RenderAssetUsages::default(),
-    )
-    .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, positions)
-    .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, normals)
-    .with_inserted_indices(Indices::U32(indices))
+    Mesh::new(PrimitiveTopology::TriangleList, bevy::asset::RenderAssetUsages::default())
+        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, positions)
+        .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, normals)
+        .with_inserted_indices(Indices::U32(indices))
 }
 
 #[cfg(feature = "render")]
 fn run_windowed() -> AppExit {
     use bevy::core_pipeline::tonemapping::Tonemapping;
 
-    fn setup(
-        mut commands: Commands,
-        mut meshes: ResMut<Assets<Mesh>>,
-        mut materials: ResMut<Assets<StandardMaterial>>,
-    ) {
+    fn setup(mut commands: Commands, mut meshes: ResMut<Assets<Mesh>>, mut materials: ResMut<Assets<StandardMaterial>>) {
         commands.spawn((
             Camera3d::default(),
             Tonemapping::Reinhard,
@@ -575,83 +442,39 @@ fn run_windowed() -> AppExit {
             FollowCamera::default(),
         ));
         commands.spawn((
-            DirectionalLight {
-                illuminance: 9_000.0,
-                shadow_maps_enabled: true,
-                ..default()
-            },
+            DirectionalLight { illuminance: 9_000.0, shadow_maps_enabled: true, ..default() },
             Transform::from_rotation(Quat::from_euler(EulerRot::YXZ, 0.6, -0.9, 0.0)),
         ));
-        commands.insert_resource(GlobalAmbientLight {
-            brightness: 400.0,
-            ..default()
-        });
+        commands.insert_resource(GlobalAmbientLight { brightness: 400.0, ..default() });
         commands.spawn((
             Mesh3d(meshes.add(terrain_mesh(&heightfield()))),
-            MeshMaterial3d(materials.add(StandardMaterial {
-                base_color: Color::srgb(0.45, 0.52, 0.42),
-                perceptual_roughness: 0.95,
-                ..default()
-            })),
+            MeshMaterial3d(materials.add(StandardMaterial { base_color: Color::srgb(0.45, 0.52, 0.42), perceptual_roughness: 0.95, ..default() })),
         ));
         commands.spawn((
             Text::new("loading…"),
-            TextFont {
-                font_size: bevy::text::FontSize::Px(15.0),
-                ..default()
-            },
+            TextFont { font_size: bevy::text::FontSize::Px(15.0), ..default() },
             TextColor(Color::WHITE),
-            Node {
-                position_type: PositionType::Absolute,
-                top: px(8),
-                left: px(8),
-                padding: UiRect::all(px(8)),
-                ..default()
-            },
+            Node { position_type: PositionType::Absolute, top: px(8), left: px(8), padding: UiRect::all(px(8)), ..default() },
             BackgroundColor(Color::srgba(0.0, 0.0, 0.0, 0.55)),
             HudText,
         ));
     }
 
     /// Gives the orb (spawned with the character) its sphere mesh.
-    fn dress_orb(
-        mut commands: Commands,
-        orbs: Query<Entity, Added<Orb>>,
-        mut meshes: ResMut<Assets<Mesh>>,
-        mut materials: ResMut<Assets<StandardMaterial>>,
-    ) {
+    fn dress_orb(mut commands: Commands, orbs: Query<Entity, Added<Orb>>, mut meshes: ResMut<Assets<Mesh>>, mut materials: ResMut<Assets<StandardMaterial>>) {
         for orb in &orbs {
-            let material = materials.add(StandardMaterial {
-                base_color: Color::srgb(1.0, 0.75, 0.2),
-                emissive: LinearRgba::rgb(0.8, 0.5, 0.1),
-                ..default()
-            });
-            commands.entity(orb).insert((
-                Mesh3d(meshes.add(Sphere::new(0.07))),
-                MeshMaterial3d(material),
-            ));
+            let material = materials.add(StandardMaterial { base_color: Color::srgb(1.0, 0.75, 0.2), emissive: LinearRgba::rgb(0.8, 0.5, 0.1), ..default() });
+            commands.entity(orb).insert((Mesh3d(meshes.add(Sphere::new(0.07))), MeshMaterial3d(material)));
         }
     }
 
-    fn hud(
-        characters: Query<(
-            &TroMotionIk,
-            &TroMotionAnimator,
-            Option<&TroMotionRuntime>,
-            &Measured,
-        )>,
-        mut texts: Query<&mut Text, With<HudText>>,
-    ) {
+    fn hud(characters: Query<(&TroMotionIk, &TroMotionAnimator, Option<&TroMotionRuntime>, &Measured)>, mut texts: Query<&mut Text, With<HudText>>) {
         let mut lines = vec!["Foot IK on a heightfield, look-at on the orb; the robot replays the demo's clips by retargeting (edit assets/demo/*.ik.ron to retune)".to_owned()];
         for (ik, animator, runtime, m) in &characters {
             for e in [ik.error(), animator.error()].into_iter().flatten() {
                 lines.push(format!("{}: {e}", m.label));
             }
-            lines.push(if m.last_line.is_empty() {
-                format!("{}: measuring…", m.label)
-            } else {
-                m.last_line.clone()
-            });
+            lines.push(if m.last_line.is_empty() { format!("{}: measuring…", m.label) } else { m.last_line.clone() });
             lines.push(format!("since start: {}", m.total.describe()));
             lines.push(m.summary(runtime));
         }
@@ -661,18 +484,8 @@ fn run_windowed() -> AppExit {
     }
 
     let mut app = App::new();
-    app.add_plugins(
-        DefaultPlugins
-            .set(AssetPlugin {
-                file_path: ASSET_ROOT.to_owned(),
-                ..default()
-            })
-            .set(window_plugin(
-                "TroMotion — foot IK, look-at and retargeting",
-            )),
-    );
+    app.add_plugins(DefaultPlugins.set(AssetPlugin { file_path: ASSET_ROOT.to_owned(), ..default() }).set(window_plugin("TroMotion — foot IK, look-at and retargeting")));
     base_app(&mut app);
-    app.add_systems(Startup, setup)
-        .add_systems(Update, (dress_orb, follow_camera, hud));
+    app.add_systems(Startup, setup).add_systems(Update, (dress_orb, follow_camera, hud));
     app.run()
 }

@@ -24,10 +24,7 @@ mod common;
 use bevy::prelude::*;
 use common::*;
 use std::time::{Duration, Instant};
-use tromotion::bevy::{
-    StateMachineAsset, StateMachineErrorMessage, TroMotionAnimator, TroMotionPlugin,
-    TroMotionRuntime,
-};
+use tromotion::bevy::{StateMachineAsset, StateMachineErrorMessage, TroMotionAnimator, TroMotionPlugin, TroMotionRuntime};
 use tromotion::state_machine::Value;
 
 #[derive(Clone, Debug)]
@@ -55,12 +52,7 @@ impl Options {
             }
         }
         let (model, machine) = model_and_machine(&positional)?;
-        Ok(Options {
-            headless,
-            seconds,
-            model,
-            machine,
-        })
+        Ok(Options { headless, seconds, model, machine })
     }
 }
 
@@ -97,11 +89,7 @@ fn main() -> AppExit {
                 eprintln!("hot_reload: {e}");
             }
             eprintln!("{USAGE}");
-            return if e.is_empty() {
-                AppExit::Success
-            } else {
-                AppExit::error()
-            };
+            return if e.is_empty() { AppExit::Success } else { AppExit::error() };
         }
     };
     if options.headless {
@@ -112,22 +100,8 @@ fn main() -> AppExit {
 }
 
 /// Spawns the watched character.
-fn spawn_character(
-    commands: &mut Commands,
-    asset_server: &AssetServer,
-    options: &Options,
-) -> Entity {
-    commands
-        .spawn((
-            character_bundle(
-                asset_server,
-                &options.model.asset_path,
-                &options.machine.asset_path,
-            ),
-            Transform::default(),
-            Watched,
-        ))
-        .id()
+fn spawn_character(commands: &mut Commands, asset_server: &AssetServer, options: &Options) -> Entity {
+    commands.spawn((character_bundle(asset_server, &options.model.asset_path, &options.machine.asset_path), Transform::default(), Watched)).id()
 }
 
 /// Turns asset events and the plugin's error messages into a reload verdict.
@@ -139,9 +113,7 @@ fn watch_reloads(
     characters: Query<(&TroMotionAnimator, Option<&TroMotionRuntime>), With<Watched>>,
 ) {
     let t = time.elapsed_secs();
-    let Ok((animator, runtime)) = characters.single() else {
-        return;
-    };
+    let Ok((animator, runtime)) = characters.single() else { return };
     let id = animator.machine.id();
     for event in modified.read() {
         if event.is_modified(id) {
@@ -178,22 +150,9 @@ fn watch_reloads(
             (Some(e), _) => Err(e.to_owned()),
             (None, None) => Err("not bound".to_owned()),
             (None, Some(animator)) => {
-                let layers: Vec<String> = (0..animator.layer_count())
-                    .map(|l| {
-                        format!(
-                            "{} ({})",
-                            animator.layer_name(l).unwrap_or("?"),
-                            animator.current_state(l).unwrap_or("?")
-                        )
-                    })
-                    .collect();
-                let variables: Vec<String> =
-                    animator.variables().into_iter().map(|(n, _)| n).collect();
-                Ok(format!(
-                    "layers {}; variables {}",
-                    layers.join(", "),
-                    variables.join(", ")
-                ))
+                let layers: Vec<String> = (0..animator.layer_count()).map(|l| format!("{} ({})", animator.layer_name(l).unwrap_or("?"), animator.current_state(l).unwrap_or("?"))).collect();
+                let variables: Vec<String> = animator.variables().into_iter().map(|(n, _)| n).collect();
+                Ok(format!("layers {}; variables {}", layers.join(", "), variables.join(", ")))
             }
         };
         if status.print {
@@ -209,20 +168,13 @@ fn watch_reloads(
 /// The message without the backtrace Bevy appends to asset load errors (in
 /// debug builds).
 fn without_backtrace(message: &str) -> String {
-    let lines: Vec<&str> = message
-        .lines()
-        .take_while(|l| !l.trim_start().starts_with("0: "))
-        .collect();
+    let lines: Vec<&str> = message.lines().take_while(|l| !l.trim_start().starts_with("0: ")).collect();
     lines.join("\n").trim_end().to_owned()
 }
 
 fn run_headless(options: Options) -> AppExit {
     /// Drives the variables without a keyboard.
-    fn autopilot(
-        time: Res<Time>,
-        mut characters: Query<(&mut TroMotionAnimator, Option<&TroMotionRuntime>), With<Watched>>,
-        mut next: Local<(f32, f32)>,
-    ) {
+    fn autopilot(time: Res<Time>, mut characters: Query<(&mut TroMotionAnimator, Option<&TroMotionRuntime>), With<Watched>>, mut next: Local<(f32, f32)>) {
         let t = time.elapsed_secs();
         let (next_jump, next_wave) = &mut *next;
         for (mut animator, runtime) in &mut characters {
@@ -234,22 +186,14 @@ fn run_headless(options: Options) -> AppExit {
             }
             if t >= *next_wave + 3.0 {
                 *next_wave = t;
-                let waving = matches!(
-                    runtime.and_then(|r| r.get("waving")),
-                    Some(Value::Bool(true))
-                );
+                let waving = matches!(runtime.and_then(|r| r.get("waving")), Some(Value::Bool(true)));
                 let _ = animator.set_bool("waving", !waving);
             }
         }
     }
 
     /// Prints every state change of every layer.
-    fn print_states(
-        time: Res<Time>,
-        characters: Query<(&TroMotionAnimator, Option<&TroMotionRuntime>), With<Watched>>,
-        mut last: Local<Vec<String>>,
-        mut reported_error: Local<Option<String>>,
-    ) {
+    fn print_states(time: Res<Time>, characters: Query<(&TroMotionAnimator, Option<&TroMotionRuntime>), With<Watched>>, mut last: Local<Vec<String>>, mut reported_error: Local<Option<String>>) {
         for (animator, runtime) in &characters {
             let Some(runtime) = runtime else {
                 if animator.error() != reported_error.as_deref() {
@@ -266,13 +210,7 @@ fn run_headless(options: Options) -> AppExit {
                     .iter()
                     .enumerate()
                     .filter(|(l, s)| last.get(*l) != Some(s))
-                    .map(|(l, s)| {
-                        format!(
-                            "{}: {} -> {s}",
-                            runtime.layer_name(l).unwrap_or("?"),
-                            last.get(l).map_or("(start)", String::as_str)
-                        )
-                    })
+                    .map(|(l, s)| format!("{}: {} -> {s}", runtime.layer_name(l).unwrap_or("?"), last.get(l).map_or("(start)", String::as_str)))
                     .collect();
                 println!("{:>7.2} s  {}", time.elapsed_secs(), changes.join("   "));
                 *last = now;
@@ -281,20 +219,12 @@ fn run_headless(options: Options) -> AppExit {
     }
 
     let seconds = options.seconds.unwrap_or(10.0);
-    println!(
-        "watching {} for {seconds} s (edit it now; Ctrl-C stops)",
-        options.machine.file.display()
-    );
+    println!("watching {} for {seconds} s (edit it now; Ctrl-C stops)", options.machine.file.display());
     let mut app = App::new();
     register_sources(&mut app, &[&options.model, &options.machine]);
     add_headless_plugins(&mut app, true);
     app.add_plugins(TroMotionPlugin::default())
-        .insert_resource(ReloadStatus {
-            file: options.machine.file.display().to_string(),
-            asset_path: options.machine.asset_path.clone(),
-            print: true,
-            ..default()
-        })
+        .insert_resource(ReloadStatus { file: options.machine.file.display().to_string(), asset_path: options.machine.asset_path.clone(), print: true, ..default() })
         .add_systems(Update, (autopilot, watch_reloads, print_states).chain());
     app.finish();
     app.cleanup();
@@ -333,14 +263,7 @@ fn run_windowed(options: Options) -> AppExit {
     #[derive(Resource)]
     struct Args(Options);
 
-    fn setup(
-        mut commands: Commands,
-        asset_server: Res<AssetServer>,
-        args: Res<Args>,
-        mut meshes: ResMut<Assets<Mesh>>,
-        mut materials: ResMut<Assets<StandardMaterial>>,
-        mut gizmos: ResMut<GizmoConfigStore>,
-    ) {
+    fn setup(mut commands: Commands, asset_server: Res<AssetServer>, args: Res<Args>, mut meshes: ResMut<Assets<Mesh>>, mut materials: ResMut<Assets<StandardMaterial>>, mut gizmos: ResMut<GizmoConfigStore>) {
         spawn_stage(&mut commands, &mut meshes, &mut materials, &mut gizmos);
         let character = spawn_character(&mut commands, &asset_server, &args.0);
         commands.entity(character).insert(Player::default());
@@ -351,16 +274,8 @@ fn run_windowed(options: Options) -> AppExit {
         let mut lines = vec![format!("edit {} while this runs:", status.file), "each save reloads the state machine (a broken edit is reported, the last good one keeps running)".to_owned()];
         lines.push(match &status.last {
             None => "no reload yet".to_owned(),
-            Some((t, Ok(summary))) => format!(
-                "reload #{} OK {:.0} s ago: {summary}",
-                status.count,
-                time.elapsed_secs() - t
-            ),
-            Some((t, Err(e))) => format!(
-                "reload #{} FAILED {:.0} s ago:\n{e}",
-                status.count,
-                time.elapsed_secs() - t
-            ),
+            Some((t, Ok(summary))) => format!("reload #{} OK {:.0} s ago: {summary}", status.count, time.elapsed_secs() - t),
+            Some((t, Err(e))) => format!("reload #{} FAILED {:.0} s ago:\n{e}", status.count, time.elapsed_secs() - t),
         });
         extra.0 = lines;
     }
@@ -375,34 +290,14 @@ fn run_windowed(options: Options) -> AppExit {
     register_sources(&mut app, &[&options.model, &options.machine]);
     app.add_plugins(
         DefaultPlugins
-            .set(AssetPlugin {
-                file_path: ASSET_ROOT.to_owned(),
-                watch_for_changes_override: Some(true),
-                ..default()
-            })
+            .set(AssetPlugin { file_path: ASSET_ROOT.to_owned(), watch_for_changes_override: Some(true), ..default() })
             .set(window_plugin("TroMotion — hot reload")),
     )
     .add_plugins(TroMotionPlugin::default())
-    .insert_resource(ReloadStatus {
-        file: options.machine.file.display().to_string(),
-        asset_path: options.machine.asset_path.clone(),
-        ..default()
-    })
+    .insert_resource(ReloadStatus { file: options.machine.file.display().to_string(), asset_path: options.machine.asset_path.clone(), ..default() })
     .init_resource::<HudExtra>()
     .insert_resource(Args(options))
     .add_systems(Startup, setup)
-    .add_systems(
-        Update,
-        (
-            keyboard_control,
-            wrap_around,
-            follow_camera,
-            watch_reloads,
-            reload_text,
-            update_hud,
-            quit_after,
-        )
-            .chain(),
-    )
+    .add_systems(Update, (keyboard_control, wrap_around, follow_camera, watch_reloads, reload_text, update_hud, quit_after).chain())
     .run()
 }

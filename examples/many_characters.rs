@@ -34,9 +34,7 @@ mod common;
 use bevy::prelude::*;
 use common::*;
 use std::time::{Duration, Instant};
-use tromotion::bevy::{
-    AnimationLod, LodViewer, TroMotionAnimator, TroMotionPlugin, TroMotionRuntime, WritebackMode,
-};
+use tromotion::bevy::{AnimationLod, LodViewer, TroMotionAnimator, TroMotionPlugin, TroMotionRuntime, WritebackMode};
 use tromotion::state_machine::{Value, VariableId};
 
 /// Command-line options.
@@ -60,67 +58,36 @@ struct Options {
 impl Options {
     fn parse() -> Result<Self, String> {
         let (model, machine) = model_and_machine(&[])?;
-        let mut o = Options {
-            count: 1000,
-            frames: 600,
-            warmup: 60,
-            writeback: WritebackMode::default(),
-            lod: false,
-            headless: false,
-            soak: None,
-            seed: 0x7E04_0710,
-            model,
-            machine,
-        };
+        let mut o = Options { count: 1000, frames: 600, warmup: 60, writeback: WritebackMode::default(), lod: false, headless: false, soak: None, seed: 0x7E04_0710, model, machine };
         let mut positional = Vec::new();
         let mut args = std::env::args().skip(1);
         while let Some(arg) = args.next() {
             let mut value = |name: &str| args.next().ok_or_else(|| format!("{name} needs a value"));
             match arg.as_str() {
-                "--count" => {
-                    o.count = value("--count")?
-                        .parse()
-                        .map_err(|e| format!("--count: {e}"))?
+                "--count" => o.count = value("--count")?.parse().map_err(|e| format!("--count: {e}"))?,
+                "--frames" => o.frames = value("--frames")?.parse().map_err(|e| format!("--frames: {e}"))?,
+                "--warmup" => o.warmup = value("--warmup")?.parse().map_err(|e| format!("--warmup: {e}"))?,
+                "--writeback" => {
+                    o.writeback = match value("--writeback")?.as_str() {
+                        "skin-matrices" | "direct" => WritebackMode::SkinMatrices,
+                        "globals" | "global" | "global-transforms" => WritebackMode::GlobalTransforms,
+                        "transforms" | "transform" => WritebackMode::Transforms,
+                        other => return Err(format!("--writeback: '{other}' is not one of skin-matrices, globals, transforms")),
+                    }
                 }
-                "--frames" => {
-                    o.frames = value("--frames")?
-                        .parse()
-                        .map_err(|e| format!("--frames: {e}"))?
-                }
-                "--warmup" => {
-                    o.warmup = value("--warmup")?
-                        .parse()
-                        .map_err(|e| format!("--warmup: {e}"))?
-                }
-                "--writeback" => o.writeback = match value("--writeback")?.as_str() {
-                    "skin-matrices" | "direct" => WritebackMode::SkinMatrices,
-                    "globals" | "global" | "global-transforms" => WritebackMode::GlobalTransforms,
-                    "transforms" | "transform" => WritebackMode::Transforms,
-                    other => return Err(format!(
-                        "--writeback: '{other}' is not one of skin-matrices, globals, transforms"
-                    )),
-                },
                 "--lod" => o.lod = true,
                 "--headless" => o.headless = true,
                 "--soak" => {
-                    let seconds: f64 = value("--soak")?
-                        .parse()
-                        .map_err(|e| format!("--soak: {e}"))?;
+                    let seconds: f64 = value("--soak")?.parse().map_err(|e| format!("--soak: {e}"))?;
                     if !(seconds.is_finite() && seconds > 0.0 && seconds <= 86_400.0) {
                         return Err(format!("--soak {seconds}: use game seconds in (0, 86400]"));
                     }
                     o.soak = Some(seconds);
                     o.headless = true;
                 }
-                "--seed" => {
-                    o.seed = value("--seed")?
-                        .parse()
-                        .map_err(|e| format!("--seed: {e}"))?
-                }
+                "--seed" => o.seed = value("--seed")?.parse().map_err(|e| format!("--seed: {e}"))?,
                 "-h" | "--help" => return Err(String::new()),
-                other if other.starts_with("--") => {
-                    return Err(format!("unknown argument '{other}'"))
-                }
+                other if other.starts_with("--") => return Err(format!("unknown argument '{other}'")),
                 other => positional.push(other.to_owned()),
             }
         }
@@ -162,11 +129,7 @@ fn main() -> AppExit {
                 eprintln!("many_characters: {e}");
             }
             eprintln!("{USAGE}");
-            return if e.is_empty() {
-                AppExit::Success
-            } else {
-                AppExit::error()
-            };
+            return if e.is_empty() { AppExit::Success } else { AppExit::error() };
         }
     };
     if options.headless {
@@ -194,17 +157,8 @@ fn spawn_crowd(mut commands: Commands, asset_server: Res<AssetServer>, options: 
             ids: None,
             rng,
         };
-        let (scene, animator) = character_bundle(
-            &asset_server,
-            &options.model.asset_path,
-            &options.machine.asset_path,
-        );
-        let mut entity = commands.spawn((
-            scene,
-            animator.with_writeback(options.writeback),
-            Transform::from_translation(home).with_rotation(Quat::from_rotation_y(yaw)),
-            agent,
-        ));
+        let (scene, animator) = character_bundle(&asset_server, &options.model.asset_path, &options.machine.asset_path);
+        let mut entity = commands.spawn((scene, animator.with_writeback(options.writeback), Transform::from_translation(home).with_rotation(Quat::from_rotation_y(yaw)), agent));
         if options.lod {
             entity.insert(AnimationLod::default());
         }
@@ -212,50 +166,37 @@ fn spawn_crowd(mut commands: Commands, asset_server: Res<AssetServer>, options: 
 }
 
 /// Sets every character's variables for this frame and steers it (in parallel).
-fn drive_crowd(
-    time: Res<Time>,
-    mut agents: Query<(&mut Agent, &mut TroMotionAnimator, &mut Transform)>,
-) {
+fn drive_crowd(time: Res<Time>, mut agents: Query<(&mut Agent, &mut TroMotionAnimator, &mut Transform)>) {
     let t = time.elapsed_secs();
     let dt = time.delta_secs();
-    agents
-        .par_iter_mut()
-        .for_each(|(mut agent, mut animator, mut transform)| {
-            let agent = &mut *agent;
-            if agent.ids.is_none() {
-                // None until bound; then resolved once, no name lookups per frame.
-                agent.ids = (|| {
-                    Some([
-                        animator.variable_id("speed")?,
-                        animator.variable_id("jump")?,
-                        animator.variable_id("waving")?,
-                    ])
-                })();
-            }
-            let Some([speed, jump, waving]) = agent.ids else {
-                return;
-            };
-            let v = (agent.base_speed + 1.2 * (0.4 * t + agent.phase).sin()).clamp(0.0, 3.5);
-            let _ = animator.set_by_id(speed, Value::Float(v));
-            if t >= agent.next_jump {
-                let _ = animator.set_by_id(jump, Value::Trigger(true));
-                agent.next_jump = t + agent.rng.range(3.0, 9.0);
-            }
-            if t >= agent.next_wave_toggle {
-                agent.waving = !agent.waving;
-                let _ = animator.set_by_id(waving, Value::Bool(agent.waving));
-                agent.next_wave_toggle = t + agent.rng.range(1.5, 6.0);
-            }
-            // Wander: a steady turn, and back towards home when too far from it.
-            let offset = agent.home - transform.translation;
-            let mut turn = agent.turn_rate;
-            if offset.length_squared() > LEASH * LEASH {
-                let forward = transform.rotation * Vec3::Z;
-                let side = forward.cross(offset.normalize()).y;
-                turn = 2.5 * side.signum();
-            }
-            transform.rotate_y(turn * dt);
-        });
+    agents.par_iter_mut().for_each(|(mut agent, mut animator, mut transform)| {
+        let agent = &mut *agent;
+        if agent.ids.is_none() {
+            // None until bound; then resolved once, no name lookups per frame.
+            agent.ids = (|| Some([animator.variable_id("speed")?, animator.variable_id("jump")?, animator.variable_id("waving")?]))();
+        }
+        let Some([speed, jump, waving]) = agent.ids else { return };
+        let v = (agent.base_speed + 1.2 * (0.4 * t + agent.phase).sin()).clamp(0.0, 3.5);
+        let _ = animator.set_by_id(speed, Value::Float(v));
+        if t >= agent.next_jump {
+            let _ = animator.set_by_id(jump, Value::Trigger(true));
+            agent.next_jump = t + agent.rng.range(3.0, 9.0);
+        }
+        if t >= agent.next_wave_toggle {
+            agent.waving = !agent.waving;
+            let _ = animator.set_by_id(waving, Value::Bool(agent.waving));
+            agent.next_wave_toggle = t + agent.rng.range(1.5, 6.0);
+        }
+        // Wander: a steady turn, and back towards home when too far from it.
+        let offset = agent.home - transform.translation;
+        let mut turn = agent.turn_rate;
+        if offset.length_squared() > LEASH * LEASH {
+            let forward = transform.rotation * Vec3::Z;
+            let side = forward.cross(offset.normalize()).y;
+            turn = 2.5 * side.signum();
+        }
+        transform.rotate_y(turn * dt);
+    });
 }
 
 fn bound_count(world: &mut World) -> (usize, usize, Option<String>) {
@@ -281,37 +222,15 @@ fn crowd_summary(world: &mut World) -> String {
     for (animator, agent, transform) in query.iter(world) {
         for layer in 0..animator.layer_count() {
             if states.len() <= layer {
-                states.push((
-                    animator.layer_name(layer).unwrap_or("?").to_owned(),
-                    Default::default(),
-                ));
+                states.push((animator.layer_name(layer).unwrap_or("?").to_owned(), Default::default()));
             }
-            *states[layer]
-                .1
-                .entry(animator.current_state(layer).unwrap_or("?").to_owned())
-                .or_default() += 1;
+            *states[layer].1.entry(animator.current_state(layer).unwrap_or("?").to_owned()).or_default() += 1;
         }
         moved += transform.translation.distance(agent.home);
         n += 1;
     }
-    let layers: Vec<String> = states
-        .iter()
-        .map(|(name, counts)| {
-            format!(
-                "{name}: {}",
-                counts
-                    .iter()
-                    .map(|(s, c)| format!("{s} {c}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )
-        })
-        .collect();
-    format!(
-        "states now: {}; mean distance from home {:.2} m",
-        layers.join("; "),
-        moved / n.max(1) as f32
-    )
+    let layers: Vec<String> = states.iter().map(|(name, counts)| format!("{name}: {}", counts.iter().map(|(s, c)| format!("{s} {c}")).collect::<Vec<_>>().join(", "))).collect();
+    format!("states now: {}; mean distance from home {:.2} m", layers.join("; "), moved / n.max(1) as f32)
 }
 
 /// Frame-time statistics in milliseconds.
@@ -342,10 +261,7 @@ fn run_headless(options: Options) -> AppExit {
     if options.lod {
         // The viewer at a camera-like spot, as in the windowed mode.
         let far = grid_position(0, options.count).length();
-        app.world_mut().spawn((
-            Transform::from_xyz(0.0, 0.6 * far + 10.0, far + 12.0),
-            LodViewer,
-        ));
+        app.world_mut().spawn((Transform::from_xyz(0.0, 0.6 * far + 10.0, far + 12.0), LodViewer));
     }
     for _ in 0..options.warmup {
         app.update();
@@ -372,9 +288,7 @@ fn headless_app(options: &Options) -> Result<App, AppExit> {
     #[cfg(feature = "bevy_animation")]
     app.add_plugins(bevy::animation::AnimationPlugin);
     app.add_plugins(TroMotionPlugin::default())
-        .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
-            Duration::from_secs_f64(1.0 / 60.0),
-        ))
+        .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)))
         .insert_resource(options.clone())
         .add_systems(Startup, spawn_crowd)
         .add_systems(Update, drive_crowd);
@@ -387,17 +301,11 @@ fn headless_app(options: &Options) -> Result<App, AppExit> {
         frames += 1;
         let (bound, total, error) = bound_count(app.world_mut());
         if bound == total && total == options.count {
-            println!(
-                "{bound} characters bound after {frames} frames ({:.2} s)",
-                start.elapsed().as_secs_f64()
-            );
+            println!("{bound} characters bound after {frames} frames ({:.2} s)", start.elapsed().as_secs_f64());
             return Ok(app);
         }
         if start.elapsed() > Duration::from_secs(300) {
-            eprintln!(
-                "gave up waiting: {bound} of {total} characters bound after {frames} frames; {}",
-                error.unwrap_or_else(|| "no error reported".to_owned())
-            );
+            eprintln!("gave up waiting: {bound} of {total} characters bound after {frames} frames; {}", error.unwrap_or_else(|| "no error reported".to_owned()));
             return Err(AppExit::error());
         }
         std::thread::sleep(Duration::from_millis(1));
@@ -442,23 +350,14 @@ mod soak {
     }
 
     /// After the frame's writes: no NaN or infinity anywhere.
-    fn check(
-        mut checks: ResMut<Checks>,
-        characters: Query<(&Agent, &TroMotionRuntime, &Transform, &GlobalTransform)>,
-    ) {
+    fn check(mut checks: ResMut<Checks>, characters: Query<(&Agent, &TroMotionRuntime, &Transform, &GlobalTransform)>) {
         checks.frames += 1;
         for (agent, runtime, transform, global) in &characters {
-            let finite = runtime.model_matrices().iter().all(|m| m.is_finite())
-                && runtime.local_pose().iter().all(|p| p.is_finite())
-                && transform.is_finite()
-                && global.to_matrix().is_finite();
+            let finite = runtime.model_matrices().iter().all(|m| m.is_finite()) && runtime.local_pose().iter().all(|p| p.is_finite()) && transform.is_finite() && global.to_matrix().is_finite();
             if !finite {
                 checks.non_finite += 1;
                 if checks.first_bad.is_none() {
-                    checks.first_bad = Some(format!(
-                        "character {} at frame {}",
-                        agent.index, checks.frames
-                    ));
+                    checks.first_bad = Some(format!("character {} at frame {}", agent.index, checks.frames));
                 }
             }
         }
@@ -467,14 +366,7 @@ mod soak {
     /// `(resident, peak resident)` in KiB, from /proc (Linux).
     fn memory_kib() -> (u64, u64) {
         let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-        let field = |name: &str| {
-            status
-                .lines()
-                .find(|l| l.starts_with(name))
-                .and_then(|l| l.split_whitespace().nth(1))
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(0)
-        };
+        let field = |name: &str| status.lines().find(|l| l.starts_with(name)).and_then(|l| l.split_whitespace().nth(1)).and_then(|v| v.parse().ok()).unwrap_or(0);
         (field("VmRSS:"), field("VmHWM:"))
     }
 
@@ -485,29 +377,12 @@ mod soak {
             Err(exit) => return exit,
         };
         app.init_resource::<Checks>()
-            .add_systems(
-                PostUpdate,
-                track
-                    .after(TroMotionSystems::Update)
-                    .before(TroMotionSystems::Events),
-            )
-            .add_systems(
-                PostUpdate,
-                check
-                    .after(TroMotionSystems::WriteGlobals)
-                    .after(bevy::transform::TransformSystems::Propagate),
-            );
+            .add_systems(PostUpdate, track.after(TroMotionSystems::Update).before(TroMotionSystems::Events))
+            .add_systems(PostUpdate, check.after(TroMotionSystems::WriteGlobals).after(bevy::transform::TransformSystems::Propagate));
         let world = app.world_mut();
-        let starts: Vec<(Entity, Vec3)> = world
-            .query::<(Entity, &Transform, &Agent)>()
-            .iter(world)
-            .map(|(e, t, _)| (e, t.translation))
-            .collect();
+        let starts: Vec<(Entity, Vec3)> = world.query::<(Entity, &Transform, &Agent)>().iter(world).map(|(e, t, _)| (e, t.translation)).collect();
         for (e, at) in starts {
-            world.entity_mut(e).insert(Track {
-                position: at.as_dvec3().to_array(),
-                walked: 0.0,
-            });
+            world.entity_mut(e).insert(Track { position: at.as_dvec3().to_array(), walked: 0.0 });
         }
         let frames = (seconds * 60.0).round() as u64;
         let started = Instant::now();
@@ -519,13 +394,7 @@ mod soak {
             }
             if frame % 36_000 == 0 {
                 let (rss, peak) = memory_kib();
-                println!(
-                    "{:>6.0} s game time ({:.0} s wall): resident {} MiB, peak {} MiB",
-                    frame as f64 / 60.0,
-                    started.elapsed().as_secs_f64(),
-                    rss / 1024,
-                    peak / 1024
-                );
+                println!("{:>6.0} s game time ({:.0} s wall): resident {} MiB, peak {} MiB", frame as f64 / 60.0, started.elapsed().as_secs_f64(), rss / 1024, peak / 1024);
             }
         }
         let wall = started.elapsed().as_secs_f64();
@@ -533,8 +402,7 @@ mod soak {
         let (rss_minute, peak_minute) = after_minute.unwrap_or((0, 0));
         let world = app.world_mut();
         let checks = world.resource::<Checks>();
-        let (checked, non_finite, first_bad) =
-            (checks.frames, checks.non_finite, checks.first_bad.clone());
+        let (checked, non_finite, first_bad) = (checks.frames, checks.non_finite, checks.first_bad.clone());
         // Drift of the f32 Transform against the f64 sum, per km walked.
         let mut rows: Vec<(usize, u64, f64, f64)> = Vec::new();
         let mut hash = 0xcbf2_9ce4_8422_2325u64;
@@ -547,19 +415,13 @@ mod soak {
             .query::<(&Agent, &Transform, &TroMotionRuntime, &Track)>()
             .iter(world)
             .map(|(a, t, r, k)| {
-                let drift =
-                    (t.translation.as_dvec3() - bevy::math::DVec3::from_array(k.position)).length();
+                let drift = (t.translation.as_dvec3() - bevy::math::DVec3::from_array(k.position)).length();
                 (a.index, *t, r.model_matrices().to_vec(), drift, k.walked)
             })
             .collect();
         all.sort_by_key(|c| c.0);
         for (index, t, model, drift, walked) in &all {
-            for x in t
-                .translation
-                .to_array()
-                .into_iter()
-                .chain(t.rotation.to_array())
-            {
+            for x in t.translation.to_array().into_iter().chain(t.rotation.to_array()) {
                 eat(x.to_bits());
             }
             for m in model {
@@ -570,23 +432,10 @@ mod soak {
             rows.push((*index, 0, *drift, *walked));
         }
         let walked_km: f64 = rows.iter().map(|r| r.3).sum::<f64>() / 1000.0;
-        let worst = rows
-            .iter()
-            .filter(|r| r.3 > 10.0)
-            .map(|r| (r.2 / (r.3 / 1000.0), r.0, r.2, r.3))
-            .fold((0.0f64, 0usize, 0.0f64, 0.0f64), |a, b| {
-                if b.0 > a.0 {
-                    b
-                } else {
-                    a
-                }
-            });
+        let worst = rows.iter().filter(|r| r.3 > 10.0).map(|r| (r.2 / (r.3 / 1000.0), r.0, r.2, r.3)).fold((0.0f64, 0usize, 0.0f64, 0.0f64), |a, b| if b.0 > a.0 { b } else { a });
         let mean_drift: f64 = rows.iter().map(|r| r.2).sum::<f64>() / rows.len().max(1) as f64;
         println!("soak: {seconds} s of game time ({frames} frames at 60 fps), {} characters, writeback {:?}, seed {}, {wall:.0} s wall ({:.2} ms/frame)", options.count, options.writeback, options.seed, 1e3 * wall / frames.max(1) as f64);
-        println!(
-            "non-finite values: {non_finite} (checked {checked} frames){}",
-            first_bad.map_or(String::new(), |b| format!("; first: {b}"))
-        );
+        println!("non-finite values: {non_finite} (checked {checked} frames){}", first_bad.map_or(String::new(), |b| format!("; first: {b}")));
         println!(
             "memory: resident {:.1} MiB after the first minute, {:.1} MiB at the end; peak {:.1} MiB after the first minute, {:.1} MiB at the end ({:+.2} %)",
             rss_minute as f64 / 1024.0,
@@ -602,14 +451,7 @@ mod soak {
         println!("final state hash: {hash:016x}");
         let memory_flat = peak_end as f64 <= peak_minute as f64 * 1.01;
         if non_finite > 0 || !memory_flat {
-            eprintln!(
-                "soak FAILED: {}",
-                if non_finite > 0 {
-                    "non-finite values"
-                } else {
-                    "memory grew more than 1 %"
-                }
-            );
+            eprintln!("soak FAILED: {}", if non_finite > 0 { "non-finite values" } else { "memory grew more than 1 %" });
             return AppExit::error();
         }
         AppExit::Success
@@ -642,12 +484,7 @@ fn run_windowed(options: Options) -> AppExit {
     #[derive(Component)]
     struct CrowdText;
 
-    fn setup(
-        mut commands: Commands,
-        options: Res<Options>,
-        mut meshes: ResMut<Assets<Mesh>>,
-        mut materials: ResMut<Assets<StandardMaterial>>,
-    ) {
+    fn setup(mut commands: Commands, options: Res<Options>, mut meshes: ResMut<Assets<Mesh>>, mut materials: ResMut<Assets<StandardMaterial>>) {
         let far = grid_position(0, options.count).length();
         commands.spawn((
             Camera3d::default(),
@@ -656,39 +493,19 @@ fn run_windowed(options: Options) -> AppExit {
             LodViewer,
         ));
         commands.spawn((
-            DirectionalLight {
-                illuminance: 9_000.0,
-                shadow_maps_enabled: false,
-                ..default()
-            },
+            DirectionalLight { illuminance: 9_000.0, shadow_maps_enabled: false, ..default() },
             Transform::from_rotation(Quat::from_euler(EulerRot::YXZ, 0.6, -0.9, 0.0)),
         ));
-        commands.insert_resource(GlobalAmbientLight {
-            brightness: 500.0,
-            ..default()
-        });
+        commands.insert_resource(GlobalAmbientLight { brightness: 500.0, ..default() });
         let size = 2.0 * far + 4.0 * CROWD_SPACING;
         commands.spawn((
             Mesh3d(meshes.add(Plane3d::default().mesh().size(size, size))),
-            MeshMaterial3d(materials.add(StandardMaterial {
-                base_color: Color::srgb(0.45, 0.48, 0.45),
-                perceptual_roughness: 0.9,
-                ..default()
-            })),
+            MeshMaterial3d(materials.add(StandardMaterial { base_color: Color::srgb(0.45, 0.48, 0.45), perceptual_roughness: 0.9, ..default() })),
         ));
         commands.spawn((
             Text::new("loading…"),
-            TextFont {
-                font_size: bevy::text::FontSize::Px(15.0),
-                ..default()
-            },
-            Node {
-                position_type: PositionType::Absolute,
-                top: px(8),
-                left: px(8),
-                padding: UiRect::all(px(8)),
-                ..default()
-            },
+            TextFont { font_size: bevy::text::FontSize::Px(15.0), ..default() },
+            Node { position_type: PositionType::Absolute, top: px(8), left: px(8), padding: UiRect::all(px(8)), ..default() },
             BackgroundColor(Color::srgba(0.0, 0.0, 0.0, 0.55)),
             CrowdText,
         ));
@@ -719,24 +536,13 @@ fn run_windowed(options: Options) -> AppExit {
         }
         if m.samples.len() >= options.frames {
             let mut samples = std::mem::take(&mut m.samples);
-            report(
-                &options,
-                "windowed (time between frames)",
-                bound,
-                &mut samples,
-            );
+            report(&options, "windowed (time between frames)", bound, &mut samples);
             println!("{}", crowd_summary(world));
             world.write_message(AppExit::Success);
         }
     }
 
-    fn crowd_text(
-        time: Res<Time<Real>>,
-        options: Res<Options>,
-        m: Res<Measure>,
-        animators: Query<&TroMotionAnimator>,
-        mut texts: Query<&mut Text, With<CrowdText>>,
-    ) {
+    fn crowd_text(time: Res<Time<Real>>, options: Res<Options>, m: Res<Measure>, animators: Query<&TroMotionAnimator>, mut texts: Query<&mut Text, With<CrowdText>>) {
         let bound = animators.iter().filter(|a| a.is_bound()).count();
         let phase = match m.warmup_left {
             None => "loading".to_owned(),
@@ -755,30 +561,17 @@ fn run_windowed(options: Options) -> AppExit {
     }
 
     let window = WindowPlugin {
-        primary_window: Some(Window {
-            title: "TroMotion — many characters".to_owned(),
-            resolution: (1280u32, 720u32).into(),
-            present_mode: PresentMode::AutoNoVsync,
-            ..default()
-        }),
+        primary_window: Some(Window { title: "TroMotion — many characters".to_owned(), resolution: (1280u32, 720u32).into(), present_mode: PresentMode::AutoNoVsync, ..default() }),
         ..default()
     };
     let mut app = App::new();
     register_sources(&mut app, &[&options.model, &options.machine]);
-    app.add_plugins(
-        DefaultPlugins
-            .set(AssetPlugin {
-                file_path: ASSET_ROOT.to_owned(),
-                watch_for_changes_override: Some(false),
-                ..default()
-            })
-            .set(window),
-    )
-    .add_plugins(TroMotionPlugin::default())
-    .insert_resource(options)
-    .init_resource::<Measure>()
-    .add_systems(Startup, (setup, spawn_crowd))
-    .add_systems(First, measure)
-    .add_systems(Update, (drive_crowd, crowd_text))
-    .run()
+    app.add_plugins(DefaultPlugins.set(AssetPlugin { file_path: ASSET_ROOT.to_owned(), watch_for_changes_override: Some(false), ..default() }).set(window))
+        .add_plugins(TroMotionPlugin::default())
+        .insert_resource(options)
+        .init_resource::<Measure>()
+        .add_systems(Startup, (setup, spawn_crowd))
+        .add_systems(First, measure)
+        .add_systems(Update, (drive_crowd, crowd_text))
+        .run()
 }

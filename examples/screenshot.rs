@@ -30,10 +30,7 @@ use bevy::winit::WinitPlugin;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use tromotion::bevy::{
-    AnimationLod, LodSettings, RootMotionTarget, TroMotionAnimator, TroMotionPlugin,
-    TroMotionRuntime, WritebackMode,
-};
+use tromotion::bevy::{AnimationLod, LodSettings, RootMotionTarget, TroMotionAnimator, TroMotionPlugin, TroMotionRuntime, WritebackMode};
 
 const WIDTH: u32 = 640;
 const HEIGHT: u32 = 480;
@@ -74,9 +71,7 @@ fn main() -> ExitCode {
     let (out, mode) = match parse_args() {
         Ok(parsed) => parsed,
         Err(e) => {
-            eprintln!(
-                "{e}\nusage: screenshot [--out DIR] [--writeback globals|skin-matrices|transforms]"
-            );
+            eprintln!("{e}\nusage: screenshot [--out DIR] [--writeback globals|skin-matrices|transforms]");
             return ExitCode::from(2);
         }
     };
@@ -106,14 +101,10 @@ fn parse_args() -> Result<(PathBuf, WritebackMode), String> {
                     Some("globals") => WritebackMode::GlobalTransforms,
                     Some("skin-matrices") => WritebackMode::SkinMatrices,
                     Some("transforms") => WritebackMode::Transforms,
-                    other => return Err(format!(
-                        "--writeback: unknown mode {other:?} (globals, skin-matrices, transforms)"
-                    )),
+                    other => return Err(format!("--writeback: unknown mode {other:?} (globals, skin-matrices, transforms)")),
                 }
             }
-            "-h" | "--help" => {
-                return Err("renders the demo character headlessly and checks the pictures".into())
-            }
+            "-h" | "--help" => return Err("renders the demo character headlessly and checks the pictures".into()),
             other => return Err(format!("unknown argument '{other}'")),
         }
     }
@@ -125,22 +116,11 @@ fn build_app() -> App {
     app.add_plugins(
         DefaultPlugins
             .build()
-            .set(AssetPlugin {
-                file_path: concat!(env!("CARGO_MANIFEST_DIR"), "/assets").into(),
-                watch_for_changes_override: Some(false),
-                ..default()
-            })
+            .set(AssetPlugin { file_path: concat!(env!("CARGO_MANIFEST_DIR"), "/assets").into(), watch_for_changes_override: Some(false), ..default() })
             // No window at all: the camera renders into an image.
-            .set(WindowPlugin {
-                primary_window: None,
-                exit_condition: ExitCondition::DontExit,
-                ..default()
-            })
+            .set(WindowPlugin { primary_window: None, exit_condition: ExitCondition::DontExit, ..default() })
             // Otherwise the first frames render nothing while pipelines compile.
-            .set(RenderPlugin {
-                synchronous_pipeline_compilation: true,
-                ..default()
-            })
+            .set(RenderPlugin { synchronous_pipeline_compilation: true, ..default() })
             .disable::<WinitPlugin>()
             // Render each frame within its own `app.update()`: what is captured is
             // the state the main world had in that update.
@@ -148,14 +128,8 @@ fn build_app() -> App {
     )
     .add_plugins(TroMotionPlugin::default())
     .insert_resource(ClearColor(CLEAR))
-    .insert_resource(GlobalAmbientLight {
-        color: Color::WHITE,
-        brightness: 250.0,
-        ..default()
-    })
-    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f32(
-        DT,
-    )))
+    .insert_resource(GlobalAmbientLight { color: Color::WHITE, brightness: 250.0, ..default() })
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f32(DT)))
     .init_resource::<Shots>();
     // What `App::run` would do before the first update (the renderer starts
     // asynchronously).
@@ -168,39 +142,14 @@ fn build_app() -> App {
 }
 
 fn spawn_stage(world: &mut World) {
-    let target = world
-        .resource_mut::<Assets<Image>>()
-        .add(Image::new_target_texture(
-            WIDTH,
-            HEIGHT,
-            TextureFormat::Rgba8UnormSrgb,
-            None,
-        ));
+    let target = world.resource_mut::<Assets<Image>>().add(Image::new_target_texture(WIDTH, HEIGHT, TextureFormat::Rgba8UnormSrgb, None));
     world.insert_resource(Target(target.clone()));
-    let ground = world
-        .resource_mut::<Assets<Mesh>>()
-        .add(Plane3d::default().mesh().size(8.0, 8.0));
-    let ground_material = world
-        .resource_mut::<Assets<StandardMaterial>>()
-        .add(StandardMaterial {
-            base_color: Color::srgb(0.42, 0.45, 0.40),
-            perceptual_roughness: 0.95,
-            ..default()
-        });
+    let ground = world.resource_mut::<Assets<Mesh>>().add(Plane3d::default().mesh().size(8.0, 8.0));
+    let ground_material = world.resource_mut::<Assets<StandardMaterial>>().add(StandardMaterial { base_color: Color::srgb(0.42, 0.45, 0.40), perceptual_roughness: 0.95, ..default() });
     world.spawn((Mesh3d(ground), MeshMaterial3d(ground_material)));
     world.spawn((
-        DirectionalLight {
-            illuminance: 4_000.0,
-            shadow_maps_enabled: true,
-            ..default()
-        },
-        CascadeShadowConfigBuilder {
-            num_cascades: 1,
-            minimum_distance: 0.1,
-            maximum_distance: 12.0,
-            ..default()
-        }
-        .build(),
+        DirectionalLight { illuminance: 4_000.0, shadow_maps_enabled: true, ..default() },
+        CascadeShadowConfigBuilder { num_cascades: 1, minimum_distance: 0.1, maximum_distance: 12.0, ..default() }.build(),
         Transform::from_xyz(2.0, 6.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y),
     ));
     // The character is ~1.8 m tall and faces +Z: a three-quarter front view
@@ -219,12 +168,7 @@ fn spawn_character(world: &mut World, mode: WritebackMode) {
     world.spawn((
         Character,
         WorldAssetRoot(assets.load(GltfAssetLabel::Scene(0).from_asset("demo/character.glb"))),
-        TroMotionAnimator::new(
-            assets.load("demo/character.glb"),
-            assets.load("demo/character.sm.ron"),
-        )
-        .with_root_motion(RootMotionTarget::Report)
-        .with_writeback(mode),
+        TroMotionAnimator::new(assets.load("demo/character.glb"), assets.load("demo/character.sm.ron")).with_root_motion(RootMotionTarget::Report).with_writeback(mode),
         Transform::default(),
     ));
 }
@@ -244,10 +188,7 @@ impl Driver {
         self.app.update();
         self.frames += 1;
         if self.started.elapsed() > WALL_LIMIT {
-            return Err(format!(
-                "gave up after {:?} ({} frames)",
-                WALL_LIMIT, self.frames
-            ));
+            return Err(format!("gave up after {:?} ({} frames)", WALL_LIMIT, self.frames));
         }
         Ok(())
     }
@@ -284,26 +225,14 @@ impl Driver {
     fn joint_position(&mut self, name: &str) -> Vec3 {
         let world = self.app.world_mut();
         let mut q = world.query_filtered::<&TroMotionRuntime, With<Character>>();
-        let Ok(runtime) = q.single(world) else {
-            return Vec3::ZERO;
-        };
-        runtime
-            .skeleton()
-            .joint_index(name)
-            .map_or(Vec3::ZERO, |j| {
-                runtime.model_matrices()[j].w_axis.truncate()
-            })
+        let Ok(runtime) = q.single(world) else { return Vec3::ZERO };
+        runtime.skeleton().joint_index(name).map_or(Vec3::ZERO, |j| runtime.model_matrices()[j].w_axis.truncate())
     }
 
     /// Advances until `metric` passes a local maximum (after `min_time`
     /// seconds), or `max_time` seconds have passed. Returns whether a maximum
     /// was found; the pose is then one step past it.
-    fn advance_to_peak(
-        &mut self,
-        min_time: f32,
-        max_time: f32,
-        mut metric: impl FnMut(&mut Self) -> f32,
-    ) -> Result<bool, String> {
+    fn advance_to_peak(&mut self, min_time: f32, max_time: f32, mut metric: impl FnMut(&mut Self) -> f32) -> Result<bool, String> {
         let start = self.t;
         let mut prev = metric(self);
         let mut rising = false;
@@ -325,13 +254,7 @@ impl Driver {
 
     /// Captures the current frame as `name.png` (animation paused meanwhile).
     fn capture(&mut self, name: &str) -> Result<(), String> {
-        let has_character = self
-            .app
-            .world_mut()
-            .query::<&Character>()
-            .iter(self.app.world())
-            .next()
-            .is_some();
+        let has_character = self.app.world_mut().query::<&Character>().iter(self.app.world()).next().is_some();
         if has_character {
             self.animator().paused = true;
         }
@@ -343,29 +266,19 @@ impl Driver {
         let target = self.app.world().resource::<Target>().0.clone();
         let path = self.out.join(format!("{name}.png"));
         let shot_name = name.to_owned();
-        self.app
-            .world_mut()
-            .spawn(Screenshot::image(target))
-            .observe(
-                move |captured: On<ScreenshotCaptured>, mut shots: ResMut<Shots>| {
-                    let rgb = match captured.image.clone().try_into_dynamic() {
-                        Ok(image) => image.to_rgb8(),
-                        Err(e) => {
-                            error!("cannot convert the screenshot: {e}");
-                            return;
-                        }
-                    };
-                    if let Err(e) = rgb.save(&path) {
-                        error!("cannot save {}: {e}", path.display());
-                    }
-                    shots.0.push(Shot {
-                        name: shot_name.clone(),
-                        width: rgb.width(),
-                        height: rgb.height(),
-                        rgb: rgb.into_raw(),
-                    });
-                },
-            );
+        self.app.world_mut().spawn(Screenshot::image(target)).observe(move |captured: On<ScreenshotCaptured>, mut shots: ResMut<Shots>| {
+            let rgb = match captured.image.clone().try_into_dynamic() {
+                Ok(image) => image.to_rgb8(),
+                Err(e) => {
+                    error!("cannot convert the screenshot: {e}");
+                    return;
+                }
+            };
+            if let Err(e) = rgb.save(&path) {
+                error!("cannot save {}: {e}", path.display());
+            }
+            shots.0.push(Shot { name: shot_name.clone(), width: rgb.width(), height: rgb.height(), rgb: rgb.into_raw() });
+        });
         let mut waited = 0;
         while self.app.world().resource::<Shots>().0.len() == before {
             self.step()?;
@@ -377,24 +290,14 @@ impl Driver {
         if has_character {
             self.animator().paused = false;
         }
-        println!(
-            "captured {name:<10} t = {:5.2} s  -> {}",
-            self.t,
-            self.out.join(format!("{name}.png")).display()
-        );
+        println!("captured {name:<10} t = {:5.2} s  -> {}", self.t, self.out.join(format!("{name}.png")).display());
         Ok(())
     }
 }
 
 fn run(out: &Path, mode: WritebackMode) -> Result<bool, String> {
     let started = Instant::now();
-    let mut d = Driver {
-        app: build_app(),
-        out: out.to_owned(),
-        frames: 0,
-        started,
-        t: 0.0,
-    };
+    let mut d = Driver { app: build_app(), out: out.to_owned(), frames: 0, started, t: 0.0 };
     spawn_stage(d.app.world_mut());
     // The empty stage first: the reference for "which pixels are the character".
     for _ in 0..3 {
@@ -414,44 +317,27 @@ fn run(out: &Path, mode: WritebackMode) -> Result<bool, String> {
         }
     }
     let setup = started.elapsed();
-    println!(
-        "bound after {} frames ({:.1} s wall)",
-        d.frames,
-        setup.as_secs_f32()
-    );
+    println!("bound after {} frames ({:.1} s wall)", d.frames, setup.as_secs_f32());
 
     // Idle at t = 0.5 s.
     d.advance_for(0.5)?;
     d.capture("idle")?;
 
     // Walk; mid-stride = feet furthest apart (after a second of walking).
-    d.animator()
-        .set_float("speed", 1.4)
-        .map_err(|e| e.to_string())?;
+    d.animator().set_float("speed", 1.4).map_err(|e| e.to_string())?;
     let stride = d.advance_to_peak(1.0, 2.5, |d| {
         let (l, r) = (d.joint_position("foot.L"), d.joint_position("foot.R"));
         (l.z - r.z).abs()
     })?;
     let feet = (d.joint_position("foot.L").z - d.joint_position("foot.R").z).abs();
-    println!(
-        "walk: feet {feet:.2} m apart{}",
-        if stride {
-            ""
-        } else {
-            " (no stride peak found)"
-        }
-    );
+    println!("walk: feet {feet:.2} m apart{}", if stride { "" } else { " (no stride peak found)" });
     d.capture("walk")?;
 
     // Stop, settle, jump; the apex = highest hips.
-    d.animator()
-        .set_float("speed", 0.0)
-        .map_err(|e| e.to_string())?;
+    d.animator().set_float("speed", 0.0).map_err(|e| e.to_string())?;
     d.advance_for(0.6)?;
     let hips_rest = d.joint_position("hips").y;
-    d.animator()
-        .set_trigger("jump")
-        .map_err(|e| e.to_string())?;
+    d.animator().set_trigger("jump").map_err(|e| e.to_string())?;
     let apex = d.advance_to_peak(0.0, 1.5, |d| {
         let y = d.joint_position("hips").y;
         // Ignore wiggles below 5 cm above rest (the crouch before take-off).
@@ -462,35 +348,22 @@ fn run(out: &Path, mode: WritebackMode) -> Result<bool, String> {
         }
     })?;
     let hips = d.joint_position("hips").y;
-    println!(
-        "jump: hips {:.2} m above rest{}",
-        hips - hips_rest,
-        if apex { "" } else { " (no apex found)" }
-    );
+    println!("jump: hips {:.2} m above rest{}", hips - hips_rest, if apex { "" } else { " (no apex found)" });
     d.capture("jump")?;
 
     // Back on the ground, wave; capture with the right hand highest.
     d.advance_for(1.5)?;
-    d.animator()
-        .set_bool("waving", true)
-        .map_err(|e| e.to_string())?;
+    d.animator().set_bool("waving", true).map_err(|e| e.to_string())?;
     let wave = d.advance_to_peak(0.5, 2.5, |d| d.joint_position("hand.R").y)?;
     let hand = d.joint_position("hand.R").y;
-    println!(
-        "wave: right hand at {hand:.2} m{}",
-        if wave { "" } else { " (no peak found)" }
-    );
+    println!("wave: right hand at {hand:.2} m{}", if wave { "" } else { " (no peak found)" });
     d.capture("wave")?;
 
     // In every mode: SkinMatrices mode computes the skinned meshes' bounds
     // from the skinning matrices, so frustum culling works there too.
     let lod = check_pause_when_hidden(&mut d, mode)?;
 
-    println!(
-        "rendered {} frames in {:.1} s wall",
-        d.frames,
-        started.elapsed().as_secs_f32()
-    );
+    println!("rendered {} frames in {:.1} s wall", d.frames, started.elapsed().as_secs_f32());
     let shots = std::mem::take(&mut d.app.world_mut().resource_mut::<Shots>().0);
     Ok(check(&shots) & stride & apex & wave & lod)
 }
@@ -505,12 +378,7 @@ fn check_pause_when_hidden(d: &mut Driver, mode: WritebackMode) -> Result<bool, 
         world.spawn((
             Offscreen,
             WorldAssetRoot(assets.load(GltfAssetLabel::Scene(0).from_asset("demo/character.glb"))),
-            TroMotionAnimator::new(
-                assets.load("demo/character.glb"),
-                assets.load("demo/character.sm.ron"),
-            )
-            .with_root_motion(RootMotionTarget::Report)
-            .with_writeback(mode),
+            TroMotionAnimator::new(assets.load("demo/character.glb"), assets.load("demo/character.sm.ron")).with_root_motion(RootMotionTarget::Report).with_writeback(mode),
             Transform::from_xyz(200.0, 0.0, 0.0),
             AnimationLod::default(),
         ));
@@ -520,9 +388,7 @@ fn check_pause_when_hidden(d: &mut Driver, mode: WritebackMode) -> Result<bool, 
     }
     let offscreen = |d: &mut Driver| {
         let world = d.app.world_mut();
-        let mut q = world
-            .query_filtered::<(&mut TroMotionAnimator, Option<&TroMotionRuntime>), With<Offscreen>>(
-            );
+        let mut q = world.query_filtered::<(&mut TroMotionAnimator, Option<&TroMotionRuntime>), With<Offscreen>>();
         q.single_mut(world).map(|(mut a, r)| {
             let _ = a.set_float("speed", 1.4);
             r.map(|r| r.model_matrices().to_vec())
@@ -533,23 +399,14 @@ fn check_pause_when_hidden(d: &mut Driver, mode: WritebackMode) -> Result<bool, 
     }
     let _ = d.animator().set_float("speed", 1.4);
     d.advance_for(0.2)?;
-    let (hidden_before, visible_before) =
-        (offscreen(d).map_err(|e| e.to_string())?, d.model_matrices());
+    let (hidden_before, visible_before) = (offscreen(d).map_err(|e| e.to_string())?, d.model_matrices());
     d.advance_for(0.5)?;
-    let (hidden_after, visible_after) =
-        (offscreen(d).map_err(|e| e.to_string())?, d.model_matrices());
+    let (hidden_after, visible_after) = (offscreen(d).map_err(|e| e.to_string())?, d.model_matrices());
     let moved = |a: &Option<Vec<Mat4>>, b: &Option<Vec<Mat4>>| match (a, b) {
-        (Some(a), Some(b)) => a
-            .iter()
-            .zip(b)
-            .map(|(x, y)| (x.w_axis - y.w_axis).length())
-            .fold(0.0f32, f32::max),
+        (Some(a), Some(b)) => a.iter().zip(b).map(|(x, y)| (x.w_axis - y.w_axis).length()).fold(0.0f32, f32::max),
         _ => f32::NAN,
     };
-    let (hidden_moved, visible_moved) = (
-        moved(&hidden_before, &hidden_after),
-        moved(&visible_before, &visible_after),
-    );
+    let (hidden_moved, visible_moved) = (moved(&hidden_before, &hidden_after), moved(&visible_before, &visible_after));
     let ok = hidden_moved == 0.0 && visible_moved > 0.01;
     println!(
         "check (c): pause_when_hidden: off-screen joints moved {hidden_moved:.4} m (need 0), visible joints moved {visible_moved:.3} m (need > 0.01)  {}",
@@ -560,18 +417,7 @@ fn check_pause_when_hidden(d: &mut Driver, mode: WritebackMode) -> Result<bool, 
 
 /// Number of differing pixels between two pictures, and the mask.
 fn diff(a: &Shot, b: &Shot) -> (usize, Vec<bool>) {
-    let mask: Vec<bool> = a
-        .rgb
-        .chunks_exact(3)
-        .zip(b.rgb.chunks_exact(3))
-        .map(|(p, q)| {
-            p.iter()
-                .zip(q)
-                .map(|(&x, &y)| (x as i32 - y as i32).unsigned_abs())
-                .sum::<u32>()
-                > PIXEL_THRESHOLD
-        })
-        .collect();
+    let mask: Vec<bool> = a.rgb.chunks_exact(3).zip(b.rgb.chunks_exact(3)).map(|(p, q)| p.iter().zip(q).map(|(&x, &y)| (x as i32 - y as i32).unsigned_abs()).sum::<u32>() > PIXEL_THRESHOLD).collect();
     (mask.iter().filter(|&&m| m).count(), mask)
 }
 
@@ -584,10 +430,7 @@ fn check(shots: &[Shot]) -> bool {
     let (w, h) = (background.width as usize, background.height as usize);
     let total = (w * h) as f64;
     let mut ok = true;
-    if shots
-        .iter()
-        .any(|s| s.width as usize != w || s.height as usize != h)
-    {
+    if shots.iter().any(|s| s.width as usize != w || s.height as usize != h) {
         println!("FAIL: pictures of different sizes");
         return false;
     }
@@ -601,13 +444,8 @@ fn check(shots: &[Shot]) -> bool {
         }
         let fraction = count as f64 / total;
         let inside = count > 0 && x0 > 0 && y0 > 0 && x1 < w - 1 && y1 < h - 1;
-        let box_fraction = if count > 0 {
-            ((x1 - x0 + 1) * (y1 - y0 + 1)) as f64 / total
-        } else {
-            0.0
-        };
-        let sensible =
-            fraction >= 0.01 && (0.03..=0.6).contains(&box_fraction) && (y1 - y0 + 1) >= h / 5;
+        let box_fraction = if count > 0 { ((x1 - x0 + 1) * (y1 - y0 + 1)) as f64 / total } else { 0.0 };
+        let sensible = fraction >= 0.01 && (0.03..=0.6).contains(&box_fraction) && (y1 - y0 + 1) >= h / 5;
         let pass = inside && sensible;
         ok &= pass;
         println!(
@@ -620,33 +458,14 @@ fn check(shots: &[Shot]) -> bool {
             if pass { "  ok" } else { "  FAIL" },
         );
     }
-    println!(
-        "check (b): the skinned mesh deforms (pixels differing from idle, need > {:.1}%)",
-        100.0 * MIN_POSE_DIFF
-    );
-    for shot in shots
-        .iter()
-        .filter(|s| s.name != "background" && s.name != "idle")
-    {
+    println!("check (b): the skinned mesh deforms (pixels differing from idle, need > {:.1}%)", 100.0 * MIN_POSE_DIFF);
+    for shot in shots.iter().filter(|s| s.name != "background" && s.name != "idle") {
         let (count, _) = diff(idle, shot);
         let fraction = count as f64 / total;
         let pass = fraction > MIN_POSE_DIFF;
         ok &= pass;
-        println!(
-            "  idle vs {:<6} {:6} px ({:5.2}%){}",
-            shot.name,
-            count,
-            100.0 * fraction,
-            if pass { "  ok" } else { "  FAIL" }
-        );
+        println!("  idle vs {:<6} {:6} px ({:5.2}%){}", shot.name, count, 100.0 * fraction, if pass { "  ok" } else { "  FAIL" });
     }
-    println!(
-        "{}",
-        if ok {
-            "all checks passed"
-        } else {
-            "CHECKS FAILED"
-        }
-    );
+    println!("{}", if ok { "all checks passed" } else { "CHECKS FAILED" });
     ok
 }

@@ -30,50 +30,25 @@ pub(crate) struct BevyGraph {
     masked: bool,
 }
 
+
 /// Builds the shared graph once the glTF (and its clips) are loaded.
-pub(crate) fn build_bevy_graph(
-    mut commands: Commands,
-    graph: Option<Res<BevyGraph>>,
-    gltf: Res<DemoGltf>,
-    gltfs: Res<Assets<Gltf>>,
-    clips: Res<Assets<AnimationClip>>,
-    mut graphs: ResMut<Assets<AnimationGraph>>,
-) {
+pub(crate) fn build_bevy_graph(mut commands: Commands, graph: Option<Res<BevyGraph>>, gltf: Res<DemoGltf>, gltfs: Res<Assets<Gltf>>, clips: Res<Assets<AnimationClip>>, mut graphs: ResMut<Assets<AnimationGraph>>) {
     if graph.is_some() {
         return;
     }
-    let Some(gltf) = gltfs.get(&gltf.0) else {
-        return;
-    };
+    let Some(gltf) = gltfs.get(&gltf.0) else { return };
     let names = ["Idle", "Walk", "Run", "Jump", "Wave"];
-    let Some(handles) = names
-        .iter()
-        .map(|n| gltf.named_animations.get(*n).cloned())
-        .collect::<Option<Vec<_>>>()
-    else {
-        panic!(
-            "the demo glTF lacks one of {names:?}: has {:?}",
-            gltf.named_animations.keys().collect::<Vec<_>>()
-        );
+    let Some(handles) = names.iter().map(|n| gltf.named_animations.get(*n).cloned()).collect::<Option<Vec<_>>>() else {
+        panic!("the demo glTF lacks one of {names:?}: has {:?}", gltf.named_animations.keys().collect::<Vec<_>>());
     };
-    let Some(jump) = clips.get(&handles[3]) else {
-        return;
-    };
+    let Some(jump) = clips.get(&handles[3]) else { return };
     let jump_duration = jump.duration();
     let mut g = AnimationGraph::new();
     let root = g.root;
-    let mut nodes: Vec<AnimationNodeIndex> = handles[..4]
-        .iter()
-        .map(|h| g.add_clip(h.clone(), 1.0, root))
-        .collect();
+    let mut nodes: Vec<AnimationNodeIndex> = handles[..4].iter().map(|h| g.add_clip(h.clone(), 1.0, root)).collect();
     // Wave leaves out mask group 0 (the lower body, filled in by `attach_bevy_players`).
     nodes.push(g.add_clip_with_mask(handles[4].clone(), 1, 1.0, root));
-    commands.insert_resource(BevyGraph {
-        handle: graphs.add(g),
-        nodes: [nodes[0], nodes[1], nodes[2], nodes[3], nodes[4]],
-        jump_duration,
-        masked: false,
-    });
+    commands.insert_resource(BevyGraph { handle: graphs.add(g), nodes: [nodes[0], nodes[1], nodes[2], nodes[3], nodes[4]], jump_duration, masked: false });
 }
 
 /// Gives each new `AnimationPlayer` the graph, starts the locomotion loops and
@@ -90,28 +65,13 @@ pub(crate) fn attach_bevy_players(
 ) {
     let Some(mut graph) = graph else { return };
     for (entity, mut player) in &mut players {
-        let Some(root) = std::iter::once(entity)
-            .chain(parents.iter_ancestors(entity))
-            .find(|e| agents.contains(*e))
-        else {
-            continue;
-        };
+        let Some(root) = std::iter::once(entity).chain(parents.iter_ancestors(entity)).find(|e| agents.contains(*e)) else { continue };
         if !graph.masked {
             // The machine's "UpperBody" mask is the joint "spine" and its
             // descendants; every other animated node goes to group 0.
             graph.masked = true;
-            let spine = children.iter_descendants(root).find(|e| {
-                targets
-                    .get(*e)
-                    .is_ok_and(|(n, _)| n.is_some_and(|n| n.as_str() == "spine"))
-            });
-            let upper: Vec<Entity> = spine
-                .map(|s| {
-                    std::iter::once(s)
-                        .chain(children.iter_descendants(s))
-                        .collect()
-                })
-                .unwrap_or_default();
+            let spine = children.iter_descendants(root).find(|e| targets.get(*e).is_ok_and(|(n, _)| n.is_some_and(|n| n.as_str() == "spine")));
+            let upper: Vec<Entity> = spine.map(|s| std::iter::once(s).chain(children.iter_descendants(s)).collect()).unwrap_or_default();
             if upper.is_empty() {
                 eprintln!("bench_bevy: no 'spine' joint found; bevy's Wave is not masked");
             }
@@ -132,14 +92,7 @@ pub(crate) fn attach_bevy_players(
         for &node in &graph.nodes[..3] {
             player.play(node).repeat().set_weight(0.0);
         }
-        commands.entity(entity).insert((
-            AnimationGraphHandle(graph.handle.clone()),
-            BevyDriven {
-                root,
-                jump_time: None,
-                wave: 0.0,
-            },
-        ));
+        commands.entity(entity).insert((AnimationGraphHandle(graph.handle.clone()), BevyDriven { root, jump_time: None, wave: 0.0 }));
     }
 }
 
@@ -155,28 +108,17 @@ pub(crate) fn smooth(x: f32) -> f32 {
 /// three-clip blend into Jump and back; the cross-fade is done here on the
 /// active-animation weights instead (the same per-frame weight writes its
 /// `advance_transitions` system does).
-pub(crate) fn drive_bevy(
-    time: Res<Time>,
-    graph: Option<Res<BevyGraph>>,
-    agents: Query<&Agent>,
-    mut players: Query<(&mut BevyDriven, &mut AnimationPlayer)>,
-) {
+pub(crate) fn drive_bevy(time: Res<Time>, graph: Option<Res<BevyGraph>>, agents: Query<&Agent>, mut players: Query<(&mut BevyDriven, &mut AnimationPlayer)>) {
     let Some(graph) = graph else { return };
     let dt = time.delta_secs();
     players.par_iter_mut().for_each(|(mut driven, mut player)| {
-        let Ok(agent) = agents.get(driven.root) else {
-            return;
-        };
+        let Ok(agent) = agents.get(driven.root) else { return };
         let [idle, walk, run, jump, wave] = graph.nodes;
         // Wave: fades in over 0.3 s and out over 0.4 s (as in the machine). The
         // blend is normalised, so weight w/(1-w) gives the masked joints a
         // w : (1-w) override of the locomotion.
         let before = driven.wave;
-        driven.wave = if agent.waving {
-            (before + dt / 0.3).min(1.0)
-        } else {
-            (before - dt / 0.4).max(0.0)
-        };
+        driven.wave = if agent.waving { (before + dt / 0.3).min(1.0) } else { (before - dt / 0.4).max(0.0) };
         if driven.wave > 0.0 {
             if before == 0.0 {
                 player.play(wave).repeat();
@@ -199,10 +141,7 @@ pub(crate) fn drive_bevy(
             Some(t) if t < graph.jump_duration => smooth(t / JUMP_IN),
             Some(t) => 1.0 - smooth((t - graph.jump_duration) / JUMP_OUT),
         };
-        if driven
-            .jump_time
-            .is_some_and(|t| t >= graph.jump_duration + JUMP_OUT)
-        {
+        if driven.jump_time.is_some_and(|t| t >= graph.jump_duration + JUMP_OUT) {
             driven.jump_time = None;
             player.stop(jump);
         } else if let Some(active) = player.animation_mut(jump) {

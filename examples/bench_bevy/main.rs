@@ -38,9 +38,9 @@
 //! (`AnimationSystems` under a never-true run condition) to show TroMotion's
 //! cost alone.
 
-mod bevy_side;
 #[path = "../common/mod.rs"]
 mod common;
+mod bevy_side;
 
 use bevy_side::*;
 
@@ -66,14 +66,7 @@ enum Mode {
 }
 
 impl Mode {
-    const ALL: [Mode; 6] = [
-        Mode::Baseline,
-        Mode::Bevy,
-        Mode::TroDirect,
-        Mode::TroDirectSolo,
-        Mode::TroGlobals,
-        Mode::TroTransforms,
-    ];
+    const ALL: [Mode; 6] = [Mode::Baseline, Mode::Bevy, Mode::TroDirect, Mode::TroDirectSolo, Mode::TroGlobals, Mode::TroTransforms];
     fn tromotion(self) -> Option<WritebackMode> {
         match self {
             Mode::TroDirect | Mode::TroDirectSolo => Some(WritebackMode::SkinMatrices),
@@ -119,41 +112,21 @@ struct Options {
 
 impl Options {
     fn parse() -> Result<Options, String> {
-        let mut o = Options {
-            counts: Vec::new(),
-            frames: 300,
-            warmup: 60,
-            mode: None,
-            csv: None,
-            repeat: 1,
-        };
+        let mut o = Options { counts: Vec::new(), frames: 300, warmup: 60, mode: None, csv: None, repeat: 1 };
         let mut args = std::env::args().skip(1);
         while let Some(arg) = args.next() {
             let mut value = |name: &str| args.next().ok_or_else(|| format!("{name} needs a value"));
             match arg.as_str() {
                 "--count" => {
                     for c in value("--count")?.split(',') {
-                        o.counts
-                            .push(c.trim().parse().map_err(|e| format!("--count: {e}"))?);
+                        o.counts.push(c.trim().parse().map_err(|e| format!("--count: {e}"))?);
                     }
                 }
-                "--frames" => {
-                    o.frames = value("--frames")?
-                        .parse()
-                        .map_err(|e| format!("--frames: {e}"))?
-                }
-                "--warmup" => {
-                    o.warmup = value("--warmup")?
-                        .parse()
-                        .map_err(|e| format!("--warmup: {e}"))?
-                }
+                "--frames" => o.frames = value("--frames")?.parse().map_err(|e| format!("--frames: {e}"))?,
+                "--warmup" => o.warmup = value("--warmup")?.parse().map_err(|e| format!("--warmup: {e}"))?,
                 "--mode" => o.mode = Some(Mode::parse(&value("--mode")?)?),
                 "--csv" => o.csv = Some(value("--csv")?),
-                "--repeat" => {
-                    o.repeat = value("--repeat")?
-                        .parse()
-                        .map_err(|e| format!("--repeat: {e}"))?
-                }
+                "--repeat" => o.repeat = value("--repeat")?.parse().map_err(|e| format!("--repeat: {e}"))?,
                 "-h" | "--help" => return Err(String::new()),
                 other => return Err(format!("unknown argument '{other}'")),
             }
@@ -162,9 +135,9 @@ impl Options {
             o.counts = vec![100, 1000];
         }
         if o.repeat == 0 {
-            return Err("--repeat must be at least 1".to_owned());
-        }
-        if o.frames == 0 {
+        return Err("--repeat must be at least 1".to_owned());
+    }
+    if o.frames == 0 {
             return Err("--frames must be at least 1".to_owned());
         }
         Ok(o)
@@ -222,11 +195,7 @@ fn main() -> std::process::ExitCode {
                 eprintln!("bench_bevy: {e}");
             }
             eprintln!("{USAGE}");
-            return if e.is_empty() {
-                std::process::ExitCode::SUCCESS
-            } else {
-                std::process::ExitCode::FAILURE
-            };
+            return if e.is_empty() { std::process::ExitCode::SUCCESS } else { std::process::ExitCode::FAILURE };
         }
     };
     match options.mode {
@@ -235,11 +204,7 @@ fn main() -> std::process::ExitCode {
             for &count in &options.counts {
                 ok &= run_one(&options, mode, count).is_ok();
             }
-            if ok {
-                std::process::ExitCode::SUCCESS
-            } else {
-                std::process::ExitCode::FAILURE
-            }
+            if ok { std::process::ExitCode::SUCCESS } else { std::process::ExitCode::FAILURE }
         }
         None => run_all(&options),
     }
@@ -262,34 +227,18 @@ fn median_rows(rows: &[Row]) -> Vec<Row> {
         if out.iter().any(|o| o.mode == r.mode && o.count == r.count) {
             continue;
         }
-        let same: Vec<&Row> = rows
-            .iter()
-            .filter(|o| o.mode == r.mode && o.count == r.count)
-            .collect();
+        let same: Vec<&Row> = rows.iter().filter(|o| o.mode == r.mode && o.count == r.count).collect();
         let median = |f: &dyn Fn(&Row) -> f64| {
             let mut v: Vec<f64> = same.iter().map(|r| f(r)).collect();
             v.sort_by(f64::total_cmp);
             let n = v.len();
-            if n % 2 == 1 {
-                v[n / 2]
-            } else {
-                0.5 * (v[n / 2 - 1] + v[n / 2])
-            }
+            if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
         };
         out.push(Row {
             mode: r.mode,
             count: r.count,
-            stats: [
-                median(&|r| r.stats[0]),
-                median(&|r| r.stats[1]),
-                median(&|r| r.stats[2]),
-            ],
-            span: [
-                median(&|r| r.span[0]),
-                median(&|r| r.span[1]),
-                median(&|r| r.span[2]),
-                median(&|r| r.span[3]),
-            ],
+            stats: [median(&|r| r.stats[0]), median(&|r| r.stats[1]), median(&|r| r.stats[2])],
+            span: [median(&|r| r.span[0]), median(&|r| r.span[1]), median(&|r| r.span[2]), median(&|r| r.span[3])],
         });
     }
     out
@@ -301,62 +250,35 @@ fn run_all(options: &Options) -> std::process::ExitCode {
     // Rounds interleave every mode and count, so slow phases of a noisy
     // machine hit all of them; each cell is then the median over rounds.
     for round in 0..options.repeat {
-        for &count in &options.counts {
-            for mode in Mode::ALL {
-                eprintln!(
-                    "== {} × {count} (round {} of {}) ==",
-                    mode.label(),
-                    round + 1,
-                    options.repeat
-                );
-                let out = std::process::Command::new(&exe)
-                    .args([
-                        "--mode",
-                        mode.name(),
-                        "--count",
-                        &count.to_string(),
-                        "--frames",
-                        &options.frames.to_string(),
-                        "--warmup",
-                        &options.warmup.to_string(),
-                    ])
-                    .stderr(std::process::Stdio::inherit())
-                    .output();
-                let out = match out {
-                    Ok(o) => o,
-                    Err(e) => {
-                        eprintln!("bench_bevy: could not run {}: {e}", exe.display());
-                        return std::process::ExitCode::FAILURE;
-                    }
-                };
-                let stdout = String::from_utf8_lossy(&out.stdout);
-                for line in stdout.lines() {
-                    eprintln!("  {line}");
-                    if let Some(rest) = line.strip_prefix("RESULT ") {
-                        let f: Vec<f64> = rest
-                            .split_whitespace()
-                            .skip(2)
-                            .filter_map(|x| x.parse().ok())
-                            .collect();
-                        if f.len() == 7 {
-                            rows.push(Row {
-                                mode,
-                                count,
-                                stats: [f[0], f[1], f[2]],
-                                span: [f[3], f[4], f[5], f[6]],
-                            });
-                        }
-                    }
+    for &count in &options.counts {
+        for mode in Mode::ALL {
+            eprintln!("== {} × {count} (round {} of {}) ==", mode.label(), round + 1, options.repeat);
+            let out = std::process::Command::new(&exe)
+                .args(["--mode", mode.name(), "--count", &count.to_string(), "--frames", &options.frames.to_string(), "--warmup", &options.warmup.to_string()])
+                .stderr(std::process::Stdio::inherit())
+                .output();
+            let out = match out {
+                Ok(o) => o,
+                Err(e) => {
+                    eprintln!("bench_bevy: could not run {}: {e}", exe.display());
+                    return std::process::ExitCode::FAILURE;
                 }
-                if !out.status.success() {
-                    eprintln!(
-                        "bench_bevy: {} × {count} failed ({})",
-                        mode.name(),
-                        out.status
-                    );
+            };
+            let stdout = String::from_utf8_lossy(&out.stdout);
+            for line in stdout.lines() {
+                eprintln!("  {line}");
+                if let Some(rest) = line.strip_prefix("RESULT ") {
+                    let f: Vec<f64> = rest.split_whitespace().skip(2).filter_map(|x| x.parse().ok()).collect();
+                    if f.len() == 7 {
+                        rows.push(Row { mode, count, stats: [f[0], f[1], f[2]], span: [f[3], f[4], f[5], f[6]] });
+                    }
                 }
             }
+            if !out.status.success() {
+                eprintln!("bench_bevy: {} × {count} failed ({})", mode.name(), out.status);
+            }
         }
+    }
     }
     let rows = median_rows(&rows);
     println!();
@@ -365,13 +287,9 @@ fn run_all(options: &Options) -> std::process::ExitCode {
     println!("| N | mode | update mean | median | p95 | ratio vs bevy | animation | propagation (+globals) | anim+prop | anim+prop ratio vs bevy |");
     println!("|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     for &count in &options.counts {
-        let bevy = rows
-            .iter()
-            .find(|r| r.count == count && r.mode == Mode::Bevy)
-            .cloned();
+        let bevy = rows.iter().find(|r| r.count == count && r.mode == Mode::Bevy).cloned();
         for r in rows.iter().filter(|r| r.count == count) {
-            let ratio =
-                |a: f64, b: Option<f64>| b.map_or("–".to_owned(), |b| format!("{:.2}×", a / b));
+            let ratio = |a: f64, b: Option<f64>| b.map_or("–".to_owned(), |b| format!("{:.2}×", a / b));
             println!(
                 "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {:.3} / {:.3} | {:.3} / {:.3} | {:.3} | {} |",
                 count,
@@ -392,16 +310,7 @@ fn run_all(options: &Options) -> std::process::ExitCode {
     if let Some(path) = &options.csv {
         let mut text = String::from("mode,count,frames,mean_ms,median_ms,p95_ms,segment_ms\n");
         for r in &rows {
-            text += &format!(
-                "{},{},{},{:.4},{:.4},{:.4},{:.4}\n",
-                r.mode.name(),
-                r.count,
-                options.frames,
-                r.stats[0],
-                r.stats[1],
-                r.stats[2],
-                r.span[0] + r.span[2]
-            );
+            text += &format!("{},{},{},{:.4},{:.4},{:.4},{:.4}\n", r.mode.name(), r.count, options.frames, r.stats[0], r.stats[1], r.stats[2], r.span[0] + r.span[2]);
         }
         if let Some(dir) = std::path::Path::new(path).parent() {
             let _ = std::fs::create_dir_all(dir);
@@ -444,18 +353,10 @@ fn spawn_crowd(mut commands: Commands, asset_server: Res<AssetServer>, run: Res<
             Mode::TroDirect | Mode::TroDirectSolo | Mode::TroGlobals | Mode::TroTransforms => {
                 let writeback = run.mode.tromotion().expect("a TroMotion mode");
                 let (scene, animator) = character_bundle(&asset_server, DEMO_MODEL, DEMO_MACHINE);
-                commands.spawn((
-                    scene,
-                    animator.with_writeback(writeback),
-                    transform,
-                    agent,
-                    TroIds::default(),
-                ));
+                commands.spawn((scene, animator.with_writeback(writeback), transform, agent, TroIds::default()));
             }
             Mode::Bevy | Mode::Baseline => {
-                let scene = WorldAssetRoot(
-                    asset_server.load(GltfAssetLabel::Scene(0).from_asset(DEMO_MODEL)),
-                );
+                let scene = WorldAssetRoot(asset_server.load(GltfAssetLabel::Scene(0).from_asset(DEMO_MODEL)));
                 commands.spawn((scene, transform, agent));
             }
         }
@@ -466,48 +367,36 @@ fn spawn_crowd(mut commands: Commands, asset_server: Res<AssetServer>, run: Res<
 fn schedule_agents(time: Res<Time>, mut agents: Query<(&mut Agent, &mut Transform)>) {
     let t = time.elapsed_secs();
     let dt = time.delta_secs();
-    agents
-        .par_iter_mut()
-        .for_each(|(mut agent, mut transform)| {
-            let agent = &mut *agent;
-            agent.speed = (agent.base_speed + 1.2 * (0.4 * t + agent.phase).sin()).clamp(0.0, 3.5);
-            agent.jump = t >= agent.next_jump;
-            if agent.jump {
-                agent.next_jump = t + agent.rng.range(3.0, 9.0);
-            }
-            agent.waving_changed = t >= agent.next_wave_toggle;
-            if agent.waving_changed {
-                agent.waving = !agent.waving;
-                agent.next_wave_toggle = t + agent.rng.range(1.5, 6.0);
-            }
-            transform.rotate_y(agent.turn_rate * dt);
-        });
+    agents.par_iter_mut().for_each(|(mut agent, mut transform)| {
+        let agent = &mut *agent;
+        agent.speed = (agent.base_speed + 1.2 * (0.4 * t + agent.phase).sin()).clamp(0.0, 3.5);
+        agent.jump = t >= agent.next_jump;
+        if agent.jump {
+            agent.next_jump = t + agent.rng.range(3.0, 9.0);
+        }
+        agent.waving_changed = t >= agent.next_wave_toggle;
+        if agent.waving_changed {
+            agent.waving = !agent.waving;
+            agent.next_wave_toggle = t + agent.rng.range(1.5, 6.0);
+        }
+        transform.rotate_y(agent.turn_rate * dt);
+    });
 }
 
 fn drive_tromotion(mut agents: Query<(&Agent, &mut TroIds, &mut TroMotionAnimator)>) {
-    agents
-        .par_iter_mut()
-        .for_each(|(agent, mut ids, mut animator)| {
-            if ids.0.is_none() {
-                ids.0 = (|| {
-                    Some([
-                        animator.variable_id("speed")?,
-                        animator.variable_id("jump")?,
-                        animator.variable_id("waving")?,
-                    ])
-                })();
-            }
-            let Some([speed, jump, waving]) = ids.0 else {
-                return;
-            };
-            let _ = animator.set_by_id(speed, Value::Float(agent.speed));
-            if agent.jump {
-                let _ = animator.set_by_id(jump, Value::Trigger(true));
-            }
-            if agent.waving_changed {
-                let _ = animator.set_by_id(waving, Value::Bool(agent.waving));
-            }
-        });
+    agents.par_iter_mut().for_each(|(agent, mut ids, mut animator)| {
+        if ids.0.is_none() {
+            ids.0 = (|| Some([animator.variable_id("speed")?, animator.variable_id("jump")?, animator.variable_id("waving")?]))();
+        }
+        let Some([speed, jump, waving]) = ids.0 else { return };
+        let _ = animator.set_by_id(speed, Value::Float(agent.speed));
+        if agent.jump {
+            let _ = animator.set_by_id(jump, Value::Trigger(true));
+        }
+        if agent.waving_changed {
+            let _ = animator.set_by_id(waving, Value::Bool(agent.waving));
+        }
+    });
 }
 
 /// TroMotion stage marks (Bind, Update, Events, WriteTransforms ends), for
@@ -553,19 +442,9 @@ fn span_end(mut span: ResMut<Span>) {
 
 fn ready_count(world: &mut World, mode: Mode) -> usize {
     match mode {
-        Mode::TroDirect | Mode::TroDirectSolo | Mode::TroGlobals | Mode::TroTransforms => world
-            .query::<&TroMotionAnimator>()
-            .iter(world)
-            .filter(|a| a.is_bound())
-            .count(),
-        Mode::Bevy => world
-            .query_filtered::<(), (With<AnimationPlayer>, With<AnimationGraphHandle>)>()
-            .iter(world)
-            .count(),
-        Mode::Baseline => world
-            .query_filtered::<(), With<AnimationPlayer>>()
-            .iter(world)
-            .count(),
+        Mode::TroDirect | Mode::TroDirectSolo | Mode::TroGlobals | Mode::TroTransforms => world.query::<&TroMotionAnimator>().iter(world).filter(|a| a.is_bound()).count(),
+        Mode::Bevy => world.query_filtered::<(), (With<AnimationPlayer>, With<AnimationGraphHandle>)>().iter(world).count(),
+        Mode::Baseline => world.query_filtered::<(), With<AnimationPlayer>>().iter(world).count(),
     }
 }
 
@@ -574,14 +453,7 @@ fn ready_count(world: &mut World, mode: Mode) -> usize {
 fn moving_descendants(app: &mut App) -> (usize, usize) {
     fn relative(world: &mut World) -> Vec<(Entity, Mat4)> {
         // The character nearest the origin (far ones lose f32 precision).
-        let Some((root, _)) = world
-            .query_filtered::<(Entity, &Transform), With<Agent>>()
-            .iter(world)
-            .map(|(e, t)| (e, t.translation.length()))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-        else {
-            return Vec::new();
-        };
+        let Some((root, _)) = world.query_filtered::<(Entity, &Transform), With<Agent>>().iter(world).map(|(e, t)| (e, t.translation.length())).min_by(|a, b| a.1.total_cmp(&b.1)) else { return Vec::new() };
         let mut children = world.query::<&Children>();
         let mut stack = vec![root];
         let mut all = Vec::new();
@@ -592,28 +464,14 @@ fn moving_descendants(app: &mut App) -> (usize, usize) {
             all.push(e);
         }
         let mut globals = world.query::<&GlobalTransform>();
-        let Ok(root_global) = globals.get(world, root) else {
-            return Vec::new();
-        };
+        let Ok(root_global) = globals.get(world, root) else { return Vec::new() };
         let inverse = root_global.to_matrix().inverse();
-        all.into_iter()
-            .skip(1)
-            .filter_map(|e| {
-                globals
-                    .get(world, e)
-                    .ok()
-                    .map(|g| (e, inverse * g.to_matrix()))
-            })
-            .collect()
+        all.into_iter().skip(1).filter_map(|e| globals.get(world, e).ok().map(|g| (e, inverse * g.to_matrix()))).collect()
     }
     let before = relative(app.world_mut());
     app.update();
     let after = relative(app.world_mut());
-    let moved = before
-        .iter()
-        .zip(&after)
-        .filter(|((a, m), (b, n))| a == b && !m.abs_diff_eq(*n, 1e-4))
-        .count();
+    let moved = before.iter().zip(&after).filter(|((a, m), (b, n))| a == b && !m.abs_diff_eq(*n, 1e-4)).count();
     (moved, before.len())
 }
 
@@ -631,63 +489,29 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
         app.configure_sets(PostUpdate, AnimationSystems.run_if(|| false));
     }
     if mode.tromotion().is_some() {
-        app.add_plugins(TroMotionPlugin::default())
-            .add_systems(Update, drive_tromotion.after(schedule_agents))
-            .init_resource::<Stages>()
-            .add_systems(
-                PostUpdate,
-                (
-                    mark::<0>
-                        .after(AnimationSystems)
-                        .before(TroMotionSystems::Bind),
-                    mark::<1>
-                        .after(TroMotionSystems::Bind)
-                        .before(TroMotionSystems::Update),
-                    mark::<2>
-                        .after(TroMotionSystems::Update)
-                        .before(TroMotionSystems::Events),
-                    mark::<3>
-                        .after(TroMotionSystems::Events)
-                        .before(TroMotionSystems::WriteTransforms),
-                    mark::<4>
-                        .after(TroMotionSystems::WriteTransforms)
-                        .before(TransformSystems::Propagate),
-                ),
-            );
-    }
-    if mode == Mode::Bevy {
-        let gltf = app
-            .world()
-            .resource::<AssetServer>()
-            .load::<Gltf>(DEMO_MODEL);
-        app.insert_resource(DemoGltf(gltf)).add_systems(
-            Update,
-            (build_bevy_graph, attach_bevy_players, drive_bevy)
-                .chain()
-                .after(schedule_agents),
+        app.add_plugins(TroMotionPlugin::default()).add_systems(Update, drive_tromotion.after(schedule_agents)).init_resource::<Stages>().add_systems(
+            PostUpdate,
+            (
+                mark::<0>.after(AnimationSystems).before(TroMotionSystems::Bind),
+                mark::<1>.after(TroMotionSystems::Bind).before(TroMotionSystems::Update),
+                mark::<2>.after(TroMotionSystems::Update).before(TroMotionSystems::Events),
+                mark::<3>.after(TroMotionSystems::Events).before(TroMotionSystems::WriteTransforms),
+                mark::<4>.after(TroMotionSystems::WriteTransforms).before(TransformSystems::Propagate),
+            ),
         );
     }
-    app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
-        Duration::from_secs_f64(1.0 / 60.0),
-    ))
-    .insert_resource(Run { mode, count })
-    .init_resource::<Span>()
-    .add_systems(Startup, spawn_crowd)
-    .add_systems(Update, schedule_agents)
-    .add_systems(PostUpdate, span_start.before(AnimationSystems))
-    .add_systems(
-        PostUpdate,
-        span_mid
-            .after(AnimationSystems)
-            .after(TroMotionSystems::WriteTransforms)
-            .before(TransformSystems::Propagate),
-    )
-    .add_systems(
-        PostUpdate,
-        span_end
-            .after(TransformSystems::Propagate)
-            .after(TroMotionSystems::WriteGlobals),
-    );
+    if mode == Mode::Bevy {
+        let gltf = app.world().resource::<AssetServer>().load::<Gltf>(DEMO_MODEL);
+        app.insert_resource(DemoGltf(gltf)).add_systems(Update, (build_bevy_graph, attach_bevy_players, drive_bevy).chain().after(schedule_agents));
+    }
+    app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)))
+        .insert_resource(Run { mode, count })
+        .init_resource::<Span>()
+        .add_systems(Startup, spawn_crowd)
+        .add_systems(Update, schedule_agents)
+        .add_systems(PostUpdate, span_start.before(AnimationSystems))
+        .add_systems(PostUpdate, span_mid.after(AnimationSystems).after(TroMotionSystems::WriteTransforms).before(TransformSystems::Propagate))
+        .add_systems(PostUpdate, span_end.after(TransformSystems::Propagate).after(TroMotionSystems::WriteGlobals));
     app.finish();
     app.cleanup();
 
@@ -698,18 +522,11 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
         frames += 1;
         let ready = ready_count(app.world_mut(), mode);
         if ready >= count {
-            println!(
-                "{} × {count}: {ready} ready after {frames} frames ({:.2} s)",
-                mode.name(),
-                start.elapsed().as_secs_f64()
-            );
+            println!("{} × {count}: {ready} ready after {frames} frames ({:.2} s)", mode.name(), start.elapsed().as_secs_f64());
             break;
         }
         if start.elapsed() > Duration::from_secs(300) {
-            eprintln!(
-                "{} × {count}: gave up, {ready} of {count} ready after {frames} frames",
-                mode.name()
-            );
+            eprintln!("{} × {count}: gave up, {ready} of {count} ready after {frames} frames", mode.name());
             return Err(());
         }
         std::thread::sleep(Duration::from_millis(1));
@@ -732,25 +549,13 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
         // Joints are parked in this mode; check the skin matrices instead.
         let skins = |app: &mut App| {
             let w = app.world_mut();
-            w.query::<&tromotion::bevy::TroMotionSkin>()
-                .iter(w)
-                .next()
-                .map(|s| s.world_skinning_matrices().to_vec())
-                .unwrap_or_default()
+            w.query::<&tromotion::bevy::TroMotionSkin>().iter(w).next().map(|s| s.world_skinning_matrices().to_vec()).unwrap_or_default()
         };
         let before = skins(&mut app);
         app.update();
         let after = skins(&mut app);
-        let moved = before
-            .iter()
-            .zip(&after)
-            .filter(|(a, b)| !a.abs_diff_eq(**b, 1e-5))
-            .count();
-        println!(
-            "{}: {moved} of {} skin matrices of one character changed in one frame",
-            mode.name(),
-            after.len()
-        );
+        let moved = before.iter().zip(&after).filter(|(a, b)| !a.abs_diff_eq(**b, 1e-5)).count();
+        println!("{}: {moved} of {} skin matrices of one character changed in one frame", mode.name(), after.len());
     }
     if let Some(stages) = app.world().get_resource::<Stages>() {
         let ms = |d: Duration| d.as_secs_f64() * 1e3 / stages.frames.max(1) as f64;
@@ -764,17 +569,10 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
     println!("{} × {count} ({ready} ready): update ms mean {mean:.3} median {median:.3} p95 {p95:.3}; animation ms mean {amean:.3} median {amedian:.3} p95 {ap95:.3}; propagation+globals ms mean {pmean:.3} median {pmedian:.3} p95 {pp95:.3}", mode.name());
     if mode == Mode::Bevy {
         let w = app.world_mut();
-        let playing: usize = w
-            .query::<&AnimationPlayer>()
-            .iter(w)
-            .map(|p| p.playing_animations().count())
-            .sum();
+        let playing: usize = w.query::<&AnimationPlayer>().iter(w).map(|p| p.playing_animations().count()).sum();
         println!("bevy: {playing} active animations over {count} players");
     }
     println!("{}: {} of {} scene entities of the first character moved relative to its root in one frame", mode.name(), moving.0, moving.1);
-    println!(
-        "RESULT {} {count} {mean} {median} {p95} {amean} {amedian} {pmean} {pmedian}",
-        mode.name()
-    );
+    println!("RESULT {} {count} {mean} {median} {p95} {amean} {amedian} {pmean} {pmedian}", mode.name());
     Ok(())
 }

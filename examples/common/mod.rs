@@ -18,11 +18,7 @@ pub fn grid_position(i: usize, count: usize) -> Vec3 {
     let side = (count as f32).sqrt().ceil().max(1.0) as usize;
     let (x, z) = (i % side, i / side);
     let centre = (side as f32 - 1.0) * 0.5;
-    Vec3::new(
-        (x as f32 - centre) * CROWD_SPACING,
-        0.0,
-        (z as f32 - centre) * CROWD_SPACING,
-    )
+    Vec3::new((x as f32 - centre) * CROWD_SPACING, 0.0, (z as f32 - centre) * CROWD_SPACING)
 }
 
 /// Frame-time statistics in milliseconds: `[mean, median, p95, max]`
@@ -35,11 +31,7 @@ pub fn frame_stats(samples: &[std::time::Duration]) -> Option<[f64; 4]> {
         return None;
     }
     let mean = ms.iter().sum::<f64>() / n as f64;
-    let median = if n % 2 == 1 {
-        ms[n / 2]
-    } else {
-        0.5 * (ms[n / 2 - 1] + ms[n / 2])
-    };
+    let median = if n % 2 == 1 { ms[n / 2] } else { 0.5 * (ms[n / 2 - 1] + ms[n / 2]) };
     let p95 = ms[((n as f64 * 0.95).ceil() as usize).clamp(1, n) - 1];
     Some([mean, median, p95, ms[n - 1]])
 }
@@ -71,42 +63,17 @@ pub fn resolve_asset_arg(arg: &str, source: &'static str) -> Result<AssetArg, St
     let root = Path::new(ASSET_ROOT);
     let in_assets = root.join(arg);
     if Path::new(arg).is_relative() && in_assets.is_file() {
-        return Ok(AssetArg {
-            asset_path: arg.replace('\\', "/"),
-            file: in_assets,
-            source: None,
-        });
+        return Ok(AssetArg { asset_path: arg.replace('\\', "/"), file: in_assets, source: None });
     }
-    let file = Path::new(arg).canonicalize().map_err(|e| {
-        format!(
-            "{arg}: {e} (looked in {} and the working directory)",
-            root.display()
-        )
-    })?;
+    let file = Path::new(arg).canonicalize().map_err(|e| format!("{arg}: {e} (looked in {} and the working directory)", root.display()))?;
     if let Ok(canonical_root) = root.canonicalize() {
         if let Ok(inside) = file.strip_prefix(&canonical_root) {
-            return Ok(AssetArg {
-                asset_path: inside.to_string_lossy().replace('\\', "/"),
-                file,
-                source: None,
-            });
+            return Ok(AssetArg { asset_path: inside.to_string_lossy().replace('\\', "/"), file, source: None });
         }
     }
-    let dir = file
-        .parent()
-        .ok_or_else(|| format!("{arg}: no parent folder"))?
-        .to_string_lossy()
-        .into_owned();
-    let name = file
-        .file_name()
-        .ok_or_else(|| format!("{arg}: not a file"))?
-        .to_string_lossy()
-        .into_owned();
-    Ok(AssetArg {
-        asset_path: format!("{source}://{name}"),
-        file,
-        source: Some((source, dir)),
-    })
+    let dir = file.parent().ok_or_else(|| format!("{arg}: no parent folder"))?.to_string_lossy().into_owned();
+    let name = file.file_name().ok_or_else(|| format!("{arg}: not a file"))?.to_string_lossy().into_owned();
+    Ok(AssetArg { asset_path: format!("{source}://{name}"), file, source: Some((source, dir)) })
 }
 
 /// Registers the extra asset sources of `args`; call before adding `AssetPlugin`.
@@ -127,41 +94,25 @@ pub fn model_and_machine(positional: &[String]) -> Result<(AssetArg, AssetArg), 
         [one] if one.ends_with(".ron") => (DEMO_MODEL, one.as_str()),
         [one] => (one.as_str(), DEMO_MACHINE),
         [model, machine] => (model.as_str(), machine.as_str()),
-        _ => {
-            return Err(format!(
-                "expected at most two paths (MODEL.glb MACHINE.sm.ron), got {}",
-                positional.len()
-            ))
-        }
+        _ => return Err(format!("expected at most two paths (MODEL.glb MACHINE.sm.ron), got {}", positional.len())),
     };
-    Ok((
-        resolve_asset_arg(model, "model")?,
-        resolve_asset_arg(machine, "machine")?,
-    ))
+    Ok((resolve_asset_arg(model, "model")?, resolve_asset_arg(machine, "machine")?))
 }
 
 /// The headless plugin set: no window, no GPU (assets, transforms, glTF scenes).
 /// Drive it with `app.finish(); app.cleanup();` and `app.update()`.
 pub fn add_headless_plugins(app: &mut App, watch_for_changes: bool) {
     app.add_plugins((
-        MinimalPlugins.set(TaskPoolPlugin {
-            task_pool_options: all_cores_task_pools(),
-        }),
+        MinimalPlugins.set(TaskPoolPlugin { task_pool_options: all_cores_task_pools() }),
         bevy::log::LogPlugin::default(),
-        AssetPlugin {
-            file_path: ASSET_ROOT.to_owned(),
-            watch_for_changes_override: Some(watch_for_changes),
-            ..default()
-        },
+        AssetPlugin { file_path: ASSET_ROOT.to_owned(), watch_for_changes_override: Some(watch_for_changes), ..default() },
         TransformPlugin,
         bevy::image::ImagePlugin::default(),
         bevy::mesh::MeshPlugin,
         bevy::world_serialization::WorldSerializationPlugin,
         bevy::gltf::GltfPlugin::default(),
     ));
-    app.insert_resource(bevy::image::CompressedImageFormatSupport(
-        bevy::image::CompressedImageFormats::NONE,
-    ));
+    app.insert_resource(bevy::image::CompressedImageFormatSupport(bevy::image::CompressedImageFormats::NONE));
 }
 
 /// Bevy's task pools with every core in the compute pool (where systems and
@@ -181,17 +132,10 @@ pub fn all_cores_task_pools() -> TaskPoolOptions {
 }
 
 /// Spawns a character: the glTF scene plus its TroMotion animator.
-pub fn character_bundle(
-    asset_server: &AssetServer,
-    model: &str,
-    machine: &str,
-) -> (WorldAssetRoot, TroMotionAnimator) {
+pub fn character_bundle(asset_server: &AssetServer, model: &str, machine: &str) -> (WorldAssetRoot, TroMotionAnimator) {
     (
         WorldAssetRoot(asset_server.load(GltfAssetLabel::Scene(0).from_asset(model.to_owned()))),
-        TroMotionAnimator::new(
-            asset_server.load(model.to_owned()),
-            asset_server.load(machine.to_owned()),
-        ),
+        TroMotionAnimator::new(asset_server.load(model.to_owned()), asset_server.load(machine.to_owned())),
     )
 }
 
@@ -201,13 +145,7 @@ pub fn format_value(value: &Value) -> String {
         Value::Float(x) => format!("{x:.2}"),
         Value::Bool(b) => b.to_string(),
         Value::Int(i) => i.to_string(),
-        Value::Trigger(set) => {
-            if *set {
-                "trigger (set)".to_owned()
-            } else {
-                "trigger".to_owned()
-            }
-        }
+        Value::Trigger(set) => if *set { "trigger (set)".to_owned() } else { "trigger".to_owned() },
     }
 }
 
@@ -227,10 +165,7 @@ pub fn describe_event(kind: &tromotion::EventKind) -> String {
 }
 
 /// Each layer's state and transition, and the variables, one item a line.
-pub fn status_lines(
-    animator: &TroMotionAnimator,
-    runtime: Option<&TroMotionRuntime>,
-) -> Vec<String> {
+pub fn status_lines(animator: &TroMotionAnimator, runtime: Option<&TroMotionRuntime>) -> Vec<String> {
     let mut lines = Vec::new();
     let Some(runtime) = runtime else {
         lines.push(match animator.error() {
@@ -247,29 +182,19 @@ pub fn status_lines(
         let name = animator.layer_name(layer).unwrap_or("?");
         let state = animator.current_state(layer).unwrap_or("?");
         let transition = match animator.transition(layer) {
-            Some((from, progress)) => format!(
-                "   (from {} {:>3.0}%)",
-                from.unwrap_or("nothing"),
-                progress * 100.0
-            ),
+            Some((from, progress)) => format!("   (from {} {:>3.0}%)", from.unwrap_or("nothing"), progress * 100.0),
             None => String::new(),
         };
         lines.push(format!("layer {layer} '{name}': {state}{transition}"));
     }
-    let variables: Vec<String> = animator
-        .variables()
-        .iter()
-        .map(|(n, v)| format!("{n} = {}", format_value(v)))
-        .collect();
+    let variables: Vec<String> = animator.variables().iter().map(|(n, v)| format!("{n} = {}", format_value(v))).collect();
     lines.push(format!("variables: {}", variables.join(", ")));
     lines
 }
 
 /// The per-layer states, for change detection.
 pub fn layer_states(runtime: &TroMotionRuntime) -> Vec<String> {
-    (0..runtime.layer_count())
-        .map(|l| runtime.current_state(l).unwrap_or("?").to_owned())
-        .collect()
+    (0..runtime.layer_count()).map(|l| runtime.current_state(l).unwrap_or("?").to_owned()).collect()
 }
 
 /// A deterministic PRNG (SplitMix64): the same seed, the same crowd.
@@ -329,23 +254,11 @@ mod render {
 
     /// Window settings of the examples.
     pub fn window_plugin(title: &str) -> WindowPlugin {
-        WindowPlugin {
-            primary_window: Some(Window {
-                title: title.to_owned(),
-                resolution: (1280u32, 720u32).into(),
-                ..default()
-            }),
-            ..default()
-        }
+        WindowPlugin { primary_window: Some(Window { title: title.to_owned(), resolution: (1280u32, 720u32).into(), ..default() }), ..default() }
     }
 
     /// Camera, sun, ambient light, a checkered ground (24 m × 24 m) and the status text.
-    pub fn spawn_stage(
-        commands: &mut Commands,
-        meshes: &mut Assets<Mesh>,
-        materials: &mut Assets<StandardMaterial>,
-        gizmos: &mut GizmoConfigStore,
-    ) {
+    pub fn spawn_stage(commands: &mut Commands, meshes: &mut Assets<Mesh>, materials: &mut Assets<StandardMaterial>, gizmos: &mut GizmoConfigStore) {
         commands.spawn((
             Camera3d::default(),
             // `tonemapping_luts` is off: the default tonemapper would need it.
@@ -355,56 +268,24 @@ mod render {
             tromotion::bevy::LodViewer,
         ));
         commands.spawn((
-            DirectionalLight {
-                illuminance: 9_000.0,
-                shadow_maps_enabled: true,
-                ..default()
-            },
+            DirectionalLight { illuminance: 9_000.0, shadow_maps_enabled: true, ..default() },
             Transform::from_rotation(Quat::from_euler(EulerRot::YXZ, 0.6, -0.9, 0.0)),
         ));
-        commands.insert_resource(GlobalAmbientLight {
-            brightness: 400.0,
-            ..default()
-        });
+        commands.insert_resource(GlobalAmbientLight { brightness: 400.0, ..default() });
         let tile = meshes.add(Plane3d::default().mesh().size(2.0, 2.0));
-        let light = materials.add(StandardMaterial {
-            base_color: Color::srgb(0.55, 0.58, 0.55),
-            perceptual_roughness: 0.9,
-            ..default()
-        });
-        let dark = materials.add(StandardMaterial {
-            base_color: Color::srgb(0.35, 0.38, 0.36),
-            perceptual_roughness: 0.9,
-            ..default()
-        });
+        let light = materials.add(StandardMaterial { base_color: Color::srgb(0.55, 0.58, 0.55), perceptual_roughness: 0.9, ..default() });
+        let dark = materials.add(StandardMaterial { base_color: Color::srgb(0.35, 0.38, 0.36), perceptual_roughness: 0.9, ..default() });
         for x in -6..6 {
             for z in -6..6 {
-                let material = if (x + z) % 2 == 0 {
-                    light.clone()
-                } else {
-                    dark.clone()
-                };
-                commands.spawn((
-                    Mesh3d(tile.clone()),
-                    MeshMaterial3d(material),
-                    Transform::from_xyz(x as f32 * 2.0 + 1.0, 0.0, z as f32 * 2.0 + 1.0),
-                ));
+                let material = if (x + z) % 2 == 0 { light.clone() } else { dark.clone() };
+                commands.spawn((Mesh3d(tile.clone()), MeshMaterial3d(material), Transform::from_xyz(x as f32 * 2.0 + 1.0, 0.0, z as f32 * 2.0 + 1.0)));
             }
         }
         commands.spawn((
             Text::new("loading…"),
-            TextFont {
-                font_size: bevy::text::FontSize::Px(15.0),
-                ..default()
-            },
+            TextFont { font_size: bevy::text::FontSize::Px(15.0), ..default() },
             TextColor(Color::WHITE),
-            Node {
-                position_type: PositionType::Absolute,
-                top: px(8),
-                left: px(8),
-                padding: UiRect::all(px(8)),
-                ..default()
-            },
+            Node { position_type: PositionType::Absolute, top: px(8), left: px(8), padding: UiRect::all(px(8)), ..default() },
             BackgroundColor(Color::srgba(0.0, 0.0, 0.0, 0.55)),
             HudText,
         ));
@@ -413,33 +294,14 @@ mod render {
     }
 
     /// Arrow keys / WASD: speed and turning; Space: jump; E: wave; F1: skeleton.
-    pub fn keyboard_control(
-        mut commands: Commands,
-        keys: Res<ButtonInput<KeyCode>>,
-        time: Res<Time>,
-        mut players: Query<(
-            Entity,
-            &mut Player,
-            &mut TroMotionAnimator,
-            Option<&TroMotionRuntime>,
-            &mut Transform,
-            Has<DrawSkeleton>,
-        )>,
-    ) {
+    pub fn keyboard_control(mut commands: Commands, keys: Res<ButtonInput<KeyCode>>, time: Res<Time>, mut players: Query<(Entity, &mut Player, &mut TroMotionAnimator, Option<&TroMotionRuntime>, &mut Transform, Has<DrawSkeleton>)>) {
         let dt = time.delta_secs();
         for (entity, mut player, mut animator, runtime, mut transform, drawn) in &mut players {
             let up = keys.any_pressed([KeyCode::ArrowUp, KeyCode::KeyW]);
             let down = keys.any_pressed([KeyCode::ArrowDown, KeyCode::KeyS]);
             // 0 → 3.5 in two seconds of holding the key.
-            player.target_speed = (player.target_speed
-                + 1.75 * dt * (up as i32 - down as i32) as f32)
-                .clamp(0.0, 3.5);
-            for (key, preset) in [
-                (KeyCode::Digit0, 0.0),
-                (KeyCode::Digit1, 1.4),
-                (KeyCode::Digit2, 2.4),
-                (KeyCode::Digit3, 3.5),
-            ] {
+            player.target_speed = (player.target_speed + 1.75 * dt * (up as i32 - down as i32) as f32).clamp(0.0, 3.5);
+            for (key, preset) in [(KeyCode::Digit0, 0.0), (KeyCode::Digit1, 1.4), (KeyCode::Digit2, 2.4), (KeyCode::Digit3, 3.5)] {
                 if keys.just_pressed(key) {
                     player.target_speed = preset;
                 }
@@ -450,8 +312,7 @@ mod render {
             if (player.speed - target).abs() < 1e-3 {
                 player.speed = target;
             }
-            let turn = keys.any_pressed([KeyCode::ArrowLeft, KeyCode::KeyA]) as i32
-                - keys.any_pressed([KeyCode::ArrowRight, KeyCode::KeyD]) as i32;
+            let turn = keys.any_pressed([KeyCode::ArrowLeft, KeyCode::KeyA]) as i32 - keys.any_pressed([KeyCode::ArrowRight, KeyCode::KeyD]) as i32;
             transform.rotate_y(turn as f32 * 1.6 * dt);
 
             let mut results = vec![animator.set_float("speed", player.speed)];
@@ -459,10 +320,7 @@ mod render {
                 results.push(animator.set_trigger("jump"));
             }
             if keys.just_pressed(KeyCode::KeyE) {
-                let waving = matches!(
-                    runtime.and_then(|r| r.get("waving")),
-                    Some(Value::Bool(true))
-                );
+                let waving = matches!(runtime.and_then(|r| r.get("waving")), Some(Value::Bool(true)));
                 results.push(animator.set_bool("waving", !waving));
             }
             if let Some(e) = results.into_iter().find_map(Result::err) {
@@ -480,10 +338,7 @@ mod render {
 
     /// Keeps the player within 10 m of the origin: past that it reappears on the
     /// opposite side (still heading the same way), the camera moving with it.
-    pub fn wrap_around(
-        mut players: Query<&mut Transform, PlayerOnly>,
-        mut cameras: Query<&mut Transform, With<FollowCamera>>,
-    ) {
+    pub fn wrap_around(mut players: Query<&mut Transform, PlayerOnly>, mut cameras: Query<&mut Transform, With<FollowCamera>>) {
         for mut transform in &mut players {
             let flat = Vec3::new(transform.translation.x, 0.0, transform.translation.z);
             if flat.length() > 10.0 {
@@ -500,21 +355,13 @@ mod render {
     type PlayerOnly = (With<Player>, Without<FollowCamera>);
 
     /// The camera follows the player, framing it by its measured height.
-    pub fn follow_camera(
-        time: Res<Time>,
-        players: Query<(&Transform, Option<&TroMotionRuntime>), PlayerOnly>,
-        mut cameras: Query<(&mut Transform, &mut FollowCamera)>,
-    ) {
-        let Some((player, runtime)) = players.iter().next() else {
-            return;
-        };
+    pub fn follow_camera(time: Res<Time>, players: Query<(&Transform, Option<&TroMotionRuntime>), PlayerOnly>, mut cameras: Query<(&mut Transform, &mut FollowCamera)>) {
+        let Some((player, runtime)) = players.iter().next() else { return };
         for (mut camera, mut follow) in &mut cameras {
             if follow.height.is_none() {
                 // Joint heights in model space (bind time): a stand-in for the mesh's.
                 if let Some(model) = runtime.map(TroMotionRuntime::model_matrices) {
-                    let (lo, hi) = model.iter().fold((f32::MAX, f32::MIN), |(lo, hi), m| {
-                        (lo.min(m.w_axis.y), hi.max(m.w_axis.y))
-                    });
+                    let (lo, hi) = model.iter().fold((f32::MAX, f32::MIN), |(lo, hi), m| (lo.min(m.w_axis.y), hi.max(m.w_axis.y)));
                     follow.height = Some(((hi - lo) * 1.1).max(0.2) * player.scale.y);
                 }
             }
@@ -528,19 +375,7 @@ mod render {
     }
 
     /// Writes the status text: controls, each layer's state, the variables, extras.
-    pub fn update_hud(
-        real: Res<Time<Real>>,
-        mut frame_ms: Local<f32>,
-        extra: Option<Res<HudExtra>>,
-        players: Query<(
-            &Player,
-            &TroMotionAnimator,
-            Option<&TroMotionRuntime>,
-            &Transform,
-            Has<DrawSkeleton>,
-        )>,
-        mut texts: Query<&mut Text, With<HudText>>,
-    ) {
+    pub fn update_hud(real: Res<Time<Real>>, mut frame_ms: Local<f32>, extra: Option<Res<HudExtra>>, players: Query<(&Player, &TroMotionAnimator, Option<&TroMotionRuntime>, &Transform, Has<DrawSkeleton>)>, mut texts: Query<&mut Text, With<HudText>>) {
         let mut lines = vec![
             "Up/Down or W/S: speed   0-3: presets   Left/Right or A/D: turn".to_owned(),
             "Space: jump   E: wave   F1: skeleton".to_owned(),
@@ -549,14 +384,7 @@ mod render {
         for (player, animator, runtime, transform, drawn) in &players {
             lines.extend(status_lines(animator, runtime));
             let p = transform.translation;
-            lines.push(format!(
-                "position ({:.2}, {:.2}, {:.2})   target speed {:.2}   skeleton {}",
-                p.x,
-                p.y,
-                p.z,
-                player.target_speed,
-                if drawn { "on" } else { "off" }
-            ));
+            lines.push(format!("position ({:.2}, {:.2}, {:.2})   target speed {:.2}   skeleton {}", p.x, p.y, p.z, player.target_speed, if drawn { "on" } else { "off" }));
             if let Some(e) = &player.last_error {
                 lines.push(format!("variable error: {e}"));
             }
@@ -567,16 +395,8 @@ mod render {
         }
         // Smoothed over about 30 frames.
         let ms = real.delta_secs() * 1e3;
-        *frame_ms = if *frame_ms == 0.0 {
-            ms
-        } else {
-            *frame_ms + (ms - *frame_ms) / 30.0
-        };
-        lines.push(format!(
-            "{:.1} ms/frame ({:.0} fps)",
-            *frame_ms,
-            1e3 / frame_ms.max(1e-3)
-        ));
+        *frame_ms = if *frame_ms == 0.0 { ms } else { *frame_ms + (ms - *frame_ms) / 30.0 };
+        lines.push(format!("{:.1} ms/frame ({:.0} fps)", *frame_ms, 1e3 / frame_ms.max(1e-3)));
         for mut text in &mut texts {
             text.0 = lines.join("\n");
         }

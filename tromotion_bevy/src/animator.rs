@@ -174,11 +174,7 @@ impl TroMotionAnimator {
     /// for it) on this character, retargeted (see
     /// [`TroMotionAnimator::retarget_from`]).
     pub fn with_retarget_from(mut self, source: Handle<TroMotionGltf>, skin: usize) -> Self {
-        self.retarget_from = Some(RetargetSource {
-            gltf: source,
-            skeleton: skin,
-            align_bone_directions: false,
-        });
+        self.retarget_from = Some(RetargetSource { gltf: source, skeleton: skin, align_bone_directions: false });
         self
     }
     /// Sets the writeback mode.
@@ -239,20 +235,13 @@ impl TroMotionAnimator {
     /// Sets a variable by id: no name lookup, the per-frame way. The type is
     /// checked when the change is applied (a wrong type is logged there).
     pub fn set_by_id(&mut self, id: VariableId, value: Value) -> Result<(), VariableError> {
-        let Some(machine) = &self.compiled else {
-            return Err(VariableError::BadId(u16::MAX));
-        };
+        let Some(machine) = &self.compiled else { return Err(VariableError::BadId(u16::MAX)) };
         if id.index() >= machine.variable_count() {
-            return Err(VariableError::BadId(
-                id.index().min(u16::MAX as usize) as u16
-            ));
+            return Err(VariableError::BadId(id.index().min(u16::MAX as usize) as u16));
         }
         if let Value::Float(x) = value {
             if !x.is_finite() {
-                return Err(VariableError::NotFinite {
-                    name: format!("#{}", id.index()),
-                    value: x,
-                });
+                return Err(VariableError::NotFinite { name: format!("#{}", id.index()), value: x });
             }
         }
         self.queue(Pending::Id(id, value));

@@ -27,27 +27,11 @@ pub struct TroMotionGltf {
 impl TroMotionGltf {
     /// Wraps an import.
     pub fn new(import: GltfImport) -> Self {
-        let skeletons = import
-            .skeletons
-            .iter()
-            .map(|s| Arc::new(s.skeleton.clone()))
-            .collect();
+        let skeletons = import.skeletons.iter().map(|s| Arc::new(s.skeleton.clone())).collect();
         let clips = (0..import.skeletons.len())
-            .map(|s| {
-                import
-                    .clips
-                    .iter()
-                    .filter(|c| c.skeleton == s)
-                    .map(|c| c.clip.clone())
-                    .collect::<Vec<_>>()
-                    .into()
-            })
+            .map(|s| import.clips.iter().filter(|c| c.skeleton == s).map(|c| c.clip.clone()).collect::<Vec<_>>().into())
             .collect();
-        Self {
-            import: Arc::new(import),
-            skeletons,
-            clips,
-        }
+        Self { import: Arc::new(import), skeletons, clips }
     }
 }
 
@@ -72,12 +56,7 @@ impl AssetLoader for TroMotionGltfLoader {
     type Settings = ();
     type Error = GltfLoadError;
 
-    async fn load(
-        &self,
-        reader: &mut dyn Reader,
-        _settings: &(),
-        load_context: &mut LoadContext<'_>,
-    ) -> Result<TroMotionGltf, GltfLoadError> {
+    async fn load(&self, reader: &mut dyn Reader, _settings: &(), load_context: &mut LoadContext<'_>) -> Result<TroMotionGltf, GltfLoadError> {
         let mut bytes = Vec::new();
         reader.read_to_end(&mut bytes).await?;
         // Collect external buffer URIs, read them through the asset server,
@@ -85,26 +64,15 @@ impl AssetLoader for TroMotionGltfLoader {
         let mut external: HashMap<String, Result<Vec<u8>, String>> = HashMap::new();
         if let Ok(parsed) = gltf_uris(&bytes) {
             for uri in parsed {
-                let path = load_context
-                    .path()
-                    .resolve_embed_str(&uri)
-                    .map_err(|e| e.to_string());
+                let path = load_context.path().resolve_embed_str(&uri).map_err(|e| e.to_string());
                 let data = match path {
-                    Ok(p) => load_context
-                        .read_asset_bytes(AssetPath::clone(&p))
-                        .await
-                        .map_err(|e| e.to_string()),
+                    Ok(p) => load_context.read_asset_bytes(AssetPath::clone(&p)).await.map_err(|e| e.to_string()),
                     Err(e) => Err(e),
                 };
                 external.insert(uri, data);
             }
         }
-        let mut resolve = |uri: &str| {
-            external
-                .get(uri)
-                .cloned()
-                .unwrap_or_else(|| Err(format!("'{uri}' was not read")))
-        };
+        let mut resolve = |uri: &str| external.get(uri).cloned().unwrap_or_else(|| Err(format!("'{uri}' was not read")));
         let import = import_slice_with_resolver(&bytes, &mut resolve, &ImportOptions::default())?;
         for warning in &import.warnings {
             bevy::log::warn!("{}: {warning}", load_context.path());
@@ -123,10 +91,7 @@ impl AssetLoader for TroMotionGltfLoader {
 fn gltf_uris(bytes: &[u8]) -> Result<Vec<String>, ()> {
     let json: &[u8] = if bytes.starts_with(b"glTF") {
         // GLB: the JSON chunk follows the 12-byte header and 8-byte chunk header.
-        let len = bytes
-            .get(12..16)
-            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
-            .ok_or(())?;
+        let len = bytes.get(12..16).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize).ok_or(())?;
         bytes.get(20..20 + len).ok_or(())?
     } else {
         bytes
@@ -141,12 +106,7 @@ fn gltf_uris(bytes: &[u8]) -> Result<Vec<String>, ()> {
         buffers: Vec<Buffer>,
     }
     let root: Root = serde_json::from_slice(json).map_err(|_| ())?;
-    Ok(root
-        .buffers
-        .into_iter()
-        .filter_map(|b| b.uri)
-        .filter(|u| !u.starts_with("data:"))
-        .collect())
+    Ok(root.buffers.into_iter().filter_map(|b| b.uri).filter(|u| !u.starts_with("data:")).collect())
 }
 
 /// A state machine definition loaded from a `.sm.ron` file. It is bound to a
@@ -183,22 +143,13 @@ impl AssetLoader for StateMachineLoader {
     type Settings = ();
     type Error = StateMachineLoadError;
 
-    async fn load(
-        &self,
-        reader: &mut dyn Reader,
-        _settings: &(),
-        load_context: &mut LoadContext<'_>,
-    ) -> Result<StateMachineAsset, StateMachineLoadError> {
+    async fn load(&self, reader: &mut dyn Reader, _settings: &(), load_context: &mut LoadContext<'_>) -> Result<StateMachineAsset, StateMachineLoadError> {
         let mut bytes = Vec::new();
         reader.read_to_end(&mut bytes).await?;
         let path = load_context.path().to_string();
-        let text =
-            String::from_utf8(bytes).map_err(|_| StateMachineLoadError::NotText(path.clone()))?;
+        let text = String::from_utf8(bytes).map_err(|_| StateMachineLoadError::NotText(path.clone()))?;
         let definition = StateMachineDefinition::from_ron(&text, &path)?;
-        Ok(StateMachineAsset {
-            definition: Arc::new(definition),
-            path,
-        })
+        Ok(StateMachineAsset { definition: Arc::new(definition), path })
     }
 
     fn extensions(&self) -> &[&str] {

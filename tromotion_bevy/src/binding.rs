@@ -9,10 +9,10 @@ use crate::assets::{StateMachineAsset, TroMotionGltf};
 use crate::events::StateMachineErrorMessage as ErrorMessage;
 use crate::runtime::{SkinMesh, TroMotionRuntime};
 use bevy::asset::{AssetId, Assets};
-use bevy::ecs::lifecycle::{Add, Discard, Insert, Remove};
 use bevy::ecs::prelude::*;
 use bevy::log::{error, warn};
 use bevy::math::Mat4;
+use bevy::ecs::lifecycle::{Add, Discard, Insert, Remove};
 use bevy::prelude::{ChildOf, Children, Name};
 use std::collections::{HashMap, VecDeque};
 use std::sync::Arc;
@@ -20,12 +20,7 @@ use tromotion_core::character::CharacterRuntime;
 use tromotion_core::state_machine::StateMachine;
 
 /// (machine, glTF, skin, retarget source glTF and skin).
-pub(crate) type MachineKey = (
-    AssetId<StateMachineAsset>,
-    AssetId<TroMotionGltf>,
-    usize,
-    Option<(AssetId<TroMotionGltf>, usize, bool)>,
-);
+pub(crate) type MachineKey = (AssetId<StateMachineAsset>, AssetId<TroMotionGltf>, usize, Option<(AssetId<TroMotionGltf>, usize, bool)>);
 
 /// Compiled state machines, shared by every character with the same
 /// (machine, glTF, skin, retarget source).
@@ -41,8 +36,7 @@ impl MachineCache {
     }
     /// Forgets every machine compiled for `gltf` (it was reloaded).
     pub(crate) fn forget_gltf(&mut self, gltf: AssetId<TroMotionGltf>) {
-        self.machines
-            .retain(|k, _| k.1 != gltf && k.3.is_none_or(|s| s.0 != gltf));
+        self.machines.retain(|k, _| k.1 != gltf && k.3.is_none_or(|s| s.0 != gltf));
     }
     /// Compiles (or reuses) the machine for a skin.
     pub(crate) fn get(
@@ -102,18 +96,11 @@ fn find_joints(
     let imported = &gltf.import.skeletons[skin];
     let skeleton = &imported.skeleton;
     let mut found: Vec<Entity> = Vec::with_capacity(skeleton.joint_count());
-    let matches = |e: Entity, wanted: &[String; 2]| {
-        names
-            .get(e)
-            .is_ok_and(|n| n.as_str() == wanted[0] || n.as_str() == wanted[1])
-    };
+    let matches = |e: Entity, wanted: &[String; 2]| names.get(e).is_ok_and(|n| n.as_str() == wanted[0] || n.as_str() == wanted[1]);
     for j in 0..skeleton.joint_count() {
         let wanted = bevy_names(&gltf.import, imported.joint_nodes[j]);
         let entity = match skeleton.parent(j) {
-            Some(p) => children
-                .get(found[p])
-                .ok()
-                .and_then(|c| c.iter().find(|&e| matches(e, &wanted))),
+            Some(p) => children.get(found[p]).ok().and_then(|c| c.iter().find(|&e| matches(e, &wanted))),
             None => {
                 // Breadth-first below the character: the shallowest match.
                 let mut queue = VecDeque::from([root]);
@@ -132,12 +119,7 @@ fn find_joints(
         };
         match entity {
             Some(e) => found.push(e),
-            None => {
-                return Err(format!(
-                    "joint '{}' (glTF node {}) has no entity below the character",
-                    wanted[0], imported.joint_nodes[j]
-                ))
-            }
+            None => return Err(format!("joint '{}' (glTF node {}) has no entity below the character", wanted[0], imported.joint_nodes[j])),
         }
     }
     Ok(found)
@@ -165,21 +147,13 @@ pub fn bind_characters(
 ) {
     // The scene was respawned (e.g. its glTF was reloaded): bind again.
     for (entity, runtime) in &respawned {
-        if runtime
-            .joints
-            .first()
-            .is_some_and(|&j| names.get(j).is_err())
-        {
+        if runtime.joints.first().is_some_and(|&j| names.get(j).is_err()) {
             bevy::log::info!("character {entity}: joint entities are gone; binding again");
             commands.entity(entity).remove::<TroMotionRuntime>();
         }
     }
     for (entity, mut animator) in &mut unbound {
-        let (Some(gltf), Some(machine_asset)) =
-            (gltfs.get(&animator.gltf), machines.get(&animator.machine))
-        else {
-            continue;
-        };
+        let (Some(gltf), Some(machine_asset)) = (gltfs.get(&animator.gltf), machines.get(&animator.machine)) else { continue };
         let source = match &animator.retarget_from {
             None => None,
             Some(r) => match gltfs.get(&r.gltf) {
@@ -192,28 +166,15 @@ pub fn bind_characters(
             continue;
         }
         let skin = animator.skeleton;
-        let fail = |animator: &mut Mut<TroMotionAnimator>,
-                    errors: &mut MessageWriter<ErrorMessage>,
-                    message: String| {
+        let fail = |animator: &mut Mut<TroMotionAnimator>, errors: &mut MessageWriter<ErrorMessage>, message: String| {
             if animator.error.as_deref() != Some(message.as_str()) {
                 error!("character {entity}: {message}");
-                errors.write(ErrorMessage {
-                    entity: Some(entity),
-                    path: machine_asset.path.clone(),
-                    message: message.clone(),
-                });
+                errors.write(ErrorMessage { entity: Some(entity), path: machine_asset.path.clone(), message: message.clone() });
                 animator.error = Some(message);
             }
         };
         if skin >= gltf.skeletons.len() {
-            fail(
-                &mut animator,
-                &mut errors,
-                format!(
-                    "the glTF has {} skins; skin {skin} does not exist",
-                    gltf.skeletons.len()
-                ),
-            );
+            fail(&mut animator, &mut errors, format!("the glTF has {} skins; skin {skin} does not exist", gltf.skeletons.len()));
             continue;
         }
         let joints = match find_joints(entity, gltf, skin, &names, &children) {
@@ -226,14 +187,7 @@ pub fn bind_characters(
                 continue;
             }
         };
-        let machine = match cache.get(
-            animator.machine.id(),
-            machine_asset,
-            animator.gltf.id(),
-            gltf,
-            skin,
-            source,
-        ) {
+        let machine = match cache.get(animator.machine.id(), machine_asset, animator.gltf.id(), gltf, skin, source) {
             Ok(m) => m,
             Err(e) => {
                 fail(&mut animator, &mut errors, e);
@@ -246,9 +200,7 @@ pub fn bind_characters(
         if let Some((machine, instance)) = character.state_machine_mut() {
             for change in std::mem::take(&mut animator.pending) {
                 let result = match change {
-                    Pending::Named(name, value) => machine
-                        .check_value(&name, value)
-                        .and_then(|id| instance.set_by_id(id, value)),
+                    Pending::Named(name, value) => machine.check_value(&name, value).and_then(|id| instance.set_by_id(id, value)),
                     Pending::Id(id, value) => instance.set_by_id(id, value),
                 };
                 if let Err(e) = result {
@@ -256,51 +208,30 @@ pub fn bind_characters(
                 }
             }
         }
-        let (socket, socket_list) =
-            socket_joints(&skeleton, &joints, &children, &sockets, &skinned_marker);
+        let (socket, socket_list) = socket_joints(&skeleton, &joints, &children, &sockets, &skinned_marker);
         let mut meshes = Vec::new();
         let mut queue = VecDeque::from([entity]);
         while let Some(e) = queue.pop_front() {
             if let Ok(mesh) = skinned.get(e) {
                 // Ours when every skin joint is one of our joints.
-                let map: Option<Vec<u16>> = mesh
-                    .joints
-                    .iter()
-                    .map(|j| joints.iter().position(|x| x == j).map(|i| i as u16))
-                    .collect();
+                let map: Option<Vec<u16>> = mesh.joints.iter().map(|j| joints.iter().position(|x| x == j).map(|i| i as u16)).collect();
                 // Bevy skins with the mesh's own inverse binds: keep them
                 // when they are not the skeleton's.
                 let ours = skeleton.inverse_bind_matrices();
                 let inverse_binds = map.as_ref().and_then(|map| {
                     bindposes.get(&mesh.inverse_bindposes).and_then(|own| {
-                        let differs = own.len() != map.len()
-                            || own
-                                .iter()
-                                .zip(map)
-                                .any(|(m, &j)| !m.abs_diff_eq(ours[j as usize], 1e-5));
-                        differs.then(|| {
-                            (0..map.len())
-                                .map(|k| own.get(k).copied().unwrap_or(Mat4::IDENTITY))
-                                .collect()
-                        })
+                        let differs = own.len() != map.len() || own.iter().zip(map).any(|(m, &j)| !m.abs_diff_eq(ours[j as usize], 1e-5));
+                        differs.then(|| (0..map.len()).map(|k| own.get(k).copied().unwrap_or(Mat4::IDENTITY)).collect())
                     })
                 });
-                meshes.push(SkinMesh {
-                    entity: e,
-                    joints: map,
-                    inverse_binds,
-                    dynamic_bounds: false,
-                });
+                meshes.push(SkinMesh { entity: e, joints: map, inverse_binds, dynamic_bounds: false });
             }
             if let Ok(c) = children.get(e) {
                 queue.extend(c.iter());
             }
         }
         for (j, &e) in joints.iter().enumerate() {
-            commands.entity(e).insert(JointOf {
-                character: entity,
-                joint: j as u16,
-            });
+            commands.entity(e).insert(JointOf { character: entity, joint: j as u16 });
             #[cfg(feature = "bevy_animation")]
             commands.entity(e).remove::<bevy::animation::AnimatedBy>();
         }
@@ -308,32 +239,15 @@ pub fn bind_characters(
         if animator.error.is_some() {
             animator.error = None;
         }
-        commands.entity(entity).insert(TroMotionRuntime {
-            character,
-            joints,
-            socket,
-            sockets: socket_list,
-            meshes,
-            updated: false,
-            socket_generation: 0,
-            shape: None,
-            root_position: None,
-        });
+        commands.entity(entity).insert(TroMotionRuntime { character, joints, socket, sockets: socket_list, meshes, updated: false, socket_generation: 0, shape: None, root_position: None });
     }
 }
 
 /// Skinned meshes and nodes that hold only skinned meshes: they ignore their
 /// own transform (the skin matrices place them), so a joint above them needs
 /// no socket treatment.
-pub(crate) fn mesh_only(
-    e: Entity,
-    children: &Query<&Children>,
-    skinned: &Query<(), With<bevy::mesh::skinning::SkinnedMesh>>,
-) -> bool {
-    skinned.contains(e)
-        || children
-            .get(e)
-            .is_ok_and(|c| !c.is_empty() && c.iter().all(|k| skinned.contains(k)))
+pub(crate) fn mesh_only(e: Entity, children: &Query<&Children>, skinned: &Query<(), With<bevy::mesh::skinning::SkinnedMesh>>) -> bool {
+    skinned.contains(e) || children.get(e).is_ok_and(|c| !c.is_empty() && c.iter().all(|k| skinned.contains(k)))
 }
 
 /// Joints with non-joint children (other than skinned meshes, see
@@ -348,12 +262,7 @@ pub(crate) fn socket_joints(
 ) -> (Vec<bool>, Vec<u16>) {
     let mut keep = vec![false; joints.len()];
     for (j, &e) in joints.iter().enumerate() {
-        if sockets.contains(e)
-            || children.get(e).is_ok_and(|c| {
-                c.iter()
-                    .any(|child| !joints.contains(&child) && !mesh_only(child, children, skinned))
-            })
-        {
+        if sockets.contains(e) || children.get(e).is_ok_and(|c| c.iter().any(|child| !joints.contains(&child) && !mesh_only(child, children, skinned))) {
             let mut k = Some(j);
             while let Some(i) = k {
                 if keep[i] {
@@ -364,12 +273,7 @@ pub(crate) fn socket_joints(
             }
         }
     }
-    let list = keep
-        .iter()
-        .enumerate()
-        .filter(|(_, &k)| k)
-        .map(|(j, _)| j as u16)
-        .collect();
+    let list = keep.iter().enumerate().filter(|(_, &k)| k).map(|(j, _)| j as u16).collect();
     (keep, list)
 }
 
@@ -389,65 +293,35 @@ impl SocketRefresh {
 /// Run condition of [`bind_characters`]: a character waits for binding, or
 /// a bound character's children changed (its scene may have respawned).
 #[allow(clippy::type_complexity)]
-pub fn binding_needed(
-    unbound: Query<(), (With<TroMotionAnimator>, Without<TroMotionRuntime>)>,
-    respawned: Query<(), (With<TroMotionRuntime>, Changed<Children>)>,
-) -> bool {
+pub fn binding_needed(unbound: Query<(), (With<TroMotionAnimator>, Without<TroMotionRuntime>)>, respawned: Query<(), (With<TroMotionRuntime>, Changed<Children>)>) -> bool {
     !unbound.is_empty() || !respawned.is_empty()
 }
 
-fn joint_parent_changed(
-    child: Entity,
-    parents: &Query<&ChildOf>,
-    joints: &Query<&JointOf>,
-    refresh: &mut SocketRefresh,
-) {
-    if let Some(j) = parents
-        .get(child)
-        .ok()
-        .and_then(|c| joints.get(c.parent()).ok())
-    {
+fn joint_parent_changed(child: Entity, parents: &Query<&ChildOf>, joints: &Query<&JointOf>, refresh: &mut SocketRefresh) {
+    if let Some(j) = parents.get(child).ok().and_then(|c| joints.get(c.parent()).ok()) {
         refresh.0.push(j.character);
     }
 }
 
 /// A child was parented to an entity (maybe a joint).
-pub fn child_attached(
-    event: On<Insert, ChildOf>,
-    parents: Query<&ChildOf>,
-    joints: Query<&JointOf>,
-    mut refresh: ResMut<SocketRefresh>,
-) {
+pub fn child_attached(event: On<Insert, ChildOf>, parents: Query<&ChildOf>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
     joint_parent_changed(event.entity, &parents, &joints, &mut refresh);
 }
 
 /// A child is leaving its parent (maybe a joint); it still has its `ChildOf`.
-pub fn child_detached(
-    event: On<Discard, ChildOf>,
-    parents: Query<&ChildOf>,
-    joints: Query<&JointOf>,
-    mut refresh: ResMut<SocketRefresh>,
-) {
+pub fn child_detached(event: On<Discard, ChildOf>, parents: Query<&ChildOf>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
     joint_parent_changed(event.entity, &parents, &joints, &mut refresh);
 }
 
 /// A joint was marked as a socket.
-pub fn socket_marked(
-    event: On<Add, Socket>,
-    joints: Query<&JointOf>,
-    mut refresh: ResMut<SocketRefresh>,
-) {
+pub fn socket_marked(event: On<Add, Socket>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
     if let Ok(j) = joints.get(event.entity) {
         refresh.0.push(j.character);
     }
 }
 
 /// A joint's socket marker was removed.
-pub fn socket_unmarked(
-    event: On<Remove, Socket>,
-    joints: Query<&JointOf>,
-    mut refresh: ResMut<SocketRefresh>,
-) {
+pub fn socket_unmarked(event: On<Remove, Socket>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
     if let Ok(j) = joints.get(event.entity) {
         refresh.0.push(j.character);
     }
@@ -468,13 +342,7 @@ pub fn refresh_sockets(
     refresh.0.dedup();
     for character in refresh.0.drain(..) {
         if let Ok(mut runtime) = runtimes.get_mut(character) {
-            let (socket, list) = socket_joints(
-                runtime.character.skeleton(),
-                &runtime.joints,
-                &children,
-                &sockets,
-                &skinned,
-            );
+            let (socket, list) = socket_joints(runtime.character.skeleton(), &runtime.joints, &children, &sockets, &skinned);
             if runtime.sockets != list {
                 runtime.socket = socket;
                 runtime.sockets = list;
@@ -485,14 +353,8 @@ pub fn refresh_sockets(
 }
 
 /// An animator removed from a character takes its runtime with it.
-pub fn unbind_on_removal(
-    event: On<Remove, TroMotionAnimator>,
-    runtimes: Query<(), With<TroMotionRuntime>>,
-    mut commands: Commands,
-) {
+pub fn unbind_on_removal(event: On<Remove, TroMotionAnimator>, runtimes: Query<(), With<TroMotionRuntime>>, mut commands: Commands) {
     if runtimes.contains(event.entity) {
-        commands
-            .entity(event.entity)
-            .try_remove::<TroMotionRuntime>();
+        commands.entity(event.entity).try_remove::<TroMotionRuntime>();
     }
 }

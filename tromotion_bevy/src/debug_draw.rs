@@ -15,17 +15,12 @@ pub struct DrawSkeleton {
 
 impl Default for DrawSkeleton {
     fn default() -> Self {
-        Self {
-            color: Color::srgb(1.0, 0.85, 0.1),
-        }
+        Self { color: Color::srgb(1.0, 0.85, 0.1) }
     }
 }
 
 /// Draws the skeleton of every character with a [`DrawSkeleton`].
-pub fn draw_skeletons(
-    mut gizmos: Gizmos,
-    characters: Query<(&TroMotionRuntime, &GlobalTransform, &DrawSkeleton)>,
-) {
+pub fn draw_skeletons(mut gizmos: Gizmos, characters: Query<(&TroMotionRuntime, &GlobalTransform, &DrawSkeleton)>) {
     for (runtime, global, style) in &characters {
         let (skeleton, model) = (runtime.skeleton(), runtime.model_matrices());
         let root = global.to_matrix();

@@ -72,27 +72,14 @@ pub struct StateMachineReloaded {
 
 /// Turns the events collected during the parallel update into messages and
 /// observer events, and reports root motion.
-pub fn send_events(
-    mut commands: Commands,
-    runtimes: Query<(Entity, &TroMotionRuntime)>,
-    mut messages: MessageWriter<AnimationEventMessage>,
-    mut root_motion: MessageWriter<RootMotionMessage>,
-) {
+pub fn send_events(mut commands: Commands, runtimes: Query<(Entity, &TroMotionRuntime)>, mut messages: MessageWriter<AnimationEventMessage>, mut root_motion: MessageWriter<RootMotionMessage>) {
     for (entity, runtime) in &runtimes {
         if !runtime.updated {
             continue;
         }
         for e in runtime.character.events().events() {
-            messages.write(AnimationEventMessage {
-                entity,
-                kind: e.kind.clone(),
-                clip_time_seconds: e.clip_time_seconds,
-            });
-            commands.trigger(AnimationEvent {
-                entity,
-                kind: e.kind.clone(),
-                clip_time_seconds: e.clip_time_seconds,
-            });
+            messages.write(AnimationEventMessage { entity, kind: e.kind.clone(), clip_time_seconds: e.clip_time_seconds });
+            commands.trigger(AnimationEvent { entity, kind: e.kind.clone(), clip_time_seconds: e.clip_time_seconds });
         }
         let delta = runtime.character.root_motion();
         if delta != RootMotion::identity() {

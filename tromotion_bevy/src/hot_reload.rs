@@ -7,10 +7,10 @@ use crate::animator::TroMotionAnimator;
 use crate::assets::{StateMachineAsset, TroMotionGltf};
 use crate::binding::MachineCache;
 use crate::events::{StateMachineErrorMessage, StateMachineReloaded};
-use crate::runtime::TroMotionRuntime;
 use bevy::asset::{AssetEvent, AssetLoadFailedEvent, Assets};
 use bevy::ecs::prelude::*;
 use bevy::log::{error, info};
+use crate::runtime::TroMotionRuntime;
 use tromotion_core::character::CharacterDriver;
 use tromotion_core::state_machine::{StateMachineContext, StateMachineInstance};
 
@@ -24,27 +24,16 @@ pub fn reload_state_machines(
     machines: Res<Assets<StateMachineAsset>>,
     gltfs: Res<Assets<TroMotionGltf>>,
     mut cache: ResMut<MachineCache>,
-    mut animators: Query<(
-        Entity,
-        &mut TroMotionAnimator,
-        Option<&mut TroMotionRuntime>,
-    )>,
+    mut animators: Query<(Entity, &mut TroMotionAnimator, Option<&mut TroMotionRuntime>)>,
     mut errors: MessageWriter<StateMachineErrorMessage>,
     mut reloaded: MessageWriter<StateMachineReloaded>,
 ) {
     // A reloaded glTF: recompile for its new skeletons and rebind its characters.
     for event in gltf_events.read() {
-        let AssetEvent::Modified { id } = *event else {
-            continue;
-        };
+        let AssetEvent::Modified { id } = *event else { continue };
         cache.forget_gltf(id);
         for (entity, mut animator, runtime) in &mut animators {
-            if animator.gltf.id() == id
-                || animator
-                    .retarget_from
-                    .as_ref()
-                    .is_some_and(|r| r.gltf.id() == id)
-            {
+            if animator.gltf.id() == id || animator.retarget_from.as_ref().is_some_and(|r| r.gltf.id() == id) {
                 animator.compiled = None;
                 if runtime.is_some() {
                     commands.entity(entity).remove::<TroMotionRuntime>();
@@ -59,19 +48,11 @@ pub fn reload_state_machines(
         let reason = reason.lines().next().unwrap_or_default().trim_end();
         let message = format!("reload failed, the last good version keeps running: {reason}");
         error!("{}: {message}", event.path);
-        errors.write(StateMachineErrorMessage {
-            entity: None,
-            path: event.path.to_string(),
-            message,
-        });
+        errors.write(StateMachineErrorMessage { entity: None, path: event.path.to_string(), message });
     }
     for event in modified.read() {
-        let AssetEvent::Modified { id } = *event else {
-            continue;
-        };
-        let Some(asset) = machines.get(id) else {
-            continue;
-        };
+        let AssetEvent::Modified { id } = *event else { continue };
+        let Some(asset) = machines.get(id) else { continue };
         cache.forget(id);
         let (mut swapped, mut rejected) = (0, false);
         for (entity, mut animator, runtime) in &mut animators {
@@ -83,9 +64,7 @@ pub fn reload_state_machines(
                 animator.error = None;
             }
             let skin = animator.skeleton;
-            let Some(gltf) = gltfs.get(&animator.gltf) else {
-                continue;
-            };
+            let Some(gltf) = gltfs.get(&animator.gltf) else { continue };
             let gltf_id = animator.gltf.id();
             let source = match &animator.retarget_from {
                 None => None,
@@ -98,35 +77,18 @@ pub fn reload_state_machines(
             match cache.get(id, asset, gltf_id, gltf, skin, source) {
                 Ok(machine) => {
                     let character = &mut runtime.character;
-                    let CharacterDriver::StateMachine {
-                        machine: old,
-                        instance,
-                        context,
-                    } = character.driver()
-                    else {
-                        continue;
-                    };
+                    let CharacterDriver::StateMachine { machine: old, instance, context } = character.driver() else { continue };
                     let snapshot = instance.snapshot(old, Some(context));
                     let mut context = StateMachineContext::new(&machine, character.skeleton());
-                    let instance =
-                        StateMachineInstance::restore(&machine, &snapshot, Some(&mut context));
-                    character.set_driver(CharacterDriver::StateMachine {
-                        machine: machine.clone(),
-                        instance,
-                        context,
-                    });
+                    let instance = StateMachineInstance::restore(&machine, &snapshot, Some(&mut context));
+                    character.set_driver(CharacterDriver::StateMachine { machine: machine.clone(), instance, context });
                     animator.compiled = Some(machine);
                     swapped += 1;
                 }
                 Err(message) => {
-                    let message =
-                        format!("reload rejected, the last good version keeps running: {message}");
+                    let message = format!("reload rejected, the last good version keeps running: {message}");
                     error!("character {entity}: {message}");
-                    errors.write(StateMachineErrorMessage {
-                        entity: Some(entity),
-                        path: asset.path.clone(),
-                        message: message.clone(),
-                    });
+                    errors.write(StateMachineErrorMessage { entity: Some(entity), path: asset.path.clone(), message: message.clone() });
                     animator.error = Some(message);
                     rejected = true;
                 }
@@ -136,10 +98,7 @@ pub fn reload_state_machines(
             info!("{}: reloaded for {swapped} characters", asset.path);
         }
         if !rejected {
-            reloaded.write(StateMachineReloaded {
-                path: asset.path.clone(),
-                characters: swapped,
-            });
+            reloaded.write(StateMachineReloaded { path: asset.path.clone(), characters: swapped });
         }
     }
 }

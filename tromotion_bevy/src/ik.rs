@@ -19,9 +19,7 @@
 use crate::animator::TroMotionAnimator;
 use crate::runtime::TroMotionRuntime;
 use bevy::asset::io::Reader;
-use bevy::asset::{
-    Asset, AssetEvent, AssetId, AssetLoadFailedEvent, AssetLoader, Assets, Handle, LoadContext,
-};
+use bevy::asset::{Asset, AssetEvent, AssetId, AssetLoadFailedEvent, AssetLoader, Assets, Handle, LoadContext};
 use bevy::ecs::prelude::*;
 use bevy::log::{error, info};
 use bevy::math::Vec3;
@@ -85,21 +83,13 @@ impl AssetLoader for IkRigLoader {
     type Settings = ();
     type Error = IkRigLoadError;
 
-    async fn load(
-        &self,
-        reader: &mut dyn Reader,
-        _settings: &(),
-        load_context: &mut LoadContext<'_>,
-    ) -> Result<IkRigAsset, IkRigLoadError> {
+    async fn load(&self, reader: &mut dyn Reader, _settings: &(), load_context: &mut LoadContext<'_>) -> Result<IkRigAsset, IkRigLoadError> {
         let mut bytes = Vec::new();
         reader.read_to_end(&mut bytes).await?;
         let path = load_context.path().to_string();
         let text = String::from_utf8(bytes).map_err(|_| IkRigLoadError::NotText(path.clone()))?;
         let raw = RawIkRig::from_ron(&text, &path)?;
-        Ok(IkRigAsset {
-            raw: Arc::new(raw),
-            path,
-        })
+        Ok(IkRigAsset { raw: Arc::new(raw), path })
     }
 
     fn extensions(&self) -> &[&str] {
@@ -156,15 +146,7 @@ impl TroMotionIk {
         Self::with_source(IkRigSource::Raw(Arc::new(rig)))
     }
     fn with_source(rig: IkRigSource) -> Self {
-        Self {
-            rig,
-            ground: None,
-            foot_weight: 1.0,
-            world_targets: Vec::new(),
-            bound: None,
-            error: None,
-            attempted: None,
-        }
+        Self { rig, ground: None, foot_weight: 1.0, world_targets: Vec::new(), bound: None, error: None, attempted: None }
     }
     /// Uses `ground` for this character instead of the [`TroMotionGround`] resource.
     pub fn with_ground(mut self, ground: impl GroundQuery) -> Self {
@@ -218,9 +200,7 @@ impl TroMotionIk {
     pub(crate) fn apply_to(&self, ik: &mut CharacterIk) {
         ik.set_foot_weight(self.foot_weight);
         for (i, t) in self.world_targets.iter().enumerate() {
-            let Some(id) = ik.rig().chain_ids().nth(i) else {
-                break;
-            };
+            let Some(id) = ik.rig().chain_ids().nth(i) else { break };
             match *t {
                 Some((p, w)) => ik.set_target(id, p, w),
                 None => ik.clear_target(id),
@@ -251,17 +231,11 @@ pub enum LookAt {
 impl LookAtTarget {
     /// Look at a world point, weight 1.
     pub fn point(point: Vec3) -> Self {
-        Self {
-            target: LookAt::Point(point),
-            weight: 1.0,
-        }
+        Self { target: LookAt::Point(point), weight: 1.0 }
     }
     /// Look at an entity, weight 1.
     pub fn entity(entity: Entity) -> Self {
-        Self {
-            target: LookAt::Entity(entity),
-            weight: 1.0,
-        }
+        Self { target: LookAt::Entity(entity), weight: 1.0 }
     }
     /// With weight `weight`.
     pub fn with_weight(mut self, weight: f32) -> Self {
@@ -279,23 +253,14 @@ pub struct IkRigCache {
 }
 
 impl IkRigCache {
-    fn get(
-        &mut self,
-        id: AssetId<IkRigAsset>,
-        asset: &IkRigAsset,
-        skeleton: &Arc<Skeleton>,
-    ) -> Result<Arc<IkRig>, String> {
+    fn get(&mut self, id: AssetId<IkRigAsset>, asset: &IkRigAsset, skeleton: &Arc<Skeleton>) -> Result<Arc<IkRig>, String> {
         let key = (id, Arc::as_ptr(skeleton) as usize);
         if let Some((s, built)) = self.rigs.get(&key) {
             if Arc::ptr_eq(s, skeleton) {
                 return built.clone();
             }
         }
-        let built = asset
-            .raw
-            .build(skeleton)
-            .map(Arc::new)
-            .map_err(|e| format!("{}: {e}", asset.path));
+        let built = asset.raw.build(skeleton).map(Arc::new).map_err(|e| format!("{}: {e}", asset.path));
         self.rigs.insert(key, (skeleton.clone(), built.clone()));
         built
     }
@@ -308,10 +273,7 @@ pub fn bind_ik(
     mut failed: MessageReader<AssetLoadFailedEvent<IkRigAsset>>,
     assets: Res<Assets<IkRigAsset>>,
     mut cache: ResMut<IkRigCache>,
-    mut characters: Query<
-        (Entity, Option<&mut TroMotionRuntime>, &mut TroMotionIk),
-        With<TroMotionAnimator>,
-    >,
+    mut characters: Query<(Entity, Option<&mut TroMotionRuntime>, &mut TroMotionIk), With<TroMotionAnimator>>,
 ) {
     let mut edited: Vec<AssetId<IkRigAsset>> = Vec::new();
     for event in modified.read() {
@@ -322,21 +284,11 @@ pub fn bind_ik(
     }
     for event in failed.read() {
         let reason = event.error.to_string();
-        let reason = reason
-            .lines()
-            .next()
-            .unwrap_or_default()
-            .trim_end()
-            .to_owned();
-        error!(
-            "{}: IK rig reload failed, the last good version keeps running: {reason}",
-            event.path
-        );
+        let reason = reason.lines().next().unwrap_or_default().trim_end().to_owned();
+        error!("{}: IK rig reload failed, the last good version keeps running: {reason}", event.path);
         for (_, _, mut ik) in &mut characters {
             if matches!(&ik.rig, IkRigSource::Asset(h) if h.id() == event.id) {
-                ik.error = Some(format!(
-                    "reload failed, the last good version keeps running: {reason}"
-                ));
+                ik.error = Some(format!("reload failed, the last good version keeps running: {reason}"));
             }
         }
     }
@@ -357,10 +309,7 @@ pub fn bind_ik(
             continue;
         }
         let built = match &ik.rig {
-            IkRigSource::Raw(raw) => raw
-                .build(&skeleton)
-                .map(Arc::new)
-                .map_err(|e| format!("IK rig (code): {e}")),
+            IkRigSource::Raw(raw) => raw.build(&skeleton).map(Arc::new).map_err(|e| format!("IK rig (code): {e}")),
             IkRigSource::Asset(handle) => match assets.get(handle) {
                 Some(asset) => cache.get(handle.id(), asset, &skeleton),
                 None => continue, // still loading
@@ -380,11 +329,7 @@ pub fn bind_ik(
                 let mut targets = vec![None; rig.chain_count()];
                 if let Some((old, _)) = &ik.bound {
                     for (i, t) in ik.world_targets.iter().enumerate() {
-                        let renamed = old
-                            .chain_ids()
-                            .nth(i)
-                            .and_then(|id| old.chain_name(id))
-                            .and_then(|n| rig.chain_id(n));
+                        let renamed = old.chain_ids().nth(i).and_then(|id| old.chain_name(id)).and_then(|n| rig.chain_id(n));
                         if let (Some(t), Some(id)) = (t, renamed) {
                             targets[id.index()] = Some(*t);
                         }
@@ -398,15 +343,8 @@ pub fn bind_ik(
                 runtime.character.set_ik(Some(stage));
             }
             Err(message) => {
-                let same_skeleton = ik
-                    .bound
-                    .as_ref()
-                    .is_some_and(|s| Arc::ptr_eq(&s.1, &skeleton));
-                let message = if same_skeleton {
-                    format!("{message} (the last good IK rig keeps running)")
-                } else {
-                    message
-                };
+                let same_skeleton = ik.bound.as_ref().is_some_and(|s| Arc::ptr_eq(&s.1, &skeleton));
+                let message = if same_skeleton { format!("{message} (the last good IK rig keeps running)") } else { message };
                 if !same_skeleton {
                     ik.bound = None;
                     runtime.character.set_ik(None);

@@ -70,30 +70,14 @@ mod runtime;
 mod update;
 pub mod writeback;
 
-pub use animator::{
-    JointOf, ParkedTransform, RetargetSource, RootMotionDelta, RootMotionTarget, Socket,
-    TroMotionAnimator, WritebackMode,
-};
-pub use assets::{
-    GltfLoadError, StateMachineAsset, StateMachineLoadError, StateMachineLoader, TroMotionGltf,
-    TroMotionGltfLoader,
-};
-pub use binding::{
-    bind_characters, child_attached, child_detached, refresh_sockets, socket_marked,
-    socket_unmarked, unbind_on_removal, MachineCache, SocketRefresh,
-};
+pub use animator::{JointOf, ParkedTransform, RetargetSource, RootMotionDelta, RootMotionTarget, Socket, TroMotionAnimator, WritebackMode};
+pub use assets::{GltfLoadError, StateMachineAsset, StateMachineLoadError, StateMachineLoader, TroMotionGltf, TroMotionGltfLoader};
+pub use binding::{bind_characters, child_attached, child_detached, refresh_sockets, socket_marked, socket_unmarked, unbind_on_removal, MachineCache, SocketRefresh};
 #[cfg(feature = "debug_draw")]
 pub use debug_draw::{draw_skeletons, DrawSkeleton};
-pub use events::{
-    send_events, AnimationEvent, AnimationEventMessage, RootMotionMessage,
-    StateMachineErrorMessage, StateMachineReloaded,
-};
+pub use events::{send_events, AnimationEvent, AnimationEventMessage, RootMotionMessage, StateMachineErrorMessage, StateMachineReloaded};
 pub use hot_reload::reload_state_machines;
-pub use ik::{
-    bind_ik, ik_targets, FlatGround, FootStatus, GroundQuery, HeightfieldGround, IkRigAsset,
-    IkRigCache, IkRigLoadError, IkRigLoader, IkRigSource, LookAt, LookAtTarget, TroMotionGround,
-    TroMotionIk,
-};
+pub use ik::{bind_ik, ik_targets, FlatGround, FootStatus, GroundQuery, HeightfieldGround, IkRigAsset, IkRigCache, IkRigLoadError, IkRigLoader, IkRigSource, LookAt, LookAtTarget, TroMotionGround, TroMotionIk};
 pub use lod::{update_lod, AnimationLod, LodSettings, LodViewer};
 pub use root_motion::apply_root_motion;
 pub use runtime::TroMotionRuntime;
@@ -112,11 +96,8 @@ use bevy::transform::TransformSystems;
 /// `use tromotion_bevy::prelude::*;`.
 pub mod prelude {
     pub use crate::{
-        AnimationEvent, AnimationEventMessage, AnimationLod, FlatGround, GroundQuery,
-        HeightfieldGround, LodSettings, LodViewer, LookAtTarget, RootMotionDelta,
-        RootMotionMessage, RootMotionTarget, Socket, StateMachineAsset, StateMachineErrorMessage,
-        StateMachineReloaded, TroMotionAnimator, TroMotionGltf, TroMotionGround, TroMotionIk,
-        TroMotionPlugin, TroMotionRuntime, TroMotionSystems, WritebackMode,
+        AnimationEvent, AnimationEventMessage, AnimationLod, FlatGround, GroundQuery, HeightfieldGround, LodSettings, LodViewer, LookAtTarget, RootMotionDelta, RootMotionMessage, RootMotionTarget, Socket, StateMachineAsset,
+        StateMachineErrorMessage, StateMachineReloaded, TroMotionAnimator, TroMotionGltf, TroMotionGround, TroMotionIk, TroMotionPlugin, TroMotionRuntime, TroMotionSystems, WritebackMode,
     };
 }
 
@@ -158,18 +139,14 @@ pub struct TroMotionPlugin {
 
 impl Default for TroMotionPlugin {
     fn default() -> Self {
-        Self {
-            schedule: PostUpdate.intern(),
-        }
+        Self { schedule: PostUpdate.intern() }
     }
 }
 
 impl TroMotionPlugin {
     /// TroMotion's systems in `schedule`.
     pub fn in_schedule(schedule: impl ScheduleLabel) -> Self {
-        Self {
-            schedule: schedule.intern(),
-        }
+        Self { schedule: schedule.intern() }
     }
 }
 
@@ -198,38 +175,20 @@ impl Plugin for TroMotionPlugin {
             .add_message::<StateMachineReloaded>();
         app.configure_sets(
             schedule,
-            (
-                TroMotionSystems::Bind,
-                TroMotionSystems::Update,
-                TroMotionSystems::Events,
-                TroMotionSystems::WriteTransforms,
-            )
+            (TroMotionSystems::Bind, TroMotionSystems::Update, TroMotionSystems::Events, TroMotionSystems::WriteTransforms)
                 .chain()
                 .after(AnimationSystems)
                 .before(TransformSystems::Propagate),
         );
-        app.configure_sets(
-            schedule,
-            TroMotionSystems::WriteGlobals
-                .after(TransformSystems::Propagate)
-                .after(TroMotionSystems::WriteTransforms),
-        );
-        app.configure_sets(
-            schedule,
-            TroMotionSystems::WriteGlobals
-                .before(bevy::camera::visibility::VisibilitySystems::CalculateBounds),
-        );
+        app.configure_sets(schedule, TroMotionSystems::WriteGlobals.after(TransformSystems::Propagate).after(TroMotionSystems::WriteTransforms));
+        app.configure_sets(schedule, TroMotionSystems::WriteGlobals.before(bevy::camera::visibility::VisibilitySystems::CalculateBounds));
         app.add_systems(
             schedule,
             (
                 // Run conditions keep the bound crowd from paying for idle
                 // systems (each system that runs costs a task wake-up).
                 (
-                    reload_state_machines.run_if(
-                        on_message::<AssetEvent<StateMachineAsset>>
-                            .or_eager(on_message::<AssetEvent<TroMotionGltf>>)
-                            .or_eager(on_message::<AssetLoadFailedEvent<StateMachineAsset>>),
-                    ),
+                    reload_state_machines.run_if(on_message::<AssetEvent<StateMachineAsset>>.or_eager(on_message::<AssetEvent<TroMotionGltf>>).or_eager(on_message::<AssetLoadFailedEvent<StateMachineAsset>>)),
                     bind_characters.run_if(binding::binding_needed),
                     refresh_sockets.run_if(SocketRefresh::pending),
                     bind_ik.run_if(any_with_component::<TroMotionIk>),
@@ -240,41 +199,21 @@ impl Plugin for TroMotionPlugin {
                     // markers) reaches the next systems of the stage a frame later.
                     .chain_ignore_deferred()
                     .in_set(TroMotionSystems::Bind),
-                (
-                    update_lod.run_if(any_with_component::<AnimationLod>),
-                    update_characters,
-                )
-                    .chain()
-                    .in_set(TroMotionSystems::Update),
+                (update_lod.run_if(any_with_component::<AnimationLod>), update_characters).chain().in_set(TroMotionSystems::Update),
                 (send_events, apply_root_motion).in_set(TroMotionSystems::Events),
                 // Sockets flagged during Update (a prop attached by gameplay) count this frame.
-                (
-                    refresh_sockets.run_if(SocketRefresh::pending),
-                    writeback::write_joint_transforms
-                        .run_if(any_with_component::<WriteJointTransform>),
-                )
-                    .chain()
-                    .in_set(TroMotionSystems::WriteTransforms),
+                (refresh_sockets.run_if(SocketRefresh::pending), writeback::write_joint_transforms.run_if(any_with_component::<WriteJointTransform>)).chain().in_set(TroMotionSystems::WriteTransforms),
                 (
                     writeback::write_sockets.run_if(any_with_component::<TroMotionSkin>),
                     writeback::write_joint_globals.run_if(any_with_component::<WriteJointGlobal>),
-                    (writeback::world_skinning, writeback::update_skinned_bounds)
-                        .chain()
-                        .run_if(any_with_component::<TroMotionSkin>),
+                    (writeback::world_skinning, writeback::update_skinned_bounds).chain().run_if(any_with_component::<TroMotionSkin>),
                 )
                     .in_set(TroMotionSystems::WriteGlobals),
             ),
         );
         // Only where gizmos exist (a minimal app may leave GizmoPlugin out).
         #[cfg(feature = "debug_draw")]
-        app.add_systems(
-            schedule,
-            draw_skeletons.after(TroMotionSystems::WriteGlobals).run_if(
-                bevy::ecs::schedule::common_conditions::resource_exists::<
-                    bevy::gizmos::config::GizmoConfigStore,
-                >,
-            ),
-        );
+        app.add_systems(schedule, draw_skeletons.after(TroMotionSystems::WriteGlobals).run_if(bevy::ecs::schedule::common_conditions::resource_exists::<bevy::gizmos::config::GizmoConfigStore>));
     }
 
     fn finish(&self, app: &mut App) {
@@ -282,10 +221,7 @@ impl Plugin for TroMotionPlugin {
         // skinning matrices overwrite Bevy's after `extract_skins`.
         #[cfg(feature = "render")]
         if let Some(render_app) = app.get_sub_app_mut(bevy::render::RenderApp) {
-            render_app.add_systems(
-                bevy::render::ExtractSchedule,
-                writeback::copy_skin_matrices.after(bevy::pbr::extract_skins),
-            );
+            render_app.add_systems(bevy::render::ExtractSchedule, writeback::copy_skin_matrices.after(bevy::pbr::extract_skins));
         }
         #[cfg(not(feature = "render"))]
         let _ = app;

@@ -18,10 +18,7 @@ pub struct AnimationLod {
 
 impl Default for AnimationLod {
     fn default() -> Self {
-        Self {
-            interval: 1,
-            paused: false,
-        }
+        Self { interval: 1, paused: false }
     }
 }
 
@@ -46,11 +43,7 @@ pub struct LodSettings {
 
 impl Default for LodSettings {
     fn default() -> Self {
-        Self {
-            bands: vec![(15.0, 1), (40.0, 2), (80.0, 4)],
-            pause_beyond: Some(200.0),
-            pause_when_hidden: false,
-        }
+        Self { bands: vec![(15.0, 1), (40.0, 2), (80.0, 4)], pause_beyond: Some(200.0), pause_when_hidden: false }
     }
 }
 
@@ -63,12 +56,7 @@ type Visibility<'w, 's> = Query<'w, 's, ()>;
 fn hidden(runtime: Option<&crate::runtime::TroMotionRuntime>, visibility: &Visibility) -> bool {
     #[cfg(feature = "render")]
     {
-        runtime.is_some_and(|r| {
-            !r.meshes.is_empty()
-                && r.meshes
-                    .iter()
-                    .all(|m| visibility.get(m.entity).is_ok_and(|v| !v.get()))
-        })
+        runtime.is_some_and(|r| !r.meshes.is_empty() && r.meshes.iter().all(|m| visibility.get(m.entity).is_ok_and(|v| !v.get())))
     }
     #[cfg(not(feature = "render"))]
     {
@@ -83,12 +71,7 @@ pub fn update_lod(
     settings: Res<LodSettings>,
     viewer: Query<&GlobalTransform, With<LodViewer>>,
     visibility: Visibility,
-    mut characters: Query<(
-        &Transform,
-        Option<&GlobalTransform>,
-        Option<&crate::runtime::TroMotionRuntime>,
-        &mut AnimationLod,
-    )>,
+    mut characters: Query<(&Transform, Option<&GlobalTransform>, Option<&crate::runtime::TroMotionRuntime>, &mut AnimationLod)>,
 ) {
     let eye = viewer.single().ok().map(|v| v.translation());
     if eye.is_none() && !settings.pause_when_hidden {
@@ -97,17 +80,9 @@ pub fn update_lod(
     for (transform, global, runtime, mut lod) in &mut characters {
         let at = global.map_or(transform.translation, |g| g.translation());
         let d = eye.map_or(0.0, |eye| at.distance(eye));
-        let interval = settings
-            .bands
-            .iter()
-            .find(|(max, _)| d <= *max)
-            .map_or_else(|| settings.bands.last().map_or(1, |b| b.1), |b| b.1);
-        let paused = settings.pause_beyond.is_some_and(|p| d > p)
-            || (settings.pause_when_hidden && hidden(runtime, &visibility));
-        let new = AnimationLod {
-            interval: interval.max(1),
-            paused,
-        };
+        let interval = settings.bands.iter().find(|(max, _)| d <= *max).map_or_else(|| settings.bands.last().map_or(1, |b| b.1), |b| b.1);
+        let paused = settings.pause_beyond.is_some_and(|p| d > p) || (settings.pause_when_hidden && hidden(runtime, &visibility));
+        let new = AnimationLod { interval: interval.max(1), paused };
         lod.set_if_neq(new);
     }
 }

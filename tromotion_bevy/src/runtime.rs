@@ -10,7 +10,7 @@ use bevy::math::Mat4;
 use std::sync::Arc;
 use tromotion_core::character::CharacterRuntime;
 use tromotion_core::state_machine::{StateMachine, StateMachineInstance, Value};
-use tromotion_core::{JointTransform as JointPose, Skeleton};
+use tromotion_core::{Skeleton, JointTransform as JointPose};
 
 /// A bound character's runtime (inserted by the plugin beside the
 /// [`crate::TroMotionAnimator`]). `Changed<TroMotionRuntime>` is true on the
@@ -82,12 +82,7 @@ impl TroMotionRuntime {
     }
     /// Every variable with its value.
     pub fn variables(&self) -> Vec<(String, Value)> {
-        self.machine().map_or_else(Vec::new, |(m, i)| {
-            m.variable_names()
-                .map(str::to_owned)
-                .zip(i.values().iter().copied())
-                .collect()
-        })
+        self.machine().map_or_else(Vec::new, |(m, i)| m.variable_names().map(str::to_owned).zip(i.values().iter().copied()).collect())
     }
     /// Number of state machine layers.
     pub fn layer_count(&self) -> usize {
@@ -107,10 +102,7 @@ impl TroMotionRuntime {
         let (m, i) = self.machine()?;
         let status = i.layer_status(layer)?;
         let (_, progress) = status.transition?;
-        Some((
-            status.source_state.and_then(|s| m.state_name(layer, s)),
-            progress,
-        ))
+        Some((status.source_state.and_then(|s| m.state_name(layer, s)), progress))
     }
     /// The last evaluated local pose (skeleton joint order).
     pub fn local_pose(&self) -> &[JointPose] {

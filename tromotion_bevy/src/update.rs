@@ -20,11 +20,7 @@ use tromotion_core::JointTransform as JointPose;
 
 /// The character entity's transform, in the core's type.
 fn to_core(t: &Transform) -> JointPose {
-    JointPose {
-        translation: t.translation,
-        rotation: t.rotation,
-        scale: t.scale,
-    }
+    JointPose { translation: t.translation, rotation: t.rotation, scale: t.scale }
 }
 
 /// Advances and evaluates every bound character (in parallel).
@@ -48,108 +44,78 @@ pub fn update_characters(
 ) {
     let dt = time.delta_secs();
     let shared_ground = ground.as_deref();
-    characters.par_iter_mut().for_each(
-        |(entity, mut animator, mut runtime, lod, ik, look, transform, parent)| {
-            // A new character or a new writeback mode: set its joints up (rare).
-            if needs_reshape(&runtime, animator.writeback) {
-                commands.command_scope(|mut commands| {
-                    reshape(
-                        &mut commands,
-                        entity,
-                        animator.writeback,
-                        runtime.bypass_change_detection(),
-                        &shape,
-                    )
-                });
-            }
-            // Queued variable changes, in order (draining the queue is the
-            // plugin's bookkeeping, not a change of the user's settings).
-            if !animator.pending.is_empty() {
-                let pending = &mut animator.bypass_change_detection().pending;
-                if let Some((machine, instance)) = runtime
-                    .bypass_change_detection()
-                    .character
-                    .state_machine_mut()
-                {
-                    for change in pending.drain(..) {
-                        let result = match change {
-                            Pending::Id(id, value) => instance.set_by_id(id, value),
-                            Pending::Named(name, value) => machine
-                                .check_value(&name, value)
-                                .and_then(|id| instance.set_by_id(id, value)),
-                        };
-                        if let Err(e) = result {
-                            warn!("{e}");
-                        }
+    characters.par_iter_mut().for_each(|(entity, mut animator, mut runtime, lod, ik, look, transform, parent)| {
+        // A new character or a new writeback mode: set its joints up (rare).
+        if needs_reshape(&runtime, animator.writeback) {
+            commands.command_scope(|mut commands| reshape(&mut commands, entity, animator.writeback, runtime.bypass_change_detection(), &shape));
+        }
+        // Queued variable changes, in order (draining the queue is the
+        // plugin's bookkeeping, not a change of the user's settings).
+        if !animator.pending.is_empty() {
+            let pending = &mut animator.bypass_change_detection().pending;
+            if let Some((machine, instance)) = runtime.bypass_change_detection().character.state_machine_mut() {
+                for change in pending.drain(..) {
+                    let result = match change {
+                        Pending::Id(id, value) => instance.set_by_id(id, value),
+                        Pending::Named(name, value) => machine.check_value(&name, value).and_then(|id| instance.set_by_id(id, value)),
+                    };
+                    if let Err(e) = result {
+                        warn!("{e}");
                     }
                 }
             }
-            let scale = animator.time_scale;
-            if animator.paused || !scale.is_finite() || lod.is_some_and(|l| l.paused) {
-                if runtime.updated {
-                    runtime.bypass_change_detection().updated = false;
-                }
-                return;
+        }
+        let scale = animator.time_scale;
+        if animator.paused || !scale.is_finite() || lod.is_some_and(|l| l.paused) {
+            if runtime.updated {
+                runtime.bypass_change_detection().updated = false;
             }
-            // IK inputs the user changed; the look-at point every frame.
-            let ik_settings = ik
-                .as_ref()
-                .filter(|ik| ik.is_changed() || runtime.is_added());
-            let look_at = look
-                .filter(|_| runtime.character.ik().is_some())
-                .and_then(|l| {
-                    let point = match l.target {
-                        LookAt::Point(p) => Some(p),
-                        LookAt::Entity(e) => globals.get(e).ok().map(GlobalTransform::translation),
-                    };
-                    point.map(|p| (p, l.weight))
-                });
-            let ground: Option<&dyn tromotion_core::GroundQuery> =
-                match ik.as_deref().and_then(|ik| ik.ground.as_deref()) {
-                    Some(own) => Some(own),
-                    None => shared_ground.map(|g| &*g.0),
-                };
-            // Only the IK stage works in world space.
-            let placement = transform
-                .filter(|_| runtime.character.ik().is_some())
-                .map(|t| Placement {
-                    parent_to_world: parent
-                        .and_then(|p| globals.get(p.parent()).ok())
-                        .map_or(bevy::math::Mat4::IDENTITY, GlobalTransform::to_matrix),
-                    local: to_core(t),
-                    moved_by_root_motion: animator.root_motion == RootMotionTarget::Transform,
-                });
+            return;
+        }
+        // IK inputs the user changed; the look-at point every frame.
+        let ik_settings = ik.as_ref().filter(|ik| ik.is_changed() || runtime.is_added());
+        let look_at = look.filter(|_| runtime.character.ik().is_some()).and_then(|l| {
+            let point = match l.target {
+                LookAt::Point(p) => Some(p),
+                LookAt::Entity(e) => globals.get(e).ok().map(GlobalTransform::translation),
+            };
+            point.map(|p| (p, l.weight))
+        });
+        let ground: Option<&dyn tromotion_core::GroundQuery> = match ik.as_deref().and_then(|ik| ik.ground.as_deref()) {
+            Some(own) => Some(own),
+            None => shared_ground.map(|g| &*g.0),
+        };
+        // Only the IK stage works in world space.
+        let placement = transform.filter(|_| runtime.character.ik().is_some()).map(|t| Placement {
+            parent_to_world: parent.and_then(|p| globals.get(p.parent()).ok()).map_or(bevy::math::Mat4::IDENTITY, GlobalTransform::to_matrix),
+            local: to_core(t),
+            moved_by_root_motion: animator.root_motion == RootMotionTarget::Transform,
+        });
 
-            // Only a new pose is a change.
-            let rt = runtime.bypass_change_detection();
-            if let Some(core_ik) = rt.character.ik_mut() {
-                if let Some(settings) = ik_settings {
-                    settings.apply_to(core_ik);
-                }
-                core_ik.set_look_at(look_at);
+        // Only a new pose is a change.
+        let rt = runtime.bypass_change_detection();
+        if let Some(core_ik) = rt.character.ik_mut() {
+            if let Some(settings) = ik_settings {
+                settings.apply_to(core_ik);
             }
-            let input = FrameInput {
-                delta_seconds: dt * scale.max(0.0),
-                update_interval: lod.map_or(1, |l| l.interval),
-                placement,
-                ground,
-            };
-            let (updated, new_ik_error) = match rt.character.run_frame(&input) {
-                Ok(frame) => (frame.updated, frame.new_ik_error),
-                Err(e) => {
-                    error!("{e}");
-                    (false, false)
-                }
-            };
-            if new_ik_error {
-                if let Some(e) = rt.character.ik().and_then(|ik| ik.last_error()) {
-                    error!("IK stage failed: {e}");
-                }
+            core_ik.set_look_at(look_at);
+        }
+        let input = FrameInput { delta_seconds: dt * scale.max(0.0), update_interval: lod.map_or(1, |l| l.interval), placement, ground };
+        let (updated, new_ik_error) = match rt.character.run_frame(&input) {
+            Ok(frame) => (frame.updated, frame.new_ik_error),
+            Err(e) => {
+                error!("{e}");
+                (false, false)
             }
-            rt.updated = updated;
-            if updated {
-                runtime.set_changed();
+        };
+        if new_ik_error {
+            if let Some(e) = rt.character.ik().and_then(|ik| ik.last_error()) {
+                error!("IK stage failed: {e}");
             }
-        },
-    );
+        }
+        rt.updated = updated;
+        if updated {
+            runtime.set_changed();
+        }
+    });
 }

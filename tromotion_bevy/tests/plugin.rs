@@ -10,21 +10,13 @@ use common::*;
 use std::sync::Arc;
 use tromotion_bevy::core::state_machine::{StateMachineDefinition, Value, VariableError};
 use tromotion_bevy::core::EventKind;
-use tromotion_bevy::{
-    AnimationEvent, AnimationEventMessage, StateMachineAsset, StateMachineErrorMessage,
-    TroMotionSystems, WritebackMode,
-};
+use tromotion_bevy::{AnimationEvent, AnimationEventMessage, StateMachineAsset, StateMachineErrorMessage, TroMotionSystems, WritebackMode};
 
 const DEMO_MACHINE: &str = include_str!("../../assets/demo/character.sm.ron");
 
 fn add_machine(app: &mut App, text: &str, path: &str) -> Handle<StateMachineAsset> {
     let definition = StateMachineDefinition::from_ron(text, path).unwrap_or_else(|e| panic!("{e}"));
-    app.world_mut()
-        .resource_mut::<Assets<StateMachineAsset>>()
-        .add(StateMachineAsset {
-            definition: Arc::new(definition),
-            path: path.into(),
-        })
+    app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset { definition: Arc::new(definition), path: path.into() })
 }
 
 // ---------------------------------------------------------------- binding errors
@@ -40,11 +32,7 @@ fn missing_skin_is_reported_once_and_never_binds() {
     let error = a.error().expect("an error");
     assert!(error.contains("skin 3 does not exist"), "{error}");
     let messages = collected::<StateMachineErrorMessage>(&app);
-    assert_eq!(
-        messages.len(),
-        1,
-        "reported once, not every frame: {messages:?}"
-    );
+    assert_eq!(messages.len(), 1, "reported once, not every frame: {messages:?}");
     assert_eq!(messages[0].entity, Some(c));
     assert!(messages[0].message.contains("skin 3"), "{:?}", messages[0]);
 }
@@ -55,21 +43,12 @@ fn machine_with_unknown_clip_is_reported_with_valid_names() {
     collect::<StateMachineErrorMessage>(&mut app);
     let bad = DEMO_MACHINE.replace("(\"Walk\", 1.4)", "(\"Wlak\", 1.4)");
     let machine = add_machine(&mut app, &bad, "bad.sm.ron");
-    let c = spawn_with_machine(
-        &mut app,
-        "demo/character.glb",
-        machine,
-        Transform::default(),
-        |_| {},
-    );
+    let c = spawn_with_machine(&mut app, "demo/character.glb", machine, Transform::default(), |_| {});
     run(&mut app, 60);
     let a = animator(&app, c);
     assert!(!a.is_bound());
     let error = a.error().expect("an error").to_owned();
-    assert!(
-        error.contains("Wlak") && error.contains("Walk") && error.contains("Idle"),
-        "{error}"
-    );
+    assert!(error.contains("Wlak") && error.contains("Walk") && error.contains("Idle"), "{error}");
     let messages = collected::<StateMachineErrorMessage>(&app);
     assert_eq!(messages.len(), 1, "{messages:?}");
     assert_eq!(messages[0].path, "bad.sm.ron");
@@ -94,9 +73,7 @@ fn integrate(start: Transform, deltas: &[tromotion_bevy::core::RootMotion]) -> T
 fn joint_transforms_match_the_core() {
     let mut app = app();
     let start = Transform::from_xyz(1.0, 0.0, -2.0).with_rotation(Quat::from_rotation_y(0.7));
-    let fast = spawn_demo(&mut app, start, |a| {
-        a.writeback = WritebackMode::GlobalTransforms
-    });
+    let fast = spawn_demo(&mut app, start, |a| a.writeback = WritebackMode::GlobalTransforms);
     let compat = spawn_demo(&mut app, start, |a| a.writeback = WritebackMode::Transforms);
     bind(&mut app, &[fast, compat]);
     for frame in 0..100 {
@@ -116,10 +93,7 @@ fn joint_transforms_match_the_core() {
     for c in [fast, compat] {
         let frames = recorded(&app, c);
         assert_eq!(frames.len(), 101, "the bind frame plus 100");
-        assert!(
-            frames.iter().all(|f| f.dt.is_finite() && f.dt >= 0.0),
-            "{frames:?}"
-        );
+        assert!(frames.iter().all(|f| f.dt.is_finite() && f.dt >= 0.0), "{frames:?}");
         let mut sim = CoreSim::demo();
         let mut deltas = Vec::new();
         for f in &frames {
@@ -135,28 +109,14 @@ fn joint_transforms_match_the_core() {
         // Root motion moved the character exactly as the core's deltas say.
         let expected = integrate(start, &deltas);
         let actual = local(&app, c);
-        assert!(
-            actual.translation.distance(expected.translation) < 1e-3,
-            "{actual:?} vs {expected:?}"
-        );
-        assert!(
-            actual.translation.distance(start.translation) > 1.0,
-            "the character walked"
-        );
+        assert!(actual.translation.distance(expected.translation) < 1e-3, "{actual:?} vs {expected:?}");
+        assert!(actual.translation.distance(start.translation) > 1.0, "the character walked");
         let root = global(&app, c).to_matrix();
         let names = sim.skeleton().joint_names().to_vec();
         for (j, &e) in joints.iter().enumerate() {
-            assert_mat_eq(
-                global(&app, e).to_matrix(),
-                root * sim.model()[j],
-                &format!("{c} GlobalTransform of joint {}", names[j]),
-            );
+            assert_mat_eq(global(&app, e).to_matrix(), root * sim.model()[j], &format!("{c} GlobalTransform of joint {}", names[j]));
             if c == compat {
-                assert_mat_eq(
-                    local(&app, e).to_matrix(),
-                    pose_matrix(&sim.pose()[j]),
-                    &format!("Transform of joint {}", names[j]),
-                );
+                assert_mat_eq(local(&app, e).to_matrix(), pose_matrix(&sim.pose()[j]), &format!("Transform of joint {}", names[j]));
             }
         }
     }
@@ -173,10 +133,7 @@ fn invalid_variables_are_rejected_once_bound() {
         a.set_float("speed", 1.0).unwrap();
         a.set_float("speed", 2.0).unwrap();
         a.set_bool("waving", true).unwrap();
-        assert!(
-            a.variable_id("speed").is_none(),
-            "nothing resolved before binding"
-        );
+        assert!(a.variable_id("speed").is_none(), "nothing resolved before binding");
         assert!(!a.is_bound());
     });
     bind(&mut app, &[c]);
@@ -187,28 +144,15 @@ fn invalid_variables_are_rejected_once_bound() {
     match a.set_float("sped", 1.0) {
         Err(e @ VariableError::Unknown { .. }) => {
             let text = e.to_string();
-            assert!(
-                text.contains("sped") && text.contains("speed, jump, waving"),
-                "{text}"
-            );
+            assert!(text.contains("sped") && text.contains("speed, jump, waving"), "{text}");
         }
         other => panic!("expected an unknown-variable error, got {other:?}"),
     }
-    assert!(matches!(
-        a.set_float("waving", 1.0),
-        Err(VariableError::WrongType { .. })
-    ));
-    assert!(matches!(
-        a.set_float("speed", f32::NAN),
-        Err(VariableError::NotFinite { .. })
-    ));
+    assert!(matches!(a.set_float("waving", 1.0), Err(VariableError::WrongType { .. })));
+    assert!(matches!(a.set_float("speed", f32::NAN), Err(VariableError::NotFinite { .. })));
     assert!(a.set_trigger("speed").is_err());
     app.update();
-    assert_eq!(
-        runtime(&app, c).get("speed"),
-        Some(Value::Float(2.0)),
-        "failed sets change nothing"
-    );
+    assert_eq!(runtime(&app, c).get("speed"), Some(Value::Float(2.0)), "failed sets change nothing");
     // By id, the per-frame way (applied at the next update).
     let mut a = animator_mut(&mut app, c);
     let id = a.variable_id("speed").unwrap();
@@ -229,13 +173,8 @@ struct JumpScript {
     jump_at: u32,
 }
 
-fn gameplay(
-    mut script: ResMut<JumpScript>,
-    mut animators: Query<&mut tromotion_bevy::TroMotionAnimator>,
-) {
-    let Ok(mut a) = animators.get_mut(script.character) else {
-        return;
-    };
+fn gameplay(mut script: ResMut<JumpScript>, mut animators: Query<&mut tromotion_bevy::TroMotionAnimator>) {
+    let Ok(mut a) = animators.get_mut(script.character) else { return };
     if !a.is_bound() {
         return;
     }
@@ -248,14 +187,8 @@ fn gameplay(
 #[test]
 fn trigger_from_a_gameplay_system_changes_the_state() {
     let mut app = app();
-    let c = spawn_demo(&mut app, Transform::default(), |a| {
-        a.set_float("speed", 1.4).unwrap()
-    });
-    app.insert_resource(JumpScript {
-        character: c,
-        frames_bound: 0,
-        jump_at: 20,
-    });
+    let c = spawn_demo(&mut app, Transform::default(), |a| a.set_float("speed", 1.4).unwrap());
+    app.insert_resource(JumpScript { character: c, frames_bound: 0, jump_at: 20 });
     app.add_systems(Update, gameplay);
     bind(&mut app, &[c]);
     // `gameplay` counts frames from the first one it sees bound (the one after binding).
@@ -264,11 +197,7 @@ fn trigger_from_a_gameplay_system_changes_the_state() {
         app.update();
         let a = runtime(&app, c);
         let frame = app.world().resource::<JumpScript>().frames_bound;
-        log.push((
-            frame,
-            a.current_state(0).unwrap().to_owned(),
-            a.transition(0).map(|(f, p)| (f.map(str::to_owned), p)),
-        ));
+        log.push((frame, a.current_state(0).unwrap().to_owned(), a.transition(0).map(|(f, p)| (f.map(str::to_owned), p))));
     }
     for (frame, state, transition) in &log {
         if *frame < 20 {
@@ -277,45 +206,21 @@ fn trigger_from_a_gameplay_system_changes_the_state() {
         }
     }
     let jump_frames: Vec<_> = log.iter().filter(|(_, s, _)| s == "Jump").collect();
-    assert_eq!(
-        jump_frames.first().map(|l| l.0),
-        Some(20),
-        "Jump on the trigger's frame: {log:?}"
-    );
+    assert_eq!(jump_frames.first().map(|l| l.0), Some(20), "Jump on the trigger's frame: {log:?}");
     // The cross-fade from Locomotion shows progress, increasing, then ends.
-    let fading: Vec<f32> = jump_frames
-        .iter()
-        .filter_map(|(_, _, t)| t.as_ref())
-        .map(|(from, p)| {
-            assert_eq!(from.as_deref(), Some("Locomotion"));
-            *p
-        })
-        .collect();
-    assert!(
-        fading.len() >= 5 && fading.len() <= 12,
-        "0.15 s fade at 60 fps: {fading:?}"
-    );
-    assert!(
-        fading[0] > 0.0 && fading.windows(2).all(|w| w[1] > w[0]) && *fading.last().unwrap() < 1.0,
-        "{fading:?}"
-    );
+    let fading: Vec<f32> = jump_frames.iter().filter_map(|(_, _, t)| t.as_ref()).map(|(from, p)| {
+        assert_eq!(from.as_deref(), Some("Locomotion"));
+        *p
+    }).collect();
+    assert!(fading.len() >= 5 && fading.len() <= 12, "0.15 s fade at 60 fps: {fading:?}");
+    assert!(fading[0] > 0.0 && fading.windows(2).all(|w| w[1] > w[0]) && *fading.last().unwrap() < 1.0, "{fading:?}");
     // Jump (1.2 s, play once) ends, then back to Locomotion.
-    let back = log
-        .iter()
-        .position(|(f, s, _)| *f > 20 && s == "Locomotion")
-        .expect("back to Locomotion");
+    let back = log.iter().position(|(f, s, _)| *f > 20 && s == "Locomotion").expect("back to Locomotion");
     let (frame, _, transition) = &log[back];
     assert!((80..=110).contains(frame), "back at frame {frame}");
-    assert_eq!(
-        transition.as_ref().and_then(|t| t.0.as_deref()),
-        Some("Jump")
-    );
+    assert_eq!(transition.as_ref().and_then(|t| t.0.as_deref()), Some("Jump"));
     assert_eq!(log.last().unwrap().1, "Locomotion");
-    assert_eq!(
-        runtime(&app, c).get("jump"),
-        Some(Value::Trigger(false)),
-        "the transition consumed the trigger"
-    );
+    assert_eq!(runtime(&app, c).get("jump"), Some(Value::Trigger(false)), "the transition consumed the trigger");
 }
 
 // ---------------------------------------------------------------- events
@@ -328,71 +233,30 @@ fn events_arrive_once_through_messages_and_observers() {
     let mut app = app();
     collect::<AnimationEventMessage>(&mut app);
     app.init_resource::<ObserverLog>();
-    let c = spawn_demo(&mut app, Transform::default(), |a| {
-        a.set_float("speed", 1.4).unwrap()
-    });
+    let c = spawn_demo(&mut app, Transform::default(), |a| a.set_float("speed", 1.4).unwrap());
     // A second character whose events must not leak into the first's observer.
-    let other = spawn_demo(&mut app, Transform::from_xyz(3.0, 0.0, 0.0), |a| {
-        a.set_trigger("jump").unwrap()
+    let other = spawn_demo(&mut app, Transform::from_xyz(3.0, 0.0, 0.0), |a| a.set_trigger("jump").unwrap());
+    app.world_mut().entity_mut(c).observe(|ev: On<AnimationEvent>, mut log: ResMut<ObserverLog>| {
+        log.0.push((ev.event().entity, ev.event().kind.clone()));
     });
-    app.world_mut().entity_mut(c).observe(
-        |ev: On<AnimationEvent>, mut log: ResMut<ObserverLog>| {
-            log.0.push((ev.event().entity, ev.event().kind.clone()));
-        },
-    );
     bind(&mut app, &[c, other]);
     run(&mut app, 10);
     let jump_frame = recorded(&app, c).len();
     animator_mut(&mut app, c).set_trigger("jump").unwrap();
     run(&mut app, 150);
 
-    let messages: Vec<EventKind> = collected::<AnimationEventMessage>(&app)
-        .into_iter()
-        .filter(|m| m.entity == c)
-        .map(|m| m.kind)
-        .collect();
+    let messages: Vec<EventKind> = collected::<AnimationEventMessage>(&app).into_iter().filter(|m| m.entity == c).map(|m| m.kind).collect();
     let observed = &app.world().resource::<ObserverLog>().0;
-    assert!(
-        observed.iter().all(|(e, _)| *e == c),
-        "only this character's events reach its observer"
-    );
+    assert!(observed.iter().all(|(e, _)| *e == c), "only this character's events reach its observer");
     let observed: Vec<EventKind> = observed.iter().map(|(_, k)| k.clone()).collect();
     let count = |list: &[EventKind], kind: &EventKind| list.iter().filter(|k| *k == kind).count();
     for list in [&messages, &observed] {
-        assert_eq!(
-            count(
-                list,
-                &EventKind::TransitionStarted("Locomotion->Jump".into())
-            ),
-            1,
-            "{list:?}"
-        );
-        assert_eq!(
-            count(list, &EventKind::StateEntered("Jump".into())),
-            1,
-            "{list:?}"
-        );
-        assert_eq!(
-            count(
-                list,
-                &EventKind::TransitionFinished("Locomotion->Jump".into())
-            ),
-            1,
-            "{list:?}"
-        );
-        assert_eq!(
-            count(
-                list,
-                &EventKind::TransitionStarted("Jump->Locomotion".into())
-            ),
-            1,
-            "{list:?}"
-        );
+        assert_eq!(count(list, &EventKind::TransitionStarted("Locomotion->Jump".into())), 1, "{list:?}");
+        assert_eq!(count(list, &EventKind::StateEntered("Jump".into())), 1, "{list:?}");
+        assert_eq!(count(list, &EventKind::TransitionFinished("Locomotion->Jump".into())), 1, "{list:?}");
+        assert_eq!(count(list, &EventKind::TransitionStarted("Jump->Locomotion".into())), 1, "{list:?}");
     }
-    assert_eq!(
-        messages, observed,
-        "the same events, in the same order, through both paths"
-    );
+    assert_eq!(messages, observed, "the same events, in the same order, through both paths");
     // And exactly the events the core fires for the same inputs.
     let mut sim = CoreSim::demo();
     let mut expected = Vec::new();
@@ -402,24 +266,12 @@ fn events_arrive_once_through_messages_and_observers() {
             sim.set_trigger("jump");
         }
         sim.step(f.dt);
-        expected.extend(
-            sim.character
-                .events()
-                .events()
-                .iter()
-                .map(|e| e.kind.clone()),
-        );
+        expected.extend(sim.character.events().events().iter().map(|e| e.kind.clone()));
     }
     assert_eq!(messages, expected);
     // Messages of the other character carry its entity.
-    let theirs = collected::<AnimationEventMessage>(&app)
-        .into_iter()
-        .filter(|m| m.entity == other)
-        .count();
-    assert!(
-        theirs >= 2,
-        "the other character jumped at bind: {theirs} events"
-    );
+    let theirs = collected::<AnimationEventMessage>(&app).into_iter().filter(|m| m.entity == other).count();
+    assert!(theirs >= 2, "the other character jumped at bind: {theirs} events");
 }
 
 // ---------------------------------------------------------------- sharing
@@ -431,32 +283,15 @@ fn characters_share_skeleton_and_compiled_machine() {
     let b = spawn_demo(&mut app, Transform::from_xyz(2.0, 0.0, 0.0), |_| {});
     // Same file, but another machine asset: shares the skeleton, not the machine.
     let separate = add_machine(&mut app, DEMO_MACHINE, "copy.sm.ron");
-    let c = spawn_with_machine(
-        &mut app,
-        "demo/character.glb",
-        separate,
-        Transform::from_xyz(4.0, 0.0, 0.0),
-        |_| {},
-    );
+    let c = spawn_with_machine(&mut app, "demo/character.glb", separate, Transform::from_xyz(4.0, 0.0, 0.0), |_| {});
     bind(&mut app, &[a, b, c]);
     let (aa, ab, ac) = (runtime(&app, a), runtime(&app, b), runtime(&app, c));
-    assert!(
-        std::ptr::eq(aa.skeleton(), ab.skeleton()),
-        "one skeleton for the glTF"
-    );
+    assert!(std::ptr::eq(aa.skeleton(), ab.skeleton()), "one skeleton for the glTF");
     assert!(std::ptr::eq(aa.skeleton(), ac.skeleton()));
     // The compiled machine owns its names: equal addresses mean one `Arc<StateMachine>`.
     let name_ptr = |x: &tromotion_bevy::TroMotionRuntime| x.layer_name(0).unwrap().as_ptr();
-    assert_eq!(
-        name_ptr(aa),
-        name_ptr(ab),
-        "one compiled machine for (machine, glTF, skin)"
-    );
-    assert_ne!(
-        name_ptr(aa),
-        name_ptr(ac),
-        "another machine asset compiles separately"
-    );
+    assert_eq!(name_ptr(aa), name_ptr(ab), "one compiled machine for (machine, glTF, skin)");
+    assert_ne!(name_ptr(aa), name_ptr(ac), "another machine asset compiles separately");
     // Each character still has its own scene instance and joints.
     let (ja, jb) = (aa.joint_entities(), ab.joint_entities());
     assert!(ja.iter().all(|e| !jb.contains(e)));
@@ -470,19 +305,8 @@ fn messages_from_the_update_are_readable_in_post_update() {
     struct Seen(usize);
     let mut app = app();
     app.init_resource::<Seen>();
-    app.add_systems(
-        PostUpdate,
-        (|mut r: MessageReader<AnimationEventMessage>, mut s: ResMut<Seen>| {
-            s.0 += r.read().count()
-        })
-            .after(TroMotionSystems::Events),
-    );
-    let c = spawn_demo(&mut app, Transform::default(), |a| {
-        a.set_trigger("jump").unwrap()
-    });
+    app.add_systems(PostUpdate, (|mut r: MessageReader<AnimationEventMessage>, mut s: ResMut<Seen>| s.0 += r.read().count()).after(TroMotionSystems::Events));
+    let c = spawn_demo(&mut app, Transform::default(), |a| a.set_trigger("jump").unwrap());
     bind(&mut app, &[c]);
-    assert!(
-        app.world().resource::<Seen>().0 >= 2,
-        "TransitionStarted and StateEntered on the bind frame"
-    );
+    assert!(app.world().resource::<Seen>().0 >= 2, "TransitionStarted and StateEntered on the bind frame");
 }

@@ -31,18 +31,11 @@ fn one_clip_machine(clip: &str) -> String {
 fn assert_close(a: Mat4, b: Mat4, what: &str) {
     let scale = 1.0 + a.to_cols_array().iter().fold(0.0f32, |m, x| m.max(x.abs()));
     let d = mat_diff(a, b);
-    assert!(
-        d < EPS * scale,
-        "{what}: differ by {d} (scale {scale})\n  got  {a:?}\n  want {b:?}"
-    );
+    assert!(d < EPS * scale, "{what}: differ by {d} (scale {scale})\n  got  {a:?}\n  want {b:?}");
 }
 
 fn joint_globals(app: &App, c: Entity) -> Vec<Mat4> {
-    runtime(app, c)
-        .joint_entities()
-        .iter()
-        .map(|&e| global(app, e).to_matrix())
-        .collect()
+    runtime(app, c).joint_entities().iter().map(|&e| global(app, e).to_matrix()).collect()
 }
 
 /// The GLB without images, textures, samplers and material texture references.
@@ -95,51 +88,25 @@ fn check_model(file: &str, clip: &str) {
     std::fs::write(dir.join(file), strip_textures(&bytes)).unwrap();
     let mut app = app_with(&dir, false);
     let text = one_clip_machine(clip);
-    let definition =
-        StateMachineDefinition::from_ron(&text, "test.sm.ron").unwrap_or_else(|e| panic!("{e}"));
-    let machine = app
-        .world_mut()
-        .resource_mut::<Assets<StateMachineAsset>>()
-        .add(StateMachineAsset {
-            definition: Arc::new(definition),
-            path: "test.sm.ron".into(),
-        });
+    let definition = StateMachineDefinition::from_ron(&text, "test.sm.ron").unwrap_or_else(|e| panic!("{e}"));
+    let machine = app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset { definition: Arc::new(definition), path: "test.sm.ron".into() });
     let start = Transform::from_xyz(1.0, 0.0, 2.0).with_rotation(Quat::from_rotation_y(0.3));
-    let fast = spawn_with_machine(&mut app, file, machine.clone(), start, |a| {
-        a.writeback = WritebackMode::GlobalTransforms
-    });
-    let compat = spawn_with_machine(&mut app, file, machine, start, |a| {
-        a.writeback = WritebackMode::Transforms
-    });
+    let fast = spawn_with_machine(&mut app, file, machine.clone(), start, |a| a.writeback = WritebackMode::GlobalTransforms);
+    let compat = spawn_with_machine(&mut app, file, machine, start, |a| a.writeback = WritebackMode::Transforms);
     bind(&mut app, &[fast, compat]);
     let a = runtime(&app, fast);
-    println!(
-        "{file}: {} joints, state {:?}",
-        a.skeleton().joint_count(),
-        a.current_state(0)
-    );
+    println!("{file}: {} joints, state {:?}", a.skeleton().joint_count(), a.current_state(0));
     assert_eq!(a.current_state(0), Some(clip));
     run(&mut app, 2);
     let first = joint_globals(&app, fast);
     run(&mut app, 10);
     let second = joint_globals(&app, fast);
-    let moved = first
-        .iter()
-        .zip(&second)
-        .map(|(a, b)| mat_diff(*a, *b))
-        .fold(0.0, f32::max);
-    assert!(
-        moved > 1e-3,
-        "{file}: joints animate (largest change {moved})"
-    );
+    let moved = first.iter().zip(&second).map(|(a, b)| mat_diff(*a, *b)).fold(0.0, f32::max);
+    assert!(moved > 1e-3, "{file}: joints animate (largest change {moved})");
     // Fast mode writes `character × model[j]`; compatible mode's propagation of
     // local Transforms reaches the same world matrices.
     let root = global(&app, fast).to_matrix();
-    for (j, (g, m)) in second
-        .iter()
-        .zip(runtime(&app, fast).model_matrices())
-        .enumerate()
-    {
+    for (j, (g, m)) in second.iter().zip(runtime(&app, fast).model_matrices()).enumerate() {
         assert_close(*g, root * *m, &format!("{file}: fast joint {j}"));
     }
     for (j, (f, c)) in second.iter().zip(joint_globals(&app, compat)).enumerate() {
@@ -165,9 +132,7 @@ fn fox_binds_and_animates() {
 #[test]
 fn demo_machine_drives_robot_expressive_by_retargeting() {
     let Some(shared) = shared_assets() else {
-        missing_shared(
-            "../shared/assets (for demo_machine_drives_robot_expressive_by_retargeting)",
-        );
+        missing_shared("../shared/assets (for demo_machine_drives_robot_expressive_by_retargeting)");
         return;
     };
     let Ok(bytes) = std::fs::read(shared.join("RobotExpressive.glb")) else {
@@ -181,25 +146,12 @@ fn demo_machine_drives_robot_expressive_by_retargeting() {
         std::fs::copy(assets_dir().join("demo").join(f), dir.join("demo").join(f)).unwrap();
     }
     let mut app = app_with(&dir, false);
-    let source: Handle<tromotion_bevy::TroMotionGltf> = app
-        .world()
-        .resource::<AssetServer>()
-        .load("demo/character.glb");
+    let source: Handle<tromotion_bevy::TroMotionGltf> = app.world().resource::<AssetServer>().load("demo/character.glb");
     let start = Transform::from_xyz(0.0, 0.0, 0.0);
-    let robot = spawn_character(
-        &mut app,
-        "RobotExpressive.glb",
-        "demo/character.sm.ron",
-        start,
-        |a| {
-            a.retarget_from = Some(tromotion_bevy::RetargetSource {
-                gltf: source.clone(),
-                skeleton: 0,
-                align_bone_directions: true,
-            });
-            a.set_float("speed", 1.4).unwrap();
-        },
-    );
+    let robot = spawn_character(&mut app, "RobotExpressive.glb", "demo/character.sm.ron", start, |a| {
+        a.retarget_from = Some(tromotion_bevy::RetargetSource { gltf: source.clone(), skeleton: 0, align_bone_directions: true });
+        a.set_float("speed", 1.4).unwrap();
+    });
     bind(&mut app, &[robot]);
     assert_eq!(runtime(&app, robot).current_state(0), Some("Locomotion"));
     run(&mut app, 5);
@@ -209,20 +161,13 @@ fn demo_machine_drives_robot_expressive_by_retargeting() {
     run(&mut app, 30);
     let second = model(&app);
     assert!(second.iter().all(|m| m.is_finite()), "finite joints");
-    let moved = first
-        .iter()
-        .zip(&second)
-        .map(|(a, b)| mat_diff(*a, *b))
-        .fold(0.0, f32::max);
+    let moved = first.iter().zip(&second).map(|(a, b)| mat_diff(*a, *b)).fold(0.0, f32::max);
     let walked = local(&app, robot).translation.distance(start.translation);
     println!("RobotExpressive retargeted: largest joint change {moved:.3}, walked {walked:.2} m in 35 frames");
     assert!(moved > 1e-2, "the robot's joints animate");
     // Root motion is measured in model space (RobotExpressive's armature
     // above the hips is rotated and scaled ×100): the robot walks forward.
-    assert!(
-        walked > 0.3,
-        "root motion moves the robot (walked {walked} m)"
-    );
+    assert!(walked > 0.3, "root motion moves the robot (walked {walked} m)");
     drop(app);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -6,24 +6,10 @@ use tromotion_core::gltf::GltfImport;
 /// Skins with their joint hierarchy, clips, skinned meshes and warnings.
 pub fn info_text(file: &str, import: &GltfImport) -> String {
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "{file}: {} nodes, {} skins, {} clips, {} skinned primitives",
-        import.nodes.len(),
-        import.skeletons.len(),
-        import.clips.len(),
-        import.meshes.len()
-    );
+    let _ = writeln!(s, "{file}: {} nodes, {} skins, {} clips, {} skinned primitives", import.nodes.len(), import.skeletons.len(), import.clips.len(), import.meshes.len());
     for (i, sk) in import.skeletons.iter().enumerate() {
         let skeleton = &sk.skeleton;
-        let _ = writeln!(
-            s,
-            "\nskeleton {i}: skin {} '{}', {} skin joints, {} skeleton joints",
-            sk.skin_index,
-            sk.name,
-            sk.skin_joints.len(),
-            skeleton.joint_count()
-        );
+        let _ = writeln!(s, "\nskeleton {i}: skin {} '{}', {} skin joints, {} skeleton joints", sk.skin_index, sk.name, sk.skin_joints.len(), skeleton.joint_count());
         for j in 0..skeleton.joint_count() {
             let mut depth = 0;
             let mut p = skeleton.parent(j);
@@ -31,19 +17,8 @@ pub fn info_text(file: &str, import: &GltfImport) -> String {
                 depth += 1;
                 p = skeleton.parent(q);
             }
-            let in_skin = if sk.skin_joints.contains(&(j as u16)) {
-                ""
-            } else {
-                "  (ancestor, not a skin joint)"
-            };
-            let _ = writeln!(
-                s,
-                "  {:>3} {}{}  [node {}]{in_skin}",
-                j,
-                "  ".repeat(depth),
-                skeleton.joint_names()[j],
-                sk.joint_nodes[j]
-            );
+            let in_skin = if sk.skin_joints.contains(&(j as u16)) { "" } else { "  (ancestor, not a skin joint)" };
+            let _ = writeln!(s, "  {:>3} {}{}  [node {}]{in_skin}", j, "  ".repeat(depth), skeleton.joint_names()[j], sk.joint_nodes[j]);
         }
     }
     if !import.clips.is_empty() {
@@ -75,11 +50,7 @@ pub fn info_text(file: &str, import: &GltfImport) -> String {
                 m.mesh_index,
                 m.primitive_index,
                 m.mesh.vertex_count(),
-                if m.mesh.normals().is_some() {
-                    "yes"
-                } else {
-                    "no"
-                },
+                if m.mesh.normals().is_some() { "yes" } else { "no" },
                 m.skeleton
             );
         }

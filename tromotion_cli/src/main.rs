@@ -2,7 +2,8 @@
 //!
 //! ```text
 //! tromotion info MODEL
-//! tromotion sample MODEL [--clip NAME] [--times 0,0.5,mid,end] [--loop once|repeat] [--vertices N]
+//! tromotion sample MODEL [--clip NAME] [--times 0,0.5,mid,end] [--loop once|repeat] [--vertices N] [--compressed [--precision-cm X] [--shell-cm Y]]
+//! tromotion compress MODEL [--precision-cm 0.01] [--shell-cm 3] [--out DIR] [--json]
 //! tromotion memory MODEL [--machine MACHINE.sm.ron]
 //! ```
 
@@ -14,11 +15,17 @@ use tromotion_core::gltf::{import_file, ImportOptions};
 const USAGE: &str = "usage:
   tromotion info MODEL.glb|MODEL.gltf
   tromotion sample MODEL [--clip NAME] [--times 0,0.1,mid,end] [--loop once|repeat] [--vertices N]
+                   [--compressed [--precision-cm 0.01] [--shell-cm 3]]
+  tromotion compress MODEL.glb [--precision-cm 0.01] [--shell-cm 3] [--out DIR] [--json]
   tromotion validate MACHINE.ron --model MODEL.glb
   tromotion simulate MACHINE.ron --model MODEL.glb [--script SCRIPT.ron] [--fps 60] [--seconds 10]
   tromotion memory MODEL.glb [--machine MACHINE.sm.ron]
 
-sample prints JSON in the skel-anim-oracle/1 schema; without --clip it samples the rest pose.
+sample prints JSON in the skel-anim-oracle/1 schema; without --clip it samples the rest pose;
+  with --compressed the clip is compressed first and sampled through the compressed path.
+compress prints, per clip and in total: glTF accessor bytes, runtime bytes, compressed bytes,
+  ratio, the measured object-space error (cm and / model size) and the time taken; --out DIR
+  writes one .troclip file per clip; --json prints one JSON object instead.
 validate prints every error and warning (exit code 1 on errors).
 simulate prints one JSON object per frame (docs/state-machines.md describes the script).
 memory prints Markdown tables: glTF key bytes vs runtime clip bytes, and bytes per character instance.";
@@ -41,30 +48,18 @@ fn run(args: &[String]) -> Result<String, String> {
     let (command, rest) = args.split_first().ok_or_else(|| USAGE.to_owned())?;
     match command.as_str() {
         "info" => {
-            let [model] = rest else {
-                return Err(format!("info takes one MODEL argument\n{USAGE}"));
-            };
-            let import = import_file(model, &ImportOptions::default())
-                .map_err(|e| format!("{model}: {e}"))?;
+            let [model] = rest else { return Err(format!("info takes one MODEL argument\n{USAGE}")) };
+            let import = import_file(model, &ImportOptions::default()).map_err(|e| format!("{model}: {e}"))?;
             Ok(tromotion_cli::info::info_text(model, &import))
         }
         "sample" => {
-            let (model, options) = rest
-                .split_first()
-                .ok_or_else(|| format!("sample needs a MODEL\n{USAGE}"))?;
-            let mut request = SampleRequest {
-                clip: None,
-                times: TimeToken::parse_list("0,0.1,mid,end,end+0.25")?,
-                loop_mode: SampleLoop::Once,
-                vertices: 64,
-            };
+            let (model, options) = rest.split_first().ok_or_else(|| format!("sample needs a MODEL\n{USAGE}"))?;
+            let mut request =
+                SampleRequest { clip: None, times: TimeToken::parse_list("0,0.1,mid,end,end+0.25")?, loop_mode: SampleLoop::Once, vertices: 64, compressed: None };
+            let (mut compressed, mut precision_cm, mut shell_cm) = (false, None, None);
             let mut it = options.iter();
             while let Some(flag) = it.next() {
-                let mut value = || {
-                    it.next()
-                        .cloned()
-                        .ok_or_else(|| format!("{flag} needs a value"))
-                };
+                let mut value = || it.next().cloned().ok_or_else(|| format!("{flag} needs a value"));
                 match flag.as_str() {
                     "--clip" => request.clip = Some(value()?),
                     "--times" => request.times = TimeToken::parse_list(&value()?)?,
@@ -72,76 +67,68 @@ fn run(args: &[String]) -> Result<String, String> {
                         request.loop_mode = match value()?.as_str() {
                             "once" | "once-clamp" | "clamp" => SampleLoop::Once,
                             "repeat" => SampleLoop::Repeat,
-                            other => {
-                                return Err(format!(
-                                    "unknown loop mode '{other}'; valid: once, repeat"
-                                ))
-                            }
+                            other => return Err(format!("unknown loop mode '{other}'; valid: once, repeat")),
                         }
                     }
-                    "--vertices" => {
-                        request.vertices = value()?
-                            .parse()
-                            .map_err(|_| "--vertices needs a number".to_owned())?
-                    }
+                    "--vertices" => request.vertices = value()?.parse().map_err(|_| "--vertices needs a number".to_owned())?,
+                    "--compressed" => compressed = true,
+                    "--precision-cm" => precision_cm = Some(number(flag, &value()?)?),
+                    "--shell-cm" => shell_cm = Some(number(flag, &value()?)?),
                     other => return Err(format!("unknown option '{other}'\n{USAGE}")),
                 }
             }
+            if !compressed && (precision_cm.is_some() || shell_cm.is_some()) {
+                return Err("--precision-cm and --shell-cm need --compressed".into());
+            }
+            request.compressed = compressed.then(|| tromotion_cli::compress::settings(precision_cm, shell_cm));
             let bytes = std::fs::read(model).map_err(|e| format!("cannot read '{model}': {e}"))?;
-            let import = import_file(model, &ImportOptions::default())
-                .map_err(|e| format!("{model}: {e}"))?;
-            let file = std::path::Path::new(model)
-                .file_name()
-                .map_or(model.clone(), |f| f.to_string_lossy().into_owned());
+            let import = import_file(model, &ImportOptions::default()).map_err(|e| format!("{model}: {e}"))?;
+            let file = std::path::Path::new(model).file_name().map_or(model.clone(), |f| f.to_string_lossy().into_owned());
             let report = sample_report(&file, &bytes, &import, &request)?;
-            serde_json::to_string_pretty(&report)
-                .map(|s| s + "\n")
-                .map_err(|e| e.to_string())
+            serde_json::to_string_pretty(&report).map(|s| s + "\n").map_err(|e| e.to_string())
+        }
+        "compress" => {
+            let (model, options) = rest.split_first().ok_or_else(|| format!("compress needs a MODEL\n{USAGE}"))?;
+            let (mut precision_cm, mut shell_cm, mut out_dir, mut as_json) = (None, None, None, false);
+            let mut it = options.iter();
+            while let Some(flag) = it.next() {
+                let mut value = || it.next().cloned().ok_or_else(|| format!("{flag} needs a value"));
+                match flag.as_str() {
+                    "--precision-cm" => precision_cm = Some(number(flag, &value()?)?),
+                    "--shell-cm" => shell_cm = Some(number(flag, &value()?)?),
+                    "--out" => out_dir = Some(value()?),
+                    "--json" => as_json = true,
+                    other => return Err(format!("unknown option '{other}'; valid: --precision-cm, --shell-cm, --out, --json\n{USAGE}")),
+                }
+            }
+            let import = import_file(model, &ImportOptions::default()).map_err(|e| format!("{model}: {e}"))?;
+            let settings = tromotion_cli::compress::settings(precision_cm, shell_cm);
+            tromotion_cli::compress::compress_text(model, &import, &settings, out_dir.as_deref(), as_json)
         }
         "validate" => {
-            let (machine, options) = rest
-                .split_first()
-                .ok_or_else(|| format!("validate needs a MACHINE.ron\n{USAGE}"))?;
+            let (machine, options) = rest.split_first().ok_or_else(|| format!("validate needs a MACHINE.ron\n{USAGE}"))?;
             let flags = parse_flags(options, &["--model"])?;
-            let model = flags
-                .get("--model")
-                .ok_or_else(|| format!("validate needs --model MODEL.glb\n{USAGE}"))?;
+            let model = flags.get("--model").ok_or_else(|| format!("validate needs --model MODEL.glb\n{USAGE}"))?;
             tromotion_cli::machine::validate(machine, model)
         }
         "simulate" => {
-            let (machine, options) = rest
-                .split_first()
-                .ok_or_else(|| format!("simulate needs a MACHINE.ron\n{USAGE}"))?;
+            let (machine, options) = rest.split_first().ok_or_else(|| format!("simulate needs a MACHINE.ron\n{USAGE}"))?;
             let flags = parse_flags(options, &["--model", "--script", "--fps", "--seconds"])?;
-            let model = flags
-                .get("--model")
-                .ok_or_else(|| format!("simulate needs --model MODEL.glb\n{USAGE}"))?;
+            let model = flags.get("--model").ok_or_else(|| format!("simulate needs --model MODEL.glb\n{USAGE}"))?;
             let number = |name: &str, default: f32| -> Result<f32, String> {
-                flags.get(name).map_or(Ok(default), |v| {
-                    v.parse()
-                        .map_err(|_| format!("{name} needs a number, got '{v}'"))
-                })
+                flags.get(name).map_or(Ok(default), |v| v.parse().map_err(|_| format!("{name} needs a number, got '{v}'")))
             };
             let script = match flags.get("--script") {
                 Some(path) => {
-                    let text = std::fs::read_to_string(path)
-                        .map_err(|e| format!("cannot read '{path}': {e}"))?;
+                    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read '{path}': {e}"))?;
                     tromotion_cli::machine::parse_script(&text, path)?
                 }
                 None => Vec::new(),
             };
-            tromotion_cli::machine::simulate(
-                machine,
-                model,
-                &script,
-                number("--fps", 60.0)?,
-                number("--seconds", 10.0)?,
-            )
+            tromotion_cli::machine::simulate(machine, model, &script, number("--fps", 60.0)?, number("--seconds", 10.0)?)
         }
         "memory" => {
-            let (model, options) = rest
-                .split_first()
-                .ok_or_else(|| format!("memory needs a MODEL\n{USAGE}"))?;
+            let (model, options) = rest.split_first().ok_or_else(|| format!("memory needs a MODEL\n{USAGE}"))?;
             let flags = parse_flags(options, &["--machine"])?;
             tromotion_cli::memory::memory_text(model, flags.get("--machine").map(String::as_str))
         }
@@ -150,19 +137,21 @@ fn run(args: &[String]) -> Result<String, String> {
     }
 }
 
+/// A positive finite number for `flag`.
+fn number(flag: &str, text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("{flag} needs a positive number, got '{text}'")),
+    }
+}
+
 /// `--flag value` pairs, only the allowed flags.
-fn parse_flags(
-    options: &[String],
-    allowed: &[&str],
-) -> Result<std::collections::HashMap<String, String>, String> {
+fn parse_flags(options: &[String], allowed: &[&str]) -> Result<std::collections::HashMap<String, String>, String> {
     let mut flags = std::collections::HashMap::new();
     let mut it = options.iter();
     while let Some(flag) = it.next() {
         if !allowed.contains(&flag.as_str()) {
-            return Err(format!(
-                "unknown option '{flag}'; valid: {}\n{USAGE}",
-                allowed.join(", ")
-            ));
+            return Err(format!("unknown option '{flag}'; valid: {}\n{USAGE}", allowed.join(", ")));
         }
         let value = it.next().ok_or_else(|| format!("{flag} needs a value"))?;
         flags.insert(flag.clone(), value.clone());

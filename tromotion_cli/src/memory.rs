@@ -7,7 +7,7 @@ use std::fmt::Write;
 use std::mem::size_of;
 use std::sync::Arc;
 use tromotion_core::character::{CharacterDriver, CharacterRuntime};
-use tromotion_core::{FiredEvent, JointTransform, SamplingContext};
+use tromotion_core::{FiredEvent, SamplingContext, JointTransform};
 
 /// The report for the model at `model_path`, with a state machine's instance
 /// and context when `machine_path` is given.
@@ -28,79 +28,28 @@ pub fn memory_text(model_path: &str, machine_path: Option<&str>) -> Result<Strin
         skeleton.memory_bytes()
     );
 
-    let _ = writeln!(
-        s,
-        "| Clip | Keys | glTF accessor bytes | TroMotion bytes | Ratio |"
-    );
+    let _ = writeln!(s, "| Clip | Keys | glTF accessor bytes | TroMotion bytes | Ratio |");
     let _ = writeln!(s, "|---|---:|---:|---:|---:|");
-    let ratio = |runtime: usize, source: usize| {
-        if source == 0 {
-            "-".to_owned()
-        } else {
-            format!("{:.2}", runtime as f64 / source as f64)
-        }
-    };
+    let ratio = |runtime: usize, source: usize| if source == 0 { "-".to_owned() } else { format!("{:.2}", runtime as f64 / source as f64) };
     let (mut keys_total, mut source_total, mut runtime_total) = (0, 0, 0);
-    let clips = model
-        .import
-        .clips
-        .iter()
-        .filter(|c| c.skeleton == model.skeleton);
+    let clips = model.import.clips.iter().filter(|c| c.skeleton == model.skeleton);
     for c in clips.clone() {
         let clip = &c.clip;
-        let keys: usize = [
-            clip.translation_tracks(),
-            clip.rotation_tracks(),
-            clip.scale_tracks(),
-        ]
-        .iter()
-        .flat_map(|t| t.iter())
-        .map(|h| h.key_count as usize)
-        .sum();
+        let keys: usize = [clip.translation_tracks(), clip.rotation_tracks(), clip.scale_tracks()].iter().flat_map(|t| t.iter()).map(|h| h.key_count as usize).sum();
         let runtime = clip.memory_bytes();
-        let _ = writeln!(
-            s,
-            "| {} | {keys} | {} | {runtime} | {} |",
-            cell(&c.name),
-            c.source_accessor_bytes,
-            ratio(runtime, c.source_accessor_bytes)
-        );
+        let _ = writeln!(s, "| {} | {keys} | {} | {runtime} | {} |", cell(&c.name), c.source_accessor_bytes, ratio(runtime, c.source_accessor_bytes));
         keys_total += keys;
         source_total += c.source_accessor_bytes;
         runtime_total += runtime;
     }
-    let _ = writeln!(
-        s,
-        "| **Total** ({} clips) | {keys_total} | {source_total} | {runtime_total} | {} |",
-        clips.count(),
-        ratio(runtime_total, source_total)
-    );
-    let others = model
-        .import
-        .clips
-        .iter()
-        .filter(|c| c.skeleton != model.skeleton)
-        .count();
+    let _ = writeln!(s, "| **Total** ({} clips) | {keys_total} | {source_total} | {runtime_total} | {} |", clips.count(), ratio(runtime_total, source_total));
+    let others = model.import.clips.iter().filter(|c| c.skeleton != model.skeleton).count();
     if others > 0 {
         let _ = writeln!(s, "\n({others} clips of other skeletons not counted.)");
     }
 
-    let matrices = |what: &str| {
-        (
-            format!(
-                "{what} ({joints} × {} B)",
-                size_of::<tromotion_core::glam::Mat4>()
-            ),
-            joints * size_of::<tromotion_core::glam::Mat4>(),
-        )
-    };
-    let pose = (
-        format!(
-            "Pose buffer ({joints} joints × {} B `JointTransform`)",
-            size_of::<JointTransform>()
-        ),
-        joints * size_of::<JointTransform>(),
-    );
+    let matrices = |what: &str| (format!("{what} ({joints} × {} B)", size_of::<tromotion_core::glam::Mat4>()), joints * size_of::<tromotion_core::glam::Mat4>());
+    let pose = (format!("Pose buffer ({joints} joints × {} B `JointTransform`)", size_of::<JointTransform>()), joints * size_of::<JointTransform>());
     let parts = match machine_path {
         // Jobs only: two sampled poses' contexts, a pose, model and skinning matrices.
         None => {
@@ -108,10 +57,7 @@ pub fn memory_text(model_path: &str, machine_path: Option<&str>) -> Result<Strin
             let max_tracks = largest.map_or(0, |c| c.track_count());
             vec![
                 (
-                    format!(
-                        "2 × `SamplingContext` (sized for '{}', {max_tracks} tracks)",
-                        cell(largest.map_or("-", |c| c.name()))
-                    ),
+                    format!("2 × `SamplingContext` (sized for '{}', {max_tracks} tracks)", cell(largest.map_or("-", |c| c.name()))),
                     2 * SamplingContext::new(max_tracks).memory_bytes(),
                 ),
                 pose,
@@ -123,76 +69,36 @@ pub fn memory_text(model_path: &str, machine_path: Option<&str>) -> Result<Strin
         // (the Bevy plugin's default writeback): exactly what it owns.
         Some(path) => {
             let machine = Arc::new(load_machine(path, &model)?);
-            let file = cell(
-                std::path::Path::new(path)
-                    .file_name()
-                    .map_or(path.into(), |f| f.to_string_lossy())
-                    .as_ref(),
-            );
-            let mut character =
-                CharacterRuntime::with_state_machine(Arc::new(skeleton.clone()), machine.clone());
+            let file = cell(std::path::Path::new(path).file_name().map_or(path.into(), |f| f.to_string_lossy()).as_ref());
+            let mut character = CharacterRuntime::with_state_machine(Arc::new(skeleton.clone()), machine.clone());
             character.set_skinning_matrices(true);
-            let CharacterDriver::StateMachine {
-                instance, context, ..
-            } = character.driver()
-            else {
-                return Err("not a state machine driver".into());
-            };
+            let CharacterDriver::StateMachine { instance, context, .. } = character.driver() else { return Err("not a state machine driver".into()) };
             let events = character.events().capacity();
             let parts = vec![
                 pose,
                 matrices("Model-space matrices"),
                 matrices("Skinning matrices"),
-                (
-                    format!("Event buffer ({events} × {} B)", size_of::<FiredEvent>()),
-                    events * size_of::<FiredEvent>(),
-                ),
-                (
-                    format!("`StateMachineInstance` ({file})"),
-                    instance.memory_bytes(),
-                ),
-                (
-                    format!(
-                        "`StateMachineContext` ({file}, {} layers)",
-                        machine.layer_count()
-                    ),
-                    context.memory_bytes(),
-                ),
+                (format!("Event buffer ({events} × {} B)", size_of::<FiredEvent>()), events * size_of::<FiredEvent>()),
+                (format!("`StateMachineInstance` ({file})"), instance.memory_bytes()),
+                (format!("`StateMachineContext` ({file}, {} layers)", machine.layer_count()), context.memory_bytes()),
                 (
                     "`CharacterRuntime` itself (buffer headers, driver enum, clock)".to_owned(),
-                    size_of::<CharacterRuntime>()
-                        - size_of::<tromotion_core::state_machine::StateMachineInstance>()
-                        - size_of::<tromotion_core::state_machine::StateMachineContext>(),
+                    size_of::<CharacterRuntime>() - size_of::<tromotion_core::state_machine::StateMachineInstance>() - size_of::<tromotion_core::state_machine::StateMachineContext>(),
                 ),
             ];
             let total: usize = parts.iter().map(|p| p.1).sum();
             if total != character.memory_bytes() {
-                return Err(format!(
-                    "internal: parts sum to {total} B but CharacterRuntime::memory_bytes is {}",
-                    character.memory_bytes()
-                ));
+                return Err(format!("internal: parts sum to {total} B but CharacterRuntime::memory_bytes is {}", character.memory_bytes()));
             }
             parts
         }
     };
-    let _ = writeln!(
-        s,
-        "\nPer character instance{}:\n",
-        if machine_path.is_some() {
-            " (`CharacterRuntime`, skinning matrices on)"
-        } else {
-            " (jobs only)"
-        }
-    );
+    let _ = writeln!(s, "\nPer character instance{}:\n", if machine_path.is_some() { " (`CharacterRuntime`, skinning matrices on)" } else { " (jobs only)" });
     let _ = writeln!(s, "| Part | Bytes |");
     let _ = writeln!(s, "|---|---:|");
     for (name, bytes) in &parts {
         let _ = writeln!(s, "| {name} | {bytes} |");
     }
-    let _ = writeln!(
-        s,
-        "| **Total per instance** | {} |",
-        parts.iter().map(|p| p.1).sum::<usize>()
-    );
+    let _ = writeln!(s, "| **Total per instance** | {} |", parts.iter().map(|p| p.1).sum::<usize>());
     Ok(s)
 }

@@ -15,61 +15,32 @@ impl TimeToken {
     /// Parses one token.
     pub fn parse(text: &str) -> Result<Self, String> {
         let token = text.trim().to_owned();
-        let bad = || {
-            format!(
-                "bad time '{token}': use seconds (1.25), 'mid', 'end', 'end+0.25' or '2*end+0.1'"
-            )
-        };
+        let bad = || format!("bad time '{token}': use seconds (1.25), 'mid', 'end', 'end+0.25' or '2*end+0.1'");
         if let Ok(v) = token.parse::<f64>() {
             if !v.is_finite() {
                 return Err(bad());
             }
-            return Ok(Self {
-                token,
-                factor: 0.0,
-                offset: v,
-            });
+            return Ok(Self { token, factor: 0.0, offset: v });
         }
         if token == "mid" {
-            return Ok(Self {
-                token,
-                factor: 0.5,
-                offset: 0.0,
-            });
+            return Ok(Self { token, factor: 0.5, offset: 0.0 });
         }
-        let Some(pos) = token.find("end") else {
-            return Err(bad());
-        };
+        let Some(pos) = token.find("end") else { return Err(bad()) };
         let (head, tail) = (&token[..pos], &token[pos + 3..]);
         let factor = match head {
             "" => 1.0,
-            h => h
-                .strip_suffix('*')
-                .and_then(|f| f.parse::<f64>().ok())
-                .filter(|f| f.is_finite())
-                .ok_or_else(bad)?,
+            h => h.strip_suffix('*').and_then(|f| f.parse::<f64>().ok()).filter(|f| f.is_finite()).ok_or_else(bad)?,
         };
         let offset = match tail {
             "" => 0.0,
-            t => t
-                .parse::<f64>()
-                .ok()
-                .filter(|f| f.is_finite())
-                .ok_or_else(bad)?,
+            t => t.parse::<f64>().ok().filter(|f| f.is_finite()).ok_or_else(bad)?,
         };
-        Ok(Self {
-            token,
-            factor,
-            offset,
-        })
+        Ok(Self { token, factor, offset })
     }
 
     /// Parses a comma-separated list.
     pub fn parse_list(text: &str) -> Result<Vec<Self>, String> {
-        text.split(',')
-            .filter(|s| !s.trim().is_empty())
-            .map(Self::parse)
-            .collect()
+        text.split(',').filter(|s| !s.trim().is_empty()).map(Self::parse).collect()
     }
 
     /// The time in seconds for a clip of `duration` seconds.

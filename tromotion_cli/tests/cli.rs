@@ -5,22 +5,12 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn tromotion(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_tromotion"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    let out = Command::new(env!("CARGO_BIN_EXE_tromotion")).args(args).output().unwrap();
+    (out.status.success(), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
 }
 
 fn demo() -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../assets/demo/character.glb")
-        .to_string_lossy()
-        .into_owned()
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/demo/character.glb").to_string_lossy().into_owned()
 }
 
 #[test]
@@ -30,12 +20,7 @@ fn errors_go_to_stderr_with_a_nonzero_exit_code() {
     let (ok, _, err) = tromotion(&["info", "/nonexistent/model.glb"]);
     assert!(!ok && err.contains("cannot read"), "{err}");
     let (ok, _, err) = tromotion(&["sample", &demo(), "--clip", "Moonwalk"]);
-    assert!(
-        !ok && err.contains("no clip named 'Moonwalk'")
-            && err.contains("Walk")
-            && err.contains("Idle"),
-        "{err}"
-    );
+    assert!(!ok && err.contains("no clip named 'Moonwalk'") && err.contains("Walk") && err.contains("Idle"), "{err}");
     let (ok, _, err) = tromotion(&["sample", &demo(), "--clip", "Walk", "--loop", "sideways"]);
     assert!(!ok && err.contains("valid: once, repeat"), "{err}");
     let (ok, _, err) = tromotion(&["sample", &demo(), "--times", "soon"]);
@@ -53,34 +38,14 @@ fn errors_go_to_stderr_with_a_nonzero_exit_code() {
 fn info_lists_skins_joints_clips_and_meshes() {
     let (ok, out, _) = tromotion(&["info", &demo()]);
     assert!(ok);
-    for needle in [
-        "1 skins",
-        "hips",
-        "hand.R",
-        "'Walk'",
-        "CUBICSPLINE",
-        "STEP",
-        "skinned meshes",
-        "vertices",
-    ] {
+    for needle in ["1 skins", "hips", "hand.R", "'Walk'", "CUBICSPLINE", "STEP", "skinned meshes", "vertices"] {
         assert!(out.contains(needle), "missing {needle} in:\n{out}");
     }
 }
 
 #[test]
 fn sample_prints_the_reference_schema() {
-    let (ok, out, err) = tromotion(&[
-        "sample",
-        &demo(),
-        "--clip",
-        "Walk",
-        "--times",
-        "0,mid,end+0.25",
-        "--loop",
-        "repeat",
-        "--vertices",
-        "5",
-    ]);
+    let (ok, out, err) = tromotion(&["sample", &demo(), "--clip", "Walk", "--times", "0,mid,end+0.25", "--loop", "repeat", "--vertices", "5"]);
     assert!(ok, "{err}");
     let v: Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["format"], "skel-anim-oracle/1");
@@ -94,13 +59,7 @@ fn sample_prints_the_reference_schema() {
     let skin = &samples[1]["skins"][0];
     assert_eq!(skin["jointWorld"].as_array().unwrap().len(), 22);
     assert_eq!(skin["skinning"][0].as_array().unwrap().len(), 16);
-    assert_eq!(
-        samples[0]["skinnedMeshes"][0]["positions"]
-            .as_array()
-            .unwrap()
-            .len(),
-        5
-    );
+    assert_eq!(samples[0]["skinnedMeshes"][0]["positions"].as_array().unwrap().len(), 5);
     // Walk moves the root forward: world z of joint 0 ("root") at mid is 0.7.
     let z = skin["jointWorld"][0][14].as_f64().unwrap();
     assert!((z - 0.7).abs() < 1e-4, "{z}");
@@ -125,19 +84,9 @@ fn sample_output_diffs_clean_against_the_reference() {
         missing_shared(&reference_path.display().to_string());
         return;
     }
-    let reference: Value =
-        serde_json::from_str(&std::fs::read_to_string(&reference_path).unwrap()).unwrap();
+    let reference: Value = serde_json::from_str(&std::fs::read_to_string(&reference_path).unwrap()).unwrap();
     let model = shared.join("assets/RiggedFigure.glb");
-    let (ok, out, err) = tromotion(&[
-        "sample",
-        model.to_str().unwrap(),
-        "--clip",
-        "animation_0",
-        "--times",
-        "0,mid,end,end+0.25,2*end+0.1",
-        "--loop",
-        "repeat",
-    ]);
+    let (ok, out, err) = tromotion(&["sample", model.to_str().unwrap(), "--clip", "animation_0", "--times", "0,mid,end,end+0.25,2*end+0.1", "--loop", "repeat"]);
     assert!(ok, "{err}");
     let ours: Value = serde_json::from_str(&out).unwrap();
     assert_eq!(ours["model"]["sha256"], reference["model"]["sha256"]);
@@ -151,40 +100,21 @@ fn sample_output_diffs_clean_against_the_reference() {
                     walk(u, v, worst, &format!("{path}[{i}]"));
                 }
             }
-            (Value::Number(u), Value::Number(v)) => {
-                *worst = worst.max((u.as_f64().unwrap() - v.as_f64().unwrap()).abs())
-            }
+            (Value::Number(u), Value::Number(v)) => *worst = worst.max((u.as_f64().unwrap() - v.as_f64().unwrap()).abs()),
             _ => {}
         }
     }
-    for (a, b) in ours["samples"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .zip(reference["samples"].as_array().unwrap())
-    {
-        assert_eq!(
-            a["clipTime"].as_f64().unwrap(),
-            b["clipTime"].as_f64().unwrap()
-        );
+    for (a, b) in ours["samples"].as_array().unwrap().iter().zip(reference["samples"].as_array().unwrap()) {
+        assert_eq!(a["clipTime"].as_f64().unwrap(), b["clipTime"].as_f64().unwrap());
         walk(&a["skins"], &b["skins"], &mut worst, "skins");
-        walk(
-            &a["skinnedMeshes"][0]["positions"],
-            &b["skinnedMeshes"][0]["positions"],
-            &mut worst,
-            "positions",
-        );
+        walk(&a["skinnedMeshes"][0]["positions"], &b["skinnedMeshes"][0]["positions"], &mut worst, "positions");
     }
     // RiggedFigure's L is ~1.5: 1e-4 * L.
     assert!(worst < 1.5e-4, "worst difference {worst}");
 }
 
 fn asset(name: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../assets/demo")
-        .join(name)
-        .to_string_lossy()
-        .into_owned()
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/demo").join(name).to_string_lossy().into_owned()
 }
 
 #[test]
@@ -195,30 +125,10 @@ fn validate_reports_errors_with_exit_code_and_accepts_the_demo_machine() {
     let dir = std::env::temp_dir();
     let text = std::fs::read_to_string(asset("character.sm.ron")).unwrap();
     for (name, edit, needles) in [
-        (
-            "unknown-clip.ron",
-            text.replace("\"Walk\"", "\"Wlak\""),
-            vec!["unknown clip 'Wlak'", "valid clips: Idle, Walk"],
-        ),
-        (
-            "syntax.ron",
-            text.replacen(
-                "(name: \"speed\", value: Float(0.0)),",
-                "(name: \"speed\", value: Float(0.0))",
-                1,
-            ),
-            vec![":7:", "Expected comma"],
-        ),
-        (
-            "type.ron",
-            text.replace("Trigger(\"jump\")", "Trigger(\"waving\")"),
-            vec!["'waving' is Bool but is used as Trigger"],
-        ),
-        (
-            "state.ron",
-            text.replace("to: \"Jump\"", "to: \"Jmup\""),
-            vec!["unknown state 'Jmup'", "Locomotion, Jump"],
-        ),
+        ("unknown-clip.ron", text.replace("\"Walk\"", "\"Wlak\""), vec!["unknown clip 'Wlak'", "valid clips: Idle, Walk"]),
+        ("syntax.ron", text.replacen("(name: \"speed\", value: Float(0.0)),", "(name: \"speed\", value: Float(0.0))", 1), vec![":7:", "Expected comma"]),
+        ("type.ron", text.replace("Trigger(\"jump\")", "Trigger(\"waving\")"), vec!["'waving' is Bool but is used as Trigger"]),
+        ("state.ron", text.replace("to: \"Jump\"", "to: \"Jmup\""), vec!["unknown state 'Jmup'", "Locomotion, Jump"]),
     ] {
         let path = dir.join(format!("tromotion-cli-{name}"));
         std::fs::write(&path, edit).unwrap();
@@ -229,18 +139,12 @@ fn validate_reports_errors_with_exit_code_and_accepts_the_demo_machine() {
         }
     }
     // Warnings do not fail validation.
-    let unreachable = text.replace(
-        "(from: \"Locomotion\", to: \"Jump\"",
-        "(from: \"Jump\", to: \"Jump\"",
-    );
+    let unreachable = text.replace("(from: \"Locomotion\", to: \"Jump\"", "(from: \"Jump\", to: \"Jump\"");
     let path = dir.join("tromotion-cli-unreachable.ron");
     std::fs::write(&path, unreachable).unwrap();
     let (ok, out, err) = tromotion(&["validate", path.to_str().unwrap(), "--model", &demo()]);
     assert!(ok, "{err}");
-    assert!(
-        out.contains("warning:") && out.contains("'Jump' is unreachable"),
-        "{out}"
-    );
+    assert!(out.contains("warning:") && out.contains("'Jump' is unreachable"), "{out}");
     let (ok, _, err) = tromotion(&["validate", &asset("character.sm.ron")]);
     assert!(!ok && err.contains("--model"), "{err}");
 }
@@ -248,84 +152,32 @@ fn validate_reports_errors_with_exit_code_and_accepts_the_demo_machine() {
 #[test]
 fn simulate_prints_a_json_trace_per_frame() {
     let (ok, out, err) = tromotion(&[
-        "simulate",
-        &asset("character.sm.ron"),
-        "--model",
-        &demo(),
-        "--script",
-        &asset("walk_jump_wave.script.ron"),
-        "--fps",
-        "30",
-        "--seconds",
-        "6",
+        "simulate", &asset("character.sm.ron"), "--model", &demo(), "--script", &asset("walk_jump_wave.script.ron"), "--fps", "30", "--seconds", "6",
     ]);
     assert!(ok, "{err}");
-    let frames: Vec<Value> = out
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let frames: Vec<Value> = out.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     assert_eq!(frames.len(), 180);
     let state = |f: &Value, layer: usize| f["layers"][layer]["state"].as_str().unwrap().to_owned();
     // The trigger at 1.5 s starts Locomotion->Jump on the frame after it.
-    let jump = frames
-        .iter()
-        .position(|f| {
-            f["events"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .any(|e| e["name"] == "Locomotion->Jump" && e["kind"] == "transition_started")
-        })
-        .unwrap();
+    let jump = frames.iter().position(|f| f["events"].as_array().unwrap().iter().any(|e| e["name"] == "Locomotion->Jump" && e["kind"] == "transition_started")).unwrap();
     assert_eq!(jump, 45, "frame index of the jump");
     assert_eq!(state(&frames[jump], 0), "Jump");
-    assert!(
-        frames[jump]["layers"][0]["transition"]["progress"]
-            .as_f64()
-            .unwrap()
-            > 0.0
-    );
+    assert!(frames[jump]["layers"][0]["transition"]["progress"].as_f64().unwrap() > 0.0);
     // Waving from 3.0 s to 5.0 s on the upper layer.
     assert_eq!(state(&frames[100], 1), "Wave");
     assert_eq!(state(&frames[170], 1), "Rest");
     // Root motion while running (3.5 m/s at 30 fps) and none when stopped.
-    let z = frames[120]["root_motion"]["translation"][2]
-        .as_f64()
-        .unwrap();
+    let z = frames[120]["root_motion"]["translation"][2].as_f64().unwrap();
     assert!((z - 3.5 / 30.0).abs() < 1e-3, "{z}");
     // A bad script is an error with its location.
     let bad = std::env::temp_dir().join("tromotion-cli-bad.script.ron");
     std::fs::write(&bad, "[(time: 1.0, set: \"sped\", to: 2.0)]").unwrap();
-    let (ok, _, err) = tromotion(&[
-        "simulate",
-        &asset("character.sm.ron"),
-        "--model",
-        &demo(),
-        "--script",
-        bad.to_str().unwrap(),
-    ]);
-    assert!(
-        !ok && err.contains("unknown variable 'sped'") && err.contains("speed"),
-        "{err}"
-    );
+    let (ok, _, err) = tromotion(&["simulate", &asset("character.sm.ron"), "--model", &demo(), "--script", bad.to_str().unwrap()]);
+    assert!(!ok && err.contains("unknown variable 'sped'") && err.contains("speed"), "{err}");
     std::fs::write(&bad, "[(time: 1.0, set: \"speed\" to: 2.0)]").unwrap();
-    let (ok, _, err) = tromotion(&[
-        "simulate",
-        &asset("character.sm.ron"),
-        "--model",
-        &demo(),
-        "--script",
-        bad.to_str().unwrap(),
-    ]);
+    let (ok, _, err) = tromotion(&["simulate", &asset("character.sm.ron"), "--model", &demo(), "--script", bad.to_str().unwrap()]);
     assert!(!ok && err.contains(":1:"), "{err}");
-    let (ok, _, err) = tromotion(&[
-        "simulate",
-        &asset("character.sm.ron"),
-        "--model",
-        &demo(),
-        "--fps",
-        "-3",
-    ]);
+    let (ok, _, err) = tromotion(&["simulate", &asset("character.sm.ron"), "--model", &demo(), "--fps", "-3"]);
     assert!(!ok && err.contains("--fps"), "{err}");
 }
 
@@ -334,21 +186,8 @@ fn memory_prints_a_table_row_per_clip_and_per_instance_parts() {
     let (ok, out, err) = tromotion(&["memory", &demo(), "--machine", &asset("character.sm.ron")]);
     assert!(ok, "{err}");
     // Every number cell of a table row, by the row's first cell.
-    let rows: Vec<Vec<String>> = out
-        .lines()
-        .filter(|l| l.starts_with("| ") && !l.starts_with("| Clip") && !l.starts_with("| Part"))
-        .map(|l| {
-            l.trim_matches('|')
-                .split(" | ")
-                .map(|c| c.trim().to_owned())
-                .collect()
-        })
-        .collect();
-    let row = |name: &str| {
-        rows.iter()
-            .find(|r| r[0] == name || r[0].starts_with(name))
-            .unwrap_or_else(|| panic!("no row '{name}' in:\n{out}"))
-    };
+    let rows: Vec<Vec<String>> = out.lines().filter(|l| l.starts_with("| ") && !l.starts_with("| Clip") && !l.starts_with("| Part")).map(|l| l.trim_matches('|').split(" | ").map(|c| c.trim().to_owned()).collect()).collect();
+    let row = |name: &str| rows.iter().find(|r| r[0] == name || r[0].starts_with(name)).unwrap_or_else(|| panic!("no row '{name}' in:\n{out}"));
     let positive = |cell: &str| cell.parse::<f64>().is_ok_and(|x| x > 0.0);
     for clip in ["Idle", "Walk", "Run", "Jump", "Wave", "**Total**"] {
         let r = row(clip);
@@ -357,70 +196,25 @@ fn memory_prints_a_table_row_per_clip_and_per_instance_parts() {
     }
     // With a machine: what a `CharacterRuntime` owns (the sampling contexts
     // are inside the machine's context), summing to the total.
-    for part in [
-        "Pose buffer",
-        "Model-space",
-        "Skinning",
-        "Event buffer",
-        "`StateMachineInstance`",
-        "`StateMachineContext`",
-        "`CharacterRuntime` itself",
-        "**Total per instance**",
-    ] {
+    for part in ["Pose buffer", "Model-space", "Skinning", "Event buffer", "`StateMachineInstance`", "`StateMachineContext`", "`CharacterRuntime` itself", "**Total per instance**"] {
         let r = row(part);
         assert!(r.len() == 2 && positive(&r[1]), "{part}: {r:?}");
     }
-    let parts: f64 = [
-        "Pose buffer",
-        "Model-space",
-        "Skinning",
-        "Event buffer",
-        "`StateMachineInstance`",
-        "`StateMachineContext`",
-        "`CharacterRuntime` itself",
-    ]
-    .iter()
-    .map(|p| row(p)[1].parse::<f64>().unwrap())
-    .sum();
-    assert_eq!(
-        parts,
-        row("**Total per instance**")[1].parse::<f64>().unwrap()
-    );
+    let parts: f64 = ["Pose buffer", "Model-space", "Skinning", "Event buffer", "`StateMachineInstance`", "`StateMachineContext`", "`CharacterRuntime` itself"].iter().map(|p| row(p)[1].parse::<f64>().unwrap()).sum();
+    assert_eq!(parts, row("**Total per instance**")[1].parse::<f64>().unwrap());
     // Jobs only (no machine): two sampling contexts and the buffers.
     let (ok, out, err) = tromotion(&["memory", &demo()]);
     assert!(ok, "{err}");
-    for part in [
-        "| 2 × `SamplingContext`",
-        "| Pose buffer",
-        "| Model-space",
-        "| Skinning",
-        "| **Total per instance**",
-    ] {
-        assert!(
-            out.lines().any(|l| l.starts_with(part)),
-            "no row '{part}' in:\n{out}"
-        );
+    for part in ["| 2 × `SamplingContext`", "| Pose buffer", "| Model-space", "| Skinning", "| **Total per instance**"] {
+        assert!(out.lines().any(|l| l.starts_with(part)), "no row '{part}' in:\n{out}");
     }
     // The skeleton line: "Skeleton 0 of 1 ('CharacterSkin'): 23 joints, N bytes".
-    let skeleton = out
-        .lines()
-        .find(|l| l.starts_with("Skeleton 0 of 1"))
-        .unwrap_or_else(|| panic!("{out}"));
-    let bytes = skeleton
-        .split("joints, ")
-        .nth(1)
-        .and_then(|r| r.split(' ').next())
-        .unwrap();
-    assert!(
-        skeleton.contains("23 joints") && positive(bytes),
-        "{skeleton}"
-    );
+    let skeleton = out.lines().find(|l| l.starts_with("Skeleton 0 of 1")).unwrap_or_else(|| panic!("{out}"));
+    let bytes = skeleton.split("joints, ").nth(1).and_then(|r| r.split(' ').next()).unwrap();
+    assert!(skeleton.contains("23 joints") && positive(bytes), "{skeleton}");
     // Without a machine there are no state machine rows; unknown flags fail.
     let (ok, out, _) = tromotion(&["memory", &demo()]);
-    assert!(
-        ok && !out.contains("StateMachine") && out.contains("**Total per instance**"),
-        "{out}"
-    );
+    assert!(ok && !out.contains("StateMachine") && out.contains("**Total per instance**"), "{out}");
     let (ok, _, err) = tromotion(&["memory", &demo(), "--machnie", "x"]);
     assert!(!ok && err.contains("--machine"), "{err}");
 }

@@ -21,14 +21,8 @@ fn frame(c: &mut CharacterRuntime) {
 fn crowd(c: &mut Criterion) {
     let rig = support::demo();
     let (skeleton, clips) = (&rig.skeleton, &rig.clips);
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../assets/demo/character.sm.ron"
-    ))
-    .unwrap();
-    let machine = std::sync::Arc::new(
-        StateMachine::from_ron(&text, "character.sm.ron", skeleton, clips).unwrap(),
-    );
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/character.sm.ron")).unwrap();
+    let machine = std::sync::Arc::new(StateMachine::from_ron(&text, "character.sm.ron", skeleton, clips).unwrap());
     let skeleton = &std::sync::Arc::new(skeleton.clone());
     let speed = machine.variable_id("speed").unwrap();
     let waving = machine.variable_id("waving").unwrap();
@@ -38,13 +32,10 @@ fn crowd(c: &mut Criterion) {
         for count in [1usize, 100, 1_000, 10_000] {
             let mut crowd: Vec<CharacterRuntime> = (0..count)
                 .map(|i| {
-                    let mut c =
-                        CharacterRuntime::with_state_machine(skeleton.clone(), machine.clone());
+                    let mut c = CharacterRuntime::with_state_machine(skeleton.clone(), machine.clone());
                     c.set_skinning_matrices(true);
                     let (_, instance) = c.state_machine_mut().unwrap();
-                    instance
-                        .set_by_id(speed, Value::Float((i % 7) as f32 * 0.5))
-                        .unwrap();
+                    instance.set_by_id(speed, Value::Float((i % 7) as f32 * 0.5)).unwrap();
                     instance.set_by_id(waving, Value::Bool(i % 3 == 0)).unwrap();
                     c
                 })
@@ -56,9 +47,7 @@ fn crowd(c: &mut Criterion) {
             group.bench_function(BenchmarkId::from_parameter(count), |b| {
                 b.iter(|| {
                     if parallel {
-                        crowd
-                            .par_chunks_mut(32)
-                            .for_each(|chunk| chunk.iter_mut().for_each(frame));
+                        crowd.par_chunks_mut(32).for_each(|chunk| chunk.iter_mut().for_each(frame));
                     } else {
                         crowd.iter_mut().for_each(frame);
                     }

@@ -16,36 +16,20 @@ use tromotion_core::*;
 struct Lcg(u64);
 impl Lcg {
     fn next_unit(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (self.0 >> 40) as f32 / (1u64 << 24) as f32
     }
 }
 
 fn sample_pose(rig: &Rig, clip: &Clip, time_seconds: f32) -> Vec<JointTransform> {
     let mut pose = rig.skeleton.rest_pose().to_vec();
-    SamplingJob {
-        skeleton: &rig.skeleton,
-        clip,
-        time_seconds,
-        loop_mode: LoopMode::Repeat,
-        context: &mut SamplingContext::new(0),
-        output: &mut pose,
-    }
-    .run()
-    .unwrap();
+    SamplingJob { skeleton: &rig.skeleton, clip, time_seconds, loop_mode: LoopMode::Repeat, context: &mut SamplingContext::new(0), output: &mut pose }.run().unwrap();
     pose
 }
 
 /// Forward playback, reverse playback and random seeks (60 Hz steps).
 fn sampling(c: &mut Criterion) {
-    for (group_name, step) in [
-        ("sample_forward", 1.0f32 / 60.0),
-        ("sample_reverse", -1.0 / 60.0),
-        ("sample_seek", f32::NAN),
-    ] {
+    for (group_name, step) in [("sample_forward", 1.0f32 / 60.0), ("sample_reverse", -1.0 / 60.0), ("sample_seek", f32::NAN)] {
         let mut group = c.benchmark_group(group_name);
         for rig in rigs() {
             group.throughput(Throughput::Elements(rig.skeleton.joint_count() as u64));
@@ -57,21 +41,8 @@ fn sampling(c: &mut Criterion) {
             let duration = clip.duration_seconds();
             group.bench_function(BenchmarkId::from_parameter(&rig.name), |b| {
                 b.iter(|| {
-                    t = if step.is_nan() {
-                        rng.next_unit() * duration
-                    } else {
-                        t + step
-                    };
-                    SamplingJob {
-                        skeleton: &rig.skeleton,
-                        clip,
-                        time_seconds: t,
-                        loop_mode: LoopMode::Repeat,
-                        context: &mut ctx,
-                        output: &mut out,
-                    }
-                    .run()
-                    .unwrap();
+                    t = if step.is_nan() { rng.next_unit() * duration } else { t + step };
+                    SamplingJob { skeleton: &rig.skeleton, clip, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut ctx, output: &mut out }.run().unwrap();
                     black_box(&out);
                 })
             });
@@ -85,25 +56,12 @@ fn blending(c: &mut Criterion) {
         let mut group = c.benchmark_group(format!("blend_{layers_n}"));
         for rig in rigs() {
             group.throughput(Throughput::Elements(rig.skeleton.joint_count() as u64));
-            let poses: Vec<Vec<JointTransform>> = (0..layers_n)
-                .map(|i| sample_pose(&rig, &rig.clips[i % rig.clips.len()], 0.3 + 0.1 * i as f32))
-                .collect();
+            let poses: Vec<Vec<JointTransform>> = (0..layers_n).map(|i| sample_pose(&rig, &rig.clips[i % rig.clips.len()], 0.3 + 0.1 * i as f32)).collect();
             let mut out = rig.skeleton.rest_pose().to_vec();
             group.bench_function(BenchmarkId::from_parameter(&rig.name), |b| {
                 b.iter(|| {
-                    let layers: [BlendLayer; 4] = core::array::from_fn(|i| {
-                        BlendLayer::new(&poses[i % layers_n], 0.25 + i as f32 * 0.1)
-                    });
-                    BlendingJob {
-                        skeleton: &rig.skeleton,
-                        layers: &layers[..layers_n],
-                        overrides: &[],
-                        additives: &[],
-                        threshold: DEFAULT_BLEND_THRESHOLD,
-                        output: &mut out,
-                    }
-                    .run()
-                    .unwrap();
+                    let layers: [BlendLayer; 4] = core::array::from_fn(|i| BlendLayer::new(&poses[i % layers_n], 0.25 + i as f32 * 0.1));
+                    BlendingJob { skeleton: &rig.skeleton, layers: &layers[..layers_n], overrides: &[], additives: &[], threshold: DEFAULT_BLEND_THRESHOLD, output: &mut out }.run().unwrap();
                     black_box(&out);
                 })
             });
@@ -120,28 +78,14 @@ fn layers(c: &mut Criterion) {
         group.throughput(Throughput::Elements(rig.skeleton.joint_count() as u64));
         let (a, b) = rig.frame_clips();
         let base = sample_pose(&rig, a, 0.3);
-        let additive_clip = b
-            .to_raw()
-            .make_additive(&rig.skeleton, AdditiveReference::RestPose)
-            .unwrap()
-            .build(rig.skeleton.joint_count())
-            .unwrap();
+        let additive_clip = b.to_raw().make_additive(&rig.skeleton, AdditiveReference::RestPose).unwrap().build(rig.skeleton.joint_count()).unwrap();
         let delta = sample_pose(&rig, &additive_clip, 0.2);
         let mut out = rig.skeleton.rest_pose().to_vec();
         group.bench_function(BenchmarkId::from_parameter(&rig.name), |bench| {
             bench.iter(|| {
                 let layers = [BlendLayer::new(&base, 1.0)];
                 let additives = [BlendLayer::new(&delta, 0.7)];
-                BlendingJob {
-                    skeleton: &rig.skeleton,
-                    layers: &layers,
-                    overrides: &[],
-                    additives: &additives,
-                    threshold: DEFAULT_BLEND_THRESHOLD,
-                    output: &mut out,
-                }
-                .run()
-                .unwrap();
+                BlendingJob { skeleton: &rig.skeleton, layers: &layers, overrides: &[], additives: &additives, threshold: DEFAULT_BLEND_THRESHOLD, output: &mut out }.run().unwrap();
                 black_box(&out);
             })
         });
@@ -153,28 +97,13 @@ fn layers(c: &mut Criterion) {
         let (a, b) = rig.frame_clips();
         let base = sample_pose(&rig, a, 0.3);
         let upper = sample_pose(&rig, b, 0.2);
-        let mask = JointMask::from_weights(
-            &rig.skeleton,
-            (0..rig.skeleton.joint_count())
-                .map(|i| (i % 2) as f32)
-                .collect(),
-        )
-        .unwrap();
+        let mask = JointMask::from_weights(&rig.skeleton, (0..rig.skeleton.joint_count()).map(|i| (i % 2) as f32).collect()).unwrap();
         let mut out = rig.skeleton.rest_pose().to_vec();
         group.bench_function(BenchmarkId::from_parameter(&rig.name), |bench| {
             bench.iter(|| {
                 let layers = [BlendLayer::new(&base, 1.0)];
                 let overrides = [BlendLayer::masked(&upper, 0.8, mask.weights())];
-                BlendingJob {
-                    skeleton: &rig.skeleton,
-                    layers: &layers,
-                    overrides: &overrides,
-                    additives: &[],
-                    threshold: DEFAULT_BLEND_THRESHOLD,
-                    output: &mut out,
-                }
-                .run()
-                .unwrap();
+                BlendingJob { skeleton: &rig.skeleton, layers: &layers, overrides: &overrides, additives: &[], threshold: DEFAULT_BLEND_THRESHOLD, output: &mut out }.run().unwrap();
                 black_box(&out);
             })
         });
@@ -189,13 +118,8 @@ fn blend_space_2d(c: &mut Criterion) {
         group.throughput(Throughput::Elements(skeleton.joint_count() as u64));
         let n = clips.len().min(4);
         let positions = [[0.0, 0.0], [0.0, 1.0], [1.0, 0.0], [-1.0, 0.0]];
-        let space =
-            BlendSpace::two_d(&(0..n).map(|i| (i, positions[i])).collect::<Vec<_>>()).unwrap();
-        let mut ctx = BlendSpaceContext::new(
-            &space,
-            skeleton,
-            clips.iter().map(|c| c.track_count()).max().unwrap(),
-        );
+        let space = BlendSpace::two_d(&(0..n).map(|i| (i, positions[i])).collect::<Vec<_>>()).unwrap();
+        let mut ctx = BlendSpaceContext::new(&space, skeleton, clips.iter().map(|c| c.track_count()).max().unwrap());
         let mut out = skeleton.rest_pose().to_vec();
         let mut frame = 0u32;
         group.bench_function(BenchmarkId::from_parameter(name), |b| {
@@ -203,17 +127,7 @@ fn blend_space_2d(c: &mut Criterion) {
                 frame += 1;
                 let a = frame as f32 * 0.01;
                 let parameter = [0.4 * a.cos(), 0.4 + 0.3 * a.sin()];
-                BlendSpaceJob {
-                    skeleton: skeleton,
-                    clips,
-                    space: &space,
-                    parameter,
-                    ratio: frame as f32 / 60.0,
-                    context: &mut ctx,
-                    output: &mut out,
-                }
-                .run()
-                .unwrap();
+                BlendSpaceJob { skeleton: skeleton, clips, space: &space, parameter, ratio: frame as f32 / 60.0, context: &mut ctx, output: &mut out }.run().unwrap();
                 black_box(&out);
             })
         });
@@ -229,13 +143,7 @@ fn matrices(c: &mut Criterion) {
         let mut model = vec![Mat4::IDENTITY; rig.skeleton.joint_count()];
         group.bench_function(BenchmarkId::from_parameter(&rig.name), |b| {
             b.iter(|| {
-                LocalToModelJob {
-                    skeleton: &rig.skeleton,
-                    input: &pose,
-                    output: &mut model,
-                }
-                .run()
-                .unwrap();
+                LocalToModelJob { skeleton: &rig.skeleton, input: &pose, output: &mut model }.run().unwrap();
                 black_box(&model);
             })
         });
@@ -248,13 +156,7 @@ fn matrices(c: &mut Criterion) {
         let mut out = vec![Mat4::IDENTITY; rig.skeleton.joint_count()];
         group.bench_function(BenchmarkId::from_parameter(&rig.name), |b| {
             b.iter(|| {
-                SkinningMatricesJob {
-                    skeleton: &rig.skeleton,
-                    local_to_model: &model,
-                    output: &mut out,
-                }
-                .run()
-                .unwrap();
+                SkinningMatricesJob { skeleton: &rig.skeleton, local_to_model: &model, output: &mut out }.run().unwrap();
                 black_box(&out);
             })
         });
@@ -265,33 +167,14 @@ fn matrices(c: &mut Criterion) {
         let Some(mesh) = &rig.mesh else { continue };
         group.throughput(Throughput::Elements(mesh.vertex_count() as u64));
         let mut model = vec![Mat4::IDENTITY; rig.skeleton.joint_count()];
-        LocalToModelJob {
-            skeleton: &rig.skeleton,
-            input: &sample_pose(&rig, rig.frame_clips().0, 0.3),
-            output: &mut model,
-        }
-        .run()
-        .unwrap();
+        LocalToModelJob { skeleton: &rig.skeleton, input: &sample_pose(&rig, rig.frame_clips().0, 0.3), output: &mut model }.run().unwrap();
         let mut skin = model.clone();
-        SkinningMatricesJob {
-            skeleton: &rig.skeleton,
-            local_to_model: &model,
-            output: &mut skin,
-        }
-        .run()
-        .unwrap();
+        SkinningMatricesJob { skeleton: &rig.skeleton, local_to_model: &model, output: &mut skin }.run().unwrap();
         let mut positions = mesh.positions().to_vec();
         let mut normals = mesh.normals().map(|n| n.to_vec());
         group.bench_function(BenchmarkId::from_parameter(&rig.name), |b| {
             b.iter(|| {
-                CpuSkinningJob {
-                    skinning_matrices: &skin,
-                    mesh,
-                    out_positions: &mut positions,
-                    out_normals: normals.as_deref_mut(),
-                }
-                .run()
-                .unwrap();
+                CpuSkinningJob { skinning_matrices: &skin, mesh, out_positions: &mut positions, out_normals: normals.as_deref_mut() }.run().unwrap();
                 black_box(&positions);
             })
         });
@@ -325,11 +208,7 @@ fn state_machine(c: &mut Criterion) {
     use tromotion_core::state_machine::*;
     let rig = demo();
     let (skeleton, clips) = (&rig.skeleton, &rig.clips);
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../assets/demo/character.sm.ron"
-    ))
-    .unwrap();
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/character.sm.ron")).unwrap();
     let machine = StateMachine::from_ron(&text, "character.sm.ron", skeleton, clips).unwrap();
     let speed = machine.variable_id("speed").unwrap();
     let waving = machine.variable_id("waving").unwrap();
@@ -338,14 +217,9 @@ fn state_machine(c: &mut Criterion) {
         let mut instances: Vec<_> = (0..count)
             .map(|i| {
                 let mut inst = StateMachineInstance::new(&machine);
-                inst.set_by_id(speed, Value::Float((i % 7) as f32 * 0.5))
-                    .unwrap();
+                inst.set_by_id(speed, Value::Float((i % 7) as f32 * 0.5)).unwrap();
                 inst.set_by_id(waving, Value::Bool(i % 3 == 0)).unwrap();
-                (
-                    inst,
-                    StateMachineContext::new(&machine, skeleton),
-                    skeleton.rest_pose().to_vec(),
-                )
+                (inst, StateMachineContext::new(&machine, skeleton), skeleton.rest_pose().to_vec())
             })
             .collect();
         let mut events = EventBuffer::with_capacity(64);

@@ -26,16 +26,7 @@ struct Case {
 fn sampled(rig: &Rig) -> Vec<JointTransform> {
     let clip = rig.frame_clips().0;
     let mut pose = rig.skeleton.rest_pose().to_vec();
-    SamplingJob {
-        skeleton: &rig.skeleton,
-        clip,
-        time_seconds: 0.3,
-        loop_mode: LoopMode::Repeat,
-        context: &mut SamplingContext::new(0),
-        output: &mut pose,
-    }
-    .run()
-    .unwrap();
+    SamplingJob { skeleton: &rig.skeleton, clip, time_seconds: 0.3, loop_mode: LoopMode::Repeat, context: &mut SamplingContext::new(0), output: &mut pose }.run().unwrap();
     pose
 }
 
@@ -46,18 +37,9 @@ fn cases() -> Vec<Case> {
         joint.rest.translation *= 1.7;
     }
     let scaled = raw.build().unwrap();
-    let map = RawRetargetMap::by_name()
-        .build(&demo.skeleton, &scaled)
-        .unwrap();
-    let mut out = vec![Case {
-        name: "demo_to_scaled_demo".into(),
-        pose: sampled(&demo),
-        target: scaled,
-        map,
-    }];
-    let Some(robot) = shared().into_iter().find(|r| r.name == "RobotExpressive") else {
-        return out;
-    };
+    let map = RawRetargetMap::by_name().build(&demo.skeleton, &scaled).unwrap();
+    let mut out = vec![Case { name: "demo_to_scaled_demo".into(), pose: sampled(&demo), target: scaled, map }];
+    let Some(robot) = shared().into_iter().find(|r| r.name == "RobotExpressive") else { return out };
     let girl = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/assets/girl.glb");
     let mut targets = vec![("demo", demo.skeleton.clone())];
     match import_file::<GlamBackend>(girl, &ImportOptions::default()) {
@@ -65,17 +47,8 @@ fn cases() -> Vec<Case> {
         Err(e) => eprintln!("SKIPPED target girl: {girl}: {e}"),
     }
     for (name, target) in targets {
-        let map = RawRetargetMap::humanoid(&robot.skeleton, &target)
-            .0
-            .with_bone_alignment()
-            .build(&robot.skeleton, &target)
-            .unwrap();
-        out.push(Case {
-            name: format!("RobotExpressive_to_{name}"),
-            pose: sampled(&robot),
-            target,
-            map,
-        });
+        let map = RawRetargetMap::humanoid(&robot.skeleton, &target).0.with_bone_alignment().build(&robot.skeleton, &target).unwrap();
+        out.push(Case { name: format!("RobotExpressive_to_{name}"), pose: sampled(&robot), target, map });
     }
     out
 }
@@ -87,13 +60,7 @@ fn retarget(c: &mut Criterion) {
         let mut output = case.target.rest_pose().to_vec();
         group.bench_function(BenchmarkId::from_parameter(&case.name), |b| {
             b.iter(|| {
-                RetargetJob {
-                    map: &case.map,
-                    source_pose: black_box(&case.pose),
-                    output: &mut output,
-                }
-                .run()
-                .unwrap();
+                RetargetJob { map: &case.map, source_pose: black_box(&case.pose), output: &mut output }.run().unwrap();
                 black_box(&output);
             })
         });

@@ -28,11 +28,7 @@ impl<M: MathBackend> RawClip<M> {
     /// that applying it with weight 1 on top of the reference pose gives back the
     /// clip. Joints without tracks whose rest pose differs from the reference get
     /// a constant track. The result has `additive = true`.
-    pub fn make_additive(
-        &self,
-        skeleton: &Skeleton<M>,
-        reference: AdditiveReference<'_, M>,
-    ) -> Result<RawClip<M>, ClipError> {
+    pub fn make_additive(&self, skeleton: &Skeleton<M>, reference: AdditiveReference<'_, M>) -> Result<RawClip<M>, ClipError> {
         let n = skeleton.joint_count();
         self.validate(n)?;
         let owned;
@@ -51,23 +47,13 @@ impl<M: MathBackend> RawClip<M> {
                     output: &mut pose,
                 }
                 .run()
-                .map_err(|_| ClipError::BadRange {
-                    clip: clip.name.clone(),
-                    start: time_seconds,
-                    end: time_seconds,
-                    duration: clip.duration_seconds,
-                })?;
+                .map_err(|_| ClipError::BadRange { clip: clip.name.clone(), start: time_seconds, end: time_seconds, duration: clip.duration_seconds })?;
                 owned = pose;
                 &owned
             }
         };
         if reference.len() != n {
-            return Err(ClipError::JointOutOfRange {
-                clip: self.name.clone(),
-                joint: reference.len(),
-                property: super::TrackProperty::Translation,
-                joint_count: n,
-            });
+            return Err(ClipError::JointOutOfRange { clip: self.name.clone(), joint: reference.len(), property: super::TrackProperty::Translation, joint_count: n });
         }
         let mut out = self.clone();
         out.additive = true;
@@ -99,33 +85,14 @@ impl<M: MathBackend> RawClip<M> {
         for j in 0..n {
             let (rs, rf) = (&rest[j], &reference[j]);
             if !self.translations.iter().any(|t| t.joint == j) && rs.translation != rf.translation {
-                out.translations.push(RawTrack {
-                    joint: j,
-                    interpolation: super::Interpolation::Step,
-                    times: vec![0.0],
-                    values: vec![M::vec3_sub(rs.translation, rf.translation)],
-                });
+                out.translations.push(RawTrack { joint: j, interpolation: super::Interpolation::Step, times: vec![0.0], values: vec![M::vec3_sub(rs.translation, rf.translation)] });
             }
             if !self.rotations.iter().any(|t| t.joint == j) && rs.rotation != rf.rotation {
-                out.rotations.push(RawTrack {
-                    joint: j,
-                    interpolation: super::Interpolation::Step,
-                    times: vec![0.0],
-                    values: vec![M::quat_mul(M::quat_conjugate(rf.rotation), rs.rotation)],
-                });
+                out.rotations.push(RawTrack { joint: j, interpolation: super::Interpolation::Step, times: vec![0.0], values: vec![M::quat_mul(M::quat_conjugate(rf.rotation), rs.rotation)] });
             }
             if !self.scales.iter().any(|t| t.joint == j) && rs.scale != rf.scale {
                 let (a, b) = (M::vec3_to_array(rs.scale), M::vec3_to_array(rf.scale));
-                out.scales.push(RawTrack {
-                    joint: j,
-                    interpolation: super::Interpolation::Step,
-                    times: vec![0.0],
-                    values: vec![M::vec3(
-                        a[0] * safe_inv(b[0]),
-                        a[1] * safe_inv(b[1]),
-                        a[2] * safe_inv(b[2]),
-                    )],
-                });
+                out.scales.push(RawTrack { joint: j, interpolation: super::Interpolation::Step, times: vec![0.0], values: vec![M::vec3(a[0] * safe_inv(b[0]), a[1] * safe_inv(b[1]), a[2] * safe_inv(b[2]))] });
             }
         }
         Ok(out)
@@ -133,9 +100,5 @@ impl<M: MathBackend> RawClip<M> {
 }
 
 fn safe_inv(x: f32) -> f32 {
-    if x != 0.0 {
-        1.0 / x
-    } else {
-        0.0
-    }
+    if x != 0.0 { 1.0 / x } else { 0.0 }
 }

@@ -21,20 +21,12 @@ impl<'a, M: MathBackend> BlendLayer<'a, M> {
     /// A layer without a mask.
     #[inline]
     pub fn new(pose: &'a [JointTransform<M>], weight: f32) -> Self {
-        Self {
-            pose,
-            weight,
-            mask: None,
-        }
+        Self { pose, weight, mask: None }
     }
     /// A layer with a per-joint mask.
     #[inline]
     pub fn masked(pose: &'a [JointTransform<M>], weight: f32, mask: &'a [f32]) -> Self {
-        Self {
-            pose,
-            weight,
-            mask: Some(mask),
-        }
+        Self { pose, weight, mask: Some(mask) }
     }
     #[inline]
     fn joint_weight(&self, joint: usize) -> f32 {
@@ -75,38 +67,20 @@ pub struct BlendingJob<'a, M: MathBackend = GlamBackend> {
     pub output: &'a mut [JointTransform<M>],
 }
 
-fn check_layers<M: MathBackend>(
-    layers: &[BlendLayer<M>],
-    n: usize,
-    what: &'static str,
-) -> Result<(), JobError> {
+fn check_layers<M: MathBackend>(layers: &[BlendLayer<M>], n: usize, what: &'static str) -> Result<(), JobError> {
     for l in layers {
         if l.pose.len() != n {
-            return Err(JobError::LengthMismatch {
-                what,
-                actual: l.pose.len(),
-                expected: n,
-            });
+            return Err(JobError::LengthMismatch { what, actual: l.pose.len(), expected: n });
         }
         if !l.weight.is_finite() || l.weight < 0.0 {
-            return Err(JobError::BadWeight {
-                what,
-                value: l.weight,
-            });
+            return Err(JobError::BadWeight { what, value: l.weight });
         }
         if let Some(mask) = l.mask {
             if mask.len() != n {
-                return Err(JobError::LengthMismatch {
-                    what: "blend layer mask",
-                    actual: mask.len(),
-                    expected: n,
-                });
+                return Err(JobError::LengthMismatch { what: "blend layer mask", actual: mask.len(), expected: n });
             }
             if let Some(&bad) = mask.iter().find(|w| !w.is_finite() || **w < 0.0) {
-                return Err(JobError::BadWeight {
-                    what: "blend layer mask",
-                    value: bad,
-                });
+                return Err(JobError::BadWeight { what: "blend layer mask", value: bad });
             }
         }
     }
@@ -118,17 +92,10 @@ impl<M: MathBackend> BlendingJob<'_, M> {
     pub fn validate(&self) -> Result<(), JobError> {
         let n = self.skeleton.joint_count();
         if self.output.len() != n {
-            return Err(JobError::LengthMismatch {
-                what: "blend output",
-                actual: self.output.len(),
-                expected: n,
-            });
+            return Err(JobError::LengthMismatch { what: "blend output", actual: self.output.len(), expected: n });
         }
         if !self.threshold.is_finite() || self.threshold < 0.0 {
-            return Err(JobError::BadWeight {
-                what: "blend threshold",
-                value: self.threshold,
-            });
+            return Err(JobError::BadWeight { what: "blend threshold", value: self.threshold });
         }
         check_layers(self.layers, n, "blend layer")?;
         check_layers(self.overrides, n, "override layer")?;
@@ -169,11 +136,7 @@ impl<M: MathBackend> BlendingJob<'_, M> {
                 if w > 0.0 {
                     out.translation = M::vec3_add(out.translation, M::vec3_scale(d.translation, w));
                     out.scale = M::vec3_mul(out.scale, M::vec3_lerp(one, d.scale, w));
-                    let delta = if w == 1.0 {
-                        d.rotation
-                    } else {
-                        M::quat_nlerp(M::quat_identity(), d.rotation, w)
-                    };
+                    let delta = if w == 1.0 { d.rotation } else { M::quat_nlerp(M::quat_identity(), d.rotation, w) };
                     out.rotation = M::quat_normalize(M::quat_mul(out.rotation, delta));
                 }
             }
@@ -184,12 +147,7 @@ impl<M: MathBackend> BlendingJob<'_, M> {
 
 /// Masked layers, or too little weight (the rest pose fills up to the
 /// threshold): per joint.
-fn blend_general<M: MathBackend>(
-    skeleton: &Skeleton<M>,
-    layers: &[BlendLayer<'_, M>],
-    threshold: f32,
-    output: &mut [JointTransform<M>],
-) {
+fn blend_general<M: MathBackend>(skeleton: &Skeleton<M>, layers: &[BlendLayer<'_, M>], threshold: f32, output: &mut [JointTransform<M>]) {
     let rest = skeleton.rest_pose();
     let zero3 = M::vec3(0.0, 0.0, 0.0);
     let zeroq = M::quat(0.0, 0.0, 0.0, 0.0);
@@ -210,11 +168,7 @@ fn blend_general<M: MathBackend>(
             sum += w;
         }
         let inv = 1.0 / sum;
-        *out = JointTransform {
-            translation: M::vec3_scale(t, inv),
-            rotation: M::quat_normalize(q),
-            scale: M::vec3_scale(s, inv),
-        };
+        *out = JointTransform { translation: M::vec3_scale(t, inv), rotation: M::quat_normalize(q), scale: M::vec3_scale(s, inv) };
     }
 }
 
@@ -222,34 +176,20 @@ fn blend_general<M: MathBackend>(
 /// rest pose does not take part. The weights are the same for every joint, so
 /// they are normalised once and the pose is accumulated layer by layer in
 /// tight loops; the result equals the per-joint path's up to float rounding.
-fn blend_unmasked<M: MathBackend>(
-    layers: &[BlendLayer<'_, M>],
-    total: f32,
-    output: &mut [JointTransform<M>],
-) {
+fn blend_unmasked<M: MathBackend>(layers: &[BlendLayer<'_, M>], total: f32, output: &mut [JointTransform<M>]) {
     blend_weighted(layers.iter().map(|l| (l.pose, l.weight)), total, output);
 }
 
 /// [`blend_unmasked`] over `(pose, weight)` pairs (weights finite and >= 0,
 /// summing to `total` > 0; zero weights are skipped). Used by blend spaces
 /// without building a layer array.
-pub(crate) fn blend_weighted<'p, M: MathBackend + 'p>(
-    layers: impl Iterator<Item = (&'p [JointTransform<M>], f32)>,
-    total: f32,
-    output: &mut [JointTransform<M>],
-) {
+pub(crate) fn blend_weighted<'p, M: MathBackend + 'p>(layers: impl Iterator<Item = (&'p [JointTransform<M>], f32)>, total: f32, output: &mut [JointTransform<M>]) {
     let inv = 1.0 / total;
     let mut active = layers.filter(|l| l.1 > 0.0);
-    let Some((first_pose, first_weight)) = active.next() else {
-        return;
-    };
+    let Some((first_pose, first_weight)) = active.next() else { return };
     let w = first_weight * inv;
     for (out, p) in output.iter_mut().zip(first_pose) {
-        *out = JointTransform {
-            translation: M::vec3_scale(p.translation, w),
-            rotation: M::quat_scale(p.rotation, w),
-            scale: M::vec3_scale(p.scale, w),
-        };
+        *out = JointTransform { translation: M::vec3_scale(p.translation, w), rotation: M::quat_scale(p.rotation, w), scale: M::vec3_scale(p.scale, w) };
     }
     for (pose, weight) in active {
         let w = weight * inv;
@@ -257,11 +197,7 @@ pub(crate) fn blend_weighted<'p, M: MathBackend + 'p>(
             out.translation = M::vec3_add(out.translation, M::vec3_scale(p.translation, w));
             out.scale = M::vec3_add(out.scale, M::vec3_scale(p.scale, w));
             // Shortest arc against the accumulator.
-            let sign = if M::quat_dot(out.rotation, p.rotation) < 0.0 {
-                -w
-            } else {
-                w
-            };
+            let sign = if M::quat_dot(out.rotation, p.rotation) < 0.0 { -w } else { w };
             out.rotation = M::quat_add(out.rotation, M::quat_scale(p.rotation, sign));
         }
     }
@@ -271,21 +207,10 @@ pub(crate) fn blend_weighted<'p, M: MathBackend + 'p>(
 }
 
 #[inline]
-fn accumulate<M: MathBackend>(
-    t: &mut M::Vec3,
-    s: &mut M::Vec3,
-    q: &mut M::Quat,
-    p: &JointTransform<M>,
-    w: f32,
-    first: bool,
-) {
+fn accumulate<M: MathBackend>(t: &mut M::Vec3, s: &mut M::Vec3, q: &mut M::Quat, p: &JointTransform<M>, w: f32, first: bool) {
     *t = M::vec3_add(*t, M::vec3_scale(p.translation, w));
     *s = M::vec3_add(*s, M::vec3_scale(p.scale, w));
     // Shortest arc: flip the incoming rotation onto the accumulator's hemisphere.
-    let sign = if !first && M::quat_dot(*q, p.rotation) < 0.0 {
-        -w
-    } else {
-        w
-    };
+    let sign = if !first && M::quat_dot(*q, p.rotation) < 0.0 { -w } else { w };
     *q = M::quat_add(*q, M::quat_scale(p.rotation, sign));
 }

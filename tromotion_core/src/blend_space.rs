@@ -25,9 +25,7 @@ pub enum BlendSpaceError {
     #[error("the blend space has no samples; add at least one clip")]
     Empty,
     /// Too many samples.
-    #[error(
-        "the blend space has {count} samples; at most {MAX_BLEND_SPACE_SAMPLES} are supported"
-    )]
+    #[error("the blend space has {count} samples; at most {MAX_BLEND_SPACE_SAMPLES} are supported")]
     TooManySamples {
         /// Samples given.
         count: usize,
@@ -97,10 +95,7 @@ pub struct RawBlendSpace {
 
 impl From<BlendSpace> for RawBlendSpace {
     fn from(b: BlendSpace) -> Self {
-        Self {
-            kind: b.kind,
-            samples: b.samples,
-        }
+        Self { kind: b.kind, samples: b.samples }
     }
 }
 impl TryFrom<RawBlendSpace> for BlendSpace {
@@ -112,17 +107,12 @@ impl TryFrom<RawBlendSpace> for BlendSpace {
 
 impl BlendSpace {
     /// Validates the samples (1D samples are sorted by position).
-    pub fn new(
-        kind: BlendSpaceKind,
-        mut samples: Vec<BlendSample>,
-    ) -> Result<Self, BlendSpaceError> {
+    pub fn new(kind: BlendSpaceKind, mut samples: Vec<BlendSample>) -> Result<Self, BlendSpaceError> {
         if samples.is_empty() {
             return Err(BlendSpaceError::Empty);
         }
         if samples.len() > MAX_BLEND_SPACE_SAMPLES {
-            return Err(BlendSpaceError::TooManySamples {
-                count: samples.len(),
-            });
+            return Err(BlendSpaceError::TooManySamples { count: samples.len() });
         }
         if kind == BlendSpaceKind::OneD {
             for s in &mut samples {
@@ -144,26 +134,11 @@ impl BlendSpace {
     }
     /// A 1D blend space from `(clip, position)` pairs.
     pub fn one_d(samples: &[(usize, f32)]) -> Result<Self, BlendSpaceError> {
-        Self::new(
-            BlendSpaceKind::OneD,
-            samples
-                .iter()
-                .map(|&(clip, x)| BlendSample {
-                    clip,
-                    position: [x, 0.0],
-                })
-                .collect(),
-        )
+        Self::new(BlendSpaceKind::OneD, samples.iter().map(|&(clip, x)| BlendSample { clip, position: [x, 0.0] }).collect())
     }
     /// A 2D blend space from `(clip, [x, y])` pairs.
     pub fn two_d(samples: &[(usize, [f32; 2])]) -> Result<Self, BlendSpaceError> {
-        Self::new(
-            BlendSpaceKind::TwoD,
-            samples
-                .iter()
-                .map(|&(clip, p)| BlendSample { clip, position: p })
-                .collect(),
-        )
+        Self::new(BlendSpaceKind::TwoD, samples.iter().map(|&(clip, p)| BlendSample { clip, position: p }).collect())
     }
     /// The samples (1D: sorted by position).
     pub fn samples(&self) -> &[BlendSample] {
@@ -175,17 +150,8 @@ impl BlendSpace {
     }
     /// Checks clip indices against a clip list of `clip_count` clips.
     pub fn check_clips(&self, clip_count: usize) -> Result<(), BlendSpaceError> {
-        match self
-            .samples
-            .iter()
-            .enumerate()
-            .find(|(_, s)| s.clip >= clip_count)
-        {
-            Some((sample, s)) => Err(BlendSpaceError::ClipOutOfRange {
-                sample,
-                clip: s.clip,
-                clip_count,
-            }),
+        match self.samples.iter().enumerate().find(|(_, s)| s.clip >= clip_count) {
+            Some((sample, s)) => Err(BlendSpaceError::ClipOutOfRange { sample, clip: s.clip, clip_count }),
             None => Ok(()),
         }
     }
@@ -223,8 +189,7 @@ impl BlendSpace {
                             continue;
                         }
                         let (dx, dy) = (sj.position[0] - pi[0], sj.position[1] - pi[1]);
-                        let h =
-                            1.0 - ((p[0] - pi[0]) * dx + (p[1] - pi[1]) * dy) / (dx * dx + dy * dy);
+                        let h = 1.0 - ((p[0] - pi[0]) * dx + (p[1] - pi[1]) * dy) / (dx * dx + dy * dy);
                         w = w.min(h);
                     }
                     weights[i] = w.max(0.0);
@@ -235,9 +200,7 @@ impl BlendSpace {
                 } else {
                     // Unreachable for valid layouts; fall back to the nearest sample.
                     let nearest = (0..s.len())
-                        .min_by(|&a, &b| {
-                            dist2(s[a].position, p).total_cmp(&dist2(s[b].position, p))
-                        })
+                        .min_by(|&a, &b| dist2(s[a].position, p).total_cmp(&dist2(s[b].position, p)))
                         .unwrap_or(0);
                     weights[nearest] = 1.0;
                 }
@@ -284,32 +247,15 @@ impl<M: MathBackend> BlendSpaceContext<M> {
         use core::mem::size_of;
         self.weights.capacity() * size_of::<f32>()
             + self.poses.capacity() * size_of::<Vec<JointTransform<M>>>()
-            + self
-                .poses
-                .iter()
-                .map(|p| p.capacity() * size_of::<JointTransform<M>>())
-                .sum::<usize>()
+            + self.poses.iter().map(|p| p.capacity() * size_of::<JointTransform<M>>()).sum::<usize>()
             + self.sampling.capacity() * size_of::<SamplingContext>()
-            + self
-                .sampling
-                .iter()
-                .map(SamplingContext::heap_bytes)
-                .sum::<usize>()
+            + self.sampling.iter().map(SamplingContext::heap_bytes).sum::<usize>()
     }
 }
 
 /// Blended cycle duration for the given weights: `Σ wᵢ · durationᵢ`.
-pub fn blended_duration<M: MathBackend>(
-    space: &BlendSpace,
-    clips: &[Clip<M>],
-    weights: &[f32],
-) -> f32 {
-    space
-        .samples
-        .iter()
-        .zip(weights)
-        .map(|(s, w)| w * clips[s.clip].duration_seconds())
-        .sum()
+pub fn blended_duration<M: MathBackend>(space: &BlendSpace, clips: &[Clip<M>], weights: &[f32]) -> f32 {
+    space.samples.iter().zip(weights).map(|(s, w)| w * clips[s.clip].duration_seconds()).sum()
 }
 
 /// Samples every weighted clip of a blend space at the shared `ratio` and
@@ -336,44 +282,20 @@ impl<M: MathBackend> BlendSpaceJob<'_, M> {
     pub fn validate(&self) -> Result<(), JobError> {
         let n = self.space.samples.len();
         if self.context.poses.len() != n {
-            return Err(JobError::LengthMismatch {
-                what: "blend space context",
-                actual: self.context.poses.len(),
-                expected: n,
-            });
+            return Err(JobError::LengthMismatch { what: "blend space context", actual: self.context.poses.len(), expected: n });
         }
-        if let Some(s) = self
-            .space
-            .samples
-            .iter()
-            .find(|s| s.clip >= self.clips.len())
-        {
-            return Err(JobError::LengthMismatch {
-                what: "blend space clip list",
-                actual: self.clips.len(),
-                expected: s.clip + 1,
-            });
+        if let Some(s) = self.space.samples.iter().find(|s| s.clip >= self.clips.len()) {
+            return Err(JobError::LengthMismatch { what: "blend space clip list", actual: self.clips.len(), expected: s.clip + 1 });
         }
         if !self.ratio.is_finite() {
-            return Err(JobError::NonFinite {
-                what: "blend space ratio",
-                value: self.ratio,
-            });
+            return Err(JobError::NonFinite { what: "blend space ratio", value: self.ratio });
         }
         let joints = self.skeleton.joint_count();
         if self.output.len() != joints {
-            return Err(JobError::LengthMismatch {
-                what: "blend space output",
-                actual: self.output.len(),
-                expected: joints,
-            });
+            return Err(JobError::LengthMismatch { what: "blend space output", actual: self.output.len(), expected: joints });
         }
         if let Some(p) = self.context.poses.iter().find(|p| p.len() != joints) {
-            return Err(JobError::LengthMismatch {
-                what: "blend space context pose",
-                actual: p.len(),
-                expected: joints,
-            });
+            return Err(JobError::LengthMismatch { what: "blend space context pose", actual: p.len(), expected: joints });
         }
         Ok(())
     }
@@ -407,11 +329,7 @@ impl<M: MathBackend> BlendSpaceJob<'_, M> {
                 self.output.copy_from_slice(pose);
             }
         } else if total >= DEFAULT_BLEND_THRESHOLD {
-            crate::blend::blend_weighted(
-                weighted().map(|(p, &w)| (p.as_slice(), w)),
-                total,
-                self.output,
-            );
+            crate::blend::blend_weighted(weighted().map(|(p, &w)| (p.as_slice(), w)), total, self.output);
         } else {
             self.output.copy_from_slice(self.skeleton.rest_pose());
         }
@@ -430,16 +348,7 @@ pub fn blend_space_root_motion<M: MathBackend>(
     ratio_from: f64,
     ratio_to: f64,
 ) -> RootMotion<M> {
-    blend_space_root_motion_cached(
-        space,
-        skeleton,
-        clips,
-        motions,
-        weights,
-        ratio_from,
-        ratio_to,
-        &mut RootMotionCache::default(),
-    )
+    blend_space_root_motion_cached(space, skeleton, clips, motions, weights, ratio_from, ratio_to, &mut RootMotionCache::default())
 }
 
 /// Samples kept by a [`RootMotionCache`].
@@ -461,12 +370,7 @@ pub struct RootMotionCache<M: MathBackend = GlamBackend> {
 
 impl<M: MathBackend> Default for RootMotionCache<M> {
     fn default() -> Self {
-        Self {
-            ratio: f64::NAN,
-            samples: [0; ROOT_CACHE_SLOTS],
-            count: 0,
-            at: [(0, RootMotion::identity()); ROOT_CACHE_SLOTS],
-        }
+        Self { ratio: f64::NAN, samples: [0; ROOT_CACHE_SLOTS], count: 0, at: [(0, RootMotion::identity()); ROOT_CACHE_SLOTS] }
     }
 }
 
@@ -481,10 +385,7 @@ impl<M: MathBackend> RootMotionCache<M> {
         if self.ratio.to_bits() != ratio.to_bits() {
             return None;
         }
-        self.samples[..self.count as usize]
-            .iter()
-            .position(|&s| s as usize == sample)
-            .map(|i| self.at[i])
+        self.samples[..self.count as usize].iter().position(|&s| s as usize == sample).map(|i| self.at[i])
     }
 }
 
@@ -505,49 +406,29 @@ pub fn blend_space_root_motion_cached<M: MathBackend>(
     let at = |m: &ClipRootMotion<M>, clip: &Clip<M>, ratio: f64| {
         let laps = ratio.floor();
         let local = ((ratio - laps) as f32 * clip.duration_seconds()).min(clip.duration_seconds());
-        (
-            laps as i64,
-            m.from_start(&m.sample_root(skeleton, clip, local)),
-        )
+        (laps as i64, m.from_start(&m.sample_root(skeleton, clip, local)))
     };
     let previous = *cache;
-    let mut next = RootMotionCache {
-        ratio: ratio_to,
-        ..RootMotionCache::default()
-    };
-    let blended = RootMotion::blend(
-        space
-            .samples
-            .iter()
-            .zip(motions)
-            .zip(weights)
-            .enumerate()
-            .map(|(i, ((s, m), &w))| {
-                if w <= 0.0 {
-                    return (RootMotion::identity(), 0.0);
-                }
-                let clip = &clips[s.clip];
-                let a = previous
-                    .get(ratio_from, i)
-                    .unwrap_or_else(|| at(m, clip, ratio_from));
-                let b = at(m, clip, ratio_to);
-                if (next.count as usize) < ROOT_CACHE_SLOTS && i <= u8::MAX as usize {
-                    next.samples[next.count as usize] = i as u8;
-                    next.at[next.count as usize] = b;
-                    next.count += 1;
-                }
-                // Saturating: lap indices saturate at i64::MIN/MAX for huge ratios.
-                // Within one lap (the usual frame) the lap motion repeats 0 times:
-                // the identity, without computing it.
-                let laps = b.0.saturating_sub(a.0);
-                let lap = if laps == 0 {
-                    RootMotion::identity()
-                } else {
-                    m.lap().repeated(laps)
-                };
-                (a.1.inverse().then(&lap).then(&b.1), w)
-            }),
-    );
+    let mut next = RootMotionCache { ratio: ratio_to, ..RootMotionCache::default() };
+    let blended = RootMotion::blend(space.samples.iter().zip(motions).zip(weights).enumerate().map(|(i, ((s, m), &w))| {
+        if w <= 0.0 {
+            return (RootMotion::identity(), 0.0);
+        }
+        let clip = &clips[s.clip];
+        let a = previous.get(ratio_from, i).unwrap_or_else(|| at(m, clip, ratio_from));
+        let b = at(m, clip, ratio_to);
+        if (next.count as usize) < ROOT_CACHE_SLOTS && i <= u8::MAX as usize {
+            next.samples[next.count as usize] = i as u8;
+            next.at[next.count as usize] = b;
+            next.count += 1;
+        }
+        // Saturating: lap indices saturate at i64::MIN/MAX for huge ratios.
+        // Within one lap (the usual frame) the lap motion repeats 0 times:
+        // the identity, without computing it.
+        let laps = b.0.saturating_sub(a.0);
+        let lap = if laps == 0 { RootMotion::identity() } else { m.lap().repeated(laps) };
+        (a.1.inverse().then(&lap).then(&b.1), w)
+    }));
     *cache = next;
     blended
 }

@@ -63,10 +63,7 @@ pub struct EventBuffer {
 impl EventBuffer {
     /// A buffer for up to `capacity` events per update.
     pub fn with_capacity(capacity: usize) -> Self {
-        Self {
-            events: Vec::with_capacity(capacity),
-            dropped: 0,
-        }
+        Self { events: Vec::with_capacity(capacity), dropped: 0 }
     }
     /// Forgets the events of the previous update.
     pub fn clear(&mut self) {

@@ -18,9 +18,7 @@ pub trait GroundQuery<M: MathBackend = GlamBackend>: Send + Sync + 'static {
     fn ground(&self, x: f32, z: f32) -> Option<(f32, M::Vec3)>;
 }
 
-impl<M: MathBackend, F: Fn(f32, f32) -> Option<(f32, M::Vec3)> + Send + Sync + 'static>
-    GroundQuery<M> for F
-{
+impl<M: MathBackend, F: Fn(f32, f32) -> Option<(f32, M::Vec3)> + Send + Sync + 'static> GroundQuery<M> for F {
     fn ground(&self, x: f32, z: f32) -> Option<(f32, M::Vec3)> {
         self(x, z)
     }
@@ -59,30 +57,10 @@ pub struct HeightfieldGround {
 impl HeightfieldGround {
     /// A heightfield sampling `height(x, z)` (x and z in the ground's space,
     /// height relative to `origin[1]`) at every grid point.
-    pub fn from_fn(
-        origin: impl Into<[f32; 3]>,
-        cell_size: f32,
-        width: usize,
-        depth: usize,
-        height: impl Fn(f32, f32) -> f32,
-    ) -> Self {
+    pub fn from_fn(origin: impl Into<[f32; 3]>, cell_size: f32, width: usize, depth: usize, height: impl Fn(f32, f32) -> f32) -> Self {
         let origin = origin.into();
-        let heights = (0..depth)
-            .flat_map(|j| (0..width).map(move |i| (i, j)))
-            .map(|(i, j)| {
-                height(
-                    origin[0] + i as f32 * cell_size,
-                    origin[2] + j as f32 * cell_size,
-                )
-            })
-            .collect();
-        Self {
-            origin,
-            cell_size,
-            width,
-            depth,
-            heights,
-        }
+        let heights = (0..depth).flat_map(|j| (0..width).map(move |i| (i, j))).map(|(i, j)| height(origin[0] + i as f32 * cell_size, origin[2] + j as f32 * cell_size)).collect();
+        Self { origin, cell_size, width, depth, heights }
     }
     /// The interpolated height at `(x, z)`, `None` outside the grid.
     pub fn height(&self, x: f32, z: f32) -> Option<f32> {
@@ -113,7 +91,6 @@ impl HeightfieldGround {
 
 impl<M: MathBackend> GroundQuery<M> for HeightfieldGround {
     fn ground(&self, x: f32, z: f32) -> Option<(f32, M::Vec3)> {
-        self.sample(x, z)
-            .map(|(h, [nx, ny, nz])| (h, M::vec3(nx, ny, nz)))
+        self.sample(x, z).map(|(h, [nx, ny, nz])| (h, M::vec3(nx, ny, nz)))
     }
 }

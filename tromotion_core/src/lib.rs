@@ -57,66 +57,53 @@ pub mod blend_space;
 pub mod character;
 pub mod clip;
 pub mod compress;
-pub mod events;
 #[cfg(feature = "gltf")]
 pub mod gltf;
+pub mod events;
 pub mod ground;
 pub mod ik;
 pub mod job_error;
 pub mod local_to_model;
 pub mod loop_mode;
 pub mod mask;
-pub mod math;
 pub mod montage;
 pub mod retarget;
+pub mod root_motion;
 #[cfg(feature = "ron")]
 pub mod ron_file;
-pub mod root_motion;
+pub mod math;
 pub mod sampling;
 pub mod skeleton;
 pub mod skinning;
 pub mod state_machine;
 pub mod transform;
 
-pub use accumulate::{
-    reset_accumulator, AccumulateMode, NormalizeAccumulatorJob, SamplingAccumulateJob,
-};
-pub use additive::AdditiveReference;
+pub use accumulate::{reset_accumulator, AccumulateMode, NormalizeAccumulatorJob, SamplingAccumulateJob};
 pub use blend::{BlendLayer, BlendingJob, DEFAULT_BLEND_THRESHOLD};
-pub use blend_space::{
-    BlendSample, BlendSpace, BlendSpaceContext, BlendSpaceError, BlendSpaceJob, BlendSpaceKind,
-};
-pub use character::{
-    CharacterDriver, CharacterError, CharacterIk, CharacterRuntime, Frame, FrameInput, Placement,
-};
-pub use clip::{
-    Clip, ClipError, ClipEvent, FloatCurve, Interpolation, RawClip, RawFloatCurve, RawTrack,
-    TrackProperty,
-};
-pub use compress::{
-    compress_clip, CompressedClip, CompressedSamplingJob, CompressionReport, CompressionSettings,
-};
-pub use events::{EventBuffer, EventKind, FiredEvent};
+pub use blend_space::{BlendSample, BlendSpace, BlendSpaceContext, BlendSpaceError, BlendSpaceJob, BlendSpaceKind};
+pub use additive::AdditiveReference;
+pub use clip::{Clip, ClipError, ClipEvent, FloatCurve, Interpolation, RawClip, RawFloatCurve, RawTrack, TrackProperty};
+pub use compress::{compress_clip, CompressedClip, CompressedSamplingJob, CompressionReport, CompressionSettings};
+pub use character::{CharacterDriver, CharacterError, CharacterIk, CharacterRuntime, Frame, FrameInput, Placement};
 pub use ground::{FlatGround, GroundQuery, HeightfieldGround};
-pub use ik::rig::{IkChainId, IkRig, IkRigError, IkRigJob, IkTargets, RawIkRig};
-pub use ik::{
-    apply_correction, apply_two_bone, hinge_axis_from_pose, update_model_subtree, AimChainJob,
-    AimChainSettings, AimIkJob, AimSettings, IkError, TwoBoneIkJob, TwoBoneIkSettings,
-};
-pub use local_to_model::LocalToModelJob;
 pub use mask::{JointMask, MaskEntry, MaskError, RawMask};
-#[cfg(feature = "nalgebra")]
-pub use math::NalgebraBackend;
-pub use math::{GlamBackend, MathBackend};
-pub use montage::{
-    Montage, MontageDefinition, MontageError, MontagePlayer, MontageSection, PlaybackState,
+pub use events::{EventBuffer, EventKind, FiredEvent};
+pub use ik::{
+    apply_correction, apply_two_bone, hinge_axis_from_pose, update_model_subtree, AimChainJob, AimChainSettings, AimIkJob, AimSettings, IkError,
+    TwoBoneIkJob, TwoBoneIkSettings,
 };
+pub use ik::rig::{IkChainId, IkRig, IkRigError, IkRigJob, IkTargets, RawIkRig};
+pub use local_to_model::LocalToModelJob;
+pub use montage::{Montage, MontageDefinition, MontageError, MontagePlayer, MontageSection, PlaybackState};
 pub use retarget::{retarget_clip, RawRetargetMap, RetargetError, RetargetJob, RetargetMap};
 pub use root_motion::{ClipRootMotion, RootFrame, RootMotion, RootMotionMode};
+pub use math::{GlamBackend, MathBackend};
+#[cfg(feature = "nalgebra")]
+pub use math::NalgebraBackend;
 pub use sampling::{JobError, LoopMode, SamplingContext, SamplingJob};
 pub use skeleton::{RawJoint, RawSkeleton, Skeleton, SkeletonError};
 pub use skinning::{CpuSkinningJob, SkinnedVertices, SkinnedVerticesError, SkinningMatricesJob};
-pub use transform::{JointTransform, Pose};
+pub use transform::{Pose, JointTransform};
 
 /// glam, re-exported at the version the default backend uses.
 pub use glam;

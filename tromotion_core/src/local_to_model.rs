@@ -23,18 +23,10 @@ impl<M: MathBackend> LocalToModelJob<'_, M> {
     pub fn validate(&self) -> Result<(), JobError> {
         let n = self.skeleton.joint_count();
         if self.input.len() != n {
-            return Err(JobError::LengthMismatch {
-                what: "local-to-model input pose",
-                actual: self.input.len(),
-                expected: n,
-            });
+            return Err(JobError::LengthMismatch { what: "local-to-model input pose", actual: self.input.len(), expected: n });
         }
         if self.output.len() != n {
-            return Err(JobError::LengthMismatch {
-                what: "local-to-model output",
-                actual: self.output.len(),
-                expected: n,
-            });
+            return Err(JobError::LengthMismatch { what: "local-to-model output", actual: self.output.len(), expected: n });
         }
         Ok(())
     }
@@ -50,12 +42,7 @@ impl<M: MathBackend> LocalToModelJob<'_, M> {
                 local.to_matrix()
             } else {
                 debug_assert!((parent as usize) < i);
-                M::mat4_mul_trs(
-                    &self.output[parent as usize],
-                    local.translation,
-                    local.rotation,
-                    local.scale,
-                )
+                M::mat4_mul_trs(&self.output[parent as usize], local.translation, local.rotation, local.scale)
             };
         }
         Ok(())

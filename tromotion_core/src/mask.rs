@@ -68,16 +68,7 @@ pub struct RawMask {
 impl RawMask {
     /// A mask of the subtrees under each of `joints` (weight 1).
     pub fn subtrees(joints: &[&str]) -> Self {
-        Self {
-            entries: joints
-                .iter()
-                .map(|j| MaskEntry {
-                    joint: (*j).into(),
-                    subtree: true,
-                    weight: 1.0,
-                })
-                .collect(),
-        }
+        Self { entries: joints.iter().map(|j| MaskEntry { joint: (*j).into(), subtree: true, weight: 1.0 }).collect() }
     }
     /// Resolves names against `skeleton`.
     pub fn build<M: MathBackend>(&self, skeleton: &Skeleton<M>) -> Result<JointMask, MaskError> {
@@ -85,15 +76,9 @@ impl RawMask {
         for e in &self.entries {
             let root = skeleton
                 .joint_index(&e.joint)
-                .ok_or_else(|| MaskError::UnknownJoint {
-                    name: e.joint.clone(),
-                    valid: skeleton.joint_names().to_vec(),
-                })?;
+                .ok_or_else(|| MaskError::UnknownJoint { name: e.joint.clone(), valid: skeleton.joint_names().to_vec() })?;
             if !(0.0..=1.0).contains(&e.weight) {
-                return Err(MaskError::BadWeight {
-                    joint: e.joint.clone(),
-                    weight: e.weight,
-                });
+                return Err(MaskError::BadWeight { joint: e.joint.clone(), weight: e.weight });
             }
             if e.subtree {
                 for (j, w) in weights.iter_mut().enumerate() {
@@ -118,58 +103,29 @@ pub struct JointMask {
 impl JointMask {
     /// All joints at `weight`.
     pub fn uniform(joint_count: usize, weight: f32) -> Self {
-        Self {
-            weights: vec![weight; joint_count],
-        }
+        Self { weights: vec![weight; joint_count] }
     }
     /// Explicit per-joint weights for `skeleton`.
-    pub fn from_weights<M: MathBackend>(
-        skeleton: &Skeleton<M>,
-        weights: Vec<f32>,
-    ) -> Result<Self, MaskError> {
+    pub fn from_weights<M: MathBackend>(skeleton: &Skeleton<M>, weights: Vec<f32>) -> Result<Self, MaskError> {
         if weights.len() != skeleton.joint_count() {
-            return Err(MaskError::LengthMismatch {
-                actual: weights.len(),
-                expected: skeleton.joint_count(),
-            });
+            return Err(MaskError::LengthMismatch { actual: weights.len(), expected: skeleton.joint_count() });
         }
         if let Some(j) = weights.iter().position(|w| !(0.0..=1.0).contains(w)) {
-            return Err(MaskError::BadWeight {
-                joint: skeleton.joint_names()[j].clone(),
-                weight: weights[j],
-            });
+            return Err(MaskError::BadWeight { joint: skeleton.joint_names()[j].clone(), weight: weights[j] });
         }
         Ok(Self { weights })
     }
     /// Exactly the named joints (weight 1), not their children.
-    pub fn from_joints<M: MathBackend>(
-        skeleton: &Skeleton<M>,
-        joints: &[&str],
-    ) -> Result<Self, MaskError> {
-        RawMask {
-            entries: joints
-                .iter()
-                .map(|j| MaskEntry {
-                    joint: (*j).into(),
-                    subtree: false,
-                    weight: 1.0,
-                })
-                .collect(),
-        }
-        .build(skeleton)
+    pub fn from_joints<M: MathBackend>(skeleton: &Skeleton<M>, joints: &[&str]) -> Result<Self, MaskError> {
+        RawMask { entries: joints.iter().map(|j| MaskEntry { joint: (*j).into(), subtree: false, weight: 1.0 }).collect() }.build(skeleton)
     }
     /// The subtree under `joint` (weight 1).
-    pub fn from_subtree<M: MathBackend>(
-        skeleton: &Skeleton<M>,
-        joint: &str,
-    ) -> Result<Self, MaskError> {
+    pub fn from_subtree<M: MathBackend>(skeleton: &Skeleton<M>, joint: &str) -> Result<Self, MaskError> {
         RawMask::subtrees(&[joint]).build(skeleton)
     }
     /// `1 - w` per joint: e.g. the lower body from an upper-body mask.
     pub fn inverted(&self) -> Self {
-        Self {
-            weights: self.weights.iter().map(|w| 1.0 - w).collect(),
-        }
+        Self { weights: self.weights.iter().map(|w| 1.0 - w).collect() }
     }
     /// The weights, by joint index.
     #[inline]

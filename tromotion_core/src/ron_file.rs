@@ -41,15 +41,7 @@ pub fn options() -> ron::Options {
 /// Parses `text` (at most [`MAX_RON_BYTES`]); `file` names the source in errors.
 pub fn parse<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, RonError> {
     if text.len() > MAX_RON_BYTES {
-        return Err(RonError::TooLarge {
-            file: file.into(),
-            size: text.len(),
-        });
+        return Err(RonError::TooLarge { file: file.into(), size: text.len() });
     }
-    options().from_str(text).map_err(|e| RonError::Syntax {
-        file: file.into(),
-        line: e.span.start.line,
-        column: e.span.start.col,
-        message: e.code.to_string(),
-    })
+    options().from_str(text).map_err(|e| RonError::Syntax { file: file.into(), line: e.span.start.line, column: e.span.start.col, message: e.code.to_string() })
 }

@@ -42,19 +42,13 @@ impl<M: MathBackend> RootMotion<M> {
     /// No motion.
     #[inline]
     pub fn identity() -> Self {
-        Self {
-            translation: M::vec3(0.0, 0.0, 0.0),
-            rotation: M::quat_identity(),
-        }
+        Self { translation: M::vec3(0.0, 0.0, 0.0), rotation: M::quat_identity() }
     }
     /// The horizontal part of a root transform: XZ translation and the twist of
     /// its rotation about +Y.
     pub fn from_root(root: &JointTransform<M>) -> Self {
         let t = M::vec3_to_array(root.translation);
-        Self {
-            translation: M::vec3(t[0], 0.0, t[2]),
-            rotation: yaw_of::<M>(root.rotation),
-        }
+        Self { translation: M::vec3(t[0], 0.0, t[2]), rotation: yaw_of::<M>(root.rotation) }
     }
     /// Moves `local` (a character's transform relative to its parent) by
     /// this motion, given in the character's own frame: the translation is
@@ -69,10 +63,7 @@ impl<M: MathBackend> RootMotion<M> {
     #[inline]
     pub fn then(&self, next: &Self) -> Self {
         Self {
-            translation: M::vec3_add(
-                self.translation,
-                M::quat_rotate_vec3(self.rotation, next.translation),
-            ),
+            translation: M::vec3_add(self.translation, M::quat_rotate_vec3(self.rotation, next.translation)),
             rotation: M::quat_normalize(M::quat_mul(self.rotation, next.rotation)),
         }
     }
@@ -80,10 +71,7 @@ impl<M: MathBackend> RootMotion<M> {
     #[inline]
     pub fn inverse(&self) -> Self {
         let inv = M::quat_conjugate(self.rotation);
-        Self {
-            translation: M::vec3_scale(M::quat_rotate_vec3(inv, self.translation), -1.0),
-            rotation: inv,
-        }
+        Self { translation: M::vec3_scale(M::quat_rotate_vec3(inv, self.translation), -1.0), rotation: inv }
     }
     /// The motion from `self` to `other`: `self⁻¹ · other`.
     #[inline]
@@ -114,21 +102,14 @@ impl<M: MathBackend> RootMotion<M> {
                 continue;
             }
             t = M::vec3_add(t, M::vec3_scale(m.translation, w));
-            let sign = if sum > 0.0 && M::quat_dot(q, m.rotation) < 0.0 {
-                -w
-            } else {
-                w
-            };
+            let sign = if sum > 0.0 && M::quat_dot(q, m.rotation) < 0.0 { -w } else { w };
             q = M::quat_add(q, M::quat_scale(m.rotation, sign));
             sum += w;
         }
         if sum <= 0.0 {
             return Self::identity();
         }
-        Self {
-            translation: M::vec3_scale(t, 1.0 / sum),
-            rotation: M::quat_normalize(q),
-        }
+        Self { translation: M::vec3_scale(t, 1.0 / sum), rotation: M::quat_normalize(q) }
     }
     /// Yaw angle in radians (about +Y).
     pub fn yaw_radians(&self) -> f32 {
@@ -164,12 +145,7 @@ pub struct RootFrame<M: MathBackend = GlamBackend> {
 
 impl<M: MathBackend> Default for RootFrame<M> {
     fn default() -> Self {
-        Self {
-            translation: M::vec3(0.0, 0.0, 0.0),
-            rotation: M::quat_identity(),
-            scale: 1.0,
-            identity: true,
-        }
+        Self { translation: M::vec3(0.0, 0.0, 0.0), rotation: M::quat_identity(), scale: 1.0, identity: true }
     }
 }
 
@@ -183,25 +159,15 @@ impl<M: MathBackend> RootFrame<M> {
             j = skeleton.parent(a);
         }
         let rest = skeleton.rest_pose();
-        let is_identity = |t: &JointTransform<M>| {
-            M::vec3_to_array(t.translation) == [0.0; 3]
-                && M::quat_to_array(t.rotation) == [0.0, 0.0, 0.0, 1.0]
-                && M::vec3_to_array(t.scale) == [1.0; 3]
-        };
+        let is_identity = |t: &JointTransform<M>| M::vec3_to_array(t.translation) == [0.0; 3] && M::quat_to_array(t.rotation) == [0.0, 0.0, 0.0, 1.0] && M::vec3_to_array(t.scale) == [1.0; 3];
         if chain.iter().all(|&a| is_identity(&rest[a])) {
             return Self::default();
         }
-        let mut frame = Self {
-            identity: false,
-            ..Self::default()
-        };
+        let mut frame = Self { identity: false, ..Self::default() };
         for &a in chain.iter().rev() {
             let r = &rest[a];
             let s = M::vec3_to_array(r.scale);
-            frame.translation = M::vec3_add(
-                frame.translation,
-                M::quat_rotate_vec3(frame.rotation, M::vec3_scale(r.translation, frame.scale)),
-            );
+            frame.translation = M::vec3_add(frame.translation, M::quat_rotate_vec3(frame.rotation, M::vec3_scale(r.translation, frame.scale)));
             frame.rotation = M::quat_normalize(M::quat_mul(frame.rotation, r.rotation));
             frame.scale *= (s[0] + s[1] + s[2]) / 3.0;
         }
@@ -218,10 +184,7 @@ impl<M: MathBackend> RootFrame<M> {
             return *local;
         }
         JointTransform {
-            translation: M::vec3_add(
-                self.translation,
-                M::quat_rotate_vec3(self.rotation, M::vec3_scale(local.translation, self.scale)),
-            ),
+            translation: M::vec3_add(self.translation, M::quat_rotate_vec3(self.rotation, M::vec3_scale(local.translation, self.scale))),
             rotation: M::quat_mul(self.rotation, local.rotation),
             scale: M::vec3_scale(local.scale, self.scale),
         }
@@ -233,16 +196,9 @@ impl<M: MathBackend> RootFrame<M> {
             return *model;
         }
         let inv = M::quat_conjugate(self.rotation);
-        let k = if self.scale != 0.0 {
-            1.0 / self.scale
-        } else {
-            0.0
-        };
+        let k = if self.scale != 0.0 { 1.0 / self.scale } else { 0.0 };
         JointTransform {
-            translation: M::vec3_scale(
-                M::quat_rotate_vec3(inv, M::vec3_sub(model.translation, self.translation)),
-                k,
-            ),
+            translation: M::vec3_scale(M::quat_rotate_vec3(inv, M::vec3_sub(model.translation, self.translation)), k),
             rotation: M::quat_mul(inv, model.rotation),
             scale: M::vec3_scale(model.scale, k),
         }
@@ -283,67 +239,27 @@ pub struct ClipRootMotion<M: MathBackend = GlamBackend> {
     pub frame: RootFrame<M>,
 }
 
+
 impl<M: MathBackend> ClipRootMotion<M> {
     /// Precomputes `clip`'s root motion for `joint` of `skeleton`.
     pub fn new(skeleton: &Skeleton<M>, clip: &Clip<M>, joint: usize) -> Self {
         let frame = RootFrame::of(skeleton, joint);
         let start = frame.motion_of(&sample_joint(skeleton, clip, joint, 0.0));
-        let end = frame.motion_of(&sample_joint(
-            skeleton,
-            clip,
-            joint,
-            clip.duration_seconds(),
-        ));
-        let find = |h: &[crate::clip::TrackHeader]| {
-            h.iter()
-                .position(|h| h.joint as usize == joint)
-                .map(|i| i as u32)
-        };
-        Self {
-            joint,
-            tracks: (find(&clip.translations), find(&clip.rotations)),
-            start,
-            end,
-            frame,
-        }
+        let end = frame.motion_of(&sample_joint(skeleton, clip, joint, clip.duration_seconds()));
+        let find = |h: &[crate::clip::TrackHeader]| h.iter().position(|h| h.joint as usize == joint).map(|i| i as u32);
+        Self { joint, tracks: (find(&clip.translations), find(&clip.rotations)), start, end, frame }
     }
     /// The root joint's transform at clip time `t` (`clip` must be the clip this
     /// was built for): only the joint's own two tracks are read.
     pub fn sample_root(&self, skeleton: &Skeleton<M>, clip: &Clip<M>, t: f32) -> JointTransform<M> {
-        let mut out = if clip.is_additive() {
-            JointTransform::identity()
-        } else {
-            skeleton.rest_pose()[self.joint]
-        };
-        if let Some(h) = self
-            .tracks
-            .0
-            .and_then(|i| clip.translations.get(i as usize))
-        {
-            let mut cursor = h
-                .times(&clip.times)
-                .partition_point(|&x| x <= t)
-                .saturating_sub(1) as u32;
-            out.translation = sample_vec3::<M>(
-                h.interpolation,
-                h.times(&clip.times),
-                h.values(&clip.vec3_values),
-                t,
-                &mut cursor,
-            );
+        let mut out = if clip.is_additive() { JointTransform::identity() } else { skeleton.rest_pose()[self.joint] };
+        if let Some(h) = self.tracks.0.and_then(|i| clip.translations.get(i as usize)) {
+            let mut cursor = h.times(&clip.times).partition_point(|&x| x <= t).saturating_sub(1) as u32;
+            out.translation = sample_vec3::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.vec3_values), t, &mut cursor);
         }
         if let Some(h) = self.tracks.1.and_then(|i| clip.rotations.get(i as usize)) {
-            let mut cursor = h
-                .times(&clip.times)
-                .partition_point(|&x| x <= t)
-                .saturating_sub(1) as u32;
-            out.rotation = sample_quat::<M>(
-                h.interpolation,
-                h.times(&clip.times),
-                h.values(&clip.quat_values),
-                t,
-                &mut cursor,
-            );
+            let mut cursor = h.times(&clip.times).partition_point(|&x| x <= t).saturating_sub(1) as u32;
+            out.rotation = sample_quat::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.quat_values), t, &mut cursor);
         }
         out
     }
@@ -378,45 +294,17 @@ pub fn strip_horizontal<M: MathBackend>(anchor: &RootMotion<M>, root: &mut Joint
 
 /// Samples one joint of `clip` at clip-local time `t` (binary search; used at
 /// bind time and for single-joint queries, not per joint per frame).
-pub fn sample_joint<M: MathBackend>(
-    skeleton: &Skeleton<M>,
-    clip: &Clip<M>,
-    joint: usize,
-    t: f32,
-) -> JointTransform<M> {
-    let mut out = if clip.is_additive() {
-        JointTransform::identity()
-    } else {
-        skeleton.rest_pose()[joint]
-    };
-    let find =
-        |h: &[crate::clip::TrackHeader]| h.iter().find(|h| h.joint as usize == joint).copied();
+pub fn sample_joint<M: MathBackend>(skeleton: &Skeleton<M>, clip: &Clip<M>, joint: usize, t: f32) -> JointTransform<M> {
+    let mut out = if clip.is_additive() { JointTransform::identity() } else { skeleton.rest_pose()[joint] };
+    let find = |h: &[crate::clip::TrackHeader]| h.iter().find(|h| h.joint as usize == joint).copied();
     if let Some(h) = find(&clip.translations) {
-        out.translation = sample_vec3::<M>(
-            h.interpolation,
-            h.times(&clip.times),
-            h.values(&clip.vec3_values),
-            t,
-            &mut 0,
-        );
+        out.translation = sample_vec3::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.vec3_values), t, &mut 0);
     }
     if let Some(h) = find(&clip.rotations) {
-        out.rotation = sample_quat::<M>(
-            h.interpolation,
-            h.times(&clip.times),
-            h.values(&clip.quat_values),
-            t,
-            &mut 0,
-        );
+        out.rotation = sample_quat::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.quat_values), t, &mut 0);
     }
     if let Some(h) = find(&clip.scales) {
-        out.scale = sample_vec3::<M>(
-            h.interpolation,
-            h.times(&clip.times),
-            h.values(&clip.vec3_values),
-            t,
-            &mut 0,
-        );
+        out.scale = sample_vec3::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.vec3_values), t, &mut 0);
     }
     out
 }

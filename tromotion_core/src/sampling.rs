@@ -25,10 +25,7 @@ pub struct SamplingContext {
 impl SamplingContext {
     /// A context with room for clips of up to `max_tracks` tracks.
     pub fn new(max_tracks: usize) -> Self {
-        Self {
-            clip_id: 0,
-            cursors: Vec::with_capacity(max_tracks),
-        }
+        Self { clip_id: 0, cursors: Vec::with_capacity(max_tracks) }
     }
     /// A context sized for `clip`.
     pub fn for_clip<M: MathBackend>(clip: &Clip<M>) -> Self {
@@ -36,8 +33,7 @@ impl SamplingContext {
     }
     /// Makes room for clips of up to `max_tracks` tracks.
     pub fn reserve(&mut self, max_tracks: usize) {
-        self.cursors
-            .reserve(max_tracks.saturating_sub(self.cursors.len()));
+        self.cursors.reserve(max_tracks.saturating_sub(self.cursors.len()));
     }
     /// Bytes this value occupies, counting `Vec` capacities (the inline
     /// struct plus one `u32` cursor per reserved track).
@@ -99,17 +95,10 @@ impl<M: MathBackend> SamplingJob<'_, M> {
             });
         }
         if self.output.len() != joints {
-            return Err(JobError::LengthMismatch {
-                what: "sampling output",
-                actual: self.output.len(),
-                expected: joints,
-            });
+            return Err(JobError::LengthMismatch { what: "sampling output", actual: self.output.len(), expected: joints });
         }
         if !self.time_seconds.is_finite() {
-            return Err(JobError::NonFinite {
-                what: "sampling time",
-                value: self.time_seconds,
-            });
+            return Err(JobError::NonFinite { what: "sampling time", value: self.time_seconds });
         }
         Ok(())
     }
@@ -119,9 +108,7 @@ impl<M: MathBackend> SamplingJob<'_, M> {
     pub fn run(self) -> Result<(), JobError> {
         self.validate()?;
         let clip = self.clip;
-        let t = self
-            .loop_mode
-            .clip_time(self.time_seconds, clip.duration_seconds);
+        let t = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
         self.context.bind(clip);
         if clip.additive {
             self.output.fill(JointTransform::identity());
@@ -131,31 +118,16 @@ impl<M: MathBackend> SamplingJob<'_, M> {
         let (cursors_t, rest) = self.context.cursors.split_at_mut(clip.translations.len());
         let (cursors_s, cursors_r) = rest.split_at_mut(clip.scales.len());
         for (h, cursor) in clip.translations.iter().zip(cursors_t) {
-            self.output[h.joint as usize].translation = sample_vec3::<M>(
-                h.interpolation,
-                h.times(&clip.times),
-                h.values(&clip.vec3_values),
-                t,
-                cursor,
-            );
+            self.output[h.joint as usize].translation =
+                sample_vec3::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.vec3_values), t, cursor);
         }
         for (h, cursor) in clip.scales.iter().zip(cursors_s) {
-            self.output[h.joint as usize].scale = sample_vec3::<M>(
-                h.interpolation,
-                h.times(&clip.times),
-                h.values(&clip.vec3_values),
-                t,
-                cursor,
-            );
+            self.output[h.joint as usize].scale =
+                sample_vec3::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.vec3_values), t, cursor);
         }
         for (h, cursor) in clip.rotations.iter().zip(cursors_r) {
-            self.output[h.joint as usize].rotation = sample_quat::<M>(
-                h.interpolation,
-                h.times(&clip.times),
-                h.values(&clip.quat_values),
-                t,
-                cursor,
-            );
+            self.output[h.joint as usize].rotation =
+                sample_quat::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.quat_values), t, cursor);
         }
         Ok(())
     }

@@ -103,18 +103,8 @@ impl<M: MathBackend> RawSkeleton<M> {
     }
 
     /// Appends a joint and returns its index.
-    pub fn add_joint(
-        &mut self,
-        name: impl Into<String>,
-        parent: Option<usize>,
-        rest: JointTransform<M>,
-    ) -> usize {
-        self.joints.push(RawJoint {
-            name: name.into(),
-            parent,
-            rest,
-            inverse_bind: None,
-        });
+    pub fn add_joint(&mut self, name: impl Into<String>, parent: Option<usize>, rest: JointTransform<M>) -> usize {
+        self.joints.push(RawJoint { name: name.into(), parent, rest, inverse_bind: None });
         self.joints.len() - 1
     }
 
@@ -124,9 +114,7 @@ impl<M: MathBackend> RawSkeleton<M> {
             return Err(SkeletonError::Empty);
         }
         if self.joints.len() > MAX_JOINTS {
-            return Err(SkeletonError::TooManyJoints {
-                count: self.joints.len(),
-            });
+            return Err(SkeletonError::TooManyJoints { count: self.joints.len() });
         }
         let mut seen: HashMap<&str, usize> = HashMap::with_capacity(self.joints.len());
         for (i, joint) in self.joints.iter().enumerate() {
@@ -134,28 +122,16 @@ impl<M: MathBackend> RawSkeleton<M> {
                 return Err(SkeletonError::EmptyName { joint: i });
             }
             if let Some(&first) = seen.get(joint.name.as_str()) {
-                return Err(SkeletonError::DuplicateName {
-                    name: joint.name.clone(),
-                    first,
-                    second: i,
-                });
+                return Err(SkeletonError::DuplicateName { name: joint.name.clone(), first, second: i });
             }
             seen.insert(&joint.name, i);
             if let Some(parent) = joint.parent {
                 if parent >= i {
-                    return Err(SkeletonError::ParentNotBefore {
-                        joint: i,
-                        name: joint.name.clone(),
-                        parent,
-                    });
+                    return Err(SkeletonError::ParentNotBefore { joint: i, name: joint.name.clone(), parent });
                 }
             }
             if !joint.rest.is_finite() {
-                return Err(SkeletonError::NonFinite {
-                    joint: i,
-                    name: joint.name.clone(),
-                    what: "rest transform",
-                });
+                return Err(SkeletonError::NonFinite { joint: i, name: joint.name.clone(), what: "rest transform" });
             }
             if let Some(m) = &joint.inverse_bind {
                 if !generic::mat4_is_finite::<M>(m) {
@@ -184,20 +160,14 @@ impl<M: MathBackend> RawSkeleton<M> {
         };
         for (i, joint) in self.joints.iter().enumerate() {
             skeleton.names.push(joint.name.clone());
-            skeleton
-                .parents
-                .push(joint.parent.map_or(NO_PARENT, |p| p as u16));
+            skeleton.parents.push(joint.parent.map_or(NO_PARENT, |p| p as u16));
             let rest = &joint.rest;
             skeleton.rest_pose.push(JointTransform {
                 translation: generic::vec3_flush_tiny::<M>(rest.translation),
                 rotation: generic::quat_flush_tiny::<M>(rest.rotation),
                 scale: generic::vec3_flush_tiny::<M>(rest.scale),
             });
-            skeleton
-                .inverse_bind_matrices
-                .push(generic::mat4_flush_tiny::<M>(
-                    &joint.inverse_bind.unwrap_or_else(M::mat4_identity),
-                ));
+            skeleton.inverse_bind_matrices.push(generic::mat4_flush_tiny::<M>(&joint.inverse_bind.unwrap_or_else(M::mat4_identity)));
             skeleton.name_to_index.insert(joint.name.clone(), i as u16);
         }
         skeleton.inverse_binds_affine = skeleton.inverse_bind_matrices.iter().all(|m| {
@@ -308,8 +278,7 @@ impl<M: MathBackend> Skeleton<M> {
     /// bytes are not counted).
     pub fn memory_bytes(&self) -> usize {
         use core::mem::size_of;
-        let strings =
-            |it: &mut dyn Iterator<Item = &String>| it.map(String::capacity).sum::<usize>();
+        let strings = |it: &mut dyn Iterator<Item = &String>| it.map(String::capacity).sum::<usize>();
         size_of::<Self>()
             + self.names.capacity() * size_of::<String>()
             + strings(&mut self.names.iter())

@@ -22,18 +22,10 @@ impl<M: MathBackend> SkinningMatricesJob<'_, M> {
     pub fn validate(&self) -> Result<(), JobError> {
         let n = self.skeleton.joint_count();
         if self.local_to_model.len() != n {
-            return Err(JobError::LengthMismatch {
-                what: "skinning-matrices input",
-                actual: self.local_to_model.len(),
-                expected: n,
-            });
+            return Err(JobError::LengthMismatch { what: "skinning-matrices input", actual: self.local_to_model.len(), expected: n });
         }
         if self.output.len() != n {
-            return Err(JobError::LengthMismatch {
-                what: "skinning-matrices output",
-                actual: self.output.len(),
-                expected: n,
-            });
+            return Err(JobError::LengthMismatch { what: "skinning-matrices output", actual: self.output.len(), expected: n });
         }
         Ok(())
     }
@@ -100,54 +92,24 @@ pub struct SkinnedVertices<M: MathBackend = GlamBackend> {
 
 impl<M: MathBackend> SkinnedVertices<M> {
     /// Validates the attributes and renormalises the weights.
-    pub fn new(
-        positions: Vec<M::Vec3>,
-        normals: Option<Vec<M::Vec3>>,
-        joints: Vec<[u16; 4]>,
-        mut weights: Vec<[f32; 4]>,
-    ) -> Result<Self, SkinnedVerticesError> {
+    pub fn new(positions: Vec<M::Vec3>, normals: Option<Vec<M::Vec3>>, joints: Vec<[u16; 4]>, mut weights: Vec<[f32; 4]>) -> Result<Self, SkinnedVerticesError> {
         let n = positions.len();
-        let check = |what, actual| {
-            if actual != n {
-                Err(SkinnedVerticesError::LengthMismatch {
-                    what,
-                    actual,
-                    expected: n,
-                })
-            } else {
-                Ok(())
-            }
-        };
+        let check = |what, actual| if actual != n { Err(SkinnedVerticesError::LengthMismatch { what, actual, expected: n }) } else { Ok(()) };
         check("JOINTS_0", joints.len())?;
         check("WEIGHTS_0", weights.len())?;
         if let Some(normals) = &normals {
             check("NORMAL", normals.len())?;
-            if let Some(vertex) = normals
-                .iter()
-                .position(|&v| !generic::vec3_is_finite::<M>(v))
-            {
-                return Err(SkinnedVerticesError::NonFinite {
-                    vertex,
-                    what: "normal",
-                });
+            if let Some(vertex) = normals.iter().position(|&v| !generic::vec3_is_finite::<M>(v)) {
+                return Err(SkinnedVerticesError::NonFinite { vertex, what: "normal" });
             }
         }
-        if let Some(vertex) = positions
-            .iter()
-            .position(|&v| !generic::vec3_is_finite::<M>(v))
-        {
-            return Err(SkinnedVerticesError::NonFinite {
-                vertex,
-                what: "position",
-            });
+        if let Some(vertex) = positions.iter().position(|&v| !generic::vec3_is_finite::<M>(v)) {
+            return Err(SkinnedVerticesError::NonFinite { vertex, what: "position" });
         }
         for (vertex, w) in weights.iter_mut().enumerate() {
             let sum: f32 = w.iter().sum();
             if w.iter().any(|x| !x.is_finite() || *x < 0.0) || !(sum > 0.0) || !sum.is_finite() {
-                return Err(SkinnedVerticesError::BadWeights {
-                    vertex,
-                    weights: *w,
-                });
+                return Err(SkinnedVerticesError::BadWeights { vertex, weights: *w });
             }
             for x in w.iter_mut() {
                 *x /= sum;
@@ -160,13 +122,7 @@ impl<M: MathBackend> SkinnedVertices<M> {
             .flat_map(|(j, w)| j.iter().zip(w).filter(|(_, &w)| w > 0.0).map(|(&j, _)| j))
             .max()
             .unwrap_or(0);
-        Ok(Self {
-            positions,
-            normals,
-            joints,
-            weights,
-            max_joint,
-        })
+        Ok(Self { positions, normals, joints, weights, max_joint })
     }
     /// Number of vertices.
     pub fn vertex_count(&self) -> usize {
@@ -214,20 +170,12 @@ impl<M: MathBackend> CpuSkinningJob<'_, M> {
     pub fn validate(&self) -> Result<(), JobError> {
         let n = self.mesh.vertex_count();
         if self.out_positions.len() != n {
-            return Err(JobError::LengthMismatch {
-                what: "skinned positions output",
-                actual: self.out_positions.len(),
-                expected: n,
-            });
+            return Err(JobError::LengthMismatch { what: "skinned positions output", actual: self.out_positions.len(), expected: n });
         }
         if let Some(normals) = &self.out_normals {
             let expected = if self.mesh.normals.is_some() { n } else { 0 };
             if normals.len() != expected {
-                return Err(JobError::LengthMismatch {
-                    what: "skinned normals output",
-                    actual: normals.len(),
-                    expected,
-                });
+                return Err(JobError::LengthMismatch { what: "skinned normals output", actual: normals.len(), expected });
             }
         }
         if n > 0 && self.mesh.max_joint() >= self.skinning_matrices.len() {
@@ -252,10 +200,7 @@ impl<M: MathBackend> CpuSkinningJob<'_, M> {
             let mut acc = zero;
             for k in 0..4 {
                 if w[k] > 0.0 {
-                    acc = M::vec3_add(
-                        acc,
-                        M::vec3_scale(M::mat4_transform_point(&m[j[k] as usize], p), w[k]),
-                    );
+                    acc = M::vec3_add(acc, M::vec3_scale(M::mat4_transform_point(&m[j[k] as usize], p), w[k]));
                 }
             }
             *out = acc;
@@ -266,13 +211,7 @@ impl<M: MathBackend> CpuSkinningJob<'_, M> {
                 let mut acc = zero;
                 for k in 0..4 {
                     if w[k] > 0.0 {
-                        acc = M::vec3_add(
-                            acc,
-                            M::vec3_scale(
-                                M::mat4_transform_vector(&m[j[k] as usize], normals[v]),
-                                w[k],
-                            ),
-                        );
+                        acc = M::vec3_add(acc, M::vec3_scale(M::mat4_transform_vector(&m[j[k] as usize], normals[v]), w[k]));
                     }
                 }
                 *out = M::vec3_normalize_or_zero(acc);

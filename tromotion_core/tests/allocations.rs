@@ -50,19 +50,11 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn per_frame_path_allocates_nothing() {
-    let import =
-        import_file::<GlamBackend>(support::demo_character(), &ImportOptions::default()).unwrap();
+    let import = import_file::<GlamBackend>(support::demo_character(), &ImportOptions::default()).unwrap();
     let skeleton = &import.skeletons[0].skeleton;
     let n = skeleton.joint_count();
     let mesh = &import.meshes[0].mesh;
-    let mut ctx = SamplingContext::new(
-        import
-            .clips
-            .iter()
-            .map(|c| c.clip.track_count())
-            .max()
-            .unwrap(),
-    );
+    let mut ctx = SamplingContext::new(import.clips.iter().map(|c| c.clip.track_count()).max().unwrap());
     let mut pose = skeleton.rest_pose().to_vec();
     let mut model = vec![Mat4::IDENTITY; n];
     let mut skinning = vec![Mat4::IDENTITY; n];
@@ -75,46 +67,15 @@ fn per_frame_path_allocates_nothing() {
     for clip in &import.clips {
         for i in (0..240).chain((0..240).rev()).chain([7, 3, 200, 1]) {
             let time = i as f32 / 60.0;
-            SamplingJob {
-                skeleton,
-                clip: &clip.clip,
-                time_seconds: time,
-                loop_mode: LoopMode::Repeat,
-                context: &mut ctx,
-                output: &mut pose,
-            }
-            .run()
-            .unwrap();
-            LocalToModelJob {
-                skeleton,
-                input: &pose,
-                output: &mut model,
-            }
-            .run()
-            .unwrap();
-            SkinningMatricesJob {
-                skeleton,
-                local_to_model: &model,
-                output: &mut skinning,
-            }
-            .run()
-            .unwrap();
-            CpuSkinningJob {
-                skinning_matrices: &skinning,
-                mesh,
-                out_positions: &mut positions,
-                out_normals: Some(&mut normals),
-            }
-            .run()
-            .unwrap();
+            SamplingJob { skeleton, clip: &clip.clip, time_seconds: time, loop_mode: LoopMode::Repeat, context: &mut ctx, output: &mut pose }.run().unwrap();
+            LocalToModelJob { skeleton, input: &pose, output: &mut model }.run().unwrap();
+            SkinningMatricesJob { skeleton, local_to_model: &model, output: &mut skinning }.run().unwrap();
+            CpuSkinningJob { skinning_matrices: &skinning, mesh, out_positions: &mut positions, out_normals: Some(&mut normals) }.run().unwrap();
             frames += 1;
         }
     }
     let allocations = ALLOCATIONS.load(Ordering::SeqCst) - before;
-    assert_eq!(
-        allocations, 0,
-        "{allocations} allocations over {frames} frames"
-    );
+    assert_eq!(allocations, 0, "{allocations} allocations over {frames} frames");
     assert!(frames > 2000);
     // The loop really computed something.
     assert!(positions.iter().any(|p| *p != Vec3::ZERO));
@@ -122,8 +83,7 @@ fn per_frame_path_allocates_nothing() {
 
 #[test]
 fn playback_blending_and_blend_spaces_allocate_nothing_per_frame() {
-    let import =
-        import_file::<GlamBackend>(support::demo_character(), &ImportOptions::default()).unwrap();
+    let import = import_file::<GlamBackend>(support::demo_character(), &ImportOptions::default()).unwrap();
     let skeleton = &import.skeletons[0].skeleton;
     let clips: Vec<Clip> = import.clips.iter().map(|c| c.clip.clone()).collect();
     let index = |name: &str| import.clips.iter().position(|c| c.name == name).unwrap();
@@ -131,13 +91,7 @@ fn playback_blending_and_blend_spaces_allocate_nothing_per_frame() {
     definition.loop_mode = Some(LoopMode::Repeat);
     definition.root_motion = RootMotionMode::Extract;
     let montage = Montage::new(definition, skeleton, &clips).unwrap();
-    let space = BlendSpace::two_d(&[
-        (index("Idle"), [0.0, 0.0]),
-        (index("Walk"), [0.0, 1.4]),
-        (index("Run"), [0.0, 3.5]),
-        (index("Wave"), [1.0, 0.0]),
-    ])
-    .unwrap();
+    let space = BlendSpace::two_d(&[(index("Idle"), [0.0, 0.0]), (index("Walk"), [0.0, 1.4]), (index("Run"), [0.0, 3.5]), (index("Wave"), [1.0, 0.0])]).unwrap();
     let upper = JointMask::from_subtree(skeleton, "spine").unwrap();
     let max_tracks = clips.iter().map(|c| c.track_count()).max().unwrap();
     let mut player = MontagePlayer::new();
@@ -148,11 +102,7 @@ fn playback_blending_and_blend_spaces_allocate_nothing_per_frame() {
     let mut b = skeleton.rest_pose().to_vec();
     let mut out = skeleton.rest_pose().to_vec();
     let mut total = RootMotion::identity();
-    let (mut acc, mut sums, mut acc_ctx) = (
-        skeleton.rest_pose().to_vec(),
-        vec![0.0; skeleton.joint_count()],
-        SamplingContext::new(max_tracks),
-    );
+    let (mut acc, mut sums, mut acc_ctx) = (skeleton.rest_pose().to_vec(), vec![0.0; skeleton.joint_count()], SamplingContext::new(max_tracks));
     player.play(&montage);
 
     let before = ALLOCATIONS.load(Ordering::SeqCst);
@@ -160,143 +110,54 @@ fn playback_blending_and_blend_spaces_allocate_nothing_per_frame() {
         events.clear();
         let delta = player.update(&montage, skeleton, &clips, 1.0 / 60.0, &mut events);
         total = total.then(&delta);
-        player
-            .evaluate(&montage, skeleton, &clips, &mut ctx, &mut a)
-            .unwrap();
-        let parameter = [
-            (frame as f32 * 0.01).sin(),
-            1.7 + (frame as f32 * 0.02).cos(),
-        ];
-        BlendSpaceJob {
-            skeleton,
-            clips: &clips,
-            space: &space,
-            parameter,
-            ratio: frame as f32 / 97.0,
-            context: &mut space_ctx,
-            output: &mut b,
-        }
-        .run()
-        .unwrap();
+        player.evaluate(&montage, skeleton, &clips, &mut ctx, &mut a).unwrap();
+        let parameter = [(frame as f32 * 0.01).sin(), 1.7 + (frame as f32 * 0.02).cos()];
+        BlendSpaceJob { skeleton, clips: &clips, space: &space, parameter, ratio: frame as f32 / 97.0, context: &mut space_ctx, output: &mut b }.run().unwrap();
         let layers = [BlendLayer::new(&a, 0.6), BlendLayer::new(&b, 0.4)];
         let overrides = [BlendLayer::masked(&b, 0.5, upper.weights())];
         let additives = [BlendLayer::new(&a, 0.1)];
-        BlendingJob {
-            skeleton,
-            layers: &layers,
-            overrides: &overrides,
-            additives: &additives,
-            threshold: DEFAULT_BLEND_THRESHOLD,
-            output: &mut out,
-        }
-        .run()
-        .unwrap();
+        BlendingJob { skeleton, layers: &layers, overrides: &overrides, additives: &additives, threshold: DEFAULT_BLEND_THRESHOLD, output: &mut out }.run().unwrap();
         // The same kind of blend by accumulation.
         reset_accumulator(&mut acc, &mut sums);
-        for (clip, weight, mode) in [
-            (&clips[index("Walk")], 0.6, AccumulateMode::Blend),
-            (&clips[index("Run")], 0.4, AccumulateMode::Blend),
-        ] {
-            SamplingAccumulateJob {
-                skeleton,
-                clip,
-                time_seconds: frame as f32 / 60.0,
-                loop_mode: LoopMode::Repeat,
-                weight,
-                joint_weights: Some(upper.weights()),
-                mode,
-                context: &mut acc_ctx,
-                accumulator: &mut acc,
-                weight_sums: &mut sums,
-            }
-            .run()
-            .unwrap();
+        for (clip, weight, mode) in [(&clips[index("Walk")], 0.6, AccumulateMode::Blend), (&clips[index("Run")], 0.4, AccumulateMode::Blend)] {
+            SamplingAccumulateJob { skeleton, clip, time_seconds: frame as f32 / 60.0, loop_mode: LoopMode::Repeat, weight, joint_weights: Some(upper.weights()), mode, context: &mut acc_ctx, accumulator: &mut acc, weight_sums: &mut sums }.run().unwrap();
         }
-        NormalizeAccumulatorJob {
-            skeleton,
-            weight_sums: &sums,
-            threshold: DEFAULT_BLEND_THRESHOLD,
-            accumulator: &mut acc,
-        }
-        .run()
-        .unwrap();
-        SamplingAccumulateJob {
-            skeleton,
-            clip: &clips[index("Wave")],
-            time_seconds: 0.5,
-            loop_mode: LoopMode::Repeat,
-            weight: 0.3,
-            joint_weights: None,
-            mode: AccumulateMode::Additive,
-            context: &mut acc_ctx,
-            accumulator: &mut acc,
-            weight_sums: &mut sums,
-        }
-        .run()
-        .unwrap();
+        NormalizeAccumulatorJob { skeleton, weight_sums: &sums, threshold: DEFAULT_BLEND_THRESHOLD, accumulator: &mut acc }.run().unwrap();
+        SamplingAccumulateJob { skeleton, clip: &clips[index("Wave")], time_seconds: 0.5, loop_mode: LoopMode::Repeat, weight: 0.3, joint_weights: None, mode: AccumulateMode::Additive, context: &mut acc_ctx, accumulator: &mut acc, weight_sums: &mut sums }.run().unwrap();
     }
     let allocations = ALLOCATIONS.load(Ordering::SeqCst) - before;
     assert_eq!(allocations, 0, "{allocations} allocations over 600 frames");
-    assert!(
-        total.translation.z > 5.0,
-        "10 s of walking moved the root: {:?}",
-        total.translation
-    );
+    assert!(total.translation.z > 5.0, "10 s of walking moved the root: {:?}", total.translation);
 }
 
 #[test]
 fn state_machine_update_and_evaluate_allocate_nothing() {
     use tromotion_core::state_machine::*;
-    let import =
-        import_file::<GlamBackend>(support::demo_character(), &ImportOptions::default()).unwrap();
+    let import = import_file::<GlamBackend>(support::demo_character(), &ImportOptions::default()).unwrap();
     let skeleton = &import.skeletons[0].skeleton;
     let clips: Vec<Clip> = import.clips.iter().map(|c| c.clip.clone()).collect();
-    let text = std::fs::read_to_string(
-        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("../assets/demo/character.sm.ron"),
-    )
-    .unwrap();
+    let text = std::fs::read_to_string(std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/demo/character.sm.ron")).unwrap();
     let machine = StateMachine::from_ron(&text, "character.sm.ron", skeleton, &clips).unwrap();
     let mut instance = StateMachineInstance::new(&machine);
     let mut context = StateMachineContext::new(&machine, skeleton);
     let mut pose = skeleton.rest_pose().to_vec();
     let mut events = EventBuffer::with_capacity(64);
-    let (speed, jump, waving) = (
-        machine.variable_id("speed").unwrap(),
-        machine.variable_id("jump").unwrap(),
-        machine.variable_id("waving").unwrap(),
-    );
+    let (speed, jump, waving) = (machine.variable_id("speed").unwrap(), machine.variable_id("jump").unwrap(), machine.variable_id("waving").unwrap());
     let mut transitions = 0;
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     for frame in 0..900 {
         events.clear();
-        instance
-            .set_by_id(
-                speed,
-                Value::Float(1.75 + 1.75 * (frame as f32 * 0.013).sin()),
-            )
-            .unwrap();
+        instance.set_by_id(speed, Value::Float(1.75 + 1.75 * (frame as f32 * 0.013).sin())).unwrap();
         if frame % 97 == 0 {
             instance.set_by_id(jump, Value::Trigger(true)).unwrap();
         }
         // Toggle quickly to interrupt cross-fades (frozen-pose path) as well.
-        instance
-            .set_by_id(waving, Value::Bool((frame / 7) % 2 == 0))
-            .unwrap();
+        instance.set_by_id(waving, Value::Bool((frame / 7) % 2 == 0)).unwrap();
         instance.update(&machine, skeleton, 1.0 / 60.0, &mut events);
-        instance
-            .evaluate(&machine, skeleton, &mut context, &mut pose)
-            .unwrap();
-        transitions += events
-            .events()
-            .iter()
-            .filter(|e| matches!(e.kind, EventKind::TransitionStarted(_)))
-            .count();
+        instance.evaluate(&machine, skeleton, &mut context, &mut pose).unwrap();
+        transitions += events.events().iter().filter(|e| matches!(e.kind, EventKind::TransitionStarted(_))).count();
     }
     let allocations = ALLOCATIONS.load(Ordering::SeqCst) - before;
     assert_eq!(allocations, 0, "{allocations} allocations over 900 frames");
-    assert!(
-        transitions > 50,
-        "the run exercised transitions: {transitions}"
-    );
+    assert!(transitions > 50, "the run exercised transitions: {transitions}");
 }

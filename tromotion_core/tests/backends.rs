@@ -34,30 +34,9 @@ fn evaluate<M: MathBackend>(path: &Path) -> Vec<(String, Vec<(f32, Scale)>)> {
         let mut skinning = vec![M::mat4_identity(); n];
         let d = clip.clip.duration_seconds();
         for time in [0.0, 0.1, d * 0.37, d * 0.5, d, d * 1.6] {
-            SamplingJob {
-                skeleton,
-                clip: &clip.clip,
-                time_seconds: time,
-                loop_mode: LoopMode::Repeat,
-                context: &mut ctx,
-                output: &mut pose,
-            }
-            .run()
-            .unwrap();
-            LocalToModelJob {
-                skeleton,
-                input: &pose,
-                output: &mut model,
-            }
-            .run()
-            .unwrap();
-            SkinningMatricesJob {
-                skeleton,
-                local_to_model: &model,
-                output: &mut skinning,
-            }
-            .run()
-            .unwrap();
+            SamplingJob { skeleton, clip: &clip.clip, time_seconds: time, loop_mode: LoopMode::Repeat, context: &mut ctx, output: &mut pose }.run().unwrap();
+            LocalToModelJob { skeleton, input: &pose, output: &mut model }.run().unwrap();
+            SkinningMatricesJob { skeleton, local_to_model: &model, output: &mut skinning }.run().unwrap();
             let mut values = Vec::new();
             for p in &pose {
                 values.extend(length(M::vec3_to_array(p.translation)));
@@ -71,39 +50,13 @@ fn evaluate<M: MathBackend>(path: &Path) -> Vec<(String, Vec<(f32, Scale)>)> {
                 let a = M::mat4_to_cols_array(m);
                 // Linear-part entries are compared relative to the matrix's largest
                 // linear entry (RobotExpressive's armature is scaled by 100).
-                let linear = [0, 1, 2, 4, 5, 6, 8, 9, 10]
-                    .iter()
-                    .map(|&i| a[i].abs())
-                    .fold(1.0, f32::max);
-                values.extend(a.iter().enumerate().map(|(i, &c)| {
-                    (
-                        c,
-                        if (12..15).contains(&i) {
-                            Scale::Length
-                        } else {
-                            Scale::Unit(linear)
-                        },
-                    )
-                }));
+                let linear = [0, 1, 2, 4, 5, 6, 8, 9, 10].iter().map(|&i| a[i].abs()).fold(1.0, f32::max);
+                values.extend(a.iter().enumerate().map(|(i, &c)| (c, if (12..15).contains(&i) { Scale::Length } else { Scale::Unit(linear) })));
             }
             for mesh in import.meshes.iter().filter(|m| m.skeleton == clip.skeleton) {
                 let mut positions = vec![M::vec3(0.0, 0.0, 0.0); mesh.mesh.vertex_count()];
-                let mut normals = vec![
-                    M::vec3(0.0, 0.0, 0.0);
-                    if mesh.mesh.normals().is_some() {
-                        mesh.mesh.vertex_count()
-                    } else {
-                        0
-                    }
-                ];
-                CpuSkinningJob {
-                    skinning_matrices: &skinning,
-                    mesh: &mesh.mesh,
-                    out_positions: &mut positions,
-                    out_normals: Some(&mut normals),
-                }
-                .run()
-                .unwrap();
+                let mut normals = vec![M::vec3(0.0, 0.0, 0.0); if mesh.mesh.normals().is_some() { mesh.mesh.vertex_count() } else { 0 }];
+                CpuSkinningJob { skinning_matrices: &skinning, mesh: &mesh.mesh, out_positions: &mut positions, out_normals: Some(&mut normals) }.run().unwrap();
                 for v in &positions {
                     values.extend(length(M::vec3_to_array(*v)));
                 }
@@ -119,11 +72,7 @@ fn evaluate<M: MathBackend>(path: &Path) -> Vec<(String, Vec<(f32, Scale)>)> {
 
 fn compare(path: &Path) -> (usize, f32) {
     let import = import_file::<GlamBackend>(path, &ImportOptions::default()).unwrap();
-    let l = import
-        .nodes
-        .iter()
-        .map(|n| n.translation.iter().map(|c| c * c).sum::<f32>().sqrt())
-        .fold(1.0, f32::max);
+    let l = import.nodes.iter().map(|n| n.translation.iter().map(|c| c * c).sum::<f32>().sqrt()).fold(1.0, f32::max);
     let a = evaluate::<GlamBackend>(path);
     let b = evaluate::<NalgebraBackend>(path);
     assert_eq!(a.len(), b.len());
@@ -132,17 +81,9 @@ fn compare(path: &Path) -> (usize, f32) {
     for ((name, x), (_, y)) in a.iter().zip(&b) {
         assert_eq!(x.len(), y.len(), "{name}");
         for (i, (&(u, scale), &(v, _))) in x.iter().zip(y).enumerate() {
-            let err = (u - v).abs()
-                / u.abs().max(match scale {
-                    Scale::Length => l,
-                    Scale::Unit(s) => s,
-                });
+            let err = (u - v).abs() / u.abs().max(match scale { Scale::Length => l, Scale::Unit(s) => s });
             worst = worst.max(err);
-            assert!(
-                err <= 1e-5,
-                "{}: {name} value {i}: glam {u} vs nalgebra {v}",
-                path.display()
-            );
+            assert!(err <= 1e-5, "{}: {name} value {i}: glam {u} vs nalgebra {v}", path.display());
         }
         count += x.len();
     }
@@ -158,17 +99,8 @@ fn glam_and_nalgebra_agree_on_the_demo_character() {
 
 #[test]
 fn glam_and_nalgebra_agree_on_shared_assets() {
-    let Some(dir) = support::shared_assets() else {
-        return;
-    };
-    for file in [
-        "SimpleSkin.glb",
-        "RiggedFigure.glb",
-        "Fox.glb",
-        "RobotExpressive.glb",
-        "Alien_Scolitex.glb",
-        "girl.glb",
-    ] {
+    let Some(dir) = support::shared_assets() else { return };
+    for file in ["SimpleSkin.glb", "RiggedFigure.glb", "Fox.glb", "RobotExpressive.glb", "Alien_Scolitex.glb", "girl.glb"] {
         let (n, worst) = compare(&dir.join(file));
         println!("{file}: {n} values, worst relative difference {worst:.2e}");
     }

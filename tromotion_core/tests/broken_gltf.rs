@@ -10,9 +10,7 @@ mod common;
 use common::gltf_builder::{acc, pack_glb, TestGltf, JOINT_NAMES};
 use serde_json::json;
 use std::path::Path;
-use tromotion_core::gltf::{
-    import_file, import_slice, GltfImport, ImportError, ImportOptions, ImportWarning,
-};
+use tromotion_core::gltf::{import_file, import_slice, GltfImport, ImportError, ImportOptions, ImportWarning};
 use tromotion_core::{ClipError, GlamBackend, SkinnedVerticesError, TrackProperty};
 
 fn import(bytes: &[u8]) -> Result<GltfImport, ImportError> {
@@ -29,10 +27,7 @@ fn expect_err(bytes: &[u8], needles: &[&str]) -> ImportError {
     let message = err.to_string();
     assert!(!message.trim().is_empty(), "empty message for {err:?}");
     for needle in needles {
-        assert!(
-            message.contains(needle),
-            "message {message:?} does not mention {needle:?}"
-        );
+        assert!(message.contains(needle), "message {message:?} does not mention {needle:?}");
     }
     err
 }
@@ -53,14 +48,8 @@ fn imports(edit: impl FnOnce(&mut TestGltf)) -> GltfImport {
 
 /// Asserts `err` is `ImportError::Gltf` whose `Debug` text contains `kind`.
 fn assert_gltf(err: &ImportError, kind: &str) {
-    assert!(
-        matches!(err, ImportError::Gltf(_)),
-        "expected ImportError::Gltf, got {err:?}"
-    );
-    assert!(
-        format!("{err:?}").contains(kind),
-        "expected a gltf {kind} error, got {err:?}"
-    );
+    assert!(matches!(err, ImportError::Gltf(_)), "expected ImportError::Gltf, got {err:?}");
+    assert!(format!("{err:?}").contains(kind), "expected a gltf {kind} error, got {err:?}");
 }
 
 fn set_u32(bytes: &mut [u8], at: usize, value: u32) {
@@ -99,19 +88,8 @@ fn truncated_glb() {
         assert_gltf(&expect_err(&glb[..cut], &[]), "Binary(Io");
     }
     // Past the header, the declared total length is longer than the data.
-    for cut in [
-        12,
-        16,
-        20 + (json_end - 20) / 2,
-        json_end,
-        json_end + 4,
-        json_end + 8 + bin_len / 2,
-        glb.len() - 1,
-    ] {
-        assert_gltf(
-            &expect_err(&glb[..cut], &["could not completely read"]),
-            "Binary(Length",
-        );
+    for cut in [12, 16, 20 + (json_end - 20) / 2, json_end, json_end + 4, json_end + 8 + bin_len / 2, glb.len() - 1] {
+        assert_gltf(&expect_err(&glb[..cut], &["could not completely read"]), "Binary(Length");
     }
 }
 
@@ -126,19 +104,10 @@ fn truncated_glb_with_consistent_header() {
         set_u32(&mut bytes, 8, len as u32);
         bytes
     };
-    assert_gltf(
-        &expect_err(&cut(json_end - 8), &["JSON chunk length"]),
-        "ChunkLength { ty: Json",
-    );
-    assert_gltf(
-        &expect_err(&cut(glb.len() - 8), &["BIN"]),
-        "ChunkLength { ty: Bin",
-    );
+    assert_gltf(&expect_err(&cut(json_end - 8), &["JSON chunk length"]), "ChunkLength { ty: Json");
+    assert_gltf(&expect_err(&cut(glb.len() - 8), &["BIN"]), "ChunkLength { ty: Bin");
     // Cut exactly after the JSON chunk: buffer 0 refers to a BIN chunk that is gone.
-    assert_gltf(
-        &expect_err(&cut(json_end), &["missing binary portion"]),
-        "MissingBlob",
-    );
+    assert_gltf(&expect_err(&cut(json_end), &["missing binary portion"]), "MissingBlob");
 }
 
 #[test]
@@ -182,19 +151,11 @@ fn empty_input_is_not_gltf() {
 
 #[test]
 fn json_that_is_not_gltf() {
-    for text in [
-        r#"{"hello": "world"}"#,
-        "[1, 2, 3]",
-        "null",
-        r#"{"asset": {"version": "2.0"}"#,
-    ] {
+    for text in [r#"{"hello": "world"}"#, "[1, 2, 3]", "null", r#"{"asset": {"version": "2.0"}"#] {
         assert_gltf(&expect_err(text.as_bytes(), &[]), "Deserialize");
     }
     // The same inside a GLB container.
-    assert_gltf(
-        &expect_err(&pack_glb(br#"{"hello": "world"}"#, &[]), &[]),
-        "Deserialize",
-    );
+    assert_gltf(&expect_err(&pack_glb(br#"{"hello": "world"}"#, &[]), &[]), "Deserialize");
 }
 
 #[test]
@@ -211,52 +172,29 @@ fn required_unsupported_extension() {
 
 #[test]
 fn buffer_longer_than_bin_chunk() {
-    let err = broken(
-        |g| g.json["buffers"][0]["byteLength"] = json!(g.bin.len() + 64),
-        &["buffer 0"],
-    );
+    let err = broken(|g| g.json["buffers"][0]["byteLength"] = json!(g.bin.len() + 64), &["buffer 0"]);
     assert_gltf(&err, "BufferLength { buffer: 0");
 }
 
 #[test]
 fn too_large_and_missing_files() {
     let glb = TestGltf::valid().glb();
-    let small = ImportOptions {
-        max_file_bytes: 100,
-    };
+    let small = ImportOptions { max_file_bytes: 100 };
     let err = import_slice::<GlamBackend>(&glb, None, &small).unwrap_err();
-    assert!(
-        matches!(err, ImportError::TooLarge { size, limit: 100, .. } if size == glb.len() as u64),
-        "{err:?}"
-    );
+    assert!(matches!(err, ImportError::TooLarge { size, limit: 100, .. } if size == glb.len() as u64), "{err:?}");
     assert!(err.to_string().contains(&glb.len().to_string()), "{err}");
 
     let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join("broken_gltf_too_large.glb");
     std::fs::write(&path, &glb).unwrap();
     let err = import_file::<GlamBackend>(&path, &small).unwrap_err();
-    assert!(
-        matches!(&err, ImportError::TooLarge { path: p, limit: 100, .. } if *p == path),
-        "{err:?}"
-    );
-    assert!(
-        err.to_string().contains("broken_gltf_too_large.glb"),
-        "{err}"
-    );
+    assert!(matches!(&err, ImportError::TooLarge { path: p, limit: 100, .. } if *p == path), "{err:?}");
+    assert!(err.to_string().contains("broken_gltf_too_large.glb"), "{err}");
     // The same file within the limit is fine.
-    assert_eq!(
-        import_file::<GlamBackend>(&path, &ImportOptions::default())
-            .unwrap()
-            .skeletons
-            .len(),
-        1
-    );
+    assert_eq!(import_file::<GlamBackend>(&path, &ImportOptions::default()).unwrap().skeletons.len(), 1);
 
     let missing = Path::new(env!("CARGO_TARGET_TMPDIR")).join("does_not_exist.glb");
     let err = import_file::<GlamBackend>(&missing, &ImportOptions::default()).unwrap_err();
-    assert!(
-        matches!(&err, ImportError::Io { path: p, source } if *p == missing && source.kind() == std::io::ErrorKind::NotFound),
-        "{err:?}"
-    );
+    assert!(matches!(&err, ImportError::Io { path: p, source } if *p == missing && source.kind() == std::io::ErrorKind::NotFound), "{err:?}");
     assert!(err.to_string().contains("does_not_exist.glb"), "{err}");
 }
 
@@ -265,81 +203,30 @@ fn too_large_and_missing_files() {
 #[test]
 fn accessor_offset_past_its_buffer_view() {
     // 3 VEC3 f32 positions fill their 36-byte view; an offset of 36 leaves nothing.
-    let err = broken(
-        |g| g.json["accessors"][acc::POSITION]["byteOffset"] = json!(36),
-        &["accessor 0"],
-    );
-    assert!(
-        matches!(
-            err,
-            ImportError::Accessor {
-                accessor: acc::POSITION,
-                ..
-            }
-        ),
-        "{err:?}"
-    );
+    let err = broken(|g| g.json["accessors"][acc::POSITION]["byteOffset"] = json!(36), &["accessor 0"]);
+    assert!(matches!(err, ImportError::Accessor { accessor: acc::POSITION, .. }), "{err:?}");
 }
 
 #[test]
 fn buffer_view_past_the_end_of_its_buffer() {
-    let err = broken(
-        |g| g.json["bufferViews"][acc::IBM]["byteOffset"] = json!(g.bin.len() - 64),
-        &["accessor 3", "buffer view 3"],
-    );
-    assert!(
-        matches!(
-            err,
-            ImportError::Accessor {
-                accessor: acc::IBM,
-                ..
-            }
-        ),
-        "{err:?}"
-    );
+    let err = broken(|g| g.json["bufferViews"][acc::IBM]["byteOffset"] = json!(g.bin.len() - 64), &["accessor 3", "buffer view 3"]);
+    assert!(matches!(err, ImportError::Accessor { accessor: acc::IBM, .. }), "{err:?}");
 }
 
 #[test]
 fn byte_stride_smaller_than_element() {
     // 8 is a legal glTF stride, but a VEC3 f32 element is 12 bytes.
-    let err = broken(
-        |g| g.json["bufferViews"][acc::POSITION]["byteStride"] = json!(8),
-        &["accessor 0", "stride 8"],
-    );
-    assert!(
-        matches!(
-            err,
-            ImportError::Accessor {
-                accessor: acc::POSITION,
-                ..
-            }
-        ),
-        "{err:?}"
-    );
+    let err = broken(|g| g.json["bufferViews"][acc::POSITION]["byteStride"] = json!(8), &["accessor 0", "stride 8"]);
+    assert!(matches!(err, ImportError::Accessor { accessor: acc::POSITION, .. }), "{err:?}");
     // Below glTF's minimum stride of 4, the gltf crate's validation rejects it first.
-    let err = broken(
-        |g| g.json["bufferViews"][acc::POSITION]["byteStride"] = json!(2),
-        &["bufferViews[0].byteStride"],
-    );
+    let err = broken(|g| g.json["bufferViews"][acc::POSITION]["byteStride"] = json!(2), &["bufferViews[0].byteStride"]);
     assert_gltf(&err, "Validation");
 }
 
 #[test]
 fn rotation_output_with_vec3_type() {
-    let err = broken(
-        |g| g.json["accessors"][acc::ROT_VALUES]["type"] = json!("VEC3"),
-        &["accessor 5", "rotation"],
-    );
-    assert!(
-        matches!(
-            err,
-            ImportError::Accessor {
-                accessor: acc::ROT_VALUES,
-                ..
-            }
-        ),
-        "{err:?}"
-    );
+    let err = broken(|g| g.json["accessors"][acc::ROT_VALUES]["type"] = json!("VEC3"), &["accessor 5", "rotation"]);
+    assert!(matches!(err, ImportError::Accessor { accessor: acc::ROT_VALUES, .. }), "{err:?}");
 }
 
 // ---- node tree and skin --------------------------------------------------------
@@ -354,73 +241,28 @@ fn two_node_cycle() {
         },
         &["node 1", "cycle"],
     );
-    assert!(
-        matches!(err, ImportError::CyclicHierarchy { node: 1 }),
-        "{err:?}"
-    );
+    assert!(matches!(err, ImportError::CyclicHierarchy { node: 1 }), "{err:?}");
 }
 
 #[test]
 fn node_that_is_its_own_child() {
-    let err = broken(
-        |g| g.json["nodes"][2]["children"] = json!([2]),
-        &["node 2", "cycle"],
-    );
-    assert!(
-        matches!(err, ImportError::CyclicHierarchy { node: 2 }),
-        "{err:?}"
-    );
+    let err = broken(|g| g.json["nodes"][2]["children"] = json!([2]), &["node 2", "cycle"]);
+    assert!(matches!(err, ImportError::CyclicHierarchy { node: 2 }), "{err:?}");
 }
 
 #[test]
 fn node_with_two_parents() {
-    let err = broken(
-        |g| g.json["nodes"][3]["children"] = json!([2]),
-        &["node 2", "node 1", "node 3"],
-    );
-    assert!(
-        matches!(
-            err,
-            ImportError::NodeHasTwoParents {
-                node: 2,
-                first_parent: 1,
-                second_parent: 3
-            }
-        ),
-        "{err:?}"
-    );
+    let err = broken(|g| g.json["nodes"][3]["children"] = json!([2]), &["node 2", "node 1", "node 3"]);
+    assert!(matches!(err, ImportError::NodeHasTwoParents { node: 2, first_parent: 1, second_parent: 3 }), "{err:?}");
     // A cycle closing back onto a node that already has a parent is reported the same way.
     let err = broken(|g| g.json["nodes"][2]["children"] = json!([1]), &["node 1"]);
-    assert!(
-        matches!(
-            err,
-            ImportError::NodeHasTwoParents {
-                node: 1,
-                first_parent: 0,
-                second_parent: 2
-            }
-        ),
-        "{err:?}"
-    );
+    assert!(matches!(err, ImportError::NodeHasTwoParents { node: 1, first_parent: 0, second_parent: 2 }), "{err:?}");
 }
 
 #[test]
 fn inverse_bind_matrix_count_differs_from_joint_count() {
-    let err = broken(
-        |g| g.json["accessors"][acc::IBM]["count"] = json!(2),
-        &["skin 0", "2 inverse bind matrices", "3 joints"],
-    );
-    assert!(
-        matches!(
-            err,
-            ImportError::InverseBindCount {
-                skin: 0,
-                matrices: 2,
-                joints: 3
-            }
-        ),
-        "{err:?}"
-    );
+    let err = broken(|g| g.json["accessors"][acc::IBM]["count"] = json!(2), &["skin 0", "2 inverse bind matrices", "3 joints"]);
+    assert!(matches!(err, ImportError::InverseBindCount { skin: 0, matrices: 2, joints: 3 }), "{err:?}");
 }
 
 #[test]
@@ -435,22 +277,9 @@ fn empty_skin() {
 #[test]
 fn joint_index_past_the_skin() {
     // Vertex 1, influence 0 (weight 1) uses joint 3 of a 3-joint skin.
-    let err = broken(
-        |g| g.set_u8(acc::JOINTS, 4, 3),
-        &["vertex 1", "joint 3", "skin 0", "mesh 0 primitive 0"],
-    );
+    let err = broken(|g| g.set_u8(acc::JOINTS, 4, 3), &["vertex 1", "joint 3", "skin 0", "mesh 0 primitive 0"]);
     assert!(
-        matches!(
-            err,
-            ImportError::JointIndexOutOfRange {
-                mesh: 0,
-                primitive: 0,
-                vertex: 1,
-                joint: 3,
-                skin: 0,
-                joint_count: 3
-            }
-        ),
+        matches!(err, ImportError::JointIndexOutOfRange { mesh: 0, primitive: 0, vertex: 1, joint: 3, skin: 0, joint_count: 3 }),
         "{err:?}"
     );
     // With a zero weight the same index is an unused slot and is accepted.
@@ -461,19 +290,9 @@ fn joint_index_past_the_skin() {
 #[test]
 fn negative_weight() {
     // Vertex 2 weights [0.5, -0.5, 0, 0].
-    let err = broken(
-        |g| g.set_f32(acc::WEIGHTS, 9, -0.5),
-        &["mesh 0 primitive 0", "vertex 2"],
-    );
+    let err = broken(|g| g.set_f32(acc::WEIGHTS, 9, -0.5), &["mesh 0 primitive 0", "vertex 2"]);
     assert!(
-        matches!(
-            err,
-            ImportError::Mesh {
-                mesh: 0,
-                primitive: 0,
-                source: SkinnedVerticesError::BadWeights { vertex: 2, .. }
-            }
-        ),
+        matches!(err, ImportError::Mesh { mesh: 0, primitive: 0, source: SkinnedVerticesError::BadWeights { vertex: 2, .. } }),
         "{err:?}"
     );
 }
@@ -483,71 +302,23 @@ fn negative_weight() {
 #[test]
 fn nan_key_time() {
     // The importer checks times before building the clip: a channel error.
-    let err = broken(
-        |g| g.set_f32(acc::ROT_TIMES, 1, f32::NAN),
-        &["animation 0", "channel 0", "key time 1"],
-    );
-    assert!(
-        matches!(err, ImportError::Channel { animation: 0, channel: 0, ref name, .. } if name == "wave"),
-        "{err:?}"
-    );
-    let err = broken(
-        |g| g.set_f32(acc::TRANS_TIMES, 0, f32::INFINITY),
-        &["channel 1", "key time 0"],
-    );
-    assert!(
-        matches!(
-            err,
-            ImportError::Channel {
-                animation: 0,
-                channel: 1,
-                ..
-            }
-        ),
-        "{err:?}"
-    );
+    let err = broken(|g| g.set_f32(acc::ROT_TIMES, 1, f32::NAN), &["animation 0", "channel 0", "key time 1"]);
+    assert!(matches!(err, ImportError::Channel { animation: 0, channel: 0, ref name, .. } if name == "wave"), "{err:?}");
+    let err = broken(|g| g.set_f32(acc::TRANS_TIMES, 0, f32::INFINITY), &["channel 1", "key time 0"]);
+    assert!(matches!(err, ImportError::Channel { animation: 0, channel: 1, .. }), "{err:?}");
 }
 
 #[test]
 fn nan_key_value() {
     // Rotation key 1's z component; skeleton joint 1 is `spine`.
-    let err = broken(
-        |g| g.set_f32(acc::ROT_VALUES, 6, f32::NAN),
-        &["animation 0", "joint 1", "index 1"],
-    );
+    let err = broken(|g| g.set_f32(acc::ROT_VALUES, 6, f32::NAN), &["animation 0", "joint 1", "index 1"]);
     assert!(
-        matches!(
-            err,
-            ImportError::Animation {
-                animation: 0,
-                source: ClipError::NonFiniteValue {
-                    joint: 1,
-                    property: TrackProperty::Rotation,
-                    index: 1,
-                    ..
-                },
-                ..
-            }
-        ),
+        matches!(err, ImportError::Animation { animation: 0, source: ClipError::NonFiniteValue { joint: 1, property: TrackProperty::Rotation, index: 1, .. }, .. }),
         "{err:?}"
     );
-    let err = broken(
-        |g| g.set_f32(acc::TRANS_VALUES, 1, f32::NAN),
-        &["joint 2", "index 0"],
-    );
+    let err = broken(|g| g.set_f32(acc::TRANS_VALUES, 1, f32::NAN), &["joint 2", "index 0"]);
     assert!(
-        matches!(
-            err,
-            ImportError::Animation {
-                source: ClipError::NonFiniteValue {
-                    joint: 2,
-                    property: TrackProperty::Translation,
-                    index: 0,
-                    ..
-                },
-                ..
-            }
-        ),
+        matches!(err, ImportError::Animation { source: ClipError::NonFiniteValue { joint: 2, property: TrackProperty::Translation, index: 0, .. }, .. }),
         "{err:?}"
     );
 }
@@ -564,14 +335,7 @@ fn key_times_not_increasing() {
     // Equal: [0, 0].
     bad_time(|g| g.set_f32(acc::ROT_TIMES, 1, 0.0), 1, 0.0);
     // Decreasing: [1, 0.5].
-    bad_time(
-        |g| {
-            g.set_f32(acc::ROT_TIMES, 0, 1.0);
-            g.set_f32(acc::ROT_TIMES, 1, 0.5)
-        },
-        1,
-        0.5,
-    );
+    bad_time(|g| { g.set_f32(acc::ROT_TIMES, 0, 1.0); g.set_f32(acc::ROT_TIMES, 1, 0.5) }, 1, 0.5);
     // Negative: [-1, 1].
     bad_time(|g| g.set_f32(acc::ROT_TIMES, 0, -1.0), 0, -1.0);
 }
@@ -579,44 +343,18 @@ fn key_times_not_increasing() {
 #[test]
 fn cubic_spline_output_count() {
     // 2 keys need 6 outputs (in-tangent, value, out-tangent); there are 2.
-    let err = broken(
-        |g| g.json["animations"][0]["samplers"][0]["interpolation"] = json!("CUBICSPLINE"),
-        &["animation 0", "channel 0", "6"],
-    );
-    assert!(
-        matches!(
-            err,
-            ImportError::Channel {
-                animation: 0,
-                channel: 0,
-                ..
-            }
-        ),
-        "{err:?}"
-    );
+    let err = broken(|g| g.json["animations"][0]["samplers"][0]["interpolation"] = json!("CUBICSPLINE"), &["animation 0", "channel 0", "6"]);
+    assert!(matches!(err, ImportError::Channel { animation: 0, channel: 0, .. }), "{err:?}");
 }
 
 #[test]
 fn morph_weights_channel_warns() {
     let out = imports(|g| {
         let anim = &mut g.json["animations"][0];
-        anim["samplers"]
-            .as_array_mut()
-            .unwrap()
-            .push(json!({ "input": acc::ROT_TIMES, "output": acc::ROT_TIMES }));
-        anim["channels"]
-            .as_array_mut()
-            .unwrap()
-            .push(json!({ "sampler": 2, "target": { "node": 3, "path": "weights" } }));
+        anim["samplers"].as_array_mut().unwrap().push(json!({ "input": acc::ROT_TIMES, "output": acc::ROT_TIMES }));
+        anim["channels"].as_array_mut().unwrap().push(json!({ "sampler": 2, "target": { "node": 3, "path": "weights" } }));
     });
-    assert_eq!(
-        out.warnings,
-        [ImportWarning::MorphWeightsChannel {
-            animation: 0,
-            channel: 2,
-            node: 3
-        }]
-    );
+    assert_eq!(out.warnings, [ImportWarning::MorphWeightsChannel { animation: 0, channel: 2, node: 3 }]);
     assert!(out.warnings[0].to_string().contains("channel 2"));
     assert_eq!((out.clips.len(), out.clips[0].channel_count), (1, 2));
 }
@@ -624,17 +362,9 @@ fn morph_weights_channel_warns() {
 #[test]
 fn channel_on_non_joint_node_warns() {
     let out = imports(|g| {
-        g.json["animations"][0]["channels"]
-            .as_array_mut()
-            .unwrap()
-            .push(json!({ "sampler": 1, "target": { "node": 3, "path": "translation" } }));
+        g.json["animations"][0]["channels"].as_array_mut().unwrap().push(json!({ "sampler": 1, "target": { "node": 3, "path": "translation" } }));
     });
-    let expected = ImportWarning::ChannelOnNonJointNode {
-        animation: 0,
-        channel: 2,
-        node: 3,
-        node_name: "body".into(),
-    };
+    let expected = ImportWarning::ChannelOnNonJointNode { animation: 0, channel: 2, node: 3, node_name: "body".into() };
     assert_eq!(out.warnings, [expected]);
     assert!(out.warnings[0].to_string().contains("node 3"));
     assert_eq!((out.clips.len(), out.clips[0].channel_count), (1, 2));
@@ -657,14 +387,5 @@ fn huge_accessor_without_buffer_view_is_refused_not_allocated() {
         },
         &["accessor 0", "zero-filled"],
     );
-    assert!(
-        matches!(
-            err,
-            ImportError::Accessor {
-                accessor: acc::POSITION,
-                ..
-            }
-        ),
-        "{err:?}"
-    );
+    assert!(matches!(err, ImportError::Accessor { accessor: acc::POSITION, .. }), "{err:?}");
 }

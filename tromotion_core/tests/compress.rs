@@ -14,11 +14,7 @@ fn chain(n: usize) -> Skeleton {
     let mut parent = None;
     for i in 0..n {
         let t = if i == 0 { [0.0; 3] } else { [0.0, 0.25, 0.0] };
-        parent = Some(raw.add_joint(
-            format!("j{i}"),
-            parent,
-            JointTransform::from_arrays(t, [0.0, 0.0, 0.0, 1.0], [1.0; 3]),
-        ));
+        parent = Some(raw.add_joint(format!("j{i}"), parent, JointTransform::from_arrays(t, [0.0, 0.0, 0.0, 1.0], [1.0; 3])));
     }
     raw.build().unwrap()
 }
@@ -37,10 +33,7 @@ fn wavy_clip(skeleton: &Skeleton, interpolation: Interpolation) -> Clip {
         let dt = 1.0 / 30.0;
         (0..values.len())
             .flat_map(|k| {
-                let (a, b) = (
-                    values[k.saturating_sub(1)],
-                    values[(k + 1).min(values.len() - 1)],
-                );
+                let (a, b) = (values[k.saturating_sub(1)], values[(k + 1).min(values.len() - 1)]);
                 let b = if a.dot(b) < 0.0 { -b } else { b };
                 let span = ((k + 1).min(values.len() - 1) - k.saturating_sub(1)) as f32 * dt;
                 let tangent = Quat::from_vec4((glam::Vec4::from(b) - glam::Vec4::from(a)) / span);
@@ -49,100 +42,40 @@ fn wavy_clip(skeleton: &Skeleton, interpolation: Interpolation) -> Clip {
             .collect()
     };
     for j in 0..n {
-        let values = times
-            .iter()
-            .map(|&t| {
-                Quat::from_rotation_z(0.6 * (3.0 * t + j as f32).sin())
-                    * Quat::from_rotation_x(0.2 * t)
-            })
-            .collect();
-        raw.rotations.push(RawTrack {
-            joint: j,
-            interpolation,
-            times: times.clone(),
-            values: expand(values),
-        });
+        let values = times.iter().map(|&t| Quat::from_rotation_z(0.6 * (3.0 * t + j as f32).sin()) * Quat::from_rotation_x(0.2 * t)).collect();
+        raw.rotations.push(RawTrack { joint: j, interpolation, times: times.clone(), values: expand(values) });
     }
-    let moves: Vec<Vec3> = times
-        .iter()
-        .map(|&t| Vec3::new(t, 0.05 * (5.0 * t).sin(), 0.0))
-        .collect();
+    let moves: Vec<Vec3> = times.iter().map(|&t| Vec3::new(t, 0.05 * (5.0 * t).sin(), 0.0)).collect();
     let moves = if !cubic {
         moves
     } else {
         (0..moves.len())
             .flat_map(|k| {
-                let (a, b) = (
-                    moves[k.saturating_sub(1)],
-                    moves[(k + 1).min(moves.len() - 1)],
-                );
-                let tangent =
-                    (b - a) / (((k + 1).min(moves.len() - 1) - k.saturating_sub(1)) as f32 / 30.0);
+                let (a, b) = (moves[k.saturating_sub(1)], moves[(k + 1).min(moves.len() - 1)]);
+                let tangent = (b - a) / (((k + 1).min(moves.len() - 1) - k.saturating_sub(1)) as f32 / 30.0);
                 [tangent, moves[k], tangent]
             })
             .collect()
     };
-    raw.translations.push(RawTrack {
-        joint: 0,
-        interpolation,
-        times: times.clone(),
-        values: moves,
-    });
+    raw.translations.push(RawTrack { joint: 0, interpolation, times: times.clone(), values: moves });
     // A constant track equal to the rest pose and one that is not.
-    raw.translations.push(RawTrack {
-        joint: 1,
-        interpolation: Interpolation::Linear,
-        times: vec![0.0, 1.0],
-        values: vec![Vec3::new(0.0, 0.25, 0.0); 2],
-    });
-    raw.scales.push(RawTrack {
-        joint: 2,
-        interpolation: Interpolation::Linear,
-        times: vec![0.0, 2.0],
-        values: vec![Vec3::splat(1.5); 2],
-    });
+    raw.translations.push(RawTrack { joint: 1, interpolation: Interpolation::Linear, times: vec![0.0, 1.0], values: vec![Vec3::new(0.0, 0.25, 0.0); 2] });
+    raw.scales.push(RawTrack { joint: 2, interpolation: Interpolation::Linear, times: vec![0.0, 2.0], values: vec![Vec3::splat(1.5); 2] });
     raw.events.push(ClipEvent::new("step", 0.5));
-    raw.curves.push(RawFloatCurve {
-        name: "plant".into(),
-        interpolation: Interpolation::Linear,
-        times: vec![0.0, 2.0],
-        values: vec![0.0, 1.0],
-    });
+    raw.curves.push(RawFloatCurve { name: "plant".into(), interpolation: Interpolation::Linear, times: vec![0.0, 2.0], values: vec![0.0, 1.0] });
     raw.loop_mode = LoopMode::Repeat;
     raw.build(n).unwrap()
 }
 
 fn sample_exact(skeleton: &Skeleton, clip: &Clip, t: f32, mode: LoopMode) -> Vec<JointTransform> {
     let mut pose = skeleton.rest_pose().to_vec();
-    SamplingJob {
-        skeleton,
-        clip,
-        time_seconds: t,
-        loop_mode: mode,
-        context: &mut SamplingContext::for_clip(clip),
-        output: &mut pose,
-    }
-    .run()
-    .unwrap();
+    SamplingJob { skeleton, clip, time_seconds: t, loop_mode: mode, context: &mut SamplingContext::for_clip(clip), output: &mut pose }.run().unwrap();
     pose
 }
 
-fn sample_compressed(
-    skeleton: &Skeleton,
-    clip: &CompressedClip,
-    t: f32,
-    mode: LoopMode,
-) -> Vec<JointTransform> {
+fn sample_compressed(skeleton: &Skeleton, clip: &CompressedClip, t: f32, mode: LoopMode) -> Vec<JointTransform> {
     let mut pose = skeleton.rest_pose().to_vec();
-    CompressedSamplingJob {
-        skeleton,
-        clip,
-        time_seconds: t,
-        loop_mode: mode,
-        output: &mut pose,
-    }
-    .run()
-    .unwrap();
+    CompressedSamplingJob { skeleton, clip, time_seconds: t, loop_mode: mode, output: &mut pose }.run().unwrap();
     pose
 }
 
@@ -150,24 +83,9 @@ fn sample_compressed(
 fn position_error(skeleton: &Skeleton, a: &[JointTransform], b: &[JointTransform]) -> f32 {
     let n = skeleton.joint_count();
     let (mut ma, mut mb) = (vec![glam::Mat4::IDENTITY; n], vec![glam::Mat4::IDENTITY; n]);
-    LocalToModelJob {
-        skeleton,
-        input: a,
-        output: &mut ma,
-    }
-    .run()
-    .unwrap();
-    LocalToModelJob {
-        skeleton,
-        input: b,
-        output: &mut mb,
-    }
-    .run()
-    .unwrap();
-    ma.iter()
-        .zip(&mb)
-        .map(|(x, y)| (x.w_axis - y.w_axis).length())
-        .fold(0.0, f32::max)
+    LocalToModelJob { skeleton, input: a, output: &mut ma }.run().unwrap();
+    LocalToModelJob { skeleton, input: b, output: &mut mb }.run().unwrap();
+    ma.iter().zip(&mb).map(|(x, y)| (x.w_axis - y.w_axis).length()).fold(0.0, f32::max)
 }
 
 #[test]
@@ -179,31 +97,18 @@ fn error_bound_holds_between_frames_and_keys() {
         let (compressed, report) = compress_clip(&clip, &skeleton, &settings).unwrap();
         assert!(report.precision_met, "{interpolation:?}: {report:?}");
         // The compressor's own report agrees with an independent measurement...
-        let measured =
-            measure_error(&clip, &compressed, &skeleton, settings.shell_distance_m).unwrap();
+        let measured = measure_error(&clip, &compressed, &skeleton, settings.shell_distance_m).unwrap();
         assert!(measured.max_error_m <= settings.precision_m, "{measured:?}");
         // ...and with joint positions sampled at times no check used.
         for i in 0..997 {
             let t = i as f32 * 2.0 / 997.0 + 1e-3;
-            let e = position_error(
-                &skeleton,
-                &sample_exact(&skeleton, &clip, t, LoopMode::Once),
-                &sample_compressed(&skeleton, &compressed, t, LoopMode::Once),
-            );
+            let e =
+                position_error(&skeleton, &sample_exact(&skeleton, &clip, t, LoopMode::Once), &sample_compressed(&skeleton, &compressed, t, LoopMode::Once));
             assert!(e <= settings.precision_m, "{interpolation:?} t={t}: {e}");
         }
         // Cubic keys store three values each; linear ones one.
-        let factor = if interpolation == Interpolation::Linear {
-            2
-        } else {
-            1
-        };
-        assert!(
-            compressed.memory_bytes() * factor < clip.memory_bytes(),
-            "{} vs {}",
-            compressed.memory_bytes(),
-            clip.memory_bytes()
-        );
+        let factor = if interpolation == Interpolation::Linear { 2 } else { 1 };
+        assert!(compressed.memory_bytes() * factor < clip.memory_bytes(), "{} vs {}", compressed.memory_bytes(), clip.memory_bytes());
         if interpolation == Interpolation::Linear {
             assert_eq!(compressed.sample_rate_hz(), 30.0, "the key grid is kept");
         }
@@ -216,15 +121,9 @@ fn a_looser_bound_gives_a_smaller_clip() {
     let clip = wavy_clip(&skeleton, Interpolation::Linear);
     let mut sizes = Vec::new();
     for precision_m in [1e-5, 1e-4, 1e-3, 1e-2] {
-        let settings = CompressionSettings {
-            precision_m,
-            ..Default::default()
-        };
+        let settings = CompressionSettings { precision_m, ..Default::default() };
         let (compressed, report) = compress_clip(&clip, &skeleton, &settings).unwrap();
-        assert!(
-            report.error.max_error_m <= precision_m,
-            "{precision_m}: {report:?}"
-        );
+        assert!(report.error.max_error_m <= precision_m, "{precision_m}: {report:?}");
         sizes.push(compressed.memory_bytes());
     }
     assert!(sizes.windows(2).all(|w| w[1] < w[0]), "{sizes:?}");
@@ -234,12 +133,8 @@ fn a_looser_bound_gives_a_smaller_clip() {
 fn constant_tracks_are_stored_once_or_not_at_all() {
     let skeleton = chain(6);
     let clip = wavy_clip(&skeleton, Interpolation::Linear);
-    let (compressed, report) =
-        compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap();
-    assert_eq!(
-        report.dropped_tracks, 1,
-        "the rest-pose translation is dropped"
-    );
+    let (compressed, report) = compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap();
+    assert_eq!(report.dropped_tracks, 1, "the rest-pose translation is dropped");
     assert_eq!(report.constant_tracks, 1, "the constant scale is kept once");
     assert_eq!(compressed.animated_track_count(), 7);
     let pose = sample_compressed(&skeleton, &compressed, 1.3, LoopMode::Once);
@@ -254,26 +149,17 @@ fn loop_modes_reverse_play_and_seeks_match_the_exact_clip() {
     let (compressed, _) = compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap();
     for mode in [LoopMode::Once, LoopMode::Repeat, LoopMode::PingPong] {
         // Forward, backward and scattered times, past both ends.
-        let times = (0..300)
-            .map(|i| i as f32 / 60.0 - 0.5)
-            .chain((0..300).rev().map(|i| i as f32 / 60.0))
-            .chain((0..100).map(|i| (i * 37 % 100) as f32 * 0.07));
+        let times =
+            (0..300).map(|i| i as f32 / 60.0 - 0.5).chain((0..300).rev().map(|i| i as f32 / 60.0)).chain((0..100).map(|i| (i * 37 % 100) as f32 * 0.07));
         for t in times {
-            let e = position_error(
-                &skeleton,
-                &sample_exact(&skeleton, &clip, t, mode),
-                &sample_compressed(&skeleton, &compressed, t, mode),
-            );
+            let e = position_error(&skeleton, &sample_exact(&skeleton, &clip, t, mode), &sample_compressed(&skeleton, &compressed, t, mode));
             assert!(e <= 1e-4, "{mode:?} t={t}: {e}");
         }
     }
     // Same time, same pose, whatever was sampled before (no hidden state).
     let a = sample_compressed(&skeleton, &compressed, 0.77, LoopMode::Once);
     let _ = sample_compressed(&skeleton, &compressed, 1.9, LoopMode::Once);
-    assert_eq!(
-        a,
-        sample_compressed(&skeleton, &compressed, 0.77, LoopMode::Once)
-    );
+    assert_eq!(a, sample_compressed(&skeleton, &compressed, 0.77, LoopMode::Once));
     assert_eq!(compressed.events(), clip.events());
     assert_eq!(compressed.curves()[0].sample(1.0), 0.5);
     assert_eq!(compressed.loop_mode(), LoopMode::Repeat);
@@ -284,36 +170,14 @@ fn step_tracks_hold_their_keys() {
     let skeleton = chain(2);
     let mut raw = RawClip::<GlamBackend>::new("steps", 1.0);
     let times: Vec<f32> = (0..=10).map(|i| i as f32 / 10.0).collect();
-    let values = times
-        .iter()
-        .map(|&t| Vec3::new((t * 10.0).round() * 0.1, 0.0, 0.0))
-        .collect();
-    raw.translations.push(RawTrack {
-        joint: 1,
-        interpolation: Interpolation::Step,
-        times,
-        values,
-    });
+    let values = times.iter().map(|&t| Vec3::new((t * 10.0).round() * 0.1, 0.0, 0.0)).collect();
+    raw.translations.push(RawTrack { joint: 1, interpolation: Interpolation::Step, times, values });
     let clip = raw.build(2).unwrap();
-    let (compressed, report) =
-        compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap();
+    let (compressed, report) = compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap();
     assert!(report.precision_met, "{report:?}");
-    for (t, x) in [
-        (0.0, 0.0),
-        (0.05, 0.0),
-        (0.0999, 0.0),
-        (0.1, 0.1),
-        (0.55, 0.5),
-        (0.99, 0.9),
-        (1.0, 1.0),
-        (3.0, 1.0),
-    ] {
+    for (t, x) in [(0.0, 0.0), (0.05, 0.0), (0.0999, 0.0), (0.1, 0.1), (0.55, 0.5), (0.99, 0.9), (1.0, 1.0), (3.0, 1.0)] {
         let pose = sample_compressed(&skeleton, &compressed, t, LoopMode::Once);
-        assert!(
-            (pose[1].translation.x - x).abs() < 1e-4,
-            "t={t}: {}",
-            pose[1].translation.x
-        );
+        assert!((pose[1].translation.x - x).abs() < 1e-4, "t={t}: {}", pose[1].translation.x);
     }
 }
 
@@ -329,16 +193,9 @@ fn a_dense_resample_goes_back_to_its_source_rate() {
         .iter()
         .map(|&t| {
             let mut pose = skeleton.rest_pose().to_vec();
-            SamplingJob {
-                skeleton: &skeleton,
-                clip: &clip,
-                time_seconds: t,
-                loop_mode: LoopMode::Once,
-                context: &mut context,
-                output: &mut pose,
-            }
-            .run()
-            .unwrap();
+            SamplingJob { skeleton: &skeleton, clip: &clip, time_seconds: t, loop_mode: LoopMode::Once, context: &mut context, output: &mut pose }
+                .run()
+                .unwrap();
             pose
         })
         .collect();
@@ -351,44 +208,25 @@ fn a_dense_resample_goes_back_to_its_source_rate() {
         track.values = poses.iter().map(|p| p[track.joint].translation).collect();
     }
     let dense_clip = raw.build(skeleton.joint_count()).unwrap();
-    let (compressed, report) =
-        compress_clip(&dense_clip, &skeleton, &CompressionSettings::default()).unwrap();
+    let (compressed, report) = compress_clip(&dense_clip, &skeleton, &CompressionSettings::default()).unwrap();
     assert!(report.precision_met, "{report:?}");
     assert!(compressed.sample_rate_hz() <= 30.0, "{report:?}");
-    assert!(
-        compressed.memory_bytes() * 10 < dense_clip.memory_bytes(),
-        "{} vs {}",
-        compressed.memory_bytes(),
-        dense_clip.memory_bytes()
-    );
+    assert!(compressed.memory_bytes() * 10 < dense_clip.memory_bytes(), "{} vs {}", compressed.memory_bytes(), dense_clip.memory_bytes());
 }
 
 #[test]
 fn additive_clips_stay_additive() {
     let skeleton = chain(4);
     let clip = wavy_clip(&skeleton, Interpolation::Linear);
-    let additive = clip
-        .to_raw()
-        .make_additive(&skeleton, AdditiveReference::RestPose);
+    let additive = clip.to_raw().make_additive(&skeleton, AdditiveReference::RestPose);
     let additive = additive.unwrap().build(skeleton.joint_count()).unwrap();
-    let (compressed, report) =
-        compress_clip(&additive, &skeleton, &CompressionSettings::default()).unwrap();
-    assert!(
-        compressed.is_additive() && report.precision_met,
-        "{report:?}"
-    );
+    let (compressed, report) = compress_clip(&additive, &skeleton, &CompressionSettings::default()).unwrap();
+    assert!(compressed.is_additive() && report.precision_met, "{report:?}");
     for i in 0..50 {
         let t = i as f32 * 0.04;
-        let (a, b) = (
-            sample_exact(&skeleton, &additive, t, LoopMode::Once),
-            sample_compressed(&skeleton, &compressed, t, LoopMode::Once),
-        );
+        let (a, b) = (sample_exact(&skeleton, &additive, t, LoopMode::Once), sample_compressed(&skeleton, &compressed, t, LoopMode::Once));
         for (x, y) in a.iter().zip(&b) {
-            assert!(
-                x.translation.distance(y.translation) < 1e-4
-                    && x.rotation.dot(y.rotation).abs() > 1.0 - 1e-6,
-                "t={t}"
-            );
+            assert!(x.translation.distance(y.translation) < 1e-4 && x.rotation.dot(y.rotation).abs() > 1.0 - 1e-6, "t={t}");
         }
     }
 }
@@ -397,42 +235,18 @@ fn additive_clips_stay_additive() {
 fn bad_inputs_are_typed_errors() {
     let skeleton = chain(3);
     let clip = wavy_clip(&chain(6), Interpolation::Linear);
-    assert!(matches!(
-        compress_clip(&clip, &skeleton, &CompressionSettings::default()),
-        Err(compress::CompressError::SkeletonMismatch { .. })
-    ));
+    assert!(matches!(compress_clip(&clip, &skeleton, &CompressionSettings::default()), Err(compress::CompressError::SkeletonMismatch { .. })));
     let skeleton = chain(6);
     for bad in [f32::NAN, 0.0, -1.0, f32::INFINITY] {
-        let settings = CompressionSettings {
-            precision_m: bad,
-            ..Default::default()
-        };
-        assert!(matches!(
-            compress_clip(&clip, &skeleton, &settings),
-            Err(compress::CompressError::BadSettings {
-                what: "precision_m",
-                ..
-            })
-        ));
+        let settings = CompressionSettings { precision_m: bad, ..Default::default() };
+        assert!(matches!(compress_clip(&clip, &skeleton, &settings), Err(compress::CompressError::BadSettings { what: "precision_m", .. })));
     }
     let (compressed, _) = compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap();
     let mut pose = chain(3).rest_pose().to_vec();
-    let job = CompressedSamplingJob {
-        skeleton: &chain(3),
-        clip: &compressed,
-        time_seconds: 0.0,
-        loop_mode: LoopMode::Once,
-        output: &mut pose,
-    };
+    let job = CompressedSamplingJob { skeleton: &chain(3), clip: &compressed, time_seconds: 0.0, loop_mode: LoopMode::Once, output: &mut pose };
     assert!(matches!(job.run(), Err(JobError::SkeletonMismatch { .. })));
     let mut pose = skeleton.rest_pose().to_vec();
-    let job = CompressedSamplingJob {
-        skeleton: &skeleton,
-        clip: &compressed,
-        time_seconds: f32::NAN,
-        loop_mode: LoopMode::Once,
-        output: &mut pose,
-    };
+    let job = CompressedSamplingJob { skeleton: &skeleton, clip: &compressed, time_seconds: f32::NAN, loop_mode: LoopMode::Once, output: &mut pose };
     assert!(matches!(job.run(), Err(JobError::NonFinite { .. })));
 }
 
@@ -444,16 +258,9 @@ fn files_round_trip_and_refuse_truncation_and_corruption() {
     let bytes = compressed.to_bytes();
     let back = CompressedClip::from_bytes(&bytes).unwrap();
     assert_eq!(back, compressed);
-    assert!(
-        bytes.len() < clip.memory_bytes() / 2,
-        "{} bytes on disk",
-        bytes.len()
-    );
+    assert!(bytes.len() < clip.memory_bytes() / 2, "{} bytes on disk", bytes.len());
     for len in 0..bytes.len() {
-        assert!(
-            CompressedClip::from_bytes(&bytes[..len]).is_err(),
-            "truncated at {len}"
-        );
+        assert!(CompressedClip::from_bytes(&bytes[..len]).is_err(), "truncated at {len}");
     }
     // Every single-bit flip is caught (the checksum covers the payload, the
     // header fields are checked one by one).
@@ -462,16 +269,10 @@ fn files_round_trip_and_refuse_truncation_and_corruption() {
         b[i] ^= 1 << (i % 8);
         assert!(CompressedClip::from_bytes(&b).is_err(), "flip at byte {i}");
     }
-    assert!(matches!(
-        CompressedClip::from_bytes(b"hello"),
-        Err(CompressedClipFileError::BadMagic)
-    ));
+    assert!(matches!(CompressedClip::from_bytes(b"hello"), Err(CompressedClipFileError::BadMagic)));
     let mut future = bytes.clone();
     future[8] = 9;
-    assert!(matches!(
-        CompressedClip::from_bytes(&future),
-        Err(CompressedClipFileError::UnsupportedVersion { found: 9, .. })
-    ));
+    assert!(matches!(CompressedClip::from_bytes(&future), Err(CompressedClipFileError::UnsupportedVersion { found: 9, .. })));
     let dir = std::env::temp_dir().join(format!("tromotion-compress-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("wavy.troclip");
@@ -495,18 +296,14 @@ fn forged_payloads_are_refused() {
     let reseal = |mut b: Vec<u8>| {
         let payload_len = (b.len() - 28) as u64;
         b[12..20].copy_from_slice(&payload_len.to_le_bytes());
-        let h = b[28..].iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| {
-            (h ^ x as u64).wrapping_mul(0x0000_0100_0000_01b3)
-        });
+        let h = b[28..].iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| (h ^ x as u64).wrapping_mul(0x0000_0100_0000_01b3));
         b[20..28].copy_from_slice(&h.to_le_bytes());
         b
     };
     let mut rng = 0x1234_5678u64;
     let mut refused = 0;
     for i in 0..4000 {
-        rng = rng
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         let mut b = bytes.clone();
         let at = 28 + (rng >> 33) as usize % (b.len() - 28);
         b[at] = (rng >> 20) as u8;
@@ -518,14 +315,7 @@ fn forged_payloads_are_refused() {
             // Accepted: it must sample without panicking.
             Ok(c) => {
                 let mut pose = skeleton.rest_pose().to_vec();
-                let _ = CompressedSamplingJob {
-                    skeleton: &skeleton,
-                    clip: &c,
-                    time_seconds: 0.3,
-                    loop_mode: LoopMode::Repeat,
-                    output: &mut pose,
-                }
-                .run();
+                let _ = CompressedSamplingJob { skeleton: &skeleton, clip: &c, time_seconds: 0.3, loop_mode: LoopMode::Repeat, output: &mut pose }.run();
             }
         }
     }
@@ -550,22 +340,12 @@ fn shared_characters_compress_within_the_bound() {
     let Some(dir) = shared_assets() else { return };
     let settings = CompressionSettings::default();
     let (mut gltf_total, mut compressed_total) = (0usize, 0usize);
-    for asset in [
-        "RobotExpressive.glb",
-        "Fox.glb",
-        "Alien_Scolitex.glb",
-        "RiggedFigure.glb",
-        "girl.glb",
-        "SimpleSkin.glb",
-    ] {
-        let import =
-            gltf::import_file::<GlamBackend>(dir.join(asset), &gltf::ImportOptions::default())
-                .unwrap();
+    for asset in ["RobotExpressive.glb", "Fox.glb", "Alien_Scolitex.glb", "RiggedFigure.glb", "girl.glb", "SimpleSkin.glb"] {
+        let import = gltf::import_file::<GlamBackend>(dir.join(asset), &gltf::ImportOptions::default()).unwrap();
         for c in import.clips.iter().filter(|c| c.skeleton == 0) {
             let skeleton = &import.skeletons[c.skeleton].skeleton;
             let (compressed, report) = compress_clip(&c.clip, skeleton, &settings).unwrap();
-            let measured =
-                measure_error(&c.clip, &compressed, skeleton, settings.shell_distance_m).unwrap();
+            let measured = measure_error(&c.clip, &compressed, skeleton, settings.shell_distance_m).unwrap();
             println!(
                 "{asset:<20} {:<12} {:>4} Hz {:>4} frames {:>6} glTF B {:>6} B {:>5.2}:1  error {:.2e} m",
                 c.name,
@@ -576,21 +356,11 @@ fn shared_characters_compress_within_the_bound() {
                 c.source_accessor_bytes as f32 / compressed.memory_bytes() as f32,
                 measured.max_error_m
             );
-            assert!(
-                measured.max_error_m <= settings.precision_m,
-                "{asset} {}: {report:?}",
-                c.name
-            );
+            assert!(measured.max_error_m <= settings.precision_m, "{asset} {}: {report:?}", c.name);
             gltf_total += c.source_accessor_bytes;
             compressed_total += compressed.memory_bytes();
         }
     }
-    println!(
-        "total: {gltf_total} glTF accessor bytes, {compressed_total} compressed, {:.2}:1",
-        gltf_total as f32 / compressed_total as f32
-    );
-    assert!(
-        compressed_total < gltf_total,
-        "compressed clips must be smaller than the glTF"
-    );
+    println!("total: {gltf_total} glTF accessor bytes, {compressed_total} compressed, {:.2}:1", gltf_total as f32 / compressed_total as f32);
+    assert!(compressed_total < gltf_total, "compressed clips must be smaller than the glTF");
 }

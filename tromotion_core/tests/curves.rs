@@ -18,18 +18,8 @@ fn demo_with_curves() -> (Skeleton, Vec<Clip>) {
             let d = raw.duration_seconds;
             match raw.name.as_str() {
                 // Idle: a constant 0.25; Walk: 0 → 1 over the cycle; Run: none.
-                "Idle" => raw.curves.push(RawFloatCurve {
-                    name: "contact".into(),
-                    interpolation: Interpolation::Linear,
-                    times: vec![0.0, d],
-                    values: vec![0.25, 0.25],
-                }),
-                "Walk" => raw.curves.push(RawFloatCurve {
-                    name: "contact".into(),
-                    interpolation: Interpolation::Linear,
-                    times: vec![0.0, d],
-                    values: vec![0.0, 1.0],
-                }),
+                "Idle" => raw.curves.push(RawFloatCurve { name: "contact".into(), interpolation: Interpolation::Linear, times: vec![0.0, d], values: vec![0.25, 0.25] }),
+                "Walk" => raw.curves.push(RawFloatCurve { name: "contact".into(), interpolation: Interpolation::Linear, times: vec![0.0, d], values: vec![0.0, 1.0] }),
                 _ => {}
             }
             raw.build(skeleton.joint_count()).unwrap()
@@ -41,11 +31,7 @@ fn demo_with_curves() -> (Skeleton, Vec<Clip>) {
 #[test]
 fn curve_values_follow_the_playing_clips() {
     let (skeleton, clips) = demo_with_curves();
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../assets/demo/character.sm.ron"
-    ))
-    .unwrap();
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/character.sm.ron")).unwrap();
     let machine = StateMachine::from_ron(&text, "character.sm.ron", &skeleton, &clips).unwrap();
     assert!(machine.bind_curve("no such curve").is_none());
     let contact = machine.bind_curve("contact").expect("two clips have it");
@@ -69,16 +55,10 @@ fn curve_values_follow_the_playing_clips() {
     }
     // The blended cycle is phase-synchronised: Walk's curve is at the shared ratio.
     let ratios_move = values.windows(2).any(|w| (w[0].1 - w[1].1).abs() > 1e-3);
-    assert!(
-        ratios_move,
-        "the walk half of the value moves with the cycle: {values:?}"
-    );
+    assert!(ratios_move, "the walk half of the value moves with the cycle: {values:?}");
     for &(phase, v) in &values {
         // 0.5 · Idle's 0.25 + 0.5 · Walk's value at the shared phase.
-        assert!(
-            (v - (0.125 + 0.5 * phase)).abs() < 1e-4,
-            "phase {phase}: {v}"
-        );
+        assert!((v - (0.125 + 0.5 * phase)).abs() < 1e-4, "phase {phase}: {v}");
     }
     // Walk and Run (speed 2.45): only Walk has the curve, so its value alone.
     instance.set_by_id(speed, Value::Float(2.45)).unwrap();

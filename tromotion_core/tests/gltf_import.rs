@@ -7,8 +7,7 @@ use tromotion_core::gltf::{import_file, GltfImport, ImportOptions, ImportWarning
 use tromotion_core::*;
 
 fn load(path: &std::path::Path) -> GltfImport {
-    import_file::<GlamBackend>(path, &ImportOptions::default())
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    import_file::<GlamBackend>(path, &ImportOptions::default()).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 #[test]
@@ -20,10 +19,7 @@ fn demo_character_structure() {
     // "Character" is the skin's non-joint ancestor, so it is joint 0 of the skeleton.
     assert_eq!(s.skeleton.joint_names()[0], "Character");
     assert!(!s.skin_joints.contains(&0));
-    assert_eq!(
-        s.skeleton.joint_index("hips").map(|j| s.skeleton.parent(j)),
-        Some(s.skeleton.joint_index("root"))
-    );
+    assert_eq!(s.skeleton.joint_index("hips").map(|j| s.skeleton.parent(j)), Some(s.skeleton.joint_index("root")));
     let names: Vec<&str> = import.clips.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(names, ["Idle", "Walk", "Run", "Jump", "Wave"]);
     let jump = import.clip(0, "Jump").unwrap();
@@ -32,17 +28,12 @@ fn demo_character_structure() {
     assert!(wave.interpolations.contains(&Interpolation::Step));
     assert!(import.warnings.is_empty(), "{:?}", import.warnings);
     assert_eq!(import.meshes.len(), 2);
-    assert!(import
-        .meshes
-        .iter()
-        .all(|m| m.mesh.max_joint() < s.skeleton.joint_count()));
+    assert!(import.meshes.iter().all(|m| m.mesh.max_joint() < s.skeleton.joint_count()));
 }
 
 #[test]
 fn embedded_and_external_buffers_import_identically() {
-    let Some(dir) = support::shared_assets() else {
-        return;
-    };
+    let Some(dir) = support::shared_assets() else { return };
     // SimpleSkin.gltf embeds its buffer as a data: URI; Alien_Scolitex.gltf uses an external .bin.
     for name in ["SimpleSkin", "Alien_Scolitex"] {
         let glb = load(&dir.join(format!("{name}.glb")));
@@ -60,25 +51,15 @@ fn embedded_and_external_buffers_import_identically() {
     }
     // From memory, an external buffer has nowhere to come from: a typed error, not a panic.
     let bytes = std::fs::read(dir.join("Alien_Scolitex.gltf")).unwrap();
-    let err =
-        tromotion_core::gltf::import_slice::<GlamBackend>(&bytes, None, &ImportOptions::default())
-            .unwrap_err();
-    assert!(
-        matches!(err, tromotion_core::gltf::ImportError::Gltf(_)),
-        "{err}"
-    );
+    let err = tromotion_core::gltf::import_slice::<GlamBackend>(&bytes, None, &ImportOptions::default()).unwrap_err();
+    assert!(matches!(err, tromotion_core::gltf::ImportError::Gltf(_)), "{err}");
 }
 
 #[test]
 fn morph_weight_channels_are_reported_not_applied() {
-    let Some(dir) = support::shared_assets() else {
-        return;
-    };
+    let Some(dir) = support::shared_assets() else { return };
     let import = load(&dir.join("RobotExpressive.glb"));
-    assert!(import
-        .warnings
-        .iter()
-        .any(|w| matches!(w, ImportWarning::MorphWeightsChannel { .. })));
+    assert!(import.warnings.iter().any(|w| matches!(w, ImportWarning::MorphWeightsChannel { .. })));
     // Two skins over the same joints: every animation becomes a clip for each.
     assert_eq!(import.skeletons.len(), 2);
     assert_eq!(import.clips.len(), 28);

@@ -9,15 +9,11 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::PathBuf;
 use tromotion_core::glam::{Mat4, Vec3};
 use tromotion_core::gltf::{import_file, ImportOptions};
-use tromotion_core::ik::rig::{
-    Foot, IkChainKind, IkRig, IkRigError, IkRigJob, IkTargets, RawIkRig,
-};
+use tromotion_core::ik::rig::{Foot, IkChainKind, IkRig, IkRigError, IkRigJob, IkTargets, RawIkRig};
 use tromotion_core::*;
 
 fn demo_path(file: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../assets/demo")
-        .join(file)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/demo").join(file)
 }
 
 struct Demo {
@@ -26,15 +22,9 @@ struct Demo {
 }
 
 fn demo() -> Demo {
-    let import = import_file::<GlamBackend>(demo_path("character.glb"), &ImportOptions::default())
-        .expect("demo glb");
+    let import = import_file::<GlamBackend>(demo_path("character.glb"), &ImportOptions::default()).expect("demo glb");
     let skeleton = import.skeletons[0].skeleton.clone();
-    let clips = import
-        .clips
-        .iter()
-        .filter(|c| c.skeleton == 0)
-        .map(|c| c.clip.clone())
-        .collect();
+    let clips = import.clips.iter().filter(|c| c.skeleton == 0).map(|c| c.clip.clone()).collect();
     Demo { skeleton, clips }
 }
 
@@ -45,13 +35,7 @@ fn shipped_rig() -> RawIkRig {
 
 fn model_of(skeleton: &Skeleton, pose: &[JointTransform]) -> Vec<Mat4> {
     let mut model = vec![Mat4::IDENTITY; skeleton.joint_count()];
-    LocalToModelJob {
-        skeleton,
-        input: pose,
-        output: &mut model,
-    }
-    .run()
-    .unwrap();
+    LocalToModelJob { skeleton, input: pose, output: &mut model }.run().unwrap();
     model
 }
 
@@ -61,68 +45,32 @@ fn pos(m: &Mat4) -> Vec3 {
 
 /// The Walk clip sampled at `t` (root motion included in the root joint).
 fn walk_pose(d: &Demo, t: f32) -> Vec<JointTransform> {
-    let clip = d
-        .clips
-        .iter()
-        .find(|c| c.name() == "Walk")
-        .expect("Walk clip");
+    let clip = d.clips.iter().find(|c| c.name() == "Walk").expect("Walk clip");
     let mut context = SamplingContext::for_clip(clip);
     let mut pose = d.skeleton.rest_pose().to_vec();
-    SamplingJob {
-        skeleton: &d.skeleton,
-        clip,
-        time_seconds: t,
-        loop_mode: LoopMode::Repeat,
-        context: &mut context,
-        output: &mut pose,
-    }
-    .run()
-    .unwrap();
+    SamplingJob { skeleton: &d.skeleton, clip, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut context, output: &mut pose }.run().unwrap();
     pose
 }
 
 /// Runs the rig on `pose` with both feet on flat ground at `left` / `right`
 /// (normal up) and returns the corrected pose and model matrices.
-fn place(
-    d: &Demo,
-    rig: &IkRig,
-    pose: &[JointTransform],
-    left: f32,
-    right: f32,
-) -> (Vec<JointTransform>, Vec<Mat4>) {
+fn place(d: &Demo, rig: &IkRig, pose: &[JointTransform], left: f32, right: f32) -> (Vec<JointTransform>, Vec<Mat4>) {
     let mut targets = IkTargets::new(rig);
     targets.set_ground(Foot::Left, left, Vec3::Y);
     targets.set_ground(Foot::Right, right, Vec3::Y);
     let mut pose = pose.to_vec();
     let mut model = model_of(&d.skeleton, &pose);
-    IkRigJob {
-        rig,
-        skeleton: &d.skeleton,
-        targets: &targets,
-        pose: &mut pose,
-        model: &mut model,
-    }
-    .run()
-    .unwrap();
+    IkRigJob { rig, skeleton: &d.skeleton, targets: &targets, pose: &mut pose, model: &mut model }.run().unwrap();
     // The job keeps model = local-to-model(pose).
     let fresh = model_of(&d.skeleton, &pose);
     for (a, b) in model.iter().zip(&fresh) {
-        assert!(
-            a.abs_diff_eq(*b, 1e-5),
-            "model matrices out of date after the job"
-        );
+        assert!(a.abs_diff_eq(*b, 1e-5), "model matrices out of date after the job");
     }
     (pose, model)
 }
 
 fn bone_lengths(d: &Demo, model: &[Mat4]) -> Vec<f32> {
-    (0..d.skeleton.joint_count())
-        .filter_map(|j| {
-            d.skeleton
-                .parent(j)
-                .map(|p| pos(&model[j]).distance(pos(&model[p])))
-        })
-        .collect()
+    (0..d.skeleton.joint_count()).filter_map(|j| d.skeleton.parent(j).map(|p| pos(&model[j]).distance(pos(&model[p])))).collect()
 }
 
 // ------------------------------------------------------------- parse, build
@@ -136,14 +84,7 @@ fn shipped_rig_parses_and_builds_on_the_demo_skeleton() {
     let s = &d.skeleton;
     let leg = rig.chain_id("leg.L").unwrap();
     assert_eq!(rig.chain_kind(leg), Some(IkChainKind::TwoBone));
-    assert_eq!(
-        rig.chain_joints(leg).unwrap(),
-        &[
-            s.joint_index("thigh.L").unwrap(),
-            s.joint_index("shin.L").unwrap(),
-            s.joint_index("foot.L").unwrap()
-        ]
-    );
+    assert_eq!(rig.chain_joints(leg).unwrap(), &[s.joint_index("thigh.L").unwrap(), s.joint_index("shin.L").unwrap(), s.joint_index("foot.L").unwrap()]);
     let look = rig.chain_id("look").unwrap();
     assert_eq!(rig.chain_kind(look), Some(IkChainKind::Aim));
     assert_eq!(rig.chain_joints(look).unwrap().len(), 4);
@@ -151,13 +92,7 @@ fn shipped_rig_parses_and_builds_on_the_demo_skeleton() {
     assert_eq!(rig.chain_name(look), Some("look"));
     assert!(rig.chain_id("nope").is_none());
     let foot = rig.foot_placement().unwrap();
-    assert_eq!(
-        foot.ankles(),
-        [
-            s.joint_index("foot.L").unwrap(),
-            s.joint_index("foot.R").unwrap()
-        ]
-    );
+    assert_eq!(foot.ankles(), [s.joint_index("foot.L").unwrap(), s.joint_index("foot.R").unwrap()]);
     assert_eq!(foot.pelvis(), s.joint_index("hips").unwrap());
     assert_eq!(foot.legs(), [leg, rig.chain_id("leg.R").unwrap()]);
     assert_eq!(foot.foot_height(), 0.08);
@@ -175,130 +110,63 @@ fn shipped_rig_parses_and_builds_on_the_demo_skeleton() {
 #[test]
 fn minimal_ron_uses_defaults() {
     let d = demo();
-    let raw = RawIkRig::from_ron(
-        r#"(chains: [Aim(name: "head", joints: ["head"])])"#,
-        "mini.ik.ron",
-    )
-    .unwrap();
+    let raw = RawIkRig::from_ron(r#"(chains: [Aim(name: "head", joints: ["head"])])"#, "mini.ik.ron").unwrap();
     let rig = raw.build(&d.skeleton).unwrap();
     assert_eq!(rig.look_at(), rig.chain_id("head"));
     assert!(rig.foot_placement().is_none());
     // Code, not RON: the same value.
-    let empty = RawIkRig::<GlamBackend>::default()
-        .build(&d.skeleton)
-        .unwrap();
+    let empty = RawIkRig::<GlamBackend>::default().build(&d.skeleton).unwrap();
     assert_eq!(empty.chain_count(), 0);
 }
 
 #[test]
 fn unknown_joint_names_chain_joint_and_valid_names() {
     let d = demo();
-    let text =
-        r#"(chains: [TwoBone(name: "leg.L", start: "thigh.L", mid: "knee.L", end: "foot.L")])"#;
-    let err = RawIkRig::from_ron(text, "t.ik.ron")
-        .unwrap()
-        .build(&d.skeleton)
-        .unwrap_err();
-    assert!(
-        matches!(&err, IkRigError::UnknownJoint { chain, joint, valid } if chain == "leg.L" && joint == "knee.L" && valid.len() == d.skeleton.joint_count())
-    );
+    let text = r#"(chains: [TwoBone(name: "leg.L", start: "thigh.L", mid: "knee.L", end: "foot.L")])"#;
+    let err = RawIkRig::from_ron(text, "t.ik.ron").unwrap().build(&d.skeleton).unwrap_err();
+    assert!(matches!(&err, IkRigError::UnknownJoint { chain, joint, valid } if chain == "leg.L" && joint == "knee.L" && valid.len() == d.skeleton.joint_count()));
     let message = err.to_string();
     println!("unknown joint: {message}");
-    for name in [
-        "leg.L", "knee.L", "thigh.L", "shin.L", "foot.L", "spine", "head",
-    ] {
+    for name in ["leg.L", "knee.L", "thigh.L", "shin.L", "foot.L", "spine", "head"] {
         assert!(message.contains(name), "'{name}' missing from: {message}");
     }
     let pelvis = r#"(chains: [TwoBone(name: "a", start: "thigh.L", mid: "shin.L", end: "foot.L"), TwoBone(name: "b", start: "thigh.R", mid: "shin.R", end: "foot.R")],
         foot_placement: (left: "a", right: "b", pelvis: "pelvis", foot_height: 0.08))"#;
-    let err = RawIkRig::from_ron(pelvis, "t.ik.ron")
-        .unwrap()
-        .build(&d.skeleton)
-        .unwrap_err();
-    assert!(
-        matches!(&err, IkRigError::UnknownJoint { chain, joint, .. } if chain == "foot_placement" && joint == "pelvis"),
-        "{err}"
-    );
+    let err = RawIkRig::from_ron(pelvis, "t.ik.ron").unwrap().build(&d.skeleton).unwrap_err();
+    assert!(matches!(&err, IkRigError::UnknownJoint { chain, joint, .. } if chain == "foot_placement" && joint == "pelvis"), "{err}");
 }
 
 #[test]
 fn malformed_rigs_are_typed_errors() {
     let d = demo();
-    let build = |text: &str| {
-        RawIkRig::from_ron(text, "t.ik.ron")
-            .unwrap_or_else(|e| panic!("{e}"))
-            .build(&d.skeleton)
-            .unwrap_err()
-    };
+    let build = |text: &str| RawIkRig::from_ron(text, "t.ik.ron").unwrap_or_else(|e| panic!("{e}")).build(&d.skeleton).unwrap_err();
     // mid not below start / end not below mid.
-    let e =
-        build(r#"(chains: [TwoBone(name: "x", start: "thigh.L", mid: "shin.R", end: "foot.R")])"#);
-    assert!(
-        matches!(&e, IkRigError::NotLinked { chain, joint, ancestor } if chain == "x" && joint == "shin.R" && ancestor == "thigh.L"),
-        "{e}"
-    );
-    let e =
-        build(r#"(chains: [TwoBone(name: "x", start: "thigh.L", mid: "foot.L", end: "shin.L")])"#);
-    assert!(
-        matches!(&e, IkRigError::NotLinked { joint, .. } if joint == "shin.L"),
-        "{e}"
-    );
+    let e = build(r#"(chains: [TwoBone(name: "x", start: "thigh.L", mid: "shin.R", end: "foot.R")])"#);
+    assert!(matches!(&e, IkRigError::NotLinked { chain, joint, ancestor } if chain == "x" && joint == "shin.R" && ancestor == "thigh.L"), "{e}");
+    let e = build(r#"(chains: [TwoBone(name: "x", start: "thigh.L", mid: "foot.L", end: "shin.L")])"#);
+    assert!(matches!(&e, IkRigError::NotLinked { joint, .. } if joint == "shin.L"), "{e}");
     let e = build(r#"(chains: [Aim(name: "x", joints: ["head", "neck"])])"#);
     assert!(matches!(&e, IkRigError::NotLinked { .. }), "{e}");
     // Duplicate names.
-    let e =
-        build(r#"(chains: [Aim(name: "x", joints: ["head"]), Aim(name: "x", joints: ["neck"])])"#);
+    let e = build(r#"(chains: [Aim(name: "x", joints: ["head"]), Aim(name: "x", joints: ["neck"])])"#);
     assert_eq!(e, IkRigError::DuplicateChain { chain: "x".into() });
     // References to missing or wrong-kind chains.
-    let e = build(
-        r#"(chains: [Aim(name: "look", joints: ["head"])], foot_placement: (left: "look", right: "r", pelvis: "hips", foot_height: 0.08))"#,
-    );
-    assert!(
-        matches!(
-            &e,
-            IkRigError::UnknownChain {
-                what: "foot_placement.left",
-                expected: "TwoBone",
-                ..
-            }
-        ),
-        "{e}"
-    );
-    let e = build(
-        r#"(chains: [TwoBone(name: "leg", start: "thigh.L", mid: "shin.L", end: "foot.L")], look_at: "leg")"#,
-    );
-    assert!(
-        matches!(
-            &e,
-            IkRigError::UnknownChain {
-                what: "look_at",
-                expected: "Aim",
-                ..
-            }
-        ),
-        "{e}"
-    );
+    let e = build(r#"(chains: [Aim(name: "look", joints: ["head"])], foot_placement: (left: "look", right: "r", pelvis: "hips", foot_height: 0.08))"#);
+    assert!(matches!(&e, IkRigError::UnknownChain { what: "foot_placement.left", expected: "TwoBone", .. }), "{e}");
+    let e = build(r#"(chains: [TwoBone(name: "leg", start: "thigh.L", mid: "shin.L", end: "foot.L")], look_at: "leg")"#);
+    assert!(matches!(&e, IkRigError::UnknownChain { what: "look_at", expected: "Aim", .. }), "{e}");
     // Settings out of range, weights of the wrong length, an empty aim chain.
-    let e = build(
-        r#"(chains: [TwoBone(name: "leg", start: "thigh.L", mid: "shin.L", end: "foot.L", settings: (soften: 1.5))])"#,
-    );
-    assert!(
-        matches!(&e, IkRigError::Settings { chain, .. } if chain == "leg"),
-        "{e}"
-    );
+    let e = build(r#"(chains: [TwoBone(name: "leg", start: "thigh.L", mid: "shin.L", end: "foot.L", settings: (soften: 1.5))])"#);
+    assert!(matches!(&e, IkRigError::Settings { chain, .. } if chain == "leg"), "{e}");
     let e = build(r#"(chains: [Aim(name: "x", joints: ["neck", "head"], weights: [1.0])])"#);
     assert!(matches!(&e, IkRigError::Settings { .. }), "{e}");
     let e = build(r#"(chains: [Aim(name: "x", joints: [])])"#);
     assert!(matches!(&e, IkRigError::AimLength { count: 0, .. }), "{e}");
     // Foot placement: the same leg twice, a pelvis below the legs.
     let legs = r#"TwoBone(name: "a", start: "thigh.L", mid: "shin.L", end: "foot.L"), TwoBone(name: "b", start: "thigh.R", mid: "shin.R", end: "foot.R")"#;
-    let e = build(&format!(
-        r#"(chains: [{legs}], foot_placement: (left: "a", right: "a", pelvis: "hips", foot_height: 0.08))"#
-    ));
+    let e = build(&format!(r#"(chains: [{legs}], foot_placement: (left: "a", right: "a", pelvis: "hips", foot_height: 0.08))"#));
     assert!(matches!(e, IkRigError::FootPlacement(_)), "{e}");
-    let e = build(&format!(
-        r#"(chains: [{legs}], foot_placement: (left: "a", right: "b", pelvis: "spine", foot_height: 0.08))"#
-    ));
+    let e = build(&format!(r#"(chains: [{legs}], foot_placement: (left: "a", right: "b", pelvis: "spine", foot_height: 0.08))"#));
     assert!(matches!(e, IkRigError::FootPlacement(_)), "{e}");
     println!("foot placement error: {e}");
 }
@@ -324,15 +192,7 @@ fn weight_zero_leaves_pose_and_model_exactly() {
     let model0 = model_of(&d.skeleton, &pose0);
     let check = |targets: &IkTargets, what: &str| {
         let (mut pose, mut model) = (pose0.clone(), model0.clone());
-        IkRigJob {
-            rig: &rig,
-            skeleton: &d.skeleton,
-            targets,
-            pose: &mut pose,
-            model: &mut model,
-        }
-        .run()
-        .unwrap();
+        IkRigJob { rig: &rig, skeleton: &d.skeleton, targets, pose: &mut pose, model: &mut model }.run().unwrap();
         assert!(pose == pose0 && model == model0, "{what}: the pose changed");
     };
     let mut targets = IkTargets::new(&rig);
@@ -377,28 +237,15 @@ fn raised_ground_lifts_the_feet() {
             worst = worst.max((n.y - wanted).abs());
             worst_xz = worst_xz.max(Vec3::new(n.x - b.x, 0.0, n.z - b.z).length());
             // The foot keeps its animated orientation (the knee bend does not tilt it).
-            let (rb, rn) = (
-                before[a].to_scale_rotation_translation().1,
-                after[a].to_scale_rotation_translation().1,
-            );
+            let (rb, rn) = (before[a].to_scale_rotation_translation().1, after[a].to_scale_rotation_translation().1);
             worst_turn = worst_turn.max(rb.angle_between(rn));
             if *what == "rest" {
-                assert!(
-                    (n.y - b.y - 0.1).abs() < 1e-4,
-                    "rest: ankle lifted by {}",
-                    n.y - b.y
-                );
+                assert!((n.y - b.y - 0.1).abs() < 1e-4, "rest: ankle lifted by {}", n.y - b.y);
             }
         }
         // The pelvis stays (the legs bend), bone lengths are kept.
-        assert!(
-            pos(&after[foot.pelvis()]).distance(pos(&before[foot.pelvis()])) < 1e-6,
-            "{what}: pelvis moved"
-        );
-        for (x, y) in bone_lengths(&d, &before)
-            .iter()
-            .zip(bone_lengths(&d, &after))
-        {
+        assert!(pos(&after[foot.pelvis()]).distance(pos(&before[foot.pelvis()])) < 1e-6, "{what}: pelvis moved");
+        for (x, y) in bone_lengths(&d, &before).iter().zip(bone_lengths(&d, &after)) {
             worst_len = worst_len.max((x - y).abs());
         }
     }
@@ -413,18 +260,12 @@ fn lowered_ground_lowers_the_pelvis() {
     let foot = rig.foot_placement().unwrap().clone();
     let (mut worst, mut worst_pelvis) = (0.0f32, 0.0f32);
     for i in 0..9 {
-        let pose = if i == 8 {
-            d.skeleton.rest_pose().to_vec()
-        } else {
-            walk_pose(&d, i as f32 / 8.0)
-        };
+        let pose = if i == 8 { d.skeleton.rest_pose().to_vec() } else { walk_pose(&d, i as f32 / 8.0) };
         let before = model_of(&d.skeleton, &pose);
         let (_, after) = place(&d, &rig, &pose, -0.1, -0.1);
         let drop = pos(&before[foot.pelvis()]).y - pos(&after[foot.pelvis()]).y;
         // The lower foot decides: both need ground + max(ankle, foot height) - ankle.
-        let need = foot
-            .ankles()
-            .map(|a| -(-0.1 + pos(&before[a]).y.max(foot.foot_height()) - pos(&before[a]).y));
+        let need = foot.ankles().map(|a| -(-0.1 + pos(&before[a]).y.max(foot.foot_height()) - pos(&before[a]).y));
         worst_pelvis = worst_pelvis.max((drop - need[0].max(need[1])).abs());
         for a in foot.ankles() {
             let wanted = -0.1 + pos(&before[a]).y.max(foot.foot_height());
@@ -455,31 +296,15 @@ fn uneven_ground_and_step_limits() {
     assert!((drop - foot.max_step_down()).abs() < 1e-5, "drop {drop}");
     assert!((pos(&after[r]).y - (0.08 - 0.35)).abs() < 1e-4);
     let (_, after) = place(&d, &rig, &rest, 1.0, 0.0);
-    assert!(
-        (pos(&after[l]).y - (0.08 + foot.max_step_up())).abs() < 1e-4,
-        "{}",
-        pos(&after[l]).y
-    );
+    assert!((pos(&after[l]).y - (0.08 + foot.max_step_up())).abs() < 1e-4, "{}", pos(&after[l]).y);
     // Half a foot weight: half the change.
     let mut targets = IkTargets::new(&rig);
     targets.set_ground(Foot::Left, 0.1, Vec3::Y);
     targets.set_ground(Foot::Right, 0.1, Vec3::Y);
     targets.set_foot_weight(0.5);
     let (mut pose, mut model) = (rest.clone(), before.clone());
-    IkRigJob {
-        rig: &rig,
-        skeleton: &d.skeleton,
-        targets: &targets,
-        pose: &mut pose,
-        model: &mut model,
-    }
-    .run()
-    .unwrap();
-    assert!(
-        (pos(&model[l]).y - 0.13).abs() < 1e-4,
-        "{}",
-        pos(&model[l]).y
-    );
+    IkRigJob { rig: &rig, skeleton: &d.skeleton, targets: &targets, pose: &mut pose, model: &mut model }.run().unwrap();
+    assert!((pos(&model[l]).y - 0.13).abs() < 1e-4, "{}", pos(&model[l]).y);
 }
 
 #[test]
@@ -495,41 +320,19 @@ fn sloped_ground_tilts_the_feet() {
     targets.set_ground(Foot::Left, 0.05, normal);
     targets.set_ground(Foot::Right, 0.05, normal);
     let (mut pose, mut model) = (rest.clone(), before.clone());
-    IkRigJob {
-        rig: &rig,
-        skeleton: &d.skeleton,
-        targets: &targets,
-        pose: &mut pose,
-        model: &mut model,
-    }
-    .run()
-    .unwrap();
+    IkRigJob { rig: &rig, skeleton: &d.skeleton, targets: &targets, pose: &mut pose, model: &mut model }.run().unwrap();
     // The foot's rest "up" (model +Y at rest, in the ankle's space) now along the normal.
     let up_local = before[l].inverse().transform_vector3(Vec3::Y);
     let up_now = model[l].transform_vector3(up_local).normalize();
     let angle = up_now.angle_between(normal);
-    println!(
-        "slope 0.3 rad: foot up vs ground normal {angle:.2e} rad; ankle height {:.5} (want 0.13)",
-        pos(&model[l]).y
-    );
+    println!("slope 0.3 rad: foot up vs ground normal {angle:.2e} rad; ankle height {:.5} (want 0.13)", pos(&model[l]).y);
     assert!(angle < 1e-3 && (pos(&model[l]).y - 0.13).abs() < 1e-4);
     // Steeper than max_foot_angle: tilted by the limit.
     let steep = Vec3::new(0.0, 0.9f32.cos(), -0.9f32.sin());
     targets.set_ground(Foot::Left, 0.05, steep);
     let (mut pose, mut model) = (rest, before.clone());
-    IkRigJob {
-        rig: &rig,
-        skeleton: &d.skeleton,
-        targets: &targets,
-        pose: &mut pose,
-        model: &mut model,
-    }
-    .run()
-    .unwrap();
-    let tilt = model[l]
-        .transform_vector3(up_local)
-        .normalize()
-        .angle_between(Vec3::Y);
+    IkRigJob { rig: &rig, skeleton: &d.skeleton, targets: &targets, pose: &mut pose, model: &mut model }.run().unwrap();
+    let tilt = model[l].transform_vector3(up_local).normalize().angle_between(Vec3::Y);
     assert!((tilt - 0.5).abs() < 1e-3, "tilt {tilt}");
 }
 
@@ -538,9 +341,7 @@ fn sloped_ground_tilts_the_feet() {
 /// Angle between the head's forward (from the eyes) and the eyes-to-target line.
 fn look_error(model: &[Mat4], head: usize, target: Vec3) -> f32 {
     let eyes = model[head].transform_point3(Vec3::new(0.0, 0.08, 0.09));
-    model[head]
-        .transform_vector3(Vec3::Z)
-        .angle_between(target - eyes)
+    model[head].transform_vector3(Vec3::Z).angle_between(target - eyes)
 }
 
 #[test]
@@ -557,28 +358,14 @@ fn look_at_points_the_head_at_the_target() {
     let mut targets = IkTargets::new(&rig);
     targets.set(look, target, 1.0);
     let (mut pose, mut model) = (pose0.clone(), model0.clone());
-    IkRigJob {
-        rig: &rig,
-        skeleton: &d.skeleton,
-        targets: &targets,
-        pose: &mut pose,
-        model: &mut model,
-    }
-    .run()
-    .unwrap();
-    let (before, after) = (
-        look_error(&model0, head, target),
-        look_error(&model, head, target),
-    );
+    IkRigJob { rig: &rig, skeleton: &d.skeleton, targets: &targets, pose: &mut pose, model: &mut model }.run().unwrap();
+    let (before, after) = (look_error(&model0, head, target), look_error(&model, head, target));
     println!("look-at (no limits): head-to-target angle {before:.3} rad -> {after:.2e} rad");
     assert!(after < 1e-3, "{after}");
     // Every chain joint took part of the turn.
     for name in ["spine", "chest", "neck", "head"] {
         let j = d.skeleton.joint_index(name).unwrap();
-        assert!(
-            pose[j].rotation.angle_between(pose0[j].rotation) > 1e-3,
-            "{name} did not turn"
-        );
+        assert!(pose[j].rotation.angle_between(pose0[j].rotation) > 1e-3, "{name} did not turn");
     }
     // The shipped (limited) chain turns towards a side target, partly.
     let rig = shipped_rig().build(&d.skeleton).unwrap();
@@ -586,38 +373,16 @@ fn look_at_points_the_head_at_the_target() {
     let side = Vec3::new(3.0, 1.6, 0.5);
     targets.set(rig.look_at().unwrap(), side, 1.0);
     let (mut pose, mut model) = (pose0.clone(), model0.clone());
-    IkRigJob {
-        rig: &rig,
-        skeleton: &d.skeleton,
-        targets: &targets,
-        pose: &mut pose,
-        model: &mut model,
-    }
-    .run()
-    .unwrap();
-    let (b, a) = (
-        look_error(&model0, head, side),
-        look_error(&model, head, side),
-    );
+    IkRigJob { rig: &rig, skeleton: &d.skeleton, targets: &targets, pose: &mut pose, model: &mut model }.run().unwrap();
+    let (b, a) = (look_error(&model0, head, side), look_error(&model, head, side));
     println!("look-at (shipped limits), target to the side: {b:.3} rad -> {a:.3} rad");
     assert!(a < 0.05 && a < b);
     // Half weight: about half the turn.
     targets.set_weight(rig.look_at().unwrap(), 0.5);
     let (mut pose, mut model) = (pose0, model0);
-    IkRigJob {
-        rig: &rig,
-        skeleton: &d.skeleton,
-        targets: &targets,
-        pose: &mut pose,
-        model: &mut model,
-    }
-    .run()
-    .unwrap();
+    IkRigJob { rig: &rig, skeleton: &d.skeleton, targets: &targets, pose: &mut pose, model: &mut model }.run().unwrap();
     let h = look_error(&model, head, side);
-    assert!(
-        h > a + 0.2 && h < b - 0.2,
-        "half weight {h} between {a} and {b}"
-    );
+    assert!(h > a + 0.2 && h < b - 0.2, "half weight {h} between {a} and {b}");
 }
 
 #[test]
@@ -633,15 +398,7 @@ fn arm_chain_reaches_its_target() {
     let mut targets = IkTargets::new(&rig);
     targets.set(arm, target, 1.0);
     let (mut pose, mut model) = (rest, before.clone());
-    IkRigJob {
-        rig: &rig,
-        skeleton: &d.skeleton,
-        targets: &targets,
-        pose: &mut pose,
-        model: &mut model,
-    }
-    .run()
-    .unwrap();
+    IkRigJob { rig: &rig, skeleton: &d.skeleton, targets: &targets, pose: &mut pose, model: &mut model }.run().unwrap();
     let error = pos(&model[hand]).distance(target);
     println!("arm chain: hand to target {error:.2e} m");
     assert!(error < 1e-4);
@@ -664,59 +421,16 @@ fn validation_rejects_bad_inputs() {
     let mut model = model_of(&d.skeleton, &pose);
     let mut targets = IkTargets::new(&rig);
     targets.set_weight(rig.look_at().unwrap(), 1.5);
-    assert!(matches!(
-        IkRigJob {
-            rig: &rig,
-            skeleton: &d.skeleton,
-            targets: &targets,
-            pose: &mut pose,
-            model: &mut model
-        }
-        .validate(),
-        Err(IkError::OutOfRange { .. })
-    ));
+    assert!(matches!(IkRigJob { rig: &rig, skeleton: &d.skeleton, targets: &targets, pose: &mut pose, model: &mut model }.validate(), Err(IkError::OutOfRange { .. })));
     let mut targets = IkTargets::new(&rig);
     targets.set_target(rig.look_at().unwrap(), Vec3::NAN);
-    assert!(matches!(
-        IkRigJob {
-            rig: &rig,
-            skeleton: &d.skeleton,
-            targets: &targets,
-            pose: &mut pose,
-            model: &mut model
-        }
-        .validate(),
-        Err(IkError::NonFinite { .. })
-    ));
-    let other = RawIkRig::from_ron(r#"(chains: [Aim(name: "x", joints: ["head"])])"#, "x")
-        .unwrap()
-        .build(&d.skeleton)
-        .unwrap();
+    assert!(matches!(IkRigJob { rig: &rig, skeleton: &d.skeleton, targets: &targets, pose: &mut pose, model: &mut model }.validate(), Err(IkError::NonFinite { .. })));
+    let other = RawIkRig::from_ron(r#"(chains: [Aim(name: "x", joints: ["head"])])"#, "x").unwrap().build(&d.skeleton).unwrap();
     let targets = IkTargets::new(&other);
-    assert!(matches!(
-        IkRigJob {
-            rig: &rig,
-            skeleton: &d.skeleton,
-            targets: &targets,
-            pose: &mut pose,
-            model: &mut model
-        }
-        .validate(),
-        Err(IkError::LengthMismatch { .. })
-    ));
+    assert!(matches!(IkRigJob { rig: &rig, skeleton: &d.skeleton, targets: &targets, pose: &mut pose, model: &mut model }.validate(), Err(IkError::LengthMismatch { .. })));
     let targets = IkTargets::new(&rig);
     let mut short = vec![Mat4::IDENTITY; 3];
-    assert!(matches!(
-        IkRigJob {
-            rig: &rig,
-            skeleton: &d.skeleton,
-            targets: &targets,
-            pose: &mut pose,
-            model: &mut short
-        }
-        .validate(),
-        Err(IkError::LengthMismatch { .. })
-    ));
+    assert!(matches!(IkRigJob { rig: &rig, skeleton: &d.skeleton, targets: &targets, pose: &mut pose, model: &mut short }.validate(), Err(IkError::LengthMismatch { .. })));
 }
 
 // ----------------------------------------------------------- no allocation
@@ -743,35 +457,13 @@ fn the_stage_does_not_allocate() {
     targets.set_ground(Foot::Left, 0.07, Vec3::new(0.1, 1.0, 0.0));
     targets.set_ground(Foot::Right, -0.05, Vec3::Y);
     targets.set(rig.look_at().unwrap(), Vec3::new(1.0, 1.5, 1.0), 1.0);
-    targets.set(
-        rig.chain_id("arm.R").unwrap(),
-        Vec3::new(-0.3, 1.2, 0.3),
-        1.0,
-    );
+    targets.set(rig.chain_id("arm.R").unwrap(), Vec3::new(-0.3, 1.2, 0.3), 1.0);
     let mut pose = walk_pose(&d, 0.2);
     let mut model = model_of(&d.skeleton, &pose);
     let before = ALLOCATIONS.with(|c| c.get());
     for _ in 0..10 {
-        IkRigJob {
-            rig: &rig,
-            skeleton: &d.skeleton,
-            targets: &targets,
-            pose: &mut pose,
-            model: &mut model,
-        }
-        .run()
-        .unwrap();
-        LocalToModelJob {
-            skeleton: &d.skeleton,
-            input: &pose,
-            output: &mut model,
-        }
-        .run()
-        .unwrap();
+        IkRigJob { rig: &rig, skeleton: &d.skeleton, targets: &targets, pose: &mut pose, model: &mut model }.run().unwrap();
+        LocalToModelJob { skeleton: &d.skeleton, input: &pose, output: &mut model }.run().unwrap();
     }
-    assert_eq!(
-        ALLOCATIONS.with(|c| c.get()) - before,
-        0,
-        "the IK stage allocated"
-    );
+    assert_eq!(ALLOCATIONS.with(|c| c.get()) - before, 0, "the IK stage allocated");
 }

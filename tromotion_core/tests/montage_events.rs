@@ -14,12 +14,7 @@ const J: usize = 3;
 
 /// Events at 0, 1/4, 1/2 and the end of a clip of `d` seconds.
 fn quarters(d: f32) -> [(&'static str, f32); 4] {
-    [
-        ("e0", 0.0),
-        ("e25", 0.25 * d),
-        ("e50", 0.5 * d),
-        ("e100", d),
-    ]
+    [("e0", 0.0), ("e25", 0.25 * d), ("e50", 0.5 * d), ("e100", d)]
 }
 
 fn clip_with(duration: f32, events: &[(&str, f32)], loop_mode: LoopMode) -> Clip {
@@ -34,32 +29,18 @@ fn spin_clip(duration: f32, events: &[(&str, f32)]) -> Clip {
     let mut raw = RawClip::new("spin", duration);
     for joint in 0..J {
         let values = vec![Quat::from_rotation_x(1.0), Quat::from_rotation_x(2.0)];
-        raw.rotations.push(RawTrack {
-            joint,
-            interpolation: Interpolation::Linear,
-            times: vec![0.0, duration],
-            values,
-        });
+        raw.rotations.push(RawTrack { joint, interpolation: Interpolation::Linear, times: vec![0.0, duration], values });
     }
     raw.events = events.iter().map(|&(n, t)| ClipEvent::new(n, t)).collect();
     raw.build(J).unwrap()
 }
 
 fn def(sections: Vec<MontageSection>, loop_mode: Option<LoopMode>) -> MontageDefinition {
-    MontageDefinition {
-        sections,
-        loop_mode,
-        root_motion: RootMotionMode::KeepInPose,
-        root_joint: None,
-    }
+    MontageDefinition { sections, loop_mode, root_motion: RootMotionMode::KeepInPose, root_joint: None }
 }
 
 fn section(clip: usize, start_seconds: f32, end_seconds: Option<f32>) -> MontageSection {
-    MontageSection {
-        clip,
-        start_seconds,
-        end_seconds,
-    }
+    MontageSection { clip, start_seconds, end_seconds }
 }
 
 struct Rig {
@@ -75,14 +56,7 @@ impl Rig {
     fn new(clips: Vec<Clip>, definition: MontageDefinition) -> Self {
         let skeleton = chain(J);
         let montage = Montage::new(definition, &skeleton, &clips).unwrap();
-        Self {
-            skeleton,
-            clips,
-            montage,
-            player: MontagePlayer::new(),
-            buf: EventBuffer::with_capacity(1024),
-            log: Vec::new(),
-        }
+        Self { skeleton, clips, montage, player: MontagePlayer::new(), buf: EventBuffer::with_capacity(1024), log: Vec::new() }
     }
     fn single(clip: Clip, loop_mode: Option<LoopMode>) -> Self {
         Self::new(vec![clip], def(vec![MontageSection::clip(0)], loop_mode))
@@ -93,13 +67,7 @@ impl Rig {
     /// One update; returns its events (also appended to `log`).
     fn step(&mut self, dt: f32) -> Vec<FiredEvent> {
         self.buf.clear();
-        self.player.update(
-            &self.montage,
-            &self.skeleton,
-            &self.clips,
-            dt,
-            &mut self.buf,
-        );
+        self.player.update(&self.montage, &self.skeleton, &self.clips, dt, &mut self.buf);
         assert_eq!(self.buf.dropped(), 0);
         self.log.extend_from_slice(self.buf.events());
         self.buf.events().to_vec()
@@ -108,9 +76,7 @@ impl Rig {
     /// play-once montage has finished).
     fn run(&mut self, distance: f64, mut dt: impl FnMut() -> f32) {
         let start = self.player.playhead_seconds();
-        while (self.player.playhead_seconds() - start).abs() <= distance
-            && !self.player.is_finished()
-        {
+        while (self.player.playhead_seconds() - start).abs() <= distance && !self.player.is_finished() {
             self.step(dt());
         }
     }
@@ -120,15 +86,7 @@ impl Rig {
     fn pose(&self) -> Vec<JointTransform> {
         let mut out = self.skeleton.rest_pose().to_vec();
         let mut ctx = SamplingContext::new(16);
-        self.player
-            .evaluate(
-                &self.montage,
-                &self.skeleton,
-                &self.clips,
-                &mut ctx,
-                &mut out,
-            )
-            .unwrap();
+        self.player.evaluate(&self.montage, &self.skeleton, &self.clips, &mut ctx, &mut out).unwrap();
         out
     }
 }
@@ -156,19 +114,14 @@ fn quarter_table(d: f32) -> Vec<(&'static str, f32, u16)> {
 }
 
 fn close(a: &[JointTransform], b: &[JointTransform]) -> bool {
-    a.iter().zip(b).all(|(a, b)| {
-        (a.translation - b.translation).length() < 1e-4
-            && a.rotation.dot(b.rotation).abs() > 1.0 - 1e-5
-    })
+    a.iter().zip(b).all(|(a, b)| (a.translation - b.translation).length() < 1e-4 && a.rotation.dot(b.rotation).abs() > 1.0 - 1e-5)
 }
 
 /// Pseudo-random steps between 1 ms and 50 ms.
 fn jitter(seed: u64) -> impl FnMut() -> f32 {
     let mut s = seed;
     move || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         0.001 + 0.049 * ((s >> 40) as f32 / (1u64 << 24) as f32)
     }
 }
@@ -194,81 +147,29 @@ fn montage_new_rejects_invalid_definitions() {
     let clips = vec![clip_with(1.0, &[], LoopMode::Once)];
     let err = |d: MontageDefinition| Montage::new(d, &sk, &clips).unwrap_err();
     assert_eq!(err(def(vec![], None)), MontageError::NoSections);
-    assert_eq!(
-        err(def(
-            vec![MontageSection::clip(0), MontageSection::clip(3)],
-            None
-        )),
-        MontageError::ClipOutOfRange {
-            section: 1,
-            clip: 3,
-            clip_count: 1
-        }
-    );
-    let bad = [
-        (0.5, Some(0.5)),
-        (0.6, Some(0.4)),
-        (0.0, Some(1.5)),
-        (-0.1, None),
-        (f32::NAN, None),
-        (0.0, Some(f32::NAN)),
-        (1.0, None),
-        (0.0, Some(f32::INFINITY)),
-        (0.0, Some(-0.5)),
-    ];
+    assert_eq!(err(def(vec![MontageSection::clip(0), MontageSection::clip(3)], None)), MontageError::ClipOutOfRange { section: 1, clip: 3, clip_count: 1 });
+    let bad = [(0.5, Some(0.5)), (0.6, Some(0.4)), (0.0, Some(1.5)), (-0.1, None), (f32::NAN, None), (0.0, Some(f32::NAN)), (1.0, None), (0.0, Some(f32::INFINITY)), (0.0, Some(-0.5))];
     for (start, end) in bad {
-        let e = err(def(
-            vec![MontageSection::clip(0), section(0, start, end)],
-            None,
-        ));
-        assert!(
-            matches!(e, MontageError::BadRange { section: 1, .. }),
-            "{start}..{end:?}: {e:?}"
-        );
+        let e = err(def(vec![MontageSection::clip(0), section(0, start, end)], None));
+        assert!(matches!(e, MontageError::BadRange { section: 1, .. }), "{start}..{end:?}: {e:?}");
     }
     // Clips built for another joint count.
     let other = vec![clips[0].clone(), bend_clip(2, 3, 1.0)];
-    let e = Montage::new(
-        def(vec![MontageSection::clip(0), MontageSection::clip(1)], None),
-        &sk,
-        &other,
-    )
-    .unwrap_err();
-    assert_eq!(
-        e,
-        MontageError::SkeletonMismatch {
-            clip: "bend".into(),
-            clip_joints: 2,
-            skeleton_joints: 3
-        }
-    );
+    let e = Montage::new(def(vec![MontageSection::clip(0), MontageSection::clip(1)], None), &sk, &other).unwrap_err();
+    assert_eq!(e, MontageError::SkeletonMismatch { clip: "bend".into(), clip_joints: 2, skeleton_joints: 3 });
     // Unknown root joint: the error lists the valid names.
     let mut d = MontageDefinition::single(0);
     d.root_joint = Some("hips".into());
     let e = err(d.clone());
-    assert_eq!(
-        e,
-        MontageError::UnknownRootJoint {
-            name: "hips".into(),
-            valid: vec!["j0".into(), "j1".into(), "j2".into()]
-        }
-    );
+    assert_eq!(e, MontageError::UnknownRootJoint { name: "hips".into(), valid: vec!["j0".into(), "j1".into(), "j2".into()] });
     let msg = e.to_string();
-    assert!(
-        msg.contains("'hips'") && msg.contains("j0, j1, j2"),
-        "{msg}"
-    );
+    assert!(msg.contains("'hips'") && msg.contains("j0, j1, j2"), "{msg}");
     d.root_joint = Some("j1".into());
     assert_eq!(Montage::new(d, &sk, &clips).unwrap().root_joint(), Some(1));
 }
 
 fn curve(name: &str, interpolation: Interpolation, times: &[f32], values: &[f32]) -> RawFloatCurve {
-    RawFloatCurve {
-        name: name.into(),
-        interpolation,
-        times: times.to_vec(),
-        values: values.to_vec(),
-    }
+    RawFloatCurve { name: name.into(), interpolation, times: times.to_vec(), values: values.to_vec() }
 }
 
 #[test]
@@ -280,57 +181,28 @@ fn clip_rejects_bad_events_and_curves() {
         raw.build(J)
     };
     assert!(with_events(&[("start", 0.0), ("end", 1.0)]).is_ok());
-    for (events, index) in [
-        (&[("late", 1.01)][..], 0),
-        (&[("neg", -0.1)], 0),
-        (&[("nan", f32::NAN)], 0),
-        (&[("", 0.5)], 0),
-        (&[("ok", 0.1), ("inf", f32::INFINITY)], 1),
-    ] {
+    for (events, index) in [(&[("late", 1.01)][..], 0), (&[("neg", -0.1)], 0), (&[("nan", f32::NAN)], 0), (&[("", 0.5)], 0), (&[("ok", 0.1), ("inf", f32::INFINITY)], 1)] {
         let e = with_events(events).unwrap_err();
-        assert!(
-            matches!(&e, ClipError::BadEvent { index: i, .. } if *i == index),
-            "{events:?}: {e:?}"
-        );
+        assert!(matches!(&e, ClipError::BadEvent { index: i, .. } if *i == index), "{events:?}: {e:?}");
     }
     let with_curves = |curves: Vec<RawFloatCurve>| {
         let mut raw = base.clone();
         raw.curves = curves;
         raw.build(J)
     };
-    let good = curve(
-        "foot_plant",
-        Interpolation::Linear,
-        &[0.0, 1.0],
-        &[0.0, 1.0],
-    );
+    let good = curve("foot_plant", Interpolation::Linear, &[0.0, 1.0], &[0.0, 1.0]);
     assert!(with_curves(vec![good.clone()]).is_ok());
     let bad = [
         // Key times: repeated, decreasing, negative, NaN, none.
-        vec![curve(
-            "c",
-            Interpolation::Linear,
-            &[0.0, 0.5, 0.5],
-            &[0.0; 3],
-        )],
+        vec![curve("c", Interpolation::Linear, &[0.0, 0.5, 0.5], &[0.0; 3])],
         vec![curve("c", Interpolation::Linear, &[0.5, 0.2], &[0.0; 2])],
         vec![curve("c", Interpolation::Linear, &[-0.1, 0.5], &[0.0; 2])],
         vec![curve("c", Interpolation::Step, &[f32::NAN], &[0.0])],
         vec![curve("c", Interpolation::Step, &[], &[])],
         // Values: wrong count (linear, cubic), NaN. Then an empty and a duplicate name.
         vec![curve("c", Interpolation::Linear, &[0.0, 1.0], &[0.0; 3])],
-        vec![curve(
-            "c",
-            Interpolation::CubicSpline,
-            &[0.0, 1.0],
-            &[0.0; 2],
-        )],
-        vec![curve(
-            "c",
-            Interpolation::Linear,
-            &[0.0, 1.0],
-            &[0.0, f32::NAN],
-        )],
+        vec![curve("c", Interpolation::CubicSpline, &[0.0, 1.0], &[0.0; 2])],
+        vec![curve("c", Interpolation::Linear, &[0.0, 1.0], &[0.0, f32::NAN])],
         vec![curve("", Interpolation::Linear, &[0.0], &[0.0])],
     ];
     for curves in bad {
@@ -338,10 +210,7 @@ fn clip_rejects_bad_events_and_curves() {
         assert!(matches!(e, ClipError::BadCurve { .. }), "{curves:?}: {e:?}");
     }
     let e = with_curves(vec![good.clone(), good]).unwrap_err();
-    assert!(
-        matches!(&e, ClipError::BadCurve { curve, .. } if curve == "foot_plant"),
-        "duplicate: {e:?}"
-    );
+    assert!(matches!(&e, ClipError::BadCurve { curve, .. } if curve == "foot_plant"), "duplicate: {e:?}");
 }
 
 #[test]
@@ -357,20 +226,14 @@ fn once_forward_fires_each_event_once_then_holds() {
         let events = rig.step(1.0 / 60.0);
         let p1 = rig.player.playhead_seconds();
         // Each event fires in the update whose step crosses it.
-        for e in events
-            .iter()
-            .filter(|e| matches!(e.kind, EventKind::Clip(_)))
-        {
+        for e in events.iter().filter(|e| matches!(e.kind, EventKind::Clip(_))) {
             let u = e.clip_time_seconds as f64;
             assert!(p0 < u && u <= p1, "{e:?} fired in ({p0}, {p1}]");
         }
         steps += 1;
         assert!(steps <= 61, "never finished");
     }
-    assert_eq!(
-        names(&rig.log),
-        ["started", "e0", "e25", "e50", "e100", "ended"]
-    );
+    assert_eq!(names(&rig.log), ["started", "e0", "e25", "e50", "e100", "ended"]);
     check_clip_times(&rig.log, &quarter_table(1.0));
     let ended = rig.log.last().unwrap();
     assert_eq!((ended.clip_time_seconds, ended.section), (1.0, 0));
@@ -388,16 +251,8 @@ fn once_forward_fires_each_event_once_then_holds() {
 #[test]
 fn repeat_fires_each_event_once_per_lap_at_any_frame_rate() {
     for d in [1.0f32, 0.7] {
-        let steps: [Box<dyn FnMut() -> f32>; 4] = [
-            Box::new(|| 1.0 / 30.0),
-            Box::new(|| 1.0 / 60.0),
-            Box::new(|| 1.0 / 144.0),
-            Box::new(jitter(7)),
-        ];
-        for (label, dt) in ["30 fps", "60 fps", "144 fps", "jitter"]
-            .into_iter()
-            .zip(steps)
-        {
+        let steps: [Box<dyn FnMut() -> f32>; 4] = [Box::new(|| 1.0 / 30.0), Box::new(|| 1.0 / 60.0), Box::new(|| 1.0 / 144.0), Box::new(jitter(7))];
+        for (label, dt) in ["30 fps", "60 fps", "144 fps", "jitter"].into_iter().zip(steps) {
             let mut rig = Rig::single(clip_with(d, &quarters(d), LoopMode::Repeat), None);
             rig.play();
             // Stop just past the 5th wrap (a step is shorter than 0.25 d).
@@ -405,15 +260,7 @@ fn repeat_fires_each_event_once_per_lap_at_any_frame_rate() {
             // e0 fires at the start and at each of the 5 wraps; the rest once per lap.
             let expected = lap_sequence(5, &FORWARD, &["e0"]);
             assert_eq!(names(&rig.log), expected, "{d} s, {label}");
-            assert_eq!(
-                (
-                    count(&rig.log, "e0"),
-                    count(&rig.log, "e25"),
-                    count(&rig.log, "e100"),
-                    count(&rig.log, "looped")
-                ),
-                (6, 5, 5, 5)
-            );
+            assert_eq!((count(&rig.log, "e0"), count(&rig.log, "e25"), count(&rig.log, "e100"), count(&rig.log, "looped")), (6, 5, 5, 5));
             check_clip_times(&rig.log, &quarter_table(d));
             assert!(rig.time() < 0.25 * d as f64);
         }
@@ -432,11 +279,7 @@ fn steps_of_exactly_one_lap_never_skip_or_double_an_event() {
                 rig.step(d);
             }
             rig.step(0.1 * d);
-            let (start, end) = if speed > 0.0 {
-                ("e0", "e100")
-            } else {
-                ("e100", "e0")
-            };
+            let (start, end) = if speed > 0.0 { ("e0", "e100") } else { ("e100", "e0") };
             let got = [start, "e25", "e50", end, "looped"].map(|n| count(&rig.log, n));
             assert_eq!(got, [201, 200, 200, 200, 200], "{d} s, speed {speed}");
         }
@@ -462,10 +305,7 @@ fn reverse_fires_in_reverse_order_once_per_lap() {
     rig.play();
     assert_eq!(rig.time(), 1.0);
     rig.run(2.0, || 1.0 / 60.0);
-    assert_eq!(
-        names(&rig.log),
-        ["started", "e100", "e50", "e25", "e0", "ended"]
-    );
+    assert_eq!(names(&rig.log), ["started", "e100", "e50", "e25", "e0", "ended"]);
     check_clip_times(&rig.log, &quarter_table(1.0));
     let ended = rig.log.last().unwrap();
     assert_eq!((ended.clip_time_seconds, ended.section), (0.0, 0));
@@ -485,10 +325,7 @@ fn a_step_longer_than_the_clip_fires_once_per_lap_crossed() {
         let laps = ((3.5 * d - t) / d).floor() as usize + 1;
         assert_eq!(count(&events, name), laps, "{name}");
     }
-    assert_eq!(
-        names(&events),
-        lap_sequence(3, &FORWARD, &["e0", "e25", "e50"])
-    );
+    assert_eq!(names(&events), lap_sequence(3, &FORWARD, &["e0", "e25", "e50"]));
     assert_eq!(count(&events, "looped"), 3);
     check_clip_times(&events, &quarter_table(d));
     assert_eq!(rig.time(), 0.5);
@@ -538,11 +375,7 @@ fn ping_pong_fires_each_event_once_per_leg() {
                 rig.step(d);
             }
             rig.step(0.1 * d);
-            let (start, end) = if speed > 0.0 {
-                ("e0", "e100")
-            } else {
-                ("e100", "e0")
-            };
+            let (start, end) = if speed > 0.0 { ("e0", "e100") } else { ("e100", "e0") };
             let got = [start, "e25", "e50", end, "looped"].map(|n| count(&rig.log, n));
             assert_eq!(got, [101, 200, 200, 100, 200], "{d} s, speed {speed}");
         }
@@ -567,15 +400,9 @@ fn pause_speed_zero_and_stop() {
     }
     assert_eq!(rig.time(), t);
     rig.play();
-    assert_eq!(
-        (rig.player.state(), rig.time()),
-        (PlaybackState::Playing, t)
-    );
+    assert_eq!((rig.player.state(), rig.time()), (PlaybackState::Playing, t));
     rig.run(1.0, || 1.0 / 60.0);
-    assert_eq!(
-        names(&rig.log),
-        ["started", "e0", "e25", "e50", "e100", "ended"]
-    );
+    assert_eq!(names(&rig.log), ["started", "e0", "e25", "e50", "e100", "ended"]);
 
     // Speed 0 freezes time and events; speed 1 continues.
     let mut rig = Rig::single(clip_with(1.0, &quarters(1.0), LoopMode::Repeat), None);
@@ -589,17 +416,11 @@ fn pause_speed_zero_and_stop() {
     assert_eq!(rig.time(), t);
     rig.player.set_speed(1.0);
     rig.run(1.0, || 1.0 / 60.0);
-    assert_eq!(
-        names(&rig.log),
-        ["started", "e0", "e25", "e50", "e100", "looped", "e0"]
-    );
+    assert_eq!(names(&rig.log), ["started", "e0", "e25", "e50", "e100", "looped", "e0"]);
 
     // Stop rewinds; playing again starts over with `started`.
     rig.player.stop();
-    assert_eq!(
-        (rig.player.state(), rig.time(), rig.player.is_finished()),
-        (PlaybackState::Stopped, 0.0, false)
-    );
+    assert_eq!((rig.player.state(), rig.time(), rig.player.is_finished()), (PlaybackState::Stopped, 0.0, false));
     assert!(rig.step(0.1).is_empty());
     rig.play();
     assert_eq!(names(&rig.step(0.1)), ["started", "e0"]);
@@ -643,14 +464,7 @@ fn two_section_montage_fires_both_and_loops_as_a_whole() {
     let b = [("b0", 0.0), ("b25", 0.25), ("b50", 0.5)];
     let clips = || vec![clip_with(1.0, &a, LoopMode::Once), spin_clip(0.5, &b)];
     let sections = vec![MontageSection::clip(0), MontageSection::clip(1)];
-    let table = [
-        ("a0", 0.0, 0),
-        ("a50", 0.5, 0),
-        ("a100", 1.0, 0),
-        ("b0", 0.0, 1),
-        ("b25", 0.25, 1),
-        ("b50", 0.5, 1),
-    ];
+    let table = [("a0", 0.0, 0), ("a50", 0.5, 0), ("a100", 1.0, 0), ("b0", 0.0, 1), ("b25", 0.25, 1), ("b50", 0.5, 1)];
     let mut rig = Rig::new(clips(), def(sections.clone(), Some(LoopMode::Repeat)));
     assert_eq!(rig.montage.duration_seconds(), 1.5);
     rig.play();
@@ -659,17 +473,11 @@ fn two_section_montage_fires_both_and_loops_as_a_whole() {
         rig.step(1.0 / 60.0);
         // The pose comes from the section under the playhead.
         let (t, p) = (rig.time(), rig.player.playhead_seconds());
-        assert!(
-            (t - (p - 1.5 * (p / 1.5).floor())).abs() < 1e-9,
-            "time {t} at playhead {p}"
-        );
+        assert!((t - (p - 1.5 * (p / 1.5).floor())).abs() < 1e-9, "time {t} at playhead {p}");
         let (clip, ct, other) = if t < 1.0 { (0, t, 1) } else { (1, t - 1.0, 0) };
         let expected = sample_fresh(&rig.skeleton, &rig.clips[clip], ct as f32, LoopMode::Once);
         assert!(close(&rig.pose(), &expected), "time {t}");
-        assert!(!close(
-            &rig.pose(),
-            &sample_fresh(&rig.skeleton, &rig.clips[other], ct as f32, LoopMode::Once)
-        ));
+        assert!(!close(&rig.pose(), &sample_fresh(&rig.skeleton, &rig.clips[other], ct as f32, LoopMode::Once)));
         wrapped |= p > 1.5 && t < 0.02 && clip == 0;
     }
     assert!(wrapped, "clip A right after the wrap");
@@ -681,10 +489,7 @@ fn two_section_montage_fires_both_and_loops_as_a_whole() {
     let mut rig = Rig::new(clips(), def(sections, Some(LoopMode::Once)));
     rig.play();
     rig.run(2.0, || 1.0 / 60.0);
-    assert_eq!(
-        names(&rig.log),
-        ["started", "a0", "a50", "a100", "b0", "b25", "b50", "ended"]
-    );
+    assert_eq!(names(&rig.log), ["started", "a0", "a50", "a100", "b0", "b25", "b50", "ended"]);
     let ended = rig.log.last().unwrap();
     assert_eq!((ended.clip_time_seconds, ended.section), (0.5, 1));
 }
@@ -692,33 +497,15 @@ fn two_section_montage_fires_both_and_loops_as_a_whole() {
 #[test]
 fn sub_range_section_fires_only_its_events_with_clip_times() {
     let c = [("c20", 0.2), ("c60", 0.6), ("c140", 1.4), ("c190", 1.9)];
-    let clips = vec![
-        clip_with(2.0, &c, LoopMode::Once),
-        clip_with(1.0, &quarters(1.0), LoopMode::Once),
-    ];
-    let mut rig = Rig::new(
-        clips,
-        def(
-            vec![section(0, 0.5, Some(1.5)), MontageSection::clip(1)],
-            None,
-        ),
-    );
+    let clips = vec![clip_with(2.0, &c, LoopMode::Once), clip_with(1.0, &quarters(1.0), LoopMode::Once)];
+    let mut rig = Rig::new(clips, def(vec![section(0, 0.5, Some(1.5)), MontageSection::clip(1)], None));
     assert_eq!(rig.montage.duration_seconds(), 2.0);
     rig.play();
     let first = rig.step(0.1);
-    assert_eq!(
-        first[0].clip_time_seconds, 0.5,
-        "started at the section start"
-    );
-    assert!(close(
-        &rig.pose(),
-        &sample_fresh(&rig.skeleton, &rig.clips[0], 0.6, LoopMode::Once)
-    ));
+    assert_eq!(first[0].clip_time_seconds, 0.5, "started at the section start");
+    assert!(close(&rig.pose(), &sample_fresh(&rig.skeleton, &rig.clips[0], 0.6, LoopMode::Once)));
     rig.run(3.0, || 1.0 / 60.0);
-    assert_eq!(
-        names(&rig.log),
-        ["started", "c60", "c140", "e0", "e25", "e50", "e100", "ended"]
-    );
+    assert_eq!(names(&rig.log), ["started", "c60", "c140", "e0", "e25", "e50", "e100", "ended"]);
     let mut table = vec![("c60", 0.6, 0), ("c140", 1.4, 0)];
     table.extend(quarters(1.0).iter().map(|&(n, t)| (n, t, 1)));
     check_clip_times(&rig.log, &table);
@@ -729,42 +516,22 @@ fn montage_loop_mode_overrides_the_clip() {
     let sk = chain(J);
     let repeat = vec![clip_with(1.0, &quarters(1.0), LoopMode::Repeat)];
     let once = vec![clip_with(1.0, &quarters(1.0), LoopMode::Once)];
-    assert_eq!(
-        Montage::new(MontageDefinition::single(0), &sk, &repeat)
-            .unwrap()
-            .loop_mode(),
-        LoopMode::Repeat
-    );
+    assert_eq!(Montage::new(MontageDefinition::single(0), &sk, &repeat).unwrap().loop_mode(), LoopMode::Repeat);
     let mixed = vec![repeat[0].clone(), once[0].clone()];
-    let m = Montage::new(
-        def(vec![MontageSection::clip(0), MontageSection::clip(1)], None),
-        &sk,
-        &mixed,
-    )
-    .unwrap();
+    let m = Montage::new(def(vec![MontageSection::clip(0), MontageSection::clip(1)], None), &sk, &mixed).unwrap();
     assert_eq!(m.loop_mode(), LoopMode::Repeat, "the first clip's setting");
 
     let mut rig = Rig::single(repeat[0].clone(), Some(LoopMode::Once));
     assert_eq!(rig.montage.loop_mode(), LoopMode::Once);
     rig.play();
     rig.run(3.0, || 1.0 / 60.0);
-    assert_eq!(
-        names(&rig.log),
-        ["started", "e0", "e25", "e50", "e100", "ended"]
-    );
+    assert_eq!(names(&rig.log), ["started", "e0", "e25", "e50", "e100", "ended"]);
     assert!(rig.player.is_finished());
 
     let mut rig = Rig::single(once[0].clone(), Some(LoopMode::Repeat));
     rig.play();
     rig.run(3.0, || 1.0 / 60.0);
-    assert_eq!(
-        (
-            count(&rig.log, "looped"),
-            count(&rig.log, "ended"),
-            count(&rig.log, "e50")
-        ),
-        (3, 0, 3)
-    );
+    assert_eq!((count(&rig.log, "looped"), count(&rig.log, "ended"), count(&rig.log, "e50")), (3, 0, 3));
     assert!(!rig.player.is_finished());
 }
 
@@ -777,47 +544,24 @@ fn event_buffer_never_grows_past_its_capacity() {
     twin.update(&rig.montage, &rig.skeleton, &rig.clips, 3.5, &mut all);
     assert_eq!((all.len(), all.dropped()), (19, 0));
     let mut small = EventBuffer::with_capacity(3);
-    rig.player
-        .update(&rig.montage, &rig.skeleton, &rig.clips, 3.5, &mut small);
+    rig.player.update(&rig.montage, &rig.skeleton, &rig.clips, 3.5, &mut small);
     assert_eq!((small.len(), small.dropped()), (3, 16));
-    assert_eq!(
-        small.events(),
-        &all.events()[..3],
-        "the first events are kept"
-    );
+    assert_eq!(small.events(), &all.events()[..3], "the first events are kept");
     // Without a clear it stays full and keeps counting.
-    rig.player
-        .update(&rig.montage, &rig.skeleton, &rig.clips, 3.5, &mut small);
+    rig.player.update(&rig.montage, &rig.skeleton, &rig.clips, 3.5, &mut small);
     assert_eq!((small.len(), small.dropped()), (3, 16 + 18));
     small.clear();
-    assert_eq!(
-        (small.len(), small.dropped(), small.is_empty()),
-        (0, 0, true)
-    );
-    rig.player
-        .update(&rig.montage, &rig.skeleton, &rig.clips, 0.3, &mut small);
+    assert_eq!((small.len(), small.dropped(), small.is_empty()), (0, 0, true));
+    rig.player.update(&rig.montage, &rig.skeleton, &rig.clips, 0.3, &mut small);
     assert_eq!(names(small.events()), ["e25"], "(7.0, 7.3]");
 }
 
 fn curve_clip() -> RawClip {
     let mut raw = bend_clip(J, 3, 1.0).to_raw();
-    raw.events = quarters(1.0)
-        .iter()
-        .map(|&(n, t)| ClipEvent::new(n, t))
-        .collect();
+    raw.events = quarters(1.0).iter().map(|&(n, t)| ClipEvent::new(n, t)).collect();
     raw.curves = vec![
-        curve(
-            "foot_plant",
-            Interpolation::Linear,
-            &[0.0, 0.5, 1.0],
-            &[0.0, 1.0, 0.0],
-        ),
-        curve(
-            "phase",
-            Interpolation::Step,
-            &[0.0, 0.3, 0.8],
-            &[1.0, 2.0, 3.0],
-        ),
+        curve("foot_plant", Interpolation::Linear, &[0.0, 0.5, 1.0], &[0.0, 1.0, 0.0]),
+        curve("phase", Interpolation::Step, &[0.0, 0.3, 0.8], &[1.0, 2.0, 3.0]),
     ];
     raw.loop_mode = LoopMode::Repeat;
     raw
@@ -832,61 +576,26 @@ fn float_curves_sample_and_survive_subclips() {
     assert_eq!((foot, phase, clip.curve_index("nope")), (0, 1, None));
     let (foot, phase) = (&clip.curves()[foot], &clip.curves()[phase]);
     assert_eq!((foot.name(), phase.name()), ("foot_plant", "phase"));
-    for (t, v) in [
-        (-1.0, 0.0),
-        (0.0, 0.0),
-        (0.25, 0.5),
-        (0.5, 1.0),
-        (0.6, 0.8),
-        (0.75, 0.5),
-        (1.0, 0.0),
-        (2.0, 0.0),
-    ] {
-        assert!(
-            (foot.sample(t) - v).abs() < 1e-6,
-            "foot_plant({t}) = {}, want {v}",
-            foot.sample(t)
-        );
+    for (t, v) in [(-1.0, 0.0), (0.0, 0.0), (0.25, 0.5), (0.5, 1.0), (0.6, 0.8), (0.75, 0.5), (1.0, 0.0), (2.0, 0.0)] {
+        assert!((foot.sample(t) - v).abs() < 1e-6, "foot_plant({t}) = {}, want {v}", foot.sample(t));
     }
-    for (t, v) in [
-        (-0.5, 1.0),
-        (0.0, 1.0),
-        (0.29, 1.0),
-        (0.3, 2.0),
-        (0.5, 2.0),
-        (0.79, 2.0),
-        (0.8, 3.0),
-        (1.0, 3.0),
-        (5.0, 3.0),
-    ] {
+    for (t, v) in [(-0.5, 1.0), (0.0, 1.0), (0.29, 1.0), (0.3, 2.0), (0.5, 2.0), (0.79, 2.0), (0.8, 3.0), (1.0, 3.0), (5.0, 3.0)] {
         assert_eq!(phase.sample(t), v, "phase({t})");
     }
     // A sub-clip keeps its curves and in-range events, rebased to its start.
     let sub_raw = raw.subclip_by_time("middle", 0.25, 0.75).unwrap();
-    assert_eq!(
-        sub_raw.events,
-        vec![ClipEvent::new("e25", 0.0), ClipEvent::new("e50", 0.25)]
-    );
+    assert_eq!(sub_raw.events, vec![ClipEvent::new("e25", 0.0), ClipEvent::new("e50", 0.25)]);
     assert_eq!(sub_raw.loop_mode, LoopMode::Repeat);
     let sub = sub_raw.build(J).unwrap();
     assert_eq!(sub.curves().len(), 2);
     for k in 0..50 {
         let t = 0.003 + 0.01 * k as f32;
         for name in ["foot_plant", "phase"] {
-            let (a, b) = (
-                &sub.curves()[sub.curve_index(name).unwrap()],
-                &clip.curves()[clip.curve_index(name).unwrap()],
-            );
-            assert!(
-                (a.sample(t) - b.sample(t + 0.25)).abs() < 1e-5,
-                "{name} at {t}"
-            );
+            let (a, b) = (&sub.curves()[sub.curve_index(name).unwrap()], &clip.curves()[clip.curve_index(name).unwrap()]);
+            assert!((a.sample(t) - b.sample(t + 0.25)).abs() < 1e-5, "{name} at {t}");
         }
     }
-    assert!(
-        (sub.curves()[0].sample(0.0) - 0.5).abs() < 1e-6
-            && (sub.curves()[0].sample(0.5) - 0.5).abs() < 1e-6
-    );
+    assert!((sub.curves()[0].sample(0.0) - 0.5).abs() < 1e-6 && (sub.curves()[0].sample(0.5) - 0.5).abs() < 1e-6);
     // Its events fire on a montage at their rebased times.
     let mut rig = Rig::single(sub, Some(LoopMode::Once));
     rig.play();
@@ -904,10 +613,7 @@ fn definitions_and_clips_round_trip_through_serde() {
         root_joint: Some("j0".into()),
     };
     let json = serde_json::to_string(&definition).unwrap();
-    assert_eq!(
-        serde_json::from_str::<MontageDefinition>(&json).unwrap(),
-        definition
-    );
+    assert_eq!(serde_json::from_str::<MontageDefinition>(&json).unwrap(), definition);
     // Omitted fields take their defaults.
     let minimal: MontageDefinition = serde_json::from_str(r#"{"sections":[{"clip":1}]}"#).unwrap();
     assert_eq!(minimal, def(vec![MontageSection::clip(1)], None));
@@ -919,8 +625,5 @@ fn definitions_and_clips_round_trip_through_serde() {
     let clip = raw.build(J).unwrap();
     let back: Clip = serde_json::from_str(&serde_json::to_string(&clip).unwrap()).unwrap();
     assert_eq!(back, clip);
-    assert_eq!(
-        (back.events(), back.curves()),
-        (clip.events(), clip.curves())
-    );
+    assert_eq!((back.events(), back.curves()), (clip.events(), clip.curves()));
 }

@@ -28,22 +28,9 @@ fn ramp(name: &str, duration: f32, x: f32, angle: f32, rate: f32, events: &[(&st
     let mut raw = RawClip::new(name, duration);
     let times = vec![0.0, duration];
     let (t0, t1) = (Vec3::new(x, 0.0, 0.0), Vec3::new(x, duration, 0.0));
-    raw.translations.push(RawTrack {
-        joint: 0,
-        interpolation: Interpolation::Linear,
-        times: times.clone(),
-        values: vec![t0, t1],
-    });
-    let (q0, q1) = (
-        Quat::from_rotation_z(angle),
-        Quat::from_rotation_z(angle + rate * duration),
-    );
-    raw.rotations.push(RawTrack {
-        joint: 1,
-        interpolation: Interpolation::Linear,
-        times,
-        values: vec![q0, q1],
-    });
+    raw.translations.push(RawTrack { joint: 0, interpolation: Interpolation::Linear, times: times.clone(), values: vec![t0, t1] });
+    let (q0, q1) = (Quat::from_rotation_z(angle), Quat::from_rotation_z(angle + rate * duration));
+    raw.rotations.push(RawTrack { joint: 1, interpolation: Interpolation::Linear, times, values: vec![q0, q1] });
     raw.events = events.iter().map(|&(n, t)| ClipEvent::new(n, t)).collect();
     raw.build(2).unwrap()
 }
@@ -51,22 +38,14 @@ fn ramp(name: &str, duration: f32, x: f32, angle: f32, rate: f32, events: &[(&st
 fn rig() -> Rig {
     // "Move": the root walks 2 units along +X per second (for root motion).
     let mut walk = RawClip::new("Move", 1.0);
-    walk.translations.push(RawTrack {
-        joint: 0,
-        interpolation: Interpolation::Linear,
-        times: vec![0.0, 1.0],
-        values: vec![Vec3::ZERO, Vec3::new(2.0, 0.0, 0.0)],
-    });
+    walk.translations.push(RawTrack { joint: 0, interpolation: Interpolation::Linear, times: vec![0.0, 1.0], values: vec![Vec3::ZERO, Vec3::new(2.0, 0.0, 0.0)] });
     let clips = vec![
         ramp("A", 1.0, 0.0, 0.0, 0.5, &[("a_mid", 0.5)]),
         ramp("B", 2.0, 10.0, 1.0, 0.25, &[("b_mid", 1.0)]),
         ramp("C", 1.0, 20.0, -1.0, -0.5, &[]),
         walk.build(2).unwrap(),
     ];
-    Rig {
-        skeleton: support::chain(2),
-        clips,
-    }
+    Rig { skeleton: support::chain(2), clips }
 }
 
 /// The states every test machine has (unused ones only cause warnings).
@@ -81,11 +60,8 @@ const STATES: &str = r#"
 const LA: usize = 3;
 
 fn machine(rig: &Rig, variables: &str, initial: &str, transitions: &str) -> StateMachine {
-    let text = format!(
-        r#"(variables: [{variables}], layers: [(name: "base", initial: "{initial}", states: [{STATES}], transitions: [{transitions}])])"#
-    );
-    StateMachine::from_ron(&text, "test.ron", &rig.skeleton, &rig.clips)
-        .unwrap_or_else(|e| panic!("{e}\n{text}"))
+    let text = format!(r#"(variables: [{variables}], layers: [(name: "base", initial: "{initial}", states: [{STATES}], transitions: [{transitions}])])"#);
+    StateMachine::from_ron(&text, "test.ron", &rig.skeleton, &rig.clips).unwrap_or_else(|e| panic!("{e}\n{text}"))
 }
 
 /// One machine instance driven in 1/16 s updates, evaluated after each.
@@ -100,23 +76,14 @@ struct Run<'r> {
 
 fn run<'r>(rig: &'r Rig, variables: &str, initial: &str, transitions: &str) -> Run<'r> {
     let m = machine(rig, variables, initial, transitions);
-    Run {
-        rig,
-        i: StateMachineInstance::new(&m),
-        ctx: StateMachineContext::new(&m, &rig.skeleton),
-        pose: rig.skeleton.rest_pose().to_vec(),
-        ev: EventBuffer::with_capacity(64),
-        m,
-    }
+    Run { rig, i: StateMachineInstance::new(&m), ctx: StateMachineContext::new(&m, &rig.skeleton), pose: rig.skeleton.rest_pose().to_vec(), ev: EventBuffer::with_capacity(64), m }
 }
 
 impl Run<'_> {
     fn step_by(&mut self, dt: f32) -> RootMotion {
         self.ev.clear();
         let motion = self.i.update(&self.m, &self.rig.skeleton, dt, &mut self.ev);
-        self.i
-            .evaluate(&self.m, &self.rig.skeleton, &mut self.ctx, &mut self.pose)
-            .unwrap();
+        self.i.evaluate(&self.m, &self.rig.skeleton, &mut self.ctx, &mut self.pose).unwrap();
         motion
     }
     fn step(&mut self) -> RootMotion {
@@ -160,16 +127,10 @@ impl Run<'_> {
     }
     /// Only the state and transition events.
     fn sm_events(&self) -> Vec<String> {
-        self.events()
-            .into_iter()
-            .filter(|e| e.contains(':') && !e.starts_with("clip:"))
-            .collect()
+        self.events().into_iter().filter(|e| e.contains(':') && !e.starts_with("clip:")).collect()
     }
     fn transitions_started(&self) -> usize {
-        self.sm_events()
-            .iter()
-            .filter(|e| e.starts_with("started:"))
-            .count()
+        self.sm_events().iter().filter(|e| e.starts_with("started:")).count()
     }
 }
 
@@ -182,16 +143,7 @@ fn sample(rig: &Rig, clip: &str, t: f32) -> Vec<JointTransform> {
 fn fade(rig: &Rig, a: &[JointTransform], b: &[JointTransform], w: f32) -> Vec<JointTransform> {
     let mut out = rig.skeleton.rest_pose().to_vec();
     let layers = [BlendLayer::new(a, 1.0 - w), BlendLayer::new(b, w)];
-    BlendingJob {
-        skeleton: &rig.skeleton,
-        layers: &layers,
-        overrides: &[],
-        additives: &[],
-        threshold: DEFAULT_BLEND_THRESHOLD,
-        output: &mut out,
-    }
-    .run()
-    .unwrap();
+    BlendingJob { skeleton: &rig.skeleton, layers: &layers, overrides: &[], additives: &[], threshold: DEFAULT_BLEND_THRESHOLD, output: &mut out }.run().unwrap();
     out
 }
 
@@ -206,103 +158,31 @@ fn variable_api_rejects_unknown_names_wrong_types_non_finite_values_and_bad_ids(
     let names = ["speed", "grounded", "weapon", "hit"];
 
     let err = i.set_float(&m, "sped", 1.0).unwrap_err();
-    assert_eq!(
-        err,
-        VariableError::Unknown {
-            name: "sped".into(),
-            valid: names.map(String::from).to_vec()
-        }
-    );
+    assert_eq!(err, VariableError::Unknown { name: "sped".into(), valid: names.map(String::from).to_vec() });
     let message = err.to_string();
-    assert!(
-        message.contains("'sped'") && names.iter().all(|n| message.contains(n)),
-        "{message}"
-    );
-    assert!(matches!(
-        i.set_trigger(&m, "jump"),
-        Err(VariableError::Unknown { .. })
-    ));
+    assert!(message.contains("'sped'") && names.iter().all(|n| message.contains(n)), "{message}");
+    assert!(matches!(i.set_trigger(&m, "jump"), Err(VariableError::Unknown { .. })));
     assert_eq!(i.get(&m, "sped"), None);
     assert_eq!(m.variable_id("sped"), None);
 
-    assert_eq!(
-        i.set_float(&m, "grounded", 1.0),
-        Err(VariableError::WrongType {
-            name: "grounded".into(),
-            actual: "Bool",
-            expected: "Float"
-        })
-    );
-    assert!(matches!(
-        i.set_bool(&m, "speed", true),
-        Err(VariableError::WrongType {
-            actual: "Float",
-            expected: "Bool",
-            ..
-        })
-    ));
-    assert!(matches!(
-        i.set_int(&m, "hit", 1),
-        Err(VariableError::WrongType {
-            actual: "Trigger",
-            expected: "Int",
-            ..
-        })
-    ));
-    assert!(matches!(
-        i.set_trigger(&m, "weapon"),
-        Err(VariableError::WrongType {
-            actual: "Int",
-            expected: "Trigger",
-            ..
-        })
-    ));
+    assert_eq!(i.set_float(&m, "grounded", 1.0), Err(VariableError::WrongType { name: "grounded".into(), actual: "Bool", expected: "Float" }));
+    assert!(matches!(i.set_bool(&m, "speed", true), Err(VariableError::WrongType { actual: "Float", expected: "Bool", .. })));
+    assert!(matches!(i.set_int(&m, "hit", 1), Err(VariableError::WrongType { actual: "Trigger", expected: "Int", .. })));
+    assert!(matches!(i.set_trigger(&m, "weapon"), Err(VariableError::WrongType { actual: "Int", expected: "Trigger", .. })));
 
     for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
-        assert!(
-            matches!(
-                i.set_float(&m, "speed", bad),
-                Err(VariableError::NotFinite { .. })
-            ),
-            "{bad}"
-        );
+        assert!(matches!(i.set_float(&m, "speed", bad), Err(VariableError::NotFinite { .. })), "{bad}");
     }
     let speed = m.variable_id("speed").unwrap();
-    assert!(matches!(
-        i.set_by_id(speed, Value::Float(f32::NAN)),
-        Err(VariableError::NotFinite { .. })
-    ));
-    assert!(matches!(
-        i.set_by_id(speed, Value::Bool(true)),
-        Err(VariableError::WrongType {
-            actual: "Float",
-            expected: "Bool",
-            ..
-        })
-    ));
+    assert!(matches!(i.set_by_id(speed, Value::Float(f32::NAN)), Err(VariableError::NotFinite { .. })));
+    assert!(matches!(i.set_by_id(speed, Value::Bool(true)), Err(VariableError::WrongType { actual: "Float", expected: "Bool", .. })));
     // An id from another machine with more variables.
-    let bigger = machine(
-        &rig,
-        &format!(r#"{vars}, (name: "extra", value: Int(0))"#),
-        "A",
-        "",
-    );
+    let bigger = machine(&rig, &format!(r#"{vars}, (name: "extra", value: Int(0))"#), "A", "");
     let extra = bigger.variable_id("extra").unwrap();
-    assert_eq!(
-        i.set_by_id(extra, Value::Int(1)),
-        Err(VariableError::BadId(4))
-    );
+    assert_eq!(i.set_by_id(extra, Value::Int(1)), Err(VariableError::BadId(4)));
     assert_eq!(i.get_by_id(extra), None);
     // Failed calls changed nothing; valid ones work.
-    assert_eq!(
-        i.values(),
-        &[
-            Value::Float(0.0),
-            Value::Bool(true),
-            Value::Int(2),
-            Value::Trigger(false)
-        ]
-    );
+    assert_eq!(i.values(), &[Value::Float(0.0), Value::Bool(true), Value::Int(2), Value::Trigger(false)]);
     i.set_by_id(speed, Value::Float(2.5)).unwrap();
     i.set_trigger(&m, "hit").unwrap();
     assert_eq!(i.get(&m, "speed"), Some(Value::Float(2.5)));
@@ -321,20 +201,14 @@ fn update_ignores_bad_time_steps_and_evaluate_rejects_mismatched_buffers() {
     }
     assert!(r.pose.iter().all(JointTransform::is_finite));
     let mut short = vec![JointTransform::identity(); 1];
-    assert!(r
-        .i
-        .evaluate(&r.m, &rig.skeleton, &mut r.ctx, &mut short)
-        .is_err());
+    assert!(r.i.evaluate(&r.m, &rig.skeleton, &mut r.ctx, &mut short).is_err());
     let other = support::chain(3);
     let mut long = other.rest_pose().to_vec();
     assert!(r.i.evaluate(&r.m, &other, &mut r.ctx, &mut long).is_err());
     let two_layers = r#"(layers: [(name: "a", initial: "S", states: [(name: "S", motion: Empty)]), (name: "b", initial: "S", states: [(name: "S", motion: Empty)])])"#;
     let two = StateMachine::from_ron(two_layers, "test.ron", &rig.skeleton, &rig.clips).unwrap();
     let mut wrong_context = StateMachineContext::new(&two, &rig.skeleton);
-    assert!(r
-        .i
-        .evaluate(&r.m, &rig.skeleton, &mut wrong_context, &mut r.pose)
-        .is_err());
+    assert!(r.i.evaluate(&r.m, &rig.skeleton, &mut wrong_context, &mut r.pose).is_err());
 }
 
 // ---- conditions ----------------------------------------------------------------
@@ -342,43 +216,19 @@ fn update_ignores_bad_time_steps_and_evaluate_rejects_mismatched_buffers() {
 #[test]
 fn at_end_fires_exactly_when_a_play_once_clip_ends() {
     let rig = rig();
-    let mut r = run(
-        &rig,
-        "",
-        "A",
-        r#"(from: "A", to: "B", conditions: [AtEnd], duration: 0.25)"#,
-    );
+    let mut r = run(&rig, "", "A", r#"(from: "A", to: "B", conditions: [AtEnd], duration: 0.25)"#);
     for n in 1..=16 {
         r.step();
-        assert_eq!(
-            r.state(),
-            "A",
-            "update {n}: the 1 s clip is at {} s",
-            n as f32 * DT
-        );
+        assert_eq!(r.state(), "A", "update {n}: the 1 s clip is at {} s", n as f32 * DT);
     }
-    assert!(
-        r.events().contains(&"ended".to_owned()),
-        "the 16th update reaches 1.0 s"
-    );
+    assert!(r.events().contains(&"ended".to_owned()), "the 16th update reaches 1.0 s");
     r.step(); // starts at 1.0 s: AtEnd holds now
     assert_eq!(r.sm_events()[..2], ["started:A->B", "entered:B"]);
     assert_eq!(r.status().transition, Some((0, 0.25)));
 
     // On a looping clip AtEnd means "completed a loop", and the compiler warns.
-    let mut r = run(
-        &rig,
-        "",
-        "LA",
-        r#"(from: "LA", to: "B", conditions: [AtEnd], duration: 0)"#,
-    );
-    assert!(r
-        .m
-        .warnings()
-        .contains(&StateMachineWarning::AtEndOnLoopingState {
-            layer: "base".into(),
-            state: "LA".into()
-        }));
+    let mut r = run(&rig, "", "LA", r#"(from: "LA", to: "B", conditions: [AtEnd], duration: 0)"#);
+    assert!(r.m.warnings().contains(&StateMachineWarning::AtEndOnLoopingState { layer: "base".into(), state: "LA".into() }));
     r.steps(16);
     assert_eq!(r.state(), "LA");
     r.step();
@@ -407,24 +257,15 @@ fn float_conditions_below_at_and_above_the_threshold() {
         (Ne, [true, false, true, false, false, true]),
     ];
     for (op, expected) in table {
-        let t = format!(
-            r#"(from: "LA", to: "B", conditions: [Float(var: "x", op: {op:?}, value: 1.0)], duration: 0)"#
-        );
+        let t = format!(r#"(from: "LA", to: "B", conditions: [Float(var: "x", op: {op:?}, value: 1.0)], duration: 0)"#);
         let mut r = run(&rig, r#"(name: "x", value: Float(0.0))"#, "LA", &t);
         for (x, want) in values.into_iter().zip(expected) {
-            assert_eq!(
-                fires(&mut r, |r| r.i.set_float(&r.m, "x", x).unwrap()),
-                want,
-                "x = {x} {op:?} 1.0"
-            );
+            assert_eq!(fires(&mut r, |r| r.i.set_float(&r.m, "x", x).unwrap()), want, "x = {x} {op:?} 1.0");
         }
     }
     let t = r#"(from: "LA", to: "B", conditions: [Float(var: "x", op: Eq, value: 1.0, tolerance: 0.01)], duration: 0)"#;
     let mut r = run(&rig, r#"(name: "x", value: Float(0.0))"#, "LA", t);
-    assert!(
-        fires(&mut r, |r| r.i.set_float(&r.m, "x", 1.001).unwrap()),
-        "custom tolerance"
-    );
+    assert!(fires(&mut r, |r| r.i.set_float(&r.m, "x", 1.001).unwrap()), "custom tolerance");
     assert!(!fires(&mut r, |r| r.i.set_float(&r.m, "x", 1.02).unwrap()));
 }
 
@@ -441,26 +282,15 @@ fn int_and_bool_conditions() {
         (Ne, [true, false, true]),
     ];
     for (op, expected) in table {
-        let t = format!(
-            r#"(from: "LA", to: "B", conditions: [Int(var: "n", op: {op:?}, value: 2)], duration: 0)"#
-        );
+        let t = format!(r#"(from: "LA", to: "B", conditions: [Int(var: "n", op: {op:?}, value: 2)], duration: 0)"#);
         let mut r = run(&rig, r#"(name: "n", value: Int(-7))"#, "LA", &t);
         for (n, want) in [1, 2, 3].into_iter().zip(expected) {
-            assert_eq!(
-                fires(&mut r, |r| r.i.set_int(&r.m, "n", n).unwrap()),
-                want,
-                "{n} {op:?} 2"
-            );
+            assert_eq!(fires(&mut r, |r| r.i.set_int(&r.m, "n", n).unwrap()), want, "{n} {op:?} 2");
         }
     }
     // Bool, and conditions AND-ed.
     let t = r#"(from: "LA", to: "B", conditions: [Bool(var: "b", value: true), Int(var: "n", op: Eq, value: 3)], duration: 0)"#;
-    let mut r = run(
-        &rig,
-        r#"(name: "b", value: Bool(false)), (name: "n", value: Int(0))"#,
-        "LA",
-        t,
-    );
+    let mut r = run(&rig, r#"(name: "b", value: Bool(false)), (name: "n", value: Int(0))"#, "LA", t);
     assert!(!fires(&mut r, |_| ()));
     assert!(!fires(&mut r, |r| r.set_bool("b", true)));
     assert!(!fires(&mut r, |r| r.i.set_int(&r.m, "n", 3).unwrap()));
@@ -470,10 +300,7 @@ fn int_and_bool_conditions() {
     }));
     let t = r#"(from: "LA", to: "B", conditions: [Bool(var: "b", value: false)], duration: 0)"#;
     let mut r = run(&rig, r#"(name: "b", value: Bool(false))"#, "LA", t);
-    assert!(
-        fires(&mut r, |_| ()),
-        "Bool(false) holds for the default false"
-    );
+    assert!(fires(&mut r, |_| ()), "Bool(false) holds for the default false");
     assert!(!fires(&mut r, |r| r.set_bool("b", true)));
 }
 
@@ -482,33 +309,16 @@ fn int_and_bool_conditions() {
 #[test]
 fn both_states_advance_during_a_cross_fade_and_the_pose_is_their_weighted_blend() {
     let rig = rig();
-    let mut r = run(
-        &rig,
-        r#"(name: "go", value: Trigger)"#,
-        "LA",
-        r#"(from: "LA", to: "B", conditions: [Trigger("go")], duration: 0.5)"#,
-    );
+    let mut r = run(&rig, r#"(name: "go", value: Trigger)"#, "LA", r#"(from: "LA", to: "B", conditions: [Trigger("go")], duration: 0.5)"#);
     r.steps(4); // A at 0.25 s
     r.trigger("go");
     r.steps(4); // half-way: A at 0.5 s, B at 0.25 s
     let s = r.status();
-    assert_eq!(
-        (r.state(), s.source_state, s.transition, s.normalized_time),
-        ("B", Some(LA), Some((0, 0.5)), 0.125)
-    );
-    assert_poses_near(
-        &r.pose,
-        &fade(&rig, &sample(&rig, "A", 0.5), &sample(&rig, "B", 0.25), 0.5),
-        TOL,
-        "mid-fade",
-    );
+    assert_eq!((r.state(), s.source_state, s.transition, s.normalized_time), ("B", Some(LA), Some((0, 0.5)), 0.125));
+    assert_poses_near(&r.pose, &fade(&rig, &sample(&rig, "A", 0.5), &sample(&rig, "B", 0.25), 0.5), TOL, "mid-fade");
     assert!((r.pose[0].translation.x - 5.0).abs() < TOL);
     // y blends the clip times: 0.5·0.5 + 0.5·0.25; a source frozen at 0.25 s would give 0.25.
-    assert!(
-        (r.pose[0].translation.y - 0.375).abs() < TOL,
-        "{:?}",
-        r.pose[0]
-    );
+    assert!((r.pose[0].translation.y - 0.375).abs() < TOL, "{:?}", r.pose[0]);
     r.steps(4);
     let s = r.status();
     assert_eq!((s.transition, s.source_state), (None, None));
@@ -518,35 +328,17 @@ fn both_states_advance_during_a_cross_fade_and_the_pose_is_their_weighted_blend(
 #[test]
 fn linear_and_smooth_fade_weights_at_a_quarter_half_and_three_quarters() {
     let rig = rig();
-    for (curve, weights) in [
-        ("Linear", [0.25, 0.5, 0.75]),
-        ("Smooth", [0.15625, 0.5, 0.84375]),
-    ] {
-        let t = format!(
-            r#"(from: "LA", to: "B", conditions: [Trigger("go")], duration: 1.0, curve: {curve})"#
-        );
+    for (curve, weights) in [("Linear", [0.25, 0.5, 0.75]), ("Smooth", [0.15625, 0.5, 0.84375])] {
+        let t = format!(r#"(from: "LA", to: "B", conditions: [Trigger("go")], duration: 1.0, curve: {curve})"#);
         let mut r = run(&rig, r#"(name: "go", value: Trigger)"#, "LA", &t);
         r.trigger("go");
         for (quarter, w) in weights.into_iter().enumerate() {
             r.steps(4);
             let k = 4 * (quarter + 1);
             let t = k as f32 * DT;
-            assert_eq!(
-                r.status().transition,
-                Some((0, t)),
-                "{curve}: progress is linear in time"
-            );
-            assert!(
-                (r.pose[0].translation.x / 10.0 - w).abs() < TOL,
-                "{curve} at {t}: weight {}",
-                r.pose[0].translation.x / 10.0
-            );
-            assert_poses_near(
-                &r.pose,
-                &fade(&rig, &sample(&rig, "A", t), &sample(&rig, "B", t), w),
-                TOL,
-                curve,
-            );
+            assert_eq!(r.status().transition, Some((0, t)), "{curve}: progress is linear in time");
+            assert!((r.pose[0].translation.x / 10.0 - w).abs() < TOL, "{curve} at {t}: weight {}", r.pose[0].translation.x / 10.0);
+            assert_poses_near(&r.pose, &fade(&rig, &sample(&rig, "A", t), &sample(&rig, "B", t), w), TOL, curve);
         }
     }
 }
@@ -562,18 +354,8 @@ fn a_triggered_any_state_transition_fires_from_every_state_but_its_destination()
         r.steps(3);
         r.trigger("hit");
         r.step();
-        assert_eq!(
-            r.sm_events()[..],
-            ["started:*->Hit", "entered:Hit"],
-            "from {from}"
-        );
-        assert_eq!(
-            (
-                r.state(),
-                r.m.state_name(0, r.status().source_state.unwrap()).unwrap()
-            ),
-            ("Hit", from)
-        );
+        assert_eq!(r.sm_events()[..], ["started:*->Hit", "entered:Hit"], "from {from}");
+        assert_eq!((r.state(), r.m.state_name(0, r.status().source_state.unwrap()).unwrap()), ("Hit", from));
         assert_eq!(r.get("hit"), Value::Trigger(false));
         // In Hit (fading in, then playing) another hit cannot restart it: the trigger waits.
         r.trigger("hit");
@@ -581,32 +363,19 @@ fn a_triggered_any_state_transition_fires_from_every_state_but_its_destination()
             r.step();
             assert_eq!(r.transitions_started(), 0, "from {from}");
         }
-        assert_eq!(
-            r.status().normalized_time,
-            11.0 * DT as f64,
-            "Hit kept playing"
-        );
+        assert_eq!(r.status().normalized_time, 11.0 * DT as f64, "Hit kept playing");
         assert_eq!(r.get("hit"), Value::Trigger(true));
         // Hit ends and returns to LA, where the waiting trigger fires at once.
         r.steps(6);
-        assert_eq!(
-            (r.state(), r.sm_events()[0].as_str()),
-            ("LA", "started:Hit->LA")
-        );
+        assert_eq!((r.state(), r.sm_events()[0].as_str()), ("LA", "started:Hit->LA"));
         r.step();
-        assert_eq!(
-            (r.state(), r.sm_events()[0].as_str()),
-            ("Hit", "started:*->Hit")
-        );
+        assert_eq!((r.state(), r.sm_events()[0].as_str()), ("Hit", "started:*->Hit"));
     }
     // A condition that stays true does not restart the destination every update.
     let t = r#"(from: "*", to: "C", conditions: [Bool(var: "c", value: true)], duration: 0.25)"#;
     let mut r = run(&rig, r#"(name: "c", value: Bool(true))"#, "LA", t);
     let started: usize = (0..32).map(|_| (r.step(), r.transitions_started()).1).sum();
-    assert_eq!(
-        (started, r.state(), r.status().normalized_time),
-        (1, "C", 32.0 * DT as f64)
-    );
+    assert_eq!((started, r.state(), r.status().normalized_time), (1, "C", 32.0 * DT as f64));
 }
 
 #[test]
@@ -618,10 +387,7 @@ fn a_trigger_fires_one_transition_and_waits_while_none_uses_it() {
     r.trigger("go");
     r.trigger("go"); // setting twice is still one trigger
     let started: usize = (0..20).map(|_| (r.step(), r.transitions_started()).1).sum();
-    assert_eq!(
-        (started, r.state(), r.get("go")),
-        (1, "B", Value::Trigger(false))
-    );
+    assert_eq!((started, r.state(), r.get("go")), (1, "B", Value::Trigger(false)));
     r.trigger("go");
     r.step();
     assert_eq!((r.state(), r.get("go")), ("C", Value::Trigger(false)));
@@ -643,24 +409,10 @@ fn a_trigger_fires_one_transition_and_waits_while_none_uses_it() {
 #[test]
 fn when_several_transitions_hold_the_first_listed_wins() {
     let rig = rig();
-    let to = |from: &str, to: &str| {
-        format!(
-            r#"(from: "{from}", to: "{to}", conditions: [Bool(var: "p", value: true)], duration: 0)"#
-        )
-    };
+    let to = |from: &str, to: &str| format!(r#"(from: "{from}", to: "{to}", conditions: [Bool(var: "p", value: true)], duration: 0)"#);
     let (ab, ac, any_c) = (to("LA", "B"), to("LA", "C"), to("*", "C"));
-    for (list, winner) in [
-        ([&ab, &ac], "B"),
-        ([&ac, &ab], "C"),
-        ([&any_c, &ab], "C"),
-        ([&ab, &any_c], "B"),
-    ] {
-        let mut r = run(
-            &rig,
-            r#"(name: "p", value: Bool(true))"#,
-            "LA",
-            &format!("{}, {}", list[0], list[1]),
-        );
+    for (list, winner) in [([&ab, &ac], "B"), ([&ac, &ab], "C"), ([&any_c, &ab], "C"), ([&ab, &any_c], "B")] {
+        let mut r = run(&rig, r#"(name: "p", value: Bool(true))"#, "LA", &format!("{}, {}", list[0], list[1]));
         r.step();
         assert_eq!(r.state(), winner, "{list:?}");
     }
@@ -677,36 +429,22 @@ fn an_interruptible_fade_is_interrupted_and_continues_from_the_frozen_pose() {
     let mut r = run(&rig, BC, "LA", t);
     r.set_bool("b", true);
     r.steps(4);
-    assert!(
-        (r.pose[0].translation.x - 5.0).abs() < TOL,
-        "LA -> B at 50 %"
-    );
+    assert!((r.pose[0].translation.x - 5.0).abs() < TOL, "LA -> B at 50 %");
     // One layer at weight 1: the evaluated pose is the layer's pose.
     let held = r.pose.clone();
     r.set_bool("c", true);
     for k in 1..=8 {
         r.step();
         if k == 1 {
-            assert_eq!(
-                r.sm_events(),
-                ["started:B->C", "entered:C", "exited:LA", "exited:B"]
-            );
+            assert_eq!(r.sm_events(), ["started:B->C", "entered:C", "exited:LA", "exited:B"]);
         }
         let w = k as f32 / 8.0;
         if k < 8 {
             let s = r.status();
-            assert_eq!(
-                (r.state(), s.source_state, s.transition),
-                ("C", None, Some((1, w)))
-            );
+            assert_eq!((r.state(), s.source_state, s.transition), ("C", None, Some((1, w))));
         }
         // The held pose stays still (x 5, y of the moment) while C blends in.
-        assert_poses_near(
-            &r.pose,
-            &fade(&rig, &held, &sample(&rig, "C", k as f32 * DT), w),
-            TOL,
-            &format!("interrupted, {k}/8"),
-        );
+        assert_poses_near(&r.pose, &fade(&rig, &held, &sample(&rig, "C", k as f32 * DT), w), TOL, &format!("interrupted, {k}/8"));
     }
     assert_eq!(r.sm_events(), ["finished:B->C"]);
     assert_eq!(r.status().transition, None);
@@ -724,15 +462,9 @@ fn a_non_interruptible_fade_blocks_other_transitions_until_it_finishes() {
         r.step();
         assert_eq!((r.state(), r.transitions_started()), ("B", 0), "update {n}");
     }
-    assert!(
-        r.sm_events().contains(&"finished:LA->B".to_owned()),
-        "8 × 1/16 s = 0.5 s"
-    );
+    assert!(r.sm_events().contains(&"finished:LA->B".to_owned()), "8 × 1/16 s = 0.5 s");
     r.step();
-    assert_eq!(
-        (r.state(), r.sm_events()[0].as_str()),
-        ("C", "started:B->C")
-    );
+    assert_eq!((r.state(), r.sm_events()[0].as_str()), ("C", "started:B->C"));
 }
 
 // ---- exit time, offset, instant transitions ----------------------------------
@@ -741,20 +473,8 @@ fn a_non_interruptible_fade_blocks_other_transitions_until_it_finishes() {
 fn exit_time_fires_at_its_ratio_also_across_loops() {
     let rig = rig();
     // (state, ratio, update that fires): A once 1 s, LA looping 1 s, B looping 2 s.
-    for (from, ratio, fire_at) in [
-        ("A", 0.5, 9),
-        ("LA", 2.5, 41),
-        ("B", 0.75, 25),
-        ("B", 1.25, 41),
-    ] {
-        let mut r = run(
-            &rig,
-            "",
-            from,
-            &format!(
-                r#"(from: "{from}", to: "C", conditions: [ExitTime({ratio:?})], duration: 0)"#
-            ),
-        );
+    for (from, ratio, fire_at) in [("A", 0.5, 9), ("LA", 2.5, 41), ("B", 0.75, 25), ("B", 1.25, 41)] {
+        let mut r = run(&rig, "", from, &format!(r#"(from: "{from}", to: "C", conditions: [ExitTime({ratio:?})], duration: 0)"#));
         for n in 1..fire_at {
             r.step();
             assert_eq!(r.state(), from, "ExitTime({ratio}) from {from}, update {n}");
@@ -769,26 +489,15 @@ fn exit_time_fires_at_its_ratio_also_across_loops() {
 fn the_destination_starts_at_offset_times_its_length() {
     let rig = rig();
     for duration in [0.0, 0.25] {
-        let t = format!(
-            r#"(from: "LA", to: "B", conditions: [Trigger("go")], duration: {duration:?}, offset: 0.25)"#
-        );
+        let t = format!(r#"(from: "LA", to: "B", conditions: [Trigger("go")], duration: {duration:?}, offset: 0.25)"#);
         let mut r = run(&rig, r#"(name: "go", value: Trigger)"#, "LA", &t);
         r.steps(3);
         r.trigger("go");
         r.step();
         // B (2 s) enters at 0.5 s and plays one step; A is at 4 steps.
         let b = sample(&rig, "B", 0.5 + DT);
-        let expected = if duration == 0.0 {
-            b
-        } else {
-            fade(&rig, &sample(&rig, "A", 4.0 * DT), &b, 0.25)
-        };
-        assert_poses_near(
-            &r.pose,
-            &expected,
-            TOL,
-            &format!("offset, duration {duration}"),
-        );
+        let expected = if duration == 0.0 { b } else { fade(&rig, &sample(&rig, "A", 4.0 * DT), &b, 0.25) };
+        assert_poses_near(&r.pose, &expected, TOL, &format!("offset, duration {duration}"));
         assert_eq!(r.status().normalized_time, 0.25 + DT as f64 / 2.0);
     }
 }
@@ -796,19 +505,11 @@ fn the_destination_starts_at_offset_times_its_length() {
 #[test]
 fn a_zero_duration_transition_switches_within_one_update() {
     let rig = rig();
-    let mut r = run(
-        &rig,
-        r#"(name: "go", value: Trigger)"#,
-        "LA",
-        r#"(from: "LA", to: "B", conditions: [Trigger("go")], duration: 0)"#,
-    );
+    let mut r = run(&rig, r#"(name: "go", value: Trigger)"#, "LA", r#"(from: "LA", to: "B", conditions: [Trigger("go")], duration: 0)"#);
     r.steps(2);
     r.trigger("go");
     r.step();
-    assert_eq!(
-        r.sm_events(),
-        ["started:LA->B", "entered:B", "exited:LA", "finished:LA->B"]
-    );
+    assert_eq!(r.sm_events(), ["started:LA->B", "entered:B", "exited:LA", "finished:LA->B"]);
     let s = r.status();
     assert_eq!((s.transition, s.source_state), (None, None));
     assert_poses_near(&r.pose, &sample(&rig, "B", DT), TOL, "instant switch");
@@ -819,12 +520,7 @@ fn a_zero_duration_transition_switches_within_one_update() {
 #[test]
 fn state_transition_and_clip_events_fire_once_with_their_names() {
     let rig = rig();
-    let mut r = run(
-        &rig,
-        r#"(name: "b", value: Bool(false))"#,
-        "LA",
-        r#"(from: "LA", to: "B", conditions: [Bool(var: "b", value: true)], duration: 0.25)"#,
-    );
+    let mut r = run(&rig, r#"(name: "b", value: Bool(false))"#, "LA", r#"(from: "LA", to: "B", conditions: [Bool(var: "b", value: true)], duration: 0.25)"#);
     let mut log = Vec::new();
     for n in 1..=40 {
         if n == 12 {
@@ -833,30 +529,13 @@ fn state_transition_and_clip_events_fire_once_with_their_names() {
         r.step();
         log.extend(r.events().into_iter().map(|e| (n, e)));
     }
-    let at = |name: &str| {
-        log.iter()
-            .filter(|(_, e)| e == name)
-            .map(|(n, _)| *n)
-            .collect::<Vec<_>>()
-    };
+    let at = |name: &str| log.iter().filter(|(_, e)| e == name).map(|(n, _)| *n).collect::<Vec<_>>();
     assert_eq!(at("entered:LA"), [1]);
     assert_eq!(at("started:LA->B"), [12]);
     assert_eq!(at("entered:B"), [12]);
-    assert_eq!(
-        at("exited:LA"),
-        [15],
-        "the 0.25 s fade spans updates 12..=15"
-    );
+    assert_eq!(at("exited:LA"), [15], "the 0.25 s fade spans updates 12..=15");
     assert_eq!(at("finished:LA->B"), [15]);
-    assert_eq!(
-        log.iter()
-            .filter(|(_, e)| e.contains("->")
-                || e.starts_with("entered:")
-                || e.starts_with("exited:"))
-            .count(),
-        5,
-        "{log:?}"
-    );
+    assert_eq!(log.iter().filter(|(_, e)| e.contains("->") || e.starts_with("entered:") || e.starts_with("exited:")).count(), 5, "{log:?}");
     // Clip events: A's at 0.5 s (update 8), B's at 1.0 s of B (update 12 + 15).
     assert_eq!(at("clip:a_mid"), [8]);
     assert_eq!(at("clip:b_mid"), [27]);
@@ -866,34 +545,20 @@ fn state_transition_and_clip_events_fire_once_with_their_names() {
 #[test]
 fn update_returns_the_root_motion_of_an_extracting_state() {
     let rig = rig();
-    let mut r = run(
-        &rig,
-        r#"(name: "go", value: Trigger)"#,
-        "M",
-        r#"(from: "M", to: "LA", conditions: [Trigger("go")], duration: 0.25)"#,
-    );
+    let mut r = run(&rig, r#"(name: "go", value: Trigger)"#, "M", r#"(from: "M", to: "LA", conditions: [Trigger("go")], duration: 0.25)"#);
     for n in 1..=24 {
         // 1.5 loops of "Move" (2 units/s), across the loop wrap.
         let m = r.step();
-        assert!(
-            (m.translation - Vec3::new(2.0 * DT, 0.0, 0.0)).length() < TOL,
-            "update {n}: {m:?}"
-        );
+        assert!((m.translation - Vec3::new(2.0 * DT, 0.0, 0.0)).length() < TOL, "update {n}: {m:?}");
         assert!(support::rotation_angle(m.rotation, Quat::IDENTITY) < TOL);
-        assert!(
-            r.pose[0].translation.x.abs() < TOL,
-            "extracted motion is removed from the pose"
-        );
+        assert!(r.pose[0].translation.x.abs() < TOL, "extracted motion is removed from the pose");
     }
     // Fading out to a state without root motion scales it by the source weight.
     r.trigger("go");
     for k in 1..=4 {
         let m = r.step();
         let expected = 2.0 * DT * (1.0 - k as f32 / 4.0);
-        assert!(
-            (m.translation.x - expected).abs() < TOL,
-            "fade {k}/4: {m:?}"
-        );
+        assert!((m.translation.x - expected).abs() < TOL, "fade {k}/4: {m:?}");
     }
     assert_eq!(r.step(), RootMotion::identity());
 }

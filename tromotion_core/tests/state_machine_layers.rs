@@ -12,19 +12,12 @@ use tromotion_core::*;
 const DT: f32 = 1.0 / 16.0;
 
 fn load(text: &str, skeleton: &Skeleton, clips: &[Clip]) -> StateMachine {
-    StateMachine::from_ron(text, "test.ron", skeleton, clips)
-        .unwrap_or_else(|e| panic!("{e}\n{text}"))
+    StateMachine::from_ron(text, "test.ron", skeleton, clips).unwrap_or_else(|e| panic!("{e}\n{text}"))
 }
 
 /// Updates `frames` times by `dt` with variables set by `set` before each,
 /// then returns the evaluated pose.
-fn play(
-    m: &StateMachine,
-    skeleton: &Skeleton,
-    frames: usize,
-    dt: f32,
-    set: impl Fn(&mut StateMachineInstance),
-) -> Vec<JointTransform> {
+fn play(m: &StateMachine, skeleton: &Skeleton, frames: usize, dt: f32, set: impl Fn(&mut StateMachineInstance)) -> Vec<JointTransform> {
     let mut i = StateMachineInstance::new(m);
     let mut ctx = StateMachineContext::new(m, skeleton);
     let mut pose = skeleton.rest_pose().to_vec();
@@ -60,28 +53,13 @@ fn layered(weight: f32, blend: &str, initial: &str, transitions: &str) -> String
 
 /// `base` with `layer` applied on top the way the machine should: `(pose, weight)`
 /// through the spine mask, as an override or an additive layer.
-fn reference(
-    skeleton: &Skeleton,
-    base: &[JointTransform],
-    layer: &[JointTransform],
-    weight: f32,
-    additive: bool,
-) -> Vec<JointTransform> {
+fn reference(skeleton: &Skeleton, base: &[JointTransform], layer: &[JointTransform], weight: f32, additive: bool) -> Vec<JointTransform> {
     let mask = RawMask::subtrees(&["spine"]).build(skeleton).unwrap();
     let top = [BlendLayer::masked(layer, weight, mask.weights())];
     let (overrides, additives): (&[_], &[_]) = if additive { (&[], &top) } else { (&top, &[]) };
     let mut out = skeleton.rest_pose().to_vec();
     let layers = [BlendLayer::new(base, 1.0)];
-    BlendingJob {
-        skeleton,
-        layers: &layers,
-        overrides,
-        additives,
-        threshold: DEFAULT_BLEND_THRESHOLD,
-        output: &mut out,
-    }
-    .run()
-    .unwrap();
+    BlendingJob { skeleton, layers: &layers, overrides, additives, threshold: DEFAULT_BLEND_THRESHOLD, output: &mut out }.run().unwrap();
     out
 }
 
@@ -95,51 +73,18 @@ fn an_override_layer_replaces_exactly_the_joints_in_its_mask() {
     let j = |name| sk.joint_index(name).unwrap();
     // The test means something only if the clips differ where it looks.
     for name in ["spine", "hand.R", "thigh.L"] {
-        assert!(
-            rotation_angle(walk[j(name)].rotation, wave[j(name)].rotation) > 0.01,
-            "{name}: Walk and Wave agree"
-        );
+        assert!(rotation_angle(walk[j(name)].rotation, wave[j(name)].rotation) > 0.01, "{name}: Walk and Wave agree");
     }
-    assert_eq!(
-        (
-            mask.weights()[j("spine")],
-            mask.weights()[j("hand.R")],
-            mask.weights()[j("hips")],
-            mask.weights()[j("thigh.L")]
-        ),
-        (1.0, 1.0, 0.0, 0.0)
-    );
+    assert_eq!((mask.weights()[j("spine")], mask.weights()[j("hand.R")], mask.weights()[j("hips")], mask.weights()[j("thigh.L")]), (1.0, 1.0, 0.0, 0.0));
 
-    let pose = play(
-        &load(&layered(1.0, "Override", "Wave", ""), &sk, &clips),
-        &sk,
-        10,
-        DT,
-        |_| (),
-    );
+    let pose = play(&load(&layered(1.0, "Override", "Wave", ""), &sk, &clips), &sk, 10, DT, |_| ());
     for (joint, (p, &w)) in pose.iter().zip(mask.weights()).enumerate() {
         let expected = if w == 1.0 { &wave[joint] } else { &walk[joint] };
-        assert_poses_near(
-            &[*p],
-            &[*expected],
-            1e-5,
-            &format!("weight 1, joint {}", sk.joint_names()[joint]),
-        );
+        assert_poses_near(&[*p], &[*expected], 1e-5, &format!("weight 1, joint {}", sk.joint_names()[joint]));
     }
     // Weight 0.5: half-way between Walk and Wave inside the mask, Walk outside.
-    let pose = play(
-        &load(&layered(0.5, "Override", "Wave", ""), &sk, &clips),
-        &sk,
-        10,
-        DT,
-        |_| (),
-    );
-    assert_poses_near(
-        &pose,
-        &reference(&sk, &walk, &wave, 0.5, false),
-        1e-5,
-        "weight 0.5",
-    );
+    let pose = play(&load(&layered(0.5, "Override", "Wave", ""), &sk, &clips), &sk, 10, DT, |_| ());
+    assert_poses_near(&pose, &reference(&sk, &walk, &wave, 0.5, false), 1e-5, "weight 0.5");
     assert!(rotation_angle(pose[j("hand.R")].rotation, walk[j("hand.R")].rotation) > 0.005);
 }
 
@@ -148,31 +93,15 @@ fn an_empty_state_leaves_the_base_pose_untouched_and_fades_in_like_a_layer_weigh
     let (sk, clips) = support::demo_rig();
     let walk = |t| support::sample_fresh(&sk, clip(&clips, "Walk"), t, LoopMode::Repeat);
     let wave = |t| support::sample_fresh(&sk, clip(&clips, "Wave"), t, LoopMode::Repeat);
-    let pose = play(
-        &load(&layered(1.0, "Override", "Rest", ""), &sk, &clips),
-        &sk,
-        10,
-        DT,
-        |_| (),
-    );
-    assert_poses_near(
-        &pose,
-        &walk(10.0 * DT),
-        1e-6,
-        "upper layer in its Empty state",
-    );
+    let pose = play(&load(&layered(1.0, "Override", "Rest", ""), &sk, &clips), &sk, 10, DT, |_| ());
+    assert_poses_near(&pose, &walk(10.0 * DT), 1e-6, "upper layer in its Empty state");
 
     // Rest -> Wave over 0.5 s: after 4 updates Wave is at 0.25 s with weight 0.5,
     // the same as a static half-weight layer (an Empty side contributes no pose).
     let t = r#"(from: "Rest", to: "Wave", conditions: [Bool(var: "waving", value: true)], duration: 0.5)"#;
     let m = load(&layered(1.0, "Override", "Rest", t), &sk, &clips);
     let pose = play(&m, &sk, 4, DT, |i| i.set_bool(&m, "waving", true).unwrap());
-    assert_poses_near(
-        &pose,
-        &reference(&sk, &walk(0.25), &wave(0.25), 0.5, false),
-        1e-5,
-        "fading in from Empty",
-    );
+    assert_poses_near(&pose, &reference(&sk, &walk(0.25), &wave(0.25), 0.5, false), 1e-5, "fading in from Empty");
 }
 
 #[test]
@@ -181,51 +110,18 @@ fn an_additive_layer_adds_its_clips_motion_relative_to_the_first_frame() {
     let t = 10.0 * DT;
     let walk = support::sample_fresh(&sk, clip(&clips, "Walk"), t, LoopMode::Repeat);
     let raw = clip(&clips, "Wave").to_raw();
-    let delta_clip = raw
-        .make_additive(
-            &sk,
-            AdditiveReference::ClipFrame {
-                clip: &raw,
-                time_seconds: 0.0,
-            },
-        )
-        .unwrap()
-        .build(sk.joint_count())
-        .unwrap();
+    let delta_clip = raw.make_additive(&sk, AdditiveReference::ClipFrame { clip: &raw, time_seconds: 0.0 }).unwrap().build(sk.joint_count()).unwrap();
     let delta = support::sample_fresh(&sk, &delta_clip, t, LoopMode::Repeat);
     for weight in [1.0, 0.5] {
-        let pose = play(
-            &load(&layered(weight, "Additive", "Wave", ""), &sk, &clips),
-            &sk,
-            10,
-            DT,
-            |_| (),
-        );
-        assert_poses_near(
-            &pose,
-            &reference(&sk, &walk, &delta, weight, true),
-            1e-5,
-            &format!("additive, weight {weight}"),
-        );
-        let changed = pose
-            .iter()
-            .zip(&walk)
-            .map(|(p, w)| rotation_angle(p.rotation, w.rotation))
-            .fold(0.0, f32::max);
-        assert!(
-            changed > 0.01,
-            "the additive layer changes the pose ({changed} rad)"
-        );
+        let pose = play(&load(&layered(weight, "Additive", "Wave", ""), &sk, &clips), &sk, 10, DT, |_| ());
+        assert_poses_near(&pose, &reference(&sk, &walk, &delta, weight, true), 1e-5, &format!("additive, weight {weight}"));
+        let changed = pose.iter().zip(&walk).map(|(p, w)| rotation_angle(p.rotation, w.rotation)).fold(0.0, f32::max);
+        assert!(changed > 0.01, "the additive layer changes the pose ({changed} rad)");
     }
     // At the clip's first frame the delta is the identity: the base pose shows.
     let m = load(&layered(1.0, "Additive", "Wave", ""), &sk, &clips);
     let pose = play(&m, &sk, 1, 0.0, |_| ());
-    assert_poses_near(
-        &pose,
-        &support::sample_fresh(&sk, clip(&clips, "Walk"), 0.0, LoopMode::Repeat),
-        1e-5,
-        "additive at frame 0",
-    );
+    assert_poses_near(&pose, &support::sample_fresh(&sk, clip(&clips, "Walk"), 0.0, LoopMode::Repeat), 1e-5, "additive at frame 0");
 }
 
 // ---- quick A -> B -> A changes mid-fade -----------------------------------------
@@ -234,23 +130,11 @@ fn an_additive_layer_adds_its_clips_motion_relative_to_the_first_frame() {
 /// including the loop wrap) and the widest angle between any two of their poses.
 fn rotation_limits(sk: &Skeleton, clips: &[&Clip]) -> (Vec<f32>, Vec<f32>) {
     let h = 1.0 / 240.0;
-    let (mut speed, mut spread) = (
-        vec![0.0f32; sk.joint_count()],
-        vec![0.0f32; sk.joint_count()],
-    );
+    let (mut speed, mut spread) = (vec![0.0f32; sk.joint_count()], vec![0.0f32; sk.joint_count()]);
     let mut all = Vec::new();
     for c in clips {
         let n = (c.duration_seconds() / h).ceil() as usize;
-        let poses: Vec<_> = (0..=n)
-            .map(|k| {
-                support::sample_fresh(
-                    sk,
-                    c,
-                    (k as f32 * h).min(c.duration_seconds()),
-                    LoopMode::Repeat,
-                )
-            })
-            .collect();
+        let poses: Vec<_> = (0..=n).map(|k| support::sample_fresh(sk, c, (k as f32 * h).min(c.duration_seconds()), LoopMode::Repeat)).collect();
         for (a, b) in poses.iter().zip(&poses[1..]) {
             for j in 0..sk.joint_count() {
                 speed[j] = speed[j].max(rotation_angle(a[j].rotation, b[j].rotation) / h);
@@ -289,9 +173,7 @@ fn toggle(curve: &str, period: usize) {
     // 10 % + 1e-4 rad cover nlerp versus slerp and rounding.
     let (speed, spread) = rotation_limits(&sk, &[clip(&clips, "Walk"), clip(&clips, "Run")]);
     let slope = if curve == "Smooth" { 1.5 } else { 1.0 };
-    let bound: Vec<f32> = (0..sk.joint_count())
-        .map(|j| 1.1 * (speed[j] * dt + slope * dt / duration * spread[j]) + 1e-4)
-        .collect();
+    let bound: Vec<f32> = (0..sk.joint_count()).map(|j| 1.1 * (speed[j] * dt + slope * dt / duration * spread[j]) + 1e-4).collect();
 
     let mut i = StateMachineInstance::new(&m);
     let mut ctx = StateMachineContext::new(&m, &sk);
@@ -299,27 +181,16 @@ fn toggle(curve: &str, period: usize) {
     let mut pose = sk.rest_pose().to_vec();
     i.evaluate(&m, &sk, &mut ctx, &mut pose).unwrap();
     let (mut fast, mut still) = (false, 0);
-    let mut step = |i: &mut StateMachineInstance,
-                    ctx: &mut StateMachineContext,
-                    pose: &mut Vec<JointTransform>,
-                    frame: usize| {
+    let mut step = |i: &mut StateMachineInstance, ctx: &mut StateMachineContext, pose: &mut Vec<JointTransform>, frame: usize| {
         let before = pose.clone();
         events.clear();
         i.update(&m, &sk, dt, &mut events);
         i.evaluate(&m, &sk, ctx, pose).unwrap();
         let mut largest = 0.0f32;
         for (j, (a, b)) in before.iter().zip(pose.iter()).enumerate() {
-            assert!(
-                b.is_finite(),
-                "{curve}/{period}: frame {frame}: joint {j} not finite"
-            );
+            assert!(b.is_finite(), "{curve}/{period}: frame {frame}: joint {j} not finite");
             let turn = rotation_angle(a.rotation, b.rotation);
-            assert!(
-                turn <= bound[j],
-                "{curve}/{period}: frame {frame}: joint {} jumped {turn} rad (bound {})",
-                sk.joint_names()[j],
-                bound[j]
-            );
+            assert!(turn <= bound[j], "{curve}/{period}: frame {frame}: joint {} jumped {turn} rad (bound {})", sk.joint_names()[j], bound[j]);
             largest = largest.max(turn);
         }
         largest
@@ -330,42 +201,22 @@ fn toggle(curve: &str, period: usize) {
             i.set_bool(&m, "fast", fast).unwrap();
         }
         // Time advances every frame, so the pose must keep moving.
-        still = if step(&mut i, &mut ctx, &mut pose, frame) < 1e-6 {
-            still + 1
-        } else {
-            0
-        };
-        assert!(
-            still <= 1,
-            "{curve}/{period}: the pose froze at frame {frame}"
-        );
+        still = if step(&mut i, &mut ctx, &mut pose, frame) < 1e-6 { still + 1 } else { 0 };
+        assert!(still <= 1, "{curve}/{period}: the pose froze at frame {frame}");
     }
     // Toggling stops: the machine settles in the last requested state within the fade.
     let target = if fast { "Run" } else { "Walk" };
     let mut frames = 0;
     while i.layer_status(0).unwrap().transition.is_some() {
         frames += 1;
-        assert!(
-            frames <= (duration / dt).ceil() as usize,
-            "{curve}/{period}: still fading after {frames} frames"
-        );
+        assert!(frames <= (duration / dt).ceil() as usize, "{curve}/{period}: still fading after {frames} frames");
         step(&mut i, &mut ctx, &mut pose, 120 + frames);
     }
     let s = i.layer_status(0).unwrap();
     assert_eq!(m.state_name(0, s.state), Some(target), "{curve}/{period}");
     let c = clip(&clips, target);
-    let expected = support::sample_fresh(
-        &sk,
-        c,
-        (s.normalized_time * c.duration_seconds() as f64) as f32,
-        LoopMode::Repeat,
-    );
-    assert_poses_near(
-        &pose,
-        &expected,
-        1e-4,
-        &format!("{curve}/{period}: settled in {target}"),
-    );
+    let expected = support::sample_fresh(&sk, c, (s.normalized_time * c.duration_seconds() as f64) as f32, LoopMode::Repeat);
+    assert_poses_near(&pose, &expected, 1e-4, &format!("{curve}/{period}: settled in {target}"));
 }
 
 #[test]
@@ -439,19 +290,8 @@ const DENSE: &str = r#"(
 #[test]
 fn a_thousand_random_frames_never_produce_nan_or_panic() {
     let (sk, clips) = support::demo_rig();
-    let shipped = std::fs::read_to_string(
-        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("../assets/demo/character.sm.ron"),
-    )
-    .unwrap();
-    for (name, text, seed) in [
-        (
-            "character.sm.ron",
-            shipped.as_str(),
-            0x9e37_79b9_7f4a_7c15u64,
-        ),
-        ("dense", DENSE, 42),
-    ] {
+    let shipped = std::fs::read_to_string(std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/demo/character.sm.ron")).unwrap();
+    for (name, text, seed) in [("character.sm.ron", shipped.as_str(), 0x9e37_79b9_7f4a_7c15u64), ("dense", DENSE, 42)] {
         let m = load(text, &sk, &clips);
         let mut rng = Rng(seed);
         let mut i = StateMachineInstance::new(&m);
@@ -476,50 +316,22 @@ fn a_thousand_random_frames_never_produce_nan_or_panic() {
                 i.set_int(&m, "stance", (rng.next() % 5) as i32).unwrap();
             }
             let r = rng.f();
-            let dt = if r < 0.05 {
-                0.0
-            } else if r < 0.08 {
-                0.5
-            } else if r < 0.12 {
-                rng.f() * 0.2
-            } else {
-                1.0 / 60.0
-            };
+            let dt = if r < 0.05 { 0.0 } else if r < 0.08 { 0.5 } else if r < 0.12 { rng.f() * 0.2 } else { 1.0 / 60.0 };
             events.clear();
             let motion = i.update(&m, &sk, dt, &mut events);
             i.evaluate(&m, &sk, &mut ctx, &mut pose).unwrap();
-            transitions += events
-                .events()
-                .iter()
-                .filter(|e| matches!(e.kind, EventKind::TransitionStarted(_)))
-                .count();
-            assert!(
-                motion.translation.is_finite() && motion.rotation.is_finite(),
-                "{name}: frame {frame}: root motion {motion:?}"
-            );
+            transitions += events.events().iter().filter(|e| matches!(e.kind, EventKind::TransitionStarted(_))).count();
+            assert!(motion.translation.is_finite() && motion.rotation.is_finite(), "{name}: frame {frame}: root motion {motion:?}");
             for (j, t) in pose.iter().enumerate() {
-                assert!(
-                    t.is_finite(),
-                    "{name}: frame {frame}: joint {} is {t:?}",
-                    sk.joint_names()[j]
-                );
-                assert!(
-                    (t.rotation.length() - 1.0).abs() < 1e-3,
-                    "{name}: frame {frame}: joint {j} rotation not unit"
-                );
+                assert!(t.is_finite(), "{name}: frame {frame}: joint {} is {t:?}", sk.joint_names()[j]);
+                assert!((t.rotation.length() - 1.0).abs() < 1e-3, "{name}: frame {frame}: joint {j} rotation not unit");
             }
             for layer in 0..m.layer_count() {
                 let s = i.layer_status(layer).unwrap();
                 assert!(m.state_name(layer, s.state).is_some() && s.normalized_time.is_finite());
-                assert!(
-                    s.transition.map_or(true, |(_, p)| (0.0..=1.0).contains(&p)),
-                    "{name}: {s:?}"
-                );
+                assert!(s.transition.map_or(true, |(_, p)| (0.0..=1.0).contains(&p)), "{name}: {s:?}");
             }
         }
-        assert!(
-            transitions > 20,
-            "{name}: the run exercised only {transitions} transitions"
-        );
+        assert!(transitions > 20, "{name}: the run exercised only {transitions} transitions");
     }
 }

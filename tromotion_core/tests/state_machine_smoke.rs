@@ -8,15 +8,12 @@ use tromotion_core::*;
 
 #[test]
 fn demo_machine_loads_and_runs() {
-    let import =
-        import_file::<GlamBackend>(support::demo_character(), &ImportOptions::default()).unwrap();
+    let import = import_file::<GlamBackend>(support::demo_character(), &ImportOptions::default()).unwrap();
     let skeleton = &import.skeletons[0].skeleton;
     let clips: Vec<Clip> = import.clips.iter().map(|c| c.clip.clone()).collect();
-    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../assets/demo/character.sm.ron");
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/demo/character.sm.ron");
     let text = std::fs::read_to_string(&path).unwrap();
-    let machine = StateMachine::from_ron(&text, "character.sm.ron", skeleton, &clips)
-        .unwrap_or_else(|e| panic!("{e}"));
+    let machine = StateMachine::from_ron(&text, "character.sm.ron", skeleton, &clips).unwrap_or_else(|e| panic!("{e}"));
     assert!(machine.warnings().is_empty(), "{:?}", machine.warnings());
     let mut instance = StateMachineInstance::new(&machine);
     let mut context = StateMachineContext::new(&machine, skeleton);
@@ -29,9 +26,7 @@ fn demo_machine_loads_and_runs() {
             instance.set_trigger(&machine, "jump").unwrap();
         }
         instance.update(&machine, skeleton, 1.0 / 60.0, &mut events);
-        instance
-            .evaluate(&machine, skeleton, &mut context, &mut pose)
-            .unwrap();
+        instance.evaluate(&machine, skeleton, &mut context, &mut pose).unwrap();
         for e in events.events() {
             println!("{frame}: {:?}", e.kind);
         }

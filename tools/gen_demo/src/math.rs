@@ -318,9 +318,7 @@ impl Mat4 {
                 if r != col {
                     let f = a[r][col];
                     let pivot_row = a[col];
-                    a[r].iter_mut()
-                        .zip(pivot_row)
-                        .for_each(|(v, p)| *v -= f * p);
+                    a[r].iter_mut().zip(pivot_row).for_each(|(v, p)| *v -= f * p);
                 }
             }
         }

@@ -17,26 +17,15 @@ use bevy::prelude::GlobalTransform;
 /// bevy_animation writes its targets); only changed values are written.
 #[allow(clippy::type_complexity)]
 pub fn write_joint_globals(
-    characters: Query<
-        (
-            Ref<TroMotionAnimator>,
-            Ref<TroMotionRuntime>,
-            Ref<GlobalTransform>,
-        ),
-        Without<WriteJointGlobal>,
-    >,
+    characters: Query<(Ref<TroMotionAnimator>, Ref<TroMotionRuntime>, Ref<GlobalTransform>), Without<WriteJointGlobal>>,
     mut joints: Query<(&JointOf, &mut GlobalTransform), With<WriteJointGlobal>>,
 ) {
     joints.par_iter_mut().for_each(|(of, mut global)| {
-        let Ok((animator, runtime, character)) = characters.get(of.character) else {
-            return;
-        };
+        let Ok((animator, runtime, character)) = characters.get(of.character) else { return };
         if !must_write(&animator, &runtime, character.is_changed()) {
             return;
         }
-        let Some(model) = runtime.model_matrices().get(of.joint as usize) else {
-            return;
-        };
+        let Some(model) = runtime.model_matrices().get(of.joint as usize) else { return };
         global.set_if_neq(GlobalTransform::from(character.to_matrix() * *model));
     });
 }

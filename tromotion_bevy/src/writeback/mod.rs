@@ -23,12 +23,9 @@ mod skin_matrices;
 mod transforms;
 
 pub use global_transforms::write_joint_globals;
+pub use skin_matrices::{skinned_aabb, update_skinned_bounds, world_skinning, write_skin_rows, write_sockets, TroMotionBounds, TroMotionSkin};
 #[cfg(feature = "render")]
 pub use skin_matrices::copy_skin_matrices;
-pub use skin_matrices::{
-    skinned_aabb, update_skinned_bounds, world_skinning, write_skin_rows, write_sockets,
-    TroMotionBounds, TroMotionSkin,
-};
 pub use transforms::write_joint_transforms;
 
 use crate::animator::{ParkedTransform, TroMotionAnimator, WritebackMode};
@@ -55,11 +52,7 @@ pub(crate) struct WritebackShape {
 }
 
 /// True when a character's joints must be written this frame.
-pub(crate) fn must_write(
-    animator: &Ref<TroMotionAnimator>,
-    runtime: &Ref<TroMotionRuntime>,
-    character_moved: bool,
-) -> bool {
+pub(crate) fn must_write(animator: &Ref<TroMotionAnimator>, runtime: &Ref<TroMotionRuntime>, character_moved: bool) -> bool {
     runtime.updated || runtime.is_added() || animator.is_changed() || character_moved
 }
 
@@ -75,11 +68,7 @@ pub struct WritebackQueries<'w, 's> {
 /// True when the character's joints are not set up for `mode` (or its
 /// sockets changed since): [`reshape`] is due.
 pub(crate) fn needs_reshape(runtime: &TroMotionRuntime, mode: WritebackMode) -> bool {
-    runtime.shape
-        != Some(WritebackShape {
-            mode,
-            sockets: runtime.socket_generation,
-        })
+    runtime.shape != Some(WritebackShape { mode, sockets: runtime.socket_generation })
 }
 
 /// Sets up a character's joints for its writeback mode (called from the
@@ -88,17 +77,8 @@ pub(crate) fn needs_reshape(runtime: &TroMotionRuntime, mode: WritebackMode) -> 
 /// TroMotion's skinned-mesh bounds, a [`TroMotionSkin`], skinning matrices
 /// on or off in the core runtime. Structural changes go through `commands`
 /// and take effect after the update stage, in the same frame.
-pub(crate) fn reshape(
-    commands: &mut Commands,
-    entity: Entity,
-    mode: WritebackMode,
-    rt: &mut TroMotionRuntime,
-    q: &WritebackQueries,
-) {
-    let want = WritebackShape {
-        mode,
-        sockets: rt.socket_generation,
-    };
+pub(crate) fn reshape(commands: &mut Commands, entity: Entity, mode: WritebackMode, rt: &mut TroMotionRuntime, q: &WritebackQueries) {
+    let want = WritebackShape { mode, sockets: rt.socket_generation };
     let park = want.mode == WritebackMode::SkinMatrices;
     for (j, &joint) in rt.joints.iter().enumerate() {
         let mut e = commands.entity(joint);
@@ -142,10 +122,7 @@ pub(crate) fn reshape(
             if !q.has_aabb.contains(mesh.entity) {
                 e.insert(Aabb::default());
             }
-            e.insert(TroMotionBounds {
-                character: entity,
-                mesh: i as u16,
-            });
+            e.insert(TroMotionBounds { character: entity, mesh: i as u16 });
         } else {
             if mesh.dynamic_bounds {
                 mesh.dynamic_bounds = false;
@@ -166,32 +143,18 @@ pub(crate) fn reshape(
 /// A character losing its runtime (animator removed, despawned, or
 /// rebinding) gets its parked `Transform`s and Bevy's skinned-mesh bounds
 /// back, so its skeleton rejoins propagation.
-pub fn restore_on_removal(
-    event: On<Remove, TroMotionRuntime>,
-    runtimes: Query<&TroMotionRuntime>,
-    parked: Query<&ParkedTransform>,
-    mut commands: Commands,
-) {
-    let Ok(runtime) = runtimes.get(event.entity) else {
-        return;
-    };
+pub fn restore_on_removal(event: On<Remove, TroMotionRuntime>, runtimes: Query<&TroMotionRuntime>, parked: Query<&ParkedTransform>, mut commands: Commands) {
+    let Ok(runtime) = runtimes.get(event.entity) else { return };
     for &joint in &runtime.joints {
         // `try_*`: on a despawn the joints go too.
         if let Ok(&ParkedTransform(t)) = parked.get(joint) {
-            commands
-                .entity(joint)
-                .try_insert(t)
-                .try_remove::<ParkedTransform>();
+            commands.entity(joint).try_insert(t).try_remove::<ParkedTransform>();
         }
-        commands
-            .entity(joint)
-            .try_remove::<(WriteJointTransform, WriteJointGlobal)>();
+        commands.entity(joint).try_remove::<(WriteJointTransform, WriteJointGlobal)>();
     }
     for mesh in &runtime.meshes {
         if mesh.dynamic_bounds {
-            commands
-                .entity(mesh.entity)
-                .try_insert(DynamicSkinnedMeshBounds);
+            commands.entity(mesh.entity).try_insert(DynamicSkinnedMeshBounds);
         }
         commands.entity(mesh.entity).try_remove::<TroMotionBounds>();
     }

@@ -56,46 +56,28 @@ pub struct TroMotionBounds {
 }
 
 /// World-space skinning matrices: character × (model × inverse bind).
-pub fn world_skinning(
-    mut characters: Query<(
-        Ref<TroMotionAnimator>,
-        Ref<TroMotionRuntime>,
-        Ref<GlobalTransform>,
-        &mut TroMotionSkin,
-    )>,
-) {
-    characters
-        .par_iter_mut()
-        .for_each(|(animator, runtime, character, mut skin)| {
-            let model_skinning = runtime.skinning_matrices();
-            if !(must_write(&animator, &runtime, character.is_changed())
-                || skin.world.len() != model_skinning.len())
-            {
-                return;
-            }
-            let root = character.to_matrix();
-            let skin = &mut *skin;
-            skin.root = root;
-            // Sized once; then a plain loop (no per-element length checks).
-            skin.world.resize(model_skinning.len(), Mat4::IDENTITY);
-            for (world, m) in skin.world.iter_mut().zip(model_skinning) {
-                *world = root * *m;
-            }
-        });
+pub fn world_skinning(mut characters: Query<(Ref<TroMotionAnimator>, Ref<TroMotionRuntime>, Ref<GlobalTransform>, &mut TroMotionSkin)>) {
+    characters.par_iter_mut().for_each(|(animator, runtime, character, mut skin)| {
+        let model_skinning = runtime.skinning_matrices();
+        if !(must_write(&animator, &runtime, character.is_changed()) || skin.world.len() != model_skinning.len()) {
+            return;
+        }
+        let root = character.to_matrix();
+        let skin = &mut *skin;
+        skin.root = root;
+        // Sized once; then a plain loop (no per-element length checks).
+        skin.world.resize(model_skinning.len(), Mat4::IDENTITY);
+        for (world, m) in skin.world.iter_mut().zip(model_skinning) {
+            *world = root * *m;
+        }
+    });
 }
 
 /// The skin-uniform rows of one mesh: for each of its skin joints, the
 /// world-space skinning matrix (the skeleton's inverse binds), or
 /// `root × model × own inverse bind` for a mesh with its own inverse binds.
 /// Rows beyond `rows.len()` or joints out of range are left as they are.
-pub fn write_skin_rows(
-    rows: &mut [Mat4],
-    world_skinning: &[Mat4],
-    root: Mat4,
-    local_to_model: &[Mat4],
-    joints: &[u16],
-    inverse_binds: Option<&[Mat4]>,
-) {
+pub fn write_skin_rows(rows: &mut [Mat4], world_skinning: &[Mat4], root: Mat4, local_to_model: &[Mat4], joints: &[u16], inverse_binds: Option<&[Mat4]>) {
     match inverse_binds {
         // The usual case: the skeleton's own inverse binds.
         None => {
@@ -115,12 +97,7 @@ pub fn write_skin_rows(
     }
 }
 
-fn mesh_rows(
-    mesh: &SkinMesh,
-    skin: &TroMotionSkin,
-    runtime: &TroMotionRuntime,
-    k: usize,
-) -> Option<Mat4> {
+fn mesh_rows(mesh: &SkinMesh, skin: &TroMotionSkin, runtime: &TroMotionRuntime, k: usize) -> Option<Mat4> {
     let j = *mesh.joints.as_ref()?.get(k)? as usize;
     match &mesh.inverse_binds {
         None => skin.world.get(j).copied(),
@@ -132,11 +109,7 @@ fn mesh_rows(
 /// space into: the union of each joint's box (`(mesh joint index, center,
 /// half size)` in the mesh's bind space) moved by that joint's world-space
 /// skinning matrix. `None` without any joint box.
-pub fn skinned_aabb(
-    boxes: impl Iterator<Item = (usize, Vec3, Vec3)>,
-    skinning: impl Fn(usize) -> Option<Mat4>,
-    entity_from_world: Affine3A,
-) -> Option<(Vec3, Vec3)> {
+pub fn skinned_aabb(boxes: impl Iterator<Item = (usize, Vec3, Vec3)>, skinning: impl Fn(usize) -> Option<Mat4>, entity_from_world: Affine3A) -> Option<(Vec3, Vec3)> {
     let transform = |center: Vec3A, half: Vec3A, m: Affine3A| {
         let (x, y, z) = (m.matrix3.x_axis, m.matrix3.y_axis, m.matrix3.z_axis);
         let c = x * center.x + y * center.y + z * center.z + m.translation;
@@ -162,48 +135,25 @@ pub fn update_skinned_bounds(
     assets: Res<Assets<Mesh>>,
     mut meshes: Query<(&TroMotionBounds, &Mesh3d, Ref<GlobalTransform>, &mut Aabb)>,
 ) {
-    meshes
-        .par_iter_mut()
-        .for_each(|(of, mesh3d, global, mut aabb)| {
-            let Ok((runtime, skin)) = characters.get(of.character) else {
-                return;
-            };
-            if !(skin.is_changed() || global.is_changed()) {
-                return;
-            }
-            let (Some(mesh), Some(bound)) =
-                (assets.get(&mesh3d.0), runtime.meshes.get(of.mesh as usize))
-            else {
-                return;
-            };
-            let Some(bounds) = mesh.skinned_mesh_bounds() else {
-                return;
-            };
-            let boxes = bounds
-                .iter()
-                .map(|(k, b)| (k.0 as usize, b.center, b.half_size));
-            if let Some((lo, hi)) = skinned_aabb(
-                boxes,
-                |k| mesh_rows(bound, &skin, &runtime, k),
-                global.affine().inverse(),
-            ) {
-                aabb.set_if_neq(Aabb::from_min_max(lo, hi));
-            }
-        });
+    meshes.par_iter_mut().for_each(|(of, mesh3d, global, mut aabb)| {
+        let Ok((runtime, skin)) = characters.get(of.character) else { return };
+        if !(skin.is_changed() || global.is_changed()) {
+            return;
+        }
+        let (Some(mesh), Some(bound)) = (assets.get(&mesh3d.0), runtime.meshes.get(of.mesh as usize)) else { return };
+        let Some(bounds) = mesh.skinned_mesh_bounds() else { return };
+        let boxes = bounds.iter().map(|(k, b)| (k.0 as usize, b.center, b.half_size));
+        if let Some((lo, hi)) = skinned_aabb(boxes, |k| mesh_rows(bound, &skin, &runtime, k), global.affine().inverse()) {
+            aabb.set_if_neq(Aabb::from_min_max(lo, hi));
+        }
+    });
 }
 
 /// Sockets' `GlobalTransform`s, and below them (non-joint entities: props,
 /// mesh nodes) the usual `parent × local` propagation Bevy no longer does.
 #[allow(clippy::type_complexity)]
 pub fn write_sockets(
-    characters: Query<
-        (
-            Ref<TroMotionAnimator>,
-            Ref<TroMotionRuntime>,
-            Ref<GlobalTransform>,
-        ),
-        With<TroMotionSkin>,
-    >,
+    characters: Query<(Ref<TroMotionAnimator>, Ref<TroMotionRuntime>, Ref<GlobalTransform>), With<TroMotionSkin>>,
     mut globals: Query<&mut GlobalTransform, Without<TroMotionAnimator>>,
     locals: Query<&Transform>,
     children: Query<&Children>,
@@ -224,9 +174,7 @@ pub fn write_sockets(
             if let Ok(mut g) = globals.get_mut(entity) {
                 g.set_if_neq(world);
             }
-            let Ok(kids) = children.get(entity) else {
-                continue;
-            };
+            let Ok(kids) = children.get(entity) else { continue };
             for &child in kids {
                 if !joints.contains(child) && !mesh_only(child) {
                     propagate(child, world, &mut globals, &locals, &children, &joints);
@@ -238,17 +186,8 @@ pub fn write_sockets(
 
 /// Stops at joints and at other characters (a character riding on a socket
 /// is not supported in this mode: its own root is not moved).
-fn propagate(
-    entity: Entity,
-    parent: GlobalTransform,
-    globals: &mut Query<&mut GlobalTransform, Without<TroMotionAnimator>>,
-    locals: &Query<&Transform>,
-    children: &Query<&Children>,
-    stop: &Query<(), Or<(With<JointOf>, With<TroMotionAnimator>)>>,
-) {
-    let Ok(local) = locals.get(entity) else {
-        return;
-    };
+fn propagate(entity: Entity, parent: GlobalTransform, globals: &mut Query<&mut GlobalTransform, Without<TroMotionAnimator>>, locals: &Query<&Transform>, children: &Query<&Children>, stop: &Query<(), Or<(With<JointOf>, With<TroMotionAnimator>)>>) {
+    let Ok(local) = locals.get(entity) else { return };
     let world = parent.mul_transform(*local);
     if let Ok(mut g) = globals.get_mut(entity) {
         g.set_if_neq(world);
@@ -265,10 +204,7 @@ fn propagate(
 /// Render world: overwrites the character's rows of Bevy's skin uniforms
 /// with TroMotion's world-space skinning matrices.
 #[cfg(feature = "render")]
-pub fn copy_skin_matrices(
-    mut uniforms: ResMut<bevy::pbr::SkinUniforms>,
-    characters: bevy::render::Extract<Query<(&TroMotionRuntime, &TroMotionSkin)>>,
-) {
+pub fn copy_skin_matrices(mut uniforms: ResMut<bevy::pbr::SkinUniforms>, characters: bevy::render::Extract<Query<(&TroMotionRuntime, &TroMotionSkin)>>) {
     use bevy::render::sync_world::MainEntity;
     for (runtime, skin) in &characters {
         if skin.world.is_empty() {
@@ -276,24 +212,10 @@ pub fn copy_skin_matrices(
         }
         for mesh in &runtime.meshes {
             let Some(joints) = &mesh.joints else { continue };
-            let Some(offset) = uniforms.skin_index(MainEntity::from(mesh.entity)) else {
-                continue;
-            };
+            let Some(offset) = uniforms.skin_index(MainEntity::from(mesh.entity)) else { continue };
             let offset = offset as usize;
-            let Some(rows) = uniforms
-                .current_staging_buffer
-                .get_mut(offset..offset + joints.len())
-            else {
-                continue;
-            };
-            write_skin_rows(
-                rows,
-                &skin.world,
-                skin.root,
-                runtime.model_matrices(),
-                joints,
-                mesh.inverse_binds.as_deref(),
-            );
+            let Some(rows) = uniforms.current_staging_buffer.get_mut(offset..offset + joints.len()) else { continue };
+            write_skin_rows(rows, &skin.world, skin.root, runtime.model_matrices(), joints, mesh.inverse_binds.as_deref());
         }
     }
 }

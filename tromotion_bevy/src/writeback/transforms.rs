@@ -11,24 +11,13 @@ use bevy::prelude::Transform;
 
 /// Joint `Transform`s from the local pose, in parallel over the marked
 /// joints; only changed values are written.
-pub fn write_joint_transforms(
-    characters: Query<(Ref<TroMotionAnimator>, Ref<TroMotionRuntime>)>,
-    mut joints: Query<(&JointOf, &mut Transform), With<WriteJointTransform>>,
-) {
+pub fn write_joint_transforms(characters: Query<(Ref<TroMotionAnimator>, Ref<TroMotionRuntime>)>, mut joints: Query<(&JointOf, &mut Transform), With<WriteJointTransform>>) {
     joints.par_iter_mut().for_each(|(of, mut transform)| {
-        let Ok((animator, runtime)) = characters.get(of.character) else {
-            return;
-        };
+        let Ok((animator, runtime)) = characters.get(of.character) else { return };
         if !must_write(&animator, &runtime, false) {
             return;
         }
-        let Some(pose) = runtime.local_pose().get(of.joint as usize) else {
-            return;
-        };
-        transform.set_if_neq(Transform {
-            translation: pose.translation,
-            rotation: pose.rotation,
-            scale: pose.scale,
-        });
+        let Some(pose) = runtime.local_pose().get(of.joint as usize) else { return };
+        transform.set_if_neq(Transform { translation: pose.translation, rotation: pose.rotation, scale: pose.scale });
     });
 }

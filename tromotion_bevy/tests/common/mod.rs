@@ -12,16 +12,13 @@ use bevy::time::TimeUpdateStrategy;
 use bevy::transform::TransformPlugin;
 use bevy::world_serialization::{WorldAssetRoot, WorldSerializationPlugin};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::time::Duration;
-use tromotion_bevy::{
-    StateMachineAsset, TroMotionAnimator, TroMotionGltf, TroMotionPlugin, TroMotionRuntime,
-    TroMotionSystems,
-};
-use tromotion_core::character::{CharacterRuntime, FrameInput};
+use std::sync::Arc;
+use tromotion_bevy::{StateMachineAsset, TroMotionAnimator, TroMotionGltf, TroMotionPlugin, TroMotionRuntime, TroMotionSystems};
 use tromotion_core::gltf::{import_file, ImportOptions};
+use tromotion_core::character::{CharacterRuntime, FrameInput};
 use tromotion_core::state_machine::{StateMachine, StateMachineInstance};
-use tromotion_core::{GlamBackend, JointTransform as Pose, RootMotion, Skeleton};
+use tromotion_core::{GlamBackend, RootMotion, Skeleton, JointTransform as Pose};
 
 /// The frame time every test app uses.
 pub const DT: f64 = 1.0 / 60.0;
@@ -30,10 +27,7 @@ pub const EPS: f32 = 1e-4;
 
 /// The workspace's `assets/` directory (absolute).
 pub fn assets_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../assets")
-        .canonicalize()
-        .expect("workspace assets/ directory")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets").canonicalize().expect("workspace assets/ directory")
 }
 
 /// A headless app with the TroMotion plugin, assets read from `assets/`.
@@ -46,11 +40,7 @@ pub fn app_with(root: &Path, watch: bool) -> App {
     let mut app = App::new();
     app.add_plugins((
         MinimalPlugins,
-        AssetPlugin {
-            file_path: root.to_string_lossy().into_owned(),
-            watch_for_changes_override: Some(watch),
-            ..default()
-        },
+        AssetPlugin { file_path: root.to_string_lossy().into_owned(), watch_for_changes_override: Some(watch), ..default() },
         TransformPlugin,
         ImagePlugin::default(),
         MeshPlugin,
@@ -61,15 +51,8 @@ pub fn app_with(root: &Path, watch: bool) -> App {
         TroMotionPlugin::default(),
     ))
     .insert_resource(CompressedImageFormatSupport(CompressedImageFormats::NONE))
-    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
-        DT,
-    )));
-    app.add_systems(
-        PostUpdate,
-        record_frames
-            .after(TroMotionSystems::Update)
-            .before(TroMotionSystems::Events),
-    );
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(DT)));
+    app.add_systems(PostUpdate, record_frames.after(TroMotionSystems::Update).before(TroMotionSystems::Events));
     app.finish();
     app.cleanup();
     app
@@ -77,54 +60,25 @@ pub fn app_with(root: &Path, watch: bool) -> App {
 
 /// Spawns a character from `glb` (scene 0) driven by the machine at `machine`;
 /// `configure` adjusts the animator (writeback, root motion, queued variables).
-pub fn spawn_character(
-    app: &mut App,
-    glb: &str,
-    machine: &str,
-    transform: Transform,
-    configure: impl FnOnce(&mut TroMotionAnimator),
-) -> Entity {
+pub fn spawn_character(app: &mut App, glb: &str, machine: &str, transform: Transform, configure: impl FnOnce(&mut TroMotionAnimator)) -> Entity {
     let server = app.world().resource::<AssetServer>().clone();
     let machine: Handle<StateMachineAsset> = server.load(machine.to_owned());
     spawn_with_machine(app, glb, machine, transform, configure)
 }
 
 /// Like [`spawn_character`] with an already created machine handle.
-pub fn spawn_with_machine(
-    app: &mut App,
-    glb: &str,
-    machine: Handle<StateMachineAsset>,
-    transform: Transform,
-    configure: impl FnOnce(&mut TroMotionAnimator),
-) -> Entity {
+pub fn spawn_with_machine(app: &mut App, glb: &str, machine: Handle<StateMachineAsset>, transform: Transform, configure: impl FnOnce(&mut TroMotionAnimator)) -> Entity {
     let server = app.world().resource::<AssetServer>().clone();
     let scene = server.load(GltfAssetLabel::Scene(0).from_asset(glb.to_owned()));
     let gltf: Handle<TroMotionGltf> = server.load(glb.to_owned());
     let mut animator = TroMotionAnimator::new(gltf, machine);
     configure(&mut animator);
-    app.world_mut()
-        .spawn((
-            WorldAssetRoot(scene),
-            animator,
-            transform,
-            Recorded::default(),
-        ))
-        .id()
+    app.world_mut().spawn((WorldAssetRoot(scene), animator, transform, Recorded::default())).id()
 }
 
 /// The demo character with the demo machine.
-pub fn spawn_demo(
-    app: &mut App,
-    transform: Transform,
-    configure: impl FnOnce(&mut TroMotionAnimator),
-) -> Entity {
-    spawn_character(
-        app,
-        "demo/character.glb",
-        "demo/character.sm.ron",
-        transform,
-        configure,
-    )
+pub fn spawn_demo(app: &mut App, transform: Transform, configure: impl FnOnce(&mut TroMotionAnimator)) -> Entity {
+    spawn_character(app, "demo/character.glb", "demo/character.sm.ron", transform, configure)
 }
 
 /// Updates until every character is bound; panics with the animators' errors
@@ -142,18 +96,10 @@ pub fn bind(app: &mut App, characters: &[Entity]) {
         .map(|&e| {
             let a = animator(app, e);
             let scene = app.world().get::<Children>(e).is_some();
-            format!(
-                "{e}: error {:?}, glTF {:?}, machine {:?}, scene spawned {scene}",
-                a.error(),
-                server.load_state(a.gltf.id()),
-                server.load_state(a.machine.id())
-            )
+            format!("{e}: error {:?}, glTF {:?}, machine {:?}, scene spawned {scene}", a.error(), server.load_state(a.gltf.id()), server.load_state(a.machine.id()))
         })
         .collect();
-    panic!(
-        "characters not bound after 200 frames: {}",
-        errors.join("; ")
-    );
+    panic!("characters not bound after 200 frames: {}", errors.join("; "));
 }
 
 /// Runs `n` frames.
@@ -164,24 +110,17 @@ pub fn run(app: &mut App, n: usize) {
 }
 
 pub fn animator(app: &App, e: Entity) -> &TroMotionAnimator {
-    app.world()
-        .get::<TroMotionAnimator>(e)
-        .expect("character has a TroMotionAnimator")
+    app.world().get::<TroMotionAnimator>(e).expect("character has a TroMotionAnimator")
 }
 
 /// The runtime of a bound character.
 pub fn runtime(app: &App, e: Entity) -> &TroMotionRuntime {
-    app.world()
-        .get::<TroMotionRuntime>(e)
-        .expect("character is bound (has a TroMotionRuntime)")
+    app.world().get::<TroMotionRuntime>(e).expect("character is bound (has a TroMotionRuntime)")
 }
 
 /// World-space skinning matrices of a character in SkinMatrices mode.
 pub fn world_skinning(app: &App, e: Entity) -> Option<&[Mat4]> {
-    app.world()
-        .get::<tromotion_bevy::TroMotionSkin>(e)
-        .map(|s| s.world_skinning_matrices())
-        .filter(|w| !w.is_empty())
+    app.world().get::<tromotion_bevy::TroMotionSkin>(e).map(|s| s.world_skinning_matrices()).filter(|w| !w.is_empty())
 }
 
 /// Foot placement's feet in the last update.
@@ -190,48 +129,32 @@ pub fn feet(app: &App, e: Entity) -> Option<[tromotion_bevy::FootStatus; 2]> {
 }
 
 pub fn animator_mut(app: &mut App, e: Entity) -> Mut<'_, TroMotionAnimator> {
-    app.world_mut()
-        .get_mut::<TroMotionAnimator>(e)
-        .expect("character has a TroMotionAnimator")
+    app.world_mut().get_mut::<TroMotionAnimator>(e).expect("character has a TroMotionAnimator")
 }
 
 pub fn global(app: &App, e: Entity) -> GlobalTransform {
-    *app.world()
-        .get::<GlobalTransform>(e)
-        .expect("entity has a GlobalTransform")
+    *app.world().get::<GlobalTransform>(e).expect("entity has a GlobalTransform")
 }
 
 pub fn local(app: &App, e: Entity) -> Transform {
-    *app.world()
-        .get::<Transform>(e)
-        .expect("entity has a Transform")
+    *app.world().get::<Transform>(e).expect("entity has a Transform")
 }
 
 /// The joint entity named `name` of a bound character.
 pub fn joint_entity(app: &App, character: Entity, name: &str) -> Entity {
     let r = runtime(app, character);
-    let j = r
-        .skeleton()
-        .joint_index(name)
-        .unwrap_or_else(|| panic!("no joint '{name}'"));
+    let j = r.skeleton().joint_index(name).unwrap_or_else(|| panic!("no joint '{name}'"));
     r.joint_entities()[j]
 }
 
 /// Largest element difference of two matrices.
 pub fn mat_diff(a: Mat4, b: Mat4) -> f32 {
-    a.to_cols_array()
-        .iter()
-        .zip(b.to_cols_array().iter())
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f32::max)
+    a.to_cols_array().iter().zip(b.to_cols_array().iter()).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
 }
 
 pub fn assert_mat_eq(a: Mat4, b: Mat4, what: &str) {
     let d = mat_diff(a, b);
-    assert!(
-        d < EPS,
-        "{what}: matrices differ by {d}\n  got  {a:?}\n  want {b:?}"
-    );
+    assert!(d < EPS, "{what}: matrices differ by {d}\n  got  {a:?}\n  want {b:?}");
 }
 
 pub fn pose_matrix(t: &Pose) -> Mat4 {
@@ -257,10 +180,7 @@ fn record_frames(time: Res<Time>, mut q: Query<(&TroMotionRuntime, &mut Recorded
             Some(tromotion_core::state_machine::Value::Float(x)) => Some(x),
             _ => None,
         };
-        rec.frames.push(RecordedFrame {
-            dt: time.delta_secs(),
-            speed,
-        });
+        rec.frames.push(RecordedFrame { dt: time.delta_secs(), speed });
     }
 }
 
@@ -279,17 +199,9 @@ impl CoreSim {
     pub fn new(glb: &Path, machine_ron: &str) -> Self {
         let import = import_file::<GlamBackend>(glb, &ImportOptions::default()).expect("import");
         let skeleton = import.skeletons[0].skeleton.clone();
-        let clips: Vec<_> = import
-            .clips
-            .iter()
-            .filter(|c| c.skeleton == 0)
-            .map(|c| c.clip.clone())
-            .collect();
-        let machine = StateMachine::from_ron(machine_ron, "character.sm.ron", &skeleton, &clips)
-            .unwrap_or_else(|e| panic!("{e}"));
-        Self {
-            character: CharacterRuntime::with_state_machine(Arc::new(skeleton), Arc::new(machine)),
-        }
+        let clips: Vec<_> = import.clips.iter().filter(|c| c.skeleton == 0).map(|c| c.clip.clone()).collect();
+        let machine = StateMachine::from_ron(machine_ron, "character.sm.ron", &skeleton, &clips).unwrap_or_else(|e| panic!("{e}"));
+        Self { character: CharacterRuntime::with_state_machine(Arc::new(skeleton), Arc::new(machine)) }
     }
 
     pub fn demo() -> Self {
@@ -324,10 +236,7 @@ impl CoreSim {
 
     /// One frame as the plugin runs it (variables already set).
     pub fn step(&mut self, dt: f32) -> RootMotion {
-        self.character
-            .run_frame(&FrameInput::new(dt))
-            .unwrap()
-            .root_motion
+        self.character.run_frame(&FrameInput::new(dt)).unwrap().root_motion
     }
 
     /// Replays what the app recorded: per frame, set `speed`, then step.
@@ -359,14 +268,8 @@ pub fn shared_assets() -> Option<PathBuf> {
 
 /// A fresh temporary directory (removed by the caller or left for inspection).
 pub fn temp_dir(tag: &str) -> PathBuf {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .as_nanos();
-    let p = std::env::temp_dir().join(format!(
-        "tromotion_bevy_{tag}_{}_{nanos}",
-        std::process::id()
-    ));
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos();
+    let p = std::env::temp_dir().join(format!("tromotion_bevy_{tag}_{}_{nanos}", std::process::id()));
     std::fs::create_dir_all(&p).unwrap();
     p
 }
@@ -383,12 +286,7 @@ impl<M: Clone + Send + Sync + 'static> Default for Collected<M> {
 
 pub fn collect<M: Message + Clone>(app: &mut App) {
     app.init_resource::<Collected<M>>();
-    app.add_systems(
-        Last,
-        |mut reader: MessageReader<M>, mut out: ResMut<Collected<M>>| {
-            out.0.extend(reader.read().cloned())
-        },
-    );
+    app.add_systems(Last, |mut reader: MessageReader<M>, mut out: ResMut<Collected<M>>| out.0.extend(reader.read().cloned()));
 }
 
 pub fn collected<M: Message + Clone>(app: &App) -> Vec<M> {

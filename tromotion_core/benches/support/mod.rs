@@ -29,15 +29,8 @@ impl Rig {
 
     /// Indices of [`Rig::frame_clips`] (resolve once, not per frame).
     pub fn frame_clip_indices(&self) -> [usize; 2] {
-        let find = |names: &[&str]| {
-            self.clips
-                .iter()
-                .position(|c| names.iter().any(|n| c.name().eq_ignore_ascii_case(n)))
-        };
-        [
-            find(&["Walking", "Walk"]).unwrap_or(0),
-            find(&["Running", "Run"]).unwrap_or(1 % self.clips.len()),
-        ]
+        let find = |names: &[&str]| self.clips.iter().position(|c| names.iter().any(|n| c.name().eq_ignore_ascii_case(n)));
+        [find(&["Walking", "Walk"]).unwrap_or(0), find(&["Running", "Run"]).unwrap_or(1 % self.clips.len())]
     }
 }
 
@@ -46,11 +39,7 @@ impl Rig {
 pub fn generated(n: usize) -> Rig {
     let mut raw = RawSkeleton::new();
     for i in 0..n {
-        raw.add_joint(
-            format!("j{i}"),
-            (i > 0).then(|| (i - 1) / 3),
-            JointTransform::from_arrays([0.0, 0.1, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]),
-        );
+        raw.add_joint(format!("j{i}"), (i > 0).then(|| (i - 1) / 3), JointTransform::from_arrays([0.0, 0.1, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
     }
     let skeleton = raw.build().unwrap();
     let clips = (0..4)
@@ -59,90 +48,35 @@ pub fn generated(n: usize) -> Rig {
             let times: Vec<f32> = (0..31).map(|k| k as f32 / 30.0).collect();
             for j in 0..n {
                 let phase = j as f32 * 0.1 + c as f32;
-                clip.translations.push(RawTrack {
-                    joint: j,
-                    interpolation: Interpolation::Linear,
-                    times: times.clone(),
-                    values: times
-                        .iter()
-                        .map(|t| Vec3::new(0.0, 0.1, (t * 6.0 + phase).sin() * 0.01))
-                        .collect(),
-                });
-                clip.rotations.push(RawTrack {
-                    joint: j,
-                    interpolation: Interpolation::Linear,
-                    times: times.clone(),
-                    values: times
-                        .iter()
-                        .map(|t| Quat::from_rotation_z((t * 6.0 + phase).sin() * 0.3))
-                        .collect(),
-                });
-                clip.scales.push(RawTrack {
-                    joint: j,
-                    interpolation: Interpolation::Linear,
-                    times: times.clone(),
-                    values: times
-                        .iter()
-                        .map(|t| Vec3::splat(1.0 + 0.01 * (t + phase).sin()))
-                        .collect(),
-                });
+                clip.translations.push(RawTrack { joint: j, interpolation: Interpolation::Linear, times: times.clone(), values: times.iter().map(|t| Vec3::new(0.0, 0.1, (t * 6.0 + phase).sin() * 0.01)).collect() });
+                clip.rotations.push(RawTrack { joint: j, interpolation: Interpolation::Linear, times: times.clone(), values: times.iter().map(|t| Quat::from_rotation_z((t * 6.0 + phase).sin() * 0.3)).collect() });
+                clip.scales.push(RawTrack { joint: j, interpolation: Interpolation::Linear, times: times.clone(), values: times.iter().map(|t| Vec3::splat(1.0 + 0.01 * (t + phase).sin())).collect() });
             }
             clip.build(n).unwrap()
         })
         .collect();
-    Rig {
-        name: format!("gen{n}"),
-        skeleton,
-        clips,
-        mesh: None,
-    }
+    Rig { name: format!("gen{n}"), skeleton, clips, mesh: None }
 }
 
 fn import(name: &str, path: &str) -> Rig {
-    let import = import_file::<GlamBackend>(path, &ImportOptions::default())
-        .unwrap_or_else(|e| panic!("{path}: {e}"));
+    let import = import_file::<GlamBackend>(path, &ImportOptions::default()).unwrap_or_else(|e| panic!("{path}: {e}"));
     // The skeleton with the most clips (the animated one).
-    let skel = (0..import.skeletons.len())
-        .max_by_key(|&s| import.clips.iter().filter(|c| c.skeleton == s).count())
-        .unwrap();
-    let clips = import
-        .clips
-        .iter()
-        .filter(|c| c.skeleton == skel)
-        .map(|c| c.clip.clone())
-        .collect();
-    let mesh = import
-        .meshes
-        .iter()
-        .filter(|m| m.skeleton == skel)
-        .max_by_key(|m| m.mesh.vertex_count())
-        .map(|m| m.mesh.clone());
-    Rig {
-        name: name.to_owned(),
-        skeleton: import.skeletons[skel].skeleton.clone(),
-        clips,
-        mesh,
-    }
+    let skel = (0..import.skeletons.len()).max_by_key(|&s| import.clips.iter().filter(|c| c.skeleton == s).count()).unwrap();
+    let clips = import.clips.iter().filter(|c| c.skeleton == skel).map(|c| c.clip.clone()).collect();
+    let mesh = import.meshes.iter().filter(|m| m.skeleton == skel).max_by_key(|m| m.mesh.vertex_count()).map(|m| m.mesh.clone());
+    Rig { name: name.to_owned(), skeleton: import.skeletons[skel].skeleton.clone(), clips, mesh }
 }
 
 /// The generated demo character (always in the repository).
 pub fn demo() -> Rig {
-    import(
-        "demo",
-        concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/character.glb"),
-    )
+    import("demo", concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/character.glb"))
 }
 
 /// `../shared/assets` characters, each only if present.
 pub fn shared() -> Vec<Rig> {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/assets");
     let mut out = Vec::new();
-    for (name, file) in [
-        ("RobotExpressive", "RobotExpressive.glb"),
-        ("Fox", "Fox.glb"),
-        ("Alien", "Alien_Scolitex.glb"),
-        ("RiggedFigure", "RiggedFigure.glb"),
-    ] {
+    for (name, file) in [("RobotExpressive", "RobotExpressive.glb"), ("Fox", "Fox.glb"), ("Alien", "Alien_Scolitex.glb"), ("RiggedFigure", "RiggedFigure.glb")] {
         let path = format!("{dir}/{file}");
         if std::path::Path::new(&path).exists() {
             out.push(import(name, &path));
@@ -155,10 +89,7 @@ pub fn shared() -> Vec<Rig> {
 
 /// RobotExpressive when present, else the demo character.
 pub fn robot_or_demo() -> Rig {
-    shared()
-        .into_iter()
-        .find(|r| r.name == "RobotExpressive")
-        .unwrap_or_else(demo)
+    shared().into_iter().find(|r| r.name == "RobotExpressive").unwrap_or_else(demo)
 }
 
 /// Demo, shared characters, then generated 64 / 256 / 1024-joint skeletons.
@@ -189,26 +120,15 @@ impl Character {
             a.name(),
             b.name()
         );
-        let machine = tromotion_core::state_machine::StateMachine::from_ron(
-            &text,
-            "frame.sm.ron",
-            &rig.skeleton,
-            &rig.clips,
-        )
-        .unwrap();
-        let mut runtime = CharacterRuntime::with_state_machine(
-            std::sync::Arc::new(rig.skeleton.clone()),
-            std::sync::Arc::new(machine),
-        );
+        let machine = tromotion_core::state_machine::StateMachine::from_ron(&text, "frame.sm.ron", &rig.skeleton, &rig.clips).unwrap();
+        let mut runtime = CharacterRuntime::with_state_machine(std::sync::Arc::new(rig.skeleton.clone()), std::sync::Arc::new(machine));
         runtime.set_skinning_matrices(true);
         Self { runtime }
     }
 
     /// Advances by `dt_seconds` and runs the frame.
     pub fn frame(&mut self, dt_seconds: f32) {
-        self.runtime
-            .run_frame(&FrameInput::new(dt_seconds))
-            .unwrap();
+        self.runtime.run_frame(&FrameInput::new(dt_seconds)).unwrap();
     }
 
     /// The skinning matrices of the last frame.

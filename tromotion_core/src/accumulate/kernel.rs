@@ -135,13 +135,8 @@ impl<M: MathBackend, const MODE: u8> Acc<'_, M, MODE> {
     pub(crate) fn put(&mut self, joint: usize, w: f32, x: &JointTransform<M>) {
         match MODE {
             WRITE => {
-                if let (Some(out), Some(sum)) = (self.pose.get_mut(joint), self.sums.get_mut(joint))
-                {
-                    *out = JointTransform {
-                        translation: M::vec3_scale(x.translation, w),
-                        rotation: M::quat_scale(x.rotation, w),
-                        scale: M::vec3_scale(x.scale, w),
-                    };
+                if let (Some(out), Some(sum)) = (self.pose.get_mut(joint), self.sums.get_mut(joint)) {
+                    *out = JointTransform { translation: M::vec3_scale(x.translation, w), rotation: M::quat_scale(x.rotation, w), scale: M::vec3_scale(x.scale, w) };
                     *sum = w;
                 }
             }
@@ -151,8 +146,7 @@ impl<M: MathBackend, const MODE: u8> Acc<'_, M, MODE> {
                 }
             }
             _ => {
-                if let (Some(out), Some(sum)) = (self.pose.get_mut(joint), self.sums.get_mut(joint))
-                {
+                if let (Some(out), Some(sum)) = (self.pose.get_mut(joint), self.sums.get_mut(joint)) {
                     add_weighted(out, sum, x, w);
                 }
             }
@@ -167,9 +161,7 @@ impl<M: MathBackend, const MODE: u8> Acc<'_, M, MODE> {
     pub(crate) fn begin_joint(&mut self, joint: usize, joint_weight: f32) {
         if MODE == LERP {
             let a = (self.lerp * joint_weight).min(1.0);
-            if let (true, Some(out), Some(sum)) =
-                (a > 0.0, self.pose.get_mut(joint), self.sums.get_mut(joint))
-            {
+            if let (true, Some(out), Some(sum)) = (a > 0.0, self.pose.get_mut(joint), self.sums.get_mut(joint)) {
                 if *sum > 0.0 {
                     let k = (1.0 - a) / *sum;
                     out.translation = M::vec3_scale(out.translation, k);
@@ -195,71 +187,38 @@ impl<M: MathBackend, const MODE: u8> Acc<'_, M, MODE> {
     /// The same buffers in another mode.
     #[inline(always)]
     pub(crate) fn with_mode<const OTHER: u8>(&mut self) -> Acc<'_, M, OTHER> {
-        Acc {
-            pose: &mut *self.pose,
-            sums: &mut *self.sums,
-            lerp: self.lerp,
-        }
+        Acc { pose: &mut *self.pose, sums: &mut *self.sums, lerp: self.lerp }
     }
 }
 
 /// A transform of zeros: the empty accumulator.
 #[inline]
 pub(crate) fn zero<M: MathBackend>() -> JointTransform<M> {
-    JointTransform {
-        translation: M::vec3(0.0, 0.0, 0.0),
-        rotation: M::quat(0.0, 0.0, 0.0, 0.0),
-        scale: M::vec3(0.0, 0.0, 0.0),
-    }
+    JointTransform { translation: M::vec3(0.0, 0.0, 0.0), rotation: M::quat(0.0, 0.0, 0.0, 0.0), scale: M::vec3(0.0, 0.0, 0.0) }
 }
 
 /// `out += x × w` with the rotation flipped onto `out`'s hemisphere; `sum += w`.
 #[inline(always)]
-pub(crate) fn add_weighted<M: MathBackend>(
-    out: &mut JointTransform<M>,
-    sum: &mut f32,
-    x: &JointTransform<M>,
-    w: f32,
-) {
+pub(crate) fn add_weighted<M: MathBackend>(out: &mut JointTransform<M>, sum: &mut f32, x: &JointTransform<M>, w: f32) {
     out.translation = M::vec3_add(out.translation, M::vec3_scale(x.translation, w));
     out.scale = M::vec3_add(out.scale, M::vec3_scale(x.scale, w));
-    let sign = if M::quat_dot(out.rotation, x.rotation) < 0.0 {
-        -w
-    } else {
-        w
-    };
+    let sign = if M::quat_dot(out.rotation, x.rotation) < 0.0 { -w } else { w };
     out.rotation = M::quat_add(out.rotation, M::quat_scale(x.rotation, sign));
     *sum += w;
 }
 
 /// `out = out ∘ delta^w` ([`crate::BlendingJob`]'s additive layer, per joint).
 #[inline(always)]
-pub(crate) fn apply_additive<M: MathBackend>(
-    out: &mut JointTransform<M>,
-    delta: &JointTransform<M>,
-    w: f32,
-) {
+pub(crate) fn apply_additive<M: MathBackend>(out: &mut JointTransform<M>, delta: &JointTransform<M>, w: f32) {
     out.translation = M::vec3_add(out.translation, M::vec3_scale(delta.translation, w));
-    out.scale = M::vec3_mul(
-        out.scale,
-        M::vec3_lerp(M::vec3(1.0, 1.0, 1.0), delta.scale, w),
-    );
-    let d = if w == 1.0 {
-        delta.rotation
-    } else {
-        M::quat_nlerp(M::quat_identity(), delta.rotation, w)
-    };
+    out.scale = M::vec3_mul(out.scale, M::vec3_lerp(M::vec3(1.0, 1.0, 1.0), delta.scale, w));
+    let d = if w == 1.0 { delta.rotation } else { M::quat_nlerp(M::quat_identity(), delta.rotation, w) };
     out.rotation = M::quat_normalize(M::quat_mul(out.rotation, d));
 }
 
 /// Divides by the weight sums (the rest pose fills up to `threshold`) and
 /// normalises the rotations.
-pub(crate) fn normalize_accumulated<M: MathBackend>(
-    rest: &[JointTransform<M>],
-    sums: &[f32],
-    threshold: f32,
-    pose: &mut [JointTransform<M>],
-) {
+pub(crate) fn normalize_accumulated<M: MathBackend>(rest: &[JointTransform<M>], sums: &[f32], threshold: f32, pose: &mut [JointTransform<M>]) {
     for ((out, &sum), r) in pose.iter_mut().zip(sums).zip(rest) {
         let mut sum = sum;
         if sum == 0.0 {
@@ -273,17 +232,9 @@ pub(crate) fn normalize_accumulated<M: MathBackend>(
         }
         // One division for both the sum and the rotation's length.
         let len_sq = M::quat_dot(out.rotation, out.rotation);
-        let len = if len_sq > 0.0 && len_sq.is_finite() {
-            len_sq.sqrt()
-        } else {
-            0.0
-        };
+        let len = if len_sq > 0.0 && len_sq.is_finite() { len_sq.sqrt() } else { 0.0 };
         if sum == 1.0 {
-            out.rotation = if len > 0.0 {
-                M::quat_scale(out.rotation, 1.0 / len)
-            } else {
-                M::quat_identity()
-            };
+            out.rotation = if len > 0.0 { M::quat_scale(out.rotation, 1.0 / len) } else { M::quat_identity() };
         } else if len > 0.0 {
             let r = 1.0 / (sum * len);
             out.translation = M::vec3_scale(out.translation, r * len);
@@ -299,39 +250,17 @@ pub(crate) fn normalize_accumulated<M: MathBackend>(
 }
 
 #[inline]
-fn vec3_at<M: MathBackend, C: Cursor>(
-    h: &TrackHeader,
-    clip: &Clip<M>,
-    t: f32,
-    cursor: &mut C,
-) -> M::Vec3 {
+fn vec3_at<M: MathBackend, C: Cursor>(h: &TrackHeader, clip: &Clip<M>, t: f32, cursor: &mut C) -> M::Vec3 {
     let mut key = cursor.get();
-    let v = sample_vec3::<M>(
-        h.interpolation,
-        h.times(&clip.times),
-        h.values(&clip.vec3_values),
-        t,
-        &mut key,
-    );
+    let v = sample_vec3::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.vec3_values), t, &mut key);
     cursor.set(key);
     v
 }
 
 #[inline]
-fn quat_at<M: MathBackend, C: Cursor>(
-    h: &TrackHeader,
-    clip: &Clip<M>,
-    t: f32,
-    cursor: &mut C,
-) -> M::Quat {
+fn quat_at<M: MathBackend, C: Cursor>(h: &TrackHeader, clip: &Clip<M>, t: f32, cursor: &mut C) -> M::Quat {
     let mut key = cursor.get();
-    let q = sample_quat::<M>(
-        h.interpolation,
-        h.times(&clip.times),
-        h.values(&clip.quat_values),
-        t,
-        &mut key,
-    );
+    let q = sample_quat::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.quat_values), t, &mut key);
     cursor.set(key);
     q
 }
@@ -366,18 +295,8 @@ impl<M: MathBackend> TrackBits for MergedBits<'_, M> {
     #[inline(always)]
     fn next(&mut self, joint: usize) -> u8 {
         let mut bits = 0;
-        for (i, (headers, bit)) in [
-            (&self.clip.translations, 1u8),
-            (&self.clip.rotations, 2),
-            (&self.clip.scales, 4),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            if headers
-                .get(self.next[i])
-                .is_some_and(|h| h.joint as usize == joint)
-            {
+        for (i, (headers, bit)) in [(&self.clip.translations, 1u8), (&self.clip.rotations, 2), (&self.clip.scales, 4)].into_iter().enumerate() {
+            if headers.get(self.next[i]).is_some_and(|h| h.joint as usize == joint) {
                 bits |= bit;
                 self.next[i] += 1;
             }
@@ -400,11 +319,9 @@ impl<M: MathBackend, const MODE: u8> Acc<'_, M, MODE> {
         match MODE {
             WRITE => self.put(joint, w, x),
             BLEND | LERP => {
-                if let (Some(out), Some(sum)) = (self.pose.get_mut(joint), self.sums.get_mut(joint))
-                {
+                if let (Some(out), Some(sum)) = (self.pose.get_mut(joint), self.sums.get_mut(joint)) {
                     if bits & 1 == 0 {
-                        out.translation =
-                            M::vec3_add(out.translation, M::vec3_scale(x.translation, w));
+                        out.translation = M::vec3_add(out.translation, M::vec3_scale(x.translation, w));
                     }
                     if bits & 4 == 0 {
                         out.scale = M::vec3_add(out.scale, M::vec3_scale(x.scale, w));
@@ -418,14 +335,10 @@ impl<M: MathBackend, const MODE: u8> Acc<'_, M, MODE> {
             _ => {
                 if let Some(out) = self.pose.get_mut(joint) {
                     if bits & 1 == 0 {
-                        out.translation =
-                            M::vec3_add(out.translation, M::vec3_scale(x.translation, w));
+                        out.translation = M::vec3_add(out.translation, M::vec3_scale(x.translation, w));
                     }
                     if bits & 4 == 0 {
-                        out.scale = M::vec3_mul(
-                            out.scale,
-                            M::vec3_lerp(M::vec3(1.0, 1.0, 1.0), x.scale, w),
-                        );
+                        out.scale = M::vec3_mul(out.scale, M::vec3_lerp(M::vec3(1.0, 1.0, 1.0), x.scale, w));
                     }
                     if bits & 2 == 0 {
                         apply_rotation::<M>(&mut out.rotation, x.rotation, w);
@@ -437,11 +350,7 @@ impl<M: MathBackend, const MODE: u8> Acc<'_, M, MODE> {
     #[inline(always)]
     fn put_translation(&mut self, joint: usize, w: f32, v: M::Vec3) {
         if let Some(out) = self.pose.get_mut(joint) {
-            out.translation = if MODE == WRITE {
-                M::vec3_scale(v, w)
-            } else {
-                M::vec3_add(out.translation, M::vec3_scale(v, w))
-            };
+            out.translation = if MODE == WRITE { M::vec3_scale(v, w) } else { M::vec3_add(out.translation, M::vec3_scale(v, w)) };
         }
     }
     #[inline(always)]
@@ -479,11 +388,7 @@ fn add_rotation<M: MathBackend>(acc: &mut M::Quat, q: M::Quat, w: f32) {
 /// `out = normalize(out · q^w)` (an additive rotation).
 #[inline(always)]
 fn apply_rotation<M: MathBackend>(out: &mut M::Quat, q: M::Quat, w: f32) {
-    let d = if w == 1.0 {
-        q
-    } else {
-        M::quat_nlerp(M::quat_identity(), q, w)
-    };
+    let d = if w == 1.0 { q } else { M::quat_nlerp(M::quat_identity(), q, w) };
     *out = M::quat_normalize(M::quat_mul(*out, d));
 }
 
@@ -500,13 +405,7 @@ fn apply_rotation<M: MathBackend>(out: &mut M::Quat, q: M::Quat, w: f32) {
 /// then one per track kind, so the per-joint loop stays small.
 #[allow(clippy::too_many_arguments)]
 #[inline]
-pub(crate) fn accumulate_clip<
-    M: MathBackend,
-    C: Cursor,
-    W: JointWeight,
-    B: TrackBits,
-    const MODE: u8,
->(
+pub(crate) fn accumulate_clip<M: MathBackend, C: Cursor, W: JointWeight, B: TrackBits, const MODE: u8>(
     rest: &[JointTransform<M>],
     clip: &Clip<M>,
     mut bits: B,
@@ -520,21 +419,11 @@ pub(crate) fn accumulate_clip<
     let (nt, ns) = (clip.translations.len(), clip.scales.len());
     let tracks = clip.track_count();
     let available = cursors.len();
-    let cursors = cursors.get_mut(..tracks).ok_or(JobError::LengthMismatch {
-        what: "sampling cursors",
-        actual: available,
-        expected: tracks,
-    })?;
+    let cursors = cursors.get_mut(..tracks).ok_or(JobError::LengthMismatch { what: "sampling cursors", actual: available, expected: tracks })?;
     let (cursors_t, others) = cursors.split_at_mut(nt);
     let (cursors_s, cursors_r) = others.split_at_mut(ns);
     let additive = clip.additive;
-    let default = |r: &JointTransform<M>| {
-        if additive {
-            JointTransform::identity()
-        } else {
-            *r
-        }
-    };
+    let default = |r: &JointTransform<M>| if additive { JointTransform::identity() } else { *r };
     // What the tracks do not cover.
     match MODE {
         WRITE => {
@@ -601,10 +490,7 @@ pub(crate) fn accumulate_clip<
     // then does not wait on each sample in turn.
     let wanted = |joint: usize| capture == Some(joint) || weight * joints.at(joint) > 0.0;
     let mut vec3s = [M::vec3(0.0, 0.0, 0.0); CHUNK];
-    for (kind, headers, cursors) in [
-        (1u8, &clip.translations, cursors_t),
-        (4, &clip.scales, cursors_s),
-    ] {
+    for (kind, headers, cursors) in [(1u8, &clip.translations, cursors_t), (4, &clip.scales, cursors_s)] {
         for (hs, cs) in headers.chunks(CHUNK).zip(cursors.chunks_mut(CHUNK)) {
             for ((h, c), v) in hs.iter().zip(cs).zip(vec3s.iter_mut()) {
                 if wanted(h.joint as usize) {
@@ -615,31 +501,19 @@ pub(crate) fn accumulate_clip<
                 let j = h.joint as usize;
                 if capture == Some(j) {
                     if let Some(x) = captured.as_mut() {
-                        if kind == 1 {
-                            x.translation = v
-                        } else {
-                            x.scale = v
-                        }
+                        if kind == 1 { x.translation = v } else { x.scale = v }
                     }
                     continue;
                 }
                 let w = weight * joints.at(j);
                 if w > 0.0 {
-                    if kind == 1 {
-                        target.put_translation(j, w, v)
-                    } else {
-                        target.put_scale(j, w, v)
-                    }
+                    if kind == 1 { target.put_translation(j, w, v) } else { target.put_scale(j, w, v) }
                 }
             }
         }
     }
     let mut quats = [M::quat_identity(); CHUNK];
-    for (hs, cs) in clip
-        .rotations
-        .chunks(CHUNK)
-        .zip(cursors_r.chunks_mut(CHUNK))
-    {
+    for (hs, cs) in clip.rotations.chunks(CHUNK).zip(cursors_r.chunks_mut(CHUNK)) {
         for ((h, c), q) in hs.iter().zip(cs).zip(quats.iter_mut()) {
             if wanted(h.joint as usize) {
                 *q = quat_at(h, clip, time, c);

@@ -73,10 +73,7 @@ pub enum AccumulateMode {
 
 /// Clears an accumulator and its per-joint weight sums (to zeros) before the
 /// first [`SamplingAccumulateJob`] of a blend.
-pub fn reset_accumulator<M: MathBackend>(
-    accumulator: &mut [JointTransform<M>],
-    weight_sums: &mut [f32],
-) {
+pub fn reset_accumulator<M: MathBackend>(accumulator: &mut [JointTransform<M>], weight_sums: &mut [f32]) {
     accumulator.fill(zero());
     weight_sums.fill(0.0);
 }
@@ -128,51 +125,26 @@ impl<M: MathBackend> SamplingAccumulateJob<'_, M> {
     pub fn validate(&self) -> Result<(), JobError> {
         let joints = self.skeleton.joint_count();
         if self.clip.joint_count() != joints {
-            return Err(JobError::SkeletonMismatch {
-                clip: self.clip.name().to_owned(),
-                clip_joints: self.clip.joint_count(),
-                skeleton_joints: joints,
-            });
+            return Err(JobError::SkeletonMismatch { clip: self.clip.name().to_owned(), clip_joints: self.clip.joint_count(), skeleton_joints: joints });
         }
         if self.accumulator.len() != joints {
-            return Err(JobError::LengthMismatch {
-                what: "accumulator",
-                actual: self.accumulator.len(),
-                expected: joints,
-            });
+            return Err(JobError::LengthMismatch { what: "accumulator", actual: self.accumulator.len(), expected: joints });
         }
         if self.weight_sums.len() != joints {
-            return Err(JobError::LengthMismatch {
-                what: "accumulator weight sums",
-                actual: self.weight_sums.len(),
-                expected: joints,
-            });
+            return Err(JobError::LengthMismatch { what: "accumulator weight sums", actual: self.weight_sums.len(), expected: joints });
         }
         if !self.time_seconds.is_finite() {
-            return Err(JobError::NonFinite {
-                what: "sampling time",
-                value: self.time_seconds,
-            });
+            return Err(JobError::NonFinite { what: "sampling time", value: self.time_seconds });
         }
         if !self.weight.is_finite() || self.weight < 0.0 {
-            return Err(JobError::BadWeight {
-                what: "accumulated clip",
-                value: self.weight,
-            });
+            return Err(JobError::BadWeight { what: "accumulated clip", value: self.weight });
         }
         if let Some(w) = self.joint_weights {
             if w.len() != joints {
-                return Err(JobError::LengthMismatch {
-                    what: "accumulate joint weights",
-                    actual: w.len(),
-                    expected: joints,
-                });
+                return Err(JobError::LengthMismatch { what: "accumulate joint weights", actual: w.len(), expected: joints });
             }
             if let Some(&bad) = w.iter().find(|w| !w.is_finite() || **w < 0.0) {
-                return Err(JobError::BadWeight {
-                    what: "accumulate joint weights",
-                    value: bad,
-                });
+                return Err(JobError::BadWeight { what: "accumulate joint weights", value: bad });
             }
         }
         Ok(())
@@ -182,46 +154,14 @@ impl<M: MathBackend> SamplingAccumulateJob<'_, M> {
     pub fn run(self) -> Result<(), JobError> {
         self.validate()?;
         let clip = self.clip;
-        let time = self
-            .loop_mode
-            .clip_time(self.time_seconds, clip.duration_seconds);
+        let time = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
         let cursors = self.context.cursors_for(clip);
-        let joints = self
-            .joint_weights
-            .map_or(JointWeights::All, JointWeights::Mask);
+        let joints = self.joint_weights.map_or(JointWeights::All, JointWeights::Mask);
         let rest = self.skeleton.rest_pose();
         let (pose, sums) = (self.accumulator, self.weight_sums);
         with_joint_weight!(joints, |w| match self.mode {
-            AccumulateMode::Blend => accumulate_clip(
-                rest,
-                clip,
-                MergedBits::new(clip),
-                time,
-                cursors,
-                self.weight,
-                w,
-                None,
-                &mut Acc::<M, BLEND> {
-                    pose,
-                    sums,
-                    lerp: 0.0
-                }
-            ),
-            AccumulateMode::Additive => accumulate_clip(
-                rest,
-                clip,
-                MergedBits::new(clip),
-                time,
-                cursors,
-                self.weight,
-                w,
-                None,
-                &mut Acc::<M, ADDITIVE> {
-                    pose,
-                    sums,
-                    lerp: 0.0
-                }
-            ),
+            AccumulateMode::Blend => accumulate_clip(rest, clip, MergedBits::new(clip), time, cursors, self.weight, w, None, &mut Acc::<M, BLEND> { pose, sums, lerp: 0.0 }),
+            AccumulateMode::Additive => accumulate_clip(rest, clip, MergedBits::new(clip), time, cursors, self.weight, w, None, &mut Acc::<M, ADDITIVE> { pose, sums, lerp: 0.0 }),
         })?;
         Ok(())
     }
@@ -250,34 +190,16 @@ impl<M: MathBackend> NormalizeAccumulatorJob<'_, M> {
     pub fn validate(&self) -> Result<(), JobError> {
         let joints = self.skeleton.joint_count();
         if self.accumulator.len() != joints {
-            return Err(JobError::LengthMismatch {
-                what: "accumulator",
-                actual: self.accumulator.len(),
-                expected: joints,
-            });
+            return Err(JobError::LengthMismatch { what: "accumulator", actual: self.accumulator.len(), expected: joints });
         }
         if self.weight_sums.len() != joints {
-            return Err(JobError::LengthMismatch {
-                what: "accumulator weight sums",
-                actual: self.weight_sums.len(),
-                expected: joints,
-            });
+            return Err(JobError::LengthMismatch { what: "accumulator weight sums", actual: self.weight_sums.len(), expected: joints });
         }
         if !self.threshold.is_finite() || self.threshold < 0.0 {
-            return Err(JobError::BadWeight {
-                what: "blend threshold",
-                value: self.threshold,
-            });
+            return Err(JobError::BadWeight { what: "blend threshold", value: self.threshold });
         }
-        if let Some(&bad) = self
-            .weight_sums
-            .iter()
-            .find(|w| !w.is_finite() || **w < 0.0)
-        {
-            return Err(JobError::BadWeight {
-                what: "accumulator weight sums",
-                value: bad,
-            });
+        if let Some(&bad) = self.weight_sums.iter().find(|w| !w.is_finite() || **w < 0.0) {
+            return Err(JobError::BadWeight { what: "accumulator weight sums", value: bad });
         }
         Ok(())
     }
@@ -285,12 +207,7 @@ impl<M: MathBackend> NormalizeAccumulatorJob<'_, M> {
     /// Validates, then normalises in place.
     pub fn run(self) -> Result<(), JobError> {
         self.validate()?;
-        normalize_accumulated(
-            self.skeleton.rest_pose(),
-            self.weight_sums,
-            self.threshold,
-            self.accumulator,
-        );
+        normalize_accumulated(self.skeleton.rest_pose(), self.weight_sums, self.threshold, self.accumulator);
         Ok(())
     }
 }

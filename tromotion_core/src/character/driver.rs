@@ -41,69 +41,33 @@ pub enum CharacterDriver<M: MathBackend = GlamBackend> {
 impl<M: MathBackend> CharacterDriver<M> {
     /// A state machine in its initial state, with scratch for `skeleton`.
     pub fn state_machine(machine: Arc<StateMachine<M>>, skeleton: &Skeleton<M>) -> Self {
-        Self::StateMachine {
-            instance: StateMachineInstance::new(&machine),
-            context: StateMachineContext::new(&machine, skeleton),
-            machine,
-        }
+        Self::StateMachine { instance: StateMachineInstance::new(&machine), context: StateMachineContext::new(&machine, skeleton), machine }
     }
     /// A montage player, already playing from the start.
     pub fn montage(montage: Arc<Montage<M>>, clips: Arc<[Clip<M>]>) -> Self {
         let tracks = clips.iter().map(Clip::track_count).max().unwrap_or(0);
         let mut player = MontagePlayer::new();
         player.play(&montage);
-        Self::Montage {
-            montage,
-            clips,
-            player,
-            sampling: SamplingContext::new(tracks),
-        }
+        Self::Montage { montage, clips, player, sampling: SamplingContext::new(tracks) }
     }
     /// Advances time: transitions, clip times, events; returns the root motion.
-    pub(crate) fn update(
-        &mut self,
-        skeleton: &Skeleton<M>,
-        dt_seconds: f32,
-        events: &mut EventBuffer,
-    ) -> RootMotion<M> {
+    pub(crate) fn update(&mut self, skeleton: &Skeleton<M>, dt_seconds: f32, events: &mut EventBuffer) -> RootMotion<M> {
         match self {
-            Self::StateMachine {
-                machine, instance, ..
-            } => instance.update(machine, skeleton, dt_seconds, events),
-            Self::Montage {
-                montage,
-                clips,
-                player,
-                ..
-            } => player.update(montage, skeleton, clips, dt_seconds, events),
+            Self::StateMachine { machine, instance, .. } => instance.update(machine, skeleton, dt_seconds, events),
+            Self::Montage { montage, clips, player, .. } => player.update(montage, skeleton, clips, dt_seconds, events),
         }
     }
     /// The local pose at the current time.
-    pub(crate) fn evaluate(
-        &mut self,
-        skeleton: &Skeleton<M>,
-        output: &mut [JointTransform<M>],
-    ) -> Result<(), JobError> {
+    pub(crate) fn evaluate(&mut self, skeleton: &Skeleton<M>, output: &mut [JointTransform<M>]) -> Result<(), JobError> {
         match self {
-            Self::StateMachine {
-                machine,
-                instance,
-                context,
-            } => instance.evaluate(machine, skeleton, context, output),
-            Self::Montage {
-                montage,
-                clips,
-                player,
-                sampling,
-            } => player.evaluate(montage, skeleton, clips, sampling, output),
+            Self::StateMachine { machine, instance, context } => instance.evaluate(machine, skeleton, context, output),
+            Self::Montage { montage, clips, player, sampling } => player.evaluate(montage, skeleton, clips, sampling, output),
         }
     }
     /// The machine and instance, for a state machine driver.
     pub fn machine(&self) -> Option<(&StateMachine<M>, &StateMachineInstance<M>)> {
         match self {
-            Self::StateMachine {
-                machine, instance, ..
-            } => Some((machine, instance)),
+            Self::StateMachine { machine, instance, .. } => Some((machine, instance)),
             Self::Montage { .. } => None,
         }
     }
@@ -112,18 +76,8 @@ impl<M: MathBackend> CharacterDriver<M> {
     pub fn heap_bytes(&self) -> usize {
         use core::mem::size_of;
         match self {
-            Self::StateMachine {
-                instance, context, ..
-            } => {
-                (instance.memory_bytes() - size_of::<StateMachineInstance<M>>())
-                    + (context.memory_bytes() - size_of::<StateMachineContext<M>>())
-            }
-            Self::Montage {
-                player, sampling, ..
-            } => {
-                (player.memory_bytes() - size_of::<MontagePlayer<M>>())
-                    + (sampling.memory_bytes() - size_of::<SamplingContext>())
-            }
+            Self::StateMachine { instance, context, .. } => (instance.memory_bytes() - size_of::<StateMachineInstance<M>>()) + (context.memory_bytes() - size_of::<StateMachineContext<M>>()),
+            Self::Montage { player, sampling, .. } => (player.memory_bytes() - size_of::<MontagePlayer<M>>()) + (sampling.memory_bytes() - size_of::<SamplingContext>()),
         }
     }
 }

@@ -30,12 +30,7 @@ pub struct FootStatus<M: MathBackend = GlamBackend> {
 impl<M: MathBackend> Default for FootStatus<M> {
     fn default() -> Self {
         let zero = M::vec3(0.0, 0.0, 0.0);
-        Self {
-            ground: None,
-            wanted_clearance: 0.0,
-            animated_ankle: zero,
-            ankle: zero,
-        }
+        Self { ground: None, wanted_clearance: 0.0, animated_ankle: zero, ankle: zero }
     }
 }
 
@@ -70,26 +65,14 @@ impl<M: MathBackend> CharacterIk<M> {
     /// The stage for `rig` (built for the character's skeleton).
     pub fn new(rig: Arc<IkRig<M>>) -> Self {
         let chains = rig.chain_count();
-        Self {
-            targets: IkTargets::new(&rig),
-            world_targets: vec![None; chains],
-            look: None,
-            foot_weight: 1.0,
-            feet: [FootStatus::default(); 2],
-            last_error: None,
-            curves: [None, None],
-            rig,
-        }
+        Self { targets: IkTargets::new(&rig), world_targets: vec![None; chains], look: None, foot_weight: 1.0, feet: [FootStatus::default(); 2], last_error: None, curves: [None, None], rig }
     }
     /// The same stage with another rig (a reloaded `.ik.ron`): targets set on
     /// chains that keep their name survive, the others are dropped.
     pub fn with_rig(&self, rig: Arc<IkRig<M>>) -> Self {
         let mut next = Self::new(rig);
         for (i, t) in self.world_targets.iter().enumerate() {
-            let renamed = self
-                .rig
-                .chain_name(IkChainId(i as u16))
-                .and_then(|n| next.rig.chain_id(n));
+            let renamed = self.rig.chain_name(IkChainId(i as u16)).and_then(|n| next.rig.chain_id(n));
             if let (Some(t), Some(id)) = (t, renamed) {
                 next.world_targets[id.index()] = Some(*t);
             }
@@ -102,10 +85,7 @@ impl<M: MathBackend> CharacterIk<M> {
     /// Resolves the rig's contact curves against `machine` (done by the
     /// runtime when it is built and when its machine is replaced).
     pub fn bind_curves(&mut self, machine: Option<&StateMachine<M>>) {
-        self.curves = match (
-            self.rig.foot_placement().and_then(|f| f.contact_curves()),
-            machine,
-        ) {
+        self.curves = match (self.rig.foot_placement().and_then(|f| f.contact_curves()), machine) {
             (Some((left, right)), Some(m)) => [m.bind_curve(left), m.bind_curve(right)],
             _ => [None, None],
         };
@@ -156,8 +136,7 @@ impl<M: MathBackend> CharacterIk<M> {
     /// Heap bytes owned by this stage (the inline part and the shared rig
     /// not counted).
     pub fn heap_bytes(&self) -> usize {
-        self.targets.memory_bytes()
-            + self.world_targets.capacity() * core::mem::size_of::<Option<(M::Vec3, f32)>>()
+        self.targets.memory_bytes() + self.world_targets.capacity() * core::mem::size_of::<Option<(M::Vec3, f32)>>()
     }
     /// The error of the last frame's stage, if it failed (the pose is then
     /// left as animated for that frame).
@@ -206,10 +185,7 @@ impl<M: MathBackend> CharacterIk<M> {
             targets.set_foot_weight(unit_weight(self.foot_weight));
             if foot.contact_curves().is_some() {
                 for (f, side) in [Foot::Left, Foot::Right].into_iter().enumerate() {
-                    let contact = machine
-                        .zip(self.curves[f].as_ref())
-                        .and_then(|((m, i), c)| i.curve_value(m, 0, c))
-                        .unwrap_or(1.0);
+                    let contact = machine.zip(self.curves[f].as_ref()).and_then(|((m, i), c)| i.curve_value(m, 0, c)).unwrap_or(1.0);
                     targets.set_contact(side, unit_weight(contact));
                 }
             }
@@ -224,29 +200,17 @@ impl<M: MathBackend> CharacterIk<M> {
                 match ground.and_then(|q| q.ground(x, z)) {
                     Some((height, normal)) if height.is_finite() && finite(normal) => {
                         let on_ground = to_model(M::vec3(x, height, z));
-                        targets.set_ground(
-                            side,
-                            M::vec3_to_array(on_ground)[1],
-                            M::mat4_transform_vector(&inverse, normal),
-                        );
+                        targets.set_ground(side, M::vec3_to_array(on_ground)[1], M::mat4_transform_vector(&inverse, normal));
                         status.ground = Some(height);
                     }
                     _ => targets.clear_ground(side),
                 }
             }
         }
-        let result = IkRigJob {
-            rig,
-            skeleton,
-            targets,
-            pose,
-            model: &mut *model,
-        }
-        .run();
+        let result = IkRigJob { rig, skeleton, targets, pose, model: &mut *model }.run();
         if let Some(foot) = rig.foot_placement() {
             for f in 0..2 {
-                self.feet[f].ankle =
-                    M::mat4_transform_point(model_to_world, ankle_of(model, foot.ankles()[f]));
+                self.feet[f].ankle = M::mat4_transform_point(model_to_world, ankle_of(model, foot.ankles()[f]));
             }
         }
         let error = result.err();

@@ -41,11 +41,7 @@ pub struct Placement<M: MathBackend = GlamBackend> {
 impl<M: MathBackend> Placement<M> {
     /// A character at `local` with no parent, moved by its root motion.
     pub fn at(local: JointTransform<M>) -> Self {
-        Self {
-            parent_to_world: M::mat4_identity(),
-            local,
-            moved_by_root_motion: true,
-        }
+        Self { parent_to_world: M::mat4_identity(), local, moved_by_root_motion: true }
     }
 }
 
@@ -69,12 +65,7 @@ pub struct FrameInput<'a, M: MathBackend = GlamBackend> {
 impl<M: MathBackend> FrameInput<'_, M> {
     /// A frame of `delta_seconds`, updated, with no placement and no ground.
     pub fn new(delta_seconds: f32) -> Self {
-        Self {
-            delta_seconds,
-            update_interval: 1,
-            placement: None,
-            ground: None,
-        }
+        Self { delta_seconds, update_interval: 1, placement: None, ground: None }
     }
 }
 
@@ -135,12 +126,7 @@ impl<M: MathBackend> CharacterRuntime<M> {
         let n = skeleton.joint_count();
         let pose = skeleton.rest_pose().to_vec();
         let mut local_to_model = vec![M::mat4_identity(); n];
-        let _ = LocalToModelJob {
-            skeleton: &skeleton,
-            input: &pose,
-            output: &mut local_to_model,
-        }
-        .run();
+        let _ = LocalToModelJob { skeleton: &skeleton, input: &pose, output: &mut local_to_model }.run();
         Self {
             skeleton,
             driver,
@@ -178,20 +164,13 @@ impl<M: MathBackend> CharacterRuntime<M> {
         let dt_seconds = core::mem::take(&mut self.pending_seconds);
 
         // 2. Update: transitions, clip times, events and root motion.
-        self.root_motion = self
-            .driver
-            .update(&self.skeleton, dt_seconds, &mut self.events);
+        self.root_motion = self.driver.update(&self.skeleton, dt_seconds, &mut self.events);
 
         // 3. Evaluate: sampling, blend spaces, cross-fades and layers into the local pose.
         self.driver.evaluate(&self.skeleton, &mut self.pose)?;
 
         // 4. Local to model.
-        LocalToModelJob {
-            skeleton: &self.skeleton,
-            input: &self.pose,
-            output: &mut self.local_to_model,
-        }
-        .run()?;
+        LocalToModelJob { skeleton: &self.skeleton, input: &self.pose, output: &mut self.local_to_model }.run()?;
 
         // 5. IK post-process, in the space the character is drawn in this
         //    frame (root motion applied as the engine will apply it).
@@ -207,24 +186,12 @@ impl<M: MathBackend> CharacterRuntime<M> {
                 }
                 None => M::mat4_identity(),
             };
-            new_ik_error = ik.run(
-                &self.skeleton,
-                &model_to_world,
-                self.driver.machine(),
-                input.ground,
-                &mut self.pose,
-                &mut self.local_to_model,
-            );
+            new_ik_error = ik.run(&self.skeleton, &model_to_world, self.driver.machine(), input.ground, &mut self.pose, &mut self.local_to_model);
         }
 
         // 6. Skinning matrices (model space × inverse bind), when the engine takes them.
         if self.skinning_enabled {
-            SkinningMatricesJob {
-                skeleton: &self.skeleton,
-                local_to_model: &self.local_to_model,
-                output: &mut self.skinning,
-            }
-            .run()?;
+            SkinningMatricesJob { skeleton: &self.skeleton, local_to_model: &self.local_to_model, output: &mut self.skinning }.run()?;
         }
         Ok(self.frame(true, new_ik_error))
     }
@@ -236,11 +203,7 @@ impl<M: MathBackend> CharacterRuntime<M> {
             events: self.events.events(),
             local_pose: &self.pose,
             local_to_model: &self.local_to_model,
-            skinning: if self.skinning_enabled {
-                &self.skinning
-            } else {
-                &[]
-            },
+            skinning: if self.skinning_enabled { &self.skinning } else { &[] },
             new_ik_error,
         }
     }
@@ -250,14 +213,8 @@ impl<M: MathBackend> CharacterRuntime<M> {
     /// it on fills them from the current pose at once.
     pub fn set_skinning_matrices(&mut self, on: bool) {
         if on && !self.skinning_enabled {
-            self.skinning
-                .resize(self.skeleton.joint_count(), M::mat4_identity());
-            let _ = SkinningMatricesJob {
-                skeleton: &self.skeleton,
-                local_to_model: &self.local_to_model,
-                output: &mut self.skinning,
-            }
-            .run();
+            self.skinning.resize(self.skeleton.joint_count(), M::mat4_identity());
+            let _ = SkinningMatricesJob { skeleton: &self.skeleton, local_to_model: &self.local_to_model, output: &mut self.skinning }.run();
         }
         self.skinning_enabled = on;
     }
@@ -296,20 +253,14 @@ impl<M: MathBackend> CharacterRuntime<M> {
     /// The state machine and this character's instance (state machine driver only).
     pub fn state_machine(&self) -> Option<(&Arc<StateMachine<M>>, &StateMachineInstance<M>)> {
         match &self.driver {
-            CharacterDriver::StateMachine {
-                machine, instance, ..
-            } => Some((machine, instance)),
+            CharacterDriver::StateMachine { machine, instance, .. } => Some((machine, instance)),
             CharacterDriver::Montage { .. } => None,
         }
     }
     /// The state machine and a mutable instance, to set variables.
-    pub fn state_machine_mut(
-        &mut self,
-    ) -> Option<(&Arc<StateMachine<M>>, &mut StateMachineInstance<M>)> {
+    pub fn state_machine_mut(&mut self) -> Option<(&Arc<StateMachine<M>>, &mut StateMachineInstance<M>)> {
         match &mut self.driver {
-            CharacterDriver::StateMachine {
-                machine, instance, ..
-            } => Some((machine, instance)),
+            CharacterDriver::StateMachine { machine, instance, .. } => Some((machine, instance)),
             CharacterDriver::Montage { .. } => None,
         }
     }
@@ -355,8 +306,6 @@ impl<M: MathBackend> CharacterRuntime<M> {
             + (self.local_to_model.capacity() + self.skinning.capacity()) * size_of::<M::Mat4>()
             + self.events.capacity() * size_of::<FiredEvent>()
             + self.driver.heap_bytes()
-            + self.ik.as_ref().map_or(0, |ik| {
-                core::mem::size_of::<CharacterIk<M>>() + ik.heap_bytes()
-            })
+            + self.ik.as_ref().map_or(0, |ik| core::mem::size_of::<CharacterIk<M>>() + ik.heap_bytes())
     }
 }

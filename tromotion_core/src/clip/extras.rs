@@ -19,10 +19,7 @@ pub struct ClipEvent {
 impl ClipEvent {
     /// An event called `name` at `time_seconds`.
     pub fn new(name: &str, time_seconds: f32) -> Self {
-        Self {
-            time_seconds,
-            name: Arc::from(name),
-        }
+        Self { time_seconds, name: Arc::from(name) }
     }
 }
 
@@ -50,20 +47,10 @@ pub struct FloatCurve {
 
 impl FloatCurve {
     pub(crate) fn from_raw(raw: &RawFloatCurve) -> Self {
-        Self {
-            name: Arc::from(raw.name.as_str()),
-            interpolation: raw.interpolation,
-            times: raw.times.clone(),
-            values: raw.values.clone(),
-        }
+        Self { name: Arc::from(raw.name.as_str()), interpolation: raw.interpolation, times: raw.times.clone(), values: raw.values.clone() }
     }
     pub(crate) fn to_raw(&self) -> RawFloatCurve {
-        RawFloatCurve {
-            name: self.name.to_string(),
-            interpolation: self.interpolation,
-            times: self.times.clone(),
-            values: self.values.clone(),
-        }
+        RawFloatCurve { name: self.name.to_string(), interpolation: self.interpolation, times: self.times.clone(), values: self.values.clone() }
     }
     /// The curve's name.
     pub fn name(&self) -> &str {
@@ -80,12 +67,7 @@ impl FloatCurve {
 }
 
 /// Samples a scalar channel (binary search; curves are few and short).
-pub(crate) fn sample_scalar(
-    interpolation: Interpolation,
-    times: &[f32],
-    values: &[f32],
-    t: f32,
-) -> f32 {
+pub(crate) fn sample_scalar(interpolation: Interpolation, times: &[f32], values: &[f32], t: f32) -> f32 {
     let mut cursor = times.partition_point(|&x| x <= t).saturating_sub(1) as u32;
     let s = segment(times, t, &mut cursor);
     match interpolation {
@@ -100,14 +82,7 @@ pub(crate) fn sample_scalar(
         Interpolation::CubicSpline => {
             if s.inside {
                 let k = 3 * s.key;
-                super::interpolate::hermite(
-                    [values[k + 1]],
-                    [values[k + 2]],
-                    [values[k + 4]],
-                    [values[k + 3]],
-                    s.alpha,
-                    s.span,
-                )[0]
+                super::interpolate::hermite([values[k + 1]], [values[k + 2]], [values[k + 4]], [values[k + 3]], s.alpha, s.span)[0]
             } else {
                 values[3 * s.key + 1]
             }
@@ -119,11 +94,7 @@ pub(crate) fn sample_scalar(
 pub(crate) fn validate_curves(clip: &str, curves: &[RawFloatCurve]) -> Result<f32, ClipError> {
     let mut last = 0.0f32;
     for (i, c) in curves.iter().enumerate() {
-        let bad = |reason: String| ClipError::BadCurve {
-            clip: clip.into(),
-            curve: c.name.clone(),
-            reason,
-        };
+        let bad = |reason: String| ClipError::BadCurve { clip: clip.into(), curve: c.name.clone(), reason };
         if c.name.is_empty() {
             return Err(bad(format!("curve {i} has an empty name")));
         }
@@ -134,19 +105,12 @@ pub(crate) fn validate_curves(clip: &str, curves: &[RawFloatCurve]) -> Result<f3
             return Err(bad("no keys".into()));
         }
         if c.values.len() != c.times.len() * c.interpolation.values_per_key() {
-            return Err(bad(format!(
-                "{} values for {} {} keys",
-                c.values.len(),
-                c.times.len(),
-                c.interpolation.gltf_name()
-            )));
+            return Err(bad(format!("{} values for {} {} keys", c.values.len(), c.times.len(), c.interpolation.gltf_name())));
         }
         let mut previous = -1.0f32;
         for (k, &t) in c.times.iter().enumerate() {
             if !t.is_finite() || t < 0.0 || t <= previous {
-                return Err(bad(format!(
-                    "key {k} at {t} s: key times must strictly increase from >= 0"
-                )));
+                return Err(bad(format!("key {k} at {t} s: key times must strictly increase from >= 0")));
             }
             previous = t;
         }
@@ -158,19 +122,9 @@ pub(crate) fn validate_curves(clip: &str, curves: &[RawFloatCurve]) -> Result<f3
     Ok(last)
 }
 
-pub(crate) fn validate_events(
-    clip: &str,
-    duration: f32,
-    events: &[ClipEvent],
-) -> Result<(), ClipError> {
+pub(crate) fn validate_events(clip: &str, duration: f32, events: &[ClipEvent]) -> Result<(), ClipError> {
     for (index, e) in events.iter().enumerate() {
-        let bad = |reason| ClipError::BadEvent {
-            clip: clip.into(),
-            index,
-            name: e.name.to_string(),
-            time: e.time_seconds,
-            reason,
-        };
+        let bad = |reason| ClipError::BadEvent { clip: clip.into(), index, name: e.name.to_string(), time: e.time_seconds, reason };
         if e.name.is_empty() {
             return Err(bad("the name is empty"));
         }

@@ -92,32 +92,15 @@ pub(crate) fn segment(times: &[f32], t: f32, cursor: &mut u32) -> Segment {
     if t <= times[0] || k + 1 >= times.len() {
         // Before the first key the first value holds; at/after the last, the last.
         let key = if t <= times[0] { 0 } else { k };
-        return Segment {
-            key,
-            alpha: 0.0,
-            span: 0.0,
-            inside: false,
-        };
+        return Segment { key, alpha: 0.0, span: 0.0, inside: false };
     }
     let span = times[k + 1] - times[k];
-    Segment {
-        key: k,
-        alpha: (t - times[k]) / span,
-        span,
-        inside: true,
-    }
+    Segment { key: k, alpha: (t - times[k]) / span, span, inside: true }
 }
 
 /// Hermite basis applied component-wise (glTF spec, Appendix C).
 #[inline]
-pub(crate) fn hermite<const N: usize>(
-    v0: [f32; N],
-    b0: [f32; N],
-    v1: [f32; N],
-    a1: [f32; N],
-    t: f32,
-    span: f32,
-) -> [f32; N] {
+pub(crate) fn hermite<const N: usize>(v0: [f32; N], b0: [f32; N], v1: [f32; N], a1: [f32; N], t: f32, span: f32) -> [f32; N] {
     let t2 = t * t;
     let t3 = t2 * t;
     let h00 = 2.0 * t3 - 3.0 * t2 + 1.0;
@@ -132,14 +115,7 @@ pub(crate) fn hermite<const N: usize>(
 }
 
 /// Derivative (per second) of the Hermite segment at `t`.
-pub(crate) fn hermite_derivative<const N: usize>(
-    v0: [f32; N],
-    b0: [f32; N],
-    v1: [f32; N],
-    a1: [f32; N],
-    t: f32,
-    span: f32,
-) -> [f32; N] {
+pub(crate) fn hermite_derivative<const N: usize>(v0: [f32; N], b0: [f32; N], v1: [f32; N], a1: [f32; N], t: f32, span: f32) -> [f32; N] {
     let t2 = t * t;
     let d00 = (6.0 * t2 - 6.0 * t) / span;
     let d10 = 3.0 * t2 - 4.0 * t + 1.0;
@@ -154,13 +130,7 @@ pub(crate) fn hermite_derivative<const N: usize>(
 
 /// Samples a vector track (translation or scale).
 #[inline]
-pub(crate) fn sample_vec3<M: MathBackend>(
-    interpolation: Interpolation,
-    times: &[f32],
-    values: &[M::Vec3],
-    t: f32,
-    cursor: &mut u32,
-) -> M::Vec3 {
+pub(crate) fn sample_vec3<M: MathBackend>(interpolation: Interpolation, times: &[f32], values: &[M::Vec3], t: f32, cursor: &mut u32) -> M::Vec3 {
     let s = segment(times, t, cursor);
     match interpolation {
         Interpolation::Step => values[s.key],
@@ -192,13 +162,7 @@ pub(crate) fn sample_vec3<M: MathBackend>(
 
 /// Samples a rotation track.
 #[inline]
-pub(crate) fn sample_quat<M: MathBackend>(
-    interpolation: Interpolation,
-    times: &[f32],
-    values: &[M::Quat],
-    t: f32,
-    cursor: &mut u32,
-) -> M::Quat {
+pub(crate) fn sample_quat<M: MathBackend>(interpolation: Interpolation, times: &[f32], values: &[M::Quat], t: f32, cursor: &mut u32) -> M::Quat {
     let s = segment(times, t, cursor);
     match interpolation {
         Interpolation::Step => values[s.key],

@@ -15,8 +15,8 @@ pub use extras::{ClipEvent, FloatCurve, RawFloatCurve};
 pub use interpolate::Interpolation;
 pub(crate) use interpolate::{sample_quat, sample_vec3};
 
-use crate::loop_mode::LoopMode;
 use crate::math::{generic, GlamBackend, MathBackend};
+use crate::loop_mode::LoopMode;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -172,10 +172,7 @@ pub struct SerializedClip<M: MathBackend = GlamBackend> {
 }
 impl<M: MathBackend> From<Clip<M>> for SerializedClip<M> {
     fn from(c: Clip<M>) -> Self {
-        SerializedClip {
-            joint_count: c.joint_count as usize,
-            clip: c.to_raw(),
-        }
+        SerializedClip { joint_count: c.joint_count as usize, clip: c.to_raw() }
     }
 }
 impl<M: MathBackend> TryFrom<SerializedClip<M>> for Clip<M> {
@@ -194,19 +191,10 @@ fn check_track<V: Copy>(
 ) -> Result<f32, ClipError> {
     let joint = track.joint;
     if joint >= joint_count {
-        return Err(ClipError::JointOutOfRange {
-            clip: clip.into(),
-            joint,
-            property,
-            joint_count,
-        });
+        return Err(ClipError::JointOutOfRange { clip: clip.into(), joint, property, joint_count });
     }
     if track.times.is_empty() {
-        return Err(ClipError::NoKeys {
-            clip: clip.into(),
-            joint,
-            property,
-        });
+        return Err(ClipError::NoKeys { clip: clip.into(), joint, property });
     }
     let expected = track.times.len() * track.interpolation.values_per_key();
     if track.values.len() != expected {
@@ -223,23 +211,12 @@ fn check_track<V: Copy>(
     let mut previous = -1.0f32;
     for (key, &time) in track.times.iter().enumerate() {
         if !time.is_finite() || time < 0.0 || time <= previous {
-            return Err(ClipError::BadKeyTime {
-                clip: clip.into(),
-                joint,
-                property,
-                key,
-                time,
-            });
+            return Err(ClipError::BadKeyTime { clip: clip.into(), joint, property, key, time });
         }
         previous = time;
     }
     if let Some(index) = track.values.iter().position(|&v| !is_finite(v)) {
-        return Err(ClipError::NonFiniteValue {
-            clip: clip.into(),
-            joint,
-            property,
-            index,
-        });
+        return Err(ClipError::NonFiniteValue { clip: clip.into(), joint, property, index });
     }
     Ok(previous)
 }
@@ -276,13 +253,9 @@ impl<M: MathBackend> RawClip<M> {
         let clip = self.name.as_str();
         let d = self.duration_seconds;
         if !d.is_finite() || d < 0.0 {
-            return Err(ClipError::InvalidDuration {
-                clip: clip.into(),
-                duration: d,
-            });
+            return Err(ClipError::InvalidDuration { clip: clip.into(), duration: d });
         }
-        let track_count =
-            self.translations.len() + self.rotations.len() + self.scales.len() + self.curves.len();
+        let track_count = self.translations.len() + self.rotations.len() + self.scales.len() + self.curves.len();
         if track_count == 0 && d == 0.0 {
             return Err(ClipError::Empty { clip: clip.into() });
         }
@@ -290,52 +263,26 @@ impl<M: MathBackend> RawClip<M> {
         let mut seen = vec![0u8; joint_count];
         let mut check_dupes = |joint: usize, bit: u8, property: TrackProperty| {
             if seen[joint] & bit != 0 {
-                return Err(ClipError::DuplicateTrack {
-                    clip: clip.into(),
-                    joint,
-                    property,
-                });
+                return Err(ClipError::DuplicateTrack { clip: clip.into(), joint, property });
             }
             seen[joint] |= bit;
             Ok(())
         };
         for t in &self.translations {
-            last_key = last_key.max(check_track(
-                clip,
-                TrackProperty::Translation,
-                t,
-                joint_count,
-                generic::vec3_is_finite::<M>,
-            )?);
+            last_key = last_key.max(check_track(clip, TrackProperty::Translation, t, joint_count, generic::vec3_is_finite::<M>)?);
             check_dupes(t.joint, 1, TrackProperty::Translation)?;
         }
         for t in &self.rotations {
-            last_key = last_key.max(check_track(
-                clip,
-                TrackProperty::Rotation,
-                t,
-                joint_count,
-                generic::quat_is_finite::<M>,
-            )?);
+            last_key = last_key.max(check_track(clip, TrackProperty::Rotation, t, joint_count, generic::quat_is_finite::<M>)?);
             check_dupes(t.joint, 2, TrackProperty::Rotation)?;
         }
         for t in &self.scales {
-            last_key = last_key.max(check_track(
-                clip,
-                TrackProperty::Scale,
-                t,
-                joint_count,
-                generic::vec3_is_finite::<M>,
-            )?);
+            last_key = last_key.max(check_track(clip, TrackProperty::Scale, t, joint_count, generic::vec3_is_finite::<M>)?);
             check_dupes(t.joint, 4, TrackProperty::Scale)?;
         }
         last_key = last_key.max(extras::validate_curves(clip, &self.curves)?);
         if d < last_key {
-            return Err(ClipError::DurationTooShort {
-                clip: clip.into(),
-                duration: d,
-                last_key,
-            });
+            return Err(ClipError::DurationTooShort { clip: clip.into(), duration: d, last_key });
         }
         extras::validate_events(clip, d, &self.events)?;
         Ok(())
@@ -358,21 +305,8 @@ impl<M: MathBackend> RawClip<M> {
             duration_seconds: self.duration_seconds,
             joint_count: joint_count as u16,
             // Exact capacities: runtime clips carry no unused space.
-            times: Vec::with_capacity(
-                self.translations
-                    .iter()
-                    .chain(&self.scales)
-                    .map(|t| t.times.len())
-                    .sum::<usize>()
-                    + self.rotations.iter().map(|t| t.times.len()).sum::<usize>(),
-            ),
-            vec3_values: Vec::with_capacity(
-                self.translations
-                    .iter()
-                    .chain(&self.scales)
-                    .map(|t| t.values.len())
-                    .sum(),
-            ),
+            times: Vec::with_capacity(self.translations.iter().chain(&self.scales).map(|t| t.times.len()).sum::<usize>() + self.rotations.iter().map(|t| t.times.len()).sum::<usize>()),
+            vec3_values: Vec::with_capacity(self.translations.iter().chain(&self.scales).map(|t| t.values.len()).sum()),
             quat_values: Vec::with_capacity(self.rotations.iter().map(|t| t.values.len()).sum()),
             translations: Vec::with_capacity(self.translations.len()),
             rotations: Vec::with_capacity(self.rotations.len()),
@@ -382,13 +316,7 @@ impl<M: MathBackend> RawClip<M> {
             additive: self.additive,
             loop_mode: self.loop_mode,
         };
-        fn pack<V: Copy>(
-            tracks: &[RawTrack<V>],
-            flush: fn(V) -> V,
-            times: &mut Vec<f32>,
-            values: &mut Vec<V>,
-            out: &mut Vec<TrackHeader>,
-        ) {
+        fn pack<V: Copy>(tracks: &[RawTrack<V>], flush: fn(V) -> V, times: &mut Vec<f32>, values: &mut Vec<V>, out: &mut Vec<TrackHeader>) {
             let mut order: Vec<&RawTrack<V>> = tracks.iter().collect();
             order.sort_by_key(|t| t.joint);
             for t in order {
@@ -404,31 +332,10 @@ impl<M: MathBackend> RawClip<M> {
             }
         }
         // Tiny values become 0 (see `math::generic::FLUSH_TO_ZERO_BELOW`).
-        let (flush3, flushq) = (
-            crate::math::generic::vec3_flush_tiny::<M>,
-            crate::math::generic::quat_flush_tiny::<M>,
-        );
-        pack(
-            &self.translations,
-            flush3,
-            &mut clip.times,
-            &mut clip.vec3_values,
-            &mut clip.translations,
-        );
-        pack(
-            &self.scales,
-            flush3,
-            &mut clip.times,
-            &mut clip.vec3_values,
-            &mut clip.scales,
-        );
-        pack(
-            &self.rotations,
-            flushq,
-            &mut clip.times,
-            &mut clip.quat_values,
-            &mut clip.rotations,
-        );
+        let (flush3, flushq) = (crate::math::generic::vec3_flush_tiny::<M>, crate::math::generic::quat_flush_tiny::<M>);
+        pack(&self.translations, flush3, &mut clip.times, &mut clip.vec3_values, &mut clip.translations);
+        pack(&self.scales, flush3, &mut clip.times, &mut clip.vec3_values, &mut clip.scales);
+        pack(&self.rotations, flushq, &mut clip.times, &mut clip.quat_values, &mut clip.rotations);
         Ok(clip)
     }
 }
@@ -504,24 +411,15 @@ impl<M: MathBackend> Clip<M> {
             + self.times.capacity() * size_of::<f32>()
             + self.vec3_values.capacity() * size_of::<M::Vec3>()
             + self.quat_values.capacity() * size_of::<M::Quat>()
-            + (self.translations.capacity() + self.rotations.capacity() + self.scales.capacity())
-                * size_of::<TrackHeader>()
+            + (self.translations.capacity() + self.rotations.capacity() + self.scales.capacity()) * size_of::<TrackHeader>()
             + self.events.capacity() * size_of::<ClipEvent>()
             + self.events.iter().map(|e| arc_str(&e.name)).sum::<usize>()
             + self.curves.capacity() * size_of::<FloatCurve>()
-            + self
-                .curves
-                .iter()
-                .map(|c| c.heap_bytes() + arc_str(c.name()))
-                .sum::<usize>()
+            + self.curves.iter().map(|c| c.heap_bytes() + arc_str(c.name())).sum::<usize>()
     }
     /// The editable form of this clip.
     pub fn to_raw(&self) -> RawClip<M> {
-        fn unpack<V: Copy>(
-            headers: &[TrackHeader],
-            times: &[f32],
-            values: &[V],
-        ) -> Vec<RawTrack<V>> {
+        fn unpack<V: Copy>(headers: &[TrackHeader], times: &[f32], values: &[V]) -> Vec<RawTrack<V>> {
             headers
                 .iter()
                 .map(|h| RawTrack {

@@ -16,12 +16,7 @@ fn cut_track<V: Copy, const N: usize>(
 ) -> RawTrack<V> {
     let times = &track.times;
     let cubic = track.interpolation == Interpolation::CubicSpline;
-    let mut out = RawTrack {
-        joint: track.joint,
-        interpolation: track.interpolation,
-        times: Vec::new(),
-        values: Vec::new(),
-    };
+    let mut out = RawTrack { joint: track.joint, interpolation: track.interpolation, times: Vec::new(), values: Vec::new() };
     // Tangent (units per second) of a cubic track at `t`; `at_end` picks the
     // in-tangent when `t` is exactly on a key.
     let tangent = |t: f32, at_end: bool| -> V {
@@ -35,30 +30,18 @@ fn cut_track<V: Copy, const N: usize>(
             return from_array([0.0; N]);
         }
         let k = 3 * s.key;
-        from_array(hermite_derivative(
-            to_array(v[k + 1]),
-            to_array(v[k + 2]),
-            to_array(v[k + 4]),
-            to_array(v[k + 3]),
-            s.alpha,
-            s.span,
-        ))
+        from_array(hermite_derivative(to_array(v[k + 1]), to_array(v[k + 2]), to_array(v[k + 4]), to_array(v[k + 3]), s.alpha, s.span))
     };
     let mut push = |time: f32, value: V, in_tangent: V, out_tangent: V| {
         out.times.push(time - start);
         if cubic {
-            out.values
-                .extend_from_slice(&[in_tangent, value, out_tangent]);
+            out.values.extend_from_slice(&[in_tangent, value, out_tangent]);
         } else {
             out.values.push(value);
         }
     };
     let first = sample(times, &track.values, start);
-    let (a, b) = if cubic {
-        (tangent(start, false), tangent(start, false))
-    } else {
-        (first, first)
-    };
+    let (a, b) = if cubic { (tangent(start, false), tangent(start, false)) } else { (first, first) };
     push(start, first, a, b);
     for (k, &t) in times.iter().enumerate() {
         if t > start && t < end {
@@ -71,11 +54,7 @@ fn cut_track<V: Copy, const N: usize>(
         }
     }
     let last = sample(times, &track.values, end);
-    let (a, b) = if cubic {
-        (tangent(end, true), tangent(end, true))
-    } else {
-        (last, last)
-    };
+    let (a, b) = if cubic { (tangent(end, true), tangent(end, true)) } else { (last, last) };
     push(end, last, a, b);
     out
 }
@@ -85,31 +64,18 @@ impl<M: MathBackend> RawClip<M> {
     /// clip starting at 0 and lasting `end - start`. Values at the cut points are
     /// sampled, so the sub-clip plays exactly like the original over the range
     /// (cubic splines get matching tangents at the cuts).
-    pub fn subclip_by_time(
-        &self,
-        name: impl Into<String>,
-        start_seconds: f32,
-        end_seconds: f32,
-    ) -> Result<RawClip<M>, ClipError> {
+    pub fn subclip_by_time(&self, name: impl Into<String>, start_seconds: f32, end_seconds: f32) -> Result<RawClip<M>, ClipError> {
         let (start, end) = (start_seconds, end_seconds);
         let duration = self.duration_seconds;
-        if !(start.is_finite() && end.is_finite() && start >= 0.0 && start < end && end <= duration)
-        {
-            return Err(ClipError::BadRange {
-                clip: self.name.clone(),
-                start,
-                end,
-                duration,
-            });
+        if !(start.is_finite() && end.is_finite() && start >= 0.0 && start < end && end <= duration) {
+            return Err(ClipError::BadRange { clip: self.name.clone(), start, end, duration });
         }
         let v3 = |tr: &RawTrack<M::Vec3>| {
             cut_track(
                 tr,
                 start,
                 end,
-                |times, values, t| {
-                    super::sample_vec3::<M>(tr.interpolation, times, values, t, &mut 0)
-                },
+                |times, values, t| super::sample_vec3::<M>(tr.interpolation, times, values, t, &mut 0),
                 M::vec3_to_array,
                 |a: [f32; 3]| M::vec3(a[0], a[1], a[2]),
             )
@@ -119,9 +85,7 @@ impl<M: MathBackend> RawClip<M> {
                 tr,
                 start,
                 end,
-                |times, values, t| {
-                    super::sample_quat::<M>(tr.interpolation, times, values, t, &mut 0)
-                },
+                |times, values, t| super::sample_quat::<M>(tr.interpolation, times, values, t, &mut 0),
                 M::quat_to_array,
                 |a: [f32; 4]| M::quat(a[0], a[1], a[2], a[3]),
             )
@@ -130,38 +94,23 @@ impl<M: MathBackend> RawClip<M> {
             .curves
             .iter()
             .map(|c| {
-                let track = RawTrack {
-                    joint: 0,
-                    interpolation: c.interpolation,
-                    times: c.times.clone(),
-                    values: c.values.clone(),
-                };
+                let track = RawTrack { joint: 0, interpolation: c.interpolation, times: c.times.clone(), values: c.values.clone() };
                 let cut = cut_track(
                     &track,
                     start,
                     end,
-                    |times, values, t| {
-                        super::extras::sample_scalar(c.interpolation, times, values, t)
-                    },
+                    |times, values, t| super::extras::sample_scalar(c.interpolation, times, values, t),
                     |v: f32| [v],
                     |a: [f32; 1]| a[0],
                 );
-                RawFloatCurve {
-                    name: c.name.clone(),
-                    interpolation: c.interpolation,
-                    times: cut.times,
-                    values: cut.values,
-                }
+                RawFloatCurve { name: c.name.clone(), interpolation: c.interpolation, times: cut.times, values: cut.values }
             })
             .collect();
         let events = self
             .events
             .iter()
             .filter(|e| e.time_seconds >= start && e.time_seconds <= end)
-            .map(|e| ClipEvent {
-                time_seconds: e.time_seconds - start,
-                name: e.name.clone(),
-            })
+            .map(|e| ClipEvent { time_seconds: e.time_seconds - start, name: e.name.clone() })
             .collect();
         Ok(RawClip {
             name: name.into(),
@@ -178,17 +127,9 @@ impl<M: MathBackend> RawClip<M> {
 
     /// [`RawClip::subclip_by_time`] with the range given as frames
     /// `first_frame..=last_frame` at `frames_per_second` (frame `f` is at `f / fps` s).
-    pub fn subclip_by_frames(
-        &self,
-        name: impl Into<String>,
-        first_frame: u32,
-        last_frame: u32,
-        frames_per_second: f32,
-    ) -> Result<RawClip<M>, ClipError> {
+    pub fn subclip_by_frames(&self, name: impl Into<String>, first_frame: u32, last_frame: u32, frames_per_second: f32) -> Result<RawClip<M>, ClipError> {
         if !(frames_per_second.is_finite() && frames_per_second > 0.0) {
-            return Err(ClipError::BadFrameRate {
-                fps: frames_per_second,
-            });
+            return Err(ClipError::BadFrameRate { fps: frames_per_second });
         }
         let start = first_frame as f32 / frames_per_second;
         // Clamp the last frame onto the clip end to absorb float rounding of

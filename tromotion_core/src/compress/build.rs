@@ -3,10 +3,7 @@
 
 use super::metric::{exact_frames, test_times, ErrorMeasurement, Measurer, ShellFrame};
 use super::sampling::dequantize;
-use super::{
-    AnimatedTrack, CompressedClip, ConstantTrack, Segment, SegmentTrack, BIT_RATES, DATA_PADDING,
-    FRAMES_PER_SEGMENT, RAW_BITS,
-};
+use super::{AnimatedTrack, CompressedClip, ConstantTrack, Segment, SegmentTrack, BIT_RATES, DATA_PADDING, FRAMES_PER_SEGMENT, RAW_BITS};
 use crate::clip::{sample_quat, sample_vec3, Clip, TrackProperty};
 use crate::job_error::JobError;
 use crate::local_to_model::LocalToModelJob;
@@ -32,12 +29,7 @@ pub struct CompressionSettings {
 
 impl Default for CompressionSettings {
     fn default() -> Self {
-        Self {
-            precision_m: 1e-4,
-            shell_distance_m: 0.03,
-            fallback_rate_hz: 30.0,
-            max_rate_hz: 240.0,
-        }
+        Self { precision_m: 1e-4, shell_distance_m: 0.03, fallback_rate_hz: 30.0, max_rate_hz: 240.0 }
     }
 }
 
@@ -147,70 +139,41 @@ fn key_grid_rate<M: MathBackend>(clip: &Clip<M>, max_rate: f32) -> Option<f32> {
 /// The exact frames of every track of `clip` at `rate`, w-positive rotations.
 fn exact_tracks<M: MathBackend>(clip: &Clip<M>, rate: f32, frames: usize) -> Vec<Track> {
     let d = clip.duration_seconds;
-    let times: Vec<f32> = (0..frames)
-        .map(|i| frame_time(i, frames, rate, d))
-        .collect();
+    let times: Vec<f32> = (0..frames).map(|i| frame_time(i, frames, rate, d)).collect();
     let mut out = Vec::new();
-    let entry = |joint: u16, property, step| AnimatedTrack {
-        joint,
-        property,
-        step,
-        min: [0.0; 3],
-        extent: [0.0; 3],
-    };
+    let entry = |joint: u16, property, step| AnimatedTrack { joint, property, step, keep_norm: false, min: [0.0; 3], extent: [0.0; 3] };
     for h in &clip.rotations {
         let mut cursor = 0;
+        // Only key values count (cubic tangents are not rotations).
+        let per_key = h.interpolation.values_per_key();
+        let keep_norm = h.values(&clip.quat_values).iter().skip(per_key / 2).step_by(per_key).any(|&q| {
+            let q = M::quat_to_array(q);
+            ((q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt() - 1.0).abs() > 1e-4
+        });
         let f = times
             .iter()
             .map(|&t| {
-                let q = M::quat_to_array(sample_quat::<M>(
-                    h.interpolation,
-                    h.times(&clip.times),
-                    h.values(&clip.quat_values),
-                    t,
-                    &mut cursor,
-                ));
-                let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+                let q = M::quat_to_array(sample_quat::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.quat_values), t, &mut cursor));
+                let n = if keep_norm { 1.0 } else { (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt() };
                 let s = if q[3] < 0.0 { -1.0 / n } else { 1.0 / n };
                 [q[0] * s, q[1] * s, q[2] * s, q[3] * s]
             })
             .collect();
-        out.push(Track {
-            entry: entry(
-                h.joint,
-                TrackProperty::Rotation,
-                h.interpolation == crate::Interpolation::Step,
-            ),
-            frames: f,
-        });
+        let mut e = entry(h.joint, TrackProperty::Rotation, h.interpolation == crate::Interpolation::Step);
+        e.keep_norm = keep_norm;
+        out.push(Track { entry: e, frames: f });
     }
-    for (headers, property) in [
-        (&clip.translations, TrackProperty::Translation),
-        (&clip.scales, TrackProperty::Scale),
-    ] {
+    for (headers, property) in [(&clip.translations, TrackProperty::Translation), (&clip.scales, TrackProperty::Scale)] {
         for h in headers {
             let mut cursor = 0;
             let f = times
                 .iter()
                 .map(|&t| {
-                    let v = M::vec3_to_array(sample_vec3::<M>(
-                        h.interpolation,
-                        h.times(&clip.times),
-                        h.values(&clip.vec3_values),
-                        t,
-                        &mut cursor,
-                    ));
+                    let v = M::vec3_to_array(sample_vec3::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.vec3_values), t, &mut cursor));
                     [v[0], v[1], v[2], 0.0]
                 })
                 .collect();
-            out.push(Track {
-                entry: entry(
-                    h.joint,
-                    property,
-                    h.interpolation == crate::Interpolation::Step,
-                ),
-                frames: f,
-            });
+            out.push(Track { entry: entry(h.joint, property, h.interpolation == crate::Interpolation::Step), frames: f });
         }
     }
     out
@@ -224,35 +187,22 @@ struct Lever {
 }
 
 impl Lever {
-    fn of<M: MathBackend>(skeleton: &Skeleton<M>, shell: f32) -> Result<Self, JobError> {
+    fn of<M: MathBackend>(skeleton: &Skeleton<M>, shells: &[f32]) -> Result<Self, JobError> {
         let n = skeleton.joint_count();
         let mut model = vec![M::mat4_identity(); n];
-        LocalToModelJob {
-            skeleton,
-            input: skeleton.rest_pose(),
-            output: &mut model,
-        }
-        .run()?;
+        LocalToModelJob { skeleton, input: skeleton.rest_pose(), output: &mut model }.run()?;
         let m: Vec<[f32; 16]> = model.iter().map(M::mat4_to_cols_array).collect();
-        let mut reach = vec![shell; n];
+        let mut reach = shells.to_vec();
         let mut parent_scale = vec![1.0; n];
         for j in (0..n).rev() {
             if let Some(p) = skeleton.parent(j) {
-                let d = ((m[j][12] - m[p][12]).powi(2)
-                    + (m[j][13] - m[p][13]).powi(2)
-                    + (m[j][14] - m[p][14]).powi(2))
-                .sqrt();
+                let d = ((m[j][12] - m[p][12]).powi(2) + (m[j][13] - m[p][13]).powi(2) + (m[j][14] - m[p][14]).powi(2)).sqrt();
                 reach[p] = reach[p].max(reach[j] + d);
-                let col = |c: usize| {
-                    (m[p][4 * c].powi(2) + m[p][4 * c + 1].powi(2) + m[p][4 * c + 2].powi(2)).sqrt()
-                };
+                let col = |c: usize| (m[p][4 * c].powi(2) + m[p][4 * c + 1].powi(2) + m[p][4 * c + 2].powi(2)).sqrt();
                 parent_scale[j] = col(0).max(col(1)).max(col(2));
             }
         }
-        Ok(Self {
-            reach,
-            parent_scale,
-        })
+        Ok(Self { reach, parent_scale })
     }
 
     /// Shell displacement caused by a component error of `error` on `track`.
@@ -271,14 +221,8 @@ impl Lever {
         if st.bits == RAW_BITS {
             return 0.0;
         }
-        let levels = if st.bits == 0 {
-            1.0
-        } else {
-            ((1u32 << st.bits) - 1) as f32
-        };
-        let step = (0..3)
-            .map(|c| track.extent[c] * st.range_extent[c] as f32 / 255.0 / levels)
-            .fold(0.0, f32::max);
+        let levels = if st.bits == 0 { 1.0 } else { ((1u32 << st.bits) - 1) as f32 };
+        let step = (0..3).map(|c| track.extent[c] * st.range_extent[c] as f32 / 255.0 / levels).fold(0.0, f32::max);
         self.displacement(track, 0.5 * step)
     }
 }
@@ -294,11 +238,7 @@ fn quantize(track: &AnimatedTrack, st: SegmentTrack, c: usize, v: f32) -> u32 {
     // Keep whichever neighbour decodes closest (float rounding).
     [q.saturating_sub(1), q, (q + 1).min(max_q)]
         .into_iter()
-        .min_by(|&a, &b| {
-            (dequantize(track, st, c, a) - v)
-                .abs()
-                .total_cmp(&(dequantize(track, st, c, b) - v).abs())
-        })
+        .min_by(|&a, &b| (dequantize(track, st, c, a) - v).abs().total_cmp(&(dequantize(track, st, c, b) - v).abs()))
         .unwrap_or(q)
 }
 
@@ -326,22 +266,12 @@ impl BitWriter {
 /// Packs a plan into a clip.
 fn assemble<M: MathBackend>(source: &Clip<M>, plan: &Plan) -> CompressedClip {
     let n = plan.tracks.len();
-    let mut writer = BitWriter {
-        bytes: Vec::new(),
-        bit: 0,
-    };
+    let mut writer = BitWriter { bytes: Vec::new(), bit: 0 };
     let mut segments = Vec::with_capacity(segment_count(plan.frame_count));
     for s in 0..segment_count(plan.frame_count) {
         let sts = &plan.segment_tracks[s * n..(s + 1) * n];
-        let frame_bits: u32 = sts
-            .iter()
-            .zip(&plan.tracks)
-            .map(|(st, t)| st.components(t.entry.property) * st.bits as u32)
-            .sum();
-        segments.push(Segment {
-            bit_offset: writer.bit,
-            frame_bits,
-        });
+        let frame_bits: u32 = sts.iter().zip(&plan.tracks).map(|(st, t)| st.components(t.entry.property) * st.bits as u32).sum();
+        segments.push(Segment { bit_offset: writer.bit, frame_bits });
         for f in s * FRAMES_PER_SEGMENT..((s + 1) * FRAMES_PER_SEGMENT).min(plan.frame_count) {
             for (st, t) in sts.iter().zip(&plan.tracks) {
                 let v = t.frames[f];
@@ -387,12 +317,7 @@ fn set_ranges(plan: &mut Plan) {
     plan.segment_tracks = vec![SegmentTrack::default(); segments * n];
     for (k, t) in plan.tracks.iter_mut().enumerate() {
         for c in 0..3 {
-            let (lo, hi) = t
-                .frames
-                .iter()
-                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
-                    (lo.min(v[c]), hi.max(v[c]))
-                });
+            let (lo, hi) = t.frames.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| (lo.min(v[c]), hi.max(v[c])));
             t.entry.min[c] = lo;
             t.entry.extent[c] = (hi - lo).max(0.0);
         }
@@ -402,14 +327,9 @@ fn set_ranges(plan: &mut Plan) {
                 if t.entry.extent[c] == 0.0 {
                     continue;
                 }
-                let frames = &t.frames
-                    [s * FRAMES_PER_SEGMENT..((s + 1) * FRAMES_PER_SEGMENT).min(plan.frame_count)];
+                let frames = &t.frames[s * FRAMES_PER_SEGMENT..((s + 1) * FRAMES_PER_SEGMENT).min(plan.frame_count)];
                 let u = |v: f32| (v - t.entry.min[c]) / t.entry.extent[c] * 255.0;
-                let (lo, hi) = frames
-                    .iter()
-                    .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
-                        (lo.min(u(v[c])), hi.max(u(v[c])))
-                    });
+                let (lo, hi) = frames.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| (lo.min(u(v[c])), hi.max(u(v[c]))));
                 let lo = lo.floor().clamp(0.0, 255.0);
                 let hi = hi.ceil().clamp(lo, 255.0);
                 st.range_min[c] = lo as u8;
@@ -420,11 +340,7 @@ fn set_ranges(plan: &mut Plan) {
 }
 
 fn next_rate(bits: u8) -> u8 {
-    BIT_RATES
-        .iter()
-        .copied()
-        .find(|&b| b > bits)
-        .unwrap_or(RAW_BITS)
+    BIT_RATES.iter().copied().find(|&b| b > bits).unwrap_or(RAW_BITS)
 }
 
 fn previous_rate(bits: u8) -> Option<u8> {
@@ -442,21 +358,11 @@ struct Checks {
 }
 
 impl Checks {
-    fn new<M: MathBackend>(
-        source: &Clip<M>,
-        skeleton: &Skeleton<M>,
-        rate: f32,
-        frames: usize,
-    ) -> Result<Self, JobError> {
+    fn new<M: MathBackend>(source: &Clip<M>, skeleton: &Skeleton<M>, rate: f32, frames: usize) -> Result<Self, JobError> {
         let d = source.duration_seconds;
         let times = test_times(source, (0..frames).map(|i| frame_time(i, frames, rate, d)));
         let exact = exact_frames(source, skeleton, &times)?;
-        let probe = CompressedClip {
-            sample_rate_hz: rate,
-            frame_count: frames as u32,
-            duration_seconds: d,
-            ..empty_clip()
-        };
+        let probe = CompressedClip { sample_rate_hz: rate, frame_count: frames as u32, duration_seconds: d, ..empty_clip() };
         let mut by_segment = vec![Vec::new(); segment_count(frames)];
         let mut later_segment = Vec::with_capacity(times.len());
         for (i, &t) in times.iter().enumerate() {
@@ -465,12 +371,7 @@ impl Checks {
             by_segment[s0].push(i);
             later_segment.push((s1 != s0).then_some(s1));
         }
-        Ok(Self {
-            times,
-            exact,
-            by_segment,
-            later_segment,
-        })
+        Ok(Self { times, exact, by_segment, later_segment })
     }
 }
 
@@ -519,40 +420,49 @@ pub fn compress_clip<M: MathBackend>(
     skeleton: &Skeleton<M>,
     settings: &CompressionSettings,
 ) -> Result<(CompressedClip, CompressionReport), CompressError> {
+    compress_clip_with_shells(clip, skeleton, settings, &vec![settings.shell_distance_m; skeleton.joint_count()])
+}
+
+/// [`compress_clip`] with a shell distance per joint (`shells[j]`, model
+/// units), e.g. the farthest skinned vertex of each joint
+/// ([`crate::gltf::shell_distances`]), so that vertices far from their
+/// joint stay within the bound too; `settings.shell_distance_m` is unused.
+///
+/// Validation: as [`compress_clip`], and `shells` has one finite, positive
+/// distance per joint.
+pub fn compress_clip_with_shells<M: MathBackend>(
+    clip: &Clip<M>,
+    skeleton: &Skeleton<M>,
+    settings: &CompressionSettings,
+    shells: &[f32],
+) -> Result<(CompressedClip, CompressionReport), CompressError> {
+    if shells.len() != skeleton.joint_count() {
+        return Err(CompressError::Job(JobError::LengthMismatch { what: "shell distances", actual: shells.len(), expected: skeleton.joint_count() }));
+    }
+    if let Some(&bad) = shells.iter().find(|d| !d.is_finite() || **d <= 0.0) {
+        return Err(CompressError::BadSettings { what: "shell distances", value: bad });
+    }
     if clip.joint_count() != skeleton.joint_count() {
-        return Err(CompressError::SkeletonMismatch {
-            clip: clip.name.clone(),
-            clip_joints: clip.joint_count(),
-            skeleton_joints: skeleton.joint_count(),
-        });
+        return Err(CompressError::SkeletonMismatch { clip: clip.name.clone(), clip_joints: clip.joint_count(), skeleton_joints: skeleton.joint_count() });
     }
     let s = settings;
-    for (what, value) in [
-        ("precision_m", s.precision_m),
-        ("shell_distance_m", s.shell_distance_m),
-        ("fallback_rate_hz", s.fallback_rate_hz),
-        ("max_rate_hz", s.max_rate_hz),
-    ] {
+    for (what, value) in
+        [("precision_m", s.precision_m), ("shell_distance_m", s.shell_distance_m), ("fallback_rate_hz", s.fallback_rate_hz), ("max_rate_hz", s.max_rate_hz)]
+    {
         if !value.is_finite() || value <= 0.0 {
             return Err(CompressError::BadSettings { what, value });
         }
     }
     if s.max_rate_hz > 10_000.0 {
-        return Err(CompressError::BadSettings {
-            what: "max_rate_hz",
-            value: s.max_rate_hz,
-        });
+        return Err(CompressError::BadSettings { what: "max_rate_hz", value: s.max_rate_hz });
     }
     if s.fallback_rate_hz > s.max_rate_hz {
-        return Err(CompressError::BadSettings {
-            what: "fallback_rate_hz",
-            value: s.fallback_rate_hz,
-        });
+        return Err(CompressError::BadSettings { what: "fallback_rate_hz", value: s.fallback_rate_hz });
     }
     let precision = s.precision_m;
-    let shell = s.shell_distance_m;
+    let shell = shells;
     let duration = clip.duration_seconds;
-    let lever = Lever::of(skeleton, shell)?;
+    let lever = Lever::of(skeleton, shells)?;
     let mut measurer = Measurer::new(skeleton);
     let joints = skeleton.joint_count();
 
@@ -562,15 +472,7 @@ pub fn compress_clip<M: MathBackend>(
         let tracks = exact_tracks(clip, rate, frames);
         let rotation_count = clip.rotations.len();
         let translation_count = clip.translations.len();
-        let mut plan = Plan {
-            rate,
-            frame_count: frames,
-            constants: Vec::new(),
-            tracks,
-            rotation_count,
-            translation_count,
-            segment_tracks: Vec::new(),
-        };
+        let mut plan = Plan { rate, frame_count: frames, constants: Vec::new(), tracks, rotation_count, translation_count, segment_tracks: Vec::new() };
         set_ranges(&mut plan);
         for st in &mut plan.segment_tracks {
             st.bits = RAW_BITS;
@@ -582,17 +484,7 @@ pub fn compress_clip<M: MathBackend>(
         let checks = Checks::new(clip, skeleton, rate, plan.frame_count)?;
         let compressed = assemble(clip, &plan);
         let mut per_joint = vec![0.0; joints];
-        Ok(measurer
-            .measure(
-                skeleton,
-                &compressed,
-                &checks.times,
-                &checks.exact,
-                0..checks.times.len(),
-                shell,
-                &mut per_joint,
-            )?
-            .max_error_m)
+        Ok(measurer.measure(skeleton, &compressed, &checks.times, &checks.exact, 0..checks.times.len(), shell, &mut per_joint)?.max_error_m)
     };
     let animated = clip.track_count() > 0 && duration > 0.0;
     let rate = if !animated {
@@ -600,25 +492,10 @@ pub fn compress_clip<M: MathBackend>(
     } else {
         let grid = key_grid_rate(clip, s.max_rate_hz);
         let start = grid.unwrap_or(s.fallback_rate_hz);
-        let mut lower: Vec<f32> = [
-            10.0,
-            12.0,
-            15.0,
-            20.0,
-            24.0,
-            25.0,
-            30.0,
-            48.0,
-            50.0,
-            60.0,
-            120.0,
-            start / 2.0,
-            start / 3.0,
-            start / 4.0,
-        ]
-        .into_iter()
-        .filter(|&r| r >= 5.0 && r < start && r.fract() == 0.0)
-        .collect();
+        let mut lower: Vec<f32> = [10.0, 12.0, 15.0, 20.0, 24.0, 25.0, 30.0, 48.0, 50.0, 60.0, 120.0, start / 2.0, start / 3.0, start / 4.0]
+            .into_iter()
+            .filter(|&r| r >= 5.0 && r < start && r.fract() == 0.0)
+            .collect();
         lower.sort_by(f32::total_cmp);
         lower.dedup();
         let mut chosen = None;
@@ -652,10 +529,7 @@ pub fn compress_clip<M: MathBackend>(
             if t.entry.property == TrackProperty::Rotation {
                 let dot: f32 = (0..4).map(|c| a[c] * b[c]).sum();
                 let s = if dot < 0.0 { -1.0 } else { 1.0 };
-                let d = (0..4)
-                    .map(|c| (a[c] - s * b[c]).powi(2))
-                    .sum::<f32>()
-                    .sqrt();
+                let d = (0..4).map(|c| (a[c] - s * b[c]).powi(2)).sum::<f32>().sqrt();
                 2.0 * d * lever.reach[t.entry.joint as usize]
             } else {
                 let d = (0..3).map(|c| (a[c] - b[c]).powi(2)).sum::<f32>().sqrt();
@@ -685,25 +559,15 @@ pub fn compress_clip<M: MathBackend>(
             if deviation(first, default) <= tolerance {
                 dropped += 1;
             } else {
-                plan.constants.push(ConstantTrack {
-                    joint: t.entry.joint,
-                    property: t.entry.property,
-                    value: first,
-                });
+                plan.constants.push(ConstantTrack { joint: t.entry.joint, property: t.entry.property, value: first });
             }
         } else {
             kept.push(t);
         }
     }
     kept.sort_by_key(|t| (order(t.entry.property), t.entry.joint));
-    plan.rotation_count = kept
-        .iter()
-        .filter(|t| t.entry.property == TrackProperty::Rotation)
-        .count();
-    plan.translation_count = kept
-        .iter()
-        .filter(|t| t.entry.property == TrackProperty::Translation)
-        .count();
+    plan.rotation_count = kept.iter().filter(|t| t.entry.property == TrackProperty::Rotation).count();
+    plan.translation_count = kept.iter().filter(|t| t.entry.property == TrackProperty::Translation).count();
     plan.tracks = kept;
     set_ranges(&mut plan);
     let n = plan.tracks.len();
@@ -714,9 +578,10 @@ pub fn compress_clip<M: MathBackend>(
         for k in 0..n {
             let st = &mut plan.segment_tracks[s * n + k];
             st.bits = 0;
-            while st.bits != RAW_BITS
-                && lever.estimate(&plan.tracks[k].entry, *st) > 0.5 * precision
-            {
+            if plan.tracks[k].entry.keep_norm {
+                st.bits = RAW_BITS;
+            }
+            while st.bits != RAW_BITS && lever.estimate(&plan.tracks[k].entry, *st) > 0.5 * precision {
                 st.bits = next_rate(st.bits);
             }
         }
@@ -744,14 +609,11 @@ pub fn compress_clip<M: MathBackend>(
             if e <= precision {
                 continue;
             }
-            let best = chain_tracks(j)
-                .into_iter()
-                .filter(|&k| plan.segment_tracks[s * n + k].bits != RAW_BITS)
-                .max_by(|&a, &b| {
-                    let ea = lever.estimate(&plan.tracks[a].entry, plan.segment_tracks[s * n + a]);
-                    let eb = lever.estimate(&plan.tracks[b].entry, plan.segment_tracks[s * n + b]);
-                    ea.total_cmp(&eb)
-                });
+            let best = chain_tracks(j).into_iter().filter(|&k| plan.segment_tracks[s * n + k].bits != RAW_BITS).max_by(|&a, &b| {
+                let ea = lever.estimate(&plan.tracks[a].entry, plan.segment_tracks[s * n + a]);
+                let eb = lever.estimate(&plan.tracks[b].entry, plan.segment_tracks[s * n + b]);
+                ea.total_cmp(&eb)
+            });
             if let Some(k) = best {
                 if !raised[k] {
                     raised[k] = true;
@@ -773,21 +635,10 @@ pub fn compress_clip<M: MathBackend>(
             let mut measure = |plan: &Plan, per_joint: &mut [f32]| -> Result<f32, JobError> {
                 per_joint.fill(0.0);
                 let compressed = assemble(clip, plan);
-                Ok(measurer
-                    .measure(
-                        skeleton,
-                        &compressed,
-                        &checks.times,
-                        &checks.exact,
-                        which.iter().copied(),
-                        shell,
-                        per_joint,
-                    )?
-                    .max_error_m)
+                Ok(measurer.measure(skeleton, &compressed, &checks.times, &checks.exact, which.iter().copied(), shell, per_joint)?.max_error_m)
             };
             for _ in 0..n * BIT_RATES.len() {
-                if measure(&plan, &mut per_joint)? <= precision || !raise(&mut plan, s, &per_joint)
-                {
+                if measure(&plan, &mut per_joint)? <= precision || !raise(&mut plan, s, &per_joint) {
                     break;
                 }
             }
@@ -796,7 +647,7 @@ pub fn compress_clip<M: MathBackend>(
             }
             let mut by_bits: Vec<usize> = (0..n).collect();
             by_bits.sort_by_key(|&k| std::cmp::Reverse(plan.segment_tracks[s * n + k].bits));
-            for k in by_bits {
+            for k in by_bits.into_iter().filter(|&k| !plan.tracks[k].entry.keep_norm) {
                 while let Some(lower) = previous_rate(plan.segment_tracks[s * n + k].bits) {
                     let before = plan.segment_tracks[s * n + k].bits;
                     plan.segment_tracks[s * n + k].bits = lower;
@@ -813,21 +664,11 @@ pub fn compress_clip<M: MathBackend>(
             let mut any = false;
             for s in 0..segments {
                 per_joint.fill(0.0);
-                let worst = measurer.measure(
-                    skeleton,
-                    &compressed,
-                    &checks.times,
-                    &checks.exact,
-                    checks.by_segment[s].iter().copied(),
-                    shell,
-                    &mut per_joint,
-                )?;
+                let worst =
+                    measurer.measure(skeleton, &compressed, &checks.times, &checks.exact, checks.by_segment[s].iter().copied(), shell, &mut per_joint)?;
                 if worst.max_error_m > precision {
                     any |= raise(&mut plan, s, &per_joint);
-                    let later: Vec<usize> = checks.by_segment[s]
-                        .iter()
-                        .filter_map(|&i| checks.later_segment[i])
-                        .collect();
+                    let later: Vec<usize> = checks.by_segment[s].iter().filter_map(|&i| checks.later_segment[i]).collect();
                     if let Some(&l) = later.first() {
                         any |= raise(&mut plan, l, &per_joint);
                     }
@@ -841,24 +682,13 @@ pub fn compress_clip<M: MathBackend>(
     let compressed = assemble(clip, &plan);
     debug_assert!(compressed.check_structure().is_ok());
     per_joint.fill(0.0);
-    let error = measurer.measure(
-        skeleton,
-        &compressed,
-        &checks.times,
-        &checks.exact,
-        0..checks.times.len(),
-        shell,
-        &mut per_joint,
-    )?;
+    let error = measurer.measure(skeleton, &compressed, &checks.times, &checks.exact, 0..checks.times.len(), shell, &mut per_joint)?;
     let (bits, components) = plan
         .segment_tracks
         .iter()
         .enumerate()
         .map(|(i, st)| {
-            (
-                st.bits as u64 * st.components(plan.tracks[i % n.max(1)].entry.property) as u64,
-                st.components(plan.tracks[i % n.max(1)].entry.property) as u64,
-            )
+            (st.bits as u64 * st.components(plan.tracks[i % n.max(1)].entry.property) as u64, st.components(plan.tracks[i % n.max(1)].entry.property) as u64)
         })
         .fold((0u64, 0u64), |(b, c), (x, y)| (b + x, c + y));
     let report = CompressionReport {
@@ -872,11 +702,7 @@ pub fn compress_clip<M: MathBackend>(
         compressed_bytes: compressed.memory_bytes(),
         error,
         precision_met: error.max_error_m <= precision,
-        mean_bits: if components == 0 {
-            0.0
-        } else {
-            bits as f32 / components as f32
-        },
+        mean_bits: if components == 0 { 0.0 } else { bits as f32 / components as f32 },
     };
     Ok((compressed, report))
 }

@@ -81,9 +81,7 @@ pub enum CompressedClipFileError {
 }
 
 fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
-    })
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
 }
 
 struct Writer(Vec<u8>);
@@ -124,20 +122,14 @@ struct Reader<'a> {
 type Result<T> = std::result::Result<T, CompressedClipFileError>;
 
 fn invalid(reason: impl Into<String>) -> CompressedClipFileError {
-    CompressedClipFileError::Invalid {
-        reason: reason.into(),
-    }
+    CompressedClipFileError::Invalid { reason: reason.into() }
 }
 
 impl<'a> Reader<'a> {
     fn take(&mut self, n: usize) -> Result<&'a [u8]> {
         let available = self.bytes.len() - self.at;
         if n > available {
-            return Err(CompressedClipFileError::Truncated {
-                offset: self.at,
-                needed: n,
-                available,
-            });
+            return Err(CompressedClipFileError::Truncated { offset: self.at, needed: n, available });
         }
         let out = &self.bytes[self.at..self.at + n];
         self.at += n;
@@ -169,11 +161,7 @@ impl<'a> Reader<'a> {
         let available = self.bytes.len() - self.at;
         let needed = n.saturating_mul(min_item_bytes.max(1));
         if needed > available {
-            return Err(CompressedClipFileError::Truncated {
-                offset: self.at,
-                needed,
-                available,
-            });
+            return Err(CompressedClipFileError::Truncated { offset: self.at, needed, available });
         }
         Ok(n)
     }
@@ -190,9 +178,7 @@ impl<'a> Reader<'a> {
             0 => Ok(TrackProperty::Translation),
             1 => Ok(TrackProperty::Rotation),
             2 => Ok(TrackProperty::Scale),
-            p => Err(invalid(format!(
-                "track property {p} (valid: 0 translation, 1 rotation, 2 scale)"
-            ))),
+            p => Err(invalid(format!("track property {p} (valid: 0 translation, 1 rotation, 2 scale)"))),
         }
     }
 }
@@ -244,7 +230,7 @@ impl CompressedClip {
         for t in &self.tracks {
             w.u16(t.joint);
             w.u8(property_code(t.property));
-            w.u8(t.step as u8);
+            w.u8(t.step as u8 | (t.keep_norm as u8) << 1);
             t.min.iter().chain(&t.extent).for_each(|&v| w.f32(v));
         }
         w.len(self.segments.len());
@@ -292,33 +278,20 @@ impl CompressedClip {
         let mut r = Reader { bytes, at: 8 };
         let version = r.u32()?;
         if version != FORMAT_VERSION {
-            return Err(CompressedClipFileError::UnsupportedVersion {
-                found: version,
-                supported: FORMAT_VERSION,
-            });
+            return Err(CompressedClipFileError::UnsupportedVersion { found: version, supported: FORMAT_VERSION });
         }
         let length = r.u64()?;
         let checksum = r.u64()?;
         let available = bytes.len() - r.at;
         if length != available as u64 {
             if length > available as u64 {
-                return Err(CompressedClipFileError::Truncated {
-                    offset: r.at,
-                    needed: length.min(usize::MAX as u64) as usize,
-                    available,
-                });
+                return Err(CompressedClipFileError::Truncated { offset: r.at, needed: length.min(usize::MAX as u64) as usize, available });
             }
-            return Err(invalid(format!(
-                "{} bytes follow a payload of {length}",
-                available as u64 - length
-            )));
+            return Err(invalid(format!("{} bytes follow a payload of {length}", available as u64 - length)));
         }
         let found = fnv1a(&bytes[r.at..]);
         if found != checksum {
-            return Err(CompressedClipFileError::Checksum {
-                expected: checksum,
-                found,
-            });
+            return Err(CompressedClipFileError::Checksum { expected: checksum, found });
         }
         let name = r.str()?;
         let duration_seconds = r.f32()?;
@@ -334,11 +307,7 @@ impl CompressedClip {
             0 => LoopMode::Once,
             1 => LoopMode::Repeat,
             2 => LoopMode::PingPong,
-            b => {
-                return Err(invalid(format!(
-                    "loop mode {b} (valid: 0 once, 1 repeat, 2 ping-pong)"
-                )))
-            }
+            b => return Err(invalid(format!("loop mode {b} (valid: 0 once, 1 repeat, 2 ping-pong)"))),
         };
         let n = r.len(19)?;
         let mut constants = Vec::with_capacity(n);
@@ -346,11 +315,7 @@ impl CompressedClip {
             let joint = r.u16()?;
             let property = r.property()?;
             let value = [r.f32()?, r.f32()?, r.f32()?, r.f32()?];
-            constants.push(ConstantTrack {
-                joint,
-                property,
-                value,
-            });
+            constants.push(ConstantTrack { joint, property, value });
         }
         let n = r.len(28)?;
         let rotation_count = r.u16()?;
@@ -359,26 +324,21 @@ impl CompressedClip {
         for _ in 0..n {
             let joint = r.u16()?;
             let property = r.property()?;
-            let step = r.u8()? != 0;
+            let flags = r.u8()?;
+            if flags > 3 {
+                return Err(invalid(format!("track flags {flags} (valid: bit 0 step, bit 1 keep norm)")));
+            }
+            let (step, keep_norm) = (flags & 1 != 0, flags & 2 != 0);
             let mut v = [0.0f32; 6];
             for x in &mut v {
                 *x = r.f32()?;
             }
-            tracks.push(AnimatedTrack {
-                joint,
-                property,
-                step,
-                min: [v[0], v[1], v[2]],
-                extent: [v[3], v[4], v[5]],
-            });
+            tracks.push(AnimatedTrack { joint, property, step, keep_norm, min: [v[0], v[1], v[2]], extent: [v[3], v[4], v[5]] });
         }
         let n = r.len(12)?;
         let mut segments = Vec::with_capacity(n);
         for _ in 0..n {
-            segments.push(Segment {
-                bit_offset: r.u64()?,
-                frame_bits: r.u32()?,
-            });
+            segments.push(Segment { bit_offset: r.u64()?, frame_bits: r.u32()? });
         }
         let n = r.len(7)?;
         let mut segment_tracks = Vec::with_capacity(n);
@@ -386,11 +346,7 @@ impl CompressedClip {
             let bits = r.u8()?;
             let range_min = r.array::<3>()?;
             let range_extent = r.array::<3>()?;
-            segment_tracks.push(SegmentTrack {
-                bits,
-                range_min,
-                range_extent,
-            });
+            segment_tracks.push(SegmentTrack { bits, range_min, range_extent });
         }
         let n = r.len(1)?;
         let data = r.take(n)?.to_vec();
@@ -409,33 +365,20 @@ impl CompressedClip {
                 0 => Interpolation::Step,
                 1 => Interpolation::Linear,
                 2 => Interpolation::CubicSpline,
-                b => {
-                    return Err(invalid(format!(
-                        "curve interpolation {b} (valid: 0 step, 1 linear, 2 cubic spline)"
-                    )))
-                }
+                b => return Err(invalid(format!("curve interpolation {b} (valid: 0 step, 1 linear, 2 cubic spline)"))),
             };
             let times = r.f32s()?;
             let values = r.f32s()?;
-            raw_curves.push(RawFloatCurve {
-                name,
-                interpolation,
-                times,
-                values,
-            });
+            raw_curves.push(RawFloatCurve { name, interpolation, times, values });
         }
         if r.at != bytes.len() {
             return Err(invalid("bytes follow the last curve"));
         }
-        let last_curve_key =
-            extras::validate_curves(&name, &raw_curves).map_err(|e| invalid(e.to_string()))?;
+        let last_curve_key = extras::validate_curves(&name, &raw_curves).map_err(|e| invalid(e.to_string()))?;
         if last_curve_key > duration_seconds {
-            return Err(invalid(format!(
-                "a curve key at {last_curve_key} s is after the clip's end"
-            )));
+            return Err(invalid(format!("a curve key at {last_curve_key} s is after the clip's end")));
         }
-        extras::validate_events(&name, duration_seconds, &events)
-            .map_err(|e| invalid(e.to_string()))?;
+        extras::validate_events(&name, duration_seconds, &events).map_err(|e| invalid(e.to_string()))?;
         let clip = CompressedClip {
             name,
             duration_seconds,
@@ -468,21 +411,12 @@ impl CompressedClip {
         use std::io::Read;
         let path = path.as_ref();
         let shown = path.display().to_string();
-        let io = |source| CompressedClipFileError::Io {
-            path: shown.clone(),
-            source,
-        };
+        let io = |source| CompressedClipFileError::Io { path: shown.clone(), source };
         let file = std::fs::File::open(path).map_err(io)?;
         let mut bytes = Vec::new();
-        file.take(MAX_COMPRESSED_FILE_BYTES + 1)
-            .read_to_end(&mut bytes)
-            .map_err(io)?;
+        file.take(MAX_COMPRESSED_FILE_BYTES + 1).read_to_end(&mut bytes).map_err(io)?;
         if bytes.len() as u64 > MAX_COMPRESSED_FILE_BYTES {
-            return Err(CompressedClipFileError::TooLarge {
-                path: shown,
-                bytes: bytes.len() as u64,
-                max: MAX_COMPRESSED_FILE_BYTES,
-            });
+            return Err(CompressedClipFileError::TooLarge { path: shown, bytes: bytes.len() as u64, max: MAX_COMPRESSED_FILE_BYTES });
         }
         Self::from_bytes(&bytes)
     }

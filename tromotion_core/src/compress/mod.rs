@@ -27,6 +27,9 @@
 //!   `f32`). Rotations are stored as `x, y, z` with `w >= 0` (the sign
 //!   convention: `q` and `-q` are one rotation) and `w` rebuilt; at 32 bits
 //!   all four components are stored.
+//! - **Non-unit quaternions** (invalid glTF, but played by viewers as a
+//!   scale of `|q|²`) are kept raw and interpolated as the exact sampler
+//!   does, so such files look the same compressed.
 //! - **Layout.** Within a segment the frames follow one another, and each
 //!   frame holds its tracks in sampling order (rotations, translations,
 //!   scales, each by joint): a sample reads two short runs of bits.
@@ -41,7 +44,12 @@
 //! raises bit rates until every point is within `precision_m`, then lowers
 //! each track's rate while that stays true; the report gives the measured
 //! maximum. Defaults: 0.01 cm at a 3 cm shell (ACL's defaults). Distances
-//! are in the model's units, taken as metres.
+//! are in the model's units, taken as metres. A shell may be given per
+//! joint ([`compress_clip_with_shells`]): for a skinned character,
+//! [`crate::gltf::shell_distances`] gives each joint the distance of its
+//! farthest skinned vertex (at least the default), so the bound holds on the
+//! mesh itself, not only 3 cm around the joints (the CLI and the reference
+//! test do this).
 //!
 //! # What converts where
 //! Sub-clips ([`crate::RawClip`] / `Clip::sub_clip`), additive clips, root
@@ -55,9 +63,9 @@ mod file;
 mod metric;
 mod sampling;
 
-pub use build::{compress_clip, CompressError, CompressionReport, CompressionSettings};
+pub use build::{compress_clip, compress_clip_with_shells, CompressError, CompressionReport, CompressionSettings};
 pub use file::{CompressedClipFileError, FORMAT_VERSION, MAX_COMPRESSED_FILE_BYTES};
-pub use metric::{measure_error, ErrorMeasurement};
+pub use metric::{measure_error, measure_error_with_shells, ErrorMeasurement};
 pub use sampling::CompressedSamplingJob;
 
 use crate::clip::{ClipEvent, FloatCurve, TrackProperty};
@@ -71,9 +79,7 @@ pub const FRAMES_PER_SEGMENT: usize = 16;
 
 /// The bit rates a component may be stored at, lowest first: 0 (the
 /// segment's midpoint), 3 to 16, 19, 23, and 32 (raw `f32`, no range).
-pub const BIT_RATES: [u8; 18] = [
-    0, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 19, 23, 32,
-];
+pub const BIT_RATES: [u8; 18] = [0, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 19, 23, 32];
 
 /// The raw rate: components stored as `f32` bits, no range.
 pub(crate) const RAW_BITS: u8 = 32;
@@ -97,6 +103,10 @@ pub(crate) struct AnimatedTrack {
     pub property: TrackProperty,
     /// Holds the frame at or before the time (glTF `STEP`).
     pub step: bool,
+    /// A rotation track whose source quaternions are not unit length (invalid
+    /// glTF that viewers still play, scaling by `|q|²`): stored raw and
+    /// interpolated exactly as [`crate::SamplingJob`] does, unnormalised.
+    pub keep_norm: bool,
     /// Per component: the smallest value over the clip.
     pub min: [f32; 3],
     /// Per component: largest minus smallest (0 for a component that does not move).
@@ -234,11 +244,7 @@ impl CompressedClip {
             + self.events.capacity() * size_of::<ClipEvent>()
             + self.events.iter().map(|e| arc_str(&e.name)).sum::<usize>()
             + self.curves.capacity() * size_of::<FloatCurve>()
-            + self
-                .curves
-                .iter()
-                .map(|c| c.heap_bytes() + arc_str(c.name()))
-                .sum::<usize>()
+            + self.curves.iter().map(|c| c.heap_bytes() + arc_str(c.name())).sum::<usize>()
     }
 
     /// Time in seconds of frame `i` (the last frame sits at the clip's end).
@@ -261,11 +267,7 @@ impl CompressedClip {
         let i = ((t * self.sample_rate_hz).max(0.0) as usize).min(n - 2);
         let (t0, t1) = (self.frame_time(i), self.frame_time(i + 1));
         let span = t1 - t0;
-        let alpha = if span > 0.0 {
-            ((t - t0) / span).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
+        let alpha = if span > 0.0 { ((t - t0) / span).clamp(0.0, 1.0) } else { 0.0 };
         (i, i + 1, alpha)
     }
 
@@ -275,40 +277,24 @@ impl CompressedClip {
     pub(crate) fn check_structure(&self) -> Result<(), String> {
         let joints = self.joint_count as usize;
         if !(self.duration_seconds.is_finite() && self.duration_seconds >= 0.0) {
-            return Err(format!(
-                "duration {} s is not finite and >= 0",
-                self.duration_seconds
-            ));
+            return Err(format!("duration {} s is not finite and >= 0", self.duration_seconds));
         }
-        if !(self.sample_rate_hz.is_finite()
-            && self.sample_rate_hz > 0.0
-            && self.sample_rate_hz <= 10_000.0)
-        {
-            return Err(format!(
-                "sample rate {} Hz is outside 0..=10000",
-                self.sample_rate_hz
-            ));
+        if !(self.sample_rate_hz.is_finite() && self.sample_rate_hz > 0.0 && self.sample_rate_hz <= 10_000.0) {
+            return Err(format!("sample rate {} Hz is outside 0..=10000", self.sample_rate_hz));
         }
         if self.frame_count == 0 {
             return Err("no frames".into());
         }
-        let expected_frames =
-            (self.duration_seconds as f64 * self.sample_rate_hz as f64).ceil() + 2.0;
+        let expected_frames = (self.duration_seconds as f64 * self.sample_rate_hz as f64).ceil() + 2.0;
         if self.frame_count as f64 > expected_frames {
-            return Err(format!(
-                "{} frames for {} s at {} Hz",
-                self.frame_count, self.duration_seconds, self.sample_rate_hz
-            ));
+            return Err(format!("{} frames for {} s at {} Hz", self.frame_count, self.duration_seconds, self.sample_rate_hz));
         }
         for c in &self.constants {
             if c.joint as usize >= joints {
                 return Err(format!("constant track on joint {} of {joints}", c.joint));
             }
             if c.value.iter().any(|v| !v.is_finite()) {
-                return Err(format!(
-                    "constant {} of joint {} is not finite",
-                    c.property, c.joint
-                ));
+                return Err(format!("constant {} of joint {} is not finite", c.property, c.joint));
             }
         }
         let order = |p: TrackProperty| match p {
@@ -316,18 +302,9 @@ impl CompressedClip {
             TrackProperty::Translation => 1,
             TrackProperty::Scale => 2,
         };
-        let rotations = self
-            .tracks
-            .iter()
-            .take_while(|t| t.property == TrackProperty::Rotation)
-            .count();
-        let translations = self.tracks[rotations..]
-            .iter()
-            .take_while(|t| t.property == TrackProperty::Translation)
-            .count();
-        if rotations != self.rotation_count as usize
-            || translations != self.translation_count as usize
-        {
+        let rotations = self.tracks.iter().take_while(|t| t.property == TrackProperty::Rotation).count();
+        let translations = self.tracks[rotations..].iter().take_while(|t| t.property == TrackProperty::Translation).count();
+        if rotations != self.rotation_count as usize || translations != self.translation_count as usize {
             return Err("track counts do not match the track table".into());
         }
         for (k, t) in self.tracks.iter().enumerate() {
@@ -337,19 +314,13 @@ impl CompressedClip {
             if k > 0 && order(self.tracks[k - 1].property) > order(t.property) {
                 return Err(format!("track {k} is out of sampling order"));
             }
-            if t.min.iter().chain(&t.extent).any(|v| !v.is_finite())
-                || t.extent.iter().any(|&e| e < 0.0)
-            {
+            if t.min.iter().chain(&t.extent).any(|v| !v.is_finite()) || t.extent.iter().any(|&e| e < 0.0) {
                 return Err(format!("track {k} has a non-finite or negative range"));
             }
         }
         let segment_count = self.frame_count.div_ceil(FRAMES_PER_SEGMENT as u32) as usize;
         if self.segments.len() != segment_count {
-            return Err(format!(
-                "{} segments for {} frames",
-                self.segments.len(),
-                self.frame_count
-            ));
+            return Err(format!("{} segments for {} frames", self.segments.len(), self.frame_count));
         }
         if self.segment_tracks.len() != segment_count * self.tracks.len() {
             return Err("segment track table has the wrong length".into());
@@ -359,36 +330,20 @@ impl CompressedClip {
             let mut frame_bits = 0u64;
             for (t, st) in self.segments_tracks(s).iter().zip(&self.tracks) {
                 if !BIT_RATES.contains(&t.bits) {
-                    return Err(format!(
-                        "segment {s}: bit rate {} is not one of {BIT_RATES:?}",
-                        t.bits
-                    ));
+                    return Err(format!("segment {s}: bit rate {} is not one of {BIT_RATES:?}", t.bits));
                 }
-                if t.range_min
-                    .iter()
-                    .zip(&t.range_extent)
-                    .any(|(&m, &e)| m as u32 + e as u32 > 255)
-                {
+                if t.range_min.iter().zip(&t.range_extent).any(|(&m, &e)| m as u32 + e as u32 > 255) {
                     return Err(format!("segment {s}: a range leaves the clip range"));
                 }
                 frame_bits += t.components(st.property) as u64 * t.bits as u64;
             }
             if frame_bits != segment.frame_bits as u64 {
-                return Err(format!(
-                    "segment {s}: {} bits per frame recorded, {frame_bits} by its tracks",
-                    segment.frame_bits
-                ));
+                return Err(format!("segment {s}: {} bits per frame recorded, {frame_bits} by its tracks", segment.frame_bits));
             }
-            let frames =
-                (self.frame_count as usize - s * FRAMES_PER_SEGMENT).min(FRAMES_PER_SEGMENT) as u64;
-            let end = segment
-                .bit_offset
-                .checked_add(frames * frame_bits)
-                .ok_or("segment offset overflows")?;
+            let frames = (self.frame_count as usize - s * FRAMES_PER_SEGMENT).min(FRAMES_PER_SEGMENT) as u64;
+            let end = segment.bit_offset.checked_add(frames * frame_bits).ok_or("segment offset overflows")?;
             if end > data_bits {
-                return Err(format!(
-                    "segment {s} needs bits up to {end} but the data holds {data_bits}"
-                ));
+                return Err(format!("segment {s} needs bits up to {end} but the data holds {data_bits}"));
             }
         }
         if self.data.len() < DATA_PADDING {

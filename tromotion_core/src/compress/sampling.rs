@@ -13,37 +13,15 @@ use crate::transform::JointTransform;
 #[inline(always)]
 pub(crate) fn dequantize(track: &AnimatedTrack, st: SegmentTrack, c: usize, q: u32) -> f32 {
     let (lo, len) = (st.range_min[c] as f32, st.range_extent[c] as f32);
-    let u = if st.bits == 0 {
-        lo + 0.5 * len
-    } else {
-        lo + len * (q as f32 / ((1u32 << st.bits) - 1) as f32)
-    };
+    let u = if st.bits == 0 { lo + 0.5 * len } else { lo + len * (q as f32 / ((1u32 << st.bits) - 1) as f32) };
     track.min[c] + track.extent[c] * (u * (1.0 / 255.0))
 }
 
 /// Eberly's slerp coefficients: `u[i] = 1 / ((i + 1)(2i + 3))`, `v[i] =
 /// (i + 1) / (2i + 3)`, the last pair scaled by `1 + mu` for accuracy.
 const SLERP_MU: f32 = 1.901_107_5;
-const SLERP_U: [f32; 8] = [
-    1.0 / 3.0,
-    1.0 / 10.0,
-    1.0 / 21.0,
-    1.0 / 36.0,
-    1.0 / 55.0,
-    1.0 / 78.0,
-    1.0 / 105.0,
-    SLERP_MU / 136.0,
-];
-const SLERP_V: [f32; 8] = [
-    1.0 / 3.0,
-    2.0 / 5.0,
-    3.0 / 7.0,
-    4.0 / 9.0,
-    5.0 / 11.0,
-    6.0 / 13.0,
-    7.0 / 15.0,
-    SLERP_MU * 8.0 / 17.0,
-];
+const SLERP_U: [f32; 8] = [1.0 / 3.0, 1.0 / 10.0, 1.0 / 21.0, 1.0 / 36.0, 1.0 / 55.0, 1.0 / 78.0, 1.0 / 105.0, SLERP_MU / 136.0];
+const SLERP_V: [f32; 8] = [1.0 / 3.0, 2.0 / 5.0, 3.0 / 7.0, 4.0 / 9.0, 5.0 / 11.0, 6.0 / 13.0, 7.0 / 15.0, SLERP_MU * 8.0 / 17.0];
 
 /// Reads one frame's tracks, in sampling order, from the packed bits.
 struct FrameReader<'a> {
@@ -57,13 +35,8 @@ impl<'a> FrameReader<'a> {
     fn new(clip: &'a CompressedClip, frame: usize) -> Self {
         let s = frame / FRAMES_PER_SEGMENT;
         let segment = clip.segments[s];
-        let bit = segment.bit_offset as usize
-            + (frame - s * FRAMES_PER_SEGMENT) * segment.frame_bits as usize;
-        Self {
-            data: &clip.data,
-            bit,
-            tracks: clip.segments_tracks(s),
-        }
+        let bit = segment.bit_offset as usize + (frame - s * FRAMES_PER_SEGMENT) * segment.frame_bits as usize;
+        Self { data: &clip.data, bit, tracks: clip.segments_tracks(s) }
     }
 
     /// The next `bits` bits (1..=32), little-endian bit order.
@@ -80,13 +53,7 @@ impl<'a> FrameReader<'a> {
     /// Decodes track `k` into lane `lane` of `out` (components × lanes);
     /// returns true when the track stored `w` (a raw rotation).
     #[inline(always)]
-    fn decode(
-        &mut self,
-        track: &AnimatedTrack,
-        k: usize,
-        out: &mut [[f32; 4]; 4],
-        lane: usize,
-    ) -> bool {
+    fn decode(&mut self, track: &AnimatedTrack, k: usize, out: &mut [[f32; 4]; 4], lane: usize) -> bool {
         let st = self.tracks[k];
         if st.bits == RAW_BITS {
             let n = st.components(track.property) as usize;
@@ -135,24 +102,13 @@ impl<M: MathBackend> CompressedSamplingJob<'_, M> {
     pub fn validate(&self) -> Result<(), JobError> {
         let joints = self.skeleton.joint_count();
         if self.clip.joint_count() != joints {
-            return Err(JobError::SkeletonMismatch {
-                clip: self.clip.name.clone(),
-                clip_joints: self.clip.joint_count(),
-                skeleton_joints: joints,
-            });
+            return Err(JobError::SkeletonMismatch { clip: self.clip.name.clone(), clip_joints: self.clip.joint_count(), skeleton_joints: joints });
         }
         if self.output.len() != joints {
-            return Err(JobError::LengthMismatch {
-                what: "sampling output",
-                actual: self.output.len(),
-                expected: joints,
-            });
+            return Err(JobError::LengthMismatch { what: "sampling output", actual: self.output.len(), expected: joints });
         }
         if !self.time_seconds.is_finite() {
-            return Err(JobError::NonFinite {
-                what: "sampling time",
-                value: self.time_seconds,
-            });
+            return Err(JobError::NonFinite { what: "sampling time", value: self.time_seconds });
         }
         Ok(())
     }
@@ -179,9 +135,7 @@ impl<M: MathBackend> CompressedSamplingJob<'_, M> {
         if clip.tracks.is_empty() {
             return Ok(());
         }
-        let t = self
-            .loop_mode
-            .clip_time(self.time_seconds, clip.duration_seconds);
+        let t = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
         let (f0, f1, alpha) = clip.frames_at(t);
         let step_alpha = if alpha >= 1.0 { 1.0 } else { 0.0 };
         let mut r0 = FrameReader::new(clip, f0);
@@ -204,16 +158,11 @@ impl<M: MathBackend> CompressedSamplingJob<'_, M> {
             }
             let mut r = [[0.0f32; 4]; 4];
             for l in 0..4 {
-                let wa = (1.0 - a[0][l] * a[0][l] - a[1][l] * a[1][l] - a[2][l] * a[2][l])
-                    .max(0.0)
-                    .sqrt();
-                let wb = (1.0 - b[0][l] * b[0][l] - b[1][l] * b[1][l] - b[2][l] * b[2][l])
-                    .max(0.0)
-                    .sqrt();
+                let wa = (1.0 - a[0][l] * a[0][l] - a[1][l] * a[1][l] - a[2][l] * a[2][l]).max(0.0).sqrt();
+                let wb = (1.0 - b[0][l] * b[0][l] - b[1][l] * b[1][l] - b[2][l] * b[2][l]).max(0.0).sqrt();
                 a[3][l] = if a_has_w[l] { a[3][l] } else { wa };
                 b[3][l] = if b_has_w[l] { b[3][l] } else { wb };
-                let dot =
-                    a[0][l] * b[0][l] + a[1][l] * b[1][l] + a[2][l] * b[2][l] + a[3][l] * b[3][l];
+                let dot = a[0][l] * b[0][l] + a[1][l] * b[1][l] + a[2][l] * b[2][l] + a[3][l] * b[3][l];
                 // Slerp, as glTF asks, by Eberly's polynomial ("A Fast and
                 // Accurate Algorithm for Computing SLERP", 2011): FMAs only,
                 // error below 1e-6 over the whole range.
@@ -231,19 +180,25 @@ impl<M: MathBackend> CompressedSamplingJob<'_, M> {
                 for c in 0..4 {
                     r[c][l] = a[c][l] * cd + b[c][l] * ct;
                 }
-                let inv = 1.0
-                    / (r[0][l] * r[0][l]
-                        + r[1][l] * r[1][l]
-                        + r[2][l] * r[2][l]
-                        + r[3][l] * r[3][l])
-                        .sqrt();
+                let inv = 1.0 / (r[0][l] * r[0][l] + r[1][l] * r[1][l] + r[2][l] * r[2][l] + r[3][l] * r[3][l]).sqrt();
                 for component in &mut r {
                     component[l] *= inv;
                 }
             }
             for lane in 0..lanes {
-                out[clip.tracks[k + lane].joint as usize].rotation =
-                    M::quat(r[0][lane], r[1][lane], r[2][lane], r[3][lane]);
+                let track = &clip.tracks[k + lane];
+                out[track.joint as usize].rotation = if track.keep_norm {
+                    // Rare (invalid glTF): raw values, the exact sampler's rule.
+                    let qa = M::quat(a[0][lane], a[1][lane], a[2][lane], a[3][lane]);
+                    let qb = M::quat(b[0][lane], b[1][lane], b[2][lane], b[3][lane]);
+                    match alphas[lane] {
+                        x if x <= 0.0 => qa,
+                        x if x >= 1.0 => qb,
+                        x => M::quat_slerp(qa, qb, x),
+                    }
+                } else {
+                    M::quat(r[0][lane], r[1][lane], r[2][lane], r[3][lane])
+                };
             }
             k += lanes;
         }

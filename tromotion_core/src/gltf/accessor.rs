@@ -13,24 +13,14 @@ const MAX_ZERO_FILLED_COMPONENTS: usize = 1 << 24;
 pub(crate) type Buffers<'a> = &'a [::gltf::buffer::Data];
 
 fn err(accessor: &Accessor, reason: impl Into<String>) -> ImportError {
-    ImportError::Accessor {
-        accessor: accessor.index(),
-        reason: reason.into(),
-    }
+    ImportError::Accessor { accessor: accessor.index(), reason: reason.into() }
 }
 
 /// The bytes of a buffer view, checked against its buffer.
-fn view_bytes<'b>(
-    accessor: &Accessor,
-    view: &View,
-    buffers: Buffers<'b>,
-) -> Result<&'b [u8], ImportError> {
-    let buffer = buffers.get(view.buffer().index()).ok_or_else(|| {
-        err(
-            accessor,
-            format!("buffer {} is missing", view.buffer().index()),
-        )
-    })?;
+fn view_bytes<'b>(accessor: &Accessor, view: &View, buffers: Buffers<'b>) -> Result<&'b [u8], ImportError> {
+    let buffer = buffers
+        .get(view.buffer().index())
+        .ok_or_else(|| err(accessor, format!("buffer {} is missing", view.buffer().index())))?;
     let start = view.offset();
     let end = start
         .checked_add(view.length())
@@ -44,35 +34,19 @@ fn component(bytes: &[u8], ty: DataType, normalized: bool) -> f32 {
         DataType::F32 => f32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]),
         DataType::U8 => {
             let v = bytes[0] as f32;
-            if normalized {
-                v / 255.0
-            } else {
-                v
-            }
+            if normalized { v / 255.0 } else { v }
         }
         DataType::I8 => {
             let v = bytes[0] as i8 as f32;
-            if normalized {
-                (v / 127.0).max(-1.0)
-            } else {
-                v
-            }
+            if normalized { (v / 127.0).max(-1.0) } else { v }
         }
         DataType::U16 => {
             let v = u16::from_le_bytes([bytes[0], bytes[1]]) as f32;
-            if normalized {
-                v / 65535.0
-            } else {
-                v
-            }
+            if normalized { v / 65535.0 } else { v }
         }
         DataType::I16 => {
             let v = i16::from_le_bytes([bytes[0], bytes[1]]) as f32;
-            if normalized {
-                (v / 32767.0).max(-1.0)
-            } else {
-                v
-            }
+            if normalized { (v / 32767.0).max(-1.0) } else { v }
         }
         DataType::U32 => u32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]) as f32,
     }
@@ -102,13 +76,7 @@ fn read_elements(
         .and_then(|x| x.checked_add(element))
         .ok_or_else(|| err(accessor, "size overflows"))?;
     if needed > bytes.len() {
-        return Err(err(
-            accessor,
-            format!(
-                "needs {needed} bytes of its buffer view, which has {}",
-                bytes.len()
-            ),
-        ));
+        return Err(err(accessor, format!("needs {needed} bytes of its buffer view, which has {}", bytes.len())));
     }
     out.reserve(count * dims);
     for i in 0..count {
@@ -129,13 +97,7 @@ pub(crate) fn read_f32(accessor: &Accessor, buffers: Buffers) -> Result<Vec<f32>
     let count = accessor.count();
     let normalized = accessor.normalized();
     if count > super::MAX_ACCESSOR_ELEMENTS {
-        return Err(err(
-            accessor,
-            format!(
-                "count {count} is larger than the supported {}",
-                super::MAX_ACCESSOR_ELEMENTS
-            ),
-        ));
+        return Err(err(accessor, format!("count {count} is larger than the supported {}", super::MAX_ACCESSOR_ELEMENTS)));
     }
     let mut out = Vec::new();
     match accessor.view() {
@@ -144,22 +106,9 @@ pub(crate) fn read_f32(accessor: &Accessor, buffers: Buffers) -> Result<Vec<f32>
             let element = dims * ty.size();
             let stride = view.stride().unwrap_or(element);
             if stride < element {
-                return Err(err(
-                    accessor,
-                    format!("byte stride {stride} is smaller than an element ({element} bytes)"),
-                ));
+                return Err(err(accessor, format!("byte stride {stride} is smaller than an element ({element} bytes)")));
             }
-            read_elements(
-                accessor,
-                bytes,
-                accessor.offset(),
-                stride,
-                count,
-                dims,
-                ty,
-                normalized,
-                &mut out,
-            )?;
+            read_elements(accessor, bytes, accessor.offset(), stride, count, dims, ty, normalized, &mut out)?;
         }
         None => {
             // No buffer view: zeros (then sparse values). Nothing backs the count
@@ -173,10 +122,7 @@ pub(crate) fn read_f32(accessor: &Accessor, buffers: Buffers) -> Result<Vec<f32>
     if let Some(sparse) = accessor.sparse() {
         let n = sparse.count();
         if n > count {
-            return Err(err(
-                accessor,
-                format!("sparse count {n} exceeds the accessor count {count}"),
-            ));
+            return Err(err(accessor, format!("sparse count {n} exceeds the accessor count {count}")));
         }
         let iv = sparse.indices().view();
         let index_type = match sparse.indices().index_type() {
@@ -186,41 +132,17 @@ pub(crate) fn read_f32(accessor: &Accessor, buffers: Buffers) -> Result<Vec<f32>
         };
         let mut indices = Vec::new();
         let ib = view_bytes(accessor, &iv, buffers)?;
-        read_elements(
-            accessor,
-            ib,
-            sparse.indices().offset(),
-            index_type.size(),
-            n,
-            1,
-            index_type,
-            false,
-            &mut indices,
-        )?;
+        read_elements(accessor, ib, sparse.indices().offset(), index_type.size(), n, 1, index_type, false, &mut indices)?;
         let vv = sparse.values().view();
         let vb = view_bytes(accessor, &vv, buffers)?;
         let mut values = Vec::new();
-        read_elements(
-            accessor,
-            vb,
-            sparse.values().offset(),
-            dims * ty.size(),
-            n,
-            dims,
-            ty,
-            normalized,
-            &mut values,
-        )?;
+        read_elements(accessor, vb, sparse.values().offset(), dims * ty.size(), n, dims, ty, normalized, &mut values)?;
         for (k, &index) in indices.iter().enumerate() {
             let index = index as usize;
             if index >= count {
-                return Err(err(
-                    accessor,
-                    format!("sparse index {index} is past the accessor count {count}"),
-                ));
+                return Err(err(accessor, format!("sparse index {index} is past the accessor count {count}")));
             }
-            out[index * dims..(index + 1) * dims]
-                .copy_from_slice(&values[k * dims..(k + 1) * dims]);
+            out[index * dims..(index + 1) * dims].copy_from_slice(&values[k * dims..(k + 1) * dims]);
         }
     }
     Ok(out)
@@ -236,19 +158,10 @@ pub(crate) fn read_checked(
     allowed: &[DataType],
 ) -> Result<Vec<f32>, ImportError> {
     if accessor.dimensions() != dims {
-        return Err(err(
-            accessor,
-            format!("{what} must be {dims:?}, found {:?}", accessor.dimensions()),
-        ));
+        return Err(err(accessor, format!("{what} must be {dims:?}, found {:?}", accessor.dimensions())));
     }
     if !allowed.contains(&accessor.data_type()) {
-        return Err(err(
-            accessor,
-            format!(
-                "{what} must have component type {allowed:?}, found {:?}",
-                accessor.data_type()
-            ),
-        ));
+        return Err(err(accessor, format!("{what} must have component type {allowed:?}, found {:?}", accessor.data_type())));
     }
     read_f32(accessor, buffers)
 }

@@ -34,15 +34,8 @@ pub(crate) fn import_clips<M: MathBackend>(
     let mut out = Vec::new();
     for animation in document.animations() {
         let a = animation.index();
-        let name = animation
-            .name()
-            .map_or_else(|| format!("animation_{a}"), str::to_owned);
-        let channel_err = |channel: usize, reason: String| ImportError::Channel {
-            animation: a,
-            name: name.clone(),
-            channel,
-            reason,
-        };
+        let name = animation.name().map_or_else(|| format!("animation_{a}"), str::to_owned);
+        let channel_err = |channel: usize, reason: String| ImportError::Channel { animation: a, name: name.clone(), channel, reason };
         let mut channels = Vec::new();
         let mut duration = 0.0f32;
         for channel in animation.channels() {
@@ -51,29 +44,13 @@ pub(crate) fn import_clips<M: MathBackend>(
             // `Target::property()` panic on a bad node index or path: check them here.
             let target = &document.as_json().animations[a].channels[c].target;
             if target.node.value() >= nodes.parents.len() {
-                return Err(channel_err(
-                    c,
-                    format!(
-                        "target node {} does not exist ({} nodes)",
-                        target.node.value(),
-                        nodes.parents.len()
-                    ),
-                ));
+                return Err(channel_err(c, format!("target node {} does not exist ({} nodes)", target.node.value(), nodes.parents.len())));
             }
             if !matches!(target.path, ::gltf::json::validation::Checked::Valid(_)) {
-                return Err(channel_err(
-                    c,
-                    "target path is not translation, rotation, scale or weights".into(),
-                ));
+                return Err(channel_err(c, "target path is not translation, rotation, scale or weights".into()));
             }
             let sampler = channel.sampler();
-            let times = read_checked(
-                &sampler.input(),
-                buffers,
-                "sampler input",
-                Dimensions::Scalar,
-                &[DataType::F32],
-            )?;
+            let times = read_checked(&sampler.input(), buffers, "sampler input", Dimensions::Scalar, &[DataType::F32])?;
             if times.is_empty() {
                 return Err(channel_err(c, "sampler input has no keys".into()));
             }
@@ -84,20 +61,11 @@ pub(crate) fn import_clips<M: MathBackend>(
             let property = channel.target().property();
             let node = channel.target().node().index();
             if property == Property::MorphTargetWeights {
-                warnings.push(ImportWarning::MorphWeightsChannel {
-                    animation: a,
-                    channel: c,
-                    node,
-                });
+                warnings.push(ImportWarning::MorphWeightsChannel { animation: a, channel: c, node });
                 continue;
             }
             if !skeletons.iter().any(|s| s.joint_nodes.contains(&node)) {
-                warnings.push(ImportWarning::ChannelOnNonJointNode {
-                    animation: a,
-                    channel: c,
-                    node,
-                    node_name: nodes.names[node].clone(),
-                });
+                warnings.push(ImportWarning::ChannelOnNonJointNode { animation: a, channel: c, node, node_name: nodes.names[node].clone() });
                 continue;
             }
             let interpolation = match sampler.interpolation() {
@@ -107,48 +75,15 @@ pub(crate) fn import_clips<M: MathBackend>(
             };
             let output = sampler.output();
             let values = match property {
-                Property::Rotation => read_checked(
-                    &output,
-                    buffers,
-                    "rotation output",
-                    Dimensions::Vec4,
-                    &[
-                        DataType::F32,
-                        DataType::I8,
-                        DataType::U8,
-                        DataType::I16,
-                        DataType::U16,
-                    ],
-                )?,
-                _ => read_checked(
-                    &output,
-                    buffers,
-                    "translation/scale output",
-                    Dimensions::Vec3,
-                    &[DataType::F32],
-                )?,
+                Property::Rotation => read_checked(&output, buffers, "rotation output", Dimensions::Vec4, &[DataType::F32, DataType::I8, DataType::U8, DataType::I16, DataType::U16])?,
+                _ => read_checked(&output, buffers, "translation/scale output", Dimensions::Vec3, &[DataType::F32])?,
             };
             let dims = if property == Property::Rotation { 4 } else { 3 };
             let expected = times.len() * interpolation.values_per_key();
             if values.len() != expected * dims {
-                return Err(channel_err(
-                    c,
-                    format!(
-                        "{} input keys need {expected} output values for {}, found {}",
-                        times.len(),
-                        interpolation.gltf_name(),
-                        values.len() / dims
-                    ),
-                ));
+                return Err(channel_err(c, format!("{} input keys need {expected} output values for {}, found {}", times.len(), interpolation.gltf_name(), values.len() / dims)));
             }
-            channels.push(Channel {
-                node,
-                property,
-                interpolation,
-                times,
-                values,
-                accessors: [sampler.input(), output].map(|acc| (acc.index(), accessor_bytes(&acc))),
-            });
+            channels.push(Channel { node, property, interpolation, times, values, accessors: [sampler.input(), output].map(|acc| (acc.index(), accessor_bytes(&acc))) });
         }
         for (s, skeleton) in skeletons.iter().enumerate() {
             let mut raw = RawClip::<M>::new(name.clone(), duration);
@@ -156,42 +91,21 @@ pub(crate) fn import_clips<M: MathBackend>(
             let mut channel_count = 0;
             let mut accessors = Vec::new();
             for ch in &channels {
-                let Some(joint) = skeleton.joint_nodes.iter().position(|&n| n == ch.node) else {
-                    continue;
-                };
+                let Some(joint) = skeleton.joint_nodes.iter().position(|&n| n == ch.node) else { continue };
                 channel_count += 1;
                 accessors.extend_from_slice(&ch.accessors);
                 if !interpolations.contains(&ch.interpolation) {
                     interpolations.push(ch.interpolation);
                 }
-                let v3 = || {
-                    ch.values
-                        .chunks_exact(3)
-                        .map(|v| M::vec3(v[0], v[1], v[2]))
-                        .collect()
-                };
+                let v3 = || ch.values.chunks_exact(3).map(|v| M::vec3(v[0], v[1], v[2])).collect();
                 match ch.property {
-                    Property::Translation => raw.translations.push(RawTrack {
-                        joint,
-                        interpolation: ch.interpolation,
-                        times: ch.times.clone(),
-                        values: v3(),
-                    }),
-                    Property::Scale => raw.scales.push(RawTrack {
-                        joint,
-                        interpolation: ch.interpolation,
-                        times: ch.times.clone(),
-                        values: v3(),
-                    }),
+                    Property::Translation => raw.translations.push(RawTrack { joint, interpolation: ch.interpolation, times: ch.times.clone(), values: v3() }),
+                    Property::Scale => raw.scales.push(RawTrack { joint, interpolation: ch.interpolation, times: ch.times.clone(), values: v3() }),
                     Property::Rotation => raw.rotations.push(RawTrack {
                         joint,
                         interpolation: ch.interpolation,
                         times: ch.times.clone(),
-                        values: ch
-                            .values
-                            .chunks_exact(4)
-                            .map(|v| M::quat(v[0], v[1], v[2], v[3]))
-                            .collect(),
+                        values: ch.values.chunks_exact(4).map(|v| M::quat(v[0], v[1], v[2], v[3])).collect(),
                     }),
                     Property::MorphTargetWeights => {}
                 }
@@ -201,24 +115,12 @@ pub(crate) fn import_clips<M: MathBackend>(
             }
             let clip = raw
                 .build(skeleton.skeleton.joint_count())
-                .map_err(|source| ImportError::Animation {
-                    animation: a,
-                    name: name.clone(),
-                    source,
-                })?;
+                .map_err(|source| ImportError::Animation { animation: a, name: name.clone(), source })?;
             // Each distinct accessor once (samplers often share an input accessor).
             accessors.sort_unstable();
             accessors.dedup();
             let source_accessor_bytes = accessors.iter().map(|&(_, bytes)| bytes).sum();
-            out.push(ImportedClip {
-                name: name.clone(),
-                animation_index: a,
-                skeleton: s,
-                clip,
-                channel_count,
-                interpolations,
-                source_accessor_bytes,
-            });
+            out.push(ImportedClip { name: name.clone(), animation_index: a, skeleton: s, clip, channel_count, interpolations, source_accessor_bytes });
         }
     }
     Ok(out)

@@ -3,7 +3,7 @@
 use super::accessor::{read_checked, Buffers};
 use super::{ImportError, ImportWarning, ImportedSkeleton};
 use crate::math::MathBackend;
-use crate::{JointTransform, RawJoint, RawSkeleton};
+use crate::{RawJoint, RawSkeleton, JointTransform};
 use ::gltf::accessor::{DataType, Dimensions};
 use ::gltf::Document;
 use std::collections::HashMap;
@@ -28,11 +28,7 @@ impl NodeTree {
                     return Err(ImportError::CyclicHierarchy { node: c });
                 }
                 if let Some(first) = parents[c] {
-                    return Err(ImportError::NodeHasTwoParents {
-                        node: c,
-                        first_parent: first,
-                        second_parent: node.index(),
-                    });
+                    return Err(ImportError::NodeHasTwoParents { node: c, first_parent: first, second_parent: node.index() });
                 }
                 parents[c] = Some(node.index());
             }
@@ -49,22 +45,9 @@ impl NodeTree {
                 }
             }
         }
-        let names = document
-            .nodes()
-            .map(|node| {
-                node.name()
-                    .map_or_else(|| format!("node_{}", node.index()), str::to_owned)
-            })
-            .collect();
-        let locals = document
-            .nodes()
-            .map(|node| node.transform().decomposed())
-            .collect();
-        Ok(Self {
-            parents,
-            names,
-            locals,
-        })
+        let names = document.nodes().map(|node| node.name().map_or_else(|| format!("node_{}", node.index()), str::to_owned)).collect();
+        let locals = document.nodes().map(|node| node.transform().decomposed()).collect();
+        Ok(Self { parents, names, locals })
     }
 }
 
@@ -83,25 +66,13 @@ pub(crate) fn import_skeletons<M: MathBackend>(
         }
         let ibms: Vec<[f32; 16]> = match skin.inverse_bind_matrices() {
             Some(acc) => {
-                let flat = read_checked(
-                    &acc,
-                    buffers,
-                    "inverse bind matrices",
-                    Dimensions::Mat4,
-                    &[DataType::F32],
-                )?;
-                flat.chunks_exact(16)
-                    .map(|c| c.try_into().unwrap_or([0.0; 16]))
-                    .collect()
+                let flat = read_checked(&acc, buffers, "inverse bind matrices", Dimensions::Mat4, &[DataType::F32])?;
+                flat.chunks_exact(16).map(|c| c.try_into().unwrap_or([0.0; 16])).collect()
             }
             None => vec![IDENTITY; joints.len()],
         };
         if ibms.len() != joints.len() {
-            return Err(ImportError::InverseBindCount {
-                skin: s,
-                matrices: ibms.len(),
-                joints: joints.len(),
-            });
+            return Err(ImportError::InverseBindCount { skin: s, matrices: ibms.len(), joints: joints.len() });
         }
         // Skeleton order: skin order, each node preceded by its (not yet
         // emitted) ancestors, so parents come first and joints keep skin order
@@ -137,11 +108,7 @@ pub(crate) fn import_skeletons<M: MathBackend>(
             }
             if used_names.contains_key(&name) {
                 let renamed = format!("{name}#{node}");
-                warnings.push(ImportWarning::DuplicateNodeName {
-                    node,
-                    name: name.clone(),
-                    renamed: renamed.clone(),
-                });
+                warnings.push(ImportWarning::DuplicateNodeName { node, name: name.clone(), renamed: renamed.clone() });
                 name = renamed;
             }
             used_names.insert(name.clone(), node);
@@ -149,21 +116,15 @@ pub(crate) fn import_skeletons<M: MathBackend>(
                 name,
                 parent: nodes.parents[node].and_then(|p| index_of.get(&p).copied()),
                 rest: JointTransform::from_arrays(t, r, sc),
-                inverse_bind: Some(M::mat4_from_cols_array(
-                    ibm_of.get(&node).unwrap_or(&IDENTITY),
-                )),
+                inverse_bind: Some(M::mat4_from_cols_array(ibm_of.get(&node).unwrap_or(&IDENTITY))),
             });
         }
-        let skeleton = raw
-            .build()
-            .map_err(|source| ImportError::Skeleton { skin: s, source })?;
+        let skeleton = raw.build().map_err(|source| ImportError::Skeleton { skin: s, source })?;
         // A node listed twice in a skin maps both entries to the same joint.
         let skin_joints = joints.iter().map(|node| index_of[node] as u16).collect();
         out.push(ImportedSkeleton {
             skin_index: s,
-            name: skin
-                .name()
-                .map_or_else(|| format!("skin_{s}"), str::to_owned),
+            name: skin.name().map_or_else(|| format!("skin_{s}"), str::to_owned),
             skeleton,
             skin_joints,
             joint_nodes: order,
@@ -172,6 +133,4 @@ pub(crate) fn import_skeletons<M: MathBackend>(
     Ok(out)
 }
 
-const IDENTITY: [f32; 16] = [
-    1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
-];
+const IDENTITY: [f32; 16] = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0];

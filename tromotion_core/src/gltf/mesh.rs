@@ -18,21 +18,15 @@ pub(crate) fn import_meshes<M: MathBackend>(
 ) -> Result<Vec<ImportedMesh<M>>, ImportError> {
     let mut out = Vec::new();
     for node in document.nodes() {
-        let (Some(mesh), Some(skin)) = (node.mesh(), node.skin()) else {
-            continue;
-        };
-        let Some(skeleton) = skeletons.iter().position(|s| s.skin_index == skin.index()) else {
-            continue;
-        };
+        let (Some(mesh), Some(skin)) = (node.mesh(), node.skin()) else { continue };
+        let Some(skeleton) = skeletons.iter().position(|s| s.skin_index == skin.index()) else { continue };
         let skin_joints = &skeletons[skeleton].skin_joints;
         let (m, joint_count) = (mesh.index(), skin_joints.len());
         for primitive in mesh.primitives() {
             let p = primitive.index();
-            let (Some(pos), Some(joints), Some(weights)) = (
-                primitive.get(&Semantic::Positions),
-                primitive.get(&Semantic::Joints(0)),
-                primitive.get(&Semantic::Weights(0)),
-            ) else {
+            let (Some(pos), Some(joints), Some(weights)) =
+                (primitive.get(&Semantic::Positions), primitive.get(&Semantic::Joints(0)), primitive.get(&Semantic::Weights(0)))
+            else {
                 let missing = if primitive.get(&Semantic::Positions).is_none() {
                     "POSITION"
                 } else if primitive.get(&Semantic::Joints(0)).is_none() {
@@ -40,65 +34,27 @@ pub(crate) fn import_meshes<M: MathBackend>(
                 } else {
                     "WEIGHTS_0"
                 };
-                warnings.push(ImportWarning::IncompleteSkinnedPrimitive {
-                    mesh: m,
-                    primitive: p,
-                    missing,
-                });
+                warnings.push(ImportWarning::IncompleteSkinnedPrimitive { mesh: m, primitive: p, missing });
                 continue;
             };
             if primitive.get(&Semantic::Joints(1)).is_some() {
-                warnings.push(ImportWarning::ExtraInfluencesIgnored {
-                    mesh: m,
-                    primitive: p,
-                });
+                warnings.push(ImportWarning::ExtraInfluencesIgnored { mesh: m, primitive: p });
             }
             if primitive.morph_targets().len() > 0 {
-                warnings.push(ImportWarning::MorphTargetsIgnored {
-                    mesh: m,
-                    primitive: p,
-                });
+                warnings.push(ImportWarning::MorphTargetsIgnored { mesh: m, primitive: p });
             }
-            let positions = read_checked(
-                &pos,
-                buffers,
-                "POSITION",
-                Dimensions::Vec3,
-                &[DataType::F32],
-            )?;
+            let positions = read_checked(&pos, buffers, "POSITION", Dimensions::Vec3, &[DataType::F32])?;
             let normals = match primitive.get(&Semantic::Normals) {
-                Some(acc) => Some(read_checked(
-                    &acc,
-                    buffers,
-                    "NORMAL",
-                    Dimensions::Vec3,
-                    &[DataType::F32],
-                )?),
+                Some(acc) => Some(read_checked(&acc, buffers, "NORMAL", Dimensions::Vec3, &[DataType::F32])?),
                 None => None,
             };
-            let joint_values = read_checked(
-                &joints,
-                buffers,
-                "JOINTS_0",
-                Dimensions::Vec4,
-                &[DataType::U8, DataType::U16],
-            )?;
-            let weight_values = read_checked(
-                &weights,
-                buffers,
-                "WEIGHTS_0",
-                Dimensions::Vec4,
-                &[DataType::F32, DataType::U8, DataType::U16],
-            )?;
+            let joint_values = read_checked(&joints, buffers, "JOINTS_0", Dimensions::Vec4, &[DataType::U8, DataType::U16])?;
+            let weight_values = read_checked(&weights, buffers, "WEIGHTS_0", Dimensions::Vec4, &[DataType::F32, DataType::U8, DataType::U16])?;
             let n = positions.len() / 3;
             let mut joints4 = Vec::with_capacity(n);
             let mut weights4 = Vec::with_capacity(joint_values.len() / 4);
             let mut zero_weight_vertices = 0;
-            for (vertex, (j, w)) in joint_values
-                .chunks_exact(4)
-                .zip(weight_values.chunks_exact(4))
-                .enumerate()
-            {
+            for (vertex, (j, w)) in joint_values.chunks_exact(4).zip(weight_values.chunks_exact(4)).enumerate() {
                 let mut w4 = [w[0], w[1], w[2], w[3]];
                 if w4.iter().all(|&x| x == 0.0) {
                     w4 = [1.0, 0.0, 0.0, 0.0];
@@ -111,14 +67,7 @@ pub(crate) fn import_meshes<M: MathBackend>(
                         if w4[k] == 0.0 {
                             continue; // unused influence slot
                         }
-                        return Err(ImportError::JointIndexOutOfRange {
-                            mesh: m,
-                            primitive: p,
-                            vertex,
-                            joint,
-                            skin: skin.index(),
-                            joint_count,
-                        });
+                        return Err(ImportError::JointIndexOutOfRange { mesh: m, primitive: p, vertex, joint, skin: skin.index(), joint_count });
                     }
                     j4[k] = skin_joints[joint];
                 }
@@ -126,31 +75,12 @@ pub(crate) fn import_meshes<M: MathBackend>(
                 weights4.push(w4);
             }
             if zero_weight_vertices > 0 {
-                warnings.push(ImportWarning::ZeroWeights {
-                    mesh: m,
-                    primitive: p,
-                    vertices: zero_weight_vertices,
-                });
+                warnings.push(ImportWarning::ZeroWeights { mesh: m, primitive: p, vertices: zero_weight_vertices });
             }
-            let v3 = |flat: Vec<f32>| {
-                flat.chunks_exact(3)
-                    .map(|v| M::vec3(v[0], v[1], v[2]))
-                    .collect::<Vec<_>>()
-            };
+            let v3 = |flat: Vec<f32>| flat.chunks_exact(3).map(|v| M::vec3(v[0], v[1], v[2])).collect::<Vec<_>>();
             let skinned = SkinnedVertices::new(v3(positions), normals.map(v3), joints4, weights4)
-                .map_err(|source| ImportError::Mesh {
-                mesh: m,
-                primitive: p,
-                source,
-            })?;
-            out.push(ImportedMesh {
-                node: node.index(),
-                node_name: nodes.names[node.index()].clone(),
-                mesh_index: m,
-                primitive_index: p,
-                skeleton,
-                mesh: skinned,
-            });
+                .map_err(|source| ImportError::Mesh { mesh: m, primitive: p, source })?;
+            out.push(ImportedMesh { node: node.index(), node_name: nodes.names[node.index()].clone(), mesh_index: m, primitive_index: p, skeleton, mesh: skinned });
         }
     }
     Ok(out)

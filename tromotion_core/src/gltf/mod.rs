@@ -21,9 +21,11 @@ mod error;
 mod hierarchy;
 mod mesh;
 mod scene;
+mod shells;
 
 pub use error::{ImportError, ImportWarning};
 pub use scene::{Evaluation, SceneEvaluator, SkinMatrices};
+pub use shells::shell_distances;
 
 use crate::math::{GlamBackend, MathBackend};
 use crate::{Clip, Interpolation, Skeleton, SkinnedVertices};
@@ -41,9 +43,7 @@ pub struct ImportOptions {
 
 impl Default for ImportOptions {
     fn default() -> Self {
-        Self {
-            max_file_bytes: 256 << 20,
-        }
+        Self { max_file_bytes: 256 << 20 }
     }
 }
 
@@ -142,29 +142,17 @@ pub struct ImportedNode {
 impl<M: MathBackend> GltfImport<M> {
     /// The clip named `name` for skeleton `skeleton`.
     pub fn clip(&self, skeleton: usize, name: &str) -> Option<&ImportedClip<M>> {
-        self.clips
-            .iter()
-            .find(|c| c.skeleton == skeleton && c.name == name)
+        self.clips.iter().find(|c| c.skeleton == skeleton && c.name == name)
     }
 }
 
 /// Imports a `.glb` or `.gltf` file; external buffers are read relative to it.
-pub fn import_file<M: MathBackend>(
-    path: impl AsRef<Path>,
-    options: &ImportOptions,
-) -> Result<GltfImport<M>, ImportError> {
+pub fn import_file<M: MathBackend>(path: impl AsRef<Path>, options: &ImportOptions) -> Result<GltfImport<M>, ImportError> {
     let path = path.as_ref();
-    let io = |source| ImportError::Io {
-        path: path.to_owned(),
-        source,
-    };
+    let io = |source| ImportError::Io { path: path.to_owned(), source };
     let size = std::fs::metadata(path).map_err(io)?.len();
     if size > options.max_file_bytes {
-        return Err(ImportError::TooLarge {
-            path: path.to_owned(),
-            size,
-            limit: options.max_file_bytes,
-        });
+        return Err(ImportError::TooLarge { path: path.to_owned(), size, limit: options.max_file_bytes });
     }
     let bytes = std::fs::read(path).map_err(io)?;
     import_slice(&bytes, path.parent(), options)
@@ -172,11 +160,7 @@ pub fn import_file<M: MathBackend>(
 
 /// Imports glTF or GLB bytes. `base` is the directory external buffer URIs are
 /// relative to (`None`: only GLB-embedded and `data:` buffers are allowed).
-pub fn import_slice<M: MathBackend>(
-    bytes: &[u8],
-    base: Option<&Path>,
-    options: &ImportOptions,
-) -> Result<GltfImport<M>, ImportError> {
+pub fn import_slice<M: MathBackend>(bytes: &[u8], base: Option<&Path>, options: &ImportOptions) -> Result<GltfImport<M>, ImportError> {
     import_bytes(bytes, base, None, options)
 }
 
@@ -198,22 +182,14 @@ fn import_bytes<M: MathBackend>(
     options: &ImportOptions,
 ) -> Result<GltfImport<M>, ImportError> {
     if bytes.len() as u64 > options.max_file_bytes {
-        return Err(ImportError::TooLarge {
-            path: PathBuf::from("<memory>"),
-            size: bytes.len() as u64,
-            limit: options.max_file_bytes,
-        });
+        return Err(ImportError::TooLarge { path: PathBuf::from("<memory>"), size: bytes.len() as u64, limit: options.max_file_bytes });
     }
     // The gltf crate computes `length - 12` unchecked for a GLB header (a panic
     // in debug builds when the declared length is below the header size).
     if let Some(header) = bytes.strip_prefix(b"glTF").and_then(|rest| rest.get(4..8)) {
         let length = u32::from_le_bytes([header[0], header[1], header[2], header[3]]);
         if length < 12 {
-            return Err(::gltf::Error::Binary(::gltf::binary::Error::Length {
-                length,
-                length_read: bytes.len(),
-            })
-            .into());
+            return Err(::gltf::Error::Binary(::gltf::binary::Error::Length { length, length_read: bytes.len() }).into());
         }
     }
     let ::gltf::Gltf { document, blob } = ::gltf::Gltf::from_slice_without_validation(bytes)?;
@@ -222,24 +198,10 @@ fn import_bytes<M: MathBackend>(
     let json = document.into_json();
     for (m, mesh) in json.meshes.iter().enumerate() {
         for (p, primitive) in mesh.primitives.iter().enumerate() {
-            let position = primitive
-                .attributes
-                .get(&::gltf::json::validation::Checked::Valid(
-                    ::gltf::json::mesh::Semantic::Positions,
-                ));
+            let position = primitive.attributes.get(&::gltf::json::validation::Checked::Valid(::gltf::json::mesh::Semantic::Positions));
             if position.is_some_and(|index| index.value() >= json.accessors.len()) {
-                let path = ::gltf::json::Path::new()
-                    .field("meshes")
-                    .index(m)
-                    .field("primitives")
-                    .index(p)
-                    .field("attributes")
-                    .key("POSITION");
-                return Err(::gltf::Error::Validation(vec![(
-                    path,
-                    ::gltf::json::validation::Error::IndexOutOfBounds,
-                )])
-                .into());
+                let path = ::gltf::json::Path::new().field("meshes").index(m).field("primitives").index(p).field("attributes").key("POSITION");
+                return Err(::gltf::Error::Validation(vec![(path, ::gltf::json::validation::Error::IndexOutOfBounds)]).into());
             }
         }
     }
@@ -247,11 +209,7 @@ fn import_bytes<M: MathBackend>(
     // External buffers must not escape the limit either.
     for buffer in document.buffers() {
         if buffer.length() as u64 > options.max_file_bytes {
-            return Err(ImportError::TooLarge {
-                path: PathBuf::from(format!("<buffer {}>", buffer.index())),
-                size: buffer.length() as u64,
-                limit: options.max_file_bytes,
-            });
+            return Err(ImportError::TooLarge { path: PathBuf::from(format!("<buffer {}>", buffer.index())), size: buffer.length() as u64, limit: options.max_file_bytes });
         }
     }
     let buffers = match resolve {
@@ -262,22 +220,12 @@ fn import_bytes<M: MathBackend>(
             for buffer in document.buffers() {
                 let data = match buffer.source() {
                     ::gltf::buffer::Source::Uri(uri) if !uri.starts_with("data:") => {
-                        ::gltf::buffer::Data(resolve(uri).map_err(|reason| {
-                            ImportError::ExternalBuffer {
-                                uri: uri.to_owned(),
-                                reason,
-                            }
-                        })?)
+                        ::gltf::buffer::Data(resolve(uri).map_err(|reason| ImportError::ExternalBuffer { uri: uri.to_owned(), reason })?)
                     }
                     source => ::gltf::buffer::Data::from_source_and_blob(source, None, &mut blob)?,
                 };
                 if data.len() < buffer.length() {
-                    return Err(::gltf::Error::BufferLength {
-                        buffer: buffer.index(),
-                        expected: buffer.length(),
-                        actual: data.len(),
-                    }
-                    .into());
+                    return Err(::gltf::Error::BufferLength { buffer: buffer.index(), expected: buffer.length(), actual: data.len() }.into());
                 }
                 buffers.push(data);
             }
@@ -287,8 +235,7 @@ fn import_bytes<M: MathBackend>(
     let mut warnings = Vec::new();
     let nodes = hierarchy::NodeTree::new(&document)?;
     let skeletons = hierarchy::import_skeletons::<M>(&document, &buffers, &nodes, &mut warnings)?;
-    let clips =
-        animation::import_clips::<M>(&document, &buffers, &skeletons, &nodes, &mut warnings)?;
+    let clips = animation::import_clips::<M>(&document, &buffers, &skeletons, &nodes, &mut warnings)?;
     let meshes = mesh::import_meshes::<M>(&document, &buffers, &skeletons, &nodes, &mut warnings)?;
     let scene_roots = document
         .default_scene()
@@ -311,12 +258,5 @@ fn import_bytes<M: MathBackend>(
             }
         })
         .collect();
-    Ok(GltfImport {
-        skeletons,
-        clips,
-        meshes,
-        warnings,
-        nodes,
-        scene_roots,
-    })
+    Ok(GltfImport { skeletons, clips, meshes, warnings, nodes, scene_roots })
 }

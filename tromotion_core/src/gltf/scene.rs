@@ -51,26 +51,10 @@ impl<'a, M: MathBackend> SceneEvaluator<'a, M> {
         let n = |s: &ImportedSkeleton<M>| s.skeleton.joint_count();
         Self {
             import,
-            contexts: import
-                .skeletons
-                .iter()
-                .map(|_| SamplingContext::new(0))
-                .collect(),
-            poses: import
-                .skeletons
-                .iter()
-                .map(|s| s.skeleton.rest_pose().to_vec())
-                .collect(),
-            models: import
-                .skeletons
-                .iter()
-                .map(|s| vec![M::mat4_identity(); n(s)])
-                .collect(),
-            skinning: import
-                .skeletons
-                .iter()
-                .map(|s| vec![M::mat4_identity(); n(s)])
-                .collect(),
+            contexts: import.skeletons.iter().map(|_| SamplingContext::new(0)).collect(),
+            poses: import.skeletons.iter().map(|s| s.skeleton.rest_pose().to_vec()).collect(),
+            models: import.skeletons.iter().map(|s| vec![M::mat4_identity(); n(s)]).collect(),
+            skinning: import.skeletons.iter().map(|s| vec![M::mat4_identity(); n(s)]).collect(),
             compressed: None,
         }
     }
@@ -78,52 +62,21 @@ impl<'a, M: MathBackend> SceneEvaluator<'a, M> {
     /// Like [`SceneEvaluator::new`], but samples each clip through its
     /// compressed form where `compressed[i]` (for `import.clips[i]`) is
     /// `Some` (what `tromotion sample --compressed` does).
-    pub fn with_compressed(
-        import: &'a GltfImport<M>,
-        compressed: &'a [Option<CompressedClip>],
-    ) -> Self {
-        Self {
-            compressed: Some(compressed),
-            ..Self::new(import)
-        }
+    pub fn with_compressed(import: &'a GltfImport<M>, compressed: &'a [Option<CompressedClip>]) -> Self {
+        Self { compressed: Some(compressed), ..Self::new(import) }
     }
 
     /// Evaluates the scene with clip `clip` (by name; `None` = rest pose) at
     /// clip-local time `clip_time` seconds.
-    pub fn evaluate(
-        &mut self,
-        clip: Option<&str>,
-        clip_time: f32,
-    ) -> Result<Evaluation<M>, JobError> {
+    pub fn evaluate(&mut self, clip: Option<&str>, clip_time: f32) -> Result<Evaluation<M>, JobError> {
         let import = self.import;
-        let mut out = Evaluation {
-            skins: Vec::new(),
-            node_world: Vec::new(),
-            positions: Vec::new(),
-            normals: Vec::new(),
-        };
+        let mut out = Evaluation { skins: Vec::new(), node_world: Vec::new(), positions: Vec::new(), normals: Vec::new() };
         for (s, imported) in import.skeletons.iter().enumerate() {
             let skeleton = &imported.skeleton;
-            let found = clip.and_then(|name| {
-                import
-                    .clips
-                    .iter()
-                    .position(|c| c.skeleton == s && c.name == name)
-            });
-            let compressed = found.and_then(|i| {
-                self.compressed
-                    .and_then(|all| all.get(i))
-                    .and_then(Option::as_ref)
-            });
+            let found = clip.and_then(|name| import.clips.iter().position(|c| c.skeleton == s && c.name == name));
+            let compressed = found.and_then(|i| self.compressed.and_then(|all| all.get(i)).and_then(Option::as_ref));
             match (found.map(|i| &import.clips[i]), compressed) {
-                (Some(_), Some(c)) => CompressedSamplingJob {
-                    skeleton,
-                    clip: c,
-                    time_seconds: clip_time,
-                    loop_mode: LoopMode::Once,
-                    output: &mut self.poses[s],
-                }
-                .run()?,
+                (Some(_), Some(c)) => CompressedSamplingJob { skeleton, clip: c, time_seconds: clip_time, loop_mode: LoopMode::Once, output: &mut self.poses[s] }.run()?,
                 (Some(c), None) => SamplingJob {
                     skeleton,
                     clip: &c.clip,
@@ -135,29 +88,11 @@ impl<'a, M: MathBackend> SceneEvaluator<'a, M> {
                 .run()?,
                 (None, _) => self.poses[s].copy_from_slice(skeleton.rest_pose()),
             }
-            LocalToModelJob {
-                skeleton,
-                input: &self.poses[s],
-                output: &mut self.models[s],
-            }
-            .run()?;
-            SkinningMatricesJob {
-                skeleton,
-                local_to_model: &self.models[s],
-                output: &mut self.skinning[s],
-            }
-            .run()?;
+            LocalToModelJob { skeleton, input: &self.poses[s], output: &mut self.models[s] }.run()?;
+            SkinningMatricesJob { skeleton, local_to_model: &self.models[s], output: &mut self.skinning[s] }.run()?;
             out.skins.push(SkinMatrices {
-                joint_world: imported
-                    .skin_joints
-                    .iter()
-                    .map(|&j| self.models[s][j as usize])
-                    .collect(),
-                skinning: imported
-                    .skin_joints
-                    .iter()
-                    .map(|&j| self.skinning[s][j as usize])
-                    .collect(),
+                joint_world: imported.skin_joints.iter().map(|&j| self.models[s][j as usize]).collect(),
+                skinning: imported.skin_joints.iter().map(|&j| self.skinning[s][j as usize]).collect(),
             });
         }
         out.node_world = self.node_worlds();
@@ -183,12 +118,7 @@ impl<'a, M: MathBackend> SceneEvaluator<'a, M> {
     /// first skeleton containing the node), rest locals elsewhere.
     fn node_worlds(&self) -> Vec<M::Mat4> {
         let nodes = &self.import.nodes;
-        let mut local: Vec<M::Mat4> = nodes
-            .iter()
-            .map(|n| {
-                JointTransform::<M>::from_arrays(n.translation, n.rotation, n.scale).to_matrix()
-            })
-            .collect();
+        let mut local: Vec<M::Mat4> = nodes.iter().map(|n| JointTransform::<M>::from_arrays(n.translation, n.rotation, n.scale).to_matrix()).collect();
         for (s, imported) in self.import.skeletons.iter().enumerate().rev() {
             for (j, &node) in imported.joint_nodes.iter().enumerate() {
                 local[node] = self.poses[s][j].to_matrix();
@@ -208,16 +138,10 @@ impl<'a, M: MathBackend> SceneEvaluator<'a, M> {
                 if world[node].is_some() {
                     continue;
                 }
-                let parent = nodes[node]
-                    .parent
-                    .and_then(|p| world[p])
-                    .unwrap_or_else(M::mat4_identity);
+                let parent = nodes[node].parent.and_then(|p| world[p]).unwrap_or_else(M::mat4_identity);
                 world[node] = Some(M::mat4_mul(&parent, &local[node]));
             }
         }
-        world
-            .into_iter()
-            .map(|w| w.unwrap_or_else(M::mat4_identity))
-            .collect()
+        world.into_iter().map(|w| w.unwrap_or_else(M::mat4_identity)).collect()
     }
 }

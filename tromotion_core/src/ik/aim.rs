@@ -1,10 +1,7 @@
 //! Aim / look-at: [`AimIkJob`] for one joint, [`AimChainJob`] spread over
 //! several.
 
-use super::math::{
-    angle, axis_angle, from_to, invertible, len2, normalize, origin, quat_ok, reject,
-    scale_and_limit, signed_angle_about, zero,
-};
+use super::math::{angle, axis_angle, from_to, invertible, len2, normalize, origin, quat_ok, reject, scale_and_limit, signed_angle_about, zero};
 use super::{check_angle_limit, check_finite, check_unit_range, IkError};
 use crate::math::{generic, GlamBackend, MathBackend};
 
@@ -78,15 +75,7 @@ impl<M: MathBackend> AimIkJob<'_, M> {
         if !generic::mat4_is_finite::<M>(self.joint) {
             return Err(IkError::NonFinite { what: "joint" });
         }
-        validate_aim::<M>(
-            self.target,
-            self.forward,
-            self.up,
-            self.pole_vector,
-            self.offset,
-            self.twist_angle,
-            self.weight,
-        )?;
+        validate_aim::<M>(self.target, self.forward, self.up, self.pole_vector, self.offset, self.twist_angle, self.weight)?;
         check_angle_limit("max_angle", self.max_angle)
     }
 
@@ -97,16 +86,7 @@ impl<M: MathBackend> AimIkJob<'_, M> {
         if self.weight > 0.0 && invertible::<M>(self.joint) {
             let inv = M::mat4_inverse(self.joint);
             let (forward, up) = (normalize::<M>(self.forward), normalize::<M>(self.up));
-            if let Some(full) = aim_local::<M>(
-                self.joint,
-                &inv,
-                self.target,
-                forward,
-                up,
-                self.offset,
-                self.pole_vector,
-                self.twist_angle,
-            ) {
+            if let Some(full) = aim_local::<M>(self.joint, &inv, self.target, forward, up, self.offset, self.pole_vector, self.twist_angle) {
                 let (q, _) = scale_and_limit::<M>(full, self.weight, self.max_angle);
                 if quat_ok::<M>(q) {
                     result = (q, angle::<M>(full) <= self.max_angle + 1e-6);
@@ -179,54 +159,27 @@ impl<M: MathBackend> AimChainJob<'_, M> {
             return Err(IkError::EmptyChain);
         }
         if self.joint_weights.len() != n {
-            return Err(IkError::LengthMismatch {
-                what: "aim chain joint_weights",
-                actual: self.joint_weights.len(),
-                expected: n,
-            });
+            return Err(IkError::LengthMismatch { what: "aim chain joint_weights", actual: self.joint_weights.len(), expected: n });
         }
         if !self.max_angles.is_empty() && self.max_angles.len() != n {
-            return Err(IkError::LengthMismatch {
-                what: "aim chain max_angles",
-                actual: self.max_angles.len(),
-                expected: n,
-            });
+            return Err(IkError::LengthMismatch { what: "aim chain max_angles", actual: self.max_angles.len(), expected: n });
         }
         if self.corrections.len() != n {
-            return Err(IkError::LengthMismatch {
-                what: "aim chain corrections",
-                actual: self.corrections.len(),
-                expected: n,
-            });
+            return Err(IkError::LengthMismatch { what: "aim chain corrections", actual: self.corrections.len(), expected: n });
         }
         if !self.joints.iter().all(|m| generic::mat4_is_finite::<M>(m)) {
-            return Err(IkError::NonFinite {
-                what: "aim chain joint matrix",
-            });
+            return Err(IkError::NonFinite { what: "aim chain joint matrix" });
         }
         for &w in self.joint_weights {
             check_finite("aim chain joint weight", w)?;
             if w < 0.0 {
-                return Err(IkError::OutOfRange {
-                    what: "aim chain joint weight",
-                    value: w,
-                    min: 0.0,
-                    max: f32::INFINITY,
-                });
+                return Err(IkError::OutOfRange { what: "aim chain joint weight", value: w, min: 0.0, max: f32::INFINITY });
             }
         }
         for &a in self.max_angles {
             check_angle_limit("aim chain max angle", a)?;
         }
-        validate_aim::<M>(
-            self.target,
-            self.forward,
-            self.up,
-            self.pole_vector,
-            self.offset,
-            self.twist_angle,
-            self.weight,
-        )
+        validate_aim::<M>(self.target, self.forward, self.up, self.pole_vector, self.offset, self.twist_angle, self.weight)
     }
 
     /// Validates, then computes the corrections.
@@ -250,11 +203,7 @@ impl<M: MathBackend> AimChainJob<'_, M> {
             let limit = self.max_angles.get(i).copied().unwrap_or(f32::INFINITY);
             let joint = M::mat4_mul(&moved, &self.joints[i]);
             let remaining = total - self.weight * done;
-            let share = if remaining > 0.0 {
-                (self.weight * w / remaining).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
+            let share = if remaining > 0.0 { (self.weight * w / remaining).clamp(0.0, 1.0) } else { 0.0 };
             done += w;
             if !invertible::<M>(&joint) {
                 continue;
@@ -265,16 +214,7 @@ impl<M: MathBackend> AimChainJob<'_, M> {
             let forward = normalize::<M>(M::mat4_transform_vector(&to_last, self.forward));
             let up = normalize::<M>(M::mat4_transform_vector(&to_last, self.up));
             let offset = M::mat4_transform_point(&to_last, self.offset);
-            let Some(full) = aim_local::<M>(
-                &joint,
-                &inv,
-                self.target,
-                forward,
-                up,
-                offset,
-                self.pole_vector,
-                self.twist_angle,
-            ) else {
+            let Some(full) = aim_local::<M>(&joint, &inv, self.target, forward, up, offset, self.pole_vector, self.twist_angle) else {
                 continue;
             };
             let (q, _) = scale_and_limit::<M>(full, share, limit);
@@ -297,22 +237,8 @@ impl<M: MathBackend> AimChainJob<'_, M> {
 }
 
 /// The checks both aim jobs share.
-fn validate_aim<M: MathBackend>(
-    target: M::Vec3,
-    forward: M::Vec3,
-    up: M::Vec3,
-    pole: M::Vec3,
-    offset: M::Vec3,
-    twist: f32,
-    weight: f32,
-) -> Result<(), IkError> {
-    for (what, v) in [
-        ("target", target),
-        ("forward", forward),
-        ("up", up),
-        ("pole_vector", pole),
-        ("offset", offset),
-    ] {
+fn validate_aim<M: MathBackend>(target: M::Vec3, forward: M::Vec3, up: M::Vec3, pole: M::Vec3, offset: M::Vec3, twist: f32, weight: f32) -> Result<(), IkError> {
+    for (what, v) in [("target", target), ("forward", forward), ("up", up), ("pole_vector", pole), ("offset", offset)] {
         if !generic::vec3_is_finite::<M>(v) {
             return Err(IkError::NonFinite { what });
         }
@@ -333,16 +259,7 @@ fn validate_aim<M: MathBackend>(
 /// inverse).
 /// `None` when the target is on the joint or inside the offset's sphere.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn aim_local<M: MathBackend>(
-    joint: &M::Mat4,
-    inv_joint: &M::Mat4,
-    target: M::Vec3,
-    forward: M::Vec3,
-    up: M::Vec3,
-    offset: M::Vec3,
-    pole: M::Vec3,
-    twist: f32,
-) -> Option<M::Quat> {
+pub(super) fn aim_local<M: MathBackend>(joint: &M::Mat4, inv_joint: &M::Mat4, target: M::Vec3, forward: M::Vec3, up: M::Vec3, offset: M::Vec3, pole: M::Vec3, twist: f32) -> Option<M::Quat> {
     // The difference in model space first: a target exactly on the joint
     // gives exactly zero.
     let to_target = M::mat4_transform_vector(inv_joint, M::vec3_sub(target, origin::<M>(joint)));

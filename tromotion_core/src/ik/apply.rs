@@ -13,11 +13,7 @@ use crate::transform::JointTransform;
 /// Does nothing when `joint` is out of range (the jobs that produce
 /// corrections validate their joints).
 #[inline]
-pub fn apply_correction<M: MathBackend>(
-    pose: &mut [JointTransform<M>],
-    joint: usize,
-    correction: M::Quat,
-) {
+pub fn apply_correction<M: MathBackend>(pose: &mut [JointTransform<M>], joint: usize, correction: M::Quat) {
     if let Some(local) = pose.get_mut(joint) {
         local.rotation = M::quat_normalize(M::quat_mul(local.rotation, correction));
     }
@@ -44,10 +40,7 @@ pub fn apply_two_bone<M: MathBackend>(
     let [start, mid, end] = joints;
     for joint in joints {
         if joint >= skeleton.joint_count() {
-            return Err(IkError::JointOutOfRange {
-                joint,
-                joint_count: skeleton.joint_count(),
-            });
+            return Err(IkError::JointOutOfRange { joint, joint_count: skeleton.joint_count() });
         }
     }
     for (joint, ancestor) in [(mid, start), (end, mid)] {
@@ -67,73 +60,38 @@ pub fn apply_two_bone<M: MathBackend>(
 /// [`LocalToModelJob`](crate::LocalToModelJob), so the results are
 /// identical; the cost is the subtree's joints plus an ancestor walk for the
 /// joints after `root`, which stops at the first index below `root`.
-pub fn update_model_subtree<M: MathBackend>(
-    skeleton: &Skeleton<M>,
-    pose: &[JointTransform<M>],
-    model: &mut [M::Mat4],
-    root: usize,
-) -> Result<(), IkError> {
+pub fn update_model_subtree<M: MathBackend>(skeleton: &Skeleton<M>, pose: &[JointTransform<M>], model: &mut [M::Mat4], root: usize) -> Result<(), IkError> {
     check_buffers(skeleton, pose.len(), model.len())?;
     if root >= skeleton.joint_count() {
-        return Err(IkError::JointOutOfRange {
-            joint: root,
-            joint_count: skeleton.joint_count(),
-        });
+        return Err(IkError::JointOutOfRange { joint: root, joint_count: skeleton.joint_count() });
     }
     update_subtree_unchecked(skeleton.parents(), pose, model, root);
     Ok(())
 }
 
-fn check_buffers<M: MathBackend>(
-    skeleton: &Skeleton<M>,
-    pose: usize,
-    model: usize,
-) -> Result<(), IkError> {
+fn check_buffers<M: MathBackend>(skeleton: &Skeleton<M>, pose: usize, model: usize) -> Result<(), IkError> {
     let n = skeleton.joint_count();
     if pose != n {
-        return Err(IkError::LengthMismatch {
-            what: "local pose",
-            actual: pose,
-            expected: n,
-        });
+        return Err(IkError::LengthMismatch { what: "local pose", actual: pose, expected: n });
     }
     if model != n {
-        return Err(IkError::LengthMismatch {
-            what: "model matrices",
-            actual: model,
-            expected: n,
-        });
+        return Err(IkError::LengthMismatch { what: "model matrices", actual: model, expected: n });
     }
     Ok(())
 }
 
 #[inline]
-fn local_to_model<M: MathBackend>(
-    parents: &[u16],
-    pose: &[JointTransform<M>],
-    model: &mut [M::Mat4],
-    joint: usize,
-) {
+fn local_to_model<M: MathBackend>(parents: &[u16], pose: &[JointTransform<M>], model: &mut [M::Mat4], joint: usize) {
     let local = &pose[joint];
     let parent = parents[joint];
     model[joint] = if parent == NO_PARENT {
         local.to_matrix()
     } else {
-        M::mat4_mul_trs(
-            &model[parent as usize],
-            local.translation,
-            local.rotation,
-            local.scale,
-        )
+        M::mat4_mul_trs(&model[parent as usize], local.translation, local.rotation, local.scale)
     };
 }
 
-fn update_subtree_unchecked<M: MathBackend>(
-    parents: &[u16],
-    pose: &[JointTransform<M>],
-    model: &mut [M::Mat4],
-    root: usize,
-) {
+fn update_subtree_unchecked<M: MathBackend>(parents: &[u16], pose: &[JointTransform<M>], model: &mut [M::Mat4], root: usize) {
     local_to_model(parents, pose, model, root);
     // Parents come first, so descendants of `root` have larger indices and
     // their ancestor lines reach `root` before dropping below it.

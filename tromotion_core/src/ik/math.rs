@@ -97,11 +97,7 @@ pub(crate) fn from_to<M: MathBackend>(from: M::Vec3, to: M::Vec3) -> M::Quat {
     // part perpendicular to `from`, which is what a half turn needs.
     let sin = len::<M>(cross);
     let across = reject::<M>(cross, f);
-    let axis = if len2::<M>(across) > 1e-30 {
-        normalize::<M>(across)
-    } else {
-        any_perpendicular::<M>(f)
-    };
+    let axis = if len2::<M>(across) > 1e-30 { normalize::<M>(across) } else { any_perpendicular::<M>(f) };
     axis_angle::<M>(axis, sin.atan2(dot))
 }
 
@@ -127,11 +123,7 @@ pub(crate) fn angle<M: MathBackend>(q: M::Quat) -> f32 {
 /// `min(angle(q) * fraction, max_angle)`. `fraction` in `0..=1` is an exact
 /// fraction of the angle (slerp from identity), not an nlerp. Returns the
 /// result and whether the limit cut the angle.
-pub(crate) fn scale_and_limit<M: MathBackend>(
-    q: M::Quat,
-    fraction: f32,
-    max_angle: f32,
-) -> (M::Quat, bool) {
+pub(crate) fn scale_and_limit<M: MathBackend>(q: M::Quat, fraction: f32, max_angle: f32) -> (M::Quat, bool) {
     let [x, y, z, w] = M::quat_to_array(positive_w::<M>(q));
     let s = (x * x + y * y + z * z).sqrt();
     if !(s > 0.0) {
@@ -181,8 +173,7 @@ pub(crate) fn signed_angle_about<M: MathBackend>(from: M::Vec3, to: M::Vec3, axi
 #[inline]
 pub(crate) fn quat_ok<M: MathBackend>(q: M::Quat) -> bool {
     let a = M::quat_to_array(q);
-    a.iter().all(|c| c.is_finite())
-        && ((a[0] * a[0] + a[1] * a[1] + a[2] * a[2] + a[3] * a[3]) - 1.0).abs() < 1e-3
+    a.iter().all(|c| c.is_finite()) && ((a[0] * a[0] + a[1] * a[1] + a[2] * a[2] + a[3] * a[3]) - 1.0).abs() < 1e-3
 }
 
 /// The linear part of `m` is invertible enough to work in its space.

@@ -162,12 +162,7 @@ pub(crate) fn check_unit_range(what: &'static str, value: f32) -> Result<(), IkE
     if (0.0..=1.0).contains(&value) {
         Ok(())
     } else {
-        Err(IkError::OutOfRange {
-            what,
-            value,
-            min: 0.0,
-            max: 1.0,
-        })
+        Err(IkError::OutOfRange { what, value, min: 0.0, max: 1.0 })
     }
 }
 
@@ -179,11 +174,6 @@ pub(crate) fn check_angle_limit(what: &'static str, value: f32) -> Result<(), Ik
     if value >= 0.0 {
         Ok(())
     } else {
-        Err(IkError::OutOfRange {
-            what,
-            value,
-            min: 0.0,
-            max: f32::INFINITY,
-        })
+        Err(IkError::OutOfRange { what, value, min: 0.0, max: f32::INFINITY })
     }
 }

@@ -27,12 +27,7 @@ pub struct TwoBoneIkSettings<M: MathBackend = GlamBackend> {
 
 impl<M: MathBackend> Default for TwoBoneIkSettings<M> {
     fn default() -> Self {
-        Self {
-            soften: 1.0,
-            weight: 1.0,
-            twist_angle: 0.0,
-            mid_axis: None,
-        }
+        Self { soften: 1.0, weight: 1.0, twist_angle: 0.0, mid_axis: None }
     }
 }
 
@@ -55,16 +50,8 @@ impl<M: MathBackend> TwoBoneIkSettings<M> {
     }
 
     /// `mid_axis`, or the hinge axis of the given (rest) pose matrices.
-    pub fn resolve_mid_axis(
-        &self,
-        start_joint: &M::Mat4,
-        mid_joint: &M::Mat4,
-        end_joint: &M::Mat4,
-        pole_vector: M::Vec3,
-    ) -> M::Vec3 {
-        self.mid_axis.unwrap_or_else(|| {
-            super::hinge_axis_from_pose::<M>(start_joint, mid_joint, end_joint, pole_vector)
-        })
+    pub fn resolve_mid_axis(&self, start_joint: &M::Mat4, mid_joint: &M::Mat4, end_joint: &M::Mat4, pole_vector: M::Vec3) -> M::Vec3 {
+        self.mid_axis.unwrap_or_else(|| super::hinge_axis_from_pose::<M>(start_joint, mid_joint, end_joint, pole_vector))
     }
 }
 
@@ -104,11 +91,7 @@ impl<M: MathBackend> Default for AimSettings<M> {
 impl<M: MathBackend> AimSettings<M> {
     /// The checks the aim jobs make on these values, done once at load time.
     pub fn validate(&self) -> Result<(), IkError> {
-        for (what, v) in [
-            ("forward", self.forward),
-            ("up", self.up),
-            ("offset", self.offset),
-        ] {
+        for (what, v) in [("forward", self.forward), ("up", self.up), ("offset", self.offset)] {
             if !generic::vec3_is_finite::<M>(v) {
                 return Err(IkError::NonFinite { what });
             }
@@ -140,11 +123,7 @@ pub struct AimChainSettings<M: MathBackend = GlamBackend> {
 
 impl<M: MathBackend> Default for AimChainSettings<M> {
     fn default() -> Self {
-        Self {
-            aim: AimSettings::default(),
-            joint_weights: Vec::new(),
-            max_angles: Vec::new(),
-        }
+        Self { aim: AimSettings::default(), joint_weights: Vec::new(), max_angles: Vec::new() }
     }
 }
 
@@ -157,21 +136,12 @@ impl<M: MathBackend> AimChainSettings<M> {
             return Err(IkError::EmptyChain);
         }
         if !self.max_angles.is_empty() && self.max_angles.len() != n {
-            return Err(IkError::LengthMismatch {
-                what: "aim chain max_angles",
-                actual: self.max_angles.len(),
-                expected: n,
-            });
+            return Err(IkError::LengthMismatch { what: "aim chain max_angles", actual: self.max_angles.len(), expected: n });
         }
         for &w in &self.joint_weights {
             check_finite("aim chain joint weight", w)?;
             if w < 0.0 {
-                return Err(IkError::OutOfRange {
-                    what: "aim chain joint weight",
-                    value: w,
-                    min: 0.0,
-                    max: f32::INFINITY,
-                });
+                return Err(IkError::OutOfRange { what: "aim chain joint weight", value: w, min: 0.0, max: f32::INFINITY });
             }
         }
         for &a in &self.max_angles {

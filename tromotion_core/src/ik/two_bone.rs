@@ -1,8 +1,8 @@
 //! Two-bone IK (arms, legs): [`TwoBoneIkJob`] and [`hinge_axis_from_pose`].
 
 use super::math::{
-    any_perpendicular, axis_angle, from_to, invertible, len, len2, normalize, origin, quat_ok,
-    scale_and_limit, signed_angle_about, wrap_angle,
+    any_perpendicular, axis_angle, from_to, invertible, len, len2, normalize, origin, quat_ok, scale_and_limit,
+    signed_angle_about, wrap_angle,
 };
 use super::{check_finite, check_unit_range, IkError};
 use crate::math::{generic, GlamBackend, MathBackend};
@@ -97,20 +97,12 @@ impl<M: MathBackend> TwoBoneIkJob<'_, M> {
     /// Checks the inputs: everything finite, `soften` and `weight` in `0..=1`,
     /// `mid_axis` not zero.
     pub fn validate(&self) -> Result<(), IkError> {
-        for (what, m) in [
-            ("start_joint", self.start_joint),
-            ("mid_joint", self.mid_joint),
-            ("end_joint", self.end_joint),
-        ] {
+        for (what, m) in [("start_joint", self.start_joint), ("mid_joint", self.mid_joint), ("end_joint", self.end_joint)] {
             if !generic::mat4_is_finite::<M>(m) {
                 return Err(IkError::NonFinite { what });
             }
         }
-        for (what, v) in [
-            ("target", self.target),
-            ("pole_vector", self.pole_vector),
-            ("mid_axis", self.mid_axis),
-        ] {
+        for (what, v) in [("target", self.target), ("pole_vector", self.pole_vector), ("mid_axis", self.mid_axis)] {
             if !generic::vec3_is_finite::<M>(v) {
                 return Err(IkError::NonFinite { what });
             }
@@ -137,10 +129,7 @@ impl<M: MathBackend> TwoBoneIkJob<'_, M> {
     /// The corrections and the reached flag (inputs already validated).
     fn solve(&self) -> (M::Quat, M::Quat, bool) {
         let identity = (M::quat_identity(), M::quat_identity(), false);
-        if self.weight <= 0.0
-            || !invertible::<M>(self.start_joint)
-            || !invertible::<M>(self.mid_joint)
-        {
+        if self.weight <= 0.0 || !invertible::<M>(self.start_joint) || !invertible::<M>(self.mid_joint) {
             return identity;
         }
         let inv_start = M::mat4_inverse(self.start_joint);
@@ -149,17 +138,13 @@ impl<M: MathBackend> TwoBoneIkJob<'_, M> {
         // Differences taken in model space first, so a target exactly on the
         // start joint gives exactly zero.
         let start_pos = origin::<M>(self.start_joint);
-        let to_start_space =
-            |p: M::Vec3| M::mat4_transform_vector(&inv_start, M::vec3_sub(p, start_pos));
+        let to_start_space = |p: M::Vec3| M::mat4_transform_vector(&inv_start, M::vec3_sub(p, start_pos));
         let mid_ss = to_start_space(origin::<M>(self.mid_joint));
         let end_ss = to_start_space(origin::<M>(self.end_joint));
         let target_ss = to_start_space(self.target);
         let pole_ss = M::mat4_transform_vector(&inv_start, self.pole_vector);
         let mid_axis = normalize::<M>(self.mid_axis);
-        let hinge = normalize::<M>(M::mat4_transform_vector(
-            &inv_start,
-            M::mat4_transform_vector(self.mid_joint, mid_axis),
-        ));
+        let hinge = normalize::<M>(M::mat4_transform_vector(&inv_start, M::mat4_transform_vector(self.mid_joint, mid_axis)));
 
         let upper = mid_ss; // start -> mid
         let lower = M::vec3_sub(end_ss, mid_ss); // mid -> end
@@ -171,10 +156,7 @@ impl<M: MathBackend> TwoBoneIkJob<'_, M> {
         let soft_from = chain * self.soften;
         let soft_band = chain - soft_from;
         let (reach, softened) = if distance > soft_from && soft_band > 0.0 {
-            (
-                soft_from + soft_band * (1.0 - (-(distance - soft_from) / soft_band).exp()),
-                true,
-            )
+            (soft_from + soft_band * (1.0 - (-(distance - soft_from) / soft_band).exp()), true)
         } else {
             (distance, false)
         };
@@ -207,12 +189,7 @@ impl<M: MathBackend> TwoBoneIkJob<'_, M> {
         let mid_rot_ss = axis_angle::<M>(hinge, theta);
         let effector = M::vec3_add(upper, M::quat_rotate_vec3(mid_rot_ss, lower));
         // A mirroring matrix between the two spaces flips the rotation sense.
-        let sign =
-            if M::mat4_determinant(self.start_joint) * M::mat4_determinant(self.mid_joint) < 0.0 {
-                -1.0
-            } else {
-                1.0
-            };
+        let sign = if M::mat4_determinant(self.start_joint) * M::mat4_determinant(self.mid_joint) < 0.0 { -1.0 } else { 1.0 };
         let mid = axis_angle::<M>(mid_axis, theta * sign);
 
         // Start joint: swing the effector onto the target line, then turn the
@@ -251,34 +228,18 @@ impl<M: MathBackend> TwoBoneIkJob<'_, M> {
 /// `pole_vector × (end - start)`, which bends the joint towards the pole;
 /// if that is degenerate too, any axis perpendicular to the chain. Always a
 /// unit vector.
-pub fn hinge_axis_from_pose<M: MathBackend>(
-    start_joint: &M::Mat4,
-    mid_joint: &M::Mat4,
-    end_joint: &M::Mat4,
-    pole_vector: M::Vec3,
-) -> M::Vec3 {
-    let (s, m, e) = (
-        origin::<M>(start_joint),
-        origin::<M>(mid_joint),
-        origin::<M>(end_joint),
-    );
+pub fn hinge_axis_from_pose<M: MathBackend>(start_joint: &M::Mat4, mid_joint: &M::Mat4, end_joint: &M::Mat4, pole_vector: M::Vec3) -> M::Vec3 {
+    let (s, m, e) = (origin::<M>(start_joint), origin::<M>(mid_joint), origin::<M>(end_joint));
     let (upper, lower, whole) = (M::vec3_sub(m, s), M::vec3_sub(e, m), M::vec3_sub(e, s));
     let mut axis = M::vec3_cross(upper, lower);
     if !(len2::<M>(axis) > 1e-8 * len2::<M>(upper) * len2::<M>(lower)) {
         axis = M::vec3_cross(pole_vector, whole);
         if !(len2::<M>(axis) > 1e-8 * len2::<M>(pole_vector) * len2::<M>(whole)) {
-            let along = [whole, upper, lower]
-                .into_iter()
-                .find(|v| len2::<M>(*v) > 0.0)
-                .unwrap_or(M::vec3(0.0, 1.0, 0.0));
+            let along = [whole, upper, lower].into_iter().find(|v| len2::<M>(*v) > 0.0).unwrap_or(M::vec3(0.0, 1.0, 0.0));
             axis = any_perpendicular::<M>(normalize::<M>(along));
         }
     }
-    let local = if invertible::<M>(mid_joint) {
-        M::mat4_transform_vector(&M::mat4_inverse(mid_joint), axis)
-    } else {
-        axis
-    };
+    let local = if invertible::<M>(mid_joint) { M::mat4_transform_vector(&M::mat4_inverse(mid_joint), axis) } else { axis };
     let local = normalize::<M>(local);
     if len2::<M>(local) > 0.0 {
         local

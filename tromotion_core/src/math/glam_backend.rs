@@ -158,28 +158,18 @@ impl MathBackend for GlamBackend {
         let (xx, xy, xz) = (x * x2, x * y2, x * z2);
         let (yy, yz, zz) = (y * y2, y * z2, z * z2);
         let (wx, wy, wz) = (w * x2, w * y2, w * z2);
-        let column = |a: f32, b: f32, c: f32, s: f32| {
-            p.x_axis * (a * s) + p.y_axis * (b * s) + p.z_axis * (c * s)
-        };
+        let column = |a: f32, b: f32, c: f32, s: f32| p.x_axis * (a * s) + p.y_axis * (b * s) + p.z_axis * (c * s);
         Mat4::from_cols(
             column(1.0 - (yy + zz), xy + wz, xz - wy, scale.x),
             column(xy - wz, 1.0 - (xx + zz), yz + wx, scale.y),
             column(xz + wy, yz - wx, 1.0 - (xx + yy), scale.z),
-            p.x_axis * translation.x
-                + p.y_axis * translation.y
-                + p.z_axis * translation.z
-                + p.w_axis,
+            p.x_axis * translation.x + p.y_axis * translation.y + p.z_axis * translation.z + p.w_axis,
         )
     }
     #[inline]
     fn mat4_mul_affine(a: &Mat4, b: &Mat4) -> Mat4 {
         let column = |c: Vec4| a.x_axis * c.x + a.y_axis * c.y + a.z_axis * c.z;
-        Mat4::from_cols(
-            column(b.x_axis),
-            column(b.y_axis),
-            column(b.z_axis),
-            column(b.w_axis) + a.w_axis,
-        )
+        Mat4::from_cols(column(b.x_axis), column(b.y_axis), column(b.z_axis), column(b.w_axis) + a.w_axis)
     }
     #[inline]
     fn mat4_inverse(m: &Mat4) -> Mat4 {

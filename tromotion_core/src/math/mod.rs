@@ -113,11 +113,7 @@ pub trait MathBackend: 'static + Sized + Send + Sync + Copy + Debug + Default + 
     fn mat4_to_cols_array(m: &Self::Mat4) -> [f32; 16];
     /// `T * R * S`: scale, then rotate, then translate. The rotation is used as
     /// stored (a non-unit quaternion is not renormalised, as in glTF viewers).
-    fn mat4_from_trs(
-        translation: Self::Vec3,
-        rotation: Self::Quat,
-        scale: Self::Vec3,
-    ) -> Self::Mat4;
+    fn mat4_from_trs(translation: Self::Vec3, rotation: Self::Quat, scale: Self::Vec3) -> Self::Mat4;
     /// Matrix product `a * b` (apply `b`, then `a`).
     fn mat4_mul(a: &Self::Mat4, b: &Self::Mat4) -> Self::Mat4;
     /// `parent * T * R * S` (the local-to-model step for one joint). The
@@ -125,12 +121,7 @@ pub trait MathBackend: 'static + Sized + Send + Sync + Copy + Debug + Default + 
     /// two (glam's does: 13 instead of 16 column multiply-adds, no
     /// intermediate matrix).
     #[inline]
-    fn mat4_mul_trs(
-        parent: &Self::Mat4,
-        translation: Self::Vec3,
-        rotation: Self::Quat,
-        scale: Self::Vec3,
-    ) -> Self::Mat4 {
+    fn mat4_mul_trs(parent: &Self::Mat4, translation: Self::Vec3, rotation: Self::Quat, scale: Self::Vec3) -> Self::Mat4 {
         Self::mat4_mul(parent, &Self::mat4_from_trs(translation, rotation, scale))
     }
     /// `a * b` for affine matrices (bottom row `0 0 0 1`, such as model-space

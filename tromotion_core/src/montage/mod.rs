@@ -39,11 +39,7 @@ pub struct MontageSection {
 impl MontageSection {
     /// The whole of clip `clip`.
     pub fn clip(clip: usize) -> Self {
-        Self {
-            clip,
-            start_seconds: 0.0,
-            end_seconds: None,
-        }
+        Self { clip, start_seconds: 0.0, end_seconds: None }
     }
 }
 
@@ -67,12 +63,7 @@ pub struct MontageDefinition {
 impl MontageDefinition {
     /// A montage playing one whole clip.
     pub fn single(clip: usize) -> Self {
-        Self {
-            sections: vec![MontageSection::clip(clip)],
-            loop_mode: None,
-            root_motion: RootMotionMode::KeepInPose,
-            root_joint: None,
-        }
+        Self { sections: vec![MontageSection::clip(clip)], loop_mode: None, root_motion: RootMotionMode::KeepInPose, root_joint: None }
     }
 }
 
@@ -171,57 +162,27 @@ pub struct Montage<M: MathBackend = GlamBackend> {
 impl<M: MathBackend> Montage<M> {
     /// Validates `definition` against `skeleton` and `clips` and precomputes
     /// section timing, the event timeline and root-motion offsets.
-    pub fn new(
-        definition: MontageDefinition,
-        skeleton: &Skeleton<M>,
-        clips: &[Clip<M>],
-    ) -> Result<Self, MontageError> {
+    pub fn new(definition: MontageDefinition, skeleton: &Skeleton<M>, clips: &[Clip<M>]) -> Result<Self, MontageError> {
         if definition.sections.is_empty() {
             return Err(MontageError::NoSections);
         }
         for (section, s) in definition.sections.iter().enumerate() {
-            let clip = clips.get(s.clip).ok_or(MontageError::ClipOutOfRange {
-                section,
-                clip: s.clip,
-                clip_count: clips.len(),
-            })?;
+            let clip = clips.get(s.clip).ok_or(MontageError::ClipOutOfRange { section, clip: s.clip, clip_count: clips.len() })?;
             if clip.joint_count() != skeleton.joint_count() {
-                return Err(MontageError::SkeletonMismatch {
-                    clip: clip.name().into(),
-                    clip_joints: clip.joint_count(),
-                    skeleton_joints: skeleton.joint_count(),
-                });
+                return Err(MontageError::SkeletonMismatch { clip: clip.name().into(), clip_joints: clip.joint_count(), skeleton_joints: skeleton.joint_count() });
             }
             let end = s.end_seconds.unwrap_or(clip.duration_seconds());
-            let ok = s.start_seconds.is_finite()
-                && end.is_finite()
-                && s.start_seconds >= 0.0
-                && end <= clip.duration_seconds()
-                && s.start_seconds < end;
+            let ok = s.start_seconds.is_finite() && end.is_finite() && s.start_seconds >= 0.0 && end <= clip.duration_seconds() && s.start_seconds < end;
             // A single-pose clip (duration 0) is a valid zero-length section.
             if !ok && !(clip.duration_seconds() == 0.0 && s.start_seconds == 0.0 && end == 0.0) {
-                return Err(MontageError::BadRange {
-                    section,
-                    clip: clip.name().into(),
-                    start: s.start_seconds,
-                    end,
-                    duration: clip.duration_seconds(),
-                });
+                return Err(MontageError::BadRange { section, clip: clip.name().into(), start: s.start_seconds, end, duration: clip.duration_seconds() });
             }
         }
-        let root_joint =
-            match &definition.root_joint {
-                Some(name) => Some(skeleton.joint_index(name).ok_or_else(|| {
-                    MontageError::UnknownRootJoint {
-                        name: name.clone(),
-                        valid: skeleton.joint_names().to_vec(),
-                    }
-                })?),
-                None => default_root_joint(skeleton, clips, &definition),
-            };
-        let root_frame = root_joint.map_or_else(Default::default, |j| {
-            crate::root_motion::RootFrame::of(skeleton, j)
-        });
+        let root_joint = match &definition.root_joint {
+            Some(name) => Some(skeleton.joint_index(name).ok_or_else(|| MontageError::UnknownRootJoint { name: name.clone(), valid: skeleton.joint_names().to_vec() })?),
+            None => default_root_joint(skeleton, clips, &definition),
+        };
+        let root_frame = root_joint.map_or_else(Default::default, |j| crate::root_motion::RootFrame::of(skeleton, j));
         let motion_at = |clip: &Clip<M>, t: f32| match root_joint {
             Some(j) => root_frame.motion_of(&sample_joint(skeleton, clip, j, t)),
             None => RootMotion::identity(),
@@ -236,42 +197,17 @@ impl<M: MathBackend> Montage<M> {
             let start_motion = motion_at(clip, s.start_seconds);
             for e in clip.events() {
                 if e.time_seconds >= s.start_seconds && e.time_seconds <= end {
-                    events.push(TimelineEvent {
-                        time: timeline + (e.time_seconds - s.start_seconds) as f64,
-                        clip_time: e.time_seconds,
-                        section: i as u16,
-                        name: e.name.clone(),
-                    });
+                    events.push(TimelineEvent { time: timeline + (e.time_seconds - s.start_seconds) as f64, clip_time: e.time_seconds, section: i as u16, name: e.name.clone() });
                 }
             }
-            sections.push(BoundSection {
-                clip: s.clip,
-                start: s.start_seconds,
-                end,
-                timeline_start: timeline,
-                offset,
-                start_motion,
-            });
+            sections.push(BoundSection { clip: s.clip, start: s.start_seconds, end, timeline_start: timeline, offset, start_motion });
             offset = offset.then(&start_motion.delta_to(&motion_at(clip, end)));
             timeline += (end - s.start_seconds) as f64;
         }
         events.sort_by(|a, b| a.time.total_cmp(&b.time));
-        let loop_mode = definition
-            .loop_mode
-            .unwrap_or(clips[definition.sections[0].clip].loop_mode());
+        let loop_mode = definition.loop_mode.unwrap_or(clips[definition.sections[0].clip].loop_mode());
         let anchor = sections[0].start_motion;
-        Ok(Self {
-            definition,
-            sections,
-            duration: timeline,
-            loop_mode,
-            root_joint,
-            events,
-            lap: offset,
-            anchor,
-            root_frame,
-            joint_count: skeleton.joint_count(),
-        })
+        Ok(Self { definition, sections, duration: timeline, loop_mode, root_joint, events, lap: offset, anchor, root_frame, joint_count: skeleton.joint_count() })
     }
     /// Total length in seconds (sum of the sections).
     pub fn duration_seconds(&self) -> f64 {
@@ -296,11 +232,7 @@ impl<M: MathBackend> Montage<M> {
 }
 
 /// The highest (fewest ancestors) joint translated by any section's clip.
-fn default_root_joint<M: MathBackend>(
-    skeleton: &Skeleton<M>,
-    clips: &[Clip<M>],
-    def: &MontageDefinition,
-) -> Option<usize> {
+fn default_root_joint<M: MathBackend>(skeleton: &Skeleton<M>, clips: &[Clip<M>], def: &MontageDefinition) -> Option<usize> {
     let depth = |mut j: usize| {
         let mut d = 0;
         while let Some(p) = skeleton.parent(j) {
@@ -311,11 +243,6 @@ fn default_root_joint<M: MathBackend>(
     };
     def.sections
         .iter()
-        .flat_map(|s| {
-            clips[s.clip]
-                .translation_tracks()
-                .iter()
-                .map(|h| h.joint as usize)
-        })
+        .flat_map(|s| clips[s.clip].translation_tracks().iter().map(|h| h.joint as usize))
         .min_by_key(|&j| (depth(j), j))
 }

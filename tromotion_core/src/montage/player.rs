@@ -53,25 +53,13 @@ impl<M: MathBackend> Default for MontagePlayer<M> {
 impl<M: MathBackend> MontagePlayer<M> {
     /// A stopped player at time 0, speed 1.
     pub fn new() -> Self {
-        Self {
-            state: PlaybackState::Stopped,
-            playhead: 0.0,
-            speed: 1.0,
-            include_start: false,
-            started_pending: false,
-            finished: false,
-            motion: None,
-        }
+        Self { state: PlaybackState::Stopped, playhead: 0.0, speed: 1.0, include_start: false, started_pending: false, finished: false, motion: None }
     }
     /// Starts (from stopped: at the start, or at the end when the speed is
     /// negative) or resumes (from paused).
     pub fn play(&mut self, montage: &Montage<M>) {
         if self.state == PlaybackState::Stopped {
-            self.playhead = if self.speed < 0.0 {
-                montage.duration
-            } else {
-                0.0
-            };
+            self.playhead = if self.speed < 0.0 { montage.duration } else { 0.0 };
             self.include_start = true;
             self.started_pending = true;
             self.finished = false;
@@ -87,10 +75,7 @@ impl<M: MathBackend> MontagePlayer<M> {
     }
     /// Stops and rewinds to the start.
     pub fn stop(&mut self) {
-        *self = Self {
-            speed: self.speed,
-            ..Self::new()
-        };
+        *self = Self { speed: self.speed, ..Self::new() };
     }
     /// Jumps to `time_seconds` on the montage (clamped to its length); events
     /// exactly at the target fire on the next update, none in between.
@@ -137,44 +122,22 @@ impl<M: MathBackend> MontagePlayer<M> {
     }
     /// Montage-local time as a ratio of the duration (`0..=1`).
     pub fn ratio(&self, montage: &Montage<M>) -> f64 {
-        if montage.duration > 0.0 {
-            montage.local_time(self.playhead) / montage.duration
-        } else {
-            0.0
-        }
+        if montage.duration > 0.0 { montage.local_time(self.playhead) / montage.duration } else { 0.0 }
     }
 
     /// Advances by `dt_seconds × speed`, appends the events crossed to
     /// `events` and returns the root motion since the last update (identity
     /// unless the montage extracts root motion). Does nothing unless playing.
-    pub fn update(
-        &mut self,
-        montage: &Montage<M>,
-        skeleton: &Skeleton<M>,
-        clips: &[Clip<M>],
-        dt_seconds: f32,
-        events: &mut EventBuffer,
-    ) -> RootMotion<M> {
+    pub fn update(&mut self, montage: &Montage<M>, skeleton: &Skeleton<M>, clips: &[Clip<M>], dt_seconds: f32, events: &mut EventBuffer) -> RootMotion<M> {
         if self.state != PlaybackState::Playing || !dt_seconds.is_finite() {
             return RootMotion::identity();
         }
         if self.started_pending {
-            events.push(FiredEvent {
-                kind: EventKind::Started,
-                clip_time_seconds: montage.section_at(montage.local_time(self.playhead)).1,
-                section: 0,
-            });
+            events.push(FiredEvent { kind: EventKind::Started, clip_time_seconds: montage.section_at(montage.local_time(self.playhead)).1, section: 0 });
             self.started_pending = false;
         }
         let extract = montage.definition.root_motion == RootMotionMode::Extract;
-        let before = if extract {
-            Some(
-                self.motion
-                    .unwrap_or_else(|| montage.motion_at(skeleton, clips, self.playhead)),
-            )
-        } else {
-            None
-        };
+        let before = if extract { Some(self.motion.unwrap_or_else(|| montage.motion_at(skeleton, clips, self.playhead))) } else { None };
         let p0 = self.playhead;
         let mut p1 = p0 + dt_seconds as f64 * self.speed as f64;
         let d = montage.duration;
@@ -182,20 +145,14 @@ impl<M: MathBackend> MontagePlayer<M> {
         if montage.loop_mode == LoopMode::Once {
             let clamped = p1.clamp(0.0, d);
             // Ended: reached the end going forward, or the start in reverse.
-            ended = !self.finished
-                && p1 != p0
-                && ((self.speed > 0.0 && p1 >= d) || (self.speed < 0.0 && p1 <= 0.0));
+            ended = !self.finished && p1 != p0 && ((self.speed > 0.0 && p1 >= d) || (self.speed < 0.0 && p1 <= 0.0));
             p1 = clamped;
             self.finished = self.finished && p1 == p0 || ended;
         }
         montage.fire_crossed(p0, p1, self.include_start, events);
         if ended {
             let (section, clip_time) = montage.section_at(montage.local_time(p1));
-            events.push(FiredEvent {
-                kind: EventKind::Ended,
-                clip_time_seconds: clip_time,
-                section: section as u16,
-            });
+            events.push(FiredEvent { kind: EventKind::Ended, clip_time_seconds: clip_time, section: section as u16 });
         }
         self.include_start = false;
         self.playhead = p1;
@@ -218,38 +175,17 @@ impl<M: MathBackend> MontagePlayer<M> {
 
     /// Samples the montage at the playhead into a local pose; with root motion
     /// `Off` or `Extract` the root's horizontal motion is removed from it.
-    pub fn evaluate(
-        &self,
-        montage: &Montage<M>,
-        skeleton: &Skeleton<M>,
-        clips: &[Clip<M>],
-        context: &mut SamplingContext,
-        output: &mut [JointTransform<M>],
-    ) -> Result<(), JobError> {
+    pub fn evaluate(&self, montage: &Montage<M>, skeleton: &Skeleton<M>, clips: &[Clip<M>], context: &mut SamplingContext, output: &mut [JointTransform<M>]) -> Result<(), JobError> {
         if montage.joint_count != skeleton.joint_count() {
-            return Err(JobError::LengthMismatch {
-                what: "montage skeleton joints",
-                actual: skeleton.joint_count(),
-                expected: montage.joint_count,
-            });
+            return Err(JobError::LengthMismatch { what: "montage skeleton joints", actual: skeleton.joint_count(), expected: montage.joint_count });
         }
         let (section, clip_time) = montage.section_at(montage.local_time(self.playhead));
-        let clip = clips
-            .get(montage.sections[section].clip)
-            .ok_or(JobError::LengthMismatch {
-                what: "montage clip list",
-                actual: clips.len(),
-                expected: montage.sections[section].clip + 1,
-            })?;
-        SamplingJob {
-            skeleton,
-            clip,
-            time_seconds: clip_time,
-            loop_mode: LoopMode::Once,
-            context,
-            output: &mut *output,
-        }
-        .run()?;
+        let clip = clips.get(montage.sections[section].clip).ok_or(JobError::LengthMismatch {
+            what: "montage clip list",
+            actual: clips.len(),
+            expected: montage.sections[section].clip + 1,
+        })?;
+        SamplingJob { skeleton, clip, time_seconds: clip_time, loop_mode: LoopMode::Once, context, output: &mut *output }.run()?;
         if montage.definition.root_motion != RootMotionMode::KeepInPose {
             if let Some(j) = montage.root_joint {
                 montage.root_frame.strip(&montage.anchor, &mut output[j]);

@@ -24,11 +24,7 @@ impl<M: MathBackend> Montage<M> {
             LoopMode::Once => p.clamp(0.0, d),
             LoopMode::Repeat => {
                 let t = p - d * (p / d).floor();
-                if t >= d || t < 0.0 {
-                    0.0
-                } else {
-                    t
-                }
+                if t >= d || t < 0.0 { 0.0 } else { t }
             }
             LoopMode::PingPong => {
                 let u = p - 2.0 * d * (p / (2.0 * d)).floor();
@@ -39,10 +35,7 @@ impl<M: MathBackend> Montage<M> {
 
     /// The section and clip time at montage-local time `m`.
     pub(crate) fn section_at(&self, m: f64) -> (usize, f32) {
-        let i = self
-            .sections
-            .partition_point(|s| s.timeline_start <= m)
-            .saturating_sub(1);
+        let i = self.sections.partition_point(|s| s.timeline_start <= m).saturating_sub(1);
         let s: &BoundSection<M> = &self.sections[i];
         let clip_time = (s.start as f64 + (m - s.timeline_start)) as f32;
         (i, clip_time.clamp(s.start, s.end))
@@ -50,14 +43,10 @@ impl<M: MathBackend> Montage<M> {
 
     /// Root motion from the montage start to montage-local time `m`.
     fn motion_local(&self, skeleton: &Skeleton<M>, clips: &[Clip<M>], m: f64) -> RootMotion<M> {
-        let Some(joint) = self.root_joint else {
-            return RootMotion::identity();
-        };
+        let Some(joint) = self.root_joint else { return RootMotion::identity() };
         let (i, clip_time) = self.section_at(m);
         let s = &self.sections[i];
-        let now =
-            self.root_frame
-                .motion_of(&sample_joint(skeleton, &clips[s.clip], joint, clip_time));
+        let now = self.root_frame.motion_of(&sample_joint(skeleton, &clips[s.clip], joint, clip_time));
         s.offset.then(&s.start_motion.delta_to(&now))
     }
 
@@ -65,12 +54,7 @@ impl<M: MathBackend> Montage<M> {
     /// only) and the motion within the current lap. Keeping the lap count apart
     /// keeps the numbers small however long a character has been walking, so
     /// deltas between two playheads lose no precision.
-    pub(crate) fn motion_at(
-        &self,
-        skeleton: &Skeleton<M>,
-        clips: &[Clip<M>],
-        p: f64,
-    ) -> (i64, RootMotion<M>) {
+    pub(crate) fn motion_at(&self, skeleton: &Skeleton<M>, clips: &[Clip<M>], p: f64) -> (i64, RootMotion<M>) {
         let d = self.duration;
         let laps = match self.loop_mode {
             LoopMode::Repeat if d > 0.0 => (p / d).floor() as i64,
@@ -81,27 +65,15 @@ impl<M: MathBackend> Montage<M> {
 
     /// The root motion from `a` to `b` (values of [`Montage::motion_at`]),
     /// across any number of wraps and in either direction.
-    pub(crate) fn motion_between(
-        &self,
-        a: &(i64, RootMotion<M>),
-        b: &(i64, RootMotion<M>),
-    ) -> RootMotion<M> {
+    pub(crate) fn motion_between(&self, a: &(i64, RootMotion<M>), b: &(i64, RootMotion<M>)) -> RootMotion<M> {
         // Saturating: lap indices saturate at i64::MIN/MAX for huge playheads.
-        a.1.inverse()
-            .then(&self.lap.repeated(b.0.saturating_sub(a.0)))
-            .then(&b.1)
+        a.1.inverse().then(&self.lap.repeated(b.0.saturating_sub(a.0))).then(&b.1)
     }
 
     /// Fires the clip events and built-in loop events crossed when the playhead
     /// moves from `p0` to `p1`: half-open `(p0, p1]` forward, `[p1, p0)` in
     /// reverse; `include_start` also includes `p0` itself (after play/seek).
-    pub(crate) fn fire_crossed(
-        &self,
-        p0: f64,
-        p1: f64,
-        include_start: bool,
-        out: &mut EventBuffer,
-    ) {
+    pub(crate) fn fire_crossed(&self, p0: f64, p1: f64, include_start: bool, out: &mut EventBuffer) {
         let d = self.duration;
         if p0 == p1 && !include_start {
             return;
@@ -116,39 +88,21 @@ impl<M: MathBackend> Montage<M> {
         };
         let fire = |u: f64, e: &super::TimelineEvent, out: &mut EventBuffer| {
             if crossed(u) {
-                out.push(FiredEvent {
-                    kind: EventKind::Clip(e.name.clone()),
-                    clip_time_seconds: e.clip_time,
-                    section: e.section,
-                });
+                out.push(FiredEvent { kind: EventKind::Clip(e.name.clone()), clip_time_seconds: e.clip_time, section: e.section });
             }
         };
         let looped = |u: f64, out: &mut EventBuffer| {
             if u != p0 && crossed(u) {
-                out.push(FiredEvent {
-                    kind: EventKind::Looped,
-                    clip_time_seconds: 0.0,
-                    section: 0,
-                });
+                out.push(FiredEvent { kind: EventKind::Looped, clip_time_seconds: 0.0, section: 0 });
             }
         };
         match self.loop_mode {
             LoopMode::Once => {
                 let (a, b) = (p0.clamp(0.0, d), p1.clamp(0.0, d));
-                let inside = |u: f64| {
-                    if forward {
-                        (u > a || (include_start && u == a)) && u <= b
-                    } else {
-                        (u < a || (include_start && u == a)) && u >= b
-                    }
-                };
+                let inside = |u: f64| if forward { (u > a || (include_start && u == a)) && u <= b } else { (u < a || (include_start && u == a)) && u >= b };
                 let mut each = |e: &super::TimelineEvent| {
                     if inside(e.time) {
-                        out.push(FiredEvent {
-                            kind: EventKind::Clip(e.name.clone()),
-                            clip_time_seconds: e.clip_time,
-                            section: e.section,
-                        });
+                        out.push(FiredEvent { kind: EventKind::Clip(e.name.clone()), clip_time_seconds: e.clip_time, section: e.section });
                     }
                 };
                 if forward {
@@ -161,13 +115,7 @@ impl<M: MathBackend> Montage<M> {
             LoopMode::Repeat => {
                 // Lap k spans [kd, (k+1)d) forward but (kd, (k+1)d] in reverse, so
                 // a reverse playhead exactly on a wrap belongs to the lap below.
-                let lap = |p: f64| {
-                    (if forward {
-                        (p / d).floor()
-                    } else {
-                        (p / d).ceil() - 1.0
-                    }) as i64
-                };
+                let lap = |p: f64| (if forward { (p / d).floor() } else { (p / d).ceil() - 1.0 }) as i64;
                 let (k0, k1) = (lap(p0), lap(p1));
                 if forward {
                     for k in k0.max(k1.saturating_sub(MAX_EVENT_LAPS))..=k1 {

@@ -2,10 +2,7 @@
 //! names of masks (so state machines authored for the source run on the target).
 
 use super::error::RetargetError;
-use super::runtime::{
-    affine, map_scale, relative_position, relative_rotation, RetargetJob, RetargetMap,
-    RotationRule, ScaleRule, TranslationRule,
-};
+use super::runtime::{affine, map_scale, relative_position, relative_rotation, RetargetJob, RetargetMap, RotationRule, ScaleRule, TranslationRule};
 use crate::clip::{Clip, Interpolation, RawClip, RawTrack};
 use crate::mask::RawMask;
 use crate::math::MathBackend;
@@ -32,12 +29,7 @@ pub struct BakeOptions {
 /// Bakes `clip` (of `source`) onto `target` with the default [`BakeOptions`]:
 /// a [`RawClip`] with the same name, duration, events, float curves and loop
 /// mode. Build it with `target.joint_count()`.
-pub fn retarget_clip<M: MathBackend>(
-    map: &RetargetMap<M>,
-    source: &Skeleton<M>,
-    target: &Skeleton<M>,
-    clip: &Clip<M>,
-) -> Result<RawClip<M>, RetargetError> {
+pub fn retarget_clip<M: MathBackend>(map: &RetargetMap<M>, source: &Skeleton<M>, target: &Skeleton<M>, clip: &Clip<M>) -> Result<RawClip<M>, RetargetError> {
     retarget_clip_with(map, source, target, clip, &BakeOptions::default())
 }
 
@@ -64,29 +56,16 @@ pub fn retarget_clip_with<M: MathBackend>(
     clip: &Clip<M>,
     options: &BakeOptions,
 ) -> Result<RawClip<M>, RetargetError> {
-    for (what, expected, actual) in [
-        ("source", map.source_joint_count(), source.joint_count()),
-        ("target", map.target_joint_count(), target.joint_count()),
-    ] {
+    for (what, expected, actual) in [("source", map.source_joint_count(), source.joint_count()), ("target", map.target_joint_count(), target.joint_count())] {
         if expected != actual {
-            return Err(RetargetError::SkeletonMismatch {
-                what,
-                expected,
-                actual,
-            });
+            return Err(RetargetError::SkeletonMismatch { what, expected, actual });
         }
     }
     if clip.joint_count() != source.joint_count() {
-        return Err(RetargetError::ClipMismatch {
-            clip: clip.name().to_owned(),
-            clip_joints: clip.joint_count(),
-            skeleton_joints: source.joint_count(),
-        });
+        return Err(RetargetError::ClipMismatch { clip: clip.name().to_owned(), clip_joints: clip.joint_count(), skeleton_joints: source.joint_count() });
     }
     if clip.is_additive() {
-        return Err(RetargetError::AdditiveClip {
-            clip: clip.name().to_owned(),
-        });
+        return Err(RetargetError::AdditiveClip { clip: clip.name().to_owned() });
     }
     if let Some(fps) = options.fps {
         // Capped: a huge rate would allocate fps × duration keys per track.
@@ -108,10 +87,7 @@ pub fn retarget_clip_with<M: MathBackend>(
     let s_of = index(&raw.scales.iter().map(|t| t.joint).collect::<Vec<_>>());
     let grid = options.fps.map(|fps| {
         let d = raw.duration_seconds;
-        let mut times: Vec<f32> = (0..)
-            .map(|k| k as f32 / fps)
-            .take_while(|&t| t < d)
-            .collect();
+        let mut times: Vec<f32> = (0..).map(|k| k as f32 / fps).take_while(|&t| t < d).collect();
         if times.last().is_none_or(|&t| t < d) {
             times.push(d);
         }
@@ -125,19 +101,11 @@ pub fn retarget_clip_with<M: MathBackend>(
         if rule.rule == RotationRule::Rest {
             continue;
         }
-        let feeding: Vec<usize> = rule
-            .up
-            .of(paths)
-            .iter()
-            .chain(rule.down.of(paths))
-            .filter_map(|&k| r_of[k as usize])
-            .collect();
+        let feeding: Vec<usize> = rule.up.of(paths).iter().chain(rule.down.of(paths)).filter_map(|&k| r_of[k as usize]).collect();
         let plan = match (&grid, feeding.as_slice()) {
             (_, []) => continue,
             (None, &[track]) => Plan::JointTransform(track),
-            (None, _) => Plan::Resample(union_times(
-                feeding.iter().map(|&i| raw.rotations[i].times.as_slice()),
-            )),
+            (None, _) => Plan::Resample(union_times(feeding.iter().map(|&i| raw.rotations[i].times.as_slice()))),
             (Some(grid), _) => Plan::Resample(grid.clone()),
         };
         rotation_plans.push((j, plan));
@@ -145,9 +113,7 @@ pub fn retarget_clip_with<M: MathBackend>(
     // Scale plans: the source joint's own scale track.
     let mut scale_plans = Vec::new();
     for (j, rule) in map.joints.iter().enumerate() {
-        let Some(track) = map.source_joint(j).and_then(|s| s_of[s]) else {
-            continue;
-        };
+        let Some(track) = map.source_joint(j).and_then(|s| s_of[s]) else { continue };
         let plan = match (&grid, rule.scale_rule) {
             (_, ScaleRule::Rest) => continue,
             (None, ScaleRule::Uniform) => Plan::Resample(raw.scales[track].times.clone()),
@@ -162,16 +128,8 @@ pub fn retarget_clip_with<M: MathBackend>(
         // The position depends on every translation on the paths and on the
         // rotations and scales of all but the source joint itself.
         let (up, down) = (d.up.of(paths), d.down.of(paths));
-        let feeding_t: Vec<usize> = up
-            .iter()
-            .chain(down)
-            .filter_map(|&k| t_of[k as usize])
-            .collect();
-        let frames = || {
-            up.iter()
-                .chain(&down[..down.len().saturating_sub(1)])
-                .map(|&k| k as usize)
-        };
+        let feeding_t: Vec<usize> = up.iter().chain(down).filter_map(|&k| t_of[k as usize]).collect();
+        let frames = || up.iter().chain(&down[..down.len().saturating_sub(1)]).map(|&k| k as usize);
         let feeding_rs: Vec<&[f32]> = frames()
             .filter_map(|k| r_of[k].map(|i| raw.rotations[i].times.as_slice()))
             .chain(frames().filter_map(|k| s_of[k].map(|i| raw.scales[i].times.as_slice())))
@@ -179,58 +137,28 @@ pub fn retarget_clip_with<M: MathBackend>(
         let plan = match (&grid, feeding_t.as_slice(), feeding_rs.is_empty()) {
             (_, [], true) => continue,
             (None, &[track], true) => Plan::JointTransform(track),
-            (None, _, _) => Plan::Resample(union_times(
-                feeding_t
-                    .iter()
-                    .map(|&i| raw.translations[i].times.as_slice())
-                    .chain(feeding_rs),
-            )),
+            (None, _, _) => Plan::Resample(union_times(feeding_t.iter().map(|&i| raw.translations[i].times.as_slice()).chain(feeding_rs))),
             (Some(grid), _, _) => Plan::Resample(grid.clone()),
         };
         translation_plans.push((d_index, plan));
     }
 
     // Sample the retargeted pose once per distinct resample time.
-    let resample_times = union_times(
-        rotation_plans
-            .iter()
-            .chain(&translation_plans)
-            .chain(&scale_plans)
-            .filter_map(|(_, p)| match p {
-                Plan::Resample(times) => Some(times.as_slice()),
-                Plan::JointTransform(_) => None,
-            }),
-    );
+    let resample_times = union_times(rotation_plans.iter().chain(&translation_plans).chain(&scale_plans).filter_map(|(_, p)| match p {
+        Plan::Resample(times) => Some(times.as_slice()),
+        Plan::JointTransform(_) => None,
+    }));
     let mut poses: Vec<Vec<JointTransform<M>>> = Vec::with_capacity(resample_times.len());
     let mut context = SamplingContext::for_clip(clip);
     let mut source_pose = source.rest_pose().to_vec();
     for &t in &resample_times {
-        SamplingJob {
-            skeleton: source,
-            clip,
-            time_seconds: t,
-            loop_mode: LoopMode::Once,
-            context: &mut context,
-            output: &mut source_pose,
-        }
-        .run()?;
+        SamplingJob { skeleton: source, clip, time_seconds: t, loop_mode: LoopMode::Once, context: &mut context, output: &mut source_pose }.run()?;
         let mut pose = target.rest_pose().to_vec();
-        RetargetJob {
-            map,
-            source_pose: &source_pose,
-            output: &mut pose,
-        }
-        .run()?;
+        RetargetJob { map, source_pose: &source_pose, output: &mut pose }.run()?;
         poses.push(pose);
     }
     let pose_at = |t: f32| &poses[resample_times.partition_point(|&x| x < t)];
-    let resampled =
-        |joint: usize, times: Vec<f32>, value: &dyn Fn(&JointTransform<M>) -> M::Quat| RawTrack {
-            joint,
-            interpolation: Interpolation::Linear,
-            values: times.iter().map(|&t| value(&pose_at(t)[joint])).collect(),
-            times,
-        };
+    let resampled = |joint: usize, times: Vec<f32>, value: &dyn Fn(&JointTransform<M>) -> M::Quat| RawTrack { joint, interpolation: Interpolation::Linear, values: times.iter().map(|&t| value(&pose_at(t)[joint])).collect(), times };
 
     let mut out = RawClip::new(raw.name.clone(), raw.duration_seconds);
     out.events = raw.events.clone();
@@ -255,12 +183,7 @@ pub fn retarget_clip_with<M: MathBackend>(
                         M::quat_mul(M::quat_mul(rule.pre, q), rule.post)
                     }
                 };
-                RawTrack {
-                    joint: j,
-                    interpolation: track.interpolation,
-                    times: track.times.clone(),
-                    values: track.values.iter().map(|&v| map_value(v)).collect(),
-                }
+                RawTrack { joint: j, interpolation: track.interpolation, times: track.times.clone(), values: track.values.iter().map(|&v| map_value(v)).collect() }
             }
         });
     }
@@ -269,26 +192,12 @@ pub fn retarget_clip_with<M: MathBackend>(
         out.scales.push(match plan {
             Plan::Resample(times) => {
                 let values = times.iter().map(|&t| pose_at(t)[j].scale).collect();
-                RawTrack {
-                    joint: j,
-                    interpolation: Interpolation::Linear,
-                    times,
-                    values,
-                }
+                RawTrack { joint: j, interpolation: Interpolation::Linear, times, values }
             }
             // Copy or per-axis: linear, tangents included.
             Plan::JointTransform(i) => {
                 let track = &raw.scales[i];
-                RawTrack {
-                    joint: j,
-                    interpolation: track.interpolation,
-                    times: track.times.clone(),
-                    values: track
-                        .values
-                        .iter()
-                        .map(|&v| map_scale::<M>(rule, v))
-                        .collect(),
-                }
+                RawTrack { joint: j, interpolation: track.interpolation, times: track.times.clone(), values: track.values.iter().map(|&v| map_scale::<M>(rule, v)).collect() }
             }
         });
     }
@@ -297,16 +206,8 @@ pub fn retarget_clip_with<M: MathBackend>(
         let joint = d.joint as usize;
         out.translations.push(match plan {
             Plan::Resample(times) => {
-                let values = times
-                    .iter()
-                    .map(|&t| pose_at(t)[joint].translation)
-                    .collect();
-                RawTrack {
-                    joint,
-                    interpolation: Interpolation::Linear,
-                    times,
-                    values,
-                }
+                let values = times.iter().map(|&t| pose_at(t)[joint].translation).collect();
+                RawTrack { joint, interpolation: Interpolation::Linear, times, values }
             }
             Plan::JointTransform(i) => {
                 let track = &raw.translations[i];
@@ -334,12 +235,7 @@ pub fn retarget_clip_with<M: MathBackend>(
                         _ => map_value(v),
                     })
                     .collect();
-                RawTrack {
-                    joint,
-                    interpolation: track.interpolation,
-                    times: track.times.clone(),
-                    values,
-                }
+                RawTrack { joint, interpolation: track.interpolation, times: track.times.clone(), values }
             }
         });
     }
@@ -349,20 +245,12 @@ pub fn retarget_clip_with<M: MathBackend>(
 /// `mask` with its joint names (source joints) replaced by the target joints
 /// that follow them ([`RetargetMap::map_joint_name`]). `mask_name` names the
 /// mask in errors.
-pub fn translate_mask<M: MathBackend>(
-    mask: &RawMask,
-    map: &RetargetMap<M>,
-    mask_name: &str,
-) -> Result<RawMask, RetargetError> {
+pub fn translate_mask<M: MathBackend>(mask: &RawMask, map: &RetargetMap<M>, mask_name: &str) -> Result<RawMask, RetargetError> {
     let mut out = mask.clone();
     for entry in &mut out.entries {
         entry.joint = map
             .map_joint_name(&entry.joint)
-            .ok_or_else(|| RetargetError::UnmappedMaskJoint {
-                mask: mask_name.to_owned(),
-                joint: entry.joint.clone(),
-                mapped: map.mapped_source_names(),
-            })?
+            .ok_or_else(|| RetargetError::UnmappedMaskJoint { mask: mask_name.to_owned(), joint: entry.joint.clone(), mapped: map.mapped_source_names() })?
             .to_owned();
     }
     Ok(out)
@@ -372,10 +260,7 @@ pub fn translate_mask<M: MathBackend>(
 /// only joint names a state machine definition holds; clips are matched by
 /// name, so bake them with [`retarget_clip`], keeping their names). Compile
 /// the result against the target skeleton and the baked clips.
-pub fn translate_masks<M: MathBackend>(
-    definition: &StateMachineDefinition,
-    map: &RetargetMap<M>,
-) -> Result<StateMachineDefinition, RetargetError> {
+pub fn translate_masks<M: MathBackend>(definition: &StateMachineDefinition, map: &RetargetMap<M>) -> Result<StateMachineDefinition, RetargetError> {
     let mut out = definition.clone();
     for (name, mask) in &mut out.masks {
         *mask = translate_mask(mask, map, name)?;

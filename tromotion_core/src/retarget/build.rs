@@ -3,10 +3,7 @@
 
 use super::error::RetargetError;
 use super::humanoid::{classify_humanoid, HumanoidBone};
-use super::runtime::{
-    relative_position, Displacement, JointRule, PathRange, RetargetMap, RotationRule, ScaleRule,
-    TranslationRule, NO_SOURCE,
-};
+use super::runtime::{relative_position, Displacement, JointRule, PathRange, RetargetMap, RotationRule, ScaleRule, TranslationRule, NO_SOURCE};
 use crate::math::MathBackend;
 use crate::skeleton::Skeleton;
 use std::collections::HashMap;
@@ -28,22 +25,13 @@ pub(crate) struct RestFrames<M: MathBackend> {
 impl<M: MathBackend> RestFrames<M> {
     pub fn new(skeleton: &Skeleton<M>) -> Self {
         let n = skeleton.joint_count();
-        let mut frames = Self {
-            rotation: Vec::with_capacity(n),
-            matrix: Vec::with_capacity(n),
-            depth: Vec::with_capacity(n),
-        };
+        let mut frames = Self { rotation: Vec::with_capacity(n), matrix: Vec::with_capacity(n), depth: Vec::with_capacity(n) };
         for (j, rest) in skeleton.rest_pose().iter().enumerate() {
             let (rotation, matrix, depth) = match skeleton.parent(j) {
                 None => (M::quat_normalize(rest.rotation), rest.to_matrix(), 0),
                 Some(p) => (
                     M::quat_normalize(M::quat_mul(frames.rotation[p], rest.rotation)),
-                    M::mat4_mul_trs(
-                        &frames.matrix[p],
-                        rest.translation,
-                        rest.rotation,
-                        rest.scale,
-                    ),
+                    M::mat4_mul_trs(&frames.matrix[p], rest.translation, rest.rotation, rest.scale),
                     frames.depth[p] + 1,
                 ),
             };
@@ -78,11 +66,7 @@ fn shortest_arc<M: MathBackend>(a: M::Vec3, b: M::Vec3) -> M::Quat {
     if d < -0.999_999 {
         // Opposite: half a turn about any axis perpendicular to `a`.
         let [x, y, z] = M::vec3_to_array(a);
-        let axis = M::vec3_normalize_or_zero(if x.abs() < 0.9 {
-            M::vec3(0.0, z, -y)
-        } else {
-            M::vec3(-z, 0.0, x)
-        });
+        let axis = M::vec3_normalize_or_zero(if x.abs() < 0.9 { M::vec3(0.0, z, -y) } else { M::vec3(-z, 0.0, x) });
         let [ax, ay, az] = M::vec3_to_array(axis);
         return M::quat(ax, ay, az, 0.0);
     }
@@ -119,13 +103,9 @@ fn reference_rotations<M: MathBackend>(
             Some(p) => M::quat_normalize(M::quat_mul(reference[p], target.rest_pose()[j].rotation)),
         };
         if let (true, Some(s), Some((c, sc)), 1) = (align, sources[j], aim[j], children[j]) {
-            let local = M::quat_rotate_vec3(
-                M::quat_conjugate(fb.rotation[j]),
-                M::vec3_sub(fb.position(c), fb.position(j)),
-            );
+            let local = M::quat_rotate_vec3(M::quat_conjugate(fb.rotation[j]), M::vec3_sub(fb.position(c), fb.position(j)));
             let from = M::vec3_normalize_or_zero(M::quat_rotate_vec3(e, local));
-            let to =
-                M::vec3_normalize_or_zero(M::vec3_sub(fa.position(sc), fa.position(s as usize)));
+            let to = M::vec3_normalize_or_zero(M::vec3_sub(fa.position(sc), fa.position(s as usize)));
             let nonzero = |v: M::Vec3| M::vec3_dot(v, v) > 0.5;
             // Bones already within 1e-6 rad keep their rest rotation exactly.
             let cross = M::vec3_cross(from, to);
@@ -154,12 +134,7 @@ fn snap<M: MathBackend>(q: M::Quat) -> M::Quat {
 }
 
 /// Lowest common ancestor of `a` and `b` (`None`: different roots).
-fn common_ancestor<M: MathBackend>(
-    skeleton: &Skeleton<M>,
-    depth: &[u16],
-    mut a: usize,
-    mut b: usize,
-) -> Option<usize> {
+fn common_ancestor<M: MathBackend>(skeleton: &Skeleton<M>, depth: &[u16], mut a: usize, mut b: usize) -> Option<usize> {
     while depth[a] > depth[b] {
         a = skeleton.parent(a)?;
     }
@@ -175,12 +150,7 @@ fn common_ancestor<M: MathBackend>(
 
 /// Appends the joints strictly below `top` down to `joint` (top first; the
 /// whole chain from a root when `top` is `None`) to `paths`.
-fn push_path<M: MathBackend>(
-    skeleton: &Skeleton<M>,
-    top: Option<usize>,
-    joint: usize,
-    paths: &mut Vec<u16>,
-) -> PathRange {
+fn push_path<M: MathBackend>(skeleton: &Skeleton<M>, top: Option<usize>, joint: usize, paths: &mut Vec<u16>) -> PathRange {
     let start = paths.len();
     let mut j = Some(joint);
     while let Some(k) = j {
@@ -191,10 +161,7 @@ fn push_path<M: MathBackend>(
         j = skeleton.parent(k);
     }
     paths[start..].reverse();
-    PathRange {
-        start: start as u32,
-        len: (paths.len() - start) as u32,
-    }
+    PathRange { start: start as u32, len: (paths.len() - start) as u32 }
 }
 
 /// The source paths of target joint `joint` (see the module docs): the up
@@ -206,13 +173,7 @@ struct SourcePaths {
     direct: bool,
 }
 
-fn source_paths<M: MathBackend>(
-    source: &Skeleton<M>,
-    frames: &RestFrames<M>,
-    a: Option<usize>,
-    s: usize,
-    paths: &mut Vec<u16>,
-) -> SourcePaths {
+fn source_paths<M: MathBackend>(source: &Skeleton<M>, frames: &RestFrames<M>, a: Option<usize>, s: usize, paths: &mut Vec<u16>) -> SourcePaths {
     let top = a.and_then(|a| common_ancestor(source, &frames.depth, a, s));
     // Different source roots: go up to the model root from `a` as well.
     let up = match a {
@@ -221,12 +182,7 @@ fn source_paths<M: MathBackend>(
     };
     let down = push_path(source, top, s, paths);
     let direct = up.len == 0 && down.len == 1 && (a.is_none() || top == a);
-    SourcePaths {
-        a,
-        up,
-        down,
-        direct,
-    }
+    SourcePaths { a, up, down, direct }
 }
 
 pub(crate) fn build_map<M: MathBackend>(
@@ -258,9 +214,7 @@ pub(crate) fn build_map<M: MathBackend>(
     let fe = if align {
         let mut raw = target.to_raw();
         for (j, joint) in raw.joints.iter_mut().enumerate() {
-            joint.rest.rotation = target.parent(j).map_or(reference[j], |p| {
-                M::quat_mul(M::quat_conjugate(reference[p]), reference[j])
-            });
+            joint.rest.rotation = target.parent(j).map_or(reference[j], |p| M::quat_mul(M::quat_conjugate(reference[p]), reference[j]));
         }
         // Only rotations changed, so this builds; should it not (non-finite
         // reference rotations from degenerate bones), measure on the rest pose.
@@ -289,33 +243,19 @@ pub(crate) fn build_map<M: MathBackend>(
     let (root, hips) = match (root, hips) {
         (Some(r), Some(h)) => (r, h),
         (None, Some(h)) => (highest_mapped_above(h), h),
-        (Some(r), None) => (
-            r,
-            humanoid_hips
-                .filter(|&h| target.is_descendant_of(h, r))
-                .unwrap_or(r),
-        ),
+        (Some(r), None) => (r, humanoid_hips.filter(|&h| target.is_descendant_of(h, r)).unwrap_or(r)),
         (None, None) => match humanoid_hips {
             Some(h) => (highest_mapped_above(h), h),
             // No hips: the highest mapped joint is root and hips (`resolve`
             // rejects maps without any mapped joint).
             None => {
-                let top = (0..n)
-                    .filter(|&j| mapped(j))
-                    .min_by_key(|&j| (fb.depth[j], j))
-                    .ok_or(RetargetError::EmptyMap {
-                        source_joints: source.joint_count(),
-                        target_joints: n,
-                    })?;
+                let top = (0..n).filter(|&j| mapped(j)).min_by_key(|&j| (fb.depth[j], j)).ok_or(RetargetError::EmptyMap { source_joints: source.joint_count(), target_joints: n })?;
                 (top, top)
             }
         },
     };
     if !target.is_descendant_of(hips, root) {
-        return Err(RetargetError::HipsNotBelowRoot {
-            hips: name(hips),
-            root: name(root),
-        });
+        return Err(RetargetError::HipsNotBelowRoot { hips: name(hips), root: name(root) });
     }
 
     let k = match hip_scale {
@@ -329,49 +269,22 @@ pub(crate) fn build_map<M: MathBackend>(
     let reference_of = |j: Option<usize>| j.map_or_else(M::quat_identity, |j| reference[j]);
     for j in 0..n {
         let Some(s) = sources[j].map(usize::from) else {
-            let (pre, post, scale_ratio) = (
-                M::quat_identity(),
-                M::quat_identity(),
-                M::vec3(1.0, 1.0, 1.0),
-            );
-            joints.push(JointRule {
-                rule: RotationRule::Rest,
-                scale_rule: ScaleRule::Rest,
-                pre,
-                post,
-                scale_ratio,
-                up: PathRange::default(),
-                down: PathRange::default(),
-            });
+            let (pre, post, scale_ratio) = (M::quat_identity(), M::quat_identity(), M::vec3(1.0, 1.0, 1.0));
+            joints.push(JointRule { rule: RotationRule::Rest, scale_rule: ScaleRule::Rest, pre, post, scale_ratio, up: PathRange::default(), down: PathRange::default() });
             continue;
         };
         // The source joint of the nearest mapped ancestor (mapped, so `Some`).
         let a = mapped_parent[j].and_then(|m| sources[m]).map(usize::from);
         let sp = source_paths(source, &fa, a, s, &mut paths);
-        let pre = snap::<M>(M::quat_mul(
-            M::quat_conjugate(reference_of(target.parent(j))),
-            fa.rotation_of(a),
-        ));
+        let pre = snap::<M>(M::quat_mul(M::quat_conjugate(reference_of(target.parent(j))), fa.rotation_of(a)));
         let post = snap::<M>(M::quat_mul(M::quat_conjugate(fa.rotation[s]), reference[j]));
         let rule = match sp.direct {
             true if is_identity::<M>(pre) && is_identity::<M>(post) => RotationRule::Copy,
             true => RotationRule::Direct,
             false => RotationRule::Path,
         };
-        let (scale_rule, scale_ratio) = scale_rule::<M>(
-            source.rest_pose()[s].scale,
-            target.rest_pose()[j].scale,
-            is_identity::<M>(post),
-        );
-        joints.push(JointRule {
-            rule,
-            scale_rule,
-            pre,
-            post,
-            scale_ratio,
-            up: sp.up,
-            down: sp.down,
-        });
+        let (scale_rule, scale_ratio) = scale_rule::<M>(source.rest_pose()[s].scale, target.rest_pose()[j].scale, is_identity::<M>(post));
+        joints.push(JointRule { rule, scale_rule, pre, post, scale_ratio, up: sp.up, down: sp.down });
         chain_paths.insert(j, sp);
     }
 
@@ -399,11 +312,7 @@ pub(crate) fn build_map<M: MathBackend>(
                 scale = 1.0;
             }
             let rotation = joints[j].pre;
-            let rest_x = if sp.direct {
-                source_rest[s].translation
-            } else {
-                relative_position::<M>(source_rest, &paths, sp.up, sp.down)
-            };
+            let rest_x = if sp.direct { source_rest[s].translation } else { relative_position::<M>(source_rest, &paths, sp.up, sp.down) };
             let mut moved = rest_x;
             if !is_identity::<M>(rotation) {
                 moved = M::quat_rotate_vec3(rotation, moved);
@@ -413,34 +322,18 @@ pub(crate) fn build_map<M: MathBackend>(
             }
             let offset = M::vec3_sub(target.rest_pose()[j].translation, moved);
             let rule = match sp.direct {
-                true if scale == 1.0
-                    && is_identity::<M>(rotation)
-                    && M::vec3_to_array(offset) == [0.0; 3] =>
-                {
-                    TranslationRule::Copy
-                }
+                true if scale == 1.0 && is_identity::<M>(rotation) && M::vec3_to_array(offset) == [0.0; 3] => TranslationRule::Copy,
                 true => TranslationRule::Affine,
                 false => TranslationRule::Path,
             };
-            Displacement {
-                joint: j as u16,
-                source: s as u16,
-                rule,
-                scale,
-                rotation,
-                offset,
-                up: sp.up,
-                down: sp.down,
-            }
+            Displacement { joint: j as u16, source: s as u16, rule, scale, rotation, offset, up: sp.up, down: sp.down }
         })
         .collect();
 
     let mut by_source = HashMap::new();
     for (t, s) in sources.iter().enumerate() {
         if let Some(s) = s {
-            by_source
-                .entry(source.joint_names()[*s as usize].clone())
-                .or_insert(t as u16);
+            by_source.entry(source.joint_names()[*s as usize].clone()).or_insert(t as u16);
         }
     }
     Ok(RetargetMap {
@@ -472,10 +365,7 @@ fn scale_rule<M: MathBackend>(a: M::Vec3, b: M::Vec3, same_frame: bool) -> (Scal
     if a3 == b3 {
         return (ScaleRule::Copy, M::vec3(1.0, 1.0, 1.0));
     }
-    (
-        ScaleRule::PerAxis,
-        M::vec3(b3[0] / a3[0], b3[1] / a3[1], b3[2] / a3[2]),
-    )
+    (ScaleRule::PerAxis, M::vec3(b3[0] / a3[0], b3[1] / a3[1], b3[2] / a3[2]))
 }
 
 /// Target leg height over source leg height: the upper legs' (else the hips')
@@ -488,51 +378,27 @@ fn measure_hip_scale<M: MathBackend>(
     fb: &RestFrames<M>,
 ) -> Result<f32, RetargetError> {
     use HumanoidBone::*;
-    let mapped_roles = |bones: &[HumanoidBone]| -> Vec<usize> {
-        bones
-            .iter()
-            .filter_map(|&b| rig.get(b))
-            .filter(|&j| sources[j].is_some())
-            .collect()
-    };
+    let mapped_roles = |bones: &[HumanoidBone]| -> Vec<usize> { bones.iter().filter_map(|&b| rig.get(b)).filter(|&j| sources[j].is_some()).collect() };
     let mut legs = mapped_roles(&[LeftUpperLeg, RightUpperLeg]);
     if legs.is_empty() {
         legs.push(hips);
     }
     let mut feet = mapped_roles(&[LeftFoot, RightFoot, LeftToes, RightToes]);
     if feet.is_empty() {
-        feet = (0..sources.len())
-            .filter(|&j| sources[j].is_some())
-            .collect();
+        feet = (0..sources.len()).filter(|&j| sources[j].is_some()).collect();
     }
     let height = |frames: &RestFrames<M>, legs: &[usize], feet: &[usize]| {
         let top = legs.iter().map(|&j| frames.height(j)).sum::<f32>() / legs.len() as f32;
-        let bottom = feet
-            .iter()
-            .map(|&j| frames.height(j))
-            .fold(f32::INFINITY, f32::min);
+        let bottom = feet.iter().map(|&j| frames.height(j)).fold(f32::INFINITY, f32::min);
         top - bottom
     };
     // The same joints' sources (all mapped; an empty list gives a NaN
     // height, reported below rather than a panic).
-    let of_source = |joints: &[usize]| -> Vec<usize> {
-        joints
-            .iter()
-            .filter_map(|&j| sources[j])
-            .map(usize::from)
-            .collect()
-    };
+    let of_source = |joints: &[usize]| -> Vec<usize> { joints.iter().filter_map(|&j| sources[j]).map(usize::from).collect() };
     let target_height = height(fb, &legs, &feet);
     let source_height = height(fa, &of_source(&legs), &of_source(&feet));
-    if !(source_height > 1e-6
-        && target_height > 1e-6
-        && source_height.is_finite()
-        && target_height.is_finite())
-    {
-        return Err(RetargetError::DegenerateHipHeight {
-            source_height,
-            target_height,
-        });
+    if !(source_height > 1e-6 && target_height > 1e-6 && source_height.is_finite() && target_height.is_finite()) {
+        return Err(RetargetError::DegenerateHipHeight { source_height, target_height });
     }
     Ok(target_height / source_height)
 }

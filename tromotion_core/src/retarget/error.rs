@@ -150,10 +150,7 @@ pub enum RetargetError {
 /// Up to three names of `valid` closest to `name` (case-insensitive edit distance).
 pub(crate) fn closest_names(name: &str, valid: &[String]) -> Vec<String> {
     let name = name.to_lowercase();
-    let mut scored: Vec<(usize, &String)> = valid
-        .iter()
-        .map(|v| (edit_distance(&name, &v.to_lowercase()), v))
-        .collect();
+    let mut scored: Vec<(usize, &String)> = valid.iter().map(|v| (edit_distance(&name, &v.to_lowercase()), v)).collect();
     scored.sort_by_key(|&(d, _)| d);
     scored.into_iter().take(3).map(|(_, v)| v.clone()).collect()
 }
@@ -166,9 +163,7 @@ fn edit_distance(a: &str, b: &str) -> usize {
         row[0] = i + 1;
         for (k, &cb) in b.iter().enumerate() {
             let above = row[k + 1];
-            row[k + 1] = (above + 1)
-                .min(row[k] + 1)
-                .min(diagonal + usize::from(ca != cb));
+            row[k + 1] = (above + 1).min(row[k] + 1).min(diagonal + usize::from(ca != cb));
             diagonal = above;
         }
     }

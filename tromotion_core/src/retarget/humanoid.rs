@@ -55,28 +55,8 @@ use HumanoidBone::*;
 impl HumanoidBone {
     /// Every bone, hips first.
     pub const ALL: [HumanoidBone; 22] = [
-        Hips,
-        Spine,
-        Spine1,
-        Chest,
-        Neck,
-        Head,
-        LeftShoulder,
-        LeftUpperArm,
-        LeftLowerArm,
-        LeftHand,
-        RightShoulder,
-        RightUpperArm,
-        RightLowerArm,
-        RightHand,
-        LeftUpperLeg,
-        LeftLowerLeg,
-        LeftFoot,
-        LeftToes,
-        RightUpperLeg,
-        RightLowerLeg,
-        RightFoot,
-        RightToes,
+        Hips, Spine, Spine1, Chest, Neck, Head, LeftShoulder, LeftUpperArm, LeftLowerArm, LeftHand, RightShoulder, RightUpperArm, RightLowerArm, RightHand, LeftUpperLeg,
+        LeftLowerLeg, LeftFoot, LeftToes, RightUpperLeg, RightLowerLeg, RightFoot, RightToes,
     ];
     fn index(self) -> usize {
         self as usize
@@ -106,18 +86,7 @@ enum Side {
     Right,
 }
 
-const PREFIXES: &[&str] = &[
-    "mixamorig",
-    "armature",
-    "def",
-    "bip",
-    "biped",
-    "valvebiped",
-    "cc",
-    "rig",
-    "org",
-    "skel",
-];
+const PREFIXES: &[&str] = &["mixamorig", "armature", "def", "bip", "biped", "valvebiped", "cc", "rig", "org", "skel"];
 const FILLERS: &[&str] = &["joint", "jnt", "bone", "bn"];
 
 /// Splits at separators, case changes and digit boundaries; lower-cased.
@@ -147,8 +116,7 @@ fn words(name: &str) -> Vec<String> {
 fn part_of(key: &str) -> Option<Part> {
     Some(match key {
         "hips" | "hip" | "pelvis" => Part::Hips,
-        "spine" | "chest" | "upperchest" | "abdomen" | "torso" | "lowerspine" | "upperspine"
-        | "midspine" | "middlespine" | "lowerback" | "upperback" => Part::Spine,
+        "spine" | "chest" | "upperchest" | "abdomen" | "torso" | "lowerspine" | "upperspine" | "midspine" | "middlespine" | "lowerback" | "upperback" => Part::Spine,
         "neck" => Part::Neck,
         "head" => Part::Head,
         "shoulder" | "clavicle" | "collar" | "collarbone" => Part::Shoulder,
@@ -189,18 +157,14 @@ fn classify_name(name: &str) -> Option<(Part, Option<Side>)> {
             None => kept.push(w),
         }
     }
-    let number = kept
-        .last()
-        .filter(|w| w.chars().all(|c| c.is_ascii_digit()))
-        .cloned();
+    let number = kept.last().filter(|w| w.chars().all(|c| c.is_ascii_digit())).cloned();
     if number.is_some() {
         kept.pop();
     }
     let key = kept.concat();
     let part = part_of(&key)?;
     if let Some(n) = number {
-        let allowed = matches!(key.as_str(), "spine" | "neck")
-            || (part == Part::Toes && n.trim_start_matches('0').is_empty());
+        let allowed = matches!(key.as_str(), "spine" | "neck") || (part == Part::Toes && n.trim_start_matches('0').is_empty());
         if !allowed {
             return None;
         }
@@ -252,18 +216,11 @@ impl HumanoidRig {
     }
     /// The bones found, with their joints, in [`HumanoidBone::ALL`] order.
     pub fn found(&self) -> Vec<(HumanoidBone, usize)> {
-        HumanoidBone::ALL
-            .iter()
-            .filter_map(|&b| self.get(b).map(|j| (b, j)))
-            .collect()
+        HumanoidBone::ALL.iter().filter_map(|&b| self.get(b).map(|j| (b, j))).collect()
     }
     /// The bones not found.
     pub fn missing(&self) -> Vec<HumanoidBone> {
-        HumanoidBone::ALL
-            .iter()
-            .copied()
-            .filter(|&b| self.get(b).is_none())
-            .collect()
+        HumanoidBone::ALL.iter().copied().filter(|&b| self.get(b).is_none()).collect()
     }
 }
 
@@ -370,16 +327,8 @@ impl core::fmt::Display for HumanoidReport {
         }
         writeln!(f, "missing in source: {:?}", self.missing_in_source)?;
         writeln!(f, "missing in target: {:?}", self.missing_in_target)?;
-        writeln!(
-            f,
-            "unmatched source joints: {}",
-            self.unmatched_source.join(", ")
-        )?;
-        write!(
-            f,
-            "unmatched target joints: {}",
-            self.unmatched_target.join(", ")
-        )
+        writeln!(f, "unmatched source joints: {}", self.unmatched_source.join(", "))?;
+        write!(f, "unmatched target joints: {}", self.unmatched_target.join(", "))
     }
 }
 
@@ -387,29 +336,19 @@ impl core::fmt::Display for HumanoidReport {
 /// the module docs for the name rules) into a [`RawRetargetMap`] with the
 /// target hips set, and reports what matched. Add pairs or enable
 /// `match_names` on the result for other joints (fingers, props).
-pub fn humanoid<M: MathBackend>(
-    source: &Skeleton<M>,
-    target: &Skeleton<M>,
-) -> (RawRetargetMap, HumanoidReport) {
+pub fn humanoid<M: MathBackend>(source: &Skeleton<M>, target: &Skeleton<M>) -> (RawRetargetMap, HumanoidReport) {
     let (a, b) = (classify_humanoid(source), classify_humanoid(target));
     let mut map = RawRetargetMap::new();
     let mut report = HumanoidReport::default();
     for bone in HumanoidBone::ALL {
         match (a.get(bone), b.get(bone)) {
             (Some(s), Some(t)) => {
-                let (s, t) = (
-                    source.joint_names()[s].clone(),
-                    target.joint_names()[t].clone(),
-                );
+                let (s, t) = (source.joint_names()[s].clone(), target.joint_names()[t].clone());
                 if bone == Hips {
                     map.hips = Some(t.clone());
                 }
                 map.pairs.push((s.clone(), t.clone()));
-                report.matched.push(HumanoidMatch {
-                    bone,
-                    source: s,
-                    target: t,
-                });
+                report.matched.push(HumanoidMatch { bone, source: s, target: t });
             }
             (s, t) => {
                 if s.is_none() {
@@ -422,12 +361,7 @@ pub fn humanoid<M: MathBackend>(
         }
     }
     let unmatched = |skeleton: &Skeleton<M>, side: fn(&HumanoidMatch) -> &String| {
-        skeleton
-            .joint_names()
-            .iter()
-            .filter(|n| !report.matched.iter().any(|m| side(m) == *n))
-            .cloned()
-            .collect::<Vec<_>>()
+        skeleton.joint_names().iter().filter(|n| !report.matched.iter().any(|m| side(m) == *n)).cloned().collect::<Vec<_>>()
     };
     report.unmatched_source = unmatched(source, |m| &m.source);
     report.unmatched_target = unmatched(target, |m| &m.target);
@@ -442,14 +376,8 @@ mod tests {
     fn names_of_common_rigs() {
         type Expected = Option<(Part, Option<Side>)>;
         let cases: &[(&str, Expected)] = &[
-            (
-                "mixamorig:LeftUpLeg",
-                Some((Part::UpperLeg, Some(Side::Left))),
-            ),
-            (
-                "mixamorig1:RightForeArm",
-                Some((Part::LowerArm, Some(Side::Right))),
-            ),
+            ("mixamorig:LeftUpLeg", Some((Part::UpperLeg, Some(Side::Left)))),
+            ("mixamorig1:RightForeArm", Some((Part::LowerArm, Some(Side::Right)))),
             ("thigh_l", Some((Part::UpperLeg, Some(Side::Left)))),
             ("DEF-thigh.L", Some((Part::UpperLeg, Some(Side::Left)))),
             ("UpperLegL", Some((Part::UpperLeg, Some(Side::Left)))),
@@ -469,12 +397,7 @@ mod tests {
             ("Hips.L", None),
         ];
         for (name, expected) in cases {
-            assert_eq!(
-                classify_name(name),
-                *expected,
-                "{name}: words {:?}",
-                words(name)
-            );
+            assert_eq!(classify_name(name), *expected, "{name}: words {:?}", words(name));
         }
     }
 }

@@ -58,18 +58,11 @@ pub fn retarget_machine<M: MathBackend>(
     let clips = clips
         .iter()
         .map(|clip| {
-            let fail = |error: ClipError| RetargetMachineError::Clip {
-                clip: clip.name().to_owned(),
-                error,
-            };
+            let fail = |error: ClipError| RetargetMachineError::Clip { clip: clip.name().to_owned(), error };
             let baked = retarget_clip(&map, source, target, clip)?;
             baked.build(target.joint_count()).map_err(fail)
         })
         .collect::<Result<Vec<_>, _>>()?;
     let definition = translate_masks(definition, &map)?;
-    Ok(RetargetedMachine {
-        definition,
-        clips,
-        report,
-    })
+    Ok(RetargetedMachine { definition, clips, report })
 }

@@ -118,9 +118,7 @@ mod runtime;
 
 pub use bake::{retarget_clip, retarget_clip_with, translate_mask, translate_masks, BakeOptions};
 pub use error::RetargetError;
-pub use humanoid::{
-    classify_humanoid, humanoid, HumanoidBone, HumanoidMatch, HumanoidReport, HumanoidRig,
-};
 pub use machine::{retarget_machine, RetargetMachineError, RetargetedMachine};
+pub use humanoid::{classify_humanoid, humanoid, HumanoidBone, HumanoidMatch, HumanoidReport, HumanoidRig};
 pub use raw::RawRetargetMap;
 pub use runtime::{RetargetJob, RetargetMap};

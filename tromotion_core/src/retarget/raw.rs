@@ -67,10 +67,7 @@ impl RawRetargetMap {
     }
     /// Every target joint follows the source joint of the same name.
     pub fn by_name() -> Self {
-        Self {
-            match_names: true,
-            ..Self::default()
-        }
+        Self { match_names: true, ..Self::default() }
     }
     /// Adds alias groups and enables name matching (they apply to it):
     /// `RawRetargetMap::by_name().with_aliases(vec![("hips".into(), vec!["pelvis".into()])])`.
@@ -107,10 +104,7 @@ impl RawRetargetMap {
     /// Humanoid name matching (see [`super::humanoid`]): the canonical
     /// humanoid bones both skeletons have, paired, plus a report of what
     /// matched and what did not.
-    pub fn humanoid<M: MathBackend>(
-        source: &Skeleton<M>,
-        target: &Skeleton<M>,
-    ) -> (Self, super::HumanoidReport) {
+    pub fn humanoid<M: MathBackend>(source: &Skeleton<M>, target: &Skeleton<M>) -> (Self, super::HumanoidReport) {
         super::humanoid(source, target)
     }
 
@@ -122,11 +116,7 @@ impl RawRetargetMap {
     }
 
     /// Resolves the names: the source joint of each target joint.
-    pub(crate) fn resolve<M: MathBackend>(
-        &self,
-        source: &Skeleton<M>,
-        target: &Skeleton<M>,
-    ) -> Result<Vec<Option<u16>>, RetargetError> {
+    pub(crate) fn resolve<M: MathBackend>(&self, source: &Skeleton<M>, target: &Skeleton<M>) -> Result<Vec<Option<u16>>, RetargetError> {
         let mut map: Vec<Option<u16>> = vec![None; target.joint_count()];
         for (s, t) in &self.pairs {
             let context = format!("pair (\"{s}\", \"{t}\")");
@@ -147,98 +137,55 @@ impl RawRetargetMap {
                     continue;
                 }
                 let name = &target.joint_names()[tj];
-                let groups = self
-                    .aliases
-                    .iter()
-                    .filter(|(canonical, alts)| canonical == name || alts.contains(name));
-                let candidates = std::iter::once(name).chain(
-                    groups.flat_map(|(canonical, alts)| std::iter::once(canonical).chain(alts)),
-                );
-                *slot = candidates
-                    .filter_map(|n| source.joint_index(n))
-                    .next()
-                    .map(|j| j as u16);
+                let groups = self.aliases.iter().filter(|(canonical, alts)| canonical == name || alts.contains(name));
+                let candidates = std::iter::once(name).chain(groups.flat_map(|(canonical, alts)| std::iter::once(canonical).chain(alts)));
+                *slot = candidates.filter_map(|n| source.joint_index(n)).next().map(|j| j as u16);
             }
         }
         if map.iter().all(Option::is_none) {
-            return Err(RetargetError::EmptyMap {
-                source_joints: source.joint_count(),
-                target_joints: target.joint_count(),
-            });
+            return Err(RetargetError::EmptyMap { source_joints: source.joint_count(), target_joints: target.joint_count() });
         }
         Ok(map)
     }
 
     /// Checks every name and computes the runtime map for playing `source`'s
     /// poses on `target`.
-    pub fn build<M: MathBackend>(
-        &self,
-        source: &Skeleton<M>,
-        target: &Skeleton<M>,
-    ) -> Result<RetargetMap<M>, RetargetError> {
+    pub fn build<M: MathBackend>(&self, source: &Skeleton<M>, target: &Skeleton<M>) -> Result<RetargetMap<M>, RetargetError> {
         if let Some(k) = self.hip_scale {
             if !(k.is_finite() && k > 0.0) {
                 return Err(RetargetError::BadHipScale { value: k });
             }
         }
         let sources = self.resolve(source, target)?;
-        let named =
-            |name: &Option<String>, what: &'static str| -> Result<Option<usize>, RetargetError> {
-                let Some(name) = name else { return Ok(None) };
-                let j = target_joint(target, name, what)?;
-                if sources[j].is_none() {
-                    let mapped = (0..target.joint_count())
-                        .filter(|&t| sources[t].is_some())
-                        .map(|t| target.joint_names()[t].clone())
-                        .collect();
-                    return Err(RetargetError::NotMapped {
-                        what,
-                        name: name.clone(),
-                        mapped,
-                    });
-                }
-                Ok(Some(j))
-            };
+        let named = |name: &Option<String>, what: &'static str| -> Result<Option<usize>, RetargetError> {
+            let Some(name) = name else { return Ok(None) };
+            let j = target_joint(target, name, what)?;
+            if sources[j].is_none() {
+                let mapped = (0..target.joint_count()).filter(|&t| sources[t].is_some()).map(|t| target.joint_names()[t].clone()).collect();
+                return Err(RetargetError::NotMapped { what, name: name.clone(), mapped });
+            }
+            Ok(Some(j))
+        };
         let root = named(&self.root, "root")?;
         let hips = named(&self.hips, "hips")?;
-        super::build::build_map(
-            source,
-            target,
-            sources,
-            root,
-            hips,
-            self.hip_scale,
-            self.align_bone_directions,
-        )
+        super::build::build_map(source, target, sources, root, hips, self.hip_scale, self.align_bone_directions)
     }
 }
 
-pub(crate) fn source_joint<M: MathBackend>(
-    skeleton: &Skeleton<M>,
-    name: &str,
-    context: &str,
-) -> Result<usize, RetargetError> {
-    skeleton
-        .joint_index(name)
-        .ok_or_else(|| RetargetError::UnknownSourceJoint {
-            name: name.to_owned(),
-            context: context.to_owned(),
-            closest: closest_names(name, skeleton.joint_names()),
-            valid: skeleton.joint_names().to_vec(),
-        })
+pub(crate) fn source_joint<M: MathBackend>(skeleton: &Skeleton<M>, name: &str, context: &str) -> Result<usize, RetargetError> {
+    skeleton.joint_index(name).ok_or_else(|| RetargetError::UnknownSourceJoint {
+        name: name.to_owned(),
+        context: context.to_owned(),
+        closest: closest_names(name, skeleton.joint_names()),
+        valid: skeleton.joint_names().to_vec(),
+    })
 }
 
-pub(crate) fn target_joint<M: MathBackend>(
-    skeleton: &Skeleton<M>,
-    name: &str,
-    context: &str,
-) -> Result<usize, RetargetError> {
-    skeleton
-        .joint_index(name)
-        .ok_or_else(|| RetargetError::UnknownTargetJoint {
-            name: name.to_owned(),
-            context: context.to_owned(),
-            closest: closest_names(name, skeleton.joint_names()),
-            valid: skeleton.joint_names().to_vec(),
-        })
+pub(crate) fn target_joint<M: MathBackend>(skeleton: &Skeleton<M>, name: &str, context: &str) -> Result<usize, RetargetError> {
+    skeleton.joint_index(name).ok_or_else(|| RetargetError::UnknownTargetJoint {
+        name: name.to_owned(),
+        context: context.to_owned(),
+        closest: closest_names(name, skeleton.joint_names()),
+        valid: skeleton.joint_names().to_vec(),
+    })
 }

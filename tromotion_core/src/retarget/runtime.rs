@@ -1,7 +1,7 @@
 //! The runtime map ([`RetargetMap`]) and the per-frame [`RetargetJob`].
 
-use crate::job_error::JobError;
 use crate::math::{GlamBackend, MathBackend};
+use crate::job_error::JobError;
 use crate::transform::JointTransform;
 use std::collections::HashMap;
 
@@ -137,10 +137,7 @@ impl<M: MathBackend> RetargetMap<M> {
     /// The source joint target joint `target` follows (`None`: unmapped, or out of range).
     #[inline]
     pub fn source_joint(&self, target: usize) -> Option<usize> {
-        self.sources
-            .get(target)
-            .filter(|&&s| s != NO_SOURCE)
-            .map(|&s| s as usize)
+        self.sources.get(target).filter(|&&s| s != NO_SOURCE).map(|&s| s as usize)
     }
     /// Number of mapped target joints.
     pub fn mapped_count(&self) -> usize {
@@ -149,10 +146,7 @@ impl<M: MathBackend> RetargetMap<M> {
     /// The mapped `(source name, target name)` pairs, in target joint order.
     pub fn pairs(&self) -> Vec<(&str, &str)> {
         (0..self.target_joint_count())
-            .filter_map(|t| {
-                self.source_joint(t)
-                    .map(|s| (self.source_names[s].as_str(), self.target_names[t].as_str()))
-            })
+            .filter_map(|t| self.source_joint(t).map(|s| (self.source_names[s].as_str(), self.target_names[t].as_str())))
             .collect()
     }
     /// The target joint heading the translated chain.
@@ -197,17 +191,11 @@ impl<M: MathBackend> RetargetMap<M> {
     /// first in target order when several do), for translating joint names in
     /// masks, montages and game code. `None` when no target joint follows it.
     pub fn map_joint_name(&self, source_name: &str) -> Option<&str> {
-        self.by_source
-            .get(source_name)
-            .map(|&t| self.target_names[t as usize].as_str())
+        self.by_source.get(source_name).map(|&t| self.target_names[t as usize].as_str())
     }
     /// Source joint names some target joint follows, in source order.
     pub fn mapped_source_names(&self) -> Vec<String> {
-        self.source_names
-            .iter()
-            .filter(|n| self.by_source.contains_key(n.as_str()))
-            .cloned()
-            .collect()
+        self.source_names.iter().filter(|n| self.by_source.contains_key(n.as_str())).cloned().collect()
     }
     /// Bytes this value occupies, counting `Vec` capacities and strings (the
     /// name table approximately, as [`crate::Skeleton::memory_bytes`] does).
@@ -254,37 +242,21 @@ fn chain_matrix<M: MathBackend>(pose: &[JointTransform<M>], path: &[u16]) -> M::
 
 /// The rotation of the path's last joint relative to the up path's last joint.
 #[inline]
-pub(crate) fn relative_rotation<M: MathBackend>(
-    pose: &[JointTransform<M>],
-    paths: &[u16],
-    up: PathRange,
-    down: PathRange,
-) -> M::Quat {
+pub(crate) fn relative_rotation<M: MathBackend>(pose: &[JointTransform<M>], paths: &[u16], up: PathRange, down: PathRange) -> M::Quat {
     let down = chain_rotation::<M>(pose, down.of(paths));
     if up.len == 0 {
         down
     } else {
-        M::quat_mul(
-            M::quat_conjugate(chain_rotation::<M>(pose, up.of(paths))),
-            down,
-        )
+        M::quat_mul(M::quat_conjugate(chain_rotation::<M>(pose, up.of(paths))), down)
     }
 }
 
 /// The position of the down path's last joint in the frame of the up path's
 /// last joint (the path's common top when the up path is empty).
 #[inline]
-pub(crate) fn relative_position<M: MathBackend>(
-    pose: &[JointTransform<M>],
-    paths: &[u16],
-    up: PathRange,
-    down: PathRange,
-) -> M::Vec3 {
+pub(crate) fn relative_position<M: MathBackend>(pose: &[JointTransform<M>], paths: &[u16], up: PathRange, down: PathRange) -> M::Vec3 {
     let p = match down.of(paths).split_last() {
-        Some((&last, above)) => M::mat4_transform_point(
-            &chain_matrix::<M>(pose, above),
-            pose[last as usize].translation,
-        ),
+        Some((&last, above)) => M::mat4_transform_point(&chain_matrix::<M>(pose, above), pose[last as usize].translation),
         // The source joint is an ancestor of the up path's end: its own origin.
         None => M::vec3(0.0, 0.0, 0.0),
     };
@@ -335,18 +307,10 @@ impl<M: MathBackend> RetargetJob<'_, M> {
     pub fn validate(&self) -> Result<(), JobError> {
         let (s, t) = (self.map.source_joint_count(), self.map.target_joint_count());
         if self.source_pose.len() != s {
-            return Err(JobError::LengthMismatch {
-                what: "retarget source pose",
-                actual: self.source_pose.len(),
-                expected: s,
-            });
+            return Err(JobError::LengthMismatch { what: "retarget source pose", actual: self.source_pose.len(), expected: s });
         }
         if self.output.len() != t {
-            return Err(JobError::LengthMismatch {
-                what: "retarget output",
-                actual: self.output.len(),
-                expected: t,
-            });
+            return Err(JobError::LengthMismatch { what: "retarget output", actual: self.output.len(), expected: t });
         }
         Ok(())
     }
@@ -357,45 +321,24 @@ impl<M: MathBackend> RetargetJob<'_, M> {
         let map = self.map;
         let src = self.source_pose;
         let paths = &map.paths[..];
-        for (j, ((out, rule), rest)) in self
-            .output
-            .iter_mut()
-            .zip(&map.joints)
-            .zip(&map.target_rest)
-            .enumerate()
-        {
+        for (j, ((out, rule), rest)) in self.output.iter_mut().zip(&map.joints).zip(&map.target_rest).enumerate() {
             let rotation = match rule.rule {
                 RotationRule::Rest => rest.rotation,
                 RotationRule::Copy => src[map.sources[j] as usize].rotation,
-                RotationRule::Direct => M::quat_mul(
-                    M::quat_mul(rule.pre, src[map.sources[j] as usize].rotation),
-                    rule.post,
-                ),
-                RotationRule::Path => M::quat_mul(
-                    M::quat_mul(
-                        rule.pre,
-                        relative_rotation::<M>(src, paths, rule.up, rule.down),
-                    ),
-                    rule.post,
-                ),
+                RotationRule::Direct => M::quat_mul(M::quat_mul(rule.pre, src[map.sources[j] as usize].rotation), rule.post),
+                RotationRule::Path => M::quat_mul(M::quat_mul(rule.pre, relative_rotation::<M>(src, paths, rule.up, rule.down)), rule.post),
             };
             let scale = match rule.scale_rule {
                 ScaleRule::Rest => rest.scale,
                 _ => map_scale::<M>(rule, src[map.sources[j] as usize].scale),
             };
-            *out = JointTransform {
-                translation: rest.translation,
-                rotation,
-                scale,
-            };
+            *out = JointTransform { translation: rest.translation, rotation, scale };
         }
         for d in &map.displacements {
             let t = match d.rule {
                 TranslationRule::Copy => src[d.source as usize].translation,
                 TranslationRule::Affine => affine::<M>(d, src[d.source as usize].translation),
-                TranslationRule::Path => {
-                    affine::<M>(d, relative_position::<M>(src, paths, d.up, d.down))
-                }
+                TranslationRule::Path => affine::<M>(d, relative_position::<M>(src, paths, d.up, d.down)),
             };
             self.output[d.joint as usize].translation = t;
         }
@@ -405,8 +348,5 @@ impl<M: MathBackend> RetargetJob<'_, M> {
 
 #[inline]
 pub(crate) fn affine<M: MathBackend>(d: &Displacement<M>, x: M::Vec3) -> M::Vec3 {
-    M::vec3_add(
-        M::vec3_scale(M::quat_rotate_vec3(d.rotation, x), d.scale),
-        d.offset,
-    )
+    M::vec3_add(M::vec3_scale(M::quat_rotate_vec3(d.rotation, x), d.scale), d.offset)
 }

@@ -3,8 +3,8 @@
 
 use super::definition::*;
 use super::held::HeldLayout;
-use crate::additive::AdditiveReference;
 use crate::blend_space::{BlendSpace, BlendSpaceError};
+use crate::additive::AdditiveReference;
 use crate::clip::Clip;
 use crate::mask::{JointMask, MaskError};
 use crate::math::{GlamBackend, MathBackend};
@@ -131,10 +131,7 @@ pub enum StateMachineWarning {
 impl core::fmt::Display for StateMachineWarning {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
-            StateMachineWarning::UnreachableState { layer, state } => write!(
-                f,
-                "layer '{layer}': state '{state}' is unreachable from the initial state"
-            ),
+            StateMachineWarning::UnreachableState { layer, state } => write!(f, "layer '{layer}': state '{state}' is unreachable from the initial state"),
             StateMachineWarning::AtEndOnLoopingState { layer, state } => {
                 write!(f, "layer '{layer}': a transition from '{state}' waits for AtEnd, which a looping clip reaches only at the end of each loop")
             }
@@ -153,19 +150,8 @@ pub(crate) struct VariableRt {
 #[derive(Clone, Debug)]
 pub(crate) enum MotionRt<M: MathBackend> {
     Empty,
-    Clip {
-        montage: Montage<M>,
-        speed: f32,
-        speed_variable: Option<u16>,
-    },
-    BlendSpace {
-        space: BlendSpace,
-        x: u16,
-        y: Option<u16>,
-        speed: f32,
-        root_motion: RootMotionMode,
-        motions: Vec<ClipRootMotion<M>>,
-    },
+    Clip { montage: Montage<M>, speed: f32, speed_variable: Option<u16> },
+    BlendSpace { space: BlendSpace, x: u16, y: Option<u16>, speed: f32, root_motion: RootMotionMode, motions: Vec<ClipRootMotion<M>> },
 }
 
 #[derive(Clone, Debug)]
@@ -179,21 +165,9 @@ pub(crate) struct StateRt<M: MathBackend> {
 
 #[derive(Clone, Debug)]
 pub(crate) enum ConditionRt {
-    Float {
-        var: u16,
-        op: Compare,
-        value: f32,
-        tolerance: f32,
-    },
-    Int {
-        var: u16,
-        op: Compare,
-        value: i32,
-    },
-    Bool {
-        var: u16,
-        value: bool,
-    },
+    Float { var: u16, op: Compare, value: f32, tolerance: f32 },
+    Int { var: u16, op: Compare, value: i32 },
+    Bool { var: u16, value: bool },
     Trigger(u16),
     ExitTime(f32),
     AtEnd,
@@ -250,47 +224,22 @@ pub struct StateMachine<M: MathBackend = GlamBackend> {
     warnings: Vec<StateMachineWarning>,
 }
 
-fn unknown(
-    what: &'static str,
-    name: &str,
-    valid: impl Iterator<Item = String>,
-    context: String,
-) -> StateMachineError {
-    StateMachineError::Unknown {
-        what,
-        name: name.to_owned(),
-        valid: valid.collect(),
-        context,
-    }
+fn unknown(what: &'static str, name: &str, valid: impl Iterator<Item = String>, context: String) -> StateMachineError {
+    StateMachineError::Unknown { what, name: name.to_owned(), valid: valid.collect(), context }
 }
 
-fn check(
-    what: &'static str,
-    value: f32,
-    ok: bool,
-    rule: &'static str,
-    context: &str,
-) -> Result<(), StateMachineError> {
+fn check(what: &'static str, value: f32, ok: bool, rule: &'static str, context: &str) -> Result<(), StateMachineError> {
     if ok && value.is_finite() {
         Ok(())
     } else {
-        Err(StateMachineError::BadValue {
-            what,
-            value,
-            rule,
-            context: context.to_owned(),
-        })
+        Err(StateMachineError::BadValue { what, value, rule, context: context.to_owned() })
     }
 }
 
 impl<M: MathBackend> StateMachine<M> {
     /// Validates `definition` and resolves its names against `skeleton` (masks)
     /// and `clips` (by [`Clip::name`]: the glTF animation names).
-    pub fn new(
-        definition: StateMachineDefinition,
-        skeleton: &Skeleton<M>,
-        clips: &[Clip<M>],
-    ) -> Result<Self, StateMachineError> {
+    pub fn new(definition: StateMachineDefinition, skeleton: &Skeleton<M>, clips: &[Clip<M>]) -> Result<Self, StateMachineError> {
         if definition.layers.is_empty() {
             return Err(StateMachineError::NoLayers);
         }
@@ -304,9 +253,7 @@ impl<M: MathBackend> StateMachine<M> {
         }
         // Indices are stored as u16: refuse what would not fit.
         let too_many = definition.variables.len() > u16::MAX as usize
-            || definition.layers.iter().any(|l| {
-                l.states.len() > u16::MAX as usize || l.transitions.len() > u16::MAX as usize
-            });
+            || definition.layers.iter().any(|l| l.states.len() > u16::MAX as usize || l.transitions.len() > u16::MAX as usize);
         if too_many {
             return Err(StateMachineError::BadValue {
                 what: "variable, state or transition count",
@@ -319,58 +266,27 @@ impl<M: MathBackend> StateMachine<M> {
         let mut variable_index = HashMap::new();
         let mut variables = Vec::new();
         for v in &definition.variables {
-            if variable_index
-                .insert(v.name.clone(), variables.len() as u16)
-                .is_some()
-            {
-                return Err(StateMachineError::Duplicate {
-                    what: "variable",
-                    name: v.name.clone(),
-                    context: String::new(),
-                });
+            if variable_index.insert(v.name.clone(), variables.len() as u16).is_some() {
+                return Err(StateMachineError::Duplicate { what: "variable", name: v.name.clone(), context: String::new() });
             }
             if let VariableValue::Float(x) = v.value {
-                check(
-                    "default value",
-                    x,
-                    true,
-                    "use a finite number",
-                    &format!("variable '{}'", v.name),
-                )?;
+                check("default value", x, true, "use a finite number", &format!("variable '{}'", v.name))?;
             }
-            variables.push(VariableRt {
-                name: Arc::from(v.name.as_str()),
-                default: v.value,
-            });
+            variables.push(VariableRt { name: Arc::from(v.name.as_str()), default: v.value });
         }
         let var_names = || definition.variables.iter().map(|v| v.name.clone());
-        let lookup_var =
-            |name: &str, expected: &'static str, context: &str| -> Result<u16, StateMachineError> {
-                let &i = variable_index
-                    .get(name)
-                    .ok_or_else(|| unknown("variable", name, var_names(), context.to_owned()))?;
-                let actual = definition.variables[i as usize].value.type_name();
-                if actual != expected {
-                    return Err(StateMachineError::TypeMismatch {
-                        name: name.to_owned(),
-                        actual,
-                        expected,
-                        context: context.to_owned(),
-                    });
-                }
-                Ok(i)
-            };
+        let lookup_var = |name: &str, expected: &'static str, context: &str| -> Result<u16, StateMachineError> {
+            let &i = variable_index.get(name).ok_or_else(|| unknown("variable", name, var_names(), context.to_owned()))?;
+            let actual = definition.variables[i as usize].value.type_name();
+            if actual != expected {
+                return Err(StateMachineError::TypeMismatch { name: name.to_owned(), actual, expected, context: context.to_owned() });
+            }
+            Ok(i)
+        };
         // Masks.
         let mut masks = HashMap::new();
         for (name, raw) in &definition.masks {
-            masks.insert(
-                name.clone(),
-                raw.build(skeleton)
-                    .map_err(|source| StateMachineError::Mask {
-                        mask: name.clone(),
-                        source,
-                    })?,
-            );
+            masks.insert(name.clone(), raw.build(skeleton).map_err(|source| StateMachineError::Mask { mask: name.clone(), source })?);
         }
         let mut own_clips: Vec<Clip<M>> = Vec::new();
         let mut clip_slot: HashMap<(String, bool), usize> = HashMap::new();
@@ -380,57 +296,26 @@ impl<M: MathBackend> StateMachine<M> {
         for (li, layer) in definition.layers.iter().enumerate() {
             let lctx = format!("layer '{}'", layer.name);
             if layer_names.contains(&layer.name.as_str()) {
-                return Err(StateMachineError::Duplicate {
-                    what: "layer",
-                    name: layer.name.clone(),
-                    context: String::new(),
-                });
+                return Err(StateMachineError::Duplicate { what: "layer", name: layer.name.clone(), context: String::new() });
             }
             layer_names.push(&layer.name);
             if layer.states.is_empty() {
-                return Err(StateMachineError::EmptyLayer {
-                    layer: layer.name.clone(),
-                });
+                return Err(StateMachineError::EmptyLayer { layer: layer.name.clone() });
             }
-            check(
-                "weight",
-                layer.weight,
-                (0.0..=1.0).contains(&layer.weight),
-                "use a value in 0..=1",
-                &lctx,
-            )?;
+            check("weight", layer.weight, (0.0..=1.0).contains(&layer.weight), "use a value in 0..=1", &lctx)?;
             let additive = li > 0 && layer.blend == LayerBlend::Additive;
             let mask = match &layer.mask {
-                Some(m) => Some(masks.get(m).cloned().ok_or_else(|| {
-                    unknown("mask", m, definition.masks.keys().cloned(), lctx.clone())
-                })?),
+                Some(m) => Some(masks.get(m).cloned().ok_or_else(|| unknown("mask", m, definition.masks.keys().cloned(), lctx.clone()))?),
                 None => None,
             };
             let mut state_index: HashMap<&str, u16> = HashMap::new();
             for s in &layer.states {
-                if state_index
-                    .insert(&s.name, state_index.len() as u16)
-                    .is_some()
-                {
-                    return Err(StateMachineError::Duplicate {
-                        what: "state",
-                        name: s.name.clone(),
-                        context: format!(" in {lctx}"),
-                    });
+                if state_index.insert(&s.name, state_index.len() as u16).is_some() {
+                    return Err(StateMachineError::Duplicate { what: "state", name: s.name.clone(), context: format!(" in {lctx}") });
                 }
             }
             let state_names = || layer.states.iter().map(|s| s.name.clone());
-            let mut resolve_clip = |name: &str, context: &str, own_clips: &mut Vec<Clip<M>>| {
-                resolve_clip(
-                    name,
-                    context,
-                    additive,
-                    skeleton,
-                    clips,
-                    own_clips,
-                    &mut clip_slot,
-                )
-            };
+            let mut resolve_clip = |name: &str, context: &str, own_clips: &mut Vec<Clip<M>>| resolve_clip(name, context, additive, skeleton, clips, own_clips, &mut clip_slot);
             let mut states = Vec::new();
             for s in &layer.states {
                 let sctx = format!("{lctx} state '{}'", s.name);
@@ -443,168 +328,58 @@ impl<M: MathBackend> StateMachine<M> {
                             Some(v) => Some(lookup_var(v, "Float", &sctx)?),
                             None => None,
                         };
-                        let def = MontageDefinition {
-                            sections: vec![MontageSection::clip(clip)],
-                            loop_mode: c.loop_mode,
-                            root_motion: c.root_motion,
-                            root_joint: None,
-                        };
-                        let montage =
-                            Montage::new(def, skeleton, &own_clips).map_err(|source| {
-                                StateMachineError::Montage {
-                                    context: sctx.clone(),
-                                    source,
-                                }
-                            })?;
-                        MotionRt::Clip {
-                            montage,
-                            speed: c.speed,
-                            speed_variable,
-                        }
+                        let def = MontageDefinition { sections: vec![MontageSection::clip(clip)], loop_mode: c.loop_mode, root_motion: c.root_motion, root_joint: None };
+                        let montage = Montage::new(def, skeleton, &own_clips).map_err(|source| StateMachineError::Montage { context: sctx.clone(), source })?;
+                        MotionRt::Clip { montage, speed: c.speed, speed_variable }
                     }
-                    Motion::BlendSpace1D {
-                        variable,
-                        samples,
-                        speed,
-                        root_motion,
-                    } => {
+                    Motion::BlendSpace1D { variable, samples, speed, root_motion } => {
                         check("speed", *speed, true, "use a finite number", &sctx)?;
                         let x = lookup_var(variable, "Float", &sctx)?;
                         let mut resolved = Vec::new();
                         for (clip, position) in samples {
                             resolved.push((resolve_clip(clip, &sctx, &mut own_clips)?, *position));
                         }
-                        let space = BlendSpace::one_d(&resolved).map_err(|source| {
-                            StateMachineError::BlendSpace {
-                                context: sctx.clone(),
-                                source,
-                            }
-                        })?;
+                        let space = BlendSpace::one_d(&resolved).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?;
                         let motions = root_motions(skeleton, &own_clips, &space);
-                        MotionRt::BlendSpace {
-                            space,
-                            x,
-                            y: None,
-                            speed: *speed,
-                            root_motion: *root_motion,
-                            motions,
-                        }
+                        MotionRt::BlendSpace { space, x, y: None, speed: *speed, root_motion: *root_motion, motions }
                     }
-                    Motion::BlendSpace2D {
-                        x,
-                        y,
-                        samples,
-                        speed,
-                        root_motion,
-                    } => {
+                    Motion::BlendSpace2D { x, y, samples, speed, root_motion } => {
                         check("speed", *speed, true, "use a finite number", &sctx)?;
-                        let (x, y) = (
-                            lookup_var(x, "Float", &sctx)?,
-                            lookup_var(y, "Float", &sctx)?,
-                        );
+                        let (x, y) = (lookup_var(x, "Float", &sctx)?, lookup_var(y, "Float", &sctx)?);
                         let mut resolved = Vec::new();
                         for (clip, position) in samples {
                             resolved.push((resolve_clip(clip, &sctx, &mut own_clips)?, *position));
                         }
-                        let space = BlendSpace::two_d(&resolved).map_err(|source| {
-                            StateMachineError::BlendSpace {
-                                context: sctx.clone(),
-                                source,
-                            }
-                        })?;
+                        let space = BlendSpace::two_d(&resolved).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?;
                         let motions = root_motions(skeleton, &own_clips, &space);
-                        MotionRt::BlendSpace {
-                            space,
-                            x,
-                            y: Some(y),
-                            speed: *speed,
-                            root_motion: *root_motion,
-                            motions,
-                        }
+                        MotionRt::BlendSpace { space, x, y: Some(y), speed: *speed, root_motion: *root_motion, motions }
                     }
                 };
-                states.push(StateRt {
-                    name: Arc::from(s.name.as_str()),
-                    motion,
-                    slots: Vec::new(),
-                });
+                states.push(StateRt { name: Arc::from(s.name.as_str()), motion, slots: Vec::new() });
             }
-            let initial = *state_index.get(layer.initial.as_str()).ok_or_else(|| {
-                unknown(
-                    "state",
-                    &layer.initial,
-                    state_names(),
-                    format!("{lctx} initial"),
-                )
-            })?;
+            let initial = *state_index.get(layer.initial.as_str()).ok_or_else(|| unknown("state", &layer.initial, state_names(), format!("{lctx} initial")))?;
             let mut transitions = Vec::new();
             for (ti, t) in layer.transitions.iter().enumerate() {
                 let tctx = format!("{lctx} transition {ti} ({} -> {})", t.from, t.to);
                 let from = if t.from == "*" {
                     None
                 } else {
-                    Some(*state_index.get(t.from.as_str()).ok_or_else(|| {
-                        unknown(
-                            "state",
-                            &t.from,
-                            state_names().chain(["*".to_owned()]),
-                            tctx.clone(),
-                        )
-                    })?)
+                    Some(*state_index.get(t.from.as_str()).ok_or_else(|| unknown("state", &t.from, state_names().chain(["*".to_owned()]), tctx.clone()))?)
                 };
-                let to = *state_index
-                    .get(t.to.as_str())
-                    .ok_or_else(|| unknown("state", &t.to, state_names(), tctx.clone()))?;
-                check(
-                    "duration",
-                    t.duration,
-                    t.duration >= 0.0,
-                    "use seconds >= 0",
-                    &tctx,
-                )?;
-                check(
-                    "offset",
-                    t.offset,
-                    (0.0..=1.0).contains(&t.offset),
-                    "use a ratio in 0..=1",
-                    &tctx,
-                )?;
+                let to = *state_index.get(t.to.as_str()).ok_or_else(|| unknown("state", &t.to, state_names(), tctx.clone()))?;
+                check("duration", t.duration, t.duration >= 0.0, "use seconds >= 0", &tctx)?;
+                check("offset", t.offset, (0.0..=1.0).contains(&t.offset), "use a ratio in 0..=1", &tctx)?;
                 let mut conditions = Vec::new();
                 for c in &t.conditions {
                     conditions.push(match c {
-                        Condition::Float {
-                            var,
-                            op,
-                            value,
-                            tolerance,
-                        } => {
+                        Condition::Float { var, op, value, tolerance } => {
                             check("value", *value, true, "use a finite number", &tctx)?;
-                            check(
-                                "tolerance",
-                                *tolerance,
-                                *tolerance >= 0.0,
-                                "use a value >= 0",
-                                &tctx,
-                            )?;
-                            ConditionRt::Float {
-                                var: lookup_var(var, "Float", &tctx)?,
-                                op: *op,
-                                value: *value,
-                                tolerance: *tolerance,
-                            }
+                            check("tolerance", *tolerance, *tolerance >= 0.0, "use a value >= 0", &tctx)?;
+                            ConditionRt::Float { var: lookup_var(var, "Float", &tctx)?, op: *op, value: *value, tolerance: *tolerance }
                         }
-                        Condition::Int { var, op, value } => ConditionRt::Int {
-                            var: lookup_var(var, "Int", &tctx)?,
-                            op: *op,
-                            value: *value,
-                        },
-                        Condition::Bool { var, value } => ConditionRt::Bool {
-                            var: lookup_var(var, "Bool", &tctx)?,
-                            value: *value,
-                        },
-                        Condition::Trigger(var) => {
-                            ConditionRt::Trigger(lookup_var(var, "Trigger", &tctx)?)
-                        }
+                        Condition::Int { var, op, value } => ConditionRt::Int { var: lookup_var(var, "Int", &tctx)?, op: *op, value: *value },
+                        Condition::Bool { var, value } => ConditionRt::Bool { var: lookup_var(var, "Bool", &tctx)?, value: *value },
+                        Condition::Trigger(var) => ConditionRt::Trigger(lookup_var(var, "Trigger", &tctx)?),
                         Condition::ExitTime(r) => {
                             check("exit time", *r, *r >= 0.0, "use a ratio >= 0", &tctx)?;
                             ConditionRt::ExitTime(*r)
@@ -613,10 +388,7 @@ impl<M: MathBackend> StateMachine<M> {
                             if let Some(f) = from {
                                 if let MotionRt::Clip { montage, .. } = &states[f as usize].motion {
                                     if montage.loop_mode() != crate::sampling::LoopMode::Once {
-                                        warnings.push(StateMachineWarning::AtEndOnLoopingState {
-                                            layer: layer.name.clone(),
-                                            state: t.from.clone(),
-                                        });
+                                        warnings.push(StateMachineWarning::AtEndOnLoopingState { layer: layer.name.clone(), state: t.from.clone() });
                                     }
                                 }
                             }
@@ -624,16 +396,7 @@ impl<M: MathBackend> StateMachine<M> {
                         }
                     });
                 }
-                transitions.push(TransitionRt {
-                    from,
-                    to,
-                    conditions,
-                    duration: t.duration,
-                    curve: t.curve,
-                    offset: t.offset,
-                    interruptible: t.interruptible,
-                    label: Arc::from(format!("{}->{}", t.from, t.to).as_str()),
-                });
+                transitions.push(TransitionRt { from, to, conditions, duration: t.duration, curve: t.curve, offset: t.offset, interruptible: t.interruptible, label: Arc::from(format!("{}->{}", t.from, t.to).as_str()) });
             }
             // Reachability from the initial state.
             let mut reached = vec![false; states.len()];
@@ -651,25 +414,12 @@ impl<M: MathBackend> StateMachine<M> {
             }
             for (i, r) in reached.iter().enumerate() {
                 if !r {
-                    warnings.push(StateMachineWarning::UnreachableState {
-                        layer: layer.name.clone(),
-                        state: layer.states[i].name.clone(),
-                    });
+                    warnings.push(StateMachineWarning::UnreachableState { layer: layer.name.clone(), state: layer.states[i].name.clone() });
                 }
             }
-            layers.push(LayerRt {
-                name: Arc::from(layer.name.as_str()),
-                weight: layer.weight,
-                mask,
-                blend: layer.blend,
-                initial,
-                states,
-                transitions,
-                held: HeldLayout::default(),
-            });
+            layers.push(LayerRt { name: Arc::from(layer.name.as_str()), weight: layer.weight, mask, blend: layer.blend, initial, states, transitions, held: HeldLayout::default() });
         }
-        let (cursor_count, held_vec3, held_quat) =
-            lay_out_scratch(&mut layers, skeleton.joint_count(), &own_clips);
+        let (cursor_count, held_vec3, held_quat) = lay_out_scratch(&mut layers, skeleton.joint_count(), &own_clips);
         Ok(Self {
             definition,
             variables,
@@ -677,10 +427,7 @@ impl<M: MathBackend> StateMachine<M> {
             layers,
             joint_count: skeleton.joint_count(),
             rest_pose: skeleton.rest_pose().to_vec(),
-            clip_bits: own_clips
-                .iter()
-                .map(|c| crate::accumulate::track_bits(c, skeleton.joint_count()))
-                .collect(),
+            clip_bits: own_clips.iter().map(|c| crate::accumulate::track_bits(c, skeleton.joint_count())).collect(),
             cursor_count,
             held_vec3,
             held_quat,
@@ -715,10 +462,7 @@ impl<M: MathBackend> StateMachine<M> {
     }
     /// A state's name.
     pub fn state_name(&self, layer: usize, state: usize) -> Option<&str> {
-        self.layers
-            .get(layer)
-            .and_then(|l| l.states.get(state))
-            .map(|s| &*s.name)
+        self.layers.get(layer).and_then(|l| l.states.get(state)).map(|s| &*s.name)
     }
     /// Joint count of the skeleton the machine is bound to.
     pub fn joint_count(&self) -> usize {
@@ -744,28 +488,12 @@ fn resolve_clip<M: MathBackend>(
     if let Some(&slot) = clip_slot.get(&(name.to_owned(), additive)) {
         return Ok(slot);
     }
-    let clip = clips.iter().find(|c| c.name() == name).ok_or_else(|| {
-        unknown(
-            "clip",
-            name,
-            clips.iter().map(|c| c.name().to_owned()),
-            context.to_owned(),
-        )
-    })?;
+    let clip = clips.iter().find(|c| c.name() == name).ok_or_else(|| unknown("clip", name, clips.iter().map(|c| c.name().to_owned()), context.to_owned()))?;
     let clip = if additive {
         let raw = clip.to_raw();
-        raw.make_additive(
-            skeleton,
-            AdditiveReference::ClipFrame {
-                clip: &raw,
-                time_seconds: 0.0,
-            },
-        )
-        .and_then(|r| r.build(skeleton.joint_count()))
-        .map_err(|source| StateMachineError::Clip {
-            context: context.to_owned(),
-            source,
-        })?
+        raw.make_additive(skeleton, AdditiveReference::ClipFrame { clip: &raw, time_seconds: 0.0 })
+            .and_then(|r| r.build(skeleton.joint_count()))
+            .map_err(|source| StateMachineError::Clip { context: context.to_owned(), source })?
     } else {
         clip.clone()
     };
@@ -776,11 +504,7 @@ fn resolve_clip<M: MathBackend>(
 
 /// Places every state's key cursors and every layer's held pose in a
 /// context's arrays; returns the cursor, vector and quaternion counts.
-fn lay_out_scratch<M: MathBackend>(
-    layers: &mut [LayerRt<M>],
-    joint_count: usize,
-    clips: &[Clip<M>],
-) -> (usize, usize, usize) {
+fn lay_out_scratch<M: MathBackend>(layers: &mut [LayerRt<M>], joint_count: usize, clips: &[Clip<M>]) -> (usize, usize, usize) {
     let (mut cursors, mut vec3, mut quat) = (0, 0, 0);
     for (li, layer) in layers.iter_mut().enumerate() {
         let (mut layer_clips, mut roots) = (Vec::new(), Vec::new());
@@ -793,12 +517,7 @@ fn lay_out_scratch<M: MathBackend>(
                     }
                     montage.sections.iter().map(|s| s.clip).collect()
                 }
-                MotionRt::BlendSpace {
-                    space,
-                    root_motion,
-                    motions,
-                    ..
-                } => {
+                MotionRt::BlendSpace { space, root_motion, motions, .. } => {
                     if *root_motion != RootMotionMode::KeepInPose {
                         roots.extend(motions.first().map(|m| m.joint));
                     }
@@ -816,19 +535,9 @@ fn lay_out_scratch<M: MathBackend>(
             layer_clips.extend(state_clips);
         }
         // The base layer's mask is not applied (it is the whole pose).
-        let mask = if li > 0 {
-            layer.mask.as_ref().map(|m| m.weights())
-        } else {
-            None
-        };
+        let mask = if li > 0 { layer.mask.as_ref().map(|m| m.weights()) } else { None };
         let additive = li > 0 && layer.blend == LayerBlend::Additive;
-        let mut held = HeldLayout::new(
-            joint_count,
-            layer_clips.iter().filter_map(|&c| clips.get(c)),
-            &roots,
-            mask,
-            additive,
-        );
+        let mut held = HeldLayout::new(joint_count, layer_clips.iter().filter_map(|&c| clips.get(c)), &roots, mask, additive);
         held.vec3_start = vec3;
         held.quat_start = quat;
         vec3 += held.vec3_len();
@@ -842,11 +551,7 @@ fn lay_out_scratch<M: MathBackend>(
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct VariableId(pub(crate) u16);
 
-fn root_motions<M: MathBackend>(
-    skeleton: &Skeleton<M>,
-    clips: &[Clip<M>],
-    space: &BlendSpace,
-) -> Vec<ClipRootMotion<M>> {
+fn root_motions<M: MathBackend>(skeleton: &Skeleton<M>, clips: &[Clip<M>], space: &BlendSpace) -> Vec<ClipRootMotion<M>> {
     // One root-motion joint for the whole space: the highest joint any sample
     // translates (as for montages), so every sample measures the same joint.
     let depth = |mut k: usize| {
@@ -860,17 +565,8 @@ fn root_motions<M: MathBackend>(
     let joint = space
         .samples()
         .iter()
-        .flat_map(|s| {
-            clips[s.clip]
-                .translation_tracks()
-                .iter()
-                .map(|h| h.joint as usize)
-        })
+        .flat_map(|s| clips[s.clip].translation_tracks().iter().map(|h| h.joint as usize))
         .min_by_key(|&j| (depth(j), j))
         .unwrap_or(0);
-    space
-        .samples()
-        .iter()
-        .map(|s| ClipRootMotion::new(skeleton, &clips[s.clip], joint))
-        .collect()
+    space.samples().iter().map(|s| ClipRootMotion::new(skeleton, &clips[s.clip], joint)).collect()
 }

@@ -29,15 +29,8 @@ impl<M: MathBackend> StateMachine<M> {
     /// Resolves the float curve `name` in every clip the machine plays;
     /// `None` when no clip has a curve by that name.
     pub fn bind_curve(&self, name: &str) -> Option<CurveBinding> {
-        let per_clip: Vec<Option<u16>> = self
-            .clips
-            .iter()
-            .map(|c| c.curve_index(name).map(|i| i as u16))
-            .collect();
-        per_clip
-            .iter()
-            .any(Option::is_some)
-            .then_some(CurveBinding { per_clip })
+        let per_clip: Vec<Option<u16>> = self.clips.iter().map(|c| c.curve_index(name).map(|i| i as u16)).collect();
+        per_clip.iter().any(Option::is_some).then_some(CurveBinding { per_clip })
     }
 }
 
@@ -47,18 +40,11 @@ impl<M: MathBackend> StateMachineInstance<M> {
     /// their poses; during a cross-fade both states weighted by the fade.
     /// Clips without the curve do not take part; `None` when no playing clip
     /// has it (the caller picks a default, e.g. contact = 1).
-    pub fn curve_value(
-        &self,
-        machine: &StateMachine<M>,
-        layer: usize,
-        curve: &CurveBinding,
-    ) -> Option<f32> {
+    pub fn curve_value(&self, machine: &StateMachine<M>, layer: usize, curve: &CurveBinding) -> Option<f32> {
         let l = self.layers.get(layer)?;
         let current = self.state_curve(machine, layer, &l.current, curve);
         let source = match (&l.source, l.fade) {
-            (Source::Live(s), Some(f)) => self
-                .state_curve(machine, layer, s, curve)
-                .map(|v| (v, 1.0 - f.weight())),
+            (Source::Live(s), Some(f)) => self.state_curve(machine, layer, s, curve).map(|v| (v, 1.0 - f.weight())),
             _ => None,
         };
         let current = current.map(|v| (v, l.fade.map_or(1.0, |f| f.weight())));
@@ -70,29 +56,9 @@ impl<M: MathBackend> StateMachineInstance<M> {
         }
     }
 
-    fn state_curve(
-        &self,
-        machine: &StateMachine<M>,
-        layer: usize,
-        active: &ActiveState<M>,
-        curve: &CurveBinding,
-    ) -> Option<f32> {
-        let value = |clip: usize, t: f32| {
-            curve
-                .per_clip
-                .get(clip)
-                .copied()
-                .flatten()
-                .and_then(|i| machine.clips[clip].curves().get(i as usize))
-                .map(|c| c.sample(t))
-        };
-        match &machine
-            .layers
-            .get(layer)?
-            .states
-            .get(active.state as usize)?
-            .motion
-        {
+    fn state_curve(&self, machine: &StateMachine<M>, layer: usize, active: &ActiveState<M>, curve: &CurveBinding) -> Option<f32> {
+        let value = |clip: usize, t: f32| curve.per_clip.get(clip).copied().flatten().and_then(|i| machine.clips[clip].curves().get(i as usize)).map(|c| c.sample(t));
+        match &machine.layers.get(layer)?.states.get(active.state as usize)?.motion {
             MotionRt::Empty => None,
             MotionRt::Clip { montage, .. } => {
                 let (clip, t) = active.player.clip_at_playhead(montage);
@@ -106,9 +72,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 let (mut sum, mut total) = (0.0f32, 0.0f32);
                 for (s, &w) in space.samples().iter().zip(weights.iter()) {
                     if w > 0.0 {
-                        if let Some(v) =
-                            value(s.clip, ratio * machine.clips[s.clip].duration_seconds())
-                        {
+                        if let Some(v) = value(s.clip, ratio * machine.clips[s.clip].duration_seconds()) {
                             sum += w * v;
                             total += w;
                         }

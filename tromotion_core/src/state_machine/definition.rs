@@ -2,9 +2,9 @@
 //! Everything refers to states, variables, masks, clips and joints by name;
 //! [`super::StateMachine::new`] resolves the names once.
 
-use crate::loop_mode::LoopMode;
 use crate::mask::RawMask;
 use crate::root_motion::RootMotionMode;
+use crate::loop_mode::LoopMode;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -25,25 +25,18 @@ pub struct StateMachineDefinition {
 
 /// Reads the mask map, rejecting a name given twice (a map would silently
 /// keep the last one).
-fn unique_masks<'de, D: serde::Deserializer<'de>>(
-    deserializer: D,
-) -> Result<BTreeMap<String, RawMask>, D::Error> {
+fn unique_masks<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<BTreeMap<String, RawMask>, D::Error> {
     struct Masks;
     impl<'de> serde::de::Visitor<'de> for Masks {
         type Value = BTreeMap<String, RawMask>;
         fn expecting(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
             f.write_str("a map of mask names to masks")
         }
-        fn visit_map<A: serde::de::MapAccess<'de>>(
-            self,
-            mut map: A,
-        ) -> Result<Self::Value, A::Error> {
+        fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
             let mut masks = BTreeMap::new();
             while let Some((name, mask)) = map.next_entry::<String, RawMask>()? {
                 if masks.contains_key(&name) {
-                    return Err(serde::de::Error::custom(format_args!(
-                        "mask '{name}' is defined twice; names must be unique"
-                    )));
+                    return Err(serde::de::Error::custom(format_args!("mask '{name}' is defined twice; names must be unique")));
                 }
                 masks.insert(name, mask);
             }
@@ -295,10 +288,7 @@ pub enum Condition {
         /// The value.
         value: f32,
         /// Equality tolerance for `Eq` / `Ne`.
-        #[serde(
-            default = "default_tolerance",
-            skip_serializing_if = "is_default_tolerance"
-        )]
+        #[serde(default = "default_tolerance", skip_serializing_if = "is_default_tolerance")]
         tolerance: f32,
     },
     /// Compare an int variable with a value.

@@ -29,10 +29,7 @@
 use super::compile::{MotionRt, StateMachine};
 use super::definition::{LayerBlend, MAX_LAYERS};
 use super::instance::{float, ActiveState, Source, StateMachineInstance};
-use crate::accumulate::{
-    accumulate_clip, add_weighted, normalize_accumulated, reset_accumulator, with_joint_weight,
-    zero, Acc, AllJoints, BitsOf, JointWeight, JointWeights, ADDITIVE, BLEND, LERP, WRITE,
-};
+use crate::accumulate::{accumulate_clip, add_weighted, BitsOf, normalize_accumulated, reset_accumulator, with_joint_weight, zero, Acc, AllJoints, JointWeight, JointWeights, ADDITIVE, BLEND, LERP, WRITE};
 use crate::blend::DEFAULT_BLEND_THRESHOLD;
 use crate::blend_space::MAX_BLEND_SPACE_SAMPLES;
 use crate::math::{GlamBackend, MathBackend};
@@ -40,6 +37,7 @@ use crate::root_motion::RootMotionMode;
 use crate::sampling::{JobError, LoopMode};
 use crate::skeleton::Skeleton;
 use crate::transform::JointTransform;
+
 
 /// One pose a layer blends, as evaluated: what a held pose is rebuilt from.
 #[derive(Clone, Copy, Debug)]
@@ -49,11 +47,7 @@ enum Leaf {
     /// A clip state: its montage section at a clip time.
     Clip { state: u16, section: u16, time: f32 },
     /// A blend-space state at a phase (`0..1`) and parameter.
-    Space {
-        state: u16,
-        ratio: f32,
-        parameter: [f32; 2],
-    },
+    Space { state: u16, ratio: f32, parameter: [f32; 2] },
     /// The layer's held pose (the source of an interrupted cross-fade).
     Held,
 }
@@ -72,23 +66,11 @@ struct LayerEval {
 
 impl LayerEval {
     /// A new context's layer: the rest pose, full weight.
-    const REST: Self = Self {
-        leaves: [(Leaf::Rest, 1.0), (Leaf::Rest, 0.0), (Leaf::Rest, 0.0)],
-        count: 1,
-        factor: 1.0,
-    };
+    const REST: Self = Self { leaves: [(Leaf::Rest, 1.0), (Leaf::Rest, 0.0), (Leaf::Rest, 0.0)], count: 1, factor: 1.0 };
     /// An idle upper layer (`Empty`, no fade): nothing sampled, weight 0.
-    const IDLE: Self = Self {
-        leaves: [(Leaf::Rest, 0.0); 3],
-        count: 0,
-        factor: 0.0,
-    };
+    const IDLE: Self = Self { leaves: [(Leaf::Rest, 0.0); 3], count: 0, factor: 0.0 };
     fn single(leaf: Leaf, factor: f32) -> Self {
-        Self {
-            leaves: [(leaf, 1.0), (Leaf::Rest, 0.0), (Leaf::Rest, 0.0)],
-            count: 1,
-            factor,
-        }
+        Self { leaves: [(leaf, 1.0), (Leaf::Rest, 0.0), (Leaf::Rest, 0.0)], count: 1, factor }
     }
     fn leaves(&self) -> &[(Leaf, f32)] {
         &self.leaves[..(self.count as usize).min(3)]
@@ -133,15 +115,7 @@ impl<M: MathBackend> StateMachineContext<M> {
             weights: vec![0.0; skeleton.joint_count()],
             held_vec3,
             held_quat,
-            layers: machine
-                .layers
-                .iter()
-                .map(|_| LayerScratch {
-                    last: LayerEval::REST,
-                    held_factor: 1.0,
-                    captured_generation: 0,
-                })
-                .collect(),
+            layers: machine.layers.iter().map(|_| LayerScratch { last: LayerEval::REST, held_factor: 1.0, captured_generation: 0 }).collect(),
         }
     }
     /// Bytes this value occupies, counting `Vec` capacities: the inline
@@ -166,13 +140,7 @@ impl<M: MathBackend> StateMachineContext<M> {
     }
 
     fn check(&self, machine: &StateMachine<M>) -> Result<(), JobError> {
-        let mismatch = |actual: usize, expected: usize| {
-            Err(JobError::LengthMismatch {
-                what: "state machine context",
-                actual,
-                expected,
-            })
-        };
+        let mismatch = |actual: usize, expected: usize| Err(JobError::LengthMismatch { what: "state machine context", actual, expected });
         if self.layers.len() != machine.layers.len() {
             return mismatch(self.layers.len(), machine.layers.len());
         }
@@ -183,21 +151,14 @@ impl<M: MathBackend> StateMachineContext<M> {
             return mismatch(self.weights.len(), machine.joint_count);
         }
         if self.held_vec3.len() != machine.held_vec3 || self.held_quat.len() != machine.held_quat {
-            return mismatch(
-                self.held_vec3.len() + self.held_quat.len(),
-                machine.held_vec3 + machine.held_quat,
-            );
+            return mismatch(self.held_vec3.len() + self.held_quat.len(), machine.held_vec3 + machine.held_quat);
         }
         Ok(())
     }
 
     /// `layer`'s last evaluated pose and its share of the layer weight,
     /// rebuilt into a new pose (snapshots).
-    fn rebuild_last(
-        &self,
-        machine: &StateMachine<M>,
-        layer: usize,
-    ) -> Option<(Vec<JointTransform<M>>, f32)> {
+    fn rebuild_last(&self, machine: &StateMachine<M>, layer: usize) -> Option<(Vec<JointTransform<M>>, f32)> {
         let scratch = self.layers.get(layer)?;
         self.check(machine).ok()?;
         let rest = &machine.rest_pose;
@@ -209,85 +170,42 @@ impl<M: MathBackend> StateMachineContext<M> {
         let mut weights = vec![0.0; rest.len()];
         let mut cursors = self.cursors.clone();
         let held = (&*self.held_vec3, &*self.held_quat);
-        let mut target = Acc::<M, BLEND> {
-            pose: &mut pose,
-            sums: &mut weights,
-            lerp: 0.0,
-        };
-        put_layer::<M, _, WRITE, BLEND>(
-            machine,
-            rest,
-            layer,
-            &scratch.last,
-            1.0,
-            AllJoints,
-            &mut cursors,
-            held,
-            &mut target,
-        )
-        .ok()?;
+        let mut target = Acc::<M, BLEND> { pose: &mut pose, sums: &mut weights, lerp: 0.0 };
+        put_layer::<M, _, WRITE, BLEND>(machine, rest, layer, &scratch.last, 1.0, AllJoints, &mut cursors, held, &mut target).ok()?;
         normalize_accumulated(rest, &weights, DEFAULT_BLEND_THRESHOLD, &mut pose);
         Some((pose, scratch.last.factor))
     }
     /// Snapshots: the pose an interrupted fade of `layer` blends from and its
     /// share of the layer weight, for an instance at freeze `generation` (not
     /// captured yet: the last pose, which the next evaluate captures).
-    pub(crate) fn frozen_source(
-        &self,
-        machine: &StateMachine<M>,
-        layer: usize,
-        generation: u32,
-    ) -> Option<(Vec<JointTransform<M>>, f32)> {
+    pub(crate) fn frozen_source(&self, machine: &StateMachine<M>, layer: usize, generation: u32) -> Option<(Vec<JointTransform<M>>, f32)> {
         let scratch = self.layers.get(layer)?;
         if scratch.captured_generation != generation {
             return self.rebuild_last(machine, layer);
         }
         self.check(machine).ok()?;
         let held = &machine.layers.get(layer)?.held;
-        Some((
-            held.expand(&machine.rest_pose, &self.held_vec3, &self.held_quat),
-            scratch.held_factor,
-        ))
+        Some((held.expand(&machine.rest_pose, &self.held_vec3, &self.held_quat), scratch.held_factor))
     }
     /// Snapshots: the last evaluated pose of `layer` and its share of the layer weight.
-    pub(crate) fn last_output(
-        &self,
-        machine: &StateMachine<M>,
-        layer: usize,
-    ) -> Option<(Vec<JointTransform<M>>, f32)> {
+    pub(crate) fn last_output(&self, machine: &StateMachine<M>, layer: usize) -> Option<(Vec<JointTransform<M>>, f32)> {
         self.rebuild_last(machine, layer)
     }
     /// Snapshots: restores `layer`'s held pose (an interrupted fade's
     /// source); `false` (and no change) when it does not fit the skeleton.
-    pub(crate) fn restore_held(
-        &mut self,
-        machine: &StateMachine<M>,
-        layer: usize,
-        pose: &[JointTransform<M>],
-        factor: f32,
-    ) -> bool {
+    pub(crate) fn restore_held(&mut self, machine: &StateMachine<M>, layer: usize, pose: &[JointTransform<M>], factor: f32) -> bool {
         if pose.len() != machine.joint_count || self.check(machine).is_err() {
             return false;
         }
-        let (Some(scratch), Some(l)) = (self.layers.get_mut(layer), machine.layers.get(layer))
-        else {
-            return false;
-        };
-        l.held
-            .gather(pose, &mut self.held_vec3, &mut self.held_quat);
+        let (Some(scratch), Some(l)) = (self.layers.get_mut(layer), machine.layers.get(layer)) else { return false };
+        l.held.gather(pose, &mut self.held_vec3, &mut self.held_quat);
         scratch.held_factor = factor;
         true
     }
     /// Snapshots: restores `layer`'s last evaluated pose (which an
     /// interruption on the next update holds) into the held-pose buffer;
     /// `false` when it does not fit the skeleton.
-    pub(crate) fn restore_last(
-        &mut self,
-        machine: &StateMachine<M>,
-        layer: usize,
-        pose: &[JointTransform<M>],
-        factor: f32,
-    ) -> bool {
+    pub(crate) fn restore_last(&mut self, machine: &StateMachine<M>, layer: usize, pose: &[JointTransform<M>], factor: f32) -> bool {
         if !self.restore_held(machine, layer, pose, factor) {
             return false;
         }
@@ -298,12 +216,7 @@ impl<M: MathBackend> StateMachineContext<M> {
     }
     /// Snapshots: sets `layer`'s last evaluation to what `instance` shows now
     /// (when the held buffer already holds the layer's frozen source).
-    pub(crate) fn restore_last_from(
-        &mut self,
-        machine: &StateMachine<M>,
-        instance: &StateMachineInstance<M>,
-        layer: usize,
-    ) {
+    pub(crate) fn restore_last_from(&mut self, machine: &StateMachine<M>, instance: &StateMachineInstance<M>, layer: usize) {
         if let Some(scratch) = self.layers.get_mut(layer) {
             scratch.last = describe(machine, instance, layer, scratch.held_factor);
         }
@@ -325,83 +238,37 @@ struct Visible<'a, W> {
 impl<W: JointWeight> JointWeight for Visible<'_, W> {
     #[inline(always)]
     fn at(self, joint: usize) -> f32 {
-        let replaced = self.above.iter().any(|&(_, a, mask)| {
-            a * mask.map_or(1.0, |m| m.get(joint).copied().unwrap_or(0.0)) >= 1.0
-        });
-        if replaced {
-            0.0
-        } else {
-            self.inner.at(joint)
-        }
+        let replaced = self.above.iter().any(|&(_, a, mask)| a * mask.map_or(1.0, |m| m.get(joint).copied().unwrap_or(0.0)) >= 1.0);
+        if replaced { 0.0 } else { self.inner.at(joint) }
     }
 }
 
 /// A state index the machine's layer does not have (an instance or record of
 /// another machine).
 fn bad_state<M: MathBackend>(machine: &StateMachine<M>, layer: usize, state: u16) -> JobError {
-    JobError::LengthMismatch {
-        what: "state machine layer states",
-        actual: machine.layers.get(layer).map_or(0, |l| l.states.len()),
-        expected: state as usize + 1,
-    }
+    JobError::LengthMismatch { what: "state machine layer states", actual: machine.layers.get(layer).map_or(0, |l| l.states.len()), expected: state as usize + 1 }
 }
 
 /// What `active` shows: its pose and whether it has one (0 for `Empty`).
-fn leaf_of<M: MathBackend>(
-    machine: &StateMachine<M>,
-    instance: &StateMachineInstance<M>,
-    layer: usize,
-    active: &ActiveState<M>,
-) -> (Leaf, f32) {
-    let Some(state) = machine
-        .layers
-        .get(layer)
-        .and_then(|l| l.states.get(active.state as usize))
-    else {
-        return (Leaf::Rest, 0.0);
-    };
+fn leaf_of<M: MathBackend>(machine: &StateMachine<M>, instance: &StateMachineInstance<M>, layer: usize, active: &ActiveState<M>) -> (Leaf, f32) {
+    let Some(state) = machine.layers.get(layer).and_then(|l| l.states.get(active.state as usize)) else { return (Leaf::Rest, 0.0) };
     match &state.motion {
         MotionRt::Empty => (Leaf::Rest, 0.0),
         MotionRt::Clip { montage, .. } => {
-            let (section, time) =
-                montage.section_at(montage.local_time(active.player.playhead_seconds()));
-            (
-                Leaf::Clip {
-                    state: active.state,
-                    section: section as u16,
-                    time,
-                },
-                1.0,
-            )
+            let (section, time) = montage.section_at(montage.local_time(active.player.playhead_seconds()));
+            (Leaf::Clip { state: active.state, section: section as u16, time }, 1.0)
         }
         MotionRt::BlendSpace { x, y, .. } => {
-            let parameter = [
-                float(&instance.variables, *x),
-                y.map_or(0.0, |y| float(&instance.variables, y)),
-            ];
-            (
-                Leaf::Space {
-                    state: active.state,
-                    ratio: (active.ratio - active.ratio.floor()) as f32,
-                    parameter,
-                },
-                1.0,
-            )
+            let parameter = [float(&instance.variables, *x), y.map_or(0.0, |y| float(&instance.variables, y))];
+            (Leaf::Space { state: active.state, ratio: (active.ratio - active.ratio.floor()) as f32, parameter }, 1.0)
         }
     }
 }
 
 /// `layer` of `instance` as this evaluate blends it (`held_factor`: the
 /// share of its held pose, if it blends from one).
-fn describe<M: MathBackend>(
-    machine: &StateMachine<M>,
-    instance: &StateMachineInstance<M>,
-    layer: usize,
-    held_factor: f32,
-) -> LayerEval {
-    let Some(state) = instance.layers.get(layer) else {
-        return LayerEval::IDLE;
-    };
+fn describe<M: MathBackend>(machine: &StateMachine<M>, instance: &StateMachineInstance<M>, layer: usize, held_factor: f32) -> LayerEval {
+    let Some(state) = instance.layers.get(layer) else { return LayerEval::IDLE };
     let (target, target_factor) = leaf_of(machine, instance, layer, &state.current);
     if layer > 0 && target_factor == 0.0 && state.fade.is_none() {
         // An idle upper layer (Empty, no fade) weighs 0: nothing to sample.
@@ -422,32 +289,12 @@ fn describe<M: MathBackend>(
     // As BlendingJob normalises two layers (the rest pose fills a total
     // below the threshold).
     let total = ws + wt;
-    let (norm, rest) = if total >= DEFAULT_BLEND_THRESHOLD {
-        (1.0 / total, 0.0)
-    } else {
-        (
-            1.0 / DEFAULT_BLEND_THRESHOLD,
-            (DEFAULT_BLEND_THRESHOLD - total) / DEFAULT_BLEND_THRESHOLD,
-        )
-    };
-    let mut eval = LayerEval {
-        leaves: [(Leaf::Rest, 0.0); 3],
-        count: 0,
-        factor,
-    };
+    let (norm, rest) = if total >= DEFAULT_BLEND_THRESHOLD { (1.0 / total, 0.0) } else { (1.0 / DEFAULT_BLEND_THRESHOLD, (DEFAULT_BLEND_THRESHOLD - total) / DEFAULT_BLEND_THRESHOLD) };
+    let mut eval = LayerEval { leaves: [(Leaf::Rest, 0.0); 3], count: 0, factor };
     // A blend space first: its rotations can be normalised on their own
     // before the other side is added (see `put_layer`).
-    let (first, second) =
-        if matches!(target, Leaf::Space { .. }) && !matches!(source.0, Leaf::Space { .. }) {
-            ((target, wt), (source.0, ws))
-        } else {
-            ((source.0, ws), (target, wt))
-        };
-    for (leaf, weight) in [
-        (first.0, first.1 * norm),
-        (second.0, second.1 * norm),
-        (Leaf::Rest, rest),
-    ] {
+    let (first, second) = if matches!(target, Leaf::Space { .. }) && !matches!(source.0, Leaf::Space { .. }) { ((target, wt), (source.0, ws)) } else { ((source.0, ws), (target, wt)) };
+    for (leaf, weight) in [(first.0, first.1 * norm), (second.0, second.1 * norm), (Leaf::Rest, rest)] {
         if weight > 0.0 {
             eval.leaves[eval.count as usize] = (leaf, weight);
             eval.count += 1;
@@ -477,17 +324,7 @@ fn put_layer<M: MathBackend, W: JointWeight, const FIRST: u8, const MODE: u8>(
     }
     for (i, &(leaf, weight)) in eval.leaves().iter().enumerate() {
         if i == 0 {
-            put_leaf(
-                machine,
-                rest,
-                layer,
-                leaf,
-                weight * scale,
-                joints,
-                cursors,
-                held,
-                &mut target.with_mode::<FIRST>(),
-            )?;
+            put_leaf(machine, rest, layer, leaf, weight * scale, joints, cursors, held, &mut target.with_mode::<FIRST>())?;
             if FIRST == WRITE && eval.count > 1 && matches!(leaf, Leaf::Space { .. }) {
                 // A cross-fade from (or to) a blend space: its samples'
                 // rotations normalised first, as a blend of the two poses.
@@ -496,17 +333,7 @@ fn put_layer<M: MathBackend, W: JointWeight, const FIRST: u8, const MODE: u8>(
                 }
             }
         } else {
-            put_leaf(
-                machine,
-                rest,
-                layer,
-                leaf,
-                weight * scale,
-                joints,
-                cursors,
-                held,
-                target,
-            )?;
+            put_leaf(machine, rest, layer, leaf, weight * scale, joints, cursors, held, target)?;
         }
     }
     Ok(())
@@ -521,24 +348,13 @@ const fn then_blend(mode: u8) -> bool {
 /// The key cursors of a clip slot.
 fn slot<'c>(cursors: &'c mut [u16], start: Option<&usize>) -> Result<&'c mut [u16], JobError> {
     let available = cursors.len();
-    start
-        .and_then(|&s| cursors.get_mut(s..))
-        .ok_or(JobError::LengthMismatch {
-            what: "state machine context cursors",
-            actual: available,
-            expected: start.map_or(0, |&s| s + 1),
-        })
+    start.and_then(|&s| cursors.get_mut(s..)).ok_or(JobError::LengthMismatch { what: "state machine context cursors", actual: available, expected: start.map_or(0, |&s| s + 1) })
 }
 
 /// Puts one more transform at `joint` after a source's joints: added in
 /// `WRITE` / `LERP` mode (the source cleared or lerped it), else put in `MODE`.
 #[inline]
-fn put_after<M: MathBackend, const MODE: u8>(
-    target: &mut Acc<'_, M, MODE>,
-    joint: usize,
-    w: f32,
-    x: &JointTransform<M>,
-) {
+fn put_after<M: MathBackend, const MODE: u8>(target: &mut Acc<'_, M, MODE>, joint: usize, w: f32, x: &JointTransform<M>) {
     if w > 0.0 {
         if then_blend(MODE) {
             target.with_mode::<BLEND>().put(joint, w, x);
@@ -562,20 +378,8 @@ fn put_leaf<M: MathBackend, W: JointWeight, const MODE: u8>(
     held: (&[M::Vec3], &[M::Quat]),
     target: &mut Acc<'_, M, MODE>,
 ) -> Result<(), JobError> {
-    let state = |s: u16| {
-        machine
-            .layers
-            .get(layer)
-            .and_then(|l| l.states.get(s as usize))
-            .ok_or_else(|| bad_state(machine, layer, s))
-    };
-    let clip = |c: usize| {
-        machine.clips.get(c).ok_or(JobError::LengthMismatch {
-            what: "state machine clip list",
-            actual: machine.clips.len(),
-            expected: c + 1,
-        })
-    };
+    let state = |s: u16| machine.layers.get(layer).and_then(|l| l.states.get(s as usize)).ok_or_else(|| bad_state(machine, layer, s));
+    let clip = |c: usize| machine.clips.get(c).ok_or(JobError::LengthMismatch { what: "state machine clip list", actual: machine.clips.len(), expected: c + 1 });
     match leaf {
         Leaf::Rest => {
             for (j, r) in rest.iter().enumerate() {
@@ -590,73 +394,29 @@ fn put_leaf<M: MathBackend, W: JointWeight, const MODE: u8>(
             }
         }
         Leaf::Held => match machine.layers.get(layer) {
-            Some(l) => l
-                .held
-                .accumulate(rest, held.0, held.1, weight, joints, target),
+            Some(l) => l.held.accumulate(rest, held.0, held.1, weight, joints, target),
             None => return Err(bad_state(machine, layer, 0)),
         },
-        Leaf::Clip {
-            state: s,
-            section,
-            time,
-        } => {
+        Leaf::Clip { state: s, section, time } => {
             let st = state(s)?;
-            let MotionRt::Clip { montage, .. } = &st.motion else {
-                return Err(bad_state(machine, layer, s));
-            };
-            let sec = montage
-                .sections
-                .get(section as usize)
-                .ok_or(JobError::LengthMismatch {
-                    what: "montage sections",
-                    actual: montage.sections.len(),
-                    expected: section as usize + 1,
-                })?;
+            let MotionRt::Clip { montage, .. } = &st.motion else { return Err(bad_state(machine, layer, s)) };
+            let sec = montage.sections.get(section as usize).ok_or(JobError::LengthMismatch { what: "montage sections", actual: montage.sections.len(), expected: section as usize + 1 })?;
             let clip = clip(sec.clip)?;
             let time = LoopMode::Once.clip_time(time, clip.duration_seconds());
             // Root motion Off / Extract: the root's horizontal motion is removed from the pose.
-            let root = if montage.definition.root_motion != RootMotionMode::KeepInPose {
-                montage.root_joint
-            } else {
-                None
-            };
+            let root = if montage.definition.root_motion != RootMotionMode::KeepInPose { montage.root_joint } else { None };
             let bits = BitsOf(machine.clip_bits.get(sec.clip).map_or(&[], |b| b));
-            let captured = accumulate_clip(
-                rest,
-                clip,
-                bits,
-                time,
-                slot(cursors, st.slots.get(section as usize))?,
-                weight,
-                joints,
-                root,
-                target,
-            )?;
+            let captured = accumulate_clip(rest, clip, bits, time, slot(cursors, st.slots.get(section as usize))?, weight, joints, root, target)?;
             if let (Some(j), Some(mut x)) = (root, captured) {
                 montage.root_frame.strip(&montage.anchor, &mut x);
                 put_after(target, j, weight * joints.at(j), &x);
             }
         }
-        Leaf::Space {
-            state: s,
-            ratio,
-            parameter,
-        } => {
+        Leaf::Space { state: s, ratio, parameter } => {
             let st = state(s)?;
-            let MotionRt::BlendSpace {
-                space,
-                root_motion,
-                motions,
-                ..
-            } = &st.motion
-            else {
-                return Err(bad_state(machine, layer, s));
-            };
+            let MotionRt::BlendSpace { space, root_motion, motions, .. } = &st.motion else { return Err(bad_state(machine, layer, s)) };
             if !ratio.is_finite() {
-                return Err(JobError::NonFinite {
-                    what: "blend space ratio",
-                    value: ratio,
-                });
+                return Err(JobError::NonFinite { what: "blend space ratio", value: ratio });
             }
             let samples = space.samples();
             let mut weights = [0.0f32; MAX_BLEND_SPACE_SAMPLES];
@@ -666,25 +426,11 @@ fn put_leaf<M: MathBackend, W: JointWeight, const MODE: u8>(
             let weighted = weights.iter().filter(|&&w| w > 0.0).count();
             let total: f32 = weights.iter().filter(|&&w| w > 0.0).sum();
             if weighted != 1 && total < DEFAULT_BLEND_THRESHOLD {
-                return put_leaf(
-                    machine,
-                    rest,
-                    layer,
-                    Leaf::Rest,
-                    weight,
-                    joints,
-                    cursors,
-                    held,
-                    target,
-                );
+                return put_leaf(machine, rest, layer, Leaf::Rest, weight, joints, cursors, held, target);
             }
             // One sample: its pose exactly; several: normalised weights.
             let inv = (weighted > 1).then(|| 1.0 / total);
-            let root = if *root_motion != RootMotionMode::KeepInPose {
-                motions.first()
-            } else {
-                None
-            };
+            let root = if *root_motion != RootMotionMode::KeepInPose { motions.first() } else { None };
             // The root joint is blended on its own, stripped, then put.
             let (mut side, mut side_sum) = (zero::<M>(), 0.0f32);
             let mut first = true;
@@ -694,34 +440,13 @@ fn put_leaf<M: MathBackend, W: JointWeight, const MODE: u8>(
                 }
                 let k = inv.map_or(1.0, |inv| w * inv);
                 let clip = clip(s.clip)?;
-                let time = LoopMode::Once
-                    .clip_time(ratio * clip.duration_seconds(), clip.duration_seconds());
+                let time = LoopMode::Once.clip_time(ratio * clip.duration_seconds(), clip.duration_seconds());
                 let cursors = slot(cursors, Some(start))?;
                 let bits = BitsOf(machine.clip_bits.get(s.clip).map_or(&[], |b| b));
                 let captured = if first || !then_blend(MODE) {
-                    accumulate_clip(
-                        rest,
-                        clip,
-                        bits,
-                        time,
-                        cursors,
-                        weight * k,
-                        joints,
-                        root.map(|m| m.joint),
-                        target,
-                    )?
+                    accumulate_clip(rest, clip, bits, time, cursors, weight * k, joints, root.map(|m| m.joint), target)?
                 } else {
-                    accumulate_clip(
-                        rest,
-                        clip,
-                        bits,
-                        time,
-                        cursors,
-                        weight * k,
-                        joints,
-                        root.map(|m| m.joint),
-                        &mut target.with_mode::<BLEND>(),
-                    )?
+                    accumulate_clip(rest, clip, bits, time, cursors, weight * k, joints, root.map(|m| m.joint), &mut target.with_mode::<BLEND>())?
                 };
                 first = false;
                 if let Some(x) = captured {
@@ -758,29 +483,13 @@ fn hold<M: MathBackend>(
     scratch: &mut [JointTransform<M>],
     weights: &mut [f32],
 ) -> Result<(), JobError> {
-    let Some(l) = machine.layers.get(layer) else {
-        return Ok(());
-    };
+    let Some(l) = machine.layers.get(layer) else { return Ok(()) };
     if last.count == 0 {
         // Idle: the held pose weighs 0, its values do not matter.
         return Ok(());
     }
-    let mut target = Acc::<M, BLEND> {
-        pose: &mut *scratch,
-        sums: &mut *weights,
-        lerp: 0.0,
-    };
-    put_layer::<M, _, WRITE, BLEND>(
-        machine,
-        rest,
-        layer,
-        last,
-        1.0,
-        AllJoints,
-        cursors,
-        (held_vec3, held_quat),
-        &mut target,
-    )?;
+    let mut target = Acc::<M, BLEND> { pose: &mut *scratch, sums: &mut *weights, lerp: 0.0 };
+    put_layer::<M, _, WRITE, BLEND>(machine, rest, layer, last, 1.0, AllJoints, cursors, (held_vec3, held_quat), &mut target)?;
     normalize_accumulated(rest, weights, DEFAULT_BLEND_THRESHOLD, scratch);
     l.held.gather(scratch, held_vec3, held_quat);
     Ok(())
@@ -794,51 +503,21 @@ impl<M: MathBackend> StateMachineInstance<M> {
     /// by weight × mask, additives on top) with rotations normalised once at
     /// the end, as ozz-animation does. `context` holds the key cursors and
     /// the held poses of interrupted cross-fades. Allocation-free.
-    pub fn evaluate(
-        &self,
-        machine: &StateMachine<M>,
-        skeleton: &Skeleton<M>,
-        context: &mut StateMachineContext<M>,
-        output: &mut [JointTransform<M>],
-    ) -> Result<(), JobError> {
+    pub fn evaluate(&self, machine: &StateMachine<M>, skeleton: &Skeleton<M>, context: &mut StateMachineContext<M>, output: &mut [JointTransform<M>]) -> Result<(), JobError> {
         if skeleton.joint_count() != machine.joint_count || output.len() != machine.joint_count {
-            return Err(JobError::LengthMismatch {
-                what: "state machine output",
-                actual: output.len().min(skeleton.joint_count()),
-                expected: machine.joint_count,
-            });
+            return Err(JobError::LengthMismatch { what: "state machine output", actual: output.len().min(skeleton.joint_count()), expected: machine.joint_count });
         }
         if context.layers.len() != self.layers.len() || self.layers.len() != machine.layers.len() {
-            return Err(JobError::LengthMismatch {
-                what: "state machine context layers",
-                actual: context.layers.len(),
-                expected: machine.layers.len(),
-            });
+            return Err(JobError::LengthMismatch { what: "state machine context layers", actual: context.layers.len(), expected: machine.layers.len() });
         }
         context.check(machine)?;
         let rest = skeleton.rest_pose();
-        let StateMachineContext {
-            cursors,
-            weights,
-            held_vec3,
-            held_quat,
-            layers,
-        } = context;
+        let StateMachineContext { cursors, weights, held_vec3, held_quat, layers } = context;
         // An interrupted fade holds the layer's last evaluated pose (built in
         // the output, before this frame's pose).
         for (l, state) in self.layers.iter().enumerate() {
             if layers[l].captured_generation != state.freeze_generation {
-                hold(
-                    machine,
-                    rest,
-                    l,
-                    &layers[l].last,
-                    cursors,
-                    held_vec3,
-                    held_quat,
-                    output,
-                    weights,
-                )?;
+                hold(machine, rest, l, &layers[l].last, cursors, held_vec3, held_quat, output, weights)?;
                 layers[l].held_factor = layers[l].last.factor;
                 layers[l].captured_generation = state.freeze_generation;
             }
@@ -848,16 +527,9 @@ impl<M: MathBackend> StateMachineInstance<M> {
         }
         let held = (&**held_vec3, &**held_quat);
         // The override layers that weigh something: `(layer, weight × factor, mask)`.
-        let mut overrides: [(usize, f32, Option<&[f32]>); MAX_LAYERS] =
-            [(0, 0.0, None); MAX_LAYERS];
+        let mut overrides: [(usize, f32, Option<&[f32]>); MAX_LAYERS] = [(0, 0.0, None); MAX_LAYERS];
         let mut count = 0;
-        for (l, lrt) in machine
-            .layers
-            .iter()
-            .enumerate()
-            .skip(1)
-            .filter(|(_, lrt)| lrt.blend == LayerBlend::Override)
-        {
+        for (l, lrt) in machine.layers.iter().enumerate().skip(1).filter(|(_, lrt)| lrt.blend == LayerBlend::Override) {
             let a = lrt.weight * layers[l].last.factor;
             if a > 0.0 && layers[l].last.count > 0 && count < MAX_LAYERS {
                 overrides[count] = (l, a, lrt.mask.as_ref().map(|m| m.weights()));
@@ -868,25 +540,8 @@ impl<M: MathBackend> StateMachineInstance<M> {
         // The base layer (written, not added: no clearing pass; joints an
         // override replaces entirely are not sampled), then overrides lerped
         // over it by weight × mask.
-        let mut target = Acc::<M, BLEND> {
-            pose: &mut *output,
-            sums: &mut *weights,
-            lerp: 0.0,
-        };
-        put_layer::<M, _, WRITE, BLEND>(
-            machine,
-            rest,
-            0,
-            &layers[0].last,
-            1.0,
-            Visible {
-                inner: AllJoints,
-                above: overrides,
-            },
-            cursors,
-            held,
-            &mut target,
-        )?;
+        let mut target = Acc::<M, BLEND> { pose: &mut *output, sums: &mut *weights, lerp: 0.0 };
+        put_layer::<M, _, WRITE, BLEND>(machine, rest, 0, &layers[0].last, 1.0, Visible { inner: AllJoints, above: overrides }, cursors, held, &mut target)?;
         for (k, &(l, a, mask)) in overrides.iter().enumerate() {
             let (joints, scale) = match mask {
                 Some(mask) => (JointWeights::Clamped(mask, a), 1.0),
@@ -895,52 +550,19 @@ impl<M: MathBackend> StateMachineInstance<M> {
             // The first pose lerps each joint's sums by `1 - a` as it goes.
             target.lerp = scale;
             let above = &overrides[k + 1..];
-            with_joint_weight!(joints, |w| put_layer::<M, _, LERP, BLEND>(
-                machine,
-                rest,
-                l,
-                &layers[l].last,
-                scale,
-                Visible { inner: w, above },
-                cursors,
-                held,
-                &mut target
-            ))?;
+            with_joint_weight!(joints, |w| put_layer::<M, _, LERP, BLEND>(machine, rest, l, &layers[l].last, scale, Visible { inner: w, above }, cursors, held, &mut target))?;
         }
         normalize_accumulated(rest, weights, DEFAULT_BLEND_THRESHOLD, output);
         // Additive layers on top, weight × mask.
-        let mut target = Acc::<M, ADDITIVE> {
-            pose: &mut *output,
-            sums: &mut [],
-            lerp: 0.0,
-        };
-        for (l, lrt) in machine
-            .layers
-            .iter()
-            .enumerate()
-            .skip(1)
-            .filter(|(_, lrt)| lrt.blend == LayerBlend::Additive)
-        {
+        let mut target = Acc::<M, ADDITIVE> { pose: &mut *output, sums: &mut [], lerp: 0.0 };
+        for (l, lrt) in machine.layers.iter().enumerate().skip(1).filter(|(_, lrt)| lrt.blend == LayerBlend::Additive) {
             let eval = &layers[l].last;
             let a = lrt.weight * eval.factor;
             if a <= 0.0 || eval.count == 0 {
                 continue;
             }
-            let joints = lrt
-                .mask
-                .as_ref()
-                .map_or(JointWeights::All, |m| JointWeights::Mask(m.weights()));
-            with_joint_weight!(joints, |w| put_layer::<M, _, ADDITIVE, ADDITIVE>(
-                machine,
-                rest,
-                l,
-                eval,
-                a,
-                w,
-                cursors,
-                held,
-                &mut target
-            ))?;
+            let joints = lrt.mask.as_ref().map_or(JointWeights::All, |m| JointWeights::Mask(m.weights()));
+            with_joint_weight!(joints, |w| put_layer::<M, _, ADDITIVE, ADDITIVE>(machine, rest, l, eval, a, w, cursors, held, &mut target))?;
         }
         Ok(())
     }

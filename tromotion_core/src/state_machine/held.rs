@@ -31,13 +31,7 @@ impl HeldLayout {
     /// The layout of a layer playing `clips`, whose root-motion joints
     /// (`roots`, all three properties: stripping may touch them) are adjusted
     /// after sampling, restricted to joints with `mask` weight > 0 when given.
-    pub fn new<'c, M: MathBackend + 'c>(
-        joint_count: usize,
-        clips: impl Iterator<Item = &'c Clip<M>>,
-        roots: &[usize],
-        mask: Option<&[f32]>,
-        additive: bool,
-    ) -> Self {
+    pub fn new<'c, M: MathBackend + 'c>(joint_count: usize, clips: impl Iterator<Item = &'c Clip<M>>, roots: &[usize], mask: Option<&[f32]>, additive: bool) -> Self {
         let mut used = vec![0u8; joint_count];
         let mut mark = |joint: usize, bit: u8| {
             if let Some(u) = used.get_mut(joint) {
@@ -45,32 +39,16 @@ impl HeldLayout {
             }
         };
         for clip in clips {
-            clip.translations
-                .iter()
-                .for_each(|h| mark(h.joint as usize, 1));
-            clip.rotations
-                .iter()
-                .for_each(|h| mark(h.joint as usize, 2));
+            clip.translations.iter().for_each(|h| mark(h.joint as usize, 1));
+            clip.rotations.iter().for_each(|h| mark(h.joint as usize, 2));
             clip.scales.iter().for_each(|h| mark(h.joint as usize, 4));
         }
         for &r in roots {
             mark(r, 7);
         }
         let visible = |j: usize| mask.is_none_or(|m| m.get(j).is_some_and(|&w| w > 0.0));
-        let joints = |bit: u8| {
-            (0..joint_count)
-                .filter(|&j| used[j] & bit != 0 && visible(j))
-                .map(|j| j as u16)
-                .collect::<Vec<u16>>()
-        };
-        Self {
-            translations: joints(1),
-            rotations: joints(2),
-            scales: joints(4),
-            vec3_start: 0,
-            quat_start: 0,
-            additive,
-        }
+        let joints = |bit: u8| (0..joint_count).filter(|&j| used[j] & bit != 0 && visible(j)).map(|j| j as u16).collect::<Vec<u16>>();
+        Self { translations: joints(1), rotations: joints(2), scales: joints(4), vec3_start: 0, quat_start: 0, additive }
     }
     /// Vector slots used (translations and scales).
     pub fn vec3_len(&self) -> usize {
@@ -83,37 +61,24 @@ impl HeldLayout {
 
     #[inline]
     fn default_at<M: MathBackend>(&self, rest: &JointTransform<M>) -> JointTransform<M> {
-        if self.additive {
-            JointTransform::identity()
-        } else {
-            *rest
-        }
+        if self.additive { JointTransform::identity() } else { *rest }
     }
 
     /// Stores the layout's values of `pose` (a full pose) into the slots.
-    pub fn gather<M: MathBackend>(
-        &self,
-        pose: &[JointTransform<M>],
-        vec3: &mut [M::Vec3],
-        quat: &mut [M::Quat],
-    ) {
+    pub fn gather<M: MathBackend>(&self, pose: &[JointTransform<M>], vec3: &mut [M::Vec3], quat: &mut [M::Quat]) {
         let nt = self.translations.len();
         for (i, &j) in self.translations.iter().enumerate() {
-            if let (Some(p), Some(slot)) = (pose.get(j as usize), vec3.get_mut(self.vec3_start + i))
-            {
+            if let (Some(p), Some(slot)) = (pose.get(j as usize), vec3.get_mut(self.vec3_start + i)) {
                 *slot = p.translation;
             }
         }
         for (i, &j) in self.scales.iter().enumerate() {
-            if let (Some(p), Some(slot)) =
-                (pose.get(j as usize), vec3.get_mut(self.vec3_start + nt + i))
-            {
+            if let (Some(p), Some(slot)) = (pose.get(j as usize), vec3.get_mut(self.vec3_start + nt + i)) {
                 *slot = p.scale;
             }
         }
         for (i, &j) in self.rotations.iter().enumerate() {
-            if let (Some(p), Some(slot)) = (pose.get(j as usize), quat.get_mut(self.quat_start + i))
-            {
+            if let (Some(p), Some(slot)) = (pose.get(j as usize), quat.get_mut(self.quat_start + i)) {
                 *slot = p.rotation;
             }
         }
@@ -121,14 +86,7 @@ impl HeldLayout {
 
     /// Calls `f` for every joint with its held transform.
     #[inline]
-    fn for_each<M: MathBackend>(
-        &self,
-        rest: &[JointTransform<M>],
-        vec3: &[M::Vec3],
-        quat: &[M::Quat],
-        mut active: impl FnMut(usize) -> bool,
-        mut f: impl FnMut(usize, &JointTransform<M>),
-    ) {
+    fn for_each<M: MathBackend>(&self, rest: &[JointTransform<M>], vec3: &[M::Vec3], quat: &[M::Quat], mut active: impl FnMut(usize) -> bool, mut f: impl FnMut(usize, &JointTransform<M>)) {
         let nt = self.translations.len();
         let (mut it, mut is, mut ir) = (0usize, 0usize, 0usize);
         for (j, r) in rest.iter().enumerate() {
@@ -155,12 +113,7 @@ impl HeldLayout {
     }
 
     /// The held pose as a full pose (for snapshots).
-    pub fn expand<M: MathBackend>(
-        &self,
-        rest: &[JointTransform<M>],
-        vec3: &[M::Vec3],
-        quat: &[M::Quat],
-    ) -> Vec<JointTransform<M>> {
+    pub fn expand<M: MathBackend>(&self, rest: &[JointTransform<M>], vec3: &[M::Vec3], quat: &[M::Quat]) -> Vec<JointTransform<M>> {
         let mut out = rest.to_vec();
         self.for_each(rest, vec3, quat, |_| true, |j, x| out[j] = *x);
         out
@@ -168,30 +121,16 @@ impl HeldLayout {
 
     /// Puts the held pose into `target`, joint `j` with weight
     /// `weight × joints.at(j)`.
-    pub fn accumulate<M: MathBackend, W: JointWeight, const MODE: u8>(
-        &self,
-        rest: &[JointTransform<M>],
-        vec3: &[M::Vec3],
-        quat: &[M::Quat],
-        weight: f32,
-        joints: W,
-        target: &mut Acc<'_, M, MODE>,
-    ) {
+    pub fn accumulate<M: MathBackend, W: JointWeight, const MODE: u8>(&self, rest: &[JointTransform<M>], vec3: &[M::Vec3], quat: &[M::Quat], weight: f32, joints: W, target: &mut Acc<'_, M, MODE>) {
         let w = |j: usize| weight * joints.at(j);
-        self.for_each(
-            rest,
-            vec3,
-            quat,
-            |j| MODE == WRITE || w(j) > 0.0,
-            |j, x| {
-                target.begin_joint(j, joints.at(j));
-                let wj = w(j);
-                if wj > 0.0 {
-                    target.put(j, wj, x);
-                } else {
-                    target.clear(j);
-                }
-            },
-        );
+        self.for_each(rest, vec3, quat, |j| MODE == WRITE || w(j) > 0.0, |j, x| {
+            target.begin_joint(j, joints.at(j));
+            let wj = w(j);
+            if wj > 0.0 {
+                target.put(j, wj, x);
+            } else {
+                target.clear(j);
+            }
+        });
     }
 }

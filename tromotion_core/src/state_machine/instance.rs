@@ -87,6 +87,7 @@ pub(crate) struct ActiveState<M: MathBackend> {
     pub normalized: f64,
 }
 
+
 impl<M: MathBackend> ActiveState<M> {
     /// Enters `state` at `offset` (ratio of its length).
     pub fn enter(machine: &StateMachine<M>, layer: usize, state: u16, offset: f32) -> Self {
@@ -98,25 +99,13 @@ impl<M: MathBackend> ActiveState<M> {
                 player.play(montage);
                 if offset > 0.0 {
                     let t = offset as f64 * montage.duration_seconds();
-                    player.seek(
-                        montage,
-                        if *speed < 0.0 {
-                            montage.duration_seconds() - t
-                        } else {
-                            t
-                        },
-                    );
+                    player.seek(montage, if *speed < 0.0 { montage.duration_seconds() - t } else { t });
                 }
             }
             MotionRt::BlendSpace { .. } => ratio = offset as f64,
             MotionRt::Empty => {}
         }
-        Self {
-            state,
-            player,
-            ratio,
-            normalized: offset as f64,
-        }
+        Self { state, player, ratio, normalized: offset as f64 }
     }
 }
 
@@ -132,6 +121,7 @@ pub(crate) enum Source<M: MathBackend> {
     Frozen,
 }
 
+
 /// A cross-fade in progress.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub(crate) struct Fade {
@@ -145,11 +135,7 @@ pub(crate) struct Fade {
 impl Fade {
     /// Weight of the destination state.
     pub fn weight(&self) -> f32 {
-        if self.duration <= 0.0 {
-            1.0
-        } else {
-            self.curve.apply(self.elapsed / self.duration)
-        }
+        if self.duration <= 0.0 { 1.0 } else { self.curve.apply(self.elapsed / self.duration) }
     }
 }
 
@@ -166,6 +152,7 @@ pub(crate) struct LayerState<M: MathBackend> {
     /// The initial state's `entered` event is still to be sent.
     pub entered_pending: bool,
 }
+
 
 /// What a layer is doing, for UI and debugging.
 #[derive(Clone, Debug, PartialEq)]
@@ -194,15 +181,12 @@ pub struct StateMachineInstance<M: MathBackend = GlamBackend> {
     pub(crate) root_cache: RootMotionCache<M>,
 }
 
+
 impl<M: MathBackend> StateMachineInstance<M> {
     /// A new instance: default variables, every layer in its initial state.
     pub fn new(machine: &StateMachine<M>) -> Self {
         Self {
-            variables: machine
-                .variables
-                .iter()
-                .map(|v| Value::from_default(v.default))
-                .collect(),
+            variables: machine.variables.iter().map(|v| Value::from_default(v.default)).collect(),
             layers: (0..machine.layers.len())
                 .map(|l| LayerState {
                     current: ActiveState::enter(machine, l, machine.layers[l].initial, 0.0),
@@ -216,110 +200,55 @@ impl<M: MathBackend> StateMachineInstance<M> {
         }
     }
 
-    fn slot(
-        &mut self,
-        machine: &StateMachine<M>,
-        name: &str,
-    ) -> Result<(usize, &mut Value), VariableError> {
-        let i = *machine
-            .variable_index
-            .get(name)
-            .ok_or_else(|| VariableError::Unknown {
-                name: name.into(),
-                valid: machine.variable_names().map(str::to_owned).collect(),
-            })?;
+    fn slot(&mut self, machine: &StateMachine<M>, name: &str) -> Result<(usize, &mut Value), VariableError> {
+        let i = *machine.variable_index.get(name).ok_or_else(|| VariableError::Unknown { name: name.into(), valid: machine.variable_names().map(str::to_owned).collect() })?;
         Ok((i as usize, &mut self.variables[i as usize]))
     }
 
-    fn set(
-        &mut self,
-        machine: &StateMachine<M>,
-        name: &str,
-        value: Value,
-    ) -> Result<(), VariableError> {
+    fn set(&mut self, machine: &StateMachine<M>, name: &str, value: Value) -> Result<(), VariableError> {
         if let Value::Float(x) = value {
             if !x.is_finite() {
-                return Err(VariableError::NotFinite {
-                    name: name.into(),
-                    value: x,
-                });
+                return Err(VariableError::NotFinite { name: name.into(), value: x });
             }
         }
         let (_, slot) = self.slot(machine, name)?;
         if core::mem::discriminant(slot) != core::mem::discriminant(&value) {
-            return Err(VariableError::WrongType {
-                name: name.into(),
-                actual: slot.type_name(),
-                expected: value.type_name(),
-            });
+            return Err(VariableError::WrongType { name: name.into(), actual: slot.type_name(), expected: value.type_name() });
         }
         *slot = value;
         Ok(())
     }
 
     /// Sets a float variable by name.
-    pub fn set_float(
-        &mut self,
-        machine: &StateMachine<M>,
-        name: &str,
-        value: f32,
-    ) -> Result<(), VariableError> {
+    pub fn set_float(&mut self, machine: &StateMachine<M>, name: &str, value: f32) -> Result<(), VariableError> {
         self.set(machine, name, Value::Float(value))
     }
     /// Sets a bool variable by name.
-    pub fn set_bool(
-        &mut self,
-        machine: &StateMachine<M>,
-        name: &str,
-        value: bool,
-    ) -> Result<(), VariableError> {
+    pub fn set_bool(&mut self, machine: &StateMachine<M>, name: &str, value: bool) -> Result<(), VariableError> {
         self.set(machine, name, Value::Bool(value))
     }
     /// Sets an int variable by name.
-    pub fn set_int(
-        &mut self,
-        machine: &StateMachine<M>,
-        name: &str,
-        value: i32,
-    ) -> Result<(), VariableError> {
+    pub fn set_int(&mut self, machine: &StateMachine<M>, name: &str, value: i32) -> Result<(), VariableError> {
         self.set(machine, name, Value::Int(value))
     }
     /// Sets a trigger by name (a transition using it consumes it).
-    pub fn set_trigger(
-        &mut self,
-        machine: &StateMachine<M>,
-        name: &str,
-    ) -> Result<(), VariableError> {
+    pub fn set_trigger(&mut self, machine: &StateMachine<M>, name: &str) -> Result<(), VariableError> {
         self.set(machine, name, Value::Trigger(true))
     }
     /// Clears a trigger by name.
-    pub fn reset_trigger(
-        &mut self,
-        machine: &StateMachine<M>,
-        name: &str,
-    ) -> Result<(), VariableError> {
+    pub fn reset_trigger(&mut self, machine: &StateMachine<M>, name: &str) -> Result<(), VariableError> {
         self.set(machine, name, Value::Trigger(false))
     }
     /// Sets a variable by id (no name lookup: the per-frame way). The value's
     /// type must match the variable's.
     pub fn set_by_id(&mut self, id: VariableId, value: Value) -> Result<(), VariableError> {
-        let slot = self
-            .variables
-            .get_mut(id.0 as usize)
-            .ok_or(VariableError::BadId(id.0))?;
+        let slot = self.variables.get_mut(id.0 as usize).ok_or(VariableError::BadId(id.0))?;
         if core::mem::discriminant(slot) != core::mem::discriminant(&value) {
-            return Err(VariableError::WrongType {
-                name: format!("#{}", id.0),
-                actual: slot.type_name(),
-                expected: value.type_name(),
-            });
+            return Err(VariableError::WrongType { name: format!("#{}", id.0), actual: slot.type_name(), expected: value.type_name() });
         }
         if let Value::Float(x) = value {
             if !x.is_finite() {
-                return Err(VariableError::NotFinite {
-                    name: format!("#{}", id.0),
-                    value: x,
-                });
+                return Err(VariableError::NotFinite { name: format!("#{}", id.0), value: x });
             }
         }
         *slot = value;
@@ -327,10 +256,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
     }
     /// A variable's value by name.
     pub fn get(&self, machine: &StateMachine<M>, name: &str) -> Option<Value> {
-        machine
-            .variable_index
-            .get(name)
-            .map(|&i| self.variables[i as usize])
+        machine.variable_index.get(name).map(|&i| self.variables[i as usize])
     }
     /// A variable's value by id.
     pub fn get_by_id(&self, id: VariableId) -> Option<Value> {
@@ -347,16 +273,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
         Some(LayerStatus {
             state: l.current.state as usize,
             normalized_time: l.current.normalized,
-            transition: l.fade.map(|f| {
-                (
-                    f.transition as usize,
-                    if f.duration > 0.0 {
-                        (f.elapsed / f.duration).min(1.0)
-                    } else {
-                        1.0
-                    },
-                )
-            }),
+            transition: l.fade.map(|f| (f.transition as usize, if f.duration > 0.0 { (f.elapsed / f.duration).min(1.0) } else { 1.0 })),
             source_state: match &l.source {
                 Source::Live(s) => Some(s.state as usize),
                 _ => None,
@@ -370,9 +287,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
     /// [`MontagePlayer`]s, which are heap-free).
     pub fn memory_bytes(&self) -> usize {
         use core::mem::size_of;
-        size_of::<Self>()
-            + self.variables.capacity() * size_of::<Value>()
-            + self.layers.capacity() * size_of::<LayerState<M>>()
+        size_of::<Self>() + self.variables.capacity() * size_of::<Value>() + self.layers.capacity() * size_of::<LayerState<M>>()
     }
 
     pub(crate) fn float(&self, var: u16) -> f32 {

@@ -24,13 +24,13 @@ mod snapshot;
 mod update;
 mod variables;
 
-#[cfg(feature = "ron")]
-pub use crate::ron_file::{RonError, MAX_RON_BYTES};
 pub use compile::{StateMachine, StateMachineError, StateMachineWarning, VariableId};
 pub use curves::CurveBinding;
 pub use definition::*;
 pub use evaluate::StateMachineContext;
 pub use instance::{LayerStatus, StateMachineInstance, Value, VariableError};
+#[cfg(feature = "ron")]
+pub use crate::ron_file::{RonError, MAX_RON_BYTES};
 #[cfg(feature = "ron")]
 pub use ron_format::LoadError;
 pub use snapshot::{FadeSnapshot, LayerSnapshot, Snapshot, StateSnapshot};

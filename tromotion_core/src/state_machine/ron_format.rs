@@ -5,8 +5,8 @@ use super::compile::{StateMachine, StateMachineError};
 use super::definition::StateMachineDefinition;
 use crate::clip::Clip;
 use crate::math::MathBackend;
-use crate::ron_file::{options, parse, RonError};
 use crate::skeleton::Skeleton;
+use crate::ron_file::{options, parse, RonError};
 use ron::extensions::Extensions;
 
 /// Why a RON state machine could not be loaded.
@@ -25,6 +25,7 @@ pub enum LoadError {
     },
 }
 
+
 impl StateMachineDefinition {
     /// Parses RON text. `file` names the source in errors.
     pub fn from_ron(text: &str, file: &str) -> Result<Self, RonError> {
@@ -34,29 +35,16 @@ impl StateMachineDefinition {
     /// Writes the definition as pretty RON that [`StateMachineDefinition::from_ron`]
     /// reads back identically.
     pub fn to_ron(&self) -> String {
-        let config = ron::ser::PrettyConfig::new()
-            .struct_names(false)
-            .extensions(Extensions::IMPLICIT_SOME)
-            .indentor("    ".to_owned());
+        let config = ron::ser::PrettyConfig::new().struct_names(false).extensions(Extensions::IMPLICIT_SOME).indentor("    ".to_owned());
         // Serialising plain data cannot fail; fall back to the compact form.
-        options()
-            .to_string_pretty(self, config)
-            .unwrap_or_else(|e| format!("// serialisation failed: {e}\n"))
+        options().to_string_pretty(self, config).unwrap_or_else(|e| format!("// serialisation failed: {e}\n"))
     }
 }
 
 impl<M: MathBackend> StateMachine<M> {
     /// Parses and validates a RON state machine for `skeleton` and `clips`.
-    pub fn from_ron(
-        text: &str,
-        file: &str,
-        skeleton: &Skeleton<M>,
-        clips: &[Clip<M>],
-    ) -> Result<Self, LoadError> {
+    pub fn from_ron(text: &str, file: &str, skeleton: &Skeleton<M>, clips: &[Clip<M>]) -> Result<Self, LoadError> {
         let definition = StateMachineDefinition::from_ron(text, file)?;
-        StateMachine::new(definition, skeleton, clips).map_err(|source| LoadError::Invalid {
-            file: file.into(),
-            source,
-        })
+        StateMachine::new(definition, skeleton, clips).map_err(|source| LoadError::Invalid { file: file.into(), source })
     }
 }

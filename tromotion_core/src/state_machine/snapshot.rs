@@ -95,30 +95,13 @@ macro_rules! manual_clone_debug {
         }
     };
 }
-manual_clone_debug!(StateSnapshot {
-    state,
-    player,
-    ratio,
-    normalized
-});
-manual_clone_debug!(LayerSnapshot {
-    layer,
-    current,
-    source,
-    frozen_pose,
-    last_pose,
-    fade,
-    entered_pending
-});
+manual_clone_debug!(StateSnapshot { state, player, ratio, normalized });
+manual_clone_debug!(LayerSnapshot { layer, current, source, frozen_pose, last_pose, fade, entered_pending });
 manual_clone_debug!(Snapshot { variables, layers });
 
 /// A saved share of a layer's weight, from possibly hand-edited data.
 fn factor(f: f32) -> f32 {
-    if f.is_finite() {
-        f.clamp(0.0, 1.0)
-    } else {
-        1.0
-    }
+    if f.is_finite() { f.clamp(0.0, 1.0) } else { 1.0 }
 }
 
 impl<M: MathBackend> StateMachineInstance<M> {
@@ -128,11 +111,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
     /// after `evaluate` to continue exactly; saved between `update` and
     /// `evaluate`, a fade interrupted on the first update after restoring
     /// holds the pose of the frame before the save.
-    pub fn snapshot(
-        &self,
-        machine: &StateMachine<M>,
-        context: Option<&StateMachineContext<M>>,
-    ) -> Snapshot<M> {
+    pub fn snapshot(&self, machine: &StateMachine<M>, context: Option<&StateMachineContext<M>>) -> Snapshot<M> {
         let state = |l: usize, s: &ActiveState<M>| StateSnapshot {
             state: machine.layers[l].states[s.state as usize].name.to_string(),
             player: s.player,
@@ -140,12 +119,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
             normalized: s.normalized,
         };
         Snapshot {
-            variables: machine
-                .variables
-                .iter()
-                .zip(&self.variables)
-                .map(|(v, x)| (v.name.to_string(), *x))
-                .collect(),
+            variables: machine.variables.iter().zip(&self.variables).map(|(v, x)| (v.name.to_string(), *x)).collect(),
             layers: self
                 .layers
                 .iter()
@@ -158,9 +132,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
                         _ => None,
                     },
                     frozen_pose: match (&ls.source, context) {
-                        (Source::Frozen, Some(c)) => {
-                            c.frozen_source(machine, l, ls.freeze_generation)
-                        }
+                        (Source::Frozen, Some(c)) => c.frozen_source(machine, l, ls.freeze_generation),
                         _ => None,
                     },
                     last_pose: match (ls.fade, context) {
@@ -168,9 +140,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
                         _ => None,
                     },
                     fade: ls.fade.map(|f| FadeSnapshot {
-                        transition: machine.layers[l].transitions[f.transition as usize]
-                            .label
-                            .to_string(),
+                        transition: machine.layers[l].transitions[f.transition as usize].label.to_string(),
                         index: f.transition as usize,
                         elapsed: f.elapsed,
                         duration: f.duration,
@@ -188,89 +158,43 @@ impl<M: MathBackend> StateMachineInstance<M> {
     /// changed type) falls back to its default / the layer's initial state.
     /// Pass the context to restore the poses cross-fades blend from (without
     /// it an interrupted fade is dropped: the layer plays its current state).
-    pub fn restore(
-        machine: &StateMachine<M>,
-        snapshot: &Snapshot<M>,
-        mut context: Option<&mut StateMachineContext<M>>,
-    ) -> Self {
+    pub fn restore(machine: &StateMachine<M>, snapshot: &Snapshot<M>, mut context: Option<&mut StateMachineContext<M>>) -> Self {
         let mut instance = Self::new(machine);
         for (name, value) in &snapshot.variables {
             if let Some(&i) = machine.variable_index.get(name) {
                 let slot = &mut instance.variables[i as usize];
-                if core::mem::discriminant(slot) == core::mem::discriminant(value)
-                    && !matches!(value, Value::Float(x) if !x.is_finite())
-                {
+                if core::mem::discriminant(slot) == core::mem::discriminant(value) && !matches!(value, Value::Float(x) if !x.is_finite()) {
                     *slot = *value;
                 }
             }
         }
         for (l, layer) in machine.layers.iter().enumerate() {
-            let Some(saved) = snapshot.layers.iter().find(|s| *s.layer == *layer.name) else {
-                continue;
-            };
+            let Some(saved) = snapshot.layers.iter().find(|s| *s.layer == *layer.name) else { continue };
             let find = |s: &StateSnapshot<M>| {
-                layer
-                    .states
-                    .iter()
-                    .position(|st| *st.name == *s.state)
-                    .map(|i| ActiveState {
-                        state: i as u16,
-                        player: s.player,
-                        ratio: s.ratio,
-                        normalized: s.normalized,
-                    })
+                layer.states.iter().position(|st| *st.name == *s.state).map(|i| ActiveState { state: i as u16, player: s.player, ratio: s.ratio, normalized: s.normalized })
             };
-            let Some(current) = find(&saved.current) else {
-                continue;
-            };
+            let Some(current) = find(&saved.current) else { continue };
             let fade = saved.fade.as_ref().and_then(|f| {
-                let fits = |t: &&super::compile::TransitionRt| {
-                    *t.label == *f.transition && t.to == current.state
-                };
-                let t = layer
-                    .transitions
-                    .get(f.index)
-                    .filter(fits)
-                    .map(|_| f.index)
-                    .or_else(|| layer.transitions.iter().position(|t| fits(&t)))?;
-                Some(Fade {
-                    transition: t as u16,
-                    elapsed: f.elapsed,
-                    duration: f.duration,
-                    curve: f.curve,
-                    interruptible: f.interruptible,
-                })
+                let fits = |t: &&super::compile::TransitionRt| *t.label == *f.transition && t.to == current.state;
+                let t = layer.transitions.get(f.index).filter(fits).map(|_| f.index).or_else(|| layer.transitions.iter().position(|t| fits(&t)))?;
+                Some(Fade { transition: t as u16, elapsed: f.elapsed, duration: f.duration, curve: f.curve, interruptible: f.interruptible })
             });
             let mut source = Source::None;
             if fade.is_some() {
                 if let Some(s) = saved.source.as_ref().and_then(find) {
                     source = Source::Live(s);
-                } else if let (Some((pose, f)), Some(ctx)) =
-                    (&saved.frozen_pose, context.as_deref_mut())
-                {
+                } else if let (Some((pose, f)), Some(ctx)) = (&saved.frozen_pose, context.as_deref_mut()) {
                     if ctx.restore_held(machine, l, pose, factor(*f)) {
                         source = Source::Frozen;
                     }
                 }
             }
-            let fade = if matches!(source, Source::None) {
-                None
-            } else {
-                fade
-            };
+            let fade = if matches!(source, Source::None) { None } else { fade };
             let frozen = matches!(source, Source::Frozen);
             // The context already holds the frozen pose: keep generations equal.
             let generation = context.as_deref().map_or(0, |c| c.layer_generation(l));
-            instance.layers[l] = LayerState {
-                current,
-                source,
-                fade,
-                freeze_generation: generation,
-                entered_pending: saved.entered_pending,
-            };
-            if let (Some(f), Some((pose, f_last)), Some(ctx)) =
-                (fade, &saved.last_pose, context.as_deref_mut())
-            {
+            instance.layers[l] = LayerState { current, source, fade, freeze_generation: generation, entered_pending: saved.entered_pending };
+            if let (Some(f), Some((pose, f_last)), Some(ctx)) = (fade, &saved.last_pose, context.as_deref_mut()) {
                 if f.interruptible {
                     if frozen {
                         // The held-pose buffer holds the frozen source: the

@@ -4,9 +4,7 @@
 use super::compile::{ConditionRt, MotionRt, StateMachine, TransitionRt};
 use super::definition::Compare;
 use super::instance::{float, ActiveState, Fade, Source, StateMachineInstance, Value};
-use crate::blend_space::{
-    blend_space_root_motion_cached, blended_duration, RootMotionCache, MAX_BLEND_SPACE_SAMPLES,
-};
+use crate::blend_space::{blend_space_root_motion_cached, blended_duration, RootMotionCache, MAX_BLEND_SPACE_SAMPLES};
 use crate::events::{EventBuffer, EventKind, FiredEvent};
 use crate::math::MathBackend;
 use crate::root_motion::{RootMotion, RootMotionMode};
@@ -24,28 +22,13 @@ fn compare<T: PartialOrd>(a: T, op: Compare, b: T) -> bool {
 }
 
 fn state_event(kind: EventKind) -> FiredEvent {
-    FiredEvent {
-        kind,
-        clip_time_seconds: 0.0,
-        section: 0,
-    }
+    FiredEvent { kind, clip_time_seconds: 0.0, section: 0 }
 }
 
 impl<M: MathBackend> StateMachineInstance<M> {
-    fn conditions_hold(
-        &self,
-        machine: &StateMachine<M>,
-        layer: usize,
-        active: &ActiveState<M>,
-        t: &TransitionRt,
-    ) -> bool {
+    fn conditions_hold(&self, machine: &StateMachine<M>, layer: usize, active: &ActiveState<M>, t: &TransitionRt) -> bool {
         t.conditions.iter().all(|c| match *c {
-            ConditionRt::Float {
-                var,
-                op,
-                value,
-                tolerance,
-            } => {
+            ConditionRt::Float { var, op, value, tolerance } => {
                 let x = self.float(var);
                 match op {
                     Compare::Eq => (x - value).abs() <= tolerance,
@@ -53,19 +36,12 @@ impl<M: MathBackend> StateMachineInstance<M> {
                     _ => compare(x, op, value),
                 }
             }
-            ConditionRt::Int { var, op, value } => {
-                matches!(self.variables[var as usize], Value::Int(i) if compare(i, op, value))
-            }
+            ConditionRt::Int { var, op, value } => matches!(self.variables[var as usize], Value::Int(i) if compare(i, op, value)),
             ConditionRt::Bool { var, value } => self.variables[var as usize] == Value::Bool(value),
             ConditionRt::Trigger(var) => self.variables[var as usize] == Value::Trigger(true),
             ConditionRt::ExitTime(r) => active.normalized >= r as f64,
-            ConditionRt::AtEnd => match &machine.layers[layer].states[active.state as usize].motion
-            {
-                MotionRt::Clip { montage, .. }
-                    if montage.loop_mode() == crate::sampling::LoopMode::Once =>
-                {
-                    active.player.is_finished()
-                }
+            ConditionRt::AtEnd => match &machine.layers[layer].states[active.state as usize].motion {
+                MotionRt::Clip { montage, .. } if montage.loop_mode() == crate::sampling::LoopMode::Once => active.player.is_finished(),
                 _ => active.normalized >= 1.0,
             },
         })
@@ -93,28 +69,14 @@ impl<M: MathBackend> StateMachineInstance<M> {
     /// hold (consuming their triggers), advances the playing states (both sides
     /// of a cross-fade), and appends clip, state and transition events to
     /// `events`. Returns the base layer's root motion since the last update.
-    pub fn update(
-        &mut self,
-        machine: &StateMachine<M>,
-        skeleton: &Skeleton<M>,
-        dt_seconds: f32,
-        events: &mut EventBuffer,
-    ) -> RootMotion<M> {
-        let dt = if dt_seconds.is_finite() {
-            dt_seconds.max(0.0)
-        } else {
-            0.0
-        };
+    pub fn update(&mut self, machine: &StateMachine<M>, skeleton: &Skeleton<M>, dt_seconds: f32, events: &mut EventBuffer) -> RootMotion<M> {
+        let dt = if dt_seconds.is_finite() { dt_seconds.max(0.0) } else { 0.0 };
         let mut root = RootMotion::identity();
         for layer in 0..self.layers.len() {
             let lrt = &machine.layers[layer];
             if self.layers[layer].entered_pending {
                 self.layers[layer].entered_pending = false;
-                events.push(state_event(EventKind::StateEntered(
-                    lrt.states[self.layers[layer].current.state as usize]
-                        .name
-                        .clone(),
-                )));
+                events.push(state_event(EventKind::StateEntered(lrt.states[self.layers[layer].current.state as usize].name.clone())));
             }
             if let Some(ti) = self.pick_transition(machine, layer) {
                 let t = &lrt.transitions[ti];
@@ -129,20 +91,14 @@ impl<M: MathBackend> StateMachineInstance<M> {
                     self.root_cache = RootMotionCache::default();
                 }
                 events.push(state_event(EventKind::TransitionStarted(t.label.clone())));
-                events.push(state_event(EventKind::StateEntered(
-                    lrt.states[t.to as usize].name.clone(),
-                )));
+                events.push(state_event(EventKind::StateEntered(lrt.states[t.to as usize].name.clone())));
                 let l = &mut self.layers[layer];
                 let old = core::mem::replace(&mut l.current, entered);
                 if t.duration <= 0.0 {
                     if let Source::Live(s) = core::mem::replace(&mut l.source, Source::None) {
-                        events.push(state_event(EventKind::StateExited(
-                            lrt.states[s.state as usize].name.clone(),
-                        )));
+                        events.push(state_event(EventKind::StateExited(lrt.states[s.state as usize].name.clone())));
                     }
-                    events.push(state_event(EventKind::StateExited(
-                        lrt.states[old.state as usize].name.clone(),
-                    )));
+                    events.push(state_event(EventKind::StateExited(lrt.states[old.state as usize].name.clone())));
                     events.push(state_event(EventKind::TransitionFinished(t.label.clone())));
                     l.fade = None;
                     l.source = Source::None;
@@ -151,73 +107,37 @@ impl<M: MathBackend> StateMachineInstance<M> {
                         // Interrupted mid-fade: blend from the pose as it is now,
                         // held still, so nothing jumps and nothing freezes.
                         if let Source::Live(s) = core::mem::replace(&mut l.source, Source::Frozen) {
-                            events.push(state_event(EventKind::StateExited(
-                                lrt.states[s.state as usize].name.clone(),
-                            )));
+                            events.push(state_event(EventKind::StateExited(lrt.states[s.state as usize].name.clone())));
                         }
-                        events.push(state_event(EventKind::StateExited(
-                            lrt.states[old.state as usize].name.clone(),
-                        )));
+                        events.push(state_event(EventKind::StateExited(lrt.states[old.state as usize].name.clone())));
                         l.source = Source::Frozen;
                         l.freeze_generation = l.freeze_generation.wrapping_add(1);
                     } else {
                         l.source = Source::Live(old);
                     }
-                    l.fade = Some(Fade {
-                        transition: ti as u16,
-                        elapsed: 0.0,
-                        duration: t.duration,
-                        curve: t.curve,
-                        interruptible: t.interruptible,
-                    });
+                    l.fade = Some(Fade { transition: ti as u16, elapsed: 0.0, duration: t.duration, curve: t.curve, interruptible: t.interruptible });
                 }
             }
             // Advance the playing states. Only the base layer's root motion is
             // returned: upper layers' blend spaces skip computing theirs.
-            let weight = self.layers[layer]
-                .fade
-                .map_or(1.0, |f| f.curve.apply((f.elapsed + dt) / f.duration));
+            let weight = self.layers[layer].fade.map_or(1.0, |f| f.curve.apply((f.elapsed + dt) / f.duration));
             let variables = &self.variables;
             let l = &mut self.layers[layer];
             let base = layer == 0;
-            let current_motion = advance(
-                variables,
-                machine,
-                skeleton,
-                layer,
-                &mut l.current,
-                dt,
-                true,
-                base.then_some(&mut self.root_cache),
-                events,
-            );
+            let current_motion = advance(variables, machine, skeleton, layer, &mut l.current, dt, true, base.then_some(&mut self.root_cache), events);
             let mut motion = current_motion;
             if let Source::Live(s) = &mut l.source {
                 // The fading-out state's events fire while it still dominates.
                 let mut uncached = RootMotionCache::default();
-                let source_motion = advance(
-                    variables,
-                    machine,
-                    skeleton,
-                    layer,
-                    s,
-                    dt,
-                    weight < 0.5,
-                    base.then_some(&mut uncached),
-                    events,
-                );
-                motion = RootMotion::blend(
-                    [(source_motion, 1.0 - weight), (current_motion, weight)].into_iter(),
-                );
+                let source_motion = advance(variables, machine, skeleton, layer, s, dt, weight < 0.5, base.then_some(&mut uncached), events);
+                motion = RootMotion::blend([(source_motion, 1.0 - weight), (current_motion, weight)].into_iter());
             }
             if let Some(f) = &mut l.fade {
                 f.elapsed += dt;
                 if f.elapsed >= f.duration {
                     let label = lrt.transitions[f.transition as usize].label.clone();
                     if let Source::Live(s) = core::mem::replace(&mut l.source, Source::None) {
-                        events.push(state_event(EventKind::StateExited(
-                            lrt.states[s.state as usize].name.clone(),
-                        )));
+                        events.push(state_event(EventKind::StateExited(lrt.states[s.state as usize].name.clone())));
                     }
                     l.source = Source::None;
                     l.fade = None;
@@ -246,13 +166,7 @@ fn advance<M: MathBackend>(
     root_cache: Option<&mut RootMotionCache<M>>,
     events: &mut EventBuffer,
 ) -> RootMotion<M> {
-    let Some(state) = machine
-        .layers
-        .get(layer)
-        .and_then(|l| l.states.get(active.state as usize))
-    else {
-        return RootMotion::identity();
-    };
+    let Some(state) = machine.layers.get(layer).and_then(|l| l.states.get(active.state as usize)) else { return RootMotion::identity() };
     let mut scratch = EventBuffer::default();
     let sink = if fire_events { events } else { &mut scratch };
     match &state.motion {
@@ -260,35 +174,19 @@ fn advance<M: MathBackend>(
             active.normalized += dt as f64;
             RootMotion::identity()
         }
-        MotionRt::Clip {
-            montage,
-            speed,
-            speed_variable,
-        } => {
+        MotionRt::Clip { montage, speed, speed_variable } => {
             let s = speed * speed_variable.map_or(1.0, |v| float(variables, v));
             active.player.set_speed(s);
-            let motion = active
-                .player
-                .update(montage, skeleton, &machine.clips, dt, sink);
+            let motion = active.player.update(montage, skeleton, &machine.clips, dt, sink);
             if montage.duration_seconds() > 0.0 {
                 active.normalized += (dt * s.abs()) as f64 / montage.duration_seconds();
             }
             motion
         }
-        MotionRt::BlendSpace {
-            space,
-            x,
-            y,
-            speed,
-            root_motion,
-            motions,
-        } => {
+        MotionRt::BlendSpace { space, x, y, speed, root_motion, motions } => {
             let mut weights = [0.0f32; MAX_BLEND_SPACE_SAMPLES];
             let weights = &mut weights[..space.samples().len()];
-            space.weights(
-                [float(variables, *x), y.map_or(0.0, |y| float(variables, y))],
-                weights,
-            );
+            space.weights([float(variables, *x), y.map_or(0.0, |y| float(variables, y))], weights);
             let duration = blended_duration(space, &machine.clips, weights);
             if duration <= 0.0 {
                 return RootMotion::identity();
@@ -304,18 +202,7 @@ fn advance<M: MathBackend>(
                 crate::montage::fire_clip_events_repeating(clip, r0 * d, r1 * d, sink);
             }
             match root_cache {
-                Some(cache) if *root_motion == RootMotionMode::Extract => {
-                    blend_space_root_motion_cached(
-                        space,
-                        skeleton,
-                        &machine.clips,
-                        motions,
-                        weights,
-                        r0,
-                        r1,
-                        cache,
-                    )
-                }
+                Some(cache) if *root_motion == RootMotionMode::Extract => blend_space_root_motion_cached(space, skeleton, &machine.clips, motions, weights, r0, r1, cache),
                 _ => RootMotion::identity(),
             }
         }

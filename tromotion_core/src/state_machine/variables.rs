@@ -22,25 +22,15 @@ impl<M: MathBackend> StateMachine<M> {
     /// A [`Value::Trigger`] of either state fires the trigger.
     pub fn check_value(&self, name: &str, value: Value) -> Result<VariableId, VariableError> {
         let Some(&i) = self.variable_index.get(name) else {
-            return Err(VariableError::Unknown {
-                name: name.into(),
-                valid: self.variable_names().map(str::to_owned).collect(),
-            });
+            return Err(VariableError::Unknown { name: name.into(), valid: self.variable_names().map(str::to_owned).collect() });
         };
         let expected = Value::from_default(self.variables[i as usize].default);
         if core::mem::discriminant(&expected) != core::mem::discriminant(&value) {
-            return Err(VariableError::WrongType {
-                name: name.into(),
-                actual: expected.type_name(),
-                expected: value.type_name(),
-            });
+            return Err(VariableError::WrongType { name: name.into(), actual: expected.type_name(), expected: value.type_name() });
         }
         if let Value::Float(x) = value {
             if !x.is_finite() {
-                return Err(VariableError::NotFinite {
-                    name: name.into(),
-                    value: x,
-                });
+                return Err(VariableError::NotFinite { name: name.into(), value: x });
             }
         }
         Ok(VariableId(i))

@@ -47,9 +47,7 @@ fn f32_bytes(values: &[f32]) -> Vec<u8> {
 }
 
 fn translation_matrix(x: f32, y: f32, z: f32) -> [f32; 16] {
-    [
-        1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, x, y, z, 1.0,
-    ]
+    [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, x, y, z, 1.0]
 }
 
 impl TestGltf {
@@ -58,39 +56,12 @@ impl TestGltf {
         let (s, c) = (0.25f32.sin(), 0.25f32.cos());
         // (type, component type, count, bytes)
         let data: Vec<(&str, u32, usize, Vec<u8>)> = vec![
-            (
-                "VEC3",
-                5126,
-                3,
-                f32_bytes(&[-0.5, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 2.0, 0.0]),
-            ),
+            ("VEC3", 5126, 3, f32_bytes(&[-0.5, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 2.0, 0.0])),
             ("VEC4", 5121, 3, vec![0, 0, 0, 0, 1, 0, 0, 0, 2, 1, 0, 0]),
-            (
-                "VEC4",
-                5126,
-                3,
-                f32_bytes(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0]),
-            ),
-            (
-                "MAT4",
-                5126,
-                3,
-                f32_bytes(
-                    &[
-                        translation_matrix(0.0, 0.0, 0.0),
-                        translation_matrix(0.0, -1.0, 0.0),
-                        translation_matrix(0.0, -2.0, 0.0),
-                    ]
-                    .concat(),
-                ),
-            ),
+            ("VEC4", 5126, 3, f32_bytes(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0])),
+            ("MAT4", 5126, 3, f32_bytes(&[translation_matrix(0.0, 0.0, 0.0), translation_matrix(0.0, -1.0, 0.0), translation_matrix(0.0, -2.0, 0.0)].concat())),
             ("SCALAR", 5126, 2, f32_bytes(&[0.0, 1.0])),
-            (
-                "VEC4",
-                5126,
-                2,
-                f32_bytes(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, s, c]),
-            ),
+            ("VEC4", 5126, 2, f32_bytes(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, s, c])),
             ("SCALAR", 5126, 2, f32_bytes(&[0.0, 0.5])),
             ("VEC3", 5126, 2, f32_bytes(&[0.0, 1.0, 0.0, 0.0, 1.5, 0.0])),
         ];
@@ -99,8 +70,7 @@ impl TestGltf {
         let mut accessors = Vec::new();
         for (i, (ty, component, count, bytes)) in data.into_iter().enumerate() {
             views.push(json!({ "buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len() }));
-            let mut accessor =
-                json!({ "bufferView": i, "componentType": component, "count": count, "type": ty });
+            let mut accessor = json!({ "bufferView": i, "componentType": component, "count": count, "type": ty });
             if i == acc::POSITION {
                 accessor["min"] = json!([-0.5, 0.0, 0.0]);
                 accessor["max"] = json!([0.5, 2.0, 0.0]);
@@ -154,9 +124,7 @@ impl TestGltf {
     fn component_offset(&self, accessor: usize, component: usize, size: usize) -> usize {
         let a = &self.json["accessors"][accessor];
         let view = &self.json["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
-        view["byteOffset"].as_u64().unwrap() as usize
-            + a["byteOffset"].as_u64().unwrap_or(0) as usize
-            + component * size
+        view["byteOffset"].as_u64().unwrap() as usize + a["byteOffset"].as_u64().unwrap_or(0) as usize + component * size
     }
 
     /// Overwrites one `f32` component of a float accessor.

@@ -10,10 +10,7 @@
 //! input's bytes and evaluating every frame. Errors are fine; a panic is a bug.
 #![allow(dead_code)]
 
-use tromotion_core::state_machine::{
-    StateMachine, StateMachineContext, StateMachineDefinition, StateMachineInstance, Value,
-    VariableId,
-};
+use tromotion_core::state_machine::{StateMachine, StateMachineContext, StateMachineDefinition, StateMachineInstance, Value, VariableId};
 use tromotion_core::{Clip, EventBuffer, Skeleton};
 
 /// What [`run`] got to.
@@ -45,37 +42,11 @@ pub fn run(data: &[u8], skeleton: &Skeleton, clips: &[Clip]) -> Outcome {
 
 /// `dt` of each frame, cycled: 0, ordinary frames, a negative, a non-finite
 /// and large steps (the update must clamp or handle them).
-const DTS: [f32; 12] = [
-    1.0 / 60.0,
-    0.0,
-    1.0 / 30.0,
-    0.25,
-    0.0,
-    1.0 / 60.0,
-    1.0e3,
-    -0.1,
-    f32::NAN,
-    1.0 / 144.0,
-    1.0e7,
-    f32::INFINITY,
-];
+const DTS: [f32; 12] = [1.0 / 60.0, 0.0, 1.0 / 30.0, 0.25, 0.0, 1.0 / 60.0, 1.0e3, -0.1, f32::NAN, 1.0 / 144.0, 1.0e7, f32::INFINITY];
 const FRAMES: usize = 30;
 
 /// Float values the variables get (besides raw input bits).
-const FLOATS: [f32; 12] = [
-    0.0,
-    1.4,
-    3.5,
-    -1.0,
-    0.5,
-    1.0e-30,
-    1.0e30,
-    -1.0e30,
-    f32::MAX,
-    f32::MIN,
-    f32::NAN,
-    f32::INFINITY,
-];
+const FLOATS: [f32; 12] = [0.0, 1.4, 3.5, -1.0, 0.5, 1.0e-30, 1.0e30, -1.0e30, f32::MAX, f32::MIN, f32::NAN, f32::INFINITY];
 
 /// Bytes that drive the variables: the input read backwards (a trailing RON
 /// comment is the fuzzer's easiest place for them), wrapping around.
@@ -117,10 +88,7 @@ pub fn check_round_trip(definition: &StateMachineDefinition) {
 
 pub fn play(machine: &StateMachine, skeleton: &Skeleton, data: &[u8]) {
     let mut bytes = Bytes { data, pos: 0 };
-    let ids: Vec<VariableId> = machine
-        .variable_names()
-        .filter_map(|n| machine.variable_id(n))
-        .collect();
+    let ids: Vec<VariableId> = machine.variable_names().filter_map(|n| machine.variable_id(n)).collect();
     let names: Vec<String> = machine.variable_names().map(str::to_owned).collect();
     let mut instance = StateMachineInstance::new(machine);
     let mut context = StateMachineContext::new(machine, skeleton);
@@ -141,13 +109,7 @@ pub fn play(machine: &StateMachine, skeleton: &Skeleton, data: &[u8]) {
 
 /// Sets (or leaves) one variable from the input: by id or by name, with the
 /// right or a wrong type, floats from a table or raw bits.
-fn set_variable(
-    machine: &StateMachine,
-    instance: &mut StateMachineInstance,
-    id: VariableId,
-    name: &str,
-    bytes: &mut Bytes<'_>,
-) {
+fn set_variable(machine: &StateMachine, instance: &mut StateMachineInstance, id: VariableId, name: &str, bytes: &mut Bytes<'_>) {
     let b = bytes.byte();
     if b & 3 == 0 {
         return; // unchanged this frame
@@ -158,11 +120,7 @@ fn set_variable(
         0..=5 => match current {
             Some(Value::Float(_)) => {
                 let c = bytes.byte();
-                Value::Float(if c & 1 == 0 {
-                    FLOATS[(c >> 1) as usize % FLOATS.len()]
-                } else {
-                    f32::from_bits(bytes.u32())
-                })
+                Value::Float(if c & 1 == 0 { FLOATS[(c >> 1) as usize % FLOATS.len()] } else { f32::from_bits(bytes.u32()) })
             }
             Some(Value::Bool(_)) => Value::Bool(bytes.byte() & 1 == 1),
             Some(Value::Int(_)) => Value::Int(bytes.u32() as i32),

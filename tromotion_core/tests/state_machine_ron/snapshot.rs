@@ -30,18 +30,10 @@ struct Run {
 
 impl Run {
     fn new(instance: StateMachineInstance, context: StateMachineContext) -> Self {
-        Self {
-            instance,
-            context,
-            pose: rig().skeleton.rest_pose().to_vec(),
-            events: EventBuffer::with_capacity(64),
-        }
+        Self { instance, context, pose: rig().skeleton.rest_pose().to_vec(), events: EventBuffer::with_capacity(64) }
     }
     fn fresh(machine: &StateMachine) -> Self {
-        Self::new(
-            StateMachineInstance::new(machine),
-            StateMachineContext::new(machine, &rig().skeleton),
-        )
+        Self::new(StateMachineInstance::new(machine), StateMachineContext::new(machine, &rig().skeleton))
     }
     fn apply(&mut self, machine: &StateMachine, frame: usize, script: &Script) {
         for &(_, name, value) in script.iter().filter(|s| s.0 == frame) {
@@ -57,21 +49,16 @@ impl Run {
     fn update(&mut self, machine: &StateMachine, frame: usize, script: &Script) -> RootMotion {
         self.apply(machine, frame, script);
         self.events.clear();
-        self.instance
-            .update(machine, &rig().skeleton, DT, &mut self.events)
+        self.instance.update(machine, &rig().skeleton, DT, &mut self.events)
     }
     fn evaluate(&mut self, machine: &StateMachine, root: RootMotion) -> Frame {
-        self.instance
-            .evaluate(machine, &rig().skeleton, &mut self.context, &mut self.pose)
-            .unwrap();
+        self.instance.evaluate(machine, &rig().skeleton, &mut self.context, &mut self.pose).unwrap();
         assert_eq!(self.events.dropped(), 0);
         Frame {
             events: self.events.events().to_vec(),
             root,
             pose: self.pose.clone(),
-            status: (0..machine.layer_count())
-                .map(|l| self.instance.layer_status(l).unwrap())
-                .collect(),
+            status: (0..machine.layer_count()).map(|l| self.instance.layer_status(l).unwrap()).collect(),
         }
     }
     fn step(&mut self, machine: &StateMachine, frame: usize, script: &Script) -> Frame {
@@ -88,19 +75,10 @@ fn assert_same(expected: &Frame, actual: &Frame, what: &str, frame: usize) {
     assert_eq!(actual.events, expected.events, "{at}: events");
     assert_eq!(actual.status, expected.status, "{at}: layer status");
     let (a, e) = (actual.root, expected.root);
-    assert!(
-        a.translation.abs_diff_eq(e.translation, 1e-6) && a.rotation.abs_diff_eq(e.rotation, 1e-6),
-        "{at}: root motion {a:?} != {e:?}"
-    );
+    assert!(a.translation.abs_diff_eq(e.translation, 1e-6) && a.rotation.abs_diff_eq(e.rotation, 1e-6), "{at}: root motion {a:?} != {e:?}");
     for (j, (a, e)) in actual.pose.iter().zip(&expected.pose).enumerate() {
-        let same = a.translation.abs_diff_eq(e.translation, 1e-6)
-            && a.rotation.abs_diff_eq(e.rotation, 1e-6)
-            && a.scale.abs_diff_eq(e.scale, 1e-6);
-        assert!(
-            same,
-            "{at}: joint {j} ({}) {a:?} != {e:?}",
-            rig().skeleton.joint_names()[j]
-        );
+        let same = a.translation.abs_diff_eq(e.translation, 1e-6) && a.rotation.abs_diff_eq(e.rotation, 1e-6) && a.scale.abs_diff_eq(e.scale, 1e-6);
+        assert!(same, "{at}: joint {j} ({}) {a:?} != {e:?}", rig().skeleton.joint_names()[j]);
     }
 }
 
@@ -128,13 +106,7 @@ fn script(before: &Script) -> Vec<(usize, &'static str, Value)> {
 /// that frame's evaluate, or between its update and evaluate; then restores
 /// the snapshot (in memory, through JSON and through RON) into fresh
 /// instances and checks the next 100 frames match the original's.
-fn save_restore_and_compare(
-    machine: &StateMachine,
-    script: &Script,
-    save: usize,
-    before_evaluate: bool,
-    check: impl Fn(&[LayerStatus]),
-) -> Snapshot {
+fn save_restore_and_compare(machine: &StateMachine, script: &Script, save: usize, before_evaluate: bool, check: impl Fn(&[LayerStatus])) -> Snapshot {
     let mut original = Run::fresh(machine);
     let mut snapshot = None;
     for frame in 0..=save {
@@ -153,24 +125,14 @@ fn save_restore_and_compare(
     let snapshot = snapshot.unwrap();
     let json = serde_json::to_string(&snapshot).unwrap();
     let ron_text = ron::to_string(&snapshot).unwrap();
-    let copies: [(&str, Snapshot); 3] = [
-        ("in memory", snapshot.clone()),
-        ("json", serde_json::from_str(&json).unwrap()),
-        (
-            "ron",
-            ron::from_str(&ron_text).unwrap_or_else(|e| panic!("{e}\n{ron_text}")),
-        ),
-    ];
+    let copies: [(&str, Snapshot); 3] =
+        [("in memory", snapshot.clone()), ("json", serde_json::from_str(&json).unwrap()), ("ron", ron::from_str(&ron_text).unwrap_or_else(|e| panic!("{e}\n{ron_text}")))];
     let mut restored: Vec<(&str, Run)> = copies
         .iter()
         .map(|(what, s)| {
             let mut context = StateMachineContext::new(machine, &rig().skeleton);
             let instance = StateMachineInstance::restore(machine, s, Some(&mut context));
-            assert_eq!(
-                instance.values(),
-                original.instance.values(),
-                "{what}: variables"
-            );
+            assert_eq!(instance.values(), original.instance.values(), "{what}: variables");
             (*what, Run::new(instance, context))
         })
         .collect();
@@ -192,22 +154,13 @@ fn a_live_cross_fade_is_saved_and_restored() {
     let machine = load(BASE).unwrap();
     // Waving from frame 20 (a 0.3 s fade) and a jump at 30 (0.15 s): at 34
     // both layers are mid-fade with their source states still playing.
-    let before: &Script = &[
-        (0, "speed", Float(1.4)),
-        (5, "stance", Int(2)),
-        (5, "tired", Float(0.7)),
-        (20, "waving", Bool(true)),
-        (30, "jump", Trigger(true)),
-    ];
+    let before: &Script = &[(0, "speed", Float(1.4)), (5, "stance", Int(2)), (5, "tired", Float(0.7)), (20, "waving", Bool(true)), (30, "jump", Trigger(true))];
     let snapshot = save_restore_and_compare(&machine, &script(before), 34, false, |status| {
         for s in status {
             assert!(fading(s) && s.source_state.is_some(), "{s:?}");
         }
     });
-    assert!(snapshot
-        .layers
-        .iter()
-        .all(|l| l.source.is_some() && l.fade.is_some() && l.frozen_pose.is_none()));
+    assert!(snapshot.layers.iter().all(|l| l.source.is_some() && l.fade.is_some() && l.frozen_pose.is_none()));
 }
 
 #[test]
@@ -215,82 +168,38 @@ fn an_interrupted_cross_fade_is_saved_with_its_held_pose() {
     let machine = load(BASE).unwrap();
     // Waving starts at 20 and stops at 26: Wave->Rest interrupts Rest->Wave,
     // blending from the held pose until frame 50.
-    let before: &Script = &[
-        (0, "speed", Float(1.4)),
-        (20, "waving", Bool(true)),
-        (26, "waving", Bool(false)),
-        (30, "jump", Trigger(true)),
-    ];
+    let before: &Script = &[(0, "speed", Float(1.4)), (20, "waving", Bool(true)), (26, "waving", Bool(false)), (30, "jump", Trigger(true))];
     let snapshot = save_restore_and_compare(&machine, &script(before), 34, false, |status| {
-        assert!(
-            fading(&status[0]) && status[0].source_state.is_some(),
-            "{:?}",
-            status[0]
-        );
-        assert!(
-            fading(&status[1]) && status[1].source_state.is_none(),
-            "{:?}",
-            status[1]
-        );
+        assert!(fading(&status[0]) && status[0].source_state.is_some(), "{:?}", status[0]);
+        assert!(fading(&status[1]) && status[1].source_state.is_none(), "{:?}", status[1]);
     });
     assert!(snapshot.layers[1].frozen_pose.is_some() && snapshot.layers[1].source.is_none());
     // Saved in the frame of the interruption, before the pose it holds was captured.
-    save_restore_and_compare(&machine, &script(before), 26, true, |status| {
-        assert!(status[1].transition.is_some() && status[1].source_state.is_none())
-    });
+    save_restore_and_compare(&machine, &script(before), 26, true, |status| assert!(status[1].transition.is_some() && status[1].source_state.is_none()));
     // Without a context there is no held pose: the layer plays its current state.
     let restored = StateMachineInstance::restore(&machine, &snapshot, None);
     let status = restored.layer_status(1).unwrap();
-    assert_eq!(
-        (machine.state_name(1, status.state), status.transition),
-        (Some("Rest"), None)
-    );
-    assert!(
-        restored.layer_status(0).unwrap().source_state.is_some(),
-        "the base layer's live fade is kept"
-    );
+    assert_eq!((machine.state_name(1, status.state), status.transition), (Some("Rest"), None));
+    assert!(restored.layer_status(0).unwrap().source_state.is_some(), "the base layer's live fade is kept");
 }
 
 #[test]
 fn a_fade_interrupted_right_after_restoring_blends_from_the_saved_pose() {
     let machine = load(BASE).unwrap();
     // Saved at 24 mid Rest->Wave; the first update after restoring interrupts it.
-    let before: &Script = &[
-        (0, "speed", Float(1.4)),
-        (20, "waving", Bool(true)),
-        (25, "waving", Bool(false)),
-    ];
-    save_restore_and_compare(&machine, &script(before), 24, false, |status| {
-        assert!(fading(&status[1]) && status[1].source_state.is_some())
-    });
+    let before: &Script = &[(0, "speed", Float(1.4)), (20, "waving", Bool(true)), (25, "waving", Bool(false))];
+    save_restore_and_compare(&machine, &script(before), 24, false, |status| assert!(fading(&status[1]) && status[1].source_state.is_some()));
 }
 
 #[test]
 fn every_kind_of_layer_is_saved_mid_fade() {
-    let machine = StateMachine::new(
-        super::roundtrip::everything(),
-        &rig().skeleton,
-        &rig().clips,
-    )
-    .unwrap();
+    let machine = StateMachine::new(super::roundtrip::everything(), &rig().skeleton, &rig().clips).unwrap();
     // At 15: base fading to Dance by its second Locomotion->Dance transition,
     // the override, additive and unmasked layers fading in.
-    let before: &Script = &[
-        (5, "grounded", Bool(false)),
-        (8, "waving", Bool(true)),
-        (10, "stance", Int(1)),
-        (12, "weapon", Int(7)),
-    ];
+    let before: &Script = &[(5, "grounded", Bool(false)), (8, "waving", Bool(true)), (10, "stance", Int(1)), (12, "weapon", Int(7))];
     save_restore_and_compare(&machine, &script(before), 15, false, |status| {
-        assert!(
-            status.iter().all(|s| fading(s) && s.source_state.is_some()),
-            "{status:?}"
-        );
-        assert_eq!(
-            status[0].transition.unwrap().0,
-            6,
-            "the second of two transitions with one label"
-        );
+        assert!(status.iter().all(|s| fading(s) && s.source_state.is_some()), "{status:?}");
+        assert_eq!(status[0].transition.unwrap().0, 6, "the second of two transitions with one label");
     });
 }
 
@@ -298,44 +207,22 @@ fn every_kind_of_layer_is_saved_mid_fade() {
 fn an_instance_saved_before_its_first_update_still_enters_its_initial_states() {
     let machine = load(BASE).unwrap();
     let fresh = Run::fresh(&machine);
-    let snapshot: Snapshot =
-        serde_json::from_str(&serde_json::to_string(&fresh.snapshot(&machine)).unwrap()).unwrap();
+    let snapshot: Snapshot = serde_json::from_str(&serde_json::to_string(&fresh.snapshot(&machine)).unwrap()).unwrap();
     let mut context = StateMachineContext::new(&machine, &rig().skeleton);
-    let mut restored = Run::new(
-        StateMachineInstance::restore(&machine, &snapshot, Some(&mut context)),
-        context,
-    );
+    let mut restored = Run::new(StateMachineInstance::restore(&machine, &snapshot, Some(&mut context)), context);
     let mut original = fresh;
     let script = script(&[(0, "speed", Float(1.4)), (20, "waving", Bool(true))]);
     for frame in 0..100 {
         let expected = original.step(&machine, frame, &script);
         if frame == 0 {
-            assert!(
-                expected
-                    .events
-                    .iter()
-                    .any(|e| matches!(&e.kind, EventKind::StateEntered(s) if &**s == "Rest")),
-                "{:?}",
-                expected.events
-            );
+            assert!(expected.events.iter().any(|e| matches!(&e.kind, EventKind::StateEntered(s) if &**s == "Rest")), "{:?}", expected.events);
         }
-        assert_same(
-            &expected,
-            &restored.step(&machine, frame, &script),
-            "saved before the first update",
-            frame,
-        );
+        assert_same(&expected, &restored.step(&machine, frame, &script), "saved before the first update", frame);
     }
 }
 
 fn saved_mid_fade(machine: &StateMachine) -> (Snapshot, Run) {
-    let before: &Script = &[
-        (0, "speed", Float(1.4)),
-        (5, "stance", Int(2)),
-        (5, "tired", Float(0.7)),
-        (20, "waving", Bool(true)),
-        (30, "jump", Trigger(true)),
-    ];
+    let before: &Script = &[(0, "speed", Float(1.4)), (5, "stance", Int(2)), (5, "tired", Float(0.7)), (20, "waving", Bool(true)), (30, "jump", Trigger(true))];
     let mut run = Run::fresh(machine);
     for frame in 0..=34 {
         run.step(machine, frame, before);
@@ -348,64 +235,30 @@ fn restoring_into_an_edited_machine_keeps_what_still_exists() {
     let machine = load(BASE).unwrap();
     let (snapshot, original) = saved_mid_fade(&machine);
     // "Wave" renamed, "tired" removed, "stance" now a Bool, "lean" new.
-    let mut text = BASE
-        .replace(r#""Wave", motion"#, r#""Waving", motion"#)
-        .replace(r#"to: "Wave""#, r#"to: "Waving""#)
-        .replace(r#"from: "Wave""#, r#"from: "Waving""#);
+    let mut text = BASE.replace(r#""Wave", motion"#, r#""Waving", motion"#).replace(r#"to: "Wave""#, r#"to: "Waving""#).replace(r#"from: "Wave""#, r#"from: "Waving""#);
     text = edit(&text, "        (name: \"tired\", value: Float(0.0)),\n", "");
-    text = edit(
-        &text,
-        r#"(name: "stance", value: Int(0)),"#,
-        r#"(name: "stance", value: Bool(true)), (name: "lean", value: Float(0.25)),"#,
-    );
+    text = edit(&text, r#"(name: "stance", value: Int(0)),"#, r#"(name: "stance", value: Bool(true)), (name: "lean", value: Float(0.25)),"#);
     let edited = load(&text).unwrap_or_else(|e| panic!("{e}"));
     let mut context = StateMachineContext::new(&edited, &rig().skeleton);
     let restored = StateMachineInstance::restore(&edited, &snapshot, Some(&mut context));
     assert_eq!(restored.get(&edited, "speed"), Some(Float(1.4)));
     assert_eq!(restored.get(&edited, "waving"), Some(Bool(true)));
-    assert_eq!(
-        restored.get(&edited, "jump"),
-        Some(Trigger(false)),
-        "consumed by the jump"
-    );
-    assert_eq!(
-        restored.get(&edited, "stance"),
-        Some(Bool(true)),
-        "changed type: the default"
-    );
-    assert_eq!(
-        restored.get(&edited, "lean"),
-        Some(Float(0.25)),
-        "new: the default"
-    );
+    assert_eq!(restored.get(&edited, "jump"), Some(Trigger(false)), "consumed by the jump");
+    assert_eq!(restored.get(&edited, "stance"), Some(Bool(true)), "changed type: the default");
+    assert_eq!(restored.get(&edited, "lean"), Some(Float(0.25)), "new: the default");
     assert_eq!(restored.get(&edited, "tired"), None);
     // The base layer is unchanged: it carries on mid-fade.
     assert_eq!(restored.layer_status(0), original.instance.layer_status(0));
     // The upper layer's state is gone: it starts over in its initial state.
     let status = restored.layer_status(1).unwrap();
-    assert_eq!(
-        (
-            edited.state_name(1, status.state),
-            status.transition,
-            status.source_state,
-            status.normalized_time
-        ),
-        (Some("Rest"), None, None, 0.0)
-    );
+    assert_eq!((edited.state_name(1, status.state), status.transition, status.source_state, status.normalized_time), (Some("Rest"), None, None, 0.0));
     let mut run = Run::new(restored, context);
     let first = run.step(&edited, 35, &[]);
-    assert_eq!(
-        edited.state_name(1, first.status[1].state),
-        Some("Waving"),
-        "waving is still true"
-    );
+    assert_eq!(edited.state_name(1, first.status[1].state), Some("Waving"), "waving is still true");
     let later = script(&[]);
     for frame in 36..136 {
         let f = run.step(&edited, frame, &later);
-        assert!(
-            f.pose.iter().all(JointTransform::is_finite),
-            "frame {frame}"
-        );
+        assert!(f.pose.iter().all(JointTransform::is_finite), "frame {frame}");
     }
 }
 
@@ -417,78 +270,32 @@ fn restoring_when_states_layers_or_transitions_changed_falls_back_without_panick
     // The fade's source state renamed: the fade is dropped, the current state kept.
     let text = BASE.replace(r#""Locomotion""#, r#""Move""#);
     let edited = load(&text).unwrap_or_else(|e| panic!("{e}"));
-    let restored = StateMachineInstance::restore(
-        &edited,
-        &snapshot,
-        Some(&mut StateMachineContext::new(&edited, &rig().skeleton)),
-    );
+    let restored = StateMachineInstance::restore(&edited, &snapshot, Some(&mut StateMachineContext::new(&edited, &rig().skeleton)));
     let status = restored.layer_status(0).unwrap();
-    assert_eq!(
-        (
-            edited.state_name(0, status.state),
-            status.transition,
-            status.normalized_time
-        ),
-        (Some("Jump"), None, saved_base.normalized_time)
-    );
+    assert_eq!((edited.state_name(0, status.state), status.transition, status.normalized_time), (Some("Jump"), None, saved_base.normalized_time));
     // The current state renamed, a layer renamed, layers reordered, one added.
-    let renamed_state = BASE
-        .replace(r#"(name: "Jump""#, r#"(name: "Leap""#)
-        .replace(r#"to: "Jump""#, r#"to: "Leap""#)
-        .replace(r#"from: "Jump""#, r#"from: "Leap""#);
-    for (layer, text) in [
-        (0, renamed_state),
-        (1, BASE.replace(r#"name: "upper""#, r#"name: "arms""#)),
-    ] {
+    let renamed_state = BASE.replace(r#"(name: "Jump""#, r#"(name: "Leap""#).replace(r#"to: "Jump""#, r#"to: "Leap""#).replace(r#"from: "Jump""#, r#"from: "Leap""#);
+    for (layer, text) in [(0, renamed_state), (1, BASE.replace(r#"name: "upper""#, r#"name: "arms""#))] {
         let edited = load(&text).unwrap_or_else(|e| panic!("{e}"));
         let restored = StateMachineInstance::restore(&edited, &snapshot, None);
         let status = restored.layer_status(layer).unwrap();
-        assert_eq!(
-            (status.state, status.transition, status.normalized_time),
-            (0, None, 0.0),
-            "layer {layer}"
-        );
+        assert_eq!((status.state, status.transition, status.normalized_time), (0, None, 0.0), "layer {layer}");
     }
     let mut definition = machine.definition().clone();
     definition.layers.swap(0, 1);
-    definition.layers.push(
-        StateMachineDefinition::from_ron(BASE, "base")
-            .unwrap()
-            .layers
-            .remove(0),
-    );
+    definition.layers.push(StateMachineDefinition::from_ron(BASE, "base").unwrap().layers.remove(0));
     definition.layers[2].name = "extra".into();
     let reordered = StateMachine::new(definition, &rig().skeleton, &rig().clips).unwrap();
     let mut context = StateMachineContext::new(&reordered, &rig().skeleton);
     let restored = StateMachineInstance::restore(&reordered, &snapshot, Some(&mut context));
-    assert_eq!(
-        restored.layer_status(1),
-        original.instance.layer_status(0),
-        "matched by name"
-    );
+    assert_eq!(restored.layer_status(1), original.instance.layer_status(0), "matched by name");
     assert_eq!(restored.layer_status(2).unwrap().state, 0);
     // A snapshot of another machine entirely: everything falls back.
-    let other = StateMachine::new(
-        super::roundtrip::everything(),
-        &rig().skeleton,
-        &rig().clips,
-    )
-    .unwrap();
+    let other = StateMachine::new(super::roundtrip::everything(), &rig().skeleton, &rig().clips).unwrap();
     let mut context = StateMachineContext::new(&other, &rig().skeleton);
-    let mut run = Run::new(
-        StateMachineInstance::restore(&other, &snapshot, Some(&mut context)),
-        context,
-    );
-    assert_eq!(
-        run.instance.get(&other, "speed"),
-        Some(Float(1.4)),
-        "a variable both have"
-    );
+    let mut run = Run::new(StateMachineInstance::restore(&other, &snapshot, Some(&mut context)), context);
+    assert_eq!(run.instance.get(&other, "speed"), Some(Float(1.4)), "a variable both have");
     for frame in 0..100 {
-        assert!(run
-            .step(&other, frame, &script(&[]))
-            .pose
-            .iter()
-            .all(JointTransform::is_finite));
+        assert!(run.step(&other, frame, &script(&[])).pose.iter().all(JointTransform::is_finite));
     }
 }

@@ -9,11 +9,7 @@ pub fn chain(n: usize) -> Skeleton {
     let mut raw = RawSkeleton::new();
     for i in 0..n {
         let t = if i == 0 { [0.0; 3] } else { [0.0, 1.0, 0.0] };
-        raw.add_joint(
-            format!("j{i}"),
-            i.checked_sub(1),
-            JointTransform::from_arrays(t, [0.0, 0.0, 0.0, 1.0], [1.0; 3]),
-        );
+        raw.add_joint(format!("j{i}"), i.checked_sub(1), JointTransform::from_arrays(t, [0.0, 0.0, 0.0, 1.0], [1.0; 3]));
     }
     raw.build().unwrap()
 }
@@ -22,48 +18,19 @@ pub fn chain(n: usize) -> Skeleton {
 pub fn bend_clip(joints: usize, keys: usize, duration: f32) -> Clip {
     let mut raw = RawClip::new("bend", duration);
     for j in 0..joints {
-        let times: Vec<f32> = (0..keys)
-            .map(|k| duration * k as f32 / (keys - 1) as f32)
-            .collect();
-        let values = times
-            .iter()
-            .map(|t| Quat::from_rotation_z((t * 3.0 + j as f32).sin() * 0.5))
-            .collect();
-        raw.rotations.push(RawTrack {
-            joint: j,
-            interpolation: Interpolation::Linear,
-            times: times.clone(),
-            values,
-        });
+        let times: Vec<f32> = (0..keys).map(|k| duration * k as f32 / (keys - 1) as f32).collect();
+        let values = times.iter().map(|t| Quat::from_rotation_z((t * 3.0 + j as f32).sin() * 0.5)).collect();
+        raw.rotations.push(RawTrack { joint: j, interpolation: Interpolation::Linear, times: times.clone(), values });
         let values = times.iter().map(|t| Vec3::new(0.1 * t, 1.0, 0.0)).collect();
-        raw.translations.push(RawTrack {
-            joint: j,
-            interpolation: Interpolation::Linear,
-            times,
-            values,
-        });
+        raw.translations.push(RawTrack { joint: j, interpolation: Interpolation::Linear, times, values });
     }
     raw.build(joints).unwrap()
 }
 
 /// Samples with a fresh context (the ground truth for cursor-cache tests).
-pub fn sample_fresh(
-    skeleton: &Skeleton,
-    clip: &Clip,
-    time: f32,
-    loop_mode: LoopMode,
-) -> Vec<JointTransform> {
+pub fn sample_fresh(skeleton: &Skeleton, clip: &Clip, time: f32, loop_mode: LoopMode) -> Vec<JointTransform> {
     let mut out = skeleton.rest_pose().to_vec();
-    SamplingJob {
-        skeleton,
-        clip,
-        time_seconds: time,
-        loop_mode,
-        context: &mut SamplingContext::new(0),
-        output: &mut out,
-    }
-    .run()
-    .unwrap();
+    SamplingJob { skeleton, clip, time_seconds: time, loop_mode, context: &mut SamplingContext::new(0), output: &mut out }.run().unwrap();
     out
 }
 
@@ -86,9 +53,7 @@ pub fn missing_shared(what: &str) {
 pub fn shared_assets() -> Option<std::path::PathBuf> {
     let dir = std::env::var_os("TROMOTION_SHARED")
         .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| {
-            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared")
-        })
+        .unwrap_or_else(|| std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"))
         .join("assets");
     if dir.is_dir() {
         Some(dir)
@@ -100,13 +65,8 @@ pub fn shared_assets() -> Option<std::path::PathBuf> {
 
 /// The demo character's skeleton and clips (Idle, Walk, Run, Jump, Wave).
 pub fn demo_rig() -> (Skeleton, Vec<Clip>) {
-    let import =
-        gltf::import_file::<GlamBackend>(demo_character(), &gltf::ImportOptions::default())
-            .unwrap();
-    (
-        import.skeletons[0].skeleton.clone(),
-        import.clips.into_iter().map(|c| c.clip).collect(),
-    )
+    let import = gltf::import_file::<GlamBackend>(demo_character(), &gltf::ImportOptions::default()).unwrap();
+    (import.skeletons[0].skeleton.clone(), import.clips.into_iter().map(|c| c.clip).collect())
 }
 
 /// Angle in radians between two rotations; accurate for tiny angles too
@@ -118,12 +78,7 @@ pub fn rotation_angle(a: Quat, b: Quat) -> f32 {
 
 /// Asserts two local poses match: translations and scales within `tolerance`,
 /// rotations within `tolerance` radians.
-pub fn assert_poses_near(
-    actual: &[JointTransform],
-    expected: &[JointTransform],
-    tolerance: f32,
-    what: &str,
-) {
+pub fn assert_poses_near(actual: &[JointTransform], expected: &[JointTransform], tolerance: f32, what: &str) {
     assert_eq!(actual.len(), expected.len(), "{what}: joint counts differ");
     for (j, (a, e)) in actual.iter().zip(expected).enumerate() {
         let ok = (a.translation - e.translation).abs().max_element() <= tolerance

@@ -2,13 +2,8 @@
 //! ([`IkRigJob`]).
 
 use super::{AimChain, Chain, FootPlacement, IkChainId, IkRig, TwoBoneChain, MAX_AIM_JOINTS};
-use crate::ik::math::{
-    axis_angle, from_to, invertible, len2, normalize, origin, quat_ok, scale_and_limit,
-    signed_angle_about,
-};
-use crate::ik::{
-    apply_correction, check_unit_range, update_model_subtree, AimChainJob, IkError, TwoBoneIkJob,
-};
+use crate::ik::math::{axis_angle, from_to, invertible, len2, normalize, origin, quat_ok, scale_and_limit, signed_angle_about};
+use crate::ik::{apply_correction, check_unit_range, update_model_subtree, AimChainJob, IkError, TwoBoneIkJob};
 use crate::math::{generic, GlamBackend, MathBackend};
 use crate::skeleton::Skeleton;
 use crate::transform::JointTransform;
@@ -57,18 +52,8 @@ impl<M: MathBackend> IkTargets<M> {
     /// Inputs for a character using `rig`.
     pub fn new(rig: &IkRig<M>) -> Self {
         let zero = M::vec3(0.0, 0.0, 0.0);
-        let chains = (0..rig.chain_count())
-            .map(|i| ChainTarget {
-                target: zero,
-                weight: if rig.is_leg(i) { 1.0 } else { 0.0 },
-            })
-            .collect();
-        Self {
-            chains,
-            ground: [None; 2],
-            contact: [1.0; 2],
-            foot_weight: 1.0,
-        }
+        let chains = (0..rig.chain_count()).map(|i| ChainTarget { target: zero, weight: if rig.is_leg(i) { 1.0 } else { 0.0 } }).collect();
+        Self { chains, ground: [None; 2], contact: [1.0; 2], foot_weight: 1.0 }
     }
     /// Heap bytes (the per-chain targets).
     pub fn memory_bytes(&self) -> usize {
@@ -181,32 +166,18 @@ impl<M: MathBackend> IkRigJob<'_, M> {
     /// contacts in `0..=1`; targets and ground finite.
     pub fn validate(&self) -> Result<(), IkError> {
         let n = self.skeleton.joint_count();
-        for (what, actual) in [
-            ("rig skeleton", self.rig.joint_count),
-            ("local pose", self.pose.len()),
-            ("model matrices", self.model.len()),
-        ] {
+        for (what, actual) in [("rig skeleton", self.rig.joint_count), ("local pose", self.pose.len()), ("model matrices", self.model.len())] {
             if actual != n {
-                return Err(IkError::LengthMismatch {
-                    what,
-                    actual,
-                    expected: n,
-                });
+                return Err(IkError::LengthMismatch { what, actual, expected: n });
             }
         }
         if self.targets.chains.len() != self.rig.chain_count() {
-            return Err(IkError::LengthMismatch {
-                what: "IK targets",
-                actual: self.targets.chains.len(),
-                expected: self.rig.chain_count(),
-            });
+            return Err(IkError::LengthMismatch { what: "IK targets", actual: self.targets.chains.len(), expected: self.rig.chain_count() });
         }
         for c in &self.targets.chains {
             check_unit_range("IK chain weight", c.weight)?;
             if !generic::vec3_is_finite::<M>(c.target) {
-                return Err(IkError::NonFinite {
-                    what: "IK chain target",
-                });
+                return Err(IkError::NonFinite { what: "IK chain target" });
             }
         }
         check_unit_range("foot placement weight", self.targets.foot_weight)?;
@@ -224,13 +195,7 @@ impl<M: MathBackend> IkRigJob<'_, M> {
     /// Validates, then runs foot placement and the chains.
     pub fn run(self) -> Result<(), IkError> {
         self.validate()?;
-        let IkRigJob {
-            rig,
-            skeleton,
-            targets,
-            pose,
-            model,
-        } = self;
+        let IkRigJob { rig, skeleton, targets, pose, model } = self;
         if let Some(foot) = &rig.foot {
             place_feet(rig, foot, skeleton, targets, pose, model)?;
         }
@@ -263,14 +228,7 @@ fn y<M: MathBackend>(v: M::Vec3) -> f32 {
 }
 
 /// Solves a two-bone chain onto `target` and applies it.
-fn two_bone<M: MathBackend>(
-    c: &TwoBoneChain<M>,
-    skeleton: &Skeleton<M>,
-    pose: &mut [JointTransform<M>],
-    model: &mut [M::Mat4],
-    target: M::Vec3,
-    weight: f32,
-) -> Result<(), IkError> {
+fn two_bone<M: MathBackend>(c: &TwoBoneChain<M>, skeleton: &Skeleton<M>, pose: &mut [JointTransform<M>], model: &mut [M::Mat4], target: M::Vec3, weight: f32) -> Result<(), IkError> {
     let [s, m, e] = c.joints;
     let (mut start, mut mid, mut reached) = (M::quat_identity(), M::quat_identity(), false);
     TwoBoneIkJob::<M> {
@@ -294,14 +252,7 @@ fn two_bone<M: MathBackend>(
 }
 
 /// Solves an aim chain at `target` and applies it.
-fn aim<M: MathBackend>(
-    c: &AimChain<M>,
-    skeleton: &Skeleton<M>,
-    pose: &mut [JointTransform<M>],
-    model: &mut [M::Mat4],
-    target: M::Vec3,
-    weight: f32,
-) -> Result<(), IkError> {
+fn aim<M: MathBackend>(c: &AimChain<M>, skeleton: &Skeleton<M>, pose: &mut [JointTransform<M>], model: &mut [M::Mat4], target: M::Vec3, weight: f32) -> Result<(), IkError> {
     let n = c.joints.len();
     let mut joints = [M::mat4_identity(); MAX_AIM_JOINTS];
     let mut corrections = [M::quat_identity(); MAX_AIM_JOINTS];
@@ -341,10 +292,7 @@ fn orient<M: MathBackend>(now: &M::Mat4, wanted: &M::Mat4, tilt: M::Quat) -> M::
     let (inv_now, inv_wanted) = (M::mat4_inverse(now), M::mat4_inverse(wanted));
     let axis = |v: M::Vec3| {
         let from = normalize::<M>(M::mat4_transform_vector(&inv_wanted, v));
-        let to = normalize::<M>(M::mat4_transform_vector(
-            &inv_now,
-            M::quat_rotate_vec3(tilt, v),
-        ));
+        let to = normalize::<M>(M::mat4_transform_vector(&inv_now, M::quat_rotate_vec3(tilt, v)));
         (from, to)
     };
     let (up_from, up_to) = axis(M::vec3(0.0, 1.0, 0.0));
@@ -355,14 +303,7 @@ fn orient<M: MathBackend>(now: &M::Mat4, wanted: &M::Mat4, tilt: M::Quat) -> M::
 }
 
 /// Foot placement: pelvis drop, leg IK, foot orientation.
-fn place_feet<M: MathBackend>(
-    rig: &IkRig<M>,
-    foot: &FootPlacement,
-    skeleton: &Skeleton<M>,
-    targets: &IkTargets<M>,
-    pose: &mut [JointTransform<M>],
-    model: &mut [M::Mat4],
-) -> Result<(), IkError> {
+fn place_feet<M: MathBackend>(rig: &IkRig<M>, foot: &FootPlacement, skeleton: &Skeleton<M>, targets: &IkTargets<M>, pose: &mut [JointTransform<M>], model: &mut [M::Mat4]) -> Result<(), IkError> {
     if !(targets.foot_weight > 0.0) {
         return Ok(());
     }
@@ -374,13 +315,8 @@ fn place_feet<M: MathBackend>(
     let mut offsets = [0.0f32; 2];
     let mut weights = [0.0f32; 2];
     for f in 0..2 {
-        let (Some(leg), Some(ground)) = (legs[f], targets.ground[f]) else {
-            continue;
-        };
-        let w = targets.foot_weight
-            * targets.chains[foot.legs[f].index()].weight
-            * leg.settings.weight
-            * targets.contact[f];
+        let (Some(leg), Some(ground)) = (legs[f], targets.ground[f]) else { continue };
+        let w = targets.foot_weight * targets.chains[foot.legs[f].index()].weight * leg.settings.weight * targets.contact[f];
         if !(w > 0.0) {
             continue;
         }
@@ -426,16 +362,8 @@ fn place_feet<M: MathBackend>(
         // it), tilted by the ground's slope.
         let tilt = match targets.ground[f] {
             Some(g) if foot.align_to_ground > 0.0 && y::<M>(normalize::<M>(g.normal)) > 0.0 => {
-                let (q, _) = scale_and_limit::<M>(
-                    from_to::<M>(M::vec3(0.0, 1.0, 0.0), g.normal),
-                    weights[f] * foot.align_to_ground,
-                    foot.max_foot_angle,
-                );
-                if quat_ok::<M>(q) {
-                    q
-                } else {
-                    M::quat_identity()
-                }
+                let (q, _) = scale_and_limit::<M>(from_to::<M>(M::vec3(0.0, 1.0, 0.0), g.normal), weights[f] * foot.align_to_ground, foot.max_foot_angle);
+                if quat_ok::<M>(q) { q } else { M::quat_identity() }
             }
             _ => M::quat_identity(),
         };

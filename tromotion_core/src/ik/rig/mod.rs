@@ -206,11 +206,7 @@ pub struct RawIkRig<M: MathBackend = GlamBackend> {
 
 impl<M: MathBackend> Default for RawIkRig<M> {
     fn default() -> Self {
-        Self {
-            chains: Vec::new(),
-            foot_placement: None,
-            look_at: None,
-        }
+        Self { chains: Vec::new(), foot_placement: None, look_at: None }
     }
 }
 
@@ -224,15 +220,11 @@ impl<M: MathBackend> RawIkRig<M> {
 
     /// Pretty RON that [`RawIkRig::from_ron`] reads back identically.
     pub fn to_ron(&self) -> String {
-        let config = ron::ser::PrettyConfig::new()
-            .struct_names(false)
-            .extensions(ron::extensions::Extensions::IMPLICIT_SOME)
-            .indentor("    ".to_owned());
-        crate::ron_file::options()
-            .to_string_pretty(self, config)
-            .unwrap_or_else(|e| format!("// serialisation failed: {e}\n"))
+        let config = ron::ser::PrettyConfig::new().struct_names(false).extensions(ron::extensions::Extensions::IMPLICIT_SOME).indentor("    ".to_owned());
+        crate::ron_file::options().to_string_pretty(self, config).unwrap_or_else(|e| format!("// serialisation failed: {e}\n"))
     }
 }
+
 
 /// Why a [`RawIkRig`] does not fit a skeleton.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -388,9 +380,7 @@ impl FootPlacement {
     }
     /// The contact curve names `(left, right)`, if the rig names them.
     pub fn contact_curves(&self) -> Option<(&str, &str)> {
-        self.contact_curves
-            .as_ref()
-            .map(|(l, r)| (l.as_str(), r.as_str()))
+        self.contact_curves.as_ref().map(|(l, r)| (l.as_str(), r.as_str()))
     }
 }
 
@@ -410,10 +400,7 @@ pub struct IkRig<M: MathBackend = GlamBackend> {
 impl<M: MathBackend> IkRig<M> {
     /// The chain called `name` (resolve once, use the id every frame).
     pub fn chain_id(&self, name: &str) -> Option<IkChainId> {
-        self.names
-            .iter()
-            .position(|n| n == name)
-            .map(|i| IkChainId(i as u16))
+        self.names.iter().position(|n| n == name).map(|i| IkChainId(i as u16))
     }
     /// A chain's name.
     pub fn chain_name(&self, id: IkChainId) -> Option<&str> {
@@ -456,8 +443,6 @@ impl<M: MathBackend> IkRig<M> {
     }
     /// True when `id` is one of foot placement's legs (solved by it).
     pub(crate) fn is_leg(&self, index: usize) -> bool {
-        self.foot
-            .as_ref()
-            .is_some_and(|f| f.legs.iter().any(|l| l.index() == index))
+        self.foot.as_ref().is_some_and(|f| f.legs.iter().any(|l| l.index() == index))
     }
 }
