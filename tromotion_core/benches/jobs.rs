@@ -51,6 +51,71 @@ fn sampling(c: &mut Criterion) {
     }
 }
 
+/// The same playback, reverse play and seeks through the compressed form of
+/// the same clip (default settings: 0.01 cm at 3 cm shells).
+fn sampling_compressed(c: &mut Criterion) {
+    for (group_name, step) in [("compressed_forward", 1.0f32 / 60.0), ("compressed_reverse", -1.0 / 60.0), ("compressed_seek", f32::NAN)] {
+        let mut group = c.benchmark_group(group_name);
+        for rig in rigs() {
+            group.throughput(Throughput::Elements(rig.skeleton.joint_count() as u64));
+            let clip = rig.frame_clips().0;
+            let (compressed, _) = compress_clip(clip, &rig.skeleton, &CompressionSettings::default()).unwrap();
+            let mut out = rig.skeleton.rest_pose().to_vec();
+            let mut t = 0.0f32;
+            let mut rng = Lcg(7);
+            let duration = clip.duration_seconds();
+            group.bench_function(BenchmarkId::from_parameter(&rig.name), |b| {
+                b.iter(|| {
+                    t = if step.is_nan() { rng.next_unit() * duration } else { t + step };
+                    CompressedSamplingJob { skeleton: &rig.skeleton, clip: &compressed, time_seconds: t, loop_mode: LoopMode::Repeat, output: &mut out }.run().unwrap();
+                    black_box(&out);
+                })
+            });
+        }
+        group.finish();
+    }
+}
+
+/// ozz's character frame written out with the jobs (sample the two frame
+/// clips, blend 50/50, local-to-model, skinning matrices), once with exact
+/// clips (`frame_exact`) and once with their compressed forms
+/// (`frame_compressed`): the same work, measured in the same run.
+fn frame_jobs(c: &mut Criterion) {
+    for compressed_path in [false, true] {
+        let mut group = c.benchmark_group(if compressed_path { "frame_compressed" } else { "frame_exact" });
+        for rig in rigs() {
+            let n = rig.skeleton.joint_count();
+            group.throughput(Throughput::Elements(n as u64));
+            let (a, b) = rig.frame_clips();
+            let settings = CompressionSettings::default();
+            let (ca, cb) = (compress_clip(a, &rig.skeleton, &settings).unwrap().0, compress_clip(b, &rig.skeleton, &settings).unwrap().0);
+            let (mut xa, mut xb) = (SamplingContext::for_clip(a), SamplingContext::for_clip(b));
+            let (mut pa, mut pb, mut blended) = (rig.skeleton.rest_pose().to_vec(), rig.skeleton.rest_pose().to_vec(), rig.skeleton.rest_pose().to_vec());
+            let (mut model, mut skin) = (vec![Mat4::IDENTITY; n], vec![Mat4::IDENTITY; n]);
+            let mut t = 0.0f32;
+            let s = &rig.skeleton;
+            group.bench_function(BenchmarkId::from_parameter(&rig.name), |bench| {
+                bench.iter(|| {
+                    t += 1.0 / 60.0;
+                    if compressed_path {
+                        CompressedSamplingJob { skeleton: s, clip: &ca, time_seconds: t, loop_mode: LoopMode::Repeat, output: &mut pa }.run().unwrap();
+                        CompressedSamplingJob { skeleton: s, clip: &cb, time_seconds: t, loop_mode: LoopMode::Repeat, output: &mut pb }.run().unwrap();
+                    } else {
+                        SamplingJob { skeleton: s, clip: a, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut xa, output: &mut pa }.run().unwrap();
+                        SamplingJob { skeleton: s, clip: b, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut xb, output: &mut pb }.run().unwrap();
+                    }
+                    let layers = [BlendLayer::new(&pa, 0.5), BlendLayer::new(&pb, 0.5)];
+                    BlendingJob { skeleton: s, layers: &layers, overrides: &[], additives: &[], threshold: DEFAULT_BLEND_THRESHOLD, output: &mut blended }.run().unwrap();
+                    LocalToModelJob { skeleton: s, input: &blended, output: &mut model }.run().unwrap();
+                    SkinningMatricesJob { skeleton: s, local_to_model: &model, output: &mut skin }.run().unwrap();
+                    black_box(&skin);
+                })
+            });
+        }
+        group.finish();
+    }
+}
+
 fn blending(c: &mut Criterion) {
     for layers_n in [2usize, 4] {
         let mut group = c.benchmark_group(format!("blend_{layers_n}"));
@@ -249,6 +314,6 @@ fn state_machine(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(30).warm_up_time(std::time::Duration::from_millis(300)).measurement_time(std::time::Duration::from_secs(1));
-    targets = sampling, blending, layers, blend_space_2d, matrices, character_frame, state_machine
+    targets = sampling, sampling_compressed, frame_jobs, blending, layers, blend_space_2d, matrices, character_frame, state_machine
 }
 criterion_main!(benches);

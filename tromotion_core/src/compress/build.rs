@@ -629,7 +629,9 @@ pub fn compress_clip_with_shells<M: MathBackend>(
     let checks = Checks::new(clip, skeleton, rate, plan.frame_count)?;
     let mut per_joint = vec![0.0f32; joints];
     if n > 0 {
-        // 4. Per segment: raise until the bound holds, then lower track by track.
+        // 4. Per segment: for each estimate budget, raise violators until the
+        //    bound holds and keep the cheapest result; on small clips, then
+        //    lower track by track while the bound holds.
         for s in 0..segments {
             let which = &checks.by_segment[s];
             let mut measure = |plan: &Plan, per_joint: &mut [f32]| -> Result<f32, JobError> {
@@ -637,12 +639,33 @@ pub fn compress_clip_with_shells<M: MathBackend>(
                 let compressed = assemble(clip, plan);
                 Ok(measurer.measure(skeleton, &compressed, &checks.times, &checks.exact, which.iter().copied(), shell, per_joint)?.max_error_m)
             };
-            for _ in 0..n * BIT_RATES.len() {
-                if measure(&plan, &mut per_joint)? <= precision || !raise(&mut plan, s, &per_joint) {
-                    break;
+            let cost = |plan: &Plan| -> u64 {
+                (0..n).map(|k| plan.segment_tracks[s * n + k].bits as u64 * plan.segment_tracks[s * n + k].components(plan.tracks[k].entry.property) as u64).sum()
+            };
+            let mut best: Option<(u64, Vec<SegmentTrack>)> = None;
+            for budget in [8.0f32, 4.0, 2.0, 1.0, 0.5] {
+                for k in 0..n {
+                    let st = &mut plan.segment_tracks[s * n + k];
+                    st.bits = if plan.tracks[k].entry.keep_norm { RAW_BITS } else { 0 };
+                    while st.bits != RAW_BITS && lever.estimate(&plan.tracks[k].entry, *st) > budget * precision {
+                        st.bits = next_rate(st.bits);
+                    }
+                }
+                for _ in 0..n * BIT_RATES.len() {
+                    if measure(&plan, &mut per_joint)? <= precision || !raise(&mut plan, s, &per_joint) {
+                        break;
+                    }
+                }
+                if measure(&plan, &mut per_joint)? <= precision {
+                    let c = cost(&plan);
+                    if best.as_ref().is_none_or(|(b, _)| c < *b) {
+                        best = Some((c, plan.segment_tracks[s * n..(s + 1) * n].to_vec()));
+                    }
                 }
             }
-            if measure(&plan, &mut per_joint)? > precision {
+            let Some((_, chosen)) = best else { continue };
+            plan.segment_tracks[s * n..(s + 1) * n].copy_from_slice(&chosen);
+            if n > 64 {
                 continue;
             }
             let mut by_bits: Vec<usize> = (0..n).collect();

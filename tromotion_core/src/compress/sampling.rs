@@ -9,12 +9,54 @@ use crate::math::{GlamBackend, MathBackend};
 use crate::skeleton::Skeleton;
 use crate::transform::JointTransform;
 
+/// `1 / (2^bits - 1)` for every bit rate below 32 (index 0 unused).
+const INV_LEVELS: [f32; 32] = {
+    let mut t = [0.0f32; 32];
+    let mut b = 1;
+    while b < 32 {
+        t[b] = 1.0 / ((1u64 << b) - 1) as f32;
+        b += 1;
+    }
+    t
+};
+
+/// A track's decoding in one segment: `value = offset + scale × q`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Dequant {
+    offset: [f32; 3],
+    scale: [f32; 3],
+}
+
+impl Dequant {
+    #[inline(always)]
+    pub(crate) fn new(track: &AnimatedTrack, st: SegmentTrack) -> Self {
+        let inv_levels = if st.bits == 0 { 0.0 } else { INV_LEVELS[st.bits as usize & 31] };
+        let (mut offset, mut scale) = ([0.0f32; 3], [0.0f32; 3]);
+        for c in 0..3 {
+            let (lo, len) = (st.range_min[c] as f32, st.range_extent[c] as f32);
+            let k = track.extent[c] * (1.0 / 255.0);
+            // 0 bits: the middle of the segment's range.
+            offset[c] = track.min[c] + k * if st.bits == 0 { lo + 0.5 * len } else { lo };
+            scale[c] = k * len * inv_levels;
+        }
+        Self { offset, scale }
+    }
+}
+
 /// The value of component `c` stored as `q` at `st`'s bit rate (not raw).
 #[inline(always)]
 pub(crate) fn dequantize(track: &AnimatedTrack, st: SegmentTrack, c: usize, q: u32) -> f32 {
-    let (lo, len) = (st.range_min[c] as f32, st.range_extent[c] as f32);
-    let u = if st.bits == 0 { lo + 0.5 * len } else { lo + len * (q as f32 / ((1u32 << st.bits) - 1) as f32) };
-    track.min[c] + track.extent[c] * (u * (1.0 / 255.0))
+    let d = Dequant::new(track, st);
+    d.offset[c] + d.scale[c] * q as f32
+}
+
+/// Eight bytes from `bit`'s byte on, shifted so bit `bit` is bit 0 (zeros
+/// past the end; the packed data is padded so a valid clip never gets there).
+#[inline(always)]
+fn word(data: &[u8], bit: usize) -> u64 {
+    let byte = bit >> 3;
+    let w = data.get(byte..byte + 8).and_then(|s| <[u8; 8]>::try_from(s).ok()).map_or(0, u64::from_le_bytes);
+    w >> (bit & 7)
 }
 
 /// Eberly's slerp coefficients: `u[i] = 1 / ((i + 1)(2i + 3))`, `v[i] =
@@ -27,6 +69,7 @@ const SLERP_V: [f32; 8] = [1.0 / 3.0, 2.0 / 5.0, 3.0 / 7.0, 4.0 / 9.0, 5.0 / 11.
 struct FrameReader<'a> {
     data: &'a [u8],
     bit: usize,
+    segment: usize,
     tracks: &'a [SegmentTrack],
 }
 
@@ -36,38 +79,50 @@ impl<'a> FrameReader<'a> {
         let s = frame / FRAMES_PER_SEGMENT;
         let segment = clip.segments[s];
         let bit = segment.bit_offset as usize + (frame - s * FRAMES_PER_SEGMENT) * segment.frame_bits as usize;
-        Self { data: &clip.data, bit, tracks: clip.segments_tracks(s) }
+        Self { data: &clip.data, bit, segment: s, tracks: clip.segments_tracks(s) }
     }
 
-    /// The next `bits` bits (1..=32), little-endian bit order.
+    /// Decodes the next track (stored as `st`, decoded by `dq`) into lane
+    /// `lane` of `out` (components × lanes); returns true when the track
+    /// stored `w` (a raw rotation).
     #[inline(always)]
-    fn read(&mut self, bits: u32) -> u32 {
-        let byte = self.bit >> 3;
-        let mut word = [0u8; 8];
-        word.copy_from_slice(&self.data[byte..byte + 8]);
-        let value = (u64::from_le_bytes(word) >> (self.bit & 7)) & ((1u64 << bits) - 1);
-        self.bit += bits as usize;
-        value as u32
-    }
-
-    /// Decodes track `k` into lane `lane` of `out` (components × lanes);
-    /// returns true when the track stored `w` (a raw rotation).
-    #[inline(always)]
-    fn decode(&mut self, track: &AnimatedTrack, k: usize, out: &mut [[f32; 4]; 4], lane: usize) -> bool {
-        let st = self.tracks[k];
-        if st.bits == RAW_BITS {
-            let n = st.components(track.property) as usize;
+    fn decode(&mut self, property: TrackProperty, st: SegmentTrack, dq: &Dequant, out: &mut [[f32; 4]; 4], lane: usize) -> bool {
+        let bits = st.bits as usize;
+        if bits == RAW_BITS as usize {
+            let n = st.components(property) as usize;
             for component in out.iter_mut().take(n) {
-                component[lane] = f32::from_bits(self.read(32));
+                component[lane] = f32::from_bits(word(self.data, self.bit) as u32);
+                self.bit += 32;
             }
             return n == 4;
         }
-        let bits = st.bits as u32;
-        for (c, component) in out.iter_mut().take(3).enumerate() {
-            let q = if bits == 0 { 0 } else { self.read(bits) };
-            component[lane] = dequantize(track, st, c, q);
+        let mask = (1u64 << bits) - 1;
+        let q = if bits * 3 <= 56 {
+            // One load for all three components.
+            let w = word(self.data, self.bit);
+            [w & mask, (w >> bits) & mask, (w >> (2 * bits)) & mask]
+        } else {
+            [word(self.data, self.bit) & mask, word(self.data, self.bit + bits) & mask, word(self.data, self.bit + 2 * bits) & mask]
+        };
+        self.bit += 3 * bits;
+        for c in 0..3 {
+            // q < 2^23: the signed 32-bit conversion is exact and one instruction.
+            out[c][lane] = dq.offset[c] + dq.scale[c] * (q[c] as i32) as f32;
         }
         false
+    }
+
+    /// The segment track and decoding of track `k` for this frame, reusing
+    /// `other`'s (the other frame's) when both frames share a segment.
+    #[inline(always)]
+    fn params(&self, track: &AnimatedTrack, k: usize, other: Option<(usize, SegmentTrack, Dequant)>) -> (SegmentTrack, Dequant) {
+        match other {
+            Some((segment, st, dq)) if segment == self.segment => (st, dq),
+            _ => {
+                let st = self.tracks[k];
+                (st, Dequant::new(track, st))
+            }
+        }
     }
 }
 
@@ -152,35 +207,48 @@ impl<M: MathBackend> CompressedSamplingJob<'_, M> {
             let mut alphas = [0.0f32; 4];
             for lane in 0..lanes {
                 let track = &clip.tracks[k + lane];
-                a_has_w[lane] = r0.decode(track, k + lane, &mut a, lane);
-                b_has_w[lane] = r1.decode(track, k + lane, &mut b, lane);
+                let (st0, dq0) = r0.params(track, k + lane, None);
+                let (st1, dq1) = r1.params(track, k + lane, Some((r0.segment, st0, dq0)));
+                a_has_w[lane] = r0.decode(track.property, st0, &dq0, &mut a, lane);
+                b_has_w[lane] = r1.decode(track.property, st1, &dq1, &mut b, lane);
                 alphas[lane] = if track.step { step_alpha } else { alpha };
             }
-            let mut r = [[0.0f32; 4]; 4];
+            // Lane-wise from here on (four joints per instruction).
+            let mut dot = [0.0f32; 4];
             for l in 0..4 {
                 let wa = (1.0 - a[0][l] * a[0][l] - a[1][l] * a[1][l] - a[2][l] * a[2][l]).max(0.0).sqrt();
                 let wb = (1.0 - b[0][l] * b[0][l] - b[1][l] * b[1][l] - b[2][l] * b[2][l]).max(0.0).sqrt();
                 a[3][l] = if a_has_w[l] { a[3][l] } else { wa };
                 b[3][l] = if b_has_w[l] { b[3][l] } else { wb };
-                let dot = a[0][l] * b[0][l] + a[1][l] * b[1][l] + a[2][l] * b[2][l] + a[3][l] * b[3][l];
-                // Slerp, as glTF asks, by Eberly's polynomial ("A Fast and
-                // Accurate Algorithm for Computing SLERP", 2011): FMAs only,
-                // error below 1e-6 over the whole range.
-                let sign = if dot < 0.0 { -1.0 } else { 1.0 };
-                let xm1 = dot.abs() - 1.0;
-                let t = alphas[l];
-                let d = 1.0 - t;
-                let (t2, d2) = (t * t, d * d);
-                let (mut ct, mut cd) = (1.0f32, 1.0f32);
-                for i in (0..8).rev() {
-                    ct = 1.0 + (SLERP_U[i] * t2 - SLERP_V[i]) * xm1 * ct;
-                    cd = 1.0 + (SLERP_U[i] * d2 - SLERP_V[i]) * xm1 * cd;
+                dot[l] = a[0][l] * b[0][l] + a[1][l] * b[1][l] + a[2][l] * b[2][l] + a[3][l] * b[3][l];
+            }
+            // Slerp, as glTF asks, by Eberly's polynomial ("A Fast and
+            // Accurate Algorithm for Computing SLERP", 2011): FMAs only,
+            // error below 1e-6 over the whole range.
+            let (mut xm1, mut t2, mut d2, mut ct, mut cd) = ([0.0f32; 4], [0.0f32; 4], [0.0f32; 4], [1.0f32; 4], [1.0f32; 4]);
+            for l in 0..4 {
+                xm1[l] = dot[l].abs() - 1.0;
+                t2[l] = alphas[l] * alphas[l];
+                d2[l] = (1.0 - alphas[l]) * (1.0 - alphas[l]);
+            }
+            for i in (0..8).rev() {
+                for l in 0..4 {
+                    ct[l] = 1.0 + (SLERP_U[i] * t2[l] - SLERP_V[i]) * xm1[l] * ct[l];
+                    cd[l] = 1.0 + (SLERP_U[i] * d2[l] - SLERP_V[i]) * xm1[l] * cd[l];
                 }
-                let (ct, cd) = (sign * t * ct, d * cd);
+            }
+            let mut r = [[0.0f32; 4]; 4];
+            let mut norm2 = [0.0f32; 4];
+            for l in 0..4 {
+                let sign = if dot[l] < 0.0 { -1.0 } else { 1.0 };
+                let (wt, wd) = (sign * alphas[l] * ct[l], (1.0 - alphas[l]) * cd[l]);
                 for c in 0..4 {
-                    r[c][l] = a[c][l] * cd + b[c][l] * ct;
+                    r[c][l] = a[c][l] * wd + b[c][l] * wt;
                 }
-                let inv = 1.0 / (r[0][l] * r[0][l] + r[1][l] * r[1][l] + r[2][l] * r[2][l] + r[3][l] * r[3][l]).sqrt();
+                norm2[l] = r[0][l] * r[0][l] + r[1][l] * r[1][l] + r[2][l] * r[2][l] + r[3][l] * r[3][l];
+            }
+            for l in 0..4 {
+                let inv = 1.0 / norm2[l].sqrt();
                 for component in &mut r {
                     component[l] *= inv;
                 }
@@ -211,8 +279,10 @@ impl<M: MathBackend> CompressedSamplingJob<'_, M> {
                 let mut alphas = [0.0f32; 4];
                 for lane in 0..lanes {
                     let track = &clip.tracks[k + lane];
-                    r0.decode(track, k + lane, &mut a, lane);
-                    r1.decode(track, k + lane, &mut b, lane);
+                    let (st0, dq0) = r0.params(track, k + lane, None);
+                    let (st1, dq1) = r1.params(track, k + lane, Some((r0.segment, st0, dq0)));
+                    r0.decode(track.property, st0, &dq0, &mut a, lane);
+                    r1.decode(track.property, st1, &dq1, &mut b, lane);
                     alphas[lane] = if track.step { step_alpha } else { alpha };
                 }
                 let mut v = [[0.0f32; 4]; 3];
