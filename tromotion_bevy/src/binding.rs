@@ -16,7 +16,7 @@ use bevy::ecs::lifecycle::{Add, Discard, Insert, Remove};
 use bevy::prelude::{ChildOf, Children, Name};
 use std::collections::{HashMap, VecDeque};
 use std::sync::Arc;
-use tromotion_core::character::CharacterRuntime;
+use tromotion_core::character::{CharacterRuntime, SkinningOutput};
 use tromotion_core::state_machine::StateMachine;
 
 /// (machine, glTF, skin, retarget source glTF and skin).
@@ -195,7 +195,9 @@ pub fn bind_characters(
             }
         };
         let skeleton = gltf.skeletons[skin].clone();
-        let mut character = CharacterRuntime::with_state_machine(skeleton.clone(), machine.clone());
+        // No skinning-matrix buffer in the core: `writeback::world_skinning`
+        // makes its rows from the model matrices and inverse binds at once.
+        let mut character = CharacterRuntime::with_state_machine(skeleton.clone(), machine.clone()).with_skinning(SkinningOutput::None);
         // Changes queued before binding, checked now.
         if let Some((machine, instance)) = character.state_machine_mut() {
             for change in std::mem::take(&mut animator.pending) {

@@ -111,7 +111,7 @@ pub enum TroMotionSystems {
     /// (run conditions).
     Bind,
     /// The per-frame path of every character (parallel): variables, state
-    /// machine, sampling, blending, local-to-model, IK, skinning matrices;
+    /// machine, sampling, blending, local-to-model, IK;
     /// joints set up for a new writeback mode.
     Update,
     /// Events become messages / observer events; root motion moves characters.

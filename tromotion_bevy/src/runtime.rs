@@ -13,7 +13,10 @@ use tromotion_core::state_machine::{StateMachine, StateMachineInstance, Value};
 use tromotion_core::{Skeleton, JointTransform as JointPose};
 
 /// A bound character's runtime (inserted by the plugin beside the
-/// [`crate::TroMotionAnimator`]). `Changed<TroMotionRuntime>` is true on the
+/// [`crate::TroMotionAnimator`]). Its core runtime is built with
+/// `SkinningOutput::None`: in [`crate::WritebackMode::SkinMatrices`] the
+/// world-space skinning matrices are in [`crate::TroMotionSkin`], made from
+/// [`TroMotionRuntime::model_matrices`] and the skeleton's inverse binds. `Changed<TroMotionRuntime>` is true on the
 /// frames its pose changed (and when it was inserted), not otherwise.
 #[derive(Component)]
 pub struct TroMotionRuntime {
@@ -111,11 +114,6 @@ impl TroMotionRuntime {
     /// The last model-space joint matrices (relative to the character entity).
     pub fn model_matrices(&self) -> &[Mat4] {
         self.character.local_to_model()
-    }
-    /// Model-space skinning matrices (`model × inverse bind`), by skeleton
-    /// joint, in [`crate::WritebackMode::SkinMatrices`]; empty otherwise.
-    pub fn skinning_matrices(&self) -> &[Mat4] {
-        self.character.skinning_matrices()
     }
     /// The joint entities, by skeleton joint.
     pub fn joint_entities(&self) -> &[Entity] {

@@ -1,8 +1,8 @@
 //! The per-frame update of every character, in parallel across entities:
 //! queued variable changes, then the core's
 //! [`CharacterRuntime::run_frame`](tromotion_core::character::CharacterRuntime::run_frame)
-//! (state machine, sampling, blending, local-to-model, IK, skinning
-//! matrices). Only characters whose pose changed are marked changed. A
+//! (state machine, sampling, blending, local-to-model, IK; no skinning
+//! matrices: writeback makes its own rows from the model matrices). Only characters whose pose changed are marked changed. A
 //! character whose writeback mode changed (or that just bound) first gets
 //! its joints set up for it ([`crate::writeback::reshape`]).
 

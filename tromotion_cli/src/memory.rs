@@ -1,12 +1,13 @@
 //! `tromotion memory`: per clip, the glTF key data size against the TroMotion
-//! runtime clip, then the skeleton and what one character instance needs.
+//! runtime clip, then the skeleton and what one character instance needs
+//! (with a machine: with skinning matrices, and as the Bevy plugin keeps it).
 //! Markdown tables; sizes in bytes, counting `Vec` capacities.
 
 use crate::machine::{load_machine, Model};
 use std::fmt::Write;
 use std::mem::size_of;
 use std::sync::Arc;
-use tromotion_core::character::{CharacterDriver, CharacterRuntime};
+use tromotion_core::character::{CharacterDriver, CharacterRuntime, SkinningOutput};
 use tromotion_core::{FiredEvent, SamplingContext, JointTransform};
 
 /// The report for the model at `model_path`, with a state machine's instance
@@ -50,55 +51,76 @@ pub fn memory_text(model_path: &str, machine_path: Option<&str>) -> Result<Strin
 
     let matrices = |what: &str| (format!("{what} ({joints} × {} B)", size_of::<tromotion_core::glam::Mat4>()), joints * size_of::<tromotion_core::glam::Mat4>());
     let pose = (format!("Pose buffer ({joints} joints × {} B `JointTransform`)", size_of::<JointTransform>()), joints * size_of::<JointTransform>());
-    let parts = match machine_path {
-        // Jobs only: two sampled poses' contexts, a pose, model and skinning matrices.
-        None => {
-            let largest = model.clips.iter().max_by_key(|c| c.track_count());
-            let max_tracks = largest.map_or(0, |c| c.track_count());
-            vec![
-                (
-                    format!("2 × `SamplingContext` (sized for '{}', {max_tracks} tracks)", cell(largest.map_or("-", |c| c.name()))),
-                    2 * SamplingContext::new(max_tracks).memory_bytes(),
-                ),
-                pose,
-                matrices("Model-space matrices"),
-                matrices("Skinning matrices"),
-            ]
+    let table = |s: &mut String, parts: &[(String, usize)], total: &str| {
+        let _ = writeln!(s, "| Part | Bytes |");
+        let _ = writeln!(s, "|---|---:|");
+        for (name, bytes) in parts {
+            let _ = writeln!(s, "| {name} | {bytes} |");
         }
-        // A `CharacterRuntime` driven by the machine, skinning matrices on
-        // (the Bevy plugin's default writeback): exactly what it owns.
-        Some(path) => {
-            let machine = Arc::new(load_machine(path, &model)?);
-            let file = cell(std::path::Path::new(path).file_name().map_or(path.into(), |f| f.to_string_lossy()).as_ref());
-            let mut character = CharacterRuntime::with_state_machine(Arc::new(skeleton.clone()), machine.clone());
-            character.set_skinning_matrices(true);
-            let CharacterDriver::StateMachine { instance, context, .. } = character.driver() else { return Err("not a state machine driver".into()) };
-            let events = character.events().capacity();
-            let parts = vec![
-                pose,
-                matrices("Model-space matrices"),
-                matrices("Skinning matrices"),
-                (format!("Event buffer ({events} × {} B)", size_of::<FiredEvent>()), events * size_of::<FiredEvent>()),
-                (format!("`StateMachineInstance` ({file})"), instance.memory_bytes()),
-                (format!("`StateMachineContext` ({file}, {} layers)", machine.layer_count()), context.memory_bytes()),
-                (
-                    "`CharacterRuntime` itself (buffer headers, driver enum, clock)".to_owned(),
-                    size_of::<CharacterRuntime>() - size_of::<tromotion_core::state_machine::StateMachineInstance>() - size_of::<tromotion_core::state_machine::StateMachineContext>(),
-                ),
-            ];
-            let total: usize = parts.iter().map(|p| p.1).sum();
-            if total != character.memory_bytes() {
-                return Err(format!("internal: parts sum to {total} B but CharacterRuntime::memory_bytes is {}", character.memory_bytes()));
-            }
-            parts
-        }
+        let _ = writeln!(s, "| **{total}** | {} |", parts.iter().map(|p| p.1).sum::<usize>());
     };
-    let _ = writeln!(s, "\nPer character instance{}:\n", if machine_path.is_some() { " (`CharacterRuntime`, skinning matrices on)" } else { " (jobs only)" });
-    let _ = writeln!(s, "| Part | Bytes |");
-    let _ = writeln!(s, "|---|---:|");
-    for (name, bytes) in &parts {
-        let _ = writeln!(s, "| {name} | {bytes} |");
-    }
-    let _ = writeln!(s, "| **Total per instance** | {} |", parts.iter().map(|p| p.1).sum::<usize>());
+    let Some(path) = machine_path else {
+        // Jobs only: two sampled poses' contexts, a pose, model and skinning matrices.
+        let largest = model.clips.iter().max_by_key(|c| c.track_count());
+        let max_tracks = largest.map_or(0, |c| c.track_count());
+        let parts = vec![
+            (format!("2 × `SamplingContext` (sized for '{}', {max_tracks} tracks)", cell(largest.map_or("-", |c| c.name()))), 2 * SamplingContext::new(max_tracks).memory_bytes()),
+            pose,
+            matrices("Model-space matrices"),
+            matrices("Skinning matrices"),
+        ];
+        let _ = writeln!(s, "\nPer character instance (jobs only):\n");
+        table(&mut s, &parts, "Total per instance");
+        return Ok(s);
+    };
+    // A `CharacterRuntime` driven by the machine, in both skinning
+    // configurations: exactly what it owns (checked against `memory_bytes`).
+    let machine = Arc::new(load_machine(path, &model)?);
+    let file = cell(std::path::Path::new(path).file_name().map_or(path.into(), |f| f.to_string_lossy()).as_ref());
+    let character_parts = |output: SkinningOutput| -> Result<Vec<(String, usize)>, String> {
+        let character = CharacterRuntime::with_state_machine(Arc::new(skeleton.clone()), machine.clone()).with_skinning(output);
+        let CharacterDriver::StateMachine { instance, context, .. } = character.driver() else { return Err("not a state machine driver".into()) };
+        let events = character.events().capacity();
+        let skinning = match output {
+            SkinningOutput::ModelSpace => matrices("Skinning matrices"),
+            SkinningOutput::None => ("Skinning matrices (none: `SkinningOutput::None`)".to_owned(), 0),
+        };
+        let parts = vec![
+            pose.clone(),
+            matrices("Model-space matrices"),
+            skinning,
+            (format!("Event buffer ({events} × {} B)", size_of::<FiredEvent>()), events * size_of::<FiredEvent>()),
+            (format!("`StateMachineInstance` ({file})"), instance.memory_bytes()),
+            (format!("`StateMachineContext` ({file}, {} layers)", machine.layer_count()), context.memory_bytes()),
+            (
+                "`CharacterRuntime` itself (buffer headers, driver enum, clock)".to_owned(),
+                size_of::<CharacterRuntime>() - size_of::<tromotion_core::state_machine::StateMachineInstance>() - size_of::<tromotion_core::state_machine::StateMachineContext>(),
+            ),
+        ];
+        let total: usize = parts.iter().map(|p| p.1).sum();
+        if total != character.memory_bytes() {
+            return Err(format!("internal: parts sum to {total} B but CharacterRuntime::memory_bytes is {}", character.memory_bytes()));
+        }
+        Ok(parts)
+    };
+    let with = character_parts(SkinningOutput::ModelSpace)?;
+    let plugin = character_parts(SkinningOutput::None)?;
+    let _ = writeln!(s, "\nPer character instance: a `CharacterRuntime` driven by {file}, in the two configurations of its skinning stage.\n");
+    let _ = writeln!(
+        s,
+        "With skinning matrices (`SkinningOutput::ModelSpace`: the core keeps `model × inverse bind` for CPU skinning or an engine that uploads a model-space palette; `tromotion simulate` and the core benchmarks run this way):\n"
+    );
+    table(&mut s, &with, "Total with skinning matrices");
+    let _ = writeln!(
+        s,
+        "\nAs the Bevy plugin keeps it (`SkinningOutput::None`: the plugin makes its world-space skin rows from the model-space matrices and the inverse binds in one pass, so the core keeps no skinning-matrix buffer). **Total per instance** is this configuration:\n"
+    );
+    table(&mut s, &plugin, "Total per instance");
+    let row_bytes = joints * size_of::<tromotion_core::glam::Mat4>();
+    let _ = writeln!(
+        s,
+        "\nNot counted (engine side, outside `CharacterRuntime`): in `WritebackMode::SkinMatrices` the plugin's `TroMotionSkin` holds the world-space skin rows it copies into Bevy's skin uniforms ({joints} × {} B = {row_bytes} B); `GlobalTransforms` and `Transforms` modes hold none. Bevy's own skin uniforms hold one row per skin joint in every mode.",
+        size_of::<tromotion_core::glam::Mat4>()
+    );
     Ok(s)
 }

@@ -195,13 +195,34 @@ fn memory_prints_a_table_row_per_clip_and_per_instance_parts() {
         assert!(r[1..].iter().all(|c| positive(c)), "clip {clip}: {r:?}");
     }
     // With a machine: what a `CharacterRuntime` owns (the sampling contexts
-    // are inside the machine's context), summing to the total.
-    for part in ["Pose buffer", "Model-space", "Skinning", "Event buffer", "`StateMachineInstance`", "`StateMachineContext`", "`CharacterRuntime` itself", "**Total per instance**"] {
-        let r = row(part);
-        assert!(r.len() == 2 && positive(&r[1]), "{part}: {r:?}");
+    // are inside the machine's context), summing to each table's total, in
+    // two tables: with skinning matrices, then as the Bevy plugin keeps it
+    // (no skinning-matrix buffer), whose total is "Total per instance".
+    let with_at = out.find("With skinning matrices (`SkinningOutput::ModelSpace`").unwrap_or_else(|| panic!("no table with skinning matrices in:\n{out}"));
+    let plugin_at = out.find("As the Bevy plugin keeps it (`SkinningOutput::None`").unwrap_or_else(|| panic!("no plugin table in:\n{out}"));
+    assert!(with_at < plugin_at);
+    let table_rows = |text: &str| -> Vec<Vec<String>> { text.lines().filter(|l| l.starts_with("| ") && !l.starts_with("| Part")).map(|l| l.trim_matches('|').split(" | ").map(|c| c.trim().to_owned()).collect()).collect() };
+    let (with, plugin) = (table_rows(&out[with_at..plugin_at]), table_rows(&out[plugin_at..]));
+    let cell = |rows: &[Vec<String>], name: &str| -> f64 {
+        let r = rows.iter().find(|r| r[0].starts_with(name)).unwrap_or_else(|| panic!("no row '{name}' in:\n{out}"));
+        assert_eq!(r.len(), 2, "{r:?}");
+        r[1].parse::<f64>().unwrap()
+    };
+    let parts = ["Pose buffer", "Model-space", "Skinning", "Event buffer", "`StateMachineInstance`", "`StateMachineContext`", "`CharacterRuntime` itself"];
+    for part in parts {
+        assert!(cell(&with, part) > 0.0, "{part} (with skinning matrices)");
+        assert!(part == "Skinning" || cell(&plugin, part) > 0.0, "{part} (plugin)");
     }
-    let parts: f64 = ["Pose buffer", "Model-space", "Skinning", "Event buffer", "`StateMachineInstance`", "`StateMachineContext`", "`CharacterRuntime` itself"].iter().map(|p| row(p)[1].parse::<f64>().unwrap()).sum();
-    assert_eq!(parts, row("**Total per instance**")[1].parse::<f64>().unwrap());
+    let sum = |rows: &[Vec<String>]| parts.iter().map(|p| cell(rows, p)).sum::<f64>();
+    assert_eq!(sum(&with), cell(&with, "**Total with skinning matrices**"));
+    assert_eq!(sum(&plugin), cell(&plugin, "**Total per instance**"));
+    // The plugin keeps no skinning matrices: exactly 23 joints × 64 B less.
+    assert_eq!(cell(&plugin, "Skinning"), 0.0);
+    assert_eq!(cell(&with, "Skinning"), 23.0 * 64.0);
+    assert_eq!(cell(&with, "**Total with skinning matrices**") - cell(&plugin, "**Total per instance**"), 23.0 * 64.0);
+    // Issue 11's floor: the demo machine's character within 6 KB as the plugin keeps it.
+    assert!(cell(&plugin, "**Total per instance**") <= 6144.0, "{out}");
+    assert!(out.contains("**Total per instance** is this configuration") && out.contains("`TroMotionSkin`"), "{out}");
     // Jobs only (no machine): two sampling contexts and the buffers.
     let (ok, out, err) = tromotion(&["memory", &demo()]);
     assert!(ok, "{err}");

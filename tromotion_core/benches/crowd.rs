@@ -32,8 +32,7 @@ fn crowd(c: &mut Criterion) {
         for count in [1usize, 100, 1_000, 10_000] {
             let mut crowd: Vec<CharacterRuntime> = (0..count)
                 .map(|i| {
-                    let mut c = CharacterRuntime::with_state_machine(skeleton.clone(), machine.clone());
-                    c.set_skinning_matrices(true);
+                    let mut c = CharacterRuntime::with_state_machine(skeleton.clone(), machine.clone()).with_skinning(SkinningOutput::ModelSpace);
                     let (_, instance) = c.state_machine_mut().unwrap();
                     instance.set_by_id(speed, Value::Float((i % 7) as f32 * 0.5)).unwrap();
                     instance.set_by_id(waving, Value::Bool(i % 3 == 0)).unwrap();

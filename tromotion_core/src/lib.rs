@@ -84,7 +84,7 @@ pub use blend_space::{BlendSample, BlendSpace, BlendSpaceContext, BlendSpaceErro
 pub use additive::AdditiveReference;
 pub use clip::{Clip, ClipError, ClipEvent, FloatCurve, Interpolation, RawClip, RawFloatCurve, RawTrack, TrackProperty};
 pub use compress::{compress_clip, CompressedClip, CompressedSamplingJob, CompressionReport, CompressionSettings};
-pub use character::{CharacterDriver, CharacterError, CharacterIk, CharacterRuntime, Frame, FrameInput, Placement};
+pub use character::{CharacterDriver, CharacterError, CharacterIk, CharacterRuntime, Frame, FrameInput, Placement, SkinningOutput};
 pub use ground::{FlatGround, GroundQuery, HeightfieldGround};
 pub use mask::{JointMask, MaskEntry, MaskError, RawMask};
 pub use events::{EventBuffer, EventKind, FiredEvent};

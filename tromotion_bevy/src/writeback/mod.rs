@@ -74,8 +74,7 @@ pub(crate) fn needs_reshape(runtime: &TroMotionRuntime, mode: WritebackMode) -> 
 /// Sets up a character's joints for its writeback mode (called from the
 /// parallel update when [`needs_reshape`]): marker components on the joints
 /// each mode writes, the skeleton parked outside propagation, Bevy's or
-/// TroMotion's skinned-mesh bounds, a [`TroMotionSkin`], skinning matrices
-/// on or off in the core runtime. Structural changes go through `commands`
+/// TroMotion's skinned-mesh bounds, a [`TroMotionSkin`]. Structural changes go through `commands`
 /// and take effect after the update stage, in the same frame.
 pub(crate) fn reshape(commands: &mut Commands, entity: Entity, mode: WritebackMode, rt: &mut TroMotionRuntime, q: &WritebackQueries) {
     let want = WritebackShape { mode, sockets: rt.socket_generation };
@@ -131,7 +130,6 @@ pub(crate) fn reshape(commands: &mut Commands, entity: Entity, mode: WritebackMo
             e.remove::<TroMotionBounds>();
         }
     }
-    rt.character.set_skinning_matrices(park);
     if park {
         commands.entity(entity).insert(TroMotionSkin::default());
     } else {

@@ -2,9 +2,12 @@
 //! skinning matrices straight into Bevy's skin uniforms, with the skeleton
 //! parked outside transform propagation (see `super::reshape`).
 //!
-//! - [`world_skinning`] (after propagation) multiplies the character's
-//!   `GlobalTransform` into the model-space skinning matrices of the
-//!   update, in parallel over characters, into its [`TroMotionSkin`].
+//! - [`world_skinning`] (after propagation) makes the world-space skin rows
+//!   `character × model × inverse bind` straight from the update's
+//!   model-space matrices and the skeleton's inverse binds, in one pass, in
+//!   parallel over characters, into its [`TroMotionSkin`]. The core runtime
+//!   keeps no skinning-matrix buffer of its own for this
+//!   (`SkinningOutput::None`): this is the only copy.
 //! - [`update_skinned_bounds`] gives each skinned mesh an `Aabb` from those
 //!   matrices and the mesh's per-joint bounds (Bevy's
 //!   `Mesh::skinned_mesh_bounds`, the data Bevy's own dynamic skinned-mesh
@@ -55,20 +58,23 @@ pub struct TroMotionBounds {
     pub mesh: u16,
 }
 
-/// World-space skinning matrices: character × (model × inverse bind).
+/// World-space skinning matrices, `character × (model × inverse bind)`, in
+/// one pass over the model-space matrices and the skeleton's inverse binds
+/// (no intermediate model-space skinning buffer).
 pub fn world_skinning(mut characters: Query<(Ref<TroMotionAnimator>, Ref<TroMotionRuntime>, Ref<GlobalTransform>, &mut TroMotionSkin)>) {
     characters.par_iter_mut().for_each(|(animator, runtime, character, mut skin)| {
-        let model_skinning = runtime.skinning_matrices();
-        if !(must_write(&animator, &runtime, character.is_changed()) || skin.world.len() != model_skinning.len()) {
+        let model = runtime.model_matrices();
+        let inverse_binds = runtime.skeleton().inverse_bind_matrices();
+        if !(must_write(&animator, &runtime, character.is_changed()) || skin.world.len() != model.len()) {
             return;
         }
         let root = character.to_matrix();
         let skin = &mut *skin;
         skin.root = root;
         // Sized once; then a plain loop (no per-element length checks).
-        skin.world.resize(model_skinning.len(), Mat4::IDENTITY);
-        for (world, m) in skin.world.iter_mut().zip(model_skinning) {
-            *world = root * *m;
+        skin.world.resize(model.len(), Mat4::IDENTITY);
+        for ((world, m), ibm) in skin.world.iter_mut().zip(model).zip(inverse_binds) {
+            *world = root * (*m * *ibm);
         }
     });
 }

@@ -121,8 +121,7 @@ impl Character {
             b.name()
         );
         let machine = tromotion_core::state_machine::StateMachine::from_ron(&text, "frame.sm.ron", &rig.skeleton, &rig.clips).unwrap();
-        let mut runtime = CharacterRuntime::with_state_machine(std::sync::Arc::new(rig.skeleton.clone()), std::sync::Arc::new(machine));
-        runtime.set_skinning_matrices(true);
+        let runtime = CharacterRuntime::with_state_machine(std::sync::Arc::new(rig.skeleton.clone()), std::sync::Arc::new(machine)).with_skinning(tromotion_core::character::SkinningOutput::ModelSpace);
         Self { runtime }
     }
 
@@ -133,6 +132,6 @@ impl Character {
 
     /// The skinning matrices of the last frame.
     pub fn skinning(&self) -> &[tromotion_core::glam::Mat4] {
-        self.runtime.skinning_matrices()
+        self.runtime.skinning_matrices().unwrap_or_default()
     }
 }

@@ -17,6 +17,7 @@
 //! let mut character = CharacterRuntime::with_state_machine(skeleton, Arc::new(machine));
 //! let frame = character.run_frame(&FrameInput::new(1.0 / 60.0))?;
 //! assert!(frame.updated && frame.local_to_model.len() == 1);
+//! assert!(frame.skinning.is_none(), "no skinning stage unless built with SkinningOutput::ModelSpace");
 //! # Ok(())
 //! # }
 //! ```
@@ -27,4 +28,4 @@ mod runtime;
 
 pub use driver::CharacterDriver;
 pub use ik_stage::{CharacterIk, FootStatus};
-pub use runtime::{CharacterError, CharacterRuntime, Frame, FrameInput, Placement, EVENT_CAPACITY};
+pub use runtime::{CharacterError, CharacterRuntime, Frame, FrameInput, Placement, SkinningOutput, EVENT_CAPACITY};

@@ -1,7 +1,8 @@
 //! [`CharacterRuntime`]: everything one playing character needs per frame,
 //! and [`CharacterRuntime::run_frame`], the per-frame path of the whole
 //! library — state machine (or montage) update, evaluation into the local
-//! pose, local-to-model, the IK post-process, skinning matrices — in one
+//! pose, local-to-model, the IK post-process, skinning matrices (when built
+//! with [`SkinningOutput::ModelSpace`]) — in one
 //! function, top to bottom. Engines (the Bevy plugin), the CLI's `simulate`,
 //! the benchmarks and the examples all run characters through it.
 
@@ -22,6 +23,28 @@ use std::sync::Arc;
 /// Events one frame can hold before further ones are counted as dropped
 /// ([`EventBuffer::dropped`]).
 pub const EVENT_CAPACITY: usize = 16;
+
+/// Whether a character keeps a skinning-matrix buffer
+/// (`local_to_model × inverse bind`, by skeleton joint) and fills it every
+/// frame. Chosen when the runtime is built
+/// ([`CharacterRuntime::with_skinning`]); [`CharacterRuntime::new`] starts
+/// with [`SkinningOutput::None`].
+///
+/// | setting | buffer | who wants it |
+/// | --- | --- | --- |
+/// | [`SkinningOutput::ModelSpace`] | `joints × Mat4` | CPU skinning ([`crate::CpuSkinningJob`]), an engine that uploads a model-space palette, `tromotion simulate`, the benchmarks |
+/// | [`SkinningOutput::None`] | none | an engine that skins from joint transforms, or that makes its own skin rows from [`Frame::local_to_model`] and [`Skeleton::inverse_bind_matrices`] in one pass (the Bevy plugin: `placement × model × inverse bind`) |
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum SkinningOutput {
+    /// No skinning-matrix buffer and no skinning stage:
+    /// [`Frame::skinning`] and [`CharacterRuntime::skinning_matrices`] are
+    /// `None`.
+    #[default]
+    None,
+    /// Model-space skinning matrices (`local_to_model × inverse bind`) every
+    /// updated frame, in [`Frame::skinning`].
+    ModelSpace,
+}
 
 /// Where the character stands this frame, for the stages that work in world
 /// space (IK targets and ground): the parent's world matrix and the
@@ -82,9 +105,10 @@ pub struct Frame<'a, M: MathBackend = GlamBackend> {
     pub local_pose: &'a [JointTransform<M>],
     /// Model-space joint matrices.
     pub local_to_model: &'a [M::Mat4],
-    /// Model-space skinning matrices (`local_to_model × inverse bind`), empty
-    /// unless [`CharacterRuntime::set_skinning_matrices`] is on.
-    pub skinning: &'a [M::Mat4],
+    /// Model-space skinning matrices (`local_to_model × inverse bind`, by
+    /// skeleton joint) with [`SkinningOutput::ModelSpace`]; `None` when the
+    /// runtime was built with [`SkinningOutput::None`] (no such buffer).
+    pub skinning: Option<&'a [M::Mat4]>,
     /// True when the IK stage failed with an error it had not reported
     /// before ([`CharacterIk::last_error`]); the pose is then as animated.
     pub new_ik_error: bool,
@@ -112,8 +136,8 @@ pub struct CharacterRuntime<M: MathBackend = GlamBackend> {
     ik: Option<Box<CharacterIk<M>>>,
     pose: Vec<JointTransform<M>>,
     local_to_model: Vec<M::Mat4>,
-    skinning: Vec<M::Mat4>,
-    skinning_enabled: bool,
+    /// `Some` exactly with [`SkinningOutput::ModelSpace`].
+    skinning: Option<Vec<M::Mat4>>,
     events: EventBuffer,
     root_motion: RootMotion<M>,
     pending_seconds: f32,
@@ -121,7 +145,8 @@ pub struct CharacterRuntime<M: MathBackend = GlamBackend> {
 }
 
 impl<M: MathBackend> CharacterRuntime<M> {
-    /// A character on `skeleton` driven by `driver`, in the rest pose.
+    /// A character on `skeleton` driven by `driver`, in the rest pose, with
+    /// [`SkinningOutput::None`] (see [`CharacterRuntime::with_skinning`]).
     pub fn new(skeleton: Arc<Skeleton<M>>, driver: CharacterDriver<M>) -> Self {
         let n = skeleton.joint_count();
         let pose = skeleton.rest_pose().to_vec();
@@ -133,12 +158,34 @@ impl<M: MathBackend> CharacterRuntime<M> {
             ik: None,
             pose,
             local_to_model,
-            skinning: Vec::new(),
-            skinning_enabled: false,
+            skinning: None,
             events: EventBuffer::with_capacity(EVENT_CAPACITY),
             root_motion: RootMotion::identity(),
             pending_seconds: 0.0,
             countdown: 0,
+        }
+    }
+    /// The same character with the skinning stage `output` (builder, at
+    /// build time: allocates the buffer for [`SkinningOutput::ModelSpace`]
+    /// and fills it from the current pose at once; frees it for
+    /// [`SkinningOutput::None`]).
+    pub fn with_skinning(mut self, output: SkinningOutput) -> Self {
+        self.skinning = match output {
+            SkinningOutput::None => None,
+            SkinningOutput::ModelSpace => {
+                let mut skinning = vec![M::mat4_identity(); self.skeleton.joint_count()];
+                let _ = SkinningMatricesJob { skeleton: &self.skeleton, local_to_model: &self.local_to_model, output: &mut skinning }.run();
+                Some(skinning)
+            }
+        };
+        self
+    }
+    /// The skinning stage this runtime was built with.
+    pub fn skinning_output(&self) -> SkinningOutput {
+        if self.skinning.is_some() {
+            SkinningOutput::ModelSpace
+        } else {
+            SkinningOutput::None
         }
     }
     /// A character driven by `machine` from its initial state.
@@ -189,9 +236,10 @@ impl<M: MathBackend> CharacterRuntime<M> {
             new_ik_error = ik.run(&self.skeleton, &model_to_world, self.driver.machine(), input.ground, &mut self.pose, &mut self.local_to_model);
         }
 
-        // 6. Skinning matrices (model space × inverse bind), when the engine takes them.
-        if self.skinning_enabled {
-            SkinningMatricesJob { skeleton: &self.skeleton, local_to_model: &self.local_to_model, output: &mut self.skinning }.run()?;
+        // 6. Skinning matrices (model space × inverse bind), when the engine
+        //    takes them (`SkinningOutput::ModelSpace`).
+        if let Some(skinning) = &mut self.skinning {
+            SkinningMatricesJob { skeleton: &self.skeleton, local_to_model: &self.local_to_model, output: skinning }.run()?;
         }
         Ok(self.frame(true, new_ik_error))
     }
@@ -203,21 +251,11 @@ impl<M: MathBackend> CharacterRuntime<M> {
             events: self.events.events(),
             local_pose: &self.pose,
             local_to_model: &self.local_to_model,
-            skinning: if self.skinning_enabled { &self.skinning } else { &[] },
+            skinning: self.skinning.as_deref(),
             new_ik_error,
         }
     }
 
-    /// Computes skinning matrices every frame (on) or not (off, the default;
-    /// an engine that skins from joint transforms does not need them). Turning
-    /// it on fills them from the current pose at once.
-    pub fn set_skinning_matrices(&mut self, on: bool) {
-        if on && !self.skinning_enabled {
-            self.skinning.resize(self.skeleton.joint_count(), M::mat4_identity());
-            let _ = SkinningMatricesJob { skeleton: &self.skeleton, local_to_model: &self.local_to_model, output: &mut self.skinning }.run();
-        }
-        self.skinning_enabled = on;
-    }
     /// Adds (or replaces, or removes) the IK post-process. Its contact
     /// curves are bound to the current state machine.
     pub fn set_ik(&mut self, ik: Option<CharacterIk<M>>) {
@@ -280,13 +318,10 @@ impl<M: MathBackend> CharacterRuntime<M> {
     pub fn local_to_model(&self) -> &[M::Mat4] {
         &self.local_to_model
     }
-    /// The last model-space skinning matrices (empty unless turned on).
-    pub fn skinning_matrices(&self) -> &[M::Mat4] {
-        if self.skinning_enabled {
-            &self.skinning
-        } else {
-            &[]
-        }
+    /// The last model-space skinning matrices; `None` with
+    /// [`SkinningOutput::None`].
+    pub fn skinning_matrices(&self) -> Option<&[M::Mat4]> {
+        self.skinning.as_deref()
     }
     /// The last frame's events.
     pub fn events(&self) -> &EventBuffer {
@@ -303,9 +338,53 @@ impl<M: MathBackend> CharacterRuntime<M> {
         use core::mem::size_of;
         size_of::<Self>()
             + self.pose.capacity() * size_of::<JointTransform<M>>()
-            + (self.local_to_model.capacity() + self.skinning.capacity()) * size_of::<M::Mat4>()
+            + (self.local_to_model.capacity() + self.skinning.as_ref().map_or(0, Vec::capacity)) * size_of::<M::Mat4>()
             + self.events.capacity() * size_of::<FiredEvent>()
             + self.driver.heap_bytes()
             + self.ik.as_ref().map_or(0, |ik| core::mem::size_of::<CharacterIk<M>>() + ik.heap_bytes())
+    }
+}
+
+#[cfg(all(test, feature = "glam", feature = "ron"))]
+mod tests {
+    use super::*;
+    use crate::{RawClip, RawJoint, RawSkeleton};
+    use glam::{Mat4, Quat, Vec3};
+
+    fn character() -> CharacterRuntime {
+        let mut raw = RawSkeleton::<GlamBackend>::new();
+        let rest = |x: f32| JointTransform { translation: Vec3::new(x, 1.0, 0.0), rotation: Quat::from_rotation_z(0.3), scale: Vec3::ONE };
+        raw.joints.push(RawJoint { name: "root".into(), parent: None, rest: rest(0.0), inverse_bind: Some(Mat4::from_translation(Vec3::new(0.0, -1.0, 0.0))) });
+        raw.joints.push(RawJoint { name: "arm".into(), parent: Some(0), rest: rest(0.5), inverse_bind: Some(Mat4::from_rotation_x(0.4) * Mat4::from_translation(Vec3::new(-0.5, -2.0, 0.0))) });
+        let skeleton = Arc::new(raw.build().unwrap());
+        let clip = RawClip::<GlamBackend>::new("still", 1.0).build(2).unwrap();
+        let machine = StateMachine::from_ron(r#"(layers: [(name: "base", initial: "A", states: [(name: "A", motion: Clip((clip: "still")))])])"#, "inline.sm.ron", &skeleton, &[clip]).unwrap();
+        CharacterRuntime::with_state_machine(skeleton, Arc::new(machine))
+    }
+
+    #[test]
+    fn skinning_stage_is_chosen_at_build_time() {
+        // Default: no buffer, and the frame says so.
+        let mut none = character();
+        assert_eq!(none.skinning_output(), SkinningOutput::None);
+        assert!(none.run_frame(&FrameInput::new(0.1)).unwrap().skinning.is_none());
+        assert!(none.skinning_matrices().is_none());
+        // ModelSpace: model × inverse bind every frame, for every joint.
+        let mut with = character().with_skinning(SkinningOutput::ModelSpace);
+        assert_eq!(with.skinning_output(), SkinningOutput::ModelSpace);
+        assert_eq!(with.skinning_matrices().map(<[_]>::len), Some(2), "filled at build time");
+        let frame = with.run_frame(&FrameInput::new(0.1)).unwrap();
+        let skinning = frame.skinning.expect("ModelSpace keeps skinning matrices").to_vec();
+        let model = frame.local_to_model.to_vec();
+        let ibm = with.skeleton().inverse_bind_matrices().to_vec();
+        for j in 0..2 {
+            assert!(skinning[j].abs_diff_eq(model[j] * ibm[j], 1e-6), "joint {j}");
+        }
+        assert!(!skinning[1].abs_diff_eq(model[1], 1e-3), "the inverse bind is applied");
+        // The buffer is the whole memory difference; going back frees it.
+        assert_eq!(with.memory_bytes() - none.memory_bytes(), 2 * core::mem::size_of::<Mat4>());
+        let back = with.with_skinning(SkinningOutput::None);
+        assert_eq!(back.memory_bytes(), none.memory_bytes());
+        assert!(back.skinning_matrices().is_none());
     }
 }
