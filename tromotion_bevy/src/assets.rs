@@ -1,19 +1,26 @@
 //! Assets: a glTF file imported by TroMotion (skeletons and clips, shared by
 //! every character spawned from it) and state machines authored in RON.
+//!
+//! Which glTF data comes from where, and why: the crate docs
+//! ("Where the data comes from").
 
 use bevy::asset::io::Reader;
 use bevy::asset::{Asset, AssetLoader, AssetPath, LoadContext};
+use bevy::gltf::extensions::{ErasedGltfExtensionHandler, GltfExtensionHandler};
+use bevy::gltf::GltfLoaderSettings;
 use bevy::reflect::TypePath;
-use std::collections::HashMap;
+use std::collections::VecDeque;
 use std::sync::Arc;
-use tromotion_core::gltf::{import_slice_with_resolver, GltfImport, ImportError, ImportOptions};
+use tromotion_core::gltf::{external_uris, import_document, import_parsed, GltfImport, GltfSource, ImportError, ImportOptions};
 use tromotion_core::state_machine::{RonError, StateMachineDefinition};
 use tromotion_core::{Clip, Skeleton};
 
 /// A glTF file as TroMotion sees it: one skeleton per skin and its clips (the
 /// glTF's animation names are the clip names). Load it from the same path as
 /// the Bevy `Gltf`: `asset_server.load::<TroMotionGltf>("character.glb")` —
-/// Bevy picks the loader by the requested asset type.
+/// Bevy picks the loader by the requested asset type — or as a sub-asset of
+/// Bevy's own load, [`TroMotionGltf::sub_asset`] (see the module docs for
+/// which to use).
 #[derive(Asset, TypePath, Debug, Clone)]
 pub struct TroMotionGltf {
     /// Everything imported (skeletons, clips, meshes, nodes, warnings).
@@ -25,6 +32,10 @@ pub struct TroMotionGltf {
 }
 
 impl TroMotionGltf {
+    /// The label of the sub-asset [`TroMotionGltfExtension`] adds to Bevy's
+    /// glTF loads.
+    pub const LABEL: &'static str = "TroMotion";
+
     /// Wraps an import.
     pub fn new(import: GltfImport) -> Self {
         let skeletons = import.skeletons.iter().map(|s| Arc::new(s.skeleton.clone())).collect();
@@ -32,6 +43,12 @@ impl TroMotionGltf {
             .map(|s| import.clips.iter().filter(|c| c.skeleton == s).map(|c| c.clip.clone()).collect::<Vec<_>>().into())
             .collect();
         Self { import: Arc::new(import), skeletons, clips }
+    }
+
+    /// `path#TroMotion`: the [`TroMotionGltf`] made during Bevy's own glTF
+    /// load of `path` (like `GltfAssetLabel::Scene(0).from_asset(path)`).
+    pub fn sub_asset<'a>(path: impl Into<AssetPath<'a>>) -> AssetPath<'static> {
+        path.into().into_owned().with_label(Self::LABEL)
     }
 }
 
@@ -47,7 +64,7 @@ pub enum GltfLoadError {
 }
 
 /// Loads [`TroMotionGltf`] from `.glb` / `.gltf` (external buffers through the
-/// asset server).
+/// asset server): one parse of the file.
 #[derive(Default, TypePath)]
 pub struct TroMotionGltfLoader;
 
@@ -59,21 +76,25 @@ impl AssetLoader for TroMotionGltfLoader {
     async fn load(&self, reader: &mut dyn Reader, _settings: &(), load_context: &mut LoadContext<'_>) -> Result<TroMotionGltf, GltfLoadError> {
         let mut bytes = Vec::new();
         reader.read_to_end(&mut bytes).await?;
-        // Collect external buffer URIs, read them through the asset server,
-        // then import with a resolver over what was read.
-        let mut external: HashMap<String, Result<Vec<u8>, String>> = HashMap::new();
-        if let Ok(parsed) = gltf_uris(&bytes) {
-            for uri in parsed {
-                let path = load_context.path().resolve_embed_str(&uri).map_err(|e| e.to_string());
-                let data = match path {
-                    Ok(p) => load_context.read_asset_bytes(AssetPath::clone(&p)).await.map_err(|e| e.to_string()),
-                    Err(e) => Err(e),
-                };
-                external.insert(uri, data);
-            }
+        // One parse; the parsed document names the external buffers, read
+        // here through the asset server (in buffer order, as the import asks
+        // for them).
+        let source = GltfSource::parse(&bytes, &ImportOptions::default())?;
+        drop(bytes);
+        let uris: Vec<String> = source.external_uris().map(str::to_owned).collect();
+        let mut external: VecDeque<(String, Result<Vec<u8>, String>)> = VecDeque::with_capacity(uris.len());
+        for uri in uris {
+            let data = match load_context.path().resolve_embed_str(&uri) {
+                Ok(path) => load_context.read_asset_bytes(AssetPath::clone(&path)).await.map_err(|e| e.to_string()),
+                Err(e) => Err(e.to_string()),
+            };
+            external.push_back((uri, data));
         }
-        let mut resolve = |uri: &str| external.get(uri).cloned().unwrap_or_else(|| Err(format!("'{uri}' was not read")));
-        let import = import_slice_with_resolver(&bytes, &mut resolve, &ImportOptions::default())?;
+        let mut resolve = |uri: &str| match external.pop_front() {
+            Some((read, data)) if read == uri => data,
+            _ => Err(format!("'{uri}' was not read")),
+        };
+        let import = source.import(&mut resolve)?;
         for warning in &import.warnings {
             bevy::log::warn!("{}: {warning}", load_context.path());
         }
@@ -87,28 +108,75 @@ impl AssetLoader for TroMotionGltfLoader {
     }
 }
 
-/// External (non-`data:`) buffer URIs of a glTF / GLB file.
-fn gltf_uris(bytes: &[u8]) -> Result<Vec<String>, ()> {
-    let json: &[u8] = if bytes.starts_with(b"glTF") {
-        // GLB: the JSON chunk follows the 12-byte header and 8-byte chunk header.
-        let len = bytes.get(12..16).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize).ok_or(())?;
-        bytes.get(20..20 + len).ok_or(())?
-    } else {
-        bytes
-    };
-    #[derive(serde::Deserialize)]
-    struct Buffer {
-        uri: Option<String>,
-    }
-    #[derive(serde::Deserialize)]
-    struct Root {
-        #[serde(default)]
-        buffers: Vec<Buffer>,
-    }
-    let root: Root = serde_json::from_slice(json).map_err(|_| ())?;
-    Ok(root.buffers.into_iter().filter_map(|b| b.uri).filter(|u| !u.starts_with("data:")).collect())
+/// A Bevy glTF loader extension (registered by [`crate::TroMotionPlugin`]):
+/// during Bevy's load of a glTF file with at least one skin for which
+/// `#TroMotion` was requested (a live handle: other loads cost nothing), imports it with
+/// the core from the document Bevy parsed and the buffers Bevy read, and adds
+/// the result as the sub-asset `#TroMotion` ([`TroMotionGltf::LABEL`]). A
+/// file whose buffers are all inside it (GLB chunk, `data:` URIs) is imported
+/// at once; one with external buffers when Bevy has read them (at its first
+/// mesh primitive; a file with external buffers and no mesh gets no
+/// `#TroMotion`). Import errors are logged; the sub-asset is then missing.
+#[derive(Clone, Default)]
+pub struct TroMotionGltfExtension {
+    /// Nothing (more) to do for this load.
+    done: bool,
 }
 
+impl TroMotionGltfExtension {
+    fn add(load_context: &mut LoadContext<'_>, import: Result<GltfImport, ImportError>) {
+        match import {
+            Ok(import) => {
+                for warning in &import.warnings {
+                    bevy::log::warn!("{}: {warning}", load_context.path());
+                }
+                load_context.add_labeled_asset(TroMotionGltf::LABEL.to_owned(), TroMotionGltf::new(import));
+            }
+            Err(e) => bevy::log::error!("{}: no #{}: {e}", load_context.path(), TroMotionGltf::LABEL),
+        }
+    }
+}
+
+impl GltfExtensionHandler for TroMotionGltfExtension {
+    fn dyn_clone(&self) -> Box<dyn ErasedGltfExtensionHandler> {
+        Box::new(self.clone())
+    }
+
+    fn on_root(&mut self, load_context: &mut LoadContext<'_>, gltf: &bevy::gltf::gltf::Gltf, _settings: &GltfLoaderSettings) {
+        // Only when someone asked for `#TroMotion` (a live handle), and only
+        // for files with a skin: other loads cost nothing.
+        self.done = gltf.skins().len() == 0 || !load_context.has_labeled_asset(TroMotionGltf::LABEL);
+        if self.done || external_uris(&gltf.document).next().is_some() {
+            return;
+        }
+        // Every buffer is in the file: import now (Bevy's parse, the GLB chunk).
+        let import = import_parsed(&gltf.document, gltf.blob.as_deref(), &mut |uri| Err(format!("'{uri}' is external")));
+        Self::add(load_context, import);
+        self.done = true;
+    }
+
+    fn on_gltf_primitive(
+        &mut self,
+        load_context: &mut LoadContext<'_>,
+        gltf_document: &bevy::gltf::gltf::Gltf,
+        _gltf_mesh: &bevy::gltf::gltf::Mesh,
+        _gltf_primitive: &bevy::gltf::gltf::Primitive,
+        buffer_data: &[Vec<u8>],
+        _custom_vertex_attributes: &bevy::platform::collections::HashMap<Box<str>, bevy::mesh::MeshVertexAttribute>,
+        _gltf_mesh_on_skinned_nodes: bool,
+        _gltf_mesh_on_non_skinned_nodes: bool,
+        _user_mesh: &mut Option<bevy::mesh::Mesh>,
+    ) -> impl bevy::tasks::ConditionalSendFuture<Output = ()> {
+        // External buffers: the first primitive is the first hook that has
+        // the buffers Bevy read.
+        if !self.done {
+            self.done = true;
+            let buffers: Vec<&[u8]> = buffer_data.iter().map(Vec::as_slice).collect();
+            Self::add(load_context, import_document(&gltf_document.document, &buffers));
+        }
+        async {}
+    }
+}
 /// A state machine definition loaded from a `.sm.ron` file. It is bound to a
 /// character's skeleton and clips when the character is bound (and again on
 /// every hot reload).

@@ -34,15 +34,35 @@
 //!   reported ([`RootMotionTarget`]).
 //!
 //! ## Where the data comes from
-//! - Skeletons, clips and skinned-mesh data: the core's glTF importer, run
-//!   by [`TroMotionGltfLoader`] on the same file Bevy's glTF loader reads
-//!   (Bevy's `AnimationClip` curves cannot be read back as keys, and its
-//!   skins carry no rest pose or joint names in glTF order; the reference
-//!   test checks the core's import).
-//! - Joint entities: Bevy's spawned scene, matched by node name and path at
-//!   bind time.
-//! - Skin uniforms and skinned-mesh bounds: Bevy's (`SkinnedMesh`,
-//!   `Mesh::skinned_mesh_bounds`), overwritten with TroMotion's matrices.
+//! A [`TroMotionGltf`] is the core's import of the glTF file
+//! ([`tromotion_core::gltf`]), made in one of two ways, with the same result
+//! (a test checks that on the demo character and on shared assets):
+//!
+//! - `asset_server.load::<TroMotionGltf>("x.glb")`: [`TroMotionGltfLoader`],
+//!   picked by the requested type (it registers no extension). It reads the
+//!   file, parses it **once** ([`GltfSource::parse`](tromotion_core::gltf::GltfSource::parse)),
+//!   reads the external buffers the parsed document names through the asset
+//!   server, and imports; Bevy's glTF loader, spawning the scene, reads and
+//!   parses the file on its own.
+//! - `asset_server.load(TroMotionGltf::sub_asset("x.glb"))` (`"x.glb#TroMotion"`):
+//!   a labeled sub-asset of **Bevy's own** glTF load, made by
+//!   [`TroMotionGltfExtension`] (a Bevy `GltfExtensionHandler` the plugin
+//!   registers) from the document Bevy parsed and the buffers Bevy read: one
+//!   read and one parse of the file in all (only loads for which
+//!   `#TroMotion` was requested do this work). Bevy 0.19 runs its whole glTF
+//!   load again for every label requested before a first load of the file
+//!   finished, so this saves work only when the rest of the file comes from
+//!   the same load (the `Gltf` root's `scenes`, or labels requested once it
+//!   is loaded); `#Scene0` and `#TroMotion` requested in the same frame
+//!   make Bevy load the file twice, more than the first way costs.
+//!
+//! | data | source | why |
+//! | --- | --- | --- |
+//! | clips (keys, times, interpolation) | the core's import of the file (one parse) | Bevy's `AnimationClip` curves cannot be read back as keys, and Bevy's glTF loader skips animations without `bevy_animation` |
+//! | skeleton: joints, parents, rest pose, inverse binds, joint order | the core's import, the same parse | the clips' channels are bound to these joints by that import, so the skeleton must be its own; Bevy's `Gltf` would lose information: no parent links (`GltfNode::children` only), `Gltf::skins` only for skins some node uses and not in index order, unnamed (or empty-named) nodes called `GltfNode{i}` (indistinguishable from a node named so), matrix nodes decomposed by glam rather than by `gltf`, and the optional coordinate conversion applied to nodes and inverse binds but not to clips; the reference test checks the core's import |
+//! | joint and mesh entities | Bevy's spawned scene, matched by node name (as Bevy names nodes) and path at bind time | the entities exist only there (no component stores the glTF node index) |
+//! | skinned meshes' joints and inverse bindposes | Bevy's `SkinnedMesh` and `SkinnedMeshInverseBindposes` on the spawned meshes | what Bevy's skinning uses; a mesh whose inverse binds differ from the skeleton's keeps its own |
+//! | skin uniforms, per-joint mesh bounds | Bevy's (`SkinUniforms`, `Mesh::skinned_mesh_bounds`), overwritten with TroMotion's matrices | Bevy's GPU skinning and frustum culling read them |
 //!
 //! ## Threads
 //! The update runs on Bevy's compute task pool. On a 2-core machine Bevy's
@@ -71,7 +91,7 @@ mod update;
 pub mod writeback;
 
 pub use animator::{JointOf, ParkedTransform, RetargetSource, RootMotionDelta, RootMotionTarget, Socket, TroMotionAnimator, WritebackMode};
-pub use assets::{GltfLoadError, StateMachineAsset, StateMachineLoadError, StateMachineLoader, TroMotionGltf, TroMotionGltfLoader};
+pub use assets::{GltfLoadError, StateMachineAsset, StateMachineLoadError, StateMachineLoader, TroMotionGltf, TroMotionGltfExtension, TroMotionGltfLoader};
 pub use binding::{bind_characters, child_attached, child_detached, refresh_sockets, socket_marked, socket_unmarked, unbind_on_removal, MachineCache, SocketRefresh};
 #[cfg(feature = "debug_draw")]
 pub use debug_draw::{draw_skeletons, DrawSkeleton};
@@ -217,13 +237,20 @@ impl Plugin for TroMotionPlugin {
     }
 
     fn finish(&self, app: &mut App) {
+        // `x.glb#TroMotion` from Bevy's own glTF loads (the handlers are
+        // shared with the loader, so registering after `GltfPlugin` finished
+        // still counts; no load runs yet, so the lock is free).
+        if let Some(handlers) = app.world().get_resource::<bevy::gltf::extensions::GltfExtensionHandlers>() {
+            match handlers.0.try_write() {
+                Some(mut handlers) => handlers.push(Box::new(TroMotionGltfExtension::default())),
+                None => bevy::log::warn!("glTF extension handlers are locked: no #{} sub-assets", TroMotionGltf::LABEL),
+            }
+        }
         // The render world exists only with rendering; there, TroMotion's
         // skinning matrices overwrite Bevy's after `extract_skins`.
         #[cfg(feature = "render")]
         if let Some(render_app) = app.get_sub_app_mut(bevy::render::RenderApp) {
             render_app.add_systems(bevy::render::ExtractSchedule, writeback::copy_skin_matrices.after(bevy::pbr::extract_skins));
         }
-        #[cfg(not(feature = "render"))]
-        let _ = app;
     }
 }

@@ -13,7 +13,7 @@ use bevy::prelude::*;
 use common::*;
 use std::sync::Arc;
 use tromotion_bevy::core::state_machine::StateMachineDefinition;
-use tromotion_bevy::{StateMachineAsset, WritebackMode};
+use tromotion_bevy::{StateMachineAsset, TroMotionGltf, WritebackMode};
 
 fn one_clip_machine(clip: &str) -> String {
     format!(
@@ -168,6 +168,88 @@ fn demo_machine_drives_robot_expressive_by_retargeting() {
     // Root motion is measured in model space (RobotExpressive's armature
     // above the hips is rotated and scaled ×100): the robot walks forward.
     assert!(walked > 0.3, "root motion moves the robot (walked {walked} m)");
+    drop(app);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The two ways to a `TroMotionGltf` — TroMotion's own loader (one parse of
+/// the file, external buffers read through the asset server) and the
+/// `#TroMotion` sub-asset of Bevy's own glTF load (Bevy's parse and buffers)
+/// — give the same skeletons, clips and nodes: on the demo character always,
+/// and on shared assets (GLBs, a glTF with an external `.bin`, a glTF with
+/// `data:` buffers). A demo character bound through the sub-asset plays
+/// exactly like one bound through the loader.
+#[test]
+fn own_loader_and_bevy_sub_asset_import_the_same() {
+    let dir = temp_dir("two_paths");
+    std::fs::create_dir_all(dir.join("demo")).unwrap();
+    for f in ["character.glb", "character.sm.ron"] {
+        std::fs::copy(assets_dir().join("demo").join(f), dir.join("demo").join(f)).unwrap();
+    }
+    let mut files = vec!["demo/character.glb"];
+    match shared_assets() {
+        None => missing_shared("../shared/assets (for own_loader_and_bevy_sub_asset_import_the_same)"),
+        Some(shared) => {
+            for f in ["Fox.glb", "RobotExpressive.glb"] {
+                std::fs::write(dir.join(f), strip_textures(&std::fs::read(shared.join(f)).unwrap())).unwrap();
+            }
+            for f in ["Alien_Scolitex.gltf", "Alien_Scolitex.bin", "SimpleSkin.gltf"] {
+                std::fs::copy(shared.join(f), dir.join(f)).unwrap();
+            }
+            files.extend(["Fox.glb", "RobotExpressive.glb", "Alien_Scolitex.gltf", "SimpleSkin.gltf"]);
+        }
+    }
+    let mut app = app_with(&dir, false);
+    let server = app.world().resource::<AssetServer>().clone();
+    let handles: Vec<(&str, Handle<TroMotionGltf>, Handle<TroMotionGltf>)> = files.iter().map(|&f| (f, server.load(f), server.load(TroMotionGltf::sub_asset(f)))).collect();
+    // Two demo characters, one per way, walking.
+    let machine: Handle<StateMachineAsset> = server.load("demo/character.sm.ron");
+    let scene = |app: &App| app.world().resource::<AssetServer>().load(bevy::gltf::GltfAssetLabel::Scene(0).from_asset("demo/character.glb"));
+    let characters: Vec<Entity> = [&handles[0].1, &handles[0].2]
+        .into_iter()
+        .map(|gltf| {
+            let mut animator = tromotion_bevy::TroMotionAnimator::new(gltf.clone(), machine.clone());
+            animator.set_float("speed", 1.4).unwrap();
+            let scene = scene(&app);
+            app.world_mut().spawn((bevy::world_serialization::WorldAssetRoot(scene), animator, Transform::default())).id()
+        })
+        .collect();
+    for _ in 0..300 {
+        app.update();
+        if handles.iter().all(|(_, a, b)| server.is_loaded(a) && server.is_loaded(b)) {
+            break;
+        }
+        for (f, a, b) in &handles {
+            for (way, h) in [("loader", a), ("sub-asset", b)] {
+                if let bevy::asset::LoadState::Failed(e) = server.load_state(h) {
+                    panic!("{f} ({way}): {e}");
+                }
+            }
+        }
+    }
+    let gltfs = app.world().resource::<Assets<TroMotionGltf>>();
+    for (f, own, sub) in &handles {
+        let a = gltfs.get(own).unwrap_or_else(|| panic!("{f}: TroMotion's loader did not load it"));
+        let b = gltfs.get(sub).unwrap_or_else(|| panic!("{f}: no #TroMotion sub-asset"));
+        assert!(!a.skeletons.is_empty(), "{f}: a skeleton");
+        assert_eq!(a.skeletons, b.skeletons, "{f}: skeletons");
+        assert_eq!(a.clips, b.clips, "{f}: clips");
+        for (x, y) in a.import.skeletons.iter().zip(&b.import.skeletons) {
+            assert_eq!((&x.joint_nodes, &x.skin_joints, &x.name), (&y.joint_nodes, &y.skin_joints, &y.name), "{f}: skins");
+        }
+        let names = |g: &TroMotionGltf| g.import.nodes.iter().map(|n| (n.name.clone(), n.parent)).collect::<Vec<_>>();
+        assert_eq!(names(a), names(b), "{f}: nodes");
+        assert_eq!(a.import.meshes.len(), b.import.meshes.len(), "{f}: meshes");
+        assert_eq!(a.import.warnings.len(), b.import.warnings.len(), "{f}: warnings");
+        println!("{f}: {} skeletons, {} clips, the same both ways", a.skeletons.len(), a.clips.iter().map(|c| c.len()).sum::<usize>());
+    }
+    bind(&mut app, &characters);
+    run(&mut app, 30);
+    let (a, b) = (runtime(&app, characters[0]), runtime(&app, characters[1]));
+    assert_eq!(a.current_state(0), b.current_state(0));
+    assert_eq!(a.model_matrices(), b.model_matrices(), "the sub-asset's character plays exactly like the loader's");
+    assert_eq!(world_skinning(&app, characters[0]), world_skinning(&app, characters[1]));
+    assert!(world_skinning(&app, characters[0]).is_some_and(|w| w.len() == a.skeleton().joint_count()));
     drop(app);
     let _ = std::fs::remove_dir_all(&dir);
 }

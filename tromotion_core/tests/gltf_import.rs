@@ -67,3 +67,59 @@ fn morph_weight_channels_are_reported_not_applied() {
     let idle = import.clip(0, "Idle").unwrap();
     assert!(idle.clip.duration_seconds() > 0.0);
 }
+
+/// Everything the plugin and the CLI read from an import, equal.
+fn assert_same_import(a: &GltfImport, b: &GltfImport, what: &str) {
+    assert_eq!(a.skeletons.len(), b.skeletons.len(), "{what}");
+    for (x, y) in a.skeletons.iter().zip(&b.skeletons) {
+        assert_eq!((&x.skeleton, &x.skin_joints, &x.joint_nodes, &x.name), (&y.skeleton, &y.skin_joints, &y.joint_nodes, &y.name), "{what}");
+    }
+    assert_eq!(a.clips.len(), b.clips.len(), "{what}");
+    for (x, y) in a.clips.iter().zip(&b.clips) {
+        assert_eq!((&x.name, x.skeleton, &x.clip), (&y.name, y.skeleton, &y.clip), "{what}");
+    }
+    assert_eq!(a.meshes.len(), b.meshes.len(), "{what}");
+    for (x, y) in a.meshes.iter().zip(&b.meshes) {
+        assert_eq!(x.mesh, y.mesh, "{what}");
+    }
+    let names = |i: &GltfImport| i.nodes.iter().map(|n| n.name.clone()).collect::<Vec<_>>();
+    assert_eq!(names(a), names(b), "{what}");
+    assert_eq!(a.warnings.len(), b.warnings.len(), "{what}");
+}
+
+/// One parse (`GltfSource`), then external buffers read by the caller, then
+/// the import: the same result as `import_file`; a GLB needs no resolver.
+#[test]
+fn parsed_source_imports_like_import_file() {
+    use tromotion_core::gltf::{import_document, GltfSource, ImportError};
+    let demo = support::demo_character();
+    let bytes = std::fs::read(&demo).unwrap();
+    let source = GltfSource::parse(&bytes, &ImportOptions::default()).unwrap();
+    assert_eq!(source.external_uris().count(), 0, "a GLB has no external buffers");
+    let mut never = |uri: &str| -> Result<Vec<u8>, String> { panic!("resolver called for {uri}") };
+    let parsed: GltfImport = source.import(&mut never).unwrap();
+    assert_same_import(&parsed, &load(&demo), "demo character");
+    // A buffer shorter than the file declares is a typed error.
+    let error = import_document::<GlamBackend>(source.document(), &[&[0u8; 4]]).map(|_| ()).unwrap_err();
+    assert!(matches!(error, ImportError::Gltf(_)), "{error}");
+    let Some(dir) = support::shared_assets() else { return };
+    let path = dir.join("Alien_Scolitex.gltf");
+    let source = GltfSource::parse(&std::fs::read(&path).unwrap(), &ImportOptions::default()).unwrap();
+    let uris: Vec<String> = source.external_uris().map(str::to_owned).collect();
+    assert_eq!(uris, ["Alien_Scolitex.bin"]);
+    let mut asked = Vec::new();
+    let mut read = |uri: &str| {
+        asked.push(uri.to_owned());
+        std::fs::read(dir.join(uri)).map_err(|e| e.to_string())
+    };
+    let parsed: GltfImport = source.import(&mut read).unwrap();
+    assert_eq!(asked, uris, "each external buffer read once, through the resolver");
+    assert_same_import(&parsed, &load(&path), "Alien_Scolitex.gltf");
+    // The buffers already read (an engine's loader): the same again.
+    let bin = std::fs::read(dir.join("Alien_Scolitex.bin")).unwrap();
+    let from_document: GltfImport = import_document(source.document(), &[&bin]).unwrap();
+    assert_same_import(&from_document, &parsed, "Alien_Scolitex.gltf from its document");
+    // A resolver that fails gives the typed error with the URI.
+    let error = source.import::<GlamBackend>(&mut |_| Err("gone".into())).map(|_| ()).unwrap_err();
+    assert!(matches!(&error, ImportError::ExternalBuffer { uri, reason } if uri == "Alien_Scolitex.bin" && reason == "gone"), "{error}");
+}

@@ -10,7 +10,7 @@ use ::gltf::buffer::View;
 const MAX_ZERO_FILLED_COMPONENTS: usize = 1 << 24;
 
 /// Buffer bytes by glTF buffer index.
-pub(crate) type Buffers<'a> = &'a [::gltf::buffer::Data];
+pub(crate) type Buffers<'a> = &'a [&'a [u8]];
 
 fn err(accessor: &Accessor, reason: impl Into<String>) -> ImportError {
     ImportError::Accessor { accessor: accessor.index(), reason: reason.into() }

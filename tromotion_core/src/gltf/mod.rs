@@ -14,6 +14,13 @@
 //!   mesh node's own transform is ignored, as the glTF spec requires. JOINTS_0
 //!   indices are remapped to skeleton joints.
 //! - Quaternions are used as stored (not renormalised), as glTF viewers do.
+//!
+//! Entry points: [`import_file`] and [`import_slice`] (the importer reads
+//! external buffers itself), [`import_slice_with_resolver`] (the caller reads
+//! them), [`GltfSource`] (parse once, read the external buffers the parsed
+//! document names however the engine reads files, then import), and
+//! [`import_parsed`] / [`import_document`] (a document and buffers an
+//! engine's own glTF loader already has: the file is parsed once in all).
 
 mod accessor;
 mod animation;
@@ -181,62 +188,136 @@ fn import_bytes<M: MathBackend>(
     resolve: Option<&mut dyn FnMut(&str) -> Result<Vec<u8>, String>>,
     options: &ImportOptions,
 ) -> Result<GltfImport<M>, ImportError> {
-    if bytes.len() as u64 > options.max_file_bytes {
-        return Err(ImportError::TooLarge { path: PathBuf::from("<memory>"), size: bytes.len() as u64, limit: options.max_file_bytes });
-    }
-    // The gltf crate computes `length - 12` unchecked for a GLB header (a panic
-    // in debug builds when the declared length is below the header size).
-    if let Some(header) = bytes.strip_prefix(b"glTF").and_then(|rest| rest.get(4..8)) {
-        let length = u32::from_le_bytes([header[0], header[1], header[2], header[3]]);
-        if length < 12 {
-            return Err(::gltf::Error::Binary(::gltf::binary::Error::Length { length, length_read: bytes.len() }).into());
+    let source = GltfSource::parse(bytes, options)?;
+    match resolve {
+        None => {
+            let GltfSource { document, blob } = source;
+            let buffers = ::gltf::import_buffers(&document, base, blob)?;
+            let buffers: Vec<&[u8]> = buffers.iter().map(|data| &data.0[..]).collect();
+            import_document(&document, &buffers)
         }
+        Some(resolve) => source.import(resolve),
     }
-    let ::gltf::Gltf { document, blob } = ::gltf::Gltf::from_slice_without_validation(bytes)?;
-    // gltf-json's validation indexes `accessors` with a primitive's POSITION
-    // index before checking it (a panic when out of range): check it first.
-    let json = document.into_json();
-    for (m, mesh) in json.meshes.iter().enumerate() {
-        for (p, primitive) in mesh.primitives.iter().enumerate() {
-            let position = primitive.attributes.get(&::gltf::json::validation::Checked::Valid(::gltf::json::mesh::Semantic::Positions));
-            if position.is_some_and(|index| index.value() >= json.accessors.len()) {
-                let path = ::gltf::json::Path::new().field("meshes").index(m).field("primitives").index(p).field("attributes").key("POSITION");
-                return Err(::gltf::Error::Validation(vec![(path, ::gltf::json::validation::Error::IndexOutOfBounds)]).into());
+}
+
+/// A glTF or GLB file parsed once (its JSON document and GLB binary chunk),
+/// before its external buffers are read. For an engine that reads files its
+/// own way (asynchronously, through an asset server): parse, read
+/// [`GltfSource::external_uris`], then [`GltfSource::import`] — one parse of
+/// the JSON in all.
+pub struct GltfSource {
+    document: ::gltf::Document,
+    blob: Option<Vec<u8>>,
+}
+
+impl GltfSource {
+    /// Parses glTF or GLB bytes with the importer's limits and checks (the
+    /// same as [`import_slice`]).
+    pub fn parse(bytes: &[u8], options: &ImportOptions) -> Result<Self, ImportError> {
+        if bytes.len() as u64 > options.max_file_bytes {
+            return Err(ImportError::TooLarge { path: PathBuf::from("<memory>"), size: bytes.len() as u64, limit: options.max_file_bytes });
+        }
+        // The gltf crate computes `length - 12` unchecked for a GLB header (a panic
+        // in debug builds when the declared length is below the header size).
+        if let Some(header) = bytes.strip_prefix(b"glTF").and_then(|rest| rest.get(4..8)) {
+            let length = u32::from_le_bytes([header[0], header[1], header[2], header[3]]);
+            if length < 12 {
+                return Err(::gltf::Error::Binary(::gltf::binary::Error::Length { length, length_read: bytes.len() }).into());
             }
         }
-    }
-    let document = ::gltf::Document::from_json(json)?;
-    // External buffers must not escape the limit either.
-    for buffer in document.buffers() {
-        if buffer.length() as u64 > options.max_file_bytes {
-            return Err(ImportError::TooLarge { path: PathBuf::from(format!("<buffer {}>", buffer.index())), size: buffer.length() as u64, limit: options.max_file_bytes });
-        }
-    }
-    let buffers = match resolve {
-        None => ::gltf::import_buffers(&document, base, blob)?,
-        Some(resolve) => {
-            let mut blob = blob;
-            let mut buffers = Vec::new();
-            for buffer in document.buffers() {
-                let data = match buffer.source() {
-                    ::gltf::buffer::Source::Uri(uri) if !uri.starts_with("data:") => {
-                        ::gltf::buffer::Data(resolve(uri).map_err(|reason| ImportError::ExternalBuffer { uri: uri.to_owned(), reason })?)
-                    }
-                    source => ::gltf::buffer::Data::from_source_and_blob(source, None, &mut blob)?,
-                };
-                if data.len() < buffer.length() {
-                    return Err(::gltf::Error::BufferLength { buffer: buffer.index(), expected: buffer.length(), actual: data.len() }.into());
+        let ::gltf::Gltf { document, blob } = ::gltf::Gltf::from_slice_without_validation(bytes)?;
+        // gltf-json's validation indexes `accessors` with a primitive's POSITION
+        // index before checking it (a panic when out of range): check it first.
+        let json = document.into_json();
+        for (m, mesh) in json.meshes.iter().enumerate() {
+            for (p, primitive) in mesh.primitives.iter().enumerate() {
+                let position = primitive.attributes.get(&::gltf::json::validation::Checked::Valid(::gltf::json::mesh::Semantic::Positions));
+                if position.is_some_and(|index| index.value() >= json.accessors.len()) {
+                    let path = ::gltf::json::Path::new().field("meshes").index(m).field("primitives").index(p).field("attributes").key("POSITION");
+                    return Err(::gltf::Error::Validation(vec![(path, ::gltf::json::validation::Error::IndexOutOfBounds)]).into());
                 }
-                buffers.push(data);
             }
-            buffers
         }
-    };
+        let document = ::gltf::Document::from_json(json)?;
+        // External buffers must not escape the limit either.
+        for buffer in document.buffers() {
+            if buffer.length() as u64 > options.max_file_bytes {
+                return Err(ImportError::TooLarge { path: PathBuf::from(format!("<buffer {}>", buffer.index())), size: buffer.length() as u64, limit: options.max_file_bytes });
+            }
+        }
+        Ok(Self { document, blob })
+    }
+
+    /// The parsed document.
+    pub fn document(&self) -> &::gltf::Document {
+        &self.document
+    }
+
+    /// The URIs of the buffers that are neither the GLB binary chunk nor
+    /// `data:` URIs, as written in the file, in buffer order.
+    pub fn external_uris(&self) -> impl Iterator<Item = &str> + '_ {
+        external_uris(&self.document)
+    }
+
+    /// Imports the parsed file. External buffers come from `resolve` (the
+    /// URI as written in the file → its bytes, or why not), called once per
+    /// external buffer in buffer order; the GLB chunk and `data:` URIs need
+    /// no resolver.
+    pub fn import<M: MathBackend>(&self, resolve: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>) -> Result<GltfImport<M>, ImportError> {
+        import_parsed(&self.document, self.blob.as_deref(), resolve)
+    }
+}
+
+/// The URIs of `document`'s buffers that are neither the GLB binary chunk
+/// nor `data:` URIs, as written in the file, in buffer order (what a
+/// resolver will be asked for).
+pub fn external_uris(document: &::gltf::Document) -> impl Iterator<Item = &str> + '_ {
+    document.buffers().filter_map(|buffer| match buffer.source() {
+        ::gltf::buffer::Source::Uri(uri) if !uri.starts_with("data:") => Some(uri),
+        _ => None,
+    })
+}
+
+/// Imports a document parsed elsewhere (e.g. by an engine's own glTF
+/// loader) with its GLB binary chunk `blob`: like [`GltfSource::import`].
+/// The caller is responsible for having parsed it safely (`gltf`'s validating
+/// parse, or [`GltfSource::parse`]).
+pub fn import_parsed<M: MathBackend>(document: &::gltf::Document, blob: Option<&[u8]>, resolve: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>) -> Result<GltfImport<M>, ImportError> {
+    // `None`: the GLB binary chunk, borrowed.
+    let mut owned: Vec<Option<Vec<u8>>> = Vec::with_capacity(document.buffers().len());
+    for buffer in document.buffers() {
+        owned.push(match buffer.source() {
+            ::gltf::buffer::Source::Bin => None,
+            ::gltf::buffer::Source::Uri(uri) if !uri.starts_with("data:") => Some(resolve(uri).map_err(|reason| ImportError::ExternalBuffer { uri: uri.to_owned(), reason })?),
+            source => Some(::gltf::buffer::Data::from_source_and_blob(source, None, &mut None)?.0),
+        });
+    }
+    let mut buffers: Vec<&[u8]> = Vec::with_capacity(owned.len());
+    for data in &owned {
+        buffers.push(match data {
+            Some(data) => data,
+            None => blob.ok_or(::gltf::Error::MissingBlob)?,
+        });
+    }
+    import_document(document, &buffers)
+}
+
+/// Imports a parsed document whose buffers are already read: `buffers[i]`
+/// holds the bytes of glTF buffer `i` (what an engine's own glTF loader has
+/// after reading a file, e.g. Bevy's, so the file is read and parsed only
+/// once). Each buffer must be at least as long as the file declares.
+pub fn import_document<M: MathBackend>(document: &::gltf::Document, buffers: &[&[u8]]) -> Result<GltfImport<M>, ImportError> {
+    for buffer in document.buffers() {
+        let actual = buffers.get(buffer.index()).map_or(0, |data| data.len());
+        if actual < buffer.length() {
+            return Err(::gltf::Error::BufferLength { buffer: buffer.index(), expected: buffer.length(), actual }.into());
+        }
+    }
     let mut warnings = Vec::new();
-    let nodes = hierarchy::NodeTree::new(&document)?;
-    let skeletons = hierarchy::import_skeletons::<M>(&document, &buffers, &nodes, &mut warnings)?;
-    let clips = animation::import_clips::<M>(&document, &buffers, &skeletons, &nodes, &mut warnings)?;
-    let meshes = mesh::import_meshes::<M>(&document, &buffers, &skeletons, &nodes, &mut warnings)?;
+    let nodes = hierarchy::NodeTree::new(document)?;
+    let skeletons = hierarchy::import_skeletons::<M>(document, buffers, &nodes, &mut warnings)?;
+    let clips = animation::import_clips::<M>(document, buffers, &skeletons, &nodes, &mut warnings)?;
+    let meshes = mesh::import_meshes::<M>(document, buffers, &skeletons, &nodes, &mut warnings)?;
     let scene_roots = document
         .default_scene()
         .or_else(|| document.scenes().next())
