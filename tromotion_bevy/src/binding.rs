@@ -128,12 +128,13 @@ fn find_joints(
 /// Binds characters whose assets are loaded and whose scene has spawned,
 /// and rebinds characters whose scene respawned. A bound character costs
 /// nothing here: only characters without a runtime, or whose children
-/// changed, are visited.
+/// changed ([`RespawnCheck`], filled by observers), are visited.
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn bind_characters(
     mut commands: Commands,
     mut unbound: Query<(Entity, &mut TroMotionAnimator), Without<TroMotionRuntime>>,
-    respawned: Query<(Entity, &TroMotionRuntime), Changed<Children>>,
+    mut respawn: ResMut<RespawnCheck>,
+    runtimes: Query<&TroMotionRuntime>,
     gltfs: Res<Assets<TroMotionGltf>>,
     machines: Res<Assets<StateMachineAsset>>,
     mut cache: ResMut<MachineCache>,
@@ -146,7 +147,10 @@ pub fn bind_characters(
     mut errors: MessageWriter<ErrorMessage>,
 ) {
     // The scene was respawned (e.g. its glTF was reloaded): bind again.
-    for (entity, runtime) in &respawned {
+    respawn.0.sort_unstable();
+    respawn.0.dedup();
+    for entity in respawn.0.drain(..) {
+        let Ok(runtime) = runtimes.get(entity) else { continue };
         if runtime.joints.first().is_some_and(|&j| names.get(j).is_err()) {
             bevy::log::info!("character {entity}: joint entities are gone; binding again");
             commands.entity(entity).remove::<TroMotionRuntime>();
@@ -292,27 +296,39 @@ impl SocketRefresh {
     }
 }
 
+/// Bound characters whose children changed (their scene may have been
+/// respawned, e.g. after a glTF reload): [`bind_characters`] checks them.
+/// Filled by observers, so a bound crowd is never scanned for it.
+#[derive(Resource, Default)]
+pub struct RespawnCheck(Vec<Entity>);
+
 /// Run condition of [`bind_characters`]: a character waits for binding, or
-/// a bound character's children changed (its scene may have respawned).
-#[allow(clippy::type_complexity)]
-pub fn binding_needed(unbound: Query<(), (With<TroMotionAnimator>, Without<TroMotionRuntime>)>, respawned: Query<(), (With<TroMotionRuntime>, Changed<Children>)>) -> bool {
-    !unbound.is_empty() || !respawned.is_empty()
+/// a bound character's children changed ([`RespawnCheck`]). Neither visits
+/// bound characters (the first is an archetype test, the second a list).
+pub fn binding_needed(unbound: Query<(), (With<TroMotionAnimator>, Without<TroMotionRuntime>)>, respawn: Res<RespawnCheck>) -> bool {
+    !respawn.0.is_empty() || !unbound.is_empty()
 }
 
-fn joint_parent_changed(child: Entity, parents: &Query<&ChildOf>, joints: &Query<&JointOf>, refresh: &mut SocketRefresh) {
-    if let Some(j) = parents.get(child).ok().and_then(|c| joints.get(c.parent()).ok()) {
+fn parent_changed(child: Entity, parents: &Query<&ChildOf>, joints: &Query<&JointOf>, characters: &Query<(), With<TroMotionRuntime>>, refresh: &mut SocketRefresh, respawn: &mut RespawnCheck) {
+    let Ok(parent) = parents.get(child).map(ChildOf::parent) else { return };
+    if let Ok(j) = joints.get(parent) {
         refresh.0.push(j.character);
+    }
+    if characters.contains(parent) {
+        respawn.0.push(parent);
     }
 }
 
-/// A child was parented to an entity (maybe a joint).
-pub fn child_attached(event: On<Insert, ChildOf>, parents: Query<&ChildOf>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
-    joint_parent_changed(event.entity, &parents, &joints, &mut refresh);
+/// A child was parented to an entity (maybe a joint, or a bound character:
+/// its scene respawning).
+pub fn child_attached(event: On<Insert, ChildOf>, parents: Query<&ChildOf>, joints: Query<&JointOf>, characters: Query<(), With<TroMotionRuntime>>, mut refresh: ResMut<SocketRefresh>, mut respawn: ResMut<RespawnCheck>) {
+    parent_changed(event.entity, &parents, &joints, &characters, &mut refresh, &mut respawn);
 }
 
-/// A child is leaving its parent (maybe a joint); it still has its `ChildOf`.
-pub fn child_detached(event: On<Discard, ChildOf>, parents: Query<&ChildOf>, joints: Query<&JointOf>, mut refresh: ResMut<SocketRefresh>) {
-    joint_parent_changed(event.entity, &parents, &joints, &mut refresh);
+/// A child is leaving its parent (maybe a joint, or a bound character); it
+/// still has its `ChildOf`.
+pub fn child_detached(event: On<Discard, ChildOf>, parents: Query<&ChildOf>, joints: Query<&JointOf>, characters: Query<(), With<TroMotionRuntime>>, mut refresh: ResMut<SocketRefresh>, mut respawn: ResMut<RespawnCheck>) {
+    parent_changed(event.entity, &parents, &joints, &characters, &mut refresh, &mut respawn);
 }
 
 /// A joint was marked as a socket.

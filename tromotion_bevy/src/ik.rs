@@ -185,6 +185,10 @@ impl TroMotionIk {
             *slot = None;
         }
     }
+    /// True when [`bind_ik`] has not tried the current rig source yet.
+    pub(crate) fn source_changed(&self) -> bool {
+        self.attempted.map(|(_, source)| source) != Some(self.source_key())
+    }
     fn source_key(&self) -> usize {
         match &self.rig {
             IkRigSource::Asset(h) => {
@@ -266,15 +270,51 @@ impl IkRigCache {
     }
 }
 
+/// Characters whose IK must be (re)bound: a [`TroMotionIk`] inserted or
+/// changed, a character with one bound or unbound. Filled by observers and
+/// by the update (which visits every character anyway), so [`bind_ik`] runs
+/// only when there is something to do, never per frame for a bound crowd.
+#[derive(Resource, Default)]
+pub struct IkBindRequests(pub(crate) Vec<Entity>);
+
+impl IkBindRequests {
+    /// Run condition: some character's IK must be (re)bound.
+    pub fn pending(requests: Res<IkBindRequests>) -> bool {
+        !requests.0.is_empty()
+    }
+}
+
+/// A [`TroMotionIk`] was inserted (or replaced).
+pub(crate) fn ik_added(event: On<Insert, TroMotionIk>, mut requests: ResMut<IkBindRequests>) {
+    requests.0.push(event.entity);
+}
+
+/// A character was bound (or rebound): its IK needs the rig again.
+pub(crate) fn runtime_inserted(event: On<Insert, TroMotionRuntime>, with_ik: Query<(), With<TroMotionIk>>, mut requests: ResMut<IkBindRequests>) {
+    if with_ik.contains(event.entity) {
+        requests.0.push(event.entity);
+    }
+}
+
+/// A character lost its runtime: its IK binds again later.
+pub(crate) fn runtime_removed(event: On<Remove, TroMotionRuntime>, with_ik: Query<(), With<TroMotionIk>>, mut requests: ResMut<IkBindRequests>) {
+    if with_ik.contains(event.entity) {
+        requests.0.push(event.entity);
+    }
+}
+
 /// Builds rigs for newly bound characters, rebinds edited rigs (keeping the
-/// last good one when the edit is broken) and reports failed loads.
+/// last good one when the edit is broken) and reports failed loads. Runs
+/// only on [`IkBindRequests`] and IK rig asset events.
 pub fn bind_ik(
     mut modified: MessageReader<AssetEvent<IkRigAsset>>,
     mut failed: MessageReader<AssetLoadFailedEvent<IkRigAsset>>,
     assets: Res<Assets<IkRigAsset>>,
     mut cache: ResMut<IkRigCache>,
+    mut requests: ResMut<IkBindRequests>,
     mut characters: Query<(Entity, Option<&mut TroMotionRuntime>, &mut TroMotionIk), With<TroMotionAnimator>>,
 ) {
+    requests.0.clear();
     let mut edited: Vec<AssetId<IkRigAsset>> = Vec::new();
     for event in modified.read() {
         if let AssetEvent::Modified { id } = *event {

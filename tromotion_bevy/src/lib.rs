@@ -92,12 +92,12 @@ pub mod writeback;
 
 pub use animator::{JointOf, ParkedTransform, RetargetSource, RootMotionDelta, RootMotionTarget, Socket, TroMotionAnimator, WritebackMode};
 pub use assets::{GltfLoadError, StateMachineAsset, StateMachineLoadError, StateMachineLoader, TroMotionGltf, TroMotionGltfExtension, TroMotionGltfLoader};
-pub use binding::{bind_characters, child_attached, child_detached, refresh_sockets, socket_marked, socket_unmarked, unbind_on_removal, MachineCache, SocketRefresh};
+pub use binding::{bind_characters, binding_needed, child_attached, child_detached, refresh_sockets, socket_marked, socket_unmarked, unbind_on_removal, MachineCache, RespawnCheck, SocketRefresh};
 #[cfg(feature = "debug_draw")]
 pub use debug_draw::{draw_skeletons, DrawSkeleton};
 pub use events::{send_events, AnimationEvent, AnimationEventMessage, RootMotionMessage, StateMachineErrorMessage, StateMachineReloaded};
 pub use hot_reload::reload_state_machines;
-pub use ik::{bind_ik, ik_targets, FlatGround, FootStatus, GroundQuery, HeightfieldGround, IkRigAsset, IkRigCache, IkRigLoadError, IkRigLoader, IkRigSource, LookAt, LookAtTarget, TroMotionGround, TroMotionIk};
+pub use ik::{bind_ik, ik_targets, IkBindRequests, FlatGround, FootStatus, GroundQuery, HeightfieldGround, IkRigAsset, IkRigCache, IkRigLoadError, IkRigLoader, IkRigSource, LookAt, LookAtTarget, TroMotionGround, TroMotionIk};
 pub use lod::{update_lod, AnimationLod, LodSettings, LodViewer};
 pub use root_motion::apply_root_motion;
 pub use runtime::TroMotionRuntime;
@@ -127,8 +127,10 @@ pub mod prelude {
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum TroMotionSystems {
     /// New characters bind to their joints and machines; edited machines
-    /// reload. Nothing runs per character once every character is bound
-    /// (run conditions).
+    /// reload. Once every character is bound no system of this stage runs,
+    /// and no run condition visits bound characters: they read lists that
+    /// observers fill ([`RespawnCheck`], [`SocketRefresh`],
+    /// [`IkBindRequests`]), message cursors and archetype tests.
     Bind,
     /// The per-frame path of every character (parallel): variables, state
     /// machine, sampling, blending, local-to-model, IK;
@@ -182,6 +184,11 @@ impl Plugin for TroMotionPlugin {
             .init_resource::<IkRigCache>()
             .init_resource::<MachineCache>()
             .init_resource::<SocketRefresh>()
+            .init_resource::<RespawnCheck>()
+            .init_resource::<IkBindRequests>()
+            .add_observer(ik::ik_added)
+            .add_observer(ik::runtime_inserted)
+            .add_observer(ik::runtime_removed)
             .add_observer(child_attached)
             .add_observer(child_detached)
             .add_observer(socket_marked)
@@ -209,9 +216,9 @@ impl Plugin for TroMotionPlugin {
                 // systems (each system that runs costs a task wake-up).
                 (
                     reload_state_machines.run_if(on_message::<AssetEvent<StateMachineAsset>>.or_eager(on_message::<AssetEvent<TroMotionGltf>>).or_eager(on_message::<AssetLoadFailedEvent<StateMachineAsset>>)),
-                    bind_characters.run_if(binding::binding_needed),
+                    bind_characters.run_if(binding_needed),
                     refresh_sockets.run_if(SocketRefresh::pending),
-                    bind_ik.run_if(any_with_component::<TroMotionIk>),
+                    bind_ik.run_if(IkBindRequests::pending.or_eager(on_message::<AssetEvent<IkRigAsset>>).or_eager(on_message::<AssetLoadFailedEvent<IkRigAsset>>)),
                 )
                     // One sync point after the stage instead of one after
                     // every system with `Commands` (each is a barrier for the

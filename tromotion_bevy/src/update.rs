@@ -7,7 +7,7 @@
 //! its joints set up for it ([`crate::writeback::reshape`]).
 
 use crate::animator::{Pending, RootMotionTarget, TroMotionAnimator};
-use crate::ik::{LookAt, LookAtTarget, TroMotionGround, TroMotionIk};
+use crate::ik::{IkBindRequests, LookAt, LookAtTarget, TroMotionGround, TroMotionIk};
 use crate::lod::AnimationLod;
 use crate::runtime::TroMotionRuntime;
 use crate::writeback::{needs_reshape, reshape, WritebackQueries};
@@ -72,8 +72,14 @@ pub fn update_characters(
             }
             return;
         }
-        // IK inputs the user changed; the look-at point every frame.
+        // IK inputs the user changed (a new rig source: `bind_ik` binds it);
+        // the look-at point every frame.
         let ik_settings = ik.as_ref().filter(|ik| ik.is_changed() || runtime.is_added());
+        if ik_settings.is_some_and(|ik| ik.source_changed()) {
+            commands.command_scope(|mut commands| {
+                commands.queue(move |world: &mut World| world.resource_mut::<IkBindRequests>().0.push(entity));
+            });
+        }
         let look_at = look.filter(|_| runtime.character.ik().is_some()).and_then(|l| {
             let point = match l.target {
                 LookAt::Point(p) => Some(p),

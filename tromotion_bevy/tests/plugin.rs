@@ -310,3 +310,110 @@ fn messages_from_the_update_are_readable_in_post_update() {
     bind(&mut app, &[c]);
     assert!(app.world().resource::<Seen>().0 >= 2, "TransitionStarted and StateEntered on the bind frame");
 }
+
+// ---------------------------------------------------------------- Bind stage cost
+
+/// Once every character is bound, no system of `TroMotionSystems::Bind`
+/// runs: each is skipped by a run condition that reads a list, a message
+/// cursor or an archetype, never the bound characters. Counted from the
+/// systems' last-run ticks over 20 frames, with 8 bound characters, two of
+/// them with IK whose targets gameplay changes every frame; the update (the
+/// control) runs every frame. A new character, or a rig source replaced in
+/// place, makes the binding systems run again, then stop.
+#[test]
+fn bind_stage_runs_nothing_once_bound() {
+    use bevy::ecs::system::IntoSystem;
+    use tromotion_bevy::core::ik::rig::RawIkRig;
+    use tromotion_bevy::TroMotionIk;
+    let mut app = app();
+    let arm = r#"(chains: [TwoBone(name: "arm", start: "upper_arm.L", mid: "forearm.L", end: "hand.L", pole: (0.0, 0.0, -1.0))])"#;
+    let characters: Vec<Entity> = (0..8).map(|i| spawn_demo(&mut app, Transform::from_xyz(i as f32, 0.0, 0.0), |a| a.set_float("speed", 1.4).unwrap())).collect();
+    for &c in &characters[..2] {
+        app.world_mut().entity_mut(c).insert(TroMotionIk::from_raw(RawIkRig::from_ron(arm, "arm").unwrap()));
+    }
+    app.add_systems(Update, |mut iks: Query<&mut TroMotionIk>, time: Res<Time>| {
+        for mut ik in &mut iks {
+            if let Some(id) = ik.chain_id("arm") {
+                ik.set_target(id, Vec3::new(0.3, 1.0 + time.elapsed_secs().sin() * 0.1, 0.2), 1.0);
+            }
+        }
+    });
+    bind(&mut app, &characters);
+    run(&mut app, 5);
+    assert!(characters[..2].iter().all(|&c| app.world().get::<TroMotionIk>(c).unwrap().is_bound()));
+    fn id<M>(system: impl IntoSystem<(), (), M>) -> std::any::TypeId {
+        use bevy::ecs::system::System;
+        IntoSystem::into_system(system).system_type()
+    }
+    let bind_systems = [
+        ("reload_state_machines", id(tromotion_bevy::reload_state_machines)),
+        ("bind_characters", id(tromotion_bevy::bind_characters)),
+        ("refresh_sockets", id(tromotion_bevy::refresh_sockets)),
+        ("bind_ik", id(tromotion_bevy::bind_ik)),
+    ];
+    let update = id(tromotion_bevy::update_characters);
+    // (system, last run) of every system of interest in PostUpdate.
+    let ticks = |app: &App| -> Vec<(&'static str, bevy::ecs::change_detection::Tick)> {
+        let schedules = app.world().resource::<bevy::ecs::schedule::Schedules>();
+        let schedule = schedules.get(PostUpdate).expect("PostUpdate");
+        let mut out = Vec::new();
+        for (_, system) in schedule.systems().expect("initialised") {
+            let ty = system.system_type();
+            if let Some((name, _)) = bind_systems.iter().find(|(_, t)| *t == ty) {
+                out.push((*name, system.get_last_run()));
+            } else if ty == update {
+                out.push(("update_characters", system.get_last_run()));
+            }
+        }
+        out
+    };
+    let ran = |before: &[(&'static str, bevy::ecs::change_detection::Tick)], after: &[(&'static str, bevy::ecs::change_detection::Tick)]| -> Vec<&'static str> {
+        before.iter().zip(after).filter(|(a, b)| a.1 != b.1).map(|(a, _)| a.0).collect()
+    };
+    let before = ticks(&app);
+    assert_eq!(before.len(), 6, "every Bind system (refresh_sockets twice) and the update found: {before:?}");
+    for _ in 0..20 {
+        let start = ticks(&app);
+        app.update();
+        assert_eq!(ran(&start, &ticks(&app)), ["update_characters"], "only the update runs once everything is bound");
+    }
+    // A new character binds (the binding systems run), then nothing again.
+    let late = spawn_demo(&mut app, Transform::from_xyz(-2.0, 0.0, 0.0), |_| {});
+    let start = ticks(&app);
+    bind(&mut app, &[late]);
+    assert!(ran(&start, &ticks(&app)).contains(&"bind_characters"));
+    run(&mut app, 3);
+    let start = ticks(&app);
+    run(&mut app, 5);
+    assert_eq!(ran(&start, &ticks(&app)), ["update_characters"]);
+    // A respawned scene (Bevy spawns a new instance, e.g. after a glTF
+    // reload) binds again to the new joint entities, then nothing.
+    let old_joints = runtime(&app, characters[3]).joint_entities().to_vec();
+    app.world_mut().get_mut::<bevy::world_serialization::WorldAssetRoot>(characters[3]).unwrap().set_changed();
+    for _ in 0..60 {
+        app.update();
+        if app.world().get::<tromotion_bevy::TroMotionRuntime>(characters[3]).is_some_and(|r| r.joint_entities() != old_joints) {
+            break;
+        }
+    }
+    let new_joints = runtime(&app, characters[3]).joint_entities().to_vec();
+    assert!(new_joints.iter().all(|j| !old_joints.contains(j)), "bound to the respawned joints");
+    assert!(old_joints.iter().all(|&j| app.world().get_entity(j).is_err()), "the old instance is gone");
+    run(&mut app, 3);
+    let start = ticks(&app);
+    run(&mut app, 5);
+    assert_eq!(ran(&start, &ticks(&app)), ["update_characters"]);
+    // A rig replaced in place is bound again (bind_ik runs), then nothing.
+    let old_rig = app.world().get::<TroMotionIk>(characters[0]).unwrap().rig().map(|r| r as *const _);
+    let other = arm.replace("upper_arm.L", "upper_arm.R").replace("forearm.L", "forearm.R").replace("hand.L", "hand.R");
+    app.world_mut().get_mut::<TroMotionIk>(characters[0]).unwrap().rig = tromotion_bevy::IkRigSource::Raw(Arc::new(RawIkRig::from_ron(&other, "arm").unwrap()));
+    let start = ticks(&app);
+    run(&mut app, 3);
+    assert!(ran(&start, &ticks(&app)).contains(&"bind_ik"));
+    let new_rig = app.world().get::<TroMotionIk>(characters[0]).unwrap().rig().map(|r| r as *const _);
+    assert!(new_rig.is_some() && new_rig != old_rig, "the new rig is bound");
+    run(&mut app, 2);
+    let start = ticks(&app);
+    run(&mut app, 5);
+    assert_eq!(ran(&start, &ticks(&app)), ["update_characters"]);
+}
