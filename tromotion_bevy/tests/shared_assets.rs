@@ -253,3 +253,81 @@ fn own_loader_and_bevy_sub_asset_import_the_same() {
     drop(app);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Where the plugin mixes the two sources, they agree: for every skeleton
+/// of the core's import, Bevy's `Gltf` has the skin (by `GltfSkin::index`)
+/// with the same joint nodes, the names Bevy gives those nodes are the ones
+/// binding looks for, its inverse bindposes are the skeleton's, and every
+/// skeleton joint's node has the core's rest transform and parent (demo
+/// character and robot always, shared assets when present). This is also
+/// what a skeleton converted from Bevy's `Gltf` would have to reproduce; the
+/// plugin does not convert (see the crate docs, "Where the data comes from":
+/// the clips need the core's own import, and some files lose information).
+#[test]
+fn bevy_gltf_agrees_with_the_core_skeleton() {
+    use bevy::gltf::{Gltf, GltfNode, GltfSkin};
+    use bevy::mesh::skinning::SkinnedMeshInverseBindposes;
+    let dir = temp_dir("bevy_vs_core");
+    std::fs::create_dir_all(dir.join("demo")).unwrap();
+    for f in ["character.glb", "robot.glb"] {
+        std::fs::copy(assets_dir().join("demo").join(f), dir.join("demo").join(f)).unwrap();
+    }
+    let mut files = vec!["demo/character.glb", "demo/robot.glb"];
+    match shared_assets() {
+        None => missing_shared("../shared/assets (for bevy_gltf_agrees_with_the_core_skeleton)"),
+        Some(shared) => {
+            for f in ["Fox.glb", "RobotExpressive.glb"] {
+                std::fs::write(dir.join(f), strip_textures(&std::fs::read(shared.join(f)).unwrap())).unwrap();
+            }
+            for f in ["Alien_Scolitex.gltf", "Alien_Scolitex.bin", "SimpleSkin.gltf"] {
+                std::fs::copy(shared.join(f), dir.join(f)).unwrap();
+            }
+            files.extend(["Fox.glb", "RobotExpressive.glb", "Alien_Scolitex.gltf", "SimpleSkin.gltf"]);
+        }
+    }
+    let mut app = app_with(&dir, false);
+    let server = app.world().resource::<AssetServer>().clone();
+    let handles: Vec<(&str, Handle<Gltf>)> = files.iter().map(|&f| (f, server.load(f))).collect();
+    for _ in 0..300 {
+        app.update();
+        if handles.iter().all(|(_, h)| server.is_loaded_with_dependencies(h)) {
+            break;
+        }
+    }
+    let world = app.world();
+    let (gltfs, nodes, skins, bindposes) = (world.resource::<Assets<Gltf>>(), world.resource::<Assets<GltfNode>>(), world.resource::<Assets<GltfSkin>>(), world.resource::<Assets<SkinnedMeshInverseBindposes>>());
+    for (f, handle) in &handles {
+        let gltf = gltfs.get(handle).unwrap_or_else(|| panic!("{f}: Bevy's Gltf not loaded"));
+        let import = tromotion_core::gltf::import_file::<tromotion_core::GlamBackend>(dir.join(f), &Default::default()).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(!import.skeletons.is_empty(), "{f}");
+        let node = |i: usize| nodes.get(&gltf.nodes[i]).unwrap_or_else(|| panic!("{f}: node {i}"));
+        // Bevy's name for glTF node `i`, from the core's (`node_{i}` when unnamed).
+        let bevy_name = |i: usize| if import.nodes[i].name == format!("node_{i}") { format!("GltfNode{i}") } else { import.nodes[i].name.clone() };
+        let mut joints_checked = 0;
+        for imported in &import.skeletons {
+            let skin = gltf.skins.iter().filter_map(|h| skins.get(h)).find(|s| s.index == imported.skin_index).unwrap_or_else(|| panic!("{f}: Bevy has no skin {}", imported.skin_index));
+            let ibm = bindposes.get(&skin.inverse_bind_matrices).unwrap_or_else(|| panic!("{f}: bindposes"));
+            let skeleton = &imported.skeleton;
+            assert_eq!(skin.joints.len(), imported.skin_joints.len(), "{f}: skin joint count");
+            for (k, (handle, &j)) in skin.joints.iter().zip(&imported.skin_joints).enumerate() {
+                let n = nodes.get(handle).unwrap();
+                assert_eq!(n.index, imported.joint_nodes[j as usize], "{f}: skin joint {k} node");
+                assert_eq!(n.name, bevy_name(n.index), "{f}: skin joint {k} name");
+                assert_close(ibm[k], skeleton.inverse_bind_matrices()[j as usize], &format!("{f}: inverse bind {k}"));
+            }
+            for (j, &n) in imported.joint_nodes.iter().enumerate() {
+                let (ours, theirs) = (skeleton.rest_pose()[j], node(n).transform);
+                let m = |t: Transform| t.to_matrix();
+                assert_close(m(Transform { translation: ours.translation, rotation: ours.rotation, scale: ours.scale }), m(theirs), &format!("{f}: rest of joint {j}"));
+                if let Some(p) = skeleton.parent(j) {
+                    let parent = node(imported.joint_nodes[p]);
+                    assert!(parent.children.iter().any(|c| c.id() == gltf.nodes[n].id()), "{f}: joint {j}'s parent");
+                }
+                joints_checked += 1;
+            }
+        }
+        println!("{f}: {} skins, {joints_checked} joints agree with Bevy's Gltf", import.skeletons.len());
+    }
+    drop(app);
+    let _ = std::fs::remove_dir_all(&dir);
+}
