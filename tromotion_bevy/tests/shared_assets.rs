@@ -202,18 +202,6 @@ fn own_loader_and_bevy_sub_asset_import_the_same() {
     let mut app = app_with(&dir, false);
     let server = app.world().resource::<AssetServer>().clone();
     let handles: Vec<(&str, Handle<TroMotionGltf>, Handle<TroMotionGltf>)> = files.iter().map(|&f| (f, server.load(f), server.load(TroMotionGltf::sub_asset(f)))).collect();
-    // Two demo characters, one per way, walking.
-    let machine: Handle<StateMachineAsset> = server.load("demo/character.sm.ron");
-    let scene = |app: &App| app.world().resource::<AssetServer>().load(bevy::gltf::GltfAssetLabel::Scene(0).from_asset("demo/character.glb"));
-    let characters: Vec<Entity> = [&handles[0].1, &handles[0].2]
-        .into_iter()
-        .map(|gltf| {
-            let mut animator = tromotion_bevy::TroMotionAnimator::new(gltf.clone(), machine.clone());
-            animator.set_float("speed", 1.4).unwrap();
-            let scene = scene(&app);
-            app.world_mut().spawn((bevy::world_serialization::WorldAssetRoot(scene), animator, Transform::default())).id()
-        })
-        .collect();
     for _ in 0..300 {
         app.update();
         if handles.iter().all(|(_, a, b)| server.is_loaded(a) && server.is_loaded(b)) {
@@ -243,6 +231,24 @@ fn own_loader_and_bevy_sub_asset_import_the_same() {
         assert_eq!(a.import.warnings.len(), b.import.warnings.len(), "{f}: warnings");
         println!("{f}: {} skeletons, {} clips, the same both ways", a.skeletons.len(), a.clips.iter().map(|c| c.len()).sum::<usize>());
     }
+    // Two demo characters, one per way, walking: spawned once everything is
+    // loaded, so both bind on the same frame.
+    let machine: Handle<StateMachineAsset> = server.load("demo/character.sm.ron");
+    let scene: Handle<bevy::world_serialization::WorldAsset> = server.load(bevy::gltf::GltfAssetLabel::Scene(0).from_asset("demo/character.glb"));
+    for _ in 0..300 {
+        app.update();
+        if server.is_loaded_with_dependencies(&scene) && server.is_loaded(&machine) {
+            break;
+        }
+    }
+    let characters: Vec<Entity> = [&handles[0].1, &handles[0].2]
+        .into_iter()
+        .map(|gltf| {
+            let mut animator = tromotion_bevy::TroMotionAnimator::new(gltf.clone(), machine.clone());
+            animator.set_float("speed", 1.4).unwrap();
+            app.world_mut().spawn((bevy::world_serialization::WorldAssetRoot(scene.clone()), animator, Transform::default())).id()
+        })
+        .collect();
     bind(&mut app, &characters);
     run(&mut app, 30);
     let (a, b) = (runtime(&app, characters[0]), runtime(&app, characters[1]));
