@@ -34,15 +34,35 @@
 //!   reported ([`RootMotionTarget`]).
 //!
 //! ## Where the data comes from
-//! - Skeletons, clips and skinned-mesh data: the core's glTF importer, run
-//!   by [`TroMotionGltfLoader`] on the same file Bevy's glTF loader reads
-//!   (Bevy's `AnimationClip` curves cannot be read back as keys, and its
-//!   skins carry no rest pose or joint names in glTF order; the reference
-//!   test checks the core's import).
-//! - Joint entities: Bevy's spawned scene, matched by node name and path at
-//!   bind time.
-//! - Skin uniforms and skinned-mesh bounds: Bevy's (`SkinnedMesh`,
-//!   `Mesh::skinned_mesh_bounds`), overwritten with TroMotion's matrices.
+//! A [`TroMotionGltf`] is the core's import of the glTF file
+//! ([`tromotion_core::gltf`]), made in one of two ways, with the same result
+//! (a test checks that on the demo character and on shared assets):
+//!
+//! - `asset_server.load::<TroMotionGltf>("x.glb")`: [`TroMotionGltfLoader`],
+//!   picked by the requested type (it registers no extension). It reads the
+//!   file, parses it **once** ([`GltfSource::parse`](tromotion_core::gltf::GltfSource::parse)),
+//!   reads the external buffers the parsed document names through the asset
+//!   server, and imports; Bevy's glTF loader, spawning the scene, reads and
+//!   parses the file on its own.
+//! - `asset_server.load(TroMotionGltf::sub_asset("x.glb"))` (`"x.glb#TroMotion"`):
+//!   a labeled sub-asset of **Bevy's own** glTF load, made by
+//!   [`TroMotionGltfExtension`] (a Bevy `GltfExtensionHandler` the plugin
+//!   registers) from the document Bevy parsed and the buffers Bevy read: one
+//!   read and one parse of the file in all (only loads for which
+//!   `#TroMotion` was requested do this work). Bevy 0.19 runs its whole glTF
+//!   load again for every label requested before a first load of the file
+//!   finished, so this saves work only when the rest of the file comes from
+//!   the same load (the `Gltf` root's `scenes`, or labels requested once it
+//!   is loaded); `#Scene0` and `#TroMotion` requested in the same frame
+//!   make Bevy load the file twice, more than the first way costs.
+//!
+//! | data | source | why |
+//! | --- | --- | --- |
+//! | clips (keys, times, interpolation) | the core's import of the file (one parse) | Bevy's `AnimationClip` curves cannot be read back as keys, and Bevy's glTF loader skips animations without `bevy_animation` |
+//! | skeleton: joints, parents, rest pose, inverse binds, joint order | the core's import, the same parse | the clip import binds channels to joints through the core's own node tree and skeleton, so that parse builds the skeleton anyway (converting Bevy's would be a second copy, not a saving); and Bevy's `Gltf` loses information in general: `Gltf::skins` holds only skins some node uses (not in index order), an unnamed node is called `GltfNode{i}` exactly like a node named so, matrix nodes are decomposed by glam rather than by `gltf`, and `GltfPlugin`'s optional coordinate conversion changes nodes and inverse binds but not clips. The reference test checks the core's import; a test checks that Bevy's `Gltf` agrees with it (skin joints, names, inverse binds, rest transforms, parents) on the demo character and robot and five shared assets |
+//! | joint and mesh entities | Bevy's spawned scene, matched by node name (as Bevy names nodes) and path at bind time | the entities exist only there (no component stores the glTF node index) |
+//! | skinned meshes' joints and inverse bindposes | Bevy's `SkinnedMesh` and `SkinnedMeshInverseBindposes` on the spawned meshes | what Bevy's skinning uses; a mesh whose inverse binds differ from the skeleton's keeps its own |
+//! | skin uniforms, per-joint mesh bounds | Bevy's (`SkinUniforms`, `Mesh::skinned_mesh_bounds`), overwritten with TroMotion's matrices | Bevy's GPU skinning and frustum culling read them |
 //!
 //! ## Threads
 //! The update runs on Bevy's compute task pool. On a 2-core machine Bevy's
@@ -71,13 +91,13 @@ mod update;
 pub mod writeback;
 
 pub use animator::{JointOf, ParkedTransform, RetargetSource, RootMotionDelta, RootMotionTarget, Socket, TroMotionAnimator, WritebackMode};
-pub use assets::{GltfLoadError, StateMachineAsset, StateMachineLoadError, StateMachineLoader, TroMotionGltf, TroMotionGltfLoader};
-pub use binding::{bind_characters, child_attached, child_detached, refresh_sockets, socket_marked, socket_unmarked, unbind_on_removal, MachineCache, SocketRefresh};
+pub use assets::{GltfLoadError, StateMachineAsset, StateMachineLoadError, StateMachineLoader, TroMotionGltf, TroMotionGltfExtension, TroMotionGltfLoader};
+pub use binding::{bind_characters, binding_needed, child_attached, child_detached, refresh_sockets, socket_marked, socket_unmarked, unbind_on_removal, MachineCache, RespawnCheck, SocketRefresh};
 #[cfg(feature = "debug_draw")]
 pub use debug_draw::{draw_skeletons, DrawSkeleton};
 pub use events::{send_events, AnimationEvent, AnimationEventMessage, RootMotionMessage, StateMachineErrorMessage, StateMachineReloaded};
 pub use hot_reload::reload_state_machines;
-pub use ik::{bind_ik, ik_targets, FlatGround, FootStatus, GroundQuery, HeightfieldGround, IkRigAsset, IkRigCache, IkRigLoadError, IkRigLoader, IkRigSource, LookAt, LookAtTarget, TroMotionGround, TroMotionIk};
+pub use ik::{bind_ik, ik_targets, IkBindRequests, FlatGround, FootStatus, GroundQuery, HeightfieldGround, IkRigAsset, IkRigCache, IkRigLoadError, IkRigLoader, IkRigSource, LookAt, LookAtTarget, TroMotionGround, TroMotionIk};
 pub use lod::{update_lod, AnimationLod, LodSettings, LodViewer};
 pub use root_motion::apply_root_motion;
 pub use runtime::TroMotionRuntime;
@@ -107,11 +127,13 @@ pub mod prelude {
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum TroMotionSystems {
     /// New characters bind to their joints and machines; edited machines
-    /// reload. Nothing runs per character once every character is bound
-    /// (run conditions).
+    /// reload. Once every character is bound no system of this stage runs,
+    /// and no run condition visits bound characters: they read lists that
+    /// observers fill ([`RespawnCheck`], [`SocketRefresh`],
+    /// [`IkBindRequests`]), message cursors and archetype tests.
     Bind,
     /// The per-frame path of every character (parallel): variables, state
-    /// machine, sampling, blending, local-to-model, IK, skinning matrices;
+    /// machine, sampling, blending, local-to-model, IK;
     /// joints set up for a new writeback mode.
     Update,
     /// Events become messages / observer events; root motion moves characters.
@@ -162,6 +184,11 @@ impl Plugin for TroMotionPlugin {
             .init_resource::<IkRigCache>()
             .init_resource::<MachineCache>()
             .init_resource::<SocketRefresh>()
+            .init_resource::<RespawnCheck>()
+            .init_resource::<IkBindRequests>()
+            .add_observer(ik::ik_added)
+            .add_observer(ik::runtime_inserted)
+            .add_observer(ik::runtime_removed)
             .add_observer(child_attached)
             .add_observer(child_detached)
             .add_observer(socket_marked)
@@ -189,9 +216,9 @@ impl Plugin for TroMotionPlugin {
                 // systems (each system that runs costs a task wake-up).
                 (
                     reload_state_machines.run_if(on_message::<AssetEvent<StateMachineAsset>>.or_eager(on_message::<AssetEvent<TroMotionGltf>>).or_eager(on_message::<AssetLoadFailedEvent<StateMachineAsset>>)),
-                    bind_characters.run_if(binding::binding_needed),
+                    bind_characters.run_if(binding_needed),
                     refresh_sockets.run_if(SocketRefresh::pending),
-                    bind_ik.run_if(any_with_component::<TroMotionIk>),
+                    bind_ik.run_if(IkBindRequests::pending.or_eager(on_message::<AssetEvent<IkRigAsset>>).or_eager(on_message::<AssetLoadFailedEvent<IkRigAsset>>)),
                 )
                     // One sync point after the stage instead of one after
                     // every system with `Commands` (each is a barrier for the
@@ -217,13 +244,20 @@ impl Plugin for TroMotionPlugin {
     }
 
     fn finish(&self, app: &mut App) {
+        // `x.glb#TroMotion` from Bevy's own glTF loads (the handlers are
+        // shared with the loader, so registering after `GltfPlugin` finished
+        // still counts; no load runs yet, so the lock is free).
+        if let Some(handlers) = app.world().get_resource::<bevy::gltf::extensions::GltfExtensionHandlers>() {
+            match handlers.0.try_write() {
+                Some(mut handlers) => handlers.push(Box::new(TroMotionGltfExtension::default())),
+                None => bevy::log::warn!("glTF extension handlers are locked: no #{} sub-assets", TroMotionGltf::LABEL),
+            }
+        }
         // The render world exists only with rendering; there, TroMotion's
         // skinning matrices overwrite Bevy's after `extract_skins`.
         #[cfg(feature = "render")]
         if let Some(render_app) = app.get_sub_app_mut(bevy::render::RenderApp) {
             render_app.add_systems(bevy::render::ExtractSchedule, writeback::copy_skin_matrices.after(bevy::pbr::extract_skins));
         }
-        #[cfg(not(feature = "render"))]
-        let _ = app;
     }
 }
