@@ -364,3 +364,59 @@ fn shared_characters_compress_within_the_bound() {
     println!("total: {gltf_total} glTF accessor bytes, {compressed_total} compressed, {:.2}:1", gltf_total as f32 / compressed_total as f32);
     assert!(compressed_total < gltf_total, "compressed clips must be smaller than the glTF");
 }
+
+/// Densely keyed clips (shared clips resampled at 60 Hz, one key per frame
+/// on every track, as motion capture or baked exports store them): the
+/// compressor goes back to the motion's own rate. The glTF size of such a
+/// clip is counted as a glTF file would store it: one shared time
+/// accessor plus each track's values.
+#[test]
+#[cfg(feature = "gltf")]
+fn dense_resamples_of_shared_clips() {
+    let Some(dir) = shared_assets() else { return };
+    let settings = CompressionSettings::default();
+    for (asset, name) in [("RobotExpressive.glb", "Walking"), ("RobotExpressive.glb", "Dance"), ("girl.glb", "RunTrack"), ("Alien_Scolitex.glb", "Alien_Idle")]
+    {
+        let import = gltf::import_file::<GlamBackend>(dir.join(asset), &gltf::ImportOptions::default()).unwrap();
+        let c = import.clips.iter().find(|c| c.name == name && c.skeleton == 0).unwrap();
+        let skeleton = &import.skeletons[c.skeleton].skeleton;
+        let d = c.clip.duration_seconds();
+        let frames = (d * 60.0).round() as usize + 1;
+        let times: Vec<f32> = (0..frames).map(|i| (i as f32 / 60.0).min(d)).collect();
+        let mut raw = c.clip.to_raw();
+        let mut context = SamplingContext::for_clip(&c.clip);
+        let poses: Vec<Vec<JointTransform>> = times
+            .iter()
+            .map(|&t| {
+                let mut pose = skeleton.rest_pose().to_vec();
+                SamplingJob { skeleton, clip: &c.clip, time_seconds: t, loop_mode: LoopMode::Once, context: &mut context, output: &mut pose }.run().unwrap();
+                pose
+            })
+            .collect();
+        let mut value_bytes = 0;
+        for t in &mut raw.translations {
+            (t.times, t.values, t.interpolation) = (times.clone(), poses.iter().map(|p| p[t.joint].translation).collect(), Interpolation::Linear);
+            value_bytes += frames * 12;
+        }
+        for t in &mut raw.scales {
+            (t.times, t.values, t.interpolation) = (times.clone(), poses.iter().map(|p| p[t.joint].scale).collect(), Interpolation::Linear);
+            value_bytes += frames * 12;
+        }
+        for t in &mut raw.rotations {
+            (t.times, t.values, t.interpolation) = (times.clone(), poses.iter().map(|p| p[t.joint].rotation).collect(), Interpolation::Linear);
+            value_bytes += frames * 16;
+        }
+        let dense = raw.build(skeleton.joint_count()).unwrap();
+        let gltf_bytes = frames * 4 + value_bytes;
+        let (compressed, report) = compress_clip(&dense, skeleton, &settings).unwrap();
+        assert!(report.precision_met, "{asset} {name}: {report:?}");
+        println!(
+            "dense {asset} {name}: 60 Hz, {gltf_bytes} glTF bytes -> {} B at {} Hz ({:.2}:1), error {:.2e} m",
+            compressed.memory_bytes(),
+            report.sample_rate_hz,
+            gltf_bytes as f32 / compressed.memory_bytes() as f32,
+            report.error.max_error_m
+        );
+        assert!(compressed.memory_bytes() * 4 < gltf_bytes, "{asset} {name}");
+    }
+}
