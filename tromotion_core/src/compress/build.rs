@@ -640,7 +640,9 @@ pub fn compress_clip_with_shells<M: MathBackend>(
                 Ok(measurer.measure(skeleton, &compressed, &checks.times, &checks.exact, which.iter().copied(), shell, per_joint)?.max_error_m)
             };
             let cost = |plan: &Plan| -> u64 {
-                (0..n).map(|k| plan.segment_tracks[s * n + k].bits as u64 * plan.segment_tracks[s * n + k].components(plan.tracks[k].entry.property) as u64).sum()
+                (0..n)
+                    .map(|k| plan.segment_tracks[s * n + k].bits as u64 * plan.segment_tracks[s * n + k].components(plan.tracks[k].entry.property) as u64)
+                    .sum()
             };
             let mut best: Option<(u64, Vec<SegmentTrack>)> = None;
             for budget in [8.0f32, 4.0, 2.0, 1.0, 0.5] {

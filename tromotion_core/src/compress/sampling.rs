@@ -97,13 +97,10 @@ impl<'a> FrameReader<'a> {
             return n == 4;
         }
         let mask = (1u64 << bits) - 1;
-        let q = if bits * 3 <= 56 {
-            // One load for all three components.
-            let w = word(self.data, self.bit);
-            [w & mask, (w >> bits) & mask, (w >> (2 * bits)) & mask]
-        } else {
-            [word(self.data, self.bit) & mask, word(self.data, self.bit + bits) & mask, word(self.data, self.bit + 2 * bits) & mask]
-        };
+        // Two loads for three components (bits <= 23: the first two fit in
+        // one 64-bit word after its sub-byte shift), no branch.
+        let w = word(self.data, self.bit);
+        let q = [w & mask, (w >> bits) & mask, word(self.data, self.bit + 2 * bits) & mask];
         self.bit += 3 * bits;
         for c in 0..3 {
             // q < 2^23: the signed 32-bit conversion is exact and one instruction.
