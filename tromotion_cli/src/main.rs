@@ -15,8 +15,8 @@ use tromotion_core::gltf::{import_file, ImportOptions};
 const USAGE: &str = "usage:
   tromotion info MODEL.glb|MODEL.gltf
   tromotion sample MODEL [--clip NAME] [--times 0,0.1,mid,end] [--loop once|repeat] [--vertices N]
-                   [--compressed [--precision-cm 0.01] [--shell-cm 3]]
-  tromotion compress MODEL.glb [--precision-cm 0.01] [--shell-cm 3] [--out DIR] [--json]
+                   [--compressed [--precision-cm 0.01 | --precision-of-size 1e-5] [--shell-cm 3]]
+  tromotion compress MODEL.glb [--precision-cm 0.01 | --precision-of-size 1e-5] [--shell-cm 3] [--out DIR] [--json]
   tromotion validate MACHINE.ron --model MODEL.glb
   tromotion simulate MACHINE.ron --model MODEL.glb [--script SCRIPT.ron] [--fps 60] [--seconds 10]
   tromotion memory MODEL.glb [--machine MACHINE.sm.ron]
@@ -25,7 +25,9 @@ sample prints JSON in the skel-anim-oracle/1 schema; without --clip it samples t
   with --compressed the clip is compressed first and sampled through the compressed path.
 compress prints, per clip and in total: glTF accessor bytes, runtime bytes, compressed bytes,
   ratio, the measured object-space error (cm and / model size) and the time taken; --out DIR
-  writes one .troclip file per clip; --json prints one JSON object instead.
+  writes one .troclip file per clip; --json prints one JSON object instead;
+  --precision-of-size R sets the precision to R x the model's size (largest node translation),
+  for models not authored in metres.
 validate prints every error and warning (exit code 1 on errors).
 simulate prints one JSON object per frame (docs/state-machines.md describes the script).
 memory prints Markdown tables: glTF key bytes vs runtime clip bytes, and bytes per character instance.";
@@ -56,7 +58,7 @@ fn run(args: &[String]) -> Result<String, String> {
             let (model, options) = rest.split_first().ok_or_else(|| format!("sample needs a MODEL\n{USAGE}"))?;
             let mut request =
                 SampleRequest { clip: None, times: TimeToken::parse_list("0,0.1,mid,end,end+0.25")?, loop_mode: SampleLoop::Once, vertices: 64, compressed: None };
-            let (mut compressed, mut precision_cm, mut shell_cm) = (false, None, None);
+            let (mut compressed, mut precision_cm, mut shell_cm, mut of_size) = (false, None, None, None);
             let mut it = options.iter();
             while let Some(flag) = it.next() {
                 let mut value = || it.next().cloned().ok_or_else(|| format!("{flag} needs a value"));
@@ -73,36 +75,50 @@ fn run(args: &[String]) -> Result<String, String> {
                     "--vertices" => request.vertices = value()?.parse().map_err(|_| "--vertices needs a number".to_owned())?,
                     "--compressed" => compressed = true,
                     "--precision-cm" => precision_cm = Some(number(flag, &value()?)?),
+                    "--precision-of-size" => of_size = Some(number(flag, &value()?)?),
                     "--shell-cm" => shell_cm = Some(number(flag, &value()?)?),
                     other => return Err(format!("unknown option '{other}'\n{USAGE}")),
                 }
             }
-            if !compressed && (precision_cm.is_some() || shell_cm.is_some()) {
-                return Err("--precision-cm and --shell-cm need --compressed".into());
+            if !compressed && (precision_cm.is_some() || shell_cm.is_some() || of_size.is_some()) {
+                return Err("--precision-cm, --precision-of-size and --shell-cm need --compressed".into());
+            }
+            if precision_cm.is_some() && of_size.is_some() {
+                return Err("give --precision-cm or --precision-of-size, not both".into());
             }
             request.compressed = compressed.then(|| tromotion_cli::compress::settings(precision_cm, shell_cm));
             let bytes = std::fs::read(model).map_err(|e| format!("cannot read '{model}': {e}"))?;
             let import = import_file(model, &ImportOptions::default()).map_err(|e| format!("{model}: {e}"))?;
+            if let (Some(settings), Some(r)) = (request.compressed.as_mut(), of_size) {
+                settings.precision_m = r * tromotion_cli::compress::model_size(&import);
+            }
             let file = std::path::Path::new(model).file_name().map_or(model.clone(), |f| f.to_string_lossy().into_owned());
             let report = sample_report(&file, &bytes, &import, &request)?;
             serde_json::to_string_pretty(&report).map(|s| s + "\n").map_err(|e| e.to_string())
         }
         "compress" => {
             let (model, options) = rest.split_first().ok_or_else(|| format!("compress needs a MODEL\n{USAGE}"))?;
-            let (mut precision_cm, mut shell_cm, mut out_dir, mut as_json) = (None, None, None, false);
+            let (mut precision_cm, mut shell_cm, mut out_dir, mut as_json, mut of_size) = (None, None, None, false, None);
             let mut it = options.iter();
             while let Some(flag) = it.next() {
                 let mut value = || it.next().cloned().ok_or_else(|| format!("{flag} needs a value"));
                 match flag.as_str() {
                     "--precision-cm" => precision_cm = Some(number(flag, &value()?)?),
+                    "--precision-of-size" => of_size = Some(number(flag, &value()?)?),
                     "--shell-cm" => shell_cm = Some(number(flag, &value()?)?),
                     "--out" => out_dir = Some(value()?),
                     "--json" => as_json = true,
-                    other => return Err(format!("unknown option '{other}'; valid: --precision-cm, --shell-cm, --out, --json\n{USAGE}")),
+                    other => return Err(format!("unknown option '{other}'; valid: --precision-cm, --precision-of-size, --shell-cm, --out, --json\n{USAGE}")),
                 }
             }
             let import = import_file(model, &ImportOptions::default()).map_err(|e| format!("{model}: {e}"))?;
-            let settings = tromotion_cli::compress::settings(precision_cm, shell_cm);
+            if precision_cm.is_some() && of_size.is_some() {
+                return Err("give --precision-cm or --precision-of-size, not both".into());
+            }
+            let mut settings = tromotion_cli::compress::settings(precision_cm, shell_cm);
+            if let Some(r) = of_size {
+                settings.precision_m = r * tromotion_cli::compress::model_size(&import);
+            }
             tromotion_cli::compress::compress_text(model, &import, &settings, out_dir.as_deref(), as_json)
         }
         "validate" => {

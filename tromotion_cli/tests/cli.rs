@@ -239,3 +239,61 @@ fn memory_prints_a_table_row_per_clip_and_per_instance_parts() {
     let (ok, _, err) = tromotion(&["memory", &demo(), "--machnie", "x"]);
     assert!(!ok && err.contains("--machine"), "{err}");
 }
+
+#[test]
+fn compress_prints_the_schema_and_writes_files_that_read_back() {
+    let dir = std::env::temp_dir().join(format!("tromotion-cli-compress-{}", std::process::id()));
+    let (ok, out, err) = tromotion(&["compress", &demo(), "--json", "--out", dir.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    let clips = v["clips"].as_array().unwrap();
+    assert!(!clips.is_empty());
+    for c in clips.iter().chain([&v["total"]]) {
+        for key in ["gltf_bytes", "runtime_bytes", "compressed_bytes", "max_error_m", "max_error_ratio"] {
+            assert!(c[key].is_number(), "{key} missing in {c}");
+        }
+    }
+    for c in clips {
+        // The demo's Jump has a cubic spline whose tangents bend faster than
+        // 240 Hz linear frames follow: reported as not met, honestly.
+        let met = c["precision_met"].as_bool().unwrap();
+        assert_eq!(met, c["name"] != "Jump", "{c}");
+        assert_eq!(met, c["max_error_m"].as_f64().unwrap() <= 1e-4 + 1e-9, "{c}");
+        if met {
+            assert!(c["compressed_bytes"].as_u64().unwrap() < c["runtime_bytes"].as_u64().unwrap(), "{c}");
+        }
+        let file = dir.join(format!("{}.troclip", c["name"].as_str().unwrap()));
+        let clip = tromotion_core::CompressedClip::read_file(&file).unwrap();
+        assert_eq!(clip.name(), c["name"].as_str().unwrap());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    // The Markdown table and the typed refusals.
+    let (ok, out, _) = tromotion(&["compress", &demo(), "--precision-cm", "0.1"]);
+    assert!(ok && out.contains("| **Total**"), "{out}");
+    assert!(out.lines().any(|l| l.starts_with("| Jump") && l.ends_with("precision not met")), "{out}");
+    let (ok, _, err) = tromotion(&["compress", &demo(), "--precision-cm", "-1"]);
+    assert!(!ok && err.contains("positive number"), "{err}");
+    let (ok, _, err) = tromotion(&["sample", &demo(), "--precision-cm", "0.1"]);
+    assert!(!ok && err.contains("need --compressed"), "{err}");
+}
+
+#[test]
+fn sample_compressed_stays_within_the_bound_of_the_exact_sample() {
+    let (ok, exact, err) = tromotion(&["sample", &demo(), "--clip", "Walk", "--times", "0,0.3,mid,end"]);
+    assert!(ok, "{err}");
+    let (ok, packed, err) = tromotion(&["sample", &demo(), "--clip", "Walk", "--times", "0,0.3,mid,end", "--compressed"]);
+    assert!(ok, "{err}");
+    let (a, b): (Value, Value) = (serde_json::from_str(&exact).unwrap(), serde_json::from_str(&packed).unwrap());
+    assert!(b["clip"]["compressed"]["precision_m"].is_number());
+    let mut worst = 0.0f64;
+    for (sa, sb) in a["samples"].as_array().unwrap().iter().zip(b["samples"].as_array().unwrap()) {
+        for (ka, kb) in sa["skins"].as_array().unwrap().iter().zip(sb["skins"].as_array().unwrap()) {
+            for (ma, mb) in ka["jointWorld"].as_array().unwrap().iter().zip(kb["jointWorld"].as_array().unwrap()) {
+                for i in 12..15 {
+                    worst = worst.max((ma[i].as_f64().unwrap() - mb[i].as_f64().unwrap()).abs());
+                }
+            }
+        }
+    }
+    assert!(worst > 0.0 && worst <= 1e-4, "joint positions differ by {worst} m");
+}

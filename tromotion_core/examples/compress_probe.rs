@@ -14,7 +14,7 @@ fn main() {
     println!("{report:?}");
     let mut pose = skeleton.rest_pose().to_vec();
     let mut context = SamplingContext::for_clip(&c.clip);
-    let n = 200_000;
+    let n: usize = std::env::var("PROBE_N").ok().and_then(|s| s.parse().ok()).unwrap_or(200_000);
     for round in 0..3 {
         let start = Instant::now();
         let mut t = 0.0f32;
