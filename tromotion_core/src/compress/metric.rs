@@ -119,6 +119,7 @@ impl<M: MathBackend> Measurer<M> {
 
     /// Adds, per joint, the worst shell distance over the listed time
     /// indices into `per_joint` (max); returns the overall worst.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn measure(
         &mut self,
         skeleton: &Skeleton<M>,

@@ -36,14 +36,19 @@
 //!
 //! # Error bound
 //! The error is measured as ACL does, in object space: for each joint, six
-//! virtual points at `shell_distance_m` along its ±x, ±y, ±z axes, taken
-//! through the hierarchy (so an error near the root counts with everything it
-//! moves), compared between the exact clip ([`crate::SamplingJob`]) and the
-//! compressed one ([`CompressedSamplingJob`]) at every frame, every midpoint
-//! between frames and at and just before every source key. The compressor
-//! raises bit rates until every point is within `precision_m`, then lowers
-//! each track's rate while that stays true; the report gives the measured
-//! maximum. Defaults: 0.01 cm at a 3 cm shell (ACL's defaults). Distances
+//! virtual points `origin ± shell × axis / |axis|` (the joint's model-space
+//! axes, scaled so that the exact pose's points sit at the shell distance;
+//! the compressed pose carries the same points with its own matrix, so a
+//! scale error moves them too), taken through the hierarchy (an error near
+//! the root counts with everything it moves), compared between the exact
+//! clip ([`crate::SamplingJob`]) and the compressed one
+//! ([`CompressedSamplingJob`]) at every frame, every midpoint between frames
+//! and at and just before every source key. Per segment, the compressor
+//! tries several estimate budgets, raises bit rates on the chains of joints
+//! whose points miss `precision_m`, keeps the cheapest result that holds,
+//! then (on clips of at most 64 tracks) lowers each track's rate while the
+//! bound holds; a last pass checks the intervals that cross segments. The
+//! report gives the measured maximum. Defaults: 0.01 cm at a 3 cm shell (ACL's defaults). Distances
 //! are in the model's units, taken as metres. A shell may be given per
 //! joint ([`compress_clip_with_shells`]): for a skinned character,
 //! [`crate::gltf::shell_distances`] gives each joint the distance of its

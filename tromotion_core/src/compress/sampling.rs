@@ -1,5 +1,7 @@
 //! [`CompressedSamplingJob`]: samples a [`CompressedClip`] into a local pose,
 //! four tracks at a time.
+// Lane loops index several SoA arrays by lane on purpose.
+#![allow(clippy::needless_range_loop)]
 
 use super::{AnimatedTrack, CompressedClip, SegmentTrack, FRAMES_PER_SEGMENT, RAW_BITS};
 use crate::clip::TrackProperty;
@@ -30,13 +32,15 @@ pub(crate) struct Dequant {
 impl Dequant {
     #[inline(always)]
     pub(crate) fn new(track: &AnimatedTrack, st: SegmentTrack) -> Self {
-        let inv_levels = if st.bits == 0 { 0.0 } else { INV_LEVELS[st.bits as usize & 31] };
+        // INV_LEVELS[0] is 0: a 0-bit component decodes to its offset, the
+        // middle of the segment's range.
+        let inv_levels = INV_LEVELS[st.bits as usize & 31];
+        let half = if st.bits == 0 { 0.5 } else { 0.0 };
         let (mut offset, mut scale) = ([0.0f32; 3], [0.0f32; 3]);
         for c in 0..3 {
             let (lo, len) = (st.range_min[c] as f32, st.range_extent[c] as f32);
             let k = track.extent[c] * (1.0 / 255.0);
-            // 0 bits: the middle of the segment's range.
-            offset[c] = track.min[c] + k * if st.bits == 0 { lo + 0.5 * len } else { lo };
+            offset[c] = track.min[c] + k * (lo + half * len);
             scale[c] = k * len * inv_levels;
         }
         Self { offset, scale }
