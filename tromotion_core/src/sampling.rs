@@ -83,24 +83,27 @@ pub struct SamplingJob<'a, M: MathBackend = GlamBackend> {
     pub output: &'a mut [JointTransform<M>],
 }
 
+/// The rules every sampling job checks: the clip (`clip`, built for
+/// `clip_joints` joints) fits the skeleton's `joints`, the output has one
+/// transform per joint, the time is finite.
+pub(crate) fn check_sampling(clip: &str, clip_joints: usize, joints: usize, output_len: usize, time_seconds: f32) -> Result<(), JobError> {
+    if clip_joints != joints {
+        return Err(JobError::SkeletonMismatch { clip: clip.to_owned(), clip_joints, skeleton_joints: joints });
+    }
+    if output_len != joints {
+        return Err(JobError::LengthMismatch { what: "sampling output", actual: output_len, expected: joints });
+    }
+    if !time_seconds.is_finite() {
+        return Err(JobError::NonFinite { what: "sampling time", value: time_seconds });
+    }
+    Ok(())
+}
+
 impl<M: MathBackend> SamplingJob<'_, M> {
-    /// Checks the inputs.
+    /// Checks the inputs: the clip was built for the skeleton's joint count,
+    /// `output` has the joint count, `time_seconds` is finite.
     pub fn validate(&self) -> Result<(), JobError> {
-        let joints = self.skeleton.joint_count();
-        if self.clip.joint_count() != joints {
-            return Err(JobError::SkeletonMismatch {
-                clip: self.clip.name().to_owned(),
-                clip_joints: self.clip.joint_count(),
-                skeleton_joints: joints,
-            });
-        }
-        if self.output.len() != joints {
-            return Err(JobError::LengthMismatch { what: "sampling output", actual: self.output.len(), expected: joints });
-        }
-        if !self.time_seconds.is_finite() {
-            return Err(JobError::NonFinite { what: "sampling time", value: self.time_seconds });
-        }
-        Ok(())
+        check_sampling(self.clip.name(), self.clip.joint_count(), self.skeleton.joint_count(), self.output.len(), self.time_seconds)
     }
 
     /// Validates, then samples. Allocation-free once the context has room for

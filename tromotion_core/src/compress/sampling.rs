@@ -156,17 +156,7 @@ pub struct CompressedSamplingJob<'a, M: MathBackend = GlamBackend> {
 impl<M: MathBackend> CompressedSamplingJob<'_, M> {
     /// Checks the inputs (the rules are listed on the type).
     pub fn validate(&self) -> Result<(), JobError> {
-        let joints = self.skeleton.joint_count();
-        if self.clip.joint_count() != joints {
-            return Err(JobError::SkeletonMismatch { clip: self.clip.name.clone(), clip_joints: self.clip.joint_count(), skeleton_joints: joints });
-        }
-        if self.output.len() != joints {
-            return Err(JobError::LengthMismatch { what: "sampling output", actual: self.output.len(), expected: joints });
-        }
-        if !self.time_seconds.is_finite() {
-            return Err(JobError::NonFinite { what: "sampling time", value: self.time_seconds });
-        }
-        Ok(())
+        crate::sampling::check_sampling(&self.clip.name, self.clip.joint_count(), self.skeleton.joint_count(), self.output.len(), self.time_seconds)
     }
 
     /// Validates, then samples.
