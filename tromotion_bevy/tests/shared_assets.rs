@@ -172,23 +172,18 @@ fn demo_machine_drives_robot_expressive_by_retargeting() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The two ways to a `TroMotionGltf` — TroMotion's own loader (one parse of
-/// the file, external buffers read through the asset server) and the
-/// `#TroMotion` sub-asset of Bevy's own glTF load (Bevy's parse and buffers)
-/// — give the same skeletons, clips and nodes: on the demo character always,
-/// and on shared assets (GLBs, a glTF with an external `.bin`, a glTF with
-/// `data:` buffers). A demo character bound through the sub-asset plays
-/// exactly like one bound through the loader.
-#[test]
-fn own_loader_and_bevy_sub_asset_import_the_same() {
-    let dir = temp_dir("two_paths");
+/// Copies the demo files `demo` into `dir/demo` and, when `../shared` is
+/// there, the shared models both import tests check (GLBs without textures,
+/// a glTF with an external `.bin`, a glTF with `data:` buffers); returns the
+/// asset paths to load: `demo_models`, then the shared ones.
+fn stage_models(dir: &std::path::Path, demo: &[&str], demo_models: &[&'static str], test: &str) -> Vec<&'static str> {
     std::fs::create_dir_all(dir.join("demo")).unwrap();
-    for f in ["character.glb", "character.sm.ron"] {
+    for f in demo {
         std::fs::copy(assets_dir().join("demo").join(f), dir.join("demo").join(f)).unwrap();
     }
-    let mut files = vec!["demo/character.glb"];
+    let mut files = demo_models.to_vec();
     match shared_assets() {
-        None => missing_shared("../shared/assets (for own_loader_and_bevy_sub_asset_import_the_same)"),
+        None => missing_shared(&format!("../shared/assets (for {test})")),
         Some(shared) => {
             for f in ["Fox.glb", "RobotExpressive.glb"] {
                 std::fs::write(dir.join(f), strip_textures(&std::fs::read(shared.join(f)).unwrap())).unwrap();
@@ -199,6 +194,20 @@ fn own_loader_and_bevy_sub_asset_import_the_same() {
             files.extend(["Fox.glb", "RobotExpressive.glb", "Alien_Scolitex.gltf", "SimpleSkin.gltf"]);
         }
     }
+    files
+}
+
+/// The two ways to a `TroMotionGltf` — TroMotion's own loader (one parse of
+/// the file, external buffers read through the asset server) and the
+/// `#TroMotion` sub-asset of Bevy's own glTF load (Bevy's parse and buffers)
+/// — give the same skeletons, clips and nodes: on the demo character always,
+/// and on shared assets (GLBs, a glTF with an external `.bin`, a glTF with
+/// `data:` buffers). A demo character bound through the sub-asset plays
+/// exactly like one bound through the loader.
+#[test]
+fn own_loader_and_bevy_sub_asset_import_the_same() {
+    let dir = temp_dir("two_paths");
+    let files = stage_models(&dir, &["character.glb", "character.sm.ron"], &["demo/character.glb"], "own_loader_and_bevy_sub_asset_import_the_same");
     let mut app = app_with(&dir, false);
     let server = app.world().resource::<AssetServer>().clone();
     let handles: Vec<(&str, Handle<TroMotionGltf>, Handle<TroMotionGltf>)> = files.iter().map(|&f| (f, server.load(f), server.load(TroMotionGltf::sub_asset(f)))).collect();
@@ -274,23 +283,7 @@ fn bevy_gltf_agrees_with_the_core_skeleton() {
     use bevy::gltf::{Gltf, GltfNode, GltfSkin};
     use bevy::mesh::skinning::SkinnedMeshInverseBindposes;
     let dir = temp_dir("bevy_vs_core");
-    std::fs::create_dir_all(dir.join("demo")).unwrap();
-    for f in ["character.glb", "robot.glb"] {
-        std::fs::copy(assets_dir().join("demo").join(f), dir.join("demo").join(f)).unwrap();
-    }
-    let mut files = vec!["demo/character.glb", "demo/robot.glb"];
-    match shared_assets() {
-        None => missing_shared("../shared/assets (for bevy_gltf_agrees_with_the_core_skeleton)"),
-        Some(shared) => {
-            for f in ["Fox.glb", "RobotExpressive.glb"] {
-                std::fs::write(dir.join(f), strip_textures(&std::fs::read(shared.join(f)).unwrap())).unwrap();
-            }
-            for f in ["Alien_Scolitex.gltf", "Alien_Scolitex.bin", "SimpleSkin.gltf"] {
-                std::fs::copy(shared.join(f), dir.join(f)).unwrap();
-            }
-            files.extend(["Fox.glb", "RobotExpressive.glb", "Alien_Scolitex.gltf", "SimpleSkin.gltf"]);
-        }
-    }
+    let files = stage_models(&dir, &["character.glb", "robot.glb"], &["demo/character.glb", "demo/robot.glb"], "bevy_gltf_agrees_with_the_core_skeleton");
     let mut app = app_with(&dir, false);
     let server = app.world().resource::<AssetServer>().clone();
     let handles: Vec<(&str, Handle<Gltf>)> = files.iter().map(|&f| (f, server.load(f))).collect();

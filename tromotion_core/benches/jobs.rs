@@ -27,52 +27,50 @@ fn sample_pose(rig: &Rig, clip: &Clip, time_seconds: f32) -> Vec<JointTransform>
     pose
 }
 
-/// Forward playback, reverse playback and random seeks (60 Hz steps).
-fn sampling(c: &mut Criterion) {
-    for (group_name, step) in [("sample_forward", 1.0f32 / 60.0), ("sample_reverse", -1.0 / 60.0), ("sample_seek", f32::NAN)] {
-        let mut group = c.benchmark_group(group_name);
-        for rig in rigs() {
-            group.throughput(Throughput::Elements(rig.skeleton.joint_count() as u64));
-            let clip = rig.frame_clips().0;
-            let mut ctx = SamplingContext::for_clip(clip);
-            let mut out = rig.skeleton.rest_pose().to_vec();
-            let mut t = 0.0f32;
-            let mut rng = Lcg(7);
-            let duration = clip.duration_seconds();
-            group.bench_function(BenchmarkId::from_parameter(&rig.name), |b| {
-                b.iter(|| {
-                    t = if step.is_nan() { rng.next_unit() * duration } else { t + step };
-                    SamplingJob { skeleton: &rig.skeleton, clip, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut ctx, output: &mut out }.run().unwrap();
-                    black_box(&out);
-                })
-            });
-        }
-        group.finish();
-    }
+/// Each rig's two frame clips in compressed form (default settings: 0.01 cm
+/// at 3 cm shells), built once for every group that uses them.
+fn compressed_frame_clips(rigs: &[Rig]) -> Vec<[CompressedClip; 2]> {
+    let settings = CompressionSettings::default();
+    rigs.iter()
+        .map(|r| {
+            let (a, b) = r.frame_clips();
+            [compress_clip(a, &r.skeleton, &settings).unwrap().0, compress_clip(b, &r.skeleton, &settings).unwrap().0]
+        })
+        .collect()
 }
 
-/// The same playback, reverse play and seeks through the compressed form of
-/// the same clip (default settings: 0.01 cm at 3 cm shells).
-fn sampling_compressed(c: &mut Criterion) {
-    for (group_name, step) in [("compressed_forward", 1.0f32 / 60.0), ("compressed_reverse", -1.0 / 60.0), ("compressed_seek", f32::NAN)] {
-        let mut group = c.benchmark_group(group_name);
-        for rig in rigs() {
-            group.throughput(Throughput::Elements(rig.skeleton.joint_count() as u64));
-            let clip = rig.frame_clips().0;
-            let (compressed, _) = compress_clip(clip, &rig.skeleton, &CompressionSettings::default()).unwrap();
-            let mut out = rig.skeleton.rest_pose().to_vec();
-            let mut t = 0.0f32;
-            let mut rng = Lcg(7);
-            let duration = clip.duration_seconds();
-            group.bench_function(BenchmarkId::from_parameter(&rig.name), |b| {
-                b.iter(|| {
-                    t = if step.is_nan() { rng.next_unit() * duration } else { t + step };
-                    CompressedSamplingJob { skeleton: &rig.skeleton, clip: &compressed, time_seconds: t, loop_mode: LoopMode::Repeat, output: &mut out }.run().unwrap();
-                    black_box(&out);
-                })
-            });
+/// Forward playback, reverse playback and random seeks (60 Hz steps) of each
+/// rig's first frame clip: exact (`sample_*`) and through its compressed
+/// form (`compressed_*`), same clip, same times, same run.
+fn sampling(c: &mut Criterion) {
+    let rigs = rigs();
+    let compressed = compressed_frame_clips(&rigs);
+    for (kind, step) in [("forward", 1.0f32 / 60.0), ("reverse", -1.0 / 60.0), ("seek", f32::NAN)] {
+        for packed in [false, true] {
+            let mut group = c.benchmark_group(format!("{}_{kind}", if packed { "compressed" } else { "sample" }));
+            for (rig, [packed_clip, _]) in rigs.iter().zip(&compressed) {
+                group.throughput(Throughput::Elements(rig.skeleton.joint_count() as u64));
+                let clip = rig.frame_clips().0;
+                let mut ctx = SamplingContext::for_clip(clip);
+                let mut out = rig.skeleton.rest_pose().to_vec();
+                let mut t = 0.0f32;
+                let mut rng = Lcg(7);
+                let duration = clip.duration_seconds();
+                let s = &rig.skeleton;
+                group.bench_function(BenchmarkId::from_parameter(&rig.name), |b| {
+                    b.iter(|| {
+                        t = if step.is_nan() { rng.next_unit() * duration } else { t + step };
+                        if packed {
+                            CompressedSamplingJob { skeleton: s, clip: packed_clip, time_seconds: t, loop_mode: LoopMode::Repeat, output: &mut out }.run().unwrap();
+                        } else {
+                            SamplingJob { skeleton: s, clip, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut ctx, output: &mut out }.run().unwrap();
+                        }
+                        black_box(&out);
+                    })
+                });
+            }
+            group.finish();
         }
-        group.finish();
     }
 }
 
@@ -81,14 +79,14 @@ fn sampling_compressed(c: &mut Criterion) {
 /// clips (`frame_exact`) and once with their compressed forms
 /// (`frame_compressed`): the same work, measured in the same run.
 fn frame_jobs(c: &mut Criterion) {
-    for compressed_path in [false, true] {
-        let mut group = c.benchmark_group(if compressed_path { "frame_compressed" } else { "frame_exact" });
-        for rig in rigs() {
+    let rigs = rigs();
+    let compressed = compressed_frame_clips(&rigs);
+    for packed in [false, true] {
+        let mut group = c.benchmark_group(if packed { "frame_compressed" } else { "frame_exact" });
+        for (rig, [ca, cb]) in rigs.iter().zip(&compressed) {
             let n = rig.skeleton.joint_count();
             group.throughput(Throughput::Elements(n as u64));
             let (a, b) = rig.frame_clips();
-            let settings = CompressionSettings::default();
-            let (ca, cb) = (compress_clip(a, &rig.skeleton, &settings).unwrap().0, compress_clip(b, &rig.skeleton, &settings).unwrap().0);
             let (mut xa, mut xb) = (SamplingContext::for_clip(a), SamplingContext::for_clip(b));
             let (mut pa, mut pb, mut blended) = (rig.skeleton.rest_pose().to_vec(), rig.skeleton.rest_pose().to_vec(), rig.skeleton.rest_pose().to_vec());
             let (mut model, mut skin) = (vec![Mat4::IDENTITY; n], vec![Mat4::IDENTITY; n]);
@@ -97,9 +95,9 @@ fn frame_jobs(c: &mut Criterion) {
             group.bench_function(BenchmarkId::from_parameter(&rig.name), |bench| {
                 bench.iter(|| {
                     t += 1.0 / 60.0;
-                    if compressed_path {
-                        CompressedSamplingJob { skeleton: s, clip: &ca, time_seconds: t, loop_mode: LoopMode::Repeat, output: &mut pa }.run().unwrap();
-                        CompressedSamplingJob { skeleton: s, clip: &cb, time_seconds: t, loop_mode: LoopMode::Repeat, output: &mut pb }.run().unwrap();
+                    if packed {
+                        CompressedSamplingJob { skeleton: s, clip: ca, time_seconds: t, loop_mode: LoopMode::Repeat, output: &mut pa }.run().unwrap();
+                        CompressedSamplingJob { skeleton: s, clip: cb, time_seconds: t, loop_mode: LoopMode::Repeat, output: &mut pb }.run().unwrap();
                     } else {
                         SamplingJob { skeleton: s, clip: a, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut xa, output: &mut pa }.run().unwrap();
                         SamplingJob { skeleton: s, clip: b, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut xb, output: &mut pb }.run().unwrap();
@@ -314,6 +312,6 @@ fn state_machine(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(30).warm_up_time(std::time::Duration::from_millis(300)).measurement_time(std::time::Duration::from_secs(1));
-    targets = sampling, sampling_compressed, frame_jobs, blending, layers, blend_space_2d, matrices, character_frame, state_machine
+    targets = sampling, frame_jobs, blending, layers, blend_space_2d, matrices, character_frame, state_machine
 }
 criterion_main!(benches);
