@@ -405,6 +405,9 @@ pub fn blend_space_root_motion_cached<M: MathBackend>(
     // characters lose no precision.
     let at = |m: &ClipRootMotion<M>, clip: &Clip<M>, ratio: f64| {
         let laps = ratio.floor();
+        if m.is_stationary() {
+            return (laps as i64, RootMotion::identity());
+        }
         let local = ((ratio - laps) as f32 * clip.duration_seconds()).min(clip.duration_seconds());
         (laps as i64, m.from_start(&m.sample_root(skeleton, clip, local)))
     };

@@ -96,7 +96,7 @@ pub use ik::rig::{IkChainId, IkRig, IkRigError, IkRigJob, IkTargets, RawIkRig};
 pub use local_to_model::LocalToModelJob;
 pub use montage::{Montage, MontageDefinition, MontageError, MontagePlayer, MontageSection, PlaybackState};
 pub use retarget::{retarget_clip, RawRetargetMap, RetargetError, RetargetJob, RetargetMap};
-pub use root_motion::{ClipRootMotion, RootFrame, RootMotion, RootMotionMode};
+pub use root_motion::{ClipRootMotion, RootFrame, RootMotion, RootMotionMode, STATIONARY_TOLERANCE};
 pub use math::{GlamBackend, MathBackend};
 #[cfg(feature = "nalgebra")]
 pub use math::NalgebraBackend;

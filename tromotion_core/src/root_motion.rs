@@ -237,7 +237,17 @@ pub struct ClipRootMotion<M: MathBackend = GlamBackend> {
     /// Model frame of the root's parent (root motion is measured in model space).
     #[serde(default)]
     pub frame: RootFrame<M>,
+    /// The root never moves horizontally nor turns: at every key and halfway
+    /// between keys its horizontal motion from the start is below
+    /// [`STATIONARY_TOLERANCE`] (an idle), so the motion is taken as the
+    /// identity and nothing is sampled per frame.
+    #[serde(default)]
+    stationary: bool,
 }
+
+/// Largest horizontal offset (model units) and yaw (radians) from the
+/// clip's start that still counts as a stationary root ([`ClipRootMotion`]).
+pub const STATIONARY_TOLERANCE: f32 = 1e-5;
 
 
 impl<M: MathBackend> ClipRootMotion<M> {
@@ -247,7 +257,38 @@ impl<M: MathBackend> ClipRootMotion<M> {
         let start = frame.motion_of(&sample_joint(skeleton, clip, joint, 0.0));
         let end = frame.motion_of(&sample_joint(skeleton, clip, joint, clip.duration_seconds()));
         let find = |h: &[crate::clip::TrackHeader]| h.iter().position(|h| h.joint as usize == joint).map(|i| i as u32);
-        Self { joint, tracks: (find(&clip.translations), find(&clip.rotations)), start, end, frame }
+        let tracks = (find(&clip.translations), find(&clip.rotations));
+        let mut motion = Self { joint, tracks, start, end, frame, stationary: false };
+        motion.stationary = motion.find_stationary(skeleton, clip);
+        motion
+    }
+    /// Whether the root stays within [`STATIONARY_TOLERANCE`] of its start
+    /// at every key time and halfway between keys (cubic tracks never count:
+    /// their tangents may move between keys).
+    fn find_stationary(&self, skeleton: &Skeleton<M>, clip: &Clip<M>) -> bool {
+        let headers = [self.tracks.0.and_then(|i| clip.translations.get(i as usize)), self.tracks.1.and_then(|i| clip.rotations.get(i as usize))];
+        let mut times = Vec::new();
+        for h in headers.into_iter().flatten() {
+            if h.interpolation == crate::clip::Interpolation::CubicSpline {
+                return false;
+            }
+            let keys = h.times(&clip.times);
+            times.extend_from_slice(keys);
+            times.extend(keys.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+        }
+        times.iter().all(|&t| {
+            let d = self.from_start(&self.sample_root(skeleton, clip, t));
+            let [x, _, z] = M::vec3_to_array(d.translation);
+            let [_, y, _, _] = M::quat_to_array(d.rotation);
+            let tol = STATIONARY_TOLERANCE;
+            x.abs() <= tol && z.abs() <= tol && (2.0 * y).abs() <= tol
+        })
+    }
+    /// True when the root's motion is the identity throughout the clip (see
+    /// the `stationary` field).
+    #[inline]
+    pub fn is_stationary(&self) -> bool {
+        self.stationary
     }
     /// The root joint's transform at clip time `t` (`clip` must be the clip this
     /// was built for): only the joint's own two tracks are read.

@@ -211,7 +211,8 @@ fn a_dense_resample_goes_back_to_its_source_rate() {
     let (compressed, report) = compress_clip(&dense_clip, &skeleton, &CompressionSettings::default()).unwrap();
     assert!(report.precision_met, "{report:?}");
     assert!(compressed.sample_rate_hz() <= 30.0, "{report:?}");
-    assert!(compressed.memory_bytes() * 10 < dense_clip.memory_bytes(), "{} vs {}", compressed.memory_bytes(), dense_clip.memory_bytes());
+    // (The exact clip stores its tracks' shared key times once.)
+    assert!(compressed.memory_bytes() * 8 < dense_clip.memory_bytes(), "{} vs {}", compressed.memory_bytes(), dense_clip.memory_bytes());
 }
 
 #[test]

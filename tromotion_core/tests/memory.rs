@@ -22,7 +22,11 @@ fn clip_memory_grows_with_keys_tracks_and_name() {
     // At least the inline struct plus the packed key data.
     let keys: usize = [small.translation_tracks(), small.rotation_tracks()].iter().flat_map(|t| t.iter()).map(|h| h.key_count as usize).sum();
     assert_eq!(keys, 6 * 5);
-    let key_data = keys * size_of::<f32>() + 15 * size_of::<Vec3>() + 15 * size_of::<Quat>() + 6 * size_of::<TrackHeader>();
+    // Tracks with equal key times share one time range: the 6 tracks of
+    // 5 keys store 5 times, not 30.
+    let ranges: BTreeSet<u32> = [small.translation_tracks(), small.rotation_tracks()].iter().flat_map(|t| t.iter()).map(|h| h.first_time).collect();
+    assert_eq!(ranges.len(), 1);
+    let key_data = 5 * size_of::<f32>() + 15 * size_of::<Vec3>() + 15 * size_of::<Quat>() + 6 * size_of::<TrackHeader>();
     assert!(small.memory_bytes() >= size_of::<Clip>() + key_data, "{} < {}", small.memory_bytes(), size_of::<Clip>() + key_data);
     // Events and curves count too.
     let mut raw = small.to_raw();

@@ -2,7 +2,7 @@
 //! the state machine's evaluation: cursor types, per-joint weights, the
 //! accumulator modes and the per-clip two-pass accumulation.
 
-use crate::clip::{sample_quat, sample_vec3, Clip, TrackHeader};
+use crate::clip::{quat_in_segment, segment, vec3_in_segment, Clip, Segment, TrackHeader};
 use crate::math::MathBackend;
 use crate::sampling::JobError;
 use crate::transform::JointTransform;
@@ -249,20 +249,41 @@ pub(crate) fn normalize_accumulated<M: MathBackend>(rest: &[JointTransform<M>], 
     }
 }
 
-#[inline]
-fn vec3_at<M: MathBackend, C: Cursor>(h: &TrackHeader, clip: &Clip<M>, t: f32, cursor: &mut C) -> M::Vec3 {
-    let mut key = cursor.get();
-    let v = sample_vec3::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.vec3_values), t, &mut key);
-    cursor.set(key);
-    v
+/// The key segment of the last track sampled, reused by the following
+/// tracks with the same key times (tracks share time ranges when their keys
+/// are equal, see [`crate::RawClip::build`]): the key is found once per
+/// range, not once per track.
+#[derive(Clone, Copy)]
+struct SegmentCache {
+    first_time: u32,
+    key_count: u32,
+    segment: Segment,
 }
 
-#[inline]
-fn quat_at<M: MathBackend, C: Cursor>(h: &TrackHeader, clip: &Clip<M>, t: f32, cursor: &mut C) -> M::Quat {
-    let mut key = cursor.get();
-    let q = sample_quat::<M>(h.interpolation, h.times(&clip.times), h.values(&clip.quat_values), t, &mut key);
-    cursor.set(key);
-    q
+impl SegmentCache {
+    const EMPTY: Self = Self { first_time: u32::MAX, key_count: 0, segment: Segment { key: 0, alpha: 0.0, span: 0.0, inside: false } };
+    #[inline(always)]
+    fn get<M: MathBackend, C: Cursor>(&mut self, h: &TrackHeader, clip: &Clip<M>, t: f32, cursor: &mut C) -> Segment {
+        if h.first_time != self.first_time || h.key_count != self.key_count {
+            let mut key = cursor.get();
+            self.segment = segment(h.times(&clip.times), t, &mut key);
+            (self.first_time, self.key_count) = (h.first_time, h.key_count);
+        }
+        cursor.set(self.segment.key as u32);
+        self.segment
+    }
+}
+
+#[inline(always)]
+fn vec3_at<M: MathBackend, C: Cursor>(h: &TrackHeader, clip: &Clip<M>, t: f32, cursor: &mut C, cache: &mut SegmentCache) -> M::Vec3 {
+    let s = cache.get(h, clip, t, cursor);
+    vec3_in_segment::<M>(h.interpolation, h.values(&clip.vec3_values), s)
+}
+
+#[inline(always)]
+fn quat_at<M: MathBackend, C: Cursor>(h: &TrackHeader, clip: &Clip<M>, t: f32, cursor: &mut C, cache: &mut SegmentCache) -> M::Quat {
+    let s = cache.get(h, clip, t, cursor);
+    quat_in_segment::<M>(h.interpolation, h.values(&clip.quat_values), s)
 }
 
 /// Which properties of each joint a clip animates (bit 1 translation, 2
@@ -451,36 +472,37 @@ pub(crate) fn accumulate_clip<M: MathBackend, C: Cursor, W: JointWeight, B: Trac
         }
     }
     let mut captured = capture.and_then(|j| rest.get(j)).map(default);
+    let mut cache = SegmentCache::EMPTY;
     if MODE == WRITE {
         // The tracks, each value stored as it is sampled.
         for (h, c) in clip.translations.iter().zip(cursors_t) {
             let j = h.joint as usize;
             if capture == Some(j) {
                 if let Some(x) = captured.as_mut() {
-                    x.translation = vec3_at(h, clip, time, c);
+                    x.translation = vec3_at(h, clip, time, c, &mut cache);
                 }
             } else if weight * joints.at(j) > 0.0 {
-                target.put_translation(j, weight * joints.at(j), vec3_at(h, clip, time, c));
+                target.put_translation(j, weight * joints.at(j), vec3_at(h, clip, time, c, &mut cache));
             }
         }
         for (h, c) in clip.scales.iter().zip(cursors_s) {
             let j = h.joint as usize;
             if capture == Some(j) {
                 if let Some(x) = captured.as_mut() {
-                    x.scale = vec3_at(h, clip, time, c);
+                    x.scale = vec3_at(h, clip, time, c, &mut cache);
                 }
             } else if weight * joints.at(j) > 0.0 {
-                target.put_scale(j, weight * joints.at(j), vec3_at(h, clip, time, c));
+                target.put_scale(j, weight * joints.at(j), vec3_at(h, clip, time, c, &mut cache));
             }
         }
         for (h, c) in clip.rotations.iter().zip(cursors_r) {
             let j = h.joint as usize;
             if capture == Some(j) {
                 if let Some(x) = captured.as_mut() {
-                    x.rotation = quat_at(h, clip, time, c);
+                    x.rotation = quat_at(h, clip, time, c, &mut cache);
                 }
             } else if weight * joints.at(j) > 0.0 {
-                target.put_rotation(j, weight * joints.at(j), quat_at(h, clip, time, c));
+                target.put_rotation(j, weight * joints.at(j), quat_at(h, clip, time, c, &mut cache));
             }
         }
         return Ok(captured);
@@ -494,7 +516,7 @@ pub(crate) fn accumulate_clip<M: MathBackend, C: Cursor, W: JointWeight, B: Trac
         for (hs, cs) in headers.chunks(CHUNK).zip(cursors.chunks_mut(CHUNK)) {
             for ((h, c), v) in hs.iter().zip(cs).zip(vec3s.iter_mut()) {
                 if wanted(h.joint as usize) {
-                    *v = vec3_at(h, clip, time, c);
+                    *v = vec3_at(h, clip, time, c, &mut cache);
                 }
             }
             for (h, &v) in hs.iter().zip(vec3s.iter()) {
@@ -516,7 +538,7 @@ pub(crate) fn accumulate_clip<M: MathBackend, C: Cursor, W: JointWeight, B: Trac
     for (hs, cs) in clip.rotations.chunks(CHUNK).zip(cursors_r.chunks_mut(CHUNK)) {
         for ((h, c), q) in hs.iter().zip(cs).zip(quats.iter_mut()) {
             if wanted(h.joint as usize) {
-                *q = quat_at(h, clip, time, c);
+                *q = quat_at(h, clip, time, c, &mut cache);
             }
         }
         for (h, &q) in hs.iter().zip(quats.iter()) {

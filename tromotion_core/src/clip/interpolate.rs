@@ -131,7 +131,12 @@ pub(crate) fn hermite_derivative<const N: usize>(v0: [f32; N], b0: [f32; N], v1:
 /// Samples a vector track (translation or scale).
 #[inline]
 pub(crate) fn sample_vec3<M: MathBackend>(interpolation: Interpolation, times: &[f32], values: &[M::Vec3], t: f32, cursor: &mut u32) -> M::Vec3 {
-    let s = segment(times, t, cursor);
+    vec3_in_segment::<M>(interpolation, values, segment(times, t, cursor))
+}
+
+/// A vector track's value in a [`Segment`] of its key times.
+#[inline(always)]
+pub(crate) fn vec3_in_segment<M: MathBackend>(interpolation: Interpolation, values: &[M::Vec3], s: Segment) -> M::Vec3 {
     match interpolation {
         Interpolation::Step => values[s.key],
         Interpolation::Linear => {
@@ -163,7 +168,12 @@ pub(crate) fn sample_vec3<M: MathBackend>(interpolation: Interpolation, times: &
 /// Samples a rotation track.
 #[inline]
 pub(crate) fn sample_quat<M: MathBackend>(interpolation: Interpolation, times: &[f32], values: &[M::Quat], t: f32, cursor: &mut u32) -> M::Quat {
-    let s = segment(times, t, cursor);
+    quat_in_segment::<M>(interpolation, values, segment(times, t, cursor))
+}
+
+/// A rotation track's value in a [`Segment`] of its key times.
+#[inline(always)]
+pub(crate) fn quat_in_segment<M: MathBackend>(interpolation: Interpolation, values: &[M::Quat], s: Segment) -> M::Quat {
     match interpolation {
         Interpolation::Step => values[s.key],
         Interpolation::Linear => {

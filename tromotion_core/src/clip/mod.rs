@@ -13,7 +13,7 @@ mod subclip;
 pub use error::ClipError;
 pub use extras::{ClipEvent, FloatCurve, RawFloatCurve};
 pub use interpolate::Interpolation;
-pub(crate) use interpolate::{sample_quat, sample_vec3};
+pub(crate) use interpolate::{quat_in_segment, sample_quat, sample_vec3, segment, vec3_in_segment, Segment};
 
 use crate::math::{generic, GlamBackend, MathBackend};
 use crate::loop_mode::LoopMode;
@@ -316,26 +316,43 @@ impl<M: MathBackend> RawClip<M> {
             additive: self.additive,
             loop_mode: self.loop_mode,
         };
-        fn pack<V: Copy>(tracks: &[RawTrack<V>], flush: fn(V) -> V, times: &mut Vec<f32>, values: &mut Vec<V>, out: &mut Vec<TrackHeader>) {
+        // Tracks with equal key times (glTF channels sharing an input
+        // accessor, the common case) share one time range: smaller, and
+        // the samplers find the key once for all of them.
+        fn pack<V: Copy>(
+            tracks: &[RawTrack<V>],
+            flush: fn(V) -> V,
+            times: &mut Vec<f32>,
+            ranges: &mut Vec<(u32, u32)>,
+            values: &mut Vec<V>,
+            out: &mut Vec<TrackHeader>,
+        ) {
             let mut order: Vec<&RawTrack<V>> = tracks.iter().collect();
             order.sort_by_key(|t| t.joint);
             for t in order {
-                out.push(TrackHeader {
-                    joint: t.joint as u16,
-                    interpolation: t.interpolation,
-                    first_time: times.len() as u32,
-                    key_count: t.times.len() as u32,
-                    first_value: values.len() as u32,
-                });
-                times.extend_from_slice(&t.times);
+                let same = |&&(first, count): &&(u32, u32)| {
+                    count as usize == t.times.len() && times[first as usize..(first + count) as usize].iter().zip(&t.times).all(|(a, b)| a.to_bits() == b.to_bits())
+                };
+                let first_time = match ranges.iter().rev().find(same) {
+                    Some(&(first, _)) => first,
+                    None => {
+                        let first = times.len() as u32;
+                        times.extend_from_slice(&t.times);
+                        ranges.push((first, t.times.len() as u32));
+                        first
+                    }
+                };
+                out.push(TrackHeader { joint: t.joint as u16, interpolation: t.interpolation, first_time, key_count: t.times.len() as u32, first_value: values.len() as u32 });
                 values.extend(t.values.iter().map(|&v| flush(v)));
             }
         }
         // Tiny values become 0 (see `math::generic::FLUSH_TO_ZERO_BELOW`).
         let (flush3, flushq) = (crate::math::generic::vec3_flush_tiny::<M>, crate::math::generic::quat_flush_tiny::<M>);
-        pack(&self.translations, flush3, &mut clip.times, &mut clip.vec3_values, &mut clip.translations);
-        pack(&self.scales, flush3, &mut clip.times, &mut clip.vec3_values, &mut clip.scales);
-        pack(&self.rotations, flushq, &mut clip.times, &mut clip.quat_values, &mut clip.rotations);
+        let mut ranges = Vec::new();
+        pack(&self.translations, flush3, &mut clip.times, &mut ranges, &mut clip.vec3_values, &mut clip.translations);
+        pack(&self.scales, flush3, &mut clip.times, &mut ranges, &mut clip.vec3_values, &mut clip.scales);
+        pack(&self.rotations, flushq, &mut clip.times, &mut ranges, &mut clip.quat_values, &mut clip.rotations);
+        clip.times.shrink_to_fit();
         Ok(clip)
     }
 }

@@ -29,7 +29,7 @@
 use super::compile::{MotionRt, StateMachine};
 use super::definition::{LayerBlend, MAX_LAYERS};
 use super::instance::{float, ActiveState, Source, StateMachineInstance};
-use crate::accumulate::{accumulate_clip, add_weighted, BitsOf, normalize_accumulated, reset_accumulator, with_joint_weight, zero, Acc, AllJoints, JointWeight, JointWeights, ADDITIVE, BLEND, LERP, WRITE};
+use crate::accumulate::{accumulate_clip, add_weighted, BitsOf, normalize_accumulated, reset_accumulator, with_joint_weight, zero, Acc, AllJoints, JointWeight, JointWeights, Masked, ADDITIVE, BLEND, LERP, WRITE};
 use crate::blend::DEFAULT_BLEND_THRESHOLD;
 use crate::blend_space::MAX_BLEND_SPACE_SAMPLES;
 use crate::math::{GlamBackend, MathBackend};
@@ -95,6 +95,9 @@ pub struct StateMachineContext<M: MathBackend = GlamBackend> {
     cursors: Vec<u16>,
     /// Per-joint weight sums of the accumulation.
     weights: Vec<f32>,
+    /// The joint weights of the layer being put, computed once per layer
+    /// (its mask × weight, 0 where a later override replaces the joint).
+    joint_weights: Vec<f32>,
     /// Held poses: translations and scales, then rotations, per layer.
     held_vec3: Vec<M::Vec3>,
     held_quat: Vec<M::Quat>,
@@ -113,6 +116,7 @@ impl<M: MathBackend> StateMachineContext<M> {
         Self {
             cursors: vec![0; machine.cursor_count],
             weights: vec![0.0; skeleton.joint_count()],
+            joint_weights: vec![0.0; skeleton.joint_count()],
             held_vec3,
             held_quat,
             layers: machine.layers.iter().map(|_| LayerScratch { last: LayerEval::REST, held_factor: 1.0, captured_generation: 0 }).collect(),
@@ -127,6 +131,7 @@ impl<M: MathBackend> StateMachineContext<M> {
         size_of::<Self>()
             + self.cursors.capacity() * size_of::<u16>()
             + self.weights.capacity() * size_of::<f32>()
+            + self.joint_weights.capacity() * size_of::<f32>()
             + self.held_vec3.capacity() * size_of::<M::Vec3>()
             + self.held_quat.capacity() * size_of::<M::Quat>()
             + self.layers.capacity() * size_of::<LayerScratch>()
@@ -147,8 +152,8 @@ impl<M: MathBackend> StateMachineContext<M> {
         if self.cursors.len() != machine.cursor_count {
             return mismatch(self.cursors.len(), machine.cursor_count);
         }
-        if self.weights.len() != machine.joint_count {
-            return mismatch(self.weights.len(), machine.joint_count);
+        if self.weights.len() != machine.joint_count || self.joint_weights.len() != machine.joint_count {
+            return mismatch(self.weights.len().min(self.joint_weights.len()), machine.joint_count);
         }
         if self.held_vec3.len() != machine.held_vec3 || self.held_quat.len() != machine.held_quat {
             return mismatch(self.held_vec3.len() + self.held_quat.len(), machine.held_vec3 + machine.held_quat);
@@ -240,6 +245,13 @@ impl<W: JointWeight> JointWeight for Visible<'_, W> {
     fn at(self, joint: usize) -> f32 {
         let replaced = self.above.iter().any(|&(_, a, mask)| a * mask.map_or(1.0, |m| m.get(joint).copied().unwrap_or(0.0)) >= 1.0);
         if replaced { 0.0 } else { self.inner.at(joint) }
+    }
+}
+
+/// Tables `Visible { inner, above }` into `out` (one weight per joint).
+fn visible_weights<W: JointWeight>(inner: W, above: &[(usize, f32, Option<&[f32]>)], out: &mut [f32]) {
+    for (j, w) in out.iter_mut().enumerate() {
+        *w = Visible { inner, above }.at(j);
     }
 }
 
@@ -512,7 +524,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
         }
         context.check(machine)?;
         let rest = skeleton.rest_pose();
-        let StateMachineContext { cursors, weights, held_vec3, held_quat, layers } = context;
+        let StateMachineContext { cursors, weights, joint_weights, held_vec3, held_quat, layers } = context;
         // An interrupted fade holds the layer's last evaluated pose (built in
         // the output, before this frame's pose).
         for (l, state) in self.layers.iter().enumerate() {
@@ -541,7 +553,14 @@ impl<M: MathBackend> StateMachineInstance<M> {
         // override replaces entirely are not sampled), then overrides lerped
         // over it by weight × mask.
         let mut target = Acc::<M, BLEND> { pose: &mut *output, sums: &mut *weights, lerp: 0.0 };
-        put_layer::<M, _, WRITE, BLEND>(machine, rest, 0, &layers[0].last, 1.0, Visible { inner: AllJoints, above: overrides }, cursors, held, &mut target)?;
+        // Each layer's joint weights are tabled once (the kernels read them
+        // several times per joint).
+        if overrides.is_empty() {
+            put_layer::<M, _, WRITE, BLEND>(machine, rest, 0, &layers[0].last, 1.0, AllJoints, cursors, held, &mut target)?;
+        } else {
+            visible_weights(AllJoints, overrides, joint_weights);
+            put_layer::<M, _, WRITE, BLEND>(machine, rest, 0, &layers[0].last, 1.0, Masked(joint_weights), cursors, held, &mut target)?;
+        }
         for (k, &(l, a, mask)) in overrides.iter().enumerate() {
             let (joints, scale) = match mask {
                 Some(mask) => (JointWeights::Clamped(mask, a), 1.0),
@@ -549,8 +568,8 @@ impl<M: MathBackend> StateMachineInstance<M> {
             };
             // The first pose lerps each joint's sums by `1 - a` as it goes.
             target.lerp = scale;
-            let above = &overrides[k + 1..];
-            with_joint_weight!(joints, |w| put_layer::<M, _, LERP, BLEND>(machine, rest, l, &layers[l].last, scale, Visible { inner: w, above }, cursors, held, &mut target))?;
+            with_joint_weight!(joints, |w| visible_weights(w, &overrides[k + 1..], joint_weights));
+            put_layer::<M, _, LERP, BLEND>(machine, rest, l, &layers[l].last, scale, Masked(joint_weights), cursors, held, &mut target)?;
         }
         normalize_accumulated(rest, weights, DEFAULT_BLEND_THRESHOLD, output);
         // Additive layers on top, weight × mask.
