@@ -70,9 +70,6 @@ pub enum IkRigLoadError {
     /// Reading the file failed.
     #[error("cannot read the IK rig: {0}")]
     Io(#[from] std::io::Error),
-    /// Not valid UTF-8.
-    #[error("{0}: the file is not UTF-8 text")]
-    NotText(String),
     /// Not a valid rig (syntax, schema), with line and column.
     #[error(transparent)]
     Ron(#[from] RonError),
@@ -84,10 +81,13 @@ impl AssetLoader for IkRigLoader {
     type Error = IkRigLoadError;
 
     async fn load(&self, reader: &mut dyn Reader, _settings: &(), load_context: &mut LoadContext<'_>) -> Result<IkRigAsset, IkRigLoadError> {
+        // At most one byte past the RON size limit is read (a device or a
+        // huge file cannot exhaust memory); the limit and UTF-8 are checked
+        // with the file's position in the error.
         let mut bytes = Vec::new();
-        reader.read_to_end(&mut bytes).await?;
+        bevy::tasks::futures_lite::AsyncReadExt::read_to_end(&mut bevy::tasks::futures_lite::AsyncReadExt::take(reader, tromotion_core::ron_file::MAX_RON_BYTES as u64 + 1), &mut bytes).await?;
         let path = load_context.path().to_string();
-        let text = String::from_utf8(bytes).map_err(|_| IkRigLoadError::NotText(path.clone()))?;
+        let text = tromotion_core::ron_file::text_from_bytes(bytes, &path)?;
         let raw = RawIkRig::from_ron(&text, &path)?;
         Ok(IkRigAsset { raw: Arc::new(raw), path })
     }

@@ -40,7 +40,7 @@ impl Model {
 
 /// Reads and validates a machine file; `Err` holds the message to print.
 pub fn load_machine(path: &str, model: &Model) -> Result<StateMachine, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read '{path}': {e}"))?;
+    let text = tromotion_core::ron_file::read_text(path).map_err(|e| e.to_string())?;
     StateMachine::from_ron(&text, path, model.skeleton(), &model.clips).map_err(|e| e.to_string())
 }
 
@@ -76,9 +76,21 @@ pub enum ScriptValue {
     Float(f64),
 }
 
+impl std::fmt::Display for ScriptValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ScriptValue::Bool(b) => write!(f, "{b}"),
+            ScriptValue::Int(i) => write!(f, "{i}"),
+            ScriptValue::Float(x) => write!(f, "{x:?}"),
+        }
+    }
+}
+
 /// One scripted change: `(time: 1.5, set: "speed", to: 3.0)`; without `to`,
-/// `set` names a trigger to fire: `(time: 2.0, set: "jump")`.
+/// `set` names a trigger to fire: `(time: 2.0, set: "jump")`. Unknown
+/// fields are errors (a misspelt `to` must not do nothing silently).
 #[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
 pub struct ScriptEntry {
     /// Seconds from the start.
     pub time: f32,
@@ -87,34 +99,128 @@ pub struct ScriptEntry {
     /// The new value (absent for triggers).
     #[serde(default)]
     pub to: Option<ScriptValue>,
+    /// Where the entry starts in its file: `file:line:column` (filled by
+    /// [`parse_script`], for errors).
+    #[serde(skip)]
+    pub at: String,
 }
 
-/// Parses a script file.
+/// The `line:column` (1-based) of each entry of a script: the `(` of every
+/// tuple directly inside the top-level list (strings and comments skipped).
+fn entry_positions(text: &str) -> Vec<(usize, usize)> {
+    let (mut out, mut depth, mut line, mut col) = (Vec::new(), 0i32, 1, 0);
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        col += 1;
+        match c {
+            '\n' => {
+                line += 1;
+                col = 0;
+            }
+            '"' => {
+                while let Some(c) = chars.next() {
+                    col += 1;
+                    match c {
+                        '\\' => {
+                            chars.next();
+                            col += 1;
+                        }
+                        '"' => break,
+                        '\n' => {
+                            line += 1;
+                            col = 0;
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            '/' if chars.peek() == Some(&'/') => {
+                for c in chars.by_ref() {
+                    if c == '\n' {
+                        line += 1;
+                        col = 0;
+                        break;
+                    }
+                }
+            }
+            '/' if chars.peek() == Some(&'*') => {
+                chars.next();
+                col += 1;
+                let mut last = ' ';
+                for c in chars.by_ref() {
+                    col += 1;
+                    if c == '\n' {
+                        line += 1;
+                        col = 0;
+                    }
+                    if last == '*' && c == '/' {
+                        break;
+                    }
+                    last = c;
+                }
+            }
+            '[' | '(' | '{' => {
+                if c == '(' && depth == 1 {
+                    out.push((line, col));
+                }
+                depth += 1;
+            }
+            ']' | ')' | '}' => depth -= 1,
+            _ => {}
+        }
+    }
+    out
+}
+
+/// Parses a script file's text: RON errors and every semantic error name
+/// `file:line:column`.
 pub fn parse_script(text: &str, file: &str) -> Result<Vec<ScriptEntry>, String> {
-    let options = ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
-    let mut entries: Vec<ScriptEntry> = options
-        .from_str(text)
-        .map_err(|e| format!("{file}:{}:{}: {}", e.span.start.line, e.span.start.col, e.code))?;
+    let mut entries: Vec<ScriptEntry> = tromotion_core::ron_file::parse(text, file).map_err(|e| e.to_string())?;
+    let positions = entry_positions(text.strip_prefix('\u{feff}').unwrap_or(text));
+    for (i, e) in entries.iter_mut().enumerate() {
+        e.at = match positions.get(i) {
+            Some((line, column)) => format!("{file}:{line}:{column}"),
+            None => format!("{file}: entry {}", i + 1),
+        };
+    }
     if let Some(bad) = entries.iter().find(|e| !e.time.is_finite() || e.time < 0.0) {
-        return Err(format!("{file}: entry setting '{}' has time {}; use seconds >= 0", bad.set, bad.time));
+        return Err(format!("{}: entry setting '{}' has time {}; use seconds >= 0", bad.at, bad.set, bad.time));
     }
     entries.sort_by(|a, b| a.time.total_cmp(&b.time));
     Ok(entries)
 }
 
+/// Reads and parses a script file (size limit checked before reading).
+pub fn read_script(path: &str) -> Result<Vec<ScriptEntry>, String> {
+    let text = tromotion_core::ron_file::read_text(path).map_err(|e| e.to_string())?;
+    parse_script(&text, path)
+}
+
 fn apply(machine: &StateMachine, instance: &mut StateMachineInstance, entry: &ScriptEntry) -> Result<(), String> {
+    let at = &entry.at;
     let current = instance.get(machine, &entry.set).ok_or_else(|| {
-        format!("script sets unknown variable '{}'; valid variables: {}", entry.set, machine.variable_names().collect::<Vec<_>>().join(", "))
+        format!("{at}: script sets unknown variable '{}'; valid variables: {}", entry.set, machine.variable_names().collect::<Vec<_>>().join(", "))
     })?;
+    let name = &entry.set;
     let r = match (current, &entry.to) {
-        (Value::Trigger(_), None) => instance.set_trigger(machine, &entry.set),
-        (Value::Float(_), Some(ScriptValue::Float(x))) => instance.set_float(machine, &entry.set, *x as f32),
-        (Value::Float(_), Some(ScriptValue::Int(x))) => instance.set_float(machine, &entry.set, *x as f32),
-        (Value::Int(_), Some(ScriptValue::Int(x))) => instance.set_int(machine, &entry.set, (*x).clamp(i32::MIN as i64, i32::MAX as i64) as i32),
-        (Value::Bool(_), Some(ScriptValue::Bool(b))) => instance.set_bool(machine, &entry.set, *b),
-        (v, to) => return Err(format!("script sets '{}' ({v:?}) to {to:?}: wrong type (triggers take no `to`)", entry.set)),
+        (Value::Trigger(_), None) => instance.set_trigger(machine, name),
+        (Value::Trigger(_), Some(to)) => return Err(format!("{at}: '{name}' is a trigger: fire it with `(time: {}, set: \"{name}\")`, without `to: {to}`", entry.time)),
+        (Value::Float(_), Some(ScriptValue::Float(x))) => instance.set_float(machine, name, *x as f32),
+        (Value::Float(_), Some(ScriptValue::Int(x))) => instance.set_float(machine, name, *x as f32),
+        (Value::Int(_), Some(ScriptValue::Int(x))) => instance.set_int(machine, name, (*x).clamp(i32::MIN as i64, i32::MAX as i64) as i32),
+        (Value::Bool(_), Some(ScriptValue::Bool(b))) => instance.set_bool(machine, name, *b),
+        (v, to) => {
+            let (kind, example) = match v {
+                Value::Float(_) => ("a float", "3.0"),
+                Value::Int(_) => ("an integer", "2"),
+                Value::Bool(_) => ("a bool", "true"),
+                Value::Trigger(_) => ("a trigger", ""),
+            };
+            let got = to.as_ref().map_or("nothing".to_owned(), |t| t.to_string());
+            return Err(format!("{at}: '{name}' is {kind} variable: `to:` needs a value like {example}, got {got}"));
+        }
     };
-    r.map_err(|e| e.to_string())
+    r.map_err(|e| format!("{at}: {e}"))
 }
 
 fn event_kind(kind: &EventKind) -> &'static str {
@@ -130,14 +236,31 @@ fn event_kind(kind: &EventKind) -> &'static str {
     }
 }
 
-/// `simulate`: runs the machine at `fps` for `seconds`, applying `script`,
-/// and returns one JSON object per frame (JSON lines).
-pub fn simulate(machine_path: &str, model_path: &str, script: &[ScriptEntry], fps: f32, seconds: f32) -> Result<String, String> {
-    if !(fps.is_finite() && fps > 0.0 && fps <= 10_000.0) {
-        return Err(format!("--fps {fps} is invalid; use a rate in (0, 10000]"));
+/// Why `simulate` stopped early.
+#[derive(Debug)]
+pub enum SimulateError {
+    /// Bad arguments, model, machine or script (the message to print).
+    Input(String),
+    /// Writing the trace failed (a closed pipe is [`std::io::ErrorKind::BrokenPipe`]).
+    Write(std::io::Error),
+}
+
+impl From<String> for SimulateError {
+    fn from(message: String) -> Self {
+        SimulateError::Input(message)
     }
-    if !(seconds.is_finite() && (0.0..=3600.0).contains(&seconds)) {
-        return Err(format!("--seconds {seconds} is invalid; use 0..=3600"));
+}
+
+/// `simulate`: runs the machine at `fps` for `seconds`, applying `script`,
+/// and writes one JSON object per frame (JSON lines) to `out` as it goes:
+/// nothing is kept in memory, so a trace of any length streams.
+pub fn simulate(machine_path: &str, model_path: &str, script: &[ScriptEntry], fps: f32, seconds: f32, out: &mut dyn std::io::Write) -> Result<(), SimulateError> {
+    if !(fps.is_finite() && fps > 0.0 && fps <= 10_000.0) {
+        return Err(format!("--fps {fps} is invalid; use a rate in (0, 10000]").into());
+    }
+    // The trace streams, so a long run costs time, not memory.
+    if !(seconds.is_finite() && (0.0..=86_400.0).contains(&seconds)) {
+        return Err(format!("--seconds {seconds} is invalid; use 0..=86400").into());
     }
     let model = Model::load(model_path)?;
     let machine = load_machine(machine_path, &model)?;
@@ -145,7 +268,6 @@ pub fn simulate(machine_path: &str, model_path: &str, script: &[ScriptEntry], fp
     let dt = 1.0 / fps;
     let frames = (seconds * fps).round() as usize;
     let mut next = 0;
-    let mut out = String::new();
     for frame in 1..=frames {
         let time = frame as f32 * dt;
         // Changes scheduled up to this frame's start apply before its update.
@@ -155,7 +277,7 @@ pub fn simulate(machine_path: &str, model_path: &str, script: &[ScriptEntry], fp
             }
             next += 1;
         }
-        let root = character.run_frame(&FrameInput::new(dt)).map_err(|e| e.to_string())?.root_motion;
+        let root = character.run_frame(&FrameInput::new(dt)).map_err(|e| SimulateError::Input(e.to_string()))?.root_motion;
         let Some((machine, instance)) = character.state_machine() else { break };
         let events = character.events();
         let layers: Vec<Json> = (0..machine.layer_count())
@@ -182,7 +304,7 @@ pub fn simulate(machine_path: &str, model_path: &str, script: &[ScriptEntry], fp
             "events": fired,
             "root_motion": { "translation": root.translation.to_array(), "yaw": root.yaw_radians() },
         });
-        let _ = writeln!(out, "{line}");
+        writeln!(out, "{line}").map_err(SimulateError::Write)?;
     }
-    Ok(out)
+    out.flush().map_err(SimulateError::Write)
 }

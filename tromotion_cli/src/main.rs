@@ -33,17 +33,51 @@ simulate prints one JSON object per frame (docs/state-machines.md describes the 
 memory prints Markdown tables: glTF key bytes vs runtime clip bytes, and bytes per character instance.";
 
 fn main() -> ExitCode {
+    use std::io::Write;
     let args: Vec<String> = std::env::args().skip(1).collect();
-    match run(&args) {
-        Ok(out) => {
-            print!("{out}");
-            ExitCode::SUCCESS
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::new(stdout.lock());
+    // `simulate` streams its trace; the other commands return their text.
+    let result = match args.first().map(String::as_str) {
+        Some("simulate") => simulate(&args[1..], &mut out),
+        _ => run(&args).map_err(Failure::Input).and_then(|text| out.write_all(text.as_bytes()).map_err(Failure::Write)),
+    };
+    match result.and_then(|()| out.flush().map_err(Failure::Write)) {
+        Ok(()) => ExitCode::SUCCESS,
+        // `tromotion simulate ... | head -1`: the reader has all it wants.
+        Err(Failure::Write(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+        Err(Failure::Write(e)) => {
+            eprintln!("error: cannot write the output: {e}");
+            ExitCode::FAILURE
         }
-        Err(e) => {
+        Err(Failure::Input(e)) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE
         }
     }
+}
+
+/// Why a command failed: its input, or writing its output.
+enum Failure {
+    Input(String),
+    Write(std::io::Error),
+}
+
+fn simulate(rest: &[String], out: &mut dyn std::io::Write) -> Result<(), Failure> {
+    let (machine, options) = rest.split_first().ok_or_else(|| Failure::Input(format!("simulate needs a MACHINE.ron\n{USAGE}")))?;
+    let flags = parse_flags(options, &["--model", "--script", "--fps", "--seconds"]).map_err(Failure::Input)?;
+    let model = flags.get("--model").ok_or_else(|| Failure::Input(format!("simulate needs --model MODEL.glb\n{USAGE}")))?;
+    let number = |name: &str, default: f32| -> Result<f32, Failure> {
+        flags.get(name).map_or(Ok(default), |v| v.parse().map_err(|_| Failure::Input(format!("{name} needs a number, got '{v}'"))))
+    };
+    let script = match flags.get("--script") {
+        Some(path) => tromotion_cli::machine::read_script(path).map_err(Failure::Input)?,
+        None => Vec::new(),
+    };
+    tromotion_cli::machine::simulate(machine, model, &script, number("--fps", 60.0)?, number("--seconds", 10.0)?, out).map_err(|e| match e {
+        tromotion_cli::machine::SimulateError::Input(m) => Failure::Input(m),
+        tromotion_cli::machine::SimulateError::Write(e) => Failure::Write(e),
+    })
 }
 
 fn run(args: &[String]) -> Result<String, String> {
@@ -126,22 +160,6 @@ fn run(args: &[String]) -> Result<String, String> {
             let flags = parse_flags(options, &["--model"])?;
             let model = flags.get("--model").ok_or_else(|| format!("validate needs --model MODEL.glb\n{USAGE}"))?;
             tromotion_cli::machine::validate(machine, model)
-        }
-        "simulate" => {
-            let (machine, options) = rest.split_first().ok_or_else(|| format!("simulate needs a MACHINE.ron\n{USAGE}"))?;
-            let flags = parse_flags(options, &["--model", "--script", "--fps", "--seconds"])?;
-            let model = flags.get("--model").ok_or_else(|| format!("simulate needs --model MODEL.glb\n{USAGE}"))?;
-            let number = |name: &str, default: f32| -> Result<f32, String> {
-                flags.get(name).map_or(Ok(default), |v| v.parse().map_err(|_| format!("{name} needs a number, got '{v}'")))
-            };
-            let script = match flags.get("--script") {
-                Some(path) => {
-                    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read '{path}': {e}"))?;
-                    tromotion_cli::machine::parse_script(&text, path)?
-                }
-                None => Vec::new(),
-            };
-            tromotion_cli::machine::simulate(machine, model, &script, number("--fps", 60.0)?, number("--seconds", 10.0)?)
         }
         "memory" => {
             let (model, options) = rest.split_first().ok_or_else(|| format!("memory needs a MODEL\n{USAGE}"))?;

@@ -181,6 +181,78 @@ fn simulate_prints_a_json_trace_per_frame() {
     assert!(!ok && err.contains("--fps"), "{err}");
 }
 
+/// Runs `tromotion` with `args`, writing a script file first; returns (ok, stdout, stderr).
+fn simulate_with_script(script: &str, name: &str) -> (bool, String, String) {
+    let path = std::env::temp_dir().join(format!("tromotion-cli-{name}.script.ron"));
+    std::fs::write(&path, script).unwrap();
+    tromotion(&["simulate", &asset("character.sm.ron"), "--model", &demo(), "--script", path.to_str().unwrap(), "--seconds", "1"])
+}
+
+#[test]
+fn script_errors_name_file_line_and_column_in_plain_words() {
+    // An unknown field (`value:` for `to:`) is an error, not silently nothing.
+    let (ok, _, err) = simulate_with_script("[\n  (time: 1.0, set: \"speed\", value: 2.0),\n]", "unknown-field");
+    assert!(!ok && err.contains(":2:") && err.contains("value"), "{err}");
+    // A type error says the variable's type and an example, at the entry's position.
+    let (ok, _, err) = simulate_with_script("[\n  (time: 0.0, set: \"speed\", to: 1.0),\n  (time: 0.5, set: \"speed\", to: true),\n]", "type");
+    assert!(!ok, "{err}");
+    assert!(err.contains("type.script.ron:3:3") && err.contains("'speed' is a float variable") && err.contains("got true"), "{err}");
+    assert!(!err.contains("Some(") && !err.contains("Bool(") && !err.contains("trigger"), "{err}");
+    // A value given to a trigger is explained as such.
+    let (ok, _, err) = simulate_with_script("[(time: 0.0, set: \"jump\", to: true)]", "trigger");
+    assert!(!ok && err.contains(":1:2") && err.contains("'jump' is a trigger"), "{err}");
+    // Unknown variables list the valid ones, with the position.
+    let (ok, _, err) = simulate_with_script("// comment (with a paren\n[(time: 0.0, set: \"sped\", to: 1.0)]", "unknown-var");
+    assert!(!ok && err.contains("unknown-var.script.ron:2:2") && err.contains("speed"), "{err}");
+}
+
+#[test]
+fn simulate_streams_and_exits_quietly_on_a_closed_pipe() {
+    use std::io::{BufRead, BufReader};
+    use std::process::{Command, Stdio};
+    // An hour at 60 fps: the first line arrives long before the run could
+    // end, and closing the pipe ends the process without a panic.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tromotion"))
+        .args(["simulate", &asset("character.sm.ron"), "--model", &demo(), "--seconds", "3600"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap()).read_line(&mut first).unwrap();
+    assert!(first.starts_with("{\"frame\":1") || first.contains("\"frame\":1"), "{first}");
+    // (the reader is dropped here: the pipe is closed)
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "status {:?}, stderr: {stderr}", output.status);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn machine_files_are_checked_before_reading_and_report_encoding_problems() {
+    let dir = std::env::temp_dir();
+    // Over the 1 MiB limit: refused from its size (a sparse file: nothing is read).
+    let big = dir.join("tromotion-cli-big.sm.ron");
+    let f = std::fs::File::create(&big).unwrap();
+    f.set_len(64 << 20).unwrap();
+    let (ok, _, err) = tromotion(&["validate", big.to_str().unwrap(), "--model", &demo()]);
+    assert!(!ok && err.contains("larger than the 1048576-byte limit"), "{err}");
+    // A UTF-8 byte-order mark is accepted.
+    let text = std::fs::read_to_string(asset("character.sm.ron")).unwrap();
+    let bom = dir.join("tromotion-cli-bom.sm.ron");
+    std::fs::write(&bom, format!("\u{feff}{text}")).unwrap();
+    let (ok, out, err) = tromotion(&["validate", bom.to_str().unwrap(), "--model", &demo()]);
+    assert!(ok && out.contains("valid"), "{out}{err}");
+    // Latin-1 bytes: the position of the first one.
+    let latin = dir.join("tromotion-cli-latin1.sm.ron");
+    let mut bytes = b"// caf".to_vec();
+    bytes.push(0xe9);
+    bytes.extend_from_slice(b"\n(variables: [])");
+    std::fs::write(&latin, bytes).unwrap();
+    let (ok, _, err) = tromotion(&["validate", latin.to_str().unwrap(), "--model", &demo()]);
+    assert!(!ok && err.contains("latin1.sm.ron:1:7") && err.contains("not UTF-8"), "{err}");
+}
+
 #[test]
 fn memory_prints_a_table_row_per_clip_and_per_instance_parts() {
     let (ok, out, err) = tromotion(&["memory", &demo(), "--machine", &asset("character.sm.ron")]);
