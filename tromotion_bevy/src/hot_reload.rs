@@ -9,7 +9,7 @@ use crate::binding::MachineCache;
 use crate::events::{StateMachineErrorMessage, StateMachineReloaded};
 use bevy::asset::{AssetEvent, AssetLoadFailedEvent, Assets};
 use bevy::ecs::prelude::*;
-use bevy::log::{error, info};
+use bevy::log::{error, info, warn};
 use crate::runtime::TroMotionRuntime;
 use tromotion_core::character::CharacterDriver;
 use tromotion_core::state_machine::{StateMachineContext, StateMachineInstance};
@@ -80,7 +80,13 @@ pub fn reload_state_machines(
                     let CharacterDriver::StateMachine { machine: old, instance, context } = character.driver() else { continue };
                     let snapshot = instance.snapshot(old, Some(context));
                     let mut context = StateMachineContext::new(&machine, character.skeleton());
-                    let instance = StateMachineInstance::restore(&machine, &snapshot, Some(&mut context));
+                    // A snapshot of a running instance is always valid; were it
+                    // not, the new machine starts from its initial states.
+                    let instance = StateMachineInstance::restore(&machine, &snapshot, Some(&mut context)).unwrap_or_else(|e| {
+                        warn!("character {entity}: {e}; the reloaded machine starts from its initial states");
+                        context = StateMachineContext::new(&machine, character.skeleton());
+                        StateMachineInstance::new(&machine)
+                    });
                     character.set_driver(CharacterDriver::StateMachine { machine: machine.clone(), instance, context });
                     animator.compiled = Some(machine);
                     swapped += 1;

@@ -33,4 +33,4 @@ pub use instance::{LayerStatus, StateMachineInstance, Value, VariableError};
 pub use crate::ron_file::{RonError, MAX_RON_BYTES};
 #[cfg(feature = "ron")]
 pub use ron_format::LoadError;
-pub use snapshot::{FadeSnapshot, LayerSnapshot, Snapshot, StateSnapshot};
+pub use snapshot::{FadeSnapshot, LayerSnapshot, Snapshot, SnapshotError, StateSnapshot};

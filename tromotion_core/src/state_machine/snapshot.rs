@@ -99,6 +99,74 @@ manual_clone_debug!(StateSnapshot { state, player, ratio, normalized });
 manual_clone_debug!(LayerSnapshot { layer, current, source, frozen_pose, last_pose, fade, entered_pending });
 manual_clone_debug!(Snapshot { variables, layers });
 
+/// A snapshot [`StateMachineInstance::restore`] refuses: it holds a number no
+/// running instance can have (NaN or infinite times, ratios, weights or pose
+/// values, a fade of duration <= 0), so the character could not play on. The
+/// snapshot was edited or corrupted: take a new one with
+/// [`StateMachineInstance::snapshot`], or fix the named value.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SnapshotError {
+    /// A number is NaN, infinite or out of range.
+    #[error("snapshot {place}: {what} is {value}, which no running instance has ({rule}); take a new snapshot or fix the value")]
+    Invalid {
+        /// Where: `variable 'speed'`, `layer 'base' state 'Walk'`, …
+        place: String,
+        /// Which value (`playhead`, `fade elapsed`, …).
+        what: &'static str,
+        /// The value found.
+        value: f64,
+        /// What it must be.
+        rule: &'static str,
+    },
+}
+
+impl<M: MathBackend> Snapshot<M> {
+    /// Checks every number of the snapshot (the rules of [`SnapshotError`]):
+    /// variables, playheads, speeds, ratios, normalized times, fades and
+    /// held poses. Names that no longer exist are not errors (restore skips
+    /// them).
+    pub fn validate(&self) -> Result<(), SnapshotError> {
+        let bad = |place: String, what: &'static str, value: f64, rule: &'static str| Err(SnapshotError::Invalid { place, what, value, rule });
+        for (name, value) in &self.variables {
+            if let Value::Float(x) = value {
+                if !x.is_finite() {
+                    return bad(format!("variable '{name}'"), "value", *x as f64, "finite");
+                }
+            }
+        }
+        for layer in &self.layers {
+            for state in core::iter::once(&layer.current).chain(&layer.source) {
+                let place = || format!("layer '{}' state '{}'", layer.layer, state.state);
+                let checks = [("playhead", state.player.playhead_seconds()), ("speed", state.player.speed() as f64), ("blend-space ratio", state.ratio), ("normalized time", state.normalized)];
+                if let Some((what, v)) = checks.into_iter().find(|(_, v)| !v.is_finite()) {
+                    return bad(place(), what, v, "finite");
+                }
+            }
+            if let Some(f) = &layer.fade {
+                let place = || format!("layer '{}' transition '{}'", layer.layer, f.transition);
+                if !(f.elapsed.is_finite() && f.elapsed >= 0.0) {
+                    return bad(place(), "fade elapsed", f.elapsed as f64, "finite, >= 0");
+                }
+                if !(f.duration.is_finite() && f.duration > 0.0) {
+                    return bad(place(), "fade duration", f.duration as f64, "finite, > 0");
+                }
+            }
+            for (what, pose) in [("held pose", &layer.frozen_pose), ("last pose", &layer.last_pose)] {
+                let Some((pose, share)) = pose else { continue };
+                let place = || format!("layer '{}'", layer.layer);
+                if !share.is_finite() {
+                    return bad(place(), what, *share as f64, "a finite weight share");
+                }
+                let values = pose.iter().flat_map(|t| M::vec3_to_array(t.translation).into_iter().chain(M::quat_to_array(t.rotation)).chain(M::vec3_to_array(t.scale)));
+                if let Some(v) = values.into_iter().find(|v| !v.is_finite()) {
+                    return bad(place(), what, v as f64, "finite transforms");
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// A saved share of a layer's weight, from possibly hand-edited data.
 fn factor(f: f32) -> f32 {
     if f.is_finite() { f.clamp(0.0, 1.0) } else { 1.0 }
@@ -158,7 +226,10 @@ impl<M: MathBackend> StateMachineInstance<M> {
     /// changed type) falls back to its default / the layer's initial state.
     /// Pass the context to restore the poses cross-fades blend from (without
     /// it an interrupted fade is dropped: the layer plays its current state).
-    pub fn restore(machine: &StateMachine<M>, snapshot: &Snapshot<M>, mut context: Option<&mut StateMachineContext<M>>) -> Self {
+    /// A snapshot with an invalid number ([`Snapshot::validate`]) is refused
+    /// with a [`SnapshotError`] and nothing is restored.
+    pub fn restore(machine: &StateMachine<M>, snapshot: &Snapshot<M>, mut context: Option<&mut StateMachineContext<M>>) -> Result<Self, SnapshotError> {
+        snapshot.validate()?;
         let mut instance = Self::new(machine);
         for (name, value) in &snapshot.variables {
             if let Some(&i) = machine.variable_index.get(name) {
@@ -207,6 +278,6 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 }
             }
         }
-        instance
+        Ok(instance)
     }
 }

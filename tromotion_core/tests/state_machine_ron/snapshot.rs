@@ -131,7 +131,7 @@ fn save_restore_and_compare(machine: &StateMachine, script: &Script, save: usize
         .iter()
         .map(|(what, s)| {
             let mut context = StateMachineContext::new(machine, &rig().skeleton);
-            let instance = StateMachineInstance::restore(machine, s, Some(&mut context));
+            let instance = StateMachineInstance::restore(machine, s, Some(&mut context)).unwrap();
             assert_eq!(instance.values(), original.instance.values(), "{what}: variables");
             (*what, Run::new(instance, context))
         })
@@ -177,7 +177,7 @@ fn an_interrupted_cross_fade_is_saved_with_its_held_pose() {
     // Saved in the frame of the interruption, before the pose it holds was captured.
     save_restore_and_compare(&machine, &script(before), 26, true, |status| assert!(status[1].transition.is_some() && status[1].source_state.is_none()));
     // Without a context there is no held pose: the layer plays its current state.
-    let restored = StateMachineInstance::restore(&machine, &snapshot, None);
+    let restored = StateMachineInstance::restore(&machine, &snapshot, None).unwrap();
     let status = restored.layer_status(1).unwrap();
     assert_eq!((machine.state_name(1, status.state), status.transition), (Some("Rest"), None));
     assert!(restored.layer_status(0).unwrap().source_state.is_some(), "the base layer's live fade is kept");
@@ -209,7 +209,7 @@ fn an_instance_saved_before_its_first_update_still_enters_its_initial_states() {
     let fresh = Run::fresh(&machine);
     let snapshot: Snapshot = serde_json::from_str(&serde_json::to_string(&fresh.snapshot(&machine)).unwrap()).unwrap();
     let mut context = StateMachineContext::new(&machine, &rig().skeleton);
-    let mut restored = Run::new(StateMachineInstance::restore(&machine, &snapshot, Some(&mut context)), context);
+    let mut restored = Run::new(StateMachineInstance::restore(&machine, &snapshot, Some(&mut context)).unwrap(), context);
     let mut original = fresh;
     let script = script(&[(0, "speed", Float(1.4)), (20, "waving", Bool(true))]);
     for frame in 0..100 {
@@ -240,7 +240,7 @@ fn restoring_into_an_edited_machine_keeps_what_still_exists() {
     text = edit(&text, r#"(name: "stance", value: Int(0)),"#, r#"(name: "stance", value: Bool(true)), (name: "lean", value: Float(0.25)),"#);
     let edited = load(&text).unwrap_or_else(|e| panic!("{e}"));
     let mut context = StateMachineContext::new(&edited, &rig().skeleton);
-    let restored = StateMachineInstance::restore(&edited, &snapshot, Some(&mut context));
+    let restored = StateMachineInstance::restore(&edited, &snapshot, Some(&mut context)).unwrap();
     assert_eq!(restored.get(&edited, "speed"), Some(Float(1.4)));
     assert_eq!(restored.get(&edited, "waving"), Some(Bool(true)));
     assert_eq!(restored.get(&edited, "jump"), Some(Trigger(false)), "consumed by the jump");
@@ -270,14 +270,14 @@ fn restoring_when_states_layers_or_transitions_changed_falls_back_without_panick
     // The fade's source state renamed: the fade is dropped, the current state kept.
     let text = BASE.replace(r#""Locomotion""#, r#""Move""#);
     let edited = load(&text).unwrap_or_else(|e| panic!("{e}"));
-    let restored = StateMachineInstance::restore(&edited, &snapshot, Some(&mut StateMachineContext::new(&edited, &rig().skeleton)));
+    let restored = StateMachineInstance::restore(&edited, &snapshot, Some(&mut StateMachineContext::new(&edited, &rig().skeleton))).unwrap();
     let status = restored.layer_status(0).unwrap();
     assert_eq!((edited.state_name(0, status.state), status.transition, status.normalized_time), (Some("Jump"), None, saved_base.normalized_time));
     // The current state renamed, a layer renamed, layers reordered, one added.
     let renamed_state = BASE.replace(r#"(name: "Jump""#, r#"(name: "Leap""#).replace(r#"to: "Jump""#, r#"to: "Leap""#).replace(r#"from: "Jump""#, r#"from: "Leap""#);
     for (layer, text) in [(0, renamed_state), (1, BASE.replace(r#"name: "upper""#, r#"name: "arms""#))] {
         let edited = load(&text).unwrap_or_else(|e| panic!("{e}"));
-        let restored = StateMachineInstance::restore(&edited, &snapshot, None);
+        let restored = StateMachineInstance::restore(&edited, &snapshot, None).unwrap();
         let status = restored.layer_status(layer).unwrap();
         assert_eq!((status.state, status.transition, status.normalized_time), (0, None, 0.0), "layer {layer}");
     }
@@ -287,15 +287,46 @@ fn restoring_when_states_layers_or_transitions_changed_falls_back_without_panick
     definition.layers[2].name = "extra".into();
     let reordered = StateMachine::new(definition, &rig().skeleton, &rig().clips).unwrap();
     let mut context = StateMachineContext::new(&reordered, &rig().skeleton);
-    let restored = StateMachineInstance::restore(&reordered, &snapshot, Some(&mut context));
+    let restored = StateMachineInstance::restore(&reordered, &snapshot, Some(&mut context)).unwrap();
     assert_eq!(restored.layer_status(1), original.instance.layer_status(0), "matched by name");
     assert_eq!(restored.layer_status(2).unwrap().state, 0);
     // A snapshot of another machine entirely: everything falls back.
     let other = StateMachine::new(super::roundtrip::everything(), &rig().skeleton, &rig().clips).unwrap();
     let mut context = StateMachineContext::new(&other, &rig().skeleton);
-    let mut run = Run::new(StateMachineInstance::restore(&other, &snapshot, Some(&mut context)), context);
+    let mut run = Run::new(StateMachineInstance::restore(&other, &snapshot, Some(&mut context)).unwrap(), context);
     assert_eq!(run.instance.get(&other, "speed"), Some(Float(1.4)), "a variable both have");
     for frame in 0..100 {
         assert!(run.step(&other, frame, &script(&[])).pose.iter().all(JointTransform::is_finite));
     }
+}
+
+#[test]
+fn snapshots_with_invalid_numbers_are_refused_with_the_value_named() {
+    let machine = load(BASE).unwrap();
+    let (snapshot, _) = saved_mid_fade(&machine);
+    assert!(snapshot.layers[0].fade.is_some(), "saved mid-fade");
+    let refused = |edit: &dyn Fn(&mut Snapshot), expect: &str| {
+        let mut bad = snapshot.clone();
+        edit(&mut bad);
+        let mut context = StateMachineContext::new(&machine, &rig().skeleton);
+        let err = StateMachineInstance::restore(&machine, &bad, Some(&mut context)).err().unwrap_or_else(|| panic!("{expect}: accepted"));
+        let message = err.to_string();
+        assert!(message.contains(expect), "{message}");
+        assert!(message.contains("take a new snapshot"), "{message}");
+    };
+    refused(&|s| s.layers[0].current.ratio = f64::NAN, "blend-space ratio is NaN");
+    refused(&|s| s.layers[0].current.normalized = f64::INFINITY, "normalized time is inf");
+    refused(&|s| s.layers[0].fade.as_mut().unwrap().elapsed = f32::NAN, "fade elapsed is NaN");
+    refused(&|s| s.layers[0].fade.as_mut().unwrap().duration = 0.0, "fade duration is 0");
+    refused(&|s| s.variables.iter_mut().find(|(n, _)| n == "speed").unwrap().1 = Float(f32::NAN), "variable 'speed'");
+    refused(
+        &|s| {
+            let mut pose = rig().skeleton.rest_pose().to_vec();
+            pose[3].translation.x = f32::NAN;
+            s.layers[0].last_pose = Some((pose, 1.0));
+        },
+        "last pose is NaN",
+    );
+    // The valid snapshot still restores.
+    assert!(StateMachineInstance::restore(&machine, &snapshot, None).is_ok());
 }
