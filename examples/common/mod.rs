@@ -161,6 +161,7 @@ pub fn describe_event(kind: &tromotion::EventKind) -> String {
         StateExited(state) => format!("left {state}"),
         TransitionStarted(t) => format!("transition {t} started"),
         TransitionFinished(t) => format!("transition {t} finished"),
+        TransitionInterrupted(t) => format!("transition {t} interrupted"),
     }
 }
 

@@ -3,6 +3,7 @@
 
 use crate::runtime::TroMotionRuntime;
 use bevy::ecs::prelude::*;
+use std::sync::Arc;
 use tromotion_core::{EventKind, RootMotion};
 
 /// An animation or state machine event of a character, as a buffered message
@@ -16,6 +17,22 @@ pub struct AnimationEventMessage {
     pub kind: EventKind,
     /// The clip time of clip events, in seconds.
     pub clip_time_seconds: f32,
+    /// Where it fired: layer, state, clip and the state a transition left.
+    pub origin: EventOriginNames,
+}
+
+/// The names of where an event fired (see `tromotion_core::EventOrigin`):
+/// `None` where the event has none.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct EventOriginNames {
+    /// The state machine layer.
+    pub layer: Option<Arc<str>>,
+    /// The state entered, exited or playing (a transition's destination).
+    pub state: Option<Arc<str>>,
+    /// The state a transition actually left (the current state for `"*"`).
+    pub from: Option<Arc<str>>,
+    /// The clip of clip, started, looped and ended events.
+    pub clip: Option<Arc<str>>,
 }
 
 impl AnimationEventMessage {
@@ -35,6 +52,8 @@ pub struct AnimationEvent {
     pub kind: EventKind,
     /// The clip time of clip events, in seconds.
     pub clip_time_seconds: f32,
+    /// Where it fired: layer, state, clip and the state a transition left.
+    pub origin: EventOriginNames,
 }
 
 /// A character's root motion for this frame (always sent while the machine
@@ -77,9 +96,15 @@ pub fn send_events(mut commands: Commands, runtimes: Query<(Entity, &TroMotionRu
         if !runtime.updated {
             continue;
         }
+        let machine = runtime.character.state_machine().map(|(m, _)| m);
         for e in runtime.character.events().events() {
-            messages.write(AnimationEventMessage { entity, kind: e.kind.clone(), clip_time_seconds: e.clip_time_seconds });
-            commands.trigger(AnimationEvent { entity, kind: e.kind.clone(), clip_time_seconds: e.clip_time_seconds });
+            let origin = machine.map_or_else(EventOriginNames::default, |m| {
+                let n = m.event_names(e);
+                let name = |s: Option<&Arc<str>>| s.cloned();
+                EventOriginNames { layer: name(n.layer), state: name(n.state), from: name(n.from), clip: name(n.clip) }
+            });
+            messages.write(AnimationEventMessage { entity, kind: e.kind.clone(), clip_time_seconds: e.clip_time_seconds, origin: origin.clone() });
+            commands.trigger(AnimationEvent { entity, kind: e.kind.clone(), clip_time_seconds: e.clip_time_seconds, origin });
         }
         let delta = runtime.character.root_motion();
         if delta != RootMotion::identity() {

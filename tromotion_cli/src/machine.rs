@@ -9,7 +9,7 @@ use tromotion_core::gltf::{import_file, GltfImport, ImportOptions};
 use std::sync::Arc;
 use tromotion_core::character::{CharacterRuntime, FrameInput};
 use tromotion_core::state_machine::{StateMachine, StateMachineInstance, Value};
-use tromotion_core::{Clip, EventKind, Skeleton};
+use tromotion_core::{Clip, Skeleton};
 
 /// A model's skeleton and clips, ready to bind a machine to.
 pub struct Model {
@@ -223,19 +223,6 @@ fn apply(machine: &StateMachine, instance: &mut StateMachineInstance, entry: &Sc
     r.map_err(|e| format!("{at}: {e}"))
 }
 
-fn event_kind(kind: &EventKind) -> &'static str {
-    match kind {
-        EventKind::Clip(_) => "clip",
-        EventKind::Started => "started",
-        EventKind::Ended => "ended",
-        EventKind::Looped => "looped",
-        EventKind::StateEntered(_) => "state_entered",
-        EventKind::StateExited(_) => "state_exited",
-        EventKind::TransitionStarted(_) => "transition_started",
-        EventKind::TransitionFinished(_) => "transition_finished",
-    }
-}
-
 /// Why `simulate` stopped early.
 #[derive(Debug)]
 pub enum SimulateError {
@@ -289,14 +276,24 @@ pub fn simulate(machine_path: &str, model_path: &str, script: &[ScriptEntry], fp
                     "normalized_time": s.normalized_time,
                     "transition": s.transition.map(|(t, progress)| json!({
                         "index": t,
+                        // null while fading out an interrupted fade's held pose
+                        // (`from_held_pose` is then true).
                         "from": s.source_state.and_then(|f| machine.state_name(l, f)),
+                        "from_held_pose": s.from_held_pose,
                         "to": machine.state_name(l, s.state),
                         "progress": progress,
                     })),
                 }))
             })
             .collect();
-        let fired: Vec<Json> = events.events().iter().map(|e| json!({ "kind": event_kind(&e.kind), "name": e.kind.name(), "clip_time": e.clip_time_seconds })).collect();
+        let fired: Vec<Json> = events
+            .events()
+            .iter()
+            .map(|e| {
+                let n = machine.event_names(e);
+                json!({ "kind": e.kind.kind_name(), "name": e.kind.name(), "clip_time": e.clip_time_seconds, "layer": n.layer, "state": n.state, "clip": n.clip, "from": n.from })
+            })
+            .collect();
         let line = json!({
             "frame": frame,
             "time": time,

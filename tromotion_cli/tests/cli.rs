@@ -161,6 +161,8 @@ fn simulate_prints_a_json_trace_per_frame() {
     // The trigger at 1.5 s starts Locomotion->Jump on the frame after it.
     let jump = frames.iter().position(|f| f["events"].as_array().unwrap().iter().any(|e| e["name"] == "Locomotion->Jump" && e["kind"] == "transition_started")).unwrap();
     assert_eq!(jump, 45, "frame index of the jump");
+    let started = frames[jump]["events"].as_array().unwrap().iter().find(|e| e["kind"] == "transition_started").unwrap().clone();
+    assert_eq!((started["layer"].as_str(), started["from"].as_str(), started["state"].as_str()), (Some("base"), Some("Locomotion"), Some("Jump")), "{started}");
     assert_eq!(state(&frames[jump], 0), "Jump");
     assert!(frames[jump]["layers"][0]["transition"]["progress"].as_f64().unwrap() > 0.0);
     // Waving from 3.0 s to 5.0 s on the upper layer.

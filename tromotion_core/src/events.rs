@@ -1,5 +1,26 @@
 //! Events fired by playback: clip events crossed by the playhead plus the
-//! built-in started / ended / looped events.
+//! built-in started / ended / looped events, and a state machine's state
+//! and transition events.
+//!
+//! Every event fired by a state machine carries its [`EventOrigin`]: the
+//! layer, the state, the clip (where there is one) and, for transitions, the
+//! state actually left (a `"*"` transition names the state it left). The
+//! order within one update, per layer in layer order, is:
+//!
+//! 1. `state_entered` of the initial state (first update only);
+//! 2. when a transition fires: `transition_interrupted` (if a fade was
+//!    running), `transition_started`, `state_entered` (the destination);
+//!    for a transition of duration 0 then `state_exited` and
+//!    `transition_finished` at once;
+//! 3. the playing states' events (`started`, clip events, `looped`, `ended`),
+//!    the destination's first, then the fading-out state's while it still
+//!    weighs more than half;
+//! 4. when a fade ends: `state_exited` of every state it faded out (the
+//!    source, or every state of an interrupted fade's held pose, in the
+//!    order they were entered), then `transition_finished`.
+//!
+//! So every `state_entered` is followed by exactly one `state_exited` of the
+//! same state, and a state exits only once nothing of it is shown.
 
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -19,10 +40,16 @@ pub enum EventKind {
     StateEntered(Arc<str>),
     /// A state machine layer left this state (its fade-out finished).
     StateExited(Arc<str>),
-    /// A transition (`"from->to"`) started.
+    /// A transition started; the label is the transition as written in the
+    /// machine (`"Walk->Jump"`, `"*->Death"`); [`EventOrigin::from`] and
+    /// [`EventOrigin::state`] name the states actually left and entered.
     TransitionStarted(Arc<str>),
-    /// A transition (`"from->to"`) finished blending.
+    /// A transition finished blending (label as for `TransitionStarted`).
     TransitionFinished(Arc<str>),
+    /// A running transition was interrupted by another before it finished
+    /// (its states fade out from the held pose; the new transition's
+    /// `TransitionStarted` follows).
+    TransitionInterrupted(Arc<str>),
 }
 
 impl EventKind {
@@ -35,9 +62,44 @@ impl EventKind {
             EventKind::Ended => "ended",
             EventKind::Looped => "looped",
             EventKind::StateEntered(name) | EventKind::StateExited(name) => name,
-            EventKind::TransitionStarted(name) | EventKind::TransitionFinished(name) => name,
+            EventKind::TransitionStarted(name) | EventKind::TransitionFinished(name) | EventKind::TransitionInterrupted(name) => name,
         }
     }
+    /// The kind in snake case (`clip`, `started`, `state_entered`,
+    /// `transition_started`, …), as the CLI's trace prints it.
+    pub fn kind_name(&self) -> &'static str {
+        match self {
+            EventKind::Clip(_) => "clip",
+            EventKind::Started => "started",
+            EventKind::Ended => "ended",
+            EventKind::Looped => "looped",
+            EventKind::StateEntered(_) => "state_entered",
+            EventKind::StateExited(_) => "state_exited",
+            EventKind::TransitionStarted(_) => "transition_started",
+            EventKind::TransitionFinished(_) => "transition_finished",
+            EventKind::TransitionInterrupted(_) => "transition_interrupted",
+        }
+    }
+}
+
+/// Where an event fired, as indices into the state machine that fired it
+/// (`StateMachine::layer_name`, `state_name`, `clip_name` turn them into
+/// names; `StateMachine::event_names` does all at once). Empty for a
+/// montage played on its own.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct EventOrigin {
+    /// The layer.
+    pub layer: Option<u16>,
+    /// The state: the one entered / exited / playing; for a transition, its
+    /// destination.
+    pub state: Option<u16>,
+    /// For a transition: the state actually left (the current state when a
+    /// `"*"` transition fired).
+    pub from: Option<u16>,
+    /// The clip (index in the machine's clip list) of clip, started,
+    /// looped and ended events of a clip state, and of a blend space's clip
+    /// events (its dominant sample).
+    pub clip: Option<u16>,
 }
 
 /// An event that fired during an update.
@@ -49,6 +111,15 @@ pub struct FiredEvent {
     pub clip_time_seconds: f32,
     /// Index of the montage section whose clip holds the event (0 for built-ins).
     pub section: u16,
+    /// Layer, state, clip and transition source (filled by state machines).
+    pub origin: EventOrigin,
+}
+
+impl FiredEvent {
+    /// An event without origin (a montage played on its own).
+    pub fn new(kind: EventKind, clip_time_seconds: f32, section: u16) -> Self {
+        Self { kind, clip_time_seconds, section, origin: EventOrigin::default() }
+    }
 }
 
 /// A bounded, reusable list of fired events: it never grows past the capacity
@@ -93,6 +164,11 @@ impl EventBuffer {
     /// Number of events held.
     pub fn len(&self) -> usize {
         self.events.len()
+    }
+    /// The events from index `first` on, to fill in their origin.
+    pub(crate) fn events_from_mut(&mut self, first: usize) -> &mut [FiredEvent] {
+        let n = self.events.len();
+        &mut self.events[first.min(n)..]
     }
     /// True when no event is held.
     pub fn is_empty(&self) -> bool {

@@ -87,7 +87,7 @@ pub use compress::{compress_clip, CompressedClip, CompressedSamplingJob, Compres
 pub use character::{CharacterDriver, CharacterError, CharacterIk, CharacterRuntime, Frame, FrameInput, Placement, SkinningOutput};
 pub use ground::{FlatGround, GroundQuery, HeightfieldGround};
 pub use mask::{JointMask, MaskEntry, MaskError, RawMask};
-pub use events::{EventBuffer, EventKind, FiredEvent};
+pub use events::{EventBuffer, EventKind, EventOrigin, FiredEvent};
 pub use ik::{
     apply_correction, apply_two_bone, hinge_axis_from_pose, update_model_subtree, AimChainJob, AimChainSettings, AimIkJob, AimSettings, IkError,
     TwoBoneIkJob, TwoBoneIkSettings,

@@ -120,6 +120,7 @@ impl Run<'_> {
                 EventKind::StateExited(s) => format!("exited:{s}"),
                 EventKind::TransitionStarted(s) => format!("started:{s}"),
                 EventKind::TransitionFinished(s) => format!("finished:{s}"),
+                EventKind::TransitionInterrupted(s) => format!("interrupted:{s}"),
                 EventKind::Clip(s) => format!("clip:{s}"),
                 other => other.name().to_owned(),
             })
@@ -436,7 +437,8 @@ fn an_interruptible_fade_is_interrupted_and_continues_from_the_frozen_pose() {
     for k in 1..=8 {
         r.step();
         if k == 1 {
-            assert_eq!(r.sm_events(), ["started:B->C", "entered:C", "exited:LA", "exited:B"]);
+            // LA and B go on showing in the held pose: they exit when it has faded out.
+            assert_eq!(r.sm_events(), ["interrupted:LA->B", "started:B->C", "entered:C"]);
         }
         let w = k as f32 / 8.0;
         if k < 8 {
@@ -446,7 +448,7 @@ fn an_interruptible_fade_is_interrupted_and_continues_from_the_frozen_pose() {
         // The held pose stays still (x 5, y of the moment) while C blends in.
         assert_poses_near(&r.pose, &fade(&rig, &held, &sample(&rig, "C", k as f32 * DT), w), TOL, &format!("interrupted, {k}/8"));
     }
-    assert_eq!(r.sm_events(), ["finished:B->C"]);
+    assert_eq!(r.sm_events(), ["exited:LA", "exited:B", "finished:B->C"]);
     assert_eq!(r.status().transition, None);
 }
 
@@ -561,4 +563,168 @@ fn update_returns_the_root_motion_of_an_extracting_state() {
         assert!((m.translation.x - expected).abs() < TOL, "fade {k}/4: {m:?}");
     }
     assert_eq!(r.step(), RootMotion::identity());
+}
+
+// ---- the event model: origins, order, balance -------------------------------------
+
+/// The last update's events with their origin's names: `kind name @layer/state[/clip][<from]`.
+fn described(r: &Run) -> Vec<String> {
+    r.ev.events()
+        .iter()
+        .map(|e| {
+            let n = r.m.event_names(e);
+            let mut s = format!("{} {} @{}/{}", e.kind.kind_name(), e.kind.name(), n.layer.map_or("-", |s| s), n.state.map_or("-", |s| s));
+            if let Some(c) = n.clip {
+                s += &format!("/{c}");
+            }
+            if let Some(f) = n.from {
+                s += &format!("<{f}");
+            }
+            s
+        })
+        .collect()
+}
+
+#[test]
+fn any_state_transitions_name_the_state_they_actually_left() {
+    let rig = rig();
+    let t = r#"(from: "*", to: "Hit", conditions: [Trigger("hit")], duration: 0.25)"#;
+    let mut r = run(&rig, r#"(name: "hit", value: Trigger)"#, "B", t);
+    r.steps(3);
+    r.trigger("hit");
+    r.step();
+    let e = described(&r);
+    assert_eq!(e[0], "transition_started *->Hit @base/Hit<B", "{e:?}");
+    assert_eq!(e[1], "state_entered Hit @base/Hit", "{e:?}");
+    let mut later = Vec::new();
+    for _ in 0..4 {
+        r.step();
+        later.extend(described(&r));
+    }
+    let at = |e: &str| later.iter().position(|x| x == e).unwrap_or_else(|| panic!("no {e} in {later:?}"));
+    assert!(at("state_exited B @base/B") < at("transition_finished *->Hit @base/Hit<B"), "{later:?}");
+}
+
+#[test]
+fn clip_events_name_their_clip_state_and_layer_and_loops_report_where_they_turn() {
+    let rig = rig();
+    let mut r = run(&rig, "", "LA", "");
+    r.step();
+    assert_eq!(described(&r), ["state_entered LA @base/LA", "started started @base/LA/A"]);
+    let mut all = Vec::new();
+    for _ in 0..16 {
+        r.step();
+        all.extend(described(&r));
+        if r.ev.events().iter().any(|e| e.kind == EventKind::Looped) {
+            assert_eq!(r.ev.events().iter().find(|e| e.kind == EventKind::Looped).unwrap().clip_time_seconds, 0.0, "a repeat wraps to the start");
+        }
+    }
+    assert!(all.contains(&"clip a_mid @base/LA/A".to_owned()), "{all:?}");
+    assert!(all.contains(&"looped looped @base/LA/A".to_owned()), "{all:?}");
+    // A play-once clip ends naming its clip, and its normalized time stops at 1.
+    let mut r = run(&rig, "", "A", "");
+    let mut ended = Vec::new();
+    for _ in 0..40 {
+        r.step();
+        ended.extend(described(&r).into_iter().filter(|e| e.starts_with("ended")));
+    }
+    assert_eq!(ended, ["ended ended @base/A/A"]);
+    assert_eq!(r.status().normalized_time, 1.0, "a finished play-once clip has played all of itself");
+}
+
+#[test]
+fn a_ping_pong_turn_at_the_end_reports_the_clip_end() {
+    let rig = rig();
+    let text = r#"(variables: [], layers: [(name: "base", initial: "P", states: [(name: "P", motion: Clip((clip: "A", loop_mode: PingPong)))], transitions: [])])"#;
+    let m = StateMachine::from_ron(text, "pp.ron", &rig.skeleton, &rig.clips).unwrap();
+    let mut r = Run { rig: &rig, i: StateMachineInstance::new(&m), ctx: StateMachineContext::new(&m, &rig.skeleton), pose: rig.skeleton.rest_pose().to_vec(), ev: EventBuffer::with_capacity(64), m };
+    let mut turns = Vec::new();
+    for _ in 0..40 {
+        r.step();
+        turns.extend(r.ev.events().iter().filter(|e| e.kind == EventKind::Looped).map(|e| e.clip_time_seconds));
+    }
+    // A is 1 s long: turns at the end (1.0) after 1 s, at the start (0.0) after 2 s.
+    assert_eq!(turns, [1.0, 0.0], "ping-pong turn clip times");
+}
+
+#[test]
+fn same_named_states_in_two_layers_are_told_apart_and_blend_spaces_start_and_loop() {
+    let rig = rig();
+    let state = r#"(name: "Move", motion: BlendSpace1D(variable: "s", samples: [("A", 0.0), ("B", 1.0)]))"#;
+    let layer = |name: &str| format!(r#"(name: "{name}", initial: "Move", states: [{state}, (name: "Idle", motion: Empty)], transitions: [(from: "Move", to: "Idle", conditions: [Bool(var: "stop", value: true)], duration: 0)])"#);
+    let text = format!(r#"(variables: [(name: "s", value: Float(0.0)), (name: "stop", value: Bool(false))], layers: [{}, {}])"#, layer("legs"), layer("arms"));
+    let m = StateMachine::from_ron(&text, "two.ron", &rig.skeleton, &rig.clips).unwrap_or_else(|e| panic!("{e}"));
+    let mut r = Run { rig: &rig, i: StateMachineInstance::new(&m), ctx: StateMachineContext::new(&m, &rig.skeleton), pose: rig.skeleton.rest_pose().to_vec(), ev: EventBuffer::with_capacity(64), m };
+    r.step();
+    assert_eq!(described(&r), ["state_entered Move @legs/Move", "started started @legs/Move", "state_entered Move @arms/Move", "started started @arms/Move"]);
+    // At s = 0 the cycle is A's (1 s): one loop per 16 updates, per layer.
+    let mut loops = Vec::new();
+    for _ in 0..32 {
+        r.step();
+        loops.extend(described(&r).into_iter().filter(|e| e.starts_with("looped")));
+    }
+    assert_eq!(loops, ["looped looped @legs/Move", "looped looped @arms/Move", "looped looped @legs/Move", "looped looped @arms/Move"]);
+    // An Empty state's normalized time does not count seconds.
+    r.i.set_bool(&r.m, "stop", true).unwrap();
+    r.steps(20);
+    assert_eq!((r.state(), r.status().normalized_time), ("Idle", 0.0));
+}
+
+#[test]
+fn every_entered_state_exits_exactly_once_and_only_when_no_longer_shown() {
+    // Random toggling of transitions that interrupt each other, including
+    // self-transitions and instant ones: per state, entries and exits
+    // alternate, and at the end (after settling) they balance.
+    let rig = rig();
+    let t = r#"
+        (from: "*", to: "B", conditions: [Bool(var: "b", value: true)], duration: 0.3),
+        (from: "*", to: "C", conditions: [Bool(var: "c", value: true)], duration: 0.2),
+        (from: "B", to: "B", conditions: [Trigger("again")], duration: 0.25),
+        (from: "*", to: "LA", conditions: [Trigger("now")], duration: 0),
+    "#;
+    let vars = r#"(name: "b", value: Bool(false)), (name: "c", value: Bool(false)), (name: "again", value: Trigger), (name: "now", value: Trigger)"#;
+    let mut r = run(&rig, vars, "LA", t);
+    let mut seed = 0x2545_f491_u32;
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        seed
+    };
+    let mut inside: std::collections::BTreeMap<String, i32> = Default::default();
+    for frame in 0..2000 {
+        if frame < 1900 {
+            match next() % 12 {
+                0 => r.set_bool("b", next() % 2 == 0),
+                1 => r.set_bool("c", next() % 3 == 0),
+                2 => r.trigger("again"),
+                3 if next() % 4 == 0 => r.trigger("now"),
+                _ => {}
+            }
+        } else {
+            r.set_bool("b", false);
+            r.set_bool("c", false);
+        }
+        r.step();
+        for e in r.ev.events() {
+            let n = r.m.event_names(e);
+            assert_eq!(n.layer.map(|s| &**s), Some("base"), "{e:?}");
+            match &e.kind {
+                EventKind::StateEntered(s) => *inside.entry(s.to_string()).or_default() += 1,
+                EventKind::StateExited(s) => {
+                    let c = inside.entry(s.to_string()).or_default();
+                    *c -= 1;
+                    assert!(*c >= 0, "frame {frame}: {s} exited more often than entered");
+                }
+                _ => {}
+            }
+        }
+        // What is still shown has not exited: the current state, the fading source, the held states.
+        assert!(inside.get(r.state()).copied().unwrap_or(0) >= 1, "frame {frame}: current state {} already exited", r.state());
+    }
+    r.steps(20);
+    let shown = r.state().to_owned();
+    for (s, c) in &inside {
+        assert_eq!(*c, i32::from(*s == shown), "state {s}: entered − exited after settling");
+    }
 }

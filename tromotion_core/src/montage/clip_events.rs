@@ -14,7 +14,7 @@ pub(crate) fn fire_clip_events_repeating<M: MathBackend>(clip: &Clip<M>, p0: f64
         return;
     }
     let (k0, k1) = ((p0 / d).floor() as i64, (p1 / d).floor() as i64);
-    let fire = |e: &crate::clip::ClipEvent, out: &mut EventBuffer| out.push(FiredEvent { kind: EventKind::Clip(e.name.clone()), clip_time_seconds: e.time_seconds, section: 0 });
+    let fire = |e: &crate::clip::ClipEvent, out: &mut EventBuffer| out.push(FiredEvent::new(EventKind::Clip(e.name.clone()), e.time_seconds, 0));
     if p1 > p0 {
         for k in k0.max(k1.saturating_sub(super::timeline::MAX_EVENT_LAPS))..=k1 {
             for e in clip.events() {

@@ -9,7 +9,7 @@
 
 mod clip_events;
 mod player;
-mod timeline;
+pub(crate) mod timeline;
 
 pub(crate) use clip_events::fire_clip_events_repeating;
 

@@ -100,6 +100,15 @@ impl<M: MathBackend> MontagePlayer<M> {
     pub fn memory_bytes(&self) -> usize {
         core::mem::size_of::<Self>()
     }
+    /// State machines: makes the next update report `started` as if played
+    /// (blend-space states, which have no montage).
+    pub(crate) fn set_started_pending(&mut self) {
+        self.started_pending = true;
+    }
+    /// Takes the pending `started` (see [`Self::set_started_pending`]).
+    pub(crate) fn take_started_pending(&mut self) -> bool {
+        core::mem::take(&mut self.started_pending)
+    }
     /// The speed multiplier.
     pub fn speed(&self) -> f32 {
         self.speed
@@ -133,7 +142,8 @@ impl<M: MathBackend> MontagePlayer<M> {
             return RootMotion::identity();
         }
         if self.started_pending {
-            events.push(FiredEvent { kind: EventKind::Started, clip_time_seconds: montage.section_at(montage.local_time(self.playhead)).1, section: 0 });
+            let (section, clip_time) = montage.section_at(montage.local_time(self.playhead));
+            events.push(FiredEvent::new(EventKind::Started, clip_time, section as u16));
             self.started_pending = false;
         }
         let extract = montage.definition.root_motion == RootMotionMode::Extract;
@@ -152,7 +162,7 @@ impl<M: MathBackend> MontagePlayer<M> {
         montage.fire_crossed(p0, p1, self.include_start, events);
         if ended {
             let (section, clip_time) = montage.section_at(montage.local_time(p1));
-            events.push(FiredEvent { kind: EventKind::Ended, clip_time_seconds: clip_time, section: section as u16 });
+            events.push(FiredEvent::new(EventKind::Ended, clip_time, section as u16));
         }
         self.include_start = false;
         self.playhead = p1;

@@ -88,12 +88,16 @@ impl<M: MathBackend> Montage<M> {
         };
         let fire = |u: f64, e: &super::TimelineEvent, out: &mut EventBuffer| {
             if crossed(u) {
-                out.push(FiredEvent { kind: EventKind::Clip(e.name.clone()), clip_time_seconds: e.clip_time, section: e.section });
+                out.push(FiredEvent::new(EventKind::Clip(e.name.clone()), e.clip_time, e.section));
             }
         };
+        // The clip time where playback goes on: a repeat wraps to the start
+        // (to the end in reverse), a ping-pong turns at the end or the start.
         let looped = |u: f64, out: &mut EventBuffer| {
             if u != p0 && crossed(u) {
-                out.push(FiredEvent { kind: EventKind::Looped, clip_time_seconds: 0.0, section: 0 });
+                let m = if self.loop_mode == LoopMode::Repeat && !forward { d } else { self.local_time(u) };
+                let (section, clip_time) = self.section_at(m);
+                out.push(FiredEvent::new(EventKind::Looped, clip_time, section as u16));
             }
         };
         match self.loop_mode {
@@ -102,7 +106,7 @@ impl<M: MathBackend> Montage<M> {
                 let inside = |u: f64| if forward { (u > a || (include_start && u == a)) && u <= b } else { (u < a || (include_start && u == a)) && u >= b };
                 let mut each = |e: &super::TimelineEvent| {
                     if inside(e.time) {
-                        out.push(FiredEvent { kind: EventKind::Clip(e.name.clone()), clip_time_seconds: e.clip_time, section: e.section });
+                        out.push(FiredEvent::new(EventKind::Clip(e.name.clone()), e.clip_time, e.section));
                     }
                 };
                 if forward {

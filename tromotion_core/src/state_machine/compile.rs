@@ -216,6 +216,8 @@ pub struct StateMachine<M: MathBackend = GlamBackend> {
     /// Per clip: which properties of each joint it animates (see
     /// [`crate::accumulate::track_bits`]).
     pub(crate) clip_bits: Vec<Vec<u8>>,
+    /// The clips' names, shared by the events that name them.
+    pub(crate) clip_names: Vec<Arc<str>>,
     /// Key cursors of every clip every state samples (see [`StateRt::slots`]).
     pub(crate) cursor_count: usize,
     /// Vector and quaternion slots of every layer's held pose.
@@ -428,6 +430,7 @@ impl<M: MathBackend> StateMachine<M> {
             joint_count: skeleton.joint_count(),
             rest_pose: skeleton.rest_pose().to_vec(),
             clip_bits: own_clips.iter().map(|c| crate::accumulate::track_bits(c, skeleton.joint_count())).collect(),
+            clip_names: own_clips.iter().map(|c| Arc::from(c.name())).collect(),
             cursor_count,
             held_vec3,
             held_quat,
@@ -463,6 +466,19 @@ impl<M: MathBackend> StateMachine<M> {
     /// A state's name.
     pub fn state_name(&self, layer: usize, state: usize) -> Option<&str> {
         self.layers.get(layer).and_then(|l| l.states.get(state)).map(|s| &*s.name)
+    }
+    /// The name of clip `clip` of the machine's clip list (as in
+    /// [`crate::EventOrigin::clip`]).
+    pub fn clip_name(&self, clip: usize) -> Option<&str> {
+        self.clips.get(clip).map(|c| c.name())
+    }
+    /// The names of an event's origin (layer, state, the state a transition
+    /// left, clip), `None` where it has none or it is not of this machine.
+    pub fn event_names(&self, event: &crate::FiredEvent) -> EventNames<'_> {
+        let o = event.origin;
+        let layer = o.layer.and_then(|l| self.layers.get(l as usize));
+        let state = |s: Option<u16>| layer.zip(s).and_then(|(l, s)| l.states.get(s as usize)).map(|s| &s.name);
+        EventNames { layer: layer.map(|l| &l.name), state: state(o.state), from: state(o.from), clip: o.clip.and_then(|c| self.clip_names.get(c as usize)) }
     }
     /// Joint count of the skeleton the machine is bound to.
     pub fn joint_count(&self) -> usize {
@@ -569,4 +585,17 @@ fn root_motions<M: MathBackend>(skeleton: &Skeleton<M>, clips: &[Clip<M>], space
         .min_by_key(|&j| (depth(j), j))
         .unwrap_or(0);
     space.samples().iter().map(|s| ClipRootMotion::new(skeleton, &clips[s.clip], joint)).collect()
+}
+
+/// The names of an event's [`crate::EventOrigin`] ([`StateMachine::event_names`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EventNames<'a> {
+    /// The layer.
+    pub layer: Option<&'a Arc<str>>,
+    /// The state entered, exited or playing (a transition's destination).
+    pub state: Option<&'a Arc<str>>,
+    /// The state a transition actually left.
+    pub from: Option<&'a Arc<str>>,
+    /// The clip.
+    pub clip: Option<&'a Arc<str>>,
 }

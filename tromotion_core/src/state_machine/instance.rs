@@ -102,7 +102,11 @@ impl<M: MathBackend> ActiveState<M> {
                     player.seek(montage, if *speed < 0.0 { montage.duration_seconds() - t } else { t });
                 }
             }
-            MotionRt::BlendSpace { .. } => ratio = offset as f64,
+            MotionRt::BlendSpace { .. } => {
+                // No montage: the player only carries the pending `started`.
+                ratio = offset as f64;
+                player.set_started_pending();
+            }
             MotionRt::Empty => {}
         }
         Self { state, player, ratio, normalized: offset as f64 }
@@ -126,6 +130,9 @@ pub(crate) enum Source<M: MathBackend> {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub(crate) struct Fade {
     pub transition: u16,
+    /// The state the transition left (a `"*"` transition's actual source).
+    #[serde(default)]
+    pub from: u16,
     pub elapsed: f32,
     pub duration: f32,
     pub curve: FadeCurve,
@@ -151,6 +158,47 @@ pub(crate) struct LayerState<M: MathBackend> {
     pub freeze_generation: u32,
     /// The initial state's `entered` event is still to be sent.
     pub entered_pending: bool,
+    /// The states shown in an interrupted fade's held pose, in the order
+    /// they were entered: their `state_exited` fires when the held pose has
+    /// faded out.
+    #[serde(default)]
+    pub held_states: HeldStates,
+}
+
+/// Most states whose `state_exited` waits for a held pose to fade out;
+/// interrupting more often than this within one fade exits the oldest at
+/// once.
+pub const MAX_HELD_STATES: usize = 4;
+
+/// The states of a held pose (see [`LayerState::held_states`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub(crate) struct HeldStates {
+    states: [u16; MAX_HELD_STATES],
+    count: u8,
+}
+
+impl HeldStates {
+    /// Adds `state`; when full, the oldest is returned (it exits now).
+    pub fn push(&mut self, state: u16) -> Option<u16> {
+        let n = (self.count as usize).min(MAX_HELD_STATES);
+        if n == MAX_HELD_STATES {
+            let oldest = self.states[0];
+            self.states.copy_within(1.., 0);
+            self.states[MAX_HELD_STATES - 1] = state;
+            return Some(oldest);
+        }
+        self.states[n] = state;
+        self.count += 1;
+        None
+    }
+    /// The held states, oldest first.
+    pub fn as_slice(&self) -> &[u16] {
+        &self.states[..(self.count as usize).min(MAX_HELD_STATES)]
+    }
+    /// Forgets them all.
+    pub fn clear(&mut self) {
+        self.count = 0;
+    }
 }
 
 
@@ -165,6 +213,9 @@ pub struct LayerStatus {
     pub transition: Option<(usize, f32)>,
     /// The state being faded out (`None` when frozen or not fading).
     pub source_state: Option<usize>,
+    /// True while the layer fades out the held pose of an interrupted
+    /// transition (then `source_state` is `None`).
+    pub from_held_pose: bool,
 }
 
 /// Per-character instance of a [`StateMachine`]: variables and per-layer
@@ -194,6 +245,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
                     fade: None,
                     freeze_generation: 0,
                     entered_pending: true,
+                    held_states: HeldStates::default(),
                 })
                 .collect(),
             root_cache: RootMotionCache::default(),
@@ -278,6 +330,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 Source::Live(s) => Some(s.state as usize),
                 _ => None,
             },
+            from_held_pose: matches!(l.source, Source::Frozen),
         })
     }
 

@@ -6,7 +6,7 @@
 use super::compile::StateMachine;
 use super::definition::FadeCurve;
 use super::evaluate::StateMachineContext;
-use super::instance::{ActiveState, Fade, LayerState, Source, StateMachineInstance, Value};
+use super::instance::{ActiveState, Fade, HeldStates, LayerState, Source, StateMachineInstance, Value};
 use crate::math::{GlamBackend, MathBackend};
 use crate::montage::MontagePlayer;
 use crate::transform::JointTransform;
@@ -42,6 +42,10 @@ pub struct FadeSnapshot {
     pub curve: FadeCurve,
     /// Whether another transition may interrupt it.
     pub interruptible: bool,
+    /// The state the transition left (a `"*"` transition's actual source;
+    /// absent in older snapshots: the transition's own `from`).
+    #[serde(default)]
+    pub from: Option<String>,
 }
 
 /// One layer, by name.
@@ -69,6 +73,10 @@ pub struct LayerSnapshot<M: MathBackend = GlamBackend> {
     /// the first update).
     #[serde(default)]
     pub entered_pending: bool,
+    /// The states an interrupted fade's held pose shows, whose
+    /// `state_exited` is still to come (oldest first).
+    #[serde(default)]
+    pub held_states: Vec<String>,
 }
 
 /// A whole instance, by name.
@@ -96,7 +104,7 @@ macro_rules! manual_clone_debug {
     };
 }
 manual_clone_debug!(StateSnapshot { state, player, ratio, normalized });
-manual_clone_debug!(LayerSnapshot { layer, current, source, frozen_pose, last_pose, fade, entered_pending });
+manual_clone_debug!(LayerSnapshot { layer, current, source, frozen_pose, last_pose, fade, entered_pending, held_states });
 manual_clone_debug!(Snapshot { variables, layers });
 
 /// A snapshot [`StateMachineInstance::restore`] refuses: it holds a number no
@@ -214,8 +222,10 @@ impl<M: MathBackend> StateMachineInstance<M> {
                         duration: f.duration,
                         curve: f.curve,
                         interruptible: f.interruptible,
+                        from: Some(machine.layers[l].states[f.from as usize].name.to_string()),
                     }),
                     entered_pending: ls.entered_pending,
+                    held_states: ls.held_states.as_slice().iter().map(|&s| machine.layers[l].states[s as usize].name.to_string()).collect(),
                 })
                 .collect(),
         }
@@ -248,7 +258,9 @@ impl<M: MathBackend> StateMachineInstance<M> {
             let fade = saved.fade.as_ref().and_then(|f| {
                 let fits = |t: &&super::compile::TransitionRt| *t.label == *f.transition && t.to == current.state;
                 let t = layer.transitions.get(f.index).filter(fits).map(|_| f.index).or_else(|| layer.transitions.iter().position(|t| fits(&t)))?;
-                Some(Fade { transition: t as u16, elapsed: f.elapsed, duration: f.duration, curve: f.curve, interruptible: f.interruptible })
+                let by_name = f.from.as_deref().and_then(|n| layer.states.iter().position(|st| *st.name == *n));
+                let from = by_name.map(|i| i as u16).or(layer.transitions[t].from).unwrap_or(current.state);
+                Some(Fade { transition: t as u16, from, elapsed: f.elapsed, duration: f.duration, curve: f.curve, interruptible: f.interruptible })
             });
             let mut source = Source::None;
             if fade.is_some() {
@@ -264,7 +276,13 @@ impl<M: MathBackend> StateMachineInstance<M> {
             let frozen = matches!(source, Source::Frozen);
             // The context already holds the frozen pose: keep generations equal.
             let generation = context.as_deref().map_or(0, |c| c.layer_generation(l));
-            instance.layers[l] = LayerState { current, source, fade, freeze_generation: generation, entered_pending: saved.entered_pending };
+            let mut held_states = HeldStates::default();
+            if frozen {
+                for s in saved.held_states.iter().filter_map(|n| layer.states.iter().position(|st| *st.name == **n)) {
+                    held_states.push(s as u16);
+                }
+            }
+            instance.layers[l] = LayerState { current, source, fade, freeze_generation: generation, entered_pending: saved.entered_pending, held_states };
             if let (Some(f), Some((pose, f_last)), Some(ctx)) = (fade, &saved.last_pose, context.as_deref_mut()) {
                 if f.interruptible {
                     if frozen {

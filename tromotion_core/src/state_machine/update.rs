@@ -5,7 +5,7 @@ use super::compile::{ConditionRt, MotionRt, StateMachine, TransitionRt};
 use super::definition::Compare;
 use super::instance::{float, ActiveState, Fade, Source, StateMachineInstance, Value};
 use crate::blend_space::{blend_space_root_motion_cached, blended_duration, RootMotionCache, MAX_BLEND_SPACE_SAMPLES};
-use crate::events::{EventBuffer, EventKind, FiredEvent};
+use crate::events::{EventBuffer, EventKind, EventOrigin, FiredEvent};
 use crate::math::MathBackend;
 use crate::root_motion::{RootMotion, RootMotionMode};
 use crate::skeleton::Skeleton;
@@ -21,8 +21,11 @@ fn compare<T: PartialOrd>(a: T, op: Compare, b: T) -> bool {
     }
 }
 
-fn state_event(kind: EventKind) -> FiredEvent {
-    FiredEvent { kind, clip_time_seconds: 0.0, section: 0 }
+/// A state or transition event of `layer` (see the event order in
+/// [`crate::events`]).
+fn state_event(kind: EventKind, layer: usize, state: u16, from: Option<u16>) -> FiredEvent {
+    let origin = EventOrigin { layer: Some(layer as u16), state: Some(state), from, clip: None };
+    FiredEvent { kind, clip_time_seconds: 0.0, section: 0, origin }
 }
 
 impl<M: MathBackend> StateMachineInstance<M> {
@@ -68,15 +71,19 @@ impl<M: MathBackend> StateMachineInstance<M> {
     /// Advances every layer by `dt_seconds`: fires transitions whose conditions
     /// hold (consuming their triggers), advances the playing states (both sides
     /// of a cross-fade), and appends clip, state and transition events to
-    /// `events`. Returns the base layer's root motion since the last update.
+    /// `events` (each with its layer, state, clip and the state a transition
+    /// actually left, in the order of [`crate::events`]). Returns the base
+    /// layer's root motion since the last update.
     pub fn update(&mut self, machine: &StateMachine<M>, skeleton: &Skeleton<M>, dt_seconds: f32, events: &mut EventBuffer) -> RootMotion<M> {
         let dt = if dt_seconds.is_finite() { dt_seconds.max(0.0) } else { 0.0 };
         let mut root = RootMotion::identity();
         for layer in 0..self.layers.len() {
             let lrt = &machine.layers[layer];
+            let name = |s: u16| lrt.states[s as usize].name.clone();
             if self.layers[layer].entered_pending {
                 self.layers[layer].entered_pending = false;
-                events.push(state_event(EventKind::StateEntered(lrt.states[self.layers[layer].current.state as usize].name.clone())));
+                let s = self.layers[layer].current.state;
+                events.push(state_event(EventKind::StateEntered(name(s)), layer, s, None));
             }
             if let Some(ti) = self.pick_transition(machine, layer) {
                 let t = &lrt.transitions[ti];
@@ -90,32 +97,53 @@ impl<M: MathBackend> StateMachineInstance<M> {
                     // The cache belongs to the base layer's current state.
                     self.root_cache = RootMotionCache::default();
                 }
-                events.push(state_event(EventKind::TransitionStarted(t.label.clone())));
-                events.push(state_event(EventKind::StateEntered(lrt.states[t.to as usize].name.clone())));
                 let l = &mut self.layers[layer];
+                let from = l.current.state;
+                if let Some(f) = l.fade {
+                    // Interrupted mid-fade: the running transition ends here;
+                    // its states go on showing in the held pose and exit
+                    // when that has faded out.
+                    let running = &lrt.transitions[f.transition as usize];
+                    events.push(state_event(EventKind::TransitionInterrupted(running.label.clone()), layer, running.to, Some(f.from)));
+                }
+                events.push(state_event(EventKind::TransitionStarted(t.label.clone()), layer, t.to, Some(from)));
+                events.push(state_event(EventKind::StateEntered(name(t.to)), layer, t.to, None));
                 let old = core::mem::replace(&mut l.current, entered);
-                if t.duration <= 0.0 {
-                    if let Source::Live(s) = core::mem::replace(&mut l.source, Source::None) {
-                        events.push(state_event(EventKind::StateExited(lrt.states[s.state as usize].name.clone())));
+                // What the new transition fades out: the held pose (an
+                // interrupted fade) or the state it left.
+                let mut fading_out = |state: u16, events: &mut EventBuffer| {
+                    if let Some(oldest) = l.held_states.push(state) {
+                        events.push(state_event(EventKind::StateExited(name(oldest)), layer, oldest, None));
                     }
-                    events.push(state_event(EventKind::StateExited(lrt.states[old.state as usize].name.clone())));
-                    events.push(state_event(EventKind::TransitionFinished(t.label.clone())));
+                };
+                let interrupted = l.fade.is_some();
+                if interrupted {
+                    if let Source::Live(s) = core::mem::replace(&mut l.source, Source::Frozen) {
+                        fading_out(s.state, events);
+                    }
+                    fading_out(old.state, events);
+                }
+                if t.duration <= 0.0 {
+                    for &s in l.held_states.as_slice() {
+                        events.push(state_event(EventKind::StateExited(name(s)), layer, s, None));
+                    }
+                    l.held_states.clear();
+                    if !interrupted {
+                        events.push(state_event(EventKind::StateExited(name(old.state)), layer, old.state, None));
+                    }
+                    events.push(state_event(EventKind::TransitionFinished(t.label.clone()), layer, t.to, Some(from)));
                     l.fade = None;
                     l.source = Source::None;
                 } else {
-                    if l.fade.is_some() {
-                        // Interrupted mid-fade: blend from the pose as it is now,
-                        // held still, so nothing jumps and nothing freezes.
-                        if let Source::Live(s) = core::mem::replace(&mut l.source, Source::Frozen) {
-                            events.push(state_event(EventKind::StateExited(lrt.states[s.state as usize].name.clone())));
-                        }
-                        events.push(state_event(EventKind::StateExited(lrt.states[old.state as usize].name.clone())));
+                    if interrupted {
+                        // Blend from the pose as it is now, held still, so
+                        // nothing jumps and nothing freezes.
                         l.source = Source::Frozen;
                         l.freeze_generation = l.freeze_generation.wrapping_add(1);
                     } else {
                         l.source = Source::Live(old);
                     }
-                    l.fade = Some(Fade { transition: ti as u16, elapsed: 0.0, duration: t.duration, curve: t.curve, interruptible: t.interruptible });
+                    l.fade = Some(Fade { transition: ti as u16, from, elapsed: 0.0, duration: t.duration, curve: t.curve, interruptible: t.interruptible });
                 }
             }
             // Advance the playing states. Only the base layer's root motion is
@@ -135,13 +163,17 @@ impl<M: MathBackend> StateMachineInstance<M> {
             if let Some(f) = &mut l.fade {
                 f.elapsed += dt;
                 if f.elapsed >= f.duration {
-                    let label = lrt.transitions[f.transition as usize].label.clone();
+                    let t = &lrt.transitions[f.transition as usize];
                     if let Source::Live(s) = core::mem::replace(&mut l.source, Source::None) {
-                        events.push(state_event(EventKind::StateExited(lrt.states[s.state as usize].name.clone())));
+                        events.push(state_event(EventKind::StateExited(name(s.state)), layer, s.state, None));
                     }
+                    for &s in l.held_states.as_slice() {
+                        events.push(state_event(EventKind::StateExited(name(s)), layer, s, None));
+                    }
+                    l.held_states.clear();
+                    events.push(state_event(EventKind::TransitionFinished(t.label.clone()), layer, t.to, Some(f.from)));
                     l.source = Source::None;
                     l.fade = None;
-                    events.push(state_event(EventKind::TransitionFinished(label)));
                 }
             }
             if layer == 0 {
@@ -169,17 +201,26 @@ fn advance<M: MathBackend>(
     let Some(state) = machine.layers.get(layer).and_then(|l| l.states.get(active.state as usize)) else { return RootMotion::identity() };
     let mut scratch = EventBuffer::default();
     let sink = if fire_events { events } else { &mut scratch };
+    let first = sink.len();
+    let origin = EventOrigin { layer: Some(layer as u16), state: Some(active.state), from: None, clip: None };
     match &state.motion {
-        MotionRt::Empty => {
-            active.normalized += dt as f64;
-            RootMotion::identity()
-        }
+        // No length: its normalized time stays 0 (`ExitTime` / `AtEnd`
+        // never hold on an `Empty` state; the validator warns).
+        MotionRt::Empty => RootMotion::identity(),
         MotionRt::Clip { montage, speed, speed_variable } => {
             let s = speed * speed_variable.map_or(1.0, |v| float(variables, v));
             active.player.set_speed(s);
             let motion = active.player.update(montage, skeleton, &machine.clips, dt, sink);
             if montage.duration_seconds() > 0.0 {
                 active.normalized += (dt * s.abs()) as f64 / montage.duration_seconds();
+                if montage.loop_mode() == crate::sampling::LoopMode::Once {
+                    // A play-once clip that finished has played all of itself.
+                    active.normalized = active.normalized.min(1.0);
+                }
+            }
+            for e in sink.events_from_mut(first) {
+                let clip = montage.sections.get(e.section as usize).map(|s| s.clip as u16);
+                e.origin = EventOrigin { clip, ..origin };
             }
             motion
         }
@@ -195,11 +236,26 @@ fn advance<M: MathBackend>(
             let (r0, r1) = (active.ratio, active.ratio + step);
             active.ratio = r1;
             active.normalized += step.abs();
+            if active.player.take_started_pending() {
+                sink.push(FiredEvent { kind: EventKind::Started, clip_time_seconds: 0.0, section: 0, origin });
+            }
+            // A lap of the blended cycle: `looped` per whole ratio crossed
+            // (at most MAX_EVENT_LAPS per update).
+            let (k0, k1) = (r0.floor() as i64, r1.floor() as i64);
+            let laps = k1.saturating_sub(k0).unsigned_abs().min(crate::montage::timeline::MAX_EVENT_LAPS as u64);
+            for _ in 0..laps {
+                sink.push(FiredEvent { kind: EventKind::Looped, clip_time_seconds: 0.0, section: 0, origin });
+            }
             // Clip events of the dominant sample, on its own timeline.
             if let Some((i, _)) = weights.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)) {
-                let clip = &machine.clips[space.samples()[i].clip];
+                let c = space.samples()[i].clip;
+                let clip = &machine.clips[c];
                 let d = clip.duration_seconds() as f64;
+                let before = sink.len();
                 crate::montage::fire_clip_events_repeating(clip, r0 * d, r1 * d, sink);
+                for e in sink.events_from_mut(before) {
+                    e.origin = EventOrigin { clip: Some(c as u16), ..origin };
+                }
             }
             match root_cache {
                 Some(cache) if *root_motion == RootMotionMode::Extract => blend_space_root_motion_cached(space, skeleton, &machine.clips, motions, weights, r0, r1, cache),
