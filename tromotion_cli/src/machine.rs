@@ -8,7 +8,7 @@ use std::fmt::Write;
 use tromotion_core::gltf::{import_file, GltfImport, ImportOptions};
 use std::sync::Arc;
 use tromotion_core::character::{CharacterRuntime, FrameInput};
-use tromotion_core::state_machine::{StateMachine, StateMachineInstance, Value};
+use tromotion_core::state_machine::{StateMachine, StateMachineDefinition, StateMachineInstance, Value};
 use tromotion_core::{Clip, Skeleton};
 
 /// A model's skeleton and clips, ready to bind a machine to.
@@ -44,15 +44,28 @@ pub fn load_machine(path: &str, model: &Model) -> Result<StateMachine, String> {
     StateMachine::from_ron(&text, path, model.skeleton(), &model.clips).map_err(|e| e.to_string())
 }
 
-/// `validate`: `Ok(report)` when the machine is valid (warnings included),
-/// `Err(report)` when it has errors.
+/// `validate`: every error and warning of the file in one run. `Ok(report)`
+/// when the machine is valid (warnings included), `Err(report)` when it has
+/// errors (all of them, then the warnings).
 pub fn validate(machine_path: &str, model_path: &str) -> Result<String, String> {
     let model = Model::load(model_path)?;
-    let machine = load_machine(machine_path, &model).map_err(|e| format!("{e}\n{machine_path}: invalid"))?;
+    let text = tromotion_core::ron_file::read_text(machine_path).map_err(|e| format!("{e}\n{machine_path}: invalid"))?;
+    // A syntax error stops the parse: it is the one error there is to report.
+    let definition = StateMachineDefinition::from_ron(&text, machine_path).map_err(|e| format!("{e}\n{machine_path}: invalid"))?;
+    let report = StateMachine::validate(&definition, model.skeleton(), &model.clips);
     let mut out = String::new();
-    for w in machine.warnings() {
+    for (i, e) in report.errors.iter().enumerate() {
+        // `main` prefixes the first line with "error: ".
+        let _ = writeln!(out, "{}{machine_path}: {e}", if i == 0 { "" } else { "error: " });
+    }
+    for w in &report.warnings {
         let _ = writeln!(out, "warning: {machine_path}: {w}");
     }
+    if !report.errors.is_empty() {
+        let _ = write!(out, "{machine_path}: invalid ({} errors, {} warnings)", report.errors.len(), report.warnings.len());
+        return Err(out);
+    }
+    let machine = StateMachine::new(definition, model.skeleton(), &model.clips).map_err(|e| format!("{machine_path}: {e}"))?;
     let states: usize = (0..machine.layer_count()).map(|l| (0..).take_while(|&s| machine.state_name(l, s).is_some()).count()).sum();
     let _ = writeln!(
         out,

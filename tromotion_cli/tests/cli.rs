@@ -138,6 +138,15 @@ fn validate_reports_errors_with_exit_code_and_accepts_the_demo_machine() {
             assert!(err.contains(n), "{name}: '{n}' not in {err}");
         }
     }
+    // Every error of a file in one run, then its warnings.
+    let many = text.replace("\"Walk\"", "\"Wlak\"").replace("to: \"Jump\"", "to: \"Jmup\"").replace("Trigger(\"jump\")", "Trigger(\"waving\")").replace("(clip: \"Jump\", loop_mode: Once)", "(clip: \"Jump\")");
+    let path = dir.join("tromotion-cli-many.ron");
+    std::fs::write(&path, many).unwrap();
+    let (ok, _, err) = tromotion(&["validate", path.to_str().unwrap(), "--model", &demo()]);
+    assert!(!ok);
+    for n in ["unknown clip 'Wlak'", "unknown state 'Jmup'", "'waving' is Bool but is used as Trigger", "warning:", "plays once", "invalid (3 errors"] {
+        assert!(err.contains(n), "'{n}' not in {err}");
+    }
     // Warnings do not fail validation.
     let unreachable = text.replace("(from: \"Locomotion\", to: \"Jump\"", "(from: \"Jump\", to: \"Jump\"");
     let path = dir.join("tromotion-cli-unreachable.ron");

@@ -372,3 +372,56 @@ fn suspicious_but_legal_machines_load_with_warnings() {
         assert!(expected.to_string().contains("looping"), "{expected}");
     }
 }
+
+/// Every error and warning of `text` in one run.
+fn report(text: &str) -> ValidationReport {
+    let rig = rig();
+    let definition = StateMachineDefinition::from_ron(text, "broken.sm.ron").unwrap_or_else(|e| panic!("{e}"));
+    StateMachine::validate(&definition, &rig.skeleton, &rig.clips)
+}
+
+#[test]
+fn validation_reports_every_error_of_a_file_at_once() {
+    let mut text = edit(BASE, r#"("Walk", 1.4)"#, r#"("Wlak", 1.4)"#);
+    text = edit(&text, r#"to: "Jump""#, r#"to: "Jmup""#);
+    text = edit(&text, r#"Bool(var: "waving", value: true)"#, r#"Bool(var: "speed", value: true)"#);
+    text = edit(&text, "weight: 0.8", "weight: 1.5");
+    text = edit(&text, r#"mask: "UpperBody""#, r#"mask: "Upper""#);
+    let r = report(&text);
+    let messages: Vec<String> = r.errors.iter().map(ToString::to_string).collect();
+    assert_eq!(r.errors.len(), 5, "{messages:#?}");
+    for needle in ["unknown clip 'Wlak'", "unknown state 'Jmup'", "'speed' is Float but is used as Bool", "weight is 1.5", "unknown mask 'Upper'"] {
+        assert!(messages.iter().any(|m| m.contains(needle)), "'{needle}' not in {messages:#?}");
+    }
+    // `new` still returns the first.
+    assert!(load(&text).unwrap_err().to_string().contains("Wlak"));
+    // A valid machine has no errors.
+    assert!(report(BASE).errors.is_empty());
+}
+
+#[test]
+fn warnings_for_play_once_idles_ends_that_never_come_instant_cycles_and_empty_masks() {
+    // A clip state without loop_mode on a (glTF, play-once) clip: it would freeze after one pass.
+    let text = edit(BASE, r#"(clip: "Wave", loop_mode: Repeat)"#, r#"(clip: "Wave")"#);
+    let w = load(&text).unwrap().warnings().to_vec();
+    assert_eq!(w, [StateMachineWarning::ClipPlaysOnce { layer: "upper".into(), state: "Wave".into(), clip: "Wave".into() }]);
+    assert!(w[0].to_string().contains("loop_mode: Repeat"), "{}", w[0]);
+    // AtEnd on a blend space; AtEnd / ExitTime on Empty; ExitTime > 1 on a play-once clip.
+    let text = edit(BASE, r#"(from: "Locomotion", to: "Jump", conditions: [Trigger("jump")]"#, r#"(from: "Locomotion", to: "Jump", conditions: [AtEnd]"#);
+    assert_eq!(load(&text).unwrap().warnings(), [StateMachineWarning::AtEndOnBlendSpace { layer: "base".into(), state: "Locomotion".into() }]);
+    let text = edit(BASE, r#"conditions: [Bool(var: "waving", value: true)]"#, r#"conditions: [ExitTime(0.5)]"#);
+    let w = load(&text).unwrap().warnings().to_vec();
+    assert!(matches!(&w[..], [StateMachineWarning::NeverHolds { condition, .. }] if condition == "ExitTime(0.5)"), "{w:?}");
+    let text = edit(BASE, "conditions: [AtEnd]", "conditions: [ExitTime(1.5)]");
+    let w = load(&text).unwrap().warnings().to_vec();
+    assert!(matches!(&w[..], [StateMachineWarning::NeverHolds { condition, .. }] if condition == "ExitTime(1.5)"), "{w:?}");
+    // Two unconditional instant transitions forming a cycle.
+    let text = edit(BASE, r#"conditions: [Bool(var: "waving", value: true)], duration: 0.3"#, "duration: 0");
+    let text = edit(&text, r#"conditions: [Bool(var: "waving", value: false)], duration: 0.4"#, "duration: 0");
+    let w = load(&text).unwrap().warnings().to_vec();
+    assert!(matches!(&w[..], [StateMachineWarning::InstantCycle { states, .. }] if states.len() == 3), "{w:?}");
+    assert!(w[0].to_string().contains("Rest -> Wave -> Rest"), "{}", w[0]);
+    // A mask whose only entry has weight 0.
+    let text = edit(BASE, r#"(entries: [(joint: "spine")])"#, r#"(entries: [(joint: "spine", weight: 0.0)])"#);
+    assert_eq!(load(&text).unwrap().warnings(), [StateMachineWarning::EmptyMask { mask: "UpperBody".into() }]);
+}

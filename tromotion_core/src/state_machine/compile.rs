@@ -126,6 +126,47 @@ pub enum StateMachineWarning {
         /// The state.
         state: String,
     },
+    /// `AtEnd` on a blend-space state: a blend space has no end, so the
+    /// condition holds once it has completed a cycle (and from then on).
+    AtEndOnBlendSpace {
+        /// The layer.
+        layer: String,
+        /// The state.
+        state: String,
+    },
+    /// A clip state without `loop_mode` whose clip plays once (glTF clips
+    /// import as play-once): it holds its last frame after one pass.
+    ClipPlaysOnce {
+        /// The layer.
+        layer: String,
+        /// The state.
+        state: String,
+        /// The clip.
+        clip: String,
+    },
+    /// A condition that can never hold (`ExitTime` or `AtEnd` on an `Empty`
+    /// state, `ExitTime` above 1 on a play-once clip).
+    NeverHolds {
+        /// The layer.
+        layer: String,
+        /// The transition (`from -> to`).
+        transition: String,
+        /// The condition.
+        condition: String,
+    },
+    /// Transitions of duration 0 without conditions form a cycle: the layer
+    /// switches state on every update and never settles.
+    InstantCycle {
+        /// The layer.
+        layer: String,
+        /// The states of the cycle, the first repeated at the end.
+        states: Vec<String>,
+    },
+    /// A mask that selects no joint (every weight 0): its layer shows nothing.
+    EmptyMask {
+        /// The mask.
+        mask: String,
+    },
 }
 
 impl core::fmt::Display for StateMachineWarning {
@@ -135,6 +176,20 @@ impl core::fmt::Display for StateMachineWarning {
             StateMachineWarning::AtEndOnLoopingState { layer, state } => {
                 write!(f, "layer '{layer}': a transition from '{state}' waits for AtEnd, which a looping clip reaches only at the end of each loop")
             }
+            StateMachineWarning::AtEndOnBlendSpace { layer, state } => {
+                write!(f, "layer '{layer}': a transition from blend space '{state}' waits for AtEnd; a blend space has no end, so AtEnd holds once it completed a cycle (use ExitTime(1.0) to say so)")
+            }
+            StateMachineWarning::ClipPlaysOnce { layer, state, clip } => write!(
+                f,
+                "layer '{layer}' state '{state}': clip '{clip}' plays once and then holds its last frame (glTF clips import as play-once); add `loop_mode: Repeat` to loop it, or `loop_mode: Once` to keep this and silence the warning"
+            ),
+            StateMachineWarning::NeverHolds { layer, transition, condition } => {
+                write!(f, "layer '{layer}' transition {transition}: {condition} can never hold there (an Empty state has no length; a play-once clip stops at normalized time 1)")
+            }
+            StateMachineWarning::InstantCycle { layer, states } => {
+                write!(f, "layer '{layer}': transitions of duration 0 without conditions form a cycle ({}): the layer switches state on every update and never settles", states.join(" -> "))
+            }
+            StateMachineWarning::EmptyMask { mask } => write!(f, "mask '{mask}' selects no joint (every weight is 0): a layer using it shows nothing"),
         }
     }
 }
@@ -238,171 +293,261 @@ fn check(what: &'static str, value: f32, ok: bool, rule: &'static str, context: 
     }
 }
 
+/// Every problem of a definition: all its errors (none when it can be
+/// used) and its warnings, from [`StateMachine::validate`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ValidationReport {
+    /// Everything that makes the definition unusable, in definition order.
+    pub errors: Vec<StateMachineError>,
+    /// Legal but suspicious things (the machine still runs).
+    pub warnings: Vec<StateMachineWarning>,
+}
+
+/// Unwraps a result, or records its error and evaluates `$on_err` (to skip
+/// the item or use a placeholder), so compiling goes on and finds every error.
+macro_rules! or_record {
+    ($errors:expr, $result:expr, $on_err:expr) => {
+        match $result {
+            Ok(v) => v,
+            Err(e) => {
+                $errors.push(e);
+                $on_err
+            }
+        }
+    };
+}
+
 impl<M: MathBackend> StateMachine<M> {
     /// Validates `definition` and resolves its names against `skeleton` (masks)
-    /// and `clips` (by [`Clip::name`]: the glTF animation names).
+    /// and `clips` (by [`Clip::name`]: the glTF animation names). Returns the
+    /// first error; [`StateMachine::validate`] lists them all.
     pub fn new(definition: StateMachineDefinition, skeleton: &Skeleton<M>, clips: &[Clip<M>]) -> Result<Self, StateMachineError> {
+        let (machine, mut errors, _) = Self::compile(definition, skeleton, clips);
+        match machine {
+            Some(m) if errors.is_empty() => Ok(m),
+            _ => Err(if errors.is_empty() { StateMachineError::NoLayers } else { errors.swap_remove(0) }),
+        }
+    }
+
+    /// Every error and warning of `definition` on `skeleton` and `clips`, in
+    /// one pass (a broken state or transition is reported and skipped, so
+    /// the rest is still checked).
+    pub fn validate(definition: &StateMachineDefinition, skeleton: &Skeleton<M>, clips: &[Clip<M>]) -> ValidationReport {
+        let (_, errors, warnings) = Self::compile(definition.clone(), skeleton, clips);
+        ValidationReport { errors, warnings }
+    }
+
+    fn compile(definition: StateMachineDefinition, skeleton: &Skeleton<M>, clips: &[Clip<M>]) -> (Option<Self>, Vec<StateMachineError>, Vec<StateMachineWarning>) {
+        let mut errors: Vec<StateMachineError> = Vec::new();
         if definition.layers.is_empty() {
-            return Err(StateMachineError::NoLayers);
+            return (None, vec![StateMachineError::NoLayers], Vec::new());
         }
         if definition.layers.len() > MAX_LAYERS {
-            return Err(StateMachineError::BadValue {
-                what: "layer count",
-                value: definition.layers.len() as f32,
-                rule: "at most 8 layers are supported",
-                context: "state machine".into(),
-            });
+            let e = StateMachineError::BadValue { what: "layer count", value: definition.layers.len() as f32, rule: "at most 8 layers are supported", context: "state machine".into() };
+            return (None, vec![e], Vec::new());
         }
         // Indices are stored as u16: refuse what would not fit.
         let too_many = definition.variables.len() > u16::MAX as usize
             || definition.layers.iter().any(|l| l.states.len() > u16::MAX as usize || l.transitions.len() > u16::MAX as usize);
         if too_many {
-            return Err(StateMachineError::BadValue {
+            let e = StateMachineError::BadValue {
                 what: "variable, state or transition count",
                 value: u16::MAX as f32,
                 rule: "at most 65535 variables, states per layer and transitions per layer are supported",
                 context: "state machine".into(),
-            });
+            };
+            return (None, vec![e], Vec::new());
         }
         // Variables.
         let mut variable_index = HashMap::new();
         let mut variables = Vec::new();
         for v in &definition.variables {
-            if variable_index.insert(v.name.clone(), variables.len() as u16).is_some() {
-                return Err(StateMachineError::Duplicate { what: "variable", name: v.name.clone(), context: String::new() });
+            if variable_index.contains_key(&v.name) {
+                errors.push(StateMachineError::Duplicate { what: "variable", name: v.name.clone(), context: String::new() });
+                continue;
             }
+            variable_index.insert(v.name.clone(), variables.len() as u16);
             if let VariableValue::Float(x) = v.value {
-                check("default value", x, true, "use a finite number", &format!("variable '{}'", v.name))?;
+                or_record!(errors, check("default value", x, true, "use a finite number", &format!("variable '{}'", v.name)), ());
             }
             variables.push(VariableRt { name: Arc::from(v.name.as_str()), default: v.value });
         }
-        let var_names = || definition.variables.iter().map(|v| v.name.clone());
+        let var_names = || variables.iter().map(|v| v.name.to_string());
         let lookup_var = |name: &str, expected: &'static str, context: &str| -> Result<u16, StateMachineError> {
             let &i = variable_index.get(name).ok_or_else(|| unknown("variable", name, var_names(), context.to_owned()))?;
-            let actual = definition.variables[i as usize].value.type_name();
+            let actual = variables[i as usize].default.type_name();
             if actual != expected {
                 return Err(StateMachineError::TypeMismatch { name: name.to_owned(), actual, expected, context: context.to_owned() });
             }
             Ok(i)
         };
-        // Masks.
+        let mut warnings = Vec::new();
+        // Masks (one that fails is reported once, not again where it is used).
         let mut masks = HashMap::new();
+        let mut broken_masks = Vec::new();
         for (name, raw) in &definition.masks {
-            masks.insert(name.clone(), raw.build(skeleton).map_err(|source| StateMachineError::Mask { mask: name.clone(), source })?);
+            match raw.build(skeleton) {
+                Ok(mask) => {
+                    if mask.weights().iter().all(|&w| w == 0.0) {
+                        warnings.push(StateMachineWarning::EmptyMask { mask: name.clone() });
+                    }
+                    masks.insert(name.clone(), mask);
+                }
+                Err(source) => {
+                    errors.push(StateMachineError::Mask { mask: name.clone(), source });
+                    broken_masks.push(name.as_str());
+                }
+            }
         }
         let mut own_clips: Vec<Clip<M>> = Vec::new();
         let mut clip_slot: HashMap<(String, bool), usize> = HashMap::new();
         let mut layers = Vec::new();
         let mut layer_names: Vec<&str> = Vec::new();
-        let mut warnings = Vec::new();
         for (li, layer) in definition.layers.iter().enumerate() {
             let lctx = format!("layer '{}'", layer.name);
             if layer_names.contains(&layer.name.as_str()) {
-                return Err(StateMachineError::Duplicate { what: "layer", name: layer.name.clone(), context: String::new() });
+                errors.push(StateMachineError::Duplicate { what: "layer", name: layer.name.clone(), context: String::new() });
+                continue;
             }
             layer_names.push(&layer.name);
             if layer.states.is_empty() {
-                return Err(StateMachineError::EmptyLayer { layer: layer.name.clone() });
+                errors.push(StateMachineError::EmptyLayer { layer: layer.name.clone() });
+                continue;
             }
-            check("weight", layer.weight, (0.0..=1.0).contains(&layer.weight), "use a value in 0..=1", &lctx)?;
+            or_record!(errors, check("weight", layer.weight, (0.0..=1.0).contains(&layer.weight), "use a value in 0..=1", &lctx), ());
             let additive = li > 0 && layer.blend == LayerBlend::Additive;
             let mask = match &layer.mask {
-                Some(m) => Some(masks.get(m).cloned().ok_or_else(|| unknown("mask", m, definition.masks.keys().cloned(), lctx.clone()))?),
+                Some(m) if broken_masks.contains(&m.as_str()) => None,
+                Some(m) => or_record!(errors, masks.get(m).cloned().map(Some).ok_or_else(|| unknown("mask", m, definition.masks.keys().cloned(), lctx.clone())), None),
                 None => None,
             };
             let mut state_index: HashMap<&str, u16> = HashMap::new();
             for s in &layer.states {
-                if state_index.insert(&s.name, state_index.len() as u16).is_some() {
-                    return Err(StateMachineError::Duplicate { what: "state", name: s.name.clone(), context: format!(" in {lctx}") });
+                if state_index.contains_key(s.name.as_str()) {
+                    errors.push(StateMachineError::Duplicate { what: "state", name: s.name.clone(), context: format!(" in {lctx}") });
+                } else {
+                    state_index.insert(&s.name, state_index.len() as u16);
                 }
             }
             let state_names = || layer.states.iter().map(|s| s.name.clone());
             let mut resolve_clip = |name: &str, context: &str, own_clips: &mut Vec<Clip<M>>| resolve_clip(name, context, additive, skeleton, clips, own_clips, &mut clip_slot);
             let mut states = Vec::new();
-            for s in &layer.states {
+            for s in layer.states.iter() {
+                if state_index.get(s.name.as_str()).is_some_and(|&i| i as usize != states.len()) {
+                    // A duplicate (reported above): its index belongs to the first.
+                    continue;
+                }
                 let sctx = format!("{lctx} state '{}'", s.name);
-                let motion = match &s.motion {
-                    Motion::Empty => MotionRt::Empty,
-                    Motion::Clip(c) => {
-                        check("speed", c.speed, true, "use a finite number", &sctx)?;
-                        let clip = resolve_clip(&c.clip, &sctx, &mut own_clips)?;
-                        let speed_variable = match &c.speed_variable {
-                            Some(v) => Some(lookup_var(v, "Float", &sctx)?),
-                            None => None,
-                        };
-                        let def = MontageDefinition { sections: vec![MontageSection::clip(clip)], loop_mode: c.loop_mode, root_motion: c.root_motion, root_joint: None };
-                        let montage = Montage::new(def, skeleton, &own_clips).map_err(|source| StateMachineError::Montage { context: sctx.clone(), source })?;
-                        MotionRt::Clip { montage, speed: c.speed, speed_variable }
-                    }
-                    Motion::BlendSpace1D { variable, samples, speed, root_motion } => {
-                        check("speed", *speed, true, "use a finite number", &sctx)?;
-                        let x = lookup_var(variable, "Float", &sctx)?;
-                        let mut resolved = Vec::new();
-                        for (clip, position) in samples {
-                            resolved.push((resolve_clip(clip, &sctx, &mut own_clips)?, *position));
+                // A broken motion is reported and the state kept as `Empty`,
+                // so transitions to it resolve and are checked too.
+                let motion = (|| -> Result<MotionRt<M>, StateMachineError> {
+                    Ok(match &s.motion {
+                        Motion::Empty => MotionRt::Empty,
+                        Motion::Clip(c) => {
+                            check("speed", c.speed, true, "use a finite number", &sctx)?;
+                            let clip = resolve_clip(&c.clip, &sctx, &mut own_clips)?;
+                            let speed_variable = match &c.speed_variable {
+                                Some(v) => Some(lookup_var(v, "Float", &sctx)?),
+                                None => None,
+                            };
+                            if c.loop_mode.is_none() && own_clips[clip].loop_mode() == crate::sampling::LoopMode::Once {
+                                warnings.push(StateMachineWarning::ClipPlaysOnce { layer: layer.name.clone(), state: s.name.clone(), clip: c.clip.clone() });
+                            }
+                            let def = MontageDefinition { sections: vec![MontageSection::clip(clip)], loop_mode: c.loop_mode, root_motion: c.root_motion, root_joint: None };
+                            let montage = Montage::new(def, skeleton, &own_clips).map_err(|source| StateMachineError::Montage { context: sctx.clone(), source })?;
+                            MotionRt::Clip { montage, speed: c.speed, speed_variable }
                         }
-                        let space = BlendSpace::one_d(&resolved).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?;
-                        let motions = root_motions(skeleton, &own_clips, &space);
-                        MotionRt::BlendSpace { space, x, y: None, speed: *speed, root_motion: *root_motion, motions }
-                    }
-                    Motion::BlendSpace2D { x, y, samples, speed, root_motion } => {
-                        check("speed", *speed, true, "use a finite number", &sctx)?;
-                        let (x, y) = (lookup_var(x, "Float", &sctx)?, lookup_var(y, "Float", &sctx)?);
-                        let mut resolved = Vec::new();
-                        for (clip, position) in samples {
-                            resolved.push((resolve_clip(clip, &sctx, &mut own_clips)?, *position));
+                        Motion::BlendSpace1D { variable, samples, speed, root_motion } => {
+                            check("speed", *speed, true, "use a finite number", &sctx)?;
+                            let x = lookup_var(variable, "Float", &sctx)?;
+                            let mut resolved = Vec::new();
+                            for (clip, position) in samples {
+                                resolved.push((resolve_clip(clip, &sctx, &mut own_clips)?, *position));
+                            }
+                            let space = BlendSpace::one_d(&resolved).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?;
+                            let motions = root_motions(skeleton, &own_clips, &space);
+                            MotionRt::BlendSpace { space, x, y: None, speed: *speed, root_motion: *root_motion, motions }
                         }
-                        let space = BlendSpace::two_d(&resolved).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?;
-                        let motions = root_motions(skeleton, &own_clips, &space);
-                        MotionRt::BlendSpace { space, x, y: Some(y), speed: *speed, root_motion: *root_motion, motions }
-                    }
-                };
+                        Motion::BlendSpace2D { x, y, samples, speed, root_motion } => {
+                            check("speed", *speed, true, "use a finite number", &sctx)?;
+                            let (x, y) = (lookup_var(x, "Float", &sctx)?, lookup_var(y, "Float", &sctx)?);
+                            let mut resolved = Vec::new();
+                            for (clip, position) in samples {
+                                resolved.push((resolve_clip(clip, &sctx, &mut own_clips)?, *position));
+                            }
+                            let space = BlendSpace::two_d(&resolved).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?;
+                            let motions = root_motions(skeleton, &own_clips, &space);
+                            MotionRt::BlendSpace { space, x, y: Some(y), speed: *speed, root_motion: *root_motion, motions }
+                        }
+                    })
+                })();
+                let motion = or_record!(errors, motion, MotionRt::Empty);
                 states.push(StateRt { name: Arc::from(s.name.as_str()), motion, slots: Vec::new() });
             }
-            let initial = *state_index.get(layer.initial.as_str()).ok_or_else(|| unknown("state", &layer.initial, state_names(), format!("{lctx} initial")))?;
+            let initial = or_record!(errors, state_index.get(layer.initial.as_str()).copied().ok_or_else(|| unknown("state", &layer.initial, state_names(), format!("{lctx} initial"))), 0);
             let mut transitions = Vec::new();
             for (ti, t) in layer.transitions.iter().enumerate() {
                 let tctx = format!("{lctx} transition {ti} ({} -> {})", t.from, t.to);
+                let before = errors.len();
                 let from = if t.from == "*" {
                     None
                 } else {
-                    Some(*state_index.get(t.from.as_str()).ok_or_else(|| unknown("state", &t.from, state_names().chain(["*".to_owned()]), tctx.clone()))?)
+                    or_record!(errors, state_index.get(t.from.as_str()).copied().map(Some).ok_or_else(|| unknown("state", &t.from, state_names().chain(["*".to_owned()]), tctx.clone())), None)
                 };
-                let to = *state_index.get(t.to.as_str()).ok_or_else(|| unknown("state", &t.to, state_names(), tctx.clone()))?;
-                check("duration", t.duration, t.duration >= 0.0, "use seconds >= 0", &tctx)?;
-                check("offset", t.offset, (0.0..=1.0).contains(&t.offset), "use a ratio in 0..=1", &tctx)?;
+                let to = or_record!(errors, state_index.get(t.to.as_str()).copied().ok_or_else(|| unknown("state", &t.to, state_names(), tctx.clone())), 0);
+                or_record!(errors, check("duration", t.duration, t.duration >= 0.0, "use seconds >= 0", &tctx), ());
+                or_record!(errors, check("offset", t.offset, (0.0..=1.0).contains(&t.offset), "use a ratio in 0..=1", &tctx), ());
+                let from_motion = from.and_then(|f| states.get(f as usize)).map(|s: &StateRt<M>| &s.motion);
                 let mut conditions = Vec::new();
                 for c in &t.conditions {
-                    conditions.push(match c {
-                        Condition::Float { var, op, value, tolerance } => {
-                            check("value", *value, true, "use a finite number", &tctx)?;
-                            check("tolerance", *tolerance, *tolerance >= 0.0, "use a value >= 0", &tctx)?;
-                            ConditionRt::Float { var: lookup_var(var, "Float", &tctx)?, op: *op, value: *value, tolerance: *tolerance }
-                        }
-                        Condition::Int { var, op, value } => ConditionRt::Int { var: lookup_var(var, "Int", &tctx)?, op: *op, value: *value },
-                        Condition::Bool { var, value } => ConditionRt::Bool { var: lookup_var(var, "Bool", &tctx)?, value: *value },
-                        Condition::Trigger(var) => ConditionRt::Trigger(lookup_var(var, "Trigger", &tctx)?),
-                        Condition::ExitTime(r) => {
-                            check("exit time", *r, *r >= 0.0, "use a ratio >= 0", &tctx)?;
-                            ConditionRt::ExitTime(*r)
-                        }
-                        Condition::AtEnd => {
-                            if let Some(f) = from {
-                                if let MotionRt::Clip { montage, .. } = &states[f as usize].motion {
-                                    if montage.loop_mode() != crate::sampling::LoopMode::Once {
+                    let condition = (|| -> Result<ConditionRt, StateMachineError> {
+                        Ok(match c {
+                            Condition::Float { var, op, value, tolerance } => {
+                                check("value", *value, true, "use a finite number", &tctx)?;
+                                check("tolerance", *tolerance, *tolerance >= 0.0, "use a value >= 0", &tctx)?;
+                                ConditionRt::Float { var: lookup_var(var, "Float", &tctx)?, op: *op, value: *value, tolerance: *tolerance }
+                            }
+                            Condition::Int { var, op, value } => ConditionRt::Int { var: lookup_var(var, "Int", &tctx)?, op: *op, value: *value },
+                            Condition::Bool { var, value } => ConditionRt::Bool { var: lookup_var(var, "Bool", &tctx)?, value: *value },
+                            Condition::Trigger(var) => ConditionRt::Trigger(lookup_var(var, "Trigger", &tctx)?),
+                            Condition::ExitTime(r) => {
+                                check("exit time", *r, *r >= 0.0, "use a ratio >= 0", &tctx)?;
+                                let once = matches!(from_motion, Some(MotionRt::Clip { montage, .. }) if montage.loop_mode() == crate::sampling::LoopMode::Once);
+                                if matches!(from_motion, Some(MotionRt::Empty)) || (once && *r > 1.0) {
+                                    warnings.push(StateMachineWarning::NeverHolds { layer: layer.name.clone(), transition: format!("{} -> {}", t.from, t.to), condition: format!("ExitTime({r})") });
+                                }
+                                ConditionRt::ExitTime(*r)
+                            }
+                            Condition::AtEnd => {
+                                match from_motion {
+                                    Some(MotionRt::Clip { montage, .. }) if montage.loop_mode() != crate::sampling::LoopMode::Once => {
                                         warnings.push(StateMachineWarning::AtEndOnLoopingState { layer: layer.name.clone(), state: t.from.clone() });
                                     }
+                                    Some(MotionRt::BlendSpace { .. }) => warnings.push(StateMachineWarning::AtEndOnBlendSpace { layer: layer.name.clone(), state: t.from.clone() }),
+                                    Some(MotionRt::Empty) => {
+                                        warnings.push(StateMachineWarning::NeverHolds { layer: layer.name.clone(), transition: format!("{} -> {}", t.from, t.to), condition: "AtEnd".into() })
+                                    }
+                                    _ => {}
                                 }
+                                ConditionRt::AtEnd
                             }
-                            ConditionRt::AtEnd
-                        }
-                    });
+                        })
+                    })();
+                    if let Some(c) = or_record!(errors, condition.map(Some), None) {
+                        conditions.push(c);
+                    }
+                }
+                if errors.len() > before {
+                    // Reported: the transition is left out, the rest still checked.
+                    continue;
                 }
                 transitions.push(TransitionRt { from, to, conditions, duration: t.duration, curve: t.curve, offset: t.offset, interruptible: t.interruptible, label: Arc::from(format!("{}->{}", t.from, t.to).as_str()) });
             }
             // Reachability from the initial state.
             let mut reached = vec![false; states.len()];
-            reached[initial as usize] = true;
+            if let Some(r) = reached.get_mut(initial as usize) {
+                *r = true;
+            }
             let mut changed = true;
             while changed {
                 changed = false;
@@ -416,13 +561,19 @@ impl<M: MathBackend> StateMachine<M> {
             }
             for (i, r) in reached.iter().enumerate() {
                 if !r {
-                    warnings.push(StateMachineWarning::UnreachableState { layer: layer.name.clone(), state: layer.states[i].name.clone() });
+                    warnings.push(StateMachineWarning::UnreachableState { layer: layer.name.clone(), state: states[i].name.to_string() });
                 }
+            }
+            if let Some(cycle) = instant_cycle(&transitions, states.len()) {
+                warnings.push(StateMachineWarning::InstantCycle { layer: layer.name.clone(), states: cycle.iter().map(|&s| states[s as usize].name.to_string()).collect() });
             }
             layers.push(LayerRt { name: Arc::from(layer.name.as_str()), weight: layer.weight, mask, blend: layer.blend, initial, states, transitions, held: HeldLayout::default() });
         }
+        if !errors.is_empty() {
+            return (None, errors, warnings);
+        }
         let (cursor_count, held_vec3, held_quat) = lay_out_scratch(&mut layers, skeleton.joint_count(), &own_clips);
-        Ok(Self {
+        let machine = Self {
             definition,
             variables,
             variable_index,
@@ -435,8 +586,9 @@ impl<M: MathBackend> StateMachine<M> {
             held_vec3,
             held_quat,
             clips: own_clips,
-            warnings,
-        })
+            warnings: warnings.clone(),
+        };
+        (Some(machine), errors, warnings)
     }
 
     /// Legal but suspicious things found while validating.
@@ -492,6 +644,30 @@ impl<M: MathBackend> StateMachine<M> {
 
 /// Resolves a clip name to the machine's own clip list (additive copies, made
 /// relative to their first frame, for additive layers).
+/// A cycle of transitions that fire on every update (duration 0, no
+/// conditions), as its states in order, if the layer has one: such a layer
+/// switches state every update and never settles.
+fn instant_cycle(transitions: &[TransitionRt], state_count: usize) -> Option<Vec<u16>> {
+    let always = |t: &&TransitionRt| t.duration <= 0.0 && t.conditions.is_empty();
+    // The first transition that applies to a state fires when its
+    // conditions hold: if that one always holds, it always decides.
+    let first_fires = |s: u16| transitions.iter().find(|t| t.from.map_or(t.to != s, |f| f == s)).filter(always).map(|t| t.to);
+    for start in 0..state_count as u16 {
+        let mut path = vec![start];
+        let mut s = start;
+        while let Some(n) = first_fires(s) {
+            if let Some(i) = path.iter().position(|&p| p == n) {
+                let mut cycle = path[i..].to_vec();
+                cycle.push(n);
+                return Some(cycle);
+            }
+            path.push(n);
+            s = n;
+        }
+    }
+    None
+}
+
 fn resolve_clip<M: MathBackend>(
     name: &str,
     context: &str,

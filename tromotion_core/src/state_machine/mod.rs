@@ -24,7 +24,7 @@ mod snapshot;
 mod update;
 mod variables;
 
-pub use compile::{EventNames, StateMachine, StateMachineError, StateMachineWarning, VariableId};
+pub use compile::{EventNames, StateMachine, StateMachineError, StateMachineWarning, ValidationReport, VariableId};
 pub use curves::CurveBinding;
 pub use definition::*;
 pub use evaluate::StateMachineContext;

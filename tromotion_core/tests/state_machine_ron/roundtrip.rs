@@ -146,7 +146,8 @@ fn a_definition_using_every_feature_round_trips_and_compiles() {
 
     let rig = rig();
     let machine = StateMachine::new(back, &rig.skeleton, &rig.clips).unwrap_or_else(|e| panic!("{e}"));
-    assert!(machine.warnings().is_empty(), "{:?}", machine.warnings());
+    // "Land" leaves `loop_mode` out on a play-once clip, on purpose: the one warning.
+    assert_eq!(machine.warnings(), [StateMachineWarning::ClipPlaysOnce { layer: "base".into(), state: "Land".into(), clip: "Idle".into() }]);
     assert_eq!(machine.definition(), &definition);
     assert_eq!(machine.layer_count(), 4);
     // Drive it through most of its states; every pose stays finite.
