@@ -1,0 +1,211 @@
+//! A self-contained mutation fuzzer for the RON state machine loader (no
+//! nightly toolchain needed). Mutates the demo machine and a machine using
+//! every feature: byte flips, insertions, deletions, splices, and RON-aware
+//! swaps (names for other names, numbers for NaN / inf / huge / negative
+//! values, enum variants for others). Every input goes through
+//! `StateMachine::validate` and `StateMachine::from_ron`; every machine that
+//! loads plays 40 frames with random variable changes (update, evaluate,
+//! snapshot and restore). A panic is a bug: the input is written to
+//! `target/fuzz-state-machine-crash.ron` and the run fails.
+//!
+//! `cargo run --release -p tromotion_core --example fuzz_state_machine -- SECONDS`
+use std::time::{Duration, Instant};
+use tromotion_core::gltf::{import_file, ImportOptions};
+use tromotion_core::state_machine::*;
+use tromotion_core::*;
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+const WORDS: &[&str] = &[
+    "\"Idle\"",
+    "\"Walk\"",
+    "\"Run\"",
+    "\"Jump\"",
+    "\"Wave\"",
+    "\"*\"",
+    "\"speed\"",
+    "\"jump\"",
+    "\"waving\"",
+    "\"spine\"",
+    "\"UpperBody\"",
+    "\"Locomotion\"",
+    "\"Rest\"",
+    "\"\"",
+    "Float(0.0)",
+    "Bool(true)",
+    "Int(3)",
+    "Trigger",
+    "Once",
+    "Repeat",
+    "PingPong",
+    "Extract",
+    "Off",
+    "KeepInPose",
+    "Override",
+    "Additive",
+    "Empty",
+    "AtEnd",
+    "ExitTime(1.5)",
+    "Linear",
+    "Smooth",
+    "Gt",
+    "Eq",
+    "Some(",
+    "None",
+    "[]",
+    "()",
+    "{}",
+    ",",
+    "(",
+    ")",
+    "[",
+    "]",
+    ":",
+];
+const NUMBERS: &[&str] = &["0", "0.0", "-1.0", "1e30", "-1e30", "NaN", "inf", "-inf", "1e-40", "65535", "65536", "4294967296", "0.5", "2.0"];
+
+fn mutate(rng: &mut Rng, text: &str) -> Vec<u8> {
+    let mut b = text.as_bytes().to_vec();
+    for _ in 0..1 + rng.below(6) {
+        if b.is_empty() {
+            b.push(b'(');
+        }
+        let at = rng.below(b.len());
+        match rng.below(9) {
+            0 => b[at] ^= 1 << rng.below(8),
+            1 => b[at] = rng.next() as u8,
+            2 => b.insert(at, rng.next() as u8),
+            3 => drop(b.remove(at)),
+            4 => b.truncate(at),
+            5 => {
+                let (from, len) = (rng.below(b.len()), rng.below(200));
+                let chunk: Vec<u8> = b[from..(from + len).min(b.len())].to_vec();
+                let at = rng.below(b.len() + 1);
+                b.splice(at..at, chunk);
+            }
+            6 | 7 => {
+                // Replace the token at `at` (a run of word characters or a
+                // quoted string) with a dictionary word or number.
+                let is_word = |c: u8| c.is_ascii_alphanumeric() || c == b'_' || c == b'.' || c == b'-';
+                let (mut s, mut e) = (at, at);
+                if b[at] == b'"' {
+                    e = at + 1 + b[at + 1..].iter().position(|&c| c == b'"').map_or(0, |p| p + 1);
+                } else {
+                    while s > 0 && is_word(b[s - 1]) {
+                        s -= 1;
+                    }
+                    while e < b.len() && is_word(b[e]) {
+                        e += 1;
+                    }
+                }
+                let pick = if rng.below(2) == 0 { WORDS[rng.below(WORDS.len())] } else { NUMBERS[rng.below(NUMBERS.len())] };
+                b.splice(s..e.min(b.len()), pick.bytes());
+            }
+            _ => {
+                // Duplicate a line (repeated names, extra layers, states…).
+                let lines: Vec<&[u8]> = b.split(|&c| c == b'\n').collect();
+                let line = lines[rng.below(lines.len())].to_vec();
+                let at = rng.below(b.len() + 1);
+                b.splice(at..at, line.into_iter().chain([b'\n']));
+            }
+        }
+    }
+    b
+}
+
+fn main() {
+    let seconds: u64 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(10);
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo");
+    let import = import_file::<GlamBackend>(format!("{dir}/character.glb"), &ImportOptions::default()).expect("demo character");
+    let skeleton = import.skeletons[0].skeleton.clone();
+    let clips: Vec<Clip> = import.clips.iter().map(|c| c.clip.clone()).collect();
+    let mut seeds = vec![std::fs::read_to_string(format!("{dir}/character.sm.ron")).expect("demo machine")];
+    let everything = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/state_machine_ron.rs");
+    if let Ok(text) = std::fs::read_to_string(everything) {
+        // The test suite's BASE machine (between its raw-string quotes).
+        if let Some(start) = text.find("pub const BASE: &str = r#\"") {
+            let body = &text[start + 26..];
+            if let Some(end) = body.find("\"#;") {
+                seeds.push(body[..end].to_owned());
+            }
+        }
+    }
+    let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+    let deadline = Instant::now() + Duration::from_secs(seconds);
+    let (mut runs, mut parsed, mut loaded, mut frames) = (0u64, 0u64, 0u64, 0u64);
+    let mut pose = skeleton.rest_pose().to_vec();
+    let mut events = EventBuffer::with_capacity(64);
+    while Instant::now() < deadline {
+        for _ in 0..64 {
+            let which = rng.below(seeds.len());
+            let input = mutate(&mut rng, &seeds[which]);
+            runs += 1;
+            let seed = rng.next();
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                let mut rng = Rng(seed | 1);
+                let Ok(text) = ron_file::text_from_bytes(input.clone(), "fuzz.ron") else { return (false, false, 0) };
+                let Ok(definition) = StateMachineDefinition::from_ron(&text, "fuzz.ron") else { return (false, false, 0) };
+                let report = StateMachine::validate(&definition, &skeleton, &clips);
+                let Ok(machine) = StateMachine::new(definition, &skeleton, &clips) else {
+                    assert!(!report.errors.is_empty(), "new failed but validate found no error");
+                    return (true, false, 0);
+                };
+                assert!(report.errors.is_empty(), "new succeeded but validate found errors");
+                let mut instance = StateMachineInstance::new(&machine);
+                let mut context = StateMachineContext::new(&machine, &skeleton);
+                let names: Vec<String> = machine.variable_names().map(str::to_owned).collect();
+                let mut n = 0;
+                for frame in 0..40 {
+                    if let Some(name) = names.get(rng.below(names.len() + 2)) {
+                        let v = [0.0f32, 1.4, 3.5, -2.0, 100.0][rng.below(5)];
+                        let _ = instance.set_float(&machine, name, v);
+                        let _ = instance.set_bool(&machine, name, rng.below(2) == 0);
+                        let _ = instance.set_int(&machine, name, rng.below(10) as i32);
+                        let _ = instance.set_trigger(&machine, name);
+                    }
+                    events.clear();
+                    let dt = [1.0 / 60.0, 0.0, 0.5, 1e-7][rng.below(4)];
+                    instance.update(&machine, &skeleton, dt, &mut events);
+                    if instance.evaluate(&machine, &skeleton, &mut context, &mut pose).is_ok() {
+                        assert!(pose.iter().all(JointTransform::is_finite), "non-finite pose at frame {frame}");
+                    }
+                    if frame == 20 {
+                        let snapshot = instance.snapshot(&machine, Some(&context));
+                        let mut fresh = StateMachineContext::new(&machine, &skeleton);
+                        if let Ok(restored) = StateMachineInstance::restore(&machine, &snapshot, Some(&mut fresh)) {
+                            instance = restored;
+                            context = fresh;
+                        }
+                    }
+                    n += 1;
+                }
+                (true, true, n)
+            }));
+            match result {
+                Ok((p, l, n)) => {
+                    parsed += p as u64;
+                    loaded += l as u64;
+                    frames += n;
+                }
+                Err(_) => {
+                    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../target/fuzz-state-machine-crash.ron");
+                    let _ = std::fs::write(path, &input);
+                    eprintln!("PANIC after {runs} inputs; input written to {path}");
+                    std::process::exit(1);
+                }
+            }
+        }
+    }
+    println!("{runs} inputs in {seconds} s: {parsed} parsed, {loaded} loaded and played ({frames} frames), no panic");
+}
