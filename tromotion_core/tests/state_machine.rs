@@ -728,3 +728,98 @@ fn every_entered_state_exits_exactly_once_and_only_when_no_longer_shown() {
         assert_eq!(*c, i32::from(*s == shown), "state {s}: entered − exited after settling");
     }
 }
+
+// ---- interruption control, except lists, Bézier curves ---------------------------
+
+#[test]
+fn any_state_transitions_do_not_leave_their_except_states() {
+    let rig = rig();
+    let t = r#"(from: "*", to: "Hit", conditions: [Trigger("hit")], duration: 0, except: ["C"]), (from: "LA", to: "C", conditions: [Bool(var: "c", value: true)], duration: 0)"#;
+    let mut r = run(&rig, r#"(name: "hit", value: Trigger), (name: "c", value: Bool(false))"#, "LA", t);
+    r.set_bool("c", true);
+    r.step();
+    assert_eq!(r.state(), "C");
+    r.trigger("hit");
+    r.steps(3);
+    assert_eq!((r.state(), r.get("hit")), ("C", Value::Trigger(true)), "C is excepted: the trigger waits");
+    // From any other state it fires.
+    let mut r = run(&rig, r#"(name: "hit", value: Trigger), (name: "c", value: Bool(false))"#, "LA", t);
+    r.trigger("hit");
+    r.step();
+    assert_eq!(r.state(), "Hit");
+}
+
+#[test]
+fn interruption_modes_choose_which_transitions_interrupt_a_fade_and_in_which_order() {
+    let rig = rig();
+    // LA -> B fades over 0.5 s; during it, "x" offers a way out of the source (LA -> C)
+    // and one out of the destination (B -> Hit).
+    let fade = |mode: &str| {
+        format!(
+            r#"(from: "LA", to: "B", conditions: [Bool(var: "b", value: true)], duration: 0.5, interruption: {mode}),
+               (from: "LA", to: "C", conditions: [Bool(var: "x", value: true)], duration: 0.25),
+               (from: "B", to: "Hit", conditions: [Bool(var: "x", value: true)], duration: 0.25)"#
+        )
+    };
+    let vars = r#"(name: "b", value: Bool(false)), (name: "x", value: Bool(false))"#;
+    for (mode, after) in [("None", "B"), ("Destination", "Hit"), ("Source", "C"), ("SourceThenDestination", "C"), ("DestinationThenSource", "Hit")] {
+        let mut r = run(&rig, vars, "LA", &fade(mode));
+        r.set_bool("b", true);
+        r.steps(2);
+        r.set_bool("b", false);
+        r.set_bool("x", true);
+        r.step();
+        assert_eq!(r.state(), after, "{mode}");
+        if after == "C" {
+            // Left from the source: the event names the state actually left.
+            let started = r.ev.events().iter().find(|e| matches!(e.kind, EventKind::TransitionStarted(_))).unwrap();
+            assert_eq!(r.m.event_names(started).from.map(|s| &**s), Some("LA"), "{mode}");
+            assert!(r.status().from_held_pose, "{mode}: blends from the held pose");
+        }
+    }
+    // `interruptible: false` is `None`, whatever `interruption` says.
+    let t = fade("Source").replacen("interruption: Source", "interruption: Source, interruptible: false", 1);
+    let mut r = run(&rig, vars, "LA", &t);
+    r.set_bool("b", true);
+    r.steps(2);
+    r.set_bool("x", true);
+    r.step();
+    assert_eq!(r.state(), "B");
+}
+
+#[test]
+fn bezier_fade_curves_shape_the_weight_and_are_validated() {
+    let ease = FadeCurve::Bezier(0.42, 0.0, 0.58, 1.0);
+    assert!((ease.apply(0.5) - 0.5).abs() < 1e-4, "symmetric ease: {}", ease.apply(0.5));
+    assert!(ease.apply(0.1) < 0.1 && ease.apply(0.9) > 0.9, "eases in and out");
+    let mut last = 0.0;
+    for i in 0..=100 {
+        let w = ease.apply(i as f32 / 100.0);
+        assert!(w >= last - 1e-6, "monotonic at {i}");
+        last = w;
+    }
+    assert_eq!((ease.apply(0.0), ease.apply(1.0)), (0.0, 1.0));
+    // The linear control points give the linear curve.
+    let linear = FadeCurve::Bezier(1.0 / 3.0, 1.0 / 3.0, 2.0 / 3.0, 2.0 / 3.0);
+    for t in [0.1f32, 0.37, 0.8] {
+        assert!((linear.apply(t) - t).abs() < 1e-4, "{t}");
+    }
+    // In a machine: the cross-fade weight follows the curve.
+    let rig = rig();
+    let t = r#"(from: "LA", to: "B", conditions: [Bool(var: "b", value: true)], duration: 0.5, curve: Bezier(0.42, 0.0, 0.58, 1.0))"#;
+    let mut r = run(&rig, r#"(name: "b", value: Bool(false))"#, "LA", t);
+    r.set_bool("b", true);
+    r.steps(2);
+    let w = ease.apply(2.0 / 8.0);
+    assert!((r.pose[0].translation.x - 10.0 * w).abs() < TOL, "x {} vs {}", r.pose[0].translation.x, 10.0 * w);
+    // Control points outside 0..=1 in x are errors.
+    let bad = format!(r#"(variables: [(name: "b", value: Bool(false))], layers: [(name: "base", initial: "LA", states: [{STATES}], transitions: [(from: "LA", to: "B", curve: Bezier(1.5, 0.0, 0.5, 1.0))])])"#);
+    let err = StateMachine::from_ron(&bad, "bad.ron", &rig.skeleton, &rig.clips).err().unwrap().to_string();
+    assert!(err.contains("Bezier x1 is 1.5"), "{err}");
+    // `except` only on "*", with known states.
+    let bad = format!(r#"(variables: [], layers: [(name: "base", initial: "LA", states: [{STATES}], transitions: [(from: "LA", to: "B", except: ["C"]), (from: "*", to: "C", except: ["Nope"])])])"#);
+    let definition = StateMachineDefinition::from_ron(&bad, "bad.ron").unwrap();
+    let errors: Vec<String> = StateMachine::validate(&definition, &rig.skeleton, &rig.clips).errors.iter().map(ToString::to_string).collect();
+    assert!(errors.iter().any(|e| e.contains("only applies to transitions from \"*\"")), "{errors:?}");
+    assert!(errors.iter().any(|e| e.contains("unknown state 'Nope'")), "{errors:?}");
+}

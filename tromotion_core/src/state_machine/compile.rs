@@ -238,8 +238,24 @@ pub(crate) struct TransitionRt {
     pub curve: FadeCurve,
     pub offset: f32,
     pub interruptible: bool,
+    /// Which transitions may interrupt the fade (`None` when not interruptible).
+    pub interruption: Interruption,
+    /// `"*"` transitions: the states it does not leave.
+    pub except: Vec<u16>,
     /// `"from->to"`, for transition events.
     pub label: Arc<str>,
+}
+
+impl TransitionRt {
+    /// Whether the transition leaves state `s` (its own `from`, or any state
+    /// but its destination and its `except` list for `"*"`).
+    #[inline]
+    pub(crate) fn applies_to(&self, s: u16) -> bool {
+        match self.from {
+            Some(f) => f == s,
+            None => self.to != s && !self.except.contains(&s),
+        }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -497,6 +513,22 @@ impl<M: MathBackend> StateMachine<M> {
                 let to = or_record!(errors, state_index.get(t.to.as_str()).copied().ok_or_else(|| unknown("state", &t.to, state_names(), tctx.clone())), 0);
                 or_record!(errors, check("duration", t.duration, t.duration >= 0.0, "use seconds >= 0", &tctx), ());
                 or_record!(errors, check("offset", t.offset, (0.0..=1.0).contains(&t.offset), "use a ratio in 0..=1", &tctx), ());
+                if let FadeCurve::Bezier(x1, y1, x2, y2) = t.curve {
+                    for (what, v, ok) in [("Bezier x1", x1, (0.0..=1.0).contains(&x1)), ("Bezier x2", x2, (0.0..=1.0).contains(&x2)), ("Bezier y1", y1, true), ("Bezier y2", y2, true)] {
+                        or_record!(errors, check(what, v, ok, "x control points must be in 0..=1 (y may overshoot), all finite", &tctx), ());
+                    }
+                }
+                let mut except = Vec::new();
+                for name in &t.except {
+                    if t.from != "*" {
+                        errors.push(StateMachineError::BadValue { what: "except list", value: t.except.len() as f32, rule: "`except` only applies to transitions from \"*\"", context: tctx.clone() });
+                        break;
+                    }
+                    match state_index.get(name.as_str()) {
+                        Some(&i) => except.push(i),
+                        None => errors.push(unknown("state", name, state_names(), format!("{tctx} except"))),
+                    }
+                }
                 let from_motion = from.and_then(|f| states.get(f as usize)).map(|s: &StateRt<M>| &s.motion);
                 let mut conditions = Vec::new();
                 for c in &t.conditions {
@@ -541,7 +573,19 @@ impl<M: MathBackend> StateMachine<M> {
                     // Reported: the transition is left out, the rest still checked.
                     continue;
                 }
-                transitions.push(TransitionRt { from, to, conditions, duration: t.duration, curve: t.curve, offset: t.offset, interruptible: t.interruptible, label: Arc::from(format!("{}->{}", t.from, t.to).as_str()) });
+                let interruption = if t.interruptible { t.interruption } else { Interruption::None };
+                transitions.push(TransitionRt {
+                    from,
+                    to,
+                    conditions,
+                    duration: t.duration,
+                    curve: t.curve,
+                    offset: t.offset,
+                    interruptible: interruption != Interruption::None,
+                    interruption,
+                    except,
+                    label: Arc::from(format!("{}->{}", t.from, t.to).as_str()),
+                });
             }
             // Reachability from the initial state.
             let mut reached = vec![false; states.len()];
@@ -552,7 +596,7 @@ impl<M: MathBackend> StateMachine<M> {
             while changed {
                 changed = false;
                 for t in &transitions {
-                    let from_reached = t.from.map_or(true, |f| reached[f as usize]);
+                    let from_reached = t.from.map_or_else(|| reached.iter().enumerate().any(|(s, &r)| r && !t.except.contains(&(s as u16))), |f| reached[f as usize]);
                     if from_reached && !reached[t.to as usize] {
                         reached[t.to as usize] = true;
                         changed = true;
@@ -651,7 +695,7 @@ fn instant_cycle(transitions: &[TransitionRt], state_count: usize) -> Option<Vec
     let always = |t: &&TransitionRt| t.duration <= 0.0 && t.conditions.is_empty();
     // The first transition that applies to a state fires when its
     // conditions hold: if that one always holds, it always decides.
-    let first_fires = |s: u16| transitions.iter().find(|t| t.from.map_or(t.to != s, |f| f == s)).filter(always).map(|t| t.to);
+    let first_fires = |s: u16| transitions.iter().find(|t| t.applies_to(s)).filter(always).map(|t| t.to);
     for start in 0..state_count as u16 {
         let mut path = vec![start];
         let mut s = start;

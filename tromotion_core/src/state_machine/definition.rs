@@ -192,13 +192,19 @@ pub struct ClipMotion {
 }
 
 /// Cross-fade weight curve.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub enum FadeCurve {
     /// Weight grows linearly.
     #[default]
     Linear,
     /// Smoothstep: eases in and out.
     Smooth,
+    /// A cubic Bézier from (0, 0) to (1, 1) with control points `(x1, y1)`
+    /// and `(x2, y2)`, x the fade's progress and y the weight, as CSS's
+    /// `cubic-bezier(x1, y1, x2, y2)`: `Bezier(0.42, 0.0, 0.58, 1.0)` eases
+    /// in and out. `x1` and `x2` must be in `0..=1` (so the curve is a
+    /// function of progress); `y1`, `y2` may overshoot.
+    Bezier(f32, f32, f32, f32),
 }
 
 impl FadeCurve {
@@ -209,8 +215,54 @@ impl FadeCurve {
         match self {
             FadeCurve::Linear => t,
             FadeCurve::Smooth => t * t * (3.0 - 2.0 * t),
+            FadeCurve::Bezier(x1, y1, x2, y2) => {
+                // B(s) = 3(1-s)²s·p1 + 3(1-s)s²·p2 + s³: find s with x(s) = t
+                // (x is monotonic for x1, x2 in 0..=1), then return y(s).
+                let bez = |s: f32, p1: f32, p2: f32| ((1.0 - 3.0 * p2 + 3.0 * p1) * s + (3.0 * p2 - 6.0 * p1)) * s * s + 3.0 * p1 * s;
+                let slope = |s: f32, p1: f32, p2: f32| 3.0 * (1.0 - 3.0 * p2 + 3.0 * p1) * s * s + 2.0 * (3.0 * p2 - 6.0 * p1) * s + 3.0 * p1;
+                let mut s = t;
+                for _ in 0..8 {
+                    let d = slope(s, x1, x2);
+                    if d.abs() < 1e-6 {
+                        break;
+                    }
+                    s = (s - (bez(s, x1, x2) - t) / d).clamp(0.0, 1.0);
+                }
+                if (bez(s, x1, x2) - t).abs() > 1e-5 {
+                    // Newton stalled (a flat stretch): bisection, x is monotonic.
+                    let (mut lo, mut hi) = (0.0f32, 1.0f32);
+                    for _ in 0..32 {
+                        s = 0.5 * (lo + hi);
+                        if bez(s, x1, x2) < t { lo = s } else { hi = s }
+                    }
+                }
+                bez(s, y1, y2)
+            }
         }
     }
+}
+
+/// Which transitions may interrupt a cross-fade while it blends (Unity's
+/// interruption source). `"*"` transitions take part in every mode but
+/// `None`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Interruption {
+    /// Nothing interrupts the fade (the same as `interruptible: false`).
+    None,
+    /// Transitions out of the destination state (the default).
+    #[default]
+    Destination,
+    /// Transitions out of the source state, while it still plays (a fade
+    /// from an interrupted fade's held pose has no source state).
+    Source,
+    /// The source's transitions first, then the destination's.
+    SourceThenDestination,
+    /// The destination's transitions first, then the source's.
+    DestinationThenSource,
+}
+
+fn is_default<T: Default + PartialEq>(x: &T) -> bool {
+    *x == T::default()
 }
 
 fn default_duration() -> f32 {
@@ -246,9 +298,17 @@ pub struct TransitionDef {
     /// Where the destination starts, as a ratio of its length.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub offset: f32,
-    /// Whether another transition may interrupt this one while it blends.
+    /// Whether another transition may interrupt this one while it blends
+    /// (`false` is `interruption: None`).
     #[serde(default = "yes", skip_serializing_if = "is_true")]
     pub interruptible: bool,
+    /// Which transitions may interrupt it, in which priority order.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub interruption: Interruption,
+    /// For `"*"` transitions: the states it does not leave (`*->Stagger`
+    /// with `except: ["Death"]` cannot leave `Death`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub except: Vec<String>,
 }
 
 /// Comparison operators.

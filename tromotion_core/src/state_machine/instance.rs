@@ -2,7 +2,7 @@
 //! active state, the cross-fade in progress and its source.
 
 use super::compile::{MotionRt, StateMachine, VariableId};
-use super::definition::{FadeCurve, VariableValue};
+use super::definition::{FadeCurve, Interruption, VariableValue};
 use crate::blend_space::RootMotionCache;
 use crate::math::{GlamBackend, MathBackend};
 use crate::montage::MontagePlayer;
@@ -137,6 +137,9 @@ pub(crate) struct Fade {
     pub duration: f32,
     pub curve: FadeCurve,
     pub interruptible: bool,
+    /// Which transitions may interrupt (older snapshots: from `interruptible`).
+    #[serde(default)]
+    pub interruption: Interruption,
 }
 
 impl Fade {

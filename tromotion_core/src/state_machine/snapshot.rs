@@ -260,7 +260,8 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 let t = layer.transitions.get(f.index).filter(fits).map(|_| f.index).or_else(|| layer.transitions.iter().position(|t| fits(&t)))?;
                 let by_name = f.from.as_deref().and_then(|n| layer.states.iter().position(|st| *st.name == *n));
                 let from = by_name.map(|i| i as u16).or(layer.transitions[t].from).unwrap_or(current.state);
-                Some(Fade { transition: t as u16, from, elapsed: f.elapsed, duration: f.duration, curve: f.curve, interruptible: f.interruptible })
+                let interruption = if f.interruptible { layer.transitions[t].interruption } else { super::definition::Interruption::None };
+                Some(Fade { transition: t as u16, from, elapsed: f.elapsed, duration: f.duration, curve: f.curve, interruptible: f.interruptible, interruption })
             });
             let mut source = Source::None;
             if fade.is_some() {

@@ -2,7 +2,7 @@
 //! root motion.
 
 use super::compile::{ConditionRt, MotionRt, StateMachine, TransitionRt};
-use super::definition::Compare;
+use super::definition::{Compare, Interruption};
 use super::instance::{float, ActiveState, Fade, Source, StateMachineInstance, Value};
 use crate::blend_space::{blend_space_root_motion_cached, blended_duration, RootMotionCache, MAX_BLEND_SPACE_SAMPLES};
 use crate::events::{EventBuffer, EventKind, EventOrigin, FiredEvent};
@@ -50,22 +50,33 @@ impl<M: MathBackend> StateMachineInstance<M> {
         })
     }
 
-    /// The first transition (priority order) that can fire in `layer` now.
-    fn pick_transition(&self, machine: &StateMachine<M>, layer: usize) -> Option<usize> {
+    /// The first transition (priority order) that can fire in `layer` now,
+    /// and the state it leaves: during a fade, the transitions its
+    /// [`Interruption`] allows, in its order.
+    fn pick_transition(&self, machine: &StateMachine<M>, layer: usize) -> Option<(usize, u16)> {
         let l = &self.layers[layer];
-        if let Some(f) = &l.fade {
-            if !f.interruptible {
-                return None;
-            }
-        }
+        let transitions = &machine.layers[layer].transitions;
         let current = l.current.state;
-        machine.layers[layer].transitions.iter().position(|t| {
-            let applies = match t.from {
-                Some(f) => f == current,
-                None => t.to != current,
-            };
-            applies && self.conditions_hold(machine, layer, &l.current, t)
-        })
+        // Out of the destination (the current state), `"*"` included.
+        let destination = || transitions.iter().position(|t| t.applies_to(current) && self.conditions_hold(machine, layer, &l.current, t)).map(|i| (i, current));
+        // Out of the fading source, while it still plays, to somewhere
+        // else than where the fade already goes.
+        let source = || match &l.source {
+            Source::Live(s) => transitions.iter().position(|t| t.from == Some(s.state) && t.to != current && self.conditions_hold(machine, layer, s, t)).map(|i| (i, s.state)),
+            _ => None,
+        };
+        let any_state = || transitions.iter().position(|t| t.from.is_none() && t.applies_to(current) && self.conditions_hold(machine, layer, &l.current, t)).map(|i| (i, current));
+        let Some(f) = &l.fade else { return destination() };
+        if !f.interruptible {
+            return None;
+        }
+        match f.interruption {
+            Interruption::None => None,
+            Interruption::Destination => destination(),
+            Interruption::Source => source().or_else(any_state),
+            Interruption::SourceThenDestination => source().or_else(destination),
+            Interruption::DestinationThenSource => destination().or_else(source),
+        }
     }
 
     /// Advances every layer by `dt_seconds`: fires transitions whose conditions
@@ -85,7 +96,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 let s = self.layers[layer].current.state;
                 events.push(state_event(EventKind::StateEntered(name(s)), layer, s, None));
             }
-            if let Some(ti) = self.pick_transition(machine, layer) {
+            if let Some((ti, from)) = self.pick_transition(machine, layer) {
                 let t = &lrt.transitions[ti];
                 for c in &t.conditions {
                     if let ConditionRt::Trigger(var) = c {
@@ -98,7 +109,6 @@ impl<M: MathBackend> StateMachineInstance<M> {
                     self.root_cache = RootMotionCache::default();
                 }
                 let l = &mut self.layers[layer];
-                let from = l.current.state;
                 if let Some(f) = l.fade {
                     // Interrupted mid-fade: the running transition ends here;
                     // its states go on showing in the held pose and exit
@@ -143,7 +153,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
                     } else {
                         l.source = Source::Live(old);
                     }
-                    l.fade = Some(Fade { transition: ti as u16, from, elapsed: 0.0, duration: t.duration, curve: t.curve, interruptible: t.interruptible });
+                    l.fade = Some(Fade { transition: ti as u16, from, elapsed: 0.0, duration: t.duration, curve: t.curve, interruptible: t.interruptible, interruption: t.interruption });
                 }
             }
             // Advance the playing states. Only the base layer's root motion is
