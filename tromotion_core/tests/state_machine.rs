@@ -823,3 +823,40 @@ fn bezier_fade_curves_shape_the_weight_and_are_validated() {
     assert!(errors.iter().any(|e| e.contains("only applies to transitions from \"*\"")), "{errors:?}");
     assert!(errors.iter().any(|e| e.contains("unknown state 'Nope'")), "{errors:?}");
 }
+
+#[test]
+fn damped_float_variables_glide_towards_the_value_they_are_set_to() {
+    let rig = rig();
+    let text = format!(r#"(variables: [(name: "s", value: Float(0.0), damping: 0.25)], layers: [(name: "base", initial: "LA", states: [{STATES}], transitions: [(from: "LA", to: "B", conditions: [Float(var: "s", op: Gt, value: 0.9)], duration: 0)])])"#);
+    let m = StateMachine::from_ron(&text, "damped.ron", &rig.skeleton, &rig.clips).unwrap_or_else(|e| panic!("{e}"));
+    let mut r = Run { rig: &rig, i: StateMachineInstance::new(&m), ctx: StateMachineContext::new(&m, &rig.skeleton), pose: rig.skeleton.rest_pose().to_vec(), ev: EventBuffer::with_capacity(64), m };
+    r.i.set_float(&r.m, "s", 1.0).unwrap();
+    assert_eq!((r.get("s"), r.i.target(&r.m, "s")), (Value::Float(0.0), Some(Value::Float(1.0))), "set moves the target, not the value");
+    // After one time constant (4 × 1/16 s): 1 − 1/e of the way.
+    r.steps(4);
+    let Value::Float(x) = r.get("s") else { unreachable!() };
+    assert!((x - (1.0 - (-1.0f32).exp())).abs() < 1e-5, "{x}");
+    assert_eq!(r.state(), "LA", "the condition sees the damped value");
+    // It crosses 0.9 after ln(10) time constants ≈ 0.576 s, i.e. on update 10.
+    let mut crossed = None;
+    for n in 5..=20 {
+        r.step();
+        if crossed.is_none() && r.state() == "B" {
+            crossed = Some(n);
+        }
+    }
+    assert_eq!(crossed, Some(10));
+    // By id too; a snapshot keeps the target.
+    let id = r.m.variable_id("s").unwrap();
+    r.i.set_by_id(id, Value::Float(-2.0)).unwrap();
+    r.step();
+    let snapshot = r.i.snapshot(&r.m, None);
+    let restored = StateMachineInstance::restore(&r.m, &snapshot, None).unwrap();
+    assert_eq!((restored.get(&r.m, "s"), restored.target(&r.m, "s")), (r.i.get(&r.m, "s"), Some(Value::Float(-2.0))));
+    // Only floats, with a time constant >= 0.
+    for (def, needle) in [(r#"(name: "b", value: Bool(false), damping: 0.5)"#, "only Float variables can be damped"), (r#"(name: "f", value: Float(0.0), damping: -1.0)"#, "damping is -1")] {
+        let text = format!(r#"(variables: [{def}], layers: [(name: "base", initial: "LA", states: [{STATES}], transitions: [])])"#);
+        let err = StateMachine::from_ron(&text, "bad.ron", &rig.skeleton, &rig.clips).err().unwrap().to_string();
+        assert!(err.contains(needle), "{err}");
+    }
+}

@@ -199,6 +199,8 @@ impl core::fmt::Display for StateMachineWarning {
 pub(crate) struct VariableRt {
     pub name: Arc<str>,
     pub default: VariableValue,
+    /// Time constant (s) of a damped float variable, 0 if not damped.
+    pub damping: f32,
 }
 
 /// What a runtime state plays.
@@ -383,10 +385,15 @@ impl<M: MathBackend> StateMachine<M> {
                 continue;
             }
             variable_index.insert(v.name.clone(), variables.len() as u16);
+            let vctx = format!("variable '{}'", v.name);
             if let VariableValue::Float(x) = v.value {
-                or_record!(errors, check("default value", x, true, "use a finite number", &format!("variable '{}'", v.name)), ());
+                or_record!(errors, check("default value", x, true, "use a finite number", &vctx), ());
             }
-            variables.push(VariableRt { name: Arc::from(v.name.as_str()), default: v.value });
+            or_record!(errors, check("damping", v.damping, v.damping >= 0.0, "use a time constant in seconds >= 0", &vctx), ());
+            if v.damping != 0.0 && !matches!(v.value, VariableValue::Float(_)) {
+                errors.push(StateMachineError::BadValue { what: "damping", value: v.damping, rule: "only Float variables can be damped", context: vctx.clone() });
+            }
+            variables.push(VariableRt { name: Arc::from(v.name.as_str()), default: v.value, damping: v.damping });
         }
         let var_names = || variables.iter().map(|v| v.name.to_string());
         let lookup_var = |name: &str, expected: &'static str, context: &str| -> Result<u16, StateMachineError> {

@@ -54,6 +54,12 @@ pub struct VariableDef {
     pub name: String,
     /// Type and default value.
     pub value: VariableValue,
+    /// Float variables: a time constant in seconds with which the variable
+    /// approaches the value it is set to (`value += (target − value) ×
+    /// (1 − e^(−dt / damping))` each update), e.g. a blend-space input
+    /// that should glide; 0 (the default): set at once.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub damping: f32,
 }
 
 /// A variable's type and value.

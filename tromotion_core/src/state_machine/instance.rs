@@ -227,6 +227,9 @@ pub struct LayerStatus {
 #[serde(bound = "")]
 pub struct StateMachineInstance<M: MathBackend = GlamBackend> {
     pub(crate) variables: Vec<Value>,
+    /// The damped float variables: `(variable, time constant, target)`.
+    #[serde(default)]
+    pub(crate) damped: Vec<(u16, f32, f32)>,
     pub(crate) layers: Vec<LayerState<M>>,
     /// Root samples of the base layer's current blend-space state at its last
     /// ratio (a pure cache, reset when the base layer changes state; only the
@@ -241,6 +244,13 @@ impl<M: MathBackend> StateMachineInstance<M> {
     pub fn new(machine: &StateMachine<M>) -> Self {
         Self {
             variables: machine.variables.iter().map(|v| Value::from_default(v.default)).collect(),
+            damped: machine
+                .variables
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| v.damping > 0.0)
+                .map(|(i, v)| (i as u16, v.damping, if let VariableValue::Float(x) = v.default { x } else { 0.0 }))
+                .collect(),
             layers: (0..machine.layers.len())
                 .map(|l| LayerState {
                     current: ActiveState::enter(machine, l, machine.layers[l].initial, 0.0),
@@ -266,12 +276,45 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 return Err(VariableError::NotFinite { name: name.into(), value: x });
             }
         }
-        let (_, slot) = self.slot(machine, name)?;
+        let (i, slot) = self.slot(machine, name)?;
         if core::mem::discriminant(slot) != core::mem::discriminant(&value) {
             return Err(VariableError::WrongType { name: name.into(), actual: slot.type_name(), expected: value.type_name() });
         }
-        *slot = value;
+        self.store(i, value);
         Ok(())
+    }
+
+    /// Stores a checked value: a damped float's target, else the value.
+    fn store(&mut self, i: usize, value: Value) {
+        if let (Value::Float(x), Some(d)) = (value, self.damped.iter_mut().find(|d| d.0 as usize == i)) {
+            d.2 = x;
+        } else {
+            self.variables[i] = value;
+        }
+    }
+
+    /// Moves the damped float variables towards their targets by `dt`
+    /// seconds (called first by `update`).
+    pub(crate) fn damp(&mut self, dt: f32) {
+        for &(i, tau, target) in &self.damped {
+            if let Some(Value::Float(x)) = self.variables.get_mut(i as usize) {
+                let k = 1.0 - (-dt / tau).exp();
+                *x += (target - *x) * k;
+                if (target - *x).abs() <= f32::EPSILON * target.abs().max(1.0) {
+                    *x = target;
+                }
+            }
+        }
+    }
+
+    /// The value a damped float variable approaches (its last set value);
+    /// for any other variable its value.
+    pub fn target(&self, machine: &StateMachine<M>, name: &str) -> Option<Value> {
+        let &i = machine.variable_index.get(name)?;
+        match self.damped.iter().find(|d| d.0 == i) {
+            Some(d) => Some(Value::Float(d.2)),
+            None => self.variables.get(i as usize).copied(),
+        }
     }
 
     /// Sets a float variable by name.
@@ -306,7 +349,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 return Err(VariableError::NotFinite { name: format!("#{}", id.0), value: x });
             }
         }
-        *slot = value;
+        self.store(id.0 as usize, value);
         Ok(())
     }
     /// A variable's value by name.
@@ -343,7 +386,10 @@ impl<M: MathBackend> StateMachineInstance<M> {
     /// [`MontagePlayer`]s, which are heap-free).
     pub fn memory_bytes(&self) -> usize {
         use core::mem::size_of;
-        size_of::<Self>() + self.variables.capacity() * size_of::<Value>() + self.layers.capacity() * size_of::<LayerState<M>>()
+        size_of::<Self>()
+            + self.variables.capacity() * size_of::<Value>()
+            + self.damped.capacity() * size_of::<(u16, f32, f32)>()
+            + self.layers.capacity() * size_of::<LayerState<M>>()
     }
 
     pub(crate) fn float(&self, var: u16) -> f32 {

@@ -83,6 +83,9 @@ pub struct LayerSnapshot<M: MathBackend = GlamBackend> {
 #[derive(Serialize, Deserialize)]
 #[serde(bound = "")]
 pub struct Snapshot<M: MathBackend = GlamBackend> {
+    /// Damped float variables: the values they approach.
+    #[serde(default)]
+    pub targets: Vec<(String, f32)>,
     /// Variable values.
     pub variables: Vec<(String, Value)>,
     /// Layers.
@@ -105,7 +108,7 @@ macro_rules! manual_clone_debug {
 }
 manual_clone_debug!(StateSnapshot { state, player, ratio, normalized });
 manual_clone_debug!(LayerSnapshot { layer, current, source, frozen_pose, last_pose, fade, entered_pending, held_states });
-manual_clone_debug!(Snapshot { variables, layers });
+manual_clone_debug!(Snapshot { variables, targets, layers });
 
 /// A snapshot [`StateMachineInstance::restore`] refuses: it holds a number no
 /// running instance can have (NaN or infinite times, ratios, weights or pose
@@ -141,6 +144,9 @@ impl<M: MathBackend> Snapshot<M> {
                     return bad(format!("variable '{name}'"), "value", *x as f64, "finite");
                 }
             }
+        }
+        if let Some((name, t)) = self.targets.iter().find(|(_, t)| !t.is_finite()) {
+            return bad(format!("variable '{name}'"), "damping target", *t as f64, "finite");
         }
         for layer in &self.layers {
             for state in core::iter::once(&layer.current).chain(&layer.source) {
@@ -196,6 +202,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
         };
         Snapshot {
             variables: machine.variables.iter().zip(&self.variables).map(|(v, x)| (v.name.to_string(), *x)).collect(),
+            targets: self.damped.iter().map(|&(i, _, target)| (machine.variables[i as usize].name.to_string(), target)).collect(),
             layers: self
                 .layers
                 .iter()
@@ -246,6 +253,11 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 let slot = &mut instance.variables[i as usize];
                 if core::mem::discriminant(slot) == core::mem::discriminant(value) && !matches!(value, Value::Float(x) if !x.is_finite()) {
                     *slot = *value;
+                    // A damped variable goes on towards its saved target (or
+                    // stays where it is, from a snapshot without one).
+                    if let (Value::Float(x), Some(d)) = (*value, instance.damped.iter_mut().find(|d| d.0 == i)) {
+                        d.2 = snapshot.targets.iter().find(|(n, _)| n == name).map_or(x, |t| t.1);
+                    }
                 }
             }
         }

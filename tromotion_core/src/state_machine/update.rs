@@ -87,6 +87,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
     /// layer's root motion since the last update.
     pub fn update(&mut self, machine: &StateMachine<M>, skeleton: &Skeleton<M>, dt_seconds: f32, events: &mut EventBuffer) -> RootMotion<M> {
         let dt = if dt_seconds.is_finite() { dt_seconds.max(0.0) } else { 0.0 };
+        self.damp(dt);
         let mut root = RootMotion::identity();
         for layer in 0..self.layers.len() {
             let lrt = &machine.layers[layer];

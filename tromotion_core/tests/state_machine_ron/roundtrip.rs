@@ -120,7 +120,7 @@ pub fn everything() -> StateMachineDefinition {
         transitions: vec![go("Off", "Idle", vec![boolean("grounded", false)], 0.5, Smooth, 0.0, true), go("Idle", "Off", vec![boolean("grounded", true)], 0.5, Smooth, 0.0, true)],
     };
     StateMachineDefinition {
-        variables: variables.into_iter().map(|(name, value)| VariableDef { name: name.into(), value }).collect(),
+        variables: variables.into_iter().map(|(name, value)| VariableDef { name: name.into(), value, damping: 0.0 }).collect(),
         masks: masks.into_iter().map(|(name, entries)| (name.to_owned(), RawMask { entries })).collect(),
         layers: vec![base, upper, additive, full],
     }
