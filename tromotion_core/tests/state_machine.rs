@@ -860,3 +860,37 @@ fn damped_float_variables_glide_towards_the_value_they_are_set_to() {
         assert!(err.contains(needle), "{err}");
     }
 }
+
+#[test]
+fn the_root_motion_joint_is_selectable_in_ron() {
+    let rig = rig();
+    let machine = |motion: &str| {
+        let text = format!(r#"(variables: [(name: "s", value: Float(0.0))], layers: [(name: "base", initial: "X", states: [(name: "X", motion: {motion})], transitions: [])])"#);
+        StateMachine::from_ron(&text, "root.ron", &rig.skeleton, &rig.clips)
+    };
+    let travel = |m: &StateMachine| {
+        let mut r = Run { rig: &rig, i: StateMachineInstance::new(m), ctx: StateMachineContext::new(m, &rig.skeleton), pose: rig.skeleton.rest_pose().to_vec(), ev: EventBuffer::with_capacity(64), m: m.clone() };
+        (0..8).map(|_| r.step().translation.x).sum::<f32>()
+    };
+    // "Move" walks joint 0 two units a second: half a second of it by default.
+    let default = machine(r#"Clip((clip: "Move", loop_mode: Repeat, root_motion: Extract))"#).unwrap();
+    assert!((travel(&default) - 1.0).abs() < 1e-4, "{}", travel(&default));
+    // The extracted joint is the one held in place: by default j0 stays at x 0 in
+    // the pose; with `root_joint: "j1"` it is j1's transform that is stripped,
+    // and j0 keeps its animated x.
+    let pose_x = |m: &StateMachine| {
+        let mut r = Run { rig: &rig, i: StateMachineInstance::new(m), ctx: StateMachineContext::new(m, &rig.skeleton), pose: rig.skeleton.rest_pose().to_vec(), ev: EventBuffer::with_capacity(64), m: m.clone() };
+        r.steps(4);
+        r.pose[0].translation.x
+    };
+    let on_j1 = machine(r#"Clip((clip: "Move", loop_mode: Repeat, root_motion: Extract, root_joint: "j1"))"#).unwrap();
+    assert!(pose_x(&default).abs() < 1e-5, "{}", pose_x(&default));
+    assert!((pose_x(&on_j1) - 0.5).abs() < 1e-4, "{}", pose_x(&on_j1));
+    let space = machine(r#"BlendSpace1D(variable: "s", samples: [("Move", 0.0), ("A", 1.0)], root_motion: Extract, root_joint: "j0")"#).unwrap();
+    assert!((travel(&space) - 1.0).abs() < 1e-4, "{}", travel(&space));
+    // An unknown joint lists the skeleton's joints.
+    for motion in [r#"Clip((clip: "Move", root_motion: Extract, root_joint: "pelvis"))"#, r#"BlendSpace1D(variable: "s", samples: [("Move", 0.0)], root_joint: "pelvis")"#] {
+        let err = machine(motion).err().unwrap().to_string();
+        assert!(err.contains("pelvis") && err.contains("j0") && err.contains("j1"), "{err}");
+    }
+}

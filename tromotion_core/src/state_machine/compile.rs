@@ -476,11 +476,11 @@ impl<M: MathBackend> StateMachine<M> {
                             if c.loop_mode.is_none() && own_clips[clip].loop_mode() == crate::sampling::LoopMode::Once {
                                 warnings.push(StateMachineWarning::ClipPlaysOnce { layer: layer.name.clone(), state: s.name.clone(), clip: c.clip.clone() });
                             }
-                            let def = MontageDefinition { sections: vec![MontageSection::clip(clip)], loop_mode: c.loop_mode, root_motion: c.root_motion, root_joint: None };
+                            let def = MontageDefinition { sections: vec![MontageSection::clip(clip)], loop_mode: c.loop_mode, root_motion: c.root_motion, root_joint: c.root_joint.clone() };
                             let montage = Montage::new(def, skeleton, &own_clips).map_err(|source| StateMachineError::Montage { context: sctx.clone(), source })?;
                             MotionRt::Clip { montage, speed: c.speed, speed_variable }
                         }
-                        Motion::BlendSpace1D { variable, samples, speed, root_motion } => {
+                        Motion::BlendSpace1D { variable, samples, speed, root_motion, root_joint } => {
                             check("speed", *speed, true, "use a finite number", &sctx)?;
                             let x = lookup_var(variable, "Float", &sctx)?;
                             let mut resolved = Vec::new();
@@ -488,10 +488,14 @@ impl<M: MathBackend> StateMachine<M> {
                                 resolved.push((resolve_clip(clip, &sctx, &mut own_clips)?, *position));
                             }
                             let space = BlendSpace::one_d(&resolved).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?;
-                            let motions = root_motions(skeleton, &own_clips, &space);
+                            let joint = match root_joint {
+                                Some(name) => Some(skeleton.joint_index(name).ok_or_else(|| unknown("root joint", name, skeleton.joint_names().iter().cloned(), sctx.clone()))?),
+                                None => None,
+                            };
+                            let motions = root_motions(skeleton, &own_clips, &space, joint);
                             MotionRt::BlendSpace { space, x, y: None, speed: *speed, root_motion: *root_motion, motions }
                         }
-                        Motion::BlendSpace2D { x, y, samples, speed, root_motion } => {
+                        Motion::BlendSpace2D { x, y, samples, speed, root_motion, root_joint } => {
                             check("speed", *speed, true, "use a finite number", &sctx)?;
                             let (x, y) = (lookup_var(x, "Float", &sctx)?, lookup_var(y, "Float", &sctx)?);
                             let mut resolved = Vec::new();
@@ -499,7 +503,11 @@ impl<M: MathBackend> StateMachine<M> {
                                 resolved.push((resolve_clip(clip, &sctx, &mut own_clips)?, *position));
                             }
                             let space = BlendSpace::two_d(&resolved).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?;
-                            let motions = root_motions(skeleton, &own_clips, &space);
+                            let joint = match root_joint {
+                                Some(name) => Some(skeleton.joint_index(name).ok_or_else(|| unknown("root joint", name, skeleton.joint_names().iter().cloned(), sctx.clone()))?),
+                                None => None,
+                            };
+                            let motions = root_motions(skeleton, &own_clips, &space, joint);
                             MotionRt::BlendSpace { space, x, y: Some(y), speed: *speed, root_motion: *root_motion, motions }
                         }
                     })
@@ -794,7 +802,7 @@ fn lay_out_scratch<M: MathBackend>(layers: &mut [LayerRt<M>], joint_count: usize
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct VariableId(pub(crate) u16);
 
-fn root_motions<M: MathBackend>(skeleton: &Skeleton<M>, clips: &[Clip<M>], space: &BlendSpace) -> Vec<ClipRootMotion<M>> {
+fn root_motions<M: MathBackend>(skeleton: &Skeleton<M>, clips: &[Clip<M>], space: &BlendSpace, joint: Option<usize>) -> Vec<ClipRootMotion<M>> {
     // One root-motion joint for the whole space: the highest joint any sample
     // translates (as for montages), so every sample measures the same joint.
     let depth = |mut k: usize| {
@@ -805,12 +813,14 @@ fn root_motions<M: MathBackend>(skeleton: &Skeleton<M>, clips: &[Clip<M>], space
         }
         d
     };
-    let joint = space
+    let joint = joint.unwrap_or_else(|| {
+        space
         .samples()
         .iter()
         .flat_map(|s| clips[s.clip].translation_tracks().iter().map(|h| h.joint as usize))
         .min_by_key(|&j| (depth(j), j))
-        .unwrap_or(0);
+        .unwrap_or(0)
+    });
     space.samples().iter().map(|s| ClipRootMotion::new(skeleton, &clips[s.clip], joint)).collect()
 }
 

@@ -159,6 +159,10 @@ pub enum Motion {
         /// Root-motion handling.
         #[serde(default)]
         root_motion: RootMotionMode,
+        /// The joint whose motion is the root motion (default: the highest
+        /// joint any sample translates).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        root_joint: Option<String>,
     },
     /// A 2D blend space driven by two float variables.
     BlendSpace2D {
@@ -174,6 +178,10 @@ pub enum Motion {
         /// Root-motion handling.
         #[serde(default)]
         root_motion: RootMotionMode,
+        /// The joint whose motion is the root motion (default: the highest
+        /// joint any sample translates).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        root_joint: Option<String>,
     },
 }
 
@@ -195,6 +203,10 @@ pub struct ClipMotion {
     /// Root-motion handling.
     #[serde(default)]
     pub root_motion: RootMotionMode,
+    /// The joint whose motion is the root motion (default: the highest
+    /// joint the clip translates).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub root_joint: Option<String>,
 }
 
 /// Cross-fade weight curve.

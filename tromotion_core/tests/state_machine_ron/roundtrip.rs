@@ -4,8 +4,12 @@ use super::rig;
 use tromotion_core::state_machine::*;
 use tromotion_core::*;
 
+fn clip_motion(clip: &str, speed: f32, loop_mode: Option<LoopMode>, root_motion: RootMotionMode) -> ClipMotion {
+    ClipMotion { clip: clip.into(), speed, speed_variable: None, loop_mode, root_motion, root_joint: None }
+}
+
 fn clip(clip: &str, speed: f32, speed_variable: Option<&str>, loop_mode: Option<LoopMode>, root_motion: RootMotionMode) -> Motion {
-    Motion::Clip(ClipMotion { clip: clip.into(), speed, speed_variable: speed_variable.map(Into::into), loop_mode, root_motion })
+    Motion::Clip(ClipMotion { clip: clip.into(), speed, speed_variable: speed_variable.map(Into::into), loop_mode, root_motion, root_joint: None })
 }
 
 fn state(name: &str, motion: Motion) -> StateDef {
@@ -59,7 +63,7 @@ pub fn everything() -> StateMachineDefinition {
         states: vec![
             state(
                 "Locomotion",
-                Motion::BlendSpace1D { variable: "speed".into(), samples: vec![("Idle".into(), 0.0), ("Walk".into(), 1.4), ("Run".into(), 3.5)], speed: 1.25, root_motion: Extract },
+                Motion::BlendSpace1D { variable: "speed".into(), samples: vec![("Idle".into(), 0.0), ("Walk".into(), 1.4), ("Run".into(), 3.5)], speed: 1.25, root_motion: Extract, root_joint: Some("root".into()) },
             ),
             state(
                 "Strafe",
@@ -69,9 +73,10 @@ pub fn everything() -> StateMachineDefinition {
                     samples: vec![("Idle".into(), [0.0, 0.0]), ("Walk".into(), [1.0, 0.0]), ("Run".into(), [0.0, 1.0]), ("Walk".into(), [-1.0, -0.5])],
                     speed: 0.8,
                     root_motion: Off,
+                    root_joint: None,
                 },
             ),
-            state("Jump", clip("Jump", 1.5, None, Some(LoopMode::Once), Extract)),
+            state("Jump", Motion::Clip(ClipMotion { root_joint: Some("hips".into()), ..clip_motion("Jump", 1.5, Some(LoopMode::Once), Extract) })),
             state("Land", clip("Idle", -1.0, None, None, Off)),
             state("Dance", clip("Wave", 1.0, Some("anim_speed"), Some(LoopMode::PingPong), KeepInPose)),
             state("Pose", Motion::Empty),
