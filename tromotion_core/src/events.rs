@@ -85,21 +85,83 @@ impl EventKind {
 /// Where an event fired, as indices into the state machine that fired it
 /// (`StateMachine::layer_name`, `state_name`, `clip_name` turn them into
 /// names; `StateMachine::event_names` does all at once). Empty for a
-/// montage played on its own.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+/// montage played on its own. Stored in 8 bytes (an index of `u16::MAX`
+/// reads as none; machines have fewer states and layers than that).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(from = "OriginFields", into = "OriginFields")]
 pub struct EventOrigin {
+    layer: u16,
+    state: u16,
+    from: u16,
+    clip: u16,
+}
+
+const NO_INDEX: u16 = u16::MAX;
+
+fn index(i: Option<u16>) -> u16 {
+    i.filter(|&i| i != NO_INDEX).unwrap_or(NO_INDEX)
+}
+fn optional(i: u16) -> Option<u16> {
+    (i != NO_INDEX).then_some(i)
+}
+
+impl Default for EventOrigin {
+    fn default() -> Self {
+        Self::NONE
+    }
+}
+
+impl EventOrigin {
+    /// No origin (a montage played on its own).
+    pub const NONE: Self = Self { layer: NO_INDEX, state: NO_INDEX, from: NO_INDEX, clip: NO_INDEX };
+    /// An origin from its parts (see the accessors).
+    pub fn new(layer: Option<u16>, state: Option<u16>, from: Option<u16>, clip: Option<u16>) -> Self {
+        Self { layer: index(layer), state: index(state), from: index(from), clip: index(clip) }
+    }
+    /// This origin with `clip` as its clip.
+    pub fn with_clip(self, clip: Option<u16>) -> Self {
+        Self { clip: index(clip), ..self }
+    }
     /// The layer.
-    pub layer: Option<u16>,
+    pub fn layer(&self) -> Option<u16> {
+        optional(self.layer)
+    }
     /// The state: the one entered / exited / playing; for a transition, its
     /// destination.
-    pub state: Option<u16>,
+    pub fn state(&self) -> Option<u16> {
+        optional(self.state)
+    }
     /// For a transition: the state actually left (the current state when a
     /// `"*"` transition fired).
-    pub from: Option<u16>,
+    pub fn from(&self) -> Option<u16> {
+        optional(self.from)
+    }
     /// The clip (index in the machine's clip list) of clip, started,
     /// looped and ended events of a clip state, and of a blend space's clip
     /// events (its dominant sample).
-    pub clip: Option<u16>,
+    pub fn clip(&self) -> Option<u16> {
+        optional(self.clip)
+    }
+}
+
+/// [`EventOrigin`] as it is written (absent parts as `None`).
+#[derive(Clone, Copy, Serialize, Deserialize)]
+struct OriginFields {
+    layer: Option<u16>,
+    state: Option<u16>,
+    from: Option<u16>,
+    clip: Option<u16>,
+}
+
+impl From<OriginFields> for EventOrigin {
+    fn from(o: OriginFields) -> Self {
+        Self::new(o.layer, o.state, o.from, o.clip)
+    }
+}
+impl From<EventOrigin> for OriginFields {
+    fn from(o: EventOrigin) -> Self {
+        Self { layer: o.layer(), state: o.state(), from: o.from(), clip: o.clip() }
+    }
 }
 
 /// An event that fired during an update.
@@ -173,5 +235,22 @@ impl EventBuffer {
     /// True when no event is held.
     pub fn is_empty(&self) -> bool {
         self.events.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_origin_keeps_its_parts_in_eight_bytes_and_writes_them_as_options() {
+        assert_eq!(core::mem::size_of::<EventOrigin>(), 8);
+        let o = EventOrigin::new(Some(1), None, Some(3), None).with_clip(Some(7));
+        assert_eq!((o.layer(), o.state(), o.from(), o.clip()), (Some(1), None, Some(3), Some(7)));
+        assert_eq!(EventOrigin::default(), EventOrigin::NONE);
+        assert_eq!(EventOrigin::NONE.layer(), None);
+        let text = ron::to_string(&o).unwrap();
+        assert_eq!(text, "(layer:Some(1),state:None,from:Some(3),clip:Some(7))");
+        assert_eq!(ron::from_str::<EventOrigin>(&text).unwrap(), o);
     }
 }

@@ -72,13 +72,27 @@ fn state_machine_instance_and_context_memory() {
     let tracks: usize = ["Idle", "Walk", "Run", "Jump", "Wave"].iter().map(|n| clips.iter().find(|c| c.name() == *n).unwrap().track_count()).sum();
     let floor = tracks * size_of::<u16>() + skeleton.joint_count() * size_of::<f32>();
     assert!(context.memory_bytes() >= floor, "{} < {floor}", context.memory_bytes());
-    assert!(context.memory_bytes() < pose, "{} >= one pose ({pose})", context.memory_bytes());
-    // The state machine's share of a character stays under 1.9 KB.
-    assert!(context.memory_bytes() + instance.memory_bytes() <= 1900, "{} + {}", context.memory_bytes(), instance.memory_bytes());
+    // Without inertialised transitions, and besides the two per-joint weight
+    // tables (accumulated sums and the layer being put), less than one pose:
+    // no pose buffer hides in it.
+    assert!(text.contains("inertialize: true"), "the demo machine shows an inertialised transition");
+    let crossfading = StateMachine::from_ron(&text.replace("inertialize: true", "inertialize: false"), "crossfading.sm.ron", &skeleton, &clips).unwrap();
+    let plain = StateMachineContext::new(&crossfading, &skeleton).memory_bytes();
+    let weight_tables = 2 * skeleton.joint_count() * size_of::<f32>();
+    assert!(plain - weight_tables < pose, "{plain} - {weight_tables} >= one pose ({pose})");
+    // Inertialisation adds an offset and its velocity (2 × 12 B) per value
+    // the base layer animates (at most translation, rotation and scale per
+    // joint) and a small record.
+    let inertial = context.memory_bytes() - plain;
+    assert!(inertial > 0 && inertial <= 3 * skeleton.joint_count() * 24 + 256, "{inertial}");
+    // The state machine's share of a character stays within 2.75 KB (of the
+    // 6 KB budget for the whole character, checked by the CLI tests).
+    assert!(context.memory_bytes() + instance.memory_bytes() <= 2816, "{} + {}", context.memory_bytes(), instance.memory_bytes());
     // A machine with a third layer needs more.
-    let three = text.replacen("layers: [", "layers: [\n(name: \"extra\", initial: \"E\", states: [(name: \"E\", motion: Empty)]),", 1);
+    let crossfade_text = text.replace("inertialize: true", "inertialize: false");
+    let three = crossfade_text.replacen("layers: [", "layers: [\n(name: \"extra\", initial: \"E\", states: [(name: \"E\", motion: Empty)]),", 1);
     let bigger = StateMachine::from_ron(&three, "three.sm.ron", &skeleton, &clips).unwrap();
-    assert!(StateMachineContext::new(&bigger, &skeleton).memory_bytes() > context.memory_bytes());
+    assert!(StateMachineContext::new(&bigger, &skeleton).memory_bytes() > plain);
     assert!(StateMachineInstance::new(&bigger).memory_bytes() > instance.memory_bytes());
 }
 

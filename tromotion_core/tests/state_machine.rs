@@ -894,3 +894,77 @@ fn the_root_motion_joint_is_selectable_in_ron() {
         assert!(err.contains("pelvis") && err.contains("j0") && err.contains("j1"), "{err}");
     }
 }
+
+// ---- inertialised transitions ------------------------------------------------------
+
+/// Joint 0's x and joint 1's angle about Z, per update at `dt`, through a
+/// transition LA -> B of 0.5 s fired after 0.25 s.
+fn through_transition(rig: &Rig, kind: &str, dt: f32) -> (Vec<(f32, f32)>, usize) {
+    let t = format!(r#"(from: "LA", to: "B", conditions: [Bool(var: "b", value: true)], duration: 0.5, {kind})"#);
+    let mut r = run(rig, r#"(name: "b", value: Bool(false))"#, "LA", &t);
+    let before = (0.25 / dt).round() as usize;
+    let mut out = Vec::new();
+    for k in 0..before + (1.0 / dt) as usize {
+        if k == before {
+            r.set_bool("b", true);
+        }
+        r.step_by(dt);
+        let (axis, angle) = r.pose[1].rotation.to_axis_angle();
+        out.push((r.pose[0].translation.x, angle * axis.z.signum()));
+    }
+    (out, before)
+}
+
+#[test]
+fn an_inertialised_transition_neither_jumps_nor_changes_velocity_and_ends_on_the_destination() {
+    let rig = rig();
+    let dt = 1.0 / 240.0;
+    let velocity = |xs: &[(f32, f32)], k: usize, c: usize| {
+        let pick = |i: usize| if c == 0 { xs[i].0 } else { xs[i].1 };
+        (pick(k) - pick(k - 1)) / dt
+    };
+    let (inertial, at) = through_transition(&rig, "inertialize: true", dt);
+    let (fade, _) = through_transition(&rig, "curve: Linear", dt);
+    for c in [0, 1] {
+        // LA holds x = 0 and turns at 0.5 rad/s; B sits at x = 10 and angle 1.0 + 0.25 t.
+        let (v_before, v_at, v_after) = (velocity(&inertial, at - 1, c), velocity(&inertial, at, c), velocity(&inertial, at + 1, c));
+        assert!((v_at - v_before).abs() < 2.0 && (v_after - v_at).abs() < 4.0, "component {c}: velocity {v_before} -> {v_at} -> {v_after}");
+        // The cross-fade's weight ramp changes the velocity at once (x: 10 / 0.5 s = 20 units/s).
+        if c == 0 {
+            assert!((velocity(&fade, at, c) - v_before).abs() > 15.0, "{}", velocity(&fade, at, c));
+        }
+    }
+    // No jump: the first frame continues the source (x 0), the destination is 10 away.
+    assert!(inertial[at].0.abs() < 0.05, "x at the switch {}", inertial[at].0);
+    // After the duration: exactly the destination (B at clip time t), offsets gone.
+    let end = at + (0.5 / dt) as usize + 2;
+    let b = sample(&rig, "B", (end - at + 1) as f32 * dt);
+    assert!((inertial[end].0 - b[0].translation.x).abs() < 1e-4, "{} vs {}", inertial[end].0, b[0].translation.x);
+    let (axis, angle) = b[1].rotation.to_axis_angle();
+    assert!((inertial[end].1 - angle * axis.z.signum()).abs() < 1e-4, "{} vs {}", inertial[end].1, angle);
+}
+
+#[test]
+fn an_inertialised_transition_reports_its_events_and_is_base_layer_only() {
+    let rig = rig();
+    let t = r#"(from: "LA", to: "B", conditions: [Bool(var: "b", value: true)], duration: 0.25, inertialize: true)"#;
+    let mut r = run(&rig, r#"(name: "b", value: Bool(false))"#, "LA", t);
+    r.step();
+    r.set_bool("b", true);
+    r.step();
+    assert_eq!(r.sm_events(), ["started:LA->B", "entered:B"]);
+    let s = r.status();
+    assert_eq!((r.state(), s.source_state, s.transition.map(|t| t.0)), ("B", None, Some(0)), "only the destination plays");
+    let mut later = Vec::new();
+    for _ in 0..4 {
+        r.step();
+        later.extend(r.sm_events());
+    }
+    assert_eq!(later, ["exited:LA", "finished:LA->B"]);
+    // A second layer cannot inertialise.
+    let text = format!(
+        r#"(variables: [(name: "b", value: Bool(false))], layers: [(name: "base", initial: "LA", states: [{STATES}], transitions: []), (name: "top", initial: "LA", states: [{STATES}], transitions: [{t}])])"#
+    );
+    let err = StateMachine::from_ron(&text, "x.ron", &rig.skeleton, &rig.clips).err().unwrap().to_string();
+    assert!(err.contains("base layer"), "{err}");
+}

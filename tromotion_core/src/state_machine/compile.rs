@@ -244,6 +244,8 @@ pub(crate) struct TransitionRt {
     pub interruption: Interruption,
     /// `"*"` transitions: the states it does not leave.
     pub except: Vec<u16>,
+    /// Inertialised (base layer): no cross-fade, the offset decays.
+    pub inertialize: bool,
     /// `"from->to"`, for transition events.
     pub label: Arc<str>,
 }
@@ -533,6 +535,9 @@ impl<M: MathBackend> StateMachine<M> {
                         or_record!(errors, check(what, v, ok, "x control points must be in 0..=1 (y may overshoot), all finite", &tctx), ());
                     }
                 }
+                if t.inertialize && li > 0 {
+                    errors.push(StateMachineError::BadValue { what: "inertialize", value: 1.0, rule: "inertialised transitions are supported on the base layer (the first) only; cross-fade here", context: tctx.clone() });
+                }
                 let mut except = Vec::new();
                 for name in &t.except {
                     if t.from != "*" {
@@ -599,6 +604,7 @@ impl<M: MathBackend> StateMachine<M> {
                     interruptible: interruption != Interruption::None,
                     interruption,
                     except,
+                    inertialize: t.inertialize,
                     label: Arc::from(format!("{}->{}", t.from, t.to).as_str()),
                 });
             }
@@ -687,9 +693,9 @@ impl<M: MathBackend> StateMachine<M> {
     /// left, clip), `None` where it has none or it is not of this machine.
     pub fn event_names(&self, event: &crate::FiredEvent) -> EventNames<'_> {
         let o = event.origin;
-        let layer = o.layer.and_then(|l| self.layers.get(l as usize));
+        let layer = o.layer().and_then(|l| self.layers.get(l as usize));
         let state = |s: Option<u16>| layer.zip(s).and_then(|(l, s)| l.states.get(s as usize)).map(|s| &s.name);
-        EventNames { layer: layer.map(|l| &l.name), state: state(o.state), from: state(o.from), clip: o.clip.and_then(|c| self.clip_names.get(c as usize)) }
+        EventNames { layer: layer.map(|l| &l.name), state: state(o.state()), from: state(o.from()), clip: o.clip().and_then(|c| self.clip_names.get(c as usize)) }
     }
     /// Joint count of the skeleton the machine is bound to.
     pub fn joint_count(&self) -> usize {

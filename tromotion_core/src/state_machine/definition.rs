@@ -327,6 +327,15 @@ pub struct TransitionDef {
     /// with `except: ["Death"]` cannot leave `Death`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub except: Vec<String>,
+    /// Inertialise instead of cross-fading (base layer only): switch to the
+    /// destination at once and let the difference from the source decay
+    /// over `duration`, evaluating only the destination.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub inertialize: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 /// Comparison operators.

@@ -28,6 +28,7 @@
 
 use super::compile::{MotionRt, StateMachine};
 use super::definition::{LayerBlend, MAX_LAYERS};
+use super::inertial::Inertial;
 use super::instance::{float, ActiveState, Source, StateMachineInstance};
 use crate::accumulate::{accumulate_clip, add_weighted, BitsOf, normalize_accumulated, reset_accumulator, with_joint_weight, zero, Acc, AllJoints, JointWeight, JointWeights, Masked, ADDITIVE, BLEND, LERP, WRITE};
 use crate::blend::DEFAULT_BLEND_THRESHOLD;
@@ -85,6 +86,18 @@ struct LayerScratch {
     captured_generation: u32,
 }
 
+/// The base layer's recent past, kept for inertialisations (machines that
+/// have inertialised transitions only).
+#[derive(Clone, Copy, Debug)]
+struct BaseHistory {
+    /// The base layer's evaluation before `last` (the source's velocity).
+    before_last: LayerEval,
+    /// Seconds into the inertialisation whose offsets the last / the one
+    /// before showed (NaN: none).
+    last_t: f32,
+    before_last_t: f32,
+}
+
 /// Caller-owned scratch for evaluating one instance: key cursors for every
 /// clip the machine's states sample, one weight per joint, and the held
 /// poses of interrupted cross-fades (only the values the layers' clips
@@ -102,6 +115,9 @@ pub struct StateMachineContext<M: MathBackend = GlamBackend> {
     held_vec3: Vec<M::Vec3>,
     held_quat: Vec<M::Quat>,
     layers: Vec<LayerScratch>,
+    /// The base layer's inertialisation offsets and recent past (machines
+    /// with inertialised transitions only).
+    inertial: Option<Box<(Inertial<M>, BaseHistory)>>,
 }
 
 impl<M: MathBackend> StateMachineContext<M> {
@@ -119,7 +135,16 @@ impl<M: MathBackend> StateMachineContext<M> {
             joint_weights: vec![0.0; skeleton.joint_count()],
             held_vec3,
             held_quat,
-            layers: machine.layers.iter().map(|_| LayerScratch { last: LayerEval::REST, held_factor: 1.0, captured_generation: 0 }).collect(),
+            layers: machine
+                .layers
+                .iter()
+                .map(|_| LayerScratch { last: LayerEval::REST, held_factor: 1.0, captured_generation: 0 })
+                .collect(),
+            inertial: machine
+                .layers
+                .first()
+                .filter(|l| l.transitions.iter().any(|t| t.inertialize))
+                .map(|l| Box::new((Inertial::new(&l.held), BaseHistory { before_last: LayerEval::REST, last_t: f32::NAN, before_last_t: f32::NAN }))),
         }
     }
     /// Bytes this value occupies, counting `Vec` capacities: the inline
@@ -135,6 +160,7 @@ impl<M: MathBackend> StateMachineContext<M> {
             + self.held_vec3.capacity() * size_of::<M::Vec3>()
             + self.held_quat.capacity() * size_of::<M::Quat>()
             + self.layers.capacity() * size_of::<LayerScratch>()
+            + self.inertial.as_deref().map_or(0, |(i, _)| size_of::<(Inertial<M>, BaseHistory)>() + i.memory_bytes())
     }
     /// Layers are accumulated straight into the output pose, so no per-layer
     /// pose is kept: always `None` (kept for compatibility; the combined
@@ -494,17 +520,73 @@ fn hold<M: MathBackend>(
     held_quat: &mut [M::Quat],
     scratch: &mut [JointTransform<M>],
     weights: &mut [f32],
+    offset: Option<(&Inertial<M>, f32)>,
 ) -> Result<(), JobError> {
     let Some(l) = machine.layers.get(layer) else { return Ok(()) };
     if last.count == 0 {
         // Idle: the held pose weighs 0, its values do not matter.
         return Ok(());
     }
-    let mut target = Acc::<M, BLEND> { pose: &mut *scratch, sums: &mut *weights, lerp: 0.0 };
-    put_layer::<M, _, WRITE, BLEND>(machine, rest, layer, last, 1.0, AllJoints, cursors, (held_vec3, held_quat), &mut target)?;
-    normalize_accumulated(rest, weights, DEFAULT_BLEND_THRESHOLD, scratch);
+    build_layer(machine, rest, layer, last, cursors, (held_vec3, held_quat), scratch, weights)?;
+    if let Some((inertial, t)) = offset {
+        // The layer showed its inertialisation offsets too.
+        inertial.apply(&l.held, t, scratch, None);
+    }
     l.held.gather(scratch, held_vec3, held_quat);
     Ok(())
+}
+
+/// Builds `layer`'s pose as `eval` describes it, alone and normalised, into
+/// `scratch` (`weights`: scratch sums).
+#[allow(clippy::too_many_arguments)]
+fn build_layer<M: MathBackend>(
+    machine: &StateMachine<M>,
+    rest: &[JointTransform<M>],
+    layer: usize,
+    eval: &LayerEval,
+    cursors: &mut [u16],
+    held: (&[M::Vec3], &[M::Quat]),
+    scratch: &mut [JointTransform<M>],
+    weights: &mut [f32],
+) -> Result<(), JobError> {
+    let mut target = Acc::<M, BLEND> { pose: &mut *scratch, sums: &mut *weights, lerp: 0.0 };
+    put_layer::<M, _, WRITE, BLEND>(machine, rest, layer, eval, 1.0, AllJoints, cursors, held, &mut target)?;
+    normalize_accumulated(rest, weights, DEFAULT_BLEND_THRESHOLD, scratch);
+    Ok(())
+}
+
+/// `leaf` as it was `dt` seconds of playback earlier (the destination's
+/// previous frame, for an inertialisation's velocity).
+fn rewound<M: MathBackend>(machine: &StateMachine<M>, instance: &StateMachineInstance<M>, layer: usize, leaf: Leaf, dt: f32) -> Leaf {
+    let motion = |s: u16| machine.layers.get(layer).and_then(|l| l.states.get(s as usize)).map(|s| &s.motion);
+    match (leaf, motion(leaf_state(leaf))) {
+        (Leaf::Clip { state, section, time }, Some(MotionRt::Clip { montage, speed, speed_variable })) => {
+            let s = speed * speed_variable.map_or(1.0, |v| float(&instance.variables, v));
+            let duration = montage.sections.get(section as usize).and_then(|sec| machine.clips.get(sec.clip)).map_or(0.0, |c| c.duration_seconds());
+            let mut t = time - dt * s;
+            if t < 0.0 || t > duration {
+                // Across a loop's wrap: the other end; play-once: the start.
+                t = if montage.loop_mode() == crate::sampling::LoopMode::Once { t.clamp(0.0, duration) } else { t.rem_euclid(duration.max(f32::MIN_POSITIVE)) };
+            }
+            Leaf::Clip { state, section, time: t }
+        }
+        (Leaf::Space { state, ratio, parameter }, Some(MotionRt::BlendSpace { space, speed, .. })) => {
+            let mut weights = [0.0f32; MAX_BLEND_SPACE_SAMPLES];
+            let weights = &mut weights[..space.samples().len()];
+            space.weights(parameter, weights);
+            let duration = crate::blend_space::blended_duration(space, &machine.clips, weights);
+            let step = if duration > 0.0 { dt * speed / duration } else { 0.0 };
+            Leaf::Space { state, ratio: ratio - step, parameter }
+        }
+        (other, _) => other,
+    }
+}
+
+fn leaf_state(leaf: Leaf) -> u16 {
+    match leaf {
+        Leaf::Clip { state, .. } | Leaf::Space { state, .. } => state,
+        _ => u16::MAX,
+    }
 }
 
 impl<M: MathBackend> StateMachineInstance<M> {
@@ -524,15 +606,45 @@ impl<M: MathBackend> StateMachineInstance<M> {
         }
         context.check(machine)?;
         let rest = skeleton.rest_pose();
-        let StateMachineContext { cursors, weights, joint_weights, held_vec3, held_quat, layers } = context;
+        let StateMachineContext { cursors, weights, joint_weights, held_vec3, held_quat, layers, inertial } = context;
         // An interrupted fade holds the layer's last evaluated pose (built in
         // the output, before this frame's pose).
         for (l, state) in self.layers.iter().enumerate() {
             if layers[l].captured_generation != state.freeze_generation {
-                hold(machine, rest, l, &layers[l].last, cursors, held_vec3, held_quat, output, weights)?;
+                let offset = inertial.as_deref().filter(|(_, h)| l == 0 && h.last_t.is_finite()).map(|(i, h)| (i, h.last_t));
+                hold(machine, rest, l, &layers[l].last, cursors, held_vec3, held_quat, output, weights, offset)?;
                 layers[l].held_factor = layers[l].last.factor;
                 layers[l].captured_generation = state.freeze_generation;
             }
+        }
+        // An inertialised transition just fired on the base layer: the
+        // offsets from the pose it showed (the last two frames) to the
+        // destination (this frame and, for its velocity, the one before),
+        // each built alone in the output first.
+        let base = &self.layers[0];
+        let inertial_dt = base.fade.and_then(|f| f.inertial);
+        if let (Some((inert, history)), Some(dt)) = (inertial.as_deref_mut(), inertial_dt) {
+            if inert.generation != base.inertial_generation {
+                let layout = &machine.layers[0].held;
+                let previous = (history.before_last_t.is_finite() && history.last_t.is_finite()).then_some((history.before_last_t, history.last_t));
+                build_layer(machine, rest, 0, &history.before_last, cursors, (held_vec3, held_quat), output, weights)?;
+                inert.capture_older(layout, output, previous);
+                build_layer(machine, rest, 0, &layers[0].last, cursors, (held_vec3, held_quat), output, weights)?;
+                inert.capture_last(layout, output);
+                let now = describe(machine, self, 0, 1.0);
+                let mut before = now;
+                before.leaves[0].0 = rewound(machine, self, 0, now.leaves[0].0, dt);
+                build_layer(machine, rest, 0, &before, cursors, (held_vec3, held_quat), output, weights)?;
+                // (The base layer's held buffer is free: it blends from no held pose now.)
+                layout.gather(output, held_vec3, held_quat);
+                build_layer(machine, rest, 0, &now, cursors, (held_vec3, held_quat), output, weights)?;
+                let duration = base.fade.map_or(0.0, |f| f.duration - dt);
+                inert.finish(layout, held_vec3, held_quat, output, dt, duration);
+                inert.generation = base.inertial_generation;
+            }
+        }
+        if let Some((_, history)) = inertial.as_deref_mut() {
+            (history.before_last, history.before_last_t, history.last_t) = (layers[0].last, history.last_t, f32::NAN);
         }
         for (l, scratch) in layers.iter_mut().enumerate() {
             scratch.last = describe(machine, self, l, scratch.held_factor);
@@ -560,6 +672,14 @@ impl<M: MathBackend> StateMachineInstance<M> {
         } else {
             visible_weights(AllJoints, overrides, joint_weights);
             put_layer::<M, _, WRITE, BLEND>(machine, rest, 0, &layers[0].last, 1.0, Masked(joint_weights), cursors, held, &mut target)?;
+        }
+        // The base layer's inertialisation offsets, decaying.
+        if let (Some((inert, history)), Some(f)) = (inertial.as_deref_mut(), self.layers[0].fade) {
+            if let (Some(dt), true) = (f.inertial, inert.generation == self.layers[0].inertial_generation) {
+                let t = f.elapsed - dt;
+                inert.apply(&machine.layers[0].held, t, target.pose, Some(target.sums));
+                history.last_t = t;
+            }
         }
         for (k, &(l, a, mask)) in overrides.iter().enumerate() {
             let (joints, scale) = match mask {

@@ -140,6 +140,10 @@ pub(crate) struct Fade {
     /// Which transitions may interrupt (older snapshots: from `interruptible`).
     #[serde(default)]
     pub interruption: Interruption,
+    /// An inertialisation (no source is evaluated; the context's offsets
+    /// decay): the `dt` of the update that switched.
+    #[serde(default)]
+    pub inertial: Option<f32>,
 }
 
 impl Fade {
@@ -166,6 +170,10 @@ pub(crate) struct LayerState<M: MathBackend> {
     /// faded out.
     #[serde(default)]
     pub held_states: HeldStates,
+    /// Bumped when an inertialised transition fires: the evaluation context
+    /// then computes the new offsets.
+    #[serde(default)]
+    pub inertial_generation: u32,
 }
 
 /// Most states whose `state_exited` waits for a held pose to fade out;
@@ -259,6 +267,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
                     freeze_generation: 0,
                     entered_pending: true,
                     held_states: HeldStates::default(),
+                    inertial_generation: 0,
                 })
                 .collect(),
             root_cache: RootMotionCache::default(),

@@ -17,6 +17,7 @@ mod curves;
 mod definition;
 mod evaluate;
 mod held;
+mod inertial;
 mod instance;
 #[cfg(feature = "ron")]
 mod ron_format;

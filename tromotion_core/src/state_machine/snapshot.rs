@@ -273,7 +273,12 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 let by_name = f.from.as_deref().and_then(|n| layer.states.iter().position(|st| *st.name == *n));
                 let from = by_name.map(|i| i as u16).or(layer.transitions[t].from).unwrap_or(current.state);
                 let interruption = if f.interruptible { layer.transitions[t].interruption } else { super::definition::Interruption::None };
-                Some(Fade { transition: t as u16, from, elapsed: f.elapsed, duration: f.duration, curve: f.curve, interruptible: f.interruptible, interruption })
+                // An inertialisation's offsets live in the context and are not
+                // saved: restoring ends it (the destination shows at once).
+                if layer.transitions[t].inertialize {
+                    return None;
+                }
+                Some(Fade { transition: t as u16, from, elapsed: f.elapsed, duration: f.duration, curve: f.curve, interruptible: f.interruptible, interruption, inertial: None })
             });
             let mut source = Source::None;
             if fade.is_some() {
@@ -295,7 +300,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
                     held_states.push(s as u16);
                 }
             }
-            instance.layers[l] = LayerState { current, source, fade, freeze_generation: generation, entered_pending: saved.entered_pending, held_states };
+            instance.layers[l] = LayerState { current, source, fade, freeze_generation: generation, entered_pending: saved.entered_pending, held_states, inertial_generation: 0 };
             if let (Some(f), Some((pose, f_last)), Some(ctx)) = (fade, &saved.last_pose, context.as_deref_mut()) {
                 if f.interruptible {
                     if frozen {

@@ -24,7 +24,7 @@ fn compare<T: PartialOrd>(a: T, op: Compare, b: T) -> bool {
 /// A state or transition event of `layer` (see the event order in
 /// [`crate::events`]).
 fn state_event(kind: EventKind, layer: usize, state: u16, from: Option<u16>) -> FiredEvent {
-    let origin = EventOrigin { layer: Some(layer as u16), state: Some(state), from, clip: None };
+    let origin = EventOrigin::new(Some(layer as u16), Some(state), from, None);
     FiredEvent { kind, clip_time_seconds: 0.0, section: 0, origin }
 }
 
@@ -128,8 +128,11 @@ impl<M: MathBackend> StateMachineInstance<M> {
                     }
                 };
                 let interrupted = l.fade.is_some();
-                if interrupted {
-                    if let Source::Live(s) = core::mem::replace(&mut l.source, Source::Frozen) {
+                // An inertialised transition evaluates no source: what it
+                // leaves shows only through the decaying offset.
+                let inertial = t.inertialize && t.duration > 0.0;
+                if interrupted || inertial {
+                    if let Source::Live(s) = core::mem::replace(&mut l.source, Source::None) {
                         fading_out(s.state, events);
                     }
                     fading_out(old.state, events);
@@ -146,7 +149,10 @@ impl<M: MathBackend> StateMachineInstance<M> {
                     l.fade = None;
                     l.source = Source::None;
                 } else {
-                    if interrupted {
+                    if inertial {
+                        l.source = Source::None;
+                        l.inertial_generation = l.inertial_generation.wrapping_add(1);
+                    } else if interrupted {
                         // Blend from the pose as it is now, held still, so
                         // nothing jumps and nothing freezes.
                         l.source = Source::Frozen;
@@ -154,7 +160,8 @@ impl<M: MathBackend> StateMachineInstance<M> {
                     } else {
                         l.source = Source::Live(old);
                     }
-                    l.fade = Some(Fade { transition: ti as u16, from, elapsed: 0.0, duration: t.duration, curve: t.curve, interruptible: t.interruptible, interruption: t.interruption });
+                    let inertial = inertial.then_some(dt);
+                    l.fade = Some(Fade { transition: ti as u16, from, elapsed: 0.0, duration: t.duration, curve: t.curve, interruptible: t.interruptible, interruption: t.interruption, inertial });
                 }
             }
             // Advance the playing states. Only the base layer's root motion is
@@ -213,7 +220,7 @@ fn advance<M: MathBackend>(
     let mut scratch = EventBuffer::default();
     let sink = if fire_events { events } else { &mut scratch };
     let first = sink.len();
-    let origin = EventOrigin { layer: Some(layer as u16), state: Some(active.state), from: None, clip: None };
+    let origin = EventOrigin::new(Some(layer as u16), Some(active.state), None, None);
     match &state.motion {
         // No length: its normalized time stays 0 (`ExitTime` / `AtEnd`
         // never hold on an `Empty` state; the validator warns).
@@ -231,7 +238,7 @@ fn advance<M: MathBackend>(
             }
             for e in sink.events_from_mut(first) {
                 let clip = montage.sections.get(e.section as usize).map(|s| s.clip as u16);
-                e.origin = EventOrigin { clip, ..origin };
+                e.origin = origin.with_clip(clip);
             }
             motion
         }
@@ -265,7 +272,7 @@ fn advance<M: MathBackend>(
                 let before = sink.len();
                 crate::montage::fire_clip_events_repeating(clip, r0 * d, r1 * d, sink);
                 for e in sink.events_from_mut(before) {
-                    e.origin = EventOrigin { clip: Some(c as u16), ..origin };
+                    e.origin = origin.with_clip(Some(c as u16));
                 }
             }
             match root_cache {

@@ -17,7 +17,7 @@ fn state(name: &str, motion: Motion) -> StateDef {
 }
 
 fn go(from: &str, to: &str, conditions: Vec<Condition>, duration: f32, curve: FadeCurve, offset: f32, interruptible: bool) -> TransitionDef {
-    TransitionDef { from: from.into(), to: to.into(), conditions, duration, curve, offset, interruptible, interruption: Interruption::default(), except: Vec::new() }
+    TransitionDef { from: from.into(), to: to.into(), conditions, duration, curve, offset, interruptible, interruption: Interruption::default(), except: Vec::new(), inertialize: false }
 }
 
 fn float(var: &str, op: Compare, value: f32, tolerance: f32) -> Condition {
