@@ -139,7 +139,7 @@ fn validate_reports_errors_with_exit_code_and_accepts_the_demo_machine() {
         }
     }
     // Every error of a file in one run, then its warnings.
-    let many = text.replace("\"Walk\"", "\"Wlak\"").replace("to: \"Jump\"", "to: \"Jmup\"").replace("Trigger(\"jump\")", "Trigger(\"waving\")").replace("(clip: \"Jump\", loop_mode: Once)", "(clip: \"Jump\")");
+    let many = text.replace("(\"Walk\", 1.4)", "(\"Wlak\", 1.4)").replace("to: \"Jump\"", "to: \"Jmup\"").replace("Trigger(\"jump\")", "Trigger(\"waving\")").replace("(clip: \"Jump\", loop_mode: Once)", "(clip: \"Jump\")");
     let path = dir.join("tromotion-cli-many.ron");
     std::fs::write(&path, many).unwrap();
     let (ok, _, err) = tromotion(&["validate", path.to_str().unwrap(), "--model", &demo()]);

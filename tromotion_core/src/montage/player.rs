@@ -87,6 +87,18 @@ impl<M: MathBackend> MontagePlayer<M> {
             self.motion = None;
         }
     }
+    /// State machines (sync groups): moves a looping montage's playhead by
+    /// `step_seconds` (a small correction: no events fire for the part
+    /// skipped, and the root motion of the step is not reported).
+    pub(crate) fn shift(&mut self, montage: &Montage<M>, step_seconds: f64) {
+        if step_seconds.is_finite() && montage.loop_mode == LoopMode::Repeat {
+            self.playhead += step_seconds;
+            if self.playhead < 0.0 {
+                self.playhead += montage.duration;
+            }
+            self.motion = None;
+        }
+    }
     /// Playback speed multiplier: 1 normal, 0 frozen, negative reverse.
     /// Non-finite values are ignored.
     pub fn set_speed(&mut self, speed: f32) {

@@ -167,6 +167,16 @@ pub enum StateMachineWarning {
         /// The mask.
         mask: String,
     },
+    /// A state in a sync group that cannot be synchronised: an `Empty`
+    /// state, a ping-pong clip, or clips without sync markers.
+    UnsyncedState {
+        /// The layer.
+        layer: String,
+        /// The state.
+        state: String,
+        /// Why.
+        reason: &'static str,
+    },
 }
 
 impl core::fmt::Display for StateMachineWarning {
@@ -190,6 +200,9 @@ impl core::fmt::Display for StateMachineWarning {
                 write!(f, "layer '{layer}': transitions of duration 0 without conditions form a cycle ({}): the layer switches state on every update and never settles", states.join(" -> "))
             }
             StateMachineWarning::EmptyMask { mask } => write!(f, "mask '{mask}' selects no joint (every weight is 0): a layer using it shows nothing"),
+            StateMachineWarning::UnsyncedState { layer, state, reason } => {
+                write!(f, "layer '{layer}' state '{state}' is in a sync group but {reason}: it plays unsynchronised (add sync_markers for its clips, or remove sync_group)")
+            }
         }
     }
 }
@@ -218,6 +231,8 @@ pub(crate) struct StateRt<M: MathBackend> {
     /// Where the key cursors of each clip the state samples (montage section
     /// or blend-space sample) start in a context's cursor array.
     pub slots: Vec<usize>,
+    /// The state's sync group in its layer.
+    pub sync_group: Option<u16>,
 }
 
 #[derive(Clone, Debug)]
@@ -275,6 +290,9 @@ pub(crate) struct LayerRt<M: MathBackend> {
     pub held: HeldLayout,
 }
 
+/// A clip's sync markers: `(marker id, clip time in seconds)`, sorted by time.
+pub(crate) type Markers = Vec<(u16, f32)>;
+
 /// A validated state machine bound to a skeleton and clip list: immutable,
 /// shared by every character that uses it (wrap it in an `Arc`).
 #[derive(Clone, Debug)]
@@ -298,6 +316,10 @@ pub struct StateMachine<M: MathBackend = GlamBackend> {
     /// Vector and quaternion slots of every layer's held pose.
     pub(crate) held_vec3: usize,
     pub(crate) held_quat: usize,
+    /// Per clip of `clips`: its sync markers, sorted by time.
+    pub(crate) markers: Vec<Markers>,
+    /// Sync marker names, by id.
+    pub(crate) marker_names: Vec<Arc<str>>,
     warnings: Vec<StateMachineWarning>,
 }
 
@@ -457,6 +479,7 @@ impl<M: MathBackend> StateMachine<M> {
             let state_names = || layer.states.iter().map(|s| s.name.clone());
             let mut resolve_clip = |name: &str, context: &str, own_clips: &mut Vec<Clip<M>>| resolve_clip(name, context, additive, skeleton, clips, own_clips, &mut clip_slot);
             let mut states = Vec::new();
+            let mut sync_groups: Vec<&str> = Vec::new();
             for s in layer.states.iter() {
                 if state_index.get(s.name.as_str()).is_some_and(|&i| i as usize != states.len()) {
                     // A duplicate (reported above): its index belongs to the first.
@@ -515,7 +538,14 @@ impl<M: MathBackend> StateMachine<M> {
                     })
                 })();
                 let motion = or_record!(errors, motion, MotionRt::Empty);
-                states.push(StateRt { name: Arc::from(s.name.as_str()), motion, slots: Vec::new() });
+                let sync_group = s.sync_group.as_deref().map(|g| match sync_groups.iter().position(|&n| n == g) {
+                    Some(i) => i as u16,
+                    None => {
+                        sync_groups.push(g);
+                        (sync_groups.len() - 1) as u16
+                    }
+                });
+                states.push(StateRt { name: Arc::from(s.name.as_str()), motion, slots: Vec::new(), sync_group });
             }
             let initial = or_record!(errors, state_index.get(layer.initial.as_str()).copied().ok_or_else(|| unknown("state", &layer.initial, state_names(), format!("{lctx} initial"))), 0);
             let mut transitions = Vec::new();
@@ -634,6 +664,25 @@ impl<M: MathBackend> StateMachine<M> {
             }
             layers.push(LayerRt { name: Arc::from(layer.name.as_str()), weight: layer.weight, mask, blend: layer.blend, initial, states, transitions, held: HeldLayout::default() });
         }
+        let (markers, marker_names) = sync_markers(&definition.sync_markers, clips, &own_clips, &mut errors);
+        for layer in &layers {
+            for s in layer.states.iter().filter(|s| s.sync_group.is_some()) {
+                let defined_empty = || {
+                    let l = definition.layers.iter().find(|l| *l.name == *layer.name);
+                    l.and_then(|l| l.states.iter().find(|d| *d.name == *s.name)).is_some_and(|d| matches!(d.motion, Motion::Empty))
+                };
+                let reason = match &s.motion {
+                    // (A broken motion, reported above, is kept as Empty.)
+                    MotionRt::Empty => defined_empty().then_some("is Empty"),
+                    MotionRt::Clip { montage, .. } if montage.loop_mode() == crate::sampling::LoopMode::PingPong => Some("plays ping-pong"),
+                    MotionRt::Clip { montage, .. } => montage.sections.iter().all(|c| markers.get(c.clip).is_none_or(|m| m.is_empty())).then_some("its clip has no sync markers"),
+                    MotionRt::BlendSpace { space, .. } => space.samples().iter().all(|c| markers.get(c.clip).is_none_or(|m| m.is_empty())).then_some("none of its clips has sync markers"),
+                };
+                if let Some(reason) = reason {
+                    warnings.push(StateMachineWarning::UnsyncedState { layer: layer.name.to_string(), state: s.name.to_string(), reason });
+                }
+            }
+        }
         if !errors.is_empty() {
             return (None, errors, warnings);
         }
@@ -650,6 +699,8 @@ impl<M: MathBackend> StateMachine<M> {
             cursor_count,
             held_vec3,
             held_quat,
+            markers,
+            marker_names,
             clips: own_clips,
             warnings: warnings.clone(),
         };
@@ -705,6 +756,46 @@ impl<M: MathBackend> StateMachine<M> {
     pub fn clips(&self) -> &[Clip<M>] {
         &self.clips
     }
+}
+
+/// The sync markers of each of the machine's clips (`own`), from clip
+/// events named in `def.from_events` and the markers `def.clips` authors
+/// (validated against the given `clips`: names, finite times within each
+/// clip), with the marker names by id.
+fn sync_markers<M: MathBackend>(def: &SyncMarkersDef, clips: &[Clip<M>], own: &[Clip<M>], errors: &mut Vec<StateMachineError>) -> (Vec<Markers>, Vec<Arc<str>>) {
+    let mut names: Vec<Arc<str>> = Vec::new();
+    let mut id = |name: &str| match names.iter().position(|n| &**n == name) {
+        Some(i) => i as u16,
+        None => {
+            names.push(Arc::from(name));
+            (names.len() - 1) as u16
+        }
+    };
+    for (clip, list) in &def.clips {
+        let ctx = format!("sync_markers of clip '{clip}'");
+        let Some(c) = clips.iter().find(|c| c.name() == clip) else {
+            errors.push(unknown("clip", clip, clips.iter().map(|c| c.name().to_owned()), "sync_markers".to_owned()));
+            continue;
+        };
+        for (name, t) in list {
+            if let Err(e) = check("marker time", *t, (0.0..=c.duration_seconds()).contains(t), "use a clip time in seconds within the clip (0..=its duration)", &format!("{ctx} marker '{name}'")) {
+                errors.push(e);
+            }
+        }
+    }
+    let markers = own
+        .iter()
+        .map(|c| {
+            let mut m: Markers = c.events().iter().filter(|e| def.from_events.iter().any(|n| **n == *e.name)).map(|e| (id(&e.name), e.time_seconds)).collect();
+            if let Some(list) = def.clips.get(c.name()) {
+                m.extend(list.iter().filter(|(_, t)| t.is_finite()).map(|(n, t)| (id(n), t.clamp(0.0, c.duration_seconds()))));
+            }
+            m.sort_by(|a, b| a.1.total_cmp(&b.1));
+            m.dedup();
+            m
+        })
+        .collect();
+    (markers, names)
 }
 
 /// Resolves a clip name to the machine's own clip list (additive copies, made

@@ -21,6 +21,30 @@ pub struct StateMachineDefinition {
     /// Layers, bottom first. The first layer is the base; the others are
     /// blended on top with their weight, mask and blend mode.
     pub layers: Vec<LayerDef>,
+    /// Sync markers of the clips (`left_foot_down`, …), for the states of
+    /// sync groups.
+    #[serde(default, skip_serializing_if = "SyncMarkersDef::is_empty")]
+    pub sync_markers: SyncMarkersDef,
+}
+
+/// Where clips' sync markers come from: clip events of the listed names,
+/// and markers authored here per clip (clip time in seconds).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SyncMarkersDef {
+    /// Clip events with these names are sync markers of their clips.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub from_events: Vec<String>,
+    /// Per clip (by name): `(marker name, clip time in seconds)`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub clips: BTreeMap<String, Vec<(String, f32)>>,
+}
+
+impl SyncMarkersDef {
+    /// True when no marker is defined.
+    pub fn is_empty(&self) -> bool {
+        self.from_events.is_empty() && self.clips.is_empty()
+    }
 }
 
 /// Reads the mask map, rejecting a name given twice (a map would silently
@@ -136,6 +160,10 @@ pub struct StateDef {
     pub name: String,
     /// The motion.
     pub motion: Motion,
+    /// The sync group (per layer): cross-fades between states of one group
+    /// align their clips by sync-marker phase (see the guide).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sync_group: Option<String>,
 }
 
 /// What a state plays.

@@ -22,6 +22,7 @@ mod instance;
 #[cfg(feature = "ron")]
 mod ron_format;
 mod snapshot;
+mod sync;
 mod update;
 mod variables;
 
@@ -34,4 +35,5 @@ pub use instance::{LayerStatus, StateMachineInstance, Value, VariableError};
 pub use crate::ron_file::{RonError, MAX_RON_BYTES};
 #[cfg(feature = "ron")]
 pub use ron_format::LoadError;
+pub use sync::SyncPhase;
 pub use snapshot::{FadeSnapshot, LayerSnapshot, Snapshot, SnapshotError, StateSnapshot};

@@ -4,6 +4,7 @@
 use super::compile::{ConditionRt, MotionRt, StateMachine, TransitionRt};
 use super::definition::{Compare, Interruption};
 use super::instance::{float, ActiveState, Fade, Source, StateMachineInstance, Value};
+use super::sync;
 use crate::blend_space::{blend_space_root_motion_cached, blended_duration, RootMotionCache, MAX_BLEND_SPACE_SAMPLES};
 use crate::events::{EventBuffer, EventKind, EventOrigin, FiredEvent};
 use crate::math::MathBackend;
@@ -120,6 +121,14 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 events.push(state_event(EventKind::TransitionStarted(t.label.clone()), layer, t.to, Some(from)));
                 events.push(state_event(EventKind::StateEntered(name(t.to)), layer, t.to, None));
                 let old = core::mem::replace(&mut l.current, entered);
+                // Sync group: a looping destination starts at the marker
+                // phase of the state it leaves (instead of at `offset`).
+                let group = lrt.states[old.state as usize].sync_group;
+                if group.is_some() && group == lrt.states[t.to as usize].sync_group {
+                    if let Some(p) = sync::phase_of(machine, layer, &self.variables, &old) {
+                        sync::follow(machine, layer, &self.variables, &mut l.current, &p);
+                    }
+                }
                 // What the new transition fades out: the held pose (an
                 // interrupted fade) or the state it left.
                 let mut fading_out = |state: u16, events: &mut EventBuffer| {
@@ -177,6 +186,15 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 let mut uncached = RootMotionCache::default();
                 let source_motion = advance(variables, machine, skeleton, layer, s, dt, weight < 0.5, base.then_some(&mut uncached), events);
                 motion = RootMotion::blend([(source_motion, 1.0 - weight), (current_motion, weight)].into_iter());
+                // Sync group: the lighter state follows the heavier one's
+                // marker phase (a leader past its last marker leads nothing).
+                let group = lrt.states[s.state as usize].sync_group;
+                if group.is_some() && group == lrt.states[l.current.state as usize].sync_group {
+                    let (leader, follower) = if weight < 0.5 { (&*s, &mut l.current) } else { (&l.current, &mut *s) };
+                    if let Some(p) = sync::phase_of(machine, layer, variables, leader).filter(|p| p.next.is_some()) {
+                        sync::follow(machine, layer, variables, follower, &p);
+                    }
+                }
             }
             if let Some(f) = &mut l.fade {
                 f.elapsed += dt;

@@ -13,7 +13,9 @@ fn clip(clip: &str, speed: f32, speed_variable: Option<&str>, loop_mode: Option<
 }
 
 fn state(name: &str, motion: Motion) -> StateDef {
-    StateDef { name: name.into(), motion }
+    // The base layer's locomotion and jump share a sync group.
+    let sync_group = matches!(name, "Locomotion" | "Jump").then(|| "feet".to_owned());
+    StateDef { name: name.into(), motion, sync_group }
 }
 
 fn go(from: &str, to: &str, conditions: Vec<Condition>, duration: f32, curve: FadeCurve, offset: f32, interruptible: bool) -> TransitionDef {
@@ -128,6 +130,7 @@ pub fn everything() -> StateMachineDefinition {
         variables: variables.into_iter().map(|(name, value)| VariableDef { name: name.into(), value, damping: 0.0 }).collect(),
         masks: masks.into_iter().map(|(name, entries)| (name.to_owned(), RawMask { entries })).collect(),
         layers: vec![base, upper, additive, full],
+        sync_markers: SyncMarkersDef { from_events: vec!["footstep".into()], clips: [("Walk".to_owned(), vec![("left_foot_down".to_owned(), 0.25)]), ("Jump".to_owned(), vec![("left_foot_down".to_owned(), 0.0)])].into_iter().collect() },
     }
 }
 
