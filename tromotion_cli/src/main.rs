@@ -5,6 +5,7 @@
 //! tromotion sample MODEL [--clip NAME] [--times 0,0.5,mid,end] [--loop once|repeat] [--vertices N] [--compressed [--precision-cm X] [--shell-cm Y]]
 //! tromotion compress MODEL [--precision-cm 0.01] [--shell-cm 3] [--out DIR] [--json]
 //! tromotion memory MODEL [--machine MACHINE.sm.ron]
+//! tromotion graph MACHINE.sm.ron [--format dot|svg]
 //! ```
 
 use std::process::ExitCode;
@@ -20,6 +21,7 @@ const USAGE: &str = "usage:
   tromotion validate MACHINE.ron --model MODEL.glb
   tromotion simulate MACHINE.ron --model MODEL.glb [--script SCRIPT.ron] [--fps 60] [--seconds 10]
   tromotion memory MODEL.glb [--machine MACHINE.sm.ron]
+  tromotion graph MACHINE.ron [--format svg|dot]
 
 sample prints JSON in the skel-anim-oracle/1 schema; without --clip it samples the rest pose;
   with --compressed the clip is compressed first and sampled through the compressed path.
@@ -30,7 +32,8 @@ compress prints, per clip and in total: glTF accessor bytes, runtime bytes, comp
   for models not authored in metres.
 validate prints every error and warning (exit code 1 on errors).
 simulate prints one JSON object per frame (docs/state-machines.md describes the script).
-memory prints Markdown tables: glTF key bytes vs runtime clip bytes, and bytes per character instance.";
+memory prints Markdown tables: glTF key bytes vs runtime clip bytes, and bytes per character instance.
+graph prints the machine's layers, states and transitions as an SVG image (default) or Graphviz dot.";
 
 fn main() -> ExitCode {
     use std::io::Write;
@@ -165,6 +168,12 @@ fn run(args: &[String]) -> Result<String, String> {
             let (model, options) = rest.split_first().ok_or_else(|| format!("memory needs a MODEL\n{USAGE}"))?;
             let flags = parse_flags(options, &["--machine"])?;
             tromotion_cli::memory::memory_text(model, flags.get("--machine").map(String::as_str))
+        }
+        "graph" => {
+            let (machine, options) = rest.split_first().ok_or_else(|| format!("graph needs a MACHINE.ron\n{USAGE}"))?;
+            let flags = parse_flags(options, &["--format"])?;
+            let format = tromotion_cli::graph::GraphFormat::parse(flags.get("--format").map_or("svg", String::as_str))?;
+            tromotion_cli::graph::graph_text(machine, format)
         }
         "help" | "--help" | "-h" => Ok(format!("{USAGE}\n")),
         other => Err(format!("unknown command '{other}'\n{USAGE}")),

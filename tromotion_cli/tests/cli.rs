@@ -380,3 +380,22 @@ fn sample_compressed_stays_within_the_bound_of_the_exact_sample() {
     }
     assert!(worst > 0.0 && worst <= 1e-4, "joint positions differ by {worst} m");
 }
+
+#[test]
+fn graph_draws_the_demo_machine_and_refuses_bad_input() {
+    let machine = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/character.sm.ron");
+    let (ok, svg, err) = tromotion(&["graph", machine]);
+    assert!(ok, "{err}");
+    assert!(svg.starts_with("<svg") && svg.contains("Locomotion") && svg.contains("jump! · 0.2 s inertial"), "{svg}");
+    let (ok, dot, _) = tromotion(&["graph", machine, "--format", "dot"]);
+    assert!(ok && dot.starts_with("digraph") && dot.contains("\"0:Locomotion\" -> \"0:Jump\""), "{dot}");
+    // The committed pictures are what the command draws now.
+    let committed = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/images/demo-machine.svg")).unwrap();
+    assert_eq!(committed, svg, "regenerate docs/images/demo-machine.svg (tools/pictures.sh)");
+    let (ok, _, err) = tromotion(&["graph", machine, "--format", "png"]);
+    assert!(!ok && err.contains("valid: dot, svg"), "{err}");
+    let dir = std::env::temp_dir().join("tromotion-cli-graph.ron");
+    std::fs::write(&dir, "(layers: [(name: \"a\", initial: \"x\", states: [(name: \"x\", motion: Empty)], transitions: [(from: \"x\", to: \"x\", durration: 1.0)])])").unwrap();
+    let (ok, _, err) = tromotion(&["graph", dir.to_str().unwrap()]);
+    assert!(!ok && err.contains("tromotion-cli-graph.ron:1:") && err.contains("durration"), "{err}");
+}
