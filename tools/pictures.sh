@@ -12,3 +12,5 @@ mkdir -p docs/images
 "$bin" graph assets/demo/character.sm.ron > docs/images/demo-machine.svg
 "$bin" graph assets/demo/character.sm.ron --format dot > docs/images/demo-machine.dot
 echo "wrote docs/images/demo-machine.svg, docs/images/demo-machine.dot"
+"$bin" simulate assets/demo/character.sm.ron --model assets/demo/character.glb \
+    --script assets/demo/walk_jump_wave.script.ron --seconds 8 --plot docs/images/demo-run.png

@@ -69,7 +69,8 @@ pub fn condition_text(c: &Condition) -> String {
 
 /// A transition's label: its conditions, then its duration and options.
 pub fn transition_text(t: &TransitionDef) -> String {
-    let mut parts: Vec<String> = vec![if t.conditions.is_empty() { "always".into() } else { t.conditions.iter().map(condition_text).collect::<Vec<_>>().join(" & ") }];
+    let mut parts: Vec<String> =
+        vec![if t.conditions.is_empty() { "always".into() } else { t.conditions.iter().map(condition_text).collect::<Vec<_>>().join(" & ") }];
     let mut timing = format!("{} s", t.duration);
     if t.inertialize {
         timing.push_str(" inertial");
@@ -194,11 +195,7 @@ fn svg(def: &StateMachineDefinition, title: &str) -> String {
     let mut width = 400.0f32;
     for (li, layer) in def.layers.iter().enumerate() {
         let n = layer.states.len();
-        let boxes: Vec<(f32, f32)> = layer
-            .states
-            .iter()
-            .map(|s| (text_width(&s.name, FONT).max(text_width(&motion_text(s), SMALL)) + 20.0, 38.0))
-            .collect();
+        let boxes: Vec<(f32, f32)> = layer.states.iter().map(|s| (text_width(&s.name, FONT).max(text_width(&motion_text(s), SMALL)) + 20.0, 38.0)).collect();
         let widest = boxes.iter().map(|b| b.0).fold(0.0, f32::max);
         let longest_label = layer.transitions.iter().map(|t| text_width(&transition_text(t), SMALL)).fold(0.0, f32::max);
         // States on an ellipse wide enough for the boxes and the labels.
@@ -227,7 +224,8 @@ fn svg(def: &StateMachineDefinition, title: &str) -> String {
             }
         }
         let _ = writeln!(body, r##"<rect x="{MARGIN}" y="{y0}" width="{panel_w:.1}" height="{panel_h:.1}" rx="10" fill="#fafbfd" stroke="#8899aa"/>"##);
-        let _ = writeln!(body, r##"<text x="{:.1}" y="{:.1}" font-size="13" font-weight="bold" fill="#334">{}</text>"##, MARGIN + 12.0, y0 + 22.0, xml(&header));
+        let _ =
+            writeln!(body, r##"<text x="{:.1}" y="{:.1}" font-size="13" font-weight="bold" fill="#334">{}</text>"##, MARGIN + 12.0, y0 + 22.0, xml(&header));
         let index = |name: &str| if name == "*" { Some(star) } else { layer.states.iter().position(|s| s.name == name) };
         // Transitions first (under the boxes).
         for t in &layer.transitions {
@@ -264,7 +262,10 @@ fn svg(def: &StateMachineDefinition, title: &str) -> String {
             let (mx, my) = ((na.x + nb.x) / 2.0 + px * bend, (na.y + nb.y) / 2.0 + py * bend);
             let (sx, sy) = na.boundary(mx, my);
             let (ex, ey) = nb.boundary(mx, my);
-            let _ = writeln!(body, r#"<path d="M {sx:.1} {sy:.1} Q {mx:.1} {my:.1} {ex:.1} {ey:.1}" fill="none" stroke="{colour}" stroke-width="1.4" marker-end="{marker}"/>"#);
+            let _ = writeln!(
+                body,
+                r#"<path d="M {sx:.1} {sy:.1} Q {mx:.1} {my:.1} {ex:.1} {ey:.1}" fill="none" stroke="{colour}" stroke-width="1.4" marker-end="{marker}"/>"#
+            );
             // The curve's midpoint.
             let (lx, ly) = (0.25 * sx + 0.5 * mx + 0.25 * ex, 0.25 * sy + 0.5 * my + 0.25 * ey);
             label_at(&mut body, lx, ly, lw, &label);
@@ -300,7 +301,12 @@ fn svg(def: &StateMachineDefinition, title: &str) -> String {
                 xml(&motion_text(s))
             );
             if initial {
-                let _ = writeln!(body, r##"<text x="{:.1}" y="{:.1}" font-size="{SMALL}" text-anchor="middle" fill="#2a5db0">initial</text>"##, n.x, n.y + n.h / 2.0 + 12.0);
+                let _ = writeln!(
+                    body,
+                    r##"<text x="{:.1}" y="{:.1}" font-size="{SMALL}" text-anchor="middle" fill="#2a5db0">initial</text>"##,
+                    n.x,
+                    n.y + n.h / 2.0 + 12.0
+                );
             }
         }
         width = width.max(panel_w + 2.0 * MARGIN);

@@ -9,5 +9,6 @@ pub mod graph;
 pub mod info;
 pub mod machine;
 pub mod memory;
+pub mod plot;
 pub mod report;
 pub mod times;

@@ -255,6 +255,19 @@ impl From<String> for SimulateError {
 /// and writes one JSON object per frame (JSON lines) to `out` as it goes:
 /// nothing is kept in memory, so a trace of any length streams.
 pub fn simulate(machine_path: &str, model_path: &str, script: &[ScriptEntry], fps: f32, seconds: f32, out: &mut dyn std::io::Write) -> Result<(), SimulateError> {
+    simulate_recording(machine_path, model_path, script, fps, seconds, out, None)
+}
+
+/// [`simulate`], also recording every frame into `plot` when given.
+pub fn simulate_recording(
+    machine_path: &str,
+    model_path: &str,
+    script: &[ScriptEntry],
+    fps: f32,
+    seconds: f32,
+    out: &mut dyn std::io::Write,
+    mut plot: Option<&mut crate::plot::PlotRecorder>,
+) -> Result<(), SimulateError> {
     if !(fps.is_finite() && fps > 0.0 && fps <= 10_000.0) {
         return Err(format!("--fps {fps} is invalid; use a rate in (0, 10000]").into());
     }
@@ -280,6 +293,9 @@ pub fn simulate(machine_path: &str, model_path: &str, script: &[ScriptEntry], fp
         let root = character.run_frame(&FrameInput::new(dt)).map_err(|e| SimulateError::Input(e.to_string()))?.root_motion;
         let Some((machine, instance)) = character.state_machine() else { break };
         let events = character.events();
+        if let Some(plot) = plot.as_deref_mut() {
+            plot.record(time, machine, instance, events);
+        }
         let layers: Vec<Json> = (0..machine.layer_count())
             .filter_map(|l| {
                 let s = instance.layer_status(l)?;

@@ -19,7 +19,7 @@ const USAGE: &str = "usage:
                    [--compressed [--precision-cm 0.01 | --precision-of-size 1e-5] [--shell-cm 3]]
   tromotion compress MODEL.glb [--precision-cm 0.01 | --precision-of-size 1e-5] [--shell-cm 3] [--out DIR] [--json]
   tromotion validate MACHINE.ron --model MODEL.glb
-  tromotion simulate MACHINE.ron --model MODEL.glb [--script SCRIPT.ron] [--fps 60] [--seconds 10]
+  tromotion simulate MACHINE.ron --model MODEL.glb [--script SCRIPT.ron] [--fps 60] [--seconds 10] [--plot OUT.png]
   tromotion memory MODEL.glb [--machine MACHINE.sm.ron]
   tromotion graph MACHINE.ron [--format svg|dot]
 
@@ -31,7 +31,8 @@ compress prints, per clip and in total: glTF accessor bytes, runtime bytes, comp
   --precision-of-size R sets the precision to R x the model's size (largest node translation),
   for models not authored in metres.
 validate prints every error and warning (exit code 1 on errors).
-simulate prints one JSON object per frame (docs/state-machines.md describes the script).
+simulate prints one JSON object per frame (docs/state-machines.md describes the script);
+  with --plot it draws the run instead (states, transition and blend-space weights, events).
 memory prints Markdown tables: glTF key bytes vs runtime clip bytes, and bytes per character instance.
 graph prints the machine's layers, states and transitions as an SVG image (default) or Graphviz dot.";
 
@@ -68,7 +69,7 @@ enum Failure {
 
 fn simulate(rest: &[String], out: &mut dyn std::io::Write) -> Result<(), Failure> {
     let (machine, options) = rest.split_first().ok_or_else(|| Failure::Input(format!("simulate needs a MACHINE.ron\n{USAGE}")))?;
-    let flags = parse_flags(options, &["--model", "--script", "--fps", "--seconds"]).map_err(Failure::Input)?;
+    let flags = parse_flags(options, &["--model", "--script", "--fps", "--seconds", "--plot"]).map_err(Failure::Input)?;
     let model = flags.get("--model").ok_or_else(|| Failure::Input(format!("simulate needs --model MODEL.glb\n{USAGE}")))?;
     let number = |name: &str, default: f32| -> Result<f32, Failure> {
         flags.get(name).map_or(Ok(default), |v| v.parse().map_err(|_| Failure::Input(format!("{name} needs a number, got '{v}'"))))
@@ -77,10 +78,32 @@ fn simulate(rest: &[String], out: &mut dyn std::io::Write) -> Result<(), Failure
         Some(path) => tromotion_cli::machine::read_script(path).map_err(Failure::Input)?,
         None => Vec::new(),
     };
-    tromotion_cli::machine::simulate(machine, model, &script, number("--fps", 60.0)?, number("--seconds", 10.0)?, out).map_err(|e| match e {
+    let (fps, seconds) = (number("--fps", 60.0)?, number("--seconds", 10.0)?);
+    let failure = |e| match e {
         tromotion_cli::machine::SimulateError::Input(m) => Failure::Input(m),
         tromotion_cli::machine::SimulateError::Write(e) => Failure::Write(e),
-    })
+    };
+    let Some(plot_path) = flags.get("--plot") else {
+        return tromotion_cli::machine::simulate(machine, model, &script, fps, seconds, out).map_err(failure);
+    };
+    // A picture instead of the trace.
+    if !plot_path.ends_with(".png") {
+        return Err(Failure::Input(format!("--plot writes a PNG image: give a path ending in .png, got '{plot_path}'")));
+    }
+    let frames = (seconds * fps).round();
+    if frames > tromotion_cli::plot::MAX_PLOT_FRAMES as f32 {
+        return Err(Failure::Input(format!("--plot draws at most {} frames; this run has {frames} (lower --seconds or --fps)", tromotion_cli::plot::MAX_PLOT_FRAMES)));
+    }
+    let mut recorder = tromotion_cli::plot::PlotRecorder::default();
+    tromotion_cli::machine::simulate_recording(machine, model, &script, fps, seconds, &mut std::io::sink(), Some(&mut recorder)).map_err(failure)?;
+    let name = |p: &str| std::path::Path::new(p).file_name().map_or(p.to_owned(), |f| f.to_string_lossy().into_owned());
+    let title = match flags.get("--script") {
+        Some(s) => format!("{} - {}", name(machine), name(s)),
+        None => name(machine),
+    };
+    let png = recorder.png(&title).map_err(Failure::Input)?;
+    std::fs::write(plot_path, png).map_err(|e| Failure::Input(format!("cannot write '{plot_path}': {e}")))?;
+    writeln!(out, "wrote {plot_path} ({} frames, {seconds} s)", recorder.frames()).map_err(Failure::Write)
 }
 
 fn run(args: &[String]) -> Result<String, String> {

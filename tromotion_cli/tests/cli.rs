@@ -399,3 +399,25 @@ fn graph_draws_the_demo_machine_and_refuses_bad_input() {
     let (ok, _, err) = tromotion(&["graph", dir.to_str().unwrap()]);
     assert!(!ok && err.contains("tromotion-cli-graph.ron:1:") && err.contains("durration"), "{err}");
 }
+
+#[test]
+fn simulate_plots_a_run_as_png() {
+    let machine = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/character.sm.ron");
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/walk_jump_wave.script.ron");
+    let out = std::env::temp_dir().join("tromotion-cli-plot.png");
+    let _ = std::fs::remove_file(&out);
+    let (ok, stdout, err) = tromotion(&["simulate", machine, "--model", &demo(), "--script", script, "--seconds", "8", "--plot", out.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(stdout.starts_with("wrote ") && stdout.contains("480 frames"), "the trace is replaced by a summary: {stdout}");
+    let png = std::fs::read(&out).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let width = u32::from_be_bytes(png[16..20].try_into().unwrap());
+    let height = u32::from_be_bytes(png[20..24].try_into().unwrap());
+    assert_eq!(width, 1200);
+    // Two layers, one with a blend space: taller than two bands and charts.
+    assert!(height > 400 && height < 1000, "{height}");
+    let (ok, _, err) = tromotion(&["simulate", machine, "--model", &demo(), "--plot", "x.svg"]);
+    assert!(!ok && err.contains("ending in .png"), "{err}");
+    let (ok, _, err) = tromotion(&["simulate", machine, "--model", &demo(), "--seconds", "86400", "--plot", "x.png"]);
+    assert!(!ok && err.contains("at most 200000 frames"), "{err}");
+}

@@ -968,3 +968,31 @@ fn an_inertialised_transition_reports_its_events_and_is_base_layer_only() {
     let err = StateMachine::from_ron(&text, "x.ron", &rig.skeleton, &rig.clips).err().unwrap().to_string();
     assert!(err.contains("base layer"), "{err}");
 }
+
+#[test]
+fn tools_read_the_fade_weight_and_a_blend_spaces_sample_weights() {
+    let rig = rig();
+    let text = r#"(variables: [(name: "x", value: Float(0.25)), (name: "go", value: Bool(false))], layers: [(name: "base", initial: "S", states: [
+        (name: "S", motion: BlendSpace1D(variable: "x", samples: [("A", 0.0), ("B", 1.0)])),
+        (name: "C", motion: Clip((clip: "C", loop_mode: Repeat))),
+    ], transitions: [(from: "S", to: "C", conditions: [Bool(var: "go", value: true)], duration: 0.5, curve: Smooth)])])"#;
+    let m = StateMachine::from_ron(text, "t.ron", &rig.skeleton, &rig.clips).unwrap();
+    let mut i = StateMachineInstance::new(&m);
+    let mut ev = EventBuffer::with_capacity(16);
+    i.update(&m, &rig.skeleton, DT, &mut ev);
+    let w = i.blend_space_weights(&m, 0);
+    assert_eq!(w.len(), 2);
+    assert_eq!((w[0].0, w[0].1[0], w[1].0, w[1].1[0]), ("A", 0.0, "B", 1.0));
+    assert!((w[0].2 - 0.75).abs() < 1e-6 && (w[1].2 - 0.25).abs() < 1e-6, "{w:?}");
+    assert_eq!(i.layer_status(0).unwrap().destination_weight, 1.0);
+    i.set_bool(&m, "go", true).unwrap();
+    for _ in 0..2 {
+        i.update(&m, &rig.skeleton, DT, &mut ev);
+    }
+    // 2/16 s into 0.5 s, on the smoothstep curve.
+    let s = i.layer_status(0).unwrap();
+    let p = 0.125f32 / 0.5;
+    assert!((s.destination_weight - p * p * (3.0 - 2.0 * p)).abs() < 1e-5, "{s:?}");
+    assert!(i.blend_space_weights(&m, 0).is_empty(), "the current state is a clip");
+    assert!(i.blend_space_weights(&m, 7).is_empty());
+}

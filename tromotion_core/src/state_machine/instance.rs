@@ -227,6 +227,10 @@ pub struct LayerStatus {
     /// True while the layer fades out the held pose of an interrupted
     /// transition (then `source_state` is `None`).
     pub from_held_pose: bool,
+    /// The current state's share of the layer's pose: the transition's
+    /// curve at its progress (1 when no transition runs; an inertialised
+    /// transition shows its progress).
+    pub destination_weight: f32,
 }
 
 /// Per-character instance of a [`StateMachine`]: variables and per-layer
@@ -386,7 +390,20 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 _ => None,
             },
             from_held_pose: matches!(l.source, Source::Frozen),
+            destination_weight: l.fade.map_or(1.0, |f| if f.inertial.is_some() { if f.duration > 0.0 { (f.elapsed / f.duration).min(1.0) } else { 1.0 } } else { f.weight() }),
         })
+    }
+
+    /// The sample weights of layer `layer`'s current state when it is a
+    /// blend space, `(clip name, position, weight)` per sample in the
+    /// definition's order (empty otherwise). For tools: it allocates.
+    pub fn blend_space_weights<'m>(&self, machine: &'m StateMachine<M>, layer: usize) -> Vec<(&'m str, [f32; 2], f32)> {
+        let Some(l) = self.layers.get(layer) else { return Vec::new() };
+        let Some(state) = machine.layers.get(layer).and_then(|lr| lr.states.get(l.current.state as usize)) else { return Vec::new() };
+        let super::compile::MotionRt::BlendSpace { space, x, y, .. } = &state.motion else { return Vec::new() };
+        let mut weights = vec![0.0f32; space.samples().len()];
+        space.weights([self.float(*x), y.map_or(0.0, |y| self.float(y))], &mut weights);
+        space.samples().iter().zip(weights).map(|(s, w)| (machine.clip_names.get(s.clip).map_or("", |n| &**n), s.position, w)).collect()
     }
 
     /// Bytes this value occupies, counting `Vec` capacities: the inline
