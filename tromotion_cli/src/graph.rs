@@ -64,6 +64,7 @@ pub fn condition_text(c: &Condition) -> String {
         Condition::Trigger(var) => format!("{var}!"),
         Condition::ExitTime(r) => format!("exit {r}"),
         Condition::AtEnd => "at end".into(),
+        Condition::AtExit => "at exit".into(),
     }
 }
 
@@ -111,11 +112,80 @@ pub fn motion_text(s: &StateDef) -> String {
             format!("{variable}: {}", samples.iter().map(|(c, p)| format!("{c} {p}")).collect::<Vec<_>>().join(", "))
         }
         Motion::BlendSpace2D { x, y, samples, .. } => format!("({x}, {y}): {} samples", samples.len()),
+        Motion::StateMachine(m) => format!("sub-machine: {} states", m.states.len()),
     };
     if let Some(g) = &s.sync_group {
         let _ = write!(text, " · sync {g}");
     }
     text
+}
+
+/// One machine level to draw: a layer, or a sub-machine inside one.
+struct View<'a> {
+    layer: usize,
+    header: String,
+    /// `Combat/` inside the sub-machine `Combat` (empty for a layer).
+    prefix: String,
+    states: &'a [StateDef],
+    transitions: &'a [TransitionDef],
+    initial: &'a str,
+    /// A sub-machine's exit states.
+    exits: &'a [String],
+}
+
+/// Every layer, each followed by its sub-machines (depth first).
+fn views(def: &StateMachineDefinition) -> Vec<View<'_>> {
+    fn subs<'a>(layer: usize, header: &str, prefix: &str, states: &'a [StateDef], out: &mut Vec<View<'a>>) {
+        for s in states {
+            if let Motion::StateMachine(m) = &s.motion {
+                let prefix = format!("{prefix}{}/", s.name);
+                let header = format!("{header} › {}", s.name);
+                out.push(View {
+                    layer,
+                    header: header.clone(),
+                    prefix: prefix.clone(),
+                    states: &m.states,
+                    transitions: &m.transitions,
+                    initial: &m.initial,
+                    exits: &m.exits,
+                });
+                subs(layer, &header, &prefix, &m.states, out);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for (li, layer) in def.layers.iter().enumerate() {
+        let mut header = format!("layer {}", layer.name);
+        if li > 0 {
+            let _ = write!(header, " · {:?} × {}", layer.blend, layer.weight);
+            if let Some(m) = &layer.mask {
+                let _ = write!(header, " · mask {m}");
+            }
+        }
+        out.push(View {
+            layer: li,
+            header: header.clone(),
+            prefix: String::new(),
+            states: &layer.states,
+            transitions: &layer.transitions,
+            initial: &layer.initial,
+            exits: &[],
+        });
+        subs(li, &header, "", &layer.states, &mut out);
+    }
+    out
+}
+
+/// The path of `name` written in a view with `prefix` (`../X` climbs).
+fn path_of(prefix: &str, name: &str) -> String {
+    let mut parts: Vec<&str> = prefix.split('/').filter(|p| !p.is_empty()).collect();
+    let mut name = name;
+    while let Some(rest) = name.strip_prefix("../") {
+        parts.pop();
+        name = rest;
+    }
+    parts.push(name);
+    parts.join("/")
 }
 
 fn dot_escape(s: &str) -> String {
@@ -128,25 +198,20 @@ fn dot(def: &StateMachineDefinition, title: &str) -> String {
     let _ = writeln!(out, "  rankdir=LR; compound=true; fontname=\"sans-serif\";");
     let _ = writeln!(out, "  node [shape=box, style=\"rounded,filled\", fillcolor=\"#eef3fb\", fontname=\"sans-serif\", fontsize=11];");
     let _ = writeln!(out, "  edge [fontname=\"sans-serif\", fontsize=9];");
-    for (li, layer) in def.layers.iter().enumerate() {
-        let mut header = format!("layer {}", layer.name);
-        if li > 0 {
-            let _ = write!(header, " · {:?} {}", layer.blend, layer.weight);
-            if let Some(m) = &layer.mask {
-                let _ = write!(header, " · mask {m}");
-            }
-        }
-        let _ = writeln!(out, "  subgraph cluster_{li} {{");
-        let _ = writeln!(out, "    label=\"{}\"; style=rounded; color=\"#8899aa\";", dot_escape(&header));
-        let id = |s: &str| format!("\"{li}:{}\"", dot_escape(s));
-        for s in &layer.states {
-            let initial = if s.name == layer.initial { ", penwidth=2.5, fillcolor=\"#d6e6ff\"" } else { "" };
+    for (vi, view) in views(def).iter().enumerate() {
+        let li = view.layer;
+        let _ = writeln!(out, "  subgraph cluster_{vi} {{");
+        let _ = writeln!(out, "    label=\"{}\"; style=rounded; color=\"#8899aa\";", dot_escape(&view.header));
+        let id =
+            |s: &str| if s == "*" { format!("\"{li}:{}*\"", dot_escape(&view.prefix)) } else { format!("\"{li}:{}\"", dot_escape(&path_of(&view.prefix, s))) };
+        for s in view.states {
+            let initial = if s.name == view.initial { ", penwidth=2.5, fillcolor=\"#d6e6ff\"" } else { "" };
             let _ = writeln!(out, "    {} [label=\"{}\\n{}\"{initial}];", id(&s.name), dot_escape(&s.name), dot_escape(&motion_text(s)));
         }
-        if layer.transitions.iter().any(|t| t.from == "*") {
+        if view.transitions.iter().any(|t| t.from == "*") {
             let _ = writeln!(out, "    {} [label=\"any state\", shape=ellipse, style=dashed];", id("*"));
         }
-        for t in &layer.transitions {
+        for t in view.transitions {
             let style = if t.inertialize { ", style=bold, color=\"#c05000\"" } else { "" };
             let _ = writeln!(out, "    {} -> {} [label=\"{}\"{style}];", id(&t.from), id(&t.to), dot_escape(&transition_text(t)));
         }
@@ -193,13 +258,20 @@ fn svg(def: &StateMachineDefinition, title: &str) -> String {
     let mut body = String::new();
     let mut y0 = 50.0f32;
     let mut width = 400.0f32;
-    for (li, layer) in def.layers.iter().enumerate() {
-        let n = layer.states.len();
-        let boxes: Vec<(f32, f32)> = layer.states.iter().map(|s| (text_width(&s.name, FONT).max(text_width(&motion_text(s), SMALL)) + 20.0, 38.0)).collect();
+    for view in views(def) {
+        let n = view.states.len();
+        // Targets outside this level (`../X`), drawn as dashed places.
+        let mut outside: Vec<&str> = Vec::new();
+        for t in view.transitions {
+            if t.to != "*" && !view.states.iter().any(|s| s.name == t.to) && !outside.contains(&t.to.as_str()) {
+                outside.push(&t.to);
+            }
+        }
+        let boxes: Vec<(f32, f32)> = view.states.iter().map(|s| (text_width(&s.name, FONT).max(text_width(&motion_text(s), SMALL)) + 20.0, 38.0)).collect();
         let widest = boxes.iter().map(|b| b.0).fold(0.0, f32::max);
-        let longest_label = layer.transitions.iter().map(|t| text_width(&transition_text(t), SMALL)).fold(0.0, f32::max);
+        let longest_label = view.transitions.iter().map(|t| text_width(&transition_text(t), SMALL)).fold(0.0, f32::max);
         // States on an ellipse wide enough for the boxes and the labels.
-        let any = layer.transitions.iter().any(|t| t.from == "*");
+        let any = view.transitions.iter().any(|t| t.from == "*");
         let rx = if n <= 1 && !any { 0.0 } else { (widest * 0.5 + longest_label * 0.6).max(widest + 40.0).max(60.0 * n as f32) };
         let ry = if n <= 2 && !any { 30.0 } else { (40.0 * n as f32).max(110.0) };
         let panel_w = 2.0 * rx + widest + longest_label * 0.5 + 2.0 * MARGIN;
@@ -207,7 +279,7 @@ fn svg(def: &StateMachineDefinition, title: &str) -> String {
         let (cx, cy) = (MARGIN + panel_w / 2.0, y0 + 30.0 + MARGIN + ry + 25.0);
         // "any state" takes a place on the ellipse too (edges through the
         // middle would cross it).
-        let places = n + any as usize;
+        let places = n + any as usize + outside.len();
         let place = |i: usize, w: f32, h: f32| {
             let a = std::f32::consts::PI + i as f32 * std::f32::consts::TAU / places.max(1) as f32;
             Node { x: cx + rx * a.cos(), y: cy + ry * a.sin(), w, h }
@@ -215,21 +287,27 @@ fn svg(def: &StateMachineDefinition, title: &str) -> String {
         let mut nodes: Vec<Node> = (0..n).map(|i| place(i, boxes[i].0, boxes[i].1)).collect();
         let star = nodes.len();
         nodes.push(place(n, 70.0, 26.0));
-        // Panel and header.
-        let mut header = format!("layer {}", layer.name);
-        if li > 0 {
-            let _ = write!(header, " · {:?} × {}", layer.blend, layer.weight);
-            if let Some(m) = &layer.mask {
-                let _ = write!(header, " · mask {m}");
-            }
+        let first_outside = nodes.len();
+        for (k, name) in outside.iter().enumerate() {
+            nodes.push(place(n + any as usize + k, text_width(name, FONT) + 24.0, 26.0));
         }
+        let header = &view.header;
         let _ = writeln!(body, r##"<rect x="{MARGIN}" y="{y0}" width="{panel_w:.1}" height="{panel_h:.1}" rx="10" fill="#fafbfd" stroke="#8899aa"/>"##);
-        let _ =
-            writeln!(body, r##"<text x="{:.1}" y="{:.1}" font-size="13" font-weight="bold" fill="#334">{}</text>"##, MARGIN + 12.0, y0 + 22.0, xml(&header));
-        let index = |name: &str| if name == "*" { Some(star) } else { layer.states.iter().position(|s| s.name == name) };
+        let _ = writeln!(body, r##"<text x="{:.1}" y="{:.1}" font-size="13" font-weight="bold" fill="#334">{}</text>"##, MARGIN + 12.0, y0 + 22.0, xml(header));
+        let index = |name: &str| {
+            if name == "*" {
+                Some(star)
+            } else {
+                view.states.iter().position(|s| s.name == name).or_else(|| outside.iter().position(|&o| o == name).map(|k| first_outside + k))
+            }
+        };
         // Transitions first (under the boxes).
-        for t in &layer.transitions {
+        let mut drawn: Vec<(usize, usize)> = Vec::new();
+        for t in view.transitions {
             let (Some(a), Some(b)) = (index(&t.from), index(&t.to)) else { continue };
+            // Several transitions between the same two states bend further.
+            let repeat = drawn.iter().filter(|&&d| d == (a, b)).count() as f32;
+            drawn.push((a, b));
             let colour = if t.inertialize { "#c05000" } else { "#556" };
             let marker = if t.inertialize { "url(#arrow-inertial)" } else { "url(#arrow)" };
             let label = xml(&transition_text(t));
@@ -250,7 +328,7 @@ fn svg(def: &StateMachineDefinition, title: &str) -> String {
                     x + 12.0,
                     y
                 );
-                label_at(&mut body, x, y - 36.0, lw, &label);
+                label_at(&mut body, x, y - 36.0 - 14.0 * repeat, lw, &label);
                 continue;
             }
             let (na, nb) = (&nodes[a], &nodes[b]);
@@ -258,7 +336,7 @@ fn svg(def: &StateMachineDefinition, title: &str) -> String {
             let (dx, dy) = (nb.x - na.x, nb.y - na.y);
             let len = (dx * dx + dy * dy).sqrt().max(1.0);
             let (px, py) = (-dy / len, dx / len);
-            let bend = 28.0f32.min(len * 0.25);
+            let bend = 28.0f32.min(len * 0.25) * (1.0 + 1.6 * repeat);
             let (mx, my) = ((na.x + nb.x) / 2.0 + px * bend, (na.y + nb.y) / 2.0 + py * bend);
             let (sx, sy) = na.boundary(mx, my);
             let (ex, ey) = nb.boundary(mx, my);
@@ -283,8 +361,21 @@ fn svg(def: &StateMachineDefinition, title: &str) -> String {
                 n.y + 4.0
             );
         }
-        for (s, n) in layer.states.iter().zip(&nodes) {
-            let initial = s.name == layer.initial;
+        for (name, n) in outside.iter().zip(&nodes[first_outside..]) {
+            let _ = writeln!(
+                body,
+                r##"<ellipse cx="{:.1}" cy="{:.1}" rx="{:.1}" ry="{:.1}" fill="#fff" stroke="#778" stroke-dasharray="4 3"/><text x="{:.1}" y="{:.1}" font-size="{FONT}" text-anchor="middle" fill="#334">{}</text>"##,
+                n.x,
+                n.y,
+                n.w / 2.0,
+                n.h / 2.0,
+                n.x,
+                n.y + 4.0,
+                xml(name)
+            );
+        }
+        for (s, n) in view.states.iter().zip(&nodes) {
+            let initial = s.name == view.initial;
             let (fill, stroke, sw) = if initial { ("#d6e6ff", "#2a5db0", 2.5) } else { ("#eef3fb", "#6a7f9a", 1.2) };
             let _ = writeln!(
                 body,
@@ -300,10 +391,16 @@ fn svg(def: &StateMachineDefinition, title: &str) -> String {
                 n.y + 12.0,
                 xml(&motion_text(s))
             );
-            if initial {
+            let note = match (initial, view.exits.contains(&s.name)) {
+                (true, true) => "initial · exit",
+                (true, false) => "initial",
+                (false, true) => "exit",
+                _ => "",
+            };
+            if !note.is_empty() {
                 let _ = writeln!(
                     body,
-                    r##"<text x="{:.1}" y="{:.1}" font-size="{SMALL}" text-anchor="middle" fill="#2a5db0">initial</text>"##,
+                    r##"<text x="{:.1}" y="{:.1}" font-size="{SMALL}" text-anchor="middle" fill="#2a5db0">{note}</text>"##,
                     n.x,
                     n.y + n.h / 2.0 + 12.0
                 );
@@ -363,6 +460,21 @@ mod tests {
         assert_eq!(transition_text(&d.layers[1].transitions[1]), "!waving · 0.4 s");
         assert_eq!(condition_text(&Condition::Float { var: "speed".into(), op: Compare::Ge, value: 0.5, tolerance: 1e-4 }), "speed >= 0.5");
         assert_eq!(motion_text(&d.layers[0].states[0]), "speed: Idle 0, Walk 1.4, Run 3.5 · sync feet");
+    }
+
+    #[test]
+    fn sub_machines_get_their_own_panel_with_exits_and_outside_targets() {
+        let text = r#"(layers: [(name: "base", initial: "I", states: [
+            (name: "I", motion: Empty),
+            (name: "C", motion: StateMachine((initial: "A", states: [(name: "A", motion: Empty), (name: "B", motion: Empty)],
+                transitions: [(from: "A", to: "B"), (from: "B", to: "../I")], exits: ["B"]))),
+        ], transitions: [(from: "I", to: "C"), (from: "C", to: "I", conditions: [AtExit])])])"#;
+        let d = StateMachineDefinition::from_ron(text, "x.ron").unwrap();
+        let image = svg(&d, "x");
+        assert!(image.contains("layer base › C") && image.contains(">exit<") && image.contains(">../I<"), "{image}");
+        assert!(image.contains("sub-machine: 2 states") && image.contains("at exit · 0.2 s"));
+        let text = dot(&d, "x");
+        assert!(text.contains("\"0:C/B\" -> \"0:I\"") && text.contains("\"0:C\" -> \"0:I\""), "{text}");
     }
 
     #[test]

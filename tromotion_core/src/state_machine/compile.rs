@@ -3,6 +3,7 @@
 
 use super::definition::*;
 use super::held::HeldLayout;
+use super::nested;
 use crate::blend_space::{BlendSpace, BlendSpaceError};
 use crate::additive::AdditiveReference;
 use crate::clip::Clip;
@@ -97,6 +98,16 @@ pub enum StateMachineError {
         context: String,
         /// Why.
         source: MontageError,
+    },
+    /// A sub-state machine is malformed (see the message; e.g. `AtExit`
+    /// on a transition that does not leave a sub-machine, a `/` in a state
+    /// name of a layer with sub-machines, nesting deeper than 8).
+    #[error("{context}: {problem}")]
+    Nesting {
+        /// Where.
+        context: String,
+        /// What is wrong and how to fix it.
+        problem: &'static str,
     },
     /// An additive layer's clip could not be made additive.
     #[error("{context}: {source}")]
@@ -450,7 +461,20 @@ impl<M: MathBackend> StateMachine<M> {
         let mut clip_slot: HashMap<(String, bool), usize> = HashMap::new();
         let mut layers = Vec::new();
         let mut layer_names: Vec<&str> = Vec::new();
-        for (li, layer) in definition.layers.iter().enumerate() {
+        // Sub-machines become plain states of their layer.
+        let flat: Vec<nested::FlatLayer> = definition.layers.iter().map(|l| nested::flatten(l, &mut errors)).collect();
+        if flat.iter().any(|f| f.layer.states.len() > u16::MAX as usize || f.layer.transitions.len() > u16::MAX as usize) {
+            let e = StateMachineError::BadValue {
+                what: "state or transition count",
+                value: u16::MAX as f32,
+                rule: "at most 65535 states and transitions per layer are supported, sub-machines flattened",
+                context: "state machine".into(),
+            };
+            errors.push(e);
+            return (None, errors, Vec::new());
+        }
+        for (li, fl) in flat.iter().enumerate() {
+            let layer = &fl.layer;
             let lctx = format!("layer '{}'", layer.name);
             if layer_names.contains(&layer.name.as_str()) {
                 errors.push(StateMachineError::Duplicate { what: "layer", name: layer.name.clone(), context: String::new() });
@@ -491,6 +515,7 @@ impl<M: MathBackend> StateMachine<M> {
                 let motion = (|| -> Result<MotionRt<M>, StateMachineError> {
                     Ok(match &s.motion {
                         Motion::Empty => MotionRt::Empty,
+                        Motion::StateMachine(_) => return Err(StateMachineError::Nesting { context: sctx.clone(), problem: "a sub-machine that could not be flattened (see the errors above)" }),
                         Motion::Clip(c) => {
                             check("speed", c.speed, true, "use a finite number", &sctx)?;
                             let clip = resolve_clip(&c.clip, &sctx, &mut own_clips)?;
@@ -600,6 +625,9 @@ impl<M: MathBackend> StateMachine<M> {
                                 }
                                 ConditionRt::ExitTime(*r)
                             }
+                            Condition::AtExit => {
+                                return Err(StateMachineError::Nesting { context: tctx.clone(), problem: "AtExit needs a transition from a sub-machine state" });
+                            }
                             Condition::AtEnd => {
                                 match from_motion {
                                     Some(MotionRt::Clip { montage, .. }) if montage.loop_mode() != crate::sampling::LoopMode::Once => {
@@ -635,7 +663,7 @@ impl<M: MathBackend> StateMachine<M> {
                     interruption,
                     except,
                     inertialize: t.inertialize,
-                    label: Arc::from(format!("{}->{}", t.from, t.to).as_str()),
+                    label: Arc::from(fl.labels.get(ti).map_or("", String::as_str)),
                 });
             }
             // Reachability from the initial state.
@@ -668,7 +696,7 @@ impl<M: MathBackend> StateMachine<M> {
         for layer in &layers {
             for s in layer.states.iter().filter(|s| s.sync_group.is_some()) {
                 let defined_empty = || {
-                    let l = definition.layers.iter().find(|l| *l.name == *layer.name);
+                    let l = flat.iter().map(|f| &f.layer).find(|l| *l.name == *layer.name);
                     l.and_then(|l| l.states.iter().find(|d| *d.name == *s.name)).is_some_and(|d| matches!(d.motion, Motion::Empty))
                 };
                 let reason = match &s.motion {

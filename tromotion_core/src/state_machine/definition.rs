@@ -192,6 +192,11 @@ pub enum Motion {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         root_joint: Option<String>,
     },
+    /// A nested state machine (a sub-state machine): its own states and
+    /// transitions, entered at its initial state; the parent's transitions
+    /// from this state leave it from any of its states (or, with
+    /// `AtExit`, from its exit states).
+    StateMachine(SubMachineDef),
     /// A 2D blend space driven by two float variables.
     BlendSpace2D {
         /// The float variable for x.
@@ -211,6 +216,26 @@ pub enum Motion {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         root_joint: Option<String>,
     },
+}
+
+/// A sub-state machine: states, transitions among them (or out of the
+/// sub-machine, to `"../State"`) and the exit states that parent
+/// transitions with `AtExit` leave from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SubMachineDef {
+    /// The state entered when a transition goes to the sub-machine.
+    pub initial: String,
+    /// Its states (each may be a sub-machine again).
+    pub states: Vec<StateDef>,
+    /// Transitions between its states; `to: "../X"` leaves to state `X` of
+    /// the enclosing machine; `from: "*"` means any of its states.
+    #[serde(default)]
+    pub transitions: Vec<TransitionDef>,
+    /// Exit states: parent transitions from this sub-machine with the
+    /// condition `AtExit` fire only while one of these plays.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub exits: Vec<String>,
 }
 
 /// A clip state's settings.
@@ -429,6 +454,9 @@ pub enum Condition {
     ExitTime(f32),
     /// The source state's clip reached its end (play-once) or completed a loop.
     AtEnd,
+    /// On a transition from a sub-machine state: the sub-machine plays one
+    /// of its `exits` (the transition leaves from those states only).
+    AtExit,
 }
 
 /// Most layers a state machine may have.

@@ -19,6 +19,7 @@ mod evaluate;
 mod held;
 mod inertial;
 mod instance;
+mod nested;
 #[cfg(feature = "ron")]
 mod ron_format;
 mod snapshot;
