@@ -24,7 +24,7 @@
 //! character): speed = base + 1.2 sin(0.4 t + phase) in 0..3.5, a jump every
 //! 3–9 s, waving toggled every 1.5–6 s, and a steady turn of the character root.
 //! Bevy's side blends Idle/Walk/Run with the 1D blend-space weights of
-//! `character.sm.ron` (samples 0, 1.4, 3.5) as active-animation weights of one
+//! `bench.sm.ron` (the demo machine with cross-fades only; samples 0, 1.4, 3.5) as active-animation weights of one
 //! shared `AnimationGraph`, and cross-fades to Jump (0.15 s in, 0.25 s out at its
 //! end, smoothstep) by scaling the weights (see `drive_bevy` for why not
 //! `AnimationTransitions`), and plays Wave masked to the upper body (mask
@@ -148,7 +148,11 @@ const USAGE: &str = "usage: bench_bevy [--count N[,N…]]… [--frames F] [--war
 
 /// Blend-space samples of the machine's Locomotion state (Idle, Walk, Run).
 pub(crate) const LOCO_SPEEDS: [f32; 3] = [0.0, 1.4, 3.5];
-/// Jump cross-fade durations (as in character.sm.ron).
+/// The machine both sides play: the demo's, cross-fades only (Bevy's graph
+/// has no inertialisation or sync groups).
+const BENCH_MACHINE: &str = "demo/bench.sm.ron";
+
+/// Jump cross-fade durations (as in bench.sm.ron).
 pub(crate) const JUMP_IN: f32 = 0.15;
 pub(crate) const JUMP_OUT: f32 = 0.25;
 
@@ -352,7 +356,7 @@ fn spawn_crowd(mut commands: Commands, asset_server: Res<AssetServer>, run: Res<
         match run.mode {
             Mode::TroDirect | Mode::TroDirectSolo | Mode::TroGlobals | Mode::TroTransforms => {
                 let writeback = run.mode.tromotion().expect("a TroMotion mode");
-                let (scene, animator) = character_bundle(&asset_server, DEMO_MODEL, DEMO_MACHINE);
+                let (scene, animator) = character_bundle(&asset_server, DEMO_MODEL, BENCH_MACHINE);
                 commands.spawn((scene, animator.with_writeback(writeback), transform, agent, TroIds::default()));
             }
             Mode::Bevy | Mode::Baseline => {

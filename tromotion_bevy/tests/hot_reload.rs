@@ -20,15 +20,15 @@ use tromotion_bevy::{StateMachineAsset, StateMachineErrorMessage};
 const DEMO_MACHINE: &str = include_str!("../../assets/demo/character.sm.ron");
 
 /// The valid edit: a new variable, `Jump` renamed `Leap` (not the current
-/// state) and a slower fade into it (0.15 s -> 0.3 s).
+/// state) and a slower (inertialised) transition into it (0.2 s -> 0.4 s).
 fn edited_machine() -> String {
     let s = DEMO_MACHINE
         .replace("(name: \"jump\", value: Trigger),", "(name: \"jump\", value: Trigger),\n        (name: \"crouch\", value: Bool(false)),")
         .replace("name: \"Jump\"", "name: \"Leap\"")
         .replace("to: \"Jump\"", "to: \"Leap\"")
         .replace("from: \"Jump\"", "from: \"Leap\"")
-        .replace("duration: 0.15", "duration: 0.3");
-    assert!(s.contains("crouch") && s.contains("\"Leap\"") && s.contains("duration: 0.3"), "the edit applies");
+        .replace("duration: 0.2, inertialize: true", "duration: 0.4, inertialize: true");
+    assert!(s.contains("crouch") && s.contains("\"Leap\"") && s.contains("duration: 0.4"), "the edit applies");
     s
 }
 
@@ -69,7 +69,7 @@ fn wait_until(app: &mut App, what: &str, mut done: impl FnMut(&mut App) -> bool)
 }
 
 /// Triggers the jump on both characters and checks the reloaded one plays the
-/// edited definition (state `Leap`, 0.3 s fade) and the twin the original.
+/// edited definition (state `Leap`, 0.4 s transition) and the twin the original.
 fn jump_both(app: &mut App, reloaded: Entity, twin: Entity) {
     for c in [reloaded, twin] {
         animator_mut(app, c).set_trigger("jump").unwrap();
@@ -79,7 +79,7 @@ fn jump_both(app: &mut App, reloaded: Entity, twin: Entity) {
     assert_eq!(r.current_state(0), Some("Leap"));
     assert_eq!(t.current_state(0), Some("Jump"));
     let (pr, pt) = (r.transition(0).unwrap().1, t.transition(0).unwrap().1);
-    assert!((pr - pt / 2.0).abs() < 0.02, "a 0.3 s fade is half as far as a 0.15 s one: {pr} vs {pt}");
+    assert!((pr - pt / 2.0).abs() < 0.02, "a 0.4 s transition is half as far as a 0.2 s one: {pr} vs {pt}");
 }
 
 fn copy_demo(dir: &Path) {

@@ -207,12 +207,13 @@ fn trigger_from_a_gameplay_system_changes_the_state() {
     }
     let jump_frames: Vec<_> = log.iter().filter(|(_, s, _)| s == "Jump").collect();
     assert_eq!(jump_frames.first().map(|l| l.0), Some(20), "Jump on the trigger's frame: {log:?}");
-    // The cross-fade from Locomotion shows progress, increasing, then ends.
+    // The inertialised transition from Locomotion shows progress, increasing,
+    // then ends; no source state plays (only the decaying offset of its pose).
     let fading: Vec<f32> = jump_frames.iter().filter_map(|(_, _, t)| t.as_ref()).map(|(from, p)| {
-        assert_eq!(from.as_deref(), Some("Locomotion"));
+        assert_eq!(from.as_deref(), None, "an inertialised transition evaluates only the destination");
         *p
     }).collect();
-    assert!(fading.len() >= 5 && fading.len() <= 12, "0.15 s fade at 60 fps: {fading:?}");
+    assert!(fading.len() >= 6 && fading.len() <= 14, "0.2 s transition at 60 fps: {fading:?}");
     assert!(fading[0] > 0.0 && fading.windows(2).all(|w| w[1] > w[0]) && *fading.last().unwrap() < 1.0, "{fading:?}");
     // Jump (1.2 s, play once) ends, then back to Locomotion.
     let back = log.iter().position(|(f, s, _)| *f > 20 && s == "Locomotion").expect("back to Locomotion");

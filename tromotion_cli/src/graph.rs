@@ -108,10 +108,11 @@ pub fn motion_text(s: &StateDef) -> String {
             };
             format!("clip {}{looping}", c.clip)
         }
-        Motion::BlendSpace1D { variable, samples, .. } => {
-            format!("{variable}: {}", samples.iter().map(|(c, p)| format!("{c} {p}")).collect::<Vec<_>>().join(", "))
+        Motion::BlendSpace1D { variable, samples, nested, .. } => {
+            let tree = if nested.is_empty() { "" } else { " (tree)" };
+            format!("{variable}: {}{tree}", samples.iter().map(|(c, p)| format!("{c} {p}")).collect::<Vec<_>>().join(", "))
         }
-        Motion::BlendSpace2D { x, y, samples, .. } => format!("({x}, {y}): {} samples", samples.len()),
+        Motion::BlendSpace2D { x, y, samples, nested, .. } => format!("({x}, {y}): {} samples{}", samples.len(), if nested.is_empty() { "" } else { " (tree)" }),
         Motion::StateMachine(m) => format!("sub-machine: {} states", m.states.len()),
     };
     if let Some(g) = &s.sync_group {

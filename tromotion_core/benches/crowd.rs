@@ -21,8 +21,8 @@ fn frame(c: &mut CharacterRuntime) {
 fn crowd(c: &mut Criterion) {
     let rig = support::demo();
     let (skeleton, clips) = (&rig.skeleton, &rig.clips);
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/character.sm.ron")).unwrap();
-    let machine = std::sync::Arc::new(StateMachine::from_ron(&text, "character.sm.ron", skeleton, clips).unwrap());
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/bench.sm.ron")).unwrap(); // the demo machine, cross-fades only (comparable across rounds and with Bevy)
+    let machine = std::sync::Arc::new(StateMachine::from_ron(&text, "bench.sm.ron", skeleton, clips).unwrap());
     let skeleton = &std::sync::Arc::new(skeleton.clone());
     let speed = machine.variable_id("speed").unwrap();
     let waving = machine.variable_id("waving").unwrap();

@@ -271,8 +271,8 @@ fn state_machine(c: &mut Criterion) {
     use tromotion_core::state_machine::*;
     let rig = demo();
     let (skeleton, clips) = (&rig.skeleton, &rig.clips);
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/character.sm.ron")).unwrap();
-    let machine = StateMachine::from_ron(&text, "character.sm.ron", skeleton, clips).unwrap();
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/bench.sm.ron")).unwrap(); // the demo machine, cross-fades only (comparable across rounds and with Bevy)
+    let machine = StateMachine::from_ron(&text, "bench.sm.ron", skeleton, clips).unwrap();
     let speed = machine.variable_id("speed").unwrap();
     let waving = machine.variable_id("waving").unwrap();
     let mut group = c.benchmark_group("state_machine");

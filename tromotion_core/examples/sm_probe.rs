@@ -12,8 +12,8 @@ fn main() {
     let import = import_file::<GlamBackend>(format!("{dir}/character.glb"), &ImportOptions::default()).expect("import");
     let skeleton = &import.skeletons[0].skeleton;
     let clips: Vec<_> = import.clips.iter().map(|c| c.clip.clone()).collect();
-    let text = std::fs::read_to_string(format!("{dir}/character.sm.ron")).unwrap();
-    let machine = StateMachine::from_ron(&text, "character.sm.ron", skeleton, &clips).unwrap();
+    let text = std::fs::read_to_string(format!("{dir}/bench.sm.ron")).unwrap();
+    let machine = StateMachine::from_ron(&text, "bench.sm.ron", skeleton, &clips).unwrap();
     let speed = machine.variable_id("speed").unwrap();
     let waving = machine.variable_id("waving").unwrap();
     let mut instances: Vec<_> = (0..count)

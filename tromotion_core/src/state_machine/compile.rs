@@ -4,7 +4,8 @@
 use super::definition::*;
 use super::held::HeldLayout;
 use super::nested;
-use crate::blend_space::{BlendSpace, BlendSpaceError};
+use super::blend_tree::{BlendTreeRt, Child, TreeNode, MAX_TREE_DEPTH};
+use crate::blend_space::{BlendSample, BlendSpace, BlendSpaceError, MAX_BLEND_SPACE_SAMPLES};
 use crate::additive::AdditiveReference;
 use crate::clip::Clip;
 use crate::mask::{JointMask, MaskError};
@@ -232,7 +233,7 @@ pub(crate) struct VariableRt {
 pub(crate) enum MotionRt<M: MathBackend> {
     Empty,
     Clip { montage: Montage<M>, speed: f32, speed_variable: Option<u16> },
-    BlendSpace { space: BlendSpace, x: u16, y: Option<u16>, speed: f32, root_motion: RootMotionMode, motions: Vec<ClipRootMotion<M>> },
+    BlendSpace { space: BlendSpace, x: u16, y: Option<u16>, speed: f32, root_motion: RootMotionMode, motions: Vec<ClipRootMotion<M>>, tree: Option<Box<BlendTreeRt>> },
 }
 
 #[derive(Clone, Debug)]
@@ -530,35 +531,38 @@ impl<M: MathBackend> StateMachine<M> {
                             let montage = Montage::new(def, skeleton, &own_clips).map_err(|source| StateMachineError::Montage { context: sctx.clone(), source })?;
                             MotionRt::Clip { montage, speed: c.speed, speed_variable }
                         }
-                        Motion::BlendSpace1D { variable, samples, speed, root_motion, root_joint } => {
+                        Motion::BlendSpace1D { speed, root_motion, root_joint, .. } | Motion::BlendSpace2D { speed, root_motion, root_joint, .. } => {
                             check("speed", *speed, true, "use a finite number", &sctx)?;
-                            let x = lookup_var(variable, "Float", &sctx)?;
-                            let mut resolved = Vec::new();
-                            for (clip, position) in samples {
-                                resolved.push((resolve_clip(clip, &sctx, &mut own_clips)?, *position));
-                            }
-                            let space = BlendSpace::one_d(&resolved).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?;
+                            let mut nodes = Vec::new();
+                            let mut leaves = Vec::new();
+                            let mut resolve = |name: &str| resolve_clip(name, &sctx, &mut own_clips);
+                            let var = |name: &str| lookup_var(name, "Float", &sctx);
+                            compile_tree(&s.motion, 1, &sctx, &mut resolve, &var, &mut nodes, &mut leaves)?;
+                            let root = &nodes[0];
+                            let (x, y) = (root.x, root.y);
+                            let plain = nodes.len() == 1 && leaves.iter().all(|l| l.2 == 1.0);
+                            let (space, tree) = if plain {
+                                // One blend space: its samples are the clips.
+                                let node = nodes.swap_remove(0);
+                                let samples = node.space.samples().iter().map(|sample| match node.children[sample.clip] {
+                                    Child::Leaf(i) => BlendSample { clip: leaves[i as usize].0, position: sample.position },
+                                    Child::Node(_) => BlendSample { clip: 0, position: sample.position },
+                                });
+                                (BlendSpace::new(node.space.kind(), samples.collect()).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?, None)
+                            } else {
+                                // A tree: one flat space over its leaves (positions are
+                                // unused: the tree gives the weights).
+                                let flat: Vec<(usize, f32)> = leaves.iter().enumerate().map(|(i, l)| (l.0, i as f32)).collect();
+                                let space = BlendSpace::one_d(&flat).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?;
+                                let tree = BlendTreeRt { nodes, speeds: leaves.iter().map(|l| l.2).collect(), positions: leaves.iter().map(|l| l.1).collect() };
+                                (space, Some(Box::new(tree)))
+                            };
                             let joint = match root_joint {
                                 Some(name) => Some(skeleton.joint_index(name).ok_or_else(|| unknown("root joint", name, skeleton.joint_names().iter().cloned(), sctx.clone()))?),
                                 None => None,
                             };
                             let motions = root_motions(skeleton, &own_clips, &space, joint);
-                            MotionRt::BlendSpace { space, x, y: None, speed: *speed, root_motion: *root_motion, motions }
-                        }
-                        Motion::BlendSpace2D { x, y, samples, speed, root_motion, root_joint } => {
-                            check("speed", *speed, true, "use a finite number", &sctx)?;
-                            let (x, y) = (lookup_var(x, "Float", &sctx)?, lookup_var(y, "Float", &sctx)?);
-                            let mut resolved = Vec::new();
-                            for (clip, position) in samples {
-                                resolved.push((resolve_clip(clip, &sctx, &mut own_clips)?, *position));
-                            }
-                            let space = BlendSpace::two_d(&resolved).map_err(|source| StateMachineError::BlendSpace { context: sctx.clone(), source })?;
-                            let joint = match root_joint {
-                                Some(name) => Some(skeleton.joint_index(name).ok_or_else(|| unknown("root joint", name, skeleton.joint_names().iter().cloned(), sctx.clone()))?),
-                                None => None,
-                            };
-                            let motions = root_motions(skeleton, &own_clips, &space, joint);
-                            MotionRt::BlendSpace { space, x, y: Some(y), speed: *speed, root_motion: *root_motion, motions }
+                            MotionRt::BlendSpace { space, x, y, speed: *speed, root_motion: *root_motion, motions, tree }
                         }
                     })
                 })();
@@ -926,6 +930,75 @@ fn lay_out_scratch<M: MathBackend>(layers: &mut [LayerRt<M>], joint_count: usize
 /// A resolved variable handle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct VariableId(pub(crate) u16);
+
+/// Compiles blend-space `motion` (depth `depth`, the root 1) into tree
+/// nodes, appending its leaves as `(clip, position, speed)`; returns its
+/// node index. Nested samples must be blend spaces; `speeds` and `nested`
+/// must name the node's samples.
+fn compile_tree(
+    motion: &Motion,
+    depth: usize,
+    context: &str,
+    resolve: &mut dyn FnMut(&str) -> Result<usize, StateMachineError>,
+    var: &dyn Fn(&str) -> Result<u16, StateMachineError>,
+    nodes: &mut Vec<TreeNode>,
+    leaves: &mut Vec<(usize, [f32; 2], f32)>,
+) -> Result<usize, StateMachineError> {
+    if depth > MAX_TREE_DEPTH {
+        return Err(StateMachineError::Nesting { context: context.to_owned(), problem: "blend trees nest at most 4 deep" });
+    }
+    let (kind, x, y, samples, nested, speeds): (_, _, _, Vec<(&String, [f32; 2])>, _, _) = match motion {
+        Motion::BlendSpace1D { variable, samples, nested, speeds, .. } => {
+            (crate::blend_space::BlendSpaceKind::OneD, var(variable)?, None, samples.iter().map(|(n, p)| (n, [*p, 0.0])).collect(), nested, speeds)
+        }
+        Motion::BlendSpace2D { x, y, samples, nested, speeds, .. } => (crate::blend_space::BlendSpaceKind::TwoD, var(x)?, Some(var(y)?), samples.iter().map(|(n, p)| (n, *p)).collect(), nested, speeds),
+        _ => return Err(StateMachineError::Nesting { context: context.to_owned(), problem: "a nested sample must be a BlendSpace1D or BlendSpace2D (clips are named directly in samples)" }),
+    };
+    if depth > 1 {
+        if let Motion::BlendSpace1D { speed, root_joint, .. } | Motion::BlendSpace2D { speed, root_joint, .. } = motion {
+            if *speed != 1.0 || root_joint.is_some() {
+                return Err(StateMachineError::Nesting {
+                    context: context.to_owned(),
+                    problem: "a nested blend space has no speed or root_joint of its own: set them on the outermost one (per-sample speeds go in `speeds`)",
+                });
+            }
+        }
+    }
+    let names = || samples.iter().map(|(n, _)| (*n).clone()).collect::<Vec<_>>();
+    for (name, v) in speeds {
+        if !samples.iter().any(|(n, _)| *n == name) {
+            return Err(StateMachineError::Unknown { what: "sample", name: name.clone(), valid: names(), context: format!("{context} speeds") });
+        }
+        check("sample speed", *v, *v > 0.0, "use a playback speed > 0", &format!("{context} sample '{name}'"))?;
+    }
+    for name in nested.keys() {
+        if !samples.iter().any(|(n, _)| *n == name) {
+            return Err(StateMachineError::Unknown { what: "sample", name: name.clone(), valid: names(), context: format!("{context} nested") });
+        }
+    }
+    let index = nodes.len();
+    nodes.push(TreeNode { space: BlendSpace::one_d(&[(0, 0.0)]).map_err(|source| StateMachineError::BlendSpace { context: context.to_owned(), source })?, x, y, children: Vec::new() });
+    let mut children = Vec::new();
+    let mut own = Vec::new();
+    for (k, (name, position)) in samples.iter().enumerate() {
+        let child = match nested.get(*name) {
+            Some(m) => Child::Node(compile_tree(m, depth + 1, &format!("{context} nested '{name}'"), resolve, var, nodes, leaves)? as u16),
+            None => {
+                let clip = resolve(name)?;
+                leaves.push((clip, *position, speeds.get(*name).copied().unwrap_or(1.0)));
+                if leaves.len() > MAX_BLEND_SPACE_SAMPLES {
+                    return Err(StateMachineError::BadValue { what: "blend tree clip count", value: leaves.len() as f32, rule: "a blend tree has at most 64 clips", context: context.to_owned() });
+                }
+                Child::Leaf((leaves.len() - 1) as u16)
+            }
+        };
+        children.push(child);
+        own.push(BlendSample { clip: k, position: *position });
+    }
+    nodes[index].space = BlendSpace::new(kind, own).map_err(|source| StateMachineError::BlendSpace { context: context.to_owned(), source })?;
+    nodes[index].children = children;
+    Ok(index)
+}
 
 fn root_motions<M: MathBackend>(skeleton: &Skeleton<M>, clips: &[Clip<M>], space: &BlendSpace, joint: Option<usize>) -> Vec<ClipRootMotion<M>> {
     // One root-motion joint for the whole space: the highest joint any sample

@@ -64,10 +64,10 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 let (clip, t) = active.player.clip_at_playhead(montage);
                 value(clip, t)
             }
-            MotionRt::BlendSpace { space, x, y, .. } => {
+            MotionRt::BlendSpace { space, x, y, tree, .. } => {
                 let mut weights = [0.0f32; MAX_BLEND_SPACE_SAMPLES];
                 let weights = &mut weights[..space.samples().len()];
-                space.weights([self.float(*x), y.map_or(0.0, |y| self.float(y))], weights);
+                super::blend_tree::leaf_weights(space, tree.as_deref(), [self.float(*x), y.map_or(0.0, |y| self.float(y))], &self.variables, weights);
                 let ratio = (active.ratio - active.ratio.floor()) as f32;
                 let (mut sum, mut total) = (0.0f32, 0.0f32);
                 for (s, &w) in space.samples().iter().zip(weights.iter()) {

@@ -179,8 +179,15 @@ pub enum Motion {
     BlendSpace1D {
         /// The float variable.
         variable: String,
-        /// `(clip name, position)` pairs.
+        /// `(sample name, position)` pairs: a clip name, or a name in `nested`.
         samples: Vec<(String, f32)>,
+        /// Samples that are blend spaces themselves (a blend tree): sample
+        /// name → `BlendSpace1D(...)` / `BlendSpace2D(...)`.
+        #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+        nested: BTreeMap<String, Motion>,
+        /// Per-sample playback speed, by sample name (= 1).
+        #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+        speeds: BTreeMap<String, f32>,
         /// Playback speed multiplier.
         #[serde(default = "one", skip_serializing_if = "is_one")]
         speed: f32,
@@ -203,8 +210,14 @@ pub enum Motion {
         x: String,
         /// The float variable for y.
         y: String,
-        /// `(clip name, [x, y])` pairs.
+        /// `(sample name, [x, y])` pairs: a clip name, or a name in `nested`.
         samples: Vec<(String, [f32; 2])>,
+        /// Samples that are blend spaces themselves (a blend tree).
+        #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+        nested: BTreeMap<String, Motion>,
+        /// Per-sample playback speed, by sample name (= 1).
+        #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+        speeds: BTreeMap<String, f32>,
         /// Playback speed multiplier.
         #[serde(default = "one", skip_serializing_if = "is_one")]
         speed: f32,

@@ -29,7 +29,8 @@
 use super::compile::{MotionRt, StateMachine};
 use super::definition::{LayerBlend, MAX_LAYERS};
 use super::inertial::Inertial;
-use super::instance::{float, ActiveState, Source, StateMachineInstance};
+use super::blend_tree::{cycle_duration, leaf_weights};
+use super::instance::{float, ActiveState, Source, StateMachineInstance, Value};
 use crate::accumulate::{accumulate_clip, add_weighted, BitsOf, normalize_accumulated, reset_accumulator, with_joint_weight, zero, Acc, AllJoints, JointWeight, JointWeights, Masked, ADDITIVE, BLEND, LERP, WRITE};
 use crate::blend::DEFAULT_BLEND_THRESHOLD;
 use crate::blend_space::MAX_BLEND_SPACE_SAMPLES;
@@ -97,6 +98,11 @@ struct BaseHistory {
     last_t: f32,
     before_last_t: f32,
 }
+
+/// What layers read besides their clips: the held poses (translations and
+/// scales, rotations) and the variables (blend trees read their inner
+/// nodes' parameters).
+type Inputs<'a, M> = (&'a [<M as MathBackend>::Vec3], &'a [<M as MathBackend>::Quat], &'a [Value]);
 
 /// Caller-owned scratch for evaluating one instance: key cursors for every
 /// clip the machine's states sample, one weight per joint, and the held
@@ -189,7 +195,7 @@ impl<M: MathBackend> StateMachineContext<M> {
 
     /// `layer`'s last evaluated pose and its share of the layer weight,
     /// rebuilt into a new pose (snapshots).
-    fn rebuild_last(&self, machine: &StateMachine<M>, layer: usize) -> Option<(Vec<JointTransform<M>>, f32)> {
+    fn rebuild_last(&self, machine: &StateMachine<M>, variables: &[Value], layer: usize) -> Option<(Vec<JointTransform<M>>, f32)> {
         let scratch = self.layers.get(layer)?;
         self.check(machine).ok()?;
         let rest = &machine.rest_pose;
@@ -200,7 +206,7 @@ impl<M: MathBackend> StateMachineContext<M> {
         let mut pose = vec![zero(); rest.len()];
         let mut weights = vec![0.0; rest.len()];
         let mut cursors = self.cursors.clone();
-        let held = (&*self.held_vec3, &*self.held_quat);
+        let held = (&*self.held_vec3, &*self.held_quat, variables);
         let mut target = Acc::<M, BLEND> { pose: &mut pose, sums: &mut weights, lerp: 0.0 };
         put_layer::<M, _, WRITE, BLEND>(machine, rest, layer, &scratch.last, 1.0, AllJoints, &mut cursors, held, &mut target).ok()?;
         normalize_accumulated(rest, &weights, DEFAULT_BLEND_THRESHOLD, &mut pose);
@@ -209,18 +215,18 @@ impl<M: MathBackend> StateMachineContext<M> {
     /// Snapshots: the pose an interrupted fade of `layer` blends from and its
     /// share of the layer weight, for an instance at freeze `generation` (not
     /// captured yet: the last pose, which the next evaluate captures).
-    pub(crate) fn frozen_source(&self, machine: &StateMachine<M>, layer: usize, generation: u32) -> Option<(Vec<JointTransform<M>>, f32)> {
+    pub(crate) fn frozen_source(&self, machine: &StateMachine<M>, variables: &[Value], layer: usize, generation: u32) -> Option<(Vec<JointTransform<M>>, f32)> {
         let scratch = self.layers.get(layer)?;
         if scratch.captured_generation != generation {
-            return self.rebuild_last(machine, layer);
+            return self.rebuild_last(machine, variables, layer);
         }
         self.check(machine).ok()?;
         let held = &machine.layers.get(layer)?.held;
         Some((held.expand(&machine.rest_pose, &self.held_vec3, &self.held_quat), scratch.held_factor))
     }
     /// Snapshots: the last evaluated pose of `layer` and its share of the layer weight.
-    pub(crate) fn last_output(&self, machine: &StateMachine<M>, layer: usize) -> Option<(Vec<JointTransform<M>>, f32)> {
-        self.rebuild_last(machine, layer)
+    pub(crate) fn last_output(&self, machine: &StateMachine<M>, variables: &[Value], layer: usize) -> Option<(Vec<JointTransform<M>>, f32)> {
+        self.rebuild_last(machine, variables, layer)
     }
     /// Snapshots: restores `layer`'s held pose (an interrupted fade's
     /// source); `false` (and no change) when it does not fit the skeleton.
@@ -354,7 +360,7 @@ fn put_layer<M: MathBackend, W: JointWeight, const FIRST: u8, const MODE: u8>(
     scale: f32,
     joints: W,
     cursors: &mut [u16],
-    held: (&[M::Vec3], &[M::Quat]),
+    held: Inputs<'_, M>,
     target: &mut Acc<'_, M, MODE>,
 ) -> Result<(), JobError> {
     if FIRST == WRITE && eval.count == 0 {
@@ -413,7 +419,7 @@ fn put_leaf<M: MathBackend, W: JointWeight, const MODE: u8>(
     weight: f32,
     joints: W,
     cursors: &mut [u16],
-    held: (&[M::Vec3], &[M::Quat]),
+    held: Inputs<'_, M>,
     target: &mut Acc<'_, M, MODE>,
 ) -> Result<(), JobError> {
     let state = |s: u16| machine.layers.get(layer).and_then(|l| l.states.get(s as usize)).ok_or_else(|| bad_state(machine, layer, s));
@@ -452,14 +458,14 @@ fn put_leaf<M: MathBackend, W: JointWeight, const MODE: u8>(
         }
         Leaf::Space { state: s, ratio, parameter } => {
             let st = state(s)?;
-            let MotionRt::BlendSpace { space, root_motion, motions, .. } = &st.motion else { return Err(bad_state(machine, layer, s)) };
+            let MotionRt::BlendSpace { space, root_motion, motions, tree, .. } = &st.motion else { return Err(bad_state(machine, layer, s)) };
             if !ratio.is_finite() {
                 return Err(JobError::NonFinite { what: "blend space ratio", value: ratio });
             }
             let samples = space.samples();
             let mut weights = [0.0f32; MAX_BLEND_SPACE_SAMPLES];
             let weights = &mut weights[..samples.len()];
-            space.weights(parameter, weights);
+            leaf_weights(space, tree.as_deref(), parameter, held.2, weights);
             let ratio = ratio - ratio.floor();
             let weighted = weights.iter().filter(|&&w| w > 0.0).count();
             let total: f32 = weights.iter().filter(|&&w| w > 0.0).sum();
@@ -518,6 +524,7 @@ fn hold<M: MathBackend>(
     cursors: &mut [u16],
     held_vec3: &mut [M::Vec3],
     held_quat: &mut [M::Quat],
+    variables: &[Value],
     scratch: &mut [JointTransform<M>],
     weights: &mut [f32],
     offset: Option<(&Inertial<M>, f32)>,
@@ -527,7 +534,7 @@ fn hold<M: MathBackend>(
         // Idle: the held pose weighs 0, its values do not matter.
         return Ok(());
     }
-    build_layer(machine, rest, layer, last, cursors, (held_vec3, held_quat), scratch, weights)?;
+    build_layer(machine, rest, layer, last, cursors, (held_vec3, held_quat, variables), scratch, weights)?;
     if let Some((inertial, t)) = offset {
         // The layer showed its inertialisation offsets too.
         inertial.apply(&l.held, t, scratch, None);
@@ -545,7 +552,7 @@ fn build_layer<M: MathBackend>(
     layer: usize,
     eval: &LayerEval,
     cursors: &mut [u16],
-    held: (&[M::Vec3], &[M::Quat]),
+    held: Inputs<'_, M>,
     scratch: &mut [JointTransform<M>],
     weights: &mut [f32],
 ) -> Result<(), JobError> {
@@ -570,11 +577,11 @@ fn rewound<M: MathBackend>(machine: &StateMachine<M>, instance: &StateMachineIns
             }
             Leaf::Clip { state, section, time: t }
         }
-        (Leaf::Space { state, ratio, parameter }, Some(MotionRt::BlendSpace { space, speed, .. })) => {
+        (Leaf::Space { state, ratio, parameter }, Some(MotionRt::BlendSpace { space, speed, tree, .. })) => {
             let mut weights = [0.0f32; MAX_BLEND_SPACE_SAMPLES];
             let weights = &mut weights[..space.samples().len()];
-            space.weights(parameter, weights);
-            let duration = crate::blend_space::blended_duration(space, &machine.clips, weights);
+            leaf_weights(space, tree.as_deref(), parameter, &instance.variables, weights);
+            let duration = cycle_duration(space, tree.as_deref(), &machine.clips, weights);
             let step = if duration > 0.0 { dt * speed / duration } else { 0.0 };
             Leaf::Space { state, ratio: ratio - step, parameter }
         }
@@ -612,7 +619,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
         for (l, state) in self.layers.iter().enumerate() {
             if layers[l].captured_generation != state.freeze_generation {
                 let offset = inertial.as_deref().filter(|(_, h)| l == 0 && h.last_t.is_finite()).map(|(i, h)| (i, h.last_t));
-                hold(machine, rest, l, &layers[l].last, cursors, held_vec3, held_quat, output, weights, offset)?;
+                hold(machine, rest, l, &layers[l].last, cursors, held_vec3, held_quat, &self.variables, output, weights, offset)?;
                 layers[l].held_factor = layers[l].last.factor;
                 layers[l].captured_generation = state.freeze_generation;
             }
@@ -627,17 +634,17 @@ impl<M: MathBackend> StateMachineInstance<M> {
             if inert.generation != base.inertial_generation {
                 let layout = &machine.layers[0].held;
                 let previous = (history.before_last_t.is_finite() && history.last_t.is_finite()).then_some((history.before_last_t, history.last_t));
-                build_layer(machine, rest, 0, &history.before_last, cursors, (held_vec3, held_quat), output, weights)?;
+                build_layer(machine, rest, 0, &history.before_last, cursors, (held_vec3, held_quat, &self.variables), output, weights)?;
                 inert.capture_older(layout, output, previous);
-                build_layer(machine, rest, 0, &layers[0].last, cursors, (held_vec3, held_quat), output, weights)?;
+                build_layer(machine, rest, 0, &layers[0].last, cursors, (held_vec3, held_quat, &self.variables), output, weights)?;
                 inert.capture_last(layout, output);
                 let now = describe(machine, self, 0, 1.0);
                 let mut before = now;
                 before.leaves[0].0 = rewound(machine, self, 0, now.leaves[0].0, dt);
-                build_layer(machine, rest, 0, &before, cursors, (held_vec3, held_quat), output, weights)?;
+                build_layer(machine, rest, 0, &before, cursors, (held_vec3, held_quat, &self.variables), output, weights)?;
                 // (The base layer's held buffer is free: it blends from no held pose now.)
                 layout.gather(output, held_vec3, held_quat);
-                build_layer(machine, rest, 0, &now, cursors, (held_vec3, held_quat), output, weights)?;
+                build_layer(machine, rest, 0, &now, cursors, (held_vec3, held_quat, &self.variables), output, weights)?;
                 let duration = base.fade.map_or(0.0, |f| f.duration - dt);
                 inert.finish(layout, held_vec3, held_quat, output, dt, duration);
                 inert.generation = base.inertial_generation;
@@ -649,7 +656,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
         for (l, scratch) in layers.iter_mut().enumerate() {
             scratch.last = describe(machine, self, l, scratch.held_factor);
         }
-        let held = (&**held_vec3, &**held_quat);
+        let held = (&**held_vec3, &**held_quat, &*self.variables);
         // The override layers that weigh something: `(layer, weight × factor, mask)`.
         let mut overrides: [(usize, f32, Option<&[f32]>); MAX_LAYERS] = [(0, 0.0, None); MAX_LAYERS];
         let mut count = 0;

@@ -395,15 +395,18 @@ impl<M: MathBackend> StateMachineInstance<M> {
     }
 
     /// The sample weights of layer `layer`'s current state when it is a
-    /// blend space, `(clip name, position, weight)` per sample in the
-    /// definition's order (empty otherwise). For tools: it allocates.
+    /// blend space, `(clip name, position, weight)` per sample (empty
+    /// otherwise; a blend tree: per clip at its ends, with its position in
+    /// its own blend space and its weight through the tree). For tools: it
+    /// allocates.
     pub fn blend_space_weights<'m>(&self, machine: &'m StateMachine<M>, layer: usize) -> Vec<(&'m str, [f32; 2], f32)> {
         let Some(l) = self.layers.get(layer) else { return Vec::new() };
         let Some(state) = machine.layers.get(layer).and_then(|lr| lr.states.get(l.current.state as usize)) else { return Vec::new() };
-        let super::compile::MotionRt::BlendSpace { space, x, y, .. } = &state.motion else { return Vec::new() };
+        let super::compile::MotionRt::BlendSpace { space, x, y, tree, .. } = &state.motion else { return Vec::new() };
         let mut weights = vec![0.0f32; space.samples().len()];
-        space.weights([self.float(*x), y.map_or(0.0, |y| self.float(y))], &mut weights);
-        space.samples().iter().zip(weights).map(|(s, w)| (machine.clip_names.get(s.clip).map_or("", |n| &**n), s.position, w)).collect()
+        super::blend_tree::leaf_weights(space, tree.as_deref(), [self.float(*x), y.map_or(0.0, |y| self.float(y))], &self.variables, &mut weights);
+        let position = |i: usize, s: &crate::blend_space::BlendSample| tree.as_ref().and_then(|t| t.positions.get(i).copied()).unwrap_or(s.position);
+        space.samples().iter().enumerate().zip(weights).map(|((i, s), w)| (machine.clip_names.get(s.clip).map_or("", |n| &**n), position(i, s), w)).collect()
     }
 
     /// Bytes this value occupies, counting `Vec` capacities: the inline

@@ -12,6 +12,7 @@
 //! - [`Snapshot`]: an instance saved by name, restorable into the same or an
 //!   edited machine.
 
+mod blend_tree;
 mod compile;
 mod curves;
 mod definition;

@@ -215,11 +215,11 @@ impl<M: MathBackend> StateMachineInstance<M> {
                         _ => None,
                     },
                     frozen_pose: match (&ls.source, context) {
-                        (Source::Frozen, Some(c)) => c.frozen_source(machine, l, ls.freeze_generation),
+                        (Source::Frozen, Some(c)) => c.frozen_source(machine, &self.variables, l, ls.freeze_generation),
                         _ => None,
                     },
                     last_pose: match (ls.fade, context) {
-                        (Some(f), Some(c)) if f.interruptible => c.last_output(machine, l),
+                        (Some(f), Some(c)) if f.interruptible => c.last_output(machine, &self.variables, l),
                         _ => None,
                     },
                     fade: ls.fade.map(|f| FadeSnapshot {

@@ -116,10 +116,10 @@ pub(crate) fn position<M: MathBackend>(machine: &StateMachine<M>, layer: usize, 
             let clip = montage.sections.first()?.clip;
             SyncPoint { clip, time: active.player.time_seconds(montage) as f32, duration: montage.duration_seconds() as f32, looping }
         }
-        MotionRt::BlendSpace { space, x, y, .. } => {
+        MotionRt::BlendSpace { space, x, y, tree, .. } => {
             let mut weights = [0.0f32; MAX_BLEND_SPACE_SAMPLES];
             let weights = &mut weights[..space.samples().len()];
-            space.weights([float(variables, *x), y.map_or(0.0, |y| float(variables, y))], weights);
+            super::blend_tree::leaf_weights(space, tree.as_deref(), [float(variables, *x), y.map_or(0.0, |y| float(variables, y))], variables, weights);
             let (i, _) = weights.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
             let clip = space.samples()[i].clip;
             let duration = machine.clips[clip].duration_seconds();

@@ -5,7 +5,8 @@ use super::compile::{ConditionRt, MotionRt, StateMachine, TransitionRt};
 use super::definition::{Compare, Interruption};
 use super::instance::{float, ActiveState, Fade, Source, StateMachineInstance, Value};
 use super::sync;
-use crate::blend_space::{blend_space_root_motion_cached, blended_duration, RootMotionCache, MAX_BLEND_SPACE_SAMPLES};
+use super::blend_tree::{cycle_duration, leaf_weights};
+use crate::blend_space::{blend_space_root_motion_cached, RootMotionCache, MAX_BLEND_SPACE_SAMPLES};
 use crate::events::{EventBuffer, EventKind, EventOrigin, FiredEvent};
 use crate::math::MathBackend;
 use crate::root_motion::{RootMotion, RootMotionMode};
@@ -260,11 +261,11 @@ fn advance<M: MathBackend>(
             }
             motion
         }
-        MotionRt::BlendSpace { space, x, y, speed, root_motion, motions } => {
+        MotionRt::BlendSpace { space, x, y, speed, root_motion, motions, tree } => {
             let mut weights = [0.0f32; MAX_BLEND_SPACE_SAMPLES];
             let weights = &mut weights[..space.samples().len()];
-            space.weights([float(variables, *x), y.map_or(0.0, |y| float(variables, y))], weights);
-            let duration = blended_duration(space, &machine.clips, weights);
+            leaf_weights(space, tree.as_deref(), [float(variables, *x), y.map_or(0.0, |y| float(variables, y))], variables, weights);
+            let duration = cycle_duration(space, tree.as_deref(), &machine.clips, weights);
             if duration <= 0.0 {
                 return RootMotion::identity();
             }

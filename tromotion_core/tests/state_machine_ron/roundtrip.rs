@@ -65,17 +65,41 @@ pub fn everything() -> StateMachineDefinition {
         states: vec![
             state(
                 "Locomotion",
-                Motion::BlendSpace1D { variable: "speed".into(), samples: vec![("Idle".into(), 0.0), ("Walk".into(), 1.4), ("Run".into(), 3.5)], speed: 1.25, root_motion: Extract, root_joint: Some("root".into()) },
+                Motion::BlendSpace1D {
+                    variable: "speed".into(),
+                    samples: vec![("Idle".into(), 0.0), ("Walk".into(), 1.4), ("Run".into(), 3.5)],
+                    speed: 1.25,
+                    root_motion: Extract,
+                    root_joint: Some("root".into()),
+                    nested: Default::default(),
+                    speeds: [("Run".to_owned(), 1.1)].into_iter().collect(),
+                },
             ),
             state(
                 "Strafe",
                 Motion::BlendSpace2D {
                     x: "dir_x".into(),
                     y: "dir_y".into(),
-                    samples: vec![("Idle".into(), [0.0, 0.0]), ("Walk".into(), [1.0, 0.0]), ("Run".into(), [0.0, 1.0]), ("Walk".into(), [-1.0, -0.5])],
+                    samples: vec![("Idle".into(), [0.0, 0.0]), ("Walk".into(), [1.0, 0.0]), ("Forward".into(), [0.0, 1.0]), ("Walk".into(), [-1.0, -0.5])],
                     speed: 0.8,
                     root_motion: Off,
                     root_joint: None,
+                    // A blend tree: the forward sample blends walk and run by speed.
+                    nested: [(
+                        "Forward".to_owned(),
+                        Motion::BlendSpace1D {
+                            variable: "speed".into(),
+                            samples: vec![("Walk".into(), 1.4), ("Run".into(), 3.5)],
+                            speed: 1.0,
+                            root_motion: KeepInPose,
+                            root_joint: None,
+                            nested: Default::default(),
+                            speeds: Default::default(),
+                        },
+                    )]
+                    .into_iter()
+                    .collect(),
+                    speeds: Default::default(),
                 },
             ),
             state("Jump", Motion::Clip(ClipMotion { root_joint: Some("hips".into()), ..clip_motion("Jump", 1.5, Some(LoopMode::Once), Extract) })),
