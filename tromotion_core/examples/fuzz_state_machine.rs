@@ -124,6 +124,30 @@ fn mutate(rng: &mut Rng, text: &str) -> Vec<u8> {
     b
 }
 
+/// A seed with the structures the demo machine lacks: a sub-state machine
+/// (exits, `../`, `*` inside, `AtExit`), a blend tree with sample speeds,
+/// sync markers from events and RON.
+const NESTED: &str = r#"(
+    variables: [(name: "speed", value: Float(1.0), damping: 0.1), (name: "turn", value: Float(0.0)), (name: "act", value: Trigger), (name: "busy", value: Bool(false))],
+    sync_markers: (from_events: ["step"], clips: { "Walk": [("l", 0.25), ("r", 0.75)], "Run": [("l", 0.175), ("r", 0.525)] }),
+    layers: [(name: "base", initial: "Move", states: [
+        (name: "Move", sync_group: "feet", motion: BlendSpace2D(x: "turn", y: "speed", samples: [("Idle", (0.0, 0.0)), ("Fwd", (0.0, 1.0)), ("Wave", (1.0, 0.5))],
+            nested: { "Fwd": BlendSpace1D(variable: "speed", samples: [("Walk", 1.4), ("Run", 3.5)]) }, speeds: { "Wave": 1.5 })),
+        (name: "Act", motion: StateMachine((initial: "Start", states: [
+            (name: "Start", motion: Clip((clip: "Jump", loop_mode: Once))),
+            (name: "Loop", sync_group: "feet", motion: Clip((clip: "Walk", loop_mode: Repeat))),
+            (name: "End", motion: Clip((clip: "Jump", loop_mode: Once, speed: 2.0))),
+        ], transitions: [
+            (from: "Start", to: "Loop", conditions: [AtEnd], duration: 0.1, inertialize: true),
+            (from: "Loop", to: "End", conditions: [Bool(var: "busy", value: false)], interruption: SourceThenDestination),
+            (from: "*", to: "../Move", conditions: [Trigger("act")], except: ["End"], curve: Bezier(0.3, 0.0, 0.7, 1.0)),
+        ], exits: ["End"]))),
+    ], transitions: [
+        (from: "Move", to: "Act", conditions: [Trigger("act")], duration: 0.2, inertialize: true),
+        (from: "Act", to: "Move", conditions: [AtExit, ExitTime(0.9)], duration: 0.3),
+    ])],
+)"#;
+
 fn main() {
     let seconds: u64 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(10);
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo");
@@ -141,6 +165,7 @@ fn main() {
             }
         }
     }
+    seeds.push(NESTED.to_owned());
     let mut rng = Rng(0x2545_f491_4f6c_dd1d);
     let deadline = Instant::now() + Duration::from_secs(seconds);
     let (mut runs, mut parsed, mut loaded, mut frames) = (0u64, 0u64, 0u64, 0u64);
