@@ -11,7 +11,7 @@ use bevy::gltf::GltfLoaderSettings;
 use bevy::reflect::TypePath;
 use std::collections::VecDeque;
 use std::sync::Arc;
-use tromotion_core::gltf::{external_uris, import_document, import_parsed, GltfImport, GltfSource, ImportError, ImportOptions};
+use tromotion_core::gltf::{external_uris, import_document, import_parsed, GltfImport, GltfSource, ImportError, ImportOptions, ImportWarning};
 use tromotion_core::state_machine::{RonError, StateMachineDefinition};
 use tromotion_core::{Clip, Skeleton};
 
@@ -95,7 +95,7 @@ impl AssetLoader for TroMotionGltfLoader {
             _ => Err(format!("'{uri}' was not read")),
         };
         let import = source.import(&mut resolve)?;
-        for warning in &import.warnings {
+        for warning in ImportWarning::summarize(&import.warnings) {
             bevy::log::warn!("{}: {warning}", load_context.path());
         }
         Ok(TroMotionGltf::new(import))
@@ -127,7 +127,7 @@ impl TroMotionGltfExtension {
     fn add(load_context: &mut LoadContext<'_>, import: Result<GltfImport, ImportError>) {
         match import {
             Ok(import) => {
-                for warning in &import.warnings {
+                for warning in ImportWarning::summarize(&import.warnings) {
                     bevy::log::warn!("{}: {warning}", load_context.path());
                 }
                 load_context.add_labeled_asset(TroMotionGltf::LABEL.to_owned(), TroMotionGltf::new(import));

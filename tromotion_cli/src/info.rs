@@ -57,7 +57,7 @@ pub fn info_text(file: &str, import: &GltfImport) -> String {
     }
     if !import.warnings.is_empty() {
         let _ = writeln!(s, "\nwarnings:");
-        for w in &import.warnings {
+        for w in tromotion_core::gltf::ImportWarning::summarize(&import.warnings) {
             let _ = writeln!(s, "  {w}");
         }
     }

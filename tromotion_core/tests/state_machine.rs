@@ -996,3 +996,22 @@ fn tools_read_the_fade_weight_and_a_blend_spaces_sample_weights() {
     assert!(i.blend_space_weights(&m, 0).is_empty(), "the current state is a clip");
     assert!(i.blend_space_weights(&m, 7).is_empty());
 }
+
+#[test]
+fn an_inertialisation_too_short_to_decay_or_switched_at_a_zero_step_stays_finite() {
+    // Found by the fuzzer: a duration of 1e-40 switched by an update of dt 0
+    // divided by its square (0) in the decay's coefficients.
+    let rig = rig();
+    for (duration, switch_dt) in [(1e-40, 0.0), (1e-40, DT), (0.25, 0.0), (0.25, 1e-7), (1e-7, 1e-7)] {
+        let t = format!(r#"(from: "LA", to: "B", conditions: [Bool(var: "b", value: true)], duration: {duration:e}, inertialize: true)"#);
+        let mut r = run(&rig, r#"(name: "b", value: Bool(false))"#, "LA", &t);
+        r.steps(3);
+        r.set_bool("b", true);
+        r.step_by(switch_dt);
+        for frame in 0..6 {
+            assert!(r.pose.iter().all(JointTransform::is_finite), "duration {duration}, dt {switch_dt}, frame {frame}: {:?}", r.pose);
+            r.step();
+        }
+        assert_eq!(r.state(), "B");
+    }
+}

@@ -206,6 +206,49 @@ pub enum ImportWarning {
     },
 }
 
+impl ImportWarning {
+    /// The warnings as lines for a log: each as it is, except that the
+    /// morph-weight channels and morph-target primitives (one per channel and
+    /// primitive: a character with facial animation has dozens) are
+    /// summarised in one line each.
+    pub fn summarize(warnings: &[ImportWarning]) -> Vec<String> {
+        let mut lines = Vec::new();
+        let (mut channels, mut animations, mut nodes) = (0usize, Vec::new(), Vec::new());
+        let mut primitives = 0usize;
+        for w in warnings {
+            match w {
+                ImportWarning::MorphWeightsChannel { animation, node, .. } => {
+                    channels += 1;
+                    if !animations.contains(animation) {
+                        animations.push(*animation);
+                    }
+                    if !nodes.contains(node) {
+                        nodes.push(*node);
+                    }
+                }
+                ImportWarning::MorphTargetsIgnored { .. } => primitives += 1,
+                other => lines.push(other.to_string()),
+            }
+        }
+        let list = |v: &[usize]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ");
+        if channels == 1 {
+            lines.extend(warnings.iter().filter(|w| matches!(w, ImportWarning::MorphWeightsChannel { .. })).map(|w| w.to_string()));
+        } else if channels > 1 {
+            lines.push(format!(
+                "{channels} channels animate morph weights (animations {}; nodes {}); morph targets are not supported, skipped",
+                list(&animations),
+                list(&nodes)
+            ));
+        }
+        if primitives == 1 {
+            lines.extend(warnings.iter().filter(|w| matches!(w, ImportWarning::MorphTargetsIgnored { .. })).map(|w| w.to_string()));
+        } else if primitives > 1 {
+            lines.push(format!("{primitives} mesh primitives have morph targets; they are not applied"));
+        }
+        lines
+    }
+}
+
 impl core::fmt::Display for ImportWarning {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
@@ -217,5 +260,27 @@ impl core::fmt::Display for ImportWarning {
             ImportWarning::ExtraInfluencesIgnored { mesh, primitive } => write!(f, "mesh {mesh} primitive {primitive}: JOINTS_1/WEIGHTS_1 ignored (4 influences are used)"),
             ImportWarning::MorphTargetsIgnored { mesh, primitive } => write!(f, "mesh {mesh} primitive {primitive}: morph targets are not applied"),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn morph_warnings_are_summarised_in_one_line_each_and_others_kept() {
+        let mut w: Vec<ImportWarning> = (0..14).map(|c| ImportWarning::MorphWeightsChannel { animation: c % 3, channel: c, node: 7 + c % 2 }).collect();
+        w.push(ImportWarning::ZeroWeights { mesh: 0, primitive: 1, vertices: 3 });
+        w.push(ImportWarning::MorphTargetsIgnored { mesh: 0, primitive: 0 });
+        w.push(ImportWarning::MorphTargetsIgnored { mesh: 1, primitive: 0 });
+        let lines = ImportWarning::summarize(&w);
+        assert_eq!(lines.len(), 3, "{lines:?}");
+        assert_eq!(lines[0], "mesh 0 primitive 1: 3 vertices had all-zero weights; bound to their first joint");
+        assert_eq!(lines[1], "14 channels animate morph weights (animations 0, 1, 2; nodes 7, 8); morph targets are not supported, skipped");
+        assert_eq!(lines[2], "2 mesh primitives have morph targets; they are not applied");
+        // A single one reads as before.
+        let one = [ImportWarning::MorphWeightsChannel { animation: 0, channel: 2, node: 5 }];
+        assert_eq!(ImportWarning::summarize(&one), [one[0].to_string()]);
+        assert!(ImportWarning::summarize(&[]).is_empty());
     }
 }

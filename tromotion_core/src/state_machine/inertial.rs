@@ -19,11 +19,15 @@ use super::held::HeldLayout;
 use crate::math::MathBackend;
 use crate::transform::JointTransform;
 
+/// Decays shorter than this (seconds) are over at once: no frame could show
+/// them, and the quintic's coefficients divide by `t1²`.
+pub(crate) const MIN_DECAY_SECONDS: f32 = 1e-4;
+
 /// `x(t)` of Bollo's quintic from `x0` with velocity `v0`, reaching 0 with
 /// zero velocity and acceleration at `t1` (0 from then on).
 #[inline]
 pub(crate) fn quintic(x0: f32, v0: f32, t1: f32, t: f32) -> f32 {
-    if t >= t1 || t1 <= 0.0 {
+    if t >= t1 || !(t1 >= MIN_DECAY_SECONDS) {
         return 0.0;
     }
     let (t1_2, t1_3) = (t1 * t1, t1 * t1 * t1);
@@ -198,7 +202,8 @@ impl<M: MathBackend> Inertial<M> {
     /// slots), the frame's `dt` and the transition's duration left (`t1`):
     /// `x ← source − now` and `v ← (source step − destination step) / dt`.
     pub fn finish(&mut self, layout: &HeldLayout, before_vec3: &[M::Vec3], before_quat: &[M::Quat], now: &[JointTransform<M>], dt: f32, t1: f32) {
-        let inv_dt = if dt > 0.0 { 1.0 / dt } else { 0.0 };
+        // A switch at a (near) zero step has no velocity to go by.
+        let inv_dt = if dt >= MIN_DECAY_SECONDS { 1.0 / dt } else { 0.0 };
         let nv = layout.vec3_len();
         for (i, slot) in Self::slots(layout) {
             let (Some(x), Some(v)) = (self.x.get(i).copied(), self.v.get(i).copied()) else { break };
