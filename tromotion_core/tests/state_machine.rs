@@ -998,11 +998,12 @@ fn tools_read_the_fade_weight_and_a_blend_spaces_sample_weights() {
 }
 
 #[test]
-fn an_inertialisation_too_short_to_decay_or_switched_at_a_zero_step_stays_finite() {
+fn an_inertialisation_too_short_or_long_to_decay_or_switched_at_a_zero_step_stays_finite() {
     // Found by the fuzzer: a duration of 1e-40 switched by an update of dt 0
     // divided by its square (0) in the decay's coefficients.
     let rig = rig();
-    for (duration, switch_dt) in [(1e-40, 0.0), (1e-40, DT), (0.25, 0.0), (0.25, 1e-7), (1e-7, 1e-7)] {
+    // And 1e30 s, whose fifth power overflowed f32.
+    for (duration, switch_dt) in [(1e-40, 0.0), (1e-40, DT), (0.25, 0.0), (0.25, 1e-7), (1e-7, 1e-7), (1e30, DT), (3e38, 0.5)] {
         let t = format!(r#"(from: "LA", to: "B", conditions: [Bool(var: "b", value: true)], duration: {duration:e}, inertialize: true)"#);
         let mut r = run(&rig, r#"(name: "b", value: Bool(false))"#, "LA", &t);
         r.steps(3);

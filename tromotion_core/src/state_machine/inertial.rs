@@ -30,13 +30,27 @@ pub(crate) fn quintic(x0: f32, v0: f32, t1: f32, t: f32) -> f32 {
     if t >= t1 || !(t1 >= MIN_DECAY_SECONDS) {
         return 0.0;
     }
+    // In f64, the decay capped at MAX_DECAY_SECONDS: `t1⁵` overflows f32
+    // past ~4·10⁷ s.
+    let (x0, v0, t1, t) = (x0 as f64, v0 as f64, (t1 as f64).min(MAX_DECAY_SECONDS), t as f64);
+    if t >= t1 {
+        return 0.0;
+    }
     let (t1_2, t1_3) = (t1 * t1, t1 * t1 * t1);
     let a0 = (-8.0 * v0 * t1 - 20.0 * x0) / t1_2;
     let a = -(a0 * t1_2 + 6.0 * v0 * t1 + 12.0 * x0) / (2.0 * t1_3 * t1_2);
     let b = (3.0 * a0 * t1_2 + 16.0 * v0 * t1 + 30.0 * x0) / (2.0 * t1_3 * t1);
     let c = -(3.0 * a0 * t1_2 + 12.0 * v0 * t1 + 20.0 * x0) / (2.0 * t1_3);
-    ((((a * t + b) * t + c) * t + 0.5 * a0) * t + v0) * t + x0
+    let x = (((((a * t + b) * t + c) * t + 0.5 * a0) * t + v0) * t + x0) as f32;
+    if x.is_finite() {
+        x
+    } else {
+        0.0
+    }
 }
+
+/// Decays longer than this (seconds, 11.6 days) are computed as this long.
+const MAX_DECAY_SECONDS: f64 = 1e6;
 
 /// The log of a unit quaternion: its rotation vector (axis × angle, the
 /// shortest of the two arcs).
