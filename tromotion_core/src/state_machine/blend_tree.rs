@@ -83,7 +83,8 @@ impl BlendTreeRt {
 
     /// The cycle length for leaf `weights`: Σ wᵢ · durationᵢ / speedᵢ.
     pub fn cycle_duration<M: MathBackend>(&self, space: &BlendSpace, clips: &[Clip<M>], weights: &[f32]) -> f32 {
-        space.samples().iter().zip(weights).zip(&self.speeds).map(|((s, w), v)| w * clips[s.clip].duration_seconds() / v).sum()
+        // (w · d) / v: a weight of 0 stays 0 whatever the speed.
+        space.samples().iter().zip(weights).zip(&self.speeds).map(|((s, w), v)| w * clips[s.clip].duration_seconds() / v).filter(|x| x.is_finite()).sum()
     }
 }
 

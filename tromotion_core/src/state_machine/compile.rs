@@ -969,7 +969,7 @@ fn compile_tree(
         if !samples.iter().any(|(n, _)| *n == name) {
             return Err(StateMachineError::Unknown { what: "sample", name: name.clone(), valid: names(), context: format!("{context} speeds") });
         }
-        check("sample speed", *v, *v > 0.0, "use a playback speed > 0", &format!("{context} sample '{name}'"))?;
+        check("sample speed", *v, (1e-3..=1e3).contains(v), "use a playback speed > 0, in 0.001..=1000", &format!("{context} sample '{name}'"))?;
     }
     for name in nested.keys() {
         if !samples.iter().any(|(n, _)| *n == name) {
