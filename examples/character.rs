@@ -23,7 +23,7 @@ mod common;
 use bevy::prelude::*;
 use common::*;
 use std::collections::VecDeque;
-use tromotion::bevy::{AnimationEventMessage, TroMotionPlugin};
+use tromotion::bevy::{AnimationEventMessage, TroMotionPlugin, TroMotionSystems};
 
 /// The model and machine to load.
 #[derive(Resource)]
@@ -46,6 +46,10 @@ fn main() -> AppExit {
             return AppExit::error();
         }
     };
+    if let Err(e) = display_available("character") {
+        eprintln!("{e}");
+        return AppExit::error();
+    }
     println!("model {}  machine {}", model.file.display(), machine.file.display());
     let mut app = App::new();
     register_sources(&mut app, &[&model, &machine]);
@@ -55,7 +59,10 @@ fn main() -> AppExit {
         .init_resource::<HudExtra>()
         .init_resource::<RecentEvents>()
         .add_systems(Startup, setup)
-        .add_systems(Update, (keyboard_control, wrap_around, follow_camera, collect_events, update_hud).chain())
+        .add_systems(Update, (keyboard_control, wrap_around, follow_camera).chain())
+        // The text shows this frame's state: after the plugin's update (in
+        // PostUpdate), before Bevy lays the text out.
+        .add_systems(PostUpdate, (collect_events, update_hud).chain().after(TroMotionSystems::Events).before(bevy::ui::UiSystems::Prepare))
         .run()
 }
 

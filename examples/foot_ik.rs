@@ -483,6 +483,10 @@ fn run_windowed() -> AppExit {
         }
     }
 
+    if let Err(e) = display_available("foot_ik") {
+        eprintln!("{e}\n  cargo run --example foot_ik -- --headless    (this example, no window)");
+        return AppExit::error();
+    }
     let mut app = App::new();
     app.add_plugins(DefaultPlugins.set(AssetPlugin { file_path: ASSET_ROOT.to_owned(), ..default() }).set(window_plugin("TroMotion — foot IK, look-at and retargeting")));
     base_app(&mut app);

@@ -286,6 +286,10 @@ fn run_windowed(options: Options) -> AppExit {
         }
     }
 
+    if let Err(e) = display_available("hot_reload") {
+        eprintln!("{e}");
+        return AppExit::error();
+    }
     let mut app = App::new();
     register_sources(&mut app, &[&options.model, &options.machine]);
     app.add_plugins(

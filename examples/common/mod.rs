@@ -21,6 +21,25 @@ pub fn grid_position(i: usize, count: usize) -> Vec3 {
     Vec3::new((x as f32 - centre) * CROWD_SPACING, 0.0, (z as f32 - centre) * CROWD_SPACING)
 }
 
+/// `Err` with what to run instead when no display can open a window (on
+/// Linux and other Unix but macOS: neither `DISPLAY` nor `WAYLAND_DISPLAY` /
+/// `WAYLAND_SOCKET` is set), so a windowed example says so instead of
+/// panicking in winit.
+pub fn display_available(example: &str) -> Result<(), String> {
+    let no_display = cfg!(all(unix, not(target_os = "macos"))) && ["DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"].iter().all(|v| std::env::var_os(v).is_none_or(|s| s.is_empty()));
+    if !no_display {
+        return Ok(());
+    }
+    Err(format!(
+        "{example}: no display (neither DISPLAY nor WAYLAND_DISPLAY is set), so no window can open. Without one, try:
+  cargo run -p tromotion_cli -- simulate assets/demo/character.sm.ron --model assets/demo/character.glb \\
+      --script assets/demo/walk_jump_wave.script.ron --plot run.png    (the state machine's run, drawn)
+  cargo run -p tromotion_cli -- graph assets/demo/character.sm.ron > machine.svg    (the machine, drawn)
+  cargo run --example core_playback    (the core alone)
+  tools/screenshots.sh    (the demo rendered in software, pictures in target/screenshots)"
+    ))
+}
+
 /// Frame-time statistics in milliseconds: `[mean, median, p95, max]`
 /// (`None` without samples).
 pub fn frame_stats(samples: &[std::time::Duration]) -> Option<[f64; 4]> {
@@ -284,9 +303,10 @@ mod render {
         }
         commands.spawn((
             Text::new("loading…"),
-            TextFont { font_size: bevy::text::FontSize::Px(15.0), ..default() },
+            TextFont { font_size: bevy::text::FontSize::Px(13.0), ..default() },
             TextColor(Color::WHITE),
-            Node { position_type: PositionType::Absolute, top: px(8), left: px(8), padding: UiRect::all(px(8)), ..default() },
+            // A column on the left, clear of the character framed in the middle.
+            Node { position_type: PositionType::Absolute, top: px(8), left: px(8), max_width: Val::Percent(30.0), padding: UiRect::all(px(8)), ..default() },
             BackgroundColor(Color::srgba(0.0, 0.0, 0.0, 0.55)),
             HudText,
         ));
