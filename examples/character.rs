@@ -14,8 +14,10 @@
 //!
 //! Any glTF (a Blender or Mixamo export, say) with its own state machine works:
 //! paths are relative to `assets/` or to the working directory, or absolute.
-//! The keys set the variables `speed`, `jump` and `waving`; a machine without
-//! them reports which variables it has.
+//! The keys set the variables `speed`, `jump` and `waving` where the machine
+//! has them. A model given without a machine gets one generated on the spot
+//! (`StateMachineDefinition::clip_player`): every clip a looping state, keys
+//! 1–9 cross-fade to the first nine, PageUp/PageDown step through all.
 
 #[path = "common/mod.rs"]
 mod common;
@@ -23,13 +25,25 @@ mod common;
 use bevy::prelude::*;
 use common::*;
 use std::collections::VecDeque;
-use tromotion::bevy::{AnimationEventMessage, TroMotionPlugin, TroMotionSystems};
+use std::sync::Arc;
+use tromotion::bevy::{AnimationEventMessage, StateMachineAsset, TroMotionGltf, TroMotionPlugin, TroMotionSystems};
+use tromotion::state_machine::{StateMachineDefinition, CLIP_VARIABLE};
 
-/// The model and machine to load.
+/// The model and machine to load (`None`: generate a clip player).
 #[derive(Resource)]
 struct Paths {
     model: String,
-    machine: String,
+    machine: Option<String>,
+}
+
+/// A machine generated for a model without one, once the model has loaded.
+#[derive(Resource)]
+struct Generated {
+    model: Handle<TroMotionGltf>,
+    machine: Handle<StateMachineAsset>,
+    /// The clips, by index (empty until generated).
+    clips: Vec<String>,
+    current: usize,
 }
 
 /// The last animation events, newest last.
@@ -38,6 +52,8 @@ struct RecentEvents(VecDeque<String>);
 
 fn main() -> AppExit {
     let positional: Vec<String> = std::env::args().skip(1).collect();
+    // One model and no machine: play its clips with a generated machine.
+    let generate = matches!(positional.as_slice(), [one] if !one.ends_with(".ron"));
     let (model, machine) = match model_and_machine(&positional) {
         Ok(paths) => paths,
         Err(e) => {
@@ -50,34 +66,105 @@ fn main() -> AppExit {
         eprintln!("{e}");
         return AppExit::error();
     }
-    println!("model {}  machine {}", model.file.display(), machine.file.display());
+    if generate {
+        println!("model {}  machine: generated (every clip; keys 1-9, PageUp/PageDown)", model.file.display());
+    } else {
+        println!("model {}  machine {}", model.file.display(), machine.file.display());
+    }
     let mut app = App::new();
     register_sources(&mut app, &[&model, &machine]);
     app.add_plugins(DefaultPlugins.set(AssetPlugin { file_path: ASSET_ROOT.to_owned(), ..default() }).set(window_plugin("TroMotion — character")))
         .add_plugins(TroMotionPlugin::default())
-        .insert_resource(Paths { model: model.asset_path, machine: machine.asset_path })
+        .insert_resource(Paths { model: model.asset_path, machine: (!generate).then_some(machine.asset_path) })
         .init_resource::<HudExtra>()
         .init_resource::<RecentEvents>()
         .add_systems(Startup, setup)
-        .add_systems(Update, (keyboard_control, wrap_around, follow_camera).chain())
+        .add_systems(Update, (generate_clip_player, clip_keys, keyboard_control, wrap_around, follow_camera).chain())
         // The text shows this frame's state: after the plugin's update (in
         // PostUpdate), before Bevy lays the text out.
         .add_systems(PostUpdate, (collect_events, update_hud).chain().after(TroMotionSystems::Events).before(bevy::ui::UiSystems::Prepare))
         .run()
 }
 
-fn setup(mut commands: Commands, asset_server: Res<AssetServer>, paths: Res<Paths>, mut meshes: ResMut<Assets<Mesh>>, mut materials: ResMut<Assets<StandardMaterial>>, mut gizmos: ResMut<GizmoConfigStore>) {
+fn setup(
+    mut commands: Commands,
+    asset_server: Res<AssetServer>,
+    paths: Res<Paths>,
+    machines: Res<Assets<StateMachineAsset>>,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+    mut gizmos: ResMut<GizmoConfigStore>,
+) {
     spawn_stage(&mut commands, &mut meshes, &mut materials, &mut gizmos);
-    commands.spawn((character_bundle(&asset_server, &paths.model, &paths.machine), Transform::default(), Player::default()));
+    match &paths.machine {
+        Some(machine) => {
+            commands.spawn((character_bundle(&asset_server, &paths.model, machine), Transform::default(), Player::default()));
+        }
+        None => {
+            // The machine's handle now, its asset when the model's clips are known.
+            let (model, machine) = (asset_server.load(paths.model.clone()), machines.reserve_handle());
+            let scene = WorldAssetRoot(asset_server.load(GltfAssetLabel::Scene(0).from_asset(paths.model.clone())));
+            commands.spawn((scene, TroMotionAnimator::new(model.clone(), machine.clone()), Transform::default(), Player::default()));
+            commands.insert_resource(Generated { model, machine, clips: Vec::new(), current: 0 });
+        }
+    }
+}
+
+/// Generates the clip player once the model has loaded (its first skeleton's clips).
+fn generate_clip_player(generated: Option<ResMut<Generated>>, models: Res<Assets<TroMotionGltf>>, mut machines: ResMut<Assets<StateMachineAsset>>) {
+    let Some(mut generated) = generated else { return };
+    if !generated.clips.is_empty() {
+        return;
+    }
+    let Some(model) = models.get(&generated.model) else { return };
+    let clips: Vec<String> = model.clips.first().map(|c| c.iter().map(|c| c.name().to_owned()).collect()).unwrap_or_default();
+    let definition = StateMachineDefinition::clip_player(clips.iter().map(String::as_str));
+    if machines.insert(&generated.machine, StateMachineAsset { definition: Arc::new(definition), path: "generated clip player".into() }).is_ok() {
+        generated.clips = if clips.is_empty() { vec!["(no clips: rest pose)".into()] } else { clips };
+    }
+}
+
+/// Keys 1–9 and PageUp/PageDown choose the generated machine's clip; the
+/// text lists them.
+fn clip_keys(keys: Res<ButtonInput<KeyCode>>, generated: Option<ResMut<Generated>>, mut animators: Query<&mut TroMotionAnimator>) {
+    let Some(mut generated) = generated else { return };
+    let count = generated.clips.len();
+    if count == 0 {
+        return;
+    }
+    let digits = [KeyCode::Digit1, KeyCode::Digit2, KeyCode::Digit3, KeyCode::Digit4, KeyCode::Digit5, KeyCode::Digit6, KeyCode::Digit7, KeyCode::Digit8, KeyCode::Digit9];
+    let mut chosen = digits.iter().position(|&k| keys.just_pressed(k)).filter(|&i| i < count);
+    if keys.just_pressed(KeyCode::PageDown) {
+        chosen = Some((generated.current + 1) % count);
+    }
+    if keys.just_pressed(KeyCode::PageUp) {
+        chosen = Some((generated.current + count - 1) % count);
+    }
+    if let Some(i) = chosen {
+        generated.current = i;
+        for mut animator in &mut animators {
+            let _ = animator.set_int(CLIP_VARIABLE, i as i32);
+        }
+    }
 }
 
 /// Keeps the last few events (states entered, transitions, clip events) for the text.
-fn collect_events(mut events: MessageReader<AnimationEventMessage>, time: Res<Time>, mut recent: ResMut<RecentEvents>, mut extra: ResMut<HudExtra>) {
+fn collect_events(mut events: MessageReader<AnimationEventMessage>, time: Res<Time>, generated: Option<Res<Generated>>, mut recent: ResMut<RecentEvents>, mut extra: ResMut<HudExtra>) {
     for event in events.read() {
         recent.0.push_back(format!("{:>7.2} s  {}", time.elapsed_secs(), describe_event(&event.kind)));
         if recent.0.len() > 6 {
             recent.0.pop_front();
         }
     }
-    extra.0 = std::iter::once("recent events:".to_owned()).chain(recent.0.iter().cloned()).collect();
+    extra.0.clear();
+    if let Some(g) = generated.filter(|g| !g.clips.is_empty()) {
+        extra.0.push("clips (1-9, PageUp/PageDown):".to_owned());
+        for (i, c) in g.clips.iter().enumerate() {
+            let key = if i < 9 { format!("{}:", i + 1) } else { "  ".to_owned() };
+            extra.0.push(format!("{key} {}{c}", if i == g.current { "> " } else { "  " }));
+        }
+        extra.0.push(String::new());
+    }
+    extra.0.push("recent events:".to_owned());
+    extra.0.extend(recent.0.iter().cloned());
 }

@@ -336,11 +336,17 @@ mod render {
             let turn = keys.any_pressed([KeyCode::ArrowLeft, KeyCode::KeyA]) as i32 - keys.any_pressed([KeyCode::ArrowRight, KeyCode::KeyD]) as i32;
             transform.rotate_y(turn as f32 * 1.6 * dt);
 
-            let mut results = vec![animator.set_float("speed", player.speed)];
-            if keys.just_pressed(KeyCode::Space) {
+            // Only the variables the machine has (a generated clip player has none of these).
+            let has = |animator: &TroMotionAnimator, name: &str| animator.variable_id(name).is_some() || !animator.is_bound();
+            let (speed, jump, waving) = (has(&animator, "speed"), has(&animator, "jump"), has(&animator, "waving"));
+            let mut results = Vec::new();
+            if speed {
+                results.push(animator.set_float("speed", player.speed));
+            }
+            if keys.just_pressed(KeyCode::Space) && jump {
                 results.push(animator.set_trigger("jump"));
             }
-            if keys.just_pressed(KeyCode::KeyE) {
+            if keys.just_pressed(KeyCode::KeyE) && waving {
                 let waving = matches!(runtime.and_then(|r| r.get("waving")), Some(Value::Bool(true)));
                 results.push(animator.set_bool("waving", !waving));
             }

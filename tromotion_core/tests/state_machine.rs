@@ -1016,3 +1016,33 @@ fn an_inertialisation_too_short_or_long_to_decay_or_switched_at_a_zero_step_stay
         assert_eq!(r.state(), "B");
     }
 }
+
+#[test]
+fn a_generated_clip_player_plays_every_clip_and_cross_fades_on_its_index() {
+    let rig = rig();
+    let names: Vec<&str> = rig.clips.iter().map(|c| c.name()).chain(["A"]).collect();
+    let definition = StateMachineDefinition::clip_player(names.iter().copied());
+    let m = StateMachine::new(definition, &rig.skeleton, &rig.clips).unwrap();
+    assert!(m.warnings().is_empty(), "{:?}", m.warnings());
+    let states: Vec<&str> = (0..).map_while(|s| m.state_name(0, s)).collect();
+    assert_eq!(states, ["A", "B", "C", "Move", "A (2)"], "a repeated clip name gets a suffix");
+    let mut i = StateMachineInstance::new(&m);
+    let mut ev = EventBuffer::with_capacity(16);
+    i.update(&m, &rig.skeleton, DT, &mut ev);
+    assert_eq!(m.state_name(0, i.layer_status(0).unwrap().state), Some("A"));
+    i.set_int(&m, CLIP_VARIABLE, 2).unwrap();
+    i.update(&m, &rig.skeleton, DT, &mut ev);
+    let s = i.layer_status(0).unwrap();
+    assert_eq!((m.state_name(0, s.state), s.source_state.and_then(|x| m.state_name(0, x))), (Some("C"), Some("A")), "cross-fading");
+    for _ in 0..((CLIP_PLAYER_FADE_SECONDS / DT) as usize + 1) {
+        i.update(&m, &rig.skeleton, DT, &mut ev);
+    }
+    assert!(i.layer_status(0).unwrap().transition.is_none());
+    // Still playing it (looping), not re-entering it every update.
+    ev.clear();
+    i.update(&m, &rig.skeleton, DT, &mut ev);
+    assert!(ev.events().iter().all(|e| !matches!(e.kind, EventKind::StateEntered(_))));
+    // No clips: the rest pose.
+    let empty = StateMachine::new(StateMachineDefinition::clip_player([]), &rig.skeleton, &rig.clips).unwrap();
+    assert_eq!(empty.state_name(0, 0), Some("Rest"));
+}

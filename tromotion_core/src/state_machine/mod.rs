@@ -13,6 +13,7 @@
 //!   edited machine.
 
 mod blend_tree;
+mod clip_player;
 mod compile;
 mod curves;
 mod definition;
@@ -29,6 +30,7 @@ mod update;
 mod variables;
 
 pub use compile::{EventNames, StateMachine, StateMachineError, StateMachineWarning, ValidationReport, VariableId};
+pub use clip_player::{CLIP_PLAYER_FADE_SECONDS, CLIP_VARIABLE};
 pub use curves::CurveBinding;
 pub use definition::*;
 pub use evaluate::StateMachineContext;
