@@ -26,7 +26,7 @@ use bevy::prelude::*;
 use common::*;
 use std::collections::VecDeque;
 use std::sync::Arc;
-use tromotion::bevy::{AnimationEventMessage, StateMachineAsset, TroMotionGltf, TroMotionPlugin, TroMotionSystems};
+use tromotion::bevy::{AnimationEventMessage, StateMachineAsset, TroMotionAnimator, TroMotionGltf, TroMotionPlugin, TroMotionSystems};
 use tromotion::state_machine::{StateMachineDefinition, CLIP_VARIABLE};
 
 /// The model and machine to load (`None`: generate a clip player).
