@@ -337,7 +337,7 @@ mod render {
             transform.rotate_y(turn as f32 * 1.6 * dt);
 
             // Only the variables the machine has (a generated clip player has none of these).
-            let has = |animator: &TroMotionAnimator, name: &str| animator.variable_id(name).is_some() || !animator.is_bound();
+            let has = |animator: &TroMotionAnimator, name: &str| animator.variable_id(name).is_some();
             let (speed, jump, waving) = (has(&animator, "speed"), has(&animator, "jump"), has(&animator, "waving"));
             let mut results = Vec::new();
             if speed {
