@@ -52,7 +52,14 @@ fn embedded_and_external_buffers_import_identically() {
     // From memory, an external buffer has nowhere to come from: a typed error, not a panic.
     let bytes = std::fs::read(dir.join("Alien_Scolitex.gltf")).unwrap();
     let err = tromotion_core::gltf::import_slice::<GlamBackend>(&bytes, None, &ImportOptions::default()).unwrap_err();
-    assert!(matches!(err, tromotion_core::gltf::ImportError::Gltf(_)), "{err}");
+    assert!(matches!(&err, tromotion_core::gltf::ImportError::ExternalBuffer { uri, .. } if uri == "Alien_Scolitex.bin"), "{err}");
+    // From a file whose buffer is missing: the error names the file looked for.
+    let dir2 = std::env::temp_dir().join(format!("tromotion-missing-bin-{}", std::process::id()));
+    std::fs::create_dir_all(&dir2).unwrap();
+    std::fs::write(dir2.join("Alien_Scolitex.gltf"), &bytes).unwrap();
+    let err = tromotion_core::gltf::import_file::<GlamBackend>(dir2.join("Alien_Scolitex.gltf"), &ImportOptions::default()).unwrap_err().to_string();
+    assert!(err.contains("Alien_Scolitex.bin") && err.contains(&dir2.display().to_string()), "{err}");
+    let _ = std::fs::remove_dir_all(&dir2);
 }
 
 #[test]

@@ -25,6 +25,7 @@
 mod accessor;
 mod animation;
 mod error;
+mod external;
 mod hierarchy;
 mod mesh;
 mod scene;
@@ -191,10 +192,16 @@ fn import_bytes<M: MathBackend>(
     let source = GltfSource::parse(bytes, options)?;
     match resolve {
         None => {
-            let GltfSource { document, blob } = source;
-            let buffers = ::gltf::import_buffers(&document, base, blob)?;
-            let buffers: Vec<&[u8]> = buffers.iter().map(|data| &data.0[..]).collect();
-            import_document(&document, &buffers)
+            // External buffers from the model's folder, bounded (see `external`).
+            let lengths: Vec<(String, usize)> = source.document.buffers().filter_map(|b| match b.source() {
+                ::gltf::buffer::Source::Uri(uri) if !uri.starts_with("data:") => Some((uri.to_owned(), b.length())),
+                _ => None,
+            }).collect();
+            let mut read = |uri: &str| {
+                let length = lengths.iter().filter(|(u, _)| u == uri).map(|l| l.1).max().unwrap_or(0);
+                external::read_external_buffer(base, uri, length, options.max_file_bytes)
+            };
+            source.import(&mut read)
         }
         Some(resolve) => source.import(resolve),
     }
