@@ -252,8 +252,10 @@ impl Node {
     }
 }
 
+/// State names and places, px.
+const FONT: f32 = 12.0;
+
 fn svg(def: &StateMachineDefinition, title: &str) -> String {
-    const FONT: f32 = 12.0;
     const SMALL: f32 = 10.0;
     const MARGIN: f32 = 20.0;
     let mut body = String::new();
@@ -350,30 +352,10 @@ fn svg(def: &StateMachineDefinition, title: &str) -> String {
             label_at(&mut body, lx, ly, lw, &label);
         }
         if any {
-            let n = &nodes[star];
-            let _ = writeln!(
-                body,
-                r##"<ellipse cx="{:.1}" cy="{:.1}" rx="{:.1}" ry="{:.1}" fill="#fff" stroke="#778" stroke-dasharray="4 3"/><text x="{:.1}" y="{:.1}" font-size="{FONT}" text-anchor="middle" fill="#334">any state</text>"##,
-                n.x,
-                n.y,
-                n.w / 2.0,
-                n.h / 2.0,
-                n.x,
-                n.y + 4.0
-            );
+            dashed_place(&mut body, &nodes[star], "any state");
         }
         for (name, n) in outside.iter().zip(&nodes[first_outside..]) {
-            let _ = writeln!(
-                body,
-                r##"<ellipse cx="{:.1}" cy="{:.1}" rx="{:.1}" ry="{:.1}" fill="#fff" stroke="#778" stroke-dasharray="4 3"/><text x="{:.1}" y="{:.1}" font-size="{FONT}" text-anchor="middle" fill="#334">{}</text>"##,
-                n.x,
-                n.y,
-                n.w / 2.0,
-                n.h / 2.0,
-                n.x,
-                n.y + 4.0,
-                xml(name)
-            );
+            dashed_place(&mut body, n, &xml(name));
         }
         for (s, n) in view.states.iter().zip(&nodes) {
             let initial = s.name == view.initial;
@@ -430,6 +412,21 @@ fn svg(def: &StateMachineDefinition, title: &str) -> String {
     out.push_str(&body);
     out.push_str("</svg>\n");
     out
+}
+
+/// A place that is not a state ("any state", a `../` target): a dashed
+/// ellipse with its (escaped) text.
+fn dashed_place(body: &mut String, n: &Node, text: &str) {
+    let _ = writeln!(
+        body,
+        r##"<ellipse cx="{:.1}" cy="{:.1}" rx="{:.1}" ry="{:.1}" fill="#fff" stroke="#778" stroke-dasharray="4 3"/><text x="{:.1}" y="{:.1}" font-size="{FONT}" text-anchor="middle" fill="#334">{text}</text>"##,
+        n.x,
+        n.y,
+        n.w / 2.0,
+        n.h / 2.0,
+        n.x,
+        n.y + 4.0
+    );
 }
 
 fn label_at(body: &mut String, x: f32, y: f32, w: f32, label: &str) {
