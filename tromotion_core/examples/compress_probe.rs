@@ -15,10 +15,13 @@ fn main() {
     let mut pose = skeleton.rest_pose().to_vec();
     let mut context = SamplingContext::for_clip(&c.clip);
     let n: usize = std::env::var("PROBE_N").ok().and_then(|s| s.parse().ok()).unwrap_or(200_000);
+    // PROBE_ONLY=compressed|exact runs one side only (for instruction counts).
+    let only = std::env::var("PROBE_ONLY").unwrap_or_default();
+    let (only_compressed, only_exact) = (only == "compressed", only == "exact");
     for round in 0..3 {
         let start = Instant::now();
         let mut t = 0.0f32;
-        for _ in 0..n {
+        for _ in 0..if only_compressed { 0 } else { n } {
             t += 1.0 / 60.0;
             SamplingJob { skeleton, clip: &c.clip, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut context, output: &mut pose }.run().unwrap();
             std::hint::black_box(&pose);
@@ -26,7 +29,7 @@ fn main() {
         let exact = start.elapsed().as_nanos() as f64 / n as f64;
         let start = Instant::now();
         let mut t = 0.0f32;
-        for _ in 0..n {
+        for _ in 0..if only_exact { 0 } else { n } {
             t += 1.0 / 60.0;
             CompressedSamplingJob { skeleton, clip: &compressed, time_seconds: t, loop_mode: LoopMode::Repeat, output: &mut pose }.run().unwrap();
             std::hint::black_box(&pose);

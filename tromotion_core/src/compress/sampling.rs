@@ -7,7 +7,7 @@ use super::{AnimatedTrack, CompressedClip, SegmentTrack, FRAMES_PER_SEGMENT, RAW
 use crate::clip::TrackProperty;
 use crate::job_error::JobError;
 use crate::loop_mode::LoopMode;
-use crate::math::{GlamBackend, MathBackend};
+use crate::math::{GlamBackend, MathBackend, SLERP_SERIES_MIN_DOT, SLERP_U, SLERP_V};
 use crate::skeleton::Skeleton;
 use crate::transform::JointTransform;
 
@@ -62,12 +62,6 @@ fn word(data: &[u8], bit: usize) -> u64 {
     let w = data.get(byte..byte + 8).and_then(|s| <[u8; 8]>::try_from(s).ok()).map_or(0, u64::from_le_bytes);
     w >> (bit & 7)
 }
-
-/// Eberly's slerp coefficients: `u[i] = 1 / ((i + 1)(2i + 3))`, `v[i] =
-/// (i + 1) / (2i + 3)`, the last pair scaled by `1 + mu` for accuracy.
-const SLERP_MU: f32 = 1.901_107_5;
-const SLERP_U: [f32; 8] = [1.0 / 3.0, 1.0 / 10.0, 1.0 / 21.0, 1.0 / 36.0, 1.0 / 55.0, 1.0 / 78.0, 1.0 / 105.0, SLERP_MU / 136.0];
-const SLERP_V: [f32; 8] = [1.0 / 3.0, 2.0 / 5.0, 3.0 / 7.0, 4.0 / 9.0, 5.0 / 11.0, 6.0 / 13.0, 7.0 / 15.0, SLERP_MU * 8.0 / 17.0];
 
 /// Reads one frame's tracks, in sampling order, from the packed bits.
 struct FrameReader<'a> {
@@ -213,9 +207,8 @@ impl<M: MathBackend> CompressedSamplingJob<'_, M> {
                 b[3][l] = if b_has_w[l] { b[3][l] } else { wb };
                 dot[l] = a[0][l] * b[0][l] + a[1][l] * b[1][l] + a[2][l] * b[2][l] + a[3][l] * b[3][l];
             }
-            // Slerp, as glTF asks, by Eberly's polynomial ("A Fast and
-            // Accurate Algorithm for Computing SLERP", 2011): FMAs only,
-            // error below 1e-6 over the whole range.
+            // Slerp, as glTF asks, by Eberly's series (`crate::math::slerp_weights`),
+            // four lanes at a time.
             let (mut xm1, mut t2, mut d2, mut ct, mut cd) = ([0.0f32; 4], [0.0f32; 4], [0.0f32; 4], [1.0f32; 4], [1.0f32; 4]);
             for l in 0..4 {
                 xm1[l] = dot[l].abs() - 1.0;
@@ -232,7 +225,11 @@ impl<M: MathBackend> CompressedSamplingJob<'_, M> {
             let mut norm2 = [0.0f32; 4];
             for l in 0..4 {
                 let sign = if dot[l] < 0.0 { -1.0 } else { 1.0 };
-                let (wt, wd) = (sign * alphas[l] * ct[l], (1.0 - alphas[l]) * cd[l]);
+                let (mut wt, mut wd) = (sign * alphas[l] * ct[l], (1.0 - alphas[l]) * cd[l]);
+                if dot[l].abs() < SLERP_SERIES_MIN_DOT {
+                    // Frames more than 120° apart (rare): trigonometric weights.
+                    (wd, wt) = crate::math::slerp_weights(dot[l], alphas[l]);
+                }
                 for c in 0..4 {
                     r[c][l] = a[c][l] * wd + b[c][l] * wt;
                 }
