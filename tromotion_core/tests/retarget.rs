@@ -5,8 +5,8 @@
 
 mod support;
 
-use support::{demo_rig, rotation_angle, sample_fresh, shared_assets};
-use tromotion_core::glam::{Mat4, Quat, Vec3};
+use support::{demo_rig, model, retarget, rotation_angle, sample_fresh, shared_assets, walk_metrics};
+use tromotion_core::glam::{Quat, Vec3};
 use tromotion_core::gltf::{import_file, ImportOptions};
 use tromotion_core::retarget::*;
 use tromotion_core::state_machine::*;
@@ -28,18 +28,6 @@ unsafe impl std::alloc::GlobalAlloc for Counting {
 }
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-fn retarget(map: &RetargetMap, target: &Skeleton, source_pose: &[JointTransform]) -> Vec<JointTransform> {
-    let mut out = target.rest_pose().to_vec();
-    RetargetJob { map, source_pose, output: &mut out }.run().unwrap();
-    out
-}
-
-fn model(skeleton: &Skeleton, pose: &[JointTransform]) -> Vec<Mat4> {
-    let mut out = vec![Mat4::IDENTITY; skeleton.joint_count()];
-    LocalToModelJob { skeleton, input: pose, output: &mut out }.run().unwrap();
-    out
-}
 
 /// Model rotations as products of local rotations (the retargeting convention).
 fn model_rotations(skeleton: &Skeleton, pose: &[JointTransform]) -> Vec<Quat> {
@@ -352,81 +340,6 @@ fn humanoid_matching_finds_every_bone() {
             }
         }
     }
-}
-
-struct WalkMetrics {
-    contacts: usize,
-    phases: usize,
-    slide_max: f32,
-    slide_mean: f32,
-    ground_speed_mean: f32,
-    drift_max: f32,
-    worst_rotation: f32,
-    target_leg: f32,
-}
-
-/// Retargets `clip` of `a` onto `b` at the clip's key times and measures foot
-/// sliding and rotations relative to the reference (rest or aligned) pose.
-fn walk_metrics(a: &Skeleton, clip: &Clip, b: &Skeleton, map: &RetargetMap, feet: [(&str, &str); 2]) -> WalkMetrics {
-    let rest_a = model(a, a.rest_pose());
-    let rotation = |m: &Mat4| m.to_scale_rotation_translation().1;
-    let feet = feet.map(|(s, t)| (a.joint_index(s).unwrap(), b.joint_index(t).unwrap()));
-    let hips = a.joint_index("Hips").unwrap();
-    let leg_a = rest_a[hips].w_axis.y - rest_a[feet[0].0].w_axis.y;
-    // The source's keys (30 per second for RobotExpressive): sampling between
-    // them would measure the source's piecewise-linear interpolation instead.
-    let raw = clip.to_raw();
-    let mut times: Vec<f32> = raw.rotations.iter().flat_map(|t| t.times.iter().copied()).collect();
-    times.sort_by(f32::total_cmp);
-    times.dedup();
-    let mut positions = Vec::new();
-    let mut worst_rotation = 0.0f32;
-    for &t in &times {
-        let source = sample_fresh(a, clip, t, LoopMode::Once);
-        let out = retarget(map, b, &source);
-        let (ma, mb) = (model(a, &source), model(b, &out));
-        for (j, mb_j) in mb.iter().enumerate() {
-            if let Some(s) = map.source_joint(j) {
-                let delta_a = rotation(&ma[s]) * rotation(&rest_a[s]).inverse();
-                let delta_b = rotation(mb_j) * map.reference_rotation(j).unwrap().inverse();
-                worst_rotation = worst_rotation.max(rotation_angle(delta_a, delta_b));
-            }
-        }
-        positions.push(feet.map(|(s, t)| (ma[s].w_axis.truncate(), mb[t].w_axis.truncate())));
-    }
-    // Contact: the source foot within 3 % of the source leg height of its
-    // lowest point. The slide is measured against the ground the source walks
-    // on, scaled by the hip scale k (an in-place walk carries its planted foot
-    // backwards; a root-motion walk keeps it still: then it is the speed).
-    let k = map.hip_scale();
-    let horizontal = |v: Vec3| Vec3::new(v.x, 0.0, v.z);
-    let mut m = WalkMetrics { contacts: 0, phases: 0, slide_max: 0.0, slide_mean: 0.0, ground_speed_mean: 0.0, drift_max: 0.0, worst_rotation, target_leg: k * leg_a };
-    for foot in 0..2 {
-        let lowest = positions.iter().map(|p| p[foot].0.y).fold(f32::INFINITY, f32::min);
-        let mut drift: Option<Vec3> = None;
-        for (i, w) in positions.windows(2).enumerate() {
-            let ((a0, b0), (a1, b1)) = (w[0][foot], w[1][foot]);
-            let dt = times[i + 1] - times[i];
-            if a0.y.max(a1.y) <= lowest + 0.03 * leg_a {
-                let slide = horizontal((b1 - b0) - k * (a1 - a0));
-                m.slide_max = m.slide_max.max(slide.length() / dt);
-                m.slide_mean += slide.length() / dt;
-                m.ground_speed_mean += horizontal(k * (a1 - a0)).length() / dt;
-                m.contacts += 1;
-                *drift.get_or_insert(Vec3::ZERO) += slide;
-            } else if let Some(d) = drift.take() {
-                m.drift_max = m.drift_max.max(d.length());
-                m.phases += 1;
-            }
-        }
-        if let Some(d) = drift {
-            m.drift_max = m.drift_max.max(d.length());
-            m.phases += 1;
-        }
-    }
-    m.slide_mean /= m.contacts.max(1) as f32;
-    m.ground_speed_mean /= m.contacts.max(1) as f32;
-    m
 }
 
 #[test]

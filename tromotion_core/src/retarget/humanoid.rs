@@ -117,11 +117,11 @@ fn part_of(key: &str) -> Option<Part> {
     Some(match key {
         "hips" | "hip" | "pelvis" => Part::Hips,
         "spine" | "chest" | "upperchest" | "abdomen" | "torso" | "lowerspine" | "upperspine" | "midspine" | "middlespine" | "lowerback" | "upperback" => Part::Spine,
-        "neck" => Part::Neck,
+        "neck" | "lowerneck" | "upperneck" => Part::Neck,
         "head" => Part::Head,
         "shoulder" | "clavicle" | "collar" | "collarbone" => Part::Shoulder,
         "upperarm" | "arm" | "uparm" | "humerus" => Part::UpperArm,
-        "lowerarm" | "forearm" | "loarm" | "lowarm" => Part::LowerArm,
+        "lowerarm" | "forearm" | "loarm" | "lowarm" | "elbow" => Part::LowerArm,
         "hand" | "palm" | "wrist" => Part::Hand,
         "upperleg" | "upleg" | "thigh" | "femur" => Part::UpperLeg,
         "lowerleg" | "leg" | "shin" | "calf" | "knee" | "loleg" | "lowleg" => Part::LowerLeg,
@@ -162,9 +162,10 @@ fn classify_name(name: &str) -> Option<(Part, Option<Side>)> {
         kept.pop();
     }
     let key = kept.concat();
-    let part = part_of(&key)?;
+    // A sided hip joint is where the thigh turns (mocap's `LeftHip`, `RHipJoint`).
+    let part = if key == "hip" && side.is_some() { Part::UpperLeg } else { part_of(&key)? };
     if let Some(n) = number {
-        let allowed = matches!(key.as_str(), "spine" | "neck") || (part == Part::Toes && n.trim_start_matches('0').is_empty());
+        let allowed = matches!(key.as_str(), "spine" | "neck" | "chest") || (part == Part::Toes && n.trim_start_matches('0').is_empty());
         if !allowed {
             return None;
         }
@@ -269,6 +270,21 @@ pub fn classify_humanoid<M: MathBackend>(skeleton: &Skeleton<M>) -> HumanoidRig 
         } else {
             rig.extra.push((bone, j));
         }
+    }
+    // Joint-named limbs (mocap's `LeftCollar` → `LeftShoulder` → `LeftElbow`,
+    // `LHipJoint` → `LeftHip` → `LeftKnee`): the bone above the elbow or knee
+    // is its parent, when the parent's name denotes that bone or the one above.
+    for (lower, upper, above) in [(LeftLowerArm, LeftUpperArm, LeftShoulder), (RightLowerArm, RightUpperArm, RightShoulder), (LeftLowerLeg, LeftUpperLeg, LeftUpperLeg), (RightLowerLeg, RightUpperLeg, RightUpperLeg)] {
+        let Some(parent) = rig.get(lower).and_then(|j| skeleton.parent(j)) else { continue };
+        if rig.get(upper) == Some(parent) {
+            continue;
+        }
+        let Some(k) = rig.extra.iter().position(|&(b, j)| j == parent && (b == upper || b == above)) else { continue };
+        rig.extra.remove(k);
+        if let Some(previous) = rig.bones[upper.index()] {
+            rig.extra.push((upper, previous));
+        }
+        rig.bones[upper.index()] = Some(parent);
     }
     // The hips are the joint the legs hang from: the upper legs' common
     // ancestor, when it is not another bone (RobotExpressive's legs hang from
@@ -395,6 +411,17 @@ mod tests {
             ("upperarm_twist_01_l", None),
             ("thigh", None),
             ("Hips.L", None),
+            // CMU / 3ds Max mocap names.
+            ("LeftHip", Some((Part::UpperLeg, Some(Side::Left)))),
+            ("RHipJoint", Some((Part::UpperLeg, Some(Side::Right)))),
+            ("LeftKnee", Some((Part::LowerLeg, Some(Side::Left)))),
+            ("RightAnkle", Some((Part::Foot, Some(Side::Right)))),
+            ("LeftCollar", Some((Part::Shoulder, Some(Side::Left)))),
+            ("RightElbow", Some((Part::LowerArm, Some(Side::Right)))),
+            ("LeftWrist", Some((Part::Hand, Some(Side::Left)))),
+            ("lowerback", Some((Part::Spine, None))),
+            ("lowerneck", Some((Part::Neck, None))),
+            ("Chest2", Some((Part::Spine, None))),
         ];
         for (name, expected) in cases {
             assert_eq!(classify_name(name), *expected, "{name}: words {:?}", words(name));
