@@ -1,5 +1,5 @@
 //! The library behind the `tromotion` command-line tool: the reports it
-//! prints (info, sample, compress, validate, simulate, memory, graph). Engine-free: it uses
+//! prints (info, sample (glTF and BVH), compress, validate, simulate, memory, graph). Engine-free: it uses
 //! only `tromotion_core` (scene evaluation is the core's
 //! `tromotion_core::gltf::SceneEvaluator`).
 #![warn(missing_docs)]
@@ -9,6 +9,7 @@ pub mod graph;
 pub mod info;
 pub mod machine;
 pub mod memory;
+pub mod mocap;
 pub mod plot;
 pub mod report;
 pub mod times;

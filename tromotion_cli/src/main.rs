@@ -11,11 +11,12 @@
 use std::process::ExitCode;
 use tromotion_cli::report::{sample_report, SampleRequest};
 use tromotion_cli::times::{SampleLoop, TimeToken};
+use tromotion_core::bvh::{import_bvh_file, BvhOptions};
 use tromotion_core::gltf::{import_file, ImportOptions};
 
 const USAGE: &str = "usage:
-  tromotion info MODEL.glb|MODEL.gltf
-  tromotion sample MODEL [--clip NAME] [--times 0,0.1,mid,end] [--loop once|repeat] [--vertices N]
+  tromotion info MODEL.glb|MODEL.gltf|MOCAP.bvh
+  tromotion sample MODEL|MOCAP.bvh [--clip NAME] [--times 0,0.1,mid,end] [--loop once|repeat] [--vertices N]
                    [--compressed [--precision-cm 0.01 | --precision-of-size 1e-5] [--shell-cm 3]]
   tromotion compress MODEL.glb [--precision-cm 0.01 | --precision-of-size 1e-5] [--shell-cm 3] [--out DIR] [--json]
   tromotion validate MACHINE.ron --model MODEL.glb
@@ -24,6 +25,7 @@ const USAGE: &str = "usage:
   tromotion graph MACHINE.ron [--format svg|dot]
 
 sample prints JSON in the skel-anim-oracle/1 schema; without --clip it samples the rest pose;
+  for a .bvh file it prints every joint's world matrix per time (tromotion-bvh-sample/1);
   with --compressed the clip is compressed first and sampled through the compressed path.
 compress prints, per clip and in total: glTF accessor bytes, runtime bytes, compressed bytes,
   ratio, the measured object-space error (cm and / model size) and the time taken; --out DIR
@@ -111,6 +113,10 @@ fn run(args: &[String]) -> Result<String, String> {
     match command.as_str() {
         "info" => {
             let [model] = rest else { return Err(format!("info takes one MODEL argument\n{USAGE}")) };
+            if tromotion_cli::mocap::is_bvh(model) {
+                let bvh = import_bvh_file(model, &BvhOptions::default()).map_err(|e| e.to_string())?;
+                return Ok(tromotion_cli::mocap::info_text(model, &bvh));
+            }
             let import = import_file(model, &ImportOptions::default()).map_err(|e| format!("{model}: {e}"))?;
             Ok(tromotion_cli::info::info_text(model, &import))
         }
@@ -147,12 +153,24 @@ fn run(args: &[String]) -> Result<String, String> {
                 return Err("give --precision-cm or --precision-of-size, not both".into());
             }
             request.compressed = compressed.then(|| tromotion_cli::compress::settings(precision_cm, shell_cm));
-            let bytes = std::fs::read(model).map_err(|e| format!("cannot read '{model}': {e}"))?;
-            let import = import_file(model, &ImportOptions::default()).map_err(|e| format!("{model}: {e}"))?;
+            let file = std::path::Path::new(model).file_name().map_or(model.clone(), |f| f.to_string_lossy().into_owned());
+            if tromotion_cli::mocap::is_bvh(model) {
+                if request.compressed.is_some() || request.clip.is_some() {
+                    return Err("a BVH file holds one clip: --clip and --compressed apply to glTF models only".into());
+                }
+                let options = BvhOptions::default();
+                let bytes = tromotion_core::bounded_read::read_bounded(std::path::Path::new(model), options.max_file_bytes).map_err(|e| format!("cannot read '{model}': {e}"))?;
+                let bvh = tromotion_core::bvh::import_bvh_slice(&bytes, model, &options).map_err(|e| e.to_string())?;
+                let report = tromotion_cli::mocap::sample_report(&file, &bytes, &bvh, &request.times, request.loop_mode)?;
+                return serde_json::to_string_pretty(&report).map(|s| s + "\n").map_err(|e| e.to_string());
+            }
+            // One read of the file: hashed and imported from the same bytes.
+            let path = std::path::Path::new(model);
+            let bytes = tromotion_core::gltf::read_model(path, &ImportOptions::default()).map_err(|e| e.to_string())?;
+            let import = tromotion_core::gltf::import_slice(&bytes, path.parent(), &ImportOptions::default()).map_err(|e| format!("{model}: {e}"))?;
             if let (Some(settings), Some(r)) = (request.compressed.as_mut(), of_size) {
                 settings.precision_m = r * tromotion_cli::compress::model_size(&import);
             }
-            let file = std::path::Path::new(model).file_name().map_or(model.clone(), |f| f.to_string_lossy().into_owned());
             let report = sample_report(&file, &bytes, &import, &request)?;
             serde_json::to_string_pretty(&report).map(|s| s + "\n").map_err(|e| e.to_string())
         }

@@ -421,3 +421,35 @@ fn simulate_plots_a_run_as_png() {
     let (ok, _, err) = tromotion(&["simulate", machine, "--model", &demo(), "--seconds", "86400", "--plot", "x.png"]);
     assert!(!ok && err.contains("at most 200000 frames"), "{err}");
 }
+
+#[test]
+fn info_and_sample_read_bvh_motion_capture() {
+    let dir = std::env::temp_dir();
+    let path = dir.join("tromotion-cli-walk.bvh");
+    let text = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n JOINT LeftUpLeg\n {\n  OFFSET 1 0 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -4 0\n  }\n }\n}\nMOTION\nFrames: 3\nFrame Time: 0.5\n0 10 0 0 0 0 0 0 0\n2 10 0 0 0 0 90 0 0\n4 10 0 0 0 0 0 0 0\n";
+    std::fs::write(&path, text).unwrap();
+    let file = path.to_str().unwrap();
+    let (ok, out, err) = tromotion(&["info", file]);
+    assert!(ok, "{err}");
+    for needle in ["BVH, 3 joints, 9 channels, 3 frames", "LeftUpLeg", "LeftUpLeg_end", "Zrotation Xrotation Yrotation", "clip 'tromotion-cli-walk': 1.0000 s"] {
+        assert!(out.contains(needle), "missing {needle} in:\n{out}");
+    }
+    let (ok, out, err) = tromotion(&["sample", file, "--times", "0,mid,end"]);
+    assert!(ok, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["format"], "tromotion-bvh-sample/1");
+    assert_eq!(v["joints"][2]["parent"], 1);
+    // At mid (0.5 s) the root is at x = 2 and the leg turned 90° about Z:
+    // its end site sits at (2 + 1 + 4, 10, 0).
+    let end_site = &v["samples"][1]["world_matrices"][2];
+    let xyz: Vec<f64> = (12..15).map(|i| end_site[i].as_f64().unwrap()).collect();
+    assert!((xyz[0] - 7.0).abs() < 1e-5 && (xyz[1] - 10.0).abs() < 1e-5 && xyz[2].abs() < 1e-5, "{xyz:?}");
+    assert_eq!(v["samples"][2]["time"], 1.0);
+    // Errors name the file, line and column; glTF-only options are refused.
+    let (ok, _, err) = tromotion(&["sample", file, "--clip", "Walk"]);
+    assert!(!ok && err.contains("apply to glTF models only"), "{err}");
+    let bad = dir.join("tromotion-cli-bad.bvh");
+    std::fs::write(&bad, text.replace("Frame Time: 0.5", "Frame Time: soon")).unwrap();
+    let (ok, _, err) = tromotion(&["info", bad.to_str().unwrap()]);
+    assert!(!ok && err.contains("tromotion-cli-bad.bvh:18:13: expected frame time, found 'soon'"), "{err}");
+}

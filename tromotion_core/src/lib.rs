@@ -54,6 +54,7 @@ pub mod accumulate;
 pub mod additive;
 pub mod blend;
 pub mod blend_space;
+pub mod bounded_read;
 pub mod bvh;
 pub mod character;
 pub mod clip;

@@ -389,3 +389,15 @@ fn huge_accessor_without_buffer_view_is_refused_not_allocated() {
     );
     assert!(matches!(err, ImportError::Accessor { accessor: acc::POSITION, .. }), "{err:?}");
 }
+
+/// A model path that is an endless stream (a device reports size 0) is read
+/// only up to the limit, then refused; the bytes are read once.
+#[cfg(unix)]
+#[test]
+fn a_model_that_is_an_endless_stream_stops_at_the_limit() {
+    let options = ImportOptions { max_file_bytes: 1 << 20 };
+    let e = import_file::<GlamBackend>("/dev/zero", &options).unwrap_err();
+    assert!(matches!(e, ImportError::TooLarge { size: 1_048_577, limit: 1_048_576, .. }), "{e}");
+    let e = tromotion_core::gltf::read_model(Path::new("/dev/zero"), &options).unwrap_err();
+    assert!(e.to_string().contains("'/dev/zero' is 1048577 bytes, larger than the 1048576-byte limit"), "{e}");
+}

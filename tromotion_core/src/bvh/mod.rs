@@ -45,7 +45,6 @@ pub use parse::BvhChannel;
 
 use crate::math::{GlamBackend, MathBackend};
 use crate::{Clip, Skeleton};
-use std::io::Read;
 use std::path::Path;
 
 /// How a BVH file is imported.
@@ -88,14 +87,11 @@ pub struct BvhImport<M: MathBackend = GlamBackend> {
 /// Imports a `.bvh` file (see the [module docs](self)).
 pub fn import_bvh_file<M: MathBackend>(path: impl AsRef<Path>, options: &BvhOptions) -> Result<BvhImport<M>, BvhError> {
     let path = path.as_ref();
-    let io = |source| BvhError::Io { path: path.to_owned(), source };
-    let file = std::fs::File::open(path).map_err(io)?;
-    let mut bytes = Vec::new();
-    // Never read past the limit, whatever the file claims to be.
-    file.take(options.max_file_bytes.saturating_add(1)).read_to_end(&mut bytes).map_err(io)?;
-    if bytes.len() as u64 > options.max_file_bytes {
-        return Err(BvhError::TooLarge { path: path.to_owned(), size: bytes.len() as u64, limit: options.max_file_bytes });
-    }
+    use crate::bounded_read::{read_bounded, BoundedReadError};
+    let bytes = read_bounded(path, options.max_file_bytes).map_err(|e| match e {
+        BoundedReadError::Io(source) => BvhError::Io { path: path.to_owned(), source },
+        BoundedReadError::TooLarge { read } => BvhError::TooLarge { path: path.to_owned(), size: read, limit: options.max_file_bytes },
+    })?;
     import_bvh_slice(&bytes, &path.display().to_string(), options)
 }
 

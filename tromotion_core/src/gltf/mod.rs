@@ -157,13 +157,20 @@ impl<M: MathBackend> GltfImport<M> {
 /// Imports a `.glb` or `.gltf` file; external buffers are read relative to it.
 pub fn import_file<M: MathBackend>(path: impl AsRef<Path>, options: &ImportOptions) -> Result<GltfImport<M>, ImportError> {
     let path = path.as_ref();
-    let io = |source| ImportError::Io { path: path.to_owned(), source };
-    let size = std::fs::metadata(path).map_err(io)?.len();
-    if size > options.max_file_bytes {
-        return Err(ImportError::TooLarge { path: path.to_owned(), size, limit: options.max_file_bytes });
-    }
-    let bytes = std::fs::read(path).map_err(io)?;
+    let bytes = read_model(path, options)?;
     import_slice(&bytes, path.parent(), options)
+}
+
+/// The bytes of the model file at `path`, read once and never past
+/// [`ImportOptions::max_file_bytes`] (a device or an endless stream stops at
+/// the limit). Pass them to [`import_slice`] with the file's folder, e.g. to
+/// hash or cache the file without reading it twice.
+pub fn read_model(path: &Path, options: &ImportOptions) -> Result<Vec<u8>, ImportError> {
+    use crate::bounded_read::{read_bounded, BoundedReadError};
+    read_bounded(path, options.max_file_bytes).map_err(|e| match e {
+        BoundedReadError::Io(source) => ImportError::Io { path: path.to_owned(), source },
+        BoundedReadError::TooLarge { read } => ImportError::TooLarge { path: path.to_owned(), size: read, limit: options.max_file_bytes },
+    })
 }
 
 /// Imports glTF or GLB bytes. `base` is the directory external buffer URIs are
