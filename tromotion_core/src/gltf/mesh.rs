@@ -43,9 +43,27 @@ pub(crate) fn import_meshes<M: MathBackend>(
             if primitive.morph_targets().len() > 0 {
                 warnings.push(ImportWarning::MorphTargetsIgnored { mesh: m, primitive: p });
             }
-            let positions = read_checked(&pos, buffers, "POSITION", Dimensions::Vec3, &[DataType::F32])?;
+            // KHR_mesh_quantization: positions in any 8/16-bit integer type
+            // (normalised or not; the dequantisation lives in the node or,
+            // for skins, in the inverse bind matrices), normals in normalised
+            // 8/16-bit signed integers (renormalised here).
+            let positions = read_checked(&pos, buffers, "POSITION", Dimensions::Vec3, &[DataType::F32, DataType::I8, DataType::U8, DataType::I16, DataType::U16])?;
             let normals = match primitive.get(&Semantic::Normals) {
-                Some(acc) => Some(read_checked(&acc, buffers, "NORMAL", Dimensions::Vec3, &[DataType::F32])?),
+                Some(acc) => {
+                    let mut n = read_checked(&acc, buffers, "NORMAL", Dimensions::Vec3, &[DataType::F32, DataType::I8, DataType::I16])?;
+                    if acc.data_type() != DataType::F32 {
+                        if !acc.normalized() {
+                            return Err(ImportError::Accessor { accessor: acc.index(), reason: format!("NORMAL of component type {:?} must be normalized (KHR_mesh_quantization)", acc.data_type()) });
+                        }
+                        for v in n.chunks_exact_mut(3) {
+                            let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                            if len > 0.0 {
+                                v.iter_mut().for_each(|c| *c /= len);
+                            }
+                        }
+                    }
+                    Some(n)
+                }
                 None => None,
             };
             let joint_values = read_checked(&joints, buffers, "JOINTS_0", Dimensions::Vec4, &[DataType::U8, DataType::U16])?;

@@ -242,7 +242,11 @@ impl GltfSource {
         let ::gltf::Gltf { document, blob } = ::gltf::Gltf::from_slice_without_validation(bytes)?;
         // gltf-json's validation indexes `accessors` with a primitive's POSITION
         // index before checking it (a panic when out of range): check it first.
-        let json = document.into_json();
+        let mut json = document.into_json();
+        // KHR_mesh_quantization (integer vertex attributes) is read by the
+        // mesh import; the gltf crate does not know it, so it is taken off
+        // the required list before the crate validates the rest.
+        json.extensions_required.retain(|e| e != "KHR_mesh_quantization");
         for (m, mesh) in json.meshes.iter().enumerate() {
             for (p, primitive) in mesh.primitives.iter().enumerate() {
                 let position = primitive.attributes.get(&::gltf::json::validation::Checked::Valid(::gltf::json::mesh::Semantic::Positions));

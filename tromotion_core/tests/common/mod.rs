@@ -2,3 +2,4 @@
 #![allow(dead_code)]
 
 pub mod gltf_builder;
+pub mod quantize;
