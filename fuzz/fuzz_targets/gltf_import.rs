@@ -15,7 +15,7 @@ use tromotion_core::{
 const MAX_FILE_BYTES: u64 = 16 << 20;
 
 fuzz_target!(|data: &[u8]| {
-    let options = ImportOptions { max_file_bytes: MAX_FILE_BYTES };
+    let options = ImportOptions { max_file_bytes: MAX_FILE_BYTES, ..Default::default() };
     let Ok(import) = import_slice::<GlamBackend>(data, None, &options) else { return };
     exercise(&import, data);
 });

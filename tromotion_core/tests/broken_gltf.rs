@@ -179,7 +179,7 @@ fn buffer_longer_than_bin_chunk() {
 #[test]
 fn too_large_and_missing_files() {
     let glb = TestGltf::valid().glb();
-    let small = ImportOptions { max_file_bytes: 100 };
+    let small = ImportOptions { max_file_bytes: 100, ..Default::default() };
     let err = import_slice::<GlamBackend>(&glb, None, &small).unwrap_err();
     assert!(matches!(err, ImportError::TooLarge { size, limit: 100, .. } if size == glb.len() as u64), "{err:?}");
     assert!(err.to_string().contains(&glb.len().to_string()), "{err}");
@@ -395,7 +395,7 @@ fn huge_accessor_without_buffer_view_is_refused_not_allocated() {
 #[cfg(unix)]
 #[test]
 fn a_model_that_is_an_endless_stream_stops_at_the_limit() {
-    let options = ImportOptions { max_file_bytes: 1 << 20 };
+    let options = ImportOptions { max_file_bytes: 1 << 20, ..Default::default() };
     let e = import_file::<GlamBackend>("/dev/zero", &options).unwrap_err();
     assert!(matches!(e, ImportError::TooLarge { size: 1_048_577, limit: 1_048_576, .. }), "{e}");
     let e = tromotion_core::gltf::read_model(Path::new("/dev/zero"), &options).unwrap_err();

@@ -30,7 +30,7 @@ fn inputs(name: &str) -> Vec<std::path::PathBuf> {
 #[test]
 fn fuzz_regressions_import_without_panicking() {
     let files = inputs("fuzz_regressions");
-    let options = ImportOptions { max_file_bytes: 16 << 20 };
+    let options = ImportOptions { max_file_bytes: 16 << 20, ..Default::default() };
     for path in &files {
         let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
         let result = std::panic::catch_unwind(|| import_slice::<GlamBackend>(&bytes, None, &options).map(|_| ()));

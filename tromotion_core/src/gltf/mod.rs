@@ -45,13 +45,20 @@ pub(crate) const MAX_ACCESSOR_ELEMENTS: usize = 1 << 26;
 /// Import limits.
 #[derive(Clone, Debug)]
 pub struct ImportOptions {
-    /// Largest file accepted, in bytes (default 256 MiB).
+    /// Largest file accepted, in bytes (default 256 MiB); also the limit of
+    /// each external buffer.
     pub max_file_bytes: u64,
+    /// Read external buffers outside the model's folder too (`..`, absolute
+    /// paths, symbolic links that leave the folder). Default false: a
+    /// `.gltf` from an untrusted source can only read files beside it or
+    /// below. Buffers are read from regular files only, up to their declared
+    /// length, either way.
+    pub allow_buffers_outside_model_folder: bool,
 }
 
 impl Default for ImportOptions {
     fn default() -> Self {
-        Self { max_file_bytes: 256 << 20 }
+        Self { max_file_bytes: 256 << 20, allow_buffers_outside_model_folder: false }
     }
 }
 
@@ -206,7 +213,7 @@ fn import_bytes<M: MathBackend>(
             }).collect();
             let mut read = |uri: &str| {
                 let length = lengths.iter().filter(|(u, _)| u == uri).map(|l| l.1).max().unwrap_or(0);
-                external::read_external_buffer(base, uri, length, options.max_file_bytes)
+                external::read_external_buffer(base, uri, length, options.max_file_bytes, options.allow_buffers_outside_model_folder)
             };
             source.import(&mut read)
         }
