@@ -62,6 +62,8 @@ pub mod compress;
 #[cfg(feature = "gltf")]
 pub mod gltf;
 pub mod events;
+#[cfg(feature = "fbx")]
+pub mod fbx;
 pub mod ground;
 pub mod ik;
 pub mod job_error;

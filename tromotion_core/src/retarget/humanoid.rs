@@ -136,7 +136,15 @@ fn classify_name(name: &str) -> Option<(Part, Option<Side>)> {
     let mut kept: Vec<String> = Vec::new();
     let mut side = None;
     let mut after_prefix = false;
-    for w in words(name) {
+    // A side glued to a lower-case word (`Lefthand`, `rightfoot`) is split off.
+    let split: Vec<String> = words(name)
+        .into_iter()
+        .flat_map(|w| match ["left", "right"].iter().find(|s| w.len() > s.len() && w.starts_with(*s) && part_of(&w[s.len()..]).is_some()) {
+            Some(side) => vec![side.to_string(), w[side.len()..].to_owned()],
+            None => vec![w],
+        })
+        .collect();
+    for w in split {
         let is_number = w.chars().all(|c| c.is_ascii_digit());
         if PREFIXES.contains(&w.as_str()) || (after_prefix && (is_number || w == "base")) {
             after_prefix = true;
@@ -422,6 +430,8 @@ mod tests {
             ("lowerback", Some((Part::Spine, None))),
             ("lowerneck", Some((Part::Neck, None))),
             ("Chest2", Some((Part::Spine, None))),
+            ("Lefthand", Some((Part::Hand, Some(Side::Left)))),
+            ("rightfoot", Some((Part::Foot, Some(Side::Right)))),
         ];
         for (name, expected) in cases {
             assert_eq!(classify_name(name), *expected, "{name}: words {:?}", words(name));
