@@ -11,12 +11,14 @@
 use std::process::ExitCode;
 use tromotion_cli::report::{sample_report, SampleRequest};
 use tromotion_cli::times::{SampleLoop, TimeToken};
+use tromotion_cli::mocap::MocapFile;
 use tromotion_core::bvh::{import_bvh_file, BvhOptions};
+use tromotion_core::fbx::{import_fbx_file, FbxImport, FbxOptions};
 use tromotion_core::gltf::{import_file, ImportOptions};
 
 const USAGE: &str = "usage:
-  tromotion info MODEL.glb|MODEL.gltf|MOCAP.bvh
-  tromotion sample MODEL|MOCAP.bvh [--clip NAME] [--times 0,0.1,mid,end] [--loop once|repeat] [--vertices N]
+  tromotion info MODEL.glb|MODEL.gltf|MOCAP.bvh|ANIMATION.fbx
+  tromotion sample MODEL|MOCAP.bvh|ANIMATION.fbx [--clip NAME] [--times 0,0.1,mid,end] [--loop once|repeat] [--vertices N]
                    [--compressed [--precision-cm 0.01 | --precision-of-size 1e-5] [--shell-cm 3]]
   tromotion compress MODEL.glb [--precision-cm 0.01 | --precision-of-size 1e-5] [--shell-cm 3] [--out DIR] [--json]
   tromotion validate MACHINE.ron --model MODEL.glb
@@ -25,7 +27,7 @@ const USAGE: &str = "usage:
   tromotion graph MACHINE.ron [--format svg|dot]
 
 sample prints JSON in the skel-anim-oracle/1 schema; without --clip it samples the rest pose;
-  for a .bvh file it prints every joint's world matrix per time (tromotion-bvh-sample/1);
+  for a .bvh or .fbx file it prints every joint's world matrix per time (tromotion-mocap-sample/1);
   with --compressed the clip is compressed first and sampled through the compressed path.
 compress prints, per clip and in total: glTF accessor bytes, runtime bytes, compressed bytes,
   ratio, the measured object-space error (cm and / model size) and the time taken; --out DIR
@@ -108,6 +110,11 @@ fn simulate(rest: &[String], out: &mut dyn std::io::Write) -> Result<(), Failure
     writeln!(out, "wrote {plot_path} ({} frames, {seconds} s)", recorder.frames()).map_err(Failure::Write)
 }
 
+/// An FBX import as the motion reports see it.
+fn fbx_file(fbx: &FbxImport) -> MocapFile<'_> {
+    MocapFile { kind: "FBX", skeleton: &fbx.skeleton, clips: &fbx.clips, channels: None, sample_rate_hz: fbx.sample_rate_hz }
+}
+
 fn run(args: &[String]) -> Result<String, String> {
     let (command, rest) = args.split_first().ok_or_else(|| USAGE.to_owned())?;
     match command.as_str() {
@@ -115,7 +122,11 @@ fn run(args: &[String]) -> Result<String, String> {
             let [model] = rest else { return Err(format!("info takes one MODEL argument\n{USAGE}")) };
             if tromotion_cli::mocap::is_bvh(model) {
                 let bvh = import_bvh_file(model, &BvhOptions::default()).map_err(|e| e.to_string())?;
-                return Ok(tromotion_cli::mocap::info_text(model, &bvh));
+                return Ok(tromotion_cli::mocap::info_text(model, &MocapFile::bvh(&bvh)));
+            }
+            if tromotion_cli::mocap::is_fbx(model) {
+                let fbx = import_fbx_file(model, &FbxOptions::default()).map_err(|e| e.to_string())?;
+                return Ok(tromotion_cli::mocap::info_text(model, &fbx_file(&fbx)));
             }
             let import = import_file(model, &ImportOptions::default()).map_err(|e| format!("{model}: {e}"))?;
             Ok(tromotion_cli::info::info_text(model, &import))
@@ -154,14 +165,22 @@ fn run(args: &[String]) -> Result<String, String> {
             }
             request.compressed = compressed.then(|| tromotion_cli::compress::settings(precision_cm, shell_cm));
             let file = std::path::Path::new(model).file_name().map_or(model.clone(), |f| f.to_string_lossy().into_owned());
-            if tromotion_cli::mocap::is_bvh(model) {
-                if request.compressed.is_some() || request.clip.is_some() {
-                    return Err("a BVH file holds one clip: --clip and --compressed apply to glTF models only".into());
+            if tromotion_cli::mocap::is_bvh(model) || tromotion_cli::mocap::is_fbx(model) {
+                if request.compressed.is_some() {
+                    return Err("--compressed applies to glTF models only".into());
                 }
-                let options = BvhOptions::default();
-                let bytes = tromotion_core::bounded_read::read_bounded(std::path::Path::new(model), options.max_file_bytes).map_err(|e| format!("cannot read '{model}': {e}"))?;
-                let bvh = tromotion_core::bvh::import_bvh_slice(&bytes, model, &options).map_err(|e| e.to_string())?;
-                let report = tromotion_cli::mocap::sample_report(&file, &bytes, &bvh, &request.times, request.loop_mode)?;
+                let limit = BvhOptions::default().max_file_bytes;
+                let bytes = tromotion_core::bounded_read::read_bounded(std::path::Path::new(model), limit).map_err(|e| format!("cannot read '{model}': {e}"))?;
+                let report = if tromotion_cli::mocap::is_bvh(model) {
+                    if request.clip.is_some() {
+                        return Err("a BVH file holds one clip: --clip applies to glTF and FBX files".into());
+                    }
+                    let bvh = tromotion_core::bvh::import_bvh_slice(&bytes, model, &BvhOptions::default()).map_err(|e| e.to_string())?;
+                    tromotion_cli::mocap::sample_report(&file, &bytes, &MocapFile::bvh(&bvh), None, &request.times, request.loop_mode)?
+                } else {
+                    let fbx = tromotion_core::fbx::import_fbx_slice(&bytes, model, &FbxOptions::default()).map_err(|e| e.to_string())?;
+                    tromotion_cli::mocap::sample_report(&file, &bytes, &fbx_file(&fbx), request.clip.as_deref(), &request.times, request.loop_mode)?
+                };
                 return serde_json::to_string_pretty(&report).map(|s| s + "\n").map_err(|e| e.to_string());
             }
             // One read of the file: hashed and imported from the same bytes.

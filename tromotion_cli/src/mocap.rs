@@ -1,5 +1,6 @@
-//! `tromotion info|sample` on BVH motion capture: the hierarchy with its
-//! channels, and world matrices per sampled time as JSON.
+//! `tromotion info|sample` on motion capture and animation files (BVH, FBX):
+//! the hierarchy (with BVH channels), the clips, and world matrices per
+//! sampled time as JSON.
 
 use crate::times::{SampleLoop, TimeToken};
 use serde_json::{json, Value};
@@ -7,11 +8,41 @@ use sha2::{Digest, Sha256};
 use std::fmt::Write;
 use tromotion_core::bvh::{BvhChannel, BvhImport};
 use tromotion_core::glam::Mat4;
-use tromotion_core::{LocalToModelJob, LoopMode, SamplingContext, SamplingJob};
+use tromotion_core::{Clip, LocalToModelJob, LoopMode, SamplingContext, SamplingJob, Skeleton};
 
 /// True when `path` names a BVH file (by extension, any case).
 pub fn is_bvh(path: &str) -> bool {
-    std::path::Path::new(path).extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh"))
+    has_extension(path, "bvh")
+}
+
+/// True when `path` names an FBX file (by extension, any case).
+pub fn is_fbx(path: &str) -> bool {
+    has_extension(path, "fbx")
+}
+
+fn has_extension(path: &str, ext: &str) -> bool {
+    std::path::Path::new(path).extension().is_some_and(|e| e.eq_ignore_ascii_case(ext))
+}
+
+/// A motion file as the reports see it.
+pub struct MocapFile<'a> {
+    /// `BVH` or `FBX`.
+    pub kind: &'static str,
+    /// The hierarchy.
+    pub skeleton: &'a Skeleton,
+    /// Its clips.
+    pub clips: &'a [Clip],
+    /// BVH channels per joint (`None` for FBX).
+    pub channels: Option<&'a [Vec<BvhChannel>]>,
+    /// Keys per second.
+    pub sample_rate_hz: f64,
+}
+
+impl<'a> MocapFile<'a> {
+    /// A BVH import.
+    pub fn bvh(bvh: &'a BvhImport) -> Self {
+        Self { kind: "BVH", skeleton: &bvh.skeleton, clips: std::slice::from_ref(&bvh.clip), channels: Some(&bvh.channels), sample_rate_hz: 1.0 / bvh.frame_time_seconds as f64 }
+    }
 }
 
 fn channel_name(c: &BvhChannel) -> String {
@@ -22,12 +53,20 @@ fn channel_name(c: &BvhChannel) -> String {
     format!("{}{kind}", ["X", "Y", "Z"][axis as usize & 3])
 }
 
-/// The hierarchy (joints, rest offsets, channels) and the clip.
-pub fn info_text(file: &str, bvh: &BvhImport) -> String {
-    let skeleton = &bvh.skeleton;
+/// The hierarchy (joints, rest offsets, channels) and the clips.
+pub fn info_text(file: &str, motion: &MocapFile) -> String {
+    let skeleton = motion.skeleton;
     let mut s = String::new();
-    let channels: usize = bvh.channels.iter().map(Vec::len).sum();
-    let _ = writeln!(s, "{file}: BVH, {} joints, {channels} channels, {} frames at {:.6} s ({:.2} Hz)", skeleton.joint_count(), bvh.frame_count, bvh.frame_time_seconds, 1.0 / bvh.frame_time_seconds);
+    match motion.channels {
+        Some(channels) => {
+            let n: usize = channels.iter().map(Vec::len).sum();
+            let frames = motion.clips.first().map_or(0, |c| (c.duration_seconds() as f64 * motion.sample_rate_hz).round() as usize + 1);
+            let _ = writeln!(s, "{file}: {}, {} joints, {n} channels, {frames} frames at {:.6} s ({:.2} Hz)", motion.kind, skeleton.joint_count(), 1.0 / motion.sample_rate_hz, motion.sample_rate_hz);
+        }
+        None => {
+            let _ = writeln!(s, "{file}: {}, {} joints, {} clips sampled at {:.2} Hz", motion.kind, skeleton.joint_count(), motion.clips.len(), motion.sample_rate_hz);
+        }
+    }
     for j in 0..skeleton.joint_count() {
         let mut depth = 0;
         let mut p = skeleton.parent(j);
@@ -36,11 +75,19 @@ pub fn info_text(file: &str, bvh: &BvhImport) -> String {
             p = skeleton.parent(q);
         }
         let o = skeleton.rest_pose()[j].translation;
-        let list: Vec<String> = bvh.channels[j].iter().map(channel_name).collect();
-        let _ = writeln!(s, "  {:>3} {}{}  offset ({:.4}, {:.4}, {:.4})  {}", j, "  ".repeat(depth), skeleton.joint_names()[j], o.x, o.y, o.z, if list.is_empty() { "no channels".to_owned() } else { list.join(" ") });
+        let channels = match motion.channels {
+            Some(c) => {
+                let list: Vec<String> = c[j].iter().map(channel_name).collect();
+                if list.is_empty() { "  no channels".to_owned() } else { format!("  {}", list.join(" ")) }
+            }
+            None => String::new(),
+        };
+        let _ = writeln!(s, "  {:>3} {}{}  offset ({:.4}, {:.4}, {:.4}){channels}", j, "  ".repeat(depth), skeleton.joint_names()[j], o.x, o.y, o.z);
     }
-    let c = &bvh.clip;
-    let _ = writeln!(s, "\nclip '{}': {:.4} s, {} tracks, LINEAR, {} bytes", c.name(), c.duration_seconds(), c.track_count(), c.memory_bytes());
+    let _ = writeln!(s, "\nclips:");
+    for c in motion.clips {
+        let _ = writeln!(s, "  '{}': {:.4} s, {} tracks, LINEAR, {} bytes", c.name(), c.duration_seconds(), c.track_count(), c.memory_bytes());
+    }
     s
 }
 
@@ -48,11 +95,16 @@ fn mat(m: &Mat4) -> Value {
     Value::Array(m.to_cols_array().iter().map(|&x| json!((x as f64 * 1e7).round() / 1e7)).collect())
 }
 
-/// Samples the clip at `times` (seconds, `mid`, `end`, …): per time, every
-/// joint's world matrix (column-major), as `tromotion-bvh-sample/1` JSON.
-pub fn sample_report(file: &str, bytes: &[u8], bvh: &BvhImport, times: &[TimeToken], loop_mode: SampleLoop) -> Result<Value, String> {
-    let skeleton = &bvh.skeleton;
-    let clip = &bvh.clip;
+/// Samples clip `clip` (default: the first) at `times` (seconds, `mid`,
+/// `end`, …): per time, every joint's world matrix (column-major), as
+/// `tromotion-mocap-sample/1` JSON.
+pub fn sample_report(file: &str, bytes: &[u8], motion: &MocapFile, clip: Option<&str>, times: &[TimeToken], loop_mode: SampleLoop) -> Result<Value, String> {
+    let skeleton = motion.skeleton;
+    let names = || motion.clips.iter().map(|c| c.name()).collect::<Vec<_>>().join(", ");
+    let clip = match clip {
+        Some(name) => motion.clips.iter().find(|c| c.name() == name).ok_or_else(|| format!("no clip named '{name}'; valid clips: {}", names()))?,
+        None => motion.clips.first().ok_or("the file has no animation")?,
+    };
     let duration = clip.duration_seconds() as f64;
     let mut pose = skeleton.rest_pose().to_vec();
     let mut model = vec![Mat4::IDENTITY; skeleton.joint_count()];
@@ -64,12 +116,17 @@ pub fn sample_report(file: &str, bytes: &[u8], bvh: &BvhImport, times: &[TimeTok
         LocalToModelJob { skeleton, input: &pose, output: &mut model }.run().map_err(|e| e.to_string())?;
         samples.push(json!({ "time": token.seconds(duration), "clip_time": t, "world_matrices": model.iter().map(mat).collect::<Vec<_>>() }));
     }
+    let joint = |j: usize| match motion.channels {
+        Some(c) => json!({ "name": skeleton.joint_names()[j], "parent": skeleton.parent(j), "channels": c[j].iter().map(channel_name).collect::<Vec<_>>() }),
+        None => json!({ "name": skeleton.joint_names()[j], "parent": skeleton.parent(j) }),
+    };
     Ok(json!({
-        "format": "tromotion-bvh-sample/1",
+        "format": "tromotion-mocap-sample/1",
+        "kind": motion.kind,
         "file": file,
         "sha256": format!("{:x}", Sha256::digest(bytes)),
-        "joints": (0..skeleton.joint_count()).map(|j| json!({ "name": skeleton.joint_names()[j], "parent": skeleton.parent(j), "channels": bvh.channels[j].iter().map(channel_name).collect::<Vec<_>>() })).collect::<Vec<_>>(),
-        "clip": { "name": clip.name(), "duration": duration, "frame_time": bvh.frame_time_seconds, "frames": bvh.frame_count, "loop": loop_mode.name() },
+        "joints": (0..skeleton.joint_count()).map(joint).collect::<Vec<_>>(),
+        "clip": { "name": clip.name(), "duration": duration, "sample_rate_hz": motion.sample_rate_hz, "loop": loop_mode.name() },
         "samples": samples,
     }))
 }

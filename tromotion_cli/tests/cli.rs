@@ -431,13 +431,13 @@ fn info_and_sample_read_bvh_motion_capture() {
     let file = path.to_str().unwrap();
     let (ok, out, err) = tromotion(&["info", file]);
     assert!(ok, "{err}");
-    for needle in ["BVH, 3 joints, 9 channels, 3 frames", "LeftUpLeg", "LeftUpLeg_end", "Zrotation Xrotation Yrotation", "clip 'tromotion-cli-walk': 1.0000 s"] {
+    for needle in ["BVH, 3 joints, 9 channels, 3 frames", "LeftUpLeg", "LeftUpLeg_end", "Zrotation Xrotation Yrotation", "'tromotion-cli-walk': 1.0000 s"] {
         assert!(out.contains(needle), "missing {needle} in:\n{out}");
     }
     let (ok, out, err) = tromotion(&["sample", file, "--times", "0,mid,end"]);
     assert!(ok, "{err}");
     let v: Value = serde_json::from_str(&out).unwrap();
-    assert_eq!(v["format"], "tromotion-bvh-sample/1");
+    assert_eq!((v["format"].as_str(), v["kind"].as_str()), (Some("tromotion-mocap-sample/1"), Some("BVH")));
     assert_eq!(v["joints"][2]["parent"], 1);
     // At mid (0.5 s) the root is at x = 2 and the leg turned 90° about Z:
     // its end site sits at (2 + 1 + 4, 10, 0).
@@ -447,9 +447,35 @@ fn info_and_sample_read_bvh_motion_capture() {
     assert_eq!(v["samples"][2]["time"], 1.0);
     // Errors name the file, line and column; glTF-only options are refused.
     let (ok, _, err) = tromotion(&["sample", file, "--clip", "Walk"]);
-    assert!(!ok && err.contains("apply to glTF models only"), "{err}");
+    assert!(!ok && err.contains("--clip applies to glTF and FBX files"), "{err}");
     let bad = dir.join("tromotion-cli-bad.bvh");
     std::fs::write(&bad, text.replace("Frame Time: 0.5", "Frame Time: soon")).unwrap();
     let (ok, _, err) = tromotion(&["info", bad.to_str().unwrap()]);
     assert!(!ok && err.contains("tromotion-cli-bad.bvh:18:13: expected frame time, found 'soon'"), "{err}");
+}
+
+#[test]
+fn info_and_sample_read_fbx_animation() {
+    let fbx = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/assets/mocap/pab_walk.fbx");
+    if !fbx.exists() {
+        return missing_shared(&fbx.display().to_string());
+    }
+    let file = fbx.to_str().unwrap();
+    let (ok, out, err) = tromotion(&["info", file]);
+    assert!(ok, "{err}");
+    for needle in ["FBX, 68 joints, 1 clips sampled at 30.00 Hz", "Hips", "LeftUpLeg", "'walk': 1.3333 s"] {
+        assert!(out.contains(needle), "missing {needle} in:\n{out}");
+    }
+    let (ok, out, err) = tromotion(&["sample", file, "--clip", "walk", "--times", "0,end"]);
+    assert!(ok, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["kind"], "FBX");
+    // The hips about a metre up (metres, Y up), moving forward over the walk.
+    let hips = v["joints"].as_array().unwrap().iter().position(|j| j["name"] == "Hips").unwrap();
+    let at = |s: usize, i: usize| v["samples"][s]["world_matrices"][hips][i].as_f64().unwrap();
+    assert!((0.8..1.2).contains(&at(0, 13)), "hips height {}", at(0, 13));
+    let travel = ((at(1, 12) - at(0, 12)).powi(2) + (at(1, 14) - at(0, 14)).powi(2)).sqrt();
+    assert!(travel > 0.5, "hips travel {travel} m over the walk");
+    let (ok, _, err) = tromotion(&["sample", file, "--clip", "run"]);
+    assert!(!ok && err.contains("no clip named 'run'; valid clips: walk"), "{err}");
 }
