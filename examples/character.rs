@@ -18,6 +18,12 @@
 //! has them. A model given without a machine gets one generated on the spot
 //! (`StateMachineDefinition::clip_player`): every clip a looping state, keys
 //! 1–9 cross-fade to the first nine, PageUp/PageDown step through all.
+//!
+//! Motion capture plays on any humanoid glTF character: `-- MOCAP.bvh` (or
+//! `-- MODEL.glb MOCAP.bvh`, `.fbx` too) retargets the file's clips onto the
+//! model (humanoid name matching, bone alignment) and adds them to the
+//! generated clip player: `cargo run --example character --features render
+//! -- ../shared/assets/mocap/131_01.bvh`.
 
 #[path = "common/mod.rs"]
 mod common;
@@ -29,11 +35,13 @@ use std::sync::Arc;
 use tromotion::bevy::{AnimationEventMessage, StateMachineAsset, TroMotionAnimator, TroMotionGltf, TroMotionPlugin, TroMotionSystems};
 use tromotion::state_machine::{StateMachineDefinition, CLIP_VARIABLE};
 
-/// The model and machine to load (`None`: generate a clip player).
+/// The model and machine to load (`None`: generate a clip player), and a
+/// motion-capture file to retarget onto the model.
 #[derive(Resource)]
 struct Paths {
     model: String,
     machine: Option<String>,
+    mocap: Option<std::path::PathBuf>,
 }
 
 /// A machine generated for a model without one, once the model has loaded.
@@ -41,6 +49,8 @@ struct Paths {
 struct Generated {
     model: Handle<TroMotionGltf>,
     machine: Handle<StateMachineAsset>,
+    /// A BVH or FBX file whose clips are retargeted onto the model first.
+    mocap: Option<std::path::PathBuf>,
     /// The clips, by index (empty until generated).
     clips: Vec<String>,
     current: usize,
@@ -51,9 +61,19 @@ struct Generated {
 struct RecentEvents(VecDeque<String>);
 
 fn main() -> AppExit {
-    let positional: Vec<String> = std::env::args().skip(1).collect();
+    let mut positional: Vec<String> = std::env::args().skip(1).collect();
+    // Motion capture (BVH / FBX), retargeted onto the model.
+    let is_mocap = |p: &String| std::path::Path::new(p).extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh") || e.eq_ignore_ascii_case("fbx"));
+    let mocap = positional.iter().position(is_mocap).map(|i| std::path::PathBuf::from(positional.remove(i)));
+    if mocap.is_some() && positional.is_empty() {
+        positional.push(DEMO_MODEL.to_owned());
+    }
     // One model and no machine: play its clips with a generated machine.
     let generate = matches!(positional.as_slice(), [one] if !one.ends_with(".ron"));
+    if mocap.is_some() && !generate {
+        eprintln!("character: motion capture plays with the generated clip player: give MODEL.glb MOCAP.bvh, without a machine");
+        return AppExit::error();
+    }
     let (model, machine) = match model_and_machine(&positional) {
         Ok(paths) => paths,
         Err(e) => {
@@ -75,7 +95,7 @@ fn main() -> AppExit {
     register_sources(&mut app, &[&model, &machine]);
     app.add_plugins(DefaultPlugins.set(AssetPlugin { file_path: ASSET_ROOT.to_owned(), ..default() }).set(window_plugin("TroMotion — character")))
         .add_plugins(TroMotionPlugin::default())
-        .insert_resource(Paths { model: model.asset_path, machine: (!generate).then_some(machine.asset_path) })
+        .insert_resource(Paths { model: model.asset_path, machine: (!generate).then_some(machine.asset_path), mocap })
         .init_resource::<HudExtra>()
         .init_resource::<RecentEvents>()
         .add_systems(Startup, setup)
@@ -105,16 +125,33 @@ fn setup(
             let (model, machine) = (asset_server.load(paths.model.clone()), machines.reserve_handle());
             let scene = WorldAssetRoot(asset_server.load(GltfAssetLabel::Scene(0).from_asset(paths.model.clone())));
             commands.spawn((scene, TroMotionAnimator::new(model.clone(), machine.clone()), Transform::default(), Player::default()));
-            commands.insert_resource(Generated { model, machine, clips: Vec::new(), current: 0 });
+            commands.insert_resource(Generated { model, machine, mocap: paths.mocap.clone(), clips: Vec::new(), current: 0 });
         }
     }
 }
 
-/// Generates the clip player once the model has loaded (its first skeleton's clips).
-fn generate_clip_player(generated: Option<ResMut<Generated>>, models: Res<Assets<TroMotionGltf>>, mut machines: ResMut<Assets<StateMachineAsset>>) {
+/// Generates the clip player once the model has loaded (its first
+/// skeleton's clips, after the retargeted motion capture is added to them).
+fn generate_clip_player(generated: Option<ResMut<Generated>>, mut models: ResMut<Assets<TroMotionGltf>>, mut machines: ResMut<Assets<StateMachineAsset>>) {
     let Some(mut generated) = generated else { return };
     if !generated.clips.is_empty() {
         return;
+    }
+    if let Some(path) = generated.mocap.take() {
+        let Some(mut model) = models.get_mut(&generated.model) else {
+            generated.mocap = Some(path);
+            return;
+        };
+        match retargeted_mocap(&path, &model) {
+            Ok(extra) => {
+                let mut all: Vec<tromotion::Clip> = model.clips.first().map(|c| c.to_vec()).unwrap_or_default();
+                all.extend(extra);
+                if let Some(first) = model.clips.first_mut() {
+                    *first = all.into();
+                }
+            }
+            Err(e) => eprintln!("character: {}: {e}", path.display()),
+        }
     }
     let Some(model) = models.get(&generated.model) else { return };
     let clips: Vec<String> = model.clips.first().map(|c| c.iter().map(|c| c.name().to_owned()).collect()).unwrap_or_default();
@@ -122,6 +159,32 @@ fn generate_clip_player(generated: Option<ResMut<Generated>>, models: Res<Assets
     if machines.insert(&generated.machine, StateMachineAsset { definition: Arc::new(definition), path: "generated clip player".into() }).is_ok() {
         generated.clips = if clips.is_empty() { vec!["(no clips: rest pose)".into()] } else { clips };
     }
+}
+
+/// The clips of a BVH or FBX file retargeted onto the model's first skeleton
+/// (named `mocap:<clip>`).
+fn retargeted_mocap(path: &std::path::Path, model: &TroMotionGltf) -> Result<Vec<tromotion::Clip>, String> {
+    use tromotion::retarget::{humanoid, retarget_clip};
+    let (source, clips) = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("fbx")) {
+        let fbx = tromotion::fbx::import_fbx_file(path, &tromotion::fbx::FbxOptions::default()).map_err(|e| e.to_string())?;
+        (fbx.skeleton, fbx.clips)
+    } else {
+        let bvh = tromotion::bvh::import_bvh_file(path, &tromotion::bvh::BvhOptions::default()).map_err(|e| e.to_string())?;
+        (bvh.skeleton, vec![bvh.clip])
+    };
+    let target = model.skeletons.first().ok_or("the model has no skeleton")?;
+    let (raw, report) = humanoid(&source, target);
+    println!("{} -> model: {} humanoid bones matched (missing in the model: {:?})", path.display(), report.matched.len(), report.missing_in_target);
+    let map = raw.with_bone_alignment().build(&source, target).map_err(|e| e.to_string())?;
+    clips
+        .iter()
+        .map(|clip| {
+            let mut raw = retarget_clip(&map, &source, target, clip).map_err(|e| e.to_string())?;
+            raw.name = format!("mocap:{}", clip.name());
+            raw.loop_mode = tromotion::LoopMode::Repeat;
+            raw.build(target.joint_count()).map_err(|e| e.to_string())
+        })
+        .collect()
 }
 
 /// Keys 1–9 and PageUp/PageDown choose the generated machine's clip; the
