@@ -54,6 +54,8 @@ struct Generated {
     /// The clips, by index (empty until generated).
     clips: Vec<String>,
     current: usize,
+    /// The clip to start on (the first retargeted one), until the machine takes it.
+    start: Option<usize>,
 }
 
 /// The last animation events, newest last.
@@ -125,7 +127,7 @@ fn setup(
             let (model, machine) = (asset_server.load(paths.model.clone()), machines.reserve_handle());
             let scene = WorldAssetRoot(asset_server.load(GltfAssetLabel::Scene(0).from_asset(paths.model.clone())));
             commands.spawn((scene, TroMotionAnimator::new(model.clone(), machine.clone()), Transform::default(), Player::default()));
-            commands.insert_resource(Generated { model, machine, mocap: paths.mocap.clone(), clips: Vec::new(), current: 0 });
+            commands.insert_resource(Generated { model, machine, mocap: paths.mocap.clone(), clips: Vec::new(), current: 0, start: None });
         }
     }
 }
@@ -145,6 +147,7 @@ fn generate_clip_player(generated: Option<ResMut<Generated>>, mut models: ResMut
         match retargeted_mocap(&path, &model) {
             Ok(extra) => {
                 let mut all: Vec<tromotion::Clip> = model.clips.first().map(|c| c.to_vec()).unwrap_or_default();
+                generated.start = (!extra.is_empty()).then_some(all.len());
                 all.extend(extra);
                 if let Some(first) = model.clips.first_mut() {
                     *first = all.into();
@@ -202,6 +205,13 @@ fn clip_keys(keys: Res<ButtonInput<KeyCode>>, generated: Option<ResMut<Generated
     }
     if keys.just_pressed(KeyCode::PageUp) {
         chosen = Some((generated.current + count - 1) % count);
+    }
+    // Start on the retargeted motion capture once the machine is bound.
+    if let (None, Some(start)) = (chosen, generated.start) {
+        if animators.iter_mut().any(|mut a| a.set_int(CLIP_VARIABLE, start as i32).is_ok()) {
+            generated.start = None;
+            generated.current = start;
+        }
     }
     if let Some(i) = chosen {
         generated.current = i;
