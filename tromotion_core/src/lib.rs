@@ -71,6 +71,7 @@ pub mod local_to_model;
 pub mod loop_mode;
 pub mod mask;
 pub mod montage;
+pub mod morph;
 pub mod retarget;
 pub mod root_motion;
 #[cfg(feature = "ron")]
@@ -106,6 +107,7 @@ pub use math::{GlamBackend, MathBackend};
 pub use math::NalgebraBackend;
 pub use sampling::{JobError, LoopMode, SamplingContext, SamplingJob};
 pub use skeleton::{RawJoint, RawSkeleton, Skeleton, SkeletonError};
+pub use morph::{morph_curve_name, MorphTargets, MorphTargetsError, MorphedSkinningJob};
 pub use skinning::{CpuSkinningJob, SkinnedVertices, SkinnedVerticesError, SkinningMatricesJob};
 pub use transform::{Pose, JointTransform};
 

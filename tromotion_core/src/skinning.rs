@@ -193,30 +193,38 @@ impl<M: MathBackend> CpuSkinningJob<'_, M> {
         self.validate()?;
         let m = self.skinning_matrices;
         let mesh = self.mesh;
-        let zero = M::vec3(0.0, 0.0, 0.0);
         for (v, out) in self.out_positions.iter_mut().enumerate() {
-            let (j, w) = (&mesh.joints[v], &mesh.weights[v]);
-            let p = mesh.positions[v];
-            let mut acc = zero;
-            for k in 0..4 {
-                if w[k] > 0.0 {
-                    acc = M::vec3_add(acc, M::vec3_scale(M::mat4_transform_point(&m[j[k] as usize], p), w[k]));
-                }
-            }
-            *out = acc;
+            *out = skin_point::<M>(m, &mesh.joints[v], &mesh.weights[v], mesh.positions[v]);
         }
         if let (Some(out_normals), Some(normals)) = (self.out_normals, &mesh.normals) {
             for (v, out) in out_normals.iter_mut().enumerate() {
-                let (j, w) = (&mesh.joints[v], &mesh.weights[v]);
-                let mut acc = zero;
-                for k in 0..4 {
-                    if w[k] > 0.0 {
-                        acc = M::vec3_add(acc, M::vec3_scale(M::mat4_transform_vector(&m[j[k] as usize], normals[v]), w[k]));
-                    }
-                }
-                *out = M::vec3_normalize_or_zero(acc);
+                *out = skin_normal::<M>(m, &mesh.joints[v], &mesh.weights[v], normals[v]);
             }
         }
         Ok(())
     }
+}
+
+/// Linear blend skinning of one bind-space point: `Σ w_k · M[j_k] · p`.
+#[inline]
+pub(crate) fn skin_point<M: MathBackend>(m: &[M::Mat4], j: &[u16; 4], w: &[f32; 4], p: M::Vec3) -> M::Vec3 {
+    let mut acc = M::vec3(0.0, 0.0, 0.0);
+    for k in 0..4 {
+        if w[k] > 0.0 {
+            acc = M::vec3_add(acc, M::vec3_scale(M::mat4_transform_point(&m[j[k] as usize], p), w[k]));
+        }
+    }
+    acc
+}
+
+/// Linear blend skinning of one bind-space normal, renormalised.
+#[inline]
+pub(crate) fn skin_normal<M: MathBackend>(m: &[M::Mat4], j: &[u16; 4], w: &[f32; 4], n: M::Vec3) -> M::Vec3 {
+    let mut acc = M::vec3(0.0, 0.0, 0.0);
+    for k in 0..4 {
+        if w[k] > 0.0 {
+            acc = M::vec3_add(acc, M::vec3_scale(M::mat4_transform_vector(&m[j[k] as usize], n), w[k]));
+        }
+    }
+    M::vec3_normalize_or_zero(acc)
 }

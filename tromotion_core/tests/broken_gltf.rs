@@ -354,8 +354,9 @@ fn morph_weights_channel_warns() {
         anim["samplers"].as_array_mut().unwrap().push(json!({ "input": acc::ROT_TIMES, "output": acc::ROT_TIMES }));
         anim["channels"].as_array_mut().unwrap().push(json!({ "sampler": 2, "target": { "node": 3, "path": "weights" } }));
     });
-    assert_eq!(out.warnings, [ImportWarning::MorphWeightsChannel { animation: 0, channel: 2, node: 3 }]);
-    assert!(out.warnings[0].to_string().contains("channel 2"));
+    // The skinned mesh on node 3 has no morph targets to weigh.
+    assert_eq!(out.warnings, [ImportWarning::MorphWeightsChannel { animation: 0, channel: 2, node: 3, reason: "its mesh has no morph targets" }]);
+    assert!(out.warnings[0].to_string().contains("channel 2") && out.warnings[0].to_string().contains("no morph targets"));
     assert_eq!((out.clips.len(), out.clips[0].channel_count), (1, 2));
 }
 

@@ -63,10 +63,19 @@ fn embedded_and_external_buffers_import_identically() {
 }
 
 #[test]
-fn morph_weight_channels_are_reported_not_applied() {
+fn morph_weight_channels_become_curves_of_the_skeletons_above_the_mesh() {
     let Some(dir) = support::shared_assets() else { return };
     let import = load(&dir.join("RobotExpressive.glb"));
-    assert!(import.warnings.iter().any(|w| matches!(w, ImportWarning::MorphWeightsChannel { .. })));
+    // The head's rigid mesh (node 13, below joint `Head`) has three targets;
+    // its `weights` channel in every animation becomes three curves.
+    assert!(!import.warnings.iter().any(|w| matches!(w, ImportWarning::MorphWeightsChannel { .. })), "{:?}", import.warnings);
+    let head = &import.nodes[13].name;
+    for c in &import.clips {
+        let names: Vec<&str> = c.clip.curves().iter().map(|k| k.name()).collect();
+        for target in ["Angry", "Surprised", "Sad"] {
+            assert!(names.contains(&tromotion_core::morph_curve_name(head, target).as_str()), "{}: {names:?}", c.name);
+        }
+    }
     // Two skins over the same joints: every animation becomes a clip for each.
     assert_eq!(import.skeletons.len(), 2);
     assert_eq!(import.clips.len(), 28);

@@ -152,8 +152,10 @@ pub enum ImportWarning {
         /// The node's name.
         node_name: String,
     },
-    /// A channel animates morph target weights; TroMotion does not play morph
-    /// targets yet, so it is not imported.
+    /// A channel animates morph target weights on a node TroMotion cannot
+    /// attach them to (see `reason`), so it is not imported. Weights of a
+    /// skinned mesh, or of a mesh below a skeleton joint, become the clip's
+    /// morph curves.
     MorphWeightsChannel {
         /// The animation index.
         animation: usize,
@@ -161,6 +163,8 @@ pub enum ImportWarning {
         channel: usize,
         /// The target node.
         node: usize,
+        /// Why it was skipped.
+        reason: &'static str,
     },
     /// Two nodes share a name; the later one was renamed for the skeleton.
     DuplicateNodeName {
@@ -197,12 +201,15 @@ pub enum ImportWarning {
         /// The primitive index.
         primitive: usize,
     },
-    /// The primitive has morph targets, which are not applied.
+    /// The primitive's morph targets could not be imported (see `reason`);
+    /// it is skinned without them.
     MorphTargetsIgnored {
         /// The mesh index.
         mesh: usize,
         /// The primitive index.
         primitive: usize,
+        /// Why.
+        reason: String,
     },
 }
 
@@ -235,7 +242,7 @@ impl ImportWarning {
             lines.extend(warnings.iter().filter(|w| matches!(w, ImportWarning::MorphWeightsChannel { .. })).map(|w| w.to_string()));
         } else if channels > 1 {
             lines.push(format!(
-                "{channels} channels animate morph weights (animations {}; nodes {}); morph targets are not supported, skipped",
+                "{channels} channels animate morph weights that cannot be attached (animations {}; nodes {}): skipped",
                 list(&animations),
                 list(&nodes)
             ));
@@ -243,7 +250,7 @@ impl ImportWarning {
         if primitives == 1 {
             lines.extend(warnings.iter().filter(|w| matches!(w, ImportWarning::MorphTargetsIgnored { .. })).map(|w| w.to_string()));
         } else if primitives > 1 {
-            lines.push(format!("{primitives} mesh primitives have morph targets; they are not applied"));
+            lines.push(format!("{primitives} mesh primitives have morph targets that cannot be imported; skinned without them"));
         }
         lines
     }
@@ -253,12 +260,12 @@ impl core::fmt::Display for ImportWarning {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
             ImportWarning::ChannelOnNonJointNode { animation, channel, node, node_name } => write!(f, "animation {animation} channel {channel} targets node {node} ('{node_name}'), which is not part of any skin; skipped"),
-            ImportWarning::MorphWeightsChannel { animation, channel, node } => write!(f, "animation {animation} channel {channel} animates morph weights of node {node}; morph targets are not supported, skipped"),
+            ImportWarning::MorphWeightsChannel { animation, channel, node, reason } => write!(f, "animation {animation} channel {channel} animates morph weights of node {node}, but {reason}; skipped"),
             ImportWarning::DuplicateNodeName { node, name, renamed } => write!(f, "node {node} repeats the name '{name}'; renamed to '{renamed}'"),
             ImportWarning::IncompleteSkinnedPrimitive { mesh, primitive, missing } => write!(f, "mesh {mesh} primitive {primitive} is skinned but has no {missing}; skipped"),
             ImportWarning::ZeroWeights { mesh, primitive, vertices } => write!(f, "mesh {mesh} primitive {primitive}: {vertices} vertices had all-zero weights; bound to their first joint"),
             ImportWarning::ExtraInfluencesIgnored { mesh, primitive } => write!(f, "mesh {mesh} primitive {primitive}: JOINTS_1/WEIGHTS_1 ignored (4 influences are used)"),
-            ImportWarning::MorphTargetsIgnored { mesh, primitive } => write!(f, "mesh {mesh} primitive {primitive}: morph targets are not applied"),
+            ImportWarning::MorphTargetsIgnored { mesh, primitive, reason } => write!(f, "mesh {mesh} primitive {primitive}: morph targets not imported ({reason})"),
         }
     }
 }
@@ -269,17 +276,17 @@ mod tests {
 
     #[test]
     fn morph_warnings_are_summarised_in_one_line_each_and_others_kept() {
-        let mut w: Vec<ImportWarning> = (0..14).map(|c| ImportWarning::MorphWeightsChannel { animation: c % 3, channel: c, node: 7 + c % 2 }).collect();
+        let mut w: Vec<ImportWarning> = (0..14).map(|c| ImportWarning::MorphWeightsChannel { animation: c % 3, channel: c, node: 7 + c % 2, reason: "the node has no mesh" }).collect();
         w.push(ImportWarning::ZeroWeights { mesh: 0, primitive: 1, vertices: 3 });
-        w.push(ImportWarning::MorphTargetsIgnored { mesh: 0, primitive: 0 });
-        w.push(ImportWarning::MorphTargetsIgnored { mesh: 1, primitive: 0 });
+        w.push(ImportWarning::MorphTargetsIgnored { mesh: 0, primitive: 0, reason: "x".into() });
+        w.push(ImportWarning::MorphTargetsIgnored { mesh: 1, primitive: 0, reason: "y".into() });
         let lines = ImportWarning::summarize(&w);
         assert_eq!(lines.len(), 3, "{lines:?}");
         assert_eq!(lines[0], "mesh 0 primitive 1: 3 vertices had all-zero weights; bound to their first joint");
-        assert_eq!(lines[1], "14 channels animate morph weights (animations 0, 1, 2; nodes 7, 8); morph targets are not supported, skipped");
-        assert_eq!(lines[2], "2 mesh primitives have morph targets; they are not applied");
+        assert_eq!(lines[1], "14 channels animate morph weights that cannot be attached (animations 0, 1, 2; nodes 7, 8): skipped");
+        assert_eq!(lines[2], "2 mesh primitives have morph targets that cannot be imported; skinned without them");
         // A single one reads as before.
-        let one = [ImportWarning::MorphWeightsChannel { animation: 0, channel: 2, node: 5 }];
+        let one = [ImportWarning::MorphWeightsChannel { animation: 0, channel: 2, node: 5, reason: "the node has no mesh" }];
         assert_eq!(ImportWarning::summarize(&one), [one[0].to_string()]);
         assert!(ImportWarning::summarize(&[]).is_empty());
     }

@@ -4,7 +4,7 @@ use super::accessor::{read_checked, Buffers};
 use super::hierarchy::NodeTree;
 use super::{ImportError, ImportWarning, ImportedMesh, ImportedSkeleton};
 use crate::math::MathBackend;
-use crate::SkinnedVertices;
+use crate::{MorphTargets, SkinnedVertices};
 use ::gltf::accessor::{DataType, Dimensions};
 use ::gltf::mesh::Semantic;
 use ::gltf::Document;
@@ -40,9 +40,7 @@ pub(crate) fn import_meshes<M: MathBackend>(
             if primitive.get(&Semantic::Joints(1)).is_some() {
                 warnings.push(ImportWarning::ExtraInfluencesIgnored { mesh: m, primitive: p });
             }
-            if primitive.morph_targets().len() > 0 {
-                warnings.push(ImportWarning::MorphTargetsIgnored { mesh: m, primitive: p });
-            }
+
             // KHR_mesh_quantization: positions in any 8/16-bit integer type
             // (normalised or not; the dequantisation lives in the node or,
             // for skins, in the inverse bind matrices), normals in normalised
@@ -96,9 +94,38 @@ pub(crate) fn import_meshes<M: MathBackend>(
                 warnings.push(ImportWarning::ZeroWeights { mesh: m, primitive: p, vertices: zero_weight_vertices });
             }
             let v3 = |flat: Vec<f32>| flat.chunks_exact(3).map(|v| M::vec3(v[0], v[1], v[2])).collect::<Vec<_>>();
+            let has_normals = normals.is_some();
             let skinned = SkinnedVertices::new(v3(positions), normals.map(v3), joints4, weights4)
                 .map_err(|source| ImportError::Mesh { mesh: m, primitive: p, source })?;
-            out.push(ImportedMesh { node: node.index(), node_name: nodes.names[node.index()].clone(), mesh_index: m, primitive_index: p, skeleton, mesh: skinned });
+            // Morph targets: POSITION offsets (zero when a target has none),
+            // NORMAL offsets when the mesh has normals.
+            let targets: Vec<_> = primitive.morph_targets().collect();
+            let morph_targets = if targets.is_empty() {
+                None
+            } else {
+                let read = |acc: Option<::gltf::Accessor>, what: &str| -> Result<Vec<M::Vec3>, ImportError> {
+                    match acc {
+                        Some(acc) => Ok(v3(read_checked(&acc, buffers, what, Dimensions::Vec3, &[DataType::F32, DataType::I8, DataType::U8, DataType::I16, DataType::U16])?)),
+                        None => Ok(vec![M::vec3(0.0, 0.0, 0.0); n]),
+                    }
+                };
+                let mut positions = Vec::with_capacity(targets.len());
+                let mut normal_offsets = Vec::with_capacity(targets.len());
+                for t in &targets {
+                    positions.push(read(t.positions(), "morph target POSITION")?);
+                    normal_offsets.push(read(t.normals(), "morph target NORMAL")?);
+                }
+                let names = super::animation::target_names(&mesh, targets.len());
+                let defaults: Vec<f32> = (0..targets.len()).map(|t| mesh.weights().and_then(|w| w.get(t)).copied().unwrap_or(0.0)).collect();
+                match MorphTargets::new(n, names, defaults, positions, has_normals.then_some(normal_offsets)) {
+                    Ok(t) => Some(t),
+                    Err(e) => {
+                        warnings.push(ImportWarning::MorphTargetsIgnored { mesh: m, primitive: p, reason: e.to_string() });
+                        None
+                    }
+                }
+            };
+            out.push(ImportedMesh { node: node.index(), node_name: nodes.names[node.index()].clone(), mesh_index: m, primitive_index: p, skeleton, mesh: skinned, morph_targets });
         }
     }
     Ok(out)

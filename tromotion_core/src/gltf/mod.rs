@@ -116,6 +116,10 @@ pub struct ImportedMesh<M: MathBackend = GlamBackend> {
     pub skeleton: usize,
     /// Bind-pose vertices, JOINTS_0 remapped to skeleton joint indices.
     pub mesh: SkinnedVertices<M>,
+    /// Its morph targets, if it has any (apply with
+    /// [`crate::MorphedSkinningJob`]; the weights are the clips' curves named
+    /// [`crate::morph_curve_name`]`(node_name, target)`).
+    pub morph_targets: Option<crate::MorphTargets<M>>,
 }
 
 /// Everything imported from one glTF file.

@@ -32,6 +32,9 @@ pub struct Evaluation<M: MathBackend = GlamBackend> {
     pub positions: Vec<Vec<M::Vec3>>,
     /// Skinned normals of every mesh entry (empty when the mesh has none).
     pub normals: Vec<Vec<M::Vec3>>,
+    /// Morph target weights of every mesh entry at this time (the clip's
+    /// morph curves, else the mesh's defaults; empty without targets).
+    pub morph_weights: Vec<Vec<f32>>,
 }
 
 /// Buffers for evaluating one imported scene repeatedly.
@@ -43,6 +46,8 @@ pub struct SceneEvaluator<'a, M: MathBackend = GlamBackend> {
     skinning: Vec<Vec<M::Mat4>>,
     /// Compressed forms of `import.clips`, index for index (`None`: sample exactly).
     compressed: Option<&'a [Option<CompressedClip>]>,
+    /// Skin meshes with their morph targets applied.
+    apply_morph_targets: bool,
 }
 
 impl<'a, M: MathBackend> SceneEvaluator<'a, M> {
@@ -56,7 +61,15 @@ impl<'a, M: MathBackend> SceneEvaluator<'a, M> {
             models: import.skeletons.iter().map(|s| vec![M::mat4_identity(); n(s)]).collect(),
             skinning: import.skeletons.iter().map(|s| vec![M::mat4_identity(); n(s)]).collect(),
             compressed: None,
+            apply_morph_targets: false,
         }
+    }
+
+    /// Applies morph targets before skinning (off by default: the reference
+    /// files skin base positions only).
+    pub fn applying_morph_targets(mut self) -> Self {
+        self.apply_morph_targets = true;
+        self
     }
 
     /// Like [`SceneEvaluator::new`], but samples each clip through its
@@ -70,7 +83,7 @@ impl<'a, M: MathBackend> SceneEvaluator<'a, M> {
     /// clip-local time `clip_time` seconds.
     pub fn evaluate(&mut self, clip: Option<&str>, clip_time: f32) -> Result<Evaluation<M>, JobError> {
         let import = self.import;
-        let mut out = Evaluation { skins: Vec::new(), node_world: Vec::new(), positions: Vec::new(), normals: Vec::new() };
+        let mut out = Evaluation { skins: Vec::new(), node_world: Vec::new(), positions: Vec::new(), normals: Vec::new(), morph_weights: Vec::new() };
         for (s, imported) in import.skeletons.iter().enumerate() {
             let skeleton = &imported.skeleton;
             let found = clip.and_then(|name| import.clips.iter().position(|c| c.skeleton == s && c.name == name));
@@ -101,15 +114,44 @@ impl<'a, M: MathBackend> SceneEvaluator<'a, M> {
             let zero = M::vec3(0.0, 0.0, 0.0);
             let mut positions = vec![zero; n];
             let mut normals = vec![zero; if mesh.mesh.normals().is_some() { n } else { 0 }];
-            CpuSkinningJob {
-                skinning_matrices: &self.skinning[mesh.skeleton],
-                mesh: &mesh.mesh,
-                out_positions: &mut positions,
-                out_normals: Some(&mut normals),
+            // Morph weights: the clip's curves where it has them, else the mesh's defaults.
+            let weights: Vec<f32> = match &mesh.morph_targets {
+                Some(targets) => {
+                    let playing = clip.and_then(|name| import.clips.iter().find(|c| c.skeleton == mesh.skeleton && c.name == name));
+                    let t = playing.map_or(0.0, |c| LoopMode::Once.clip_time(clip_time, c.clip.duration_seconds()));
+                    targets
+                        .names()
+                        .iter()
+                        .zip(targets.default_weights())
+                        .map(|(target, &default)| {
+                            let curve = playing.and_then(|c| c.clip.curve_index(&crate::morph_curve_name(&mesh.node_name, target)).map(|i| &c.clip.curves()[i]));
+                            curve.map_or(default, |curve| curve.sample(t))
+                        })
+                        .collect()
+                }
+                None => Vec::new(),
+            };
+            match (&mesh.morph_targets, self.apply_morph_targets) {
+                (Some(targets), true) => crate::MorphedSkinningJob {
+                    skinning_matrices: &self.skinning[mesh.skeleton],
+                    mesh: &mesh.mesh,
+                    targets,
+                    weights: &weights,
+                    out_positions: &mut positions,
+                    out_normals: Some(&mut normals),
+                }
+                .run()?,
+                _ => CpuSkinningJob {
+                    skinning_matrices: &self.skinning[mesh.skeleton],
+                    mesh: &mesh.mesh,
+                    out_positions: &mut positions,
+                    out_normals: Some(&mut normals),
+                }
+                .run()?,
             }
-            .run()?;
             out.positions.push(positions);
             out.normals.push(normals);
+            out.morph_weights.push(weights);
         }
         Ok(out)
     }
