@@ -144,6 +144,7 @@ pub fn bind_characters(
     skinned: Query<&bevy::mesh::skinning::SkinnedMesh>,
     skinned_marker: Query<(), With<bevy::mesh::skinning::SkinnedMesh>>,
     bindposes: Res<Assets<bevy::mesh::skinning::SkinnedMeshInverseBindposes>>,
+    morph_weights: Query<(), With<bevy::mesh::morph::MorphWeights>>,
     mut errors: MessageWriter<ErrorMessage>,
 ) {
     // The scene was respawned (e.g. its glTF was reloaded): bind again.
@@ -241,11 +242,35 @@ pub fn bind_characters(
             #[cfg(feature = "bevy_animation")]
             commands.entity(e).remove::<bevy::animation::AnimatedBy>();
         }
+        // Mesh nodes with morph targets whose curves the machine's clips have.
+        let mut morphs = Vec::new();
+        for node in &gltf.import.morph_nodes {
+            let curves: Vec<_> = node.targets.iter().map(|t| machine.bind_curve(&tromotion_core::morph_curve_name(&node.name, t))).collect();
+            if curves.iter().all(Option::is_none) {
+                continue;
+            }
+            let wanted = bevy_names(&gltf.import, node.node);
+            let mut queue = VecDeque::from([entity]);
+            while let Some(e) = queue.pop_front() {
+                if morph_weights.contains(e) && names.get(e).is_ok_and(|n| wanted.iter().any(|w| w == n.as_str())) {
+                    morphs.push(crate::morph::MorphBinding { entity: e, curves: curves.clone() });
+                    break;
+                }
+                if let Ok(c) = children.get(e) {
+                    queue.extend(c.iter());
+                }
+            }
+        }
+        if morphs.is_empty() {
+            commands.entity(entity).remove::<crate::morph::WriteMorphWeights>();
+        } else {
+            commands.entity(entity).insert(crate::morph::WriteMorphWeights);
+        }
         animator.compiled = Some(machine);
         if animator.error.is_some() {
             animator.error = None;
         }
-        commands.entity(entity).insert(TroMotionRuntime { character, joints, socket, sockets: socket_list, meshes, updated: false, socket_generation: 0, shape: None, root_position: None });
+        commands.entity(entity).insert(TroMotionRuntime { character, joints, socket, sockets: socket_list, meshes, updated: false, socket_generation: 0, shape: None, root_position: None, morphs });
     }
 }
 

@@ -85,6 +85,7 @@ mod events;
 mod hot_reload;
 mod ik;
 mod lod;
+mod morph;
 mod root_motion;
 mod runtime;
 mod update;
@@ -99,6 +100,7 @@ pub use events::{send_events, AnimationEvent, AnimationEventMessage, RootMotionM
 pub use hot_reload::reload_state_machines;
 pub use ik::{bind_ik, ik_targets, IkBindRequests, FlatGround, FootStatus, GroundQuery, HeightfieldGround, IkRigAsset, IkRigCache, IkRigLoadError, IkRigLoader, IkRigSource, LookAt, LookAtTarget, TroMotionGround, TroMotionIk};
 pub use lod::{update_lod, AnimationLod, LodSettings, LodViewer};
+pub use morph::{write_morph_weights, WriteMorphWeights};
 pub use root_motion::apply_root_motion;
 pub use runtime::TroMotionRuntime;
 pub use tromotion_core as core;
@@ -138,7 +140,8 @@ pub enum TroMotionSystems {
     Update,
     /// Events become messages / observer events; root motion moves characters.
     Events,
-    /// Joint `Transform`s are written (all joints, or only sockets).
+    /// Joint `Transform`s are written (all joints, or only sockets), and
+    /// morph target weights (`MorphWeights`).
     WriteTransforms,
     /// After propagation: joint `GlobalTransform`s (GlobalTransforms mode),
     /// or world-space skinning matrices, skinned-mesh bounds and socket
@@ -230,6 +233,7 @@ impl Plugin for TroMotionPlugin {
                 (send_events, apply_root_motion).in_set(TroMotionSystems::Events),
                 // Sockets flagged during Update (a prop attached by gameplay) count this frame.
                 (refresh_sockets.run_if(SocketRefresh::pending), writeback::write_joint_transforms.run_if(any_with_component::<WriteJointTransform>)).chain().in_set(TroMotionSystems::WriteTransforms),
+                write_morph_weights.run_if(any_with_component::<WriteMorphWeights>).in_set(TroMotionSystems::WriteTransforms),
                 (
                     writeback::write_sockets.run_if(any_with_component::<TroMotionSkin>),
                     writeback::write_joint_globals.run_if(any_with_component::<WriteJointGlobal>),

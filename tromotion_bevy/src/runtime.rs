@@ -40,6 +40,8 @@ pub struct TroMotionRuntime {
     pub(crate) root_position: Option<(bevy::math::DVec3, bevy::math::Vec3)>,
     /// What the joints are set up for (`crate::writeback::reshape`).
     pub(crate) shape: Option<crate::writeback::WritebackShape>,
+    /// Mesh nodes whose morph weights follow the machine's morph curves.
+    pub(crate) morphs: Vec<crate::morph::MorphBinding>,
 }
 
 /// A skinned mesh driven by a bound skeleton.

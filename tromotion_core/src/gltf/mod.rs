@@ -137,6 +137,21 @@ pub struct GltfImport<M: MathBackend = GlamBackend> {
     pub nodes: Vec<ImportedNode>,
     /// Root nodes of the default scene (the first scene when none is marked default).
     pub scene_roots: Vec<usize>,
+    /// Every node whose mesh has morph targets (skinned or not), with the
+    /// targets' names in order: their weights are the clips' curves named
+    /// [`crate::morph_curve_name`]`(name, target)`.
+    pub morph_nodes: Vec<MorphNode>,
+}
+
+/// A node whose mesh has morph targets.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MorphNode {
+    /// The glTF node index.
+    pub node: usize,
+    /// The node's (deduplicated) name.
+    pub name: String,
+    /// Target names in weight order (`extras.targetNames`, else indices).
+    pub targets: Vec<String>,
 }
 
 /// A glTF node, for tools that need the whole scene (not only skeletons).
@@ -352,7 +367,7 @@ pub fn import_document<M: MathBackend>(document: &::gltf::Document, buffers: &[&
         .or_else(|| document.scenes().next())
         .map(|scene| scene.nodes().map(|n| n.index()).collect())
         .unwrap_or_default();
-    let nodes = document
+    let nodes: Vec<ImportedNode> = document
         .nodes()
         .map(|node| {
             let i = node.index();
@@ -368,5 +383,13 @@ pub fn import_document<M: MathBackend>(document: &::gltf::Document, buffers: &[&
             }
         })
         .collect();
-    Ok(GltfImport { skeletons, clips, meshes, warnings, nodes, scene_roots })
+    let morph_nodes = document
+        .nodes()
+        .filter_map(|node| {
+            let mesh = node.mesh()?;
+            let count = mesh.primitives().next().map_or(0, |p| p.morph_targets().len());
+            (count > 0).then(|| MorphNode { node: node.index(), name: nodes[node.index()].name.clone(), targets: animation::target_names(&mesh, count) })
+        })
+        .collect();
+    Ok(GltfImport { skeletons, clips, meshes, warnings, nodes, scene_roots, morph_nodes })
 }
