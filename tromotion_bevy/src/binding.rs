@@ -215,7 +215,20 @@ pub fn bind_characters(
                 }
             }
         }
-        let (socket, socket_list) = socket_joints(&skeleton, &joints, &children, &sockets, &skinned_marker);
+        // Joints that are animated nodes of their own (props, cameras): no
+        // skin joint and no ancestor of one. Their Transforms are always written.
+        let mut props = vec![true; skeleton.joint_count()];
+        for &j in &gltf.import.skeletons[skin].skin_joints {
+            let mut k = Some(j as usize);
+            while let Some(i) = k {
+                if !props[i] {
+                    break;
+                }
+                props[i] = false;
+                k = skeleton.parent(i);
+            }
+        }
+        let (socket, socket_list) = socket_joints(&skeleton, &joints, &props, &children, &sockets, &skinned_marker);
         let mut meshes = Vec::new();
         let mut queue = VecDeque::from([entity]);
         while let Some(e) = queue.pop_front() {
@@ -270,7 +283,7 @@ pub fn bind_characters(
         if animator.error.is_some() {
             animator.error = None;
         }
-        commands.entity(entity).insert(TroMotionRuntime { character, joints, socket, sockets: socket_list, meshes, updated: false, socket_generation: 0, shape: None, root_position: None, morphs });
+        commands.entity(entity).insert(TroMotionRuntime { character, joints, socket, sockets: socket_list, meshes, updated: false, socket_generation: 0, shape: None, root_position: None, morphs, props });
     }
 }
 
@@ -287,13 +300,14 @@ pub(crate) fn mesh_only(e: Entity, children: &Query<&Children>, skinned: &Query<
 pub(crate) fn socket_joints(
     skeleton: &tromotion_core::Skeleton,
     joints: &[Entity],
+    props: &[bool],
     children: &Query<&Children>,
     sockets: &Query<(), With<Socket>>,
     skinned: &Query<(), With<bevy::mesh::skinning::SkinnedMesh>>,
 ) -> (Vec<bool>, Vec<u16>) {
     let mut keep = vec![false; joints.len()];
     for (j, &e) in joints.iter().enumerate() {
-        if sockets.contains(e) || children.get(e).is_ok_and(|c| c.iter().any(|child| !joints.contains(&child) && !mesh_only(child, children, skinned))) {
+        if props.get(j).copied().unwrap_or(false) || sockets.contains(e) || children.get(e).is_ok_and(|c| c.iter().any(|child| !joints.contains(&child) && !mesh_only(child, children, skinned))) {
             let mut k = Some(j);
             while let Some(i) = k {
                 if keep[i] {
@@ -385,7 +399,7 @@ pub fn refresh_sockets(
     refresh.0.dedup();
     for character in refresh.0.drain(..) {
         if let Ok(mut runtime) = runtimes.get_mut(character) {
-            let (socket, list) = socket_joints(runtime.character.skeleton(), &runtime.joints, &children, &sockets, &skinned);
+            let (socket, list) = socket_joints(runtime.character.skeleton(), &runtime.joints, &runtime.props, &children, &sockets, &skinned);
             if runtime.sockets != list {
                 runtime.socket = socket;
                 runtime.sockets = list;

@@ -42,6 +42,9 @@ pub struct TroMotionRuntime {
     pub(crate) shape: Option<crate::writeback::WritebackShape>,
     /// Mesh nodes whose morph weights follow the machine's morph curves.
     pub(crate) morphs: Vec<crate::morph::MorphBinding>,
+    /// Per skeleton joint: an animated node of its own (a prop, a camera;
+    /// no skin joint or ancestor of one), always written like a socket.
+    pub(crate) props: Vec<bool>,
 }
 
 /// A skinned mesh driven by a bound skeleton.

@@ -361,14 +361,24 @@ fn morph_weights_channel_warns() {
 }
 
 #[test]
-fn channel_on_non_joint_node_warns() {
+fn channel_on_non_joint_node_makes_it_a_joint_and_without_skins_warns() {
+    // The skinned mesh node `body` (node 3, no joint) gets a translation channel:
+    // it joins skeleton 0 as a joint of its own, and its track is imported.
     let out = imports(|g| {
         g.json["animations"][0]["channels"].as_array_mut().unwrap().push(json!({ "sampler": 1, "target": { "node": 3, "path": "translation" } }));
     });
-    let expected = ImportWarning::ChannelOnNonJointNode { animation: 0, channel: 2, node: 3, node_name: "body".into() };
-    assert_eq!(out.warnings, [expected]);
-    assert!(out.warnings[0].to_string().contains("node 3"));
-    assert_eq!((out.clips.len(), out.clips[0].channel_count), (1, 2));
+    assert!(out.warnings.is_empty(), "{:?}", out.warnings);
+    assert_eq!(out.skeletons[0].joint_nodes, [0, 1, 2, 3]);
+    assert_eq!(out.skeletons[0].skin_joints, [0, 1, 2], "skin order unchanged");
+    assert_eq!((out.clips.len(), out.clips[0].channel_count, out.clips[0].clip.track_count()), (1, 3, 3));
+    // Without any skin there is no skeleton to carry it.
+    let out = imports(|g| {
+        let root = g.json.as_object_mut().unwrap();
+        root.remove("skins");
+        g.json["nodes"][3].as_object_mut().unwrap().remove("skin");
+        g.json["animations"][0]["channels"].as_array_mut().unwrap().push(json!({ "sampler": 1, "target": { "node": 3, "path": "translation" } }));
+    });
+    assert!(out.warnings.iter().any(|w| matches!(w, ImportWarning::ChannelOnNonJointNode { node: 3, .. })), "{:?}", out.warnings);
 }
 
 #[test]

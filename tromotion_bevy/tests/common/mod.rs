@@ -292,3 +292,62 @@ pub fn collect<M: Message + Clone>(app: &mut App) {
 pub fn collected<M: Message + Clone>(app: &App) -> Vec<M> {
     app.world().resource::<Collected<M>>().0.clone()
 }
+
+/// The GLB at `path` with its JSON and BIN chunk edited by `edit` (for tests
+/// that add morph targets, animated nodes, …, to the demo character).
+pub fn edit_glb(path: &Path, edit: impl FnOnce(&mut serde_json::Value, &mut Vec<u8>)) -> Vec<u8> {
+    let glb = std::fs::read(path).unwrap();
+    let u32_at = |at: usize| u32::from_le_bytes(glb[at..at + 4].try_into().unwrap()) as usize;
+    let json_len = u32_at(12);
+    let mut json: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
+    let mut bin = glb[20 + json_len + 8..20 + json_len + 8 + u32_at(20 + json_len)].to_vec();
+    edit(&mut json, &mut bin);
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    json["buffers"][0]["byteLength"] = serde_json::json!(bin.len());
+    let mut text = serde_json::to_vec(&json).unwrap();
+    while text.len() % 4 != 0 {
+        text.push(b' ');
+    }
+    let mut out = Vec::new();
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&((12 + 8 + text.len() + 8 + bin.len()) as u32).to_le_bytes());
+    out.extend_from_slice(&(text.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&text);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    out
+}
+
+/// Appends `floats` to the BIN chunk as a new buffer view and accessor
+/// (`accessor` without its `bufferView`); returns the accessor index.
+pub fn push_f32_accessor(json: &mut serde_json::Value, bin: &mut Vec<u8>, floats: &[f32], mut accessor: serde_json::Value) -> usize {
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    let views = json["bufferViews"].as_array_mut().unwrap();
+    views.push(serde_json::json!({ "buffer": 0, "byteOffset": bin.len(), "byteLength": floats.len() * 4 }));
+    bin.extend(floats.iter().flat_map(|x| x.to_le_bytes()));
+    accessor["bufferView"] = serde_json::json!(views.len() - 1);
+    let list = json["accessors"].as_array_mut().unwrap();
+    list.push(accessor);
+    list.len() - 1
+}
+
+/// Adds a sampler (keys `times`, values `values` of glTF type `ty`) and a
+/// channel on `node`'s `path` to the animation named `animation`.
+pub fn add_channel(json: &mut serde_json::Value, bin: &mut Vec<u8>, animation: &str, node: usize, path: &str, times: &[f32], ty: &str, values: &[f32]) {
+    let max = times.iter().cloned().fold(0.0, f32::max);
+    let input = push_f32_accessor(json, bin, times, serde_json::json!({ "componentType": 5126, "count": times.len(), "type": "SCALAR", "min": [0.0], "max": [max] }));
+    let count = if ty == "SCALAR" { values.len() } else { values.len() / if ty == "VEC4" { 4 } else { 3 } };
+    let output = push_f32_accessor(json, bin, values, serde_json::json!({ "componentType": 5126, "count": count, "type": ty }));
+    let anim = json["animations"].as_array_mut().unwrap().iter_mut().find(|a| a["name"] == animation).unwrap();
+    let samplers = anim["samplers"].as_array_mut().unwrap();
+    samplers.push(serde_json::json!({ "input": input, "output": output }));
+    let s = samplers.len() - 1;
+    anim["channels"].as_array_mut().unwrap().push(serde_json::json!({ "sampler": s, "target": { "node": node, "path": path } }));
+}

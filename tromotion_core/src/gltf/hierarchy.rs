@@ -57,7 +57,11 @@ pub(crate) fn import_skeletons<M: MathBackend>(
     nodes: &NodeTree,
     warnings: &mut Vec<ImportWarning>,
 ) -> Result<Vec<ImportedSkeleton<M>>, ImportError> {
-    let mut out = Vec::new();
+    // Pass 1, per skin: its joints and inverse binds, and the skeleton order
+    // (skin order, each node preceded by its not yet emitted ancestors, so
+    // parents come first and joints keep skin order whenever the skin lists
+    // parents first).
+    let mut skins = Vec::new();
     for skin in document.skins() {
         let s = skin.index();
         let joints: Vec<usize> = skin.joints().map(|j| j.index()).collect();
@@ -74,26 +78,54 @@ pub(crate) fn import_skeletons<M: MathBackend>(
         if ibms.len() != joints.len() {
             return Err(ImportError::InverseBindCount { skin: s, matrices: ibms.len(), joints: joints.len() });
         }
-        // Skeleton order: skin order, each node preceded by its (not yet
-        // emitted) ancestors, so parents come first and joints keep skin order
-        // whenever the skin already lists parents first.
         let mut order: Vec<usize> = Vec::with_capacity(joints.len());
         let mut index_of: HashMap<usize, usize> = HashMap::new();
         for &joint in &joints {
-            let mut chain = Vec::new();
-            let mut j = Some(joint);
-            while let Some(node) = j {
-                if index_of.contains_key(&node) || chain.contains(&node) {
-                    break;
-                }
-                chain.push(node);
-                j = nodes.parents[node];
-            }
-            for &node in chain.iter().rev() {
-                index_of.insert(node, order.len());
-                order.push(node);
+            push_with_ancestors(joint, nodes, &mut order, &mut index_of);
+        }
+        skins.push((skin, joints, ibms, order, index_of));
+    }
+    // Animated nodes that are no joint (props, cameras, lights, nodes of a
+    // rigid hierarchy) join the skeletons as joints of their own, with their
+    // ancestors: those of the skeletons holding their nearest ancestor, else
+    // the first skeleton. Their inverse binds are the identity; skinning
+    // ignores them, sampling, blending and writeback treat them as joints.
+    let mut animated: Vec<usize> = Vec::new();
+    for animation in document.as_json().animations.iter() {
+        for channel in &animation.channels {
+            let node = channel.target.node.value();
+            let moves = matches!(channel.target.path, ::gltf::json::validation::Checked::Valid(p) if p != ::gltf::json::animation::Property::MorphTargetWeights);
+            if moves && node < nodes.parents.len() && !animated.contains(&node) {
+                animated.push(node);
             }
         }
+    }
+    animated.sort_unstable();
+    for node in animated {
+        if skins.iter().any(|k| k.4.contains_key(&node)) {
+            continue;
+        }
+        let mut holders: Vec<usize> = Vec::new();
+        let mut at = nodes.parents[node];
+        while let Some(a) = at {
+            holders = skins.iter().enumerate().filter(|(_, k)| k.4.contains_key(&a)).map(|(i, _)| i).collect();
+            if !holders.is_empty() {
+                break;
+            }
+            at = nodes.parents[a];
+        }
+        if holders.is_empty() && !skins.is_empty() {
+            holders.push(0);
+        }
+        for h in holders {
+            let (_, _, _, order, index_of) = &mut skins[h];
+            push_with_ancestors(node, nodes, order, index_of);
+        }
+    }
+    // Pass 2: the skeletons.
+    let mut out = Vec::new();
+    for (skin, joints, ibms, order, index_of) in skins {
+        let s = skin.index();
         let mut ibm_of: HashMap<usize, [f32; 16]> = HashMap::new();
         for (j, &node) in joints.iter().enumerate() {
             ibm_of.entry(node).or_insert(ibms[j]);
@@ -131,6 +163,23 @@ pub(crate) fn import_skeletons<M: MathBackend>(
         });
     }
     Ok(out)
+}
+
+/// Appends `node` and its ancestors not yet in `order`, parents first.
+fn push_with_ancestors(node: usize, nodes: &NodeTree, order: &mut Vec<usize>, index_of: &mut HashMap<usize, usize>) {
+    let mut chain = Vec::new();
+    let mut j = Some(node);
+    while let Some(n) = j {
+        if index_of.contains_key(&n) || chain.contains(&n) {
+            break;
+        }
+        chain.push(n);
+        j = nodes.parents[n];
+    }
+    for &n in chain.iter().rev() {
+        index_of.insert(n, order.len());
+        order.push(n);
+    }
 }
 
 const IDENTITY: [f32; 16] = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0];

@@ -6,10 +6,18 @@
 //!   model space is the glTF scene-root space. Joints keep skin order where the
 //!   hierarchy allows it; [`ImportedSkeleton::skin_joints`] maps skin joint
 //!   indices to skeleton joints.
-//! - An animation becomes one clip per skeleton it animates. Channels on nodes
-//!   of no skeleton and morph-weight channels are reported as
-//!   [`ImportWarning`]s. A clip's duration is the animation's last key over all
-//!   its channels.
+//! - **Animated nodes that are no joint** (a prop or weapon under a hand, a
+//!   camera, a light, a rigid part) join the skeletons as joints too, with
+//!   their ancestors: those of the skeletons holding their nearest ancestor,
+//!   else the first skeleton (identity inverse binds; skinning ignores
+//!   them). Their channels become tracks; engines write them like joints.
+//! - An animation becomes one clip per skeleton it animates. Morph-weight
+//!   channels become the clip's float curves named
+//!   [`crate::morph_curve_name`]`(node, target)` (on the skeleton skinning
+//!   the mesh, or holding the joint above a rigid mesh). Channels nothing can
+//!   carry (a file without skins, weights of a mesh without targets) are
+//!   reported as [`ImportWarning`]s. A clip's duration is the animation's last
+//!   key over all its channels.
 //! - Skinned vertices keep their bind-pose (mesh-local) positions; the skinned
 //!   mesh node's own transform is ignored, as the glTF spec requires. JOINTS_0
 //!   indices are remapped to skeleton joints.
