@@ -33,6 +33,10 @@ for dir in "${dirs[@]}"; do
     done
 done
 echo "seeded $copied files into $corpus"
+# Generated files for what the samples lack: KHR_mesh_quantization (every
+# integer type) and morph targets with weights channels.
+TROMOTION_FUZZ_SEEDS="$corpus" cargo test -q --manifest-path "$root/Cargo.toml" -p tromotion_core --test quantized_mesh --test morph >/dev/null
+echo "generated $(ls "$corpus" | grep -c -e quantized -e morph) quantised / morph seeds into $corpus"
 
 # state_machine_ron: the demo machine plus the hand-written variants.
 corpus="$root/fuzz/corpus/state_machine_ron"

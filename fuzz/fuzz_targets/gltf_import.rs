@@ -7,8 +7,9 @@
 use libfuzzer_sys::fuzz_target;
 use tromotion_core::glam::{Mat4, Vec3};
 use tromotion_core::gltf::{import_slice, GltfImport, ImportOptions, ImportedSkeleton};
+use tromotion_core::gltf::SceneEvaluator;
 use tromotion_core::{
-    CpuSkinningJob, GlamBackend, LocalToModelJob, LoopMode, SamplingContext, SamplingJob, SkinningMatricesJob, JointTransform,
+    CpuSkinningJob, GlamBackend, LocalToModelJob, LoopMode, MorphedSkinningJob, SamplingContext, SamplingJob, SkinningMatricesJob, JointTransform,
 };
 
 /// 16 MiB: larger inputs are rejected by the importer before parsing.
@@ -48,6 +49,12 @@ fn skin_meshes(import: &GltfImport, s: usize, skinning: &[Mat4]) {
         let _ = CpuSkinningJob { skinning_matrices: skinning, mesh: &mesh.mesh, out_positions: &mut positions, out_normals: Some(&mut normals) }
             .run();
         let _ = CpuSkinningJob { skinning_matrices: skinning, mesh: &mesh.mesh, out_positions: &mut positions, out_normals: None }.run();
+        // Morph targets (quantised offsets included) at their default weights and at 1.
+        if let Some(targets) = &mesh.morph_targets {
+            for weights in [targets.default_weights().to_vec(), vec![1.0; targets.len()]] {
+                let _ = MorphedSkinningJob { skinning_matrices: skinning, mesh: &mesh.mesh, targets, weights: &weights, out_positions: &mut positions, out_normals: Some(&mut normals) }.run();
+            }
+        }
     }
 }
 
@@ -59,6 +66,14 @@ fn exercise(import: &GltfImport, data: &[u8]) {
         }
     }
     let t_input = input_time(data);
+    // The whole scene with morph targets applied: morph curves, node matrices.
+    let mut scene = SceneEvaluator::new(import).applying_morph_targets();
+    for clip in &import.clips {
+        let _ = scene.evaluate(Some(&clip.name), t_input);
+        for curve in clip.clip.curves() {
+            let _ = curve.sample(t_input);
+        }
+    }
     for clip in &import.clips {
         let Some(imported) = import.skeletons.get(clip.skeleton) else { continue };
         let skeleton = &imported.skeleton;

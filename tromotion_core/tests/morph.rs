@@ -50,6 +50,7 @@ fn with_morph(offsets: [f32; 9]) -> TestGltf {
 fn morph_targets_apply_before_skinning_like_a_hand_morphed_mesh() {
     let offsets = [0.1, 0.0, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0, -0.3];
     let g = with_morph(offsets);
+    common::write_fuzz_seed("morph_triangle.glb", &g.glb());
     let morphed = import(&g.glb());
     assert!(morphed.warnings.is_empty(), "{:?}", morphed.warnings);
     let mesh = &morphed.meshes[0];

@@ -28,6 +28,7 @@ fn quantized_positions_and_normals_skin_like_the_original_within_the_step() {
     for (component, normalized) in [(5121, false), (5121, true), (5120, false), (5120, true), (5123, false), (5123, true), (5122, false), (5122, true)] {
         let normals = if component == 5120 || component == 5122 { QType { component, normalized: true } } else { QType { component: 5122, normalized: true } };
         let (bytes, step) = quantize_glb(&original_bytes, QType { component, normalized }, Some(normals));
+        common::write_fuzz_seed(&format!("quantized_{component}_{normalized}.glb"), &bytes);
         let quantized = import(&bytes);
         assert_eq!(quantized.meshes.len(), original.meshes.len());
         let normal_levels = if normals.component == 5120 { 127.0 } else { 32767.0 };
