@@ -100,3 +100,35 @@ fn rotation_outputs_in_every_normalized_integer_type_sample_as_floats() {
         }
     }
 }
+
+#[test]
+fn dequantized_files_are_float_and_skin_like_their_quantized_source() {
+    use tromotion_core::gltf::dequantize_glb;
+    let original = demo_glb();
+    assert!(dequantize_glb(&original, &ImportOptions::default()).unwrap().is_none(), "a float file is left alone");
+    for (component, normalized) in [(5121, true), (5123, false), (5122, true)] {
+        let (quantized, _) = quantize_glb(&original, QType { component, normalized }, Some(QType { component: 5120, normalized: true }));
+        let floats = dequantize_glb(&quantized, &ImportOptions::default()).unwrap().expect("rewritten");
+        let (json, _) = common::quantize::split_glb(&floats);
+        assert!(json.get("extensionsRequired").is_none() && json.get("extensionsUsed").is_none(), "extension removed");
+        for mesh in json["meshes"].as_array().unwrap() {
+            for p in mesh["primitives"].as_array().unwrap() {
+                for (name, a) in p["attributes"].as_object().unwrap() {
+                    let ty = json["accessors"][a.as_u64().unwrap() as usize]["componentType"].as_u64().unwrap();
+                    assert!(name.starts_with("JOINTS") || ty == 5126, "{name}: component type {ty}");
+                }
+            }
+        }
+        let (q, f) = (import(&quantized), import(&floats));
+        let (mut a, mut b) = (SceneEvaluator::new(&q), SceneEvaluator::new(&f));
+        for t in [0.0, 0.4] {
+            let (ea, eb) = (a.evaluate(Some("Walk"), t).unwrap(), b.evaluate(Some("Walk"), t).unwrap());
+            assert_eq!(ea.positions, eb.positions, "type {component}: same vertices");
+            for (x, y) in ea.normals.iter().flatten().zip(eb.normals.iter().flatten()) {
+                assert!((*x - *y).length() < 1e-6, "type {component}: normal {x} vs {y}");
+            }
+        }
+    }
+    let e = dequantize_glb(b"not a glb", &ImportOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("not a GLB file"), "{e}");
+}

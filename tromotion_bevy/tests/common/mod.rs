@@ -37,7 +37,17 @@ pub fn app() -> App {
 
 /// A headless app reading assets from `root`, optionally watching it.
 pub fn app_with(root: &Path, watch: bool) -> App {
+    app_with_source(root, watch, false)
+}
+
+/// Like [`app_with`]; with `dequantize`, the default asset source reads
+/// quantised GLB files with float attributes
+/// (`tromotion_bevy::register_dequantizing_asset_source`).
+pub fn app_with_source(root: &Path, watch: bool, dequantize: bool) -> App {
     let mut app = App::new();
+    if dequantize {
+        tromotion_bevy::register_dequantizing_asset_source(&mut app, &root.to_string_lossy());
+    }
     app.add_plugins((
         MinimalPlugins,
         AssetPlugin { file_path: root.to_string_lossy().into_owned(), watch_for_changes_override: Some(watch), ..default() },

@@ -39,6 +39,13 @@ pub enum ImportError {
         /// Why.
         reason: String,
     },
+    /// A quantised GLB cannot be rewritten with float attributes
+    /// ([`super::dequantize_glb`]); re-export it without KHR_mesh_quantization.
+    #[error("cannot rewrite the quantised file with float attributes: {reason}")]
+    Dequantize {
+        /// Why.
+        reason: String,
+    },
     /// An accessor cannot be read as required (out of its buffer, wrong type, …).
     #[error("accessor {accessor}: {reason}")]
     Accessor {

@@ -32,13 +32,17 @@
 
 mod accessor;
 mod animation;
+mod dequantize;
 mod error;
 mod external;
 mod hierarchy;
 mod mesh;
+mod quantize;
 mod scene;
 mod shells;
 
+pub use dequantize::dequantize_glb;
+pub use quantize::{quantize_glb, QuantizedType};
 pub use error::{ImportError, ImportWarning};
 pub use scene::{Evaluation, SceneEvaluator, SkinMatrices};
 pub use shells::shell_distances;
