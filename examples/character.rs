@@ -6,8 +6,9 @@
 //! - Space fires the `jump` trigger, E toggles `waving` (the upper-body layer);
 //! - F1 toggles the skeleton debug draw.
 //!
-//! The text shows each layer's state and transition progress, the variables
-//! and the last animation events. Root motion moves the character; the camera
+//! The text shows each layer's state and transition progress, the variables,
+//! morph target weights (the chest's `breathe` target, animated in Idle) and
+//! the last animation events. Root motion moves the character; the camera
 //! follows, and past 10 m from the centre the character wraps to the other side.
 //!
 //! `cargo run --example character --features render [-- MODEL.glb MACHINE.sm.ron]`
@@ -222,7 +223,14 @@ fn clip_keys(keys: Res<ButtonInput<KeyCode>>, generated: Option<ResMut<Generated
 }
 
 /// Keeps the last few events (states entered, transitions, clip events) for the text.
-fn collect_events(mut events: MessageReader<AnimationEventMessage>, time: Res<Time>, generated: Option<Res<Generated>>, mut recent: ResMut<RecentEvents>, mut extra: ResMut<HudExtra>) {
+fn collect_events(
+    mut events: MessageReader<AnimationEventMessage>,
+    time: Res<Time>,
+    generated: Option<Res<Generated>>,
+    mut recent: ResMut<RecentEvents>,
+    mut extra: ResMut<HudExtra>,
+    morphs: Query<(&Name, &bevy::mesh::morph::MorphWeights)>,
+) {
     for event in events.read() {
         recent.0.push_back(format!("{:>7.2} s  {}", time.elapsed_secs(), describe_event(&event.kind)));
         if recent.0.len() > 6 {
@@ -237,6 +245,11 @@ fn collect_events(mut events: MessageReader<AnimationEventMessage>, time: Res<Ti
             extra.0.push(format!("{key} {}{c}", if i == g.current { "> " } else { "  " }));
         }
         extra.0.push(String::new());
+    }
+    // Morph target weights the plugin writes (the demo's chest breathes in Idle).
+    for (name, weights) in &morphs {
+        let list: Vec<String> = weights.weights().iter().map(|w| format!("{w:.2}")).collect();
+        extra.0.push(format!("morph {name}: {}", list.join(" ")));
     }
     extra.0.push("recent events:".to_owned());
     extra.0.extend(recent.0.iter().cloned());

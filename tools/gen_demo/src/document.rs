@@ -158,6 +158,23 @@ pub struct Model<'a> {
     pub mesh_node_translation: Option<[f32; 3]>,
     /// Materials, indexed by [`Primitive::material`].
     pub materials: &'a [Material],
+    /// A morph target (blend shape) of the mesh, animated by one clip.
+    pub morph: Option<Morph>,
+}
+
+#[derive(Clone, Copy, Debug)]
+/// A morph target that pushes the vertices bound to one joint out along
+/// their normals (in proportion to that joint's weight), and the clip whose
+/// `weights` channel takes it 0 → 1 → 0 over the clip.
+pub struct Morph {
+    /// Target name (`extras.targetNames`).
+    pub name: &'static str,
+    /// The joint whose vertices move.
+    pub joint: usize,
+    /// Largest offset, metres.
+    pub amplitude_m: f32,
+    /// The clip that animates the weight.
+    pub clip: &'static str,
 }
 
 fn material(m: &Material) -> json::Material {
@@ -254,6 +271,17 @@ pub fn build(
         attributes.insert(Checked::Valid(Semantic::Joints(0)), jnt);
         let wgt = b.accessor(Data::F32(&wgt), Type::Vec4, Some(arr), false);
         attributes.insert(Checked::Valid(Semantic::Weights(0)), wgt);
+        let targets = model.morph.as_ref().map(|m| {
+            let offsets: Vec<f32> = v
+                .iter()
+                .flat_map(|v| {
+                    let w: f32 = v.joints.iter().zip(&v.weights).filter(|(&j, _)| j as usize == m.joint).map(|(_, &w)| w).sum();
+                    v.normal.map(|n| n * w * m.amplitude_m)
+                })
+                .collect();
+            let positions = b.accessor(Data::F32(&offsets), Type::Vec3, Some(arr), true);
+            vec![json::mesh::MorphTarget { positions: Some(positions), normals: None, tangents: None }]
+        });
         let elem = ViewTarget::ElementArrayBuffer;
         let indices = b.accessor(Data::U16(&p.indices), Type::Scalar, Some(elem), false);
         prims.push(json::mesh::Primitive {
@@ -263,15 +291,19 @@ pub fn build(
             indices: Some(indices),
             material: Some(Index::new(p.material as u32)),
             mode: Checked::Valid(json::mesh::Mode::Triangles),
-            targets: None,
+            targets,
         });
     }
+    let (weights, extras) = match &model.morph {
+        Some(m) => (Some(vec![0.0]), serde_json::value::RawValue::from_string(format!(r#"{{"targetNames":["{}"]}}"#, m.name)).ok()),
+        None => (None, None),
+    };
     let mesh = b.root.push(json::Mesh {
         extensions: None,
-        extras: Default::default(),
+        extras,
         name: Some(model.name.to_owned()),
         primitives: prims,
-        weights: None,
+        weights,
     });
     let mut mesh_n = node(model.mesh_node);
     mesh_n.mesh = Some(mesh);
@@ -319,6 +351,19 @@ pub fn build(
                 interpolation: Checked::Valid(interpolation),
                 output,
             });
+        }
+        // The morph target's weight: 0 → 1 → 0 over the clip.
+        if model.morph.as_ref().is_some_and(|m| m.clip == clip.name) {
+            let d = clip.duration();
+            let input = b.times(&[0.0, d / 2.0, d]);
+            let output = b.accessor(Data::F32(&[0.0, 1.0, 0.0]), Type::Scalar, None, false);
+            channels.push(Channel {
+                sampler: Index::new(samplers.len() as u32),
+                target: Target { extensions: None, extras: Default::default(), node: Index::new(mesh_node), path: Checked::Valid(Property::MorphTargetWeights) },
+                extensions: None,
+                extras: Default::default(),
+            });
+            samplers.push(Sampler { extensions: None, extras: Default::default(), input, interpolation: Checked::Valid(json::animation::Interpolation::Linear), output });
         }
         b.root.push(json::Animation {
             extensions: None,

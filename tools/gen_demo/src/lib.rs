@@ -64,6 +64,8 @@ const DEMO: Model<'static> = Model {
             roughness: 0.6,
         },
     ],
+    // The chest breathes in Idle.
+    morph: Some(document::Morph { name: "breathe", joint: skeleton::CHEST, amplitude_m: 0.012, clip: "Idle" }),
 };
 
 /// Generates the demo character as GLB bytes.

@@ -230,6 +230,7 @@ pub const MODEL: Model<'static> = Model {
     skin: "RobotSkin",
     mesh_node_translation: None,
     materials: &MATERIALS,
+    morph: None,
 };
 
 /// Left/right joint pairs, for mirroring the limbs' geometry.
