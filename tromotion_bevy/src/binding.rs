@@ -266,7 +266,18 @@ pub fn bind_characters(
             let mut queue = VecDeque::from([entity]);
             while let Some(e) = queue.pop_front() {
                 if morph_weights.contains(e) && names.get(e).is_ok_and(|n| wanted.iter().any(|w| w == n.as_str())) {
-                    morphs.push(crate::morph::MorphBinding { entity: e, curves: curves.clone() });
+                    // The nearest joint above the mesh node (its own, for a joint).
+                    let nodes = &gltf.import.skeletons[skin].joint_nodes;
+                    let mut at = Some(node.node);
+                    let mut joint = None;
+                    while let Some(n) = at {
+                        if let Some(j) = nodes.iter().position(|&x| x == n) {
+                            joint = Some(j);
+                            break;
+                        }
+                        at = gltf.import.nodes[n].parent;
+                    }
+                    morphs.push(crate::morph::MorphBinding { entity: e, curves: curves.clone(), defaults: node.default_weights.clone(), joint });
                     break;
                 }
                 if let Ok(c) = children.get(e) {

@@ -3,8 +3,11 @@
 //! written to the Bevy [`MorphWeights`] of the character's mesh nodes, only
 //! when a value changed.
 //!
-//! Across layers, the top-most layer whose playing clips have the curve
-//! gives its value (an upper-body or face layer overrides the base layer's).
+//! Across layers the weights blend as poses do
+//! ([`StateMachineInstance::layered_curve_value`](tromotion_core::state_machine::StateMachineInstance::layered_curve_value)):
+//! override layers lerp by their weight × their mask at the joint the mesh
+//! hangs from (so an upper-body layer leaves a body mesh's weights alone),
+//! additive layers add.
 
 use crate::runtime::TroMotionRuntime;
 use bevy::ecs::prelude::*;
@@ -18,6 +21,10 @@ pub(crate) struct MorphBinding {
     pub entity: Entity,
     /// Per target (weight order): its curve in the machine, if any clip has it.
     pub curves: Vec<Option<CurveBinding>>,
+    /// Per target: the weight without animation.
+    pub defaults: Vec<f32>,
+    /// The skeleton joint the mesh hangs from (for layer masks).
+    pub joint: Option<usize>,
 }
 
 /// Marks a bound character with morph weights to write.
@@ -37,8 +44,8 @@ pub fn write_morph_weights(characters: Query<&TroMotionRuntime, With<WriteMorphW
             let mut changed = false;
             for (k, curve) in binding.curves.iter().enumerate() {
                 let Some(curve) = curve else { continue };
-                let value = (0..machine.layer_count()).rev().find_map(|layer| instance.curve_value(machine, layer, curve));
-                if let (Some(v), Some(slot)) = (value, w.bypass_change_detection().weights_mut().get_mut(k)) {
+                let v = instance.layered_curve_value(machine, curve, binding.defaults.get(k).copied().unwrap_or(0.0), binding.joint);
+                if let Some(slot) = w.bypass_change_detection().weights_mut().get_mut(k) {
                     if *slot != v {
                         *slot = v;
                         changed = true;

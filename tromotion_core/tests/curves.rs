@@ -74,3 +74,40 @@ fn curve_values_follow_the_playing_clips() {
     // Another layer or a missing one.
     assert_eq!(instance.curve_value(&machine, 7, &contact), None);
 }
+
+/// Curves layer as poses do (morph target weights): the base layer's value,
+/// an override layer lerping by weight × its mask at the mesh's joint, an
+/// additive layer adding.
+#[test]
+fn layered_curve_values_blend_like_poses() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/character.glb");
+    let import = import_file::<GlamBackend>(path, &ImportOptions::default()).unwrap();
+    let skeleton = import.skeletons[0].skeleton.clone();
+    let constant = |name: &str, v: f32| {
+        let mut raw = RawClip::<GlamBackend>::new(name, 1.0);
+        raw.curves.push(RawFloatCurve { name: "smile".into(), interpolation: Interpolation::Linear, times: vec![0.0, 1.0], values: vec![v, v] });
+        raw.build(skeleton.joint_count()).unwrap()
+    };
+    let clips = vec![constant("Base", 0.2), constant("Face", 1.0), constant("Extra", 0.1)];
+    let text = r#"(
+        masks: { "Upper": (entries: [(joint: "spine")]) },
+        layers: [
+            (name: "base", initial: "A", states: [(name: "A", motion: Clip((clip: "Base", loop_mode: Repeat)))]),
+            (name: "face", weight: 0.5, mask: "Upper", initial: "B", states: [(name: "B", motion: Clip((clip: "Face", loop_mode: Repeat)))]),
+            (name: "add", blend: Additive, initial: "C", states: [(name: "C", motion: Clip((clip: "Extra", loop_mode: Repeat)))]),
+        ],
+    )"#;
+    let machine = StateMachine::from_ron(text, "layers.sm.ron", &skeleton, &clips).unwrap();
+    let smile = machine.bind_curve("smile").unwrap();
+    let mut instance = StateMachineInstance::new(&machine);
+    let mut events = EventBuffer::with_capacity(16);
+    instance.update(&machine, &skeleton, 0.1, &mut events);
+    let (head, thigh) = (skeleton.joint_index("head").unwrap(), skeleton.joint_index("thigh.L").unwrap());
+    let at = |joint| instance.layered_curve_value(&machine, &smile, 0.0, joint);
+    // Under the mask: 0.2 + (1 - 0.2) × 0.5 = 0.6, then + 0.1.
+    assert!((at(Some(head)) - 0.7).abs() < 1e-6, "{}", at(Some(head)));
+    // Outside it the face layer does not count: 0.2 + 0.1.
+    assert!((at(Some(thigh)) - 0.3).abs() < 1e-6, "{}", at(Some(thigh)));
+    // No joint: masks ignored.
+    assert!((at(None) - 0.7).abs() < 1e-6);
+}

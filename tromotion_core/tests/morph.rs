@@ -145,3 +145,21 @@ fn robot_face_weights_match_the_accessor_and_play_through_a_state_machine() {
         assert!((v - curve.sample(t.min(first.duration_seconds()))).abs() < 1e-4, "t={t}: {v}");
     }
 }
+
+#[test]
+fn retargeting_renames_morph_curves_by_mesh() {
+    let (skeleton, clips) = support::demo_rig();
+    let idle = clips.iter().find(|c| c.name() == "Idle").unwrap();
+    let breathe = morph_curve_name("CharacterMesh", "breathe");
+    assert!(idle.curve_index(&breathe).is_some(), "the demo's Idle animates its breathe target");
+    // Onto a copy of the same rig whose mesh node is called `Body`.
+    let raw = retarget::RawRetargetMap::by_name().with_morph_mesh("CharacterMesh", "Body");
+    let map = raw.build(&skeleton, &skeleton).unwrap();
+    let baked = retarget::retarget_clip(&map, &skeleton, &skeleton, idle).unwrap().build(skeleton.joint_count()).unwrap();
+    let renamed = morph_curve_name("Body", "breathe");
+    assert!(baked.curve_index(&breathe).is_none() && baked.curve_index(&renamed).is_some(), "{:?}", baked.curves().iter().map(|c| c.name()).collect::<Vec<_>>());
+    let (a, b) = (&idle.curves()[idle.curve_index(&breathe).unwrap()], &baked.curves()[baked.curve_index(&renamed).unwrap()]);
+    for t in [0.0, 0.5, 1.0] {
+        assert_eq!(a.sample(t), b.sample(t));
+    }
+}

@@ -164,6 +164,8 @@ pub struct MorphNode {
     pub name: String,
     /// Target names in weight order (`extras.targetNames`, else indices).
     pub targets: Vec<String>,
+    /// The mesh's default weights (`mesh.weights`, else 0).
+    pub default_weights: Vec<f32>,
 }
 
 /// A glTF node, for tools that need the whole scene (not only skeletons).
@@ -400,7 +402,8 @@ pub fn import_document<M: MathBackend>(document: &::gltf::Document, buffers: &[&
         .filter_map(|node| {
             let mesh = node.mesh()?;
             let count = mesh.primitives().next().map_or(0, |p| p.morph_targets().len());
-            (count > 0).then(|| MorphNode { node: node.index(), name: nodes[node.index()].name.clone(), targets: animation::target_names(&mesh, count) })
+            let default_weights = (0..count).map(|t| mesh.weights().and_then(|w| w.get(t)).copied().unwrap_or(0.0)).collect();
+            (count > 0).then(|| MorphNode { node: node.index(), name: nodes[node.index()].name.clone(), targets: animation::target_names(&mesh, count), default_weights })
         })
         .collect();
     Ok(GltfImport { skeletons, clips, meshes, warnings, nodes, scene_roots, morph_nodes })

@@ -163,6 +163,15 @@ pub fn retarget_clip_with<M: MathBackend>(
     let mut out = RawClip::new(raw.name.clone(), raw.duration_seconds);
     out.events = raw.events.clone();
     out.curves = raw.curves.clone();
+    // Morph curves of a source mesh take the target mesh's name.
+    for curve in &mut out.curves {
+        for (from, to) in &map.morph_meshes {
+            if let Some(target) = curve.name.strip_prefix(&format!("morph:{from}/")) {
+                curve.name = crate::morph_curve_name(to, target);
+                break;
+            }
+        }
+    }
     out.loop_mode = raw.loop_mode;
     let mut scratch = source.rest_pose().to_vec();
     for (j, plan) in rotation_plans {

@@ -349,6 +349,7 @@ pub(crate) fn build_map<M: MathBackend>(
         hips: hips as u16,
         hip_scale: k,
         by_source,
+        morph_meshes: Vec::new(),
     })
 }
 

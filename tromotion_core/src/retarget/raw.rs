@@ -58,9 +58,20 @@ pub struct RawRetargetMap {
     /// away from rest. Default off: relative to B's own rest pose.
     #[serde(default, skip_serializing_if = "core::ops::Not::not")]
     pub align_bone_directions: bool,
+    /// Morph meshes `(source node name, target node name)`: baked clips'
+    /// morph curves (`morph:<node>/<target>`) of a source mesh are renamed to
+    /// the target mesh's; target names carry over as they are (meshes that
+    /// share a blend-shape set, e.g. ARKit names). Other curves are kept.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub morph_meshes: Vec<(String, String)>,
 }
 
 impl RawRetargetMap {
+    /// Renames the morph curves of source mesh node `source` to target mesh node `target` when baking.
+    pub fn with_morph_mesh(mut self, source: impl Into<String>, target: impl Into<String>) -> Self {
+        self.morph_meshes.push((source.into(), target.into()));
+        self
+    }
     /// An empty map (add pairs, or enable name matching).
     pub fn new() -> Self {
         Self::default()
@@ -168,7 +179,9 @@ impl RawRetargetMap {
         };
         let root = named(&self.root, "root")?;
         let hips = named(&self.hips, "hips")?;
-        super::build::build_map(source, target, sources, root, hips, self.hip_scale, self.align_bone_directions)
+        let mut map = super::build::build_map(source, target, sources, root, hips, self.hip_scale, self.align_bone_directions)?;
+        map.morph_meshes = self.morph_meshes.clone();
+        Ok(map)
     }
 }
 

@@ -121,6 +121,8 @@ pub struct RetargetMap<M: MathBackend = GlamBackend> {
     pub(crate) hip_scale: f32,
     /// Source joint name → the first target joint following it.
     pub(crate) by_source: HashMap<String, u16>,
+    /// Morph mesh renames `(source node, target node)` applied when baking.
+    pub(crate) morph_meshes: Vec<(String, String)>,
 }
 
 impl<M: MathBackend> RetargetMap<M> {

@@ -83,3 +83,33 @@ impl<M: MathBackend> StateMachineInstance<M> {
         }
     }
 }
+
+impl<M: MathBackend> StateMachineInstance<M> {
+    /// The value of `curve` over all layers, as a pose blends (how morph
+    /// target weights layer): from `default`, each layer whose playing clips
+    /// have the curve, bottom to top, weighted by its `weight` × its mask at
+    /// `joint` (the joint the curve's mesh hangs from; masks are ignored
+    /// when `None`): an override layer lerps towards its value, an additive
+    /// layer adds it (its clips' curves are deltas). The base layer replaces
+    /// `default` entirely.
+    pub fn layered_curve_value(&self, machine: &StateMachine<M>, curve: &CurveBinding, default: f32, joint: Option<usize>) -> f32 {
+        let mut value = default;
+        for (index, layer) in machine.layers.iter().enumerate() {
+            let Some(v) = self.curve_value(machine, index, curve) else { continue };
+            if index == 0 {
+                value = v;
+                continue;
+            }
+            let mask = match (&layer.mask, joint) {
+                (Some(mask), Some(j)) => mask.weights().get(j).copied().unwrap_or(0.0),
+                _ => 1.0,
+            };
+            let w = layer.weight * mask;
+            value = match layer.blend {
+                super::definition::LayerBlend::Override => value + (v - value) * w,
+                super::definition::LayerBlend::Additive => value + v * w,
+            };
+        }
+        value
+    }
+}
