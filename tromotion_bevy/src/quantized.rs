@@ -67,6 +67,7 @@ impl AssetReader for DequantizingAssetReader {
 /// adding `AssetPlugin` / `DefaultPlugins`.
 pub fn register_dequantizing_asset_source(app: &mut App, path: &str) {
     let root = path.to_owned();
-    let source = AssetSourceBuilder::platform_default(path, None).with_reader(move || Box::new(DequantizingAssetReader::new(AssetSource::get_default_reader(root.clone())())));
+    let source = AssetSourceBuilder::platform_default(path, None)
+        .with_reader(move || Box::new(DequantizingAssetReader::new(AssetSource::get_default_reader(root.clone())())));
     app.register_asset_source(AssetSourceId::Default, source);
 }

@@ -40,7 +40,8 @@ fn animated_props_and_root_nodes_are_written_in_every_mode() {
     let mut app = app_with(&dir, false);
     let text = r#"(layers: [(name: "base", initial: "Idle", states: [(name: "Idle", motion: Clip((clip: "Idle", loop_mode: Repeat)))])])"#;
     let definition = StateMachineDefinition::from_ron(text, "props.sm.ron").unwrap();
-    let machine = app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset { definition: Arc::new(definition), path: "props.sm.ron".into() });
+    let machine =
+        app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset { definition: Arc::new(definition), path: "props.sm.ron".into() });
     let start = Transform::from_xyz(1.0, 0.0, -2.0);
     let modes = [WritebackMode::SkinMatrices, WritebackMode::GlobalTransforms, WritebackMode::Transforms];
     let characters: Vec<Entity> = modes.iter().map(|&m| spawn_with_machine(&mut app, "props.glb", machine.clone(), start, |a| a.writeback = m)).collect();
@@ -61,7 +62,13 @@ fn animated_props_and_root_nodes_are_written_in_every_mode() {
             // The channel: y 0.1 → 0.4 → 0.1 over 2 s, looping with the clip.
             let (m, instance) = rt.character().state_machine().unwrap();
             let t = instance.layer_status(0).unwrap().normalized_time.fract() as f32 * m.clips()[0].duration_seconds();
-            let expected_y = if t <= 1.0 { 0.1 + 0.3 * t } else if t <= 2.0 { 0.4 - 0.3 * (t - 1.0) } else { 0.1 };
+            let expected_y = if t <= 1.0 {
+                0.1 + 0.3 * t
+            } else if t <= 2.0 {
+                0.4 - 0.3 * (t - 1.0)
+            } else {
+                0.1
+            };
             // The prop's animated local, below the (animated) hand, in the core...
             let hand = rt.skeleton().joint_index("hand.R").unwrap();
             let y = (rt.model_matrices()[hand].inverse() * rt.model_matrices()[prop_joint]).w_axis.y;

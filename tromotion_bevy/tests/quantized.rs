@@ -51,7 +51,8 @@ fn a_quantized_character_plays_and_skins_like_its_original() {
     let dir = temp_dir("quantized");
     std::fs::create_dir_all(dir.join("demo")).unwrap();
     let original = std::fs::read(assets_dir().join("demo/character.glb")).unwrap();
-    let (quantized, step) = quantize_glb(&original, QuantizedType { component: 5123, normalized: false }, Some(QuantizedType { component: 5122, normalized: true })).unwrap();
+    let (quantized, step) =
+        quantize_glb(&original, QuantizedType { component: 5123, normalized: false }, Some(QuantizedType { component: 5122, normalized: true })).unwrap();
     std::fs::write(dir.join("demo/character.glb"), &original).unwrap();
     std::fs::write(dir.join("quantized.glb"), &quantized).unwrap();
     std::fs::copy(assets_dir().join("demo/character.sm.ron"), dir.join("demo/character.sm.ron")).unwrap();

@@ -41,7 +41,13 @@ pub struct MocapFile<'a> {
 impl<'a> MocapFile<'a> {
     /// A BVH import.
     pub fn bvh(bvh: &'a BvhImport) -> Self {
-        Self { kind: "BVH", skeleton: &bvh.skeleton, clips: std::slice::from_ref(&bvh.clip), channels: Some(&bvh.channels), sample_rate_hz: 1.0 / bvh.frame_time_seconds as f64 }
+        Self {
+            kind: "BVH",
+            skeleton: &bvh.skeleton,
+            clips: std::slice::from_ref(&bvh.clip),
+            channels: Some(&bvh.channels),
+            sample_rate_hz: 1.0 / bvh.frame_time_seconds as f64,
+        }
     }
 }
 
@@ -61,10 +67,24 @@ pub fn info_text(file: &str, motion: &MocapFile) -> String {
         Some(channels) => {
             let n: usize = channels.iter().map(Vec::len).sum();
             let frames = motion.clips.first().map_or(0, |c| (c.duration_seconds() as f64 * motion.sample_rate_hz).round() as usize + 1);
-            let _ = writeln!(s, "{file}: {}, {} joints, {n} channels, {frames} frames at {:.6} s ({:.2} Hz)", motion.kind, skeleton.joint_count(), 1.0 / motion.sample_rate_hz, motion.sample_rate_hz);
+            let _ = writeln!(
+                s,
+                "{file}: {}, {} joints, {n} channels, {frames} frames at {:.6} s ({:.2} Hz)",
+                motion.kind,
+                skeleton.joint_count(),
+                1.0 / motion.sample_rate_hz,
+                motion.sample_rate_hz
+            );
         }
         None => {
-            let _ = writeln!(s, "{file}: {}, {} joints, {} clips sampled at {:.2} Hz", motion.kind, skeleton.joint_count(), motion.clips.len(), motion.sample_rate_hz);
+            let _ = writeln!(
+                s,
+                "{file}: {}, {} joints, {} clips sampled at {:.2} Hz",
+                motion.kind,
+                skeleton.joint_count(),
+                motion.clips.len(),
+                motion.sample_rate_hz
+            );
         }
     }
     for j in 0..skeleton.joint_count() {
@@ -78,7 +98,11 @@ pub fn info_text(file: &str, motion: &MocapFile) -> String {
         let channels = match motion.channels {
             Some(c) => {
                 let list: Vec<String> = c[j].iter().map(channel_name).collect();
-                if list.is_empty() { "  no channels".to_owned() } else { format!("  {}", list.join(" ")) }
+                if list.is_empty() {
+                    "  no channels".to_owned()
+                } else {
+                    format!("  {}", list.join(" "))
+                }
             }
             None => String::new(),
         };
@@ -112,7 +136,9 @@ pub fn sample_report(file: &str, bytes: &[u8], motion: &MocapFile, clip: Option<
     let mut samples = Vec::new();
     for token in times {
         let t = loop_mode.clip_time(token.seconds(duration), duration);
-        SamplingJob { skeleton, clip, time_seconds: t as f32, loop_mode: LoopMode::Once, context: &mut context, output: &mut pose }.run().map_err(|e| e.to_string())?;
+        SamplingJob { skeleton, clip, time_seconds: t as f32, loop_mode: LoopMode::Once, context: &mut context, output: &mut pose }
+            .run()
+            .map_err(|e| e.to_string())?;
         LocalToModelJob { skeleton, input: &pose, output: &mut model }.run().map_err(|e| e.to_string())?;
         samples.push(json!({ "time": token.seconds(duration), "clip_time": t, "world_matrices": model.iter().map(mat).collect::<Vec<_>>() }));
     }

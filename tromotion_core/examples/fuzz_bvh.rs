@@ -13,8 +13,38 @@ use tromotion_core::*;
 const CHAIN: &str = "HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n\tJOINT Left Leg\n\t{\n\t\tOFFSET 0 -2 0\n\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0 -3 0\n\t\t}\n\t}\n\tJOINT Spine\n\t{\n\t\tOFFSET 0 1 0\n\t\tCHANNELS 2 Yrotation Xposition\n\t}\n}\nMOTION\nFrames: 3\nFrame Time: 0.0333333\n1 2 3 30 45 60 0 0 0 5 0.1\n4 5 6 0 0 0 90 0 0 -5 0.2\n7 8 9 10 20 30 40 50 60 70 0.3\n";
 
 const TOKENS: &[&str] = &[
-    "{", "}", "ROOT", "JOINT", "End Site", "OFFSET", "CHANNELS", "CHANNELS 0", "CHANNELS 3", "CHANNELS 6", "Xposition", "Zrotation", "Wrotation", "MOTION", "Frames:", "Frames: 0",
-    "Frames: 99999999999999999999", "Frame Time:", "Frame Time: 0", "NaN", "inf", "-0", "1e39", "1e-45", "\n", "\r\n", "\t", " ", "0", "-1", "\u{feff}", "é",
+    "{",
+    "}",
+    "ROOT",
+    "JOINT",
+    "End Site",
+    "OFFSET",
+    "CHANNELS",
+    "CHANNELS 0",
+    "CHANNELS 3",
+    "CHANNELS 6",
+    "Xposition",
+    "Zrotation",
+    "Wrotation",
+    "MOTION",
+    "Frames:",
+    "Frames: 0",
+    "Frames: 99999999999999999999",
+    "Frame Time:",
+    "Frame Time: 0",
+    "NaN",
+    "inf",
+    "-0",
+    "1e39",
+    "1e-45",
+    "\n",
+    "\r\n",
+    "\t",
+    " ",
+    "0",
+    "-1",
+    "\u{feff}",
+    "é",
 ];
 
 struct Rng(u64);
@@ -101,7 +131,9 @@ fn main() {
                 let mut model = vec![glam::Mat4::IDENTITY; skeleton.joint_count()];
                 let mut context = SamplingContext::for_clip(&import.clip);
                 for t in [0.0, 0.05, 1e6, -1.0] {
-                    SamplingJob { skeleton, clip: &import.clip, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut context, output: &mut pose }.run().unwrap();
+                    SamplingJob { skeleton, clip: &import.clip, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut context, output: &mut pose }
+                        .run()
+                        .unwrap();
                     LocalToModelJob { skeleton, input: &pose, output: &mut model }.run().unwrap();
                 }
                 true

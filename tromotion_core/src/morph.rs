@@ -69,7 +69,13 @@ pub struct MorphTargets<M: MathBackend = GlamBackend> {
 
 impl<M: MathBackend> MorphTargets<M> {
     /// Checks the offsets against a mesh of `vertex_count` vertices.
-    pub fn new(vertex_count: usize, names: Vec<String>, default_weights: Vec<f32>, positions: Vec<Vec<M::Vec3>>, normals: Option<Vec<Vec<M::Vec3>>>) -> Result<Self, MorphTargetsError> {
+    pub fn new(
+        vertex_count: usize,
+        names: Vec<String>,
+        default_weights: Vec<f32>,
+        positions: Vec<Vec<M::Vec3>>,
+        normals: Option<Vec<Vec<M::Vec3>>>,
+    ) -> Result<Self, MorphTargetsError> {
         let n = positions.len();
         if names.len() != n || default_weights.len() != n || normals.as_ref().is_some_and(|v| v.len() != n) {
             return Err(MorphTargetsError::Counts { targets: n, names: names.len(), weights: default_weights.len() });
@@ -81,10 +87,17 @@ impl<M: MathBackend> MorphTargets<M> {
             }
             if let Some(nrm) = normals.as_ref().map(|v| &v[t]) {
                 if nrm.len() != vertex_count {
-                    return Err(MorphTargetsError::LengthMismatch { target: t, name: name(), what: "normal offsets", actual: nrm.len(), expected: vertex_count });
+                    return Err(MorphTargetsError::LengthMismatch {
+                        target: t,
+                        name: name(),
+                        what: "normal offsets",
+                        actual: nrm.len(),
+                        expected: vertex_count,
+                    });
                 }
             }
-            let finite = p.iter().chain(normals.as_ref().map_or(&[][..], |v| &v[t][..])).all(|&v| crate::math::generic::vec3_is_finite::<M>(v)) && default_weights[t].is_finite();
+            let finite = p.iter().chain(normals.as_ref().map_or(&[][..], |v| &v[t][..])).all(|&v| crate::math::generic::vec3_is_finite::<M>(v))
+                && default_weights[t].is_finite();
             if !finite {
                 return Err(MorphTargetsError::NonFinite { target: t, name: name() });
             }

@@ -128,6 +128,10 @@ fn cmu_walk_retargets_onto_gltf_characters_with_planted_feet() {
         let hips_a = |t: f32| model(a, &support::sample_fresh(a, &bvh.clip, t, LoopMode::Once))[ha].w_axis;
         let hips_b = |t: f32| model(b, &support::sample_fresh(b, &baked, t, LoopMode::Once))[hb].w_axis;
         let (travel_a, travel_b) = ((hips_a(d) - hips_a(0.0)).truncate(), (hips_b(d) - hips_b(0.0)).truncate());
-        assert!((travel_b - map.hip_scale() * travel_a).length() <= 0.01 * travel_b.length(), "{name}: hips travel {travel_b} vs {}", map.hip_scale() * travel_a);
+        assert!(
+            (travel_b - map.hip_scale() * travel_a).length() <= 0.01 * travel_b.length(),
+            "{name}: hips travel {travel_b} vs {}",
+            map.hip_scale() * travel_a
+        );
     }
 }

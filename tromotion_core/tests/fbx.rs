@@ -55,7 +55,10 @@ fn pab_walk_retargets_onto_gltf_characters() {
         let map = raw.with_bone_alignment().build(a, b).unwrap();
         let baked = retarget_clip(&map, a, b, clip).unwrap().build(b.joint_count()).unwrap();
         let m = walk_metrics(a, clip, b, &map, [("LeftFoot", foot[0]), ("RightFoot", foot[1])]);
-        println!("{name}: {} contact steps in {} phases, drift per phase max {:.4} (target leg {:.3}), rotations {:.1e}", m.contacts, m.phases, m.drift_max, m.target_leg, m.worst_rotation);
+        println!(
+            "{name}: {} contact steps in {} phases, drift per phase max {:.4} (target leg {:.3}), rotations {:.1e}",
+            m.contacts, m.phases, m.drift_max, m.target_leg, m.worst_rotation
+        );
         assert!(m.worst_rotation <= 1e-3, "{name}: {}", m.worst_rotation);
         for k in 0..20 {
             let pose = support::sample_fresh(b, &baked, k as f32 * 0.07, LoopMode::Once);

@@ -90,7 +90,9 @@ fn morphed_skinning_validates_its_inputs() {
     let targets = mesh.morph_targets.as_ref().unwrap();
     let matrices = vec![glam::Mat4::IDENTITY; 3];
     let mut out = vec![glam::Vec3::ZERO; 3];
-    let run = |weights: &[f32], out: &mut [glam::Vec3]| MorphedSkinningJob { skinning_matrices: &matrices, mesh: &mesh.mesh, targets, weights, out_positions: out, out_normals: None }.run();
+    let run = |weights: &[f32], out: &mut [glam::Vec3]| {
+        MorphedSkinningJob { skinning_matrices: &matrices, mesh: &mesh.mesh, targets, weights, out_positions: out, out_normals: None }.run()
+    };
     assert!(matches!(run(&[], &mut out), Err(JobError::LengthMismatch { what: "morph weights", .. })));
     assert!(matches!(run(&[f32::NAN], &mut out), Err(JobError::NonFinite { what: "morph weight", .. })));
     assert!(matches!(run(&[1.0], &mut out[..2]), Err(JobError::LengthMismatch { .. })));
@@ -157,7 +159,11 @@ fn retargeting_renames_morph_curves_by_mesh() {
     let map = raw.build(&skeleton, &skeleton).unwrap();
     let baked = retarget::retarget_clip(&map, &skeleton, &skeleton, idle).unwrap().build(skeleton.joint_count()).unwrap();
     let renamed = morph_curve_name("Body", "breathe");
-    assert!(baked.curve_index(&breathe).is_none() && baked.curve_index(&renamed).is_some(), "{:?}", baked.curves().iter().map(|c| c.name()).collect::<Vec<_>>());
+    assert!(
+        baked.curve_index(&breathe).is_none() && baked.curve_index(&renamed).is_some(),
+        "{:?}",
+        baked.curves().iter().map(|c| c.name()).collect::<Vec<_>>()
+    );
     let (a, b) = (&idle.curves()[idle.curve_index(&breathe).unwrap()], &baked.curves()[baked.curve_index(&renamed).unwrap()]);
     for t in [0.0, 0.5, 1.0] {
         assert_eq!(a.sample(t), b.sample(t));

@@ -50,7 +50,10 @@ fn quantized_positions_and_normals_skin_like_the_original_within_the_step() {
         // Half a step per axis (√3/2 step in length), plus f32 rounding.
         assert!(worst_p <= 0.87 * step + 1e-5, "type {component} normalized {normalized}: worst vertex {worst_p}, step {step}");
         assert!(worst_n <= 2.0 / normal_levels + 1e-4, "normals {:?}: worst {worst_n}", normals);
-        println!("POSITION {component} normalized {normalized}: step {step:.2e}, worst skinned vertex {worst_p:.2e}; NORMAL {}: worst {worst_n:.2e}", normals.component);
+        println!(
+            "POSITION {component} normalized {normalized}: step {step:.2e}, worst skinned vertex {worst_p:.2e}; NORMAL {}: worst {worst_n:.2e}",
+            normals.component
+        );
     }
 }
 
@@ -79,7 +82,11 @@ fn rotation_outputs_in_every_normalized_integer_type_sample_as_floats() {
         let mut bytes = Vec::new();
         for v in [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, s, c] {
             let q = (v * levels).round() as i64;
-            if size == 1 { bytes.push(q as i8 as u8) } else { bytes.extend_from_slice(&(q as i16 as u16).to_le_bytes()) }
+            if size == 1 {
+                bytes.push(q as i8 as u8)
+            } else {
+                bytes.extend_from_slice(&(q as i16 as u16).to_le_bytes())
+            }
         }
         let at = g.bin.len();
         g.bin.extend_from_slice(&bytes);

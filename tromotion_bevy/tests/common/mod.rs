@@ -12,13 +12,13 @@ use bevy::time::TimeUpdateStrategy;
 use bevy::transform::TransformPlugin;
 use bevy::world_serialization::{WorldAssetRoot, WorldSerializationPlugin};
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 use std::sync::Arc;
+use std::time::Duration;
 use tromotion_bevy::{StateMachineAsset, TroMotionAnimator, TroMotionGltf, TroMotionPlugin, TroMotionRuntime, TroMotionSystems};
-use tromotion_core::gltf::{import_file, ImportOptions};
 use tromotion_core::character::{CharacterRuntime, FrameInput};
+use tromotion_core::gltf::{import_file, ImportOptions};
 use tromotion_core::state_machine::{StateMachine, StateMachineInstance};
-use tromotion_core::{GlamBackend, RootMotion, Skeleton, JointTransform as Pose};
+use tromotion_core::{GlamBackend, JointTransform as Pose, RootMotion, Skeleton};
 
 /// The frame time every test app uses.
 pub const DT: f64 = 1.0 / 60.0;
@@ -77,7 +77,13 @@ pub fn spawn_character(app: &mut App, glb: &str, machine: &str, transform: Trans
 }
 
 /// Like [`spawn_character`] with an already created machine handle.
-pub fn spawn_with_machine(app: &mut App, glb: &str, machine: Handle<StateMachineAsset>, transform: Transform, configure: impl FnOnce(&mut TroMotionAnimator)) -> Entity {
+pub fn spawn_with_machine(
+    app: &mut App,
+    glb: &str,
+    machine: Handle<StateMachineAsset>,
+    transform: Transform,
+    configure: impl FnOnce(&mut TroMotionAnimator),
+) -> Entity {
     let server = app.world().resource::<AssetServer>().clone();
     let scene = server.load(GltfAssetLabel::Scene(0).from_asset(glb.to_owned()));
     let gltf: Handle<TroMotionGltf> = server.load(glb.to_owned());
@@ -106,7 +112,12 @@ pub fn bind(app: &mut App, characters: &[Entity]) {
         .map(|&e| {
             let a = animator(app, e);
             let scene = app.world().get::<Children>(e).is_some();
-            format!("{e}: error {:?}, glTF {:?}, machine {:?}, scene spawned {scene}", a.error(), server.load_state(a.gltf.id()), server.load_state(a.machine.id()))
+            format!(
+                "{e}: error {:?}, glTF {:?}, machine {:?}, scene spawned {scene}",
+                a.error(),
+                server.load_state(a.gltf.id()),
+                server.load_state(a.machine.id())
+            )
         })
         .collect();
     panic!("characters not bound after 200 frames: {}", errors.join("; "));
@@ -352,7 +363,8 @@ pub fn push_f32_accessor(json: &mut serde_json::Value, bin: &mut Vec<u8>, floats
 /// channel on `node`'s `path` to the animation named `animation`.
 pub fn add_channel(json: &mut serde_json::Value, bin: &mut Vec<u8>, animation: &str, node: usize, path: &str, times: &[f32], ty: &str, values: &[f32]) {
     let max = times.iter().cloned().fold(0.0, f32::max);
-    let input = push_f32_accessor(json, bin, times, serde_json::json!({ "componentType": 5126, "count": times.len(), "type": "SCALAR", "min": [0.0], "max": [max] }));
+    let input =
+        push_f32_accessor(json, bin, times, serde_json::json!({ "componentType": 5126, "count": times.len(), "type": "SCALAR", "min": [0.0], "max": [max] }));
     let count = if ty == "SCALAR" { values.len() } else { values.len() / if ty == "VEC4" { 4 } else { 3 } };
     let output = push_f32_accessor(json, bin, values, serde_json::json!({ "componentType": 5126, "count": count, "type": ty }));
     let anim = json["animations"].as_array_mut().unwrap().iter_mut().find(|a| a["name"] == animation).unwrap();

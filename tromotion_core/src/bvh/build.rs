@@ -63,7 +63,11 @@ pub(crate) fn build<M: MathBackend>(doc: &Document, file: &str, options: &BvhOpt
             continue;
         }
         let o = j.offset;
-        let rest = JointTransform { translation: M::vec3((o[0] * scale) as f32, (o[1] * scale) as f32, (o[2] * scale) as f32), rotation: M::quat_identity(), scale: M::vec3(1.0, 1.0, 1.0) };
+        let rest = JointTransform {
+            translation: M::vec3((o[0] * scale) as f32, (o[1] * scale) as f32, (o[2] * scale) as f32),
+            rotation: M::quat_identity(),
+            scale: M::vec3(1.0, 1.0, 1.0),
+        };
         joint_of[i] = Some(raw.add_joint(j.name.clone(), j.parent.and_then(|p| joint_of[p]), rest));
     }
     let skeleton = raw.build().map_err(|source| BvhError::Skeleton { file: file.to_owned(), source })?;
@@ -112,5 +116,9 @@ pub(crate) fn build<M: MathBackend>(doc: &Document, file: &str, options: &BvhOpt
 /// The clip's default name: the file name without its extension.
 fn clip_name(file: &str) -> String {
     let name = std::path::Path::new(file).file_stem().and_then(|s| s.to_str()).unwrap_or(file);
-    if name.is_empty() { "bvh".to_owned() } else { name.to_owned() }
+    if name.is_empty() {
+        "bvh".to_owned()
+    } else {
+        name.to_owned()
+    }
 }

@@ -102,7 +102,14 @@ pub fn import_bvh_slice<M: MathBackend>(bytes: &[u8], file: &str, options: &BvhO
     }
     let text = std::str::from_utf8(bytes).map_err(|e| BvhError::NotText { file: file.to_owned(), byte: e.valid_up_to() })?;
     if !(options.scale.is_finite() && options.scale > 0.0) {
-        return Err(BvhError::OutOfRange { file: file.to_owned(), line: 0, column: 0, what: "BvhOptions::scale", value: options.scale.to_string(), rule: "finite and > 0" });
+        return Err(BvhError::OutOfRange {
+            file: file.to_owned(),
+            line: 0,
+            column: 0,
+            what: "BvhOptions::scale",
+            value: options.scale.to_string(),
+            rule: "finite and > 0",
+        });
     }
     let doc = parse::parse(text, file, options.max_joints)?;
     let (skeleton, clip, file_joints) = build::build::<M>(&doc, file, options)?;

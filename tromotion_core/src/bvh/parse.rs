@@ -128,7 +128,14 @@ impl<'a> Parser<'a> {
     fn parse_number(&self, t: Token<'_>, what: &'static str) -> Result<f64, BvhError> {
         let v: f64 = t.text.parse().map_err(|_| self.syntax(Some(t), what))?;
         if !v.is_finite() || v.abs() > f32::MAX as f64 {
-            return Err(BvhError::OutOfRange { file: self.file.to_owned(), line: t.line, column: t.column, what, value: t.text.to_owned(), rule: "finite f32" });
+            return Err(BvhError::OutOfRange {
+                file: self.file.to_owned(),
+                line: t.line,
+                column: t.column,
+                what,
+                value: t.text.to_owned(),
+                rule: "finite f32",
+            });
         }
         Ok(v)
     }
@@ -183,7 +190,14 @@ pub(crate) fn parse(text: &str, file: &str, max_joints: usize) -> Result<Documen
             return Err(p.syntax(Some(t), if open.is_empty() { "'ROOT' or 'MOTION'" } else { "'JOINT', 'End Site' or '}'" }));
         }
         if joints.len() >= max_joints {
-            return Err(BvhError::OutOfRange { file: file.to_owned(), line: t.line, column: t.column, what: "joint count", value: (joints.len() + 1).to_string(), rule: "BvhOptions::max_joints" });
+            return Err(BvhError::OutOfRange {
+                file: file.to_owned(),
+                line: t.line,
+                column: t.column,
+                what: "joint count",
+                value: (joints.len() + 1).to_string(),
+                rule: "BvhOptions::max_joints",
+            });
         }
         let parent = open.last().copied();
         let name = if end_site {
@@ -226,7 +240,12 @@ pub(crate) fn parse(text: &str, file: &str, max_joints: usize) -> Result<Documen
             let (n, _) = p.count("a channel count", 6)?;
             for _ in 0..n {
                 let t = p.token("a channel name")?;
-                let c = channel(t.text).ok_or_else(|| BvhError::UnknownChannel { file: file.to_owned(), line: t.line, column: t.column, name: t.text.to_owned() })?;
+                let c = channel(t.text).ok_or_else(|| BvhError::UnknownChannel {
+                    file: file.to_owned(),
+                    line: t.line,
+                    column: t.column,
+                    name: t.text.to_owned(),
+                })?;
                 channels.push(c);
             }
         }
@@ -248,7 +267,14 @@ pub(crate) fn parse(text: &str, file: &str, max_joints: usize) -> Result<Documen
     let t = p.token("a frame time")?;
     let frame_time_seconds = p.parse_number(t, "frame time")?;
     if !(frame_time_seconds > 0.0 && frame_time_seconds <= 3600.0) {
-        return Err(BvhError::OutOfRange { file: file.to_owned(), line: t.line, column: t.column, what: "frame time", value: t.text.to_owned(), rule: "0 < seconds <= 3600" });
+        return Err(BvhError::OutOfRange {
+            file: file.to_owned(),
+            line: t.line,
+            column: t.column,
+            what: "frame time",
+            value: t.text.to_owned(),
+            rule: "0 < seconds <= 3600",
+        });
     }
     // Every value takes at least two bytes (a digit and a separator): the
     // reservation never exceeds what the rest of the text can hold.

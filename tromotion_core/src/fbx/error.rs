@@ -41,7 +41,9 @@ pub enum FbxError {
         file: String,
     },
     /// An animation stack is too long to resample.
-    #[error("{file}: animation '{clip}' would need {frames} frames at {fps} fps, more than FbxOptions::max_frames ({limit}); lower the rate or raise the limit")]
+    #[error(
+        "{file}: animation '{clip}' would need {frames} frames at {fps} fps, more than FbxOptions::max_frames ({limit}); lower the rate or raise the limit"
+    )]
     TooManyFrames {
         /// The file name.
         file: String,

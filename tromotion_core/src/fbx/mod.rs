@@ -126,7 +126,17 @@ pub fn import_fbx_slice<M: MathBackend>(bytes: &[u8], file: &str, options: &FbxO
     }
     let mut joint_of = vec![None; nodes.len()];
     let mut raw = RawSkeleton::<M>::new();
-    let name_of = |n: &ufbx::Node| if n.element.name.is_empty() { if n.is_root { "fbx_root".to_owned() } else { format!("node_{}", n.element.element_id) } } else { n.element.name.to_string() };
+    let name_of = |n: &ufbx::Node| {
+        if n.element.name.is_empty() {
+            if n.is_root {
+                "fbx_root".to_owned()
+            } else {
+                format!("node_{}", n.element.element_id)
+            }
+        } else {
+            n.element.name.to_string()
+        }
+    };
     let mut names = std::collections::HashSet::new();
     for n in &order {
         let mut name = name_of(n);
@@ -135,13 +145,22 @@ pub fn import_fbx_slice<M: MathBackend>(bytes: &[u8], file: &str, options: &FbxO
             k += 1;
             name = format!("{}_{k}", name_of(n));
         }
-        let rest = joint_transform::<M>(&n.local_transform).ok_or_else(|| FbxError::NonFinite { file: file.to_owned(), node: name.clone(), clip: "rest pose".into(), time_seconds: 0.0 })?;
+        let rest = joint_transform::<M>(&n.local_transform).ok_or_else(|| FbxError::NonFinite {
+            file: file.to_owned(),
+            node: name.clone(),
+            clip: "rest pose".into(),
+            time_seconds: 0.0,
+        })?;
         let parent = n.parent.as_deref().and_then(|p| joint_of[index_of(p)]);
         joint_of[index_of(n)] = Some(raw.add_joint(name, parent, rest));
     }
     let skeleton = raw.build().map_err(|source| FbxError::Skeleton { file: file.to_owned(), source })?;
 
-    let fps = options.sample_rate_hz.filter(|r| r.is_finite() && *r > 0.0).unwrap_or(if scene.settings.frames_per_second > 0.0 { scene.settings.frames_per_second } else { 30.0 });
+    let fps = options.sample_rate_hz.filter(|r| r.is_finite() && *r > 0.0).unwrap_or(if scene.settings.frames_per_second > 0.0 {
+        scene.settings.frames_per_second
+    } else {
+        30.0
+    });
     let mut clips = Vec::new();
     for stack in scene.anim_stacks.iter() {
         let name = stack.element.name.to_string();
@@ -149,7 +168,13 @@ pub fn import_fbx_slice<M: MathBackend>(bytes: &[u8], file: &str, options: &FbxO
         let span = end - begin;
         let frames_f = (span * fps).round() + 1.0;
         if !frames_f.is_finite() || frames_f > options.max_frames as f64 {
-            return Err(FbxError::TooManyFrames { file: file.to_owned(), clip: name, frames: frames_f.min(u64::MAX as f64) as u64, fps, limit: options.max_frames });
+            return Err(FbxError::TooManyFrames {
+                file: file.to_owned(),
+                clip: name,
+                frames: frames_f.min(u64::MAX as f64) as u64,
+                fps,
+                limit: options.max_frames,
+            });
         }
         let frames = frames_f as usize;
         let times: Vec<f32> = (0..frames).map(|k| ((k as f64 / fps).min(span)) as f32).collect();
@@ -162,7 +187,12 @@ pub fn import_fbx_slice<M: MathBackend>(bytes: &[u8], file: &str, options: &FbxO
             let mut s_values = Vec::with_capacity(times.len());
             for &t in &times {
                 let x = ufbx::evaluate_transform(&stack.anim, n, begin + t as f64);
-                let x = joint_transform::<M>(&x).ok_or_else(|| FbxError::NonFinite { file: file.to_owned(), node: skeleton.joint_names()[j].clone(), clip: name.clone(), time_seconds: t as f64 })?;
+                let x = joint_transform::<M>(&x).ok_or_else(|| FbxError::NonFinite {
+                    file: file.to_owned(),
+                    node: skeleton.joint_names()[j].clone(),
+                    clip: name.clone(),
+                    time_seconds: t as f64,
+                })?;
                 t_values.push(x.translation);
                 r_values.push(x.rotation);
                 s_values.push(x.scale);

@@ -19,7 +19,11 @@ pub struct QuantizedType {
 
 impl QuantizedType {
     fn size(self) -> usize {
-        if self.component <= 5121 { 1 } else { 2 }
+        if self.component <= 5121 {
+            1
+        } else {
+            2
+        }
     }
     fn signed(self) -> bool {
         self.component == 5120 || self.component == 5122
@@ -106,7 +110,8 @@ pub fn quantize_glb(glb: &[u8], positions: QuantizedType, normals: Option<Quanti
     let parsed = ::gltf::binary::Glb::from_slice(glb).map_err(|_| refuse("not a GLB file"))?;
     let mut json: Value = ::gltf::json::deserialize::from_slice(&parsed.json).map_err(|e| refuse(format!("invalid JSON: {e}")))?;
     let mut bin = parsed.bin.as_deref().ok_or_else(|| refuse("no binary chunk"))?.to_vec();
-    let skinned: Vec<(usize, usize)> = json["nodes"].as_array().map_or(Vec::new(), |n| n.iter().filter_map(|n| Some((n["mesh"].as_u64()? as usize, n["skin"].as_u64()? as usize))).collect());
+    let skinned: Vec<(usize, usize)> =
+        json["nodes"].as_array().map_or(Vec::new(), |n| n.iter().filter_map(|n| Some((n["mesh"].as_u64()? as usize, n["skin"].as_u64()? as usize))).collect());
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     let mut prims = Vec::new();
     for &(m, _) in &skinned {
@@ -125,7 +130,8 @@ pub fn quantize_glb(glb: &[u8], positions: QuantizedType, normals: Option<Quanti
     let extent = (0..3).map(|c| hi[c] - lo[c]).fold(0.0, f64::max).max(1e-9);
     let (l, d) = (positions.levels(), if positions.normalized { 1.0 } else { positions.levels() });
     // p = offset + step × q; the stored value is q (or q / levels when normalised).
-    let (step, offset) = if positions.signed() { (extent / (2.0 * l), [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, (lo[2] + hi[2]) / 2.0]) } else { (extent / l, lo) };
+    let (step, offset) =
+        if positions.signed() { (extent / (2.0 * l), [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, (lo[2] + hi[2]) / 2.0]) } else { (extent / l, lo) };
     let s = step * l / d;
     let dequantize = [s, 0.0, 0.0, 0.0, 0.0, s, 0.0, 0.0, 0.0, 0.0, s, 0.0, offset[0], offset[1], offset[2], 1.0];
     let mut done: Vec<(bool, usize, usize)> = Vec::new(); // (is position, old accessor, new accessor)
@@ -174,7 +180,13 @@ pub fn quantize_glb(glb: &[u8], positions: QuantizedType, normals: Option<Quanti
                 bytes.resize(bytes.len() + stride - 3 * nt.size(), 0);
             }
             let view = push_view(&mut json, &mut bin, &bytes, Some(stride));
-            let acc = obj(&[("bufferView", view.into()), ("componentType", nt.component.into()), ("normalized", true.into()), ("count", (values.len() / 3).into()), ("type", "VEC3".into())]);
+            let acc = obj(&[
+                ("bufferView", view.into()),
+                ("componentType", nt.component.into()),
+                ("normalized", true.into()),
+                ("count", (values.len() / 3).into()),
+                ("type", "VEC3".into()),
+            ]);
             let new = push_accessor(&mut json, acc);
             json["meshes"][m]["primitives"][p]["attributes"]["NORMAL"] = new.into();
         }
@@ -196,7 +208,10 @@ pub fn quantize_glb(glb: &[u8], positions: QuantizedType, normals: Option<Quanti
             }
         }
         let view = push_view(&mut json, &mut bin, &bytes, None);
-        let new = push_accessor(&mut json, obj(&[("bufferView", view.into()), ("componentType", 5126.into()), ("count", (old.len() / 16).into()), ("type", "MAT4".into())]));
+        let new = push_accessor(
+            &mut json,
+            obj(&[("bufferView", view.into()), ("componentType", 5126.into()), ("count", (old.len() / 16).into()), ("type", "MAT4".into())]),
+        );
         json["skins"][s]["inverseBindMatrices"] = new.into();
     }
     while bin.len() % 4 != 0 {

@@ -150,7 +150,8 @@ pub fn walk_metrics(a: &Skeleton, clip: &Clip, b: &Skeleton, map: &RetargetMap, 
     // backwards; a root-motion walk keeps it still: then it is the speed).
     let k = map.hip_scale();
     let horizontal = |v: Vec3| Vec3::new(v.x, 0.0, v.z);
-    let mut m = WalkMetrics { contacts: 0, phases: 0, slide_max: 0.0, slide_mean: 0.0, ground_speed_mean: 0.0, drift_max: 0.0, worst_rotation, target_leg: k * leg_a };
+    let mut m =
+        WalkMetrics { contacts: 0, phases: 0, slide_max: 0.0, slide_mean: 0.0, ground_speed_mean: 0.0, drift_max: 0.0, worst_rotation, target_leg: k * leg_a };
     for foot in 0..2 {
         let lowest = positions.iter().map(|p| p[foot].0.y).fold(f32::INFINITY, f32::min);
         let mut drift: Option<Vec3> = None;
@@ -178,4 +179,3 @@ pub fn walk_metrics(a: &Skeleton, clip: &Clip, b: &Skeleton, map: &RetargetMap, 
     m.ground_speed_mean /= m.contacts.max(1) as f32;
     m
 }
-
