@@ -1,7 +1,8 @@
 //! BVH motion capture: the CMU files in `../shared/assets/mocap` import with
 //! the frame counts and durations their licence file states, move plausibly
 //! (the rotation convention keeps both feet on one ground), classify as
-//! humanoids, and retarget onto glTF characters with planted feet.
+//! humanoids, and retarget onto glTF characters (rotations transferred, hips
+//! travelling the scaled path).
 
 mod support;
 
@@ -87,7 +88,7 @@ fn cmu_names_classify_as_a_humanoid() {
 }
 
 #[test]
-fn cmu_walk_retargets_onto_gltf_characters_with_planted_feet() {
+fn cmu_walk_retargets_onto_gltf_characters() {
     let Some(dir) = shared_assets() else { return };
     let bvh = cmu(&dir, "131_01.bvh");
     let a = &bvh.skeleton;

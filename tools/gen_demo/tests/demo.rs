@@ -276,10 +276,19 @@ fn animations() {
         let mut end = 0.0f32;
         for ch in anim.channels() {
             let node = ch.target().node().index();
-            assert!(joint_nodes.contains(&node), "{name} animates a non-joint");
             let interp = ch.sampler().interpolation();
             let prop = ch.target().property();
-            assert_ne!(prop, Property::MorphTargetWeights);
+            if prop == Property::MorphTargetWeights {
+                // Only Idle animates the mesh's `breathe` target: 0 → 1 → 0 over the clip.
+                assert_eq!((name, node), ("Idle", node_named("CharacterMesh")), "{name}: morph weights");
+                let r = ch.reader(|b| Some(&buffers[b.index()]));
+                let times: Vec<f32> = r.read_inputs().unwrap().collect();
+                let ReadOutputs::MorphTargetWeights(w) = r.read_outputs().unwrap() else { panic!("weights") };
+                let w: Vec<f32> = w.into_f32().collect();
+                assert_eq!((times, w), (vec![0.0, duration / 2.0, duration], vec![0.0, 1.0, 0.0]));
+                continue;
+            }
+            assert!(joint_nodes.contains(&node), "{name} animates a non-joint");
             kinds.insert(format!("{interp:?}/{prop:?}"));
             if name == "Wave" {
                 assert!(under_spine(node), "Wave animates a joint below spine");
