@@ -6,6 +6,9 @@
 //! - Space fires the `jump` trigger, E toggles `waving` (the upper-body layer);
 //! - F1 toggles the skeleton debug draw.
 //!
+//! The mouse orbits (left drag) and zooms (wheel); the camera and the ground
+//! take the character's size, so a model in centimetres looks like one in metres.
+//!
 //! The text shows each layer's state and transition progress, the variables,
 //! morph target weights (the chest's `breathe` target, animated in Idle) and
 //! the last animation events. Root motion moves the character; the camera
@@ -102,7 +105,7 @@ fn main() -> AppExit {
         .init_resource::<HudExtra>()
         .init_resource::<RecentEvents>()
         .add_systems(Startup, setup)
-        .add_systems(Update, (generate_clip_player, clip_keys, keyboard_control, wrap_around, follow_camera).chain())
+        .add_systems(Update, (generate_clip_player, clip_keys, keyboard_control, wrap_around, orbit_camera, follow_camera).chain())
         // The text shows this frame's state: after the plugin's update (in
         // PostUpdate), before Bevy lays the text out.
         .add_systems(PostUpdate, (collect_events, update_hud).chain().after(TroMotionSystems::Events).before(bevy::ui::UiSystems::Prepare))

@@ -257,12 +257,30 @@ mod render {
         pub last_error: Option<String>,
     }
 
-    /// The camera, following the player at a distance fitted to its size.
-    #[derive(Component, Debug, Default)]
+    /// The camera, following the player at a distance fitted to its size;
+    /// the mouse orbits (left drag) and zooms (wheel) around it.
+    #[derive(Component, Debug)]
     pub struct FollowCamera {
         /// The character's height, once measured from its bound skeleton.
         pub height: Option<f32>,
+        /// Orbit added by dragging, radians (about the vertical, then up).
+        pub yaw: f32,
+        /// See `yaw`.
+        pub pitch: f32,
+        /// Distance factor set by the wheel (1 = fitted).
+        pub zoom: f32,
     }
+
+    impl Default for FollowCamera {
+        fn default() -> Self {
+            Self { height: None, yaw: 0.0, pitch: 0.0, zoom: 1.0 }
+        }
+    }
+
+    /// The checkered ground; scaled (and lifted) to the character once its
+    /// size is known, so a model in centimetres stands on the same ground.
+    #[derive(Component, Debug, Default)]
+    pub struct Ground;
 
     /// The status text.
     #[derive(Component)]
@@ -295,12 +313,14 @@ mod render {
         let tile = meshes.add(Plane3d::default().mesh().size(2.0, 2.0));
         let light = materials.add(StandardMaterial { base_color: Color::srgb(0.55, 0.58, 0.55), perceptual_roughness: 0.9, ..default() });
         let dark = materials.add(StandardMaterial { base_color: Color::srgb(0.35, 0.38, 0.36), perceptual_roughness: 0.9, ..default() });
-        for x in -6..6 {
-            for z in -6..6 {
-                let material = if (x + z) % 2 == 0 { light.clone() } else { dark.clone() };
-                commands.spawn((Mesh3d(tile.clone()), MeshMaterial3d(material), Transform::from_xyz(x as f32 * 2.0 + 1.0, 0.0, z as f32 * 2.0 + 1.0)));
+        commands.spawn((Ground, Transform::default(), Visibility::default())).with_children(|ground| {
+            for x in -6..6 {
+                for z in -6..6 {
+                    let material = if (x + z) % 2 == 0 { light.clone() } else { dark.clone() };
+                    ground.spawn((Mesh3d(tile.clone()), MeshMaterial3d(material), Transform::from_xyz(x as f32 * 2.0 + 1.0, 0.0, z as f32 * 2.0 + 1.0)));
+                }
             }
-        }
+        });
         commands.spawn((
             Text::new("loading…"),
             TextFont { font_size: bevy::text::FontSize::Px(13.0), ..default() },
@@ -365,13 +385,15 @@ mod render {
 
     /// Keeps the player within 10 m of the origin: past that it reappears on the
     /// opposite side (still heading the same way), the camera moving with it.
-    pub fn wrap_around(mut players: Query<&mut Transform, PlayerOnly>, mut cameras: Query<&mut Transform, With<FollowCamera>>) {
+    pub fn wrap_around(mut players: Query<&mut Transform, PlayerOnly>, mut cameras: Query<(&mut Transform, &FollowCamera)>) {
+        // 10 m for a human-sized character, in proportion for others.
+        let radius = 10.0 * cameras.iter().next().and_then(|(_, f)| f.height).map_or(1.0, |h| h / HUMAN_FRAME);
         for mut transform in &mut players {
             let flat = Vec3::new(transform.translation.x, 0.0, transform.translation.z);
-            if flat.length() > 10.0 {
+            if flat.length() > radius {
                 let jump = -2.0 * flat;
                 transform.translation += jump;
-                for mut camera in &mut cameras {
+                for (mut camera, _) in &mut cameras {
                     camera.translation += jump;
                 }
             }
@@ -381,20 +403,67 @@ mod render {
     /// The player, not the camera (their `Transform` queries must be disjoint).
     type PlayerOnly = (With<Player>, Without<FollowCamera>);
 
-    /// The camera follows the player, framing it by its measured height.
-    pub fn follow_camera(time: Res<Time>, players: Query<(&Transform, Option<&TroMotionRuntime>), PlayerOnly>, mut cameras: Query<(&mut Transform, &mut FollowCamera)>) {
+    /// The framed height of a 1.8 m character (its joints span ~1.8 m, × 1.1).
+    const HUMAN_FRAME: f32 = 1.98;
+
+    /// Left drag orbits the camera around the character, the wheel zooms.
+    pub fn orbit_camera(
+        buttons: Res<ButtonInput<MouseButton>>,
+        motion: Res<bevy::input::mouse::AccumulatedMouseMotion>,
+        scroll: Res<bevy::input::mouse::AccumulatedMouseScroll>,
+        mut cameras: Query<&mut FollowCamera>,
+    ) {
+        for mut follow in &mut cameras {
+            if buttons.pressed(MouseButton::Left) && motion.delta != Vec2::ZERO {
+                follow.yaw -= motion.delta.x * 0.005;
+                follow.pitch = (follow.pitch + motion.delta.y * 0.005).clamp(-0.3, 1.2);
+            }
+            if scroll.delta.y != 0.0 {
+                let lines = match scroll.unit {
+                    bevy::input::mouse::MouseScrollUnit::Line => scroll.delta.y,
+                    bevy::input::mouse::MouseScrollUnit::Pixel => scroll.delta.y / 40.0,
+                };
+                follow.zoom = (follow.zoom * 0.9f32.powf(lines)).clamp(0.2, 6.0);
+            }
+        }
+    }
+
+    /// The camera follows the player, framing it by its measured height (and
+    /// the ground takes the character's scale: same tiles per character
+    /// height whatever the model's units).
+    #[allow(clippy::type_complexity)]
+    pub fn follow_camera(
+        time: Res<Time>,
+        players: Query<(&Transform, Option<&TroMotionRuntime>), PlayerOnly>,
+        mut cameras: Query<(&mut Transform, &mut FollowCamera), Without<Ground>>,
+        mut grounds: Query<&mut Transform, (With<Ground>, Without<Player>, Without<FollowCamera>)>,
+    ) {
         let Some((player, runtime)) = players.iter().next() else { return };
         for (mut camera, mut follow) in &mut cameras {
             if follow.height.is_none() {
                 // Joint heights in model space (bind time): a stand-in for the mesh's.
                 if let Some(model) = runtime.map(TroMotionRuntime::model_matrices) {
                     let (lo, hi) = model.iter().fold((f32::MAX, f32::MIN), |(lo, hi), m| (lo.min(m.w_axis.y), hi.max(m.w_axis.y)));
-                    follow.height = Some(((hi - lo) * 1.1).max(0.2) * player.scale.y);
+                    let h = ((hi - lo) * 1.1).max(1e-3) * player.scale.y;
+                    follow.height = Some(h);
+                    for mut ground in &mut grounds {
+                        ground.scale = Vec3::splat(h / HUMAN_FRAME);
+                        // A model standing well above or below its origin gets the ground under its feet.
+                        let feet = player.translation.y + lo * player.scale.y;
+                        if (feet - player.translation.y).abs() > 0.05 * h {
+                            ground.translation.y = feet;
+                        }
+                    }
                 }
             }
             let h = follow.height.unwrap_or(1.8);
             let focus = player.translation + Vec3::Y * (0.55 * h);
-            let desired = focus + Vec3::new(1.3, 0.45, 2.6) * h;
+            // The fitted view (right, up, back) turned by the orbit, scaled by the zoom.
+            let fitted = Vec3::new(1.3, 0.45, 2.6) * h;
+            let (yaw, pitch) = (fitted.x.atan2(fitted.z) + follow.yaw, (fitted.y / fitted.length()).asin() + follow.pitch);
+            let pitch = pitch.clamp(-0.2, 1.4);
+            let offset = Vec3::new(pitch.cos() * yaw.sin(), pitch.sin(), pitch.cos() * yaw.cos()) * fitted.length() * follow.zoom;
+            let desired = focus + offset;
             let k = 1.0 - (-3.0 * time.delta_secs()).exp();
             camera.translation = camera.translation.lerp(desired, k);
             camera.look_at(focus, Vec3::Y);
