@@ -72,6 +72,7 @@ pub mod loop_mode;
 pub mod mask;
 pub mod montage;
 pub mod morph;
+pub mod motion_matching;
 pub mod retarget;
 pub mod root_motion;
 #[cfg(feature = "ron")]

@@ -1,0 +1,63 @@
+//! Motion-matching search time, accelerated (bounding-box hierarchy) against
+//! brute force, on synthetic databases of 10k, 50k and 200k frames of 27
+//! smooth features (random walks restarted every 500 frames, like clips),
+//! with queries near database frames as a running character makes them.
+//! `cargo run --release -p tromotion_core --example mm_search_probe`
+use std::time::Instant;
+use tromotion_core::motion_matching::{DatabaseClip, MotionDatabase};
+
+struct Rng(u64);
+impl Rng {
+    fn unit(&mut self) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+fn main() {
+    const DIMS: usize = 27;
+    println!("| frames | accelerated µs/query | brute force µs/query | speed-up | same result |");
+    println!("|---:|---:|---:|---:|---|");
+    for frames in [10_000usize, 50_000, 200_000] {
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        let mut features = Vec::with_capacity(frames * DIMS);
+        let mut state = [0.0f32; DIMS];
+        for f in 0..frames {
+            if f % 500 == 0 {
+                state.iter_mut().for_each(|s| *s = 4.0 * rng.unit() - 2.0);
+            }
+            for s in &mut state {
+                *s += 0.1 * (rng.unit() - 0.5);
+            }
+            features.extend_from_slice(&state);
+        }
+        let clips = (0..frames / 500)
+            .map(|c| DatabaseClip { name: format!("c{c}"), tags: vec![], first_frame: (c * 500) as u32, frame_count: 500, excluded_end: 60 })
+            .collect();
+        let db = MotionDatabase::from_normalized_features(DIMS, 60.0, clips, features).expect("database");
+        let queries: Vec<Vec<f32>> = (0..400)
+            .map(|_| {
+                let f = (rng.unit() * frames as f32) as usize % frames;
+                db.frame_features(f).iter().map(|v| v + 0.3 * (rng.unit() - 0.5)).collect()
+            })
+            .collect();
+        let mut scratch = Vec::new();
+        let mut time = |brute: bool| {
+            let mut best = f64::MAX;
+            let mut results = Vec::new();
+            for _ in 0..3 {
+                results.clear();
+                let start = Instant::now();
+                for q in &queries {
+                    results.push(if brute { db.search_brute_force(q, &[]) } else { db.search_with(q, &[], &mut scratch) });
+                }
+                best = best.min(start.elapsed().as_secs_f64() * 1e6 / queries.len() as f64);
+            }
+            (best, results)
+        };
+        let ((fast, a), (slow, b)) = (time(false), time(true));
+        println!("| {frames} | {fast:.1} | {slow:.1} | {:.1}× | {} |", slow / fast, if a == b { "yes" } else { "NO" });
+    }
+}

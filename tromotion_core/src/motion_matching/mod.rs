@@ -1,0 +1,420 @@
+//! Motion matching: a database of every frame of a set of clips, described
+//! by a feature vector of the character's local motion, and an exact
+//! nearest-neighbour search over it.
+//!
+//! # Features (per database frame, in the character's root frame)
+//! The root frame is the hips joint projected onto the ground (`y = 0`),
+//! facing along the hips' forward axis (`+Z`) projected onto the ground.
+//! For each frame, in order:
+//! - left and right foot positions (3 + 3),
+//! - left and right foot velocities (3 + 3, per second),
+//! - hips velocity (3, per second),
+//! - the future root positions `x, z` at each of
+//!   [`DatabaseSettings::trajectory_frames`] (2 per sample),
+//! - the future facing directions `x, z` there (2 per sample).
+//!
+//! Each group is normalised by its standard deviation over the database
+//! (one scale per group, so a group's dimensions keep their relative sizes)
+//! and weighted ([`FeatureWeights`]); the cost of a frame is the squared
+//! distance between its vector and the query's.
+//!
+//! # Frames that are not searched
+//! The last `max(trajectory_frames)` frames of a play-once clip have no
+//! future to describe and are left out; so are frames whose clip is tagged
+//! with a tag the search excludes ([`MotionDatabase::search`]).
+
+mod search;
+
+pub use search::{LARGE_BOX, SMALL_BOX};
+
+use crate::clip::Clip;
+use crate::local_to_model::LocalToModelJob;
+use crate::loop_mode::LoopMode;
+use crate::math::MathBackend;
+use crate::sampling::{SamplingContext, SamplingJob};
+use crate::skeleton::Skeleton;
+use serde::{Deserialize, Serialize};
+
+/// Weights of the feature groups (each group normalised first).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FeatureWeights {
+    /// Foot positions.
+    pub foot_position: f32,
+    /// Foot velocities.
+    pub foot_velocity: f32,
+    /// Hips velocity.
+    pub hip_velocity: f32,
+    /// Future root positions.
+    pub trajectory_position: f32,
+    /// Future facing directions.
+    pub trajectory_direction: f32,
+}
+
+impl Default for FeatureWeights {
+    fn default() -> Self {
+        Self { foot_position: 0.75, foot_velocity: 1.0, hip_velocity: 1.0, trajectory_position: 1.0, trajectory_direction: 1.5 }
+    }
+}
+
+/// How a database is built.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DatabaseSettings {
+    /// The joints the features describe.
+    pub left_foot: String,
+    /// See `left_foot`.
+    pub right_foot: String,
+    /// The hips (root of the trajectory).
+    pub hips: String,
+    /// Frames per second of the database.
+    pub sample_rate_hz: f32,
+    /// Future trajectory samples, in database frames ahead (default 20, 40, 60).
+    pub trajectory_frames: Vec<u32>,
+    /// Group weights.
+    pub weights: FeatureWeights,
+}
+
+impl Default for DatabaseSettings {
+    fn default() -> Self {
+        Self {
+            left_foot: "foot.L".into(),
+            right_foot: "foot.R".into(),
+            hips: "hips".into(),
+            sample_rate_hz: 60.0,
+            trajectory_frames: vec![20, 40, 60],
+            weights: FeatureWeights::default(),
+        }
+    }
+}
+
+/// Why a database could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MotionMatchingError {
+    /// A joint named in the settings is not in the skeleton.
+    #[error("joint '{name}' ({role}) is not in the skeleton; valid joints: {valid}")]
+    UnknownJoint {
+        /// The name.
+        name: String,
+        /// `left_foot`, `right_foot` or `hips`.
+        role: &'static str,
+        /// The skeleton's joint names.
+        valid: String,
+    },
+    /// A setting is out of range.
+    #[error("{what} is out of range ({rule})")]
+    BadSetting {
+        /// Which setting.
+        what: &'static str,
+        /// The rule.
+        rule: &'static str,
+    },
+    /// A clip is for another skeleton, or sampling failed.
+    #[error("clip '{clip}': {reason}")]
+    Clip {
+        /// The clip.
+        clip: String,
+        /// Why.
+        reason: String,
+    },
+    /// The clips give no searchable frame (all shorter than the trajectory).
+    #[error("no frame can be searched: every clip is shorter than the trajectory ({frames} frames ahead)")]
+    Empty {
+        /// The longest trajectory sample.
+        frames: u32,
+    },
+}
+
+/// One clip of a database.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DatabaseClip {
+    /// The clip's name.
+    pub name: String,
+    /// Tags (`locomotion`, `crouch`, …) for restricting searches.
+    pub tags: Vec<String>,
+    /// Its first frame in the database.
+    pub first_frame: u32,
+    /// Frames it holds (all searchable but the excluded end of a play-once clip).
+    pub frame_count: u32,
+    /// Frames at its end that are not searched.
+    pub excluded_end: u32,
+}
+
+/// Every frame of a set of clips, as normalised, weighted feature vectors,
+/// searchable for the frame that best matches a query.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotionDatabase {
+    pub(crate) dims: usize,
+    pub(crate) sample_rate_hz: f32,
+    pub(crate) clips: Vec<DatabaseClip>,
+    /// `frames × dims`, normalised and weighted.
+    pub(crate) features: Vec<f32>,
+    /// Per dimension: the mean subtracted and the scale applied (normalisation × weight).
+    pub(crate) mean: Vec<f32>,
+    pub(crate) scale: Vec<f32>,
+    pub(crate) large: search::Boxes,
+    pub(crate) small: search::Boxes,
+}
+
+/// The feature groups' sizes, in order.
+fn groups(trajectory: usize) -> [usize; 5] {
+    [6, 6, 3, 2 * trajectory, 2 * trajectory]
+}
+
+/// The horizontal root frame of a model-space hips matrix: position on the
+/// ground, forward direction (unit, `x, z`).
+fn root_frame<M: MathBackend>(hips: &M::Mat4) -> ([f32; 3], [f32; 2]) {
+    let p = M::vec3_to_array(M::mat4_transform_point(hips, M::vec3(0.0, 0.0, 0.0)));
+    let f = M::vec3_to_array(M::mat4_transform_vector(hips, M::vec3(0.0, 0.0, 1.0)));
+    let len = (f[0] * f[0] + f[2] * f[2]).sqrt();
+    let dir = if len > 1e-6 { [f[0] / len, f[2] / len] } else { [0.0, 1.0] };
+    ([p[0], 0.0, p[2]], dir)
+}
+
+/// `v` (a model-space vector) in a root frame facing `dir`.
+fn to_root(v: [f32; 3], dir: [f32; 2]) -> [f32; 3] {
+    // Root axes: forward = (dir.x, 0, dir.z), right = (dir.z, 0, -dir.x).
+    [v[0] * dir[1] - v[2] * dir[0], v[1], v[0] * dir[0] + v[2] * dir[1]]
+}
+
+impl MotionDatabase {
+    /// Builds a database of `clips` (with their tags) on `skeleton`.
+    pub fn build<M: MathBackend>(skeleton: &Skeleton<M>, clips: &[(&Clip<M>, &[&str])], settings: &DatabaseSettings) -> Result<Self, MotionMatchingError> {
+        let joint = |name: &str, role| {
+            skeleton.joint_index(name).ok_or_else(|| MotionMatchingError::UnknownJoint {
+                name: name.to_owned(),
+                role,
+                valid: skeleton.joint_names().join(", "),
+            })
+        };
+        let (lf, rf, hips) = (joint(&settings.left_foot, "left_foot")?, joint(&settings.right_foot, "right_foot")?, joint(&settings.hips, "hips")?);
+        if !(settings.sample_rate_hz.is_finite() && settings.sample_rate_hz > 0.0 && settings.sample_rate_hz <= 1000.0) {
+            return Err(MotionMatchingError::BadSetting { what: "sample_rate_hz", rule: "0 < rate <= 1000" });
+        }
+        if settings.trajectory_frames.is_empty() || settings.trajectory_frames.len() > 8 || settings.trajectory_frames.iter().any(|&f| f == 0 || f > 10_000) {
+            return Err(MotionMatchingError::BadSetting { what: "trajectory_frames", rule: "1 to 8 samples, each 1..=10000 frames ahead" });
+        }
+        let w = settings.weights;
+        if [w.foot_position, w.foot_velocity, w.hip_velocity, w.trajectory_position, w.trajectory_direction].iter().any(|x| !x.is_finite() || *x < 0.0) {
+            return Err(MotionMatchingError::BadSetting { what: "weights", rule: "finite and >= 0" });
+        }
+        let traj = settings.trajectory_frames.clone();
+        let ahead = traj.iter().copied().max().unwrap_or(0) as usize;
+        let dims: usize = groups(traj.len()).iter().sum();
+        let dt = 1.0 / settings.sample_rate_hz;
+        let mut raw: Vec<f32> = Vec::new();
+        let mut out_clips = Vec::new();
+        let mut pose = skeleton.rest_pose().to_vec();
+        let mut model = vec![M::mat4_identity(); skeleton.joint_count()];
+        for (clip, tags) in clips {
+            if clip.joint_count() != skeleton.joint_count() {
+                return Err(MotionMatchingError::Clip {
+                    clip: clip.name().to_owned(),
+                    reason: format!("built for {} joints, the skeleton has {}", clip.joint_count(), skeleton.joint_count()),
+                });
+            }
+            let looping = clip.loop_mode() != LoopMode::Once;
+            let frames = ((clip.duration_seconds() * settings.sample_rate_hz).floor() as usize + 1).min(10_000_000);
+            // Model-space hips and feet of every frame (and, looping, the frames ahead).
+            let total = if looping { frames + ahead + 1 } else { frames };
+            let mut context = SamplingContext::for_clip(clip);
+            let mut track: Vec<(M::Mat4, [f32; 3], [f32; 3])> = Vec::with_capacity(total);
+            let mode = if looping { LoopMode::Repeat } else { LoopMode::Once };
+            for k in 0..total {
+                let t = k as f32 * dt;
+                let sample = SamplingJob { skeleton, clip, time_seconds: t, loop_mode: mode, context: &mut context, output: &mut pose }.run();
+                sample
+                    .and_then(|_| LocalToModelJob { skeleton, input: &pose, output: &mut model }.run())
+                    .map_err(|e| MotionMatchingError::Clip { clip: clip.name().to_owned(), reason: e.to_string() })?;
+                let at = |j: usize| M::vec3_to_array(M::mat4_transform_point(&model[j], M::vec3(0.0, 0.0, 0.0)));
+                // Looping clips keep moving: root motion carries over laps by sampling past the end.
+                track.push((model[hips], at(lf), at(rf)));
+            }
+            let searchable = if looping { frames } else { frames.saturating_sub(ahead) };
+            let first = raw.len() / dims;
+            for i in 0..frames {
+                let (root, dir) = root_frame::<M>(&track[i].0);
+                let rel = |p: [f32; 3]| to_root([p[0] - root[0], p[1] - root[1], p[2] - root[2]], dir);
+                // Velocities by the backward difference (forward at the first frame).
+                let (i0, i1) = if i == 0 { (0, 1.min(total - 1)) } else { (i - 1, i) };
+                let span = (i1 - i0).max(1) as f32 * dt;
+                let vel = |a: [f32; 3], b: [f32; 3]| to_root([(b[0] - a[0]) / span, (b[1] - a[1]) / span, (b[2] - a[2]) / span], dir);
+                raw.extend(rel(track[i].1));
+                raw.extend(rel(track[i].2));
+                raw.extend(vel(track[i0].1, track[i1].1));
+                raw.extend(vel(track[i0].2, track[i1].2));
+                let hips_at = |k: usize| M::vec3_to_array(M::mat4_transform_point(&track[k].0, M::vec3(0.0, 0.0, 0.0)));
+                raw.extend(vel(hips_at(i0), hips_at(i1)));
+                for &f in &traj {
+                    let k = (i + f as usize).min(total - 1);
+                    let (p, _) = root_frame::<M>(&track[k].0);
+                    let r = rel(p);
+                    raw.extend([r[0], r[2]]);
+                }
+                for &f in &traj {
+                    let k = (i + f as usize).min(total - 1);
+                    let (_, d) = root_frame::<M>(&track[k].0);
+                    let r = to_root([d[0], 0.0, d[1]], dir);
+                    raw.extend([r[0], r[2]]);
+                }
+            }
+            out_clips.push(DatabaseClip {
+                name: clip.name().to_owned(),
+                tags: tags.iter().map(|t| t.to_string()).collect(),
+                first_frame: first as u32,
+                frame_count: frames as u32,
+                excluded_end: (frames - searchable) as u32,
+            });
+        }
+        if out_clips.iter().all(|c| c.frame_count == c.excluded_end) {
+            return Err(MotionMatchingError::Empty { frames: ahead as u32 });
+        }
+        // Normalise: per dimension mean, per group one standard deviation.
+        let frames = raw.len() / dims;
+        let mut mean = vec![0.0f64; dims];
+        for row in raw.chunks_exact(dims) {
+            for (m, &v) in mean.iter_mut().zip(row) {
+                *m += v as f64;
+            }
+        }
+        mean.iter_mut().for_each(|m| *m /= frames.max(1) as f64);
+        let weights = [w.foot_position, w.foot_velocity, w.hip_velocity, w.trajectory_position, w.trajectory_direction];
+        let mut scale = vec![0.0f32; dims];
+        let mut start = 0;
+        for (size, weight) in groups(traj.len()).into_iter().zip(weights) {
+            let mut var = 0.0f64;
+            for row in raw.chunks_exact(dims) {
+                for d in start..start + size {
+                    var += (row[d] as f64 - mean[d]).powi(2);
+                }
+            }
+            let std = (var / (frames.max(1) * size) as f64).sqrt();
+            let s = if std > 1e-9 { weight as f64 / std } else { 0.0 };
+            scale[start..start + size].iter_mut().for_each(|x| *x = s as f32);
+            start += size;
+        }
+        let mean: Vec<f32> = mean.into_iter().map(|m| m as f32).collect();
+        let features: Vec<f32> =
+            raw.chunks_exact(dims).flat_map(|row| row.iter().zip(&mean).zip(&scale).map(|((v, m), s)| (v - m) * s).collect::<Vec<_>>()).collect();
+        Ok(Self::from_parts(dims, settings.sample_rate_hz, out_clips, features, mean, scale))
+    }
+
+    /// A database of already normalised, weighted features (`frames × dims`,
+    /// frame-major) and its clip table, e.g. computed by another tool or
+    /// synthesised for benchmarks; queries are used as given (no
+    /// normalisation). `None` when the lengths do not fit.
+    pub fn from_normalized_features(dims: usize, sample_rate_hz: f32, clips: Vec<DatabaseClip>, features: Vec<f32>) -> Option<Self> {
+        let frames = features.len().checked_div(dims)?;
+        let fits = features.len() == frames * dims
+            && clips.iter().all(|c| (c.first_frame as usize + c.frame_count as usize) <= frames && c.excluded_end <= c.frame_count);
+        (fits && features.iter().all(|v| v.is_finite())).then(|| Self::from_parts(dims, sample_rate_hz, clips, features, vec![0.0; dims], vec![1.0; dims]))
+    }
+
+    pub(crate) fn from_parts(dims: usize, sample_rate_hz: f32, clips: Vec<DatabaseClip>, mut features: Vec<f32>, mean: Vec<f32>, scale: Vec<f32>) -> Self {
+        features.shrink_to_fit();
+        let large = search::Boxes::new(&features, dims, LARGE_BOX);
+        let small = search::Boxes::new(&features, dims, SMALL_BOX);
+        Self { dims, sample_rate_hz, clips, features, mean, scale, large, small }
+    }
+
+    /// Features per frame.
+    pub fn feature_count(&self) -> usize {
+        self.dims
+    }
+    /// Frames in the database (searchable or not).
+    pub fn frame_count(&self) -> usize {
+        if self.dims == 0 {
+            0
+        } else {
+            self.features.len() / self.dims
+        }
+    }
+    /// Frames per second.
+    pub fn sample_rate_hz(&self) -> f32 {
+        self.sample_rate_hz
+    }
+    /// The clips, in database order.
+    pub fn clips(&self) -> &[DatabaseClip] {
+        &self.clips
+    }
+    /// The normalised, weighted features of frame `f`.
+    pub fn frame_features(&self, f: usize) -> &[f32] {
+        &self.features[f * self.dims..(f + 1) * self.dims]
+    }
+    /// The clip index and clip time (seconds) of frame `f`.
+    pub fn frame_clip(&self, f: usize) -> Option<(usize, f32)> {
+        let c = self.clips.partition_point(|c| c.first_frame as usize <= f).checked_sub(1)?;
+        let clip = &self.clips[c];
+        let local = f - clip.first_frame as usize;
+        (local < clip.frame_count as usize).then(|| (c, local as f32 / self.sample_rate_hz))
+    }
+    /// Normalises and weights a raw feature vector (the layout in the module
+    /// docs) into `out`, ready for [`MotionDatabase::search`].
+    pub fn normalize_query(&self, raw: &[f32], out: &mut [f32]) {
+        for (((o, v), m), s) in out.iter_mut().zip(raw).zip(&self.mean).zip(&self.scale) {
+            *o = (v - m) * s;
+        }
+    }
+    /// Bytes this value occupies (features, bounds, tables).
+    pub fn memory_bytes(&self) -> usize {
+        use core::mem::size_of;
+        size_of::<Self>()
+            + 4 * (self.features.capacity()
+                + self.mean.capacity()
+                + self.scale.capacity()
+                + self.large.min.capacity()
+                + self.large.max.capacity()
+                + self.small.min.capacity()
+                + self.small.max.capacity())
+            + self
+                .clips
+                .iter()
+                .map(|c| size_of::<DatabaseClip>() + c.name.len() + c.tags.iter().map(|t| t.len() + size_of::<String>()).sum::<usize>())
+                .sum::<usize>()
+    }
+
+    fn allowed<'a>(&'a self, exclude_tags: &'a [&'a str]) -> impl Fn(usize) -> bool + 'a {
+        move |f: usize| match self.frame_clip(f) {
+            Some((c, _)) => {
+                let clip = &self.clips[c];
+                let local = (f - clip.first_frame as usize) as u32;
+                local + clip.excluded_end < clip.frame_count && !clip.tags.iter().any(|t| exclude_tags.contains(&t.as_str()))
+            }
+            None => false,
+        }
+    }
+
+    /// The frame whose features best match `query` (normalised, see
+    /// [`MotionDatabase::normalize_query`]) and its cost, skipping frames
+    /// of clips with any of `exclude_tags` and the unsearchable clip ends;
+    /// accelerated by the bounding-box hierarchy. `None` when nothing is
+    /// searchable or `query` has the wrong length.
+    pub fn search(&self, query: &[f32], exclude_tags: &[&str]) -> Option<(usize, f32)> {
+        if query.len() != self.dims || query.iter().any(|q| !q.is_finite()) {
+            return None;
+        }
+        let mut order = Vec::new();
+        self.search_with(query, exclude_tags, &mut order)
+    }
+
+    /// [`MotionDatabase::search`] with caller-owned scratch (one entry per
+    /// 64 frames, reused across calls: allocation-free once grown).
+    pub fn search_with(&self, query: &[f32], exclude_tags: &[&str], scratch: &mut Vec<(f32, u32)>) -> Option<(usize, f32)> {
+        if query.len() != self.dims || query.iter().any(|q| !q.is_finite()) {
+            return None;
+        }
+        search::accelerated(&self.features, self.dims, &self.large, &self.small, query, &self.allowed(exclude_tags), scratch)
+    }
+
+    /// [`MotionDatabase::search`] by visiting every frame (for tests and
+    /// comparisons): the same result on every query.
+    pub fn search_brute_force(&self, query: &[f32], exclude_tags: &[&str]) -> Option<(usize, f32)> {
+        if query.len() != self.dims || query.iter().any(|q| !q.is_finite()) {
+            return None;
+        }
+        search::brute_force(&self.features, self.dims, query, &self.allowed(exclude_tags))
+    }
+}
+
+#[cfg(test)]
+mod tests;

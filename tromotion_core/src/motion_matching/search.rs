@@ -1,0 +1,158 @@
+//! Nearest-frame search under the database's weighted distance: brute force
+//! and the bounding-box hierarchy (two levels of per-dimension boxes over
+//! runs of 16 and 64 frames, as in Holden's open-source Learned Motion
+//! Matching demo). Both return the same frame for every query: the lowest
+//! index among the frames of least cost.
+
+/// Frames per small box.
+pub const SMALL_BOX: usize = 16;
+/// Frames per large box.
+pub const LARGE_BOX: usize = 64;
+
+/// Per-dimension bounds of runs of frames (`min`, `max`, box-major).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct Boxes {
+    pub min: Vec<f32>,
+    pub max: Vec<f32>,
+}
+
+impl Boxes {
+    /// Boxes of `size` frames over `features` (`frames × dims`, frame-major).
+    pub(crate) fn new(features: &[f32], dims: usize, size: usize) -> Self {
+        let frames = if dims == 0 { 0 } else { features.len() / dims };
+        let count = frames.div_ceil(size);
+        let mut out = Boxes { min: vec![f32::INFINITY; count * dims], max: vec![f32::NEG_INFINITY; count * dims] };
+        for (f, row) in features.chunks_exact(dims.max(1)).enumerate().take(frames) {
+            let b = f / size;
+            for (d, &v) in row.iter().enumerate() {
+                let (lo, hi) = (&mut out.min[b * dims + d], &mut out.max[b * dims + d]);
+                *lo = lo.min(v);
+                *hi = hi.max(v);
+            }
+        }
+        out
+    }
+}
+
+/// Squared distance from `query` to the box `b`, a lower bound of every
+/// frame's cost in it; stops once it reaches `best`.
+#[inline]
+fn box_cost(boxes: &Boxes, b: usize, dims: usize, query: &[f32], best: f32) -> f32 {
+    let (lo, hi) = (&boxes.min[b * dims..(b + 1) * dims], &boxes.max[b * dims..(b + 1) * dims]);
+    let mut cost = 0.0;
+    for d in 0..dims {
+        let q = query[d];
+        let gap = if q < lo[d] {
+            lo[d] - q
+        } else if q > hi[d] {
+            q - hi[d]
+        } else {
+            0.0
+        };
+        cost += gap * gap;
+        if cost > best {
+            break;
+        }
+    }
+    cost
+}
+
+/// Squared distance of frame `row` to `query`, stopping once it reaches `best`.
+#[inline]
+pub(crate) fn frame_cost(row: &[f32], query: &[f32], best: f32) -> f32 {
+    let mut cost = 0.0;
+    for (a, b) in row.iter().zip(query) {
+        let d = a - b;
+        cost += d * d;
+        if cost >= best {
+            break;
+        }
+    }
+    cost
+}
+
+/// The best frame among `allowed` frames (`None` when none is allowed):
+/// every frame's cost, in index order.
+pub(crate) fn brute_force(features: &[f32], dims: usize, query: &[f32], allowed: &dyn Fn(usize) -> bool) -> Option<(usize, f32)> {
+    let mut best: Option<(usize, f32)> = None;
+    for (f, row) in features.chunks_exact(dims.max(1)).enumerate() {
+        if !allowed(f) {
+            continue;
+        }
+        let bound = best.map_or(f32::INFINITY, |b| b.1);
+        let cost = frame_cost(row, query, bound);
+        if cost < bound {
+            best = Some((f, cost));
+        }
+    }
+    best
+}
+
+/// The same result as [`brute_force`]: the large boxes are visited
+/// best-first (by their lower bound), so a good frame is found early and
+/// every box whose bound cannot beat it is skipped; a frame wins when its
+/// `(cost, index)` is lower, so ties still go to the lowest index.
+/// `order` is scratch (one entry per large box).
+pub(crate) fn accelerated(
+    features: &[f32],
+    dims: usize,
+    large: &Boxes,
+    small: &Boxes,
+    query: &[f32],
+    allowed: &dyn Fn(usize) -> bool,
+    order: &mut Vec<(f32, u32)>,
+) -> Option<(usize, f32)> {
+    let frames = if dims == 0 { 0 } else { features.len() / dims };
+    let large_count = frames.div_ceil(LARGE_BOX);
+    order.clear();
+    order.extend((0..large_count).map(|l| (box_cost(large, l, dims, query, f32::INFINITY), l as u32)));
+    order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let mut best: Option<(usize, f32)> = None;
+    // Whether a box starting at `first` whose bound is `bound` can hold a winner.
+    let may_win = |best: Option<(usize, f32)>, bound: f32, first: usize| best.is_none_or(|(bf, bc)| bound < bc || (bound == bc && first < bf));
+    for &(bound, l) in order.iter() {
+        let l = l as usize;
+        if !may_win(best, bound, l * LARGE_BOX) {
+            // Sorted by bound: no later box can win either (ties are handled per box).
+            if best.is_some_and(|(_, bc)| bound > bc) {
+                break;
+            }
+            continue;
+        }
+        let small_start = l * (LARGE_BOX / SMALL_BOX);
+        let small_end = ((l + 1) * (LARGE_BOX / SMALL_BOX)).min(frames.div_ceil(SMALL_BOX));
+        for s in small_start..small_end {
+            let limit = best.map_or(f32::INFINITY, |b| b.1);
+            let bound = box_cost(small, s, dims, query, limit);
+            if !may_win(best, bound, s * SMALL_BOX) {
+                continue;
+            }
+            for f in s * SMALL_BOX..((s + 1) * SMALL_BOX).min(frames) {
+                if !allowed(f) {
+                    continue;
+                }
+                let limit = best.map_or(f32::INFINITY, |b| b.1);
+                let cost = frame_cost_to(&features[f * dims..(f + 1) * dims], query, limit);
+                if best.is_none_or(|(bf, bc)| cost < bc || (cost == bc && f < bf)) {
+                    best = Some((f, cost));
+                }
+            }
+        }
+    }
+    best
+}
+
+/// Squared distance of `row` to `query`, stopping only once it exceeds
+/// `best` (so an equal cost is computed in full and can win a tie).
+#[inline]
+fn frame_cost_to(row: &[f32], query: &[f32], best: f32) -> f32 {
+    let mut cost = 0.0;
+    for (a, b) in row.iter().zip(query) {
+        let d = a - b;
+        cost += d * d;
+        if cost > best {
+            break;
+        }
+    }
+    cost
+}
