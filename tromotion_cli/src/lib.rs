@@ -9,6 +9,7 @@ pub mod graph;
 pub mod info;
 pub mod machine;
 pub mod memory;
+pub mod mm_build;
 pub mod mocap;
 pub mod plot;
 pub mod report;

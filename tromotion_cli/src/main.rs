@@ -25,6 +25,7 @@ const USAGE: &str = "usage:
   tromotion simulate MACHINE.ron --model MODEL.glb [--script SCRIPT.ron] [--fps 60] [--seconds 10] [--plot OUT.png]
   tromotion memory MODEL.glb [--machine MACHINE.sm.ron]
   tromotion graph MACHINE.ron [--format svg|dot]
+  tromotion mm-build --model MODEL.glb [CLIP|MOCAP.bvh|ANIMATION.fbx ...] --out DB.mmdb [--settings S.ron] [--loop] [--tag TAG]
 
 sample prints JSON in the skel-anim-oracle/1 schema; without --clip it samples the rest pose;
   for a .bvh or .fbx file it prints every joint's world matrix per time (tromotion-mocap-sample/1);
@@ -38,7 +39,9 @@ validate prints every error and warning (exit code 1 on errors).
 simulate prints one JSON object per frame (docs/state-machines.md describes the script);
   with --plot it draws the run instead (states, transition and blend-space weights, events).
 memory prints Markdown tables: glTF key bytes vs runtime clip bytes, and bytes per character instance.
-graph prints the machine's layers, states and transitions as an SVG image (default) or Graphviz dot.";
+graph prints the machine's layers, states and transitions as an SVG image (default) or Graphviz dot.
+mm-build writes a motion-matching database of the model's clips (default: all) and of motion capture
+  retargeted onto the model; --settings reads DatabaseSettings in RON (joints, rate, trajectory, weights).";
 
 fn main() -> ExitCode {
     use std::io::Write;
@@ -217,6 +220,32 @@ fn run(args: &[String]) -> Result<String, String> {
                 settings.precision_m = r * tromotion_cli::compress::model_size(&import);
             }
             tromotion_cli::compress::compress_text(model, &import, &settings, out_dir.as_deref(), as_json)
+        }
+        "mm-build" => {
+            let (mut model, mut out, mut settings_path, mut looping, mut tags, mut sources) = (None, None, None, false, Vec::new(), Vec::new());
+            let mut it = rest.iter();
+            while let Some(arg) = it.next() {
+                let mut value = || it.next().cloned().ok_or_else(|| format!("{arg} needs a value"));
+                match arg.as_str() {
+                    "--model" => model = Some(value()?),
+                    "--out" => out = Some(value()?),
+                    "--settings" => settings_path = Some(value()?),
+                    "--tag" => tags.push(value()?),
+                    "--loop" => looping = true,
+                    flag if flag.starts_with("--") => return Err(format!("unknown option '{flag}'; valid: --model, --out, --settings, --tag, --loop\n{USAGE}")),
+                    source => sources.push(source.to_owned()),
+                }
+            }
+            let model = model.ok_or_else(|| format!("mm-build needs --model MODEL.glb\n{USAGE}"))?;
+            let out = out.ok_or_else(|| format!("mm-build needs --out DB.mmdb\n{USAGE}"))?;
+            let settings = match settings_path {
+                Some(p) => {
+                    let text = tromotion_core::ron_file::read_text(&p).map_err(|e| e.to_string())?;
+                    tromotion_core::ron_file::parse(&text, &p).map_err(|e| e.to_string())?
+                }
+                None => Default::default(),
+            };
+            tromotion_cli::mm_build::mm_build(&tromotion_cli::mm_build::MmBuild { model: &model, sources: &sources, out: &out, settings, looping, tags })
         }
         "validate" => {
             let (machine, options) = rest.split_first().ok_or_else(|| format!("validate needs a MACHINE.ron\n{USAGE}"))?;

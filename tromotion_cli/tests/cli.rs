@@ -479,3 +479,18 @@ fn info_and_sample_read_fbx_animation() {
     let (ok, _, err) = tromotion(&["sample", file, "--clip", "run"]);
     assert!(!ok && err.contains("no clip named 'run'; valid clips: walk"), "{err}");
 }
+
+#[test]
+fn mm_build_writes_a_database_that_reads_back() {
+    let out = std::env::temp_dir().join("tromotion-cli-demo.mmdb");
+    let (ok, text, err) = tromotion(&["mm-build", "--model", &demo(), "Idle", "Walk", "Run", "--loop", "--tag", "locomotion", "--out", out.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(text.contains("27 features per frame") && text.contains("'Walk': 61 frames (0 not searched at the end), tags locomotion"), "{text}");
+    let db = tromotion_core::motion_matching::MotionDatabase::from_bytes(&std::fs::read(&out).unwrap()).unwrap();
+    assert_eq!(db.clips().len(), 3);
+    assert!(text.contains(&format!("{} frames at 60 Hz", db.frame_count())), "{text}");
+    let (ok, _, err) = tromotion(&["mm-build", "--model", &demo(), "Moon", "--out", out.to_str().unwrap()]);
+    assert!(!ok && err.contains("no clip named 'Moon'") && err.contains("valid clips: Idle, Walk"), "{err}");
+    let (ok, _, err) = tromotion(&["mm-build", "--model", &demo()]);
+    assert!(!ok && err.contains("mm-build needs --out"), "{err}");
+}

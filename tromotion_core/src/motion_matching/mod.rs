@@ -23,7 +23,10 @@
 //! future to describe and are left out; so are frames whose clip is tagged
 //! with a tag the search excludes ([`MotionDatabase::search`]).
 
+mod file;
 mod search;
+
+pub use file::{DatabaseFileError, DATABASE_FORMAT_VERSION};
 
 pub use search::{LARGE_BOX, SMALL_BOX};
 

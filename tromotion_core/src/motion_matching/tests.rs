@@ -132,3 +132,24 @@ fn bad_settings_are_typed_errors() {
     let bad = DatabaseSettings { sample_rate_hz: f32::NAN, ..Default::default() };
     assert!(matches!(MotionDatabase::build(&skeleton, &set, &bad), Err(MotionMatchingError::BadSetting { what: "sample_rate_hz", .. })));
 }
+
+#[test]
+fn database_files_round_trip_and_broken_files_are_typed_errors() {
+    let (skeleton, clips) = demo();
+    let set = [(&clips[0], &["idle"][..]), (&clips[1], &["locomotion"][..])];
+    let db = MotionDatabase::build(&skeleton, &set, &DatabaseSettings::default()).unwrap();
+    let bytes = db.to_bytes();
+    assert_eq!(MotionDatabase::from_bytes(&bytes).unwrap(), db);
+    assert_eq!(MotionDatabase::from_bytes(b"nope"), Err(DatabaseFileError::BadMagic));
+    // Every truncation is an error.
+    for cut in (0..bytes.len()).step_by(97) {
+        assert!(MotionDatabase::from_bytes(&bytes[..cut]).is_err(), "cut at {cut}");
+    }
+    // A flipped byte fails the checksum; a re-sealed one the consistency checks or reads fine.
+    let mut bad = bytes.clone();
+    bad[40] ^= 0xff;
+    assert_eq!(MotionDatabase::from_bytes(&bad), Err(DatabaseFileError::Checksum));
+    let mut version = bytes.clone();
+    version[8] = 9;
+    assert!(matches!(MotionDatabase::from_bytes(&version), Err(DatabaseFileError::UnsupportedVersion { found: 9, .. })));
+}

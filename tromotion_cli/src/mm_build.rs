@@ -1,0 +1,105 @@
+//! `tromotion mm-build`: a motion-matching database from a model's clips and
+//! motion capture retargeted onto it, written as a file, with a report.
+
+use std::fmt::Write;
+use tromotion_core::gltf::{import_file, ImportOptions};
+use tromotion_core::motion_matching::{DatabaseSettings, MotionDatabase};
+use tromotion_core::retarget::{humanoid, retarget_clip};
+use tromotion_core::{Clip, LoopMode};
+
+/// What to build.
+pub struct MmBuild<'a> {
+    /// The character (its first skeleton is the database's).
+    pub model: &'a str,
+    /// Clip names of the model, or `.bvh` / `.fbx` files retargeted onto it (none: every clip of the model).
+    pub sources: &'a [String],
+    /// Where to write the database.
+    pub out: &'a str,
+    /// Settings (joint names, rate, trajectory, weights).
+    pub settings: DatabaseSettings,
+    /// Loop every clip (locomotion cycles); else each keeps its own loop mode.
+    pub looping: bool,
+    /// Tags for every clip.
+    pub tags: Vec<String>,
+}
+
+/// Builds, writes and reports.
+pub fn mm_build(request: &MmBuild) -> Result<String, String> {
+    let import = import_file(request.model, &ImportOptions::default()).map_err(|e| format!("{}: {e}", request.model))?;
+    let skeleton = &import.skeletons.first().ok_or_else(|| format!("{}: no skeleton", request.model))?.skeleton;
+    let own: Vec<&Clip> = import.clips.iter().filter(|c| c.skeleton == 0).map(|c| &c.clip).collect();
+    let mut clips: Vec<Clip> = Vec::new();
+    if request.sources.is_empty() {
+        clips.extend(own.iter().map(|c| (*c).clone()));
+    }
+    for source in request.sources {
+        let lower = source.to_ascii_lowercase();
+        if lower.ends_with(".bvh") || lower.ends_with(".fbx") {
+            let (from, from_clips) = if lower.ends_with(".bvh") {
+                let bvh = tromotion_core::bvh::import_bvh_file(source, &Default::default()).map_err(|e| e.to_string())?;
+                (bvh.skeleton, vec![bvh.clip])
+            } else {
+                let fbx = tromotion_core::fbx::import_fbx_file(source, &Default::default()).map_err(|e| e.to_string())?;
+                (fbx.skeleton, fbx.clips)
+            };
+            let map = humanoid(&from, skeleton).0.with_bone_alignment().build(&from, skeleton).map_err(|e| format!("{source}: {e}"))?;
+            for c in &from_clips {
+                let raw = retarget_clip(&map, &from, skeleton, c).map_err(|e| format!("{source}: {e}"))?;
+                clips.push(raw.build(skeleton.joint_count()).map_err(|e| format!("{source}: {e}"))?);
+            }
+        } else {
+            let names: Vec<&str> = own.iter().map(|c| c.name()).collect();
+            let clip = own
+                .iter()
+                .find(|c| c.name() == source)
+                .ok_or_else(|| format!("no clip named '{source}' in {}; valid clips: {}", request.model, names.join(", ")))?;
+            clips.push((*clip).clone());
+        }
+    }
+    if request.looping {
+        clips = clips
+            .into_iter()
+            .map(|c| {
+                let mut raw = c.to_raw();
+                raw.loop_mode = LoopMode::Repeat;
+                raw.build(skeleton.joint_count()).map_err(|e| e.to_string())
+            })
+            .collect::<Result<_, _>>()?;
+    }
+    let tags: Vec<&str> = request.tags.iter().map(String::as_str).collect();
+    let set: Vec<(&Clip, &[&str])> = clips.iter().map(|c| (c, tags.as_slice())).collect();
+    let start = std::time::Instant::now();
+    let db = MotionDatabase::build(skeleton, &set, &request.settings).map_err(|e| e.to_string())?;
+    let seconds = start.elapsed().as_secs_f64();
+    let bytes = db.to_bytes();
+    std::fs::write(request.out, &bytes).map_err(|e| format!("cannot write '{}': {e}", request.out))?;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{}: {} frames at {} Hz, {} features per frame, built in {:.2} s",
+        request.out,
+        db.frame_count(),
+        db.sample_rate_hz(),
+        db.feature_count(),
+        seconds
+    );
+    let _ = writeln!(
+        s,
+        "file {} bytes ({:.1} per frame); in memory {} bytes ({:.1} per frame, with the search boxes)",
+        bytes.len(),
+        bytes.len() as f64 / db.frame_count().max(1) as f64,
+        db.memory_bytes(),
+        db.memory_bytes() as f64 / db.frame_count().max(1) as f64
+    );
+    for c in db.clips() {
+        let _ = writeln!(
+            s,
+            "  '{}': {} frames ({} not searched at the end){}",
+            c.name,
+            c.frame_count,
+            c.excluded_end,
+            if c.tags.is_empty() { String::new() } else { format!(", tags {}", c.tags.join(", ")) }
+        );
+    }
+    Ok(s)
+}
