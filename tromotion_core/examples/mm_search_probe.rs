@@ -18,8 +18,8 @@ impl Rng {
 
 fn main() {
     const DIMS: usize = 27;
-    println!("| frames | accelerated µs/query | brute force µs/query | speed-up | same result |");
-    println!("|---:|---:|---:|---:|---|");
+    println!("| frames | accelerated, from the next frame µs/query | accelerated, cold µs/query | brute force µs/query | speed-up (warm) | same result |");
+    println!("|---:|---:|---:|---:|---:|---|");
     for frames in [10_000usize, 50_000, 200_000] {
         let mut rng = Rng(0x2545_f491_4f6c_dd1d);
         let mut features = Vec::with_capacity(frames * DIMS);
@@ -37,27 +37,32 @@ fn main() {
             .map(|c| DatabaseClip { name: format!("c{c}"), tags: vec![], first_frame: (c * 500) as u32, frame_count: 500, excluded_end: 60 })
             .collect();
         let db = MotionDatabase::from_normalized_features(DIMS, 60.0, clips, features).expect("database");
-        let queries: Vec<Vec<f32>> = (0..400)
+        // Each query near frame f, searched from f + 1 (the frame that would play next).
+        let queries: Vec<(Vec<f32>, usize)> = (0..400)
             .map(|_| {
                 let f = (rng.unit() * frames as f32) as usize % frames;
-                db.frame_features(f).iter().map(|v| v + 0.3 * (rng.unit() - 0.5)).collect()
+                (db.frame_features(f).iter().map(|v| v + 0.3 * (rng.unit() - 0.5)).collect(), (f + 1) % frames)
             })
             .collect();
         let mut scratch = Vec::new();
-        let mut time = |brute: bool| {
+        let mut time = |mode: u8| {
             let mut best = f64::MAX;
             let mut results = Vec::new();
             for _ in 0..3 {
                 results.clear();
                 let start = Instant::now();
-                for q in &queries {
-                    results.push(if brute { db.search_brute_force(q, &[]) } else { db.search_with(q, &[], &mut scratch) });
+                for (q, next) in &queries {
+                    results.push(match mode {
+                        0 => db.search_brute_force(q, &[]),
+                        1 => db.search_with(q, &[], None, &mut scratch),
+                        _ => db.search_with(q, &[], Some(*next), &mut scratch),
+                    });
                 }
                 best = best.min(start.elapsed().as_secs_f64() * 1e6 / queries.len() as f64);
             }
             (best, results)
         };
-        let ((fast, a), (slow, b)) = (time(false), time(true));
-        println!("| {frames} | {fast:.1} | {slow:.1} | {:.1}× | {} |", slow / fast, if a == b { "yes" } else { "NO" });
+        let ((slow, a), (fast, b), (warm, c)) = (time(0), time(1), time(2));
+        println!("| {frames} | {warm:.1} | {fast:.1} | {slow:.1} | {:.1}× | {} |", slow / warm, if a == b && b == c { "yes" } else { "NO" });
     }
 }

@@ -397,16 +397,19 @@ impl MotionDatabase {
             return None;
         }
         let mut order = Vec::new();
-        self.search_with(query, exclude_tags, &mut order)
+        self.search_with(query, exclude_tags, None, &mut order)
     }
 
     /// [`MotionDatabase::search`] with caller-owned scratch (one entry per
-    /// 64 frames, reused across calls: allocation-free once grown).
-    pub fn search_with(&self, query: &[f32], exclude_tags: &[&str], scratch: &mut Vec<(f32, u32)>) -> Option<(usize, f32)> {
+    /// 64 frames, reused across calls: allocation-free once grown) and an
+    /// optional frame to cost first (at run time, the frame after the one
+    /// playing: its cost is a tight starting bound). The result does not
+    /// depend on `start`.
+    pub fn search_with(&self, query: &[f32], exclude_tags: &[&str], start: Option<usize>, scratch: &mut Vec<(f32, u32)>) -> Option<(usize, f32)> {
         if query.len() != self.dims || query.iter().any(|q| !q.is_finite()) {
             return None;
         }
-        search::accelerated(&self.features, self.dims, &self.large, &self.small, query, &self.allowed(exclude_tags), scratch)
+        search::accelerated(&self.features, self.dims, &self.large, &self.small, query, &self.allowed(exclude_tags), start, scratch)
     }
 
     /// [`MotionDatabase::search`] by visiting every frame (for tests and

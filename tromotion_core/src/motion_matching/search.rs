@@ -93,6 +93,11 @@ pub(crate) fn brute_force(features: &[f32], dims: usize, query: &[f32], allowed:
 /// every box whose bound cannot beat it is skipped; a frame wins when its
 /// `(cost, index)` is lower, so ties still go to the lowest index.
 /// `order` is scratch (one entry per large box).
+///
+/// `start`, when given and allowed, is costed first: a good starting bound
+/// (the frame after the one playing) prunes most boxes at once; the result
+/// is the same with or without it.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn accelerated(
     features: &[f32],
     dims: usize,
@@ -100,14 +105,17 @@ pub(crate) fn accelerated(
     small: &Boxes,
     query: &[f32],
     allowed: &dyn Fn(usize) -> bool,
+    start: Option<usize>,
     order: &mut Vec<(f32, u32)>,
 ) -> Option<(usize, f32)> {
     let frames = if dims == 0 { 0 } else { features.len() / dims };
     let large_count = frames.div_ceil(LARGE_BOX);
+    let mut best: Option<(usize, f32)> =
+        start.filter(|&f| f < frames && allowed(f)).map(|f| (f, frame_cost_to(&features[f * dims..(f + 1) * dims], query, f32::INFINITY)));
+    let limit = best.map_or(f32::INFINITY, |b| b.1);
     order.clear();
-    order.extend((0..large_count).map(|l| (box_cost(large, l, dims, query, f32::INFINITY), l as u32)));
+    order.extend((0..large_count).map(|l| (box_cost(large, l, dims, query, limit), l as u32)));
     order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    let mut best: Option<(usize, f32)> = None;
     // Whether a box starting at `first` whose bound is `bound` can hold a winner.
     let may_win = |best: Option<(usize, f32)>, bound: f32, first: usize| best.is_none_or(|(bf, bc)| bound < bc || (bound == bc && first < bf));
     for &(bound, l) in order.iter() {

@@ -59,9 +59,13 @@ fn accelerated_search_equals_brute_force_on_every_query() {
                 query.copy_from_slice(db.frame_features(f));
             }
         }
+        let mut scratch = Vec::new();
         for exclude in [&[][..], &["crouch"][..]] {
             let (a, b) = (db.search(&query, exclude), db.search_brute_force(&query, exclude));
             assert_eq!(a, b, "query {k}, exclude {exclude:?}");
+            // Any starting frame (allowed or not, near or far) gives the same result.
+            let start = (rng.unit() * 20_000.0) as usize % 20_000;
+            assert_eq!(db.search_with(&query, exclude, Some(start), &mut scratch), b, "query {k} from {start}");
             let (f, _) = a.unwrap();
             let (c, _) = db.frame_clip(f).unwrap();
             assert!(!exclude.contains(&"crouch") || db.clips()[c].tags.is_empty(), "excluded tags are not returned");
