@@ -11,12 +11,7 @@ pub fn info_text(file: &str, import: &GltfImport) -> String {
         let skeleton = &sk.skeleton;
         let _ = writeln!(s, "\nskeleton {i}: skin {} '{}', {} skin joints, {} skeleton joints", sk.skin_index, sk.name, sk.skin_joints.len(), skeleton.joint_count());
         for j in 0..skeleton.joint_count() {
-            let mut depth = 0;
-            let mut p = skeleton.parent(j);
-            while let Some(q) = p {
-                depth += 1;
-                p = skeleton.parent(q);
-            }
+            let depth = skeleton.depth(j);
             let in_skin = if sk.skin_joints.contains(&(j as u16)) { "" } else { "  (ancestor, not a skin joint)" };
             let _ = writeln!(s, "  {:>3} {}{}  [node {}]{in_skin}", j, "  ".repeat(depth), skeleton.joint_names()[j], sk.joint_nodes[j]);
         }

@@ -88,12 +88,7 @@ pub fn info_text(file: &str, motion: &MocapFile) -> String {
         }
     }
     for j in 0..skeleton.joint_count() {
-        let mut depth = 0;
-        let mut p = skeleton.parent(j);
-        while let Some(q) = p {
-            depth += 1;
-            p = skeleton.parent(q);
-        }
+        let depth = skeleton.depth(j);
         let o = skeleton.rest_pose()[j].translation;
         let channels = match motion.channels {
             Some(c) => {

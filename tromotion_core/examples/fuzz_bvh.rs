@@ -6,6 +6,9 @@
 //! to `target/fuzz-bvh-crash.bvh` and the run fails.
 //!
 //! `cargo run --release -p tromotion_core --example fuzz_bvh -- SECONDS`
+#[path = "support/rng.rs"]
+mod rng;
+use rng::Rng;
 use std::time::{Duration, Instant};
 use tromotion_core::bvh::{import_bvh_slice, BvhOptions};
 use tromotion_core::*;
@@ -46,19 +49,6 @@ const TOKENS: &[&str] = &[
     "\u{feff}",
     "é",
 ];
-
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-}
 
 fn seeds() -> Vec<Vec<u8>> {
     let mut out = vec![CHAIN.as_bytes().to_vec()];

@@ -9,23 +9,13 @@
 //! `target/fuzz-state-machine-crash.ron` and the run fails.
 //!
 //! `cargo run --release -p tromotion_core --example fuzz_state_machine -- SECONDS`
+#[path = "support/rng.rs"]
+mod rng;
+use rng::Rng;
 use std::time::{Duration, Instant};
 use tromotion_core::gltf::{import_file, ImportOptions};
 use tromotion_core::state_machine::*;
 use tromotion_core::*;
-
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-}
 
 const WORDS: &[&str] = &[
     "\"Idle\"",

@@ -7,6 +7,9 @@
 //! written to `target/fuzz-troclip-crash.bin` and the run fails.
 //!
 //! `cargo run --release -p tromotion_core --example fuzz_troclip -- SECONDS`
+#[path = "support/rng.rs"]
+mod rng;
+use rng::Rng;
 use std::time::{Duration, Instant};
 use tromotion_core::glam::{Quat, Vec3};
 use tromotion_core::*;
@@ -36,19 +39,6 @@ fn seeds() -> (Skeleton, Vec<Vec<u8>>) {
         out.push(compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap().0.to_bytes());
     }
     (skeleton, out)
-}
-
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
 }
 
 fn reseal(b: &mut [u8]) {

@@ -3,18 +3,11 @@
 //! smooth features (random walks restarted every 500 frames, like clips),
 //! with queries near database frames as a running character makes them.
 //! `cargo run --release -p tromotion_core --example mm_search_probe`
+#[path = "support/rng.rs"]
+mod rng;
+use rng::Rng;
 use std::time::Instant;
 use tromotion_core::motion_matching::{DatabaseClip, MotionDatabase};
-
-struct Rng(u64);
-impl Rng {
-    fn unit(&mut self) -> f32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-}
 
 fn main() {
     const DIMS: usize = 27;

@@ -234,6 +234,16 @@ impl<M: MathBackend> Skeleton<M> {
             _ => None,
         }
     }
+    /// Number of ancestors of `joint` (0 for a root).
+    pub fn depth(&self, joint: usize) -> usize {
+        let mut depth = 0;
+        let mut at = self.parent(joint);
+        while let Some(p) = at {
+            depth += 1;
+            at = self.parent(p);
+        }
+        depth
+    }
     /// The local rest pose, by joint index.
     #[inline]
     pub fn rest_pose(&self) -> &[JointTransform<M>] {

@@ -235,14 +235,7 @@ impl HumanoidRig {
 
 /// Finds the canonical humanoid bones of `skeleton` by name (see the module docs).
 pub fn classify_humanoid<M: MathBackend>(skeleton: &Skeleton<M>) -> HumanoidRig {
-    let depth = |mut j: usize| {
-        let mut d = 0;
-        while let Some(p) = skeleton.parent(j) {
-            j = p;
-            d += 1;
-        }
-        d
-    };
+    let depth = |j: usize| skeleton.depth(j);
     let mut rig = HumanoidRig::default();
     let mut spines = Vec::new();
     let mut candidates: Vec<(HumanoidBone, usize)> = Vec::new();
