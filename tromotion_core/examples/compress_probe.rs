@@ -10,8 +10,19 @@ fn main() {
     let import = import_file::<GlamBackend>(model, &ImportOptions::default()).expect("import");
     let c = import.clips.iter().find(|c| c.name == clip_name).expect("clip");
     let skeleton = &import.skeletons[c.skeleton].skeleton;
-    let (compressed, report) = compress_clip(&c.clip, skeleton, &CompressionSettings::default()).expect("compress");
-    println!("{report:?}");
+    // PROBE_CLIP=FILE: the compressed clip from FILE, written there first if
+    // it does not exist (instruction counts of sampler changes on one clip).
+    let compressed = match std::env::var("PROBE_CLIP").ok() {
+        Some(path) if std::path::Path::new(&path).exists() => CompressedClip::read_file(&path).expect("read compressed clip"),
+        saved => {
+            let (compressed, report) = compress_clip(&c.clip, skeleton, &CompressionSettings::default()).expect("compress");
+            println!("{report:?}");
+            if let Some(path) = saved {
+                compressed.write_file(&path).expect("write compressed clip");
+            }
+            compressed
+        }
+    };
     let mut pose = skeleton.rest_pose().to_vec();
     let mut context = SamplingContext::for_clip(&c.clip);
     let n: usize = std::env::var("PROBE_N").ok().and_then(|s| s.parse().ok()).unwrap_or(200_000);

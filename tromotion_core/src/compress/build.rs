@@ -2,6 +2,7 @@
 //! object-space error bound (see the [module docs](super)).
 
 use super::metric::{exact_frames, test_times, ErrorMeasurement, Measurer, ShellFrame};
+use super::lanes;
 use super::sampling::dequantize;
 use super::{AnimatedTrack, CompressedClip, ConstantTrack, Segment, SegmentTrack, BIT_RATES, DATA_PADDING, FRAMES_PER_SEGMENT, RAW_BITS};
 use crate::clip::{sample_quat, sample_vec3, Clip, TrackProperty};
@@ -290,6 +291,9 @@ fn assemble<M: MathBackend>(source: &Clip<M>, plan: &Plan) -> CompressedClip {
     let mut data = writer.bytes;
     data.resize(data.len() + DATA_PADDING, 0);
     data.shrink_to_fit();
+    let tracks: Vec<AnimatedTrack> = plan.tracks.iter().map(|t| t.entry).collect();
+    // The plan keeps sampling order by construction.
+    let (groups, lane_segments) = lanes::lay_out(&tracks, plan.rotation_count, plan.translation_count, &plan.segment_tracks).unwrap_or_default();
     CompressedClip {
         name: source.name.clone(),
         duration_seconds: source.duration_seconds,
@@ -299,11 +303,12 @@ fn assemble<M: MathBackend>(source: &Clip<M>, plan: &Plan) -> CompressedClip {
         additive: source.additive,
         loop_mode: source.loop_mode,
         constants: plan.constants.clone(),
-        tracks: plan.tracks.iter().map(|t| t.entry).collect(),
+        groups,
+        track_count: n as u32,
         rotation_count: plan.rotation_count as u16,
         translation_count: plan.translation_count as u16,
         segments,
-        segment_tracks: plan.segment_tracks.clone(),
+        lane_segments,
         data,
         events: source.events.clone(),
         curves: source.curves.clone(),
@@ -385,11 +390,12 @@ fn empty_clip() -> CompressedClip {
         additive: false,
         loop_mode: crate::LoopMode::Once,
         constants: Vec::new(),
-        tracks: Vec::new(),
+        groups: Vec::new(),
+        track_count: 0,
         rotation_count: 0,
         translation_count: 0,
         segments: Vec::new(),
-        segment_tracks: Vec::new(),
+        lane_segments: Vec::new(),
         data: Vec::new(),
         events: Vec::new(),
         curves: Vec::new(),

@@ -9,6 +9,7 @@
 //! rule the sampler relies on; a truncated or corrupted file is a
 //! [`CompressedClipFileError`], never a panic or an out-of-bounds read.
 
+use super::lanes::lay_out;
 use super::{AnimatedTrack, CompressedClip, ConstantTrack, Segment, SegmentTrack};
 use crate::clip::{extras, ClipEvent, FloatCurve, Interpolation, RawFloatCurve, TrackProperty};
 use crate::loop_mode::LoopMode;
@@ -224,10 +225,11 @@ impl CompressedClip {
             w.u8(property_code(c.property));
             c.value.iter().for_each(|&v| w.f32(v));
         }
-        w.len(self.tracks.len());
+        let tracks: Vec<AnimatedTrack> = (0..self.animated_track_count()).map(|k| self.track(k)).collect();
+        w.len(tracks.len());
         w.u16(self.rotation_count);
         w.u16(self.translation_count);
-        for t in &self.tracks {
+        for t in &tracks {
             w.u16(t.joint);
             w.u8(property_code(t.property));
             w.u8(t.step as u8 | (t.keep_norm as u8) << 1);
@@ -238,8 +240,9 @@ impl CompressedClip {
             w.u64(s.bit_offset);
             w.u32(s.frame_bits);
         }
-        w.len(self.segment_tracks.len());
-        for st in &self.segment_tracks {
+        let segment_tracks = (0..self.segments.len()).flat_map(|s| (0..tracks.len()).map(move |k| (s, k))).map(|(s, k)| self.segment_track(s, k));
+        w.len(self.segments.len() * tracks.len());
+        for st in segment_tracks {
             w.u8(st.bits);
             w.0.extend_from_slice(&st.range_min);
             w.0.extend_from_slice(&st.range_extent);
@@ -350,6 +353,7 @@ impl CompressedClip {
         }
         let n = r.len(1)?;
         let data = r.take(n)?.to_vec();
+        let (groups, lane_segments) = lay_out(&tracks, rotation_count as usize, translation_count as usize, &segment_tracks).map_err(invalid)?;
         let n = r.len(8)?;
         let mut events = Vec::with_capacity(n);
         for _ in 0..n {
@@ -388,11 +392,12 @@ impl CompressedClip {
             additive,
             loop_mode,
             constants,
-            tracks,
+            groups,
+            track_count: tracks.len() as u32,
             rotation_count,
             translation_count,
             segments,
-            segment_tracks,
+            lane_segments,
             data,
             events: extras::sorted_events(&events),
             curves: raw_curves.iter().map(FloatCurve::from_raw).collect(),

@@ -65,6 +65,7 @@
 
 mod build;
 mod file;
+mod lanes;
 mod metric;
 mod sampling;
 
@@ -74,6 +75,7 @@ pub use metric::{measure_error, measure_error_with_shells, ErrorMeasurement};
 pub use sampling::CompressedSamplingJob;
 
 use crate::clip::{ClipEvent, FloatCurve, TrackProperty};
+use lanes::{LaneSegment, TrackGroup};
 use crate::loop_mode::LoopMode;
 
 #[cfg(doc)]
@@ -165,13 +167,15 @@ pub struct CompressedClip {
     pub(crate) additive: bool,
     pub(crate) loop_mode: LoopMode,
     pub(crate) constants: Vec<ConstantTrack>,
-    /// Sampling order: rotations, then translations, then scales, each by joint.
-    pub(crate) tracks: Vec<AnimatedTrack>,
+    /// The animated tracks in sampling order (rotations, then translations,
+    /// then scales, each by joint), four to a group ([`lanes`]).
+    pub(crate) groups: Vec<TrackGroup>,
+    pub(crate) track_count: u32,
     pub(crate) rotation_count: u16,
     pub(crate) translation_count: u16,
     pub(crate) segments: Vec<Segment>,
-    /// `segments.len() × tracks.len()`, segment-major.
-    pub(crate) segment_tracks: Vec<SegmentTrack>,
+    /// `segments.len() × groups.len()`, segment-major.
+    pub(crate) lane_segments: Vec<LaneSegment>,
     /// Packed frames plus [`DATA_PADDING`] zero bytes.
     pub(crate) data: Vec<u8>,
     pub(crate) events: Vec<ClipEvent>,
@@ -201,7 +205,7 @@ impl CompressedClip {
     }
     /// Tracks stored with keys.
     pub fn animated_track_count(&self) -> usize {
-        self.tracks.len()
+        self.track_count as usize
     }
     /// Tracks stored as one value.
     pub fn constant_track_count(&self) -> usize {
@@ -230,7 +234,7 @@ impl CompressedClip {
     /// The bit rate of every animated track in every segment, segment-major
     /// (for reports and plots).
     pub fn bit_rates(&self) -> impl Iterator<Item = u8> + '_ {
-        self.segment_tracks.iter().map(|s| s.bits)
+        (0..self.segments.len()).flat_map(move |s| (0..self.animated_track_count()).map(move |k| self.segment_track(s, k).bits))
     }
 
     /// Bytes this value occupies, counting `Vec` capacities: the inline
@@ -242,9 +246,9 @@ impl CompressedClip {
         size_of::<Self>()
             + self.name.capacity()
             + self.constants.capacity() * size_of::<ConstantTrack>()
-            + self.tracks.capacity() * size_of::<AnimatedTrack>()
+            + self.groups.capacity() * size_of::<TrackGroup>()
             + self.segments.capacity() * size_of::<Segment>()
-            + self.segment_tracks.capacity() * size_of::<SegmentTrack>()
+            + self.lane_segments.capacity() * size_of::<LaneSegment>()
             + self.data.capacity()
             + self.events.capacity() * size_of::<ClipEvent>()
             + self.events.iter().map(|e| arc_str(&e.name)).sum::<usize>()
@@ -302,22 +306,15 @@ impl CompressedClip {
                 return Err(format!("constant {} of joint {} is not finite", c.property, c.joint));
             }
         }
-        let order = |p: TrackProperty| match p {
-            TrackProperty::Rotation => 0,
-            TrackProperty::Translation => 1,
-            TrackProperty::Scale => 2,
-        };
-        let rotations = self.tracks.iter().take_while(|t| t.property == TrackProperty::Rotation).count();
-        let translations = self.tracks[rotations..].iter().take_while(|t| t.property == TrackProperty::Translation).count();
-        if rotations != self.rotation_count as usize || translations != self.translation_count as usize {
+        let tracks = self.animated_track_count();
+        let [gr, gt, gs] = self.group_counts();
+        if self.rotation_count as usize + self.translation_count as usize > tracks || self.groups.len() != gr + gt + gs {
             return Err("track counts do not match the track table".into());
         }
-        for (k, t) in self.tracks.iter().enumerate() {
+        for k in 0..tracks {
+            let t = self.track(k);
             if t.joint as usize >= joints {
                 return Err(format!("track {k} on joint {} of {joints}", t.joint));
-            }
-            if k > 0 && order(self.tracks[k - 1].property) > order(t.property) {
-                return Err(format!("track {k} is out of sampling order"));
             }
             if t.min.iter().chain(&t.extent).any(|v| !v.is_finite()) || t.extent.iter().any(|&e| e < 0.0) {
                 return Err(format!("track {k} has a non-finite or negative range"));
@@ -327,20 +324,21 @@ impl CompressedClip {
         if self.segments.len() != segment_count {
             return Err(format!("{} segments for {} frames", self.segments.len(), self.frame_count));
         }
-        if self.segment_tracks.len() != segment_count * self.tracks.len() {
+        if self.lane_segments.len() != segment_count * self.groups.len() {
             return Err("segment track table has the wrong length".into());
         }
         let data_bits = (self.data.len().saturating_sub(DATA_PADDING) as u64) * 8;
         for (s, segment) in self.segments.iter().enumerate() {
             let mut frame_bits = 0u64;
-            for (t, st) in self.segments_tracks(s).iter().zip(&self.tracks) {
+            for k in 0..tracks {
+                let (t, property) = (self.segment_track(s, k), self.track(k).property);
                 if !BIT_RATES.contains(&t.bits) {
                     return Err(format!("segment {s}: bit rate {} is not one of {BIT_RATES:?}", t.bits));
                 }
                 if t.range_min.iter().zip(&t.range_extent).any(|(&m, &e)| m as u32 + e as u32 > 255) {
                     return Err(format!("segment {s}: a range leaves the clip range"));
                 }
-                frame_bits += t.components(st.property) as u64 * t.bits as u64;
+                frame_bits += t.components(property) as u64 * t.bits as u64;
             }
             if frame_bits != segment.frame_bits as u64 {
                 return Err(format!("segment {s}: {} bits per frame recorded, {frame_bits} by its tracks", segment.frame_bits));
@@ -355,11 +353,5 @@ impl CompressedClip {
             return Err("the packed data lacks its padding".into());
         }
         Ok(())
-    }
-
-    #[inline(always)]
-    pub(crate) fn segments_tracks(&self, segment: usize) -> &[SegmentTrack] {
-        let n = self.tracks.len();
-        &self.segment_tracks[segment * n..(segment + 1) * n]
     }
 }

@@ -3,11 +3,12 @@
 // Lane loops index several SoA arrays by lane on purpose.
 #![allow(clippy::needless_range_loop)]
 
+use super::lanes::{LaneSegment, TrackGroup, LANES};
 use super::{AnimatedTrack, CompressedClip, SegmentTrack, FRAMES_PER_SEGMENT, RAW_BITS};
 use crate::clip::TrackProperty;
 use crate::job_error::JobError;
 use crate::loop_mode::LoopMode;
-use crate::math::{GlamBackend, MathBackend, SLERP_SERIES_MIN_DOT, SLERP_U, SLERP_V};
+use crate::math::{GlamBackend, Lanes, MathBackend, F4, SLERP_SERIES_MIN_DOT, SLERP_U, SLERP_V};
 use crate::skeleton::Skeleton;
 use crate::transform::JointTransform;
 
@@ -57,68 +58,247 @@ pub(crate) fn dequantize(track: &AnimatedTrack, st: SegmentTrack, c: usize, q: u
 /// Eight bytes from `bit`'s byte on, shifted so bit `bit` is bit 0 (zeros
 /// past the end; the packed data is padded so a valid clip never gets there).
 #[inline(always)]
-fn word(data: &[u8], bit: usize) -> u64 {
-    let byte = bit >> 3;
-    let w = data.get(byte..byte + 8).and_then(|s| <[u8; 8]>::try_from(s).ok()).map_or(0, u64::from_le_bytes);
+fn word(data: &[u8], bit: u64) -> u64 {
+    let byte = (bit >> 3) as usize;
+    let w = data.get(byte..byte.wrapping_add(8)).and_then(|s| <[u8; 8]>::try_from(s).ok()).map_or(0, u64::from_le_bytes);
     w >> (bit & 7)
 }
 
-/// Reads one frame's tracks, in sampling order, from the packed bits.
-struct FrameReader<'a> {
-    data: &'a [u8],
-    bit: usize,
-    segment: usize,
-    tracks: &'a [SegmentTrack],
+/// A group's decoding in one segment, per component and lane:
+/// `value = offset + scale × q` (the lane-wise [`Dequant`]).
+#[derive(Clone, Copy)]
+struct LaneDequant {
+    offset: [F4; 3],
+    scale: [F4; 3],
 }
 
-impl<'a> FrameReader<'a> {
+impl LaneDequant {
     #[inline(always)]
-    fn new(clip: &'a CompressedClip, frame: usize) -> Self {
-        let s = frame / FRAMES_PER_SEGMENT;
-        let segment = clip.segments[s];
-        let bit = segment.bit_offset as usize + (frame - s * FRAMES_PER_SEGMENT) * segment.frame_bits as usize;
-        Self { data: &clip.data, bit, segment: s, tracks: clip.segments_tracks(s) }
-    }
-
-    /// Decodes the next track (stored as `st`, decoded by `dq`) into lane
-    /// `lane` of `out` (components × lanes); returns true when the track
-    /// stored `w` (a raw rotation).
-    #[inline(always)]
-    fn decode(&mut self, property: TrackProperty, st: SegmentTrack, dq: &Dequant, out: &mut [[f32; 4]; 4], lane: usize) -> bool {
-        let bits = st.bits as usize;
-        if bits == RAW_BITS as usize {
-            let n = st.components(property) as usize;
-            for component in out.iter_mut().take(n) {
-                component[lane] = f32::from_bits(word(self.data, self.bit) as u32);
-                self.bit += 32;
-            }
-            return n == 4;
-        }
-        let mask = (1u64 << bits) - 1;
-        // Two loads for three components (bits <= 23: the first two fit in
-        // one 64-bit word after its sub-byte shift), no branch.
-        let w = word(self.data, self.bit);
-        let q = [w & mask, (w >> bits) & mask, word(self.data, self.bit + 2 * bits) & mask];
-        self.bit += 3 * bits;
+    fn new(group: &TrackGroup, ls: &LaneSegment) -> Self {
+        let b = ls.bits;
+        let inv_levels = F4::new(INV_LEVELS[b[0] as usize & 31], INV_LEVELS[b[1] as usize & 31], INV_LEVELS[b[2] as usize & 31], INV_LEVELS[b[3] as usize & 31]);
+        let half = F4::new((b[0] == 0) as u8 as f32 * 0.5, (b[1] == 0) as u8 as f32 * 0.5, (b[2] == 0) as u8 as f32 * 0.5, (b[3] == 0) as u8 as f32 * 0.5);
+        let (mut offset, mut scale) = ([F4::splat(0.0); 3], [F4::splat(0.0); 3]);
         for c in 0..3 {
-            // q < 2^23: the signed 32-bit conversion is exact and one instruction.
-            out[c][lane] = dq.offset[c] + dq.scale[c] * (q[c] as i32) as f32;
+            let (lo, len) = (F4::from_u8(ls.range_min[c]), F4::from_u8(ls.range_extent[c]));
+            let k = F4::from_array(group.extent[c]) * F4::splat(1.0 / 255.0);
+            offset[c] = F4::from_array(group.min[c]) + k * (lo + half * len);
+            scale[c] = k * len * inv_levels;
         }
-        false
+        Self { offset, scale }
+    }
+}
+
+/// Where a frame's bits start, and its segment.
+#[derive(Clone, Copy)]
+struct FrameAt {
+    segment: usize,
+    bit: u64,
+}
+
+/// The two frames around a clip time, ready to decode any group of tracks
+/// (in any order: each group knows where its bits start in a frame).
+pub(crate) struct FramePair<'a> {
+    clip: &'a CompressedClip,
+    f0: FrameAt,
+    f1: FrameAt,
+    alpha: f32,
+    step_alpha: f32,
+}
+
+impl<'a> FramePair<'a> {
+    /// The frames around clip time `t` (already mapped onto the clip).
+    #[inline]
+    pub(crate) fn new(clip: &'a CompressedClip, t: f32) -> Self {
+        let (f0, f1, alpha) = clip.frames_at(t);
+        let at = |f: usize| {
+            let s = f / FRAMES_PER_SEGMENT;
+            let segment = clip.segments.get(s).copied().unwrap_or(super::Segment { bit_offset: 0, frame_bits: 0 });
+            FrameAt { segment: s, bit: segment.bit_offset + (f - s * FRAMES_PER_SEGMENT) as u64 * segment.frame_bits as u64 }
+        };
+        Self { clip, f0: at(f0), f1: at(f1), alpha, step_alpha: if alpha >= 1.0 { 1.0 } else { 0.0 } }
     }
 
-    /// The segment track and decoding of track `k` for this frame, reusing
-    /// `other`'s (the other frame's) when both frames share a segment.
+    /// Per lane of `group`: the interpolation position (the step position
+    /// for `STEP` tracks).
     #[inline(always)]
-    fn params(&self, track: &AnimatedTrack, k: usize, other: Option<(usize, SegmentTrack, Dequant)>) -> (SegmentTrack, Dequant) {
-        match other {
-            Some((segment, st, dq)) if segment == self.segment => (st, dq),
-            _ => {
-                let st = self.tracks[k];
-                (st, Dequant::new(track, st))
+    fn alphas(&self, group: &TrackGroup) -> F4 {
+        F4::splat(self.alpha).select_bits(group.step_mask, F4::splat(self.step_alpha))
+    }
+
+    /// Decodes group `g` at both frames into `a` and `b` (components ×
+    /// lanes); returns the lanes of each that stored `w` (raw rotations).
+    #[inline(always)]
+    fn decode_pair<const ROTATION: bool>(&self, g: usize, a: &mut [F4; 4], b: &mut [F4; 4]) -> (u8, u8) {
+        let clip = self.clip;
+        let n = clip.groups.len();
+        let (Some(group), Some(ls0)) = (clip.groups.get(g), clip.lane_segments.get(self.f0.segment * n + g)) else { return (0, 0) };
+        let dq0 = LaneDequant::new(group, ls0);
+        let aw = decode::<ROTATION>(&clip.data, ls0, &dq0, self.f0.bit, a);
+        let bw = if self.f1.segment == self.f0.segment {
+            decode::<ROTATION>(&clip.data, ls0, &dq0, self.f1.bit, b)
+        } else {
+            let Some(ls1) = clip.lane_segments.get(self.f1.segment * n + g) else { return (aw, 0) };
+            decode::<ROTATION>(&clip.data, ls1, &LaneDequant::new(group, ls1), self.f1.bit, b)
+        };
+        (aw, bw)
+    }
+
+    /// Rotation group `g`, interpolated: `[x, y, z, w]` × lanes, unit length
+    /// (lanes kept raw are interpolated as [`crate::SamplingJob`] does).
+    #[inline(always)]
+    pub(crate) fn rotations<M: MathBackend>(&self, g: usize) -> [F4; 4] {
+        let zero = F4::splat(0.0);
+        let one = F4::splat(1.0);
+        let (mut a, mut b) = ([zero; 4], [zero; 4]);
+        let (a_has_w, b_has_w) = self.decode_pair::<true>(g, &mut a, &mut b);
+        let Some(group) = self.clip.groups.get(g) else { return a };
+        let alpha = self.alphas(group);
+        // Four tracks per instruction from here on.
+        let wa = (one - a[0] * a[0] - a[1] * a[1] - a[2] * a[2]).max(zero).sqrt();
+        let wb = (one - b[0] * b[0] - b[1] * b[1] - b[2] * b[2]).max(zero).sqrt();
+        a[3] = wa.select_bits(a_has_w, a[3]);
+        b[3] = wb.select_bits(b_has_w, b[3]);
+        let dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+        // Slerp, as glTF asks, by Eberly's series (`crate::math::slerp_weights`).
+        let xm1 = dot.abs().min(one) - one;
+        let d = one - alpha;
+        let (t2, d2) = (alpha * alpha, d * d);
+        let (mut ct, mut cd) = (one, one);
+        for i in (0..8).rev() {
+            let (u, v) = (F4::splat(SLERP_U[i]), F4::splat(SLERP_V[i]));
+            ct = one + (u * t2 - v) * xm1 * ct;
+            cd = one + (u * d2 - v) * xm1 * cd;
+        }
+        let mut wt = dot.sign_of() * alpha * ct;
+        let mut wd = d * cd;
+        let far = dot.abs().lanes_below(SLERP_SERIES_MIN_DOT);
+        if far != 0 {
+            // Frames more than 120° apart (rare): trigonometric weights.
+            for l in 0..LANES {
+                if far & (1 << l) != 0 {
+                    (wd[l], wt[l]) = crate::math::slerp_weights(dot[l], alpha[l]);
+                }
             }
         }
+        let mut r = [a[0] * wd + b[0] * wt, a[1] * wd + b[1] * wt, a[2] * wd + b[2] * wt, a[3] * wd + b[3] * wt];
+        let inv = one / (r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]).sqrt();
+        for component in &mut r {
+            *component *= inv;
+        }
+        if group.keep_norm_mask != 0 {
+            for l in 0..LANES {
+                if group.keep_norm_mask & (1 << l) != 0 {
+                    // Rare (invalid glTF): raw values, the exact sampler's rule.
+                    let qa = M::quat(a[0][l], a[1][l], a[2][l], a[3][l]);
+                    let qb = M::quat(b[0][l], b[1][l], b[2][l], b[3][l]);
+                    let q = match alpha[l] {
+                        x if x <= 0.0 => qa,
+                        x if x >= 1.0 => qb,
+                        x => M::quat_slerp(qa, qb, x),
+                    };
+                    for (c, v) in M::quat_to_array(q).into_iter().enumerate() {
+                        r[c][l] = v;
+                    }
+                }
+            }
+        }
+        r
     }
+
+    /// Translation or scale group `g`, interpolated: `[x, y, z]` × lanes.
+    #[inline(always)]
+    pub(crate) fn vectors(&self, g: usize) -> [F4; 3] {
+        let zero = F4::splat(0.0);
+        let (mut a, mut b) = ([zero; 4], [zero; 4]);
+        self.decode_pair::<false>(g, &mut a, &mut b);
+        let alpha = self.clip.groups.get(g).map_or(zero, |group| self.alphas(group));
+        [a[0] + (b[0] - a[0]) * alpha, a[1] + (b[1] - a[1]) * alpha, a[2] + (b[2] - a[2]) * alpha]
+    }
+}
+
+/// Bytes a group's bits span at most, plus one 8-byte load (four lanes of
+/// three 23-bit components, rounded up so a load's offset can be masked to
+/// 6 bits and stay inside).
+const GROUP_WINDOW: usize = 72;
+
+/// Eight bytes of `window` from `bit`'s byte on, shifted so bit `bit` is bit 0.
+#[inline(always)]
+fn window_word(window: &[u8; GROUP_WINDOW], bit: u64) -> u64 {
+    // `& 63`: a byte offset the compiler sees is in range (a group's bits
+    // end before byte 36, so the mask changes nothing).
+    let byte = ((bit >> 3) & 63) as usize;
+    let mut w = [0u8; 8];
+    w.copy_from_slice(&window[byte..byte + 8]);
+    u64::from_le_bytes(w) >> (bit & 7)
+}
+
+/// Decodes one frame (its bits start at `frame_bit`) of a group into `out`
+/// (components × lanes); returns the lanes that stored `w` (raw rotations).
+#[inline(always)]
+fn decode<const ROTATION: bool>(data: &[u8], ls: &LaneSegment, dq: &LaneDequant, frame_bit: u64, out: &mut [F4; 4]) -> u8 {
+    let first = frame_bit + ls.bit_in_frame as u64;
+    let mut q = [[0i32; LANES]; 3];
+    let start = (first >> 3) as usize;
+    let window = data.get(start..start.wrapping_add(GROUP_WINDOW)).and_then(|w| <&[u8; GROUP_WINDOW]>::try_from(w).ok());
+    match window {
+        // The common case: no raw lane, and the group's bytes in one
+        // bounds-checked window (not so only at the very end of the data).
+        Some(window) if u32::from_le_bytes(ls.bits) & 0x2020_2020 == 0 => {
+            let mut bit = first & 7;
+            for l in 0..LANES {
+                let bits = ls.bits[l] as u64;
+                let mask = (1u64 << bits) - 1;
+                // Two loads for three components (bits <= 23: the first two
+                // fit in one 64-bit word after its sub-byte shift). Unused
+                // lanes have 0 bits: q = 0. q < 2^23: the signed 32-bit
+                // conversion is exact and one instruction.
+                let w = window_word(window, bit);
+                q[0][l] = (w & mask) as i32;
+                q[1][l] = ((w >> bits) & mask) as i32;
+                q[2][l] = (window_word(window, bit + 2 * bits) & mask) as i32;
+                bit += 3 * bits;
+            }
+            for c in 0..3 {
+                out[c] = dq.offset[c] + dq.scale[c] * F4::from_i32(q[c]);
+            }
+            0
+        }
+        _ => decode_checked::<ROTATION>(data, ls, dq, first, out),
+    }
+}
+
+/// [`decode`] with every load checked, and raw lanes.
+#[inline(never)]
+fn decode_checked<const ROTATION: bool>(data: &[u8], ls: &LaneSegment, dq: &LaneDequant, first: u64, out: &mut [F4; 4]) -> u8 {
+    let mut bit = first;
+    let mut starts = [0u64; LANES];
+    let mut q = [[0i32; LANES]; 3];
+    for l in 0..LANES {
+        let bits = ls.bits[l] as u64;
+        starts[l] = bit;
+        let mask = (1u64 << bits) - 1;
+        let w = word(data, bit);
+        q[0][l] = (w & mask) as i32;
+        q[1][l] = ((w >> bits) & mask) as i32;
+        q[2][l] = (word(data, bit + 2 * bits) & mask) as i32;
+        bit += if ROTATION && bits == RAW_BITS as u64 { 4 * bits } else { 3 * bits };
+    }
+    for c in 0..3 {
+        out[c] = dq.offset[c] + dq.scale[c] * F4::from_i32(q[c]);
+    }
+    let mut has_w = 0u8;
+    let raw_mask = ls.raw_mask();
+    for l in 0..LANES {
+        if raw_mask & (1 << l) != 0 {
+            let n = if ROTATION { 4 } else { 3 };
+            for (c, component) in out.iter_mut().enumerate().take(n) {
+                component[l] = f32::from_bits(word(data, starts[l] + 32 * c as u64) as u32);
+            }
+            has_w |= (ROTATION as u8) << l;
+        }
+    }
+    has_w
 }
 
 /// Samples a [`CompressedClip`] at a time into a local pose: the compressed
@@ -172,123 +352,34 @@ impl<M: MathBackend> CompressedSamplingJob<'_, M> {
                 TrackProperty::Scale => joint.scale = M::vec3(x, y, z),
             }
         }
-        if clip.tracks.is_empty() {
+        if clip.groups.is_empty() {
             return Ok(());
         }
         let t = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
-        let (f0, f1, alpha) = clip.frames_at(t);
-        let step_alpha = if alpha >= 1.0 { 1.0 } else { 0.0 };
-        let mut r0 = FrameReader::new(clip, f0);
-        let mut r1 = FrameReader::new(clip, f1);
-        let rotations = clip.rotation_count as usize;
-        let vectors_end = rotations + clip.translation_count as usize;
-
-        // Rotations, four lanes at a time.
-        let mut k = 0;
-        while k < rotations {
-            let lanes = (rotations - k).min(4);
-            let (mut a, mut b) = ([[0.0f32; 4]; 4], [[0.0f32; 4]; 4]);
-            let (mut a_has_w, mut b_has_w) = ([false; 4], [false; 4]);
-            let mut alphas = [0.0f32; 4];
-            for lane in 0..lanes {
-                let track = &clip.tracks[k + lane];
-                let (st0, dq0) = r0.params(track, k + lane, None);
-                let (st1, dq1) = r1.params(track, k + lane, Some((r0.segment, st0, dq0)));
-                a_has_w[lane] = r0.decode(track.property, st0, &dq0, &mut a, lane);
-                b_has_w[lane] = r1.decode(track.property, st1, &dq1, &mut b, lane);
-                alphas[lane] = if track.step { step_alpha } else { alpha };
-            }
-            // Lane-wise from here on (four joints per instruction).
-            let mut dot = [0.0f32; 4];
-            for l in 0..4 {
-                let wa = (1.0 - a[0][l] * a[0][l] - a[1][l] * a[1][l] - a[2][l] * a[2][l]).max(0.0).sqrt();
-                let wb = (1.0 - b[0][l] * b[0][l] - b[1][l] * b[1][l] - b[2][l] * b[2][l]).max(0.0).sqrt();
-                a[3][l] = if a_has_w[l] { a[3][l] } else { wa };
-                b[3][l] = if b_has_w[l] { b[3][l] } else { wb };
-                dot[l] = a[0][l] * b[0][l] + a[1][l] * b[1][l] + a[2][l] * b[2][l] + a[3][l] * b[3][l];
-            }
-            // Slerp, as glTF asks, by Eberly's series (`crate::math::slerp_weights`),
-            // four lanes at a time.
-            let (mut xm1, mut t2, mut d2, mut ct, mut cd) = ([0.0f32; 4], [0.0f32; 4], [0.0f32; 4], [1.0f32; 4], [1.0f32; 4]);
-            for l in 0..4 {
-                xm1[l] = dot[l].abs() - 1.0;
-                t2[l] = alphas[l] * alphas[l];
-                d2[l] = (1.0 - alphas[l]) * (1.0 - alphas[l]);
-            }
-            for i in (0..8).rev() {
-                for l in 0..4 {
-                    ct[l] = 1.0 + (SLERP_U[i] * t2[l] - SLERP_V[i]) * xm1[l] * ct[l];
-                    cd[l] = 1.0 + (SLERP_U[i] * d2[l] - SLERP_V[i]) * xm1[l] * cd[l];
-                }
-            }
-            let mut r = [[0.0f32; 4]; 4];
-            let mut norm2 = [0.0f32; 4];
-            for l in 0..4 {
-                let sign = if dot[l] < 0.0 { -1.0 } else { 1.0 };
-                let (mut wt, mut wd) = (sign * alphas[l] * ct[l], (1.0 - alphas[l]) * cd[l]);
-                if dot[l].abs() < SLERP_SERIES_MIN_DOT {
-                    // Frames more than 120° apart (rare): trigonometric weights.
-                    (wd, wt) = crate::math::slerp_weights(dot[l], alphas[l]);
-                }
-                for c in 0..4 {
-                    r[c][l] = a[c][l] * wd + b[c][l] * wt;
-                }
-                norm2[l] = r[0][l] * r[0][l] + r[1][l] * r[1][l] + r[2][l] * r[2][l] + r[3][l] * r[3][l];
-            }
-            for l in 0..4 {
-                let inv = 1.0 / norm2[l].sqrt();
-                for component in &mut r {
-                    component[l] *= inv;
-                }
-            }
-            for lane in 0..lanes {
-                let track = &clip.tracks[k + lane];
-                out[track.joint as usize].rotation = if track.keep_norm {
-                    // Rare (invalid glTF): raw values, the exact sampler's rule.
-                    let qa = M::quat(a[0][lane], a[1][lane], a[2][lane], a[3][lane]);
-                    let qb = M::quat(b[0][lane], b[1][lane], b[2][lane], b[3][lane]);
-                    match alphas[lane] {
-                        x if x <= 0.0 => qa,
-                        x if x >= 1.0 => qb,
-                        x => M::quat_slerp(qa, qb, x),
-                    }
-                } else {
-                    M::quat(r[0][lane], r[1][lane], r[2][lane], r[3][lane])
-                };
-            }
-            k += lanes;
-        }
-        // Translations, then scales, four lanes at a time.
-        for (start, end) in [(rotations, vectors_end), (vectors_end, clip.tracks.len())] {
-            let mut k = start;
-            while k < end {
-                let lanes = (end - k).min(4);
-                let (mut a, mut b) = ([[0.0f32; 4]; 4], [[0.0f32; 4]; 4]);
-                let mut alphas = [0.0f32; 4];
-                for lane in 0..lanes {
-                    let track = &clip.tracks[k + lane];
-                    let (st0, dq0) = r0.params(track, k + lane, None);
-                    let (st1, dq1) = r1.params(track, k + lane, Some((r0.segment, st0, dq0)));
-                    r0.decode(track.property, st0, &dq0, &mut a, lane);
-                    r1.decode(track.property, st1, &dq1, &mut b, lane);
-                    alphas[lane] = if track.step { step_alpha } else { alpha };
-                }
-                let mut v = [[0.0f32; 4]; 3];
-                for (c, component) in v.iter_mut().enumerate() {
-                    for l in 0..4 {
-                        component[l] = a[c][l] + (b[c][l] - a[c][l]) * alphas[l];
+        let frames = FramePair::new(clip, t);
+        let [rotation_groups, translation_groups, _] = clip.group_counts();
+        for (g, group) in clip.groups.iter().enumerate() {
+            let lanes = group.lanes as usize;
+            if g < rotation_groups {
+                let [x, y, z, w] = frames.rotations::<M>(g).map(|c| c.to_array());
+                for l in 0..lanes {
+                    if let Some(joint) = out.get_mut(group.joints[l] as usize) {
+                        joint.rotation = M::quat(x[l], y[l], z[l], w[l]);
                     }
                 }
-                for lane in 0..lanes {
-                    let track = &clip.tracks[k + lane];
-                    let value = M::vec3(v[0][lane], v[1][lane], v[2][lane]);
-                    if track.property == TrackProperty::Scale {
-                        out[track.joint as usize].scale = value;
-                    } else {
-                        out[track.joint as usize].translation = value;
+            } else {
+                let [x, y, z] = frames.vectors(g).map(|c| c.to_array());
+                let translation = g < rotation_groups + translation_groups;
+                for l in 0..lanes {
+                    if let Some(joint) = out.get_mut(group.joints[l] as usize) {
+                        let value = M::vec3(x[l], y[l], z[l]);
+                        if translation {
+                            joint.translation = value;
+                        } else {
+                            joint.scale = value;
+                        }
                     }
                 }
-                k += lanes;
             }
         }
         Ok(())

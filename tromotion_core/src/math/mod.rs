@@ -15,9 +15,11 @@ mod glam_backend;
 #[cfg(feature = "nalgebra")]
 mod nalgebra_backend;
 
+mod f4;
 mod slerp;
 
 pub use glam_backend::GlamBackend;
+pub(crate) use f4::{Lanes, F4};
 pub use slerp::slerp_weights;
 pub(crate) use slerp::{SLERP_SERIES_MIN_DOT, SLERP_U, SLERP_V};
 #[cfg(feature = "nalgebra")]
