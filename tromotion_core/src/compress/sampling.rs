@@ -233,32 +233,42 @@ fn window_word(window: &[u8; GROUP_WINDOW], bit: u64) -> u64 {
     u64::from_le_bytes(w) >> (bit & 7)
 }
 
+/// The quantised components of a group's four lanes, read from `first` on
+/// with `load` (eight bytes from a bit on, shifted to it), and where each
+/// lane's bits start. Two loads for three components (bits <= 23: the first
+/// two fit in one 64-bit word after its sub-byte shift); unused lanes have
+/// 0 bits (q = 0); q < 2^23, so the signed 32-bit conversion is exact and one
+/// instruction. Raw lanes' values are garbage here (the caller reads them).
+#[inline(always)]
+fn extract<const ROTATION: bool>(bits: [u8; LANES], first: u64, load: impl Fn(u64) -> u64) -> ([[i32; LANES]; 3], [u64; LANES]) {
+    let mut bit = first;
+    let mut starts = [0u64; LANES];
+    let mut q = [[0i32; LANES]; 3];
+    for l in 0..LANES {
+        let b = bits[l] as u64;
+        starts[l] = bit;
+        let mask = (1u64 << b) - 1;
+        let w = load(bit);
+        q[0][l] = (w & mask) as i32;
+        q[1][l] = ((w >> b) & mask) as i32;
+        q[2][l] = (load(bit + 2 * b) & mask) as i32;
+        bit += if ROTATION && b == RAW_BITS as u64 { 4 * b } else { 3 * b };
+    }
+    (q, starts)
+}
+
 /// Decodes one frame (its bits start at `frame_bit`) of a group into `out`
 /// (components × lanes); returns the lanes that stored `w` (raw rotations).
 #[inline(always)]
 fn decode<const ROTATION: bool>(data: &[u8], ls: &LaneSegment, dq: &LaneDequant, frame_bit: u64, out: &mut [F4; 4]) -> u8 {
     let first = frame_bit + ls.bit_in_frame as u64;
-    let mut q = [[0i32; LANES]; 3];
     let start = (first >> 3) as usize;
     let window = data.get(start..start.wrapping_add(GROUP_WINDOW)).and_then(|w| <&[u8; GROUP_WINDOW]>::try_from(w).ok());
     match window {
         // The common case: no raw lane, and the group's bytes in one
         // bounds-checked window (not so only at the very end of the data).
         Some(window) if u32::from_le_bytes(ls.bits) & 0x2020_2020 == 0 => {
-            let mut bit = first & 7;
-            for l in 0..LANES {
-                let bits = ls.bits[l] as u64;
-                let mask = (1u64 << bits) - 1;
-                // Two loads for three components (bits <= 23: the first two
-                // fit in one 64-bit word after its sub-byte shift). Unused
-                // lanes have 0 bits: q = 0. q < 2^23: the signed 32-bit
-                // conversion is exact and one instruction.
-                let w = window_word(window, bit);
-                q[0][l] = (w & mask) as i32;
-                q[1][l] = ((w >> bits) & mask) as i32;
-                q[2][l] = (window_word(window, bit + 2 * bits) & mask) as i32;
-                bit += 3 * bits;
-            }
+            let (q, _) = extract::<ROTATION>(ls.bits, first & 7, |bit| window_word(window, bit));
             for c in 0..3 {
                 out[c] = dq.offset[c] + dq.scale[c] * F4::from_i32(q[c]);
             }
@@ -271,19 +281,7 @@ fn decode<const ROTATION: bool>(data: &[u8], ls: &LaneSegment, dq: &LaneDequant,
 /// [`decode`] with every load checked, and raw lanes.
 #[inline(never)]
 fn decode_checked<const ROTATION: bool>(data: &[u8], ls: &LaneSegment, dq: &LaneDequant, first: u64, out: &mut [F4; 4]) -> u8 {
-    let mut bit = first;
-    let mut starts = [0u64; LANES];
-    let mut q = [[0i32; LANES]; 3];
-    for l in 0..LANES {
-        let bits = ls.bits[l] as u64;
-        starts[l] = bit;
-        let mask = (1u64 << bits) - 1;
-        let w = word(data, bit);
-        q[0][l] = (w & mask) as i32;
-        q[1][l] = ((w >> bits) & mask) as i32;
-        q[2][l] = (word(data, bit + 2 * bits) & mask) as i32;
-        bit += if ROTATION && bits == RAW_BITS as u64 { 4 * bits } else { 3 * bits };
-    }
+    let (q, starts) = extract::<ROTATION>(ls.bits, first, |bit| word(data, bit));
     for c in 0..3 {
         out[c] = dq.offset[c] + dq.scale[c] * F4::from_i32(q[c]);
     }
