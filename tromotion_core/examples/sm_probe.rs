@@ -13,7 +13,13 @@ fn main() {
     let skeleton = &import.skeletons[0].skeleton;
     let clips: Vec<_> = import.clips.iter().map(|c| c.clip.clone()).collect();
     let text = std::fs::read_to_string(format!("{dir}/bench.sm.ron")).unwrap();
-    let machine = StateMachine::from_ron(&text, "bench.sm.ron", skeleton, &clips).unwrap();
+    let mut machine = StateMachine::from_ron(&text, "bench.sm.ron", skeleton, &clips).unwrap();
+    // PROBE_COMPRESSED=1: poses from compressed clips (StateMachine::compress_clips).
+    if std::env::var_os("PROBE_COMPRESSED").is_some() {
+        machine.compress_clips(skeleton, &CompressionSettings::default()).unwrap();
+        let kept: Vec<&str> = (0..machine.clips().len()).filter(|&i| machine.compressed_clip(i).is_none()).map(|i| machine.clips()[i].name()).collect();
+        println!("compressed clips (kept exact: {kept:?})");
+    }
     let speed = machine.variable_id("speed").unwrap();
     let waving = machine.variable_id("waving").unwrap();
     let mut instances: Vec<_> = (0..count)

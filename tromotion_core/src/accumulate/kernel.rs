@@ -336,7 +336,7 @@ impl<M: MathBackend, const MODE: u8> Acc<'_, M, MODE> {
     /// Puts the properties of `x` not in `bits` (those the tracks do not
     /// cover) at `joint` with weight `w` (the weight is counted here).
     #[inline(always)]
-    fn put_untracked(&mut self, joint: usize, w: f32, x: &JointTransform<M>, bits: u8) {
+    pub(crate) fn put_untracked(&mut self, joint: usize, w: f32, x: &JointTransform<M>, bits: u8) {
         match MODE {
             WRITE => self.put(joint, w, x),
             BLEND | LERP => {
@@ -369,13 +369,13 @@ impl<M: MathBackend, const MODE: u8> Acc<'_, M, MODE> {
         }
     }
     #[inline(always)]
-    fn put_translation(&mut self, joint: usize, w: f32, v: M::Vec3) {
+    pub(crate) fn put_translation(&mut self, joint: usize, w: f32, v: M::Vec3) {
         if let Some(out) = self.pose.get_mut(joint) {
             out.translation = if MODE == WRITE { M::vec3_scale(v, w) } else { M::vec3_add(out.translation, M::vec3_scale(v, w)) };
         }
     }
     #[inline(always)]
-    fn put_scale(&mut self, joint: usize, w: f32, v: M::Vec3) {
+    pub(crate) fn put_scale(&mut self, joint: usize, w: f32, v: M::Vec3) {
         if let Some(out) = self.pose.get_mut(joint) {
             out.scale = match MODE {
                 WRITE => M::vec3_scale(v, w),
@@ -385,7 +385,7 @@ impl<M: MathBackend, const MODE: u8> Acc<'_, M, MODE> {
         }
     }
     #[inline(always)]
-    fn put_rotation(&mut self, joint: usize, w: f32, q: M::Quat) {
+    pub(crate) fn put_rotation(&mut self, joint: usize, w: f32, q: M::Quat) {
         if let Some(out) = self.pose.get_mut(joint) {
             match MODE {
                 WRITE => out.rotation = M::quat_scale(q, w),
@@ -413,39 +413,23 @@ fn apply_rotation<M: MathBackend>(out: &mut M::Quat, q: M::Quat, w: f32) {
     *out = M::quat_normalize(M::quat_mul(*out, d));
 }
 
-/// Puts `clip` at clip-local time `time` into `target`, joint `j` with
-/// weight `weight × joints.at(j)` (joints of weight 0 are not sampled; in
-/// `WRITE` mode they are cleared). Joints without a track use the rest pose
-/// (the identity for an additive clip), as [`crate::SamplingJob`] does. The
-/// joint `capture`, if any, is sampled and returned instead of put (cleared
-/// in `WRITE` mode; the caller adjusts and puts it). `cursors` hold one
-/// cursor per track: translations, scales, rotations.
-///
-/// Two passes: one over the joints for what the tracks do not cover (in
-/// `WRITE` mode the whole rest pose × weight, overwritten by the tracks),
-/// then one per track kind, so the per-joint loop stays small.
-#[allow(clippy::too_many_arguments)]
-#[inline]
-pub(crate) fn accumulate_clip<M: MathBackend, C: Cursor, W: JointWeight, B: TrackBits, const MODE: u8>(
+/// The first pass of a clip's accumulation: what its tracks do not cover.
+/// In `WRITE` mode the whole rest pose (the identity for an additive clip)
+/// × weight, joints of weight 0 and `capture` cleared (the tracks overwrite
+/// the rest); in `BLEND` / `LERP` mode the properties `bits` lacks, each
+/// joint begun ([`Acc::begin_joint`]); nothing for an additive clip in
+/// `ADDITIVE` mode.
+#[inline(always)]
+pub(crate) fn put_untracked_joints<M: MathBackend, W: JointWeight, B: TrackBits, const MODE: u8>(
     rest: &[JointTransform<M>],
-    clip: &Clip<M>,
+    additive: bool,
     mut bits: B,
-    time: f32,
-    cursors: &mut [C],
     weight: f32,
     joints: W,
     capture: Option<usize>,
     target: &mut Acc<'_, M, MODE>,
-) -> Result<Option<JointTransform<M>>, JobError> {
-    let (nt, ns) = (clip.translations.len(), clip.scales.len());
-    let tracks = clip.track_count();
-    let available = cursors.len();
-    let cursors = cursors.get_mut(..tracks).ok_or(JobError::LengthMismatch { what: "sampling cursors", actual: available, expected: tracks })?;
-    let (cursors_t, others) = cursors.split_at_mut(nt);
-    let (cursors_s, cursors_r) = others.split_at_mut(ns);
-    let additive = clip.additive;
+) {
     let default = |r: &JointTransform<M>| if additive { JointTransform::identity() } else { *r };
-    // What the tracks do not cover.
     match MODE {
         WRITE => {
             for (j, r) in rest.iter().enumerate() {
@@ -471,6 +455,41 @@ pub(crate) fn accumulate_clip<M: MathBackend, C: Cursor, W: JointWeight, B: Trac
             }
         }
     }
+}
+
+/// Puts `clip` at clip-local time `time` into `target`, joint `j` with
+/// weight `weight × joints.at(j)` (joints of weight 0 are not sampled; in
+/// `WRITE` mode they are cleared). Joints without a track use the rest pose
+/// (the identity for an additive clip), as [`crate::SamplingJob`] does. The
+/// joint `capture`, if any, is sampled and returned instead of put (cleared
+/// in `WRITE` mode; the caller adjusts and puts it). `cursors` hold one
+/// cursor per track: translations, scales, rotations.
+///
+/// Two passes: one over the joints for what the tracks do not cover (in
+/// `WRITE` mode the whole rest pose × weight, overwritten by the tracks),
+/// then one per track kind, so the per-joint loop stays small.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) fn accumulate_clip<M: MathBackend, C: Cursor, W: JointWeight, B: TrackBits, const MODE: u8>(
+    rest: &[JointTransform<M>],
+    clip: &Clip<M>,
+    bits: B,
+    time: f32,
+    cursors: &mut [C],
+    weight: f32,
+    joints: W,
+    capture: Option<usize>,
+    target: &mut Acc<'_, M, MODE>,
+) -> Result<Option<JointTransform<M>>, JobError> {
+    let (nt, ns) = (clip.translations.len(), clip.scales.len());
+    let tracks = clip.track_count();
+    let available = cursors.len();
+    let cursors = cursors.get_mut(..tracks).ok_or(JobError::LengthMismatch { what: "sampling cursors", actual: available, expected: tracks })?;
+    let (cursors_t, others) = cursors.split_at_mut(nt);
+    let (cursors_s, cursors_r) = others.split_at_mut(ns);
+    let additive = clip.additive;
+    let default = |r: &JointTransform<M>| if additive { JointTransform::identity() } else { *r };
+    put_untracked_joints(rest, additive, bits, weight, joints, capture, target);
     let mut captured = capture.and_then(|j| rest.get(j)).map(default);
     let mut cache = SegmentCache::EMPTY;
     if MODE == WRITE {

@@ -46,8 +46,10 @@
 //! # }
 //! ```
 
+mod compressed;
 mod kernel;
 
+pub(crate) use compressed::{accumulate_compressed, compressed_track_bits};
 pub(crate) use kernel::*;
 
 use crate::clip::Clip;

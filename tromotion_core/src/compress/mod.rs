@@ -73,6 +73,7 @@ pub use build::{compress_clip, compress_clip_with_shells, CompressError, Compres
 pub use file::{CompressedClipFileError, FORMAT_VERSION, MAX_COMPRESSED_FILE_BYTES};
 pub use metric::{measure_error, measure_error_with_shells, ErrorMeasurement};
 pub use sampling::CompressedSamplingJob;
+pub(crate) use sampling::FramePair;
 
 use crate::clip::{ClipEvent, FloatCurve, TrackProperty};
 use lanes::{LaneSegment, TrackGroup};

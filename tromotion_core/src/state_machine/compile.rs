@@ -8,6 +8,7 @@ use super::blend_tree::{BlendTreeRt, Child, TreeNode, MAX_TREE_DEPTH};
 use crate::blend_space::{BlendSample, BlendSpace, BlendSpaceError, MAX_BLEND_SPACE_SAMPLES};
 use crate::additive::AdditiveReference;
 use crate::clip::Clip;
+use crate::compress::CompressedClip;
 use crate::mask::{JointMask, MaskError};
 use crate::math::{GlamBackend, MathBackend};
 use crate::montage::{Montage, MontageDefinition, MontageError, MontageSection};
@@ -330,6 +331,12 @@ pub struct StateMachine<M: MathBackend = GlamBackend> {
     pub(crate) held_quat: usize,
     /// Per clip of `clips`: its sync markers, sorted by time.
     pub(crate) markers: Vec<Markers>,
+    /// Per clip of `clips`: the compressed form poses are sampled from, if
+    /// [`StateMachine::compress_clips`] made one (events, curves, durations,
+    /// sync markers and root motion still come from `clips`).
+    pub(crate) compressed: Vec<Option<CompressedClip>>,
+    /// Per compressed clip: which properties of each joint it stores.
+    pub(crate) compressed_bits: Vec<Vec<u8>>,
     /// Sync marker names, by id.
     pub(crate) marker_names: Vec<Arc<str>>,
     warnings: Vec<StateMachineWarning>,
@@ -734,6 +741,8 @@ impl<M: MathBackend> StateMachine<M> {
             markers,
             marker_names,
             clips: own_clips,
+            compressed: Vec::new(),
+            compressed_bits: Vec::new(),
             warnings: warnings.clone(),
         };
         (Some(machine), errors, warnings)

@@ -31,7 +31,7 @@ use super::definition::{LayerBlend, MAX_LAYERS};
 use super::inertial::Inertial;
 use super::blend_tree::{cycle_duration, leaf_weights};
 use super::instance::{float, ActiveState, Source, StateMachineInstance, Value};
-use crate::accumulate::{accumulate_clip, add_weighted, BitsOf, normalize_accumulated, reset_accumulator, with_joint_weight, zero, Acc, AllJoints, JointWeight, JointWeights, Masked, ADDITIVE, BLEND, LERP, WRITE};
+use crate::accumulate::{accumulate_clip, accumulate_compressed, add_weighted, BitsOf, normalize_accumulated, reset_accumulator, with_joint_weight, zero, Acc, AllJoints, JointWeight, JointWeights, Masked, ADDITIVE, BLEND, LERP, WRITE};
 use crate::blend::DEFAULT_BLEND_THRESHOLD;
 use crate::blend_space::MAX_BLEND_SPACE_SAMPLES;
 use crate::math::{GlamBackend, MathBackend};
@@ -408,6 +408,31 @@ fn put_after<M: MathBackend, const MODE: u8>(target: &mut Acc<'_, M, MODE>, join
     }
 }
 
+/// Puts machine clip `c` at clip time `time` into `target`
+/// ([`accumulate_clip`]'s rules), from its compressed form when the machine
+/// has one ([`StateMachine::compress_clips`]; the cursors are then unused).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn put_clip<M: MathBackend, W: JointWeight, const MODE: u8>(
+    machine: &StateMachine<M>,
+    rest: &[JointTransform<M>],
+    c: usize,
+    time: f32,
+    cursors: &mut [u16],
+    weight: f32,
+    joints: W,
+    capture: Option<usize>,
+    target: &mut Acc<'_, M, MODE>,
+) -> Result<Option<JointTransform<M>>, JobError> {
+    if let Some(Some(compressed)) = machine.compressed.get(c) {
+        let bits = BitsOf(machine.compressed_bits.get(c).map_or(&[], |b| b));
+        return Ok(accumulate_compressed(rest, compressed, bits, time, weight, joints, capture, target));
+    }
+    let clip = machine.clips.get(c).ok_or(JobError::LengthMismatch { what: "state machine clip list", actual: machine.clips.len(), expected: c + 1 })?;
+    let bits = BitsOf(machine.clip_bits.get(c).map_or(&[], |b| b));
+    accumulate_clip(rest, clip, bits, time, cursors, weight, joints, capture, target)
+}
+
 /// Puts one pose of `layer` into `target` with `weight` × `joints` (in
 /// `WRITE` mode every joint is written).
 #[allow(clippy::too_many_arguments)]
@@ -445,12 +470,10 @@ fn put_leaf<M: MathBackend, W: JointWeight, const MODE: u8>(
             let st = state(s)?;
             let MotionRt::Clip { montage, .. } = &st.motion else { return Err(bad_state(machine, layer, s)) };
             let sec = montage.sections.get(section as usize).ok_or(JobError::LengthMismatch { what: "montage sections", actual: montage.sections.len(), expected: section as usize + 1 })?;
-            let clip = clip(sec.clip)?;
-            let time = LoopMode::Once.clip_time(time, clip.duration_seconds());
+            let time = LoopMode::Once.clip_time(time, clip(sec.clip)?.duration_seconds());
             // Root motion Off / Extract: the root's horizontal motion is removed from the pose.
             let root = if montage.definition.root_motion != RootMotionMode::KeepInPose { montage.root_joint } else { None };
-            let bits = BitsOf(machine.clip_bits.get(sec.clip).map_or(&[], |b| b));
-            let captured = accumulate_clip(rest, clip, bits, time, slot(cursors, st.slots.get(section as usize))?, weight, joints, root, target)?;
+            let captured = put_clip(machine, rest, sec.clip, time, slot(cursors, st.slots.get(section as usize))?, weight, joints, root, target)?;
             if let (Some(j), Some(mut x)) = (root, captured) {
                 montage.root_frame.strip(&montage.anchor, &mut x);
                 put_after(target, j, weight * joints.at(j), &x);
@@ -483,14 +506,13 @@ fn put_leaf<M: MathBackend, W: JointWeight, const MODE: u8>(
                     continue;
                 }
                 let k = inv.map_or(1.0, |inv| w * inv);
-                let clip = clip(s.clip)?;
-                let time = LoopMode::Once.clip_time(ratio * clip.duration_seconds(), clip.duration_seconds());
+                let duration = clip(s.clip)?.duration_seconds();
+                let time = LoopMode::Once.clip_time(ratio * duration, duration);
                 let cursors = slot(cursors, Some(start))?;
-                let bits = BitsOf(machine.clip_bits.get(s.clip).map_or(&[], |b| b));
                 let captured = if first || !then_blend(MODE) {
-                    accumulate_clip(rest, clip, bits, time, cursors, weight * k, joints, root.map(|m| m.joint), target)?
+                    put_clip(machine, rest, s.clip, time, cursors, weight * k, joints, root.map(|m| m.joint), target)?
                 } else {
-                    accumulate_clip(rest, clip, bits, time, cursors, weight * k, joints, root.map(|m| m.joint), &mut target.with_mode::<BLEND>())?
+                    put_clip(machine, rest, s.clip, time, cursors, weight * k, joints, root.map(|m| m.joint), &mut target.with_mode::<BLEND>())?
                 };
                 first = false;
                 if let Some(x) = captured {

@@ -15,6 +15,7 @@
 mod blend_tree;
 mod clip_player;
 mod compile;
+mod compressed_clips;
 mod curves;
 mod definition;
 mod evaluate;
