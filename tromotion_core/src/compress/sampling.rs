@@ -134,6 +134,24 @@ impl<'a> FramePair<'a> {
         let n = clip.groups.len();
         let (Some(group), Some(ls0)) = (clip.groups.get(g), clip.lane_segments.get(self.f0.segment * n + g)) else { return (0, 0) };
         let dq0 = LaneDequant::new(group, ls0);
+        if self.f1.segment == self.f0.segment && u32::from_le_bytes(ls0.bits) & 0x2020_2020 == 0 {
+            // The common case: both frames in one segment, no raw lane, each
+            // frame's group bytes in one bounds-checked window: both frames'
+            // bits extracted in one pass (same bit rates, same masks).
+            let (first0, first1) = (self.f0.bit + ls0.bit_in_frame as u64, self.f1.bit + ls0.bit_in_frame as u64);
+            let window = |first: u64| {
+                let start = (first >> 3) as usize;
+                clip.data.get(start..start.wrapping_add(GROUP_WINDOW)).and_then(|w| <&[u8; GROUP_WINDOW]>::try_from(w).ok())
+            };
+            if let (Some(w0), Some(w1)) = (window(first0), window(first1)) {
+                let (q0, q1) = extract_pair(ls0.bits, first0 & 7, first1 & 7, w0, w1);
+                for c in 0..3 {
+                    a[c] = dq0.offset[c] + dq0.scale[c] * F4::from_i32(q0[c]);
+                    b[c] = dq0.offset[c] + dq0.scale[c] * F4::from_i32(q1[c]);
+                }
+                return (0, 0);
+            }
+        }
         let aw = decode::<ROTATION>(&clip.data, ls0, &dq0, self.f0.bit, a);
         let bw = if self.f1.segment == self.f0.segment {
             decode::<ROTATION>(&clip.data, ls0, &dq0, self.f1.bit, b)
@@ -165,7 +183,11 @@ impl<'a> FramePair<'a> {
         let d = one - alpha;
         let (t2, d2) = (alpha * alpha, d * d);
         let (mut ct, mut cd) = (one, one);
-        for i in (0..8).rev() {
+        // Frames at most 30° apart (|dot| >= 0.965, the usual case) need
+        // four terms of the series: each term is at most 0.47 × |dot - 1| of
+        // the one before, so the fifth would be below 0.0165^4 < 1e-7.
+        let terms = if xm1.min_element() >= SLERP_FOUR_TERMS_MIN_XM1 { 4 } else { 8 };
+        for i in (0..terms).rev() {
             let (u, v) = (F4::splat(SLERP_U[i]), F4::splat(SLERP_V[i]));
             ct = one + (u * t2 - v) * xm1 * ct;
             cd = one + (u * d2 - v) * xm1 * cd;
@@ -217,6 +239,9 @@ impl<'a> FramePair<'a> {
     }
 }
 
+/// `|dot| - 1` above which four terms of the slerp series are enough.
+const SLERP_FOUR_TERMS_MIN_XM1: f32 = -0.035;
+
 /// Bytes a group's bits span at most, plus one 8-byte load (four lanes of
 /// three 23-bit components, rounded up so a load's offset can be masked to
 /// 6 bits and stay inside).
@@ -255,6 +280,33 @@ fn extract<const ROTATION: bool>(bits: [u8; LANES], first: u64, load: impl Fn(u6
         bit += if ROTATION && b == RAW_BITS as u64 { 4 * b } else { 3 * b };
     }
     (q, starts)
+}
+
+/// [`extract`] for two frames of one segment at once (no raw lanes), each
+/// read from its own window from bit `bit0` / `bit1` on.
+#[inline(always)]
+fn extract_pair(
+    bits: [u8; LANES],
+    mut bit0: u64,
+    mut bit1: u64,
+    w0: &[u8; GROUP_WINDOW],
+    w1: &[u8; GROUP_WINDOW],
+) -> ([[i32; LANES]; 3], [[i32; LANES]; 3]) {
+    let (mut q0, mut q1) = ([[0i32; LANES]; 3], [[0i32; LANES]; 3]);
+    for l in 0..LANES {
+        let b = bits[l] as u64;
+        let mask = (1u64 << b) - 1;
+        let (x0, x1) = (window_word(w0, bit0), window_word(w1, bit1));
+        q0[0][l] = (x0 & mask) as i32;
+        q1[0][l] = (x1 & mask) as i32;
+        q0[1][l] = ((x0 >> b) & mask) as i32;
+        q1[1][l] = ((x1 >> b) & mask) as i32;
+        q0[2][l] = (window_word(w0, bit0 + 2 * b) & mask) as i32;
+        q1[2][l] = (window_word(w1, bit1 + 2 * b) & mask) as i32;
+        bit0 += 3 * b;
+        bit1 += 3 * b;
+    }
+    (q0, q1)
 }
 
 /// Decodes one frame (its bits start at `frame_bit`) of a group into `out`
