@@ -17,6 +17,7 @@ use bevy::prelude::{ChildOf, Children, Name};
 use std::collections::{HashMap, VecDeque};
 use std::sync::Arc;
 use tromotion_core::character::{CharacterRuntime, SkinningOutput};
+use tromotion_core::compress::CompressionSettings;
 use tromotion_core::state_machine::StateMachine;
 
 /// (machine, glTF, skin, retarget source glTF and skin).
@@ -27,6 +28,11 @@ pub(crate) type MachineKey = (AssetId<StateMachineAsset>, AssetId<TroMotionGltf>
 #[derive(Resource, Default)]
 pub struct MachineCache {
     pub(crate) machines: HashMap<MachineKey, Result<Arc<StateMachine>, String>>,
+    /// With `Some`, every machine compiled from now on samples compressed
+    /// clips ([`StateMachine::compress_clips_with_shells`], shells at each
+    /// joint's farthest skinned vertex): set by
+    /// [`crate::TroMotionPlugin::compressed_clips`].
+    pub compression: Option<CompressionSettings>,
 }
 
 impl MachineCache {
@@ -48,6 +54,7 @@ impl MachineCache {
         skin: usize,
         source: Option<(AssetId<TroMotionGltf>, &TroMotionGltf, usize, bool)>,
     ) -> Result<Arc<StateMachine>, String> {
+        let compression = self.compression;
         // Failures are cached too, so a broken machine is not recompiled every frame.
         self.machines
             .entry((machine_id, gltf_id, skin, source.map(|(id, _, s, align)| (id, s, align))))
@@ -65,6 +72,16 @@ impl MachineCache {
                     }
                 }
                 .map_err(|e| format!("{}: {e}", machine.path))?;
+                let mut compiled = compiled;
+                if let Some(settings) = &compression {
+                    // Shells at the farthest skinned vertex, so the bound holds on the mesh.
+                    let shells = tromotion_core::gltf::shell_distances(&gltf.import, skin, settings.shell_distance_m).map_err(|e| format!("{}: compressing clips: {e}", machine.path))?;
+                    let reports = compiled.compress_clips_with_shells(skeleton, settings, &shells).map_err(|e| format!("{}: compressing clips: {e}", machine.path))?;
+                    let kept: Vec<&str> = reports.iter().enumerate().filter(|&(i, _)| compiled.compressed_clip(i).is_none()).map(|(_, r)| r.clip.as_str()).collect();
+                    if !kept.is_empty() {
+                        bevy::log::info!("{}: clips kept exact (compression missed the bound or grew): {}", machine.path, kept.join(", "));
+                    }
+                }
                 for w in compiled.warnings() {
                     warn!("{}: {w}", machine.path);
                 }

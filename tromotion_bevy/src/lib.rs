@@ -162,18 +162,34 @@ pub enum TroMotionSystems {
 pub struct TroMotionPlugin {
     /// The schedule TroMotion's systems run in.
     pub schedule: InternedScheduleLabel,
+    /// With `Some`, state machines sample compressed clips
+    /// ([`tromotion_core::compress`]): each machine's clips are compressed
+    /// when it is compiled for a model (once per machine, model and skin;
+    /// again after a hot reload), with shells at each joint's farthest
+    /// skinned vertex, so the bound holds on the mesh. A clip whose
+    /// compression misses the bound or grows stays exact. Off by default:
+    /// compressed clips take a fraction of the memory but sample slower
+    /// than exact ones today (BENCHMARKS.md), and compiling takes longer
+    /// (milliseconds to seconds per clip).
+    pub compressed_clips: Option<tromotion_core::compress::CompressionSettings>,
 }
 
 impl Default for TroMotionPlugin {
     fn default() -> Self {
-        Self { schedule: PostUpdate.intern() }
+        Self { schedule: PostUpdate.intern(), compressed_clips: None }
     }
 }
 
 impl TroMotionPlugin {
     /// TroMotion's systems in `schedule`.
     pub fn in_schedule(schedule: impl ScheduleLabel) -> Self {
-        Self { schedule: schedule.intern() }
+        Self { schedule: schedule.intern(), ..Default::default() }
+    }
+    /// State machines on compressed clips with `settings` (see
+    /// [`TroMotionPlugin::compressed_clips`]).
+    pub fn with_compressed_clips(mut self, settings: tromotion_core::compress::CompressionSettings) -> Self {
+        self.compressed_clips = Some(settings);
+        self
     }
 }
 
@@ -187,7 +203,7 @@ impl Plugin for TroMotionPlugin {
             .register_asset_loader(StateMachineLoader)
             .register_asset_loader(IkRigLoader)
             .init_resource::<IkRigCache>()
-            .init_resource::<MachineCache>()
+            .insert_resource(MachineCache { compression: self.compressed_clips, ..Default::default() })
             .init_resource::<SocketRefresh>()
             .init_resource::<RespawnCheck>()
             .init_resource::<IkBindRequests>()

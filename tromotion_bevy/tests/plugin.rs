@@ -10,7 +10,7 @@ use common::*;
 use std::sync::Arc;
 use tromotion_bevy::core::state_machine::{StateMachineDefinition, Value, VariableError};
 use tromotion_bevy::core::EventKind;
-use tromotion_bevy::{AnimationEvent, AnimationEventMessage, StateMachineAsset, StateMachineErrorMessage, TroMotionSystems, WritebackMode};
+use tromotion_bevy::{AnimationEvent, AnimationEventMessage, StateMachineAsset, StateMachineErrorMessage, TroMotionPlugin, TroMotionSystems, WritebackMode};
 
 const DEMO_MACHINE: &str = include_str!("../../assets/demo/character.sm.ron");
 
@@ -120,6 +120,41 @@ fn joint_transforms_match_the_core() {
             }
         }
     }
+}
+
+#[test]
+fn compressed_clips_play_within_the_bound_of_the_exact_core() {
+    let settings = tromotion_bevy::core::compress::CompressionSettings::default();
+    let mut app = app_with_plugin(&assets_dir(), false, false, TroMotionPlugin::default().with_compressed_clips(settings));
+    let c = spawn_demo(&mut app, Transform::default(), |_| {});
+    bind(&mut app, &[c]);
+    let machine = runtime(&app, c).state_machine().unwrap().clone();
+    assert!(machine.uses_compressed_clips(), "the plugin compiled the machine on compressed clips");
+    // The demo's cubic Jump misses the bound as linear frames and stays exact.
+    let exact: Vec<&str> = (0..machine.clips().len()).filter(|&i| machine.compressed_clip(i).is_none()).map(|i| machine.clips()[i].name()).collect();
+    assert_eq!(exact, ["Jump"]);
+    for frame in 0..120 {
+        match frame {
+            10 => animator_mut(&mut app, c).set_float("speed", 1.4).unwrap(),
+            60 => animator_mut(&mut app, c).set_float("speed", 3.0).unwrap(),
+            _ => {}
+        }
+        app.update();
+    }
+    // The same frames on the core with exact clips.
+    let mut sim = CoreSim::demo();
+    for f in &recorded(&app, c) {
+        sim.set_float("speed", f.speed.unwrap());
+        sim.step(f.dt);
+    }
+    let mut worst = 0.0f32;
+    for (got, want) in runtime(&app, c).model_matrices().iter().zip(sim.model()) {
+        worst = worst.max(got.w_axis.truncate().distance(want.w_axis.truncate()));
+    }
+    // Joints sit inside their shells (the farthest skinned vertex, at least
+    // 3 cm), so they move less than the points the bound holds for.
+    assert!(worst <= 2.0 * settings.precision_m, "compressed playback is {worst} m from the exact core (precision {} m)", settings.precision_m);
+    assert!(worst > 0.0, "the compressed machine gave exactly the exact pose: was it compressed at all?");
 }
 
 // ---------------------------------------------------------------- variables

@@ -44,6 +44,11 @@ pub fn app_with(root: &Path, watch: bool) -> App {
 /// quantised GLB files with float attributes
 /// (`tromotion_bevy::register_dequantizing_asset_source`).
 pub fn app_with_source(root: &Path, watch: bool, dequantize: bool) -> App {
+    app_with_plugin(root, watch, dequantize, TroMotionPlugin::default())
+}
+
+/// Like [`app_with_source`] with the plugin configured as `plugin`.
+pub fn app_with_plugin(root: &Path, watch: bool, dequantize: bool, plugin: TroMotionPlugin) -> App {
     let mut app = App::new();
     if dequantize {
         tromotion_bevy::register_dequantizing_asset_source(&mut app, &root.to_string_lossy());
@@ -58,7 +63,7 @@ pub fn app_with_source(root: &Path, watch: bool, dequantize: bool) -> App {
         // No AnimationPlugin: TroMotion needs none (Bevy's glTF loader only
         // wants one with the `bevy_animation` feature, which loads its clips).
         GltfPlugin::default(),
-        TroMotionPlugin::default(),
+        plugin,
     ))
     .insert_resource(CompressedImageFormatSupport(CompressedImageFormats::NONE))
     .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(DT)));
