@@ -495,6 +495,35 @@ fn two_section_montage_fires_both_and_loops_as_a_whole() {
 }
 
 #[test]
+fn compressed_montage_follows_the_exact_one_across_sections() {
+    let a = [("a0", 0.0)];
+    let clips = vec![clip_with(1.0, &a, LoopMode::Once), spin_clip(0.5, &[])];
+    let settings = CompressionSettings::default();
+    let compressed: Vec<CompressedClip> = clips.iter().map(|c| compress_clip(c, &chain(J), &settings).unwrap().0).collect();
+    let mut rig = Rig::new(clips, def(vec![MontageSection::clip(0), MontageSection::clip(1)], Some(LoopMode::Repeat)));
+    rig.play();
+    let mut models = (vec![glam::Mat4::IDENTITY; J], vec![glam::Mat4::IDENTITY; J]);
+    let (mut worst, mut frames) = (0.0f32, 0);
+    while rig.player.playhead_seconds() <= 3.0 {
+        rig.step(1.0 / 60.0);
+        let exact = rig.pose();
+        let mut packed = rig.skeleton.rest_pose().to_vec();
+        rig.player.evaluate_compressed(&rig.montage, &rig.skeleton, &compressed, &mut packed).unwrap();
+        LocalToModelJob { skeleton: &rig.skeleton, input: &exact, output: &mut models.0 }.run().unwrap();
+        LocalToModelJob { skeleton: &rig.skeleton, input: &packed, output: &mut models.1 }.run().unwrap();
+        for (x, y) in models.0.iter().zip(&models.1) {
+            worst = worst.max(x.w_axis.truncate().distance(y.w_axis.truncate()));
+        }
+        frames += 1;
+    }
+    assert!(frames > 150);
+    assert!(worst <= settings.precision_m, "compressed montage {worst} m from the exact one");
+    // Too few compressed clips: a typed error, not a panic.
+    let err = rig.player.evaluate_compressed(&rig.montage, &rig.skeleton, &compressed[..0], &mut rig.skeleton.rest_pose().to_vec()).unwrap_err();
+    assert!(matches!(err, JobError::LengthMismatch { what: "montage clip list", .. }), "{err:?}");
+}
+
+#[test]
 fn sub_range_section_fires_only_its_events_with_clip_times() {
     let c = [("c20", 0.2), ("c60", 0.6), ("c140", 1.4), ("c190", 1.9)];
     let clips = vec![clip_with(2.0, &c, LoopMode::Once), clip_with(1.0, &quarters(1.0), LoopMode::Once)];

@@ -2,6 +2,7 @@
 
 use super::Montage;
 use crate::clip::Clip;
+use crate::compress::{CompressedClip, CompressedSamplingJob};
 use crate::events::{EventBuffer, EventKind, FiredEvent};
 use crate::math::{GlamBackend, MathBackend};
 use crate::root_motion::{RootMotion, RootMotionMode};
@@ -198,21 +199,43 @@ impl<M: MathBackend> MontagePlayer<M> {
     /// Samples the montage at the playhead into a local pose; with root motion
     /// `Off` or `Extract` the root's horizontal motion is removed from it.
     pub fn evaluate(&self, montage: &Montage<M>, skeleton: &Skeleton<M>, clips: &[Clip<M>], context: &mut SamplingContext, output: &mut [JointTransform<M>]) -> Result<(), JobError> {
+        let (clip, clip_time) = self.playhead_clip(montage, skeleton, clips.len())?;
+        SamplingJob { skeleton, clip: &clips[clip], time_seconds: clip_time, loop_mode: LoopMode::Once, context, output: &mut *output }.run()?;
+        self.strip_root(montage, output);
+        Ok(())
+    }
+
+    /// [`MontagePlayer::evaluate`] from compressed clips (`clips[i]`
+    /// compressed from the montage's clip `i`, e.g. by
+    /// [`crate::compress::compress_clip`]): no sampling context. The
+    /// playhead, events and root motion ([`MontagePlayer::update`]) still
+    /// come from the exact clips.
+    pub fn evaluate_compressed(&self, montage: &Montage<M>, skeleton: &Skeleton<M>, clips: &[CompressedClip], output: &mut [JointTransform<M>]) -> Result<(), JobError> {
+        let (clip, clip_time) = self.playhead_clip(montage, skeleton, clips.len())?;
+        CompressedSamplingJob { skeleton, clip: &clips[clip], time_seconds: clip_time, loop_mode: LoopMode::Once, output: &mut *output }.run()?;
+        self.strip_root(montage, output);
+        Ok(())
+    }
+
+    /// The clip index (checked against `clip_count`) and clip time at the playhead.
+    fn playhead_clip(&self, montage: &Montage<M>, skeleton: &Skeleton<M>, clip_count: usize) -> Result<(usize, f32), JobError> {
         if montage.joint_count != skeleton.joint_count() {
             return Err(JobError::LengthMismatch { what: "montage skeleton joints", actual: skeleton.joint_count(), expected: montage.joint_count });
         }
         let (section, clip_time) = montage.section_at(montage.local_time(self.playhead));
-        let clip = clips.get(montage.sections[section].clip).ok_or(JobError::LengthMismatch {
-            what: "montage clip list",
-            actual: clips.len(),
-            expected: montage.sections[section].clip + 1,
-        })?;
-        SamplingJob { skeleton, clip, time_seconds: clip_time, loop_mode: LoopMode::Once, context, output: &mut *output }.run()?;
+        let clip = montage.sections[section].clip;
+        if clip >= clip_count {
+            return Err(JobError::LengthMismatch { what: "montage clip list", actual: clip_count, expected: clip + 1 });
+        }
+        Ok((clip, clip_time))
+    }
+
+    /// With root motion `Off` or `Extract`, removes the root's horizontal motion from `output`.
+    fn strip_root(&self, montage: &Montage<M>, output: &mut [JointTransform<M>]) {
         if montage.definition.root_motion != RootMotionMode::KeepInPose {
-            if let Some(j) = montage.root_joint {
+            if let Some(j) = montage.root_joint.filter(|&j| j < output.len()) {
                 montage.root_frame.strip(&montage.anchor, &mut output[j]);
             }
         }
-        Ok(())
     }
 }
