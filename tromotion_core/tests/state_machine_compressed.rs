@@ -30,7 +30,16 @@ fn compressed_machine_follows_the_exact_one_within_the_bound() {
     let (skeleton, exact) = demo_machine();
     let mut compressed = exact.clone();
     let settings = CompressionSettings::default();
+    let old_context = StateMachineContext::new(&compressed, &skeleton);
     let reports = compressed.compress_clips(&skeleton, &settings).unwrap();
+    // Compressed clips need no key cursors: the context shrinks, and a
+    // context made before the change is refused, not misread.
+    let (small, large) = (StateMachineContext::new(&compressed, &skeleton).memory_bytes(), old_context.memory_bytes());
+    println!("context: {large} bytes on exact clips, {small} on compressed clips");
+    assert!(small < large);
+    let mut stale = old_context;
+    let err = StateMachineInstance::new(&compressed).evaluate(&compressed, &skeleton, &mut stale, &mut skeleton.rest_pose().to_vec()).unwrap_err();
+    assert!(matches!(err, JobError::LengthMismatch { .. }), "{err:?}");
     assert_eq!(reports.len(), exact.clips().len());
     assert!(compressed.uses_compressed_clips() && !exact.uses_compressed_clips());
     // Every clip is compressed but the cubic Jump, whose linear frames miss
@@ -76,9 +85,13 @@ fn compressed_machine_follows_the_exact_one_within_the_bound() {
     println!("worst joint position difference {worst:.2e} m (clip bound {bound:.2e} m); joints moved up to {moved:.3} m");
     assert!(moved > 0.1, "the machine did not animate ({moved} m)");
     assert!(worst <= 2.0 * bound, "compressed machine is {worst} m from the exact one, more than twice the clips' bound {bound}");
-    // Back to exact clips: identical poses again.
+    // Back to exact clips (with a new context): the exact machine's pose, bit for bit.
     compressed.use_exact_clips();
     assert!(!compressed.uses_compressed_clips());
+    let mut cb = StateMachineContext::new(&compressed, &skeleton);
+    b.evaluate(&compressed, &skeleton, &mut cb, &mut pb).unwrap();
+    a.evaluate(&exact, &skeleton, &mut ca, &mut pa).unwrap();
+    assert_eq!(pa, pb);
 }
 
 #[test]

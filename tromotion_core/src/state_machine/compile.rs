@@ -894,34 +894,17 @@ fn resolve_clip<M: MathBackend>(
 /// Places every state's key cursors and every layer's held pose in a
 /// context's arrays; returns the cursor, vector and quaternion counts.
 fn lay_out_scratch<M: MathBackend>(layers: &mut [LayerRt<M>], joint_count: usize, clips: &[Clip<M>]) -> (usize, usize, usize) {
-    let (mut cursors, mut vec3, mut quat) = (0, 0, 0);
+    let cursors = assign_cursor_slots(layers, |c| clips.get(c).map_or(0, Clip::track_count));
+    let (mut vec3, mut quat) = (0, 0);
     for (li, layer) in layers.iter_mut().enumerate() {
         let (mut layer_clips, mut roots) = (Vec::new(), Vec::new());
-        for state in &mut layer.states {
-            let state_clips: Vec<usize> = match &state.motion {
-                MotionRt::Empty => Vec::new(),
-                MotionRt::Clip { montage, .. } => {
-                    if montage.definition.root_motion != RootMotionMode::KeepInPose {
-                        roots.extend(montage.root_joint);
-                    }
-                    montage.sections.iter().map(|s| s.clip).collect()
-                }
-                MotionRt::BlendSpace { space, root_motion, motions, .. } => {
-                    if *root_motion != RootMotionMode::KeepInPose {
-                        roots.extend(motions.first().map(|m| m.joint));
-                    }
-                    space.samples().iter().map(|s| s.clip).collect()
-                }
-            };
-            state.slots = state_clips
-                .iter()
-                .map(|&c| {
-                    let start = cursors;
-                    cursors += clips.get(c).map_or(0, Clip::track_count);
-                    start
-                })
-                .collect();
-            layer_clips.extend(state_clips);
+        for state in &layer.states {
+            match &state.motion {
+                MotionRt::Clip { montage, .. } if montage.definition.root_motion != RootMotionMode::KeepInPose => roots.extend(montage.root_joint),
+                MotionRt::BlendSpace { root_motion, motions, .. } if *root_motion != RootMotionMode::KeepInPose => roots.extend(motions.first().map(|m| m.joint)),
+                _ => {}
+            }
+            layer_clips.extend(state_clips(&state.motion));
         }
         // The base layer's mask is not applied (it is the whole pose).
         let mask = if li > 0 { layer.mask.as_ref().map(|m| m.weights()) } else { None };
@@ -934,6 +917,33 @@ fn lay_out_scratch<M: MathBackend>(layers: &mut [LayerRt<M>], joint_count: usize
         layer.held = held;
     }
     (cursors, vec3, quat)
+}
+
+/// The clips a state's motion samples, in slot order (montage sections, blend-space samples).
+fn state_clips<M: MathBackend>(motion: &MotionRt<M>) -> Vec<usize> {
+    match motion {
+        MotionRt::Empty => Vec::new(),
+        MotionRt::Clip { montage, .. } => montage.sections.iter().map(|s| s.clip).collect(),
+        MotionRt::BlendSpace { space, .. } => space.samples().iter().map(|s| s.clip).collect(),
+    }
+}
+
+/// Gives every state's clips their key-cursor slots in the context
+/// (`cursors(clip)` each: a clip's track count, 0 for a compressed clip,
+/// which needs none); returns the cursor count.
+pub(crate) fn assign_cursor_slots<M: MathBackend>(layers: &mut [LayerRt<M>], cursors: impl Fn(usize) -> usize) -> usize {
+    let mut total = 0;
+    for state in layers.iter_mut().flat_map(|l| l.states.iter_mut()) {
+        state.slots = state_clips(&state.motion)
+            .into_iter()
+            .map(|c| {
+                let start = total;
+                total += cursors(c);
+                start
+            })
+            .collect();
+    }
+    total
 }
 
 /// A resolved variable handle.

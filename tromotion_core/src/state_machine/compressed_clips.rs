@@ -1,6 +1,6 @@
 //! A state machine playing compressed clips: [`StateMachine::compress_clips`].
 
-use super::compile::StateMachine;
+use super::compile::{assign_cursor_slots, StateMachine};
 use crate::accumulate::compressed_track_bits;
 use crate::compress::{compress_clip_with_shells, CompressError, CompressedClip, CompressionReport, CompressionSettings};
 use crate::math::MathBackend;
@@ -20,8 +20,10 @@ impl<M: MathBackend> StateMachine<M> {
     /// ([`StateMachine::compressed_clip`] says which clips are compressed).
     ///
     /// Call it once, after building the machine and before sharing it
-    /// (compression takes milliseconds to seconds per clip); instances and
-    /// contexts made before or after both work. `skeleton` must be the one
+    /// (compression takes milliseconds to seconds per clip), and make the
+    /// [`super::StateMachineContext`]s after it: compressed clips need no key
+    /// cursors, so contexts shrink (an older context is refused with
+    /// [`crate::JobError::LengthMismatch`]). Instances made before still work. `skeleton` must be the one
     /// the machine was built for. [`StateMachine::compress_clips_with_shells`]
     /// takes a shell distance per joint (for a skinned character,
     /// [`crate::gltf::shell_distances`], so the bound holds on the mesh).
@@ -75,6 +77,12 @@ impl<M: MathBackend> StateMachine<M> {
 
     fn use_compressed_clips(&mut self, clips: Vec<Option<CompressedClip>>) {
         self.compressed_bits = clips.iter().map(|c| c.as_ref().map_or_else(Vec::new, |c| compressed_track_bits(c, self.joint_count))).collect();
+        // Compressed clips need no key cursors: contexts shrink.
+        let exact = &self.clips;
+        self.cursor_count = assign_cursor_slots(&mut self.layers, |c| match clips.get(c) {
+            Some(Some(_)) => 0,
+            _ => exact.get(c).map_or(0, |x| x.track_count()),
+        });
         self.compressed = clips;
     }
 
@@ -84,10 +92,10 @@ impl<M: MathBackend> StateMachine<M> {
         self.compressed.get(index).and_then(Option::as_ref)
     }
 
-    /// Goes back to sampling the exact clips (exact playback, tests).
+    /// Goes back to sampling the exact clips (exact playback, tests); make
+    /// new contexts after it, as after [`StateMachine::compress_clips`].
     pub fn use_exact_clips(&mut self) {
-        self.compressed.clear();
-        self.compressed_bits.clear();
+        self.use_compressed_clips(Vec::new());
     }
 
     /// True when poses are sampled from compressed clips.
