@@ -4,7 +4,7 @@
 //! tromotion info MODEL
 //! tromotion sample MODEL [--clip NAME] [--times 0,0.5,mid,end] [--loop once|repeat] [--vertices N] [--compressed [--precision-cm X] [--shell-cm Y]]
 //! tromotion compress MODEL [--precision-cm 0.01] [--shell-cm 3] [--out DIR] [--json]
-//! tromotion memory MODEL [--machine MACHINE.sm.ron]
+//! tromotion memory MODEL [--machine MACHINE.sm.ron [--compressed]]
 //! tromotion graph MACHINE.sm.ron [--format dot|svg]
 //! ```
 
@@ -23,7 +23,7 @@ const USAGE: &str = "usage:
   tromotion compress MODEL.glb [--precision-cm 0.01 | --precision-of-size 1e-5] [--shell-cm 3] [--out DIR] [--json]
   tromotion validate MACHINE.ron --model MODEL.glb
   tromotion simulate MACHINE.ron --model MODEL.glb [--script SCRIPT.ron] [--fps 60] [--seconds 10] [--plot OUT.png]
-  tromotion memory MODEL.glb [--machine MACHINE.sm.ron]
+  tromotion memory MODEL.glb [--machine MACHINE.sm.ron [--compressed]]
   tromotion graph MACHINE.ron [--format svg|dot]
   tromotion mm-build --model MODEL.glb [CLIP|MOCAP.bvh|ANIMATION.fbx ...] --out DB.mmdb [--settings S.ron] [--loop] [--tag TAG]
 
@@ -255,8 +255,14 @@ fn run(args: &[String]) -> Result<String, String> {
         }
         "memory" => {
             let (model, options) = rest.split_first().ok_or_else(|| format!("memory needs a MODEL\n{USAGE}"))?;
-            let flags = parse_flags(options, &["--machine"])?;
-            tromotion_cli::memory::memory_text(model, flags.get("--machine").map(String::as_str))
+            // `--compressed` (no value): the machine on compressed clips.
+            let compressed = options.iter().any(|o| o == "--compressed");
+            let options: Vec<String> = options.iter().filter(|o| *o != "--compressed").cloned().collect();
+            let flags = parse_flags(&options, &["--machine"])?;
+            if compressed && !flags.contains_key("--machine") {
+                return Err(format!("memory --compressed needs --machine MACHINE.sm.ron\n{USAGE}"));
+            }
+            tromotion_cli::memory::memory_text(model, flags.get("--machine").map(String::as_str), compressed)
         }
         "graph" => {
             let (machine, options) = rest.split_first().ok_or_else(|| format!("graph needs a MACHINE.ron\n{USAGE}"))?;

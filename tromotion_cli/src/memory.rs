@@ -11,8 +11,11 @@ use tromotion_core::character::{CharacterDriver, CharacterRuntime, SkinningOutpu
 use tromotion_core::{FiredEvent, SamplingContext, JointTransform};
 
 /// The report for the model at `model_path`, with a state machine's instance
-/// and context when `machine_path` is given.
-pub fn memory_text(model_path: &str, machine_path: Option<&str>) -> Result<String, String> {
+/// and context when `machine_path` is given; with `compressed`, the machine
+/// samples compressed clips (`StateMachine::compress_clips_with_shells`,
+/// default precision, shells at each joint's farthest skinned vertex), and
+/// a table compares the clips it samples.
+pub fn memory_text(model_path: &str, machine_path: Option<&str>, compressed: bool) -> Result<String, String> {
     let model = Model::load(model_path)?;
     let skeleton = model.skeleton();
     let joints = skeleton.joint_count();
@@ -75,8 +78,27 @@ pub fn memory_text(model_path: &str, machine_path: Option<&str>) -> Result<Strin
     };
     // A `CharacterRuntime` driven by the machine, in both skinning
     // configurations: exactly what it owns (checked against `memory_bytes`).
-    let machine = Arc::new(load_machine(path, &model)?);
+    let mut machine = load_machine(path, &model)?;
     let file = cell(std::path::Path::new(path).file_name().map_or(path.into(), |f| f.to_string_lossy()).as_ref());
+    if compressed {
+        let settings = tromotion_core::compress::CompressionSettings::default();
+        let shells = tromotion_core::gltf::shell_distances(&model.import, model.skeleton, settings.shell_distance_m).map_err(|e| e.to_string())?;
+        machine.compress_clips_with_shells(skeleton, &settings, &shells).map_err(|e| e.to_string())?;
+        let _ = writeln!(s, "\nClips {file} samples, exact and compressed (0.01 cm at each joint's farthest skinned vertex; a clip that misses the bound stays exact, and the machine keeps every exact clip for events, curves and root motion):\n");
+        let _ = writeln!(s, "| Machine clip | Exact bytes | Compressed bytes | Sampled from |");
+        let _ = writeln!(s, "|---|---:|---:|---|");
+        let (mut exact_total, mut sampled_total) = (0, 0);
+        for (i, clip) in machine.clips().iter().enumerate() {
+            let packed = machine.compressed_clip(i);
+            let (bytes, from) = packed.map_or((clip.memory_bytes(), "exact"), |c| (c.memory_bytes(), "compressed"));
+            let shown = packed.map_or("-".to_owned(), |c| c.memory_bytes().to_string());
+            let _ = writeln!(s, "| {} | {} | {shown} | {from} |", cell(clip.name()), clip.memory_bytes());
+            exact_total += clip.memory_bytes();
+            sampled_total += bytes;
+        }
+        let _ = writeln!(s, "| **Total** | {exact_total} | {sampled_total} (what poses are sampled from) | |");
+    }
+    let machine = Arc::new(machine);
     let character_parts = |output: SkinningOutput| -> Result<Vec<(String, usize)>, String> {
         let character = CharacterRuntime::with_state_machine(Arc::new(skeleton.clone()), machine.clone()).with_skinning(output);
         let CharacterDriver::StateMachine { instance, context, .. } = character.driver() else { return Err("not a state machine driver".into()) };

@@ -316,6 +316,21 @@ fn memory_prints_a_table_row_per_clip_and_per_instance_parts() {
     let skeleton = out.lines().find(|l| l.starts_with("Skeleton 0 of 1")).unwrap_or_else(|| panic!("{out}"));
     let bytes = skeleton.split("joints, ").nth(1).and_then(|r| r.split(' ').next()).unwrap();
     assert!(skeleton.contains("23 joints") && positive(bytes), "{skeleton}");
+    // On compressed clips: the clip table, and a smaller context (no key cursors).
+    let (ok, packed, err) = tromotion(&["memory", &demo(), "--machine", &asset("character.sm.ron"), "--compressed"]);
+    assert!(ok, "{err}");
+    let context = |text: &str| -> f64 {
+        let l = text.lines().find(|l| l.starts_with("| `StateMachineContext`")).unwrap_or_else(|| panic!("{text}"));
+        l.trim_matches('|').split(" | ").nth(1).unwrap().trim().parse().unwrap()
+    };
+    let (_, exact, _) = tromotion(&["memory", &demo(), "--machine", &asset("character.sm.ron")]);
+    assert!(context(&packed) < context(&exact), "context on compressed clips {} vs exact {}", context(&packed), context(&exact));
+    for (clip, from) in [("Walk", "compressed"), ("Jump", "exact")] {
+        let l = packed.lines().find(|l| l.starts_with(&format!("| {clip} |")) && l.ends_with(&format!("| {from} |"))).unwrap_or_else(|| panic!("no '{clip}' row sampled from {from} in:\n{packed}"));
+        assert!(l.contains(" | "), "{l}");
+    }
+    let (ok, _, err) = tromotion(&["memory", &demo(), "--compressed"]);
+    assert!(!ok && err.contains("--compressed needs --machine"), "{err}");
     // Without a machine there are no state machine rows; unknown flags fail.
     let (ok, out, _) = tromotion(&["memory", &demo()]);
     assert!(ok && !out.contains("StateMachine") && out.contains("**Total per instance**"), "{out}");
