@@ -209,7 +209,10 @@ fn loop_code(l: LoopMode) -> u8 {
 }
 
 impl CompressedClip {
-    /// The clip as a compressed clip file (see the [file layout](self)).
+    /// The clip as a compressed clip file (little-endian): the magic
+    /// `TROCLIP\0`, the format version ([`FORMAT_VERSION`]), the payload
+    /// length and its FNV-1a 64-bit checksum, then the clip's fields, every
+    /// list prefixed by its length.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut w = Writer(Vec::with_capacity(self.data.len() + 256));
         w.str(&self.name);
@@ -272,8 +275,10 @@ impl CompressedClip {
         out
     }
 
-    /// Reads a clip written by [`CompressedClip::to_bytes`], checking
-    /// everything (see the [file layout](self)).
+    /// Reads a clip written by [`CompressedClip::to_bytes`], checking the
+    /// magic, version, length and checksum first, every list length against
+    /// the bytes left before allocating, and every rule the sampler relies
+    /// on: a truncated or corrupted file is a [`CompressedClipFileError`].
     pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
         if bytes.len() < 8 || bytes[..8] != MAGIC {
             return Err(CompressedClipFileError::BadMagic);

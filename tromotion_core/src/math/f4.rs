@@ -1,7 +1,7 @@
 //! [`F4`]: four `f32` lanes, the structure-of-arrays unit of the compressed
 //! sampler (one lane per track, as ozz's `SimdFloat4`): `glam::Vec4`, which
 //! is one SSE2 / NEON / WASM SIMD register (scalar elsewhere), with the few
-//! lane operations glam does not name. No `unsafe` here.
+//! lane operations glam does not name, in safe Rust only.
 
 use glam::{IVec4, Vec4};
 

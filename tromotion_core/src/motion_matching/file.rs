@@ -93,7 +93,10 @@ impl<'a> Reader<'a> {
 }
 
 impl MotionDatabase {
-    /// The database as a file (see the [module docs](self)).
+    /// The database as a file (little-endian): the magic `TRODBMM\0`, the
+    /// format version ([`DATABASE_FORMAT_VERSION`]), the payload length and
+    /// its FNV-1a 64-bit checksum, then the feature count, sample rate, clip
+    /// table, per-feature mean and scale, and the features.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut p = Vec::with_capacity(self.features.len() * 4 + 256);
         let u32 = |p: &mut Vec<u8>, v: u32| p.extend_from_slice(&v.to_le_bytes());
