@@ -17,6 +17,7 @@ mod nalgebra_backend;
 
 mod f4;
 mod slerp;
+pub(crate) mod rotation_vector;
 
 pub use glam_backend::GlamBackend;
 pub(crate) use f4::{Lanes, F4};

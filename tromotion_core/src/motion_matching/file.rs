@@ -4,7 +4,9 @@
 //! (`u32`), the payload length (`u64`) and its FNV-1a 64-bit checksum
 //! (`u64`), then the payload: feature count, sample rate, the clip table
 //! (name, tags, first frame, frame count, excluded end), the mean and
-//! scale per feature, the frame count and the features. Every length is
+//! scale per feature, the frame count and the features, then (version 2)
+//! the trajectory samples (count, frames ahead), the foot and hips joint
+//! names, and the root's facing offset per frame (count, values). Every length is
 //! checked against the bytes left before anything is allocated; the boxes
 //! of the search are rebuilt on reading.
 
@@ -12,7 +14,7 @@ use super::{DatabaseClip, MotionDatabase};
 
 const MAGIC: [u8; 8] = *b"TRODBMM\0";
 /// The format version this build writes and reads.
-pub const DATABASE_FORMAT_VERSION: u32 = 1;
+pub const DATABASE_FORMAT_VERSION: u32 = 2;
 const HEADER_BYTES: usize = 8 + 4 + 8 + 8;
 
 /// Why a motion database file could not be read.
@@ -96,7 +98,8 @@ impl MotionDatabase {
     /// The database as a file (little-endian): the magic `TRODBMM\0`, the
     /// format version ([`DATABASE_FORMAT_VERSION`]), the payload length and
     /// its FNV-1a 64-bit checksum, then the feature count, sample rate, clip
-    /// table, per-feature mean and scale, and the features.
+    /// table, per-feature mean and scale, the features, the trajectory
+    /// samples and the joint names.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut p = Vec::with_capacity(self.features.len() * 4 + 256);
         let u32 = |p: &mut Vec<u8>, v: u32| p.extend_from_slice(&v.to_le_bytes());
@@ -122,6 +125,17 @@ impl MotionDatabase {
         }
         u32(&mut p, self.frame_count() as u32);
         for v in &self.features {
+            p.extend_from_slice(&v.to_le_bytes());
+        }
+        u32(&mut p, self.trajectory_frames.len() as u32);
+        for &f in &self.trajectory_frames {
+            u32(&mut p, f);
+        }
+        for j in &self.joints {
+            string(&mut p, j);
+        }
+        u32(&mut p, self.root_yaw_offsets.len() as u32);
+        for v in &self.root_yaw_offsets {
             p.extend_from_slice(&v.to_le_bytes());
         }
         let mut out = Vec::with_capacity(HEADER_BYTES + p.len());
@@ -179,6 +193,20 @@ impl MotionDatabase {
         let scale = r.f32s(dims)?;
         let frames = r.u32()? as usize;
         let features = r.f32s(frames.checked_mul(dims).ok_or_else(|| DatabaseFileError::Invalid("frame count overflows".into()))?)?;
+        let trajectory_count = r.u32()? as usize;
+        if trajectory_count > 8 {
+            return Err(DatabaseFileError::Invalid(format!("{trajectory_count} trajectory samples (at most 8)")));
+        }
+        let trajectory = (0..trajectory_count).map(|_| r.u32()).collect::<Result<Vec<_>, _>>()?;
+        let joints = [r.string()?, r.string()?, r.string()?];
+        let offset_count = r.u32()? as usize;
+        if offset_count != 0 && offset_count != frames {
+            return Err(DatabaseFileError::Invalid(format!("{offset_count} root facing offsets for {frames} frames")));
+        }
+        let offsets = r.f32s(offset_count)?;
+        if offsets.iter().any(|v| !v.is_finite()) {
+            return Err(DatabaseFileError::Invalid("a root facing offset is not finite".into()));
+        }
         if r.at != payload.len() {
             return Err(DatabaseFileError::Invalid(format!("{} bytes after the features", payload.len() - r.at)));
         }
@@ -195,6 +223,11 @@ impl MotionDatabase {
         if next != frames as u64 {
             return Err(DatabaseFileError::Invalid(format!("the clips hold {next} frames, the file {frames}")));
         }
-        Ok(Self::from_parts(dims, rate, clips, features, mean, scale))
+        let mut db = Self::from_parts(dims, rate, clips, features, mean, scale).with_trajectory(trajectory, joints);
+        db.root_yaw_offsets = offsets;
+        if !db.trajectory_frames.is_empty() && !db.has_trajectory() {
+            return Err(DatabaseFileError::Invalid(format!("{dims} features do not fit {trajectory_count} trajectory samples")));
+        }
+        Ok(db)
     }
 }

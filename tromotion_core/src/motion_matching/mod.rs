@@ -4,7 +4,10 @@
 //!
 //! # Features (per database frame, in the character's root frame)
 //! The root frame is the hips joint projected onto the ground (`y = 0`),
-//! facing along the hips' forward axis (`+Z`) projected onto the ground.
+//! facing along the hips' forward axis (`+Z`) projected onto the ground and
+//! averaged over [`DatabaseSettings::facing_smoothing_seconds`] either side
+//! (the database keeps, per frame, that facing minus the hips' own, so the
+//! runtime's root motion uses the same root).
 //! For each frame, in order:
 //! - left and right foot positions (3 + 3),
 //! - left and right foot velocities (3 + 3, per second),
@@ -14,7 +17,9 @@
 //! - the future facing directions `x, z` there (2 per sample).
 //!
 //! Each group is normalised by its standard deviation over the database
-//! (one scale per group, so a group's dimensions keep their relative sizes)
+//! (one scale per group, so a group's dimensions keep their relative sizes;
+//! at least 5 cm for foot positions, 0.1 m/s for velocities, 0.1 m for
+//! trajectory positions and 0.2 for facing directions)
 //! and weighted ([`FeatureWeights`]); the cost of a frame is the squared
 //! distance between its vector and the query's.
 //!
@@ -23,12 +28,19 @@
 //! future to describe and are left out; so are frames whose clip is tagged
 //! with a tag the search excludes ([`MotionDatabase::search`]).
 
+mod controller;
 mod file;
+mod matcher;
 mod search;
+mod trajectory;
 
+pub use controller::{LocomotionInput, MotionMatchingController};
 pub use file::{DatabaseFileError, DATABASE_FORMAT_VERSION};
 
+pub use matcher::{MatchOutcome, MatcherSettings, MatcherStats, MotionMatcher, MotionMatchingJob, MotionMatchingJobError};
 pub use search::{LARGE_BOX, SMALL_BOX};
+use trajectory::wrap_angle;
+pub use trajectory::{direction_of_yaw, to_root_frame, yaw_of_direction, Trajectory, TrajectoryPoint, TrajectorySettings};
 
 use crate::clip::Clip;
 use crate::local_to_model::LocalToModelJob;
@@ -48,7 +60,9 @@ pub struct FeatureWeights {
     pub foot_velocity: f32,
     /// Hips velocity.
     pub hip_velocity: f32,
-    /// Future root positions.
+    /// Future root positions (default 2, twice a pose group: the
+    /// trajectory the player asks for must outweigh carrying on with the
+    /// gait playing, or a walk never turns into a run).
     pub trajectory_position: f32,
     /// Future facing directions.
     pub trajectory_direction: f32,
@@ -56,7 +70,7 @@ pub struct FeatureWeights {
 
 impl Default for FeatureWeights {
     fn default() -> Self {
-        Self { foot_position: 0.75, foot_velocity: 1.0, hip_velocity: 1.0, trajectory_position: 1.0, trajectory_direction: 1.5 }
+        Self { foot_position: 0.75, foot_velocity: 1.0, hip_velocity: 1.0, trajectory_position: 2.0, trajectory_direction: 1.5 }
     }
 }
 
@@ -76,6 +90,10 @@ pub struct DatabaseSettings {
     pub trajectory_frames: Vec<u32>,
     /// Group weights.
     pub weights: FeatureWeights,
+    /// The root's facing is the hips' forward axis averaged over this many
+    /// seconds either side of each frame (0: the hips' own, swaying with
+    /// every stride; default 0.5, a whole walk cycle's window).
+    pub facing_smoothing_seconds: f32,
 }
 
 impl Default for DatabaseSettings {
@@ -87,6 +105,7 @@ impl Default for DatabaseSettings {
             sample_rate_hz: 60.0,
             trajectory_frames: vec![20, 40, 60],
             weights: FeatureWeights::default(),
+            facing_smoothing_seconds: 0.5,
         }
     }
 }
@@ -157,7 +176,19 @@ pub struct MotionDatabase {
     pub(crate) scale: Vec<f32>,
     pub(crate) large: search::Boxes,
     pub(crate) small: search::Boxes,
+    /// The future trajectory samples, in frames ahead (empty for a database
+    /// of features computed elsewhere: it cannot drive a [`MotionMatcher`]).
+    pub(crate) trajectory_frames: Vec<u32>,
+    /// The joints the features describe: left foot, right foot, hips.
+    pub(crate) joints: [String; 3],
+    /// Per frame: the root's facing minus the hips' own (radians; see
+    /// [`DatabaseSettings::facing_smoothing_seconds`]); empty without a trajectory.
+    pub(crate) root_yaw_offsets: Vec<f32>,
 }
+
+/// The smallest standard deviation each group is normalised by (metres,
+/// metres per second, unit directions), in group order.
+const GROUP_SCALE_FLOORS: [f32; 5] = [0.05, 0.1, 0.1, 0.1, 0.2];
 
 /// The feature groups' sizes, in order.
 fn groups(trajectory: usize) -> [usize; 5] {
@@ -172,6 +203,15 @@ fn root_frame<M: MathBackend>(hips: &M::Mat4) -> ([f32; 3], [f32; 2]) {
     let len = (f[0] * f[0] + f[2] * f[2]).sqrt();
     let dir = if len > 1e-6 { [f[0] / len, f[2] / len] } else { [0.0, 1.0] };
     ([p[0], 0.0, p[2]], dir)
+}
+
+/// The ground frame of a model-space hips matrix as a matrix (translation
+/// on the ground, yaw).
+fn ground_matrix<M: MathBackend>(hips: &M::Mat4) -> M::Mat4 {
+    let (p, dir) = root_frame::<M>(hips);
+    let yaw = dir[0].atan2(dir[1]);
+    let (s, c) = (0.5 * yaw).sin_cos();
+    M::mat4_from_trs(M::vec3(p[0], 0.0, p[2]), M::quat(0.0, s, 0.0, c), M::vec3(1.0, 1.0, 1.0))
 }
 
 /// `v` (a model-space vector) in a root frame facing `dir`.
@@ -194,6 +234,9 @@ impl MotionDatabase {
         if !(settings.sample_rate_hz.is_finite() && settings.sample_rate_hz > 0.0 && settings.sample_rate_hz <= 1000.0) {
             return Err(MotionMatchingError::BadSetting { what: "sample_rate_hz", rule: "0 < rate <= 1000" });
         }
+        if !(settings.facing_smoothing_seconds.is_finite() && (0.0..=2.0).contains(&settings.facing_smoothing_seconds)) {
+            return Err(MotionMatchingError::BadSetting { what: "facing_smoothing_seconds", rule: "0 <= seconds <= 2" });
+        }
         if settings.trajectory_frames.is_empty() || settings.trajectory_frames.len() > 8 || settings.trajectory_frames.iter().any(|&f| f == 0 || f > 10_000) {
             return Err(MotionMatchingError::BadSetting { what: "trajectory_frames", rule: "1 to 8 samples, each 1..=10000 frames ahead" });
         }
@@ -207,6 +250,8 @@ impl MotionDatabase {
         let dt = 1.0 / settings.sample_rate_hz;
         let mut raw: Vec<f32> = Vec::new();
         let mut out_clips = Vec::new();
+        let mut yaw_offsets: Vec<f32> = Vec::new();
+        let settings_smooth = (settings.facing_smoothing_seconds * settings.sample_rate_hz).round() as usize;
         let mut pose = skeleton.rest_pose().to_vec();
         let mut model = vec![M::mat4_identity(); skeleton.joint_count()];
         for (clip, tags) in clips {
@@ -221,42 +266,83 @@ impl MotionDatabase {
             // Model-space hips and feet of every frame (and, looping, the frames ahead).
             let total = if looping { frames + ahead + 1 } else { frames };
             let mut context = SamplingContext::for_clip(clip);
-            let mut track: Vec<(M::Mat4, [f32; 3], [f32; 3])> = Vec::with_capacity(total);
-            let mode = if looping { LoopMode::Repeat } else { LoopMode::Once };
-            for k in 0..total {
+            let mut track: Vec<(M::Mat4, [f32; 3], [f32; 3])> = Vec::with_capacity(total + settings_smooth);
+            let duration = clip.duration_seconds();
+            let mut sample_at = |t: f32, model: &mut Vec<M::Mat4>| {
+                SamplingJob { skeleton, clip, time_seconds: t, loop_mode: LoopMode::Once, context: &mut context, output: &mut pose }
+                    .run()
+                    .and_then(|_| LocalToModelJob { skeleton, input: &pose, output: model }.run())
+                    .map_err(|e| MotionMatchingError::Clip { clip: clip.name().to_owned(), reason: e.to_string() })
+            };
+            // Looping clips keep moving: past the end, the hips of the next
+            // lap are this lap's moved by one lap's ground motion (start → end).
+            let lap = if looping && duration > 0.0 {
+                sample_at(0.0, &mut model)?;
+                let start = ground_matrix::<M>(&model[hips]);
+                sample_at(duration, &mut model)?;
+                M::mat4_mul(&ground_matrix::<M>(&model[hips]), &M::mat4_inverse(&start))
+            } else {
+                M::mat4_identity()
+            };
+            // Frames from `-smooth` (the window's reach before the start) to `total`.
+            let smooth = settings_smooth;
+            let inverse_lap = M::mat4_inverse(&lap);
+            for k in -(smooth as i64)..total as i64 {
                 let t = k as f32 * dt;
-                let sample = SamplingJob { skeleton, clip, time_seconds: t, loop_mode: mode, context: &mut context, output: &mut pose }.run();
-                sample
-                    .and_then(|_| LocalToModelJob { skeleton, input: &pose, output: &mut model }.run())
-                    .map_err(|e| MotionMatchingError::Clip { clip: clip.name().to_owned(), reason: e.to_string() })?;
+                let laps = if looping && duration > 0.0 { (t / duration).floor() as i64 } else { 0 };
+                let local = if looping && duration > 0.0 { (t - laps as f32 * duration).clamp(0.0, duration) } else { t.clamp(0.0, duration) };
+                sample_at(local, &mut model)?;
+                let mut hips_model = model[hips];
+                for _ in 0..laps.unsigned_abs().min(1000) {
+                    hips_model = M::mat4_mul(if laps > 0 { &lap } else { &inverse_lap }, &hips_model);
+                }
                 let at = |j: usize| M::vec3_to_array(M::mat4_transform_point(&model[j], M::vec3(0.0, 0.0, 0.0)));
-                // Looping clips keep moving: root motion carries over laps by sampling past the end.
-                track.push((model[hips], at(lf), at(rf)));
+                track.push((hips_model, at(lf), at(rf)));
             }
+            // The root frame of each frame: the hips on the ground, facing the
+            // hips' forward axis averaged over the smoothing window (the hips
+            // sway within each step; a root that sways with them would make
+            // the trajectory features sway too).
+            let raw_dirs: Vec<[f32; 2]> = track.iter().map(|h| root_frame::<M>(&h.0).1).collect();
+            let roots: Vec<([f32; 3], [f32; 2])> = (0..track.len())
+                .map(|k| {
+                    let (lo, hi) = (k.saturating_sub(smooth), (k + smooth).min(track.len() - 1));
+                    let (mut x, mut z) = (0.0f32, 0.0f32);
+                    for d in &raw_dirs[lo..=hi] {
+                        x += d[0];
+                        z += d[1];
+                    }
+                    let len = (x * x + z * z).sqrt();
+                    let dir = if len > 1e-6 { [x / len, z / len] } else { raw_dirs[k] };
+                    (root_frame::<M>(&track[k].0).0, dir)
+                })
+                .collect();
             let searchable = if looping { frames } else { frames.saturating_sub(ahead) };
             let first = raw.len() / dims;
             for i in 0..frames {
-                let (root, dir) = root_frame::<M>(&track[i].0);
+                let here = i + smooth;
+                let (root, dir) = roots[here];
+                let d = raw_dirs[here];
+                yaw_offsets.push(wrap_angle(dir[0].atan2(dir[1]) - d[0].atan2(d[1])));
                 let rel = |p: [f32; 3]| to_root([p[0] - root[0], p[1] - root[1], p[2] - root[2]], dir);
-                // Velocities by the backward difference (forward at the first frame).
-                let (i0, i1) = if i == 0 { (0, 1.min(total - 1)) } else { (i - 1, i) };
+                // Velocities by the backward difference (forward at the first frame of a play-once clip).
+                let (i0, i1) = if here == 0 { (0, 1.min(track.len() - 1)) } else { (here - 1, here) };
                 let span = (i1 - i0).max(1) as f32 * dt;
                 let vel = |a: [f32; 3], b: [f32; 3]| to_root([(b[0] - a[0]) / span, (b[1] - a[1]) / span, (b[2] - a[2]) / span], dir);
-                raw.extend(rel(track[i].1));
-                raw.extend(rel(track[i].2));
+                raw.extend(rel(track[here].1));
+                raw.extend(rel(track[here].2));
                 raw.extend(vel(track[i0].1, track[i1].1));
                 raw.extend(vel(track[i0].2, track[i1].2));
                 let hips_at = |k: usize| M::vec3_to_array(M::mat4_transform_point(&track[k].0, M::vec3(0.0, 0.0, 0.0)));
                 raw.extend(vel(hips_at(i0), hips_at(i1)));
                 for &f in &traj {
-                    let k = (i + f as usize).min(total - 1);
-                    let (p, _) = root_frame::<M>(&track[k].0);
-                    let r = rel(p);
+                    let k = (here + f as usize).min(track.len() - 1);
+                    let r = rel(roots[k].0);
                     raw.extend([r[0], r[2]]);
                 }
                 for &f in &traj {
-                    let k = (i + f as usize).min(total - 1);
-                    let (_, d) = root_frame::<M>(&track[k].0);
+                    let k = (here + f as usize).min(track.len() - 1);
+                    let d = roots[k].1;
                     let r = to_root([d[0], 0.0, d[1]], dir);
                     raw.extend([r[0], r[2]]);
                 }
@@ -284,22 +370,27 @@ impl MotionDatabase {
         let weights = [w.foot_position, w.foot_velocity, w.hip_velocity, w.trajectory_position, w.trajectory_direction];
         let mut scale = vec![0.0f32; dims];
         let mut start = 0;
-        for (size, weight) in groups(traj.len()).into_iter().zip(weights) {
+        for ((size, weight), floor) in groups(traj.len()).into_iter().zip(weights).zip(GROUP_SCALE_FLOORS) {
             let mut var = 0.0f64;
             for row in raw.chunks_exact(dims) {
                 for d in start..start + size {
                     var += (row[d] as f64 - mean[d]).powi(2);
                 }
             }
-            let std = (var / (frames.max(1) * size) as f64).sqrt();
-            let s = if std > 1e-9 { weight as f64 / std } else { 0.0 };
+            // At least the group's floor: a database that never turns must
+            // not magnify the little sway its facings have into big costs.
+            let std = (var / (frames.max(1) * size) as f64).sqrt().max(floor as f64);
+            let s = weight as f64 / std;
             scale[start..start + size].iter_mut().for_each(|x| *x = s as f32);
             start += size;
         }
         let mean: Vec<f32> = mean.into_iter().map(|m| m as f32).collect();
         let features: Vec<f32> =
             raw.chunks_exact(dims).flat_map(|row| row.iter().zip(&mean).zip(&scale).map(|((v, m), s)| (v - m) * s).collect::<Vec<_>>()).collect();
-        Ok(Self::from_parts(dims, settings.sample_rate_hz, out_clips, features, mean, scale))
+        let joints = [settings.left_foot.clone(), settings.right_foot.clone(), settings.hips.clone()];
+        let mut db = Self::from_parts(dims, settings.sample_rate_hz, out_clips, features, mean, scale).with_trajectory(traj, joints);
+        db.root_yaw_offsets = yaw_offsets;
+        Ok(db)
     }
 
     /// A database of already normalised, weighted features (`frames × dims`,
@@ -317,7 +408,127 @@ impl MotionDatabase {
         features.shrink_to_fit();
         let large = search::Boxes::new(&features, dims, LARGE_BOX);
         let small = search::Boxes::new(&features, dims, SMALL_BOX);
-        Self { dims, sample_rate_hz, clips, features, mean, scale, large, small }
+        Self { dims, sample_rate_hz, clips, features, mean, scale, large, small, trajectory_frames: Vec::new(), joints: Default::default(), root_yaw_offsets: Vec::new() }
+    }
+
+    /// Records the trajectory samples and joint names the features were built with.
+    pub(crate) fn with_trajectory(mut self, trajectory_frames: Vec<u32>, joints: [String; 3]) -> Self {
+        self.trajectory_frames = trajectory_frames;
+        self.joints = joints;
+        self
+    }
+
+    /// The future trajectory samples, in database frames ahead (empty when
+    /// the features were computed elsewhere, see
+    /// [`MotionDatabase::from_normalized_features`]).
+    pub fn trajectory_frames(&self) -> &[u32] {
+        &self.trajectory_frames
+    }
+    /// The time ahead of trajectory sample `i`, in seconds.
+    pub fn trajectory_seconds(&self, i: usize) -> f32 {
+        self.trajectory_frames.get(i).map_or(0.0, |&f| f as f32 / self.sample_rate_hz)
+    }
+    /// The hips joint's name (the root of the trajectory); empty for a
+    /// database of features computed elsewhere.
+    pub fn hips_joint_name(&self) -> &str {
+        &self.joints[2]
+    }
+    /// The foot joints' names (left, right).
+    pub fn foot_joint_names(&self) -> [&str; 2] {
+        [&self.joints[0], &self.joints[1]]
+    }
+    /// Index of the first trajectory feature (positions, then directions),
+    /// after the feet and the hips.
+    pub const TRAJECTORY_FEATURE_OFFSET: usize = 15;
+
+    /// Whether this database can drive a [`MotionMatcher`]: it was built
+    /// from clips, so its layout is the module's.
+    pub fn has_trajectory(&self) -> bool {
+        !self.trajectory_frames.is_empty()
+            && self.dims == Self::TRAJECTORY_FEATURE_OFFSET + 4 * self.trajectory_frames.len()
+            && self.root_yaw_offsets.len() == self.frame_count()
+    }
+
+    /// The root's facing minus the hips' own at `time_seconds` of clip
+    /// `clip` (radians, interpolated between frames; a looping clip's last
+    /// frame blends into its first).
+    pub fn root_yaw_offset(&self, clip: usize, time_seconds: f32, looping: bool) -> f32 {
+        let Some(c) = self.clips.get(clip) else { return 0.0 };
+        let n = c.frame_count as usize;
+        if n == 0 || self.root_yaw_offsets.len() < c.first_frame as usize + n {
+            return 0.0;
+        }
+        let x = (time_seconds * self.sample_rate_hz).max(0.0);
+        let i = (x.floor() as usize).min(n - 1);
+        let j = if i + 1 < n { i + 1 } else if looping { 0 } else { i };
+        let w = (x - i as f32).clamp(0.0, 1.0);
+        let (a, b) = (self.root_yaw_offsets[c.first_frame as usize + i], self.root_yaw_offsets[c.first_frame as usize + j]);
+        a + w * wrap_angle(b - a)
+    }
+
+    /// The database frame nearest to `time_seconds` in clip `clip` (clamped
+    /// to the clip's frames).
+    pub fn frame_at(&self, clip: usize, time_seconds: f32) -> usize {
+        let c = &self.clips[clip.min(self.clips.len().saturating_sub(1))];
+        let local = (time_seconds * self.sample_rate_hz).round().max(0.0) as usize;
+        c.first_frame as usize + local.min(c.frame_count.saturating_sub(1) as usize)
+    }
+
+    /// Whether frame `f` may be chosen by a search: not in the excluded end
+    /// of its clip, and its clip allowed by `clip_allowed` (one flag per clip).
+    pub fn is_searchable(&self, f: usize, clip_allowed: &[bool]) -> bool {
+        match self.frame_clip(f) {
+            Some((c, _)) => {
+                let clip = &self.clips[c];
+                let local = (f - clip.first_frame as usize) as u32;
+                local + clip.excluded_end < clip.frame_count && clip_allowed.get(c).copied().unwrap_or(false)
+            }
+            None => false,
+        }
+    }
+
+    /// Builds a runtime query into `out` (`feature_count` values, normalised):
+    /// the pose features of frame `frame` (what is playing) and the desired
+    /// trajectory `desired` (one point per trajectory sample, in the
+    /// character's root frame: `+Z` forward, metres), normalised like the
+    /// database's. Needs [`MotionDatabase::has_trajectory`]; `false` (and
+    /// `out` untouched) when the lengths do not fit.
+    pub fn fill_query(&self, frame: usize, desired: &[TrajectoryPoint], out: &mut [f32]) -> bool {
+        let n = self.trajectory_frames.len();
+        if !self.has_trajectory() || desired.len() != n || out.len() != self.dims || frame >= self.frame_count() {
+            return false;
+        }
+        out.copy_from_slice(self.frame_features(frame));
+        let base = Self::TRAJECTORY_FEATURE_OFFSET;
+        for (i, p) in desired.iter().enumerate() {
+            let raw = [p.position_xz[0], p.position_xz[1], p.direction_xz[0], p.direction_xz[1]];
+            let dims = [base + 2 * i, base + 2 * i + 1, base + 2 * n + 2 * i, base + 2 * n + 2 * i + 1];
+            for (d, v) in dims.into_iter().zip(raw) {
+                out[d] = (v - self.mean[d]) * self.scale[d];
+            }
+        }
+        true
+    }
+
+    /// The cost of frame `f` against `query` (squared weighted distance).
+    pub fn frame_cost(&self, f: usize, query: &[f32]) -> f32 {
+        search::frame_cost(self.frame_features(f), query, f32::INFINITY)
+    }
+
+    /// [`MotionDatabase::search_with`] restricted by one flag per clip
+    /// (`clip_allowed`, e.g. from [`MotionDatabase::clip_mask`]) instead of
+    /// tags: allocation-free once `scratch` has grown, no lookup by name.
+    pub fn search_masked(&self, query: &[f32], clip_allowed: &[bool], start: Option<usize>, scratch: &mut Vec<(f32, u32)>) -> Option<(usize, f32)> {
+        if query.len() != self.dims || query.iter().any(|q| !q.is_finite()) {
+            return None;
+        }
+        search::accelerated(&self.features, self.dims, &self.large, &self.small, query, &|f| self.is_searchable(f, clip_allowed), start, scratch)
+    }
+
+    /// One flag per clip: allowed when it has every tag of `require_tags`
+    /// and none of `exclude_tags`.
+    pub fn clip_mask(&self, require_tags: &[String], exclude_tags: &[String]) -> Vec<bool> {
+        self.clips.iter().map(|c| require_tags.iter().all(|t| c.tags.contains(t)) && !c.tags.iter().any(|t| exclude_tags.contains(t))).collect()
     }
 
     /// Features per frame.
@@ -344,6 +555,12 @@ impl MotionDatabase {
     pub fn frame_features(&self, f: usize) -> &[f32] {
         &self.features[f * self.dims..(f + 1) * self.dims]
     }
+    /// The features of frame `f` before normalisation (metres, metres per
+    /// second, unit directions: the layout in the module docs); a feature
+    /// whose group has no spread reads as its mean.
+    pub fn raw_frame_features(&self, f: usize) -> Vec<f32> {
+        self.frame_features(f).iter().zip(&self.mean).zip(&self.scale).map(|((v, m), s)| if *s != 0.0 { v / s + m } else { *m }).collect()
+    }
     /// The clip index and clip time (seconds) of frame `f`.
     pub fn frame_clip(&self, f: usize) -> Option<(usize, f32)> {
         let c = self.clips.partition_point(|c| c.first_frame as usize <= f).checked_sub(1)?;
@@ -368,7 +585,8 @@ impl MotionDatabase {
                 + self.large.min.capacity()
                 + self.large.max.capacity()
                 + self.small.min.capacity()
-                + self.small.max.capacity())
+                + self.small.max.capacity()
+                + self.root_yaw_offsets.capacity())
             + self
                 .clips
                 .iter()
