@@ -161,3 +161,51 @@ fn state_machine_update_and_evaluate_allocate_nothing() {
     assert_eq!(allocations, 0, "{allocations} allocations over 900 frames");
     assert!(transitions > 50, "the run exercised transitions: {transitions}");
 }
+
+#[test]
+fn motion_matching_allocates_nothing_per_frame() {
+    use std::sync::Arc;
+    use tromotion_core::motion_matching::*;
+    use tromotion_core::state_machine::*;
+    let import = import_file::<GlamBackend>(support::demo_character(), &ImportOptions::default()).unwrap();
+    let skeleton = &import.skeletons[0].skeleton;
+    let clips: Vec<Clip> = import.clips.iter().map(|c| c.clip.clone()).collect();
+    let looped: Vec<Clip> = ["Idle", "Walk", "Run"]
+        .iter()
+        .map(|name| {
+            let mut raw = clips.iter().find(|c| c.name() == *name).unwrap().to_raw();
+            raw.loop_mode = LoopMode::Repeat;
+            raw.build(skeleton.joint_count()).unwrap()
+        })
+        .collect();
+    let set: Vec<(&Clip, &[&str])> = looped.iter().map(|c| (c, &[][..])).collect();
+    let database = Arc::new(MotionDatabase::build(skeleton, &set, &DatabaseSettings::default()).unwrap());
+    let mut controller = MotionMatchingController::new(skeleton, &database, &looped, MatcherSettings::default(), TrajectorySettings::default(), [0.0, 0.0], 0.0).unwrap();
+    let text = r#"(
+        variables: [(name: "vx", value: Float(0.0)), (name: "vz", value: Float(0.0))],
+        layers: [(name: "base", initial: "Move", states: [
+            (name: "Move", motion: MotionMatching((database: "locomotion", velocity_x: "vx", velocity_z: "vz"))),
+        ])],
+    )"#;
+    let machine = StateMachine::from_ron_with_databases(text, "mm.sm.ron", skeleton, &clips, &[("locomotion", database.clone())]).unwrap();
+    let mut instance = StateMachineInstance::new(&machine);
+    let mut context = StateMachineContext::new(&machine, skeleton);
+    let (vx, vz) = (machine.variable_id("vx").unwrap(), machine.variable_id("vz").unwrap());
+    let mut pose = skeleton.rest_pose().to_vec();
+    let mut events = EventBuffer::with_capacity(64);
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for frame in 0..900 {
+        // Speed and direction changing all the time: searches and switches.
+        let (speed, heading) = (1.75 + 1.75 * (frame as f32 * 0.011).sin(), frame as f32 * 0.004);
+        let input = LocomotionInput { velocity_xz: [speed * heading.sin(), speed * heading.cos()], yaw_radians: heading };
+        controller.update(skeleton, &database, &looped, input, 1.0 / 60.0, &mut pose).unwrap();
+        events.clear();
+        instance.set_by_id(vx, Value::Float(speed * heading.sin())).unwrap();
+        instance.set_by_id(vz, Value::Float(speed * heading.cos())).unwrap();
+        instance.update(&machine, skeleton, 1.0 / 60.0, &mut events);
+        instance.evaluate(&machine, skeleton, &mut context, &mut pose).unwrap();
+    }
+    let allocations = ALLOCATIONS.load(Ordering::SeqCst) - before;
+    assert_eq!(allocations, 0, "{allocations} allocations over 900 frames");
+    assert!(controller.matcher.stats().switches > 5, "{:?}", controller.matcher.stats());
+}

@@ -221,8 +221,8 @@ pub struct MatchOutcome<M: MathBackend = GlamBackend> {
 /// The per-character state of motion matching (the job's context): the
 /// clip and time playing, the inertialisation offsets, the search scratch.
 /// Made once per character and database; the per-frame path allocates
-/// nothing and looks nothing up by name.
-#[derive(Clone, Debug)]
+/// nothing and looks nothing up by name (a clone keeps the scratch's room).
+#[derive(Debug)]
 pub struct MotionMatcher<M: MathBackend = GlamBackend> {
     settings: MatcherSettings,
     clip_allowed: Vec<bool>,
@@ -243,6 +243,40 @@ pub struct MotionMatcher<M: MathBackend = GlamBackend> {
     started: bool,
     best_cost: f32,
     stats: MatcherStats,
+    /// The most tracks of any clip (the sampling context's room).
+    max_tracks: usize,
+}
+
+impl<M: MathBackend> Clone for MotionMatcher<M> {
+    /// A copy with the same room in its scratch (a derived clone would give
+    /// `Vec`s only their length, and the first frames would allocate).
+    fn clone(&self) -> Self {
+        let mut context = self.context.clone();
+        context.reserve(self.max_tracks);
+        let mut order = Vec::with_capacity(self.order.capacity());
+        order.extend_from_slice(&self.order);
+        Self {
+            settings: self.settings.clone(),
+            clip_allowed: self.clip_allowed.clone(),
+            root: self.root.clone(),
+            clip_ends: self.clip_ends.clone(),
+            clip: self.clip,
+            time_seconds: self.time_seconds,
+            hips_now: self.hips_now,
+            since_search: self.since_search,
+            last_desired: self.last_desired.clone(),
+            offsets: self.offsets.clone(),
+            previous: self.previous.clone(),
+            scratch: self.scratch.clone(),
+            context,
+            query: self.query.clone(),
+            order,
+            started: self.started,
+            best_cost: self.best_cost,
+            stats: self.stats,
+            max_tracks: self.max_tracks,
+        }
+    }
 }
 
 impl<M: MathBackend> MotionMatcher<M> {
@@ -353,6 +387,7 @@ impl<M: MathBackend> MotionMatcher<M> {
             started: false,
             best_cost: 0.0,
             stats: MatcherStats::default(),
+            max_tracks: clips.iter().map(|c| c.track_count()).max().unwrap_or(0),
         })
     }
 

@@ -3,6 +3,7 @@
 
 use super::definition::*;
 use super::held::HeldLayout;
+use super::matching::MatchingRt;
 use super::nested;
 use super::blend_tree::{BlendTreeRt, Child, TreeNode, MAX_TREE_DEPTH};
 use crate::blend_space::{BlendSample, BlendSpace, BlendSpaceError, MAX_BLEND_SPACE_SAMPLES};
@@ -10,6 +11,7 @@ use crate::additive::AdditiveReference;
 use crate::clip::Clip;
 use crate::compress::CompressedClip;
 use crate::mask::{JointMask, MaskError};
+use crate::motion_matching::{MotionDatabase, MotionMatcher};
 use crate::math::{GlamBackend, MathBackend};
 use crate::montage::{Montage, MontageDefinition, MontageError, MontageSection};
 use crate::root_motion::{ClipRootMotion, RootMotionMode};
@@ -22,6 +24,15 @@ use std::sync::Arc;
 /// definition and, for unknown names, lists the valid choices.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StateMachineError {
+    /// A motion-matching state cannot play (its database does not fit the
+    /// skeleton or clips, or its settings are out of range).
+    #[error("{context}: motion matching: {reason}")]
+    MotionMatching {
+        /// Where.
+        context: String,
+        /// Why, and how to fix it.
+        reason: String,
+    },
     /// The definition has no layers.
     #[error("the state machine has no layers; add at least one layer with states")]
     NoLayers,
@@ -235,6 +246,7 @@ pub(crate) enum MotionRt<M: MathBackend> {
     Empty,
     Clip { montage: Montage<M>, speed: f32, speed_variable: Option<u16> },
     BlendSpace { space: BlendSpace, x: u16, y: Option<u16>, speed: f32, root_motion: RootMotionMode, motions: Vec<ClipRootMotion<M>>, tree: Option<Box<BlendTreeRt>> },
+    Matching(Box<MatchingRt<M>>),
 }
 
 #[derive(Clone, Debug)]
@@ -339,6 +351,8 @@ pub struct StateMachine<M: MathBackend = GlamBackend> {
     pub(crate) compressed_bits: Vec<Vec<u8>>,
     /// Sync marker names, by id.
     pub(crate) marker_names: Vec<Arc<str>>,
+    /// Motion-matching states (each instance plays each in its own slot).
+    pub(crate) matched_count: usize,
     warnings: Vec<StateMachineWarning>,
 }
 
@@ -383,7 +397,20 @@ impl<M: MathBackend> StateMachine<M> {
     /// and `clips` (by [`Clip::name`]: the glTF animation names). Returns the
     /// first error; [`StateMachine::validate`] lists them all.
     pub fn new(definition: StateMachineDefinition, skeleton: &Skeleton<M>, clips: &[Clip<M>]) -> Result<Self, StateMachineError> {
-        let (machine, mut errors, _) = Self::compile(definition, skeleton, clips);
+        Self::with_databases(definition, skeleton, clips, &[])
+    }
+
+    /// [`StateMachine::new`] with motion databases for the
+    /// `MotionMatching(database: "name", ...)` states, by name. Each
+    /// database's clips must be among `clips` (by name); a clip the
+    /// database was built looping loops there.
+    pub fn with_databases(
+        definition: StateMachineDefinition,
+        skeleton: &Skeleton<M>,
+        clips: &[Clip<M>],
+        databases: &[(&str, Arc<MotionDatabase>)],
+    ) -> Result<Self, StateMachineError> {
+        let (machine, mut errors, _) = Self::compile(definition, skeleton, clips, databases);
         match machine {
             Some(m) if errors.is_empty() => Ok(m),
             _ => Err(if errors.is_empty() { StateMachineError::NoLayers } else { errors.swap_remove(0) }),
@@ -394,11 +421,27 @@ impl<M: MathBackend> StateMachine<M> {
     /// one pass (a broken state or transition is reported and skipped, so
     /// the rest is still checked).
     pub fn validate(definition: &StateMachineDefinition, skeleton: &Skeleton<M>, clips: &[Clip<M>]) -> ValidationReport {
-        let (_, errors, warnings) = Self::compile(definition.clone(), skeleton, clips);
+        Self::validate_with_databases(definition, skeleton, clips, &[])
+    }
+
+    /// [`StateMachine::validate`] with the motion databases of
+    /// [`StateMachine::with_databases`].
+    pub fn validate_with_databases(
+        definition: &StateMachineDefinition,
+        skeleton: &Skeleton<M>,
+        clips: &[Clip<M>],
+        databases: &[(&str, Arc<MotionDatabase>)],
+    ) -> ValidationReport {
+        let (_, errors, warnings) = Self::compile(definition.clone(), skeleton, clips, databases);
         ValidationReport { errors, warnings }
     }
 
-    fn compile(definition: StateMachineDefinition, skeleton: &Skeleton<M>, clips: &[Clip<M>]) -> (Option<Self>, Vec<StateMachineError>, Vec<StateMachineWarning>) {
+    fn compile(
+        definition: StateMachineDefinition,
+        skeleton: &Skeleton<M>,
+        clips: &[Clip<M>],
+        databases: &[(&str, Arc<MotionDatabase>)],
+    ) -> (Option<Self>, Vec<StateMachineError>, Vec<StateMachineWarning>) {
         let mut errors: Vec<StateMachineError> = Vec::new();
         if definition.layers.is_empty() {
             return (None, vec![StateMachineError::NoLayers], Vec::new());
@@ -467,6 +510,7 @@ impl<M: MathBackend> StateMachine<M> {
         }
         let mut own_clips: Vec<Clip<M>> = Vec::new();
         let mut clip_slot: HashMap<(String, bool), usize> = HashMap::new();
+        let mut matched_count: u16 = 0;
         let mut layers = Vec::new();
         let mut layer_names: Vec<&str> = Vec::new();
         // Sub-machines become plain states of their layer.
@@ -570,6 +614,53 @@ impl<M: MathBackend> StateMachine<M> {
                             };
                             let motions = root_motions(skeleton, &own_clips, &space, joint);
                             MotionRt::BlendSpace { space, x, y, speed: *speed, root_motion: *root_motion, motions, tree }
+                        }
+                        Motion::MotionMatching(m) => {
+                            let fail = |reason: String| StateMachineError::MotionMatching { context: sctx.clone(), reason };
+                            if additive {
+                                return Err(fail("a motion-matching state plays whole poses: put it on a base or override layer, not an additive one".into()));
+                            }
+                            let database = databases.iter().find(|(n, _)| *n == m.database).map(|(_, d)| d.clone()).ok_or_else(|| {
+                                unknown("motion database", &m.database, databases.iter().map(|(n, _)| n.to_string()), format!("{sctx} (give databases to StateMachine::with_databases)"))
+                            })?;
+                            let (mut machine_clips, mut db_clips) = (Vec::new(), Vec::new());
+                            for c in database.clips() {
+                                let i = resolve_clip(&c.name, &sctx, &mut own_clips)?;
+                                machine_clips.push(i);
+                                // A clip the database searched all through was built looping.
+                                let looping = c.excluded_end == 0;
+                                let clip = &own_clips[i];
+                                if looping && clip.loop_mode() == crate::sampling::LoopMode::Once {
+                                    let mut raw = clip.to_raw();
+                                    raw.loop_mode = crate::sampling::LoopMode::Repeat;
+                                    db_clips.push(raw.build(skeleton.joint_count()).map_err(|source| StateMachineError::Clip { context: sctx.clone(), source })?);
+                                } else {
+                                    db_clips.push(clip.clone());
+                                }
+                            }
+                            let velocity_x = lookup_var(&m.velocity_x, "Float", &sctx)?;
+                            let velocity_z = lookup_var(&m.velocity_z, "Float", &sctx)?;
+                            let turn = match &m.turn {
+                                Some(v) => Some(lookup_var(v, "Float", &sctx)?),
+                                None => None,
+                            };
+                            if !m.trajectory.is_valid() {
+                                return Err(fail("trajectory: halflives must be finite and > 0, simulation_follows_animation in [0, 1], max_gap_m > 0".into()));
+                            }
+                            let matcher = MotionMatcher::new(skeleton, &database, &db_clips, m.matcher.clone()).map_err(|e| fail(e.to_string()))?;
+                            let slot = matched_count;
+                            matched_count = matched_count.saturating_add(1);
+                            MotionRt::Matching(Box::new(MatchingRt {
+                                slot,
+                                database,
+                                clips: db_clips.into(),
+                                machine_clips,
+                                velocity_x,
+                                velocity_z,
+                                turn,
+                                trajectory: m.trajectory,
+                                matcher,
+                            }))
                         }
                     })
                 })();
@@ -716,6 +807,7 @@ impl<M: MathBackend> StateMachine<M> {
                     MotionRt::Clip { montage, .. } if montage.loop_mode() == crate::sampling::LoopMode::PingPong => Some("plays ping-pong"),
                     MotionRt::Clip { montage, .. } => montage.sections.iter().all(|c| markers.get(c.clip).is_none_or(|m| m.is_empty())).then_some("its clip has no sync markers"),
                     MotionRt::BlendSpace { space, .. } => space.samples().iter().all(|c| markers.get(c.clip).is_none_or(|m| m.is_empty())).then_some("none of its clips has sync markers"),
+                    MotionRt::Matching(_) => Some("motion matching chooses its own frames"),
                 };
                 if let Some(reason) = reason {
                     warnings.push(StateMachineWarning::UnsyncedState { layer: layer.name.to_string(), state: s.name.to_string(), reason });
@@ -743,6 +835,7 @@ impl<M: MathBackend> StateMachine<M> {
             clips: own_clips,
             compressed: Vec::new(),
             compressed_bits: Vec::new(),
+            matched_count: matched_count as usize,
             warnings: warnings.clone(),
         };
         (Some(machine), errors, warnings)
@@ -905,6 +998,9 @@ fn lay_out_scratch<M: MathBackend>(layers: &mut [LayerRt<M>], joint_count: usize
                 _ => {}
             }
             layer_clips.extend(state_clips(&state.motion));
+            if let MotionRt::Matching(m) = &state.motion {
+                layer_clips.extend(m.machine_clips.iter().copied());
+            }
         }
         // The base layer's mask is not applied (it is the whole pose).
         let mask = if li > 0 { layer.mask.as_ref().map(|m| m.weights()) } else { None };
@@ -925,6 +1021,8 @@ fn state_clips<M: MathBackend>(motion: &MotionRt<M>) -> Vec<usize> {
         MotionRt::Empty => Vec::new(),
         MotionRt::Clip { montage, .. } => montage.sections.iter().map(|s| s.clip).collect(),
         MotionRt::BlendSpace { space, .. } => space.samples().iter().map(|s| s.clip).collect(),
+        // The matcher samples with its own cursors.
+        MotionRt::Matching(_) => Vec::new(),
     }
 }
 

@@ -60,6 +60,8 @@ impl<M: MathBackend> StateMachineInstance<M> {
         let value = |clip: usize, t: f32| curve.per_clip.get(clip).copied().flatten().and_then(|i| machine.clips[clip].curves().get(i as usize)).map(|c| c.sample(t));
         match &machine.layers.get(layer)?.states.get(active.state as usize)?.motion {
             MotionRt::Empty => None,
+            // The matched clip's curves are not read (its playhead is the matcher's).
+            MotionRt::Matching(_) => None,
             MotionRt::Clip { montage, .. } => {
                 let (clip, t) = active.player.clip_at_playhead(montage);
                 value(clip, t)

@@ -229,6 +229,39 @@ pub enum Motion {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         root_joint: Option<String>,
     },
+    /// Motion matching: the frame of a motion database that best continues
+    /// the pose towards the trajectory the variables ask for (see
+    /// [`crate::motion_matching`]); its root motion is always extracted.
+    MotionMatching(MotionMatchingDef),
+}
+
+/// A motion-matching state: the database, the variables that steer it and
+/// how it searches and follows.
+///
+/// The desired velocity and facing are in the character's own frame (`+Z`
+/// forward, `+X` to its left, metres per second and radians), so the game
+/// converts its world input each frame; the simulated root lives in the
+/// same frame and the correction between it and the animation is part of
+/// the root motion the machine returns.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionMatchingDef {
+    /// The database's name, as given to [`crate::state_machine::StateMachine::with_databases`].
+    pub database: String,
+    /// Float variable: desired velocity along the character's `+X`, m/s.
+    pub velocity_x: String,
+    /// Float variable: desired velocity along the character's `+Z`, m/s.
+    pub velocity_z: String,
+    /// Float variable: desired facing relative to the character's, radians
+    /// about `+Y` (default: towards the desired velocity; standing: unchanged).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn: Option<String>,
+    /// Search and switch settings.
+    #[serde(default)]
+    pub matcher: crate::motion_matching::MatcherSettings,
+    /// Trajectory spring and correction settings.
+    #[serde(default)]
+    pub trajectory: crate::motion_matching::TrajectorySettings,
 }
 
 /// A sub-state machine: states, transitions among them (or out of the

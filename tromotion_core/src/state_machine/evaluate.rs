@@ -29,6 +29,7 @@
 use super::compile::{MotionRt, StateMachine};
 use super::definition::{LayerBlend, MAX_LAYERS};
 use super::inertial::Inertial;
+use super::matching::MatchedState;
 use super::blend_tree::{cycle_duration, leaf_weights};
 use super::instance::{float, ActiveState, Source, StateMachineInstance, Value};
 use crate::accumulate::{accumulate_clip, accumulate_compressed, add_weighted, BitsOf, normalize_accumulated, reset_accumulator, with_joint_weight, zero, Acc, AllJoints, JointWeight, JointWeights, Masked, ADDITIVE, BLEND, LERP, WRITE};
@@ -52,6 +53,8 @@ enum Leaf {
     Space { state: u16, ratio: f32, parameter: [f32; 2] },
     /// The layer's held pose (the source of an interrupted cross-fade).
     Held,
+    /// A motion-matching state: the pose its matcher played (instance slot `slot`).
+    Matched { state: u16, slot: u16 },
 }
 
 /// A layer as evaluated: up to three poses with weights summing to 1 (a
@@ -102,7 +105,7 @@ struct BaseHistory {
 /// What layers read besides their clips: the held poses (translations and
 /// scales, rotations) and the variables (blend trees read their inner
 /// nodes' parameters).
-type Inputs<'a, M> = (&'a [<M as MathBackend>::Vec3], &'a [<M as MathBackend>::Quat], &'a [Value]);
+type Inputs<'a, M> = (&'a [<M as MathBackend>::Vec3], &'a [<M as MathBackend>::Quat], &'a [Value], &'a [Option<MatchedState<M>>]);
 
 /// Caller-owned scratch for evaluating one instance: key cursors for every
 /// clip the machine's states sample, one weight per joint, and the held
@@ -206,7 +209,8 @@ impl<M: MathBackend> StateMachineContext<M> {
         let mut pose = vec![zero(); rest.len()];
         let mut weights = vec![0.0; rest.len()];
         let mut cursors = self.cursors.clone();
-        let held = (&*self.held_vec3, &*self.held_quat, variables);
+        // (Motion-matching poses are not in snapshots: such a leaf rebuilds as the rest pose.)
+        let held = (&*self.held_vec3, &*self.held_quat, variables, &[][..]);
         let mut target = Acc::<M, BLEND> { pose: &mut pose, sums: &mut weights, lerp: 0.0 };
         put_layer::<M, _, WRITE, BLEND>(machine, rest, layer, &scratch.last, 1.0, AllJoints, &mut cursors, held, &mut target).ok()?;
         normalize_accumulated(rest, &weights, DEFAULT_BLEND_THRESHOLD, &mut pose);
@@ -306,6 +310,7 @@ fn leaf_of<M: MathBackend>(machine: &StateMachine<M>, instance: &StateMachineIns
             let parameter = [float(&instance.variables, *x), y.map_or(0.0, |y| float(&instance.variables, y))];
             (Leaf::Space { state: active.state, ratio: (active.ratio - active.ratio.floor()) as f32, parameter }, 1.0)
         }
+        MotionRt::Matching(m) => (Leaf::Matched { state: active.state, slot: m.slot }, 1.0),
     }
 }
 
@@ -462,6 +467,20 @@ fn put_leaf<M: MathBackend, W: JointWeight, const MODE: u8>(
                 }
             }
         }
+        Leaf::Matched { slot, .. } => {
+            let matched = held.3.get(slot as usize).and_then(Option::as_ref);
+            let pose = matched.map_or(rest, |m| m.pose.as_slice());
+            for (j, x) in pose.iter().enumerate().take(rest.len()) {
+                let jw = joints.at(j);
+                target.begin_joint(j, jw);
+                let w = weight * jw;
+                if w > 0.0 {
+                    target.put(j, w, x);
+                } else {
+                    target.clear(j);
+                }
+            }
+        }
         Leaf::Held => match machine.layers.get(layer) {
             Some(l) => l.held.accumulate(rest, held.0, held.1, weight, joints, target),
             None => return Err(bad_state(machine, layer, 0)),
@@ -546,7 +565,7 @@ fn hold<M: MathBackend>(
     cursors: &mut [u16],
     held_vec3: &mut [M::Vec3],
     held_quat: &mut [M::Quat],
-    variables: &[Value],
+    variables: (&[Value], &[Option<MatchedState<M>>]),
     scratch: &mut [JointTransform<M>],
     weights: &mut [f32],
     offset: Option<(&Inertial<M>, f32)>,
@@ -556,7 +575,7 @@ fn hold<M: MathBackend>(
         // Idle: the held pose weighs 0, its values do not matter.
         return Ok(());
     }
-    build_layer(machine, rest, layer, last, cursors, (held_vec3, held_quat, variables), scratch, weights)?;
+    build_layer(machine, rest, layer, last, cursors, (held_vec3, held_quat, variables.0, variables.1), scratch, weights)?;
     if let Some((inertial, t)) = offset {
         // The layer showed its inertialisation offsets too.
         inertial.apply(&l.held, t, scratch, None);
@@ -613,7 +632,7 @@ fn rewound<M: MathBackend>(machine: &StateMachine<M>, instance: &StateMachineIns
 
 fn leaf_state(leaf: Leaf) -> u16 {
     match leaf {
-        Leaf::Clip { state, .. } | Leaf::Space { state, .. } => state,
+        Leaf::Clip { state, .. } | Leaf::Space { state, .. } | Leaf::Matched { state, .. } => state,
         _ => u16::MAX,
     }
 }
@@ -641,7 +660,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
         for (l, state) in self.layers.iter().enumerate() {
             if layers[l].captured_generation != state.freeze_generation {
                 let offset = inertial.as_deref().filter(|(_, h)| l == 0 && h.last_t.is_finite()).map(|(i, h)| (i, h.last_t));
-                hold(machine, rest, l, &layers[l].last, cursors, held_vec3, held_quat, &self.variables, output, weights, offset)?;
+                hold(machine, rest, l, &layers[l].last, cursors, held_vec3, held_quat, (&self.variables, &self.matched), output, weights, offset)?;
                 layers[l].held_factor = layers[l].last.factor;
                 layers[l].captured_generation = state.freeze_generation;
             }
@@ -656,17 +675,17 @@ impl<M: MathBackend> StateMachineInstance<M> {
             if inert.generation != base.inertial_generation {
                 let layout = &machine.layers[0].held;
                 let previous = (history.before_last_t.is_finite() && history.last_t.is_finite()).then_some((history.before_last_t, history.last_t));
-                build_layer(machine, rest, 0, &history.before_last, cursors, (held_vec3, held_quat, &self.variables), output, weights)?;
+                build_layer(machine, rest, 0, &history.before_last, cursors, (held_vec3, held_quat, &self.variables, &self.matched), output, weights)?;
                 inert.capture_older(layout, output, previous);
-                build_layer(machine, rest, 0, &layers[0].last, cursors, (held_vec3, held_quat, &self.variables), output, weights)?;
+                build_layer(machine, rest, 0, &layers[0].last, cursors, (held_vec3, held_quat, &self.variables, &self.matched), output, weights)?;
                 inert.capture_last(layout, output);
                 let now = describe(machine, self, 0, 1.0);
                 let mut before = now;
                 before.leaves[0].0 = rewound(machine, self, 0, now.leaves[0].0, dt);
-                build_layer(machine, rest, 0, &before, cursors, (held_vec3, held_quat, &self.variables), output, weights)?;
+                build_layer(machine, rest, 0, &before, cursors, (held_vec3, held_quat, &self.variables, &self.matched), output, weights)?;
                 // (The base layer's held buffer is free: it blends from no held pose now.)
                 layout.gather(output, held_vec3, held_quat);
-                build_layer(machine, rest, 0, &now, cursors, (held_vec3, held_quat, &self.variables), output, weights)?;
+                build_layer(machine, rest, 0, &now, cursors, (held_vec3, held_quat, &self.variables, &self.matched), output, weights)?;
                 let duration = base.fade.map_or(0.0, |f| f.duration - dt);
                 inert.finish(layout, held_vec3, held_quat, output, dt, duration);
                 inert.generation = base.inertial_generation;
@@ -678,7 +697,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
         for (l, scratch) in layers.iter_mut().enumerate() {
             scratch.last = describe(machine, self, l, scratch.held_factor);
         }
-        let held = (&**held_vec3, &**held_quat, &*self.variables);
+        let held = (&**held_vec3, &**held_quat, &*self.variables, &*self.matched);
         // The override layers that weigh something: `(layer, weight × factor, mask)`.
         let mut overrides: [(usize, f32, Option<&[f32]>); MAX_LAYERS] = [(0, 0.0, None); MAX_LAYERS];
         let mut count = 0;

@@ -3,6 +3,7 @@
 
 use super::compile::{MotionRt, StateMachine, VariableId};
 use super::definition::{FadeCurve, Interruption, VariableValue};
+use super::matching::MatchedState;
 use crate::blend_space::RootMotionCache;
 use crate::math::{GlamBackend, MathBackend};
 use crate::montage::MontagePlayer;
@@ -101,6 +102,11 @@ impl<M: MathBackend> ActiveState<M> {
                     let t = offset as f64 * montage.duration_seconds();
                     player.seek(montage, if *speed < 0.0 { montage.duration_seconds() - t } else { t });
                 }
+            }
+            MotionRt::Matching(_) => {
+                // The player carries the pending `started`: the first
+                // update restarts the state's matcher.
+                player.set_started_pending();
             }
             MotionRt::BlendSpace { .. } => {
                 // No montage: the player only carries the pending `started`.
@@ -248,8 +254,25 @@ pub struct StateMachineInstance<M: MathBackend = GlamBackend> {
     /// base layer's root motion is returned).
     #[serde(skip)]
     pub(crate) root_cache: RootMotionCache<M>,
+    /// Per motion-matching state of the machine: its matcher, simulation
+    /// and pose (made again on the first update after deserialising).
+    #[serde(skip)]
+    pub(crate) matched: Vec<Option<MatchedState<M>>>,
 }
 
+
+/// One playback per motion-matching state of `machine`, in slot order.
+pub(crate) fn matched_states<M: MathBackend>(machine: &StateMachine<M>) -> Vec<Option<MatchedState<M>>> {
+    let mut out: Vec<Option<MatchedState<M>>> = (0..machine.matched_count).map(|_| None).collect();
+    for state in machine.layers.iter().flat_map(|l| l.states.iter()) {
+        if let MotionRt::Matching(m) = &state.motion {
+            if let Some(slot) = out.get_mut(m.slot as usize) {
+                *slot = Some(MatchedState::new(m, &machine.rest_pose));
+            }
+        }
+    }
+    out
+}
 
 impl<M: MathBackend> StateMachineInstance<M> {
     /// A new instance: default variables, every layer in its initial state.
@@ -275,6 +298,7 @@ impl<M: MathBackend> StateMachineInstance<M> {
                 })
                 .collect(),
             root_cache: RootMotionCache::default(),
+            matched: matched_states(machine),
         }
     }
 
@@ -419,6 +443,8 @@ impl<M: MathBackend> StateMachineInstance<M> {
             + self.variables.capacity() * size_of::<Value>()
             + self.damped.capacity() * size_of::<(u16, f32, f32)>()
             + self.layers.capacity() * size_of::<LayerState<M>>()
+            + self.matched.capacity() * size_of::<Option<MatchedState<M>>>()
+            + self.matched.iter().flatten().map(|m| m.memory_bytes() - size_of::<MatchedState<M>>()).sum::<usize>()
     }
 
     pub(crate) fn float(&self, var: u16) -> f32 {

@@ -22,6 +22,7 @@ mod evaluate;
 mod held;
 mod inertial;
 mod instance;
+mod matching;
 mod nested;
 #[cfg(feature = "ron")]
 mod ron_format;

@@ -47,4 +47,17 @@ impl<M: MathBackend> StateMachine<M> {
         let definition = StateMachineDefinition::from_ron(text, file)?;
         StateMachine::new(definition, skeleton, clips).map_err(|source| LoadError::Invalid { file: file.into(), source })
     }
+
+    /// [`StateMachine::from_ron`] with motion databases for its
+    /// `MotionMatching(...)` states (see [`StateMachine::with_databases`]).
+    pub fn from_ron_with_databases(
+        text: &str,
+        file: &str,
+        skeleton: &Skeleton<M>,
+        clips: &[Clip<M>],
+        databases: &[(&str, std::sync::Arc<crate::motion_matching::MotionDatabase>)],
+    ) -> Result<Self, LoadError> {
+        let definition = StateMachineDefinition::from_ron(text, file)?;
+        StateMachine::with_databases(definition, skeleton, clips, databases).map_err(|source| LoadError::Invalid { file: file.into(), source })
+    }
 }

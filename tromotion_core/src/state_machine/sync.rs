@@ -106,7 +106,7 @@ pub(crate) struct SyncPoint {
 pub(crate) fn position<M: MathBackend>(machine: &StateMachine<M>, layer: usize, variables: &[Value], active: &ActiveState<M>) -> Option<SyncPoint> {
     let state = machine.layers.get(layer)?.states.get(active.state as usize)?;
     let point = match &state.motion {
-        MotionRt::Empty => return None,
+        MotionRt::Empty | MotionRt::Matching(_) => return None,
         MotionRt::Clip { montage, .. } => {
             let looping = match montage.loop_mode() {
                 LoopMode::Repeat => true,
@@ -157,7 +157,7 @@ pub(crate) fn follow<M: MathBackend>(machine: &StateMachine<M>, layer: usize, va
     match &machine.layers[layer].states[active.state as usize].motion {
         MotionRt::Clip { montage, .. } => active.player.shift(montage, step as f64),
         MotionRt::BlendSpace { .. } => active.ratio += (step / p.duration) as f64,
-        MotionRt::Empty => return false,
+        MotionRt::Empty | MotionRt::Matching(_) => return false,
     }
     true
 }

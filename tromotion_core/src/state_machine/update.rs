@@ -4,6 +4,7 @@
 use super::compile::{ConditionRt, MotionRt, StateMachine, TransitionRt};
 use super::definition::{Compare, Interruption};
 use super::instance::{float, ActiveState, Fade, Source, StateMachineInstance, Value};
+use super::matching::{advance_matching, MatchedState};
 use super::sync;
 use super::blend_tree::{cycle_duration, leaf_weights};
 use crate::blend_space::{blend_space_root_motion_cached, RootMotionCache, MAX_BLEND_SPACE_SAMPLES};
@@ -90,6 +91,10 @@ impl<M: MathBackend> StateMachineInstance<M> {
     pub fn update(&mut self, machine: &StateMachine<M>, skeleton: &Skeleton<M>, dt_seconds: f32, events: &mut EventBuffer) -> RootMotion<M> {
         let dt = if dt_seconds.is_finite() { dt_seconds.max(0.0) } else { 0.0 };
         self.damp(dt);
+        if self.matched.len() != machine.matched_count {
+            // Deserialised (or made for another machine): the playbacks again.
+            self.matched = super::instance::matched_states(machine);
+        }
         let mut root = RootMotion::identity();
         for layer in 0..self.layers.len() {
             let lrt = &machine.layers[layer];
@@ -178,14 +183,15 @@ impl<M: MathBackend> StateMachineInstance<M> {
             // returned: upper layers' blend spaces skip computing theirs.
             let weight = self.layers[layer].fade.map_or(1.0, |f| f.curve.apply((f.elapsed + dt) / f.duration));
             let variables = &self.variables;
+            let matched = &mut self.matched;
             let l = &mut self.layers[layer];
             let base = layer == 0;
-            let current_motion = advance(variables, machine, skeleton, layer, &mut l.current, dt, true, base.then_some(&mut self.root_cache), events);
+            let current_motion = advance(variables, machine, skeleton, layer, &mut l.current, dt, true, base.then_some(&mut self.root_cache), matched, events);
             let mut motion = current_motion;
             if let Source::Live(s) = &mut l.source {
                 // The fading-out state's events fire while it still dominates.
                 let mut uncached = RootMotionCache::default();
-                let source_motion = advance(variables, machine, skeleton, layer, s, dt, weight < 0.5, base.then_some(&mut uncached), events);
+                let source_motion = advance(variables, machine, skeleton, layer, s, dt, weight < 0.5, base.then_some(&mut uncached), matched, events);
                 motion = RootMotion::blend([(source_motion, 1.0 - weight), (current_motion, weight)].into_iter());
                 // Sync group: the lighter state follows the heavier one's
                 // marker phase (a leader past its last marker leads nothing).
@@ -233,6 +239,7 @@ fn advance<M: MathBackend>(
     dt: f32,
     fire_events: bool,
     root_cache: Option<&mut RootMotionCache<M>>,
+    matched: &mut [Option<MatchedState<M>>],
     events: &mut EventBuffer,
 ) -> RootMotion<M> {
     let Some(state) = machine.layers.get(layer).and_then(|l| l.states.get(active.state as usize)) else { return RootMotion::identity() };
@@ -244,6 +251,22 @@ fn advance<M: MathBackend>(
         // No length: its normalized time stays 0 (`ExitTime` / `AtEnd`
         // never hold on an `Empty` state; the validator warns).
         MotionRt::Empty => RootMotion::identity(),
+        MotionRt::Matching(m) => {
+            let Some(Some(playback)) = matched.get_mut(m.slot as usize) else { return RootMotion::identity() };
+            if active.player.take_started_pending() {
+                playback.restart();
+                sink.push(FiredEvent { kind: EventKind::Started, clip_time_seconds: 0.0, section: 0, origin });
+            }
+            let velocity = [float(variables, m.velocity_x), float(variables, m.velocity_z)];
+            let turn = m.turn.map(|v| float(variables, v));
+            let motion = advance_matching(m, playback, velocity, turn, skeleton, dt);
+            active.normalized += dt as f64;
+            let (clip, _) = playback.matcher.playing();
+            for e in sink.events_from_mut(first) {
+                e.origin = origin.with_clip(m.machine_clips.get(clip).map(|&c| c as u16));
+            }
+            motion
+        }
         MotionRt::Clip { montage, speed, speed_variable } => {
             let s = speed * speed_variable.map_or(1.0, |v| float(variables, v));
             active.player.set_speed(s);
