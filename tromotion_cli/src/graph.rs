@@ -114,6 +114,7 @@ pub fn motion_text(s: &StateDef) -> String {
         }
         Motion::BlendSpace2D { x, y, samples, nested, .. } => format!("({x}, {y}): {} samples{}", samples.len(), if nested.is_empty() { "" } else { " (tree)" }),
         Motion::StateMachine(m) => format!("sub-machine: {} states", m.states.len()),
+        Motion::MotionMatching(m) => format!("motion matching over {} ({}, {})", m.database, m.velocity_x, m.velocity_z),
     };
     if let Some(g) = &s.sync_group {
         let _ = write!(text, " · sync {g}");

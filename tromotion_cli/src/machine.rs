@@ -9,6 +9,7 @@ use tromotion_core::gltf::{import_file, GltfImport, ImportOptions};
 use std::sync::Arc;
 use tromotion_core::character::{CharacterRuntime, FrameInput};
 use tromotion_core::state_machine::{StateMachine, StateMachineDefinition, StateMachineInstance, Value};
+use tromotion_core::motion_matching::MotionDatabase;
 use tromotion_core::{Clip, Skeleton};
 
 /// A model's skeleton and clips, ready to bind a machine to.
@@ -41,7 +42,24 @@ impl Model {
 /// Reads and validates a machine file; `Err` holds the message to print.
 pub fn load_machine(path: &str, model: &Model) -> Result<StateMachine, String> {
     let text = tromotion_core::ron_file::read_text(path).map_err(|e| e.to_string())?;
-    StateMachine::from_ron(&text, path, model.skeleton(), &model.clips).map_err(|e| e.to_string())
+    let definition = StateMachineDefinition::from_ron(&text, path).map_err(|e| e.to_string())?;
+    let databases = load_databases(path, &definition)?;
+    let named: Vec<(&str, Arc<MotionDatabase>)> = databases.iter().map(|(n, d)| (n.as_str(), d.clone())).collect();
+    StateMachine::with_databases(definition, model.skeleton(), &model.clips, &named).map_err(|e| format!("{path}: {e}"))
+}
+
+/// The motion databases a machine's `MotionMatching(...)` states name, read
+/// from next to the machine file.
+pub fn load_databases(machine_path: &str, definition: &StateMachineDefinition) -> Result<Vec<(String, Arc<MotionDatabase>)>, String> {
+    definition
+        .motion_databases()
+        .into_iter()
+        .map(|name| {
+            let file = MotionDatabase::path_for_machine(std::path::Path::new(machine_path), &name).map_err(|e| format!("{machine_path}: {e}"))?;
+            let db = MotionDatabase::from_file(&file).map_err(|e| format!("{machine_path}: {e}"))?;
+            Ok((name, Arc::new(db)))
+        })
+        .collect()
 }
 
 /// `validate`: every error and warning of the file in one run. `Ok(report)`
@@ -52,7 +70,9 @@ pub fn validate(machine_path: &str, model_path: &str) -> Result<String, String> 
     let text = tromotion_core::ron_file::read_text(machine_path).map_err(|e| format!("{e}\n{machine_path}: invalid"))?;
     // A syntax error stops the parse: it is the one error there is to report.
     let definition = StateMachineDefinition::from_ron(&text, machine_path).map_err(|e| format!("{e}\n{machine_path}: invalid"))?;
-    let report = StateMachine::validate(&definition, model.skeleton(), &model.clips);
+    let databases = load_databases(machine_path, &definition)?;
+    let named: Vec<(&str, Arc<MotionDatabase>)> = databases.iter().map(|(n, d)| (n.as_str(), d.clone())).collect();
+    let report = StateMachine::validate_with_databases(&definition, model.skeleton(), &model.clips, &named);
     let mut out = String::new();
     for (i, e) in report.errors.iter().enumerate() {
         // `main` prefixes the first line with "error: ".
@@ -65,7 +85,7 @@ pub fn validate(machine_path: &str, model_path: &str) -> Result<String, String> 
         let _ = write!(out, "{machine_path}: invalid ({} errors, {} warnings)", report.errors.len(), report.warnings.len());
         return Err(out);
     }
-    let machine = StateMachine::new(definition, model.skeleton(), &model.clips).map_err(|e| format!("{machine_path}: {e}"))?;
+    let machine = StateMachine::with_databases(definition, model.skeleton(), &model.clips, &named).map_err(|e| format!("{machine_path}: {e}"))?;
     let states: usize = (0..machine.layer_count()).map(|l| (0..).take_while(|&s| machine.state_name(l, s).is_some()).count()).sum();
     let _ = writeln!(
         out,

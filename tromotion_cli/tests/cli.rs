@@ -509,3 +509,40 @@ fn mm_build_writes_a_database_that_reads_back() {
     let (ok, _, err) = tromotion(&["mm-build", "--model", &demo()]);
     assert!(!ok && err.contains("mm-build needs --out"), "{err}");
 }
+
+#[test]
+fn validate_reads_the_motion_databases_next_to_the_machine() {
+    let dir = std::env::temp_dir().join(format!("tromotion-cli-mm-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let db = dir.join("locomotion.mmdb");
+    let (ok, _, err) = tromotion(&["mm-build", "--model", &demo(), "Idle", "Walk", "Run", "--loop", "--out", db.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let machine = |database: &str| {
+        format!(
+            r#"(variables: [(name: "vx", value: Float(0.0)), (name: "vz", value: Float(0.0))],
+               layers: [(name: "base", initial: "Move", states: [
+                   (name: "Move", motion: MotionMatching((database: "{database}", velocity_x: "vx", velocity_z: "vz"))),
+               ])])"#
+        )
+    };
+    let good = dir.join("mm.sm.ron");
+    std::fs::write(&good, machine("locomotion.mmdb")).unwrap();
+    let (ok, text, err) = tromotion(&["validate", good.to_str().unwrap(), "--model", &demo()]);
+    assert!(ok && text.contains("valid (1 layers, 1 states, 2 variables"), "{text}{err}");
+    // A path out of the machine's folder, and a missing file: typed errors naming them.
+    std::fs::write(&good, machine("../locomotion.mmdb")).unwrap();
+    let (ok, _, err) = tromotion(&["validate", good.to_str().unwrap(), "--model", &demo()]);
+    assert!(!ok && err.contains("'../locomotion.mmdb' must be a relative path inside"), "{err}");
+    std::fs::write(&good, machine("missing.mmdb")).unwrap();
+    let (ok, _, err) = tromotion(&["validate", good.to_str().unwrap(), "--model", &demo()]);
+    assert!(!ok && err.contains("missing.mmdb"), "{err}");
+    // A corrupted database.
+    let mut bytes = std::fs::read(&db).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 0x55;
+    std::fs::write(dir.join("broken.mmdb"), &bytes).unwrap();
+    std::fs::write(&good, machine("broken.mmdb")).unwrap();
+    let (ok, _, err) = tromotion(&["validate", good.to_str().unwrap(), "--model", &demo()]);
+    assert!(!ok && err.contains("checksum"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

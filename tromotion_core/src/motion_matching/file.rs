@@ -17,6 +17,10 @@ const MAGIC: [u8; 8] = *b"TRODBMM\0";
 pub const DATABASE_FORMAT_VERSION: u32 = 2;
 const HEADER_BYTES: usize = 8 + 4 + 8 + 8;
 
+/// The largest database file [`MotionDatabase::from_file`] reads (256 MiB:
+/// about two million frames of the default 27 features).
+pub const MAX_DATABASE_FILE_BYTES: u64 = 256 << 20;
+
 /// Why a motion database file could not be read.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DatabaseFileError {
@@ -44,6 +48,29 @@ pub enum DatabaseFileError {
     /// The checksum does not match (a corrupted file).
     #[error("motion database checksum mismatch: the file is corrupted")]
     Checksum,
+    /// The file could not be opened or read.
+    #[error("cannot read the motion database '{path}': {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The OS error.
+        message: String,
+    },
+    /// A database named by a state machine is not a relative path inside
+    /// the machine's folder (absolute, or climbing out with `..`).
+    #[error("motion database '{name}' must be a relative path inside the state machine's folder (no absolute path, no '..')")]
+    EscapesFolder {
+        /// The name as written.
+        name: String,
+    },
+    /// The file is larger than [`MAX_DATABASE_FILE_BYTES`].
+    #[error("the motion database '{path}' is larger than {limit} bytes; build a smaller one or split it")]
+    TooLarge {
+        /// The file.
+        path: String,
+        /// The limit.
+        limit: u64,
+    },
     /// A value breaks a rule (non-finite feature, clip past the frames, …).
     #[error("motion database is inconsistent: {0}")]
     Invalid(String),
@@ -145,6 +172,29 @@ impl MotionDatabase {
         out.extend_from_slice(&fnv(&p).to_le_bytes());
         out.extend_from_slice(&p);
         out
+    }
+
+    /// Reads a database file (at most [`MAX_DATABASE_FILE_BYTES`]).
+    pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<Self, DatabaseFileError> {
+        use crate::bounded_read::{read_bounded, BoundedReadError};
+        let path = path.as_ref();
+        let bytes = read_bounded(path, MAX_DATABASE_FILE_BYTES).map_err(|e| match e {
+            BoundedReadError::Io(e) => DatabaseFileError::Io { path: path.display().to_string(), message: e.to_string() },
+            BoundedReadError::TooLarge { .. } => DatabaseFileError::TooLarge { path: path.display().to_string(), limit: MAX_DATABASE_FILE_BYTES },
+        })?;
+        Self::from_bytes(&bytes)
+    }
+
+    /// The file a state machine at `machine_file` means by database `name`:
+    /// `name` relative to the machine's folder, which it may not leave.
+    pub fn path_for_machine(machine_file: &std::path::Path, name: &str) -> Result<std::path::PathBuf, DatabaseFileError> {
+        use std::path::Component;
+        let relative = std::path::Path::new(name);
+        let inside = !name.is_empty() && relative.components().all(|c| matches!(c, Component::Normal(_) | Component::CurDir));
+        if !inside {
+            return Err(DatabaseFileError::EscapesFolder { name: name.to_owned() });
+        }
+        Ok(machine_file.parent().unwrap_or(std::path::Path::new("")).join(relative))
     }
 
     /// Reads a database written by [`MotionDatabase::to_bytes`]; a truncated,

@@ -35,7 +35,7 @@ mod search;
 mod trajectory;
 
 pub use controller::{LocomotionInput, MotionMatchingController};
-pub use file::{DatabaseFileError, DATABASE_FORMAT_VERSION};
+pub use file::{DatabaseFileError, DATABASE_FORMAT_VERSION, MAX_DATABASE_FILE_BYTES};
 
 pub use matcher::{MatchOutcome, MatcherSettings, MatcherStats, MotionMatcher, MotionMatchingJob, MotionMatchingJobError};
 pub use search::{LARGE_BOX, SMALL_BOX};

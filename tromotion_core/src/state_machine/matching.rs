@@ -17,6 +17,28 @@ use crate::skeleton::Skeleton;
 use crate::transform::JointTransform;
 use std::sync::Arc;
 
+impl crate::state_machine::StateMachineDefinition {
+    /// The database names its `MotionMatching(...)` states use (sub-machines
+    /// included), each once, in order of first use: what a loader must give
+    /// [`crate::state_machine::StateMachine::with_databases`].
+    pub fn motion_databases(&self) -> Vec<String> {
+        fn walk(states: &[crate::state_machine::StateDef], out: &mut Vec<String>) {
+            for s in states {
+                match &s.motion {
+                    crate::state_machine::Motion::MotionMatching(m) if !out.contains(&m.database) => out.push(m.database.clone()),
+                    crate::state_machine::Motion::StateMachine(sub) => walk(&sub.states, out),
+                    _ => {}
+                }
+            }
+        }
+        let mut out = Vec::new();
+        for layer in &self.layers {
+            walk(&layer.states, &mut out);
+        }
+        out
+    }
+}
+
 /// A compiled motion-matching state.
 #[derive(Clone, Debug)]
 pub(crate) struct MatchingRt<M: MathBackend> {
