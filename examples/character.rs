@@ -163,7 +163,7 @@ fn generate_clip_player(generated: Option<ResMut<Generated>>, mut models: ResMut
     let Some(model) = models.get(&generated.model) else { return };
     let clips: Vec<String> = model.clips.first().map(|c| c.iter().map(|c| c.name().to_owned()).collect()).unwrap_or_default();
     let definition = StateMachineDefinition::clip_player(clips.iter().map(String::as_str));
-    if machines.insert(&generated.machine, StateMachineAsset { definition: Arc::new(definition), path: "generated clip player".into() }).is_ok() {
+    if machines.insert(&generated.machine, StateMachineAsset::new(Arc::new(definition), "generated clip player")).is_ok() {
         generated.clips = if clips.is_empty() { vec!["(no clips: rest pose)".into()] } else { clips };
     }
 }

@@ -12,6 +12,7 @@ use bevy::reflect::TypePath;
 use std::collections::VecDeque;
 use std::sync::Arc;
 use tromotion_core::gltf::{external_uris, import_document, import_parsed, GltfImport, GltfSource, ImportError, ImportOptions, ImportWarning};
+use tromotion_core::motion_matching::{DatabaseFileError, MotionDatabase, MAX_DATABASE_FILE_BYTES};
 use tromotion_core::state_machine::{RonError, StateMachineDefinition};
 use tromotion_core::{Clip, Skeleton};
 
@@ -186,6 +187,53 @@ pub struct StateMachineAsset {
     pub definition: Arc<StateMachineDefinition>,
     /// The file it came from.
     pub path: String,
+    /// The motion databases its `MotionMatching(...)` states name, read from
+    /// next to the file (`.mmdb`, see `tromotion mm-build`), by name.
+    pub databases: Vec<(String, Arc<MotionDatabase>)>,
+}
+
+impl StateMachineAsset {
+    /// A machine with no motion databases.
+    pub fn new(definition: Arc<StateMachineDefinition>, path: impl Into<String>) -> Self {
+        Self { definition, path: path.into(), databases: Vec::new() }
+    }
+    /// With `databases` (name as the machine writes it, database).
+    pub fn with_databases(mut self, databases: Vec<(String, Arc<MotionDatabase>)>) -> Self {
+        self.databases = databases;
+        self
+    }
+}
+
+/// A motion-matching database file (`.mmdb`, written by `tromotion mm-build`),
+/// read by [`MotionDatabaseLoader`] (state machines load the ones they name).
+#[derive(Asset, TypePath, Debug, Clone)]
+pub struct MotionDatabaseAsset(pub Arc<MotionDatabase>);
+
+/// Loads [`MotionDatabaseAsset`] from `.mmdb`, reading at most
+/// [`MAX_DATABASE_FILE_BYTES`] (a corrupted or truncated file is a typed error).
+#[derive(Default, TypePath)]
+pub struct MotionDatabaseLoader;
+
+impl AssetLoader for MotionDatabaseLoader {
+    type Asset = MotionDatabaseAsset;
+    type Settings = ();
+    type Error = DatabaseFileError;
+
+    async fn load(&self, reader: &mut dyn Reader, _settings: &(), load_context: &mut LoadContext<'_>) -> Result<MotionDatabaseAsset, DatabaseFileError> {
+        let path = load_context.path().to_string();
+        let mut bytes = Vec::new();
+        bevy::tasks::futures_lite::AsyncReadExt::read_to_end(&mut bevy::tasks::futures_lite::AsyncReadExt::take(reader, MAX_DATABASE_FILE_BYTES + 1), &mut bytes)
+            .await
+            .map_err(|e| DatabaseFileError::Io { path: path.clone(), message: e.to_string() })?;
+        if bytes.len() as u64 > MAX_DATABASE_FILE_BYTES {
+            return Err(DatabaseFileError::TooLarge { path, limit: MAX_DATABASE_FILE_BYTES });
+        }
+        Ok(MotionDatabaseAsset(Arc::new(MotionDatabase::from_bytes(&bytes)?)))
+    }
+
+    fn extensions(&self) -> &[&str] {
+        &["mmdb"]
+    }
 }
 
 /// Loads [`StateMachineAsset`] from `.sm.ron`.
@@ -201,6 +249,14 @@ pub enum StateMachineLoadError {
     /// Not a valid definition (syntax, schema), with line and column.
     #[error(transparent)]
     Ron(#[from] RonError),
+    /// A motion database it names could not be read.
+    #[error("{machine}: {source}")]
+    Database {
+        /// The machine file.
+        machine: String,
+        /// Why.
+        source: DatabaseFileError,
+    },
 }
 
 impl AssetLoader for StateMachineLoader {
@@ -217,7 +273,19 @@ impl AssetLoader for StateMachineLoader {
         let path = load_context.path().to_string();
         let text = tromotion_core::ron_file::text_from_bytes(bytes, &path)?;
         let definition = StateMachineDefinition::from_ron(&text, &path)?;
-        Ok(StateMachineAsset { definition: Arc::new(definition), path })
+        // The databases it names, from next to it (bounded reads by the
+        // `.mmdb` loader; a reload of one reloads the machine).
+        let mut databases = Vec::new();
+        for name in definition.motion_databases() {
+            let fail = |source| StateMachineLoadError::Database { machine: path.clone(), source };
+            let file = MotionDatabase::path_for_machine(load_context.path().path(), &name).map_err(fail)?;
+            let asset_path = AssetPath::from_path_buf(file.clone()).with_source(load_context.path().source().clone_owned());
+            let loaded = load_context.load_builder().load_value::<MotionDatabaseAsset>(asset_path).await.map_err(|e| {
+                fail(DatabaseFileError::Io { path: file.display().to_string(), message: e.to_string() })
+            })?;
+            databases.push((name, loaded.take().0));
+        }
+        Ok(StateMachineAsset::new(Arc::new(definition), path).with_databases(databases))
     }
 
     fn extensions(&self) -> &[&str] {

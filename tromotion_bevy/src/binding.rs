@@ -60,15 +60,16 @@ impl MachineCache {
             .entry((machine_id, gltf_id, skin, source.map(|(id, _, s, align)| (id, s, align))))
             .or_insert_with(|| {
                 let skeleton = gltf.skeletons.get(skin).ok_or_else(|| format!("the glTF has {} skins; skin {skin} does not exist", gltf.skeletons.len()))?;
+                let databases: Vec<(&str, Arc<tromotion_core::motion_matching::MotionDatabase>)> = machine.databases.iter().map(|(n, d)| (n.as_str(), d.clone())).collect();
                 let compiled = match source {
-                    None => StateMachine::new((*machine.definition).clone(), skeleton, &gltf.clips[skin]),
+                    None => StateMachine::with_databases((*machine.definition).clone(), skeleton, &gltf.clips[skin], &databases),
                     Some((_, source, source_skin, align)) => {
                         let from = source.skeletons.get(source_skin).ok_or_else(|| format!("retarget source: the glTF has {} skins; skin {source_skin} does not exist", source.skeletons.len()))?;
                         let retargeted = tromotion_core::retarget::retarget_machine(&machine.definition, from, &source.clips[source_skin], skeleton, align).map_err(|e| e.to_string())?;
                         if !retargeted.report.unmatched_target.is_empty() {
                             bevy::log::info!("retargeting: {} target joints keep their rest pose: {}", retargeted.report.unmatched_target.len(), retargeted.report.unmatched_target.join(", "));
                         }
-                        StateMachine::new(retargeted.definition, skeleton, &retargeted.clips)
+                        StateMachine::with_databases(retargeted.definition, skeleton, &retargeted.clips, &databases)
                     }
                 }
                 .map_err(|e| format!("{}: {e}", machine.path))?;

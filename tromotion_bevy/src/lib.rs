@@ -93,7 +93,9 @@ mod update;
 pub mod writeback;
 
 pub use animator::{JointOf, ParkedTransform, RetargetSource, RootMotionDelta, RootMotionTarget, Socket, TroMotionAnimator, WritebackMode};
-pub use assets::{GltfLoadError, StateMachineAsset, StateMachineLoadError, StateMachineLoader, TroMotionGltf, TroMotionGltfExtension, TroMotionGltfLoader};
+pub use assets::{
+    GltfLoadError, MotionDatabaseAsset, MotionDatabaseLoader, StateMachineAsset, StateMachineLoadError, StateMachineLoader, TroMotionGltf, TroMotionGltfExtension, TroMotionGltfLoader,
+};
 pub use binding::{bind_characters, binding_needed, child_attached, child_detached, refresh_sockets, socket_marked, socket_unmarked, unbind_on_removal, MachineCache, RespawnCheck, SocketRefresh};
 #[cfg(feature = "debug_draw")]
 pub use debug_draw::{draw_skeletons, DrawSkeleton};
@@ -198,9 +200,11 @@ impl Plugin for TroMotionPlugin {
         let schedule = self.schedule;
         app.init_asset::<TroMotionGltf>()
             .init_asset::<StateMachineAsset>()
+            .init_asset::<MotionDatabaseAsset>()
             .init_asset::<IkRigAsset>()
             .register_asset_loader(TroMotionGltfLoader)
             .register_asset_loader(StateMachineLoader)
+            .register_asset_loader(MotionDatabaseLoader)
             .register_asset_loader(IkRigLoader)
             .init_resource::<IkRigCache>()
             .insert_resource(MachineCache { compression: self.compressed_clips, ..Default::default() })

@@ -41,7 +41,7 @@ fn animated_props_and_root_nodes_are_written_in_every_mode() {
     let text = r#"(layers: [(name: "base", initial: "Idle", states: [(name: "Idle", motion: Clip((clip: "Idle", loop_mode: Repeat)))])])"#;
     let definition = StateMachineDefinition::from_ron(text, "props.sm.ron").unwrap();
     let machine =
-        app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset { definition: Arc::new(definition), path: "props.sm.ron".into() });
+        app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset::new(Arc::new(definition), "props.sm.ron"));
     let start = Transform::from_xyz(1.0, 0.0, -2.0);
     let modes = [WritebackMode::SkinMatrices, WritebackMode::GlobalTransforms, WritebackMode::Transforms];
     let characters: Vec<Entity> = modes.iter().map(|&m| spawn_with_machine(&mut app, "props.glb", machine.clone(), start, |a| a.writeback = m)).collect();

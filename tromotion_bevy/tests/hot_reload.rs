@@ -171,7 +171,7 @@ fn replaced_assets_reload_or_are_rejected() {
     let mut app = app();
     collect::<StateMachineErrorMessage>(&mut app);
     let add = |app: &mut App, text: &str, path: &str| {
-        app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset { definition: definition(text), path: path.into() })
+        app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset::new(definition(text), path))
     };
     let machine = add(&mut app, DEMO_MACHINE, "character.sm.ron");
     let twin_machine = add(&mut app, DEMO_MACHINE, "twin.sm.ron");
@@ -182,7 +182,7 @@ fn replaced_assets_reload_or_are_rejected() {
     let replace = |app: &mut App, text: &str| {
         app.world_mut()
             .resource_mut::<Assets<StateMachineAsset>>()
-            .insert(machine.id(), StateMachineAsset { definition: definition(text), path: "character.sm.ron".into() })
+            .insert(machine.id(), StateMachineAsset::new(definition(text), "character.sm.ron"))
             .unwrap();
     };
 
@@ -217,7 +217,7 @@ fn replaced_assets_reload_or_are_rejected() {
 fn fixing_a_machine_binds_characters_that_failed() {
     let mut app = app();
     collect::<StateMachineErrorMessage>(&mut app);
-    let machine = app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset { definition: definition(&unknown_clip_machine()), path: "broken.sm.ron".into() });
+    let machine = app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset::new(definition(&unknown_clip_machine()), "broken.sm.ron"));
     let c = spawn_with_machine(&mut app, "demo/character.glb", machine.clone(), Transform::default(), |_| {});
     run(&mut app, 60);
     assert!(!animator(&app, c).is_bound());
@@ -225,7 +225,7 @@ fn fixing_a_machine_binds_characters_that_failed() {
     assert_eq!(collected::<StateMachineErrorMessage>(&app).len(), 1);
     app.world_mut()
         .resource_mut::<Assets<StateMachineAsset>>()
-        .insert(machine.id(), StateMachineAsset { definition: definition(&edited_machine()), path: "broken.sm.ron".into() })
+        .insert(machine.id(), StateMachineAsset::new(definition(&edited_machine()), "broken.sm.ron"))
         .unwrap();
     bind(&mut app, &[c]);
     assert!(animator(&app, c).error().is_none());

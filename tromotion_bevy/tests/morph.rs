@@ -18,7 +18,7 @@ fn morph_curves_drive_bevy_morph_weights() {
     let text = r#"(layers: [(name: "base", initial: "Idle", states: [(name: "Idle", motion: Clip((clip: "Idle", loop_mode: Repeat)))])])"#;
     let definition = StateMachineDefinition::from_ron(text, "morph.sm.ron").unwrap();
     let machine =
-        app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset { definition: Arc::new(definition), path: "morph.sm.ron".into() });
+        app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset::new(Arc::new(definition), "morph.sm.ron"));
     let character = spawn_with_machine(&mut app, "demo/character.glb", machine, Transform::default(), |_| {});
     bind(&mut app, &[character]);
     let mesh_node = {

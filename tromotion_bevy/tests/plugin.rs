@@ -16,7 +16,7 @@ const DEMO_MACHINE: &str = include_str!("../../assets/demo/character.sm.ron");
 
 fn add_machine(app: &mut App, text: &str, path: &str) -> Handle<StateMachineAsset> {
     let definition = StateMachineDefinition::from_ron(text, path).unwrap_or_else(|e| panic!("{e}"));
-    app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset { definition: Arc::new(definition), path: path.into() })
+    app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset::new(Arc::new(definition), path))
 }
 
 // ---------------------------------------------------------------- binding errors

@@ -89,7 +89,7 @@ fn check_model(file: &str, clip: &str) {
     let mut app = app_with(&dir, false);
     let text = one_clip_machine(clip);
     let definition = StateMachineDefinition::from_ron(&text, "test.sm.ron").unwrap_or_else(|e| panic!("{e}"));
-    let machine = app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset { definition: Arc::new(definition), path: "test.sm.ron".into() });
+    let machine = app.world_mut().resource_mut::<Assets<StateMachineAsset>>().add(StateMachineAsset::new(Arc::new(definition), "test.sm.ron"));
     let start = Transform::from_xyz(1.0, 0.0, 2.0).with_rotation(Quat::from_rotation_y(0.3));
     let fast = spawn_with_machine(&mut app, file, machine.clone(), start, |a| a.writeback = WritebackMode::GlobalTransforms);
     let compat = spawn_with_machine(&mut app, file, machine, start, |a| a.writeback = WritebackMode::Transforms);

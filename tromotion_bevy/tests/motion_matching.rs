@@ -1,0 +1,72 @@
+//! A state machine with a `MotionMatching(...)` state in the plugin: the
+//! database file next to the machine is loaded with it, the character walks
+//! and then runs by motion matching (root motion moves its `Transform`), and
+//! turning the desired velocity turns the character.
+
+mod common;
+
+use bevy::prelude::*;
+use common::*;
+use tromotion_bevy::core::gltf::{import_file, ImportOptions};
+use tromotion_bevy::core::motion_matching::{DatabaseSettings, MotionDatabase};
+use tromotion_bevy::core::{Clip, LoopMode};
+
+const MACHINE: &str = r#"(
+    variables: [(name: "vx", value: Float(0.0)), (name: "vz", value: Float(0.0))],
+    layers: [(name: "base", initial: "Move", states: [
+        (name: "Move", motion: MotionMatching((database: "locomotion.mmdb", velocity_x: "vx", velocity_z: "vz"))),
+    ])],
+)"#;
+
+/// The demo character, its locomotion database and the machine in a temporary assets folder.
+fn assets() -> std::path::PathBuf {
+    let dir = temp_dir("motion_matching");
+    let demo = dir.join("demo");
+    std::fs::create_dir_all(&demo).unwrap();
+    std::fs::copy(assets_dir().join("demo/character.glb"), demo.join("character.glb")).unwrap();
+    let import = import_file(demo.join("character.glb"), &ImportOptions::default()).unwrap();
+    let skeleton = &import.skeletons[0].skeleton;
+    let clips: Vec<Clip> = ["Idle", "Walk", "Run"]
+        .iter()
+        .map(|name| {
+            let mut raw = import.clips.iter().find(|c| c.clip.name() == *name).unwrap().clip.to_raw();
+            raw.loop_mode = LoopMode::Repeat;
+            raw.build(skeleton.joint_count()).unwrap()
+        })
+        .collect();
+    let set: Vec<(&Clip, &[&str])> = clips.iter().map(|c| (c, &[][..])).collect();
+    let database = MotionDatabase::build(skeleton, &set, &DatabaseSettings::default()).unwrap();
+    std::fs::write(demo.join("locomotion.mmdb"), database.to_bytes()).unwrap();
+    std::fs::write(demo.join("mm.sm.ron"), MACHINE).unwrap();
+    dir
+}
+
+#[test]
+fn a_motion_matched_character_walks_runs_and_turns_in_bevy() {
+    let dir = assets();
+    let mut app = app_with(&dir, false);
+    let c = spawn_character(&mut app, "demo/character.glb", "demo/mm.sm.ron", Transform::default(), |a| {
+        a.set_float("vz", 1.4).unwrap();
+    });
+    bind(&mut app, &[c]);
+    run(&mut app, 120);
+    let walked = local(&app, c).translation;
+    assert!(walked.z > 1.5 && walked.x.abs() < 0.3, "2 s of walking forward: {walked:?}");
+    animator_mut(&mut app, c).set_float("vz", 3.5).unwrap();
+    run(&mut app, 120);
+    let ran = local(&app, c).translation;
+    assert!(ran.z - walked.z > 4.5, "2 s of running covers more ground: {walked:?} -> {ran:?}");
+    // Walk towards world +X for 3 s: the game turns the wish into the
+    // character's frame every frame; the character turns that way.
+    for _ in 0..180 {
+        let wish = local(&app, c).rotation.inverse() * Vec3::new(1.4, 0.0, 0.0);
+        animator_mut(&mut app, c).set_float("vx", wish.x).unwrap();
+        animator_mut(&mut app, c).set_float("vz", wish.z).unwrap();
+        run(&mut app, 1);
+    }
+    let turned = local(&app, c);
+    let forward = turned.rotation * Vec3::Z;
+    assert!(forward.x > 0.8, "facing turned towards +X: {forward:?}");
+    assert!(turned.translation.x > ran.x + 0.5, "moved towards +X: {:?} -> {:?}", ran, turned.translation);
+    let _ = std::fs::remove_dir_all(&dir);
+}
