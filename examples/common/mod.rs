@@ -121,9 +121,13 @@ pub fn model_and_machine(positional: &[String]) -> Result<(AssetArg, AssetArg), 
 /// The headless plugin set: no window, no GPU (assets, transforms, glTF scenes).
 /// Drive it with `app.finish(); app.cleanup();` and `app.update()`.
 pub fn add_headless_plugins(app: &mut App, watch_for_changes: bool) {
+    // One logger per process: a second app (a benchmark's next round) logs through the first's.
+    static LOGGING: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+    if !LOGGING.swap(true, std::sync::atomic::Ordering::SeqCst) {
+        app.add_plugins(bevy::log::LogPlugin::default());
+    }
     app.add_plugins((
         MinimalPlugins.set(TaskPoolPlugin { task_pool_options: all_cores_task_pools() }),
-        bevy::log::LogPlugin::default(),
         AssetPlugin { file_path: ASSET_ROOT.to_owned(), watch_for_changes_override: Some(watch_for_changes), ..default() },
         TransformPlugin,
         bevy::image::ImagePlugin::default(),

@@ -190,12 +190,20 @@ pub struct StateMachineAsset {
     /// The motion databases its `MotionMatching(...)` states name, read from
     /// next to the file (`.mmdb`, see `tromotion mm-build`), by name.
     pub databases: Vec<(String, Arc<MotionDatabase>)>,
+    /// Clips the machine plays besides the glTF's own, on its skeleton
+    /// (e.g. retargeted motion capture a motion database was built from).
+    pub extra_clips: Arc<[Clip]>,
 }
 
 impl StateMachineAsset {
     /// A machine with no motion databases.
     pub fn new(definition: Arc<StateMachineDefinition>, path: impl Into<String>) -> Self {
-        Self { definition, path: path.into(), databases: Vec::new() }
+        Self { definition, path: path.into(), databases: Vec::new(), extra_clips: Arc::from(Vec::new()) }
+    }
+    /// With `clips` besides the glTF's (by name; the glTF's win a clash).
+    pub fn with_extra_clips(mut self, clips: Vec<Clip>) -> Self {
+        self.extra_clips = clips.into();
+        self
     }
     /// With `databases` (name as the machine writes it, database).
     pub fn with_databases(mut self, databases: Vec<(String, Arc<MotionDatabase>)>) -> Self {

@@ -61,8 +61,16 @@ impl MachineCache {
             .or_insert_with(|| {
                 let skeleton = gltf.skeletons.get(skin).ok_or_else(|| format!("the glTF has {} skins; skin {skin} does not exist", gltf.skeletons.len()))?;
                 let databases: Vec<(&str, Arc<tromotion_core::motion_matching::MotionDatabase>)> = machine.databases.iter().map(|(n, d)| (n.as_str(), d.clone())).collect();
+                let own = &gltf.clips[skin];
+                let with_extra: Vec<tromotion_core::Clip>;
+                let clips = if machine.extra_clips.is_empty() {
+                    &own[..]
+                } else {
+                    with_extra = own.iter().chain(machine.extra_clips.iter().filter(|c| own.iter().all(|o| o.name() != c.name()))).cloned().collect();
+                    with_extra.as_slice()
+                };
                 let compiled = match source {
-                    None => StateMachine::with_databases((*machine.definition).clone(), skeleton, &gltf.clips[skin], &databases),
+                    None => StateMachine::with_databases((*machine.definition).clone(), skeleton, clips, &databases),
                     Some((_, source, source_skin, align)) => {
                         let from = source.skeletons.get(source_skin).ok_or_else(|| format!("retarget source: the glTF has {} skins; skin {source_skin} does not exist", source.skeletons.len()))?;
                         let retargeted = tromotion_core::retarget::retarget_machine(&machine.definition, from, &source.clips[source_skin], skeleton, align).map_err(|e| e.to_string())?;

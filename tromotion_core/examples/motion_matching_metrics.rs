@@ -6,7 +6,7 @@
 //! switches against the largest jump inside the source clips, switches per
 //! second, and the time per frame.
 //!
-//! `cargo run --release -p tromotion_core --example motion_matching [-- --own-clips-only] [--json]`
+//! `cargo run --release -p tromotion_core --example motion_matching_metrics [-- --own-clips-only] [--follow 0..1] [--json]`
 use std::path::Path;
 use std::time::Instant;
 use tromotion_core::gltf::{import_file, ImportOptions};
@@ -44,6 +44,11 @@ fn run() -> Result<(), String> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let own_only = args.iter().any(|a| a == "--own-clips-only");
     let json = args.iter().any(|a| a == "--json");
+    // `--follow F`: TrajectorySettings::simulation_follows_animation (0: the character follows the simulation).
+    let mut trajectory = TrajectorySettings::default();
+    if let Some(i) = args.iter().position(|a| a == "--follow") {
+        trajectory.simulation_follows_animation = args.get(i + 1).and_then(|v| v.parse().ok()).filter(|f: &f32| (0.0..=1.0).contains(f)).ok_or("--follow needs a number in 0..=1")?;
+    }
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let model = root.join("assets/demo/character.glb");
     let import = import_file(&model, &ImportOptions::default()).map_err(|e| format!("{}: {e}", model.display()))?;
@@ -102,7 +107,7 @@ fn run() -> Result<(), String> {
     }
 
     // The scripted run.
-    let mut controller = MotionMatchingController::new(skeleton, &database, &clips, MatcherSettings::default(), TrajectorySettings::default(), [0.0, 0.0], 0.0)
+    let mut controller = MotionMatchingController::new(skeleton, &database, &clips, MatcherSettings::default(), trajectory, [0.0, 0.0], 0.0)
         .map_err(|e| e.to_string())?;
     let mut pose = skeleton.rest_pose().to_vec();
     let mut model = vec![glam::Mat4::IDENTITY; joints];
