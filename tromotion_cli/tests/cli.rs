@@ -546,3 +546,16 @@ fn validate_reads_the_motion_databases_next_to_the_machine() {
     assert!(!ok && err.contains("checksum"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_committed_locomotion_database_is_reproducible_and_its_machine_valid() {
+    // The command in assets/demo/locomotion.sm.ron's header rebuilds the committed file byte for byte.
+    let out = std::env::temp_dir().join(format!("tromotion-locomotion-{}.mmdb", std::process::id()));
+    let (ok, _, err) = tromotion(&["mm-build", "--model", &demo(), "Idle", "Walk", "Run", "--loop", "--tag", "locomotion", "--out", out.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let committed = std::fs::read(asset("locomotion.mmdb")).unwrap();
+    assert!(std::fs::read(&out).unwrap() == committed, "assets/demo/locomotion.mmdb is stale: rebuild it with the command in locomotion.sm.ron");
+    let _ = std::fs::remove_file(&out);
+    let (ok, text, err) = tromotion(&["validate", &asset("locomotion.sm.ron"), "--model", &demo()]);
+    assert!(ok && text.contains("valid (2 layers, 4 states, 4 variables, 0 warnings)"), "{text}{err}");
+}
