@@ -34,41 +34,55 @@ impl Boxes {
     }
 }
 
+/// Features summed per chunk: the lanes of one chunk add independently (so
+/// the compiler vectorises them), chunk totals add in order. Every cost and
+/// bound here sums the same way, so a box's bound is never above a frame's
+/// cost in it and the accelerated search returns brute force's frame.
+const CHUNK: usize = 8;
+
+/// The sum of `term(d)` over the dimensions, chunk by chunk (the lanes of
+/// a chunk independent, chunk totals in order), stopping after the chunk
+/// where the running total passes `best` (`>` when `strict`, else `>=`).
+#[inline(always)]
+fn chunked(dims: usize, best: f32, strict: bool, term: impl Fn(usize) -> f32) -> f32 {
+    let mut total = 0.0f32;
+    let mut start = 0;
+    while start < dims {
+        let end = (start + CHUNK).min(dims);
+        let mut lanes = [0.0f32; CHUNK];
+        for (k, lane) in lanes.iter_mut().enumerate().take(end - start) {
+            *lane = term(start + k);
+        }
+        total += ((lanes[0] + lanes[1]) + (lanes[2] + lanes[3])) + ((lanes[4] + lanes[5]) + (lanes[6] + lanes[7]));
+        if (strict && total > best) || (!strict && total >= best) {
+            break;
+        }
+        start = end;
+    }
+    total
+}
+
 /// Squared distance from `query` to the box `b`, a lower bound of every
-/// frame's cost in it; stops once it reaches `best`.
+/// frame's cost in it; stops once it exceeds `best`.
 #[inline]
 fn box_cost(boxes: &Boxes, b: usize, dims: usize, query: &[f32], best: f32) -> f32 {
     let (lo, hi) = (&boxes.min[b * dims..(b + 1) * dims], &boxes.max[b * dims..(b + 1) * dims]);
-    let mut cost = 0.0;
-    for d in 0..dims {
-        let q = query[d];
-        let gap = if q < lo[d] {
-            lo[d] - q
-        } else if q > hi[d] {
-            q - hi[d]
-        } else {
-            0.0
-        };
-        cost += gap * gap;
-        if cost > best {
-            break;
-        }
-    }
-    cost
+    let query = &query[..dims];
+    chunked(dims, best, true, |d| {
+        let gap = (lo[d] - query[d]).max(0.0) + (query[d] - hi[d]).max(0.0);
+        gap * gap
+    })
 }
 
 /// Squared distance of frame `row` to `query`, stopping once it reaches `best`.
 #[inline]
 pub(crate) fn frame_cost(row: &[f32], query: &[f32], best: f32) -> f32 {
-    let mut cost = 0.0;
-    for (a, b) in row.iter().zip(query) {
-        let d = a - b;
-        cost += d * d;
-        if cost >= best {
-            break;
-        }
-    }
-    cost
+    let dims = row.len().min(query.len());
+    let (row, query) = (&row[..dims], &query[..dims]);
+    chunked(dims, best, false, |d| {
+        let x = row[d] - query[d];
+        x * x
+    })
 }
 
 /// The best frame among `allowed` frames (`None` when none is allowed):
@@ -115,14 +129,20 @@ pub(crate) fn accelerated(
     let limit = best.map_or(f32::INFINITY, |b| b.1);
     order.clear();
     order.extend((0..large_count).map(|l| (box_cost(large, l, dims, query, limit), l as u32)));
-    order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    if best.is_none() {
+        // Cold: best-first, so a good frame is found early.
+        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    }
+    // Warm (a starting frame set a tight bound): most boxes are already out;
+    // the rest are visited in index order, without sorting.
+    let sorted = best.is_none();
     // Whether a box starting at `first` whose bound is `bound` can hold a winner.
     let may_win = |best: Option<(usize, f32)>, bound: f32, first: usize| best.is_none_or(|(bf, bc)| bound < bc || (bound == bc && first < bf));
     for &(bound, l) in order.iter() {
         let l = l as usize;
         if !may_win(best, bound, l * LARGE_BOX) {
             // Sorted by bound: no later box can win either (ties are handled per box).
-            if best.is_some_and(|(_, bc)| bound > bc) {
+            if sorted && best.is_some_and(|(_, bc)| bound > bc) {
                 break;
             }
             continue;
@@ -154,13 +174,10 @@ pub(crate) fn accelerated(
 /// `best` (so an equal cost is computed in full and can win a tie).
 #[inline]
 fn frame_cost_to(row: &[f32], query: &[f32], best: f32) -> f32 {
-    let mut cost = 0.0;
-    for (a, b) in row.iter().zip(query) {
-        let d = a - b;
-        cost += d * d;
-        if cost > best {
-            break;
-        }
-    }
-    cost
+    let dims = row.len().min(query.len());
+    let (row, query) = (&row[..dims], &query[..dims]);
+    chunked(dims, best, true, |d| {
+        let x = row[d] - query[d];
+        x * x
+    })
 }
