@@ -1,13 +1,15 @@
 //! Nearest-frame search under the database's weighted distance: brute force
 //! and the bounding-box hierarchy (two levels of per-dimension boxes over
-//! runs of 16 and 64 frames, as in Holden's open-source Learned Motion
-//! Matching demo). Both return the same frame for every query: the lowest
+//! runs of 16 and 256 frames, after Holden's open-source Learned Motion
+//! Matching demo, which uses 16 and 64: with a warm start, 256 visits a
+//! quarter of the large boxes and searched 50k frames 6× faster, 48 → 7.9 µs,
+//! BENCHMARKS.md). Both return the same frame for every query: the lowest
 //! index among the frames of least cost.
 
 /// Frames per small box.
 pub const SMALL_BOX: usize = 16;
 /// Frames per large box.
-pub const LARGE_BOX: usize = 64;
+pub const LARGE_BOX: usize = 256;
 
 /// Per-dimension bounds of runs of frames (`min`, `max`, box-major).
 #[derive(Clone, Debug, Default, PartialEq)]
