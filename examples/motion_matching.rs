@@ -47,7 +47,8 @@ const WALK_SPEED: f32 = 1.4;
 const RUN_SPEED: f32 = 3.5;
 
 /// One leg of the scripted path: from `start` seconds, `speed` m/s towards `yaw_degrees`.
-const SCRIPT: &[(f32, f32, f32)] = &[(0.0, 0.0, 0.0), (1.5, 1.3, 0.0), (5.0, 1.3, 90.0), (8.0, 3.0, 90.0), (11.0, 0.0, 90.0), (13.0, 1.3, 270.0), (17.0, 0.0, 270.0)];
+const SCRIPT: &[(f32, f32, f32)] =
+    &[(0.0, 0.0, 0.0), (1.5, 1.3, 0.0), (5.0, 1.3, 90.0), (8.0, 3.0, 90.0), (11.0, 0.0, 90.0), (13.0, 1.3, 270.0), (17.0, 0.0, 270.0)];
 const SCRIPT_SECONDS: f32 = 19.0;
 
 #[derive(Clone, Resource)]
@@ -111,7 +112,9 @@ fn main() -> AppExit {
             "--mocap" => Ok(options.mocap = true),
             "--count" => number("--count").map(|n| options.count = n),
             "--frames" => number("--frames").map(|n| options.frames = n),
-            other => Err(format!("motion_matching: unknown argument '{other}'\nusage: motion_matching [--headless] [--count N] [--frames F] [--compare] [--mocap]")),
+            other => {
+                Err(format!("motion_matching: unknown argument '{other}'\nusage: motion_matching [--headless] [--count N] [--frames F] [--compare] [--mocap]"))
+            }
         };
         if let Err(e) = result {
             eprintln!("{e}");
@@ -214,7 +217,13 @@ fn scripted(t: f32) -> (Vec3, f32) {
 /// for the first one when windowed), turned into its machine's variables:
 /// for motion matching, the desired velocity in the character's frame; for
 /// the blend space, the speed, the game turning the character itself.
-fn steer(time: Res<Time>, driver: Res<Driver>, options: Res<Options>, manual: Option<Res<ManualInput>>, mut characters: Query<(&mut Steered, &mut TroMotionAnimator, &mut Transform)>) {
+fn steer(
+    time: Res<Time>,
+    driver: Res<Driver>,
+    options: Res<Options>,
+    manual: Option<Res<ManualInput>>,
+    mut characters: Query<(&mut Steered, &mut TroMotionAnimator, &mut Transform)>,
+) {
     let (t, dt) = (time.elapsed_secs(), time.delta_secs());
     let settings = trajectory_settings();
     for (index, (mut steered, mut animator, mut transform)) in characters.iter_mut().enumerate() {
@@ -274,7 +283,10 @@ struct ManualInput {
 fn read_input(keys: Res<ButtonInput<KeyCode>>, pads: Query<&bevy::input::gamepad::Gamepad>, mut input: ResMut<ManualInput>) {
     let axis = |plus: [KeyCode; 2], minus: [KeyCode; 2]| keys.any_pressed(plus) as i32 as f32 - keys.any_pressed(minus) as i32 as f32;
     // +X is the character's left seen from behind it when it faces +Z.
-    let mut wish = Vec2::new(axis([KeyCode::KeyA, KeyCode::ArrowLeft], [KeyCode::KeyD, KeyCode::ArrowRight]), axis([KeyCode::KeyW, KeyCode::ArrowUp], [KeyCode::KeyS, KeyCode::ArrowDown]));
+    let mut wish = Vec2::new(
+        axis([KeyCode::KeyA, KeyCode::ArrowLeft], [KeyCode::KeyD, KeyCode::ArrowRight]),
+        axis([KeyCode::KeyW, KeyCode::ArrowUp], [KeyCode::KeyS, KeyCode::ArrowDown]),
+    );
     let mut run = keys.any_pressed([KeyCode::ShiftLeft, KeyCode::ShiftRight]);
     input.jump = keys.just_pressed(KeyCode::Space);
     if keys.just_pressed(KeyCode::KeyE) {
@@ -294,7 +306,11 @@ fn read_input(keys: Res<ButtonInput<KeyCode>>, pads: Query<&bevy::input::gamepad
 }
 
 /// Trajectory error (character root against the game's simulation) and foot sliding.
-fn measure(mut metrics: ResMut<Metrics>, gltfs: Res<Assets<TroMotionGltf>>, mut characters: Query<(&mut Steered, &TroMotionAnimator, Option<&TroMotionRuntime>, &GlobalTransform)>) {
+fn measure(
+    mut metrics: ResMut<Metrics>,
+    gltfs: Res<Assets<TroMotionGltf>>,
+    mut characters: Query<(&mut Steered, &TroMotionAnimator, Option<&TroMotionRuntime>, &GlobalTransform)>,
+) {
     let dt = 1.0 / 60.0;
     for (mut steered, animator, runtime, global) in &mut characters {
         let Some(runtime) = runtime else { continue };
@@ -411,7 +427,11 @@ fn run_headless(options: Options) -> AppExit {
             all.get(all.len() / 2).map_or(0.0, |x| x.as_secs_f64() * 1e3)
         };
         let (mm, bs) = (median(Driver::Matching), median(Driver::BlendSpace));
-        println!("| {} characters | motion matching | blend space | ratio |\n|---|---:|---:|---:|\n| median frame, both rounds | {mm:.3} ms | {bs:.3} ms | {:.2}× |", options.count, mm / bs.max(1e-9));
+        println!(
+            "| {} characters | motion matching | blend space | ratio |\n|---|---:|---:|---:|\n| median frame, both rounds | {mm:.3} ms | {bs:.3} ms | {:.2}× |",
+            options.count,
+            mm / bs.max(1e-9)
+        );
     }
     AppExit::Success
 }

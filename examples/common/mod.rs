@@ -26,7 +26,8 @@ pub fn grid_position(i: usize, count: usize) -> Vec3 {
 /// `WAYLAND_SOCKET` is set), so a windowed example says so instead of
 /// panicking in winit.
 pub fn display_available(example: &str) -> Result<(), String> {
-    let no_display = cfg!(all(unix, not(target_os = "macos"))) && ["DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"].iter().all(|v| std::env::var_os(v).is_none_or(|s| s.is_empty()));
+    let no_display = cfg!(all(unix, not(target_os = "macos")))
+        && ["DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"].iter().all(|v| std::env::var_os(v).is_none_or(|s| s.is_empty()));
     if !no_display {
         return Ok(());
     }
@@ -168,7 +169,13 @@ pub fn format_value(value: &Value) -> String {
         Value::Float(x) => format!("{x:.2}"),
         Value::Bool(b) => b.to_string(),
         Value::Int(i) => i.to_string(),
-        Value::Trigger(set) => if *set { "trigger (set)".to_owned() } else { "trigger".to_owned() },
+        Value::Trigger(set) => {
+            if *set {
+                "trigger (set)".to_owned()
+            } else {
+                "trigger".to_owned()
+            }
+        }
     }
 }
 
@@ -339,7 +346,12 @@ mod render {
     }
 
     /// Arrow keys / WASD: speed and turning; Space: jump; E: wave; F1: skeleton.
-    pub fn keyboard_control(mut commands: Commands, keys: Res<ButtonInput<KeyCode>>, time: Res<Time>, mut players: Query<(Entity, &mut Player, &mut TroMotionAnimator, Option<&TroMotionRuntime>, &mut Transform, Has<DrawSkeleton>)>) {
+    pub fn keyboard_control(
+        mut commands: Commands,
+        keys: Res<ButtonInput<KeyCode>>,
+        time: Res<Time>,
+        mut players: Query<(Entity, &mut Player, &mut TroMotionAnimator, Option<&TroMotionRuntime>, &mut Transform, Has<DrawSkeleton>)>,
+    ) {
         let dt = time.delta_secs();
         for (entity, mut player, mut animator, runtime, mut transform, drawn) in &mut players {
             let up = keys.any_pressed([KeyCode::ArrowUp, KeyCode::KeyW]);
@@ -475,16 +487,26 @@ mod render {
     }
 
     /// Writes the status text: controls, each layer's state, the variables, extras.
-    pub fn update_hud(real: Res<Time<Real>>, mut frame_ms: Local<f32>, extra: Option<Res<HudExtra>>, players: Query<(&Player, &TroMotionAnimator, Option<&TroMotionRuntime>, &Transform, Has<DrawSkeleton>)>, mut texts: Query<&mut Text, With<HudText>>) {
-        let mut lines = vec![
-            "Up/Down or W/S: speed   0-3: presets   Left/Right or A/D: turn".to_owned(),
-            "Space: jump   E: wave   F1: skeleton".to_owned(),
-            String::new(),
-        ];
+    pub fn update_hud(
+        real: Res<Time<Real>>,
+        mut frame_ms: Local<f32>,
+        extra: Option<Res<HudExtra>>,
+        players: Query<(&Player, &TroMotionAnimator, Option<&TroMotionRuntime>, &Transform, Has<DrawSkeleton>)>,
+        mut texts: Query<&mut Text, With<HudText>>,
+    ) {
+        let mut lines =
+            vec!["Up/Down or W/S: speed   0-3: presets   Left/Right or A/D: turn".to_owned(), "Space: jump   E: wave   F1: skeleton".to_owned(), String::new()];
         for (player, animator, runtime, transform, drawn) in &players {
             lines.extend(status_lines(animator, runtime));
             let p = transform.translation;
-            lines.push(format!("position ({:.2}, {:.2}, {:.2})   target speed {:.2}   skeleton {}", p.x, p.y, p.z, player.target_speed, if drawn { "on" } else { "off" }));
+            lines.push(format!(
+                "position ({:.2}, {:.2}, {:.2})   target speed {:.2}   skeleton {}",
+                p.x,
+                p.y,
+                p.z,
+                player.target_speed,
+                if drawn { "on" } else { "off" }
+            ));
             if let Some(e) = &player.last_error {
                 lines.push(format!("variable error: {e}"));
             }

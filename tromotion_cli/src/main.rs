@@ -25,7 +25,7 @@ const USAGE: &str = "usage:
   tromotion simulate MACHINE.ron --model MODEL.glb [--script SCRIPT.ron] [--fps 60] [--seconds 10] [--plot OUT.png]
   tromotion memory MODEL.glb [--machine MACHINE.sm.ron [--compressed]]
   tromotion graph MACHINE.ron [--format svg|dot]
-  tromotion mm-build --model MODEL.glb [CLIP|MOCAP.bvh|ANIMATION.fbx ...] --out DB.mmdb [--settings S.ron] [--loop] [--tag TAG]
+  tromotion mm-build --model MODEL.glb [CLIP|MOCAP.bvh|ANIMATION.fbx ...] --out DB.mmdb [--settings S.ron] [--loop] [--tag TAG] [--exclude CLIP:FROM-TO]
 
 sample prints JSON in the skel-anim-oracle/1 schema; without --clip it samples the rest pose;
   for a .bvh or .fbx file it prints every joint's world matrix per time (tromotion-mocap-sample/1);
@@ -41,7 +41,8 @@ simulate prints one JSON object per frame (docs/state-machines.md describes the 
 memory prints Markdown tables: glTF key bytes vs runtime clip bytes, and bytes per character instance.
 graph prints the machine's layers, states and transitions as an SVG image (default) or Graphviz dot.
 mm-build writes a motion-matching database of the model's clips (default: all) and of motion capture
-  retargeted onto the model; --settings reads DatabaseSettings in RON (joints, rate, trajectory, weights).";
+  retargeted onto the model; --settings reads DatabaseSettings in RON (joints, rate, trajectory, weights);
+  --exclude CLIP:FROM-TO (seconds, repeatable) marks frames no search may return.";
 
 fn main() -> ExitCode {
     use std::io::Write;
@@ -223,6 +224,7 @@ fn run(args: &[String]) -> Result<String, String> {
         }
         "mm-build" => {
             let (mut model, mut out, mut settings_path, mut looping, mut tags, mut sources) = (None, None, None, false, Vec::new(), Vec::new());
+            let mut exclude = Vec::new();
             let mut it = rest.iter();
             while let Some(arg) = it.next() {
                 let mut value = || it.next().cloned().ok_or_else(|| format!("{arg} needs a value"));
@@ -232,7 +234,8 @@ fn run(args: &[String]) -> Result<String, String> {
                     "--settings" => settings_path = Some(value()?),
                     "--tag" => tags.push(value()?),
                     "--loop" => looping = true,
-                    flag if flag.starts_with("--") => return Err(format!("unknown option '{flag}'; valid: --model, --out, --settings, --tag, --loop\n{USAGE}")),
+                    "--exclude" => exclude.push(tromotion_cli::mm_build::parse_exclude(&value()?)?),
+                    flag if flag.starts_with("--") => return Err(format!("unknown option '{flag}'; valid: --model, --out, --settings, --tag, --loop, --exclude\n{USAGE}")),
                     source => sources.push(source.to_owned()),
                 }
             }
@@ -245,7 +248,7 @@ fn run(args: &[String]) -> Result<String, String> {
                 }
                 None => Default::default(),
             };
-            tromotion_cli::mm_build::mm_build(&tromotion_cli::mm_build::MmBuild { model: &model, sources: &sources, out: &out, settings, looping, tags })
+            tromotion_cli::mm_build::mm_build(&tromotion_cli::mm_build::MmBuild { model: &model, sources: &sources, out: &out, settings, looping, tags, exclude })
         }
         "validate" => {
             let (machine, options) = rest.split_first().ok_or_else(|| format!("validate needs a MACHINE.ron\n{USAGE}"))?;

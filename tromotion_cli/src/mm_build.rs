@@ -21,6 +21,20 @@ pub struct MmBuild<'a> {
     pub looping: bool,
     /// Tags for every clip.
     pub tags: Vec<String>,
+    /// Frames never searched: `(clip, from seconds, to seconds)`.
+    pub exclude: Vec<(String, f32, f32)>,
+}
+
+/// Parses `--exclude CLIP:FROM-TO` (seconds, clip time).
+pub fn parse_exclude(text: &str) -> Result<(String, f32, f32), String> {
+    let bad = || format!("--exclude '{text}': write CLIP:FROM-TO in seconds, e.g. 131_01:2.5-3.1");
+    let (clip, range) = text.rsplit_once(':').ok_or_else(bad)?;
+    let (from, to) = range.split_once('-').ok_or_else(bad)?;
+    let (from, to) = (from.trim().parse::<f32>().map_err(|_| bad())?, to.trim().parse::<f32>().map_err(|_| bad())?);
+    if clip.is_empty() || !(from.is_finite() && to.is_finite() && from <= to) {
+        return Err(bad());
+    }
+    Ok((clip.to_owned(), from, to))
 }
 
 /// Builds, writes and reports.
@@ -69,7 +83,10 @@ pub fn mm_build(request: &MmBuild) -> Result<String, String> {
     let tags: Vec<&str> = request.tags.iter().map(String::as_str).collect();
     let set: Vec<(&Clip, &[&str])> = clips.iter().map(|c| (c, tags.as_slice())).collect();
     let start = std::time::Instant::now();
-    let db = MotionDatabase::build(skeleton, &set, &request.settings).map_err(|e| e.to_string())?;
+    let mut db = MotionDatabase::build(skeleton, &set, &request.settings).map_err(|e| e.to_string())?;
+    for (clip, from, to) in &request.exclude {
+        db.exclude_range(clip, *from, *to).map_err(|e| format!("--exclude {clip}:{from}-{to}: {e}"))?;
+    }
     let seconds = start.elapsed().as_secs_f64();
     let bytes = db.to_bytes();
     std::fs::write(request.out, &bytes).map_err(|e| format!("cannot write '{}': {e}", request.out))?;
@@ -91,6 +108,9 @@ pub fn mm_build(request: &MmBuild) -> Result<String, String> {
         db.memory_bytes(),
         db.memory_bytes() as f64 / db.frame_count().max(1) as f64
     );
+    if db.excluded_frame_count() > 0 {
+        let _ = writeln!(s, "{} frames marked unusable (--exclude)", db.excluded_frame_count());
+    }
     for c in db.clips() {
         let _ = writeln!(
             s,

@@ -504,6 +504,11 @@ fn mm_build_writes_a_database_that_reads_back() {
     let db = tromotion_core::motion_matching::MotionDatabase::from_bytes(&std::fs::read(&out).unwrap()).unwrap();
     assert_eq!(db.clips().len(), 3);
     assert!(text.contains(&format!("{} frames at 60 Hz", db.frame_count())), "{text}");
+    let (ok, text, err) = tromotion(&["mm-build", "--model", &demo(), "Walk", "--loop", "--exclude", "Walk:0.5-1", "--out", out.to_str().unwrap()]);
+    assert!(ok && text.contains("31 frames marked unusable"), "{text}{err}");
+    assert_eq!(tromotion_core::motion_matching::MotionDatabase::from_bytes(&std::fs::read(&out).unwrap()).unwrap().excluded_frame_count(), 31);
+    let (ok, _, err) = tromotion(&["mm-build", "--model", &demo(), "Walk", "--exclude", "Walk:1-0.5", "--out", out.to_str().unwrap()]);
+    assert!(!ok && err.contains("write CLIP:FROM-TO"), "{err}");
     let (ok, _, err) = tromotion(&["mm-build", "--model", &demo(), "Moon", "--out", out.to_str().unwrap()]);
     assert!(!ok && err.contains("no clip named 'Moon'") && err.contains("valid clips: Idle, Walk"), "{err}");
     let (ok, _, err) = tromotion(&["mm-build", "--model", &demo()]);

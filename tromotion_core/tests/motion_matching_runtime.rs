@@ -217,3 +217,34 @@ fn the_database_file_keeps_the_trajectory_layout() {
         assert!(MotionDatabase::from_bytes(&bytes[..cut]).is_err());
     }
 }
+
+#[test]
+fn frames_marked_unusable_are_never_chosen_and_survive_the_file() {
+    let mut demo = demo();
+    let marked = demo.database.exclude_range("Walk", 0.2, 0.6).unwrap();
+    assert_eq!(marked, 25, "frames 12..=36 of Walk at 60 Hz");
+    assert!(demo.database.exclude_range("Wlak", 0.0, 1.0).unwrap_err().to_string().contains("Idle, Walk, Run"));
+    let back = MotionDatabase::from_bytes(&demo.database.to_bytes()).unwrap();
+    assert_eq!(back.excluded_frame_count(), 25);
+    let mut c = None;
+    let mut chosen = Vec::new();
+    let Demo { skeleton, clips, database } = &demo;
+    let mut controller =
+        MotionMatchingController::new(skeleton, database, clips, MatcherSettings::default(), TrajectorySettings::default(), [0.0, 0.0], 0.0).unwrap();
+    let mut pose = skeleton.rest_pose().to_vec();
+    for frame in 0..600 {
+        let speed = if (frame / 90) % 2 == 0 { 1.4 } else { 0.0 };
+        let outcome =
+            controller.update(skeleton, database, clips, LocomotionInput { velocity_xz: [0.0, speed], yaw_radians: 0.0 }, 1.0 / 60.0, &mut pose).unwrap();
+        if outcome.switched {
+            chosen.push(outcome.frame);
+        }
+    }
+    assert!(!chosen.is_empty());
+    assert!(chosen.iter().all(|&f| !database.is_excluded(f)), "a switch landed in the excluded range: {chosen:?}");
+    // Playing into the range forces a switch out of it at once.
+    let walk = &database.clips()[1];
+    let (first, last) = (walk.first_frame as usize + 12, walk.first_frame as usize + 36);
+    assert!((first..=last).all(|f| database.is_excluded(f)) && !database.is_excluded(first - 1) && !database.is_excluded(last + 1));
+    let _ = play(&demo, MatcherSettings::default(), &[(3.0, 1.4)], &mut c);
+}

@@ -6,7 +6,8 @@
 //! (name, tags, first frame, frame count, excluded end), the mean and
 //! scale per feature, the frame count and the features, then (version 2)
 //! the trajectory samples (count, frames ahead), the foot and hips joint
-//! names, and the root's facing offset per frame (count, values). Every length is
+//! names, the root's facing offset per frame (count, values), and the
+//! frames marked unusable (count of 64-bit words, one bit per frame). Every length is
 //! checked against the bytes left before anything is allocated; the boxes
 //! of the search are rebuilt on reading.
 
@@ -165,6 +166,10 @@ impl MotionDatabase {
         for v in &self.root_yaw_offsets {
             p.extend_from_slice(&v.to_le_bytes());
         }
+        u32(&mut p, self.excluded.len() as u32);
+        for w in &self.excluded {
+            p.extend_from_slice(&w.to_le_bytes());
+        }
         let mut out = Vec::with_capacity(HEADER_BYTES + p.len());
         out.extend_from_slice(&MAGIC);
         out.extend_from_slice(&DATABASE_FORMAT_VERSION.to_le_bytes());
@@ -254,6 +259,12 @@ impl MotionDatabase {
             return Err(DatabaseFileError::Invalid(format!("{offset_count} root facing offsets for {frames} frames")));
         }
         let offsets = r.f32s(offset_count)?;
+        let word_count = r.u32()? as usize;
+        if word_count != 0 && word_count != frames.div_ceil(64) {
+            return Err(DatabaseFileError::Invalid(format!("{word_count} excluded-frame words for {frames} frames")));
+        }
+        r.check(word_count, 8)?;
+        let excluded = (0..word_count).map(|_| r.take(8).map(|b| u64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]))).collect::<Result<Vec<_>, _>>()?;
         if offsets.iter().any(|v| !v.is_finite()) {
             return Err(DatabaseFileError::Invalid("a root facing offset is not finite".into()));
         }
@@ -275,6 +286,7 @@ impl MotionDatabase {
         }
         let mut db = Self::from_parts(dims, rate, clips, features, mean, scale).with_trajectory(trajectory, joints);
         db.root_yaw_offsets = offsets;
+        db.excluded = excluded;
         if !db.trajectory_frames.is_empty() && !db.has_trajectory() {
             return Err(DatabaseFileError::Invalid(format!("{dims} features do not fit {trajectory_count} trajectory samples")));
         }

@@ -26,7 +26,8 @@
 //! # Frames that are not searched
 //! The last `max(trajectory_frames)` frames of a play-once clip have no
 //! future to describe and are left out; so are frames whose clip is tagged
-//! with a tag the search excludes ([`MotionDatabase::search`]).
+//! with a tag the search excludes ([`MotionDatabase::search`]), and frames
+//! marked unusable ([`MotionDatabase::exclude_range`], `mm-build --exclude`).
 
 mod controller;
 mod file;
@@ -184,6 +185,9 @@ pub struct MotionDatabase {
     /// Per frame: the root's facing minus the hips' own (radians; see
     /// [`DatabaseSettings::facing_smoothing_seconds`]); empty without a trajectory.
     pub(crate) root_yaw_offsets: Vec<f32>,
+    /// Frames never searched (marked unusable), one bit per frame; empty
+    /// when none is.
+    pub(crate) excluded: Vec<u64>,
 }
 
 /// The smallest standard deviation each group is normalised by (metres,
@@ -408,7 +412,7 @@ impl MotionDatabase {
         features.shrink_to_fit();
         let large = search::Boxes::new(&features, dims, LARGE_BOX);
         let small = search::Boxes::new(&features, dims, SMALL_BOX);
-        Self { dims, sample_rate_hz, clips, features, mean, scale, large, small, trajectory_frames: Vec::new(), joints: Default::default(), root_yaw_offsets: Vec::new() }
+        Self { dims, sample_rate_hz, clips, features, mean, scale, large, small, trajectory_frames: Vec::new(), joints: Default::default(), root_yaw_offsets: Vec::new(), excluded: Vec::new() }
     }
 
     /// Records the trajectory samples and joint names the features were built with.
@@ -481,7 +485,7 @@ impl MotionDatabase {
             Some((c, _)) => {
                 let clip = &self.clips[c];
                 let local = (f - clip.first_frame as usize) as u32;
-                local + clip.excluded_end < clip.frame_count && clip_allowed.get(c).copied().unwrap_or(false)
+                local + clip.excluded_end < clip.frame_count && clip_allowed.get(c).copied().unwrap_or(false) && !self.is_excluded(f)
             }
             None => false,
         }
@@ -508,6 +512,48 @@ impl MotionDatabase {
             }
         }
         true
+    }
+
+    /// Whether frame `f` was marked unusable ([`MotionDatabase::exclude_range`]).
+    #[inline]
+    pub fn is_excluded(&self, f: usize) -> bool {
+        self.excluded.get(f / 64).is_some_and(|w| w >> (f % 64) & 1 == 1)
+    }
+
+    /// Marks the frames of clip `clip` (by name) from `from_seconds` to
+    /// `to_seconds` (inclusive, clip time) unusable: no search returns them
+    /// (a stumble, a bad take, a transition one must not land in). Returns
+    /// how many frames it marked.
+    pub fn exclude_range(&mut self, clip: &str, from_seconds: f32, to_seconds: f32) -> Result<usize, MotionMatchingError> {
+        let c = self.clips.iter().position(|c| c.name == clip).ok_or_else(|| MotionMatchingError::Clip {
+            clip: clip.to_owned(),
+            reason: format!("not in the database; its clips: {}", self.clips.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")),
+        })?;
+        if !(from_seconds.is_finite() && to_seconds.is_finite() && from_seconds <= to_seconds) {
+            return Err(MotionMatchingError::BadSetting { what: "excluded range", rule: "finite seconds, from <= to" });
+        }
+        let info = &self.clips[c];
+        let n = info.frame_count as usize;
+        let first = ((from_seconds * self.sample_rate_hz).ceil().max(0.0) as usize).min(n);
+        let last = ((to_seconds * self.sample_rate_hz).floor().max(-1.0) as i64 + 1).clamp(0, n as i64) as usize;
+        let frames = self.frame_count();
+        if self.excluded.is_empty() {
+            self.excluded = vec![0; frames.div_ceil(64)];
+        }
+        let mut marked = 0;
+        for local in first..last.max(first) {
+            let f = info.first_frame as usize + local;
+            if !self.is_excluded(f) {
+                self.excluded[f / 64] |= 1 << (f % 64);
+                marked += 1;
+            }
+        }
+        Ok(marked)
+    }
+
+    /// Frames marked unusable.
+    pub fn excluded_frame_count(&self) -> usize {
+        self.excluded.iter().map(|w| w.count_ones() as usize).sum()
     }
 
     /// The cost of frame `f` against `query` (squared weighted distance).
@@ -586,7 +632,8 @@ impl MotionDatabase {
                 + self.large.max.capacity()
                 + self.small.min.capacity()
                 + self.small.max.capacity()
-                + self.root_yaw_offsets.capacity())
+                + self.root_yaw_offsets.capacity()
+                + 2 * self.excluded.capacity())
             + self
                 .clips
                 .iter()
@@ -599,7 +646,7 @@ impl MotionDatabase {
             Some((c, _)) => {
                 let clip = &self.clips[c];
                 let local = (f - clip.first_frame as usize) as u32;
-                local + clip.excluded_end < clip.frame_count && !clip.tags.iter().any(|t| exclude_tags.contains(&t.as_str()))
+                local + clip.excluded_end < clip.frame_count && !clip.tags.iter().any(|t| exclude_tags.contains(&t.as_str())) && !self.is_excluded(f)
             }
             None => false,
         }
