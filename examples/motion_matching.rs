@@ -11,8 +11,11 @@
 //!
 //! Windowed: WASD / arrow keys give the direction on the ground (camera
 //! independent: W is +Z), Shift runs, Space jumps, E waves; a gamepad's left
-//! stick steers too. Gizmos show the desired trajectory (the game's
-//! simulated root and its prediction, green) and the path walked (white).
+//! stick steers too when the app has Bevy's `bevy_gilrs` (not enabled here:
+//! it needs libudev). Gizmos show the desired trajectory (the game's simulated
+//! root and its prediction, green), the trajectory of the database frame
+//! playing (where the animation is heading, orange) and the path walked
+//! (white).
 //!
 //! `--headless` (no window, no GPU, no `render` feature) steers every
 //! character along a scripted path (stand, walk, turn 90°, run, stop, walk
@@ -86,6 +89,8 @@ struct Steered {
 
 #[derive(Resource, Default)]
 struct Metrics {
+    /// Per character: switches of its motion-matching state so far.
+    switches: std::collections::HashMap<Entity, u64>,
     gap_sum: f64,
     gap_max: f32,
     samples: u64,
@@ -305,15 +310,26 @@ fn read_input(keys: Res<ButtonInput<KeyCode>>, pads: Query<&bevy::input::gamepad
     input.velocity = Vec3::new(direction.x, 0.0, direction.y) * speed;
 }
 
+/// The motion-matching state of the base layer, through the public runtime.
+fn matching_status(runtime: &TroMotionRuntime) -> Option<tromotion::state_machine::MotionMatchingStatus<'_>> {
+    match runtime.character().driver() {
+        tromotion::character::CharacterDriver::StateMachine { machine, instance, .. } => instance.motion_matching(machine, 0),
+        _ => None,
+    }
+}
+
 /// Trajectory error (character root against the game's simulation) and foot sliding.
 fn measure(
     mut metrics: ResMut<Metrics>,
     gltfs: Res<Assets<TroMotionGltf>>,
-    mut characters: Query<(&mut Steered, &TroMotionAnimator, Option<&TroMotionRuntime>, &GlobalTransform)>,
+    mut characters: Query<(Entity, &mut Steered, &TroMotionAnimator, Option<&TroMotionRuntime>, &GlobalTransform)>,
 ) {
     let dt = 1.0 / 60.0;
-    for (mut steered, animator, runtime, global) in &mut characters {
+    for (entity, mut steered, animator, runtime, global) in &mut characters {
         let Some(runtime) = runtime else { continue };
+        if let Some(status) = matching_status(runtime) {
+            metrics.switches.insert(entity, status.stats.switches);
+        }
         if steered.feet.is_none() {
             let skeleton = gltfs.get(&animator.gltf).and_then(|g| g.skeletons.first());
             steered.feet = skeleton.and_then(|s| Some([s.joint_index("foot.L")?, s.joint_index("foot.R")?]));
@@ -401,7 +417,9 @@ fn run_headless(options: Options) -> AppExit {
             eprintln!("motion_matching: {e}");
             return AppExit::error();
         }
-        *app.world_mut().resource_mut::<Metrics>() = Metrics::default();
+        let keep = std::mem::take(&mut app.world_mut().resource_mut::<Metrics>().switches);
+        let switches_before: u64 = keep.values().sum();
+        *app.world_mut().resource_mut::<Metrics>() = Metrics { switches: keep, ..Metrics::default() };
         let mut samples = Vec::with_capacity(options.frames);
         for _ in 0..options.frames {
             let t = Instant::now();
@@ -418,6 +436,10 @@ fn run_headless(options: Options) -> AppExit {
             metrics.gap_max,
             metrics.slide_sum / metrics.slide_samples.max(1) as f64
         );
+        if driver == Driver::Matching {
+            let switches = metrics.switches.values().sum::<u64>() - switches_before;
+            println!("  switches per character per second: {:.2}", switches as f64 / options.count as f64 / (options.frames as f64 / 60.0));
+        }
         results.push((driver, samples));
     }
     if options.compare {
@@ -455,10 +477,23 @@ fn run_windowed(options: Options) -> AppExit {
         spawn_stage(&mut commands, &mut meshes, &mut materials, &mut gizmos);
     }
     /// The desired trajectory (green: the simulation and its prediction) and the path walked (white).
-    fn draw(mut gizmos: Gizmos, characters: Query<&Steered, With<Player>>) {
-        use tromotion::motion_matching::TrajectoryPoint;
+    fn draw(mut gizmos: Gizmos, characters: Query<(&Steered, Option<&TroMotionRuntime>, &GlobalTransform), With<Player>>) {
+        use tromotion::motion_matching::{MotionDatabase, TrajectoryPoint};
         let settings = trajectory_settings();
-        for s in &characters {
+        for (s, runtime, global) in &characters {
+            // Orange: where the frame playing goes (its trajectory features, in the character's frame).
+            if let Some(status) = runtime.and_then(matching_status) {
+                let raw = status.database.raw_frame_features(status.frame);
+                let base = MotionDatabase::TRAJECTORY_FEATURE_OFFSET;
+                let place = |x: f32, z: f32| global.transform_point(Vec3::new(x, 0.0, z)).with_y(0.03);
+                let mut last = place(0.0, 0.0);
+                for i in 0..status.database.trajectory_frames().len() {
+                    let at = place(raw[base + 2 * i], raw[base + 2 * i + 1]);
+                    gizmos.line(last, at, Color::srgb(1.0, 0.55, 0.1));
+                    gizmos.sphere(Isometry3d::from_translation(at), 0.04, Color::srgb(1.0, 0.55, 0.1));
+                    last = at;
+                }
+            }
             let yaw = if s.desired.length() > 0.05 { s.desired.x.atan2(s.desired.z) } else { s.simulation.yaw_radians };
             let mut points = [TrajectoryPoint::default(); 12];
             s.simulation.predict([s.desired.x, s.desired.z], yaw, (1..=12).map(|k| k as f32 * 0.1), &settings, &mut points);

@@ -133,6 +133,13 @@ fn the_base_layer_plays_what_the_controller_plays_and_the_wave_goes_on_top() {
         }
     }
     assert!(worst < 1e-3, "machine vs controller pose differ by {worst}");
+    // What tools read: the state's database, frame and counters.
+    let status = instance.motion_matching(&machine, 0).expect("the base layer plays motion matching");
+    assert_eq!(status.database.frame_count(), demo.database.frame_count());
+    assert_eq!(status.stats.frames, 480);
+    assert!(status.stats.switches >= 2 && status.stats.searches > 40, "{:?}", status.stats);
+    assert_eq!(status.desired.len(), 3);
+    assert!(instance.motion_matching(&machine, 1).is_none());
     let gap = ((position[0] - controller.character_xz[0]).powi(2) + (position[1] - controller.character_xz[1]).powi(2)).sqrt();
     assert!(gap < 0.02, "machine root {position:?} vs controller {:?}", controller.character_xz);
     assert!(position[1] > 6.0, "the machine's root motion walked and ran forward: {position:?}");

@@ -155,3 +155,44 @@ pub(crate) fn advance_matching<M: MathBackend>(
     let (s, c) = (0.5 * (animated_yaw + extra_yaw)).sin_cos();
     RootMotion { translation: M::vec3(dx + extra_in_start[0], 0.0, dz + extra_in_start[1]), rotation: M::quat(0.0, s, 0.0, c) }
 }
+
+/// What a layer's motion-matching state is doing, for tools and debug
+/// drawing ([`crate::state_machine::StateMachineInstance::motion_matching`]).
+#[derive(Clone, Copy, Debug)]
+pub struct MotionMatchingStatus<'a> {
+    /// The database searched.
+    pub database: &'a MotionDatabase,
+    /// The database frame playing.
+    pub frame: usize,
+    /// The database clip playing and its time (seconds).
+    pub clip: usize,
+    /// See `clip`.
+    pub time_seconds: f32,
+    /// Frames, searches and switches so far.
+    pub stats: crate::motion_matching::MatcherStats,
+    /// The desired trajectory of the last update, in the character's frame
+    /// (one point per [`MotionDatabase::trajectory_seconds`]).
+    pub desired: &'a [TrajectoryPoint],
+    /// The simulated root, in the character's frame.
+    pub simulation: Trajectory,
+}
+
+impl<M: MathBackend> crate::state_machine::StateMachineInstance<M> {
+    /// The motion-matching state `layer` is in (its current state), if it
+    /// is one and has played: database, frame, counters and trajectories.
+    pub fn motion_matching<'a>(&'a self, machine: &'a crate::state_machine::StateMachine<M>, layer: usize) -> Option<MotionMatchingStatus<'a>> {
+        let state = self.layers.get(layer)?.current.state;
+        let crate::state_machine::compile::MotionRt::Matching(rt) = &machine.layers.get(layer)?.states.get(state as usize)?.motion else { return None };
+        let playback = self.matched.get(rt.slot as usize)?.as_ref()?;
+        let (clip, time_seconds) = playback.matcher.playing();
+        Some(MotionMatchingStatus {
+            database: &rt.database,
+            frame: rt.database.frame_at(clip, time_seconds),
+            clip,
+            time_seconds,
+            stats: playback.matcher.stats(),
+            desired: &playback.desired,
+            simulation: playback.simulation,
+        })
+    }
+}

@@ -41,5 +41,6 @@ pub use instance::{LayerStatus, StateMachineInstance, Value, VariableError};
 pub use crate::ron_file::{RonError, MAX_RON_BYTES};
 #[cfg(feature = "ron")]
 pub use ron_format::LoadError;
+pub use matching::MotionMatchingStatus;
 pub use sync::SyncPhase;
 pub use snapshot::{FadeSnapshot, LayerSnapshot, Snapshot, SnapshotError, StateSnapshot};
