@@ -137,7 +137,7 @@ fn main() -> AppExit {
 /// capture, retargeted (`--mocap`); the machine text is `locomotion.sm.ron`'s.
 fn mocap_machine() -> Result<StateMachineAsset, String> {
     use tromotion::gltf::{import_file, ImportOptions};
-    use tromotion::retarget::{humanoid, retarget_clip};
+    use tromotion::retarget::retarget_motion_capture_file;
     let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
     let import = import_file(assets.join(MODEL), &ImportOptions::default()).map_err(|e| e.to_string())?;
     let skeleton = &import.skeletons.first().ok_or("the demo has no skeleton")?.skeleton;
@@ -154,19 +154,7 @@ fn mocap_machine() -> Result<StateMachineAsset, String> {
         return Err(format!("--mocap needs the shared motion capture in {}", mocap.display()));
     }
     for file in ["131_01.bvh", "131_02.bvh", "131_03.bvh", "pab_walk.fbx"] {
-        let path = mocap.join(file);
-        let (from, from_clips) = if file.ends_with(".bvh") {
-            let bvh = tromotion::bvh::import_bvh_file(&path, &Default::default()).map_err(|e| e.to_string())?;
-            (bvh.skeleton, vec![bvh.clip])
-        } else {
-            let fbx = tromotion::fbx::import_fbx_file(&path, &Default::default()).map_err(|e| e.to_string())?;
-            (fbx.skeleton, fbx.clips)
-        };
-        let map = humanoid(&from, skeleton).0.with_bone_alignment().build(&from, skeleton).map_err(|e| format!("{file}: {e}"))?;
-        for c in &from_clips {
-            let raw = retarget_clip(&map, &from, skeleton, c).map_err(|e| format!("{file}: {e}"))?;
-            clips.push(raw.build(joints).map_err(|e| format!("{file}: {e}"))?);
-        }
+        clips.extend(retarget_motion_capture_file(mocap.join(file), skeleton).map_err(|e| e.to_string())?);
     }
     let tags: Vec<(&Clip, &[&str])> = clips.iter().map(|c| (c, &["locomotion"][..])).collect();
     let database = MotionDatabase::build(skeleton, &tags, &DatabaseSettings::default()).map_err(|e| e.to_string())?;

@@ -4,7 +4,7 @@
 use std::fmt::Write;
 use tromotion_core::gltf::{import_file, ImportOptions};
 use tromotion_core::motion_matching::{DatabaseSettings, MotionDatabase};
-use tromotion_core::retarget::{humanoid, retarget_clip};
+use tromotion_core::retarget::retarget_motion_capture_file;
 use tromotion_core::{Clip, LoopMode};
 
 /// What to build.
@@ -49,18 +49,7 @@ pub fn mm_build(request: &MmBuild) -> Result<String, String> {
     for source in request.sources {
         let lower = source.to_ascii_lowercase();
         if lower.ends_with(".bvh") || lower.ends_with(".fbx") {
-            let (from, from_clips) = if lower.ends_with(".bvh") {
-                let bvh = tromotion_core::bvh::import_bvh_file(source, &Default::default()).map_err(|e| e.to_string())?;
-                (bvh.skeleton, vec![bvh.clip])
-            } else {
-                let fbx = tromotion_core::fbx::import_fbx_file(source, &Default::default()).map_err(|e| e.to_string())?;
-                (fbx.skeleton, fbx.clips)
-            };
-            let map = humanoid(&from, skeleton).0.with_bone_alignment().build(&from, skeleton).map_err(|e| format!("{source}: {e}"))?;
-            for c in &from_clips {
-                let raw = retarget_clip(&map, &from, skeleton, c).map_err(|e| format!("{source}: {e}"))?;
-                clips.push(raw.build(skeleton.joint_count()).map_err(|e| format!("{source}: {e}"))?);
-            }
+            clips.extend(retarget_motion_capture_file(source, skeleton).map_err(|e| e.to_string())?);
         } else {
             let names: Vec<&str> = own.iter().map(|c| c.name()).collect();
             let clip = own

@@ -11,7 +11,7 @@ use std::path::Path;
 use std::time::Instant;
 use tromotion_core::gltf::{import_file, ImportOptions};
 use tromotion_core::motion_matching::{DatabaseSettings, LocomotionInput, MatcherSettings, MotionDatabase, MotionMatchingController, TrajectorySettings};
-use tromotion_core::retarget::{humanoid, retarget_clip};
+use tromotion_core::retarget::retarget_motion_capture_file;
 use tromotion_core::{Clip, JointTransform, LocalToModelJob, LoopMode, SamplingContext, SamplingJob, Skeleton};
 
 /// One leg of the scripted path: from `start_seconds`, walk at `speed` towards `yaw_degrees`.
@@ -68,18 +68,8 @@ fn run() -> Result<(), String> {
     let mocap = root.join("../shared/assets/mocap");
     if !own_only && mocap.is_dir() {
         for file in ["131_01.bvh", "131_02.bvh", "131_03.bvh", "pab_walk.fbx"] {
-            let path = mocap.join(file);
-            let (from, from_clips) = if file.ends_with(".bvh") {
-                let bvh = tromotion_core::bvh::import_bvh_file(&path, &Default::default()).map_err(|e| e.to_string())?;
-                (bvh.skeleton, vec![bvh.clip])
-            } else {
-                let fbx = tromotion_core::fbx::import_fbx_file(&path, &Default::default()).map_err(|e| e.to_string())?;
-                (fbx.skeleton, fbx.clips)
-            };
-            let map = humanoid(&from, skeleton).0.with_bone_alignment().build(&from, skeleton).map_err(|e| format!("{file}: {e}"))?;
-            for c in &from_clips {
-                let raw = retarget_clip(&map, &from, skeleton, c).map_err(|e| format!("{file}: {e}"))?;
-                clips.push(raw.build(joints).map_err(|e| format!("{file}: {e}"))?);
+            for clip in retarget_motion_capture_file(mocap.join(file), skeleton).map_err(|e| e.to_string())? {
+                clips.push(clip);
                 tags.push("mocap");
             }
         }

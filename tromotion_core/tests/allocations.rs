@@ -170,16 +170,8 @@ fn motion_matching_allocates_nothing_per_frame() {
     let import = import_file::<GlamBackend>(support::demo_character(), &ImportOptions::default()).unwrap();
     let skeleton = &import.skeletons[0].skeleton;
     let clips: Vec<Clip> = import.clips.iter().map(|c| c.clip.clone()).collect();
-    let looped: Vec<Clip> = ["Idle", "Walk", "Run"]
-        .iter()
-        .map(|name| {
-            let mut raw = clips.iter().find(|c| c.name() == *name).unwrap().to_raw();
-            raw.loop_mode = LoopMode::Repeat;
-            raw.build(skeleton.joint_count()).unwrap()
-        })
-        .collect();
-    let set: Vec<(&Clip, &[&str])> = looped.iter().map(|c| (c, &[][..])).collect();
-    let database = Arc::new(MotionDatabase::build(skeleton, &set, &DatabaseSettings::default()).unwrap());
+    let (looped, database) = support::demo_locomotion(skeleton, &clips);
+    let database = Arc::new(database);
     let mut controller = MotionMatchingController::new(skeleton, &database, &looped, MatcherSettings::default(), TrajectorySettings::default(), [0.0, 0.0], 0.0).unwrap();
     let text = r#"(
         variables: [(name: "vx", value: Float(0.0)), (name: "vz", value: Float(0.0))],

@@ -63,16 +63,8 @@ fn demo() -> Demo {
     let import = import_file::<GlamBackend>(support::demo_character(), &ImportOptions::default()).unwrap();
     let skeleton = import.skeletons[0].skeleton.clone();
     let clips: Vec<Clip> = import.clips.iter().map(|c| c.clip.clone()).collect();
-    let looped: Vec<Clip> = ["Idle", "Walk", "Run"]
-        .iter()
-        .map(|name| {
-            let mut raw = clips.iter().find(|c| c.name() == *name).unwrap().to_raw();
-            raw.loop_mode = LoopMode::Repeat;
-            raw.build(skeleton.joint_count()).unwrap()
-        })
-        .collect();
-    let set: Vec<(&Clip, &[&str])> = looped.iter().map(|c| (c, &[][..])).collect();
-    let database = Arc::new(MotionDatabase::build(&skeleton, &set, &DatabaseSettings::default()).unwrap());
+    let (looped, database) = support::demo_locomotion(&skeleton, &clips);
+    let database = Arc::new(database);
     Demo { skeleton, clips, looped, database }
 }
 

@@ -176,10 +176,9 @@ struct Offset {
 }
 
 /// Decays `x` (velocity `v`) along a critically damped spring towards 0.
+/// `y` is the spring's half damping and `eydt` = `exp(-y dt)`, the same for every joint.
 #[inline]
-fn decay(x: &mut [f32; 3], v: &mut [f32; 3], halflife: f32, dt: f32) {
-    let y = 2.0 * core::f32::consts::LN_2 / halflife.max(1e-5);
-    let eydt = (-y * dt).exp();
+fn decay(x: &mut [f32; 3], v: &mut [f32; 3], y: f32, eydt: f32, dt: f32) {
     for k in 0..3 {
         let j1 = v[k] + x[k] * y;
         x[k] = eydt * (x[k] + j1 * dt);
@@ -190,6 +189,9 @@ fn decay(x: &mut [f32; 3], v: &mut [f32; 3], halflife: f32, dt: f32) {
 fn sub3(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
+
+/// Offsets (and their velocities) below this are dropped (metres, radians).
+const OFFSET_EPSILON: f32 = 1e-6;
 
 /// Counters since the matcher was made.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -241,6 +243,8 @@ pub struct MotionMatcher<M: MathBackend = GlamBackend> {
     query: Vec<f32>,
     order: Vec<(f32, u32)>,
     started: bool,
+    /// Whether any inertialisation offset is still decaying.
+    offsets_active: bool,
     best_cost: f32,
     stats: MatcherStats,
     /// The most tracks of any clip (the sampling context's room).
@@ -272,6 +276,7 @@ impl<M: MathBackend> Clone for MotionMatcher<M> {
             query: self.query.clone(),
             order,
             started: self.started,
+            offsets_active: self.offsets_active,
             best_cost: self.best_cost,
             stats: self.stats,
             max_tracks: self.max_tracks,
@@ -385,6 +390,7 @@ impl<M: MathBackend> MotionMatcher<M> {
             query: vec![0.0; database.feature_count()],
             order: Vec::with_capacity(database.frame_count().div_ceil(super::LARGE_BOX)),
             started: false,
+            offsets_active: false,
             best_cost: 0.0,
             stats: MatcherStats::default(),
             max_tracks: clips.iter().map(|c| c.track_count()).max().unwrap_or(0),
@@ -413,6 +419,7 @@ impl<M: MathBackend> MotionMatcher<M> {
             self.started = false;
             self.context.invalidate();
             self.offsets.iter_mut().for_each(|o| *o = Offset::default());
+            self.offsets_active = false;
         }
     }
     /// Bytes this matcher holds (buffers included).
@@ -565,14 +572,28 @@ impl<M: MathBackend> MotionMatchingJob<'_, M> {
         state.time_seconds = t;
         state.hips_now = now;
 
-        // 2. Decay the offsets and add them.
-        for (pose, offset) in output.iter_mut().zip(state.offsets.iter_mut()) {
-            decay(&mut offset.translation, &mut offset.translation_velocity, halflife, dt);
-            decay(&mut offset.rotation, &mut offset.rotation_velocity, halflife, dt);
-            let p = M::vec3_to_array(pose.translation);
-            let o = offset.translation;
-            pose.translation = M::vec3(p[0] + o[0], p[1] + o[1], p[2] + o[2]);
-            pose.rotation = M::quat_normalize(M::quat_mul(from_rotation_vector::<M>(offset.rotation), pose.rotation));
+        // 2. Decay the offsets and add them (none left a second or so after a
+        // switch: then nothing is done).
+        if state.offsets_active {
+            let y = 2.0 * core::f32::consts::LN_2 / halflife.max(1e-5);
+            let eydt = (-y * dt).exp();
+            let mut largest = 0.0f32;
+            for (pose, offset) in output.iter_mut().zip(state.offsets.iter_mut()) {
+                decay(&mut offset.translation, &mut offset.translation_velocity, y, eydt, dt);
+                decay(&mut offset.rotation, &mut offset.rotation_velocity, y, eydt, dt);
+                let o = offset.translation;
+                for v in o.iter().chain(&offset.rotation).chain(&offset.translation_velocity).chain(&offset.rotation_velocity) {
+                    largest = largest.max(v.abs());
+                }
+                let p = M::vec3_to_array(pose.translation);
+                pose.translation = M::vec3(p[0] + o[0], p[1] + o[1], p[2] + o[2]);
+                pose.rotation = M::quat_normalize(M::quat_mul(from_rotation_vector::<M>(offset.rotation), pose.rotation));
+            }
+            // Below a micrometre / microradian (and per second) they are gone.
+            if largest < OFFSET_EPSILON {
+                state.offsets.iter_mut().for_each(|o| *o = Offset::default());
+                state.offsets_active = false;
+            }
         }
 
         // 3. Search when due; switch when clearly better.
@@ -683,5 +704,6 @@ fn switch_to<M: MathBackend>(
     state.clip = clip;
     state.time_seconds = time;
     state.hips_now = ground;
+    state.offsets_active = state.started;
     Ok(())
 }

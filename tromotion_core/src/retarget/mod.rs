@@ -113,12 +113,14 @@ mod build;
 mod error;
 mod humanoid;
 mod machine;
+mod motion_capture;
 mod raw;
 mod runtime;
 
 pub use bake::{retarget_clip, retarget_clip_with, translate_mask, translate_masks, BakeOptions};
 pub use error::RetargetError;
 pub use machine::{retarget_machine, RetargetMachineError, RetargetedMachine};
+pub use motion_capture::{retarget_motion_capture_file, MotionCaptureError};
 pub use humanoid::{classify_humanoid, humanoid, HumanoidBone, HumanoidMatch, HumanoidReport, HumanoidRig};
 pub use raw::RawRetargetMap;
 pub use runtime::{RetargetJob, RetargetMap};

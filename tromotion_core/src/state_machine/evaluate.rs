@@ -438,6 +438,21 @@ fn put_clip<M: MathBackend, W: JointWeight, const MODE: u8>(
     accumulate_clip(rest, clip, bits, time, cursors, weight, joints, capture, target)
 }
 
+/// Puts a whole pose (the rest pose, a motion-matching state's) into
+/// `target` with `weight` × `joints`, every joint written.
+fn put_pose<M: MathBackend, W: JointWeight, const MODE: u8>(pose: &[JointTransform<M>], weight: f32, joints: W, target: &mut Acc<'_, M, MODE>) {
+    for (j, x) in pose.iter().enumerate() {
+        let jw = joints.at(j);
+        target.begin_joint(j, jw);
+        let w = weight * jw;
+        if w > 0.0 {
+            target.put(j, w, x);
+        } else {
+            target.clear(j);
+        }
+    }
+}
+
 /// Puts one pose of `layer` into `target` with `weight` × `joints` (in
 /// `WRITE` mode every joint is written).
 #[allow(clippy::too_many_arguments)]
@@ -455,31 +470,11 @@ fn put_leaf<M: MathBackend, W: JointWeight, const MODE: u8>(
     let state = |s: u16| machine.layers.get(layer).and_then(|l| l.states.get(s as usize)).ok_or_else(|| bad_state(machine, layer, s));
     let clip = |c: usize| machine.clips.get(c).ok_or(JobError::LengthMismatch { what: "state machine clip list", actual: machine.clips.len(), expected: c + 1 });
     match leaf {
-        Leaf::Rest => {
-            for (j, r) in rest.iter().enumerate() {
-                let jw = joints.at(j);
-                target.begin_joint(j, jw);
-                let w = weight * jw;
-                if w > 0.0 {
-                    target.put(j, w, r);
-                } else {
-                    target.clear(j);
-                }
-            }
-        }
+        Leaf::Rest => put_pose(rest, weight, joints, target),
         Leaf::Matched { slot, .. } => {
-            let matched = held.3.get(slot as usize).and_then(Option::as_ref);
-            let pose = matched.map_or(rest, |m| m.pose.as_slice());
-            for (j, x) in pose.iter().enumerate().take(rest.len()) {
-                let jw = joints.at(j);
-                target.begin_joint(j, jw);
-                let w = weight * jw;
-                if w > 0.0 {
-                    target.put(j, w, x);
-                } else {
-                    target.clear(j);
-                }
-            }
+            // Before its first update (or for another instance), the rest pose.
+            let pose = held.3.get(slot as usize).and_then(Option::as_ref).map_or(rest, |m| m.pose.as_slice());
+            put_pose(if pose.len() == rest.len() { pose } else { rest }, weight, joints, target);
         }
         Leaf::Held => match machine.layers.get(layer) {
             Some(l) => l.held.accumulate(rest, held.0, held.1, weight, joints, target),

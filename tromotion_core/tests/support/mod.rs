@@ -179,3 +179,20 @@ pub fn walk_metrics(a: &Skeleton, clip: &Clip, b: &Skeleton, map: &RetargetMap, 
     m.ground_speed_mean /= m.contacts.max(1) as f32;
     m
 }
+
+/// The demo character's Idle, Walk and Run made looping, and a motion
+/// database of them (default settings, no tags).
+pub fn demo_locomotion(skeleton: &Skeleton, clips: &[Clip]) -> (Vec<Clip>, tromotion_core::motion_matching::MotionDatabase) {
+    use tromotion_core::motion_matching::{DatabaseSettings, MotionDatabase};
+    let looped: Vec<Clip> = ["Idle", "Walk", "Run"]
+        .iter()
+        .map(|name| {
+            let mut raw = clips.iter().find(|c| c.name() == *name).unwrap().to_raw();
+            raw.loop_mode = LoopMode::Repeat;
+            raw.build(skeleton.joint_count()).unwrap()
+        })
+        .collect();
+    let set: Vec<(&Clip, &[&str])> = looped.iter().map(|c| (c, &[][..])).collect();
+    let database = MotionDatabase::build(skeleton, &set, &DatabaseSettings::default()).unwrap();
+    (looped, database)
+}
