@@ -75,8 +75,12 @@ impl AssetLoader for TroMotionGltfLoader {
     type Error = GltfLoadError;
 
     async fn load(&self, reader: &mut dyn Reader, _settings: &(), load_context: &mut LoadContext<'_>) -> Result<TroMotionGltf, GltfLoadError> {
-        let mut bytes = Vec::new();
-        reader.read_to_end(&mut bytes).await?;
+        // At most the import's size limit (and one byte more, to tell).
+        let limit = ImportOptions::default().max_file_bytes;
+        let bytes = read_at_most(reader, limit).await?;
+        if bytes.len() as u64 > limit {
+            return Err(ImportError::TooLarge { path: load_context.path().path().to_owned(), size: bytes.len() as u64, limit }.into());
+        }
         // One parse; the parsed document names the external buffers, read
         // here through the asset server (in buffer order, as the import asks
         // for them).
@@ -212,6 +216,15 @@ impl StateMachineAsset {
     }
 }
 
+/// At most `limit + 1` bytes of `reader` (one past the limit, so the caller
+/// can tell a file over it without reading all of a huge file or a device).
+pub(crate) async fn read_at_most(reader: &mut dyn Reader, limit: u64) -> std::io::Result<Vec<u8>> {
+    use bevy::tasks::futures_lite::AsyncReadExt;
+    let mut bytes = Vec::new();
+    AsyncReadExt::read_to_end(&mut AsyncReadExt::take(reader, limit.saturating_add(1)), &mut bytes).await?;
+    Ok(bytes)
+}
+
 /// A motion-matching database file (`.mmdb`, written by `tromotion mm-build`),
 /// read by [`MotionDatabaseLoader`] (state machines load the ones they name).
 #[derive(Asset, TypePath, Debug, Clone)]
@@ -229,10 +242,7 @@ impl AssetLoader for MotionDatabaseLoader {
 
     async fn load(&self, reader: &mut dyn Reader, _settings: &(), load_context: &mut LoadContext<'_>) -> Result<MotionDatabaseAsset, DatabaseFileError> {
         let path = load_context.path().to_string();
-        let mut bytes = Vec::new();
-        bevy::tasks::futures_lite::AsyncReadExt::read_to_end(&mut bevy::tasks::futures_lite::AsyncReadExt::take(reader, MAX_DATABASE_FILE_BYTES + 1), &mut bytes)
-            .await
-            .map_err(|e| DatabaseFileError::Io { path: path.clone(), message: e.to_string() })?;
+        let bytes = read_at_most(reader, MAX_DATABASE_FILE_BYTES).await.map_err(|e| DatabaseFileError::Io { path: path.clone(), message: e.to_string() })?;
         if bytes.len() as u64 > MAX_DATABASE_FILE_BYTES {
             return Err(DatabaseFileError::TooLarge { path, limit: MAX_DATABASE_FILE_BYTES });
         }
@@ -276,8 +286,7 @@ impl AssetLoader for StateMachineLoader {
         // At most one byte past the RON size limit is read (a device or a
         // huge file cannot exhaust memory); the limit and UTF-8 are checked
         // with the file's position in the error.
-        let mut bytes = Vec::new();
-        bevy::tasks::futures_lite::AsyncReadExt::read_to_end(&mut bevy::tasks::futures_lite::AsyncReadExt::take(reader, tromotion_core::ron_file::MAX_RON_BYTES as u64 + 1), &mut bytes).await?;
+        let bytes = read_at_most(reader, tromotion_core::ron_file::MAX_RON_BYTES as u64).await?;
         let path = load_context.path().to_string();
         let text = tromotion_core::ron_file::text_from_bytes(bytes, &path)?;
         let definition = StateMachineDefinition::from_ron(&text, &path)?;

@@ -84,8 +84,7 @@ impl AssetLoader for IkRigLoader {
         // At most one byte past the RON size limit is read (a device or a
         // huge file cannot exhaust memory); the limit and UTF-8 are checked
         // with the file's position in the error.
-        let mut bytes = Vec::new();
-        bevy::tasks::futures_lite::AsyncReadExt::read_to_end(&mut bevy::tasks::futures_lite::AsyncReadExt::take(reader, tromotion_core::ron_file::MAX_RON_BYTES as u64 + 1), &mut bytes).await?;
+        let bytes = crate::assets::read_at_most(reader, tromotion_core::ron_file::MAX_RON_BYTES as u64).await?;
         let path = load_context.path().to_string();
         let text = tromotion_core::ron_file::text_from_bytes(bytes, &path)?;
         let raw = RawIkRig::from_ron(&text, &path)?;

@@ -70,3 +70,34 @@ fn a_motion_matched_character_walks_runs_and_turns_in_bevy() {
     assert!(turned.translation.x > ran.x + 0.5, "moved towards +X: {:?} -> {:?}", ran, turned.translation);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_machine_naming_a_bad_database_fails_to_load_with_the_reason() {
+    let dir = assets();
+    let demo = dir.join("demo");
+    std::fs::write(demo.join("escape.sm.ron"), MACHINE.replace("locomotion.mmdb", "../locomotion.mmdb")).unwrap();
+    let mut bytes = std::fs::read(demo.join("locomotion.mmdb")).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 0x5a;
+    std::fs::write(demo.join("broken.mmdb"), &bytes).unwrap();
+    std::fs::write(demo.join("broken.sm.ron"), MACHINE.replace("locomotion.mmdb", "broken.mmdb")).unwrap();
+    let mut app = app_with(&dir, false);
+    let server = app.world().resource::<AssetServer>().clone();
+    let escape: Handle<tromotion_bevy::StateMachineAsset> = server.load("demo/escape.sm.ron");
+    let broken: Handle<tromotion_bevy::StateMachineAsset> = server.load("demo/broken.sm.ron");
+    let failure = |app: &App, h: &Handle<tromotion_bevy::StateMachineAsset>| match app.world().resource::<AssetServer>().load_state(h) {
+        bevy::asset::LoadState::Failed(e) => Some(e.to_string()),
+        _ => None,
+    };
+    for _ in 0..500 {
+        app.update();
+        if failure(&app, &escape).is_some() && failure(&app, &broken).is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    let (e, b) = (failure(&app, &escape).expect("the escaping machine fails"), failure(&app, &broken).expect("the broken database fails"));
+    assert!(e.contains("must be a relative path inside"), "{e}");
+    assert!(b.contains("checksum"), "{b}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

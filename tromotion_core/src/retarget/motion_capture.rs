@@ -57,7 +57,11 @@ pub fn retarget_motion_capture_file<M: MathBackend>(path: impl AsRef<Path>, targ
         import_fbx(path, &lower)?
     };
     let Some((source, clips)) = imported else { return Err(MotionCaptureError::UnknownKind { file }) };
-    let map = humanoid(&source, target).0.with_bone_alignment().build(&source, target).map_err(|source| MotionCaptureError::Retarget { file: file.clone(), source })?;
+    let map = humanoid(&source, target)
+        .0
+        .with_bone_alignment()
+        .build(&source, target)
+        .map_err(|source| MotionCaptureError::Retarget { file: file.clone(), source })?;
     clips
         .iter()
         .map(|clip| {
