@@ -85,10 +85,22 @@ struct Steered {
     trail: Vec<Vec3>,
     desired: Vec3,
     waving: bool,
+    /// World joint positions of the last frame, and the switch count then.
+    previous_joints: Vec<Vec3>,
+    previous_switches: u64,
 }
 
 #[derive(Resource, Default)]
 struct Metrics {
+    /// Facing error (character vs simulated root, radians): sum and max.
+    facing_sum: f64,
+    facing_max: f32,
+    /// The largest world-space joint step in a frame where the character switched.
+    switch_jump_max: f32,
+    /// The first character's queries: the frame playing and the desired trajectory.
+    queries: Vec<(usize, [tromotion::motion_matching::TrajectoryPoint; 3])>,
+    /// The database and clips searched (for the search timing and the clips' own jumps).
+    database: Option<(Arc<MotionDatabase>, Arc<tromotion::state_machine::StateMachine>)>,
     /// Per character: switches of its motion-matching state so far.
     switches: std::collections::HashMap<Entity, u64>,
     gap_sum: f64,
@@ -185,6 +197,8 @@ fn spawn_characters(mut commands: Commands, asset_server: Res<AssetServer>, opti
             trail: Vec::new(),
             desired: Vec3::ZERO,
             waving: false,
+            previous_joints: Vec::new(),
+            previous_switches: 0,
         };
         let mut entity = commands.spawn((scene, animator, Transform::from_translation(home), steered));
         #[cfg(feature = "render")]
@@ -306,6 +320,65 @@ fn matching_status(runtime: &TroMotionRuntime) -> Option<tromotion::state_machin
     }
 }
 
+/// The database of the base layer's motion-matching state.
+fn machine_database(runtime: &TroMotionRuntime) -> Option<Arc<MotionDatabase>> {
+    let status = matching_status(runtime)?;
+    // The status borrows the machine's database; the machine keeps it in an Arc we cannot reach,
+    // so a copy is made once for the timing at the end.
+    Some(Arc::new(status.database.clone()))
+}
+
+/// The searches the first character made, timed again on one core: accelerated
+/// (from the frame playing, as the runtime does) and brute force (µs per query).
+fn time_searches(database: &MotionDatabase, queries: &[(usize, [tromotion::motion_matching::TrajectoryPoint; 3])]) -> (f64, f64) {
+    let built: Vec<(usize, Vec<f32>)> = queries
+        .iter()
+        .filter_map(|(f, d)| {
+            let mut query = vec![0.0f32; database.feature_count()];
+            database.fill_query(*f, d, &mut query).then_some((*f, query))
+        })
+        .collect();
+    let all = vec![true; database.clips().len()];
+    let mut scratch = Vec::new();
+    let n = built.len().max(1) as f64;
+    let start = Instant::now();
+    for (f, q) in &built {
+        std::hint::black_box(database.search_masked(q, &all, Some(*f), &mut scratch));
+    }
+    let accelerated = start.elapsed().as_secs_f64() * 1e6 / n;
+    let start = Instant::now();
+    for (_, q) in &built {
+        std::hint::black_box(database.search_brute_force(q, &[]));
+    }
+    (accelerated, start.elapsed().as_secs_f64() * 1e6 / n)
+}
+
+/// The largest world-space joint step in a frame inside the machine's clips
+/// as authored (60 Hz, root motion in the pose).
+fn clips_own_jump(machine: &tromotion::state_machine::StateMachine, skeleton: &tromotion::Skeleton) -> f32 {
+    use tromotion::{LocalToModelJob, SamplingContext, SamplingJob};
+    let mut worst = 0.0f32;
+    let mut pose = skeleton.rest_pose().to_vec();
+    let mut model = vec![Mat4::IDENTITY; skeleton.joint_count()];
+    for clip in machine.clips() {
+        let mut context = SamplingContext::for_clip(clip);
+        let mut previous: Vec<Vec3> = Vec::new();
+        for k in 0..=(clip.duration_seconds() * 60.0) as usize {
+            let t = (k as f32 / 60.0).min(clip.duration_seconds());
+            let sampled = SamplingJob { skeleton, clip, time_seconds: t, loop_mode: LoopMode::Once, context: &mut context, output: &mut pose }.run();
+            if sampled.and_then(|_| LocalToModelJob { skeleton, input: &pose, output: &mut model }.run()).is_err() {
+                break;
+            }
+            let joints: Vec<Vec3> = model.iter().map(|m| m.w_axis.truncate()).collect();
+            if previous.len() == joints.len() {
+                worst = worst.max(joints.iter().zip(&previous).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max));
+            }
+            previous = joints;
+        }
+    }
+    worst
+}
+
 /// Trajectory error (character root against the game's simulation) and foot sliding.
 fn measure(
     mut metrics: ResMut<Metrics>,
@@ -315,9 +388,33 @@ fn measure(
     let dt = 1.0 / 60.0;
     for (entity, mut steered, animator, runtime, global) in &mut characters {
         let Some(runtime) = runtime else { continue };
+        let mut switched = false;
         if let Some(status) = matching_status(runtime) {
             metrics.switches.insert(entity, status.stats.switches);
+            switched = status.stats.switches > steered.previous_switches;
+            steered.previous_switches = status.stats.switches;
+            if metrics.queries.len() < 4096 && status.desired.len() == 3 {
+                metrics.queries.push((status.frame, [status.desired[0], status.desired[1], status.desired[2]]));
+            }
+            if metrics.database.is_none() {
+                if let (Some(machine), Some(db)) = (runtime.state_machine(), machine_database(runtime)) {
+                    metrics.database = Some((db, machine.clone()));
+                }
+            }
         }
+        // World joint positions: the largest step at a switch.
+        let joints: Vec<Vec3> = runtime.model_matrices().iter().map(|m| global.affine().transform_point3(m.w_axis.truncate())).collect();
+        if switched && steered.previous_joints.len() == joints.len() {
+            let step = joints.iter().zip(&steered.previous_joints).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
+            metrics.switch_jump_max = metrics.switch_jump_max.max(step);
+        }
+        steered.previous_joints = joints;
+        let forward = global.rotation() * Vec3::Z;
+        let turn = forward.x.atan2(forward.z) - steered.simulation.yaw_radians;
+        let facing_error = (turn + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU) - std::f32::consts::PI;
+        let facing_error = facing_error.abs();
+        metrics.facing_sum += facing_error as f64;
+        metrics.facing_max = metrics.facing_max.max(facing_error);
         if steered.feet.is_none() {
             let skeleton = gltfs.get(&animator.gltf).and_then(|g| g.skeletons.first());
             steered.feet = skeleton.and_then(|s| Some([s.joint_index("foot.L")?, s.joint_index("foot.R")?]));
@@ -336,8 +433,10 @@ fn measure(
         }
         if let Some(before) = steered.previous_feet {
             for (a, b) in before.iter().zip(&world) {
-                if a.y < steered.lowest_foot + 0.03 && b.y < steered.lowest_foot + 0.03 {
-                    metrics.slide_sum += (Vec2::new(b.x - a.x, b.z - a.z).length() / dt) as f64;
+                // In contact: low (within 3 cm of its lowest) and slow (under 1 m/s: not a swing skimming the ground).
+                let speed = Vec2::new(b.x - a.x, b.z - a.z).length() / dt;
+                if a.y < steered.lowest_foot + 0.03 && b.y < steered.lowest_foot + 0.03 && speed < 1.0 {
+                    metrics.slide_sum += speed as f64;
                     metrics.slide_samples += 1;
                 }
             }
@@ -405,9 +504,12 @@ fn run_headless(options: Options) -> AppExit {
             eprintln!("motion_matching: {e}");
             return AppExit::error();
         }
-        let keep = std::mem::take(&mut app.world_mut().resource_mut::<Metrics>().switches);
+        let (keep, database) = {
+            let mut m = app.world_mut().resource_mut::<Metrics>();
+            (std::mem::take(&mut m.switches), m.database.take())
+        };
         let switches_before: u64 = keep.values().sum();
-        *app.world_mut().resource_mut::<Metrics>() = Metrics { switches: keep, ..Metrics::default() };
+        *app.world_mut().resource_mut::<Metrics>() = Metrics { switches: keep, database, ..Metrics::default() };
         let mut samples = Vec::with_capacity(options.frames);
         for _ in 0..options.frames {
             let t = Instant::now();
@@ -419,14 +521,34 @@ fn run_headless(options: Options) -> AppExit {
         let Some([mean, median, p95, _]) = frame_stats(&samples) else { continue };
         println!("{name}, {} characters, {} frames: frame mean {mean:.3} ms, median {median:.3} ms, p95 {p95:.3} ms", options.count, options.frames);
         println!(
-            "  trajectory error (character vs simulated root): mean {:.3} m, max {:.3} m; foot sliding {:.3} m/s",
+            "  trajectory error (character vs simulated root): mean {:.3} m, max {:.3} m, facing mean {:.3} rad, max {:.3} rad; foot sliding {:.3} m/s",
             metrics.gap_sum / metrics.samples.max(1) as f64,
             metrics.gap_max,
+            metrics.facing_sum / metrics.samples.max(1) as f64,
+            metrics.facing_max,
             metrics.slide_sum / metrics.slide_samples.max(1) as f64
         );
         if driver == Driver::Matching {
             let switches = metrics.switches.values().sum::<u64>() - switches_before;
-            println!("  switches per character per second: {:.2}", switches as f64 / options.count as f64 / (options.frames as f64 / 60.0));
+            let switches_per_s = switches as f64 / options.count as f64 / (options.frames as f64 / 60.0);
+            println!("  switches per character per second: {switches_per_s:.2}");
+            if let Some((database, machine)) = &metrics.database {
+                let (search_us, brute_us) = time_searches(database, &metrics.queries);
+                let skeleton = {
+                    let world = app.world();
+                    let gltfs = world.resource::<Assets<TroMotionGltf>>();
+                    gltfs.iter().next().and_then(|(_, g)| g.skeletons.first().cloned())
+                };
+                let in_clips = skeleton.map_or(0.0, |s| clips_own_jump(machine, &s));
+                println!(
+                    "{{\"database_frames\": {}, \"search_us\": {search_us:.2}, \"search_us_brute_force\": {brute_us:.2}, \"trajectory_error_m\": {:.4}, \"trajectory_error_rad\": {:.4}, \"foot_slide_mps\": {:.4}, \"max_pose_jump_m\": {:.4}, \"max_pose_jump_in_clips_m\": {in_clips:.4}, \"switches_per_s\": {switches_per_s:.3}}}",
+                    database.frame_count(),
+                    metrics.gap_sum / metrics.samples.max(1) as f64,
+                    metrics.facing_sum / metrics.samples.max(1) as f64,
+                    metrics.slide_sum / metrics.slide_samples.max(1) as f64,
+                    metrics.switch_jump_max,
+                );
+            }
         }
         results.push((driver, samples));
     }

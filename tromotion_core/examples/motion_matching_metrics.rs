@@ -192,7 +192,7 @@ fn run() -> Result<(), String> {
     println!("| trajectory error, character vs simulated root, mean / max | {:.3} / {:.3} m |", report.trajectory_error_mean_m, report.trajectory_error_max_m);
     println!("| facing error, mean / max | {:.3} / {:.3} rad |", report.facing_error_mean_rad, report.facing_error_max_rad);
     println!(
-        "| foot sliding (mean horizontal foot speed in contact, height < {:.3} m) | {:.3} m/s (source clips: {:.3}) |",
+        "| foot sliding (mean horizontal foot speed in contact: height < {:.3} m, speed < 1 m/s) | {:.3} m/s (source clips: {:.3}) |",
         contact_height, report.foot_sliding_m_per_s, report.source_foot_sliding_m_per_s
     );
     println!("| largest joint jump in a frame, at a switch / elsewhere | {:.3} / {:.3} m (source clips: {:.3}) |", switch_jump, other_jump, source_jump);
@@ -261,7 +261,7 @@ impl Report {
     }
 }
 
-/// Horizontal foot speed while in contact (height below a threshold).
+/// Horizontal foot speed while in contact (height below a threshold, speed under 1 m/s).
 #[derive(Default)]
 struct Slide {
     speed_sum: f64,
@@ -270,9 +270,11 @@ struct Slide {
 
 impl Slide {
     fn sample(&mut self, before: [f32; 3], now: [f32; 3], contact_height: f32, dt: f32) {
-        if before[1] < contact_height && now[1] < contact_height {
-            let (dx, dz) = (now[0] - before[0], now[2] - before[2]);
-            self.speed_sum += ((dx * dx + dz * dz).sqrt() / dt) as f64;
+        // In contact: low (both positions under the threshold) and slow (under 1 m/s: not a swing skimming the ground).
+        let (dx, dz) = (now[0] - before[0], now[2] - before[2]);
+        let speed = (dx * dx + dz * dz).sqrt() / dt;
+        if before[1] < contact_height && now[1] < contact_height && speed < 1.0 {
+            self.speed_sum += speed as f64;
             self.samples += 1;
         }
     }
