@@ -101,3 +101,64 @@ fn a_machine_naming_a_bad_database_fails_to_load_with_the_reason() {
     assert!(b.contains("checksum"), "{b}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The database the base layer of `c` searches: its frame count.
+fn database_frames(app: &App, c: Entity) -> Option<usize> {
+    match runtime(app, c).character().driver() {
+        tromotion_bevy::core::character::CharacterDriver::StateMachine { machine, instance, .. } => {
+            instance.motion_matching(machine, 0).map(|s| s.database.frame_count())
+        }
+        _ => None,
+    }
+}
+
+#[test]
+fn editing_the_database_file_reloads_the_machine_and_a_broken_one_keeps_the_last_good() {
+    let dir = assets();
+    let file = dir.join("demo/locomotion.mmdb");
+    let mut app = app_with(&dir, true);
+    collect::<tromotion_bevy::StateMachineErrorMessage>(&mut app);
+    let c = spawn_character(&mut app, "demo/character.glb", "demo/mm.sm.ron", Transform::default(), |a| a.set_float("vz", 1.4).unwrap());
+    bind(&mut app, &[c]);
+    run(&mut app, 10);
+    assert_eq!(database_frames(&app, c), Some(225));
+    // A rebuilt database (Idle and Walk only): the machine reloads onto it.
+    let import = import_file(dir.join("demo/character.glb"), &ImportOptions::default()).unwrap();
+    let skeleton = &import.skeletons[0].skeleton;
+    let clips: Vec<Clip> = ["Idle", "Walk", "Run"]
+        .iter()
+        .map(|name| {
+            let mut raw = import.clips.iter().find(|c| c.clip.name() == *name).unwrap().clip.to_raw();
+            raw.loop_mode = LoopMode::Repeat;
+            raw.build(skeleton.joint_count()).unwrap()
+        })
+        .collect();
+    let set: Vec<(&Clip, &[&str])> = clips[..2].iter().map(|c| (c, &[][..])).collect();
+    let smaller = MotionDatabase::build(skeleton, &set, &DatabaseSettings::default()).unwrap();
+    std::fs::write(&file, smaller.to_bytes()).unwrap();
+    let start = std::time::Instant::now();
+    while database_frames(&app, c) != Some(smaller.frame_count()) {
+        assert!(start.elapsed().as_secs() < 15, "the machine did not reload onto the rebuilt database");
+        run(&mut app, 1);
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    // A corrupted database: reported, the last good machine keeps playing.
+    let errors = collected::<tromotion_bevy::StateMachineErrorMessage>(&app).len();
+    let mut bytes = smaller.to_bytes();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 0x33;
+    std::fs::write(&file, bytes).unwrap();
+    let start = std::time::Instant::now();
+    while collected::<tromotion_bevy::StateMachineErrorMessage>(&app).len() == errors {
+        assert!(start.elapsed().as_secs() < 15, "no report of the corrupted database");
+        run(&mut app, 1);
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let report = collected::<tromotion_bevy::StateMachineErrorMessage>(&app)[errors].clone();
+    assert!(report.message.contains("checksum"), "{report:?}");
+    let before = local(&app, c).translation;
+    run(&mut app, 30);
+    assert_eq!(database_frames(&app, c), Some(smaller.frame_count()));
+    assert!(local(&app, c).translation.z > before.z + 0.3, "still walking on the last good database");
+    let _ = std::fs::remove_dir_all(&dir);
+}
