@@ -153,13 +153,10 @@ fn mocap_machine() -> Result<StateMachineAsset, String> {
     let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
     let import = import_file(assets.join(MODEL), &ImportOptions::default()).map_err(|e| e.to_string())?;
     let skeleton = &import.skeletons.first().ok_or("the demo has no skeleton")?.skeleton;
-    let joints = skeleton.joint_count();
     let mut clips: Vec<Clip> = Vec::new();
     for name in ["Idle", "Walk", "Run"] {
         let clip = import.clips.iter().find(|c| c.clip.name() == name).ok_or_else(|| format!("no clip {name}"))?;
-        let mut raw = clip.clip.to_raw();
-        raw.loop_mode = LoopMode::Repeat;
-        clips.push(raw.build(joints).map_err(|e| e.to_string())?);
+        clips.push(clip.clip.with_loop_mode(LoopMode::Repeat));
     }
     let mocap = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets/mocap");
     if !mocap.is_dir() {
@@ -322,10 +319,7 @@ fn matching_status(runtime: &TroMotionRuntime) -> Option<tromotion::state_machin
 
 /// The database of the base layer's motion-matching state.
 fn machine_database(runtime: &TroMotionRuntime) -> Option<Arc<MotionDatabase>> {
-    let status = matching_status(runtime)?;
-    // The status borrows the machine's database; the machine keeps it in an Arc we cannot reach,
-    // so a copy is made once for the timing at the end.
-    Some(Arc::new(status.database.clone()))
+    Some(matching_status(runtime)?.database.clone())
 }
 
 /// The searches the first character made, timed again on one core: accelerated
@@ -403,12 +397,20 @@ fn measure(
             }
         }
         // World joint positions: the largest step at a switch.
-        let joints: Vec<Vec3> = runtime.model_matrices().iter().map(|m| global.affine().transform_point3(m.w_axis.truncate())).collect();
-        if switched && steered.previous_joints.len() == joints.len() {
-            let step = joints.iter().zip(&steered.previous_joints).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
+        // (Into the character's own buffer: the measuring allocates nothing per frame.)
+        let model = runtime.model_matrices();
+        if steered.previous_joints.len() != model.len() {
+            steered.previous_joints = model.iter().map(|m| global.affine().transform_point3(m.w_axis.truncate())).collect();
+        }
+        let mut step = 0.0f32;
+        for (previous, m) in steered.previous_joints.iter_mut().zip(model) {
+            let now = global.affine().transform_point3(m.w_axis.truncate());
+            step = step.max(now.distance(*previous));
+            *previous = now;
+        }
+        if switched {
             metrics.switch_jump_max = metrics.switch_jump_max.max(step);
         }
-        steered.previous_joints = joints;
         let forward = global.rotation() * Vec3::Z;
         let turn = forward.x.atan2(forward.z) - steered.simulation.yaw_radians;
         let facing_error = (turn + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU) - std::f32::consts::PI;

@@ -18,25 +18,22 @@ const MACHINE: &str = r#"(
     ])],
 )"#;
 
+/// A database of the model's clips `names`, each made looping.
+fn cycles_database(model: &std::path::Path, names: &[&str]) -> MotionDatabase {
+    let import = import_file(model, &ImportOptions::default()).unwrap();
+    let clips: Vec<Clip> =
+        names.iter().map(|name| import.clips.iter().find(|c| c.clip.name() == *name).unwrap().clip.with_loop_mode(LoopMode::Repeat)).collect();
+    let set: Vec<(&Clip, &[&str])> = clips.iter().map(|c| (c, &[][..])).collect();
+    MotionDatabase::build(&import.skeletons[0].skeleton, &set, &DatabaseSettings::default()).unwrap()
+}
+
 /// The demo character, its locomotion database and the machine in a temporary assets folder.
 fn assets() -> std::path::PathBuf {
     let dir = temp_dir("motion_matching");
     let demo = dir.join("demo");
     std::fs::create_dir_all(&demo).unwrap();
     std::fs::copy(assets_dir().join("demo/character.glb"), demo.join("character.glb")).unwrap();
-    let import = import_file(demo.join("character.glb"), &ImportOptions::default()).unwrap();
-    let skeleton = &import.skeletons[0].skeleton;
-    let clips: Vec<Clip> = ["Idle", "Walk", "Run"]
-        .iter()
-        .map(|name| {
-            let mut raw = import.clips.iter().find(|c| c.clip.name() == *name).unwrap().clip.to_raw();
-            raw.loop_mode = LoopMode::Repeat;
-            raw.build(skeleton.joint_count()).unwrap()
-        })
-        .collect();
-    let set: Vec<(&Clip, &[&str])> = clips.iter().map(|c| (c, &[][..])).collect();
-    let database = MotionDatabase::build(skeleton, &set, &DatabaseSettings::default()).unwrap();
-    std::fs::write(demo.join("locomotion.mmdb"), database.to_bytes()).unwrap();
+    std::fs::write(demo.join("locomotion.mmdb"), cycles_database(&demo.join("character.glb"), &["Idle", "Walk", "Run"]).to_bytes()).unwrap();
     std::fs::write(demo.join("mm.sm.ron"), MACHINE).unwrap();
     dir
 }
@@ -123,18 +120,7 @@ fn editing_the_database_file_reloads_the_machine_and_a_broken_one_keeps_the_last
     run(&mut app, 10);
     assert_eq!(database_frames(&app, c), Some(225));
     // A rebuilt database (Idle and Walk only): the machine reloads onto it.
-    let import = import_file(dir.join("demo/character.glb"), &ImportOptions::default()).unwrap();
-    let skeleton = &import.skeletons[0].skeleton;
-    let clips: Vec<Clip> = ["Idle", "Walk", "Run"]
-        .iter()
-        .map(|name| {
-            let mut raw = import.clips.iter().find(|c| c.clip.name() == *name).unwrap().clip.to_raw();
-            raw.loop_mode = LoopMode::Repeat;
-            raw.build(skeleton.joint_count()).unwrap()
-        })
-        .collect();
-    let set: Vec<(&Clip, &[&str])> = clips[..2].iter().map(|c| (c, &[][..])).collect();
-    let smaller = MotionDatabase::build(skeleton, &set, &DatabaseSettings::default()).unwrap();
+    let smaller = cycles_database(&dir.join("demo/character.glb"), &["Idle", "Walk"]);
     std::fs::write(&file, smaller.to_bytes()).unwrap();
     let start = std::time::Instant::now();
     while database_frames(&app, c) != Some(smaller.frame_count()) {

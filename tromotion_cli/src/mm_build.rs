@@ -60,14 +60,7 @@ pub fn mm_build(request: &MmBuild) -> Result<String, String> {
         }
     }
     if request.looping {
-        clips = clips
-            .into_iter()
-            .map(|c| {
-                let mut raw = c.to_raw();
-                raw.loop_mode = LoopMode::Repeat;
-                raw.build(skeleton.joint_count()).map_err(|e| e.to_string())
-            })
-            .collect::<Result<_, _>>()?;
+        clips = clips.iter().map(|c| c.with_loop_mode(LoopMode::Repeat)).collect();
     }
     let tags: Vec<&str> = request.tags.iter().map(String::as_str).collect();
     let set: Vec<(&Clip, &[&str])> = clips.iter().map(|c| (c, tags.as_slice())).collect();

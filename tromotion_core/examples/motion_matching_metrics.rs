@@ -60,9 +60,7 @@ fn run() -> Result<(), String> {
     let mut tags: Vec<&str> = Vec::new();
     for name in ["Idle", "Walk", "Run"] {
         let clip = import.clips.iter().find(|c| c.clip.name() == name).ok_or_else(|| format!("the demo has no clip '{name}'"))?;
-        let mut raw = clip.clip.to_raw();
-        raw.loop_mode = LoopMode::Repeat;
-        clips.push(raw.build(joints).map_err(|e| e.to_string())?);
+        clips.push(clip.clip.with_loop_mode(LoopMode::Repeat));
         tags.push("demo");
     }
     let mocap = root.join("../shared/assets/mocap");

@@ -20,14 +20,8 @@ struct Demo {
 fn demo() -> Demo {
     let import = import_file::<GlamBackend>(support::demo_character(), &ImportOptions::default()).unwrap();
     let skeleton = import.skeletons[0].skeleton.clone();
-    let clips: Vec<Clip> = ["Idle", "Walk", "Run"]
-        .iter()
-        .map(|name| {
-            let mut raw = import.clips.iter().find(|c| c.clip.name() == *name).unwrap().clip.to_raw();
-            raw.loop_mode = LoopMode::Repeat;
-            raw.build(skeleton.joint_count()).unwrap()
-        })
-        .collect();
+    let all: Vec<Clip> = import.clips.iter().map(|c| c.clip.clone()).collect();
+    let clips = support::demo_cycles(&all);
     let tags: [&[&str]; 3] = [&["idle"], &["locomotion"], &["locomotion"]];
     let set: Vec<(&Clip, &[&str])> = clips.iter().zip(tags).collect();
     let database = MotionDatabase::build(&skeleton, &set, &DatabaseSettings::default()).unwrap();

@@ -72,14 +72,34 @@ fn machine(demo: &Demo) -> StateMachine {
     StateMachine::from_ron_with_databases(MACHINE, "mm.sm.ron", &demo.skeleton, &demo.clips, &[("locomotion", demo.database.clone())]).unwrap()
 }
 
+/// The demo machine playing on one character: instance, scratch, the pose.
+struct Played {
+    machine: StateMachine,
+    instance: StateMachineInstance,
+    context: StateMachineContext,
+    events: EventBuffer,
+    pose: Vec<JointTransform>,
+}
+
+impl Played {
+    fn new(demo: &Demo) -> Self {
+        let machine = machine(demo);
+        let (instance, context) = (StateMachineInstance::new(&machine), StateMachineContext::new(&machine, &demo.skeleton));
+        Self { machine, instance, context, events: EventBuffer::default(), pose: demo.skeleton.rest_pose().to_vec() }
+    }
+    /// One update and evaluate; the root motion.
+    fn step(&mut self, skeleton: &Skeleton, dt: f32) -> tromotion_core::root_motion::RootMotion {
+        self.events.clear();
+        let motion = self.instance.update(&self.machine, skeleton, dt, &mut self.events);
+        self.instance.evaluate(&self.machine, skeleton, &mut self.context, &mut self.pose).unwrap();
+        motion
+    }
+}
+
 #[test]
 fn the_base_layer_plays_what_the_controller_plays_and_the_wave_goes_on_top() {
     let demo = demo();
-    let machine = machine(&demo);
-    let mut instance = StateMachineInstance::new(&machine);
-    let mut context = StateMachineContext::new(&machine, &demo.skeleton);
-    let mut events = EventBuffer::default();
-    let mut pose = demo.skeleton.rest_pose().to_vec();
+    let mut played = Played::new(&demo);
     // The controller, in the world, with the same settings: its character
     // frame is the machine's (the input rotated by the character's yaw).
     let mut controller =
@@ -102,12 +122,12 @@ fn the_base_layer_plays_what_the_controller_plays_and_the_wave_goes_on_top() {
         let world = [0.0f32, speed];
         let (s, c) = yaw.sin_cos();
         let local = [world[0] * c - world[1] * s, world[0] * s + world[1] * c];
-        instance.set_float(&machine, "vx", local[0]).unwrap();
-        instance.set_float(&machine, "vz", local[1]).unwrap();
-        instance.set_bool(&machine, "waving", (300..420).contains(&frame)).unwrap();
-        events.clear();
-        let motion = instance.update(&machine, &demo.skeleton, dt, &mut events);
-        instance.evaluate(&machine, &demo.skeleton, &mut context, &mut pose).unwrap();
+        let Played { machine, instance, .. } = &mut played;
+        instance.set_float(machine, "vx", local[0]).unwrap();
+        instance.set_float(machine, "vz", local[1]).unwrap();
+        instance.set_bool(machine, "waving", (300..420).contains(&frame)).unwrap();
+        let motion = played.step(&demo.skeleton, dt);
+        let pose = &played.pose;
         let [dx, _, dz] = motion.translation.to_array();
         position = [position[0] + dx * c + dz * s, position[1] - dx * s + dz * c];
         yaw += motion.yaw_radians();
@@ -126,12 +146,13 @@ fn the_base_layer_plays_what_the_controller_plays_and_the_wave_goes_on_top() {
     }
     assert!(worst < 1e-3, "machine vs controller pose differ by {worst}");
     // What tools read: the state's database, frame and counters.
-    let status = instance.motion_matching(&machine, 0).expect("the base layer plays motion matching");
+    let Played { machine, instance, .. } = &played;
+    let status = instance.motion_matching(machine, 0).expect("the base layer plays motion matching");
     assert_eq!(status.database.frame_count(), demo.database.frame_count());
     assert_eq!(status.stats.frames, 480);
     assert!(status.stats.switches >= 2 && status.stats.searches > 40, "{:?}", status.stats);
     assert_eq!(status.desired.len(), 3);
-    assert!(instance.motion_matching(&machine, 1).is_none());
+    assert!(instance.motion_matching(machine, 1).is_none());
     let gap = ((position[0] - controller.character_xz[0]).powi(2) + (position[1] - controller.character_xz[1]).powi(2)).sqrt();
     assert!(gap < 0.02, "machine root {position:?} vs controller {:?}", controller.character_xz);
     assert!(position[1] > 6.0, "the machine's root motion walked and ran forward: {position:?}");
@@ -141,22 +162,17 @@ fn the_base_layer_plays_what_the_controller_plays_and_the_wave_goes_on_top() {
 #[test]
 fn a_clip_state_fades_in_and_back_to_motion_matching() {
     let demo = demo();
-    let machine = machine(&demo);
-    let mut instance = StateMachineInstance::new(&machine);
-    let mut context = StateMachineContext::new(&machine, &demo.skeleton);
-    let mut events = EventBuffer::default();
-    let mut pose = demo.skeleton.rest_pose().to_vec();
-    instance.set_float(&machine, "vz", 1.4).unwrap();
+    let mut played = Played::new(&demo);
+    played.instance.set_float(&played.machine, "vz", 1.4).unwrap();
     let mut states = Vec::new();
     let mut previous: Option<Vec<JointTransform>> = None;
     let mut largest = 0.0f32;
     for frame in 0..240 {
         if frame == 60 {
-            instance.set_trigger(&machine, "jump").unwrap();
+            played.instance.set_trigger(&played.machine, "jump").unwrap();
         }
-        events.clear();
-        instance.update(&machine, &demo.skeleton, 1.0 / 60.0, &mut events);
-        instance.evaluate(&machine, &demo.skeleton, &mut context, &mut pose).unwrap();
+        played.step(&demo.skeleton, 1.0 / 60.0);
+        let pose = &played.pose;
         assert!(pose.iter().all(|p| p.is_finite()));
         if let Some(p) = &previous {
             for (a, b) in pose.iter().zip(p).skip(2) {
@@ -164,7 +180,7 @@ fn a_clip_state_fades_in_and_back_to_motion_matching() {
             }
         }
         previous = Some(pose.clone());
-        states.push(machine.state_name(0, instance.layer_status(0).unwrap().state).unwrap().to_owned());
+        states.push(played.machine.state_name(0, played.instance.layer_status(0).unwrap().state).unwrap().to_owned());
     }
     assert_eq!(states[30], "Locomotion");
     assert_eq!(states[90], "Jump");

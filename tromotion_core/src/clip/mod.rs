@@ -414,6 +414,11 @@ impl<M: MathBackend> Clip<M> {
     pub fn loop_mode(&self) -> LoopMode {
         self.loop_mode
     }
+    /// A copy that loops as `mode` says (e.g. a glTF walk cycle, `Once` as
+    /// imported, made `Repeat` for a state machine or a motion database).
+    pub fn with_loop_mode(&self, mode: LoopMode) -> Self {
+        Self { id: next_clip_id(), loop_mode: mode, ..self.clone() }
+    }
     /// Bytes this value occupies, counting `Vec` capacities: the inline
     /// struct plus the heap arrays (key times, vec3 and quaternion values,
     /// track headers, events, float curves and the name).

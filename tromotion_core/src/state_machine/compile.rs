@@ -630,13 +630,11 @@ impl<M: MathBackend> StateMachine<M> {
                                 // A clip the database searched all through was built looping.
                                 let looping = c.excluded_end == 0;
                                 let clip = &own_clips[i];
-                                if looping && clip.loop_mode() == crate::sampling::LoopMode::Once {
-                                    let mut raw = clip.to_raw();
-                                    raw.loop_mode = crate::sampling::LoopMode::Repeat;
-                                    db_clips.push(raw.build(skeleton.joint_count()).map_err(|source| StateMachineError::Clip { context: sctx.clone(), source })?);
+                                db_clips.push(if looping && clip.loop_mode() == crate::sampling::LoopMode::Once {
+                                    clip.with_loop_mode(crate::sampling::LoopMode::Repeat)
                                 } else {
-                                    db_clips.push(clip.clone());
-                                }
+                                    clip.clone()
+                                });
                             }
                             let velocity_x = lookup_var(&m.velocity_x, "Float", &sctx)?;
                             let velocity_z = lookup_var(&m.velocity_z, "Float", &sctx)?;

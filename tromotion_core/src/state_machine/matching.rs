@@ -160,8 +160,8 @@ pub(crate) fn advance_matching<M: MathBackend>(
 /// drawing ([`crate::state_machine::StateMachineInstance::motion_matching`]).
 #[derive(Clone, Copy, Debug)]
 pub struct MotionMatchingStatus<'a> {
-    /// The database searched.
-    pub database: &'a MotionDatabase,
+    /// The database searched (shared: clone the `Arc` to keep it).
+    pub database: &'a Arc<MotionDatabase>,
     /// The database frame playing.
     pub frame: usize,
     /// The database clip playing and its time (seconds).

@@ -180,18 +180,16 @@ pub fn walk_metrics(a: &Skeleton, clip: &Clip, b: &Skeleton, map: &RetargetMap, 
     m
 }
 
+/// The demo character's Idle, Walk and Run, made looping.
+pub fn demo_cycles(clips: &[Clip]) -> Vec<Clip> {
+    ["Idle", "Walk", "Run"].iter().map(|name| clips.iter().find(|c| c.name() == *name).unwrap().with_loop_mode(LoopMode::Repeat)).collect()
+}
+
 /// The demo character's Idle, Walk and Run made looping, and a motion
 /// database of them (default settings, no tags).
 pub fn demo_locomotion(skeleton: &Skeleton, clips: &[Clip]) -> (Vec<Clip>, tromotion_core::motion_matching::MotionDatabase) {
     use tromotion_core::motion_matching::{DatabaseSettings, MotionDatabase};
-    let looped: Vec<Clip> = ["Idle", "Walk", "Run"]
-        .iter()
-        .map(|name| {
-            let mut raw = clips.iter().find(|c| c.name() == *name).unwrap().to_raw();
-            raw.loop_mode = LoopMode::Repeat;
-            raw.build(skeleton.joint_count()).unwrap()
-        })
-        .collect();
+    let looped = demo_cycles(clips);
     let set: Vec<(&Clip, &[&str])> = looped.iter().map(|c| (c, &[][..])).collect();
     let database = MotionDatabase::build(skeleton, &set, &DatabaseSettings::default()).unwrap();
     (looped, database)
