@@ -86,7 +86,7 @@ fn compressed_machine_follows_the_exact_one_within_the_bound() {
     assert!(moved > 0.1, "the machine did not animate ({moved} m)");
     assert!(worst <= 2.0 * bound, "compressed machine is {worst} m from the exact one, more than twice the clips' bound {bound}");
     // Back to exact clips (with a new context): the exact machine's pose, bit for bit.
-    compressed.use_exact_clips();
+    compressed.use_exact_clips().unwrap();
     assert!(!compressed.uses_compressed_clips());
     let mut cb = StateMachineContext::new(&compressed, &skeleton);
     b.evaluate(&compressed, &skeleton, &mut cb, &mut pb).unwrap();
@@ -108,4 +108,57 @@ fn compressed_clips_from_elsewhere_must_match_the_machine() {
     assert!(err.contains("compressed clips for a machine that plays"), "{err}");
     machine.set_compressed_clips(compressed).unwrap();
     assert!(machine.uses_compressed_clips());
+}
+
+/// Total bytes of a machine's exact and compressed clips.
+fn clip_bytes(machine: &StateMachine) -> usize {
+    machine.clips().iter().map(Clip::memory_bytes).sum::<usize>() + machine.compressed_clips().map(CompressedClip::memory_bytes).sum::<usize>()
+}
+
+#[test]
+fn dropping_the_exact_tracks_keeps_poses_events_and_root_motion() {
+    let (skeleton, exact) = demo_machine();
+    let mut kept = exact.clone();
+    kept.compress_clips(&skeleton, &CompressionSettings::default()).unwrap();
+    let mut dropped = kept.clone();
+    let before = clip_bytes(&dropped);
+    let freed = dropped.drop_exact_tracks();
+    let after = clip_bytes(&dropped);
+    println!("clips: {} bytes exact only, {before} exact + compressed, {after} after dropping ({freed} freed)", clip_bytes(&exact));
+    assert_eq!(before - after, freed);
+    assert!(after < clip_bytes(&exact), "the machine on compressed clips ({after} B) must be smaller than on exact clips ({} B)", clip_bytes(&exact));
+    // Durations, events and curves are untouched.
+    for (a, b) in kept.clips().iter().zip(dropped.clips()) {
+        assert_eq!((a.name(), a.duration_seconds(), a.events(), a.curves()), (b.name(), b.duration_seconds(), b.events(), b.curves()));
+    }
+    // Exact playback is refused now, and so is compressing again.
+    assert_eq!(dropped.use_exact_clips(), Err(ExactTracksDropped));
+    assert!(dropped.compress_clips(&skeleton, &CompressionSettings::default()).is_err());
+    // Same poses, events and root motion, frame for frame.
+    let (mut a, mut b) = (StateMachineInstance::new(&kept), StateMachineInstance::new(&dropped));
+    let (mut ca, mut cb) = (StateMachineContext::new(&kept, &skeleton), StateMachineContext::new(&dropped, &skeleton));
+    let (mut pa, mut pb) = (skeleton.rest_pose().to_vec(), skeleton.rest_pose().to_vec());
+    let (mut ea, mut eb) = (EventBuffer::with_capacity(64), EventBuffer::with_capacity(64));
+    let mut travelled = 0.0f32;
+    for frame in 0..600 {
+        let speed = [0.0, 1.4, 2.5, 3.5, 0.7][frame / 120];
+        ea.clear();
+        eb.clear();
+        let mut motions = Vec::new();
+        for (inst, machine, events) in [(&mut a, &kept, &mut ea), (&mut b, &dropped, &mut eb)] {
+            inst.set_float(machine, "speed", speed).unwrap();
+            inst.set_bool(machine, "waving", (200..420).contains(&frame)).unwrap();
+            if frame % 150 == 75 {
+                inst.set_trigger(machine, "jump").unwrap();
+            }
+            motions.push(inst.update(machine, &skeleton, 1.0 / 60.0, events));
+        }
+        assert_eq!(motions[0], motions[1], "root motion differs at frame {frame}");
+        travelled += motions[0].translation.length();
+        assert_eq!(ea.events(), eb.events(), "events differ at frame {frame}");
+        a.evaluate(&kept, &skeleton, &mut ca, &mut pa).unwrap();
+        b.evaluate(&dropped, &skeleton, &mut cb, &mut pb).unwrap();
+        assert_eq!(pa, pb, "pose differs at frame {frame}");
+    }
+    assert!(travelled > 1.0, "the machine did not move ({travelled} m)");
 }

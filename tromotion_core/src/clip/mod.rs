@@ -439,6 +439,67 @@ impl<M: MathBackend> Clip<M> {
             + self.curves.capacity() * size_of::<FloatCurve>()
             + self.curves.iter().map(|c| c.heap_bytes() + arc_str(c.name())).sum::<usize>()
     }
+    /// This clip with the pose tracks of every joint `keep` refuses cut to
+    /// their first key: the same track headers in the same order (so track
+    /// indices cached elsewhere, e.g. [`crate::ClipRootMotion`]'s, stay
+    /// valid), events, curves, duration and loop mode, but a constant pose
+    /// for those joints. For a clip whose poses are sampled from another
+    /// form (a compressed clip, see
+    /// [`crate::state_machine::StateMachine::drop_exact_tracks`]) whose
+    /// timing, events and root motion still come from this one.
+    pub(crate) fn with_tracks_cut(&self, keep: impl Fn(usize) -> bool) -> Self {
+        // Time ranges are shared between tracks with equal keys: each copied once.
+        struct Cut<'a> {
+            old_times: &'a [f32],
+            times: Vec<f32>,
+            copied: Vec<((u32, u32), u32)>,
+        }
+        impl Cut<'_> {
+            fn tracks<V: Copy>(&mut self, headers: &[TrackHeader], values: &[V], out: &mut Vec<V>, keep: &impl Fn(usize) -> bool) -> Vec<TrackHeader> {
+                let mut result = Vec::with_capacity(headers.len());
+                for h in headers {
+                    let key_count = if keep(h.joint as usize) { h.key_count } else { h.key_count.min(1) };
+                    let range = (h.first_time, key_count);
+                    let first_time = match self.copied.iter().find(|(r, _)| *r == range) {
+                        Some(&(_, start)) => start,
+                        None => {
+                            let start = self.times.len() as u32;
+                            self.times.extend_from_slice(&self.old_times[h.first_time as usize..(h.first_time + key_count) as usize]);
+                            self.copied.push((range, start));
+                            start
+                        }
+                    };
+                    let first_value = out.len() as u32;
+                    let n = key_count as usize * h.interpolation.values_per_key();
+                    out.extend_from_slice(&values[h.first_value as usize..h.first_value as usize + n]);
+                    result.push(TrackHeader { first_time, key_count, first_value, ..*h });
+                }
+                result
+            }
+        }
+        let mut cut = Cut { old_times: &self.times, times: Vec::new(), copied: Vec::new() };
+        let (mut vec3_values, mut quat_values) = (Vec::new(), Vec::new());
+        let translations = cut.tracks(&self.translations, &self.vec3_values, &mut vec3_values, &keep);
+        let scales = cut.tracks(&self.scales, &self.vec3_values, &mut vec3_values, &keep);
+        let rotations = cut.tracks(&self.rotations, &self.quat_values, &mut quat_values, &keep);
+        Self {
+            id: next_clip_id(),
+            name: self.name.clone(),
+            duration_seconds: self.duration_seconds,
+            joint_count: self.joint_count,
+            times: cut.times,
+            vec3_values,
+            quat_values,
+            translations,
+            rotations,
+            scales,
+            events: self.events.clone(),
+            curves: self.curves.clone(),
+            additive: self.additive,
+            loop_mode: self.loop_mode,
+        }
+    }
+
     /// The editable form of this clip.
     pub fn to_raw(&self) -> RawClip<M> {
         fn unpack<V: Copy>(headers: &[TrackHeader], times: &[f32], values: &[V]) -> Vec<RawTrack<V>> {

@@ -59,6 +59,11 @@ pub enum CompressError {
     /// Sampling the source failed (a non-finite pose value).
     #[error("sampling the source clip failed: {0}")]
     Job(#[from] JobError),
+    /// A state machine whose exact pose tracks were dropped
+    /// ([`crate::state_machine::StateMachine::drop_exact_tracks`]) has
+    /// nothing left to compress: compile it again from its clips first.
+    #[error("the state machine's exact pose tracks were dropped (drop_exact_tracks); compile it again from its clips to compress them")]
+    ExactTracksDropped,
 }
 
 /// What [`compress_clip`] did and what it measured.

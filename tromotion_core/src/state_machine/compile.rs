@@ -349,6 +349,8 @@ pub struct StateMachine<M: MathBackend = GlamBackend> {
     pub(crate) compressed: Vec<Option<CompressedClip>>,
     /// Per compressed clip: which properties of each joint it stores.
     pub(crate) compressed_bits: Vec<Vec<u8>>,
+    /// [`StateMachine::drop_exact_tracks`] cut the compressed clips' exact tracks.
+    pub(crate) exact_tracks_dropped: bool,
     /// Sync marker names, by id.
     pub(crate) marker_names: Vec<Arc<str>>,
     /// Motion-matching states (each instance plays each in its own slot).
@@ -833,6 +835,7 @@ impl<M: MathBackend> StateMachine<M> {
             clips: own_clips,
             compressed: Vec::new(),
             compressed_bits: Vec::new(),
+            exact_tracks_dropped: false,
             matched_count: matched_count as usize,
             warnings: warnings.clone(),
         };

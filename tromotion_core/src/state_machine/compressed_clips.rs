@@ -1,6 +1,6 @@
 //! A state machine playing compressed clips: [`StateMachine::compress_clips`].
 
-use super::compile::{assign_cursor_slots, StateMachine};
+use super::compile::{assign_cursor_slots, MotionRt, StateMachine};
 use crate::accumulate::compressed_track_bits;
 use crate::compress::{compress_clip_with_shells, CompressError, CompressedClip, CompressionReport, CompressionSettings};
 use crate::math::MathBackend;
@@ -39,6 +39,9 @@ impl<M: MathBackend> StateMachine<M> {
         settings: &CompressionSettings,
         shells: &[f32],
     ) -> Result<Vec<CompressionReport>, CompressError> {
+        if self.exact_tracks_dropped {
+            return Err(CompressError::ExactTracksDropped);
+        }
         let mut compressed = Vec::with_capacity(self.clips.len());
         let mut reports = Vec::with_capacity(self.clips.len());
         for clip in &self.clips {
@@ -71,6 +74,9 @@ impl<M: MathBackend> StateMachine<M> {
                 ));
             }
         }
+        if self.exact_tracks_dropped {
+            return Err("the machine's exact tracks were dropped (drop_exact_tracks): compile it again to give it other compressed clips".into());
+        }
         self.use_compressed_clips(clips.into_iter().map(Some).collect());
         Ok(())
     }
@@ -94,8 +100,45 @@ impl<M: MathBackend> StateMachine<M> {
 
     /// Goes back to sampling the exact clips (exact playback, tests); make
     /// new contexts after it, as after [`StateMachine::compress_clips`].
-    pub fn use_exact_clips(&mut self) {
+    /// Refused (nothing changes) after [`StateMachine::drop_exact_tracks`]:
+    /// the exact poses are gone; compile the machine again for them.
+    pub fn use_exact_clips(&mut self) -> Result<(), ExactTracksDropped> {
+        if self.exact_tracks_dropped {
+            return Err(ExactTracksDropped);
+        }
         self.use_compressed_clips(Vec::new());
+        Ok(())
+    }
+
+    /// Frees the exact pose keys of every clip the machine samples from a
+    /// compressed form (after [`StateMachine::compress_clips`] or
+    /// [`StateMachine::set_compressed_clips`]), so the machine holds the
+    /// compressed clips instead of both. What the machine still reads from
+    /// the exact clips stays: durations, events, float curves, sync markers,
+    /// and every track of the joints root motion is taken from. The other
+    /// tracks keep their first key only (so [`StateMachine::clips`] then
+    /// samples to a still pose on those joints). Clips kept exact (their
+    /// compression missed the bound) keep everything. Returns the bytes
+    /// freed. Afterwards [`StateMachine::use_exact_clips`] is refused.
+    pub fn drop_exact_tracks(&mut self) -> usize {
+        let mut roots: Vec<usize> = Vec::new();
+        for state in self.layers.iter().flat_map(|l| l.states.iter()) {
+            match &state.motion {
+                MotionRt::Clip { montage, .. } => roots.extend(montage.root_joint),
+                MotionRt::BlendSpace { motions, .. } => roots.extend(motions.iter().map(|m| m.joint)),
+                MotionRt::Empty | MotionRt::Matching(_) => {}
+            }
+        }
+        let mut freed = 0;
+        for (clip, compressed) in self.clips.iter_mut().zip(&self.compressed) {
+            if compressed.is_some() {
+                let cut = clip.with_tracks_cut(|joint| roots.contains(&joint));
+                freed += clip.memory_bytes().saturating_sub(cut.memory_bytes());
+                *clip = cut;
+            }
+        }
+        self.exact_tracks_dropped = freed > 0 || self.exact_tracks_dropped;
+        freed
     }
 
     /// True when poses are sampled from compressed clips.
@@ -108,3 +151,10 @@ impl<M: MathBackend> StateMachine<M> {
         self.compressed.iter().flatten()
     }
 }
+
+/// [`StateMachine::use_exact_clips`] after [`StateMachine::drop_exact_tracks`]:
+/// the exact pose keys are gone. Compile the machine again from its clips to
+/// play them exactly.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("the machine's exact pose tracks were dropped (drop_exact_tracks); compile the machine again to play its clips exactly")]
+pub struct ExactTracksDropped;

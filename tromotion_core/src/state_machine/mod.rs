@@ -33,6 +33,7 @@ mod variables;
 
 pub use compile::{EventNames, StateMachine, StateMachineError, StateMachineWarning, ValidationReport, VariableId};
 pub use clip_player::{CLIP_PLAYER_FADE_SECONDS, CLIP_VARIABLE};
+pub use compressed_clips::ExactTracksDropped;
 pub use curves::CurveBinding;
 pub use definition::*;
 pub use evaluate::StateMachineContext;
