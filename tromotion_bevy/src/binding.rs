@@ -21,28 +21,44 @@ use tromotion_core::compress::CompressionSettings;
 use tromotion_core::state_machine::StateMachine;
 
 /// (machine, glTF, skin, retarget source glTF and skin).
-pub(crate) type MachineKey = (AssetId<StateMachineAsset>, AssetId<TroMotionGltf>, usize, Option<(AssetId<TroMotionGltf>, usize, bool)>);
+pub type MachineKey = (AssetId<StateMachineAsset>, AssetId<TroMotionGltf>, usize, Option<(AssetId<TroMotionGltf>, usize, bool)>);
 
 /// Compiled state machines, shared by every character with the same
 /// (machine, glTF, skin, retarget source).
 #[derive(Resource, Default)]
 pub struct MachineCache {
     pub(crate) machines: HashMap<MachineKey, Result<Arc<StateMachine>, String>>,
-    /// With `Some`, every machine compiled from now on samples compressed
-    /// clips ([`StateMachine::compress_clips_with_shells`], shells at each
-    /// joint's farthest skinned vertex): set by
-    /// [`crate::TroMotionPlugin::compressed_clips`].
+    /// With `Some`, the clips of every machine compiled from now on are
+    /// compressed in the background ([`StateMachine::compress_clips_with_shells`],
+    /// shells at each joint's farthest skinned vertex; see
+    /// [`crate::compression`]): set by [`crate::TroMotionPlugin::compressed_clips`].
     pub compression: Option<CompressionSettings>,
+    /// Machines whose clips are being compressed.
+    pub(crate) compressing: HashMap<MachineKey, crate::compression::Compressing>,
 }
 
 impl MachineCache {
+    /// True while a compression, finished or running, has not been
+    /// collected yet ([`crate::compression::finish_clip_compression`]
+    /// collects them the frame after they finish).
+    pub fn compression_pending(&self) -> bool {
+        !self.compressing.is_empty()
+    }
+    /// True while some machine's clips are still being compressed on the
+    /// async compute pool (its characters play the exact clips until the
+    /// frame after it finishes). For tools and tests that wait for it.
+    pub fn compression_running(&self) -> bool {
+        self.compressing.values().any(|c| !c.task.is_finished())
+    }
     /// Forgets every compiled version of `machine` (it was edited).
     pub(crate) fn forget(&mut self, machine: AssetId<StateMachineAsset>) {
         self.machines.retain(|k, _| k.0 != machine);
+        self.compressing.retain(|k, _| k.0 != machine);
     }
     /// Forgets every machine compiled for `gltf` (it was reloaded).
     pub(crate) fn forget_gltf(&mut self, gltf: AssetId<TroMotionGltf>) {
         self.machines.retain(|k, _| k.1 != gltf && k.3.is_none_or(|s| s.0 != gltf));
+        self.compressing.retain(|k, _| k.1 != gltf && k.3.is_none_or(|s| s.0 != gltf));
     }
     /// Compiles (or reuses) the machine for a skin.
     pub(crate) fn get(
@@ -54,11 +70,12 @@ impl MachineCache {
         skin: usize,
         source: Option<(AssetId<TroMotionGltf>, &TroMotionGltf, usize, bool)>,
     ) -> Result<Arc<StateMachine>, String> {
-        let compression = self.compression;
-        // Failures are cached too, so a broken machine is not recompiled every frame.
-        self.machines
-            .entry((machine_id, gltf_id, skin, source.map(|(id, _, s, align)| (id, s, align))))
-            .or_insert_with(|| {
+        let key = (machine_id, gltf_id, skin, source.map(|(id, _, s, align)| (id, s, align)));
+        if let Some(known) = self.machines.get(&key) {
+            // Failures are cached too, so a broken machine is not recompiled every frame.
+            return known.clone();
+        }
+        let compiled = (|| {
                 let skeleton = gltf.skeletons.get(skin).ok_or_else(|| format!("the glTF has {} skins; skin {skin} does not exist", gltf.skeletons.len()))?;
                 let databases: Vec<(&str, Arc<tromotion_core::motion_matching::MotionDatabase>)> = machine.databases.iter().map(|(n, d)| (n.as_str(), d.clone())).collect();
                 let own = &gltf.clips[skin];
@@ -81,22 +98,23 @@ impl MachineCache {
                     }
                 }
                 .map_err(|e| format!("{}: {e}", machine.path))?;
-                let mut compiled = compiled;
-                if let Some(settings) = &compression {
-                    // Shells at the farthest skinned vertex, so the bound holds on the mesh.
-                    let shells = tromotion_core::gltf::shell_distances(&gltf.import, skin, settings.shell_distance_m).map_err(|e| format!("{}: compressing clips: {e}", machine.path))?;
-                    let reports = compiled.compress_clips_with_shells(skeleton, settings, &shells).map_err(|e| format!("{}: compressing clips: {e}", machine.path))?;
-                    let kept: Vec<&str> = reports.iter().enumerate().filter(|&(i, _)| compiled.compressed_clip(i).is_none()).map(|(_, r)| r.clip.as_str()).collect();
-                    if !kept.is_empty() {
-                        bevy::log::info!("{}: clips kept exact (compression missed the bound or grew): {}", machine.path, kept.join(", "));
-                    }
-                }
                 for w in compiled.warnings() {
                     warn!("{}: {w}", machine.path);
                 }
                 Ok(Arc::new(compiled))
-            })
-            .clone()
+            })();
+        if let (Ok(exact), Some(settings)) = (&compiled, self.compression) {
+            // Shells at the farthest skinned vertex, so the bound holds on the mesh.
+            match tromotion_core::gltf::shell_distances(&gltf.import, skin, settings.shell_distance_m) {
+                Ok(shells) => {
+                    let skeleton = gltf.skeletons[skin].clone();
+                    self.compressing.insert(key, crate::compression::start(exact.clone(), skeleton, shells, settings, machine.path.clone()));
+                }
+                Err(e) => warn!("{}: clips not compressed: {e}", machine.path),
+            }
+        }
+        self.machines.insert(key, compiled.clone());
+        compiled
     }
 }
 

@@ -9,10 +9,9 @@ use crate::binding::MachineCache;
 use crate::events::{StateMachineErrorMessage, StateMachineReloaded};
 use bevy::asset::{AssetEvent, AssetLoadFailedEvent, Assets};
 use bevy::ecs::prelude::*;
-use bevy::log::{error, info, warn};
+use bevy::log::{error, info};
 use crate::runtime::TroMotionRuntime;
 use tromotion_core::character::CharacterDriver;
-use tromotion_core::state_machine::{StateMachineContext, StateMachineInstance};
 
 /// Rebinds characters to edited machines; reports failed reloads.
 #[allow(clippy::too_many_arguments)]
@@ -76,18 +75,10 @@ pub fn reload_state_machines(
             let Some(mut runtime) = runtime else { continue };
             match cache.get(id, asset, gltf_id, gltf, skin, source) {
                 Ok(machine) => {
-                    let character = &mut runtime.character;
-                    let CharacterDriver::StateMachine { machine: old, instance, context } = character.driver() else { continue };
-                    let snapshot = instance.snapshot(old, Some(context));
-                    let mut context = StateMachineContext::new(&machine, character.skeleton());
-                    // A snapshot of a running instance is always valid; were it
-                    // not, the new machine starts from its initial states.
-                    let instance = StateMachineInstance::restore(&machine, &snapshot, Some(&mut context)).unwrap_or_else(|e| {
-                        warn!("character {entity}: {e}; the reloaded machine starts from its initial states");
-                        context = StateMachineContext::new(&machine, character.skeleton());
-                        StateMachineInstance::new(&machine)
-                    });
-                    character.set_driver(CharacterDriver::StateMachine { machine: machine.clone(), instance, context });
+                    if !matches!(runtime.character.driver(), CharacterDriver::StateMachine { .. }) {
+                        continue;
+                    }
+                    crate::compression::swap_machine(entity, &mut runtime.character, &machine);
                     animator.compiled = Some(machine);
                     swapped += 1;
                 }

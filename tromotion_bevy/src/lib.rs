@@ -85,6 +85,7 @@ mod binding;
 #[cfg(feature = "debug_draw")]
 mod debug_draw;
 mod events;
+pub mod compression;
 mod hot_reload;
 mod ik;
 mod lod;
@@ -173,21 +174,27 @@ pub enum TroMotionSystems {
 pub struct TroMotionPlugin {
     /// The schedule TroMotion's systems run in.
     pub schedule: InternedScheduleLabel,
-    /// With `Some`, state machines sample compressed clips
-    /// ([`tromotion_core::compress`]): each machine's clips are compressed
-    /// when it is compiled for a model (once per machine, model and skin;
-    /// again after a hot reload), with shells at each joint's farthest
-    /// skinned vertex, so the bound holds on the mesh. A clip whose
-    /// compression misses the bound or grows stays exact. Off by default:
-    /// compressed clips take a fraction of the memory but sample slower
-    /// than exact ones today (BENCHMARKS.md), and compiling takes longer
-    /// (milliseconds to seconds per clip).
+    /// With `Some` (the default: [`CompressionSettings::default`], 0.01 cm
+    /// at 3 cm shells), state machines sample compressed clips
+    /// ([`tromotion_core::compress`]). Each machine is compiled on exact
+    /// clips, characters bind to it at once, and its clips are compressed
+    /// on the async compute pool (once per machine, model and skin; again
+    /// after a hot reload), with shells at each joint's farthest skinned
+    /// vertex so the bound holds on the mesh. When that finishes, every
+    /// character moves to the compressed machine, keeping its state, and
+    /// the machine frees the exact pose keys
+    /// ([`tromotion_core::state_machine::StateMachine::drop_exact_tracks`]).
+    /// A clip whose compression misses the bound or grows stays exact
+    /// ([`compression`]). `None`: exact clips (exact playback, tests
+    /// comparing poses bit for bit, editing tools).
+    ///
+    /// [`CompressionSettings::default`]: tromotion_core::compress::CompressionSettings::default
     pub compressed_clips: Option<tromotion_core::compress::CompressionSettings>,
 }
 
 impl Default for TroMotionPlugin {
     fn default() -> Self {
-        Self { schedule: PostUpdate.intern(), compressed_clips: None }
+        Self { schedule: PostUpdate.intern(), compressed_clips: Some(Default::default()) }
     }
 }
 
@@ -200,6 +207,12 @@ impl TroMotionPlugin {
     /// [`TroMotionPlugin::compressed_clips`]).
     pub fn with_compressed_clips(mut self, settings: tromotion_core::compress::CompressionSettings) -> Self {
         self.compressed_clips = Some(settings);
+        self
+    }
+    /// State machines on exact clips (no compression; see
+    /// [`TroMotionPlugin::compressed_clips`]).
+    pub fn with_exact_clips(mut self) -> Self {
+        self.compressed_clips = None;
         self
     }
 }
@@ -252,6 +265,7 @@ impl Plugin for TroMotionPlugin {
                 // systems (each system that runs costs a task wake-up).
                 (
                     reload_state_machines.run_if(on_message::<AssetEvent<StateMachineAsset>>.or_eager(on_message::<AssetEvent<TroMotionGltf>>).or_eager(on_message::<AssetLoadFailedEvent<StateMachineAsset>>)),
+                    compression::finish_clip_compression.run_if(compression::compression_pending),
                     bind_characters.run_if(binding_needed),
                     refresh_sockets.run_if(SocketRefresh::pending),
                     bind_ik.run_if(IkBindRequests::pending.or_eager(on_message::<AssetEvent<IkRigAsset>>).or_eager(on_message::<AssetLoadFailedEvent<IkRigAsset>>)),

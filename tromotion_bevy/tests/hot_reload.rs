@@ -53,6 +53,15 @@ fn assert_same_pose(app: &App, a: Entity, b: Entity, what: &str) {
     }
 }
 
+/// Joint positions of two characters within `tolerance` metres.
+fn assert_pose_within(app: &App, a: Entity, b: Entity, tolerance: f32, what: &str) {
+    let (pa, pb) = (runtime(app, a).model_matrices(), runtime(app, b).model_matrices());
+    for (j, (x, y)) in pa.iter().zip(pb).enumerate() {
+        let d = x.w_axis.truncate().distance(y.w_axis.truncate());
+        assert!(d <= tolerance, "{what}: joint {j} is {d} m away");
+    }
+}
+
 /// Updates (sleeping a little, for the file watcher) until `done` holds.
 fn wait_until(app: &mut App, what: &str, mut done: impl FnMut(&mut App) -> bool) -> usize {
     let start = Instant::now();
@@ -121,6 +130,11 @@ fn file_edits_reload_or_are_rejected() {
     assert_eq!(a.get("speed"), Some(Value::Float(1.4)));
     assert_eq!(a.get("crouch"), Some(Value::Bool(false)));
     assert!(animator(&app, c).error().is_none(), "{:?}", animator(&app, c).error());
+    // The edited machine plays exact clips until its own are compressed
+    // (the twin's are already): within the bound, then the same bits.
+    assert_pose_within(&app, c, twin, 2e-4, "right after the reload, before its clips are compressed");
+    wait_for_compression(&mut app);
+    run(&mut app, 1);
     assert_same_pose(&app, c, twin, "right after the reload");
     run(&mut app, 10);
     assert_same_pose(&app, c, twin, "10 frames after the reload");
@@ -205,6 +219,7 @@ fn replaced_assets_reload_or_are_rejected() {
     let a = runtime(&app, c);
     assert_eq!(a.current_state(0), Some("Locomotion"));
     assert_eq!(a.get("speed"), Some(Value::Float(1.4)));
+    wait_for_compression(&mut app);
     for _ in 0..10 {
         app.update();
         assert_same_pose(&app, c, twin, "after the replacement");

@@ -124,12 +124,25 @@ fn joint_transforms_match_the_core() {
 
 #[test]
 fn compressed_clips_play_within_the_bound_of_the_exact_core() {
+    // The plugin's default.
     let settings = tromotion_bevy::core::compress::CompressionSettings::default();
-    let mut app = app_with_plugin(&assets_dir(), false, false, TroMotionPlugin::default().with_compressed_clips(settings));
+    assert_eq!(TroMotionPlugin::default().compressed_clips, Some(settings));
+    let mut app = app();
     let c = spawn_demo(&mut app, Transform::default(), |_| {});
     bind(&mut app, &[c]);
+    // Bound at once on the exact clips, compressed in the background...
+    let exact_machine = runtime(&app, c).state_machine().unwrap().clone();
+    assert!(!exact_machine.uses_compressed_clips(), "the character binds before its clips are compressed");
+    // ...and on the compressed machine from the next frame on, the exact pose keys freed.
+    app.update();
     let machine = runtime(&app, c).state_machine().unwrap().clone();
-    assert!(machine.uses_compressed_clips(), "the plugin compiled the machine on compressed clips");
+    assert!(machine.uses_compressed_clips(), "the character moved to the compressed machine");
+    let bytes = |m: &tromotion_bevy::core::state_machine::StateMachine| {
+        m.clips().iter().map(|c| c.memory_bytes()).sum::<usize>() + m.compressed_clips().map(|c| c.memory_bytes()).sum::<usize>()
+    };
+    println!("clip memory: {} bytes exact, {} compressed", bytes(&exact_machine), bytes(&machine));
+    assert!(bytes(&machine) < bytes(&exact_machine));
+    assert!(!app.world().resource::<tromotion_bevy::MachineCache>().compression_pending());
     // The demo's cubic Jump misses the bound as linear frames and stays exact.
     let exact: Vec<&str> = (0..machine.clips().len()).filter(|&i| machine.compressed_clip(i).is_none()).map(|i| machine.clips()[i].name()).collect();
     assert_eq!(exact, ["Jump"]);
@@ -142,7 +155,7 @@ fn compressed_clips_play_within_the_bound_of_the_exact_core() {
         app.update();
     }
     // The same frames on the core with exact clips.
-    let mut sim = CoreSim::demo();
+    let mut sim = CoreSim::demo_exact();
     for f in &recorded(&app, c) {
         sim.set_float("speed", f.speed.unwrap());
         sim.step(f.dt);

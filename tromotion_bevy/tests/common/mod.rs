@@ -108,12 +108,16 @@ pub fn spawn_demo(app: &mut App, transform: Transform, configure: impl FnOnce(&m
     spawn_character(app, "demo/character.glb", "demo/character.sm.ron", transform, configure)
 }
 
-/// Updates until every character is bound; panics with the animators' errors
-/// after 200 frames.
+/// Updates until every character is bound, then waits until its clips are
+/// compressed (the plugin's default: compression runs on the async compute
+/// pool; the bind frame plays exact clips, and the characters move to the
+/// compressed machine at the start of the next frame, so tests see one
+/// machine from then on); panics with the animators' errors after 200 frames.
 pub fn bind(app: &mut App, characters: &[Entity]) {
     for _ in 0..200 {
         app.update();
         if characters.iter().all(|&e| animator(app, e).is_bound()) {
+            wait_for_compression(app);
             return;
         }
     }
@@ -132,6 +136,21 @@ pub fn bind(app: &mut App, characters: &[Entity]) {
         })
         .collect();
     panic!("characters not bound after 200 frames: {}", errors.join("; "));
+}
+
+/// Waits (without advancing the app's time) until no machine's clips are
+/// being compressed: characters move to the compressed machines at the
+/// start of the next frame.
+pub fn wait_for_compression(app: &mut App) {
+    let started = std::time::Instant::now();
+    let running = |app: &App| app.world().resource::<tromotion_bevy::MachineCache>().compression_running();
+    if !app.world().resource::<tromotion_bevy::MachineCache>().compression_pending() {
+        return;
+    }
+    while running(app) {
+        assert!(started.elapsed().as_secs() < 300, "clip compression still running after 300 s");
+        std::thread::sleep(Duration::from_millis(2));
+    }
 }
 
 /// Runs `n` frames.
@@ -228,18 +247,43 @@ pub struct CoreSim {
 }
 
 impl CoreSim {
+    /// The machine on compressed clips, as the plugin plays it by default
+    /// (same settings, shells at the farthest skinned vertex, exact tracks
+    /// dropped): the same bits as the plugin's.
     pub fn new(glb: &Path, machine_ron: &str) -> Self {
+        Self::with_compression(glb, machine_ron, Some(tromotion_core::compress::CompressionSettings::default()))
+    }
+
+    /// The machine on exact clips.
+    pub fn new_exact(glb: &Path, machine_ron: &str) -> Self {
+        Self::with_compression(glb, machine_ron, None)
+    }
+
+    fn with_compression(glb: &Path, machine_ron: &str, compression: Option<tromotion_core::compress::CompressionSettings>) -> Self {
         let import = import_file::<GlamBackend>(glb, &ImportOptions::default()).expect("import");
         let skeleton = import.skeletons[0].skeleton.clone();
         let clips: Vec<_> = import.clips.iter().filter(|c| c.skeleton == 0).map(|c| c.clip.clone()).collect();
-        let machine = StateMachine::from_ron(machine_ron, "character.sm.ron", &skeleton, &clips).unwrap_or_else(|e| panic!("{e}"));
+        let mut machine = StateMachine::from_ron(machine_ron, "character.sm.ron", &skeleton, &clips).unwrap_or_else(|e| panic!("{e}"));
+        if let Some(settings) = compression {
+            let shells = tromotion_core::gltf::shell_distances(&import, 0, settings.shell_distance_m).expect("shell distances");
+            machine.compress_clips_with_shells(&skeleton, &settings, &shells).expect("compress");
+            machine.drop_exact_tracks();
+        }
         Self { character: CharacterRuntime::with_state_machine(Arc::new(skeleton), Arc::new(machine)) }
     }
 
+    /// The demo character on compressed clips (the plugin's default).
     pub fn demo() -> Self {
         let dir = assets_dir().join("demo");
         let ron = std::fs::read_to_string(dir.join("character.sm.ron")).unwrap();
         Self::new(&dir.join("character.glb"), &ron)
+    }
+
+    /// The demo character on exact clips.
+    pub fn demo_exact() -> Self {
+        let dir = assets_dir().join("demo");
+        let ron = std::fs::read_to_string(dir.join("character.sm.ron")).unwrap();
+        Self::new_exact(&dir.join("character.glb"), &ron)
     }
 
     pub fn skeleton(&self) -> &Skeleton {

@@ -528,6 +528,12 @@ pub fn compress_clip_with_shells<M: MathBackend>(
         }
     };
 
+    // Whether raw (32-bit) frames at this rate meet the bound at all: when
+    // they do not (a cubic-spline track bending faster than linear frames at
+    // the highest rate follow), no choice of bit rates can, so the search
+    // for them is skipped and the clip reported as missing the bound.
+    let reachable = !animated || raw_error(rate)? <= precision;
+
     // 2. Constant and rest-pose tracks.
     let mut plan = raw_plan(rate);
     let rest = skeleton.rest_pose();
@@ -639,7 +645,7 @@ pub fn compress_clip_with_shells<M: MathBackend>(
 
     let checks = Checks::new(clip, skeleton, rate, plan.frame_count)?;
     let mut per_joint = vec![0.0f32; joints];
-    if n > 0 {
+    if n > 0 && reachable {
         // 4. Per segment: for each estimate budget, raise violators until the
         //    bound holds and keep the cheapest result; on small clips, then
         //    lower track by track while the bound holds.
