@@ -2,6 +2,7 @@
 //! transitions) or a single montage player.
 
 use crate::clip::Clip;
+use crate::compress::{compress_clip, CompressError, CompressedClip, CompressionReport, CompressionSettings};
 use crate::events::EventBuffer;
 use crate::math::{GlamBackend, MathBackend};
 use crate::montage::{Montage, MontagePlayer};
@@ -29,8 +30,12 @@ pub enum CharacterDriver<M: MathBackend = GlamBackend> {
     Montage {
         /// The montage.
         montage: Arc<Montage<M>>,
-        /// The clips it plays.
+        /// The clips it plays (timing, events and root motion; poses too
+        /// where `compressed` has no entry).
         clips: Arc<[Clip<M>]>,
+        /// Per clip, the compressed form poses are sampled from
+        /// ([`CharacterDriver::compressed_montage`]); empty for exact clips.
+        compressed: Arc<[Option<CompressedClip>]>,
         /// Playback state (play it with [`MontagePlayer::play`]).
         player: MontagePlayer<M>,
         /// Sampling scratch.
@@ -43,12 +48,46 @@ impl<M: MathBackend> CharacterDriver<M> {
     pub fn state_machine(machine: Arc<StateMachine<M>>, skeleton: &Skeleton<M>) -> Self {
         Self::StateMachine { instance: StateMachineInstance::new(&machine), context: StateMachineContext::new(&machine, skeleton), machine }
     }
-    /// A montage player, already playing from the start.
+    /// A montage player on exact clips, already playing from the start.
     pub fn montage(montage: Arc<Montage<M>>, clips: Arc<[Clip<M>]>) -> Self {
         let tracks = clips.iter().map(Clip::track_count).max().unwrap_or(0);
         let mut player = MontagePlayer::new();
         player.play(&montage);
-        Self::Montage { montage, clips, player, sampling: SamplingContext::new(tracks) }
+        Self::Montage { montage, clips, compressed: Arc::from(Vec::new()), player, sampling: SamplingContext::new(tracks) }
+    }
+
+    /// A montage player on compressed clips, already playing from the start:
+    /// every clip is compressed with `settings` ([`compress_clip`], one
+    /// shell distance for every joint) and sampled from its compressed form,
+    /// except clips whose compression misses the bound or grows
+    /// ([`CompressionReport::precision_met`]), which stay exact. The exact
+    /// clips keep their timing, events and root-motion joint; their other
+    /// pose keys are freed. Returns the driver and one report per clip.
+    pub fn compressed_montage(
+        montage: Arc<Montage<M>>,
+        clips: &[Clip<M>],
+        skeleton: &Skeleton<M>,
+        settings: &CompressionSettings,
+    ) -> Result<(Self, Vec<CompressionReport>), CompressError> {
+        let mut compressed = Vec::with_capacity(clips.len());
+        let mut reports = Vec::with_capacity(clips.len());
+        let mut kept = Vec::with_capacity(clips.len());
+        let root = montage.root_joint();
+        for clip in clips {
+            let (c, report) = compress_clip(clip, skeleton, settings)?;
+            if report.precision_met && c.memory_bytes() < clip.memory_bytes() {
+                kept.push(clip.with_tracks_cut(|joint| Some(joint) == root));
+                compressed.push(Some(c));
+            } else {
+                kept.push(clip.clone());
+                compressed.push(None);
+            }
+            reports.push(report);
+        }
+        let tracks = kept.iter().zip(&compressed).filter(|(_, c)| c.is_none()).map(|(k, _)| k.track_count()).max().unwrap_or(0);
+        let mut player = MontagePlayer::new();
+        player.play(&montage);
+        Ok((Self::Montage { montage, clips: Arc::from(kept), compressed: Arc::from(compressed), player, sampling: SamplingContext::new(tracks) }, reports))
     }
     /// Advances time: transitions, clip times, events; returns the root motion.
     pub(crate) fn update(&mut self, skeleton: &Skeleton<M>, dt_seconds: f32, events: &mut EventBuffer) -> RootMotion<M> {
@@ -61,7 +100,7 @@ impl<M: MathBackend> CharacterDriver<M> {
     pub(crate) fn evaluate(&mut self, skeleton: &Skeleton<M>, output: &mut [JointTransform<M>]) -> Result<(), JobError> {
         match self {
             Self::StateMachine { machine, instance, context } => instance.evaluate(machine, skeleton, context, output),
-            Self::Montage { montage, clips, player, sampling } => player.evaluate(montage, skeleton, clips, sampling, output),
+            Self::Montage { montage, clips, compressed, player, sampling } => player.evaluate_with_compressed(montage, skeleton, clips, compressed, sampling, output),
         }
     }
     /// The machine and instance, for a state machine driver.

@@ -217,6 +217,28 @@ impl<M: MathBackend> MontagePlayer<M> {
         Ok(())
     }
 
+    /// [`MontagePlayer::evaluate`] sampling clip `i` from `compressed[i]`
+    /// where it is `Some` (compressed from the montage's clip `i`) and from
+    /// `clips[i]` where it is `None` (a clip kept exact). `compressed` may be
+    /// shorter than `clips` (the rest are exact).
+    pub fn evaluate_with_compressed(
+        &self,
+        montage: &Montage<M>,
+        skeleton: &Skeleton<M>,
+        clips: &[Clip<M>],
+        compressed: &[Option<CompressedClip>],
+        context: &mut SamplingContext,
+        output: &mut [JointTransform<M>],
+    ) -> Result<(), JobError> {
+        let (clip, clip_time) = self.playhead_clip(montage, skeleton, clips.len())?;
+        match compressed.get(clip) {
+            Some(Some(c)) => CompressedSamplingJob { skeleton, clip: c, time_seconds: clip_time, loop_mode: LoopMode::Once, output: &mut *output }.run()?,
+            _ => SamplingJob { skeleton, clip: &clips[clip], time_seconds: clip_time, loop_mode: LoopMode::Once, context, output: &mut *output }.run()?,
+        }
+        self.strip_root(montage, output);
+        Ok(())
+    }
+
     /// The clip index (checked against `clip_count`) and clip time at the playhead.
     fn playhead_clip(&self, montage: &Montage<M>, skeleton: &Skeleton<M>, clip_count: usize) -> Result<(usize, f32), JobError> {
         if montage.joint_count != skeleton.joint_count() {
