@@ -5,11 +5,11 @@
 use serde::Deserialize;
 use serde_json::{json, Value as Json};
 use std::fmt::Write;
-use tromotion_core::gltf::{import_file, GltfImport, ImportOptions};
 use std::sync::Arc;
 use tromotion_core::character::{CharacterRuntime, FrameInput};
-use tromotion_core::state_machine::{StateMachine, StateMachineDefinition, StateMachineInstance, Value};
+use tromotion_core::gltf::{import_file, GltfImport, ImportOptions};
 use tromotion_core::motion_matching::MotionDatabase;
+use tromotion_core::state_machine::{StateMachine, StateMachineDefinition, StateMachineInstance, Value};
 use tromotion_core::{Clip, Skeleton};
 
 /// A model's skeleton and clips, ready to bind a machine to.
@@ -37,6 +37,18 @@ impl Model {
     pub fn skeleton(&self) -> &Skeleton {
         &self.import.skeletons[self.skeleton].skeleton
     }
+}
+
+/// Puts `machine` on compressed clips as the Bevy plugin does by default:
+/// [`tromotion_core::compress::CompressionSettings::default`] with shells at
+/// each joint's farthest skinned vertex, then the exact pose keys dropped
+/// (clips that miss the bound stay exact). Returns one report per clip.
+pub fn compress_machine(machine: &mut StateMachine, model: &Model) -> Result<Vec<tromotion_core::compress::CompressionReport>, String> {
+    let settings = tromotion_core::compress::CompressionSettings::default();
+    let shells = tromotion_core::gltf::shell_distances(&model.import, model.skeleton, settings.shell_distance_m).map_err(|e| e.to_string())?;
+    let reports = machine.compress_clips_with_shells(model.skeleton(), &settings, &shells).map_err(|e| e.to_string())?;
+    machine.drop_exact_tracks();
+    Ok(reports)
 }
 
 /// Reads and validates a machine file; `Err` holds the message to print.
@@ -237,7 +249,9 @@ fn apply(machine: &StateMachine, instance: &mut StateMachineInstance, entry: &Sc
     let name = &entry.set;
     let r = match (current, &entry.to) {
         (Value::Trigger(_), None) => instance.set_trigger(machine, name),
-        (Value::Trigger(_), Some(to)) => return Err(format!("{at}: '{name}' is a trigger: fire it with `(time: {}, set: \"{name}\")`, without `to: {to}`", entry.time)),
+        (Value::Trigger(_), Some(to)) => {
+            return Err(format!("{at}: '{name}' is a trigger: fire it with `(time: {}, set: \"{name}\")`, without `to: {to}`", entry.time))
+        }
         (Value::Float(_), Some(ScriptValue::Float(x))) => instance.set_float(machine, name, *x as f32),
         (Value::Float(_), Some(ScriptValue::Int(x))) => instance.set_float(machine, name, *x as f32),
         (Value::Int(_), Some(ScriptValue::Int(x))) => instance.set_int(machine, name, (*x).clamp(i32::MIN as i64, i32::MAX as i64) as i32),
@@ -274,17 +288,28 @@ impl From<String> for SimulateError {
 /// `simulate`: runs the machine at `fps` for `seconds`, applying `script`,
 /// and writes one JSON object per frame (JSON lines) to `out` as it goes:
 /// nothing is kept in memory, so a trace of any length streams.
-pub fn simulate(machine_path: &str, model_path: &str, script: &[ScriptEntry], fps: f32, seconds: f32, out: &mut dyn std::io::Write) -> Result<(), SimulateError> {
-    simulate_recording(machine_path, model_path, script, fps, seconds, out, None)
+/// With `compressed`, the machine samples compressed clips ([`compress_machine`]).
+pub fn simulate(
+    machine_path: &str,
+    model_path: &str,
+    script: &[ScriptEntry],
+    fps: f32,
+    seconds: f32,
+    compressed: bool,
+    out: &mut dyn std::io::Write,
+) -> Result<(), SimulateError> {
+    simulate_recording(machine_path, model_path, script, fps, seconds, compressed, out, None)
 }
 
 /// [`simulate`], also recording every frame into `plot` when given.
+#[allow(clippy::too_many_arguments)]
 pub fn simulate_recording(
     machine_path: &str,
     model_path: &str,
     script: &[ScriptEntry],
     fps: f32,
     seconds: f32,
+    compressed: bool,
     out: &mut dyn std::io::Write,
     mut plot: Option<&mut crate::plot::PlotRecorder>,
 ) -> Result<(), SimulateError> {
@@ -296,7 +321,18 @@ pub fn simulate_recording(
         return Err(format!("--seconds {seconds} is invalid; use 0..=86400").into());
     }
     let model = Model::load(model_path)?;
-    let machine = load_machine(machine_path, &model)?;
+    let mut machine = load_machine(machine_path, &model)?;
+    if compressed {
+        let reports = compress_machine(&mut machine, &model)?;
+        let kept: Vec<&str> = reports.iter().enumerate().filter(|&(i, _)| machine.compressed_clip(i).is_none()).map(|(_, r)| r.clip.as_str()).collect();
+        // On stderr: stdout is the trace.
+        eprintln!(
+            "{} of {} clips compressed{}",
+            reports.len() - kept.len(),
+            reports.len(),
+            if kept.is_empty() { String::new() } else { format!(" (kept exact, the bound was missed or the clip grew: {})", kept.join(", ")) }
+        );
+    }
     let mut character = CharacterRuntime::with_state_machine(Arc::new(model.skeleton().clone()), Arc::new(machine));
     let dt = 1.0 / fps;
     let frames = (seconds * fps).round() as usize;

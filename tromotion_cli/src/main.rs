@@ -22,7 +22,7 @@ const USAGE: &str = "usage:
                    [--compressed [--precision-cm 0.01 | --precision-of-size 1e-5] [--shell-cm 3]]
   tromotion compress MODEL.glb [--precision-cm 0.01 | --precision-of-size 1e-5] [--shell-cm 3] [--out DIR] [--json]
   tromotion validate MACHINE.ron --model MODEL.glb
-  tromotion simulate MACHINE.ron --model MODEL.glb [--script SCRIPT.ron] [--fps 60] [--seconds 10] [--plot OUT.png]
+  tromotion simulate MACHINE.ron --model MODEL.glb [--script SCRIPT.ron] [--fps 60] [--seconds 10] [--plot OUT.png] [--compressed]
   tromotion memory MODEL.glb [--machine MACHINE.sm.ron [--compressed]]
   tromotion graph MACHINE.ron [--format svg|dot]
   tromotion mm-build --model MODEL.glb [CLIP|MOCAP.bvh|ANIMATION.fbx ...] --out DB.mmdb [--settings S.ron] [--loop] [--tag TAG] [--exclude CLIP:FROM-TO]
@@ -37,7 +37,8 @@ compress prints, per clip and in total: glTF accessor bytes, runtime bytes, comp
   for models not authored in metres.
 validate prints every error and warning (exit code 1 on errors).
 simulate prints one JSON object per frame (docs/state-machines.md describes the script);
-  with --plot it draws the run instead (states, transition and blend-space weights, events).
+  with --plot it draws the run instead (states, transition and blend-space weights, events);
+  with --compressed the machine samples compressed clips, as the Bevy plugin does by default.
 memory prints Markdown tables: glTF key bytes vs runtime clip bytes, and bytes per character instance.
 graph prints the machine's layers, states and transitions as an SVG image (default) or Graphviz dot.
 mm-build writes a motion-matching database of the model's clips (default: all) and of motion capture
@@ -77,7 +78,10 @@ enum Failure {
 
 fn simulate(rest: &[String], out: &mut dyn std::io::Write) -> Result<(), Failure> {
     let (machine, options) = rest.split_first().ok_or_else(|| Failure::Input(format!("simulate needs a MACHINE.ron\n{USAGE}")))?;
-    let flags = parse_flags(options, &["--model", "--script", "--fps", "--seconds", "--plot"]).map_err(Failure::Input)?;
+    // `--compressed` (no value): the machine on compressed clips.
+    let compressed = options.iter().any(|o| o == "--compressed");
+    let options: Vec<String> = options.iter().filter(|o| *o != "--compressed").cloned().collect();
+    let flags = parse_flags(&options, &["--model", "--script", "--fps", "--seconds", "--plot"]).map_err(Failure::Input)?;
     let model = flags.get("--model").ok_or_else(|| Failure::Input(format!("simulate needs --model MODEL.glb\n{USAGE}")))?;
     let number = |name: &str, default: f32| -> Result<f32, Failure> {
         flags.get(name).map_or(Ok(default), |v| v.parse().map_err(|_| Failure::Input(format!("{name} needs a number, got '{v}'"))))
@@ -92,7 +96,7 @@ fn simulate(rest: &[String], out: &mut dyn std::io::Write) -> Result<(), Failure
         tromotion_cli::machine::SimulateError::Write(e) => Failure::Write(e),
     };
     let Some(plot_path) = flags.get("--plot") else {
-        return tromotion_cli::machine::simulate(machine, model, &script, fps, seconds, out).map_err(failure);
+        return tromotion_cli::machine::simulate(machine, model, &script, fps, seconds, compressed, out).map_err(failure);
     };
     // A picture instead of the trace.
     if !plot_path.ends_with(".png") {
@@ -103,7 +107,7 @@ fn simulate(rest: &[String], out: &mut dyn std::io::Write) -> Result<(), Failure
         return Err(Failure::Input(format!("--plot draws at most {} frames; this run has {frames} (lower --seconds or --fps)", tromotion_cli::plot::MAX_PLOT_FRAMES)));
     }
     let mut recorder = tromotion_cli::plot::PlotRecorder::default();
-    tromotion_cli::machine::simulate_recording(machine, model, &script, fps, seconds, &mut std::io::sink(), Some(&mut recorder)).map_err(failure)?;
+    tromotion_cli::machine::simulate_recording(machine, model, &script, fps, seconds, compressed, &mut std::io::sink(), Some(&mut recorder)).map_err(failure)?;
     let name = |p: &str| std::path::Path::new(p).file_name().map_or(p.to_owned(), |f| f.to_string_lossy().into_owned());
     let title = match flags.get("--script") {
         Some(s) => format!("{} - {}", name(machine), name(s)),

@@ -8,7 +8,7 @@ use std::fmt::Write;
 use std::mem::size_of;
 use std::sync::Arc;
 use tromotion_core::character::{CharacterDriver, CharacterRuntime, SkinningOutput};
-use tromotion_core::{FiredEvent, SamplingContext, JointTransform};
+use tromotion_core::{FiredEvent, JointTransform, SamplingContext};
 
 /// The report for the model at `model_path`, with a state machine's instance
 /// and context when `machine_path` is given; with `compressed`, the machine
@@ -39,7 +39,8 @@ pub fn memory_text(model_path: &str, machine_path: Option<&str>, compressed: boo
     let clips = model.import.clips.iter().filter(|c| c.skeleton == model.skeleton);
     for c in clips.clone() {
         let clip = &c.clip;
-        let keys: usize = [clip.translation_tracks(), clip.rotation_tracks(), clip.scale_tracks()].iter().flat_map(|t| t.iter()).map(|h| h.key_count as usize).sum();
+        let keys: usize =
+            [clip.translation_tracks(), clip.rotation_tracks(), clip.scale_tracks()].iter().flat_map(|t| t.iter()).map(|h| h.key_count as usize).sum();
         let runtime = clip.memory_bytes();
         let _ = writeln!(s, "| {} | {keys} | {} | {runtime} | {} |", cell(&c.name), c.source_accessor_bytes, ratio(runtime, c.source_accessor_bytes));
         keys_total += keys;
@@ -52,7 +53,8 @@ pub fn memory_text(model_path: &str, machine_path: Option<&str>, compressed: boo
         let _ = writeln!(s, "\n({others} clips of other skeletons not counted.)");
     }
 
-    let matrices = |what: &str| (format!("{what} ({joints} × {} B)", size_of::<tromotion_core::glam::Mat4>()), joints * size_of::<tromotion_core::glam::Mat4>());
+    let matrices =
+        |what: &str| (format!("{what} ({joints} × {} B)", size_of::<tromotion_core::glam::Mat4>()), joints * size_of::<tromotion_core::glam::Mat4>());
     let pose = (format!("Pose buffer ({joints} joints × {} B `JointTransform`)", size_of::<JointTransform>()), joints * size_of::<JointTransform>());
     let table = |s: &mut String, parts: &[(String, usize)], total: &str| {
         let _ = writeln!(s, "| Part | Bytes |");
@@ -67,7 +69,10 @@ pub fn memory_text(model_path: &str, machine_path: Option<&str>, compressed: boo
         let largest = model.clips.iter().max_by_key(|c| c.track_count());
         let max_tracks = largest.map_or(0, |c| c.track_count());
         let parts = vec![
-            (format!("2 × `SamplingContext` (sized for '{}', {max_tracks} tracks)", cell(largest.map_or("-", |c| c.name()))), 2 * SamplingContext::new(max_tracks).memory_bytes()),
+            (
+                format!("2 × `SamplingContext` (sized for '{}', {max_tracks} tracks)", cell(largest.map_or("-", |c| c.name()))),
+                2 * SamplingContext::new(max_tracks).memory_bytes(),
+            ),
             pose,
             matrices("Model-space matrices"),
             matrices("Skinning matrices"),
@@ -81,22 +86,23 @@ pub fn memory_text(model_path: &str, machine_path: Option<&str>, compressed: boo
     let mut machine = load_machine(path, &model)?;
     let file = cell(std::path::Path::new(path).file_name().map_or(path.into(), |f| f.to_string_lossy()).as_ref());
     if compressed {
-        let settings = tromotion_core::compress::CompressionSettings::default();
-        let shells = tromotion_core::gltf::shell_distances(&model.import, model.skeleton, settings.shell_distance_m).map_err(|e| e.to_string())?;
-        machine.compress_clips_with_shells(skeleton, &settings, &shells).map_err(|e| e.to_string())?;
-        let _ = writeln!(s, "\nClips {file} samples, exact and compressed (0.01 cm at each joint's farthest skinned vertex; a clip that misses the bound stays exact, and the machine keeps every exact clip for events, curves and root motion):\n");
-        let _ = writeln!(s, "| Machine clip | Exact bytes | Compressed bytes | Sampled from |");
-        let _ = writeln!(s, "|---|---:|---:|---|");
-        let (mut exact_total, mut sampled_total) = (0, 0);
+        let exact: Vec<usize> = machine.clips().iter().map(|c| c.memory_bytes()).collect();
+        crate::machine::compress_machine(&mut machine, &model)?;
+        let _ = writeln!(s, "\nClips {file} samples, exact and compressed, as the Bevy plugin keeps them by default (0.01 cm at each joint's farthest skinned vertex; a clip that misses the bound stays exact; a compressed clip's exact form keeps only its timing, events, curves and root-motion tracks):\n");
+        let _ = writeln!(s, "| Machine clip | Exact bytes | Compressed bytes | Exact form kept | Sampled from |");
+        let _ = writeln!(s, "|---|---:|---:|---:|---|");
+        let (mut exact_total, mut kept_total) = (0, 0);
         for (i, clip) in machine.clips().iter().enumerate() {
             let packed = machine.compressed_clip(i);
-            let (bytes, from) = packed.map_or((clip.memory_bytes(), "exact"), |c| (c.memory_bytes(), "compressed"));
+            let from = if packed.is_some() { "compressed" } else { "exact" };
             let shown = packed.map_or("-".to_owned(), |c| c.memory_bytes().to_string());
-            let _ = writeln!(s, "| {} | {} | {shown} | {from} |", cell(clip.name()), clip.memory_bytes());
-            exact_total += clip.memory_bytes();
-            sampled_total += bytes;
+            let before = exact.get(i).copied().unwrap_or(0);
+            let kept = clip.memory_bytes() + packed.map_or(0, |c| c.memory_bytes());
+            let _ = writeln!(s, "| {} | {before} | {shown} | {} | {from} |", cell(clip.name()), clip.memory_bytes());
+            exact_total += before;
+            kept_total += kept;
         }
-        let _ = writeln!(s, "| **Total** | {exact_total} | {sampled_total} (what poses are sampled from) | |");
+        let _ = writeln!(s, "| **Total** | {exact_total} | | | {kept_total} bytes in all (compressed + what is kept exact) |");
     }
     let machine = Arc::new(machine);
     let character_parts = |output: SkinningOutput| -> Result<Vec<(String, usize)>, String> {
@@ -116,7 +122,9 @@ pub fn memory_text(model_path: &str, machine_path: Option<&str>, compressed: boo
             (format!("`StateMachineContext` ({file}, {} layers)", machine.layer_count()), context.memory_bytes()),
             (
                 "`CharacterRuntime` itself (buffer headers, driver enum, clock)".to_owned(),
-                size_of::<CharacterRuntime>() - size_of::<tromotion_core::state_machine::StateMachineInstance>() - size_of::<tromotion_core::state_machine::StateMachineContext>(),
+                size_of::<CharacterRuntime>()
+                    - size_of::<tromotion_core::state_machine::StateMachineInstance>()
+                    - size_of::<tromotion_core::state_machine::StateMachineContext>(),
             ),
         ];
         let total: usize = parts.iter().map(|p| p.1).sum();

@@ -192,6 +192,34 @@ fn simulate_prints_a_json_trace_per_frame() {
     assert!(!ok && err.contains("--fps"), "{err}");
 }
 
+#[test]
+fn simulate_compressed_keeps_states_events_and_root_motion() {
+    // The machine on compressed clips (the Bevy plugin's default) makes the
+    // same decisions as on exact ones: states, transitions, events and root
+    // motion come from the clips' timing and root tracks, which stay exact.
+    let run = |extra: &[&str]| {
+        let mut args = vec!["simulate", "ASSET", "--model", "MODEL", "--script", "SCRIPT", "--fps", "30", "--seconds", "6"];
+        args.extend_from_slice(extra);
+        let (machine, model, script) = (asset("character.sm.ron"), demo(), asset("walk_jump_wave.script.ron"));
+        let args: Vec<&str> = args.iter().map(|a| match *a {
+            "ASSET" => machine.as_str(),
+            "MODEL" => model.as_str(),
+            "SCRIPT" => script.as_str(),
+            a => a,
+        }).collect();
+        let (ok, out, err) = tromotion(&args);
+        assert!(ok, "{err}");
+        (out, err)
+    };
+    let ((exact, quiet), (compressed, note)) = (run(&[]), run(&["--compressed"]));
+    assert!(quiet.is_empty(), "{quiet}");
+    assert!(note.contains("4 of 5 clips compressed") && note.contains("Jump"), "{note}");
+    assert_eq!(exact.lines().count(), 180);
+    assert_eq!(exact, compressed, "the compressed machine's trace differs from the exact one's");
+    let (ok, _, err) = tromotion(&["simulate", &asset("character.sm.ron"), "--model", &demo(), "--compressed", "--seconds", "0.1", "--fps", "bad"]);
+    assert!(!ok && err.contains("--fps"), "{err}");
+}
+
 /// Runs `tromotion` with `args`, writing a script file first; returns (ok, stdout, stderr).
 fn simulate_with_script(script: &str, name: &str) -> (bool, String, String) {
     let path = std::env::temp_dir().join(format!("tromotion-cli-{name}.script.ron"));
