@@ -81,6 +81,7 @@ pub mod math;
 pub mod sampling;
 pub mod skeleton;
 pub mod skinning;
+pub mod soa;
 pub mod state_machine;
 pub mod transform;
 
@@ -109,6 +110,7 @@ pub use math::NalgebraBackend;
 pub use sampling::{JobError, LoopMode, SamplingContext, SamplingJob};
 pub use skeleton::{RawJoint, RawSkeleton, Skeleton, SkeletonError};
 pub use morph::{morph_curve_name, MorphTargets, MorphTargetsError, MorphedSkinningJob};
+pub use soa::{pose_to_soa, soa_block_count, soa_to_pose, CompressedSoaSamplingJob, SoaBlendLayer, SoaBlendingJob, SoaLocalToModelJob, SoaTransform};
 pub use skinning::{CpuSkinningJob, SkinnedVertices, SkinnedVerticesError, SkinningMatricesJob};
 pub use transform::{Pose, JointTransform};
 

@@ -6,6 +6,7 @@
 //! forward pass over the arrays visits every parent before its children.
 
 use crate::math::{generic, GlamBackend, MathBackend};
+use crate::soa::SoaTransform;
 use crate::transform::JointTransform;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -154,6 +155,7 @@ impl<M: MathBackend> RawSkeleton<M> {
             names: Vec::with_capacity(n),
             parents: Vec::with_capacity(n),
             rest_pose: Vec::with_capacity(n),
+            rest_pose_soa: vec![SoaTransform::IDENTITY; crate::soa::soa_block_count(n)],
             inverse_bind_matrices: Vec::with_capacity(n),
             inverse_binds_affine: true,
             name_to_index: HashMap::with_capacity(n),
@@ -170,6 +172,7 @@ impl<M: MathBackend> RawSkeleton<M> {
             skeleton.inverse_bind_matrices.push(generic::mat4_flush_tiny::<M>(&joint.inverse_bind.unwrap_or_else(M::mat4_identity)));
             skeleton.name_to_index.insert(joint.name.clone(), i as u16);
         }
+        crate::soa::fill_blocks(&skeleton.rest_pose, &mut skeleton.rest_pose_soa);
         skeleton.inverse_binds_affine = skeleton.inverse_bind_matrices.iter().all(|m| {
             let c = M::mat4_to_cols_array(m);
             [c[3], c[7], c[11], c[15]] == [0.0, 0.0, 0.0, 1.0]
@@ -190,6 +193,8 @@ pub struct Skeleton<M: MathBackend = GlamBackend> {
     names: Vec<String>,
     parents: Vec<u16>,
     rest_pose: Vec<JointTransform<M>>,
+    /// The rest pose in blocks of four joints ([`crate::soa`]).
+    rest_pose_soa: Vec<SoaTransform>,
     inverse_bind_matrices: Vec<M::Mat4>,
     /// Every inverse bind matrix has the bottom row `0 0 0 1`, so skinning
     /// matrices can use the affine product.
@@ -248,6 +253,12 @@ impl<M: MathBackend> Skeleton<M> {
     #[inline]
     pub fn rest_pose(&self) -> &[JointTransform<M>] {
         &self.rest_pose
+    }
+    /// The rest pose in blocks of four joints ([`crate::soa`]; lanes past
+    /// the last joint hold the identity).
+    #[inline]
+    pub fn rest_pose_soa(&self) -> &[SoaTransform] {
+        &self.rest_pose_soa
     }
     /// Inverse bind matrices (model space to joint bind space), by joint index.
     #[inline]
