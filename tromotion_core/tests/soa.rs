@@ -59,12 +59,18 @@ fn compressed_soa_sampling_writes_the_same_pose_bit_for_bit() {
     let n = d.skeleton.joint_count();
     for c in &d.clips {
         let (packed, _) = compress_clip(c, &d.skeleton, &CompressionSettings::default()).unwrap();
-        for i in 0..=40 {
-            let t = c.duration_seconds() * i as f32 / 37.0 - 0.1;
+        // One context through forward play at 60 Hz, reverse play, seeks and
+        // a loop wrap: the decoded frames it keeps give the same bits as
+        // decoding afresh.
+        let mut context = CompressedSamplingContext::for_clip(&packed);
+        let forward = (0..150).map(|i| i as f32 / 60.0);
+        let reverse = (0..150).rev().map(|i| i as f32 / 60.0 + 0.004);
+        let seeks = (0..60).map(|i| (i * 7919 % 101) as f32 / 100.0 * c.duration_seconds() - 0.1);
+        for t in forward.chain(reverse).chain(seeks) {
             let mut aos = d.skeleton.rest_pose().to_vec();
             CompressedSamplingJob { skeleton: &d.skeleton, clip: &packed, time_seconds: t, loop_mode: LoopMode::Repeat, output: &mut aos }.run().unwrap();
             let mut soa = vec![SoaTransform::IDENTITY; soa_block_count(n)];
-            CompressedSoaSamplingJob { skeleton: &d.skeleton, clip: &packed, time_seconds: t, loop_mode: LoopMode::Repeat, output: &mut soa }.run().unwrap();
+            CompressedSoaSamplingJob { skeleton: &d.skeleton, clip: &packed, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut context, output: &mut soa }.run().unwrap();
             assert_eq!(to_aos(&soa, n), aos, "{} at {t}", c.name());
             // Lanes past the last joint stay the identity.
             let last = soa.last().unwrap();
@@ -78,11 +84,20 @@ fn compressed_soa_sampling_writes_the_same_pose_bit_for_bit() {
     // Refusals: wrong block count, a non-finite time.
     let (packed, _) = compress_clip(&d.clips[0], &d.skeleton, &CompressionSettings::default()).unwrap();
     let mut short = vec![SoaTransform::IDENTITY; soa_block_count(n) - 1];
-    let err = CompressedSoaSamplingJob { skeleton: &d.skeleton, clip: &packed, time_seconds: 0.0, loop_mode: LoopMode::Once, output: &mut short }.run().unwrap_err();
+    let mut context = CompressedSamplingContext::new();
+    let err = CompressedSoaSamplingJob { skeleton: &d.skeleton, clip: &packed, time_seconds: 0.0, loop_mode: LoopMode::Once, context: &mut context, output: &mut short }.run().unwrap_err();
     assert!(matches!(err, JobError::LengthMismatch { .. }), "{err:?}");
     let mut soa = vec![SoaTransform::IDENTITY; soa_block_count(n)];
-    let err = CompressedSoaSamplingJob { skeleton: &d.skeleton, clip: &packed, time_seconds: f32::NAN, loop_mode: LoopMode::Once, output: &mut soa }.run().unwrap_err();
+    let err = CompressedSoaSamplingJob { skeleton: &d.skeleton, clip: &packed, time_seconds: f32::NAN, loop_mode: LoopMode::Once, context: &mut context, output: &mut soa }.run().unwrap_err();
     assert!(matches!(err, JobError::NonFinite { .. }), "{err:?}");
+    // A context used with another clip starts over (no stale frames).
+    let (other, _) = compress_clip(&d.clips[1], &d.skeleton, &CompressionSettings::default()).unwrap();
+    for (clip, name) in [(&packed, d.clips[0].name()), (&other, d.clips[1].name()), (&packed, d.clips[0].name())] {
+        let mut aos = d.skeleton.rest_pose().to_vec();
+        CompressedSamplingJob { skeleton: &d.skeleton, clip, time_seconds: 0.25, loop_mode: LoopMode::Once, output: &mut aos }.run().unwrap();
+        CompressedSoaSamplingJob { skeleton: &d.skeleton, clip, time_seconds: 0.25, loop_mode: LoopMode::Once, context: &mut context, output: &mut soa }.run().unwrap();
+        assert_eq!(to_aos(&soa, n), aos, "{name} after switching clips");
+    }
 }
 
 #[test]

@@ -58,6 +58,12 @@ struct TmChar {
     blended: Vec<JointTransform>,
     model: Vec<Mat4>,
     skin: Vec<Mat4>,
+    /// Structure-of-arrays buffers (the `soa` side).
+    sa: Vec<SoaTransform>,
+    sb: Vec<SoaTransform>,
+    sblended: Vec<SoaTransform>,
+    cctx_a: CompressedSamplingContext,
+    cctx_b: CompressedSamplingContext,
     frame: i64,
     lcg: Lcg,
 }
@@ -82,6 +88,11 @@ impl TmChar {
             blended: rest,
             model: vec![Mat4::IDENTITY; n],
             skin: vec![Mat4::IDENTITY; n],
+            sa: c.skeleton.rest_pose_soa().to_vec(),
+            sb: c.skeleton.rest_pose_soa().to_vec(),
+            sblended: c.skeleton.rest_pose_soa().to_vec(),
+            cctx_a: CompressedSamplingContext::for_clip(c.ca),
+            cctx_b: CompressedSamplingContext::for_clip(c.cb),
             frame: start_frame,
             lcg: Lcg(7),
         }
@@ -93,6 +104,22 @@ impl TmChar {
         SamplingJob { skeleton: s, clip: c.a, time_seconds: 0.3, loop_mode: LoopMode::Repeat, context: &mut SamplingContext::for_clip(c.a), output: &mut self.pa }.run().unwrap();
         SamplingJob { skeleton: s, clip: c.b, time_seconds: 0.4, loop_mode: LoopMode::Repeat, context: &mut SamplingContext::for_clip(c.b), output: &mut self.pb }.run().unwrap();
         LocalToModelJob { skeleton: s, input: &self.pa, output: &mut self.model }.run().unwrap();
+        pose_to_soa(&self.pa, &mut self.sa).unwrap();
+        pose_to_soa(&self.pb, &mut self.sb).unwrap();
+    }
+
+    /// The frame on structure-of-arrays poses: compressed clips sampled into
+    /// blocks, blended and turned into model matrices four joints at a time.
+    fn frame_soa(&mut self, c: &Clips) {
+        let s = c.skeleton;
+        self.frame += 1;
+        let (ta, tb) = (frame_time(self.frame, c.a.duration_seconds()), frame_time(self.frame, c.b.duration_seconds()));
+        CompressedSoaSamplingJob { skeleton: s, clip: c.ca, time_seconds: ta, loop_mode: LoopMode::Repeat, context: &mut self.cctx_a, output: &mut self.sa }.run().unwrap();
+        CompressedSoaSamplingJob { skeleton: s, clip: c.cb, time_seconds: tb, loop_mode: LoopMode::Repeat, context: &mut self.cctx_b, output: &mut self.sb }.run().unwrap();
+        let layers = [SoaBlendLayer::new(&self.sa, 0.5), SoaBlendLayer::new(&self.sb, 0.5)];
+        SoaBlendingJob { skeleton: s, layers: &layers, overrides: &[], additives: &[], threshold: DEFAULT_BLEND_THRESHOLD, output: &mut self.sblended }.run().unwrap();
+        SoaLocalToModelJob { skeleton: s, input: &self.sblended, output: &mut self.model }.run().unwrap();
+        SkinningMatricesJob { skeleton: s, local_to_model: &self.model, output: &mut self.skin }.run().unwrap();
     }
 
     fn frame(&mut self, c: &Clips, packed: bool) {
@@ -142,6 +169,29 @@ fn tm_sample(c: &Clips, ch: &mut TmChar, scratch: &mut [JointTransform], mode: M
             SamplingJob { skeleton: c.skeleton, clip: c.a, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut ch.ctx_a, output: scratch }.run().unwrap();
         }
         sum += (scratch[cj].rotation.x + scratch[cj].translation.y) as f64;
+    }
+    sum
+}
+
+/// Compressed sampling of clip A into blocks of four joints (the `soa` side).
+fn tm_sample_soa(c: &Clips, ch: &mut TmChar, scratch: &mut [SoaTransform], mode: Mode, cj: usize, iters: u64) -> f64 {
+    let dur = c.a.duration_seconds();
+    let mut sum = 0.0f64;
+    let (b, l) = (cj / 4, cj % 4);
+    for _ in 0..iters {
+        let t = match mode {
+            Mode::Seek => ch.lcg.next_unit() * dur,
+            Mode::Forward => {
+                ch.frame += 1;
+                frame_time(ch.frame, dur)
+            }
+            Mode::Reverse => {
+                ch.frame -= 1;
+                frame_time(ch.frame, dur)
+            }
+        };
+        CompressedSoaSamplingJob { skeleton: c.skeleton, clip: c.ca, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut ch.cctx_a, output: scratch }.run().unwrap();
+        sum += (scratch[b].rotation[0][l] + scratch[b].translation[1][l]) as f64;
     }
     sum
 }
@@ -400,6 +450,12 @@ fn main() {
             let mut scratch = skeleton.rest_pose().to_vec();
             cases.push(tm_case(if packed { "compressed" } else { "exact" }, Box::new(move |it| tm_sample(c, &mut ch, &mut scratch, mode, packed, cj, it))));
         }
+        {
+            let c = &c;
+            let mut ch = TmChar::new(c, 0);
+            let mut scratch = skeleton.rest_pose_soa().to_vec();
+            cases.push(tm_case("soa", Box::new(move |it| tm_sample_soa(c, &mut ch, &mut scratch, mode, cj, it))));
+        }
         rows.push(JobRow { name: name.into(), joints: nj, unit: Unit::Joint, cases });
     }
     {
@@ -424,6 +480,19 @@ fn main() {
                         sum
                     }),
                 ),
+                tm_case("soa", {
+                    let mut ch = TmChar::new(&c, 0);
+                    ch.prepare(&c);
+                    Box::new(move |it| {
+                        let mut sum = 0.0;
+                        for _ in 0..it {
+                            let layers = [SoaBlendLayer::new(&ch.sa, 0.5), SoaBlendLayer::new(&ch.sb, 0.5)];
+                            SoaBlendingJob { skeleton: cr.skeleton, layers: &layers, overrides: &[], additives: &[], threshold: DEFAULT_BLEND_THRESHOLD, output: &mut ch.sblended }.run().unwrap();
+                            sum += (ch.sblended[cj / 4].rotation[0][cj % 4] + ch.sblended[cj / 4].translation[1][cj % 4]) as f64;
+                        }
+                        sum
+                    })
+                }),
             ],
         });
         let mut ch = TmChar::new(&c, 0);
@@ -445,6 +514,18 @@ fn main() {
                         sum
                     }),
                 ),
+                tm_case("soa", {
+                    let mut ch = TmChar::new(&c, 0);
+                    ch.prepare(&c);
+                    Box::new(move |it| {
+                        let mut sum = 0.0;
+                        for _ in 0..it {
+                            SoaLocalToModelJob { skeleton: cr.skeleton, input: &ch.sa, output: &mut ch.model }.run().unwrap();
+                            sum += ch.model[n - 1].w_axis.x as f64;
+                        }
+                        sum
+                    })
+                }),
             ],
         });
         let mut ch = TmChar::new(&c, 0);
@@ -486,6 +567,21 @@ fn main() {
                 }),
             ));
         }
+        {
+            let cr = &c;
+            let mut ch = TmChar::new(cr, 0);
+            cases.push(tm_case(
+                "soa",
+                Box::new(move |it| {
+                    let mut sum = 0.0;
+                    for _ in 0..it {
+                        ch.frame_soa(cr);
+                        sum += ch.skin[n - 1].w_axis.x as f64;
+                    }
+                    sum
+                }),
+            ));
+        }
         let mut runtime = character_runtime(skeleton, &clips, a, b);
         cases.push(tm_case(
             "runtime",
@@ -513,6 +609,23 @@ fn main() {
                     for _ in 0..it {
                         for ch in crowd.iter_mut() {
                             ch.frame(cr, packed);
+                            sum += ch.skin[n - 1].w_axis.x as f64;
+                        }
+                    }
+                    sum
+                }),
+            ));
+        }
+        {
+            let cr = &c;
+            let mut crowd: Vec<TmChar> = (0..count).map(|i| TmChar::new(cr, i as i64 * CROWD_STRIDE)).collect();
+            cases.push(tm_case(
+                "soa",
+                Box::new(move |it| {
+                    let mut sum = 0.0;
+                    for _ in 0..it {
+                        for ch in crowd.iter_mut() {
+                            ch.frame_soa(cr);
                             sum += ch.skin[n - 1].w_axis.x as f64;
                         }
                     }
@@ -567,8 +680,8 @@ fn main() {
         }
     };
     println!("Median of {} rounds, thread CPU time; ns/joint (frame: µs/frame, crowd: ms/frame). ozz = optimized animation (AnimationOptimizer defaults), ozz raw = no optimizer; ratios are TroMotion / ozz (optimized) from the medians, [in brackets: median of the per-round ratios], < 1 means TroMotion is faster; spread = largest (max - min) / median over the row's sides.\n", args.rounds);
-    println!("| job | ozz | ozz raw | TroMotion exact | TroMotion compressed | TroMotion runtime | exact / ozz | compressed / ozz | exact / ozz raw | spread |");
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("| job | ozz | ozz raw | TroMotion exact | TroMotion compressed | TroMotion SoA | TroMotion runtime | exact / ozz | compressed / ozz | SoA / ozz | exact / ozz raw | spread |");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let mut json_jobs = Vec::new();
     for row in &rows {
         let cell = |side: &str| med(row, side).map(|ns| fmt_unit(row, ns)).unwrap_or_else(|| "—".into());
@@ -579,15 +692,17 @@ fn main() {
         // Largest (max - min) / median over the row's sides.
         let spread = row.cases.iter().map(|c| (c.ns_per_iter.iter().cloned().fold(f64::MIN, f64::max) - c.ns_per_iter.iter().cloned().fold(f64::MAX, f64::min)) / median(&c.ns_per_iter)).fold(0.0, f64::max);
         println!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} % |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} % |",
             row.name,
             cell("ozz"),
             cell("ozz_raw"),
             cell("exact"),
             cell("compressed"),
+            cell("soa"),
             cell("runtime"),
             ratio("exact", "ozz"),
             ratio("compressed", "ozz"),
+            ratio("soa", "ozz"),
             ratio("exact", "ozz_raw"),
             spread * 100.0
         );
@@ -599,7 +714,7 @@ fn main() {
             let (lo, hi) = case.ns_per_iter.iter().fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
             fields.push(format!("\"{}_min_max_ns_per_iter\":[{:.1},{:.1}]", case.side, lo, hi));
         }
-        for (num, den) in [("exact", "ozz"), ("compressed", "ozz"), ("runtime", "ozz"), ("exact", "ozz_raw")] {
+        for (num, den) in [("exact", "ozz"), ("compressed", "ozz"), ("soa", "ozz"), ("runtime", "ozz"), ("exact", "ozz_raw")] {
             if let (Some(x), Some(y), Some(p), Some(fx), Some(fy)) = (med(row, num), med(row, den), paired(row, num, den), fastest(row, num), fastest(row, den)) {
                 fields.push(format!("\"ratio_{num}_{den}\":{:.4},\"paired_ratio_{num}_{den}\":{p:.4},\"min_ratio_{num}_{den}\":{:.4}", x / y, fx / fy));
             }

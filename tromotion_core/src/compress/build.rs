@@ -300,6 +300,7 @@ fn assemble<M: MathBackend>(source: &Clip<M>, plan: &Plan) -> CompressedClip {
     // The plan keeps sampling order by construction.
     let (groups, lane_segments) = lanes::lay_out(&tracks, plan.rotation_count, plan.translation_count, &plan.segment_tracks).unwrap_or_default();
     CompressedClip {
+        id: super::ClipIdentity::next(),
         name: source.name.clone(),
         duration_seconds: source.duration_seconds,
         joint_count: source.joint_count,
@@ -387,6 +388,7 @@ impl Checks {
 
 fn empty_clip() -> CompressedClip {
     CompressedClip {
+        id: super::ClipIdentity::next(),
         name: String::new(),
         duration_seconds: 0.0,
         joint_count: 0,

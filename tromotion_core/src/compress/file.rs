@@ -389,6 +389,7 @@ impl CompressedClip {
         }
         extras::validate_events(&name, duration_seconds, &events).map_err(|e| invalid(e.to_string()))?;
         let clip = CompressedClip {
+            id: super::ClipIdentity::next(),
             name,
             duration_seconds,
             joint_count,

@@ -72,7 +72,7 @@ mod sampling;
 pub use build::{compress_clip, compress_clip_with_shells, CompressError, CompressionReport, CompressionSettings};
 pub use file::{CompressedClipFileError, FORMAT_VERSION, MAX_COMPRESSED_FILE_BYTES};
 pub use metric::{measure_error, measure_error_with_shells, ErrorMeasurement};
-pub use sampling::CompressedSamplingJob;
+pub use sampling::{CompressedSamplingContext, CompressedSamplingJob};
 pub(crate) use sampling::FramePair;
 
 use crate::clip::{ClipEvent, FloatCurve, TrackProperty};
@@ -160,6 +160,9 @@ impl SegmentTrack {
 /// does, so blending, local-to-model and skinning take it unchanged.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CompressedClip {
+    /// Identity for sampling caches ([`CompressedSamplingContext`]); equal
+    /// for every clip in comparisons.
+    pub(crate) id: ClipIdentity,
     pub(crate) name: String,
     pub(crate) duration_seconds: f32,
     pub(crate) joint_count: u16,
@@ -181,6 +184,25 @@ pub struct CompressedClip {
     pub(crate) data: Vec<u8>,
     pub(crate) events: Vec<ClipEvent>,
     pub(crate) curves: Vec<FloatCurve>,
+}
+
+/// A per-instance identity that compares equal to every other, so clips
+/// compare by content.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ClipIdentity(pub(crate) u64);
+
+impl ClipIdentity {
+    /// A fresh identity (never 0).
+    pub(crate) fn next() -> Self {
+        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+        Self(NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed))
+    }
+}
+
+impl PartialEq for ClipIdentity {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 impl CompressedClip {

@@ -102,6 +102,8 @@ pub(crate) struct FramePair<'a> {
     clip: &'a CompressedClip,
     f0: FrameAt,
     f1: FrameAt,
+    /// The frame indices of `f0` and `f1`.
+    indices: [u32; 2],
     alpha: f32,
     step_alpha: f32,
 }
@@ -116,13 +118,31 @@ impl<'a> FramePair<'a> {
             let segment = clip.segments.get(s).copied().unwrap_or(super::Segment { bit_offset: 0, frame_bits: 0 });
             FrameAt { segment: s, bit: segment.bit_offset + (f - s * FRAMES_PER_SEGMENT) as u64 * segment.frame_bits as u64 }
         };
-        Self { clip, f0: at(f0), f1: at(f1), alpha, step_alpha: if alpha >= 1.0 { 1.0 } else { 0.0 } }
+        Self { clip, f0: at(f0), f1: at(f1), indices: [f0 as u32, f1 as u32], alpha, step_alpha: if alpha >= 1.0 { 1.0 } else { 0.0 } }
+    }
+
+    /// Frame `which` (0: the one at or before the time, 1: the one after)
+    /// of group `g`, decoded: components × lanes, rotations with `w`.
+    #[inline(always)]
+    pub(crate) fn decode_frame<const ROTATION: bool>(&self, g: usize, which: usize) -> [F4; 4] {
+        let clip = self.clip;
+        let at = if which == 0 { self.f0 } else { self.f1 };
+        let mut out = [F4::ZERO; 4];
+        let (Some(group), Some(ls)) = (clip.groups.get(g), clip.lane_segments.get(at.segment * clip.groups.len() + g)) else { return out };
+        let has_w = decode::<ROTATION>(&clip.data, ls, &LaneDequant::new(group, ls), at.bit, &mut out);
+        if ROTATION {
+            out[3] = rebuild_w(&out, has_w);
+        }
+        out
     }
 
     /// Per lane of `group`: the interpolation position (the step position
     /// for `STEP` tracks).
     #[inline(always)]
     fn alphas(&self, group: &TrackGroup) -> F4 {
+        if group.step_mask == 0 {
+            return F4::splat(self.alpha);
+        }
         F4::splat(self.alpha).select_bits(group.step_mask, F4::splat(self.step_alpha))
     }
 
@@ -167,16 +187,22 @@ impl<'a> FramePair<'a> {
     #[inline(always)]
     pub(crate) fn rotations<M: MathBackend>(&self, g: usize) -> [F4; 4] {
         let zero = F4::splat(0.0);
-        let one = F4::splat(1.0);
         let (mut a, mut b) = ([zero; 4], [zero; 4]);
         let (a_has_w, b_has_w) = self.decode_pair::<true>(g, &mut a, &mut b);
-        let Some(group) = self.clip.groups.get(g) else { return a };
-        let alpha = self.alphas(group);
         // Four tracks per instruction from here on.
-        let wa = (one - a[0] * a[0] - a[1] * a[1] - a[2] * a[2]).max(zero).sqrt();
-        let wb = (one - b[0] * b[0] - b[1] * b[1] - b[2] * b[2]).max(zero).sqrt();
-        a[3] = wa.select_bits(a_has_w, a[3]);
-        b[3] = wb.select_bits(b_has_w, b[3]);
+        a[3] = rebuild_w(&a, a_has_w);
+        b[3] = rebuild_w(&b, b_has_w);
+        self.interpolate_rotations::<M>(g, &a, &b)
+    }
+
+    /// Rotation group `g` interpolated between its decoded frames `a` and
+    /// `b` ([`FramePair::decode_frame`]): unit length (lanes kept raw are
+    /// interpolated as [`crate::SamplingJob`] does).
+    #[inline(always)]
+    pub(crate) fn interpolate_rotations<M: MathBackend>(&self, g: usize, a: &[F4; 4], b: &[F4; 4]) -> [F4; 4] {
+        let one = F4::splat(1.0);
+        let Some(group) = self.clip.groups.get(g) else { return *a };
+        let alpha = self.alphas(group);
         let dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
         // Slerp, as glTF asks, by Eberly's series (`crate::math::slerp_weights`).
         let xm1 = dot.abs().min(one) - one;
@@ -234,8 +260,112 @@ impl<'a> FramePair<'a> {
         let zero = F4::splat(0.0);
         let (mut a, mut b) = ([zero; 4], [zero; 4]);
         self.decode_pair::<false>(g, &mut a, &mut b);
-        let alpha = self.clip.groups.get(g).map_or(zero, |group| self.alphas(group));
+        self.interpolate_vectors(g, &a, &b)
+    }
+
+    /// Translation or scale group `g` interpolated between its decoded
+    /// frames `a` and `b`.
+    #[inline(always)]
+    pub(crate) fn interpolate_vectors(&self, g: usize, a: &[F4; 4], b: &[F4; 4]) -> [F4; 3] {
+        let alpha = self.clip.groups.get(g).map_or(F4::ZERO, |group| self.alphas(group));
         [a[0] + (b[0] - a[0]) * alpha, a[1] + (b[1] - a[1]) * alpha, a[2] + (b[2] - a[2]) * alpha]
+    }
+
+    /// The frame indices of the two frames (at or before the time, after it).
+    #[inline(always)]
+    pub(crate) fn indices(&self) -> [u32; 2] {
+        self.indices
+    }
+}
+
+/// `w = sqrt(1 - x² - y² - z²)` lane-wise, except in the lanes of `has_w`
+/// (raw rotations, rare), which stored theirs.
+#[inline(always)]
+fn rebuild_w(q: &[F4; 4], has_w: u8) -> F4 {
+    let w = (F4::ONE - q[0] * q[0] - q[1] * q[1] - q[2] * q[2]).max(F4::ZERO).sqrt();
+    if has_w == 0 {
+        w
+    } else {
+        w.select_bits(has_w, q[3])
+    }
+}
+
+/// What a sampler decoded last for one instance of a compressed clip: two
+/// frames of every group of tracks, dequantised (rotations with `w`), so
+/// the next sample between the same frames only interpolates, and forward
+/// (or reverse) playback decodes one new frame when it crosses into the next
+/// one. The cursor cache of [`crate::soa::CompressedSoaSamplingJob`], as
+/// [`crate::SamplingContext`] is [`crate::SamplingJob`]'s: one per playing
+/// clip instance; bound to a clip on first use and reset automatically when
+/// used with another. 2 × 64 bytes per group of four tracks.
+#[derive(Clone, Debug, Default)]
+pub struct CompressedSamplingContext {
+    /// The clip the decoded frames belong to (0: none).
+    clip: u64,
+    /// The frame held by each slot (`u32::MAX`: none).
+    frames: [u32; 2],
+    /// Per group, per slot: components × lanes.
+    decoded: Vec<[[F4; 4]; 2]>,
+}
+
+impl CompressedSamplingContext {
+    /// An empty context (it gets room on first use).
+    pub fn new() -> Self {
+        Self::default()
+    }
+    /// A context with room for `clip` (no allocation when sampling it).
+    pub fn for_clip(clip: &CompressedClip) -> Self {
+        Self { clip: 0, frames: [u32::MAX; 2], decoded: vec![[[F4::ZERO; 4]; 2]; clip.groups.len()] }
+    }
+    /// Bytes of this context, heap included.
+    pub fn memory_bytes(&self) -> usize {
+        core::mem::size_of::<Self>() + self.decoded.capacity() * core::mem::size_of::<[[F4; 4]; 2]>()
+    }
+    /// Forgets the decoded frames (the next sample decodes both).
+    pub fn invalidate(&mut self) {
+        self.clip = 0;
+        self.frames = [u32::MAX; 2];
+    }
+
+    /// Makes `frames`' two frames decoded for every group; returns the slot
+    /// of each (the first may equal the second for a one-frame clip).
+    pub(crate) fn decode(&mut self, frames: &FramePair<'_>) -> [usize; 2] {
+        let clip = frames.clip;
+        if self.clip != clip.id.0 || self.decoded.len() != clip.groups.len() {
+            self.clip = clip.id.0;
+            self.frames = [u32::MAX; 2];
+            self.decoded.resize(clip.groups.len(), [[F4::ZERO; 4]; 2]);
+        }
+        let [rotation_groups, ..] = clip.group_counts();
+        let mut slots = [usize::MAX; 2];
+        for (which, frame) in frames.indices().into_iter().enumerate() {
+            if let Some(s) = self.frames.iter().position(|&f| f == frame) {
+                slots[which] = s;
+            }
+        }
+        for which in 0..2 {
+            if slots[which] != usize::MAX {
+                continue;
+            }
+            // The slot the other frame does not use.
+            let other = slots[1 - which];
+            let slot = if other == 0 { 1 } else { 0 };
+            for (g, decoded) in self.decoded.iter_mut().enumerate() {
+                decoded[slot] = if g < rotation_groups { frames.decode_frame::<true>(g, which) } else { frames.decode_frame::<false>(g, which) };
+            }
+            self.frames[slot] = frames.indices()[which];
+            slots[which] = slot;
+            if frames.indices()[0] == frames.indices()[1] {
+                slots[1 - which] = slot;
+            }
+        }
+        slots
+    }
+
+    /// Group `g`'s decoded frame in `slot`.
+    #[inline(always)]
+    pub(crate) fn frame(&self, g: usize, slot: usize) -> &[F4; 4] {
+        &self.decoded[g][slot & 1]
     }
 }
 

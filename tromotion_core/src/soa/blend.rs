@@ -110,8 +110,21 @@ impl<M: MathBackend> SoaBlendingJob<'_, M> {
     }
 
     /// Validates, then blends.
-    pub fn run(self) -> Result<(), JobError> {
+    pub fn run(mut self) -> Result<(), JobError> {
         self.validate()?;
+        let total: f32 = self.layers.iter().map(|l| l.weight).sum();
+        if self.layers.iter().all(|l| l.joint_weights.is_none()) && total >= self.threshold && total > 0.0 {
+            blend_unmasked(self.layers, total, self.output);
+        } else {
+            self.blend_general();
+        }
+        self.apply_overrides_and_additives();
+        Ok(())
+    }
+
+    /// Per-joint weights, or too little weight (the rest pose fills up to
+    /// the threshold): weights and sums per block.
+    fn blend_general(&mut self) {
         let rest = self.skeleton.rest_pose_soa();
         let threshold = Vec4::splat(self.threshold);
         for (b, (out, rest)) in self.output.iter_mut().zip(rest).enumerate() {
@@ -151,6 +164,10 @@ impl<M: MathBackend> SoaBlendingJob<'_, M> {
             }
             *out = acc;
         }
+    }
+
+    /// Stages 2 and 3: override layers, then additive layers, in order.
+    fn apply_overrides_and_additives(&mut self) {
         for layer in self.overrides.iter().filter(|l| l.weight > 0.0) {
             for (b, (out, p)) in self.output.iter_mut().zip(layer.pose).enumerate() {
                 let w = layer.weights(b).min(Vec4::ONE);
@@ -189,7 +206,34 @@ impl<M: MathBackend> SoaBlendingJob<'_, M> {
                 }
             }
         }
-        Ok(())
+    }
+}
+
+/// The common case: layers without per-joint weights and enough total weight
+/// that the rest pose takes no part. The weights are the same for every
+/// joint, so they are normalised once and the pose is accumulated layer by
+/// layer in tight loops (the first layer written, no hemisphere test); the
+/// result equals the general path's up to float rounding.
+fn blend_unmasked(layers: &[SoaBlendLayer], total: f32, output: &mut [SoaTransform]) {
+    let inv = 1.0 / total;
+    let mut active = layers.iter().filter(|l| l.weight > 0.0);
+    let Some(first) = active.next() else { return };
+    let w = Vec4::splat(first.weight * inv);
+    for (out, p) in output.iter_mut().zip(first.pose) {
+        *out = SoaTransform {
+            translation: [p.translation[0] * w, p.translation[1] * w, p.translation[2] * w],
+            rotation: [p.rotation[0] * w, p.rotation[1] * w, p.rotation[2] * w, p.rotation[3] * w],
+            scale: [p.scale[0] * w, p.scale[1] * w, p.scale[2] * w],
+        };
+    }
+    for layer in active {
+        let w = Vec4::splat(layer.weight * inv);
+        for (out, p) in output.iter_mut().zip(layer.pose) {
+            accumulate(out, p, w);
+        }
+    }
+    for out in output.iter_mut() {
+        out.rotation = normalize(out.rotation);
     }
 }
 
@@ -220,8 +264,13 @@ pub(crate) fn normalize(q: [Vec4; 4]) -> [Vec4; 4] {
     let len_sq = dot(q, q);
     let ok: BVec4A = len_sq.cmpgt(Vec4::ZERO) & len_sq.cmplt(Vec4::INFINITY);
     let inv = len_sq.sqrt().recip();
+    let r = [q[0] * inv, q[1] * inv, q[2] * inv, q[3] * inv];
+    if ok.all() {
+        return r;
+    }
+    // Rare: lanes whose length is 0 or not finite become 0 0 0 1.
     let identity = [Vec4::ZERO, Vec4::ZERO, Vec4::ZERO, Vec4::ONE];
-    std::array::from_fn(|c| Vec4::select(ok, q[c] * inv, identity[c]))
+    std::array::from_fn(|c| Vec4::select(ok, r[c], identity[c]))
 }
 
 /// Lane-wise normalised lerp on the shorter arc ([`MathBackend::quat_nlerp`]).

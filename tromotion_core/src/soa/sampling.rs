@@ -3,7 +3,7 @@
 
 use super::{soa_block_count, soa_index, SoaTransform};
 use crate::clip::TrackProperty;
-use crate::compress::{CompressedClip, FramePair};
+use crate::compress::{CompressedClip, CompressedSamplingContext, FramePair};
 use crate::job_error::JobError;
 use crate::loop_mode::LoopMode;
 use crate::math::{GlamBackend, MathBackend};
@@ -11,14 +11,18 @@ use crate::skeleton::Skeleton;
 
 /// [`crate::CompressedSamplingJob`] writing blocks of four joints: the same
 /// pose (rest transforms, or the identity for an additive clip, where the
-/// clip stores nothing), each animated group of four tracks decoded and
-/// interpolated four tracks per instruction and its lanes stored into their
-/// joints' blocks. No context: forward play, reverse play and seeks are all
-/// O(1).
+/// clip stores nothing), each animated group of four tracks interpolated
+/// four tracks per instruction and its lanes stored into their joints'
+/// blocks. The `context` keeps the two frames last decoded
+/// ([`CompressedSamplingContext`]): a sample between the same frames only
+/// interpolates, forward or reverse playback decodes one frame when it
+/// crosses into the next, and a seek decodes two. Every case is O(1).
 ///
 /// Validation ([`CompressedSoaSamplingJob::validate`]): the clip was built
 /// for the skeleton's joint count, `output` has its block count
-/// ([`super::soa_block_count`]), `time_seconds` is finite. Allocation-free.
+/// ([`super::soa_block_count`]), `time_seconds` is finite. Allocation-free
+/// once the context has room for the clip
+/// ([`CompressedSamplingContext::for_clip`]).
 pub struct CompressedSoaSamplingJob<'a, M: MathBackend = GlamBackend> {
     /// The skeleton the clip animates.
     pub skeleton: &'a Skeleton<M>,
@@ -28,6 +32,8 @@ pub struct CompressedSoaSamplingJob<'a, M: MathBackend = GlamBackend> {
     pub time_seconds: f32,
     /// How times outside the clip map onto it.
     pub loop_mode: LoopMode,
+    /// Decoded frames of this clip instance.
+    pub context: &'a mut CompressedSamplingContext,
     /// Output local pose, in blocks.
     pub output: &'a mut [SoaTransform],
 }
@@ -74,11 +80,13 @@ impl<M: MathBackend> CompressedSoaSamplingJob<'_, M> {
         }
         let t = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
         let frames = FramePair::new(clip, t);
+        let [s0, s1] = self.context.decode(&frames);
+        let context = &*self.context;
         let [rotation_groups, translation_groups, _] = clip.group_counts();
         for (g, group) in clip.groups.iter().enumerate() {
             let lanes = &group.joints[..group.lanes as usize];
             if g < rotation_groups {
-                let q = frames.rotations::<M>(g);
+                let q = frames.interpolate_rotations::<M>(g, context.frame(g, s0), context.frame(g, s1));
                 for (l, &joint) in lanes.iter().enumerate() {
                     let (b, jl) = soa_index(joint as usize);
                     if let Some(block) = out.get_mut(b) {
@@ -88,7 +96,7 @@ impl<M: MathBackend> CompressedSoaSamplingJob<'_, M> {
                     }
                 }
             } else {
-                let v = frames.vectors(g);
+                let v = frames.interpolate_vectors(g, context.frame(g, s0), context.frame(g, s1));
                 let translation = g < rotation_groups + translation_groups;
                 for (l, &joint) in lanes.iter().enumerate() {
                     let (b, jl) = soa_index(joint as usize);
