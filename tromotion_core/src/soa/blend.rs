@@ -77,14 +77,16 @@ pub struct SoaBlendingJob<'a, M: MathBackend = GlamBackend> {
     pub output: &'a mut [SoaTransform],
 }
 
-fn check_layers(layers: &[SoaBlendLayer], joints: usize, what: &'static str) -> Result<(), JobError> {
+fn check_layers(layers: &[SoaBlendLayer], blocks: usize, what: &'static str) -> Result<(), JobError> {
     for l in layers {
-        check_blocks(what, l.pose, joints)?;
-        if !l.weight.is_finite() || l.weight < 0.0 {
+        if l.pose.len() != blocks {
+            return Err(JobError::LengthMismatch { what, actual: l.pose.len(), expected: blocks });
+        }
+        // `!(w >= 0)` also refuses NaN; infinity is refused below.
+        if !(l.weight >= 0.0) || l.weight == f32::INFINITY {
             return Err(JobError::BadWeight { what, value: l.weight });
         }
         if let Some(w) = l.joint_weights {
-            let blocks = super::soa_block_count(joints);
             if w.len() != blocks {
                 return Err(JobError::LengthMismatch { what: "SoA blend layer joint weights", actual: w.len(), expected: blocks });
             }
@@ -104,16 +106,21 @@ impl<M: MathBackend> SoaBlendingJob<'_, M> {
         if !self.threshold.is_finite() || self.threshold < 0.0 {
             return Err(JobError::BadWeight { what: "blend threshold", value: self.threshold });
         }
-        check_layers(self.layers, n, "SoA blend layer")?;
-        check_layers(self.overrides, n, "SoA override layer")?;
-        check_layers(self.additives, n, "SoA additive layer")
+        let blocks = self.output.len();
+        check_layers(self.layers, blocks, "SoA blend layer")?;
+        check_layers(self.overrides, blocks, "SoA override layer")?;
+        check_layers(self.additives, blocks, "SoA additive layer")
     }
 
     /// Validates, then blends.
     pub fn run(mut self) -> Result<(), JobError> {
         self.validate()?;
-        let total: f32 = self.layers.iter().map(|l| l.weight).sum();
-        if self.layers.iter().all(|l| l.joint_weights.is_none()) && total >= self.threshold && total > 0.0 {
+        let (mut total, mut masked) = (0.0f32, false);
+        for l in self.layers {
+            total += l.weight;
+            masked |= l.joint_weights.is_some();
+        }
+        if !masked && total >= self.threshold && total > 0.0 {
             blend_unmasked(self.layers, total, self.output);
         } else {
             self.blend_general();
@@ -218,6 +225,22 @@ fn blend_unmasked(layers: &[SoaBlendLayer], total: f32, output: &mut [SoaTransfo
     let inv = 1.0 / total;
     let mut active = layers.iter().filter(|l| l.weight > 0.0);
     let Some(first) = active.next() else { return };
+    if layers.len() == 2 && layers[1].weight > 0.0 && layers[0].weight > 0.0 {
+        // Two layers (a blend space between two samples, a cross-fade): one
+        // pass, each block loaded once and stored once.
+        let Some(second) = active.next() else { return };
+        let (wa, wb) = (Vec4::splat(first.weight * inv), Vec4::splat(second.weight * inv));
+        for ((out, a), b) in output.iter_mut().zip(first.pose).zip(second.pose) {
+            let signed = Vec4::select(dot(a.rotation, b.rotation).cmplt(Vec4::ZERO), -wb, wb);
+            let rotation = std::array::from_fn(|c| a.rotation[c] * wa + b.rotation[c] * signed);
+            *out = SoaTransform {
+                translation: std::array::from_fn(|c| a.translation[c] * wa + b.translation[c] * wb),
+                rotation: normalize(rotation),
+                scale: std::array::from_fn(|c| a.scale[c] * wa + b.scale[c] * wb),
+            };
+        }
+        return;
+    }
     let w = Vec4::splat(first.weight * inv);
     for (out, p) in output.iter_mut().zip(first.pose) {
         *out = SoaTransform {
