@@ -438,6 +438,17 @@ fn main() {
         (diff(0..12), diff(12..16), mag(0..12), mag(12..16))
     };
     let (frame_diff_linear, frame_diff_translation, frame_mag_linear, frame_mag_translation) = frame_diff;
+    // The SoA frame against the compressed array-of-structures frame: the
+    // same clips, so the same matrices up to float rounding.
+    let soa_diff = {
+        let (mut aos, mut soa) = (TmChar::new(&c, 0), TmChar::new(&c, 0));
+        for _ in 0..30 {
+            aos.frame(&c, true);
+            soa.frame_soa(&c);
+        }
+        aos.skin.iter().zip(&soa.skin).map(|(a, b)| (*a - *b).to_cols_array().iter().fold(0.0f32, |m, v| m.max(v.abs()))).fold(0.0f32, f32::max)
+    };
+    println!("SoA frame cross-check (30 frames, SoA jobs vs array-of-structures jobs on the same compressed clips): max |difference| of the skinning matrices {soa_diff:.3e}");
     println!("frame cross-check (30 frames of sample 2 + blend + local-to-model + skinning, ozz without optimizer vs TroMotion exact): max |difference| of the skinning matrices' 3x3 part {frame_diff_linear:.3e} (elements up to {frame_mag_linear:.3}), of their translation {frame_diff_translation:.3e} (up to {frame_mag_translation:.3})\n");
     let nj = n as f64;
     let mut rows: Vec<JobRow> = Vec::new();

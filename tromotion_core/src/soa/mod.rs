@@ -28,6 +28,7 @@ mod blend;
 mod local_to_model;
 mod sampling;
 
+pub use crate::compress::CompressedSamplingContext;
 pub use blend::{SoaBlendLayer, SoaBlendingJob};
 pub use local_to_model::SoaLocalToModelJob;
 pub use sampling::CompressedSoaSamplingJob;
