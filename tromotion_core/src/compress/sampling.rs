@@ -399,6 +399,20 @@ fn extract<const ROTATION: bool>(bits: [u8; LANES], first: u64, load: impl Fn(u6
     let mut bit = first;
     let mut starts = [0u64; LANES];
     let mut q = [[0i32; LANES]; 3];
+    if bits.iter().all(|&b| b <= 19) {
+        // One 64-bit load per lane (see `extract_pair`); no raw lane here.
+        for l in 0..LANES {
+            let b = bits[l] as u64;
+            starts[l] = bit;
+            let mask = (1u64 << b) - 1;
+            let w = load(bit);
+            q[0][l] = (w & mask) as i32;
+            q[1][l] = ((w >> b) & mask) as i32;
+            q[2][l] = ((w >> (2 * b)) & mask) as i32;
+            bit += 3 * b;
+        }
+        return (q, starts);
+    }
     for l in 0..LANES {
         let b = bits[l] as u64;
         starts[l] = bit;
@@ -423,6 +437,24 @@ fn extract_pair(
     w1: &[u8; GROUP_WINDOW],
 ) -> ([[i32; LANES]; 3], [[i32; LANES]; 3]) {
     let (mut q0, mut q1) = ([[0i32; LANES]; 3], [[0i32; LANES]; 3]);
+    if bits.iter().all(|&b| b <= 19) {
+        // Three components of at most 19 bits, plus the sub-byte shift of at
+        // most 7, fit in one 64-bit load per lane and frame.
+        for l in 0..LANES {
+            let b = bits[l] as u64;
+            let mask = (1u64 << b) - 1;
+            let (x0, x1) = (window_word(w0, bit0), window_word(w1, bit1));
+            q0[0][l] = (x0 & mask) as i32;
+            q1[0][l] = (x1 & mask) as i32;
+            q0[1][l] = ((x0 >> b) & mask) as i32;
+            q1[1][l] = ((x1 >> b) & mask) as i32;
+            q0[2][l] = ((x0 >> (2 * b)) & mask) as i32;
+            q1[2][l] = ((x1 >> (2 * b)) & mask) as i32;
+            bit0 += 3 * b;
+            bit1 += 3 * b;
+        }
+        return (q0, q1);
+    }
     for l in 0..LANES {
         let b = bits[l] as u64;
         let mask = (1u64 << b) - 1;
