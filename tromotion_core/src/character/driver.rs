@@ -100,7 +100,9 @@ impl<M: MathBackend> CharacterDriver<M> {
     pub(crate) fn evaluate(&mut self, skeleton: &Skeleton<M>, output: &mut [JointTransform<M>]) -> Result<(), JobError> {
         match self {
             Self::StateMachine { machine, instance, context } => instance.evaluate(machine, skeleton, context, output),
-            Self::Montage { montage, clips, compressed, player, sampling } => player.evaluate_with_compressed(montage, skeleton, clips, compressed, sampling, output),
+            Self::Montage { montage, clips, compressed, player, sampling } => {
+                player.evaluate_with_compressed(montage, skeleton, clips, compressed, sampling, output)
+            }
         }
     }
     /// The machine and instance, for a state machine driver.
@@ -115,8 +117,12 @@ impl<M: MathBackend> CharacterDriver<M> {
     pub fn heap_bytes(&self) -> usize {
         use core::mem::size_of;
         match self {
-            Self::StateMachine { instance, context, .. } => (instance.memory_bytes() - size_of::<StateMachineInstance<M>>()) + (context.memory_bytes() - size_of::<StateMachineContext<M>>()),
-            Self::Montage { player, sampling, .. } => (player.memory_bytes() - size_of::<MontagePlayer<M>>()) + (sampling.memory_bytes() - size_of::<SamplingContext>()),
+            Self::StateMachine { instance, context, .. } => {
+                (instance.memory_bytes() - size_of::<StateMachineInstance<M>>()) + (context.memory_bytes() - size_of::<StateMachineContext<M>>())
+            }
+            Self::Montage { player, sampling, .. } => {
+                (player.memory_bytes() - size_of::<MontagePlayer<M>>()) + (sampling.memory_bytes() - size_of::<SamplingContext>())
+            }
         }
     }
 }

@@ -76,7 +76,8 @@ impl LaneDequant {
     #[inline(always)]
     fn new(group: &TrackGroup, ls: &LaneSegment) -> Self {
         let b = ls.bits;
-        let inv_levels = F4::new(INV_LEVELS[b[0] as usize & 31], INV_LEVELS[b[1] as usize & 31], INV_LEVELS[b[2] as usize & 31], INV_LEVELS[b[3] as usize & 31]);
+        let inv_levels =
+            F4::new(INV_LEVELS[b[0] as usize & 31], INV_LEVELS[b[1] as usize & 31], INV_LEVELS[b[2] as usize & 31], INV_LEVELS[b[3] as usize & 31]);
         let half = F4::new((b[0] == 0) as u8 as f32 * 0.5, (b[1] == 0) as u8 as f32 * 0.5, (b[2] == 0) as u8 as f32 * 0.5, (b[3] == 0) as u8 as f32 * 0.5);
         let (mut offset, mut scale) = ([F4::splat(0.0); 3], [F4::splat(0.0); 3]);
         for c in 0..3 {
@@ -390,29 +391,28 @@ fn window_word(window: &[u8; GROUP_WINDOW], bit: u64) -> u64 {
 
 /// The quantised components of a group's four lanes, read from `first` on
 /// with `load` (eight bytes from a bit on, shifted to it), and where each
-/// lane's bits start. Two loads for three components (bits <= 23: the first
-/// two fit in one 64-bit word after its sub-byte shift); unused lanes have
+/// lane's bits start. One load for three components of at most 19 bits,
+/// two above (bits <= 23: the first two fit in one 64-bit word after its
+/// sub-byte shift); unused lanes have
 /// 0 bits (q = 0); q < 2^23, so the signed 32-bit conversion is exact and one
 /// instruction. Raw lanes' values are garbage here (the caller reads them).
 #[inline(always)]
 fn extract<const ROTATION: bool>(bits: [u8; LANES], first: u64, load: impl Fn(u64) -> u64) -> ([[i32; LANES]; 3], [u64; LANES]) {
+    // One 64-bit load per lane when every rate fits (see `extract_pair`).
+    if bits.iter().all(|&b| b <= ONE_LOAD_MAX_BITS) {
+        extract_lanes::<ROTATION, true>(bits, first, load)
+    } else {
+        extract_lanes::<ROTATION, false>(bits, first, load)
+    }
+}
+
+/// [`extract`]'s lanes; with `ONE_LOAD` the third component comes from the
+/// same load as the first two.
+#[inline(always)]
+fn extract_lanes<const ROTATION: bool, const ONE_LOAD: bool>(bits: [u8; LANES], first: u64, load: impl Fn(u64) -> u64) -> ([[i32; LANES]; 3], [u64; LANES]) {
     let mut bit = first;
     let mut starts = [0u64; LANES];
     let mut q = [[0i32; LANES]; 3];
-    if bits.iter().all(|&b| b <= 19) {
-        // One 64-bit load per lane (see `extract_pair`); no raw lane here.
-        for l in 0..LANES {
-            let b = bits[l] as u64;
-            starts[l] = bit;
-            let mask = (1u64 << b) - 1;
-            let w = load(bit);
-            q[0][l] = (w & mask) as i32;
-            q[1][l] = ((w >> b) & mask) as i32;
-            q[2][l] = ((w >> (2 * b)) & mask) as i32;
-            bit += 3 * b;
-        }
-        return (q, starts);
-    }
     for l in 0..LANES {
         let b = bits[l] as u64;
         starts[l] = bit;
@@ -420,7 +420,7 @@ fn extract<const ROTATION: bool>(bits: [u8; LANES], first: u64, load: impl Fn(u6
         let w = load(bit);
         q[0][l] = (w & mask) as i32;
         q[1][l] = ((w >> b) & mask) as i32;
-        q[2][l] = (load(bit + 2 * b) & mask) as i32;
+        q[2][l] = ((if ONE_LOAD { w >> (2 * b) } else { load(bit + 2 * b) }) & mask) as i32;
         bit += if ROTATION && b == RAW_BITS as u64 { 4 * b } else { 3 * b };
     }
     (q, starts)
@@ -429,7 +429,24 @@ fn extract<const ROTATION: bool>(bits: [u8; LANES], first: u64, load: impl Fn(u6
 /// [`extract`] for two frames of one segment at once (no raw lanes), each
 /// read from its own window from bit `bit0` / `bit1` on.
 #[inline(always)]
-fn extract_pair(
+fn extract_pair(bits: [u8; LANES], bit0: u64, bit1: u64, w0: &[u8; GROUP_WINDOW], w1: &[u8; GROUP_WINDOW]) -> ([[i32; LANES]; 3], [[i32; LANES]; 3]) {
+    // Three components of at most 19 bits, plus the sub-byte shift of at
+    // most 7, fit in one 64-bit load per lane and frame.
+    if bits.iter().all(|&b| b <= ONE_LOAD_MAX_BITS) {
+        pair_lanes::<true>(bits, bit0, bit1, w0, w1)
+    } else {
+        pair_lanes::<false>(bits, bit0, bit1, w0, w1)
+    }
+}
+
+/// The largest bit rate whose three components and a sub-byte shift fit in
+/// one 64-bit load (3 × 19 + 7 = 64).
+const ONE_LOAD_MAX_BITS: u8 = 19;
+
+/// [`extract_pair`]'s lanes; with `ONE_LOAD` the third component comes from
+/// the same load as the first two.
+#[inline(always)]
+fn pair_lanes<const ONE_LOAD: bool>(
     bits: [u8; LANES],
     mut bit0: u64,
     mut bit1: u64,
@@ -437,24 +454,6 @@ fn extract_pair(
     w1: &[u8; GROUP_WINDOW],
 ) -> ([[i32; LANES]; 3], [[i32; LANES]; 3]) {
     let (mut q0, mut q1) = ([[0i32; LANES]; 3], [[0i32; LANES]; 3]);
-    if bits.iter().all(|&b| b <= 19) {
-        // Three components of at most 19 bits, plus the sub-byte shift of at
-        // most 7, fit in one 64-bit load per lane and frame.
-        for l in 0..LANES {
-            let b = bits[l] as u64;
-            let mask = (1u64 << b) - 1;
-            let (x0, x1) = (window_word(w0, bit0), window_word(w1, bit1));
-            q0[0][l] = (x0 & mask) as i32;
-            q1[0][l] = (x1 & mask) as i32;
-            q0[1][l] = ((x0 >> b) & mask) as i32;
-            q1[1][l] = ((x1 >> b) & mask) as i32;
-            q0[2][l] = ((x0 >> (2 * b)) & mask) as i32;
-            q1[2][l] = ((x1 >> (2 * b)) & mask) as i32;
-            bit0 += 3 * b;
-            bit1 += 3 * b;
-        }
-        return (q0, q1);
-    }
     for l in 0..LANES {
         let b = bits[l] as u64;
         let mask = (1u64 << b) - 1;
@@ -463,8 +462,9 @@ fn extract_pair(
         q1[0][l] = (x1 & mask) as i32;
         q0[1][l] = ((x0 >> b) & mask) as i32;
         q1[1][l] = ((x1 >> b) & mask) as i32;
-        q0[2][l] = (window_word(w0, bit0 + 2 * b) & mask) as i32;
-        q1[2][l] = (window_word(w1, bit1 + 2 * b) & mask) as i32;
+        let (z0, z1) = if ONE_LOAD { (x0 >> (2 * b), x1 >> (2 * b)) } else { (window_word(w0, bit0 + 2 * b), window_word(w1, bit1 + 2 * b)) };
+        q0[2][l] = (z0 & mask) as i32;
+        q1[2][l] = (z1 & mask) as i32;
         bit0 += 3 * b;
         bit1 += 3 * b;
     }

@@ -311,10 +311,5 @@ fn nlerp(a: [Vec4; 4], b: [Vec4; 4], t: Vec4) -> [Vec4; 4] {
 pub(crate) fn multiply(a: [Vec4; 4], b: [Vec4; 4]) -> [Vec4; 4] {
     let [ax, ay, az, aw] = a;
     let [bx, by, bz, bw] = b;
-    [
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    ]
+    [aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz]
 }
