@@ -12,7 +12,9 @@
 //! be repeated or comma separated, default 100,1000), each in a child process
 //! of itself (a fresh app, thread pool and allocator each time), and prints a
 //! Markdown table. `--mode baseline|bevy|tromotion-direct|tromotion-direct-solo|tromotion-globals|tromotion-transforms`
-//! runs one mode in this process.
+//! runs one mode in this process. `--exact-clips` runs TroMotion on exact
+//! clips instead of the plugin's default compressed clips (measured after the
+//! background compression has finished).
 //!
 //! Measured: the wall time of `app.update()` (mean, median, p95 after warm-up),
 //! and the "anim span": wall time from a marker system before `AnimationSystems`
@@ -108,11 +110,13 @@ struct Options {
     mode: Option<Mode>,
     csv: Option<String>,
     repeat: usize,
+    /// TroMotion on exact clips instead of the plugin's default compressed clips.
+    exact_clips: bool,
 }
 
 impl Options {
     fn parse() -> Result<Options, String> {
-        let mut o = Options { counts: Vec::new(), frames: 300, warmup: 60, mode: None, csv: None, repeat: 1 };
+        let mut o = Options { counts: Vec::new(), frames: 300, warmup: 60, mode: None, csv: None, repeat: 1, exact_clips: false };
         let mut args = std::env::args().skip(1);
         while let Some(arg) = args.next() {
             let mut value = |name: &str| args.next().ok_or_else(|| format!("{name} needs a value"));
@@ -127,6 +131,7 @@ impl Options {
                 "--mode" => o.mode = Some(Mode::parse(&value("--mode")?)?),
                 "--csv" => o.csv = Some(value("--csv")?),
                 "--repeat" => o.repeat = value("--repeat")?.parse().map_err(|e| format!("--repeat: {e}"))?,
+                "--exact-clips" => o.exact_clips = true,
                 "-h" | "--help" => return Err(String::new()),
                 other => return Err(format!("unknown argument '{other}'")),
             }
@@ -259,6 +264,7 @@ fn run_all(options: &Options) -> std::process::ExitCode {
             eprintln!("== {} × {count} (round {} of {}) ==", mode.label(), round + 1, options.repeat);
             let out = std::process::Command::new(&exe)
                 .args(["--mode", mode.name(), "--count", &count.to_string(), "--frames", &options.frames.to_string(), "--warmup", &options.warmup.to_string()])
+                .args(options.exact_clips.then_some("--exact-clips"))
                 .stderr(std::process::Stdio::inherit())
                 .output();
             let out = match out {
@@ -493,7 +499,8 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
         app.configure_sets(PostUpdate, AnimationSystems.run_if(|| false));
     }
     if mode.tromotion().is_some() {
-        app.add_plugins(TroMotionPlugin::default()).add_systems(Update, drive_tromotion.after(schedule_agents)).init_resource::<Stages>().add_systems(
+        let plugin = if options.exact_clips { TroMotionPlugin::default().with_exact_clips() } else { TroMotionPlugin::default() };
+        app.add_plugins(plugin).add_systems(Update, drive_tromotion.after(schedule_agents)).init_resource::<Stages>().add_systems(
             PostUpdate,
             (
                 mark::<0>.after(AnimationSystems).before(TroMotionSystems::Bind),
@@ -533,6 +540,11 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
             eprintln!("{} × {count}: gave up, {ready} of {count} ready after {frames} frames", mode.name());
             return Err(());
         }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    // The plugin compresses clips in the background: measure after it.
+    while app.world().get_resource::<tromotion::bevy::MachineCache>().is_some_and(|c| c.compression_pending()) {
+        app.update();
         std::thread::sleep(Duration::from_millis(1));
     }
     for _ in 0..options.warmup {

@@ -10,7 +10,7 @@ use crate::binding::{MachineCache, MachineKey};
 use crate::runtime::TroMotionRuntime;
 use bevy::ecs::prelude::*;
 use bevy::log::{info, warn};
-use bevy::tasks::{futures::check_ready, AsyncComputeTaskPool, Task};
+use bevy::tasks::{futures::check_ready, AsyncComputeTaskPool, Task, TaskPool};
 use std::sync::Arc;
 use tromotion_core::character::{CharacterDriver, CharacterRuntime};
 use tromotion_core::compress::CompressionSettings;
@@ -32,7 +32,8 @@ pub(crate) struct Compressing {
 /// async compute pool.
 pub(crate) fn start(exact: Arc<StateMachine>, skeleton: Arc<Skeleton>, shells: Vec<f32>, settings: CompressionSettings, path: String) -> Compressing {
     let machine = exact.clone();
-    let task = AsyncComputeTaskPool::get().spawn(async move {
+    // Bevy's TaskPoolPlugin makes the pool; an app without it gets one here.
+    let task = AsyncComputeTaskPool::get_or_init(TaskPool::new).spawn(async move {
         let started = std::time::Instant::now();
         let mut compressed = (*machine).clone();
         let reports = compressed.compress_clips_with_shells(&skeleton, &settings, &shells).map_err(|e| format!("{path}: compressing clips: {e}"))?;

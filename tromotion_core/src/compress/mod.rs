@@ -62,6 +62,16 @@
 //! then compress the result. Events and float curves are carried over
 //! unchanged (they are small and sampled by time); the additive flag and the
 //! clip's loop mode too.
+//!
+//! # Who samples compressed clips
+//! [`CompressedSamplingJob`] (no context) and
+//! [`crate::soa::CompressedSoaSamplingJob`] (structure-of-arrays poses, with a
+//! [`CompressedSamplingContext`] that keeps the two decoded frames); state
+//! machines after [`crate::state_machine::StateMachine::compress_clips`]
+//! (then [`crate::state_machine::StateMachine::drop_exact_tracks`] frees the
+//! exact pose keys); montage characters through
+//! [`crate::CharacterDriver::compressed_montage`]. The Bevy plugin does the
+//! state-machine part by default.
 
 mod build;
 mod file;
