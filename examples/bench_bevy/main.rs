@@ -11,7 +11,7 @@
 //! Without `--mode` the example runs every mode for every count (`--count` may
 //! be repeated or comma separated, default 100,1000), each in a child process
 //! of itself (a fresh app, thread pool and allocator each time), and prints a
-//! Markdown table. `--mode baseline|bevy|tromotion-direct|tromotion-direct-solo|tromotion-globals|tromotion-transforms`
+//! Markdown table. `--mode baseline|bevy|tromotion-direct|tromotion-direct-exact|tromotion-direct-solo|tromotion-globals|tromotion-transforms`
 //! runs one mode in this process. `--exact-clips` runs TroMotion on exact
 //! clips instead of the plugin's default compressed clips (measured after the
 //! background compression has finished).
@@ -62,16 +62,17 @@ enum Mode {
     Baseline,
     Bevy,
     TroDirect,
+    TroDirectExact,
     TroDirectSolo,
     TroGlobals,
     TroTransforms,
 }
 
 impl Mode {
-    const ALL: [Mode; 6] = [Mode::Baseline, Mode::Bevy, Mode::TroDirect, Mode::TroDirectSolo, Mode::TroGlobals, Mode::TroTransforms];
+    const ALL: [Mode; 7] = [Mode::Baseline, Mode::Bevy, Mode::TroDirect, Mode::TroDirectExact, Mode::TroDirectSolo, Mode::TroGlobals, Mode::TroTransforms];
     fn tromotion(self) -> Option<WritebackMode> {
         match self {
-            Mode::TroDirect | Mode::TroDirectSolo => Some(WritebackMode::SkinMatrices),
+            Mode::TroDirect | Mode::TroDirectExact | Mode::TroDirectSolo => Some(WritebackMode::SkinMatrices),
             Mode::TroGlobals => Some(WritebackMode::GlobalTransforms),
             Mode::TroTransforms => Some(WritebackMode::Transforms),
             Mode::Baseline | Mode::Bevy => None,
@@ -82,6 +83,7 @@ impl Mode {
             Mode::Baseline => "baseline",
             Mode::Bevy => "bevy",
             Mode::TroDirect => "tromotion-direct",
+            Mode::TroDirectExact => "tromotion-direct-exact",
             Mode::TroDirectSolo => "tromotion-direct-solo",
             Mode::TroGlobals => "tromotion-globals",
             Mode::TroTransforms => "tromotion-transforms",
@@ -92,13 +94,14 @@ impl Mode {
             Mode::Baseline => "baseline (nothing animated)",
             Mode::Bevy => "bevy_animation",
             Mode::TroDirect => "TroMotion SkinMatrices (direct, default)",
+            Mode::TroDirectExact => "TroMotion SkinMatrices, exact clips",
             Mode::TroDirectSolo => "TroMotion SkinMatrices, no bevy_animation systems",
             Mode::TroGlobals => "TroMotion GlobalTransforms",
             Mode::TroTransforms => "TroMotion Transforms",
         }
     }
     fn parse(s: &str) -> Result<Mode, String> {
-        Mode::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| format!("unknown mode '{s}' (baseline, bevy, tromotion-direct, tromotion-direct-solo, tromotion-globals, tromotion-transforms)"))
+        Mode::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| format!("unknown mode '{s}' (baseline, bevy, tromotion-direct, tromotion-direct-exact, tromotion-direct-solo, tromotion-globals, tromotion-transforms)"))
     }
 }
 
@@ -360,7 +363,7 @@ fn spawn_crowd(mut commands: Commands, asset_server: Res<AssetServer>, run: Res<
         };
         let transform = Transform::from_translation(home).with_rotation(Quat::from_rotation_y(yaw));
         match run.mode {
-            Mode::TroDirect | Mode::TroDirectSolo | Mode::TroGlobals | Mode::TroTransforms => {
+            Mode::TroDirect | Mode::TroDirectExact | Mode::TroDirectSolo | Mode::TroGlobals | Mode::TroTransforms => {
                 let writeback = run.mode.tromotion().expect("a TroMotion mode");
                 let (scene, animator) = character_bundle(&asset_server, DEMO_MODEL, BENCH_MACHINE);
                 commands.spawn((scene, animator.with_writeback(writeback), transform, agent, TroIds::default()));
@@ -452,7 +455,7 @@ fn span_end(mut span: ResMut<Span>) {
 
 fn ready_count(world: &mut World, mode: Mode) -> usize {
     match mode {
-        Mode::TroDirect | Mode::TroDirectSolo | Mode::TroGlobals | Mode::TroTransforms => world.query::<&TroMotionAnimator>().iter(world).filter(|a| a.is_bound()).count(),
+        Mode::TroDirect | Mode::TroDirectExact | Mode::TroDirectSolo | Mode::TroGlobals | Mode::TroTransforms => world.query::<&TroMotionAnimator>().iter(world).filter(|a| a.is_bound()).count(),
         Mode::Bevy => world.query_filtered::<(), (With<AnimationPlayer>, With<AnimationGraphHandle>)>().iter(world).count(),
         Mode::Baseline => world.query_filtered::<(), With<AnimationPlayer>>().iter(world).count(),
     }
@@ -499,7 +502,8 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
         app.configure_sets(PostUpdate, AnimationSystems.run_if(|| false));
     }
     if mode.tromotion().is_some() {
-        let plugin = if options.exact_clips { TroMotionPlugin::default().with_exact_clips() } else { TroMotionPlugin::default() };
+        let exact = options.exact_clips || mode == Mode::TroDirectExact;
+        let plugin = if exact { TroMotionPlugin::default().with_exact_clips() } else { TroMotionPlugin::default() };
         app.add_plugins(plugin).add_systems(Update, drive_tromotion.after(schedule_agents)).init_resource::<Stages>().add_systems(
             PostUpdate,
             (
