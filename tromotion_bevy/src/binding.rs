@@ -75,34 +75,7 @@ impl MachineCache {
             // Failures are cached too, so a broken machine is not recompiled every frame.
             return known.clone();
         }
-        let compiled = (|| {
-                let skeleton = gltf.skeletons.get(skin).ok_or_else(|| format!("the glTF has {} skins; skin {skin} does not exist", gltf.skeletons.len()))?;
-                let databases: Vec<(&str, Arc<tromotion_core::motion_matching::MotionDatabase>)> = machine.databases.iter().map(|(n, d)| (n.as_str(), d.clone())).collect();
-                let own = &gltf.clips[skin];
-                let with_extra: Vec<tromotion_core::Clip>;
-                let clips = if machine.extra_clips.is_empty() {
-                    &own[..]
-                } else {
-                    with_extra = own.iter().chain(machine.extra_clips.iter().filter(|c| own.iter().all(|o| o.name() != c.name()))).cloned().collect();
-                    with_extra.as_slice()
-                };
-                let compiled = match source {
-                    None => StateMachine::with_databases((*machine.definition).clone(), skeleton, clips, &databases),
-                    Some((_, source, source_skin, align)) => {
-                        let from = source.skeletons.get(source_skin).ok_or_else(|| format!("retarget source: the glTF has {} skins; skin {source_skin} does not exist", source.skeletons.len()))?;
-                        let retargeted = tromotion_core::retarget::retarget_machine(&machine.definition, from, &source.clips[source_skin], skeleton, align).map_err(|e| e.to_string())?;
-                        if !retargeted.report.unmatched_target.is_empty() {
-                            bevy::log::info!("retargeting: {} target joints keep their rest pose: {}", retargeted.report.unmatched_target.len(), retargeted.report.unmatched_target.join(", "));
-                        }
-                        StateMachine::with_databases(retargeted.definition, skeleton, &retargeted.clips, &databases)
-                    }
-                }
-                .map_err(|e| format!("{}: {e}", machine.path))?;
-                for w in compiled.warnings() {
-                    warn!("{}: {w}", machine.path);
-                }
-                Ok(Arc::new(compiled))
-            })();
+        let compiled = compile_machine(machine, gltf, skin, source);
         if let (Ok(exact), Some(settings)) = (&compiled, self.compression) {
             // Shells at the farthest skinned vertex, so the bound holds on the mesh.
             match tromotion_core::gltf::shell_distances(&gltf.import, skin, settings.shell_distance_m) {
@@ -116,6 +89,42 @@ impl MachineCache {
         self.machines.insert(key, compiled.clone());
         compiled
     }
+}
+
+/// Compiles `machine` for `gltf`'s skin `skin` on exact clips (retargeted
+/// from `source` when given), logging its warnings.
+fn compile_machine(
+    machine: &StateMachineAsset,
+    gltf: &TroMotionGltf,
+    skin: usize,
+    source: Option<(AssetId<TroMotionGltf>, &TroMotionGltf, usize, bool)>,
+) -> Result<Arc<StateMachine>, String> {
+    let skeleton = gltf.skeletons.get(skin).ok_or_else(|| format!("the glTF has {} skins; skin {skin} does not exist", gltf.skeletons.len()))?;
+    let databases: Vec<(&str, Arc<tromotion_core::motion_matching::MotionDatabase>)> = machine.databases.iter().map(|(n, d)| (n.as_str(), d.clone())).collect();
+    let own = &gltf.clips[skin];
+    let with_extra: Vec<tromotion_core::Clip>;
+    let clips = if machine.extra_clips.is_empty() {
+        &own[..]
+    } else {
+        with_extra = own.iter().chain(machine.extra_clips.iter().filter(|c| own.iter().all(|o| o.name() != c.name()))).cloned().collect();
+        with_extra.as_slice()
+    };
+    let compiled = match source {
+        None => StateMachine::with_databases((*machine.definition).clone(), skeleton, clips, &databases),
+        Some((_, source, source_skin, align)) => {
+            let from = source.skeletons.get(source_skin).ok_or_else(|| format!("retarget source: the glTF has {} skins; skin {source_skin} does not exist", source.skeletons.len()))?;
+            let retargeted = tromotion_core::retarget::retarget_machine(&machine.definition, from, &source.clips[source_skin], skeleton, align).map_err(|e| e.to_string())?;
+            if !retargeted.report.unmatched_target.is_empty() {
+                bevy::log::info!("retargeting: {} target joints keep their rest pose: {}", retargeted.report.unmatched_target.len(), retargeted.report.unmatched_target.join(", "));
+            }
+            StateMachine::with_databases(retargeted.definition, skeleton, &retargeted.clips, &databases)
+        }
+    }
+    .map_err(|e| format!("{}: {e}", machine.path))?;
+    for w in compiled.warnings() {
+        warn!("{}: {w}", machine.path);
+    }
+    Ok(Arc::new(compiled))
 }
 
 /// Names Bevy gives glTF node `index` (its own name, or `GltfNode{index}`).
