@@ -12,9 +12,9 @@
 //! be repeated or comma separated, default 100,1000), each in a child process
 //! of itself (a fresh app, thread pool and allocator each time), and prints a
 //! Markdown table. `--mode baseline|bevy|tromotion-direct|tromotion-direct-exact|tromotion-direct-solo|tromotion-globals|tromotion-transforms`
-//! runs one mode in this process. `--exact-clips` runs TroMotion on exact
-//! clips instead of the plugin's default compressed clips (measured after the
-//! background compression has finished).
+//! runs one mode in this process. TroMotion rows are measured after the
+//! plugin's background clip compression has finished; the row "exact clips"
+//! runs the SkinMatrices mode with `TroMotionPlugin::with_exact_clips()`.
 //!
 //! Measured: the wall time of `app.update()` (mean, median, p95 after warm-up),
 //! and the "anim span": wall time from a marker system before `AnimationSystems`
@@ -113,13 +113,11 @@ struct Options {
     mode: Option<Mode>,
     csv: Option<String>,
     repeat: usize,
-    /// TroMotion on exact clips instead of the plugin's default compressed clips.
-    exact_clips: bool,
 }
 
 impl Options {
     fn parse() -> Result<Options, String> {
-        let mut o = Options { counts: Vec::new(), frames: 300, warmup: 60, mode: None, csv: None, repeat: 1, exact_clips: false };
+        let mut o = Options { counts: Vec::new(), frames: 300, warmup: 60, mode: None, csv: None, repeat: 1 };
         let mut args = std::env::args().skip(1);
         while let Some(arg) = args.next() {
             let mut value = |name: &str| args.next().ok_or_else(|| format!("{name} needs a value"));
@@ -134,7 +132,6 @@ impl Options {
                 "--mode" => o.mode = Some(Mode::parse(&value("--mode")?)?),
                 "--csv" => o.csv = Some(value("--csv")?),
                 "--repeat" => o.repeat = value("--repeat")?.parse().map_err(|e| format!("--repeat: {e}"))?,
-                "--exact-clips" => o.exact_clips = true,
                 "-h" | "--help" => return Err(String::new()),
                 other => return Err(format!("unknown argument '{other}'")),
             }
@@ -267,7 +264,6 @@ fn run_all(options: &Options) -> std::process::ExitCode {
             eprintln!("== {} × {count} (round {} of {}) ==", mode.label(), round + 1, options.repeat);
             let out = std::process::Command::new(&exe)
                 .args(["--mode", mode.name(), "--count", &count.to_string(), "--frames", &options.frames.to_string(), "--warmup", &options.warmup.to_string()])
-                .args(options.exact_clips.then_some("--exact-clips"))
                 .stderr(std::process::Stdio::inherit())
                 .output();
             let out = match out {
@@ -502,8 +498,7 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
         app.configure_sets(PostUpdate, AnimationSystems.run_if(|| false));
     }
     if mode.tromotion().is_some() {
-        let exact = options.exact_clips || mode == Mode::TroDirectExact;
-        let plugin = if exact { TroMotionPlugin::default().with_exact_clips() } else { TroMotionPlugin::default() };
+        let plugin = if mode == Mode::TroDirectExact { TroMotionPlugin::default().with_exact_clips() } else { TroMotionPlugin::default() };
         app.add_plugins(plugin).add_systems(Update, drive_tromotion.after(schedule_agents)).init_resource::<Stages>().add_systems(
             PostUpdate,
             (

@@ -122,6 +122,30 @@ impl TmChar {
         SkinningMatricesJob { skeleton: s, local_to_model: &self.model, output: &mut self.skin }.run().unwrap();
     }
 
+    /// The next sampling time of a sampling row in `mode` (clip of `dur` seconds).
+    fn next_time(&mut self, mode: Mode, dur: f32) -> f32 {
+        match mode {
+            Mode::Seek => self.lcg.next_unit() * dur,
+            Mode::Forward => {
+                self.frame += 1;
+                frame_time(self.frame, dur)
+            }
+            Mode::Reverse => {
+                self.frame -= 1;
+                frame_time(self.frame, dur)
+            }
+        }
+    }
+
+    /// One frame of `side`.
+    fn step(&mut self, c: &Clips, side: Side) {
+        match side {
+            Side::Exact => self.frame(c, false),
+            Side::Compressed => self.frame(c, true),
+            Side::Soa => self.frame_soa(c),
+        }
+    }
+
     fn frame(&mut self, c: &Clips, packed: bool) {
         let s = c.skeleton;
         self.frame += 1;
@@ -140,6 +164,25 @@ impl TmChar {
     }
 }
 
+/// The TroMotion sides of the frame and crowd rows.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Side {
+    Exact,
+    Compressed,
+    Soa,
+}
+
+impl Side {
+    const ALL: [Side; 3] = [Side::Exact, Side::Compressed, Side::Soa];
+    fn name(self) -> &'static str {
+        match self {
+            Side::Exact => "exact",
+            Side::Compressed => "compressed",
+            Side::Soa => "soa",
+        }
+    }
+}
+
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Mode {
     Forward,
@@ -152,17 +195,7 @@ fn tm_sample(c: &Clips, ch: &mut TmChar, scratch: &mut [JointTransform], mode: M
     let dur = c.a.duration_seconds();
     let mut sum = 0.0f64;
     for _ in 0..iters {
-        let t = match mode {
-            Mode::Seek => ch.lcg.next_unit() * dur,
-            Mode::Forward => {
-                ch.frame += 1;
-                frame_time(ch.frame, dur)
-            }
-            Mode::Reverse => {
-                ch.frame -= 1;
-                frame_time(ch.frame, dur)
-            }
-        };
+        let t = ch.next_time(mode, dur);
         if packed {
             CompressedSamplingJob { skeleton: c.skeleton, clip: c.ca, time_seconds: t, loop_mode: LoopMode::Repeat, output: scratch }.run().unwrap();
         } else {
@@ -179,17 +212,7 @@ fn tm_sample_soa(c: &Clips, ch: &mut TmChar, scratch: &mut [SoaTransform], mode:
     let mut sum = 0.0f64;
     let (b, l) = (cj / 4, cj % 4);
     for _ in 0..iters {
-        let t = match mode {
-            Mode::Seek => ch.lcg.next_unit() * dur,
-            Mode::Forward => {
-                ch.frame += 1;
-                frame_time(ch.frame, dur)
-            }
-            Mode::Reverse => {
-                ch.frame -= 1;
-                frame_time(ch.frame, dur)
-            }
-        };
+        let t = ch.next_time(mode, dur);
         CompressedSoaSamplingJob { skeleton: c.skeleton, clip: c.ca, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut ch.cctx_a, output: scratch }.run().unwrap();
         sum += (scratch[b].rotation[0][l] + scratch[b].translation[1][l]) as f64;
     }
@@ -563,30 +586,15 @@ fn main() {
     }
     {
         let mut cases = vec![ozz_case("ozz", &rig_opt, ozz::Job::Frame), ozz_case("ozz_raw", &rig_raw, ozz::Job::Frame)];
-        for packed in [false, true] {
+        for side in Side::ALL {
             let cr = &c;
             let mut ch = TmChar::new(cr, 0);
             cases.push(tm_case(
-                if packed { "compressed" } else { "exact" },
+                side.name(),
                 Box::new(move |it| {
                     let mut sum = 0.0;
                     for _ in 0..it {
-                        ch.frame(cr, packed);
-                        sum += ch.skin[n - 1].w_axis.x as f64;
-                    }
-                    sum
-                }),
-            ));
-        }
-        {
-            let cr = &c;
-            let mut ch = TmChar::new(cr, 0);
-            cases.push(tm_case(
-                "soa",
-                Box::new(move |it| {
-                    let mut sum = 0.0;
-                    for _ in 0..it {
-                        ch.frame_soa(cr);
+                        ch.step(cr, side);
                         sum += ch.skin[n - 1].w_axis.x as f64;
                     }
                     sum
@@ -610,33 +618,16 @@ fn main() {
     for (k, &count) in args.crowd.iter().enumerate() {
         let (ro, rr) = &crowd_rigs[k];
         let mut cases = vec![ozz_case("ozz", ro, ozz::Job::CrowdFrame), ozz_case("ozz_raw", rr, ozz::Job::CrowdFrame)];
-        for packed in [false, true] {
+        for side in Side::ALL {
             let cr = &c;
             let mut crowd: Vec<TmChar> = (0..count).map(|i| TmChar::new(cr, i as i64 * CROWD_STRIDE)).collect();
             cases.push(tm_case(
-                if packed { "compressed" } else { "exact" },
+                side.name(),
                 Box::new(move |it| {
                     let mut sum = 0.0;
                     for _ in 0..it {
                         for ch in crowd.iter_mut() {
-                            ch.frame(cr, packed);
-                            sum += ch.skin[n - 1].w_axis.x as f64;
-                        }
-                    }
-                    sum
-                }),
-            ));
-        }
-        {
-            let cr = &c;
-            let mut crowd: Vec<TmChar> = (0..count).map(|i| TmChar::new(cr, i as i64 * CROWD_STRIDE)).collect();
-            cases.push(tm_case(
-                "soa",
-                Box::new(move |it| {
-                    let mut sum = 0.0;
-                    for _ in 0..it {
-                        for ch in crowd.iter_mut() {
-                            ch.frame_soa(cr);
+                            ch.step(cr, side);
                             sum += ch.skin[n - 1].w_axis.x as f64;
                         }
                     }

@@ -1,5 +1,7 @@
 //! [`SoaBlendingJob`]: [`crate::BlendingJob`] on structure-of-arrays poses,
 //! four joints per instruction.
+// Lane loops index several component arrays by component on purpose.
+#![allow(clippy::needless_range_loop)]
 
 use super::{check_blocks, SoaTransform};
 use crate::job_error::JobError;
@@ -82,8 +84,7 @@ fn check_layers(layers: &[SoaBlendLayer], blocks: usize, what: &'static str) -> 
         if l.pose.len() != blocks {
             return Err(JobError::LengthMismatch { what, actual: l.pose.len(), expected: blocks });
         }
-        // `!(w >= 0)` also refuses NaN; infinity is refused below.
-        if !(l.weight >= 0.0) || l.weight == f32::INFINITY {
+        if !l.weight.is_finite() || l.weight < 0.0 {
             return Err(JobError::BadWeight { what, value: l.weight });
         }
         if let Some(w) = l.joint_weights {

@@ -42,14 +42,10 @@ impl<M: MathBackend> CompressedSoaSamplingJob<'_, M> {
     /// Checks the inputs (the rules are listed on the type).
     pub fn validate(&self) -> Result<(), JobError> {
         let joints = self.skeleton.joint_count();
-        if self.clip.joint_count() != joints {
-            return Err(JobError::SkeletonMismatch { clip: self.clip.name().to_owned(), clip_joints: self.clip.joint_count(), skeleton_joints: joints });
-        }
         super::check_blocks("SoA sampling output", self.output, joints)?;
-        if !self.time_seconds.is_finite() {
-            return Err(JobError::NonFinite { what: "sampling time", value: self.time_seconds });
-        }
-        Ok(())
+        // The clip and time rules of the array-of-structures job (its output
+        // length rule is the block count above).
+        crate::sampling::check_sampling(self.clip.name(), self.clip.joint_count(), joints, joints, self.time_seconds)
     }
 
     /// Validates, then samples.
