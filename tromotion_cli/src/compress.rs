@@ -59,6 +59,7 @@ pub fn compress_all(import: &GltfImport, settings: &CompressionSettings) -> Resu
             "max_error_ratio": measured.max_error_m / size,
             "precision_met": report.precision_met,
             "sample_rate_hz": report.sample_rate_hz,
+            "key_times": report.key_times,
             "frames": report.frame_count,
             "animated_tracks": report.animated_tracks,
             "constant_tracks": report.constant_tracks,
@@ -133,7 +134,11 @@ pub fn compress_text(model: &str, import: &GltfImport, settings: &CompressionSet
             "| {} | {} | {} | {} | {} | {} | {} | {ratio:.2}:1 | {:.4} | {:.1e} | {:.3} |{}\n",
             r["name"].as_str().unwrap_or(""),
             r["skeleton"],
-            r["sample_rate_hz"],
+            if r["key_times"].as_bool() == Some(true) {
+                format!("key times (mean {:.1})", r["sample_rate_hz"].as_f64().unwrap_or(0.0))
+            } else {
+                r["sample_rate_hz"].to_string()
+            },
             r["frames"],
             r["gltf_bytes"],
             r["runtime_bytes"],

@@ -91,7 +91,7 @@ pub use blend::{BlendLayer, BlendingJob, DEFAULT_BLEND_THRESHOLD};
 pub use blend_space::{BlendSample, BlendSpace, BlendSpaceContext, BlendSpaceError, BlendSpaceJob, BlendSpaceKind};
 pub use additive::AdditiveReference;
 pub use clip::{Clip, ClipError, ClipEvent, FloatCurve, Interpolation, RawClip, RawFloatCurve, RawTrack, TrackProperty};
-pub use compress::{compress_clip, CompressedClip, CompressedSamplingContext, CompressedSamplingJob, CompressionReport, CompressionSettings};
+pub use compress::{compress_clip, CompressedClip, CompressedClipMemory, CompressedSamplingContext, CompressedSamplingJob, CompressionReport, CompressionSettings};
 pub use character::{CharacterDriver, CharacterError, CharacterIk, CharacterRuntime, Frame, FrameInput, Placement, SkinningOutput};
 pub use ground::{FlatGround, GroundQuery, HeightfieldGround};
 pub use mask::{JointMask, MaskEntry, MaskError, RawMask};

@@ -215,6 +215,132 @@ fn a_dense_resample_goes_back_to_its_source_rate() {
     assert!(compressed.memory_bytes() * 8 < dense_clip.memory_bytes(), "{} vs {}", compressed.memory_bytes(), dense_clip.memory_bytes());
 }
 
+/// `clip` resampled at `times` (every track keyed there, linearly).
+fn rekeyed(skeleton: &Skeleton, clip: &Clip, times: &[f32]) -> Clip {
+    let mut raw = clip.to_raw();
+    let mut context = SamplingContext::for_clip(clip);
+    let poses: Vec<Vec<JointTransform>> = times
+        .iter()
+        .map(|&t| {
+            let mut pose = skeleton.rest_pose().to_vec();
+            SamplingJob { skeleton, clip, time_seconds: t, loop_mode: LoopMode::Once, context: &mut context, output: &mut pose }.run().unwrap();
+            pose
+        })
+        .collect();
+    for track in &mut raw.rotations {
+        track.times = times.to_vec();
+        track.values = poses.iter().map(|p| p[track.joint].rotation).collect();
+    }
+    for track in raw.translations.iter_mut().filter(|t| t.joint == 0) {
+        track.times = times.to_vec();
+        track.values = poses.iter().map(|p| p[track.joint].translation).collect();
+    }
+    raw.build(skeleton.joint_count()).unwrap()
+}
+
+/// A 30 Hz clip with one 0.137 s gap: the keys after it lie on no grid of
+/// at most 240 Hz, so uniform frames would need the highest rate; the
+/// frames sit at the key times instead, and every way of playing them
+/// (forward, reverse, seeks, structure-of-arrays with its frame cache, a
+/// file round trip) agrees with the exact clip within the bound.
+#[test]
+fn off_grid_keys_become_frames_at_the_key_times() {
+    let skeleton = chain(5);
+    let mut times: Vec<f32> = (0..=24).map(|i| i as f32 / 30.0).collect();
+    times.extend((0..=30).map(|i| 0.8 + 0.137 + i as f32 / 30.0));
+    let duration = *times.last().unwrap();
+    let source = wavy_clip(&skeleton, Interpolation::Linear);
+    let clip = rekeyed(&skeleton, &source, &times);
+    assert_eq!(clip.duration_seconds(), 2.0, "the source's duration is kept");
+    let settings = CompressionSettings::default();
+    let (compressed, report) = compress_clip(&clip, &skeleton, &settings).unwrap();
+    assert!(report.precision_met && report.key_times && compressed.has_frame_times(), "{report:?}");
+    // The key times, the constant track's key at 1 s and the clip's end
+    // (2 s, after the last key).
+    assert_eq!(compressed.frame_count(), times.len() + 2, "{report:?}");
+    assert!(duration < 2.0);
+    let measured = measure_error(&clip, &compressed, &skeleton, settings.shell_distance_m).unwrap();
+    assert!(measured.max_error_m <= settings.precision_m, "{measured:?}");
+    let mut context = CompressedSamplingContext::for_clip(&compressed);
+    let mut soa = skeleton.rest_pose_soa().to_vec();
+    // Forward, then backward, then scattered seeks, looping past the end.
+    let forward = (0..700).map(|i| i as f32 / 300.0);
+    let backward = (0..700).rev().map(|i| i as f32 / 300.0);
+    let seeks = (0..300).map(|i| ((i * 7919) % 1000) as f32 * 0.0043);
+    for t in forward.chain(backward).chain(seeks) {
+        let (exact, packed) = (sample_exact(&skeleton, &clip, t, LoopMode::Repeat), sample_compressed(&skeleton, &compressed, t, LoopMode::Repeat));
+        let e = position_error(&skeleton, &exact, &packed);
+        assert!(e <= settings.precision_m, "t={t}: {e}");
+        CompressedSoaSamplingJob { skeleton: &skeleton, clip: &compressed, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut context, output: &mut soa }
+            .run()
+            .unwrap();
+        let mut from_soa = skeleton.rest_pose().to_vec();
+        soa_to_pose(&soa, &mut from_soa).unwrap();
+        assert_eq!(from_soa, packed, "t={t}: SoA with its frame cache");
+    }
+    let back = CompressedClip::from_bytes(&compressed.to_bytes()).unwrap();
+    assert_eq!(back, compressed);
+    assert!(back.has_frame_times());
+    // Uniform frames would have needed 240 Hz (481 frames) and still miss
+    // the keys after the gap; these take half the exact clip's bytes.
+    assert!(compressed.memory_bytes() * 2 < clip.memory_bytes(), "{} vs {}", compressed.memory_bytes(), clip.memory_bytes());
+}
+
+/// Files of format version 1 (uniform frames only, no frame time list) are
+/// still read; a frame time list that is not strictly increasing from 0 to
+/// the clip's end is refused.
+#[test]
+fn version_one_files_are_read_and_bad_frame_times_refused() {
+    let skeleton = chain(4);
+    let clip = wavy_clip(&skeleton, Interpolation::Linear);
+    let (compressed, _) = compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap();
+    assert!(!compressed.has_frame_times());
+    let reseal = |mut b: Vec<u8>| {
+        let payload_len = (b.len() - 28) as u64;
+        b[12..20].copy_from_slice(&payload_len.to_le_bytes());
+        let h = b[28..].iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| (h ^ x as u64).wrapping_mul(0x0000_0100_0000_01b3));
+        b[20..28].copy_from_slice(&h.to_le_bytes());
+        b
+    };
+    let bytes = compressed.to_bytes();
+    // The frame time list follows name, duration, joint count, rate, frames.
+    let at = 28 + 4 + compressed.name().len() + 4 + 2 + 4 + 4;
+    assert_eq!(bytes[at..at + 4], [0, 0, 0, 0], "an empty list for uniform frames");
+    let mut v1 = bytes.clone();
+    v1.drain(at..at + 4);
+    v1[8..12].copy_from_slice(&1u32.to_le_bytes());
+    assert_eq!(CompressedClip::from_bytes(&reseal(v1)).unwrap(), compressed);
+    // A forged list: the right length, but times that go backwards, miss
+    // the end, are NaN or do not start at 0.
+    let frames = compressed.frame_count();
+    let good: Vec<f32> = (0..frames).map(|i| if i + 1 == frames { compressed.duration_seconds() } else { i as f32 / compressed.sample_rate_hz() }).collect();
+    let forge = |times: &[f32]| {
+        let mut b = bytes.clone();
+        let list: Vec<u8> = (times.len() as u32).to_le_bytes().into_iter().chain(times.iter().flat_map(|t| t.to_le_bytes())).collect();
+        b.splice(at..at + 4, list);
+        CompressedClip::from_bytes(&reseal(b))
+    };
+    let read = forge(&good).unwrap();
+    assert!(read.has_frame_times());
+    let mut pose = skeleton.rest_pose().to_vec();
+    CompressedSamplingJob { skeleton: &skeleton, clip: &read, time_seconds: 0.71, loop_mode: LoopMode::Once, output: &mut pose }.run().unwrap();
+    assert_eq!(pose, sample_compressed(&skeleton, &compressed, 0.71, LoopMode::Once), "a table of the grid's own times plays the same");
+    let mut backwards = good.clone();
+    backwards.swap(3, 4);
+    let mut late_start = good.clone();
+    late_start[0] = 0.01;
+    let mut short_end = good.clone();
+    *short_end.last_mut().unwrap() -= 0.01;
+    let mut nan = good.clone();
+    nan[5] = f32::NAN;
+    for (what, times) in [("backwards", backwards), ("late start", late_start), ("short end", short_end), ("NaN", nan), ("too short", good[1..].to_vec())] {
+        match forge(&times) {
+            Err(CompressedClipFileError::Invalid { reason }) => assert!(reason.contains("frame time"), "{what}: {reason}"),
+            other => panic!("{what}: {other:?}"),
+        }
+    }
+}
+
 #[test]
 fn additive_clips_stay_additive() {
     let skeleton = chain(4);

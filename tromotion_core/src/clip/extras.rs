@@ -36,29 +36,67 @@ pub struct RawFloatCurve {
     pub values: Vec<f32>,
 }
 
-/// Runtime float curve.
+/// Runtime float curve. Curves of one clip keyed at the same times (the
+/// morph target weights of one glTF channel) share one time array.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FloatCurve {
     name: Arc<str>,
     interpolation: Interpolation,
-    times: Vec<f32>,
-    values: Vec<f32>,
+    times: Arc<[f32]>,
+    values: Box<[f32]>,
 }
 
 impl FloatCurve {
-    pub(crate) fn from_raw(raw: &RawFloatCurve) -> Self {
-        Self { name: Arc::from(raw.name.as_str()), interpolation: raw.interpolation, times: raw.times.clone(), values: raw.values.clone() }
+    /// Runtime curves for `raws`, each time array stored once among them.
+    pub(crate) fn from_raws(raws: &[RawFloatCurve]) -> Vec<Self> {
+        let mut out: Vec<Self> = Vec::with_capacity(raws.len());
+        for raw in raws {
+            let times = match out.iter().find(|c| *c.times == *raw.times) {
+                Some(shared) => shared.times.clone(),
+                None => Arc::from(raw.times.as_slice()),
+            };
+            out.push(Self { name: Arc::from(raw.name.as_str()), interpolation: raw.interpolation, times, values: raw.values.clone().into_boxed_slice() });
+        }
+        out
+    }
+    /// `curves` with every constant `STEP` or `LINEAR` curve cut to its
+    /// first key (it samples the same value at every time; lossless), time
+    /// arrays shared again.
+    pub(crate) fn without_constant_keys(curves: &[FloatCurve]) -> Vec<Self> {
+        let raws: Vec<RawFloatCurve> = curves
+            .iter()
+            .map(|c| {
+                let mut raw = c.to_raw();
+                let constant = c.interpolation != Interpolation::CubicSpline && raw.values.windows(2).all(|w| w[0].to_bits() == w[1].to_bits());
+                if constant && raw.times.len() > 1 {
+                    raw.times.truncate(1);
+                    raw.values.truncate(1);
+                }
+                raw
+            })
+            .collect();
+        Self::from_raws(&raws)
     }
     pub(crate) fn to_raw(&self) -> RawFloatCurve {
-        RawFloatCurve { name: self.name.to_string(), interpolation: self.interpolation, times: self.times.clone(), values: self.values.clone() }
+        RawFloatCurve { name: self.name.to_string(), interpolation: self.interpolation, times: self.times.to_vec(), values: self.values.to_vec() }
     }
     /// The curve's name.
     pub fn name(&self) -> &str {
         &self.name
     }
-    /// Heap bytes of the key arrays (capacities; the name is not included).
-    pub(crate) fn heap_bytes(&self) -> usize {
-        (self.times.capacity() + self.values.capacity()) * core::mem::size_of::<f32>()
+    /// Heap bytes of `curves`: key arrays (a shared time array counted once,
+    /// with its reference counts) and names (pointer, length and bytes).
+    pub(crate) fn heap_bytes_of(curves: &[FloatCurve]) -> usize {
+        let f32s = core::mem::size_of::<f32>();
+        curves
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let shared = curves[..i].iter().any(|o| Arc::ptr_eq(&o.times, &c.times));
+                let times = if shared { 0 } else { 2 * core::mem::size_of::<usize>() + c.times.len() * f32s };
+                times + c.values.len() * f32s + 2 * core::mem::size_of::<usize>() + c.name.len()
+            })
+            .sum()
     }
     /// The value at clip time `t` (seconds, already mapped into the clip).
     pub fn sample(&self, t: f32) -> f32 {

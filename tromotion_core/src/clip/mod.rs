@@ -312,7 +312,7 @@ impl<M: MathBackend> RawClip<M> {
             rotations: Vec::with_capacity(self.rotations.len()),
             scales: Vec::with_capacity(self.scales.len()),
             events: extras::sorted_events(&self.events),
-            curves: self.curves.iter().map(FloatCurve::from_raw).collect(),
+            curves: FloatCurve::from_raws(&self.curves),
             additive: self.additive,
             loop_mode: self.loop_mode,
         };
@@ -437,7 +437,7 @@ impl<M: MathBackend> Clip<M> {
             + self.events.capacity() * size_of::<ClipEvent>()
             + self.events.iter().map(|e| arc_str(&e.name)).sum::<usize>()
             + self.curves.capacity() * size_of::<FloatCurve>()
-            + self.curves.iter().map(|c| c.heap_bytes() + arc_str(c.name())).sum::<usize>()
+            + FloatCurve::heap_bytes_of(&self.curves)
     }
     /// This clip with the pose tracks of every joint `keep` refuses cut to
     /// their first key: the same track headers in the same order (so track

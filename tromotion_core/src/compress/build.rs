@@ -1,11 +1,11 @@
 //! [`compress_clip`]: builds a [`CompressedClip`] from a [`Clip`] within an
 //! object-space error bound (see the [module docs](super)).
 
-use super::metric::{exact_frames, test_times, ErrorMeasurement, Measurer, ShellFrame};
 use super::lanes;
+use super::metric::{exact_frames, test_times, ErrorMeasurement, Measurer, ShellFrame};
 use super::sampling::dequantize;
 use super::{AnimatedTrack, CompressedClip, ConstantTrack, Segment, SegmentTrack, BIT_RATES, DATA_PADDING, FRAMES_PER_SEGMENT, RAW_BITS};
-use crate::clip::{sample_quat, sample_vec3, Clip, TrackProperty};
+use crate::clip::{sample_quat, sample_vec3, Clip, FloatCurve, TrackProperty};
 use crate::job_error::JobError;
 use crate::local_to_model::LocalToModelJob;
 use crate::math::MathBackend;
@@ -71,8 +71,12 @@ pub enum CompressError {
 pub struct CompressionReport {
     /// The clip's name.
     pub clip: String,
-    /// Frame rate chosen.
+    /// Frame rate chosen (the mean rate when the frames sit at the source's
+    /// key times, `key_times`).
     pub sample_rate_hz: f32,
+    /// True when the frames sit at the source's key times instead of a
+    /// uniform grid ([`CompressedClip::has_frame_times`]).
+    pub key_times: bool,
     /// Frames stored.
     pub frame_count: usize,
     /// Tracks stored with frames.
@@ -100,9 +104,49 @@ struct Track {
     frames: Vec<[f32; 4]>,
 }
 
+/// The frame times of a plan: uniform at `rate`, or the source's key times
+/// (`table`, stored in the clip).
+#[derive(Clone, Debug)]
+struct Grid {
+    rate: f32,
+    times: Vec<f32>,
+    table: bool,
+}
+
+impl Grid {
+    fn uniform(duration: f32, rate: f32) -> Self {
+        let frames = frame_count_for(duration, rate);
+        Self { rate, times: (0..frames).map(|i| frame_time(i, frames, rate, duration)).collect(), table: false }
+    }
+
+    /// A frame at every key time of the source, at 0 and at the end (keys
+    /// closer than 10 µs merged); `None` for a clip without duration.
+    fn keys<M: MathBackend>(clip: &Clip<M>) -> Option<Self> {
+        let d = clip.duration_seconds;
+        if !(d > 0.0 && d.is_finite()) {
+            return None;
+        }
+        let mut times: Vec<f32> = clip.times.iter().copied().filter(|&t| t > 0.0 && t < d).collect();
+        times.extend([0.0, d]);
+        times.sort_by(f32::total_cmp);
+        times.dedup_by(|later, kept| *later - *kept <= 1e-5);
+        if let Some(last) = times.last_mut() {
+            *last = d;
+        }
+        if times.len() < 2 {
+            return None;
+        }
+        Some(Self { rate: (times.len() - 1) as f32 / d, times, table: true })
+    }
+
+    fn frames(&self) -> usize {
+        self.times.len()
+    }
+}
+
 /// Everything [`assemble`] packs into a clip.
 struct Plan {
-    rate: f32,
+    grid: Grid,
     frame_count: usize,
     constants: Vec<ConstantTrack>,
     tracks: Vec<Track>,
@@ -142,10 +186,8 @@ fn key_grid_rate<M: MathBackend>(clip: &Clip<M>, max_rate: f32) -> Option<f32> {
     })
 }
 
-/// The exact frames of every track of `clip` at `rate`, w-positive rotations.
-fn exact_tracks<M: MathBackend>(clip: &Clip<M>, rate: f32, frames: usize) -> Vec<Track> {
-    let d = clip.duration_seconds;
-    let times: Vec<f32> = (0..frames).map(|i| frame_time(i, frames, rate, d)).collect();
+/// The exact frames of every track of `clip` at `times`, w-positive rotations.
+fn exact_tracks<M: MathBackend>(clip: &Clip<M>, times: &[f32]) -> Vec<Track> {
     let mut out = Vec::new();
     let entry = |joint: u16, property, step| AnimatedTrack { joint, property, step, keep_norm: false, min: [0.0; 3], extent: [0.0; 3] };
     for h in &clip.rotations {
@@ -304,8 +346,9 @@ fn assemble<M: MathBackend>(source: &Clip<M>, plan: &Plan) -> CompressedClip {
         name: source.name.clone(),
         duration_seconds: source.duration_seconds,
         joint_count: source.joint_count,
-        sample_rate_hz: plan.rate,
+        sample_rate_hz: plan.grid.rate,
         frame_count: plan.frame_count as u32,
+        frame_times: if plan.grid.table { plan.grid.times.clone() } else { Vec::new() },
         additive: source.additive,
         loop_mode: source.loop_mode,
         constants: plan.constants.clone(),
@@ -317,7 +360,7 @@ fn assemble<M: MathBackend>(source: &Clip<M>, plan: &Plan) -> CompressedClip {
         lane_segments,
         data,
         events: source.events.clone(),
-        curves: source.curves.clone(),
+        curves: FloatCurve::without_constant_keys(&source.curves),
     }
 }
 
@@ -369,12 +412,13 @@ struct Checks {
 }
 
 impl Checks {
-    fn new<M: MathBackend>(source: &Clip<M>, skeleton: &Skeleton<M>, rate: f32, frames: usize) -> Result<Self, JobError> {
+    fn new<M: MathBackend>(source: &Clip<M>, skeleton: &Skeleton<M>, grid: &Grid) -> Result<Self, JobError> {
         let d = source.duration_seconds;
-        let times = test_times(source, (0..frames).map(|i| frame_time(i, frames, rate, d)));
+        let times = test_times(source, grid.times.iter().copied());
         let exact = exact_frames(source, skeleton, &times)?;
-        let probe = CompressedClip { sample_rate_hz: rate, frame_count: frames as u32, duration_seconds: d, ..empty_clip() };
-        let mut by_segment = vec![Vec::new(); segment_count(frames)];
+        let frame_times = if grid.table { grid.times.clone() } else { Vec::new() };
+        let probe = CompressedClip { sample_rate_hz: grid.rate, frame_count: grid.frames() as u32, frame_times, duration_seconds: d, ..empty_clip() };
+        let mut by_segment = vec![Vec::new(); segment_count(grid.frames())];
         let mut later_segment = Vec::with_capacity(times.len());
         for (i, &t) in times.iter().enumerate() {
             let (f0, f1, _) = probe.frames_at(t);
@@ -394,6 +438,7 @@ fn empty_clip() -> CompressedClip {
         joint_count: 0,
         sample_rate_hz: 1.0,
         frame_count: 1,
+        frame_times: Vec::new(),
         additive: false,
         loop_mode: crate::LoopMode::Once,
         constants: Vec::new(),
@@ -417,6 +462,29 @@ fn order(p: TrackProperty) -> u8 {
     }
 }
 
+/// Every track of `clip` at `grid`'s frames, stored raw.
+fn raw_plan<M: MathBackend>(clip: &Clip<M>, grid: &Grid) -> Plan {
+    let tracks = exact_tracks(clip, &grid.times);
+    let rotation_count = clip.rotations.len();
+    let translation_count = clip.translations.len();
+    let (grid, frame_count) = (grid.clone(), grid.frames());
+    let mut plan = Plan { grid, frame_count, constants: Vec::new(), tracks, rotation_count, translation_count, segment_tracks: Vec::new() };
+    set_ranges(&mut plan);
+    for st in &mut plan.segment_tracks {
+        st.bits = RAW_BITS;
+    }
+    plan
+}
+
+/// The measured error of `clip` at `grid`'s frames stored raw.
+fn raw_error<M: MathBackend>(clip: &Clip<M>, skeleton: &Skeleton<M>, shell: &[f32], measurer: &mut Measurer<M>, grid: &Grid) -> Result<f32, JobError> {
+    let plan = raw_plan(clip, grid);
+    let checks = Checks::new(clip, skeleton, grid)?;
+    let compressed = assemble(clip, &plan);
+    let mut per_joint = vec![0.0; skeleton.joint_count()];
+    Ok(measurer.measure(skeleton, &compressed, &checks.times, &checks.exact, 0..checks.times.len(), shell, &mut per_joint)?.max_error_m)
+}
+
 /// Compresses `clip` (built for `skeleton`) within `settings`' error bound.
 ///
 /// Steps: choose the frame rate (the key grid, a lower rate if it meets half
@@ -427,7 +495,11 @@ fn order(p: TrackProperty) -> u8 {
 /// error exceeds the bound; then lower each track's rate while the bound
 /// holds. Returns the clip and a report with the measured worst error
 /// (`precision_met` is false only if even raw frames miss the bound, e.g. a
-/// clip faster than `max_rate_hz` can follow).
+/// clip faster than `max_rate_hz` can follow: its frames are then kept raw).
+/// Frames sit at the source's key times instead of a uniform grid when
+/// there are fewer of them and they meet half the bound raw; when the key
+/// grid's raw frames meet the bound but not half of it, the clip is
+/// compressed on both that grid and the doubled rate, and the smaller kept.
 pub fn compress_clip<M: MathBackend>(
     clip: &Clip<M>,
     skeleton: &Skeleton<M>,
@@ -477,28 +549,8 @@ pub fn compress_clip_with_shells<M: MathBackend>(
     let duration = clip.duration_seconds;
     let lever = Lever::of(skeleton, shells)?;
     let mut measurer = Measurer::new(skeleton);
-    let joints = skeleton.joint_count();
 
     // 1. The frame rate: raw frames must meet half the bound.
-    let raw_plan = |rate: f32| -> Plan {
-        let frames = frame_count_for(duration, rate);
-        let tracks = exact_tracks(clip, rate, frames);
-        let rotation_count = clip.rotations.len();
-        let translation_count = clip.translations.len();
-        let mut plan = Plan { rate, frame_count: frames, constants: Vec::new(), tracks, rotation_count, translation_count, segment_tracks: Vec::new() };
-        set_ranges(&mut plan);
-        for st in &mut plan.segment_tracks {
-            st.bits = RAW_BITS;
-        }
-        plan
-    };
-    let mut raw_error = |rate: f32| -> Result<f32, JobError> {
-        let plan = raw_plan(rate);
-        let checks = Checks::new(clip, skeleton, rate, plan.frame_count)?;
-        let compressed = assemble(clip, &plan);
-        let mut per_joint = vec![0.0; joints];
-        Ok(measurer.measure(skeleton, &compressed, &checks.times, &checks.exact, 0..checks.times.len(), shell, &mut per_joint)?.max_error_m)
-    };
     let animated = clip.track_count() > 0 && duration > 0.0;
     let rate = if !animated {
         s.fallback_rate_hz
@@ -513,7 +565,7 @@ pub fn compress_clip_with_shells<M: MathBackend>(
         lower.dedup();
         let mut chosen = None;
         for r in lower {
-            if raw_error(r)? <= 0.5 * precision {
+            if raw_error(clip, skeleton, shell, &mut measurer, &Grid::uniform(duration, r))? <= 0.5 * precision {
                 chosen = Some(r);
                 break;
             }
@@ -522,7 +574,7 @@ pub fn compress_clip_with_shells<M: MathBackend>(
             Some(r) => r,
             None => {
                 let mut r = start;
-                while r * 2.0 <= s.max_rate_hz && raw_error(r)? > 0.5 * precision {
+                while r * 2.0 <= s.max_rate_hz && raw_error(clip, skeleton, shell, &mut measurer, &Grid::uniform(duration, r))? > 0.5 * precision {
                     r *= 2.0;
                 }
                 r
@@ -530,14 +582,52 @@ pub fn compress_clip_with_shells<M: MathBackend>(
         }
     };
 
-    // Whether raw (32-bit) frames at this rate meet the bound at all: when
+    // Frames at the source's key times instead, when there are fewer of them
+    // (keys off any grid the rate allows: a 0.2 s gap in a 24 Hz clip) and
+    // they meet half the bound as well.
+    let uniform = Grid::uniform(duration, rate);
+    let grid = match Grid::keys(clip) {
+        Some(keys) if animated && keys.frames() < uniform.frames() && raw_error(clip, skeleton, shell, &mut measurer, &keys)? <= 0.5 * precision => keys,
+        _ => uniform,
+    };
+    // Whether raw (32-bit) frames on this grid meet the bound at all: when
     // they do not (a cubic-spline track bending faster than linear frames at
-    // the highest rate follow), no choice of bit rates can, so the search
-    // for them is skipped and the clip reported as missing the bound.
-    let reachable = !animated || raw_error(rate)? <= precision;
+    // the highest rate follow, a bound below what f32 frames hold through
+    // the hierarchy), no choice of bit rates can, so the search for them is
+    // skipped, the frames stay raw and the clip is reported as missing the
+    // bound.
+    let reachable = !animated || raw_error(clip, skeleton, shell, &mut measurer, &grid)? <= precision;
+    let chosen = compress_on_grid(clip, skeleton, precision, shells, &lever, &mut measurer, &grid, reachable)?;
+    // The key grid's own frames may cost fewer bytes although their raw
+    // error leaves less than half the bound to quantisation (the rate search
+    // above doubled the rate): compress on both and keep the smaller.
+    let key_grid = key_grid_rate(clip, s.max_rate_hz).filter(|&r| animated && reachable && !grid.table && r < grid.rate).map(|r| Grid::uniform(duration, r));
+    if let Some(key_grid) = key_grid {
+        if raw_error(clip, skeleton, shell, &mut measurer, &key_grid)? <= precision {
+            let other = compress_on_grid(clip, skeleton, precision, shells, &lever, &mut measurer, &key_grid, true)?;
+            if other.1.precision_met && other.0.memory_bytes() < chosen.0.memory_bytes() {
+                return Ok(other);
+            }
+        }
+    }
+    Ok(chosen)
+}
 
+/// Steps 2 to 5 of [`compress_clip_with_shells`] on the frames of `grid`.
+#[allow(clippy::too_many_arguments)]
+fn compress_on_grid<M: MathBackend>(
+    clip: &Clip<M>,
+    skeleton: &Skeleton<M>,
+    precision: f32,
+    shell: &[f32],
+    lever: &Lever,
+    measurer: &mut Measurer<M>,
+    grid: &Grid,
+    reachable: bool,
+) -> Result<(CompressedClip, CompressionReport), CompressError> {
+    let joints = skeleton.joint_count();
     // 2. Constant and rest-pose tracks.
-    let mut plan = raw_plan(rate);
+    let mut plan = raw_plan(clip, grid);
     let rest = skeleton.rest_pose();
     let tolerance = precision / 20.0;
     let mut kept = Vec::new();
@@ -592,12 +682,13 @@ pub fn compress_clip_with_shells<M: MathBackend>(
     let n = plan.tracks.len();
     let segments = segment_count(plan.frame_count);
 
-    // 3. Initial bit rates from the estimates.
+    // 3. Initial bit rates from the estimates (raw everywhere when even raw
+    //    frames miss the bound: the closest these frames can come).
     for s in 0..segments {
         for k in 0..n {
             let st = &mut plan.segment_tracks[s * n + k];
             st.bits = 0;
-            if plan.tracks[k].entry.keep_norm {
+            if plan.tracks[k].entry.keep_norm || !reachable {
                 st.bits = RAW_BITS;
             }
             while st.bits != RAW_BITS && lever.estimate(&plan.tracks[k].entry, *st) > 0.5 * precision {
@@ -645,7 +736,7 @@ pub fn compress_clip_with_shells<M: MathBackend>(
         any
     };
 
-    let checks = Checks::new(clip, skeleton, rate, plan.frame_count)?;
+    let checks = Checks::new(clip, skeleton, &plan.grid)?;
     let mut per_joint = vec![0.0f32; joints];
     if n > 0 && reachable {
         // 4. Per segment: for each estimate budget, raise violators until the
@@ -737,7 +828,8 @@ pub fn compress_clip_with_shells<M: MathBackend>(
         .fold((0u64, 0u64), |(b, c), (x, y)| (b + x, c + y));
     let report = CompressionReport {
         clip: clip.name.clone(),
-        sample_rate_hz: rate,
+        sample_rate_hz: plan.grid.rate,
+        key_times: plan.grid.table,
         frame_count: plan.frame_count,
         animated_tracks: n,
         constant_tracks: plan.constants.len(),

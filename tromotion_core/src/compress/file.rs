@@ -16,8 +16,9 @@ use crate::loop_mode::LoopMode;
 use std::path::Path;
 
 const MAGIC: [u8; 8] = *b"TROCLIP\0";
-/// The format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version this build writes. It also reads version 1 (written
+/// before frames could sit at the source's key times: uniform frames only).
+pub const FORMAT_VERSION: u32 = 2;
 const HEADER_BYTES: usize = 8 + 4 + 8 + 8;
 
 /// The largest compressed clip file [`CompressedClip::read_file`] accepts (256 MiB).
@@ -48,7 +49,7 @@ pub enum CompressedClipFileError {
     #[error("not a TroMotion compressed clip (the file must start with \"TROCLIP\\0\"); write it with CompressedClip::to_bytes or `tromotion compress`")]
     BadMagic,
     /// The file was written by another format version.
-    #[error("compressed clip format version {found} is not supported (this build reads version {supported}); recompress the clip with this version")]
+    #[error("compressed clip format version {found} is not supported (this build reads versions 1 to {supported}); recompress the clip with this version")]
     UnsupportedVersion {
         /// The file's version.
         found: u32,
@@ -220,6 +221,7 @@ impl CompressedClip {
         w.u16(self.joint_count);
         w.f32(self.sample_rate_hz);
         w.u32(self.frame_count);
+        w.f32s(&self.frame_times);
         w.u8(self.additive as u8);
         w.u8(loop_code(self.loop_mode));
         w.len(self.constants.len());
@@ -285,7 +287,7 @@ impl CompressedClip {
         }
         let mut r = Reader { bytes, at: 8 };
         let version = r.u32()?;
-        if version != FORMAT_VERSION {
+        if version != FORMAT_VERSION && version != 1 {
             return Err(CompressedClipFileError::UnsupportedVersion { found: version, supported: FORMAT_VERSION });
         }
         let length = r.u64()?;
@@ -306,6 +308,7 @@ impl CompressedClip {
         let joint_count = r.u16()?;
         let sample_rate_hz = r.f32()?;
         let frame_count = r.u32()?;
+        let frame_times = if version >= 2 { r.f32s()? } else { Vec::new() };
         let additive = match r.u8()? {
             0 => false,
             1 => true,
@@ -395,6 +398,7 @@ impl CompressedClip {
             joint_count,
             sample_rate_hz,
             frame_count,
+            frame_times,
             additive,
             loop_mode,
             constants,
@@ -406,7 +410,7 @@ impl CompressedClip {
             lane_segments,
             data,
             events: extras::sorted_events(&events),
-            curves: raw_curves.iter().map(FloatCurve::from_raw).collect(),
+            curves: FloatCurve::from_raws(&raw_curves),
         };
         clip.check_structure().map_err(invalid)?;
         Ok(clip)

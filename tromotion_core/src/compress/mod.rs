@@ -2,14 +2,20 @@
 //! measured error bound in object space, sampled four tracks at a time.
 //!
 //! # Representation (how a clip is stored)
-//! - **Uniform frames.** Every animated track is sampled at one rate for the
-//!   whole clip ([`CompressedClip::sample_rate_hz`]): the clip's own key grid
-//!   when every key lies on one (glTF exports usually do: 24, 30, 60 Hz), a
-//!   lower rate when that still meets the error bound (a 60 Hz resample of
-//!   24 Hz motion goes back to 24 Hz), a higher one when linear frames cannot
-//!   follow the source (cubic splines, off-grid keys). A time maps to its two
-//!   frames by one multiplication, so forward play, reverse play and seeks
-//!   all cost O(1) with no cursor cache at all.
+//! - **Frames shared by every track.** Every animated track has a frame at
+//!   the same times. Usually these are uniform at one rate for the whole clip
+//!   ([`CompressedClip::sample_rate_hz`]): the clip's own key grid when every
+//!   key lies on one (glTF exports usually do: 24, 30, 60 Hz), a lower rate
+//!   when that still meets the error bound (a 60 Hz resample of 24 Hz motion
+//!   goes back to 24 Hz), a higher one when linear frames cannot follow the
+//!   source (cubic splines). A time then maps to its two frames by one
+//!   multiplication, so forward play, reverse play and seeks all cost O(1)
+//!   with no cursor cache at all. When the source's keys lie off any grid
+//!   (a 24 Hz clip with one 0.2 s gap, hand-keyed poses) and there are fewer
+//!   of them than uniform frames would need, the frames sit at the source's
+//!   key times instead ([`CompressedClip::has_frame_times`]), 4 bytes each,
+//!   and a time finds its frames by binary search (O(log frames), once per
+//!   clip and sample, not per track).
 //! - **Interpolation.** `LINEAR` tracks interpolate frames linearly
 //!   (rotations by normalised lerp on the shortest arc); `STEP` tracks hold
 //!   the frame at or before the time; `CUBICSPLINE` tracks are evaluated
@@ -60,8 +66,11 @@
 //! Sub-clips ([`crate::RawClip`] / `Clip::sub_clip`), additive clips, root
 //! motion extraction and retarget baking work on [`Clip`]: build them first,
 //! then compress the result. Events and float curves are carried over
-//! unchanged (they are small and sampled by time); the additive flag and the
-//! clip's loop mode too.
+//! exactly (they are small and sampled by time), except that a constant
+//! `STEP` or `LINEAR` curve keeps only its first key (it samples the same at
+//! every time: glTF exporters write morph target weights that never move
+//! as a key per frame) and curves keyed at the same times share one time
+//! array; the additive flag and the clip's loop mode are kept too.
 //!
 //! # Who samples compressed clips
 //! [`CompressedSamplingJob`] (no context) and
@@ -178,6 +187,10 @@ pub struct CompressedClip {
     pub(crate) joint_count: u16,
     pub(crate) sample_rate_hz: f32,
     pub(crate) frame_count: u32,
+    /// Frame times in seconds when the frames are not uniform (strictly
+    /// increasing, from 0 to the duration, one per frame); empty for uniform
+    /// frames at [`CompressedClip::sample_rate_hz`].
+    pub(crate) frame_times: Vec<f32>,
     pub(crate) additive: bool,
     pub(crate) loop_mode: LoopMode,
     pub(crate) constants: Vec<ConstantTrack>,
@@ -194,6 +207,28 @@ pub struct CompressedClip {
     pub(crate) data: Vec<u8>,
     pub(crate) events: Vec<ClipEvent>,
     pub(crate) curves: Vec<FloatCurve>,
+}
+
+/// Where a [`CompressedClip`]'s bytes go ([`CompressedClip::memory_breakdown`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CompressedClipMemory {
+    /// The inline struct, the name and the frame time table.
+    pub header: usize,
+    /// Constant tracks and the animated tracks' clip-wide ranges (groups of four).
+    pub tracks: usize,
+    /// Per segment: bit offsets, and per track its bit rate and 8-bit range.
+    pub segments: usize,
+    /// The packed frames (with the sampler's padding).
+    pub frames: usize,
+    /// Events and float curves.
+    pub events_and_curves: usize,
+}
+
+impl CompressedClipMemory {
+    /// All parts together ([`CompressedClip::memory_bytes`]).
+    pub fn total(&self) -> usize {
+        self.header + self.tracks + self.segments + self.frames + self.events_and_curves
+    }
 }
 
 /// A per-instance identity that compares equal to every other, so clips
@@ -228,9 +263,15 @@ impl CompressedClip {
     pub fn joint_count(&self) -> usize {
         self.joint_count as usize
     }
-    /// Frames per second of the stored frames.
+    /// Frames per second of the stored frames (their mean rate when they sit
+    /// at the source's key times, [`CompressedClip::has_frame_times`]).
     pub fn sample_rate_hz(&self) -> f32 {
         self.sample_rate_hz
+    }
+    /// True when the frames sit at the source's key times (a table of
+    /// times) rather than on a uniform grid.
+    pub fn has_frame_times(&self) -> bool {
+        !self.frame_times.is_empty()
     }
     /// Number of stored frames (the last one at the clip's end).
     pub fn frame_count(&self) -> usize {
@@ -273,25 +314,33 @@ impl CompressedClip {
     /// Bytes this value occupies, counting `Vec` capacities: the inline
     /// struct, the track tables, the segment tables, the packed frames,
     /// events and curves (names counted whole, as [`Clip::memory_bytes`]).
+    /// [`CompressedClip::memory_breakdown`] splits the same total.
     pub fn memory_bytes(&self) -> usize {
+        self.memory_breakdown().total()
+    }
+
+    /// [`CompressedClip::memory_bytes`] by part.
+    pub fn memory_breakdown(&self) -> CompressedClipMemory {
         use core::mem::size_of;
         let arc_str = |s: &str| 2 * size_of::<usize>() + s.len();
-        size_of::<Self>()
-            + self.name.capacity()
-            + self.constants.capacity() * size_of::<ConstantTrack>()
-            + self.groups.capacity() * size_of::<TrackGroup>()
-            + self.segments.capacity() * size_of::<Segment>()
-            + self.lane_segments.capacity() * size_of::<LaneSegment>()
-            + self.data.capacity()
-            + self.events.capacity() * size_of::<ClipEvent>()
-            + self.events.iter().map(|e| arc_str(&e.name)).sum::<usize>()
-            + self.curves.capacity() * size_of::<FloatCurve>()
-            + self.curves.iter().map(|c| c.heap_bytes() + arc_str(c.name())).sum::<usize>()
+        CompressedClipMemory {
+            header: size_of::<Self>() + self.name.capacity() + self.frame_times.capacity() * size_of::<f32>(),
+            tracks: self.constants.capacity() * size_of::<ConstantTrack>() + self.groups.capacity() * size_of::<TrackGroup>(),
+            segments: self.segments.capacity() * size_of::<Segment>() + self.lane_segments.capacity() * size_of::<LaneSegment>(),
+            frames: self.data.capacity(),
+            events_and_curves: self.events.capacity() * size_of::<ClipEvent>()
+                + self.events.iter().map(|e| arc_str(&e.name)).sum::<usize>()
+                + self.curves.capacity() * size_of::<FloatCurve>()
+                + FloatCurve::heap_bytes_of(&self.curves),
+        }
     }
 
     /// Time in seconds of frame `i` (the last frame sits at the clip's end).
     #[inline]
     pub(crate) fn frame_time(&self, i: usize) -> f32 {
+        if let Some(&t) = self.frame_times.get(i) {
+            return t;
+        }
         if i + 1 >= self.frame_count as usize {
             self.duration_seconds
         } else {
@@ -306,7 +355,11 @@ impl CompressedClip {
         if n < 2 {
             return (0, 0, 0.0);
         }
-        let i = ((t * self.sample_rate_hz).max(0.0) as usize).min(n - 2);
+        let i = if self.frame_times.is_empty() {
+            ((t * self.sample_rate_hz).max(0.0) as usize).min(n - 2)
+        } else {
+            self.frame_times.partition_point(|&x| x <= t).saturating_sub(1).min(n - 2)
+        };
         let (t0, t1) = (self.frame_time(i), self.frame_time(i + 1));
         let span = t1 - t0;
         let alpha = if span > 0.0 { ((t - t0) / span).clamp(0.0, 1.0) } else { 0.0 };
@@ -327,8 +380,20 @@ impl CompressedClip {
         if self.frame_count == 0 {
             return Err("no frames".into());
         }
+        if !self.frame_times.is_empty() {
+            let times = &self.frame_times;
+            if times.len() != self.frame_count as usize {
+                return Err(format!("{} frame times for {} frames", times.len(), self.frame_count));
+            }
+            if times[0] != 0.0 || times[times.len() - 1] != self.duration_seconds {
+                return Err(format!("frame times run from {} to {} s, not from 0 to the duration {} s", times[0], times[times.len() - 1], self.duration_seconds));
+            }
+            if let Some(i) = times.windows(2).position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater)) {
+                return Err(format!("frame time {} ({} s) does not follow {} s", i + 1, times[i + 1], times[i]));
+            }
+        }
         let expected_frames = (self.duration_seconds as f64 * self.sample_rate_hz as f64).ceil() + 2.0;
-        if self.frame_count as f64 > expected_frames {
+        if self.frame_times.is_empty() && self.frame_count as f64 > expected_frames {
             return Err(format!("{} frames for {} s at {} Hz", self.frame_count, self.duration_seconds, self.sample_rate_hz));
         }
         for c in &self.constants {
