@@ -111,10 +111,26 @@ fn soa_blending_matches_the_blending_job() {
         .map(|j| JointTransform { translation: Vec3::new(0.01 * j as f32, 0.0, -0.02), rotation: Quat::from_rotation_x(0.05 * j as f32), scale: Vec3::splat(1.0 + 0.01 * j as f32) })
         .collect();
     let sd = to_soa(&delta);
+    // Degenerate rotations: joint 5 a zero quaternion in both layers (the
+    // identity comes out), joint 9 the same rotation with opposite signs.
+    let (mut walk_bad, mut run_bad) = (walk.clone(), run.clone());
+    walk_bad[5].rotation = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+    run_bad[5].rotation = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+    run_bad[9].rotation = -walk_bad[9].rotation;
+    let (swb, srb) = (to_soa(&walk_bad), to_soa(&run_bad));
     let mask: Vec<f32> = (0..n).map(|j| [0.0, 0.25, 1.0, 0.6][j % 4]).collect();
     let smask = soa_weights(&mask);
     let cases: Vec<(&str, Vec<BlendLayer>, Vec<SoaBlendLayer>, Vec<BlendLayer>, Vec<SoaBlendLayer>, Vec<BlendLayer>, Vec<SoaBlendLayer>)> = vec![
         ("two layers", vec![BlendLayer::new(&walk, 0.3), BlendLayer::new(&run, 0.7)], vec![SoaBlendLayer::new(&sw, 0.3), SoaBlendLayer::new(&sr, 0.7)], vec![], vec![], vec![], vec![]),
+        (
+            "two layers, degenerate rotations",
+            vec![BlendLayer::new(&walk_bad, 0.4), BlendLayer::new(&run_bad, 0.6)],
+            vec![SoaBlendLayer::new(&swb, 0.4), SoaBlendLayer::new(&srb, 0.6)],
+            vec![],
+            vec![],
+            vec![],
+            vec![],
+        ),
         (
             "masked",
             vec![BlendLayer::new(&walk, 0.5), BlendLayer::masked(&wave, 1.0, &mask)],
@@ -144,6 +160,11 @@ fn soa_blending_matches_the_blending_job() {
         let diff = pose_diff(&to_aos(&got, n), &want);
         println!("{name}: largest difference {diff:.2e}");
         assert!(diff < 2e-6, "{name}: SoA blend differs from BlendingJob by {diff}");
+        if *name == "two layers, degenerate rotations" {
+            let got = to_aos(&got, n);
+            assert_eq!(got[5].rotation, Quat::IDENTITY, "a zero sum becomes the identity");
+            assert!(got[9].rotation.dot(walk[9].rotation).abs() > 1.0 - 1e-6, "opposite signs are one rotation");
+        }
         if *name == "no weight" {
             assert_eq!(to_aos(&got, n), d.skeleton.rest_pose(), "no weight gives the rest pose");
         }

@@ -228,17 +228,32 @@ fn blend_unmasked(layers: &[SoaBlendLayer], total: f32, output: &mut [SoaTransfo
     let Some(first) = active.next() else { return };
     if layers.len() == 2 && layers[1].weight > 0.0 && layers[0].weight > 0.0 {
         // Two layers (a blend space between two samples, a cross-fade): one
-        // pass, each block loaded once and stored once.
+        // pass for the weighted sums, then one that normalises the
+        // rotations. Two short dependency chains (dot product, weighted sum;
+        // length, square root, division) let more blocks overlap than one
+        // long one. Translations and scales as `a + (b - a) × wb` (the
+        // weights sum to 1), the second rotation's weight given the sign of
+        // the dot product (the shorter arc), lengths checked once for the
+        // whole pose: a lane of zero or non-finite length (never from
+        // sampled poses) is fixed up after.
         let Some(second) = active.next() else { return };
         let (wa, wb) = (Vec4::splat(first.weight * inv), Vec4::splat(second.weight * inv));
         for ((out, a), b) in output.iter_mut().zip(first.pose).zip(second.pose) {
-            let signed = Vec4::select(dot(a.rotation, b.rotation).cmplt(Vec4::ZERO), -wb, wb);
-            let rotation = std::array::from_fn(|c| a.rotation[c] * wa + b.rotation[c] * signed);
+            let signed = wb.copysign(dot(a.rotation, b.rotation));
             *out = SoaTransform {
-                translation: std::array::from_fn(|c| a.translation[c] * wa + b.translation[c] * wb),
-                rotation: normalize(rotation),
-                scale: std::array::from_fn(|c| a.scale[c] * wa + b.scale[c] * wb),
+                translation: std::array::from_fn(|c| a.translation[c] + (b.translation[c] - a.translation[c]) * wb),
+                rotation: std::array::from_fn(|c| a.rotation[c] * wa + b.rotation[c] * signed),
+                scale: std::array::from_fn(|c| a.scale[c] + (b.scale[c] - a.scale[c]) * wb),
             };
+        }
+        let mut valid = BVec4A::splat(true);
+        for out in output.iter_mut() {
+            let (rotation, ok) = normalize_deferred(out.rotation);
+            out.rotation = rotation;
+            valid &= ok;
+        }
+        if !valid.all() {
+            identity_where_invalid(output);
         }
         return;
     }
@@ -295,6 +310,29 @@ pub(crate) fn normalize(q: [Vec4; 4]) -> [Vec4; 4] {
     // Rare: lanes whose length is 0 or not finite become 0 0 0 1.
     let identity = [Vec4::ZERO, Vec4::ZERO, Vec4::ZERO, Vec4::ONE];
     std::array::from_fn(|c| Vec4::select(ok, r[c], identity[c]))
+}
+
+/// [`normalize`] without the fix-up: the normalised lanes and which of them
+/// had a finite, non-zero length (the others hold NaN or zeros; see
+/// [`identity_where_invalid`]).
+#[inline(always)]
+fn normalize_deferred(q: [Vec4; 4]) -> ([Vec4; 4], BVec4A) {
+    let len_sq = dot(q, q);
+    let ok = len_sq.cmpgt(Vec4::ZERO) & len_sq.cmplt(Vec4::INFINITY);
+    let inv = len_sq.sqrt().recip();
+    ([q[0] * inv, q[1] * inv, q[2] * inv, q[3] * inv], ok)
+}
+
+/// After [`normalize_deferred`]: rotations that are not unit length (NaN or
+/// zeros from a zero or non-finite length) become the identity, as
+/// [`normalize`] makes them.
+#[cold]
+fn identity_where_invalid(output: &mut [SoaTransform]) {
+    let identity = [Vec4::ZERO, Vec4::ZERO, Vec4::ZERO, Vec4::ONE];
+    for out in output {
+        let unit = dot(out.rotation, out.rotation).cmpgt(Vec4::splat(0.5));
+        out.rotation = std::array::from_fn(|c| Vec4::select(unit, out.rotation[c], identity[c]));
+    }
 }
 
 /// Lane-wise normalised lerp on the shorter arc ([`MathBackend::quat_nlerp`]).
