@@ -1,7 +1,7 @@
 //! ozz-animation 0.16 and TroMotion in one process, on the same work, in
 //! alternating rounds (see README.md).
 //!
-//! `cargo run --release -- [--rounds 7] [--target-ms 50] [--crowd 100,1000] [--model PATH]`
+//! `cargo run --release -- [--rounds 7] [--target-ms 50] [--crowd 100,1000] [--model PATH] [--clips A,B]`
 
 mod ozz;
 
@@ -320,12 +320,14 @@ struct Args {
     target_ms: u64,
     crowd: Vec<usize>,
     model: String,
+    /// The two clips blended (clip A also sampled alone), by name.
+    clips: [String; 2],
     iframe_interval: f32,
     pin: bool,
 }
 
 fn parse_args() -> Args {
-    let mut a = Args { rounds: 7, target_ms: 50, crowd: vec![100, 1000], model: DEFAULT_MODEL.to_string(), iframe_interval: 0.0, pin: true };
+    let mut a = Args { rounds: 7, target_ms: 50, crowd: vec![100, 1000], model: DEFAULT_MODEL.to_string(), clips: ["Walking".into(), "Running".into()], iframe_interval: 0.0, pin: true };
     let mut it = std::env::args().skip(1);
     while let Some(k) = it.next() {
         let mut v = || it.next().unwrap_or_else(|| panic!("{k} needs a value"));
@@ -334,10 +336,15 @@ fn parse_args() -> Args {
             "--target-ms" => a.target_ms = v().parse().unwrap(),
             "--crowd" => a.crowd = v().split(',').map(|s| s.parse().unwrap()).collect(),
             "--model" => a.model = v(),
+            "--clips" => {
+                let names: Vec<String> = v().split(',').map(str::to_string).collect();
+                assert!(names.len() == 2, "--clips needs two names, A,B (the same name twice is fine)");
+                a.clips = [names[0].clone(), names[1].clone()];
+            }
             "--iframe-interval" => a.iframe_interval = v().parse().unwrap(),
             "--no-pin" => a.pin = false,
             "-h" | "--help" => {
-                println!("ozz_peer [--rounds 7] [--target-ms 50] [--crowd 100,1000] [--model {DEFAULT_MODEL}] [--iframe-interval 0] [--no-pin]");
+                println!("ozz_peer [--rounds 7] [--target-ms 50] [--crowd 100,1000] [--model {DEFAULT_MODEL}] [--clips Walking,Running] [--iframe-interval 0] [--no-pin]");
                 std::process::exit(0);
             }
             _ => panic!("unknown argument {k} (try --help)"),
@@ -374,19 +381,21 @@ fn main() {
     let n = skeleton.joint_count();
     let clips: Vec<Clip> = import.clips.iter().filter(|c| c.skeleton == 0).map(|c| c.clip.clone()).collect();
     let find = |name: &str| clips.iter().find(|c| c.name() == name).unwrap_or_else(|| panic!("no clip {name} on skeleton 0"));
-    let (a, b) = (find("Walking"), find("Running"));
+    let (a, b) = (find(&args.clips[0]), find(&args.clips[1]));
     let settings = CompressionSettings::default();
     let (ca, _) = compress_clip(a, skeleton, &settings).unwrap();
     let (cb, _) = compress_clip(b, skeleton, &settings).unwrap();
-    let interpolations: Vec<String> = import.clips.iter().filter(|c| c.clip.name() == "Walking" || c.clip.name() == "Running").map(|c| format!("{}: {:?}", c.name, c.interpolations)).collect();
+    let interpolations: Vec<String> = import.clips.iter().filter(|c| c.skeleton == 0 && args.clips.iter().any(|n| n == c.clip.name())).map(|c| format!("{}: {:?}", c.name, c.interpolations)).collect();
     println!("# ozz-animation 0.16 vs TroMotion, one process\n");
     println!(
-        "model {} — skeleton 0 ({:?}) of {}: {n} joints; clips on it: {}; Walking {:.3} s, Running {:.3} s; {}",
+        "model {} — skeleton 0 ({:?}) of {}: {n} joints; clips on it: {}; clip A {} {:.3} s, clip B {} {:.3} s; {}",
         args.model,
         imported.name,
         import.skeletons.len(),
         clips.len(),
+        a.name(),
         a.duration_seconds(),
+        b.name(),
         b.duration_seconds(),
         interpolations.join("; ")
     );
@@ -408,7 +417,7 @@ fn main() {
     let (oa_opt, ob_opt, sa_opt, sb_opt) = anims(true);
     let (oa_raw, ob_raw, sa_raw, sb_raw) = anims(false);
     println!(
-        "sizes (bytes): ozz Animation::size() Walking {} raw / {} optimized (keys t/r/s {:?} → {:?}), Running {} / {} ({:?} → {:?}); TroMotion Clip::memory_bytes() Walking {} / Running {}, CompressedClip Walking {} / Running {}",
+        "sizes (bytes): ozz Animation::size() clip A {} raw / {} optimized (keys t/r/s {:?} → {:?}), clip B {} / {} ({:?} → {:?}); TroMotion Clip::memory_bytes() clip A {} / clip B {}, CompressedClip clip A {} / clip B {}",
         sa_raw.bytes, sa_opt.bytes, sa_raw.keys, sa_opt.keys, sb_raw.bytes, sb_opt.bytes, sb_raw.keys, sb_opt.keys,
         a.memory_bytes(), b.memory_bytes(), ca.memory_bytes(), cb.memory_bytes()
     );
@@ -428,7 +437,7 @@ fn main() {
         }
     }
     println!(
-        "cross-check (Walking, {} times, model-space joint positions vs TroMotion exact; model units, max |coord| {extent:.3}): ozz without optimizer {d_raw:.3e}, ozz optimized {d_opt:.3e}, TroMotion compressed {d_cmp:.3e}",
+        "cross-check (clip A, {} times, model-space joint positions vs TroMotion exact; model units, max |coord| {extent:.3}): ozz without optimizer {d_raw:.3e}, ozz optimized {d_opt:.3e}, TroMotion compressed {d_cmp:.3e}",
         times.len()
     );
 
