@@ -186,28 +186,8 @@ fn a_dense_resample_goes_back_to_its_source_rate() {
     let skeleton = chain(5);
     let clip = wavy_clip(&skeleton, Interpolation::Linear);
     // The 30 Hz clip resampled at 120 Hz (linear keys of linear motion).
-    let mut raw = clip.to_raw();
     let dense: Vec<f32> = (0..=240).map(|i| i as f32 / 120.0).collect();
-    let mut context = SamplingContext::for_clip(&clip);
-    let poses: Vec<Vec<JointTransform>> = dense
-        .iter()
-        .map(|&t| {
-            let mut pose = skeleton.rest_pose().to_vec();
-            SamplingJob { skeleton: &skeleton, clip: &clip, time_seconds: t, loop_mode: LoopMode::Once, context: &mut context, output: &mut pose }
-                .run()
-                .unwrap();
-            pose
-        })
-        .collect();
-    for track in &mut raw.rotations {
-        track.times = dense.clone();
-        track.values = poses.iter().map(|p| p[track.joint].rotation).collect();
-    }
-    for track in raw.translations.iter_mut().filter(|t| t.joint == 0) {
-        track.times = dense.clone();
-        track.values = poses.iter().map(|p| p[track.joint].translation).collect();
-    }
-    let dense_clip = raw.build(skeleton.joint_count()).unwrap();
+    let dense_clip = rekeyed(&skeleton, &clip, &dense);
     let (compressed, report) = compress_clip(&dense_clip, &skeleton, &CompressionSettings::default()).unwrap();
     assert!(report.precision_met, "{report:?}");
     assert!(compressed.sample_rate_hz() <= 30.0, "{report:?}");
@@ -295,13 +275,6 @@ fn version_one_files_are_read_and_bad_frame_times_refused() {
     let clip = wavy_clip(&skeleton, Interpolation::Linear);
     let (compressed, _) = compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap();
     assert!(!compressed.has_frame_times());
-    let reseal = |mut b: Vec<u8>| {
-        let payload_len = (b.len() - 28) as u64;
-        b[12..20].copy_from_slice(&payload_len.to_le_bytes());
-        let h = b[28..].iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| (h ^ x as u64).wrapping_mul(0x0000_0100_0000_01b3));
-        b[20..28].copy_from_slice(&h.to_le_bytes());
-        b
-    };
     let bytes = compressed.to_bytes();
     // The frame time list follows name, duration, joint count, rate, frames.
     let at = 28 + 4 + compressed.name().len() + 4 + 2 + 4 + 4;
@@ -412,6 +385,16 @@ fn files_round_trip_and_refuse_truncation_and_corruption() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `bytes` (a compressed clip file) with its payload length and checksum
+/// recomputed, so that a forged payload reaches the reader's own checks.
+fn reseal(mut b: Vec<u8>) -> Vec<u8> {
+    let payload_len = (b.len() - 28) as u64;
+    b[12..20].copy_from_slice(&payload_len.to_le_bytes());
+    let h = b[28..].iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| (h ^ x as u64).wrapping_mul(0x0000_0100_0000_01b3));
+    b[20..28].copy_from_slice(&h.to_le_bytes());
+    b
+}
+
 /// Structurally valid payloads with wrong contents (checksums recomputed):
 /// every rule the sampler relies on is checked by the reader.
 #[test]
@@ -420,13 +403,6 @@ fn forged_payloads_are_refused() {
     let clip = wavy_clip(&skeleton, Interpolation::Linear);
     let (compressed, _) = compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap();
     let bytes = compressed.to_bytes();
-    let reseal = |mut b: Vec<u8>| {
-        let payload_len = (b.len() - 28) as u64;
-        b[12..20].copy_from_slice(&payload_len.to_le_bytes());
-        let h = b[28..].iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| (h ^ x as u64).wrapping_mul(0x0000_0100_0000_01b3));
-        b[20..28].copy_from_slice(&h.to_le_bytes());
-        b
-    };
     let mut rng = 0x1234_5678u64;
     let mut refused = 0;
     for i in 0..4000 {
