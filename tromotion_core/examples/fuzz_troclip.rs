@@ -38,6 +38,19 @@ fn seeds() -> (Skeleton, Vec<Vec<u8>>) {
         let clip = clip.build(5).unwrap();
         out.push(compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap().0.to_bytes());
     }
+    // Keys off any grid (a 0.137 s gap): frames at the key times, with their
+    // frame time list in the file.
+    let mut clip = RawClip::<GlamBackend>::new("seed-key-times", 1.0);
+    let mut times: Vec<f32> = (0..=12).map(|i| i as f32 / 30.0).collect();
+    times.extend((0..=10).map(|i| 0.4 + 0.137 + i as f32 / 30.0));
+    for j in 0..5 {
+        let values = times.iter().map(|&t| Quat::from_rotation_z((t * 4.0 + j as f32).sin())).collect();
+        clip.rotations.push(RawTrack { joint: j, interpolation: Interpolation::Linear, times: times.clone(), values });
+    }
+    let clip = clip.build(5).unwrap();
+    let compressed = compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap().0;
+    assert!(compressed.has_frame_times(), "the key-times seed must store frame times");
+    out.push(compressed.to_bytes());
     (skeleton, out)
 }
 
