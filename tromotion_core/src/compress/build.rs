@@ -311,7 +311,8 @@ impl BitWriter {
     }
 }
 
-/// Packs a plan into a clip.
+/// Packs a plan into a clip (without events and curves: what the error
+/// measurement samples).
 fn assemble<M: MathBackend>(source: &Clip<M>, plan: &Plan) -> CompressedClip {
     let n = plan.tracks.len();
     let mut writer = BitWriter { bytes: Vec::new(), bit: 0 };
@@ -359,9 +360,19 @@ fn assemble<M: MathBackend>(source: &Clip<M>, plan: &Plan) -> CompressedClip {
         segments,
         lane_segments,
         data,
-        events: source.events.clone(),
-        curves: FloatCurve::without_constant_keys(&source.curves),
+        // Events and curves do not change what is measured: the final clip
+        // gets them once ([`with_events_and_curves`]).
+        events: Vec::new(),
+        curves: Vec::new(),
     }
+}
+
+/// `compressed` with `source`'s events, and its curves with constant ones
+/// cut to one key (lossless; see the module docs).
+fn with_events_and_curves<M: MathBackend>(mut compressed: CompressedClip, source: &Clip<M>) -> CompressedClip {
+    compressed.events = source.events.clone();
+    compressed.curves = FloatCurve::without_constant_keys(&source.curves);
+    compressed
 }
 
 /// Sets each track's clip range and each segment's 8-bit ranges.
@@ -814,7 +825,7 @@ fn compress_on_grid<M: MathBackend>(
             }
         }
     }
-    let compressed = assemble(clip, &plan);
+    let compressed = with_events_and_curves(assemble(clip, &plan), clip);
     debug_assert!(compressed.check_structure().is_ok());
     per_joint.fill(0.0);
     let error = measurer.measure(skeleton, &compressed, &checks.times, &checks.exact, 0..checks.times.len(), shell, &mut per_joint)?;
