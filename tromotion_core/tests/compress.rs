@@ -269,6 +269,70 @@ fn off_grid_keys_become_frames_at_the_key_times() {
 /// Files of format version 1 (uniform frames only, no frame time list) are
 /// still read; a frame time list that is not strictly increasing from 0 to
 /// the clip's end is refused.
+/// Every joint of `skeleton` turns `base` radians about z, wobbling 0.3 rad
+/// about z and 0.2 rad about x (30 Hz keys, 2 s).
+fn wobble_clip(skeleton: &Skeleton, base: f32) -> Clip {
+    let mut raw = RawClip::<GlamBackend>::new("wobble", 2.0);
+    let times: Vec<f32> = (0..=60).map(|i| i as f32 / 30.0).collect();
+    for j in 0..skeleton.joint_count() {
+        let values = times
+            .iter()
+            .map(|&t| Quat::from_rotation_z(base + 0.3 * (3.0 * t + j as f32).sin()) * Quat::from_rotation_x(0.2 * (2.0 * t).cos()))
+            .collect();
+        raw.rotations.push(RawTrack { joint: j, interpolation: Interpolation::Linear, times: times.clone(), values });
+    }
+    raw.build(skeleton.joint_count()).unwrap()
+}
+
+#[test]
+fn joints_turned_half_way_round_drop_another_component_than_w() {
+    // Legs pointing down from the hips: rotations near 180°, where `w`
+    // crosses 0. Rebuilding such a `w` from quantised x, y, z needs raw
+    // bits; dropping z instead (near 1 throughout) costs what the same
+    // wobble around the identity costs.
+    let skeleton = chain(5);
+    let settings = CompressionSettings::default();
+    let (half_turn, near_identity) = (wobble_clip(&skeleton, std::f32::consts::PI), wobble_clip(&skeleton, 0.0));
+    let (compressed, report) = compress_clip(&half_turn, &skeleton, &settings).unwrap();
+    let (reference, _) = compress_clip(&near_identity, &skeleton, &settings).unwrap();
+    assert!(report.precision_met, "{report:?}");
+    let measured = measure_error(&half_turn, &compressed, &skeleton, settings.shell_distance_m).unwrap();
+    assert!(measured.max_error_m <= settings.precision_m, "{measured:?}");
+    let highest = compressed.bit_rates().max().unwrap();
+    assert!(highest <= 16, "highest bit rate {highest}: {report:?}");
+    assert!(
+        compressed.memory_bytes() * 4 <= reference.memory_bytes() * 5,
+        "half turns {} B, the same wobble near the identity {} B",
+        compressed.memory_bytes(),
+        reference.memory_bytes()
+    );
+    // Both samplers put the components back in place.
+    let mut context = CompressedSamplingContext::for_clip(&compressed);
+    let mut soa = skeleton.rest_pose_soa().to_vec();
+    for t in (0..400).map(|i| i as f32 / 190.0) {
+        let (exact, packed) = (sample_exact(&skeleton, &half_turn, t, LoopMode::Repeat), sample_compressed(&skeleton, &compressed, t, LoopMode::Repeat));
+        assert!(position_error(&skeleton, &exact, &packed) <= settings.precision_m, "t={t}");
+        for (e, p) in exact.iter().zip(&packed) {
+            assert!(e.rotation.dot(p.rotation).abs() > 1.0 - 1e-6, "t={t}: {:?} vs {:?}", e.rotation, p.rotation);
+        }
+        CompressedSoaSamplingJob { skeleton: &skeleton, clip: &compressed, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut context, output: &mut soa }
+            .run()
+            .unwrap();
+        let mut from_soa = skeleton.rest_pose().to_vec();
+        soa_to_pose(&soa, &mut from_soa).unwrap();
+        assert_eq!(from_soa, packed, "t={t}: SoA");
+    }
+    // The file keeps the choice; a version-2 file cannot hold it.
+    let bytes = compressed.to_bytes();
+    assert_eq!(CompressedClip::from_bytes(&bytes).unwrap(), compressed);
+    let mut v2 = bytes.clone();
+    v2[8..12].copy_from_slice(&2u32.to_le_bytes());
+    match CompressedClip::from_bytes(&reseal(v2)) {
+        Err(CompressedClipFileError::Invalid { reason }) => assert!(reason.contains("track flags"), "{reason}"),
+        other => panic!("{other:?}"),
+    }
+}
+
 #[test]
 fn version_one_files_are_read_and_bad_frame_times_refused() {
     let skeleton = chain(4);

@@ -189,7 +189,7 @@ fn key_grid_rate<M: MathBackend>(clip: &Clip<M>, max_rate: f32) -> Option<f32> {
 /// The exact frames of every track of `clip` at `times`, w-positive rotations.
 fn exact_tracks<M: MathBackend>(clip: &Clip<M>, times: &[f32]) -> Vec<Track> {
     let mut out = Vec::new();
-    let entry = |joint: u16, property, step| AnimatedTrack { joint, property, step, keep_norm: false, min: [0.0; 3], extent: [0.0; 3] };
+    let entry = |joint: u16, property, step| AnimatedTrack { joint, property, step, keep_norm: false, dropped: 3, min: [0.0; 3], extent: [0.0; 3] };
     for h in &clip.rotations {
         let mut cursor = 0;
         // Only key values count (cubic tangents are not rotations).
@@ -225,6 +225,42 @@ fn exact_tracks<M: MathBackend>(clip: &Clip<M>, times: &[f32]) -> Vec<Track> {
         }
     }
     out
+}
+
+/// Chooses the component rotation track `t` does not store: the one whose
+/// smallest magnitude over its frames is largest (see
+/// [`AnimatedTrack::dropped`]; `w` unless another is larger by a margin),
+/// then puts every frame on the hemisphere where it is `>= 0` and stores
+/// the other three first, in order (`t.frames` arrive as `x, y, z, w`).
+fn drop_largest_component(t: &mut Track) {
+    let smallest = |c: usize| t.frames.iter().map(|f| f[c].abs()).fold(f32::INFINITY, f32::min);
+    let mut dropped = 3;
+    let mut best = smallest(3);
+    for c in 0..3 {
+        // Rebuilding a component of magnitude m scales the error by about
+        // 1 / m: only worth a change when it is clearly larger.
+        let m = smallest(c);
+        if m > 1.25 * best && m > best + 0.05 {
+            (dropped, best) = (c, m);
+        }
+    }
+    if dropped == 3 {
+        return;
+    }
+    t.entry.dropped = dropped as u8;
+    for f in &mut t.frames {
+        let s = if f[dropped] < 0.0 { -1.0 } else { 1.0 };
+        let mut out = [0.0; 4];
+        let mut i = 0;
+        for (c, &v) in f.iter().enumerate() {
+            if c != dropped {
+                out[i] = s * v;
+                i += 1;
+            }
+        }
+        out[3] = s * f[dropped];
+        *f = out;
+    }
 }
 
 /// Per-joint distances used by the bit-rate estimates: `reach` (shell plus
@@ -684,6 +720,9 @@ fn compress_on_grid<M: MathBackend>(
         } else {
             kept.push(t);
         }
+    }
+    for t in kept.iter_mut().filter(|t| t.entry.property == TrackProperty::Rotation && !t.entry.keep_norm) {
+        drop_largest_component(t);
     }
     kept.sort_by_key(|t| (order(t.entry.property), t.entry.joint));
     plan.rotation_count = kept.iter().filter(|t| t.entry.property == TrackProperty::Rotation).count();

@@ -17,8 +17,12 @@ use std::path::Path;
 
 const MAGIC: [u8; 8] = *b"TROCLIP\0";
 /// The format version this build writes. It also reads version 1 (written
-/// before frames could sit at the source's key times: uniform frames only).
-pub const FORMAT_VERSION: u32 = 2;
+/// before frames could sit at the source's key times: uniform frames only)
+/// and version 2 (before a rotation track could drop a component other
+/// than `w`: every track then drops `w`). Version numbers differ from every
+/// version still read in at least two bits (1, 2, 4), so a single flipped
+/// bit in the version field is never read as another version.
+pub const FORMAT_VERSION: u32 = 4;
 const HEADER_BYTES: usize = 8 + 4 + 8 + 8;
 
 /// The largest compressed clip file [`CompressedClip::read_file`] accepts (256 MiB).
@@ -49,7 +53,7 @@ pub enum CompressedClipFileError {
     #[error("not a TroMotion compressed clip (the file must start with \"TROCLIP\\0\"); write it with CompressedClip::to_bytes or `tromotion compress`")]
     BadMagic,
     /// The file was written by another format version.
-    #[error("compressed clip format version {found} is not supported (this build reads versions 1 to {supported}); recompress the clip with this version")]
+    #[error("compressed clip format version {found} is not supported (this build reads versions 1, 2 and {supported}); recompress the clip with this version")]
     UnsupportedVersion {
         /// The file's version.
         found: u32,
@@ -237,7 +241,7 @@ impl CompressedClip {
         for t in &tracks {
             w.u16(t.joint);
             w.u8(property_code(t.property));
-            w.u8(t.step as u8 | (t.keep_norm as u8) << 1);
+            w.u8(t.step as u8 | (t.keep_norm as u8) << 1 | ((t.dropped + 1) & 3) << 2);
             t.min.iter().chain(&t.extent).for_each(|&v| w.f32(v));
         }
         w.len(self.segments.len());
@@ -287,7 +291,7 @@ impl CompressedClip {
         }
         let mut r = Reader { bytes, at: 8 };
         let version = r.u32()?;
-        if version != FORMAT_VERSION && version != 1 {
+        if ![1, 2, FORMAT_VERSION].contains(&version) {
             return Err(CompressedClipFileError::UnsupportedVersion { found: version, supported: FORMAT_VERSION });
         }
         let length = r.u64()?;
@@ -336,15 +340,21 @@ impl CompressedClip {
             let joint = r.u16()?;
             let property = r.property()?;
             let flags = r.u8()?;
-            if flags > 3 {
-                return Err(invalid(format!("track flags {flags} (valid: bit 0 step, bit 1 keep norm)")));
+            let valid = if version >= FORMAT_VERSION { 15 } else { 3 };
+            if flags > valid {
+                let valid = if version >= FORMAT_VERSION {
+                    "bit 0 step, bit 1 keep norm, bits 2-3 the dropped rotation component"
+                } else {
+                    "bit 0 step, bit 1 keep norm"
+                };
+                return Err(invalid(format!("track flags {flags} (valid: {valid})")));
             }
-            let (step, keep_norm) = (flags & 1 != 0, flags & 2 != 0);
+            let (step, keep_norm, dropped) = (flags & 1 != 0, flags & 2 != 0, ((flags >> 2) + 3) & 3);
             let mut v = [0.0f32; 6];
             for x in &mut v {
                 *x = r.f32()?;
             }
-            tracks.push(AnimatedTrack { joint, property, step, keep_norm, min: [v[0], v[1], v[2]], extent: [v[3], v[4], v[5]] });
+            tracks.push(AnimatedTrack { joint, property, step, keep_norm, dropped, min: [v[0], v[1], v[2]], extent: [v[3], v[4], v[5]] });
         }
         let n = r.len(12)?;
         let mut segments = Vec::with_capacity(n);

@@ -26,6 +26,10 @@ pub(crate) struct TrackGroup {
     pub step_mask: u8,
     /// Bit `l`: lane `l` is a non-unit rotation kept raw (see [`AnimatedTrack::keep_norm`]).
     pub keep_norm_mask: u8,
+    /// Bits `2l..2l+2`: lane `l`'s dropped rotation component
+    /// ([`AnimatedTrack::dropped`]) as `(dropped + 1) & 3`, so 0 is `w` and
+    /// a group that drops `w` in every lane is 0.
+    pub dropped_codes: u8,
     /// Per component, per lane: the smallest value over the clip.
     pub min: [[f32; LANES]; 3],
     /// Per component, per lane: largest minus smallest.
@@ -99,6 +103,7 @@ impl CompressedClip {
             property,
             step: group.step_mask & (1 << l) != 0,
             keep_norm: group.keep_norm_mask & (1 << l) != 0,
+            dropped: ((group.dropped_codes >> (2 * l)) + 3) & 3,
             min: [group.min[0][l], group.min[1][l], group.min[2][l]],
             extent: [group.extent[0][l], group.extent[1][l], group.extent[2][l]],
         }
@@ -164,6 +169,7 @@ pub(crate) fn lay_out(
                 g.joints[l] = t.joint;
                 g.step_mask |= (t.step as u8) << l;
                 g.keep_norm_mask |= (t.keep_norm as u8) << l;
+                g.dropped_codes |= ((t.dropped + 1) & 3) << (2 * l);
                 for c in 0..3 {
                     g.min[c][l] = t.min[c];
                     g.extent[c][l] = t.extent[c];

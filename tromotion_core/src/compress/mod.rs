@@ -30,9 +30,14 @@
 //!   [`FRAMES_PER_SEGMENT`] frames narrows it to 8-bit bounds inside that
 //!   range and stores every component at a bit rate chosen for this track in
 //!   this segment, from [`BIT_RATES`] (0 = the segment's midpoint, 32 = raw
-//!   `f32`). Rotations are stored as `x, y, z` with `w >= 0` (the sign
-//!   convention: `q` and `-q` are one rotation) and `w` rebuilt; at 32 bits
-//!   all four components are stored.
+//!   `f32`). Rotations store three components and rebuild the fourth as
+//!   `sqrt(1 - a² - b² - c²)`, on the hemisphere where it is `>= 0` (the
+//!   sign convention: `q` and `-q` are one rotation). The dropped component
+//!   is chosen per track: the one whose smallest magnitude over the clip is
+//!   largest (usually `w`; not for joints turned near 180°, such as legs
+//!   pointing down from the hips, where rebuilding a `w` near 0 from `x, y,
+//!   z` multiplies their quantisation error by up to `1 / |w|` and needed 19
+//!   to 32 bits). At 32 bits all four components are stored.
 //! - **Non-unit quaternions** (invalid glTF, but played by viewers as a
 //!   scale of `|q|²`) are kept raw and interpolated as the exact sampler
 //!   does, so such files look the same compressed.
@@ -134,6 +139,11 @@ pub(crate) struct AnimatedTrack {
     /// glTF that viewers still play, scaling by `|q|²`): stored raw and
     /// interpolated exactly as [`crate::SamplingJob`] does, unnormalised.
     pub keep_norm: bool,
+    /// Rotations: the component not stored (0 `x`, 1 `y`, 2 `z`, 3 `w`),
+    /// rebuilt as `sqrt(1 - a² - b² - c²)`; every frame is stored on the
+    /// hemisphere where it is `>= 0`, and the other three follow in `x, y,
+    /// z, w` order. 3 (`w`) for translations, scales and raw-norm rotations.
+    pub dropped: u8,
     /// Per component: the smallest value over the clip.
     pub min: [f32; 3],
     /// Per component: largest minus smallest (0 for a component that does not move).
@@ -416,6 +426,9 @@ impl CompressedClip {
             }
             if t.min.iter().chain(&t.extent).any(|v| !v.is_finite()) || t.extent.iter().any(|&e| e < 0.0) {
                 return Err(format!("track {k} has a non-finite or negative range"));
+            }
+            if t.dropped != 3 && (t.property != TrackProperty::Rotation || t.keep_norm) {
+                return Err(format!("track {k} ({}) drops component {} (only unit rotations drop one other than w)", t.property, t.dropped));
             }
         }
         let segment_count = self.frame_count.div_ceil(FRAMES_PER_SEGMENT as u32) as usize;

@@ -133,6 +133,7 @@ impl<'a> FramePair<'a> {
         let has_w = decode::<ROTATION>(&clip.data, ls, &LaneDequant::new(group, ls), at.bit, &mut out);
         if ROTATION {
             out[3] = rebuild_w(&out, has_w);
+            restore_order(&mut out, group.dropped_codes);
         }
         out
     }
@@ -193,6 +194,10 @@ impl<'a> FramePair<'a> {
         // Four tracks per instruction from here on.
         a[3] = rebuild_w(&a, a_has_w);
         b[3] = rebuild_w(&b, b_has_w);
+        if let Some(group) = self.clip.groups.get(g) {
+            restore_order(&mut a, group.dropped_codes);
+            restore_order(&mut b, group.dropped_codes);
+        }
         self.interpolate_rotations::<M>(g, &a, &b)
     }
 
@@ -289,6 +294,27 @@ fn rebuild_w(q: &[F4; 4], has_w: u8) -> F4 {
     } else {
         w.select_bits(has_w, q[3])
     }
+}
+
+/// Puts each lane's rebuilt component (`q[3]`, after the three stored ones
+/// in `q[0..3]`) back at its place in `x, y, z, w`: lane `l` dropped
+/// component `(dropped_codes >> 2l) + 3 & 3` ([`TrackGroup::dropped_codes`];
+/// 0 everywhere, the usual case, changes nothing).
+#[inline(always)]
+fn restore_order(q: &mut [F4; 4], dropped_codes: u8) {
+    if dropped_codes == 0 {
+        return;
+    }
+    // Lane masks of the lanes that dropped x, y, z and w.
+    let mut m = [0u8; 4];
+    for l in 0..LANES {
+        m[(((dropped_codes >> (2 * l)) + 3) & 3) as usize] |= 1 << l;
+    }
+    let [s0, s1, s2, d] = *q;
+    q[0] = s0.select_bits(m[0], d);
+    q[1] = s1.select_bits(m[1], d).select_bits(m[0], s0);
+    q[2] = s2.select_bits(m[2], d).select_bits(m[0] | m[1], s1);
+    q[3] = d.select_bits(!m[3] & 0xF, s2);
 }
 
 /// What a sampler decoded last for one instance of a compressed clip: two
