@@ -195,6 +195,44 @@ fn a_dense_resample_goes_back_to_its_source_rate() {
     assert!(compressed.memory_bytes() * 8 < dense_clip.memory_bytes(), "{} vs {}", compressed.memory_bytes(), dense_clip.memory_bytes());
 }
 
+/// The 30 Hz clip resampled at 72 Hz: no lower uniform rate holds its
+/// corners (30 Hz keys fall between 72 Hz samples), so the compressor
+/// keeps only the frames where some track bends, at their times.
+#[test]
+fn frames_where_every_track_moves_straight_are_left_out() {
+    let skeleton = chain(5);
+    let clip = wavy_clip(&skeleton, Interpolation::Linear);
+    let dense: Vec<f32> = (0..=144).map(|i| i as f32 / 72.0).collect();
+    let dense_clip = rekeyed(&skeleton, &clip, &dense);
+    let settings = CompressionSettings::default();
+    let (compressed, report) = compress_clip(&dense_clip, &skeleton, &settings).unwrap();
+    assert!(report.precision_met, "{report:?}");
+    assert!(compressed.has_frame_times(), "{report:?}");
+    // Each 30 Hz corner keeps at most the two 72 Hz samples around it.
+    assert!(compressed.frame_count() <= 2 * 61 && compressed.frame_count() < dense.len() * 85 / 100, "{report:?}");
+    let measured = measure_error(&dense_clip, &compressed, &skeleton, settings.shell_distance_m).unwrap();
+    assert!(measured.max_error_m <= settings.precision_m, "{measured:?}");
+    for t in (0..500).map(|i| i as f32 / 250.0) {
+        let e = position_error(&skeleton, &sample_exact(&skeleton, &dense_clip, t, LoopMode::Once), &sample_compressed(&skeleton, &compressed, t, LoopMode::Once));
+        assert!(e <= settings.precision_m, "t={t}: {e}");
+    }
+    // A held pose still gets a frame every 64 at most.
+    let mut still = dense_clip.to_raw();
+    for track in &mut still.rotations {
+        let first = track.values[0];
+        track.values.iter_mut().for_each(|v| *v = first * Quat::from_rotation_y(1e-9));
+        track.values[72] = first * Quat::from_rotation_y(0.3);
+    }
+    for track in &mut still.translations {
+        let first = track.values[0];
+        track.values.iter_mut().for_each(|v| *v = first);
+    }
+    let still = still.build(skeleton.joint_count()).unwrap();
+    let (compressed, report) = compress_clip(&still, &skeleton, &settings).unwrap();
+    assert!(report.precision_met, "{report:?}");
+    assert!(compressed.frame_count() < 12, "{report:?}");
+}
+
 /// `clip` resampled at `times` (every track keyed there, linearly).
 fn rekeyed(skeleton: &Skeleton, clip: &Clip, times: &[f32]) -> Clip {
     let mut raw = clip.to_raw();
@@ -584,7 +622,7 @@ fn dense_resamples_of_shared_clips() {
             gltf_bytes as f32 / compressed.memory_bytes() as f32,
             report.error.max_error_m
         );
-        // Measured 1.9–2.6:1 (BENCHMARKS.md); the 10:1 is not reached.
-        assert!(compressed.memory_bytes() * 3 < gltf_bytes * 2, "{asset} {name}");
+        // Measured 4.2–21.7:1 (BENCHMARKS.md); the 10:1 is reached on two of four.
+        assert!(compressed.memory_bytes() * 4 < gltf_bytes, "{asset} {name}");
     }
 }

@@ -142,7 +142,78 @@ impl Grid {
     fn frames(&self) -> usize {
         self.times.len()
     }
+
+    /// A subset of `base`'s frames (its first and last kept) from which
+    /// every track of `clip`, interpolated linearly (held for `STEP`), comes
+    /// within `tolerance` of its exact value at every dropped frame, in
+    /// shell displacement ([`Lever`]): frames where every track moves in a
+    /// straight line are left out (ACL's frame stripping, decided by error
+    /// instead of by a budget). A dense resample of sparse keys keeps the
+    /// frames at and around the source's keys. Spans are at most
+    /// [`MAX_FRAME_SPAN`] frames. `None` when it would keep more than 85 %
+    /// of the frames, or for a clip with a cubic-spline track (linear frames
+    /// at its keys do not follow it).
+    fn reduced<M: MathBackend>(clip: &Clip<M>, base: &Grid, lever: &Lever, tolerance: f32) -> Option<Self> {
+        let cubic = clip.translations.iter().chain(&clip.rotations).chain(&clip.scales).any(|h| h.interpolation == crate::Interpolation::CubicSpline);
+        let n = base.frames();
+        if cubic || n < 3 {
+            return None;
+        }
+        let tracks = exact_tracks(clip, &base.times);
+        let deviation = |t: &Track, a: [f32; 4], b: [f32; 4]| -> f32 {
+            let j = t.entry.joint as usize;
+            if t.entry.property == TrackProperty::Rotation {
+                let dot: f32 = (0..4).map(|c| a[c] * b[c]).sum();
+                let s = if dot < 0.0 { -1.0 } else { 1.0 };
+                let d = (0..4).map(|c| (a[c] - s * b[c]).powi(2)).sum::<f32>().sqrt();
+                2.0 * d * lever.reach[j]
+            } else {
+                let d = (0..3).map(|c| (a[c] - b[c]).powi(2)).sum::<f32>().sqrt();
+                d * if t.entry.property == TrackProperty::Translation { lever.parent_scale[j] } else { lever.reach[j] }
+            }
+        };
+        // The value of `t` at frame `r` from frames `a` and `b` alone.
+        let between = |t: &Track, a: usize, b: usize, r: usize| -> [f32; 4] {
+            let (va, vb) = (t.frames[a], t.frames[b]);
+            if t.entry.step {
+                return va;
+            }
+            let alpha = (base.times[r] - base.times[a]) / (base.times[b] - base.times[a]);
+            let s = if t.entry.property == TrackProperty::Rotation && (0..4).map(|c| va[c] * vb[c]).sum::<f32>() < 0.0 { -1.0 } else { 1.0 };
+            let mut v = [0.0; 4];
+            for c in 0..4 {
+                v[c] = va[c] + (s * vb[c] - va[c]) * alpha;
+            }
+            if t.entry.property == TrackProperty::Rotation {
+                let len = v.iter().map(|x| x * x).sum::<f32>().sqrt();
+                if len > 0.0 {
+                    v.iter_mut().for_each(|x| *x /= len);
+                }
+            }
+            v
+        };
+        let spans = |a: usize, b: usize| tracks.iter().all(|t| (a + 1..b).all(|r| deviation(t, between(t, a, b, r), t.frames[r]) <= tolerance));
+        let mut kept = vec![0];
+        let mut anchor = 0;
+        for i in 1..n - 1 {
+            // Frame i stays out while the span from the anchor to the next frame holds.
+            if i + 1 - anchor > MAX_FRAME_SPAN || !spans(anchor, i + 1) {
+                kept.push(i);
+                anchor = i;
+            }
+        }
+        kept.push(n - 1);
+        if kept.len() * 100 > n * 85 {
+            return None;
+        }
+        let times: Vec<f32> = kept.iter().map(|&i| base.times[i]).collect();
+        Some(Self { rate: (times.len() - 1) as f32 / clip.duration_seconds, times, table: true })
+    }
 }
+
+/// The most frames [`Grid::reduced`] lets one span (so a held pose still
+/// gets a frame now and then, and the search stays linear in the frames).
+const MAX_FRAME_SPAN: usize = 64;
 
 /// Everything [`assemble`] packs into a clip.
 struct Plan {
@@ -649,11 +720,27 @@ pub fn compress_clip_with_shells<M: MathBackend>(
     // error leaves less than half the bound to quantisation (the rate search
     // above doubled the rate): compress on both and keep the smaller.
     let key_grid = key_grid_rate(clip, s.max_rate_hz).filter(|&r| animated && reachable && !grid.table && r < grid.rate).map(|r| Grid::uniform(duration, r));
+    let mut chosen = chosen;
     if let Some(key_grid) = key_grid {
         if raw_error(clip, skeleton, shell, &mut measurer, &key_grid)? <= precision {
             let other = compress_on_grid(clip, skeleton, precision, shells, &lever, &mut measurer, &key_grid, true)?;
             if other.1.precision_met && other.0.memory_bytes() < chosen.0.memory_bytes() {
-                return Ok(other);
+                chosen = other;
+            }
+        }
+    }
+    // Fewer frames: those where every track moves in a straight line left
+    // out (dense resamples, holds), when raw frames still meet half the
+    // bound (a tighter per-track tolerance is tried once if not).
+    if animated && reachable {
+        for tolerance in [0.5 * precision, 0.25 * precision, 0.1 * precision] {
+            let Some(reduced) = Grid::reduced(clip, &grid, &lever, tolerance) else { break };
+            if raw_error(clip, skeleton, shell, &mut measurer, &reduced)? <= 0.5 * precision {
+                let other = compress_on_grid(clip, skeleton, precision, shells, &lever, &mut measurer, &reduced, true)?;
+                if other.1.precision_met && other.0.memory_bytes() < chosen.0.memory_bytes() {
+                    chosen = other;
+                }
+                break;
             }
         }
     }
