@@ -51,6 +51,22 @@ fn seeds() -> (Skeleton, Vec<Vec<u8>>) {
     let compressed = compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap().0;
     assert!(compressed.has_frame_times(), "the key-times seed must store frame times");
     out.push(compressed.to_bytes());
+    // Joints turned half way round: rotations that drop z, not w (the
+    // dropped-component bits of the track flags, format version 4).
+    let mut clip = RawClip::<GlamBackend>::new("seed-half-turns", 1.0);
+    let times: Vec<f32> = (0..=30).map(|i| i as f32 / 30.0).collect();
+    for j in 0..5 {
+        let values = times.iter().map(|&t| Quat::from_rotation_z(std::f32::consts::PI + 0.3 * (t * 4.0 + j as f32).sin())).collect();
+        clip.rotations.push(RawTrack { joint: j, interpolation: Interpolation::Linear, times: times.clone(), values });
+    }
+    let clip = clip.build(5).unwrap();
+    let mut bytes = compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap().0.to_bytes();
+    let mut as_version_2 = bytes.clone();
+    as_version_2[8..12].copy_from_slice(&2u32.to_le_bytes());
+    reseal(&mut as_version_2);
+    assert!(CompressedClip::from_bytes(&as_version_2).is_err(), "the half-turn seed must drop a component other than w");
+    reseal(&mut bytes);
+    out.push(bytes);
     (skeleton, out)
 }
 

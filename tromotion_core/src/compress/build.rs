@@ -160,18 +160,6 @@ impl Grid {
             return None;
         }
         let tracks = exact_tracks(clip, &base.times);
-        let deviation = |t: &Track, a: [f32; 4], b: [f32; 4]| -> f32 {
-            let j = t.entry.joint as usize;
-            if t.entry.property == TrackProperty::Rotation {
-                let dot: f32 = (0..4).map(|c| a[c] * b[c]).sum();
-                let s = if dot < 0.0 { -1.0 } else { 1.0 };
-                let d = (0..4).map(|c| (a[c] - s * b[c]).powi(2)).sum::<f32>().sqrt();
-                2.0 * d * lever.reach[j]
-            } else {
-                let d = (0..3).map(|c| (a[c] - b[c]).powi(2)).sum::<f32>().sqrt();
-                d * if t.entry.property == TrackProperty::Translation { lever.parent_scale[j] } else { lever.reach[j] }
-            }
-        };
         // The value of `t` at frame `r` from frames `a` and `b` alone.
         let between = |t: &Track, a: usize, b: usize, r: usize| -> [f32; 4] {
             let (va, vb) = (t.frames[a], t.frames[b]);
@@ -192,7 +180,7 @@ impl Grid {
             }
             v
         };
-        let spans = |a: usize, b: usize| tracks.iter().all(|t| (a + 1..b).all(|r| deviation(t, between(t, a, b, r), t.frames[r]) <= tolerance));
+        let spans = |a: usize, b: usize| tracks.iter().all(|t| (a + 1..b).all(|r| lever.deviation(&t.entry, between(t, a, b, r), t.frames[r]) <= tolerance));
         let mut kept = vec![0];
         let mut anchor = 0;
         for i in 1..n - 1 {
@@ -358,6 +346,21 @@ impl Lever {
             }
         }
         Ok(Self { reach, parent_scale })
+    }
+
+    /// Shell displacement between two values `a` and `b` of `track`
+    /// (rotations as `x, y, z, w` on either hemisphere).
+    fn deviation(&self, track: &AnimatedTrack, a: [f32; 4], b: [f32; 4]) -> f32 {
+        let j = track.joint as usize;
+        if track.property == TrackProperty::Rotation {
+            let dot: f32 = (0..4).map(|c| a[c] * b[c]).sum();
+            let s = if dot < 0.0 { -1.0 } else { 1.0 };
+            let d = (0..4).map(|c| (a[c] - s * b[c]).powi(2)).sum::<f32>().sqrt();
+            2.0 * d * self.reach[j]
+        } else {
+            let d = (0..3).map(|c| (a[c] - b[c]).powi(2)).sum::<f32>().sqrt();
+            d * if track.property == TrackProperty::Translation { self.parent_scale[j] } else { self.reach[j] }
+        }
     }
 
     /// Shell displacement caused by a component error of `error` on `track`.
@@ -768,21 +771,7 @@ fn compress_on_grid<M: MathBackend>(
     let mut dropped = 0;
     for t in std::mem::take(&mut plan.tracks) {
         let first = t.frames[0];
-        let deviation = |a: [f32; 4], b: [f32; 4]| -> f32 {
-            if t.entry.property == TrackProperty::Rotation {
-                let dot: f32 = (0..4).map(|c| a[c] * b[c]).sum();
-                let s = if dot < 0.0 { -1.0 } else { 1.0 };
-                let d = (0..4).map(|c| (a[c] - s * b[c]).powi(2)).sum::<f32>().sqrt();
-                2.0 * d * lever.reach[t.entry.joint as usize]
-            } else {
-                let d = (0..3).map(|c| (a[c] - b[c]).powi(2)).sum::<f32>().sqrt();
-                if t.entry.property == TrackProperty::Translation {
-                    d * lever.parent_scale[t.entry.joint as usize]
-                } else {
-                    d * lever.reach[t.entry.joint as usize]
-                }
-            }
-        };
+        let deviation = |a: [f32; 4], b: [f32; 4]| lever.deviation(&t.entry, a, b);
         if t.frames.iter().all(|&f| deviation(f, first) <= tolerance) {
             let j = t.entry.joint as usize;
             let default = match (t.entry.property, clip.additive) {
