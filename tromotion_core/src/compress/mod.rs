@@ -15,7 +15,11 @@
 //!   of them than uniform frames would need, the frames sit at the source's
 //!   key times instead ([`CompressedClip::has_frame_times`]), 4 bytes each,
 //!   and a time finds its frames by binary search (O(log frames), once per
-//!   clip and sample, not per track).
+//!   clip and sample, not per track). The same table also holds a subset of
+//!   the frames when every track moves in a straight line across the others
+//!   (ACL's frame stripping, decided by error): a 60 Hz resample of 24 Hz
+//!   keys keeps only the frames at and around the source's keys, a held
+//!   pose a frame every 64.
 //! - **Interpolation.** `LINEAR` tracks interpolate frames linearly
 //!   (rotations by normalised lerp on the shortest arc); `STEP` tracks hold
 //!   the frame at or before the time; `CUBICSPLINE` tracks are evaluated
