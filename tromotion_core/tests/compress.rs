@@ -443,6 +443,14 @@ fn bad_inputs_are_typed_errors() {
         let settings = CompressionSettings { precision_m: bad, ..Default::default() };
         assert!(matches!(compress_clip(&clip, &skeleton, &settings), Err(compress::CompressError::BadSettings { what: "precision_m", .. })));
     }
+    // A clip whose frames could pass 2^32 bits is refused before any work.
+    let mut long = RawClip::<GlamBackend>::new("eleven days", 1e6);
+    long.rotations.push(RawTrack { joint: 1, interpolation: Interpolation::Linear, times: vec![0.0, 1e6], values: vec![Quat::IDENTITY, Quat::from_rotation_x(1.0)] });
+    let long = long.build(6).unwrap();
+    match compress_clip(&long, &skeleton, &CompressionSettings::default()) {
+        Err(e @ compress::CompressError::TooLarge { .. }) => assert!(e.to_string().contains("sub_clip"), "{e}"),
+        other => panic!("{other:?}"),
+    }
     let (compressed, _) = compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap();
     let mut pose = chain(3).rest_pose().to_vec();
     let job = CompressedSamplingJob { skeleton: &chain(3), clip: &compressed, time_seconds: 0.0, loop_mode: LoopMode::Once, output: &mut pose };

@@ -64,6 +64,17 @@ pub enum CompressError {
     /// nothing left to compress: compile it again from its clips first.
     #[error("the state machine's exact pose tracks were dropped (drop_exact_tracks); compile it again from its clips to compress them")]
     ExactTracksDropped,
+    /// The clip's frames could take more than 2^32 bits (512 MiB), the most
+    /// a compressed clip addresses.
+    #[error("clip '{clip}' is too long to compress in one piece ({frames} frames of {tracks} tracks could take more than 2^32 bits); split it with Clip::sub_clip and compress each part")]
+    TooLarge {
+        /// The clip's name.
+        clip: String,
+        /// Frames at the highest rate the compressor may choose.
+        frames: u64,
+        /// Tracks with keys.
+        tracks: usize,
+    },
 }
 
 /// What [`compress_clip`] did and what it measured.
@@ -430,7 +441,8 @@ fn assemble<M: MathBackend>(source: &Clip<M>, plan: &Plan) -> CompressedClip {
     for s in 0..segment_count(plan.frame_count) {
         let sts = &plan.segment_tracks[s * n..(s + 1) * n];
         let frame_bits: u32 = sts.iter().zip(&plan.tracks).map(|(st, t)| st.components(t.entry.property) * st.bits as u32).sum();
-        segments.push(Segment { bit_offset: writer.bit, frame_bits });
+        // At most 2^32 bits: `compress_clip_with_shells` refuses longer clips.
+        segments.push(Segment { bit_offset: u32::try_from(writer.bit).unwrap_or(u32::MAX), frame_bits });
         for f in s * FRAMES_PER_SEGMENT..((s + 1) * FRAMES_PER_SEGMENT).min(plan.frame_count) {
             for (st, t) in sts.iter().zip(&plan.tracks) {
                 let v = t.frames[f];
@@ -454,34 +466,34 @@ fn assemble<M: MathBackend>(source: &Clip<M>, plan: &Plan) -> CompressedClip {
     let (groups, lane_segments) = lanes::lay_out(&tracks, plan.rotation_count, plan.translation_count, &plan.segment_tracks).unwrap_or_default();
     CompressedClip {
         id: super::ClipIdentity::next(),
-        name: source.name.clone(),
+        name: source.name.as_str().into(),
         duration_seconds: source.duration_seconds,
         joint_count: source.joint_count,
         sample_rate_hz: plan.grid.rate,
         frame_count: plan.frame_count as u32,
-        frame_times: if plan.grid.table { plan.grid.times.clone() } else { Vec::new() },
+        frame_times: if plan.grid.table { plan.grid.times.as_slice().into() } else { Box::default() },
         additive: source.additive,
         loop_mode: source.loop_mode,
-        constants: plan.constants.clone(),
-        groups,
+        constants: plan.constants.as_slice().into(),
+        groups: groups.into(),
         track_count: n as u32,
         rotation_count: plan.rotation_count as u16,
         translation_count: plan.translation_count as u16,
-        segments,
-        lane_segments,
-        data,
+        segments: segments.into(),
+        lane_segments: lane_segments.into(),
+        data: data.into(),
         // Events and curves do not change what is measured: the final clip
         // gets them once ([`with_events_and_curves`]).
-        events: Vec::new(),
-        curves: Vec::new(),
+        events: Box::default(),
+        curves: Box::default(),
     }
 }
 
 /// `compressed` with `source`'s events, and its curves with constant ones
 /// cut to one key (lossless; see the module docs).
 fn with_events_and_curves<M: MathBackend>(mut compressed: CompressedClip, source: &Clip<M>) -> CompressedClip {
-    compressed.events = source.events.clone();
-    compressed.curves = FloatCurve::without_constant_keys(&source.curves);
+    compressed.events = source.events.as_slice().into();
+    compressed.curves = FloatCurve::without_constant_keys(&source.curves).into();
     compressed
 }
 
@@ -537,7 +549,7 @@ impl Checks {
         let d = source.duration_seconds;
         let times = test_times(source, grid.times.iter().copied());
         let exact = exact_frames(source, skeleton, &times)?;
-        let frame_times = if grid.table { grid.times.clone() } else { Vec::new() };
+        let frame_times = if grid.table { grid.times.as_slice().into() } else { Box::default() };
         let probe = CompressedClip { sample_rate_hz: grid.rate, frame_count: grid.frames() as u32, frame_times, duration_seconds: d, ..empty_clip() };
         let mut by_segment = vec![Vec::new(); segment_count(grid.frames())];
         let mut later_segment = Vec::with_capacity(times.len());
@@ -554,24 +566,24 @@ impl Checks {
 fn empty_clip() -> CompressedClip {
     CompressedClip {
         id: super::ClipIdentity::next(),
-        name: String::new(),
+        name: Box::default(),
         duration_seconds: 0.0,
         joint_count: 0,
         sample_rate_hz: 1.0,
         frame_count: 1,
-        frame_times: Vec::new(),
+        frame_times: Box::default(),
         additive: false,
         loop_mode: crate::LoopMode::Once,
-        constants: Vec::new(),
-        groups: Vec::new(),
+        constants: Box::default(),
+        groups: Box::default(),
         track_count: 0,
         rotation_count: 0,
         translation_count: 0,
-        segments: Vec::new(),
-        lane_segments: Vec::new(),
-        data: Vec::new(),
-        events: Vec::new(),
-        curves: Vec::new(),
+        segments: Box::default(),
+        lane_segments: Box::default(),
+        data: Box::default(),
+        events: Box::default(),
+        curves: Box::default(),
     }
 }
 
@@ -668,6 +680,12 @@ pub fn compress_clip_with_shells<M: MathBackend>(
     let precision = s.precision_m;
     let shell = shells;
     let duration = clip.duration_seconds;
+    // Segment offsets are 32-bit: refuse a clip whose raw frames at the
+    // highest rate (or at every key) could pass 2^32 bits.
+    let most_frames = ((duration as f64 * s.max_rate_hz as f64).ceil() as u64).max(clip.times.len() as u64) + 2;
+    if most_frames.saturating_mul(clip.track_count() as u64).saturating_mul(128) > u32::MAX as u64 {
+        return Err(CompressError::TooLarge { clip: clip.name.clone(), frames: most_frames, tracks: clip.track_count() });
+    }
     let lever = Lever::of(skeleton, shells)?;
     let mut measurer = Measurer::new(skeleton);
 

@@ -246,7 +246,7 @@ impl CompressedClip {
         }
         w.len(self.segments.len());
         for s in &self.segments {
-            w.u64(s.bit_offset);
+            w.u64(s.bit_offset as u64);
             w.u32(s.frame_bits);
         }
         let segment_tracks = (0..self.segments.len()).flat_map(|s| (0..tracks.len()).map(move |k| (s, k))).map(|(s, k)| self.segment_track(s, k));
@@ -359,7 +359,10 @@ impl CompressedClip {
         let n = r.len(12)?;
         let mut segments = Vec::with_capacity(n);
         for _ in 0..n {
-            segments.push(Segment { bit_offset: r.u64()?, frame_bits: r.u32()? });
+            let offset = r.u64()?;
+            // (The packed data of a file within MAX_COMPRESSED_FILE_BYTES holds fewer than 2^32 bits.)
+            let bit_offset = u32::try_from(offset).map_err(|_| invalid(format!("segment bit offset {offset} exceeds the largest clip's data")))?;
+            segments.push(Segment { bit_offset, frame_bits: r.u32()? });
         }
         let n = r.len(7)?;
         let mut segment_tracks = Vec::with_capacity(n);
@@ -403,24 +406,24 @@ impl CompressedClip {
         extras::validate_events(&name, duration_seconds, &events).map_err(|e| invalid(e.to_string()))?;
         let clip = CompressedClip {
             id: super::ClipIdentity::next(),
-            name,
+            name: name.into(),
             duration_seconds,
             joint_count,
             sample_rate_hz,
             frame_count,
-            frame_times,
+            frame_times: frame_times.into(),
             additive,
             loop_mode,
-            constants,
-            groups,
+            constants: constants.into(),
+            groups: groups.into(),
             track_count: tracks.len() as u32,
             rotation_count,
             translation_count,
-            segments,
-            lane_segments,
-            data,
-            events: extras::sorted_events(&events),
-            curves: FloatCurve::from_raws(&raw_curves),
+            segments: segments.into(),
+            lane_segments: lane_segments.into(),
+            data: data.into(),
+            events: extras::sorted_events(&events).into(),
+            curves: FloatCurve::from_raws(&raw_curves).into(),
         };
         clip.check_structure().map_err(invalid)?;
         Ok(clip)

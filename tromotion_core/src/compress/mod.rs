@@ -158,7 +158,7 @@ pub(crate) struct AnimatedTrack {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct Segment {
     /// Bit offset of the segment's first frame in the packed data.
-    pub bit_offset: u64,
+    pub bit_offset: u32,
     /// Bits per frame (every track's components × bit rate).
     pub frame_bits: u32,
 }
@@ -196,7 +196,7 @@ pub struct CompressedClip {
     /// Identity for sampling caches ([`CompressedSamplingContext`]); equal
     /// for every clip in comparisons.
     pub(crate) id: ClipIdentity,
-    pub(crate) name: String,
+    pub(crate) name: Box<str>,
     pub(crate) duration_seconds: f32,
     pub(crate) joint_count: u16,
     pub(crate) sample_rate_hz: f32,
@@ -204,23 +204,23 @@ pub struct CompressedClip {
     /// Frame times in seconds when the frames are not uniform (strictly
     /// increasing, from 0 to the duration, one per frame); empty for uniform
     /// frames at [`CompressedClip::sample_rate_hz`].
-    pub(crate) frame_times: Vec<f32>,
+    pub(crate) frame_times: Box<[f32]>,
     pub(crate) additive: bool,
     pub(crate) loop_mode: LoopMode,
-    pub(crate) constants: Vec<ConstantTrack>,
+    pub(crate) constants: Box<[ConstantTrack]>,
     /// The animated tracks in sampling order (rotations, then translations,
     /// then scales, each by joint), four to a group ([`lanes`]).
-    pub(crate) groups: Vec<TrackGroup>,
+    pub(crate) groups: Box<[TrackGroup]>,
     pub(crate) track_count: u32,
     pub(crate) rotation_count: u16,
     pub(crate) translation_count: u16,
-    pub(crate) segments: Vec<Segment>,
+    pub(crate) segments: Box<[Segment]>,
     /// `segments.len() × groups.len()`, segment-major.
-    pub(crate) lane_segments: Vec<LaneSegment>,
+    pub(crate) lane_segments: Box<[LaneSegment]>,
     /// Packed frames plus [`DATA_PADDING`] zero bytes.
-    pub(crate) data: Vec<u8>,
-    pub(crate) events: Vec<ClipEvent>,
-    pub(crate) curves: Vec<FloatCurve>,
+    pub(crate) data: Box<[u8]>,
+    pub(crate) events: Box<[ClipEvent]>,
+    pub(crate) curves: Box<[FloatCurve]>,
 }
 
 /// Where a [`CompressedClip`]'s bytes go ([`CompressedClip::memory_breakdown`]).
@@ -325,7 +325,7 @@ impl CompressedClip {
         (0..self.segments.len()).flat_map(move |s| (0..self.animated_track_count()).map(move |k| self.segment_track(s, k).bits))
     }
 
-    /// Bytes this value occupies, counting `Vec` capacities: the inline
+    /// Bytes this value occupies (its tables are boxed slices, no spare capacity): the inline
     /// struct, the track tables, the segment tables, the packed frames,
     /// events and curves (names counted whole, as [`Clip::memory_bytes`]).
     /// [`CompressedClip::memory_breakdown`] splits the same total.
@@ -338,13 +338,13 @@ impl CompressedClip {
         use core::mem::size_of;
         let arc_str = |s: &str| 2 * size_of::<usize>() + s.len();
         CompressedClipMemory {
-            header: size_of::<Self>() + self.name.capacity() + self.frame_times.capacity() * size_of::<f32>(),
-            tracks: self.constants.capacity() * size_of::<ConstantTrack>() + self.groups.capacity() * size_of::<TrackGroup>(),
-            segments: self.segments.capacity() * size_of::<Segment>() + self.lane_segments.capacity() * size_of::<LaneSegment>(),
-            frames: self.data.capacity(),
-            events_and_curves: self.events.capacity() * size_of::<ClipEvent>()
+            header: size_of::<Self>() + self.name.len() + self.frame_times.len() * size_of::<f32>(),
+            tracks: self.constants.len() * size_of::<ConstantTrack>() + self.groups.len() * size_of::<TrackGroup>(),
+            segments: self.segments.len() * size_of::<Segment>() + self.lane_segments.len() * size_of::<LaneSegment>(),
+            frames: self.data.len(),
+            events_and_curves: self.events.len() * size_of::<ClipEvent>()
                 + self.events.iter().map(|e| arc_str(&e.name)).sum::<usize>()
-                + self.curves.capacity() * size_of::<FloatCurve>()
+                + self.curves.len() * size_of::<FloatCurve>()
                 + FloatCurve::heap_bytes_of(&self.curves),
         }
     }
@@ -459,7 +459,7 @@ impl CompressedClip {
                 return Err(format!("segment {s}: {} bits per frame recorded, {frame_bits} by its tracks", segment.frame_bits));
             }
             let frames = (self.frame_count as usize - s * FRAMES_PER_SEGMENT).min(FRAMES_PER_SEGMENT) as u64;
-            let end = segment.bit_offset.checked_add(frames * frame_bits).ok_or("segment offset overflows")?;
+            let end = (segment.bit_offset as u64).checked_add(frames * frame_bits).ok_or("segment offset overflows")?;
             if end > data_bits {
                 return Err(format!("segment {s} needs bits up to {end} but the data holds {data_bits}"));
             }

@@ -117,7 +117,7 @@ impl<'a> FramePair<'a> {
         let at = |f: usize| {
             let s = f / FRAMES_PER_SEGMENT;
             let segment = clip.segments.get(s).copied().unwrap_or(super::Segment { bit_offset: 0, frame_bits: 0 });
-            FrameAt { segment: s, bit: segment.bit_offset + (f - s * FRAMES_PER_SEGMENT) as u64 * segment.frame_bits as u64 }
+            FrameAt { segment: s, bit: segment.bit_offset as u64 + (f - s * FRAMES_PER_SEGMENT) as u64 * segment.frame_bits as u64 }
         };
         Self { clip, f0: at(f0), f1: at(f1), indices: [f0 as u32, f1 as u32], alpha, step_alpha: if alpha >= 1.0 { 1.0 } else { 0.0 } }
     }
