@@ -349,7 +349,7 @@ impl CompressedClip {
                 };
                 return Err(invalid(format!("track flags {flags} (valid: {valid})")));
             }
-            let (step, keep_norm, dropped) = (flags & 1 != 0, flags & 2 != 0, ((flags >> 2) + 3) & 3);
+            let (step, keep_norm, dropped) = (flags & 1 != 0, flags & 2 != 0, (((flags >> 2) & 3) + 3) & 3);
             let mut v = [0.0f32; 6];
             for x in &mut v {
                 *x = r.f32()?;

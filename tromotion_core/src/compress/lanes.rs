@@ -103,7 +103,7 @@ impl CompressedClip {
             property,
             step: group.step_mask & (1 << l) != 0,
             keep_norm: group.keep_norm_mask & (1 << l) != 0,
-            dropped: ((group.dropped_codes >> (2 * l)) + 3) & 3,
+            dropped: (((group.dropped_codes >> (2 * l)) & 3) + 3) & 3,
             min: [group.min[0][l], group.min[1][l], group.min[2][l]],
             extent: [group.extent[0][l], group.extent[1][l], group.extent[2][l]],
         }

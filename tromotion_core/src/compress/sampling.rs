@@ -308,7 +308,7 @@ fn restore_order(q: &mut [F4; 4], dropped_codes: u8) {
     // Lane masks of the lanes that dropped x, y, z and w.
     let mut m = [0u8; 4];
     for l in 0..LANES {
-        m[(((dropped_codes >> (2 * l)) + 3) & 3) as usize] |= 1 << l;
+        m[((((dropped_codes >> (2 * l)) & 3) + 3) & 3) as usize] |= 1 << l;
     }
     let [s0, s1, s2, d] = *q;
     q[0] = s0.select_bits(m[0], d);
