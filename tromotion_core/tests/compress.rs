@@ -79,6 +79,23 @@ fn sample_compressed(skeleton: &Skeleton, clip: &CompressedClip, t: f32, mode: L
     pose
 }
 
+/// `clip` at `t` (looping) through the structure-of-arrays sampler and its
+/// frame cache, back in array-of-structures form.
+fn sample_soa(skeleton: &Skeleton, clip: &CompressedClip, t: f32, context: &mut CompressedSamplingContext, soa: &mut [SoaTransform]) -> Vec<JointTransform> {
+    CompressedSoaSamplingJob { skeleton, clip, time_seconds: t, loop_mode: LoopMode::Repeat, context, output: soa }.run().unwrap();
+    let mut pose = skeleton.rest_pose().to_vec();
+    soa_to_pose(soa, &mut pose).unwrap();
+    pose
+}
+
+/// The reason a file was refused as corrupted (panics on any other outcome).
+fn invalid_reason(read: Result<CompressedClip, CompressedClipFileError>) -> String {
+    match read {
+        Err(CompressedClipFileError::Invalid { reason }) => reason,
+        other => panic!("expected a corrupted-file error, got {other:?}"),
+    }
+}
+
 /// The worst model-space joint position difference between two poses.
 fn position_error(skeleton: &Skeleton, a: &[JointTransform], b: &[JointTransform]) -> f32 {
     let n = skeleton.joint_count();
@@ -289,12 +306,7 @@ fn off_grid_keys_become_frames_at_the_key_times() {
         let (exact, packed) = (sample_exact(&skeleton, &clip, t, LoopMode::Repeat), sample_compressed(&skeleton, &compressed, t, LoopMode::Repeat));
         let e = position_error(&skeleton, &exact, &packed);
         assert!(e <= settings.precision_m, "t={t}: {e}");
-        CompressedSoaSamplingJob { skeleton: &skeleton, clip: &compressed, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut context, output: &mut soa }
-            .run()
-            .unwrap();
-        let mut from_soa = skeleton.rest_pose().to_vec();
-        soa_to_pose(&soa, &mut from_soa).unwrap();
-        assert_eq!(from_soa, packed, "t={t}: SoA with its frame cache");
+        assert_eq!(sample_soa(&skeleton, &compressed, t, &mut context, &mut soa), packed, "t={t}: SoA with its frame cache");
     }
     let back = CompressedClip::from_bytes(&compressed.to_bytes()).unwrap();
     assert_eq!(back, compressed);
@@ -353,22 +365,15 @@ fn joints_turned_half_way_round_drop_another_component_than_w() {
         for (e, p) in exact.iter().zip(&packed) {
             assert!(e.rotation.dot(p.rotation).abs() > 1.0 - 1e-6, "t={t}: {:?} vs {:?}", e.rotation, p.rotation);
         }
-        CompressedSoaSamplingJob { skeleton: &skeleton, clip: &compressed, time_seconds: t, loop_mode: LoopMode::Repeat, context: &mut context, output: &mut soa }
-            .run()
-            .unwrap();
-        let mut from_soa = skeleton.rest_pose().to_vec();
-        soa_to_pose(&soa, &mut from_soa).unwrap();
-        assert_eq!(from_soa, packed, "t={t}: SoA");
+        assert_eq!(sample_soa(&skeleton, &compressed, t, &mut context, &mut soa), packed, "t={t}: SoA");
     }
     // The file keeps the choice; a version-2 file cannot hold it.
     let bytes = compressed.to_bytes();
     assert_eq!(CompressedClip::from_bytes(&bytes).unwrap(), compressed);
     let mut v2 = bytes.clone();
     v2[8..12].copy_from_slice(&2u32.to_le_bytes());
-    match CompressedClip::from_bytes(&reseal(v2)) {
-        Err(CompressedClipFileError::Invalid { reason }) => assert!(reason.contains("track flags"), "{reason}"),
-        other => panic!("{other:?}"),
-    }
+    let reason = invalid_reason(CompressedClip::from_bytes(&reseal(v2)));
+    assert!(reason.contains("track flags"), "{reason}");
 }
 
 #[test]
@@ -409,10 +414,8 @@ fn version_one_files_are_read_and_bad_frame_times_refused() {
     let mut nan = good.clone();
     nan[5] = f32::NAN;
     for (what, times) in [("backwards", backwards), ("late start", late_start), ("short end", short_end), ("NaN", nan), ("too short", good[1..].to_vec())] {
-        match forge(&times) {
-            Err(CompressedClipFileError::Invalid { reason }) => assert!(reason.contains("frame time"), "{what}: {reason}"),
-            other => panic!("{what}: {other:?}"),
-        }
+        let reason = invalid_reason(forge(&times));
+        assert!(reason.contains("frame time"), "{what}: {reason}");
     }
 }
 
