@@ -155,22 +155,21 @@ impl Grid {
     }
 
     /// A subset of `base`'s frames (its first and last kept) from which
-    /// every track of `clip`, interpolated linearly (held for `STEP`), comes
+    /// every track, interpolated linearly (held for `STEP`), comes
     /// within `tolerance` of its exact value at every dropped frame, in
     /// shell displacement ([`Lever`]): frames where every track moves in a
     /// straight line are left out (ACL's frame stripping, decided by error
     /// instead of by a budget). A dense resample of sparse keys keeps the
     /// frames at and around the source's keys. Spans are at most
-    /// [`MAX_FRAME_SPAN`] frames. `None` when it would keep more than 85 %
-    /// of the frames, or for a clip with a cubic-spline track (linear frames
-    /// at its keys do not follow it).
-    fn reduced<M: MathBackend>(clip: &Clip<M>, base: &Grid, lever: &Lever, tolerance: f32) -> Option<Self> {
-        let cubic = clip.translations.iter().chain(&clip.rotations).chain(&clip.scales).any(|h| h.interpolation == crate::Interpolation::CubicSpline);
+    /// [`MAX_FRAME_SPAN`] frames. `tracks` are the clip's exact tracks at
+    /// `base`'s frames ([`exact_tracks`]). `None` when it would keep more
+    /// than 85 % of the frames. Not for a clip with a cubic-spline track
+    /// (linear frames at its keys do not follow it).
+    fn reduced(base: &Grid, tracks: &[Track], lever: &Lever, tolerance: f32) -> Option<Self> {
         let n = base.frames();
-        if cubic || n < 3 {
+        if n < 3 {
             return None;
         }
-        let tracks = exact_tracks(clip, &base.times);
         // The value of `t` at frame `r` from frames `a` and `b` alone.
         let between = |t: &Track, a: usize, b: usize, r: usize| -> [f32; 4] {
             let (va, vb) = (t.frames[a], t.frames[b]);
@@ -206,7 +205,9 @@ impl Grid {
             return None;
         }
         let times: Vec<f32> = kept.iter().map(|&i| base.times[i]).collect();
-        Some(Self { rate: (times.len() - 1) as f32 / clip.duration_seconds, times, table: true })
+        // The last frame sits at the clip's end.
+        let duration = times[times.len() - 1];
+        Some(Self { rate: (times.len() - 1) as f32 / duration, times, table: true })
     }
 }
 
@@ -752,10 +753,12 @@ pub fn compress_clip_with_shells<M: MathBackend>(
     }
     // Fewer frames: those where every track moves in a straight line left
     // out (dense resamples, holds), when raw frames still meet half the
-    // bound (a tighter per-track tolerance is tried once if not).
-    if animated && reachable {
+    // bound (tighter per-track tolerances are tried if not).
+    let cubic = clip.translations.iter().chain(&clip.rotations).chain(&clip.scales).any(|h| h.interpolation == crate::Interpolation::CubicSpline);
+    if animated && reachable && !cubic {
+        let tracks = exact_tracks(clip, &grid.times);
         for tolerance in [0.5 * precision, 0.25 * precision, 0.1 * precision] {
-            let Some(reduced) = Grid::reduced(clip, &grid, &lever, tolerance) else { break };
+            let Some(reduced) = Grid::reduced(&grid, &tracks, &lever, tolerance) else { break };
             if raw_error(clip, skeleton, shell, &mut measurer, &reduced)? <= 0.5 * precision {
                 let other = compress_on_grid(clip, skeleton, precision, shells, &lever, &mut measurer, &reduced, true)?;
                 if other.1.precision_met && other.0.memory_bytes() < chosen.0.memory_bytes() {
