@@ -143,9 +143,9 @@ fn compressed_clips_play_within_the_bound_of_the_exact_core() {
     println!("clip memory: {} bytes exact, {} compressed", bytes(&exact_machine), bytes(&machine));
     assert!(bytes(&machine) < bytes(&exact_machine));
     assert!(!app.world().resource::<tromotion_bevy::MachineCache>().compression_pending());
-    // The demo's cubic Jump misses the bound as linear frames and stays exact.
+    // Every clip is compressed, the cubic Jump too (its splines keep their Hermite keys).
     let exact: Vec<&str> = (0..machine.clips().len()).filter(|&i| machine.compressed_clip(i).is_none()).map(|i| machine.clips()[i].name()).collect();
-    assert_eq!(exact, ["Jump"]);
+    assert!(exact.is_empty(), "kept exact: {exact:?}");
     for frame in 0..120 {
         match frame {
             10 => animator_mut(&mut app, c).set_float("speed", 1.4).unwrap(),

@@ -63,6 +63,7 @@ pub fn compress_all(import: &GltfImport, settings: &CompressionSettings) -> Resu
             "frames": report.frame_count,
             "animated_tracks": report.animated_tracks,
             "constant_tracks": report.constant_tracks,
+            "spline_tracks": report.spline_tracks,
             "dropped_tracks": report.dropped_tracks,
             "mean_bits": report.mean_bits,
             "compress_seconds": seconds,
@@ -139,7 +140,10 @@ pub fn compress_text(model: &str, import: &GltfImport, settings: &CompressionSet
             } else {
                 r["sample_rate_hz"].to_string()
             },
-            r["frames"],
+            match r["spline_tracks"].as_u64() {
+                Some(n) if n > 0 => format!("{} (+ {n} spline tracks as keys)", r["frames"]),
+                _ => r["frames"].to_string(),
+            },
             r["gltf_bytes"],
             r["runtime_bytes"],
             r["compressed_bytes"],

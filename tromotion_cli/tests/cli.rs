@@ -353,7 +353,7 @@ fn memory_prints_a_table_row_per_clip_and_per_instance_parts() {
     };
     let (_, exact, _) = tromotion(&["memory", &demo(), "--machine", &asset("character.sm.ron")]);
     assert!(context(&packed) < context(&exact), "context on compressed clips {} vs exact {}", context(&packed), context(&exact));
-    for (clip, from) in [("Walk", "compressed"), ("Jump", "exact")] {
+    for (clip, from) in [("Walk", "compressed"), ("Jump", "compressed")] {
         let l = packed.lines().find(|l| l.starts_with(&format!("| {clip} |")) && l.ends_with(&format!("| {from} |"))).unwrap_or_else(|| panic!("no '{clip}' row sampled from {from} in:\n{packed}"));
         assert!(l.contains(" | "), "{l}");
     }
@@ -380,14 +380,11 @@ fn compress_prints_the_schema_and_writes_files_that_read_back() {
         }
     }
     for c in clips {
-        // The demo's Jump has a cubic spline whose tangents bend faster than
-        // 240 Hz linear frames follow: reported as not met, honestly.
-        let met = c["precision_met"].as_bool().unwrap();
-        assert_eq!(met, c["name"] != "Jump", "{c}");
-        assert_eq!(met, c["max_error_m"].as_f64().unwrap() <= 1e-4 + 1e-9, "{c}");
-        if met {
-            assert!(c["compressed_bytes"].as_u64().unwrap() < c["runtime_bytes"].as_u64().unwrap(), "{c}");
-        }
+        // Every demo clip meets the bound, the cubic Jump too (its splines
+        // keep their Hermite keys), and is smaller than the runtime clip.
+        assert!(c["precision_met"].as_bool().unwrap(), "{c}");
+        assert!(c["max_error_m"].as_f64().unwrap() <= 1e-4 + 1e-9, "{c}");
+        assert!(c["compressed_bytes"].as_u64().unwrap() < c["runtime_bytes"].as_u64().unwrap(), "{c}");
         let file = dir.join(format!("{}.troclip", c["name"].as_str().unwrap()));
         let clip = tromotion_core::CompressedClip::read_file(&file).unwrap();
         assert_eq!(clip.name(), c["name"].as_str().unwrap());
@@ -395,8 +392,11 @@ fn compress_prints_the_schema_and_writes_files_that_read_back() {
     std::fs::remove_dir_all(&dir).unwrap();
     // The Markdown table and the typed refusals.
     let (ok, out, _) = tromotion(&["compress", &demo(), "--precision-cm", "0.1"]);
-    assert!(ok && out.contains("| **Total**"), "{out}");
-    assert!(out.lines().any(|l| l.starts_with("| Jump") && l.ends_with("precision not met")), "{out}");
+    assert!(ok && out.contains("| **Total**") && !out.contains("precision not met"), "{out}");
+    // A bound below what f32 frames hold through the hierarchy is reported
+    // as missed, honestly.
+    let (ok, out, _) = tromotion(&["compress", &demo(), "--precision-cm", "0.0000001"]);
+    assert!(ok && out.lines().any(|l| l.starts_with("| Walk") && l.ends_with("precision not met")), "{out}");
     let (ok, _, err) = tromotion(&["compress", &demo(), "--precision-cm", "-1"]);
     assert!(!ok && err.contains("positive number"), "{err}");
     let (ok, _, err) = tromotion(&["sample", &demo(), "--precision-cm", "0.1"]);

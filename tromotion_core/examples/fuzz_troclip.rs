@@ -67,6 +67,18 @@ fn seeds() -> (Skeleton, Vec<Vec<u8>>) {
     assert!(CompressedClip::from_bytes(&as_version_2).is_err(), "the half-turn seed must drop a component other than w");
     reseal(&mut bytes);
     out.push(bytes);
+    // Hand-keyed cubic splines kept as Hermite keys (the spline table of
+    // format version 7), two tracks sharing their key times.
+    let mut clip = RawClip::<GlamBackend>::new("seed-splines", 1.0);
+    let keys = vec![0.0f32, 0.3, 0.45, 0.7, 1.0];
+    let height = keys.iter().enumerate().flat_map(|(k, _)| [Vec3::Y * 5.0, Vec3::Y * [0.0, -0.3, 0.0, 0.5, 0.0][k], Vec3::Y * 5.0]).collect();
+    clip.translations.push(RawTrack { joint: 0, interpolation: Interpolation::CubicSpline, times: keys.clone(), values: height });
+    let swing = keys.iter().enumerate().flat_map(|(k, _)| [Quat::IDENTITY, Quat::from_rotation_x(k as f32 - 2.0), Quat::IDENTITY]).collect();
+    clip.rotations.push(RawTrack { joint: 3, interpolation: Interpolation::CubicSpline, times: keys, values: swing });
+    let clip = clip.build(5).unwrap();
+    let compressed = compress_clip(&clip, &skeleton, &CompressionSettings::default()).unwrap().0;
+    assert_eq!(compressed.spline_track_count(), 2, "the spline seed must keep its keys");
+    out.push(compressed.to_bytes());
     (skeleton, out)
 }
 
@@ -128,6 +140,19 @@ fn main() {
                     for t in [0.0, 0.37, 1.0, 5.5, -2.0] {
                         let _ =
                             CompressedSamplingJob { skeleton: &skeleton, clip: &clip, time_seconds: t, loop_mode: LoopMode::Repeat, output: &mut pose }.run();
+                    }
+                    let mut context = CompressedSamplingContext::new();
+                    let mut soa = skeleton.rest_pose_soa().to_vec();
+                    for t in [0.0, 0.37, 0.99] {
+                        let _ = CompressedSoaSamplingJob {
+                            skeleton: &skeleton,
+                            clip: &clip,
+                            time_seconds: t,
+                            loop_mode: LoopMode::Repeat,
+                            context: &mut context,
+                            output: &mut soa,
+                        }
+                        .run();
                     }
                     let _ = clip.memory_bytes();
                     return true;

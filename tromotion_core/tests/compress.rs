@@ -376,6 +376,82 @@ fn joints_turned_half_way_round_drop_another_component_than_w() {
     assert!(reason.contains("track flags"), "{reason}");
 }
 
+/// A hand-keyed jump on a chain: the root's height a `CUBICSPLINE` with
+/// real velocities as tangents (5 m/s at take-off), joint 2 a cubic
+/// rotation through five key poses, joint 1 bending `LINEAR` at 20 Hz.
+fn hand_keyed_jump(skeleton: &Skeleton) -> Clip {
+    let keys = [0.0f32, 0.35, 0.45, 0.65, 0.9, 1.2];
+    let (height, velocity) = ([0.0f32, -0.25, 0.0, 0.5, 0.0, 0.0], [0.0f32, 0.0, 5.0, 0.0, -4.0, 0.0]);
+    let mut raw = RawClip::<GlamBackend>::new("jump", 1.2);
+    let hips = (0..keys.len()).flat_map(|k| [Vec3::new(0.0, velocity[k], 0.0), Vec3::new(0.0, height[k], 0.0), Vec3::new(0.0, velocity[k], 0.0)]).collect();
+    raw.translations.push(RawTrack { joint: 0, interpolation: Interpolation::CubicSpline, times: keys.to_vec(), values: hips });
+    let arm = |k: usize| Quat::from_rotation_x([0.5f32, -0.8, 1.2, 0.3, 0.1, 0.5][k]) * Quat::from_rotation_z(0.3 * k as f32);
+    let arms = (0..keys.len()).flat_map(|k| [Quat::from_xyzw(0.0, 0.0, 0.0, 0.0), arm(k), Quat::from_xyzw(0.0, 0.0, 0.0, 0.0)]).collect();
+    raw.rotations.push(RawTrack { joint: 2, interpolation: Interpolation::CubicSpline, times: keys.to_vec(), values: arms });
+    let times: Vec<f32> = (0..=24).map(|i| i as f32 / 20.0).collect();
+    let bend = times.iter().map(|&t| Quat::from_rotation_x(0.4 * (4.0 * t).sin())).collect();
+    raw.rotations.push(RawTrack { joint: 1, interpolation: Interpolation::Linear, times, values: bend });
+    raw.build(skeleton.joint_count()).unwrap()
+}
+
+#[test]
+fn hand_keyed_cubic_splines_keep_their_keys() {
+    // Linear frames follow the take-off's 50 m/s² only at hundreds of
+    // frames per second; the spline's own keys cost a few hundred bytes
+    // and sample exactly.
+    let skeleton = chain(4);
+    let settings = CompressionSettings::default();
+    let clip = hand_keyed_jump(&skeleton);
+    let (compressed, report) = compress_clip(&clip, &skeleton, &settings).unwrap();
+    assert!(report.precision_met, "{report:?}");
+    assert_eq!((compressed.spline_track_count(), report.spline_tracks, report.animated_tracks), (2, 2, 1), "{report:?}");
+    assert!(compressed.sample_rate_hz() <= 20.0, "the linear track's own rate: {report:?}");
+    assert!(compressed.memory_bytes() < clip.memory_bytes(), "{} B compressed, {} B exact", compressed.memory_bytes(), clip.memory_bytes());
+    let parts = compressed.memory_breakdown();
+    assert!(parts.splines > 0 && parts.total() == compressed.memory_bytes(), "{parts:?}");
+    let measured = measure_error(&clip, &compressed, &skeleton, settings.shell_distance_m).unwrap();
+    assert!(measured.max_error_m <= settings.precision_m, "{measured:?}");
+    // The spline joints are the exact sampler's, bit for bit, through all
+    // three samplers (before the first key and after the last too).
+    let mut context = CompressedSamplingContext::for_clip(&compressed);
+    let mut soa = skeleton.rest_pose_soa().to_vec();
+    for t in (0..300).map(|i| i as f32 / 240.0 - 0.05) {
+        let (exact, packed) = (sample_exact(&skeleton, &clip, t, LoopMode::Once), sample_compressed(&skeleton, &compressed, t, LoopMode::Once));
+        assert_eq!((exact[0].translation, exact[2].rotation), (packed[0].translation, packed[2].rotation), "t={t}");
+        assert!(position_error(&skeleton, &exact, &packed) <= settings.precision_m, "t={t}");
+        let t_loop = t.rem_euclid(compressed.duration_seconds());
+        assert_eq!(sample_soa(&skeleton, &compressed, t_loop, &mut context, &mut soa), sample_compressed(&skeleton, &compressed, t_loop, LoopMode::Repeat), "t={t}: SoA");
+    }
+    // The same splines keyed densely (smooth tangents at 30 Hz) are
+    // cheaper as frames: the compressor keeps frames there.
+    let dense = wavy_clip(&chain(4), Interpolation::CubicSpline);
+    let (dense_compressed, dense_report) = compress_clip(&dense, &chain(4), &settings).unwrap();
+    assert!(dense_report.precision_met && dense_compressed.spline_track_count() == 0, "{dense_report:?}");
+
+    // The file keeps the keys; a version-4 file has no room for them; a
+    // forged key table is refused by name.
+    let bytes = compressed.to_bytes();
+    assert_eq!(CompressedClip::from_bytes(&bytes).unwrap(), compressed);
+    let mut v4 = bytes.clone();
+    v4[8..12].copy_from_slice(&4u32.to_le_bytes());
+    assert!(CompressedClip::from_bytes(&reseal(v4)).is_err(), "a version-4 reader stops before the spline table");
+    // The shared key times: their list (length 6) sits right after the last spline track.
+    let times: Vec<u8> = 6u32.to_le_bytes().into_iter().chain([0.0f32, 0.35, 0.45, 0.65, 0.9, 1.2].iter().flat_map(|t| t.to_le_bytes())).collect();
+    let at = bytes.windows(times.len()).rposition(|w| w == times.as_slice()).expect("the key time list") + 4;
+    let forge = |edit: &dyn Fn(&mut Vec<u8>)| {
+        let mut b = bytes.clone();
+        edit(&mut b);
+        invalid_reason(CompressedClip::from_bytes(&reseal(b)))
+    };
+    let backwards = forge(&|b: &mut Vec<u8>| b[at + 4..at + 8].copy_from_slice(&0.9f32.to_le_bytes()));
+    assert!(backwards.contains("spline track") && backwards.contains("does not follow"), "{backwards}");
+    let late = forge(&|b: &mut Vec<u8>| b[at + 20..at + 24].copy_from_slice(&9.0f32.to_le_bytes()));
+    assert!(late.contains("outside"), "{late}");
+    // The last track's key count (joint u16, property u8, first time u32, then the count).
+    let many = forge(&|b: &mut Vec<u8>| b[at - 4 - 15 + 7..at - 4 - 15 + 11].copy_from_slice(&1000u32.to_le_bytes()));
+    assert!(many.contains("pass the"), "{many}");
+}
+
 #[test]
 fn version_one_files_are_read_and_bad_frame_times_refused() {
     let skeleton = chain(4);
@@ -388,8 +464,15 @@ fn version_one_files_are_read_and_bad_frame_times_refused() {
     assert_eq!(bytes[at..at + 4], [0, 0, 0, 0], "an empty list for uniform frames");
     let mut v1 = bytes.clone();
     v1.drain(at..at + 4);
+    // Nor the spline table of version 7 (three empty lists at the end).
+    assert_eq!(v1[v1.len() - 12..], [0; 12]);
+    v1.truncate(v1.len() - 12);
     v1[8..12].copy_from_slice(&1u32.to_le_bytes());
     assert_eq!(CompressedClip::from_bytes(&reseal(v1)).unwrap(), compressed);
+    // A version-4 file is this one without the spline table.
+    let mut v4 = bytes[..bytes.len() - 12].to_vec();
+    v4[8..12].copy_from_slice(&4u32.to_le_bytes());
+    assert_eq!(CompressedClip::from_bytes(&reseal(v4)).unwrap(), compressed);
     // A forged list: the right length, but times that go backwards, miss
     // the end, are NaN or do not start at 0.
     let frames = compressed.frame_count();

@@ -36,7 +36,7 @@ fn compressed_montage_follows_the_exact_one() {
     let exact_driver = CharacterDriver::montage(montage.clone(), Arc::from(clips.clone()));
     let (driver, reports) = CharacterDriver::compressed_montage(montage, &clips, &skeleton, &settings).unwrap();
     let kept: Vec<&str> = reports.iter().filter(|r| !r.precision_met).map(|r| r.clip.as_str()).collect();
-    assert_eq!(kept, ["Jump"], "only the cubic Jump misses the bound");
+    assert!(kept.is_empty(), "every clip meets the bound, the cubic Jump too: {kept:?}");
     let (exact_bytes, compressed_bytes) = (clip_bytes(&exact_driver), clip_bytes(&driver));
     println!("montage clips: {exact_bytes} bytes exact, {compressed_bytes} compressed");
     assert!(compressed_bytes < exact_bytes);

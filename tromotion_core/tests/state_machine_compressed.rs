@@ -42,10 +42,12 @@ fn compressed_machine_follows_the_exact_one_within_the_bound() {
     assert!(matches!(err, JobError::LengthMismatch { .. }), "{err:?}");
     assert_eq!(reports.len(), exact.clips().len());
     assert!(compressed.uses_compressed_clips() && !exact.uses_compressed_clips());
-    // Every clip is compressed but the cubic Jump, whose linear frames miss
-    // the bound: it stays exact.
+    // Every clip is compressed, the cubic Jump too: its splines keep their
+    // Hermite keys (linear frames of it missed the bound at 160 Hz).
     let kept: Vec<&str> = (0..reports.len()).filter(|&i| compressed.compressed_clip(i).is_none()).map(|i| exact.clips()[i].name()).collect();
-    assert_eq!(kept, ["Jump"], "{reports:#?}");
+    assert!(kept.is_empty(), "kept exact: {kept:?} {reports:#?}");
+    let jump = exact.clips().iter().position(|c| c.name() == "Jump").unwrap();
+    assert_eq!(compressed.compressed_clip(jump).map(|c| c.spline_track_count()), Some(3), "hips height and both upper arms");
     for (i, clip) in exact.clips().iter().enumerate() {
         if let Some(c) = compressed.compressed_clip(i) {
             println!("{}: {} bytes exact, {} compressed", clip.name(), clip.memory_bytes(), c.memory_bytes());

@@ -31,6 +31,11 @@ pub(crate) fn compressed_track_bits(clip: &CompressedClip, joint_count: usize) -
             *b |= bit(t.property);
         }
     }
+    for t in clip.splines.iter().flat_map(|s| s.tracks.iter()) {
+        if let Some(b) = bits.get_mut(t.joint as usize) {
+            *b |= bit(t.property);
+        }
+    }
     bits
 }
 
@@ -73,6 +78,28 @@ pub(crate) fn accumulate_compressed<M: MathBackend, W: JointWeight, B: TrackBits
                         TrackProperty::Rotation => target.put_rotation(j, jw, M::quat(x, y, z, w)),
                         TrackProperty::Scale => target.put_scale(j, jw, M::vec3(x, y, z)),
                     }
+                }
+            }
+        }
+    }
+    for s in clip.splines.iter().flat_map(|s| s.tracks.iter()) {
+        let j = s.joint as usize;
+        if !wanted(j) {
+            continue;
+        }
+        let [x, y, z, w] = clip.splines.as_ref().map_or([0.0; 4], |splines| splines.value::<M>(s, time));
+        match (capture == Some(j), captured.as_mut()) {
+            (true, Some(t)) => match s.property {
+                TrackProperty::Translation => t.translation = M::vec3(x, y, z),
+                TrackProperty::Rotation => t.rotation = M::quat(x, y, z, w),
+                TrackProperty::Scale => t.scale = M::vec3(x, y, z),
+            },
+            _ => {
+                let jw = weight * joints.at(j);
+                match s.property {
+                    TrackProperty::Translation => target.put_translation(j, jw, M::vec3(x, y, z)),
+                    TrackProperty::Rotation => target.put_rotation(j, jw, M::quat(x, y, z, w)),
+                    TrackProperty::Scale => target.put_scale(j, jw, M::vec3(x, y, z)),
                 }
             }
         }

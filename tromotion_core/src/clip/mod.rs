@@ -13,7 +13,7 @@ mod subclip;
 pub use error::ClipError;
 pub use extras::{ClipEvent, FloatCurve, RawFloatCurve};
 pub use interpolate::Interpolation;
-pub(crate) use interpolate::{quat_in_segment, sample_quat, sample_vec3, segment, vec3_in_segment, Segment};
+pub(crate) use interpolate::{hermite, quat_in_segment, sample_quat, sample_vec3, segment, vec3_in_segment, Segment};
 
 use crate::math::{generic, GlamBackend, MathBackend};
 use crate::loop_mode::LoopMode;

@@ -4,8 +4,9 @@
 use super::lanes;
 use super::metric::{exact_frames, test_times, ErrorMeasurement, Measurer, ShellFrame};
 use super::sampling::dequantize;
+use super::spline::Splines;
 use super::{AnimatedTrack, CompressedClip, ConstantTrack, Segment, SegmentTrack, BIT_RATES, DATA_PADDING, FRAMES_PER_SEGMENT, RAW_BITS};
-use crate::clip::{sample_quat, sample_vec3, Clip, FloatCurve, TrackProperty};
+use crate::clip::{sample_quat, sample_vec3, Clip, FloatCurve, Interpolation, TrackProperty};
 use crate::job_error::JobError;
 use crate::local_to_model::LocalToModelJob;
 use crate::math::MathBackend;
@@ -94,6 +95,9 @@ pub struct CompressionReport {
     pub animated_tracks: usize,
     /// Tracks stored as one value.
     pub constant_tracks: usize,
+    /// Cubic-spline tracks kept as the source's Hermite keys (see the
+    /// module docs: chosen when smaller than frames for them).
+    pub spline_tracks: usize,
     /// Tracks equal to the rest pose (identity for additive clips), not stored.
     pub dropped_tracks: usize,
     /// `Clip::memory_bytes` of the source.
@@ -130,14 +134,14 @@ impl Grid {
         Self { rate, times: (0..frames).map(|i| frame_time(i, frames, rate, duration)).collect(), table: false }
     }
 
-    /// A frame at every key time of the source, at 0 and at the end (keys
-    /// closer than 10 µs merged); `None` for a clip without duration.
-    fn keys<M: MathBackend>(clip: &Clip<M>) -> Option<Self> {
-        let d = clip.duration_seconds;
+    /// A frame at every key time of the source's frame tracks (`key_times`,
+    /// [`frame_key_times`]), at 0 and at the end `d` (keys closer than 10 µs
+    /// merged); `None` for a clip without duration.
+    fn keys(key_times: &[f32], d: f32) -> Option<Self> {
         if !(d > 0.0 && d.is_finite()) {
             return None;
         }
-        let mut times: Vec<f32> = clip.times.iter().copied().filter(|&t| t > 0.0 && t < d).collect();
+        let mut times: Vec<f32> = key_times.iter().copied().filter(|&t| t > 0.0 && t < d).collect();
         times.extend([0.0, d]);
         times.sort_by(f32::total_cmp);
         times.dedup_by(|later, kept| *later - *kept <= 1e-5);
@@ -225,6 +229,8 @@ struct Plan {
     translation_count: usize,
     /// Segment-major, one per segment × track.
     segment_tracks: Vec<SegmentTrack>,
+    /// The cubic-spline tracks kept as Hermite keys (none unless asked for).
+    splines: Option<Box<Splines>>,
 }
 
 fn segment_count(frames: usize) -> usize {
@@ -248,20 +254,36 @@ fn frame_time(i: usize, frames: usize, rate: f32, duration: f32) -> f32 {
 }
 
 /// The smallest integer rate (1..=max) whose grid holds every key time.
-fn key_grid_rate<M: MathBackend>(clip: &Clip<M>, max_rate: f32) -> Option<f32> {
+fn key_grid_rate(key_times: &[f32], max_rate: f32) -> Option<f32> {
     (1..=max_rate as u32).map(|r| r as f32).find(|&r| {
-        clip.times.iter().all(|&t| {
+        key_times.iter().all(|&t| {
             let x = t as f64 * r as f64;
             (x - x.round()).abs() <= 2e-3
         })
     })
 }
 
-/// The exact frames of every track of `clip` at `times`, w-positive rotations.
-fn exact_tracks<M: MathBackend>(clip: &Clip<M>, times: &[f32]) -> Vec<Track> {
+/// Whether a track of `clip` is stored as frames: every track, or with
+/// `splines` every track but the cubic-spline ones (kept as Hermite keys).
+fn has_frames(interpolation: Interpolation, splines: bool) -> bool {
+    !(splines && interpolation == Interpolation::CubicSpline)
+}
+
+/// The key times of the tracks `clip` stores as frames ([`has_frames`]).
+fn frame_key_times<M: MathBackend>(clip: &Clip<M>, splines: bool) -> Vec<f32> {
+    if !splines {
+        return clip.times.clone();
+    }
+    let headers = clip.rotations.iter().chain(&clip.translations).chain(&clip.scales);
+    headers.filter(|h| has_frames(h.interpolation, splines)).flat_map(|h| h.times(&clip.times).iter().copied()).collect()
+}
+
+/// The exact frames at `times` of every track of `clip` stored as frames
+/// ([`has_frames`]), w-positive rotations.
+fn exact_tracks<M: MathBackend>(clip: &Clip<M>, times: &[f32], splines: bool) -> Vec<Track> {
     let mut out = Vec::new();
     let entry = |joint: u16, property, step| AnimatedTrack { joint, property, step, keep_norm: false, dropped: 3, min: [0.0; 3], extent: [0.0; 3] };
-    for h in &clip.rotations {
+    for h in clip.rotations.iter().filter(|h| has_frames(h.interpolation, splines)) {
         let mut cursor = 0;
         // Only key values count (cubic tangents are not rotations).
         let per_key = h.interpolation.values_per_key();
@@ -283,7 +305,7 @@ fn exact_tracks<M: MathBackend>(clip: &Clip<M>, times: &[f32]) -> Vec<Track> {
         out.push(Track { entry: e, frames: f });
     }
     for (headers, property) in [(&clip.translations, TrackProperty::Translation), (&clip.scales, TrackProperty::Scale)] {
-        for h in headers {
+        for h in headers.iter().filter(|h| has_frames(h.interpolation, splines)) {
             let mut cursor = 0;
             let f = times
                 .iter()
@@ -487,6 +509,7 @@ fn assemble<M: MathBackend>(source: &Clip<M>, plan: &Plan) -> CompressedClip {
         // gets them once ([`with_events_and_curves`]).
         events: Box::default(),
         curves: Box::default(),
+        splines: plan.splines.clone(),
     }
 }
 
@@ -585,6 +608,7 @@ fn empty_clip() -> CompressedClip {
         data: Box::default(),
         events: Box::default(),
         curves: Box::default(),
+        splines: None,
     }
 }
 
@@ -596,13 +620,15 @@ fn order(p: TrackProperty) -> u8 {
     }
 }
 
-/// Every track of `clip` at `grid`'s frames, stored raw.
-fn raw_plan<M: MathBackend>(clip: &Clip<M>, grid: &Grid) -> Plan {
-    let tracks = exact_tracks(clip, &grid.times);
-    let rotation_count = clip.rotations.len();
-    let translation_count = clip.translations.len();
+/// Every track of `clip` at `grid`'s frames, stored raw (with `splines`,
+/// the cubic-spline ones as Hermite keys instead).
+fn raw_plan<M: MathBackend>(clip: &Clip<M>, grid: &Grid, splines: bool) -> Plan {
+    let tracks = exact_tracks(clip, &grid.times, splines);
+    let rotation_count = tracks.iter().filter(|t| t.entry.property == TrackProperty::Rotation).count();
+    let translation_count = tracks.iter().filter(|t| t.entry.property == TrackProperty::Translation).count();
     let (grid, frame_count) = (grid.clone(), grid.frames());
-    let mut plan = Plan { grid, frame_count, constants: Vec::new(), tracks, rotation_count, translation_count, segment_tracks: Vec::new() };
+    let splines = if splines { Some(Box::new(Splines::from_clip(clip))).filter(|s| !s.tracks.is_empty()) } else { None };
+    let mut plan = Plan { grid, frame_count, constants: Vec::new(), tracks, rotation_count, translation_count, segment_tracks: Vec::new(), splines };
     set_ranges(&mut plan);
     for st in &mut plan.segment_tracks {
         st.bits = RAW_BITS;
@@ -611,8 +637,15 @@ fn raw_plan<M: MathBackend>(clip: &Clip<M>, grid: &Grid) -> Plan {
 }
 
 /// The measured error of `clip` at `grid`'s frames stored raw.
-fn raw_error<M: MathBackend>(clip: &Clip<M>, skeleton: &Skeleton<M>, shell: &[f32], measurer: &mut Measurer<M>, grid: &Grid) -> Result<f32, JobError> {
-    let plan = raw_plan(clip, grid);
+fn raw_error<M: MathBackend>(
+    clip: &Clip<M>,
+    skeleton: &Skeleton<M>,
+    shell: &[f32],
+    measurer: &mut Measurer<M>,
+    grid: &Grid,
+    splines: bool,
+) -> Result<f32, JobError> {
+    let plan = raw_plan(clip, grid, splines);
     let checks = Checks::new(clip, skeleton, grid)?;
     let compressed = assemble(clip, &plan);
     let mut per_joint = vec![0.0; skeleton.joint_count()];
@@ -678,8 +711,6 @@ pub fn compress_clip_with_shells<M: MathBackend>(
     if s.fallback_rate_hz > s.max_rate_hz {
         return Err(CompressError::BadSettings { what: "fallback_rate_hz", value: s.fallback_rate_hz });
     }
-    let precision = s.precision_m;
-    let shell = shells;
     let duration = clip.duration_seconds;
     // Segment offsets are 32-bit: refuse a clip whose raw frames at the
     // highest rate (or at every key) could pass 2^32 bits.
@@ -689,13 +720,42 @@ pub fn compress_clip_with_shells<M: MathBackend>(
     }
     let lever = Lever::of(skeleton, shells)?;
     let mut measurer = Measurer::new(skeleton);
+    let frames = compress_in_form(clip, skeleton, s, shells, &lever, &mut measurer, false)?;
+    let cubic = clip.translations.iter().chain(&clip.rotations).chain(&clip.scales).any(|h| h.interpolation == Interpolation::CubicSpline);
+    if !cubic {
+        return Ok(frames);
+    }
+    // Cubic-spline tracks as Hermite keys instead: kept when they meet the
+    // bound and are smaller (or frames miss it).
+    let splines = compress_in_form(clip, skeleton, s, shells, &lever, &mut measurer, true)?;
+    let better = splines.1.precision_met && (!frames.1.precision_met || splines.0.memory_bytes() < frames.0.memory_bytes());
+    Ok(if better { splines } else { frames })
+}
+
+/// [`compress_clip_with_shells`] after its checks, with every track stored
+/// as frames, or with `splines` the cubic-spline tracks kept as Hermite keys.
+#[allow(clippy::too_many_arguments)]
+fn compress_in_form<M: MathBackend>(
+    clip: &Clip<M>,
+    skeleton: &Skeleton<M>,
+    s: &CompressionSettings,
+    shells: &[f32],
+    lever: &Lever,
+    measurer: &mut Measurer<M>,
+    splines: bool,
+) -> Result<(CompressedClip, CompressionReport), CompressError> {
+    let precision = s.precision_m;
+    let shell = shells;
+    let duration = clip.duration_seconds;
+    let key_times = frame_key_times(clip, splines);
+    let frame_tracks = clip.rotations.iter().chain(&clip.translations).chain(&clip.scales).filter(|h| has_frames(h.interpolation, splines)).count();
 
     // 1. The frame rate: raw frames must meet half the bound.
-    let animated = clip.track_count() > 0 && duration > 0.0;
+    let animated = frame_tracks > 0 && duration > 0.0;
     let rate = if !animated {
         s.fallback_rate_hz
     } else {
-        let grid = key_grid_rate(clip, s.max_rate_hz);
+        let grid = key_grid_rate(&key_times, s.max_rate_hz);
         let start = grid.unwrap_or(s.fallback_rate_hz);
         let mut lower: Vec<f32> = [10.0, 12.0, 15.0, 20.0, 24.0, 25.0, 30.0, 48.0, 50.0, 60.0, 120.0, start / 2.0, start / 3.0, start / 4.0]
             .into_iter()
@@ -705,7 +765,7 @@ pub fn compress_clip_with_shells<M: MathBackend>(
         lower.dedup();
         let mut chosen = None;
         for r in lower {
-            if raw_error(clip, skeleton, shell, &mut measurer, &Grid::uniform(duration, r))? <= 0.5 * precision {
+            if raw_error(clip, skeleton, shell, measurer, &Grid::uniform(duration, r), splines)? <= 0.5 * precision {
                 chosen = Some(r);
                 break;
             }
@@ -714,7 +774,7 @@ pub fn compress_clip_with_shells<M: MathBackend>(
             Some(r) => r,
             None => {
                 let mut r = start;
-                while r * 2.0 <= s.max_rate_hz && raw_error(clip, skeleton, shell, &mut measurer, &Grid::uniform(duration, r))? > 0.5 * precision {
+                while r * 2.0 <= s.max_rate_hz && raw_error(clip, skeleton, shell, measurer, &Grid::uniform(duration, r), splines)? > 0.5 * precision {
                     r *= 2.0;
                 }
                 r
@@ -726,8 +786,8 @@ pub fn compress_clip_with_shells<M: MathBackend>(
     // (keys off any grid the rate allows: a 0.2 s gap in a 24 Hz clip) and
     // they meet half the bound as well.
     let uniform = Grid::uniform(duration, rate);
-    let grid = match Grid::keys(clip) {
-        Some(keys) if animated && keys.frames() < uniform.frames() && raw_error(clip, skeleton, shell, &mut measurer, &keys)? <= 0.5 * precision => keys,
+    let grid = match Grid::keys(&key_times, duration) {
+        Some(keys) if animated && keys.frames() < uniform.frames() && raw_error(clip, skeleton, shell, measurer, &keys, splines)? <= 0.5 * precision => keys,
         _ => uniform,
     };
     // Whether raw (32-bit) frames on this grid meet the bound at all: when
@@ -736,16 +796,17 @@ pub fn compress_clip_with_shells<M: MathBackend>(
     // the hierarchy), no choice of bit rates can, so the search for them is
     // skipped, the frames stay raw and the clip is reported as missing the
     // bound.
-    let reachable = !animated || raw_error(clip, skeleton, shell, &mut measurer, &grid)? <= precision;
-    let chosen = compress_on_grid(clip, skeleton, precision, shells, &lever, &mut measurer, &grid, reachable)?;
+    let reachable = !animated || raw_error(clip, skeleton, shell, measurer, &grid, splines)? <= precision;
+    let chosen = compress_on_grid(clip, skeleton, precision, shells, lever, measurer, &grid, reachable, splines)?;
     // The key grid's own frames may cost fewer bytes although their raw
     // error leaves less than half the bound to quantisation (the rate search
     // above doubled the rate): compress on both and keep the smaller.
-    let key_grid = key_grid_rate(clip, s.max_rate_hz).filter(|&r| animated && reachable && !grid.table && r < grid.rate).map(|r| Grid::uniform(duration, r));
+    let key_grid =
+        key_grid_rate(&key_times, s.max_rate_hz).filter(|&r| animated && reachable && !grid.table && r < grid.rate).map(|r| Grid::uniform(duration, r));
     let mut chosen = chosen;
     if let Some(key_grid) = key_grid {
-        if raw_error(clip, skeleton, shell, &mut measurer, &key_grid)? <= precision {
-            let other = compress_on_grid(clip, skeleton, precision, shells, &lever, &mut measurer, &key_grid, true)?;
+        if raw_error(clip, skeleton, shell, measurer, &key_grid, splines)? <= precision {
+            let other = compress_on_grid(clip, skeleton, precision, shells, lever, measurer, &key_grid, true, splines)?;
             if other.1.precision_met && other.0.memory_bytes() < chosen.0.memory_bytes() {
                 chosen = other;
             }
@@ -754,13 +815,18 @@ pub fn compress_clip_with_shells<M: MathBackend>(
     // Fewer frames: those where every track moves in a straight line left
     // out (dense resamples, holds), when raw frames still meet half the
     // bound (tighter per-track tolerances are tried if not).
-    let cubic = clip.translations.iter().chain(&clip.rotations).chain(&clip.scales).any(|h| h.interpolation == crate::Interpolation::CubicSpline);
-    if animated && reachable && !cubic {
-        let tracks = exact_tracks(clip, &grid.times);
+    let cubic_frames = clip
+        .translations
+        .iter()
+        .chain(&clip.rotations)
+        .chain(&clip.scales)
+        .any(|h| h.interpolation == Interpolation::CubicSpline && has_frames(h.interpolation, splines));
+    if animated && reachable && !cubic_frames {
+        let tracks = exact_tracks(clip, &grid.times, splines);
         for tolerance in [0.5 * precision, 0.25 * precision, 0.1 * precision] {
             let Some(reduced) = Grid::reduced(&grid, &tracks, &lever, tolerance) else { break };
-            if raw_error(clip, skeleton, shell, &mut measurer, &reduced)? <= 0.5 * precision {
-                let other = compress_on_grid(clip, skeleton, precision, shells, &lever, &mut measurer, &reduced, true)?;
+            if raw_error(clip, skeleton, shell, measurer, &reduced, splines)? <= 0.5 * precision {
+                let other = compress_on_grid(clip, skeleton, precision, shells, lever, measurer, &reduced, true, splines)?;
                 if other.1.precision_met && other.0.memory_bytes() < chosen.0.memory_bytes() {
                     chosen = other;
                 }
@@ -782,10 +848,11 @@ fn compress_on_grid<M: MathBackend>(
     measurer: &mut Measurer<M>,
     grid: &Grid,
     reachable: bool,
+    splines: bool,
 ) -> Result<(CompressedClip, CompressionReport), CompressError> {
     let joints = skeleton.joint_count();
     // 2. Constant and rest-pose tracks.
-    let mut plan = raw_plan(clip, grid);
+    let mut plan = raw_plan(clip, grid, splines);
     let rest = skeleton.rest_pose();
     let tolerance = precision / 20.0;
     let mut kept = Vec::new();
@@ -980,6 +1047,7 @@ fn compress_on_grid<M: MathBackend>(
         frame_count: plan.frame_count,
         animated_tracks: n,
         constant_tracks: plan.constants.len(),
+        spline_tracks: plan.splines.as_ref().map_or(0, |s| s.tracks.len()),
         dropped_tracks: dropped,
         source_bytes: clip.memory_bytes(),
         compressed_bytes: compressed.memory_bytes(),

@@ -10,6 +10,7 @@
 //! [`CompressedClipFileError`], never a panic or an out-of-bounds read.
 
 use super::lanes::lay_out;
+use super::spline::{SplineTrack, Splines};
 use super::{AnimatedTrack, CompressedClip, ConstantTrack, Segment, SegmentTrack};
 use crate::clip::{extras, ClipEvent, FloatCurve, Interpolation, RawFloatCurve, TrackProperty};
 use crate::loop_mode::LoopMode;
@@ -19,10 +20,14 @@ const MAGIC: [u8; 8] = *b"TROCLIP\0";
 /// The format version this build writes. It also reads version 1 (written
 /// before frames could sit at the source's key times: uniform frames only)
 /// and version 2 (before a rotation track could drop a component other
-/// than `w`: every track then drops `w`). Version numbers differ from every
-/// version still read in at least two bits (1, 2, 4), so a single flipped
-/// bit in the version field is never read as another version.
-pub const FORMAT_VERSION: u32 = 4;
+/// than `w`: every track then drops `w`) and version 4 (before cubic-spline
+/// tracks could be kept as Hermite keys: no spline table). Version numbers
+/// differ from every version still read in at least two bits (1, 2, 4, 7),
+/// so a single flipped bit in the version field is never read as another
+/// version.
+pub const FORMAT_VERSION: u32 = 7;
+/// Every version [`CompressedClip::from_bytes`] reads.
+const READ_VERSIONS: [u32; 4] = [1, 2, 4, FORMAT_VERSION];
 const HEADER_BYTES: usize = 8 + 4 + 8 + 8;
 
 /// The largest compressed clip file [`CompressedClip::read_file`] accepts (256 MiB).
@@ -53,7 +58,9 @@ pub enum CompressedClipFileError {
     #[error("not a TroMotion compressed clip (the file must start with \"TROCLIP\\0\"); write it with CompressedClip::to_bytes or `tromotion compress`")]
     BadMagic,
     /// The file was written by another format version.
-    #[error("compressed clip format version {found} is not supported (this build reads versions 1, 2 and {supported}); recompress the clip with this version")]
+    #[error(
+        "compressed clip format version {found} is not supported (this build reads versions 1, 2, 4 and {supported}); recompress the clip with this version"
+    )]
     UnsupportedVersion {
         /// The file's version.
         found: u32,
@@ -271,6 +278,17 @@ impl CompressedClip {
             w.f32s(&raw.times);
             w.f32s(&raw.values);
         }
+        let splines = self.splines.as_deref().cloned().unwrap_or_default();
+        w.len(splines.tracks.len());
+        for t in splines.tracks.iter() {
+            w.u16(t.joint);
+            w.u8(property_code(t.property));
+            w.u32(t.first_time);
+            w.u32(t.key_count);
+            w.u32(t.first_value);
+        }
+        w.f32s(&splines.times);
+        w.f32s(&splines.values);
         let payload = w.0;
         let mut out = Vec::with_capacity(HEADER_BYTES + payload.len());
         out.extend_from_slice(&MAGIC);
@@ -291,7 +309,7 @@ impl CompressedClip {
         }
         let mut r = Reader { bytes, at: 8 };
         let version = r.u32()?;
-        if ![1, 2, FORMAT_VERSION].contains(&version) {
+        if !READ_VERSIONS.contains(&version) {
             return Err(CompressedClipFileError::UnsupportedVersion { found: version, supported: FORMAT_VERSION });
         }
         let length = r.u64()?;
@@ -340,13 +358,9 @@ impl CompressedClip {
             let joint = r.u16()?;
             let property = r.property()?;
             let flags = r.u8()?;
-            let valid = if version >= FORMAT_VERSION { 15 } else { 3 };
+            let valid = if version >= 4 { 15 } else { 3 };
             if flags > valid {
-                let valid = if version >= FORMAT_VERSION {
-                    "bit 0 step, bit 1 keep norm, bits 2-3 the dropped rotation component"
-                } else {
-                    "bit 0 step, bit 1 keep norm"
-                };
+                let valid = if version >= 4 { "bit 0 step, bit 1 keep norm, bits 2-3 the dropped rotation component" } else { "bit 0 step, bit 1 keep norm" };
                 return Err(invalid(format!("track flags {flags} (valid: {valid})")));
             }
             let (step, keep_norm, dropped) = (flags & 1 != 0, flags & 2 != 0, (((flags >> 2) & 3) + 3) & 3);
@@ -396,8 +410,22 @@ impl CompressedClip {
             let values = r.f32s()?;
             raw_curves.push(RawFloatCurve { name, interpolation, times, values });
         }
+        let mut splines = None;
+        if version >= 7 {
+            let n = r.len(15)?;
+            let mut tracks = Vec::with_capacity(n);
+            for _ in 0..n {
+                let joint = r.u16()?;
+                let property = r.property()?;
+                tracks.push(SplineTrack { joint, property, first_time: r.u32()?, key_count: r.u32()?, first_value: r.u32()? });
+            }
+            let (times, values) = (r.f32s()?, r.f32s()?);
+            if !(tracks.is_empty() && times.is_empty() && values.is_empty()) {
+                splines = Some(Box::new(Splines { tracks: tracks.into(), times: times.into(), values: values.into() }));
+            }
+        }
         if r.at != bytes.len() {
-            return Err(invalid("bytes follow the last curve"));
+            return Err(invalid("bytes follow the last table"));
         }
         let last_curve_key = extras::validate_curves(&name, &raw_curves).map_err(|e| invalid(e.to_string()))?;
         if last_curve_key > duration_seconds {
@@ -424,6 +452,7 @@ impl CompressedClip {
             data: data.into(),
             events: extras::sorted_events(&events).into(),
             curves: FloatCurve::from_raws(&raw_curves).into(),
+            splines,
         };
         clip.check_structure().map_err(invalid)?;
         Ok(clip)

@@ -22,9 +22,16 @@
 //!   pose a frame every 64.
 //! - **Interpolation.** `LINEAR` tracks interpolate frames linearly
 //!   (rotations by normalised lerp on the shortest arc); `STEP` tracks hold
-//!   the frame at or before the time; `CUBICSPLINE` tracks are evaluated
-//!   exactly at each frame time and stored as linear frames, at a rate the
-//!   error bound accepts.
+//!   the frame at or before the time. `CUBICSPLINE` tracks take one of two
+//!   forms, whichever is smaller within the bound (both are tried): linear
+//!   frames of the spline evaluated exactly at each frame time, at a rate
+//!   the bound accepts (densely keyed splines), or the source's own Hermite
+//!   keys, `f32` in-tangent, value and out-tangent per key, key times
+//!   shared between tracks keyed alike, evaluated as
+//!   [`crate::SamplingJob`] does (bit-identical, so they add no error; a
+//!   binary search over the track's keys per sample). Hand-keyed splines
+//!   take the second form: the demo's Jump (hips accelerating at 50 m/s²)
+//!   needed 320 Hz frames, six times the source's bytes, for 0.01 cm.
 //! - **Tracks that cost nothing.** A track whose value never moves a shell
 //!   point by more than a twentieth of the precision is constant: stored once
 //!   at full precision, or not at all when it equals the rest pose (the
@@ -96,6 +103,7 @@ mod file;
 mod lanes;
 mod metric;
 mod sampling;
+mod spline;
 
 pub use build::{compress_clip, compress_clip_with_shells, CompressError, CompressionReport, CompressionSettings};
 pub use file::{CompressedClipFileError, FORMAT_VERSION, MAX_COMPRESSED_FILE_BYTES};
@@ -105,6 +113,7 @@ pub(crate) use sampling::FramePair;
 
 use crate::clip::{ClipEvent, FloatCurve, TrackProperty};
 use lanes::{LaneSegment, TrackGroup};
+pub(crate) use spline::Splines;
 use crate::loop_mode::LoopMode;
 
 #[cfg(doc)]
@@ -221,6 +230,9 @@ pub struct CompressedClip {
     pub(crate) data: Box<[u8]>,
     pub(crate) events: Box<[ClipEvent]>,
     pub(crate) curves: Box<[FloatCurve]>,
+    /// Cubic-spline tracks kept as the source's Hermite keys (when
+    /// that is smaller than frames for them; usually none).
+    pub(crate) splines: Option<Box<Splines>>,
 }
 
 /// Where a [`CompressedClip`]'s bytes go ([`CompressedClip::memory_breakdown`]).
@@ -230,6 +242,8 @@ pub struct CompressedClipMemory {
     pub header: usize,
     /// Constant tracks and the animated tracks' clip-wide ranges (groups of four).
     pub tracks: usize,
+    /// Cubic-spline tracks kept as Hermite keys: their table, key times and values.
+    pub splines: usize,
     /// Per segment: bit offsets, and per track its bit rate and 8-bit range.
     pub segments: usize,
     /// The packed frames (with the sampler's padding).
@@ -241,7 +255,7 @@ pub struct CompressedClipMemory {
 impl CompressedClipMemory {
     /// All parts together ([`CompressedClip::memory_bytes`]).
     pub fn total(&self) -> usize {
-        self.header + self.tracks + self.segments + self.frames + self.events_and_curves
+        self.header + self.tracks + self.splines + self.segments + self.frames + self.events_and_curves
     }
 }
 
@@ -299,6 +313,11 @@ impl CompressedClip {
     pub fn constant_track_count(&self) -> usize {
         self.constants.len()
     }
+    /// Cubic-spline tracks kept as the source's Hermite keys (sampled
+    /// exactly, see the module docs).
+    pub fn spline_track_count(&self) -> usize {
+        self.splines.as_ref().map_or(0, |s| s.tracks.len())
+    }
     /// Events, sorted by time.
     pub fn events(&self) -> &[ClipEvent] {
         &self.events
@@ -340,6 +359,7 @@ impl CompressedClip {
         CompressedClipMemory {
             header: size_of::<Self>() + self.name.len() + self.frame_times.len() * size_of::<f32>(),
             tracks: self.constants.len() * size_of::<ConstantTrack>() + self.groups.len() * size_of::<TrackGroup>(),
+            splines: self.splines.as_ref().map_or(0, |s| core::mem::size_of::<Splines>() + s.heap_bytes()),
             segments: self.segments.len() * size_of::<Segment>() + self.lane_segments.len() * size_of::<LaneSegment>(),
             frames: self.data.len(),
             events_and_curves: self.events.len() * size_of::<ClipEvent>()
@@ -467,6 +487,6 @@ impl CompressedClip {
         if self.data.len() < DATA_PADDING {
             return Err("the packed data lacks its padding".into());
         }
-        Ok(())
+        self.splines.as_ref().map_or(Ok(()), |s| s.check(joints, self.duration_seconds))
     }
 }

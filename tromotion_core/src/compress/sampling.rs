@@ -590,10 +590,19 @@ impl<M: MathBackend> CompressedSamplingJob<'_, M> {
                 TrackProperty::Scale => joint.scale = M::vec3(x, y, z),
             }
         }
+        let t = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
+        for s in clip.splines.iter().flat_map(|s| s.tracks.iter()) {
+            let [x, y, z, w] = clip.splines.as_ref().map_or([0.0; 4], |splines| splines.value::<M>(s, t));
+            let Some(joint) = out.get_mut(s.joint as usize) else { continue };
+            match s.property {
+                TrackProperty::Rotation => joint.rotation = M::quat(x, y, z, w),
+                TrackProperty::Translation => joint.translation = M::vec3(x, y, z),
+                TrackProperty::Scale => joint.scale = M::vec3(x, y, z),
+            }
+        }
         if clip.groups.is_empty() {
             return Ok(());
         }
-        let t = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
         let frames = FramePair::new(clip, t);
         let [rotation_groups, translation_groups, _] = clip.group_counts();
         for (g, group) in clip.groups.iter().enumerate() {

@@ -71,10 +71,23 @@ impl<M: MathBackend> CompressedSoaSamplingJob<'_, M> {
                 component[l] = v;
             }
         }
+        let t = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
+        for s in clip.splines.iter().flat_map(|s| s.tracks.iter()) {
+            let value = clip.splines.as_ref().map_or([0.0; 4], |splines| splines.value::<M>(s, t));
+            let (b, l) = soa_index(s.joint as usize);
+            let Some(block) = out.get_mut(b) else { continue };
+            let components: &mut [glam::Vec4] = match s.property {
+                TrackProperty::Rotation => &mut block.rotation,
+                TrackProperty::Translation => &mut block.translation,
+                TrackProperty::Scale => &mut block.scale,
+            };
+            for (component, v) in components.iter_mut().zip(value) {
+                component[l] = v;
+            }
+        }
         if clip.groups.is_empty() {
             return Ok(());
         }
-        let t = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
         let frames = FramePair::new(clip, t);
         let [s0, s1] = self.context.decode(&frames);
         let context = &*self.context;
