@@ -213,7 +213,7 @@ fn simulate_compressed_keeps_states_events_and_root_motion() {
     };
     let ((exact, quiet), (compressed, note)) = (run(&[]), run(&["--compressed"]));
     assert!(quiet.is_empty(), "{quiet}");
-    assert!(note.contains("4 of 5 clips compressed") && note.contains("Jump"), "{note}");
+    assert!(note.contains("5 of 5 clips compressed") && !note.contains("kept exact"), "{note}");
     assert_eq!(exact.lines().count(), 180);
     assert_eq!(exact, compressed, "the compressed machine's trace differs from the exact one's");
     let (ok, _, err) = tromotion(&["simulate", &asset("character.sm.ron"), "--model", &demo(), "--compressed", "--seconds", "0.1", "--fps", "bad"]);
