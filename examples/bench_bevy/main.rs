@@ -522,6 +522,13 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
         .add_systems(PostUpdate, span_start.before(AnimationSystems))
         .add_systems(PostUpdate, span_mid.after(AnimationSystems).after(TroMotionSystems::WriteTransforms).before(TransformSystems::Propagate))
         .add_systems(PostUpdate, span_end.after(TransformSystems::Propagate).after(TroMotionSystems::WriteGlobals));
+    if std::env::var_os("BENCH_SINGLE_THREADED_POST_UPDATE").is_some() {
+        // Diagnosis: PostUpdate's systems one after another, so the stage
+        // marks time only what runs between them in the schedule's order.
+        app.edit_schedule(PostUpdate, |s| {
+            s.set_executor(bevy::ecs::schedule::SingleThreadedExecutor::new());
+        });
+    }
     app.finish();
     app.cleanup();
 
@@ -545,6 +552,10 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
     while app.world().get_resource::<tromotion::bevy::MachineCache>().is_some_and(|c| c.compression_pending()) {
         app.update();
         std::thread::sleep(Duration::from_millis(1));
+    }
+    if std::env::var_os("BENCH_SKIP_BIND").is_some() {
+        // Diagnosis: every character is bound; what do the marks see without the Bind stage?
+        app.configure_sets(PostUpdate, TroMotionSystems::Bind.run_if(|| false));
     }
     for _ in 0..options.warmup {
         app.update();
@@ -575,6 +586,15 @@ fn run_one(options: &Options, mode: Mode, count: usize) -> Result<(), ()> {
     if let Some(stages) = app.world().get_resource::<Stages>() {
         let ms = |d: Duration| d.as_secs_f64() * 1e3 / stages.frames.max(1) as f64;
         println!("{}: TroMotion stages, mean ms per frame: Bind {:.3}, Update {:.3}, Events {:.3}, WriteTransforms {:.3}", mode.name(), ms(stages.sums[0]), ms(stages.sums[1]), ms(stages.sums[2]), ms(stages.sums[3]));
+    }
+    if std::env::var_os("BENCH_LIST_POST_UPDATE").is_some() {
+        // Diagnosis: PostUpdate's systems in the executor's (topological) order.
+        let schedules = app.world().resource::<Schedules>();
+        if let Some(Ok(systems)) = schedules.get(PostUpdate).map(|s| s.systems()) {
+            for (i, (_, system)) in systems.enumerate() {
+                println!("  PostUpdate system {i}: {}", system.name());
+            }
+        }
     }
     let moving = moving_descendants(&mut app);
     let ready = ready_count(app.world_mut(), mode);

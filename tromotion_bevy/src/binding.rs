@@ -330,7 +330,7 @@ pub fn bind_characters(
                         }
                         at = gltf.import.nodes[n].parent;
                     }
-                    morphs.push(crate::morph::MorphBinding { entity: e, curves: curves.clone(), defaults: node.default_weights.clone(), joint });
+                    morphs.push(crate::morph::MorphBinding { entity: e, values: vec![f32::NAN; curves.len()], changed: false, curves: curves.clone(), defaults: node.default_weights.clone(), joint });
                     break;
                 }
                 if let Ok(c) = children.get(e) {

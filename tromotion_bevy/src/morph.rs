@@ -25,26 +25,50 @@ pub(crate) struct MorphBinding {
     pub defaults: Vec<f32>,
     /// The skeleton joint the mesh hangs from (for layer masks).
     pub joint: Option<usize>,
+    /// Per target: this frame's weight where it has a curve
+    /// ([`evaluate_morph_weights`], in the parallel update; NaN before the first).
+    pub values: Vec<f32>,
+    /// True when `values` changed in the last update (so the mesh node is
+    /// not even looked up when nothing moved: most clips hold their weights).
+    pub changed: bool,
+}
+
+/// This frame's morph weights of `runtime`'s meshes, from its machine's
+/// curves: called by the parallel update for every character that updated,
+/// so [`write_morph_weights`] only copies what changed.
+pub(crate) fn evaluate_morph_weights(runtime: &mut TroMotionRuntime) {
+    let TroMotionRuntime { character, morphs, .. } = runtime;
+    let Some((machine, instance)) = character.state_machine() else { return };
+    for binding in morphs.iter_mut() {
+        let mut changed = false;
+        for (k, curve) in binding.curves.iter().enumerate() {
+            let (Some(curve), Some(value)) = (curve, binding.values.get_mut(k)) else { continue };
+            let v = instance.layered_curve_value(machine, curve, binding.defaults.get(k).copied().unwrap_or(0.0), binding.joint);
+            // (NaN before the first frame: always a change.)
+            changed |= v.to_bits() != value.to_bits();
+            *value = v;
+        }
+        binding.changed = changed;
+    }
 }
 
 /// Marks a bound character with morph weights to write.
 #[derive(Component, Clone, Copy, Debug, Default)]
 pub struct WriteMorphWeights;
 
-/// Writes every marked character's morph curves into its meshes'
-/// [`MorphWeights`] (targets without a curve keep their weight).
+/// Writes every marked character's morph weights (evaluated during the
+/// parallel update) into its meshes' [`MorphWeights`], marking only those
+/// whose values changed (targets without a curve keep their weight).
 pub fn write_morph_weights(characters: Query<&TroMotionRuntime, With<WriteMorphWeights>>, mut weights: Query<&mut MorphWeights>) {
     for runtime in &characters {
         if !runtime.updated {
             continue;
         }
-        let Some((machine, instance)) = runtime.character.state_machine() else { continue };
-        for binding in &runtime.morphs {
+        for binding in runtime.morphs.iter().filter(|b| b.changed) {
             let Ok(mut w) = weights.get_mut(binding.entity) else { continue };
             let mut changed = false;
             for (k, curve) in binding.curves.iter().enumerate() {
-                let Some(curve) = curve else { continue };
-                let v = instance.layered_curve_value(machine, curve, binding.defaults.get(k).copied().unwrap_or(0.0), binding.joint);
+                let (Some(_), Some(&v)) = (curve, binding.values.get(k)) else { continue };
                 if let Some(slot) = w.bypass_change_detection().weights_mut().get_mut(k) {
                     if *slot != v {
                         *slot = v;

@@ -129,6 +129,9 @@ pub fn update_characters(
         if let Some(started) = started {
             rt.frame_cost_seconds = started.elapsed().as_secs_f32();
         }
+        if updated && !rt.morphs.is_empty() {
+            crate::morph::evaluate_morph_weights(rt);
+        }
         rt.updated = updated;
         if updated {
             runtime.set_changed();
