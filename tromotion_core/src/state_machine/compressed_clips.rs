@@ -14,8 +14,10 @@ impl<M: MathBackend> StateMachine<M> {
     /// Events, float curves, durations, sync markers and root motion keep
     /// coming from the exact clips, which the machine keeps. A clip whose
     /// compression misses the bound ([`CompressionReport::precision_met`]
-    /// false: for instance a cubic-spline track that linear frames cannot
-    /// follow) or takes more bytes than the exact clip stays exact. Returns
+    /// false: for instance a bound below what `f32` frames hold through the
+    /// hierarchy) or takes more bytes than the exact clip stays exact.
+    /// Cubic-spline tracks compress too (kept as their Hermite keys when
+    /// frames of them cost more; see [`crate::compress`]). Returns
     /// one report per clip, in the machine's clip order
     /// ([`StateMachine::compressed_clip`] says which clips are compressed).
     ///
