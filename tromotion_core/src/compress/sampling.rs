@@ -581,23 +581,22 @@ impl<M: MathBackend> CompressedSamplingJob<'_, M> {
         } else {
             out.copy_from_slice(self.skeleton.rest_pose());
         }
-        for c in &clip.constants {
-            let [x, y, z, w] = c.value;
-            let joint = &mut out[c.joint as usize];
-            match c.property {
+        // One stored value into its joint.
+        let mut put = |joint: u16, property: TrackProperty, [x, y, z, w]: [f32; 4]| {
+            let Some(joint) = out.get_mut(joint as usize) else { return };
+            match property {
                 TrackProperty::Rotation => joint.rotation = M::quat(x, y, z, w),
                 TrackProperty::Translation => joint.translation = M::vec3(x, y, z),
                 TrackProperty::Scale => joint.scale = M::vec3(x, y, z),
             }
+        };
+        for c in &clip.constants {
+            put(c.joint, c.property, c.value);
         }
         let t = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
-        for s in clip.splines.iter().flat_map(|s| s.tracks.iter()) {
-            let [x, y, z, w] = clip.splines.as_ref().map_or([0.0; 4], |splines| splines.value::<M>(s, t));
-            let Some(joint) = out.get_mut(s.joint as usize) else { continue };
-            match s.property {
-                TrackProperty::Rotation => joint.rotation = M::quat(x, y, z, w),
-                TrackProperty::Translation => joint.translation = M::vec3(x, y, z),
-                TrackProperty::Scale => joint.scale = M::vec3(x, y, z),
+        if let Some(splines) = clip.splines.as_deref() {
+            for s in splines.tracks.iter() {
+                put(s.joint, s.property, splines.value::<M>(s, t));
             }
         }
         if clip.groups.is_empty() {
