@@ -137,29 +137,37 @@ fn state_machine_update_and_evaluate_allocate_nothing() {
     let skeleton = &import.skeletons[0].skeleton;
     let clips: Vec<Clip> = import.clips.iter().map(|c| c.clip.clone()).collect();
     let text = std::fs::read_to_string(std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/demo/character.sm.ron")).unwrap();
-    let machine = StateMachine::from_ron(&text, "character.sm.ron", skeleton, &clips).unwrap();
-    let mut instance = StateMachineInstance::new(&machine);
-    let mut context = StateMachineContext::new(&machine, skeleton);
-    let mut pose = skeleton.rest_pose().to_vec();
-    let mut events = EventBuffer::with_capacity(64);
-    let (speed, jump, waving) = (machine.variable_id("speed").unwrap(), machine.variable_id("jump").unwrap(), machine.variable_id("waving").unwrap());
-    let mut transitions = 0;
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
-    for frame in 0..900 {
-        events.clear();
-        instance.set_by_id(speed, Value::Float(1.75 + 1.75 * (frame as f32 * 0.013).sin())).unwrap();
-        if frame % 97 == 0 {
-            instance.set_by_id(jump, Value::Trigger(true)).unwrap();
+    let exact = StateMachine::from_ron(&text, "character.sm.ron", skeleton, &clips).unwrap();
+    // On compressed clips too (the plugin's default), the cubic Jump's
+    // spline keys included, with the exact pose keys dropped.
+    let mut compressed = exact.clone();
+    compressed.compress_clips(skeleton, &CompressionSettings::default()).unwrap();
+    compressed.drop_exact_tracks();
+    assert!((0..compressed.clips().len()).all(|i| compressed.compressed_clip(i).is_some()), "every demo clip compresses");
+    for (name, machine) in [("exact", &exact), ("compressed", &compressed)] {
+        let mut instance = StateMachineInstance::new(machine);
+        let mut context = StateMachineContext::new(machine, skeleton);
+        let mut pose = skeleton.rest_pose().to_vec();
+        let mut events = EventBuffer::with_capacity(64);
+        let (speed, jump, waving) = (machine.variable_id("speed").unwrap(), machine.variable_id("jump").unwrap(), machine.variable_id("waving").unwrap());
+        let mut transitions = 0;
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        for frame in 0..900 {
+            events.clear();
+            instance.set_by_id(speed, Value::Float(1.75 + 1.75 * (frame as f32 * 0.013).sin())).unwrap();
+            if frame % 97 == 0 {
+                instance.set_by_id(jump, Value::Trigger(true)).unwrap();
+            }
+            // Toggle quickly to interrupt cross-fades (frozen-pose path) as well.
+            instance.set_by_id(waving, Value::Bool((frame / 7) % 2 == 0)).unwrap();
+            instance.update(machine, skeleton, 1.0 / 60.0, &mut events);
+            instance.evaluate(machine, skeleton, &mut context, &mut pose).unwrap();
+            transitions += events.events().iter().filter(|e| matches!(e.kind, EventKind::TransitionStarted(_))).count();
         }
-        // Toggle quickly to interrupt cross-fades (frozen-pose path) as well.
-        instance.set_by_id(waving, Value::Bool((frame / 7) % 2 == 0)).unwrap();
-        instance.update(&machine, skeleton, 1.0 / 60.0, &mut events);
-        instance.evaluate(&machine, skeleton, &mut context, &mut pose).unwrap();
-        transitions += events.events().iter().filter(|e| matches!(e.kind, EventKind::TransitionStarted(_))).count();
+        let allocations = ALLOCATIONS.load(Ordering::SeqCst) - before;
+        assert_eq!(allocations, 0, "{name}: {allocations} allocations over 900 frames");
+        assert!(transitions > 50, "{name}: the run exercised transitions: {transitions}");
     }
-    let allocations = ALLOCATIONS.load(Ordering::SeqCst) - before;
-    assert_eq!(allocations, 0, "{allocations} allocations over 900 frames");
-    assert!(transitions > 50, "the run exercised transitions: {transitions}");
 }
 
 #[test]
