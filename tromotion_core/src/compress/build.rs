@@ -824,7 +824,7 @@ fn compress_in_form<M: MathBackend>(
     if animated && reachable && !cubic_frames {
         let tracks = exact_tracks(clip, &grid.times, splines);
         for tolerance in [0.5 * precision, 0.25 * precision, 0.1 * precision] {
-            let Some(reduced) = Grid::reduced(&grid, &tracks, &lever, tolerance) else { break };
+            let Some(reduced) = Grid::reduced(&grid, &tracks, lever, tolerance) else { break };
             if raw_error(clip, skeleton, shell, measurer, &reduced, splines)? <= 0.5 * precision {
                 let other = compress_on_grid(clip, skeleton, precision, shells, lever, measurer, &reduced, true, splines)?;
                 if other.1.precision_met && other.0.memory_bytes() < chosen.0.memory_bytes() {
