@@ -3,10 +3,22 @@
 //! is one SSE2 / NEON / WASM SIMD register (scalar elsewhere), with the few
 //! lane operations glam does not name, in safe Rust only.
 
-use glam::{IVec4, Vec4};
+use glam::Vec4;
 
 /// Four lanes of `f32`.
 pub(crate) type F4 = Vec4;
+
+/// Lane masks for [`Lanes::select_bits`]: entry `m` has lane `l` set where
+/// bit `l` of `m` is.
+const SELECT_MASKS: [glam::BVec4A; 16] = {
+    let mut table = [glam::BVec4A::FALSE; 16];
+    let mut m = 0;
+    while m < 16 {
+        table[m] = glam::BVec4A::new(m & 1 != 0, m & 2 != 0, m & 4 != 0, m & 8 != 0);
+        m += 1;
+    }
+    table
+};
 
 /// Lane operations on [`F4`] beyond glam's.
 pub(crate) trait Lanes: Sized {
@@ -25,7 +37,7 @@ pub(crate) trait Lanes: Sized {
 impl Lanes for Vec4 {
     #[inline(always)]
     fn from_i32(i: [i32; 4]) -> Self {
-        IVec4::from_array(i).as_vec4()
+        glam::IVec4::from_array(i).as_vec4()
     }
     #[inline(always)]
     fn from_u8(u: [u8; 4]) -> Self {
@@ -37,8 +49,9 @@ impl Lanes for Vec4 {
     }
     #[inline(always)]
     fn select_bits(self, mask: u8, on: Self) -> Self {
-        let m = glam::BVec4A::new(mask & 1 != 0, mask & 2 != 0, mask & 4 != 0, mask & 8 != 0);
-        Vec4::select(m, on, self)
+        // One load of a ready mask (`BVec4A::new` at run time looks each
+        // lane up in a table and packs them).
+        Vec4::select(SELECT_MASKS[(mask & 15) as usize], on, self)
     }
     #[inline(always)]
     fn lanes_below(self, v: f32) -> u8 {
@@ -58,6 +71,12 @@ mod tests {
         assert_eq!(a.sign_of().to_array(), [1.0, -1.0, 1.0, 1.0]);
         assert_eq!(F4::from_array([-0.0, 0.0, -1e-30, 1e-30]).sign_of().to_array(), [1.0, 1.0, -1.0, 1.0]);
         assert_eq!(a.select_bits(0b1010, b).to_array(), [1.0, 3.0, 4.0, 2.0]);
+        for mask in 0..16u8 {
+            let expected: Vec<f32> = (0..4).map(|l| if mask & (1 << l) != 0 { b[l] } else { a[l] }).collect();
+            assert_eq!(a.select_bits(mask, b).to_array().to_vec(), expected, "mask {mask:04b}");
+        }
+        // Bits above the four lanes change nothing.
+        assert_eq!(a.select_bits(0b1111_0101, b).to_array(), a.select_bits(0b0101, b).to_array());
         assert_eq!(a.lanes_below(2.0), 0b0011);
         assert_eq!(F4::from_u8([0, 1, 255, 7]).to_array(), [0.0, 1.0, 255.0, 7.0]);
         assert_eq!(F4::from_i32([-3, 0, 8_388_607, 5]).to_array(), [-3.0, 0.0, 8_388_607.0, 5.0]);
