@@ -61,32 +61,27 @@ pub(crate) fn accumulate_compressed<M: MathBackend, W: JointWeight, B: TrackBits
     let default = |r: &JointTransform<M>| if clip.additive { JointTransform::identity() } else { *r };
     let mut captured = capture.and_then(|j| rest.get(j)).map(default);
     let wanted = |joint: usize| capture == Some(joint) || weight * joints.at(joint) > 0.0;
-    // One stored value of joint `j`: into the captured joint, or weighted into the target.
-    let mut put = |j: usize, property: TrackProperty, [x, y, z, w]: [f32; 4]| match (capture == Some(j), captured.as_mut()) {
-        (true, Some(t)) => match property {
-            TrackProperty::Translation => t.translation = M::vec3(x, y, z),
-            TrackProperty::Rotation => t.rotation = M::quat(x, y, z, w),
-            TrackProperty::Scale => t.scale = M::vec3(x, y, z),
-        },
-        _ => {
-            let jw = weight * joints.at(j);
-            if jw > 0.0 {
-                match property {
-                    TrackProperty::Translation => target.put_translation(j, jw, M::vec3(x, y, z)),
-                    TrackProperty::Rotation => target.put_rotation(j, jw, M::quat(x, y, z, w)),
-                    TrackProperty::Scale => target.put_scale(j, jw, M::vec3(x, y, z)),
+    // Each stored value of joint `j`: into the captured joint, or weighted into the target.
+    clip.put_stored_values::<M>(time, wanted, |joint, property, [x, y, z, w]| {
+        let j = joint as usize;
+        match (capture == Some(j), captured.as_mut()) {
+            (true, Some(t)) => match property {
+                TrackProperty::Translation => t.translation = M::vec3(x, y, z),
+                TrackProperty::Rotation => t.rotation = M::quat(x, y, z, w),
+                TrackProperty::Scale => t.scale = M::vec3(x, y, z),
+            },
+            _ => {
+                let jw = weight * joints.at(j);
+                if jw > 0.0 {
+                    match property {
+                        TrackProperty::Translation => target.put_translation(j, jw, M::vec3(x, y, z)),
+                        TrackProperty::Rotation => target.put_rotation(j, jw, M::quat(x, y, z, w)),
+                        TrackProperty::Scale => target.put_scale(j, jw, M::vec3(x, y, z)),
+                    }
                 }
             }
         }
-    };
-    for c in &clip.constants {
-        put(c.joint as usize, c.property, c.value);
-    }
-    if let Some(splines) = clip.splines.as_deref() {
-        for s in splines.tracks.iter().filter(|s| wanted(s.joint as usize)) {
-            put(s.joint as usize, s.property, splines.value::<M>(s, time));
-        }
-    }
+    });
     if clip.groups.is_empty() {
         return captured;
     }

@@ -108,13 +108,13 @@ mod spline;
 pub use build::{compress_clip, compress_clip_with_shells, CompressError, CompressionReport, CompressionSettings};
 pub use file::{CompressedClipFileError, FORMAT_VERSION, MAX_COMPRESSED_FILE_BYTES};
 pub use metric::{measure_error, measure_error_with_shells, ErrorMeasurement};
-pub use sampling::{CompressedSamplingContext, CompressedSamplingJob};
 pub(crate) use sampling::FramePair;
+pub use sampling::{CompressedSamplingContext, CompressedSamplingJob};
 
 use crate::clip::{ClipEvent, FloatCurve, TrackProperty};
+use crate::loop_mode::LoopMode;
 use lanes::{LaneSegment, TrackGroup};
 pub(crate) use spline::Splines;
-use crate::loop_mode::LoopMode;
 
 #[cfg(doc)]
 use crate::clip::Clip;
@@ -369,6 +369,27 @@ impl CompressedClip {
         }
     }
 
+    /// Calls `put(joint, property, value)` for every value the clip stores
+    /// outside its frames, at clip time `t`: each constant track, then each
+    /// spline track whose joint is `wanted` (evaluated only then). Values
+    /// are `x, y, z, w` (`w` unused for vectors). Every sampler starts so.
+    #[inline]
+    pub(crate) fn put_stored_values<M: crate::math::MathBackend>(
+        &self,
+        t: f32,
+        wanted: impl Fn(usize) -> bool,
+        mut put: impl FnMut(u16, TrackProperty, [f32; 4]),
+    ) {
+        for c in self.constants.iter() {
+            put(c.joint, c.property, c.value);
+        }
+        if let Some(splines) = self.splines.as_deref() {
+            for s in splines.tracks.iter().filter(|s| wanted(s.joint as usize)) {
+                put(s.joint, s.property, splines.value::<M>(s, t));
+            }
+        }
+    }
+
     /// Time in seconds of frame `i` (the last frame sits at the clip's end).
     #[inline]
     pub(crate) fn frame_time(&self, i: usize) -> f32 {
@@ -420,7 +441,12 @@ impl CompressedClip {
                 return Err(format!("{} frame times for {} frames", times.len(), self.frame_count));
             }
             if times[0] != 0.0 || times[times.len() - 1] != self.duration_seconds {
-                return Err(format!("frame times run from {} to {} s, not from 0 to the duration {} s", times[0], times[times.len() - 1], self.duration_seconds));
+                return Err(format!(
+                    "frame times run from {} to {} s, not from 0 to the duration {} s",
+                    times[0],
+                    times[times.len() - 1],
+                    self.duration_seconds
+                ));
             }
             if let Some(i) = times.windows(2).position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater)) {
                 return Err(format!("frame time {} ({} s) does not follow {} s", i + 1, times[i + 1], times[i]));

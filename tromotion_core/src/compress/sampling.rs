@@ -581,24 +581,19 @@ impl<M: MathBackend> CompressedSamplingJob<'_, M> {
         } else {
             out.copy_from_slice(self.skeleton.rest_pose());
         }
-        // One stored value into its joint.
-        let mut put = |joint: u16, property: TrackProperty, [x, y, z, w]: [f32; 4]| {
-            let Some(joint) = out.get_mut(joint as usize) else { return };
-            match property {
-                TrackProperty::Rotation => joint.rotation = M::quat(x, y, z, w),
-                TrackProperty::Translation => joint.translation = M::vec3(x, y, z),
-                TrackProperty::Scale => joint.scale = M::vec3(x, y, z),
-            }
-        };
-        for c in &clip.constants {
-            put(c.joint, c.property, c.value);
-        }
         let t = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
-        if let Some(splines) = clip.splines.as_deref() {
-            for s in splines.tracks.iter() {
-                put(s.joint, s.property, splines.value::<M>(s, t));
-            }
-        }
+        clip.put_stored_values::<M>(
+            t,
+            |_| true,
+            |joint, property, [x, y, z, w]| {
+                let Some(joint) = out.get_mut(joint as usize) else { return };
+                match property {
+                    TrackProperty::Rotation => joint.rotation = M::quat(x, y, z, w),
+                    TrackProperty::Translation => joint.translation = M::vec3(x, y, z),
+                    TrackProperty::Scale => joint.scale = M::vec3(x, y, z),
+                }
+            },
+        );
         if clip.groups.is_empty() {
             return Ok(());
         }

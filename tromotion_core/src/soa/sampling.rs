@@ -59,28 +59,23 @@ impl<M: MathBackend> CompressedSoaSamplingJob<'_, M> {
             out.copy_from_slice(self.skeleton.rest_pose_soa());
         }
         debug_assert_eq!(out.len(), soa_block_count(self.skeleton.joint_count()));
-        // One stored value into its joint's lane.
-        let mut put = |joint: u16, property: TrackProperty, value: [f32; 4]| {
-            let (b, l) = soa_index(joint as usize);
-            let Some(block) = out.get_mut(b) else { return };
-            let components: &mut [glam::Vec4] = match property {
-                TrackProperty::Rotation => &mut block.rotation,
-                TrackProperty::Translation => &mut block.translation,
-                TrackProperty::Scale => &mut block.scale,
-            };
-            for (component, v) in components.iter_mut().zip(value) {
-                component[l] = v;
-            }
-        };
-        for c in &clip.constants {
-            put(c.joint, c.property, c.value);
-        }
         let t = self.loop_mode.clip_time(self.time_seconds, clip.duration_seconds);
-        if let Some(splines) = clip.splines.as_deref() {
-            for s in splines.tracks.iter() {
-                put(s.joint, s.property, splines.value::<M>(s, t));
-            }
-        }
+        clip.put_stored_values::<M>(
+            t,
+            |_| true,
+            |joint, property, value| {
+                let (b, l) = soa_index(joint as usize);
+                let Some(block) = out.get_mut(b) else { return };
+                let components: &mut [glam::Vec4] = match property {
+                    TrackProperty::Rotation => &mut block.rotation,
+                    TrackProperty::Translation => &mut block.translation,
+                    TrackProperty::Scale => &mut block.scale,
+                };
+                for (component, v) in components.iter_mut().zip(value) {
+                    component[l] = v;
+                }
+            },
+        );
         if clip.groups.is_empty() {
             return Ok(());
         }
