@@ -269,13 +269,22 @@ fn has_frames(interpolation: Interpolation, splines: bool) -> bool {
     !(splines && interpolation == Interpolation::CubicSpline)
 }
 
+/// The headers of the tracks `clip` stores as frames ([`has_frames`]).
+fn frame_headers<M: MathBackend>(clip: &Clip<M>, splines: bool) -> impl Iterator<Item = &crate::clip::TrackHeader> {
+    clip.rotations.iter().chain(&clip.translations).chain(&clip.scales).filter(move |h| has_frames(h.interpolation, splines))
+}
+
+/// Whether `clip` has a cubic-spline track.
+fn has_cubic_track<M: MathBackend>(clip: &Clip<M>) -> bool {
+    frame_headers(clip, false).any(|h| h.interpolation == Interpolation::CubicSpline)
+}
+
 /// The key times of the tracks `clip` stores as frames ([`has_frames`]).
 fn frame_key_times<M: MathBackend>(clip: &Clip<M>, splines: bool) -> Vec<f32> {
     if !splines {
         return clip.times.clone();
     }
-    let headers = clip.rotations.iter().chain(&clip.translations).chain(&clip.scales);
-    headers.filter(|h| has_frames(h.interpolation, splines)).flat_map(|h| h.times(&clip.times).iter().copied()).collect()
+    frame_headers(clip, splines).flat_map(|h| h.times(&clip.times).iter().copied()).collect()
 }
 
 /// The exact frames at `times` of every track of `clip` stored as frames
@@ -721,8 +730,7 @@ pub fn compress_clip_with_shells<M: MathBackend>(
     let lever = Lever::of(skeleton, shells)?;
     let mut measurer = Measurer::new(skeleton);
     let frames = compress_in_form(clip, skeleton, s, shells, &lever, &mut measurer, false)?;
-    let cubic = clip.translations.iter().chain(&clip.rotations).chain(&clip.scales).any(|h| h.interpolation == Interpolation::CubicSpline);
-    if !cubic {
+    if !has_cubic_track(clip) {
         return Ok(frames);
     }
     // Cubic-spline tracks as Hermite keys instead: kept when they meet the
@@ -748,7 +756,7 @@ fn compress_in_form<M: MathBackend>(
     let shell = shells;
     let duration = clip.duration_seconds;
     let key_times = frame_key_times(clip, splines);
-    let frame_tracks = clip.rotations.iter().chain(&clip.translations).chain(&clip.scales).filter(|h| has_frames(h.interpolation, splines)).count();
+    let frame_tracks = frame_headers(clip, splines).count();
 
     // 1. The frame rate: raw frames must meet half the bound.
     let animated = frame_tracks > 0 && duration > 0.0;
@@ -815,12 +823,8 @@ fn compress_in_form<M: MathBackend>(
     // Fewer frames: those where every track moves in a straight line left
     // out (dense resamples, holds), when raw frames still meet half the
     // bound (tighter per-track tolerances are tried if not).
-    let cubic_frames = clip
-        .translations
-        .iter()
-        .chain(&clip.rotations)
-        .chain(&clip.scales)
-        .any(|h| h.interpolation == Interpolation::CubicSpline && has_frames(h.interpolation, splines));
+    // (Linear frames at a cubic spline's keys do not follow it.)
+    let cubic_frames = !splines && has_cubic_track(clip);
     if animated && reachable && !cubic_frames {
         let tracks = exact_tracks(clip, &grid.times, splines);
         for tolerance in [0.5 * precision, 0.25 * precision, 0.1 * precision] {

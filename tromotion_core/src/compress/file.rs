@@ -278,17 +278,18 @@ impl CompressedClip {
             w.f32s(&raw.times);
             w.f32s(&raw.values);
         }
-        let splines = self.splines.as_deref().cloned().unwrap_or_default();
-        w.len(splines.tracks.len());
-        for t in splines.tracks.iter() {
+        // No spline table: three empty lists.
+        let (tracks, times, values) = self.splines.as_deref().map_or((&[][..], &[][..], &[][..]), |s| (&s.tracks[..], &s.times[..], &s.values[..]));
+        w.len(tracks.len());
+        for t in tracks {
             w.u16(t.joint);
             w.u8(property_code(t.property));
             w.u32(t.first_time);
             w.u32(t.key_count);
             w.u32(t.first_value);
         }
-        w.f32s(&splines.times);
-        w.f32s(&splines.values);
+        w.f32s(times);
+        w.f32s(values);
         let payload = w.0;
         let mut out = Vec::with_capacity(HEADER_BYTES + payload.len());
         out.extend_from_slice(&MAGIC);
