@@ -265,18 +265,22 @@ fn character_frame(c: &mut Criterion) {
 }
 
 /// One state-machine frame (update: transitions + playback; evaluate: poses,
-/// cross-fades, layers) on the demo character, for 1 and 1,000 instances;
+/// cross-fades, layers) on the demo character, for 1 and 1,000 instances,
+/// from exact clips and (`*_compressed`) from their compressed forms;
 /// throughput is per character.
 fn state_machine(c: &mut Criterion) {
     use tromotion_core::state_machine::*;
     let rig = demo();
     let (skeleton, clips) = (&rig.skeleton, &rig.clips);
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/demo/bench.sm.ron")).unwrap(); // the demo machine, cross-fades only (comparable across rounds and with Bevy)
-    let machine = StateMachine::from_ron(&text, "bench.sm.ron", skeleton, clips).unwrap();
-    let speed = machine.variable_id("speed").unwrap();
-    let waving = machine.variable_id("waving").unwrap();
+    let exact = StateMachine::from_ron(&text, "bench.sm.ron", skeleton, clips).unwrap();
+    // The same machine on compressed clips (the plugin's default), same instances, same run.
+    let mut compressed = exact.clone();
+    compressed.compress_clips(skeleton, &CompressionSettings::default()).unwrap();
+    let speed = exact.variable_id("speed").unwrap();
+    let waving = exact.variable_id("waving").unwrap();
     let mut group = c.benchmark_group("state_machine");
-    for count in [1usize, 1000] {
+    for (count, machine, suffix) in [(1usize, &exact, ""), (1000, &exact, ""), (1, &compressed, "_compressed"), (1000, &compressed, "_compressed")] {
         let mut instances: Vec<_> = (0..count)
             .map(|i| {
                 let mut inst = StateMachineInstance::new(&machine);
@@ -287,7 +291,7 @@ fn state_machine(c: &mut Criterion) {
             .collect();
         let mut events = EventBuffer::with_capacity(64);
         group.throughput(Throughput::Elements(count as u64));
-        group.bench_function(BenchmarkId::new("update", count), |b| {
+        group.bench_function(BenchmarkId::new(format!("update{suffix}"), count), |b| {
             b.iter(|| {
                 for (inst, _, _) in instances.iter_mut() {
                     events.clear();
@@ -295,7 +299,7 @@ fn state_machine(c: &mut Criterion) {
                 }
             })
         });
-        group.bench_function(BenchmarkId::new("update_evaluate", count), |b| {
+        group.bench_function(BenchmarkId::new(format!("update_evaluate{suffix}"), count), |b| {
             b.iter(|| {
                 for (inst, ctx, pose) in instances.iter_mut() {
                     events.clear();

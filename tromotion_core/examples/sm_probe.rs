@@ -25,8 +25,10 @@ fn main() {
     let mut instances: Vec<_> = (0..count)
         .map(|i| {
             let mut inst = StateMachineInstance::new(&machine);
-            inst.set_by_id(speed, Value::Float((i % 7) as f32 * 0.5)).unwrap();
-            inst.set_by_id(waving, Value::Bool(i % 3 == 0)).unwrap();
+            // PROBE_SPEED / PROBE_WAVING (0 or 1) pin every instance's variables.
+            let pinned = |name: &str| std::env::var(name).ok().and_then(|s| s.parse::<f32>().ok());
+            inst.set_by_id(speed, Value::Float(pinned("PROBE_SPEED").unwrap_or((i % 7) as f32 * 0.5))).unwrap();
+            inst.set_by_id(waving, Value::Bool(pinned("PROBE_WAVING").map_or(i % 3 == 0, |w| w != 0.0))).unwrap();
             (inst, StateMachineContext::new(&machine, skeleton), skeleton.rest_pose().to_vec())
         })
         .collect();
