@@ -118,6 +118,45 @@ pub use transform::{Pose, JointTransform};
 /// glam, re-exported at the version the default backend uses.
 pub use glam;
 
+/// What most programs use, for `use tromotion_core::prelude::*;`: a playing
+/// character ([`CharacterRuntime::run_frame`] and its inputs and outputs),
+/// its state machine or montage, skeletons, clips and their compressed form,
+/// the jobs of one frame and glTF import. Every public item is also at the
+/// crate root or in its module; this is the short list.
+///
+/// ```
+/// use tromotion_core::prelude::*;
+/// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// let mut raw = RawSkeleton::<GlamBackend>::new();
+/// let root = raw.add_joint("root", None, JointTransform::identity());
+/// let skeleton: Skeleton = raw.build()?;
+/// let mut clip = RawClip::<GlamBackend>::new("slide", 1.0);
+/// clip.translations.push(RawTrack { joint: root, interpolation: Interpolation::Linear, times: vec![0.0, 1.0], values: vec![glam::Vec3::ZERO, glam::Vec3::X] });
+/// let clip: Clip = clip.build(skeleton.joint_count())?;
+/// let (compressed, _report) = compress_clip(&clip, &skeleton, &CompressionSettings::default())?;
+/// let mut pose = skeleton.rest_pose().to_vec();
+/// CompressedSamplingJob { skeleton: &skeleton, clip: &compressed, time_seconds: 0.5, loop_mode: LoopMode::Once, output: &mut pose }.run()?;
+/// assert!((pose[0].translation.x - 0.5).abs() < 1e-3);
+/// # Ok(())
+/// # }
+/// ```
+pub mod prelude {
+    pub use crate::character::{CharacterDriver, CharacterError, CharacterIk, CharacterRuntime, Frame, FrameInput, Placement, SkinningOutput};
+    pub use crate::clip::{Clip, ClipError, Interpolation, RawClip, RawTrack};
+    pub use crate::compress::{compress_clip, CompressedClip, CompressedSamplingJob, CompressionSettings};
+    pub use crate::events::{EventBuffer, FiredEvent};
+    pub use crate::math::{GlamBackend, MathBackend};
+    pub use crate::montage::{Montage, MontageDefinition, MontagePlayer};
+    pub use crate::root_motion::{RootMotion, RootMotionMode};
+    pub use crate::sampling::{JobError, LoopMode, SamplingContext, SamplingJob};
+    pub use crate::skeleton::{RawSkeleton, Skeleton, SkeletonError};
+    pub use crate::state_machine::{StateMachine, StateMachineContext, StateMachineError, StateMachineInstance, Value};
+    pub use crate::transform::JointTransform;
+    pub use crate::{glam, BlendLayer, BlendingJob, JointMask, LocalToModelJob, SkinningMatricesJob};
+    #[cfg(feature = "gltf")]
+    pub use crate::gltf::{import_file, ImportOptions};
+}
+
 /// The backend guide (`docs/math-backend.md`), compiled so its example is tested.
 #[cfg(doctest)]
 #[doc = include_str!("../../docs/math-backend.md")]
