@@ -427,10 +427,10 @@ pub fn blend_space_root_motion_cached<M: MathBackend>(
         }
         // Saturating: lap indices saturate at i64::MIN/MAX for huge ratios.
         // Within one lap (the usual frame) the lap motion repeats 0 times:
-        // the identity, without computing it.
+        // nothing to compose.
         let laps = b.0.saturating_sub(a.0);
-        let lap = if laps == 0 { RootMotion::identity() } else { m.lap().repeated(laps) };
-        (a.1.inverse().then(&lap).then(&b.1), w)
+        let delta = if laps == 0 { a.1.inverse().then(&b.1) } else { a.1.inverse().then(&m.lap().repeated(laps)).then(&b.1) };
+        (delta, w)
     }));
     *cache = next;
     blended
