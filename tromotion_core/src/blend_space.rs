@@ -429,7 +429,8 @@ pub fn blend_space_root_motion_cached<M: MathBackend>(
         // Within one lap (the usual frame) the lap motion repeats 0 times:
         // nothing to compose.
         let laps = b.0.saturating_sub(a.0);
-        let delta = if laps == 0 { a.1.inverse().then(&b.1) } else { a.1.inverse().then(&m.lap().repeated(laps)).then(&b.1) };
+        // (`blend` normalises the sum: the last product need not be.)
+        let delta = if laps == 0 { a.1.inverse().then_unnormalized(&b.1) } else { a.1.inverse().then(&m.lap().repeated(laps)).then_unnormalized(&b.1) };
         (delta, w)
     }));
     *cache = next;

@@ -67,6 +67,16 @@ impl<M: MathBackend> RootMotion<M> {
             rotation: M::quat_normalize(M::quat_mul(self.rotation, next.rotation)),
         }
     }
+    /// [`RootMotion::then`] without normalising the rotation, for a product
+    /// that is normalised later anyway ([`RootMotion::blend`] normalises its
+    /// sum): one square root and division fewer on the per-frame path.
+    #[inline]
+    pub(crate) fn then_unnormalized(&self, next: &Self) -> Self {
+        Self {
+            translation: M::vec3_add(self.translation, M::quat_rotate_vec3(self.rotation, next.translation)),
+            rotation: M::quat_mul(self.rotation, next.rotation),
+        }
+    }
     /// The inverse motion.
     #[inline]
     pub fn inverse(&self) -> Self {
@@ -159,7 +169,9 @@ impl<M: MathBackend> RootFrame<M> {
             j = skeleton.parent(a);
         }
         let rest = skeleton.rest_pose();
-        let is_identity = |t: &JointTransform<M>| M::vec3_to_array(t.translation) == [0.0; 3] && M::quat_to_array(t.rotation) == [0.0, 0.0, 0.0, 1.0] && M::vec3_to_array(t.scale) == [1.0; 3];
+        let is_identity = |t: &JointTransform<M>| {
+            M::vec3_to_array(t.translation) == [0.0; 3] && M::quat_to_array(t.rotation) == [0.0, 0.0, 0.0, 1.0] && M::vec3_to_array(t.scale) == [1.0; 3]
+        };
         if chain.iter().all(|&a| is_identity(&rest[a])) {
             return Self::default();
         }
@@ -249,7 +261,6 @@ pub struct ClipRootMotion<M: MathBackend = GlamBackend> {
 /// clip's start that still counts as a stationary root ([`ClipRootMotion`]).
 pub const STATIONARY_TOLERANCE: f32 = 1e-5;
 
-
 impl<M: MathBackend> ClipRootMotion<M> {
     /// Precomputes `clip`'s root motion for `joint` of `skeleton`.
     pub fn new(skeleton: &Skeleton<M>, clip: &Clip<M>, joint: usize) -> Self {
@@ -324,12 +335,15 @@ impl<M: MathBackend> ClipRootMotion<M> {
 /// Replaces the horizontal position and yaw of a root transform by `anchor`'s
 /// (the vertical position, pitch and roll stay): the root stays in place.
 pub fn strip_horizontal<M: MathBackend>(anchor: &RootMotion<M>, root: &mut JointTransform<M>) {
-    let now = RootMotion::from_root(root);
     let t = M::vec3_to_array(root.translation);
     let s = M::vec3_to_array(anchor.translation);
     root.translation = M::vec3(s[0], t[1], s[2]);
-    // q' = yaw_anchor · yaw(q)⁻¹ · q
-    let correction = M::quat_mul(anchor.rotation, M::quat_conjugate(now.rotation));
+    // q' = yaw_anchor · yaw(q)⁻¹ · q. The result is normalised, so the yaw
+    // need not be: its `(0, y, 0, w)` part of `q` is used as it is (a positive
+    // multiple of the unit yaw), unless it is too short to keep its precision.
+    let q = M::quat_to_array(root.rotation);
+    let yaw = if q[1] * q[1] + q[3] * q[3] >= 1e-6 { M::quat(0.0, q[1], 0.0, q[3]) } else { yaw_of::<M>(root.rotation) };
+    let correction = M::quat_mul(anchor.rotation, M::quat_conjugate(yaw));
     root.rotation = M::quat_normalize(M::quat_mul(correction, root.rotation));
 }
 
