@@ -411,7 +411,7 @@ pub fn blend_space_root_motion_cached<M: MathBackend>(
         let local = ((ratio - laps) as f32 * clip.duration_seconds()).min(clip.duration_seconds());
         (laps as i64, m.from_start(&m.sample_root(skeleton, clip, local)))
     };
-    let previous = *cache;
+    let previous = &*cache;
     let mut next = RootMotionCache { ratio: ratio_to, ..RootMotionCache::default() };
     let blended = RootMotion::blend(space.samples.iter().zip(motions).zip(weights).enumerate().map(|(i, ((s, m), &w))| {
         if w <= 0.0 {
