@@ -8,7 +8,7 @@ use super::{AnimatedTrack, CompressedClip, SegmentTrack, FRAMES_PER_SEGMENT, RAW
 use crate::clip::TrackProperty;
 use crate::job_error::JobError;
 use crate::loop_mode::LoopMode;
-use crate::math::{GlamBackend, Lanes, MathBackend, F4, SLERP_SERIES_MIN_DOT, SLERP_U, SLERP_V};
+use crate::math::{GlamBackend, Lanes, MathBackend, F4, SLERP_FOUR_TERMS_MIN_DOT, SLERP_SERIES_MIN_DOT, SLERP_U, SLERP_V};
 use crate::skeleton::Skeleton;
 use crate::transform::JointTransform;
 
@@ -215,10 +215,9 @@ impl<'a> FramePair<'a> {
         let d = one - alpha;
         let (t2, d2) = (alpha * alpha, d * d);
         let (mut ct, mut cd) = (one, one);
-        // Frames at most 30° apart (|dot| >= 0.965, the usual case) need
-        // four terms of the series: each term is at most 0.47 × |dot - 1| of
-        // the one before, so the fifth would be below 0.0165^4 < 1e-7.
-        let terms = if xm1.min_element() >= SLERP_FOUR_TERMS_MIN_XM1 { 4 } else { 8 };
+        // Frames at most 30° apart (the usual case) need four terms of the
+        // series (`crate::math::SLERP_FOUR_TERMS_MIN_DOT`).
+        let terms = if xm1.min_element() >= SLERP_FOUR_TERMS_MIN_DOT - 1.0 { 4 } else { 8 };
         for i in (0..terms).rev() {
             let (u, v) = (F4::splat(SLERP_U[i]), F4::splat(SLERP_V[i]));
             ct = one + (u * t2 - v) * xm1 * ct;
@@ -395,9 +394,6 @@ impl CompressedSamplingContext {
         &self.decoded[g][slot & 1]
     }
 }
-
-/// `|dot| - 1` above which four terms of the slerp series are enough.
-const SLERP_FOUR_TERMS_MIN_XM1: f32 = -0.035;
 
 /// Bytes a group's bits span at most, plus one 8-byte load (four lanes of
 /// three 23-bit components, rounded up so a load's offset can be masked to

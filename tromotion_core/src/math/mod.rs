@@ -22,7 +22,7 @@ pub(crate) mod rotation_vector;
 pub use glam_backend::GlamBackend;
 pub(crate) use f4::{Lanes, F4};
 pub use slerp::slerp_weights;
-pub(crate) use slerp::{SLERP_SERIES_MIN_DOT, SLERP_U, SLERP_V};
+pub(crate) use slerp::{SLERP_FOUR_TERMS_MIN_DOT, SLERP_SERIES_MIN_DOT, SLERP_U, SLERP_V};
 #[cfg(feature = "nalgebra")]
 pub use nalgebra_backend::NalgebraBackend;
 

@@ -34,18 +34,11 @@ pub fn slerp_weights(dot: f32, t: f32) -> (f32, f32) {
         let inv_sin = 1.0 / theta.sin();
         return (((1.0 - t) * theta).sin() * inv_sin, sign * (t * theta).sin() * inv_sin);
     }
-    let x_minus_1 = x - 1.0;
-    let d = 1.0 - t;
-    let (t2, d2) = (t * t, d * d);
-    let (mut ct, mut cd) = (1.0f32, 1.0f32);
-    for i in (0..8).rev() {
-        ct = 1.0 + (SLERP_U[i] * t2 - SLERP_V[i]) * x_minus_1 * ct;
-        cd = 1.0 + (SLERP_U[i] * d2 - SLERP_V[i]) * x_minus_1 * cd;
-    }
-    (d * cd, sign * t * ct)
+    let (wa, wb) = series::<8>(x - 1.0, t);
+    (wa, sign * wb)
 }
 
-/// At or above this `dot` (keys at most 30° apart, the usual case) four
+/// At or above this `|dot|` (keys at most 30° apart, the usual case) four
 /// terms of the series are enough: each term is at most 0.47 × |dot - 1| of
 /// the one before, so the fifth is below 0.0165^4 < 1e-7.
 pub(crate) const SLERP_FOUR_TERMS_MIN_DOT: f32 = 0.965;
@@ -54,11 +47,17 @@ pub(crate) const SLERP_FOUR_TERMS_MIN_DOT: f32 = 0.965;
 /// four terms of the series.
 #[inline(always)]
 pub(crate) fn slerp_weights_near(dot: f32, t: f32) -> (f32, f32) {
-    let x_minus_1 = dot.min(1.0) - 1.0;
+    series::<4>(dot.min(1.0) - 1.0, t)
+}
+
+/// The first `TERMS` terms of the series of `sin(tθ) / sin(θ)` and
+/// `sin((1 - t)θ) / sin(θ)` in `cos θ - 1` (`x_minus_1`): `(wa, wb)`.
+#[inline(always)]
+fn series<const TERMS: usize>(x_minus_1: f32, t: f32) -> (f32, f32) {
     let d = 1.0 - t;
     let (t2, d2) = (t * t, d * d);
     let (mut ct, mut cd) = (1.0f32, 1.0f32);
-    for i in (0..4).rev() {
+    for i in (0..TERMS).rev() {
         ct = 1.0 + (SLERP_U[i] * t2 - SLERP_V[i]) * x_minus_1 * ct;
         cd = 1.0 + (SLERP_U[i] * d2 - SLERP_V[i]) * x_minus_1 * cd;
     }
