@@ -62,10 +62,8 @@ impl<M: MathBackend> RootMotion<M> {
     /// `self` followed by `next` (next expressed in self's end frame).
     #[inline]
     pub fn then(&self, next: &Self) -> Self {
-        Self {
-            translation: M::vec3_add(self.translation, M::quat_rotate_vec3(self.rotation, next.translation)),
-            rotation: M::quat_normalize(M::quat_mul(self.rotation, next.rotation)),
-        }
+        let product = self.then_unnormalized(next);
+        Self { rotation: M::quat_normalize(product.rotation), ..product }
     }
     /// [`RootMotion::then`] without normalising the rotation, for a product
     /// that is normalised later anyway ([`RootMotion::blend`] normalises its

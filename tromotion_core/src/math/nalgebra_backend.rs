@@ -104,15 +104,7 @@ impl MathBackend for NalgebraBackend {
         if dot > 0.9995 {
             return Self::quat_normalize(Quaternion::from(va + (vb - va) * t));
         }
-        if dot >= super::slerp::SLERP_FOUR_TERMS_MIN_DOT && (0.0..=1.0).contains(&t) {
-            // Keys at most 30° apart: four terms of Eberly's series, no acos or sin.
-            let (wa, wb) = super::slerp::slerp_weights_near(dot, t);
-            return Quaternion::from(va * wa + vb * wb);
-        }
-        let theta = dot.min(1.0).acos();
-        let sin_theta = theta.sin();
-        let wa = ((1.0 - t) * theta).sin() / sin_theta;
-        let wb = (t * theta).sin() / sin_theta;
+        let (wa, wb) = super::slerp::key_weights(dot, t);
         Quaternion::from(va * wa + vb * wb)
     }
     #[inline]

@@ -50,6 +50,20 @@ pub(crate) fn slerp_weights_near(dot: f32, t: f32) -> (f32, f32) {
     series::<4>(dot.min(1.0) - 1.0, t)
 }
 
+/// The weights of the backends' `quat_slerp` for keys whose dot product
+/// `dot` is already on one hemisphere (`0 <= dot`) and outside their nlerp
+/// shortcut: four terms of the series for keys up to 30° apart and `t` in
+/// `0..=1`, else `acos` and `sin`.
+#[inline(always)]
+pub(crate) fn key_weights(dot: f32, t: f32) -> (f32, f32) {
+    if dot >= SLERP_FOUR_TERMS_MIN_DOT && (0.0..=1.0).contains(&t) {
+        return slerp_weights_near(dot, t);
+    }
+    let theta = dot.min(1.0).acos();
+    let sin_theta = theta.sin();
+    (((1.0 - t) * theta).sin() / sin_theta, (t * theta).sin() / sin_theta)
+}
+
 /// The first `TERMS` terms of the series of `sin(tθ) / sin(θ)` and
 /// `sin((1 - t)θ) / sin(θ)` in `cos θ - 1` (`x_minus_1`): `(wa, wb)`.
 #[inline(always)]
